@@ -1,0 +1,1 @@
+"""The mdlsim compiler: passes from the flat model to generated simulation code."""

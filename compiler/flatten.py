@@ -1,0 +1,790 @@
+"""Flattening: instantiate a model into a flat list of variables and equations.
+
+``flatten(loader, classref)`` expands ``extends`` (with modifiers), instantiates components with
+their nested modifiers (outer modifiers win over inner ones, as in Modelica), expands parameter
+arrays with constant indices into scalars (``i[2]``), turns ``connect`` into equality of
+potentials and a zero sum of flows per connection set (unconnected flows are zero), and resolves
+user functions. Names in the result are fully qualified (``engine.flange_b.tau``). Every problem
+found is collected, so that a model with several mistakes reports all of them.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Iterable
+
+from dsl import ast
+from dsl.ast import Span
+from dsl.diagnostics import DiagnosticSink, MdlError, suggest
+from dsl.loader import BUILTIN_TYPES, Loader, ResolvedClass
+
+#: attributes a modifier may set on a Real/Integer/Boolean variable
+ATTRIBUTES = ("start", "fixed", "min", "max", "unit", "nominal", "displayUnit", "quantity",
+              "stateSelect", "unbounded")
+#: functions and operators every model may call
+BUILTIN_FUNCTIONS = {
+    "der": 1, "sqrt": 1, "exp": 1, "log": 1, "log10": 1, "sin": 1, "cos": 1, "tan": 1, "asin": 1,
+    "acos": 1, "atan": 1, "atan2": 2, "sinh": 1, "cosh": 1, "tanh": 1, "abs": 1, "sign": 1, "min": 2,
+    "max": 2, "noEvent": 1, "smooth": 2, "initial": 0, "integer": 1, "floor": 1, "ceil": 1,
+    "pre": 1, "div": 2, "mod": 2, "rem": 2,
+}
+BUILTIN_NAMES = ("time",)
+
+
+# ============================================================================ the flat model
+
+@dataclass(frozen=True)
+class FlatVariable:
+    """One scalar variable, parameter or constant of the flat model."""
+
+    name: str
+    type: str                               # 'Real' | 'Integer' | 'Boolean' | 'String'
+    variability: str                        # 'continuous' | 'discrete' | 'parameter' | 'constant'
+    causality: str                          # 'input' | 'output' | 'local'
+    flow: bool = False
+    binding: ast.Expr | None = None
+    attributes: tuple[tuple[str, ast.Expr], ...] = ()
+    description: str = ""
+    top_level: bool = False                 # declared by the top model itself (its interface)
+    protected: bool = False
+    span: Span = field(compare=False, default=ast.NOWHERE)
+
+    def attr(self, name: str) -> ast.Expr | None:
+        for key, value in self.attributes:
+            if key == name:
+                return value
+        return None
+
+    @property
+    def is_parameter(self) -> bool:
+        return self.variability in ("parameter", "constant")
+
+
+@dataclass(frozen=True)
+class FlatEquation:
+    """``lhs = rhs`` with fully qualified names; ``origin`` says where it came from."""
+
+    lhs: ast.Expr
+    rhs: ast.Expr
+    span: Span = field(compare=False, default=ast.NOWHERE)
+    origin: str = "equation"                # 'equation' | 'binding' | 'connect' | 'unconnected flow'
+    text: str = ""                          # the equation as written, for diagnostics
+
+
+@dataclass(frozen=True)
+class FlatFunction:
+    """A user function, its algorithm with calls resolved to qualified function names."""
+
+    name: str
+    inputs: tuple[tuple[str, ast.Expr | None], ...]          # name, default
+    outputs: tuple[str, ...]
+    locals: tuple[tuple[str, ast.Expr | None], ...]          # protected variables, initial value
+    algorithm: tuple[ast.Statement, ...]
+    span: Span = field(compare=False, default=ast.NOWHERE)
+
+
+@dataclass(frozen=True)
+class FlatModel:
+    name: str
+    file: str
+    variables: tuple[FlatVariable, ...]
+    equations: tuple[FlatEquation, ...]
+    initial_equations: tuple[FlatEquation, ...] = ()
+    functions: tuple[FlatFunction, ...] = ()
+    inverse: ast.InverseSpec | None = None
+    description: str = ""
+    connections: int = 0                    # number of connection sets expanded
+
+    def variable(self, name: str) -> FlatVariable | None:
+        for v in self.variables:
+            if v.name == name:
+                return v
+        return None
+
+    def function(self, name: str) -> FlatFunction | None:
+        for f in self.functions:
+            if f.name == name:
+                return f
+        return None
+
+
+# ============================================================================ modifications
+
+@dataclass
+class ModNode:
+    """The effective modification of one element, values already qualified (flat)."""
+
+    value: ast.Expr | None = None
+    span: Span | None = None
+    children: dict[str, "ModNode"] = field(default_factory=dict)
+    used: bool = False
+
+
+def merge(high: ModNode | None, low: ModNode | None) -> ModNode | None:
+    """Outer modifications (high) override inner ones (low)."""
+    if high is None:
+        return low
+    if low is None:
+        return high
+    out = ModNode(high.value if high.value is not None else low.value,
+                  high.span if high.value is not None else low.span)
+    for name in list(low.children) + [n for n in high.children if n not in low.children]:
+        out.children[name] = merge(high.children.get(name), low.children.get(name))
+    return out
+
+
+# ============================================================================ class contents
+
+@dataclass
+class Element:
+    component: ast.Component
+    owner: ResolvedClass                    # the class that declares it (for name lookup)
+
+
+@dataclass
+class Contents:
+    """A class's elements and equations, inherited ones included (in Modelica's order)."""
+
+    cls: ResolvedClass
+    elements: dict[str, Element]
+    extends_mods: list[tuple[ast.Modification, ResolvedClass]]
+    equations: list[tuple[ast.EquationItem, ResolvedClass]]
+    initial_equations: list[tuple[ast.EquationItem, ResolvedClass]]
+    inverse: ast.InverseSpec | None
+    kind: str
+    short_base: ResolvedClass | None = None         # type X = Real(...)
+    short_mods: tuple[ast.Modification, ...] = ()
+
+
+class Flattener:
+    def __init__(self, loader: Loader):
+        self.loader = loader
+        self.sink = DiagnosticSink()
+        self._contents: dict[str, Contents] = {}
+        self._functions: dict[str, FlatFunction] = {}
+        self._function_stack: list[str] = []
+
+    # ----------------------------------------------------------------- contents with extends
+    def contents(self, rc: ResolvedClass, stack: tuple[str, ...] = (), span: Span | None = None) -> Contents:
+        if rc.name in stack:
+            cycle = " -> ".join(stack[stack.index(rc.name):] + (rc.name,))
+            raise MdlError(_diag(f"extends cycle: {cycle}", span, rc.file))
+        cached = self._contents.get(rc.name)
+        if cached is not None and cached.cls.file == rc.file:
+            return cached
+        cls = rc.cls
+        elements: dict[str, Element] = {}
+        extends_mods: list = []
+        equations: list = []
+        initial: list = []
+        inverse = cls.inverse
+        short_base = None
+        if cls.short_base is not None:
+            short_base = self.loader.lookup(cls.short_base, _outer_scope(rc), cls.name_span)
+            if not short_base.is_builtin:
+                base = self.contents(short_base, stack + (rc.name,), cls.name_span)
+                contents = Contents(rc, dict(base.elements), list(base.extends_mods), list(base.equations),
+                                    list(base.initial_equations), inverse or base.inverse, cls.kind,
+                                    base.short_base, cls.short_modifications + base.short_mods)
+                if base.short_base is None:
+                    contents.extends_mods = list(base.extends_mods) + [(m, rc) for m in cls.short_modifications]
+                self._contents[rc.name] = contents
+                return contents
+        for ext in cls.extends:
+            try:
+                base_rc = self.loader.lookup(ext.base, _outer_scope(rc) if False else rc.inner_scope, ext.span)
+            except MdlError as err:
+                self.sink.extend(err)
+                continue
+            if base_rc.is_builtin:
+                self.sink.add(f"cannot extend the built-in type '{ext.base}'", ext.span)
+                continue
+            try:
+                base = self.contents(base_rc, stack + (rc.name,), ext.span)
+            except MdlError as err:
+                self.sink.extend(err)
+                continue
+            for name, el in base.elements.items():
+                if name in elements:
+                    self.sink.add(f"'{name}' is inherited twice (from '{base_rc.name}' and another base class)",
+                                  ext.span)
+                elements[name] = el
+            extends_mods.extend(base.extends_mods)
+            extends_mods.extend((m, rc) for m in ext.modifications)
+            equations.extend(base.equations)
+            initial.extend(base.initial_equations)
+            inverse = inverse or base.inverse
+            if base.short_base is not None and short_base is None:
+                short_base = base.short_base
+        for comp in cls.components:
+            if comp.name in elements:
+                prev = elements[comp.name].component
+                where = f" (first declared at line {prev.span.line})" if prev.span.file == comp.span.file \
+                    else f" (inherited from {elements[comp.name].owner.name})"
+                self.sink.add(f"duplicate declaration of '{comp.name}'{where}", comp.name_span)
+                continue
+            elements[comp.name] = Element(comp, rc)
+        equations.extend((e, rc) for e in cls.equations)
+        initial.extend((e, rc) for e in cls.initial_equations)
+        contents = Contents(rc, elements, extends_mods, equations, initial, inverse, cls.kind, short_base,
+                            cls.short_modifications)
+        self._contents[rc.name] = contents
+        return contents
+
+    # ----------------------------------------------------------------- instantiation
+    def flatten(self, rc: ResolvedClass) -> FlatModel:
+        self.variables: list[FlatVariable] = []
+        self.var_index: dict[str, FlatVariable] = {}
+        self.equations: list[FlatEquation] = []
+        self.initial: list[FlatEquation] = []
+        self.connectors: dict[str, tuple[str, list[tuple[str, bool]]]] = {}   # name -> (class, [(var, flow)])
+        self.connects: list[tuple[str, bool, str, bool, Span]] = []            # a, a_inside, b, b_inside
+        self.instances: dict[str, str] = {"": rc.name}                          # prefix -> class name
+        self.pending_refs: list[tuple[str, Span, str]] = []                     # flat name, span, local name
+        try:
+            top = self.contents(rc)
+        except MdlError as err:
+            self.sink.extend(err)
+            self.sink.raise_if_any()
+            raise
+        if top.kind in ("package", "function", "type"):
+            raise MdlError(_diag(f"'{rc.name}' is a {top.kind}, not a model: there is nothing to simulate",
+                                 rc.cls.name_span, rc.file))
+        self._instantiate(rc, "", None, (), top_level=True)
+        self._expand_connections()
+        self._check_references()
+        self.sink.raise_if_any()
+        return FlatModel(rc.name, rc.file, tuple(self.variables), tuple(self.equations), tuple(self.initial),
+                         tuple(self._functions[k] for k in sorted(self._functions)), top.inverse,
+                         rc.cls.description, len(self.connects))
+
+    def _instantiate(self, rc: ResolvedClass, prefix: str, outer: ModNode | None, stack: tuple[str, ...],
+                     top_level: bool = False, span: Span | None = None) -> None:
+        if rc.name in stack:
+            self.sink.add(f"'{rc.name}' contains itself (through component '{prefix}')", span)
+            return
+        try:
+            contents = self.contents(rc)
+        except MdlError as err:
+            self.sink.extend(err)
+            return
+        if contents.kind == "function":
+            self.sink.add(f"'{rc.name}' is a function and cannot be used as the type of a component", span)
+            return
+        table = _NameTable(self, contents, prefix)
+        # modifications written in extends clauses, qualified in this instance
+        ext_mods = ModNode()
+        for mod, owner in contents.extends_mods:
+            ext_mods = merge(_mod_tree_from(mod, table, owner), ext_mods)
+        if outer is not None:
+            for name, node in outer.children.items():
+                if name not in contents.elements:
+                    self.sink.add(f"unknown modifier '{name}': '{rc.name}' has no element '{name}'"
+                                  f"{suggest(name, contents.elements)}", node.span)
+        if contents.kind == "connector" or contents.kind == "record":
+            self.connectors[prefix] = (rc.name, [])
+        for name, el in contents.elements.items():
+            comp = el.component
+            decl = ModNode(None, comp.span)
+            for mod in comp.modifications:
+                decl = merge(_mod_tree_from(mod, table, el.owner), decl)
+            if comp.binding is not None:
+                decl.value = table.qualify(comp.binding, el.owner)
+                decl.span = comp.binding.span
+            effective = merge(outer.children.get(name) if outer else None,
+                              merge(ext_mods.children.get(name), decl))
+            self._component(comp, el.owner, _join(prefix, name), effective, stack + (rc.name,),
+                            top_level, contents, prefix)
+        for item, owner in contents.equations:
+            self._equation(item, owner, table, self.equations)
+        for item, owner in contents.initial_equations:
+            self._equation(item, owner, table, self.initial)
+
+    def _component(self, comp: ast.Component, owner: ResolvedClass, name: str, mod: ModNode | None,
+                   stack: tuple[str, ...], top_level: bool, parent: Contents, prefix: str) -> None:
+        try:
+            type_rc = self.loader.lookup(comp.type_name, owner.inner_scope, comp.type_span)
+        except MdlError as err:
+            self.sink.extend(err)
+            return
+        # resolve short type definitions (type Torque = Real(unit="N.m")) down to a built-in
+        type_mods: list[tuple[ast.Modification, ResolvedClass]] = []
+        causality = comp.causality
+        seen = set()
+        while not type_rc.is_builtin and type_rc.cls.short_base is not None and type_rc.name not in seen:
+            seen.add(type_rc.name)
+            type_mods.extend((m, type_rc) for m in type_rc.cls.short_modifications)
+            base_prefixes = ()
+            try:
+                nxt = self.loader.lookup(type_rc.cls.short_base, _outer_scope(type_rc), type_rc.cls.name_span)
+            except MdlError as err:
+                self.sink.extend(err)
+                return
+            type_rc = nxt
+        if type_rc.is_builtin:
+            for m, trc in type_mods:
+                mod = merge(mod, _mod_tree_from(m, _NameTable(self, None, ""), trc))
+            self._scalar(comp, owner, name, mod, type_rc.name, top_level, causality)
+            return
+        if comp.dims:
+            self.sink.add(f"arrays of components are not supported ('{comp.name}' of type '{comp.type_name}')",
+                          comp.name_span)
+            return
+        if mod is not None and mod.value is not None:
+            self.sink.add(f"component '{comp.name}' of type '{comp.type_name}' cannot be given a value; "
+                          "modify its elements instead, e.g. " f"{comp.name}(x=...)", mod.span)
+        self.instances[name] = type_rc.name
+        if parent.kind in ("connector", "record") and name.rpartition(".")[0] in self.connectors:
+            self.sink.add("connectors containing other connectors or records are not supported", comp.span)
+        self._instantiate(type_rc, name, mod, stack, top_level=False, span=comp.span)
+
+    def _scalar(self, comp: ast.Component, owner: ResolvedClass, name: str, mod: ModNode | None,
+                type_name: str, top_level: bool, causality: str | None) -> None:
+        attrs: list[tuple[str, ast.Expr]] = []
+        if mod is not None:
+            for key, node in mod.children.items():
+                if key not in ATTRIBUTES:
+                    self.sink.add(f"unknown modifier '{key}' for a {type_name} variable"
+                                  f"{suggest(key, ATTRIBUTES)}; a {type_name} has the attributes "
+                                  + ", ".join(ATTRIBUTES[:6]), node.span)
+                    continue
+                if node.children:
+                    self.sink.add(f"attribute '{key}' cannot have modifiers of its own", node.span)
+                if node.value is not None:
+                    attrs.append((key, node.value))
+        variability = comp.variability or ("discrete" if type_name in ("Integer", "Boolean", "String")
+                                           else "continuous")
+        binding = mod.value if mod is not None else None
+        dims = comp.dims
+        connector = name.rpartition(".")[0]
+        if connector in self.connectors and not comp.dims:
+            self.connectors[connector][1].append((comp.name, comp.flow))
+        if dims:
+            if variability not in ("parameter", "constant"):
+                self.sink.add(f"arrays of variables are not supported: declare '{comp.name}' element by "
+                              "element, or make it a parameter array", comp.name_span)
+                return
+            if len(dims) != 1:
+                self.sink.add("only one-dimensional parameter arrays are supported", comp.name_span)
+                return
+            size = _constant_int(dims[0])
+            values: tuple = ()
+            if isinstance(binding, ast.ArrayLit):
+                values = binding.elements
+                if size is None:
+                    size = len(values)
+            if size is None:
+                self.sink.add(f"the size of '{comp.name}' must be a constant integer or ':' with a {{...}} value",
+                              comp.name_span)
+                return
+            if binding is not None and not isinstance(binding, ast.ArrayLit):
+                self.sink.add(f"parameter array '{comp.name}' needs a value written as {{e1, e2, ...}}",
+                              getattr(binding, "span", comp.span))
+                return
+            if values and len(values) != size:
+                self.sink.add(f"'{comp.name}' is declared with {size} elements but given {len(values)} values",
+                              binding.span)
+                return
+            for k in range(size):
+                element_binding = values[k] if values else None
+                self._add_variable(FlatVariable(
+                    f"{name}[{k + 1}]", type_name, variability, causality or "local", comp.flow,
+                    element_binding, tuple(attrs), comp.description, top_level, comp.protected, comp.name_span))
+            return
+        if isinstance(binding, ast.ArrayLit):
+            self.sink.add(f"'{comp.name}' is a scalar but is given an array value", binding.span)
+            return
+        if variability in ("parameter", "constant") or binding is None:
+            self._add_variable(FlatVariable(name, type_name, variability, causality or "local", comp.flow,
+                                            binding, tuple(attrs), comp.description, top_level,
+                                            comp.protected, comp.name_span))
+        else:
+            self._add_variable(FlatVariable(name, type_name, variability, causality or "local", comp.flow,
+                                            None, tuple(attrs), comp.description, top_level, comp.protected,
+                                            comp.name_span))
+            self.equations.append(FlatEquation(_ref(name, comp.name_span), binding,
+                                               getattr(binding, "span", comp.span), "binding",
+                                               f"{comp.name} = ..."))
+
+    def _add_variable(self, var: FlatVariable) -> None:
+        self.variables.append(var)
+        self.var_index[var.name] = var
+
+    # ----------------------------------------------------------------- equations
+    def _equation(self, item: ast.EquationItem, owner: ResolvedClass, table: "_NameTable", out: list) -> None:
+        if isinstance(item, ast.Connect):
+            a = table.connector_ref(item.a, owner)
+            b = table.connector_ref(item.b, owner)
+            if a is not None and b is not None:
+                self.connects.append((a[0], a[1], b[0], b[1], item.span))
+            return
+        lhs = table.qualify(item.lhs, owner)
+        rhs = table.qualify(item.rhs, owner)
+        out.append(FlatEquation(lhs, rhs, item.span, "equation", _source_text(item.span)))
+
+    def _expand_connections(self) -> None:
+        """Connection sets: equal potentials, zero sum of flows (inside +, outside -), Modelica 9.2."""
+        parent: dict[tuple[str, bool], tuple[str, bool]] = {}
+
+        def find(x):
+            while parent.get(x, x) != x:
+                parent[x] = parent.get(parent[x], parent[x])
+                x = parent[x]
+            return x
+
+        spans: dict[tuple[str, bool], Span] = {}
+        for a, a_in, b, b_in, span in self.connects:
+            ka, kb = (a, a_in), (b, b_in)
+            ta, tb = self.connectors.get(a), self.connectors.get(b)
+            if ta is None or tb is None:
+                continue
+            if ta[0] != tb[0]:
+                va = sorted(n for n, _ in ta[1])
+                vb = sorted(n for n, _ in tb[1])
+                if va != vb:
+                    self.sink.add(f"cannot connect '{a}' ({ta[0]}) to '{b}' ({tb[0]}): "
+                                  "the connectors have different variables", span)
+                    continue
+            parent.setdefault(ka, ka)
+            parent.setdefault(kb, kb)
+            spans.setdefault(ka, span)
+            spans.setdefault(kb, span)
+            ra, rb = find(ka), find(kb)
+            if ra != rb:
+                parent[ra] = rb
+        sets: dict[tuple[str, bool], list[tuple[str, bool]]] = {}
+        for key in parent:
+            sets.setdefault(find(key), []).append(key)
+        inside_connected = {name for name, inside in parent if inside}
+        for members in sorted(sets.values(), key=lambda m: sorted(m)):
+            members = sorted(members)
+            first_name = members[0][0]
+            span = spans[members[0]]
+            variables = self.connectors[first_name][1]
+            for var, is_flow in variables:
+                if is_flow:
+                    terms = [(_ref(f"{c}.{var}", span), inside) for c, inside in members]
+                    total: ast.Expr | None = None
+                    for ref, inside in terms:
+                        if total is None:
+                            total = ref if inside else ast.UnaryOp("-", ref, span)
+                        else:
+                            total = ast.BinaryOp("+" if inside else "-", total, ref, span)
+                    self.equations.append(FlatEquation(total, ast.Number(0.0, "0", span, True), span, "connect",
+                                                       f"sum of {var} in connection of "
+                                                       + ", ".join(c for c, _ in members)))
+                else:
+                    for c, _ in members[1:]:
+                        self.equations.append(FlatEquation(_ref(f"{first_name}.{var}", span),
+                                                           _ref(f"{c}.{var}", span), span, "connect",
+                                                           f"{first_name}.{var} = {c}.{var}"))
+        # flows of connectors that are not connected from the outside are zero
+        for name, (cls, variables) in sorted(self.connectors.items()):
+            if name in inside_connected:
+                continue
+            for var, is_flow in variables:
+                if is_flow:
+                    full = f"{name}.{var}"
+                    var_obj = self.var_index.get(full)
+                    span = var_obj.span if var_obj else ast.NOWHERE
+                    self.equations.append(FlatEquation(_ref(full, span), ast.Number(0.0, "0", span, True),
+                                                       span, "unconnected flow", f"{full} = 0 (not connected)"))
+
+    def _check_references(self) -> None:
+        for flat, span, local in self.pending_refs:
+            if flat in self.var_index:
+                continue
+            head, _, last = flat.rpartition(".")
+            pool = [v.name.rpartition(".")[2] for v in self.variables if v.name.rpartition(".")[0] == head]
+            if head in self.instances:
+                cls = self.instances[head]
+                self.sink.add(f"'{local}': '{cls}' has no variable '{last}'{suggest(last, pool)}", span)
+            elif flat in self.instances:
+                self.sink.add(f"'{local}' is a component, not a variable; use one of its variables, "
+                              f"e.g. '{local}.{pool[0] if pool else '...'}'" if False else
+                              f"'{local}' is a component of type '{self.instances[flat]}', not a variable", span)
+            else:
+                self.sink.add(f"undefined variable '{local}'", span)
+
+    # ----------------------------------------------------------------- functions
+    def function(self, name: str, owner: ResolvedClass, span: Span) -> str | None:
+        """Resolve a called function; returns its qualified name (or None after reporting)."""
+        try:
+            rc = self.loader.lookup(name, owner.inner_scope, span)
+        except MdlError:
+            self.sink.add(f"unknown function '{name}'{suggest(name, list(BUILTIN_FUNCTIONS) + list(self._functions))}",
+                          span)
+            return None
+        if rc.cls.kind != "function":
+            self.sink.add(f"'{name}' is a {rc.cls.kind}, not a function", span)
+            return None
+        if rc.name in self._functions or rc.name in self._function_stack:
+            return rc.name
+        self._function_stack.append(rc.name)
+        try:
+            self._functions[rc.name] = self._flat_function(rc)
+        finally:
+            self._function_stack.pop()
+        return rc.name
+
+    def _flat_function(self, rc: ResolvedClass) -> FlatFunction:
+        contents = self.contents(rc)
+        inputs, outputs, locals_ = [], [], []
+        for name, el in contents.elements.items():
+            comp = el.component
+            if comp.type_name not in BUILTIN_TYPES:
+                try:
+                    t = self.loader.lookup(comp.type_name, el.owner.inner_scope, comp.type_span)
+                    ok = t.is_builtin or t.cls.short_base is not None
+                except MdlError as err:
+                    self.sink.extend(err)
+                    ok = True
+                if not ok:
+                    self.sink.add(f"function variables must be Real, Integer or Boolean ('{comp.name}')",
+                                  comp.type_span)
+            if comp.dims:
+                self.sink.add("array variables in functions are not supported", comp.name_span)
+            table = _FunctionNames(self, contents)
+            default = table.qualify(comp.binding, el.owner) if comp.binding is not None else None
+            if comp.causality == "input":
+                inputs.append((name, default))
+            elif comp.causality == "output":
+                outputs.append(name)
+                if default is not None:
+                    locals_.append((name, default))
+            else:
+                locals_.append((name, default))
+        if not outputs:
+            self.sink.add(f"function '{rc.name}' has no output", rc.cls.name_span)
+        if contents.equations:
+            self.sink.add(f"function '{rc.name}' must use an algorithm section, not equations",
+                          contents.equations[0][0].span)
+        table = _FunctionNames(self, contents)
+        statements = tuple(table.statement(s, rc) for s in rc.cls.algorithms)
+        return FlatFunction(rc.name, tuple(inputs), tuple(outputs), tuple(locals_), statements, rc.cls.span)
+
+
+# ============================================================================ name qualification
+
+class _NameTable:
+    """Qualifies the names written in one class instance into flat names."""
+
+    def __init__(self, flattener: Flattener, contents: Contents | None, prefix: str):
+        self.f = flattener
+        self.contents = contents
+        self.prefix = prefix
+
+    def element_names(self) -> Iterable[str]:
+        return self.contents.elements if self.contents else ()
+
+    def qualify(self, expr: ast.Expr, owner: ResolvedClass) -> ast.Expr:
+        q = self.qualify
+        if isinstance(expr, (ast.Number, ast.Bool, ast.String)):
+            return expr
+        if isinstance(expr, ast.ComponentRef):
+            return self.ref(expr, owner)
+        if isinstance(expr, ast.UnaryOp):
+            return replace(expr, operand=q(expr.operand, owner))
+        if isinstance(expr, ast.BinaryOp):
+            return replace(expr, left=q(expr.left, owner), right=q(expr.right, owner))
+        if isinstance(expr, ast.IfExpr):
+            return replace(expr, branches=tuple((q(c, owner), q(v, owner)) for c, v in expr.branches),
+                           else_=q(expr.else_, owner))
+        if isinstance(expr, ast.ArrayLit):
+            return replace(expr, elements=tuple(q(e, owner) for e in expr.elements))
+        if isinstance(expr, ast.Call):
+            return self.call(expr, owner)
+        raise TypeError(f"unexpected expression node {type(expr).__name__}")
+
+    def call(self, expr: ast.Call, owner: ResolvedClass) -> ast.Expr:
+        name = expr.name
+        args = tuple(self.qualify(a, owner) for a in expr.args)
+        named = tuple(replace(n, value=self.qualify(n.value, owner)) for n in expr.named_args)
+        if name in BUILTIN_FUNCTIONS and len(expr.func.parts) == 1:
+            arity = BUILTIN_FUNCTIONS[name]
+            if named:
+                self.f.sink.add(f"'{name}' takes no named arguments", named[0].span)
+            if name == "smooth":
+                if len(args) != 2:
+                    self.f.sink.add("smooth(order, expr) takes 2 arguments", expr.span)
+            elif name in ("min", "max") and len(args) == 2 or len(args) == arity:
+                pass
+            else:
+                self.f.sink.add(f"'{name}' takes {arity} argument{'s' if arity != 1 else ''}, "
+                                f"{len(args)} given", expr.span)
+            if name == "der" and args and not isinstance(args[0], (ast.ComponentRef, ast.BinaryOp, ast.UnaryOp,
+                                                                  ast.Call, ast.Number)):
+                self.f.sink.add("der() needs a variable or an expression of variables", expr.span)
+            return replace(expr, args=args, named_args=named)
+        qualified = self.f.function(name, owner, expr.func.span)
+        if qualified is None:
+            return replace(expr, args=args, named_args=named)
+        func = ast.ComponentRef((ast.RefPart(qualified, (), expr.func.span),), expr.func.span)
+        return replace(expr, func=func, args=args, named_args=named)
+
+    def _subscript_suffix(self, part: ast.RefPart, owner: ResolvedClass) -> str:
+        if not part.subscripts:
+            return ""
+        if len(part.subscripts) != 1:
+            self.f.sink.add("only one subscript is supported (one-dimensional parameter arrays)", part.span)
+            return "[1]"
+        index = self._constant_index(part.subscripts[0], owner)
+        if index is None:
+            self.f.sink.add(f"the index of '{part.name}' must be a constant integer (a number or a constant)",
+                            getattr(part.subscripts[0], "span", part.span))
+            return "[1]"
+        return f"[{index}]"
+
+    def _constant_index(self, expr: ast.Expr, owner: ResolvedClass) -> int | None:
+        value = _constant_int(expr)
+        if value is not None:
+            return value
+        if isinstance(expr, ast.ComponentRef) and self.contents is not None:
+            el = self.contents.elements.get(expr.dotted)
+            if el is not None and el.component.variability == "constant" and el.component.binding is not None:
+                return _constant_int(el.component.binding)
+        return None
+
+    def ref(self, expr: ast.ComponentRef, owner: ResolvedClass) -> ast.Expr:
+        first = expr.parts[0]
+        if first.name in BUILTIN_NAMES and len(expr.parts) == 1 and first.name not in self.element_names():
+            return expr
+        if first.name == ":":
+            return expr
+        if first.name in self.element_names():
+            flat = _join(self.prefix, "".join(
+                (("." if k else "") + p.name + self._subscript_suffix(p, owner)) for k, p in enumerate(expr.parts)))
+            self.f.pending_refs.append((flat, expr.span, expr.dotted))
+            return _ref(flat, expr.span)
+        # a constant in a package, e.g. Powertrain.Constants.g
+        if len(expr.parts) > 1:
+            pkg = ".".join(p.name for p in expr.parts[:-1])
+            rc = self.f.loader.try_lookup(pkg, owner.inner_scope)
+            if rc is not None:
+                comp = rc.cls.component(expr.parts[-1].name)
+                if comp is not None and comp.variability == "constant" and comp.binding is not None:
+                    return _NameTable(self.f, self.f.contents(rc), "").qualify(comp.binding, rc)
+        pool = list(self.element_names()) + list(BUILTIN_NAMES)
+        self.f.sink.add(f"undefined variable '{expr.dotted}'{suggest(first.name, pool)}", expr.span)
+        return expr
+
+    def connector_ref(self, ref: ast.ComponentRef, owner: ResolvedClass) -> tuple[str, bool] | None:
+        """(flat connector name, inside?) for one side of a connect()."""
+        if ref.has_subscripts:
+            self.f.sink.add("connect() of array elements is not supported", ref.span)
+            return None
+        first = ref.parts[0].name
+        if first not in self.element_names():
+            self.f.sink.add(f"undefined connector '{ref.dotted}'{suggest(first, self.element_names())}", ref.span)
+            return None
+        flat = _join(self.prefix, ref.dotted)
+        inside = len(ref.parts) > 1
+        self.f.pending_connectors = getattr(self.f, "pending_connectors", [])
+        self.f.pending_connectors.append((flat, ref.span, ref.dotted))
+        return flat, inside
+
+
+class _FunctionNames(_NameTable):
+    """Names inside a function body are the function's own variables (not qualified)."""
+
+    def __init__(self, flattener: Flattener, contents: Contents):
+        super().__init__(flattener, contents, "")
+
+    def ref(self, expr: ast.ComponentRef, owner: ResolvedClass) -> ast.Expr:
+        name = expr.dotted
+        if name in self.element_names() and not expr.has_subscripts:
+            return expr
+        if name in BUILTIN_NAMES:
+            self.f.sink.add("functions cannot use 'time'; pass it as an input", expr.span)
+            return expr
+        if len(expr.parts) > 1:
+            return super().ref(expr, owner)
+        self.f.sink.add(f"undefined variable '{name}' in function{suggest(name, self.element_names())}",
+                        expr.span)
+        return expr
+
+    def statement(self, stmt: ast.Statement, owner: ResolvedClass) -> ast.Statement:
+        if isinstance(stmt, ast.Assignment):
+            target = stmt.target
+            if target.dotted not in self.element_names():
+                self.f.sink.add(f"undefined variable '{target.dotted}'{suggest(target.dotted, self.element_names())}",
+                                target.span)
+            else:
+                comp = self.contents.elements[target.dotted].component
+                if comp.causality == "input":
+                    self.f.sink.add(f"cannot assign to the input '{target.dotted}'", target.span)
+            return replace(stmt, value=self.qualify(stmt.value, owner))
+        branches = tuple((self.qualify(c, owner), tuple(self.statement(s, owner) for s in body))
+                         for c, body in stmt.branches)
+        return replace(stmt, branches=branches, else_=tuple(self.statement(s, owner) for s in stmt.else_))
+
+
+# ============================================================================ helpers
+
+def _mod_tree_from(mod: ast.Modification, table: _NameTable, owner: ResolvedClass) -> ModNode:
+    """A ``ModNode`` rooted above ``mod`` (dotted names expanded), values qualified in ``table``."""
+    node = ModNode(table.qualify(mod.value, owner) if mod.value is not None else None, mod.span)
+    for sub in mod.nested:
+        sub_root = _mod_tree_from(sub, table, owner)
+        for name, child in sub_root.children.items():
+            node.children[name] = merge(child, node.children.get(name))
+    parts = mod.name.split(".")
+    for part in reversed(parts):
+        node = ModNode(None, mod.span, {part: node})
+    return node
+
+
+def _outer_scope(rc: ResolvedClass):
+    """The scope a class is written in (for resolving its own short base)."""
+    from dsl.loader import Scope
+    return Scope(rc.package, rc.file, rc.roots, rc.enclosing)
+
+
+def _constant_int(expr: ast.Expr) -> int | None:
+    if isinstance(expr, ast.Number) and float(expr.value).is_integer():
+        return int(expr.value)
+    return None
+
+
+def _ref(name: str, span: Span) -> ast.ComponentRef:
+    return ast.ComponentRef((ast.RefPart(name, (), span),), span)
+
+
+def _join(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else name
+
+
+def _diag(message: str, span: Span | None, file: str | None = None):
+    from dsl.diagnostics import Diagnostic
+    return Diagnostic(message, span, file=file)
+
+
+def _source_text(span: Span) -> str:
+    from dsl.diagnostics import SOURCES
+    line = SOURCES.line(span.file, span.line)
+    if line is None:
+        return ""
+    if span.end_line == span.line:
+        return line[span.column - 1:span.end_column].strip()
+    return line[span.column - 1:].strip()
+
+
+def flatten(loader: Loader, rc: ResolvedClass) -> FlatModel:
+    """Flatten the model class ``rc`` (see the module docstring)."""
+    return Flattener(loader).flatten(rc)
+
+
+def flatten_file(path: str, model: str | None = None, loader: Loader | None = None) -> FlatModel:
+    """Load ``path`` and flatten its model (the only or the named top-level class)."""
+    loader = loader or Loader()
+    classes = loader.load_file(path)
+    if not classes:
+        raise MdlError(_diag("the file defines no class", None, str(path)))
+    if model is None:
+        rc = classes[0]
+    else:
+        matches = [c for c in classes if c.cls.name == model or c.name == model]
+        if not matches:
+            raise MdlError(_diag(f"no class '{model}' in this file{suggest(model, [c.cls.name for c in classes])}",
+                                 None, str(path)))
+        rc = matches[0]
+    return flatten(loader, rc)

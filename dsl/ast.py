@@ -1,0 +1,318 @@
+"""Typed abstract syntax tree of the .mdl language (LANGUAGE.md).
+
+Every node is a frozen dataclass carrying the ``Span`` of source text it came from, so that
+every later pass can point a diagnostic at ``file:line:col``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Union
+
+
+@dataclass(frozen=True)
+class Span:
+    """A region of a source file; lines and columns start at 1, ``end_column`` is inclusive."""
+
+    file: str
+    line: int
+    column: int
+    end_line: int
+    end_column: int
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.column}"
+
+
+NOWHERE = Span("<builtin>", 0, 0, 0, 0)
+
+
+# --------------------------------------------------------------------------- expressions
+
+@dataclass(frozen=True)
+class Number:
+    value: float
+    text: str
+    span: Span = field(compare=False, default=NOWHERE)
+    is_integer: bool = False
+
+
+@dataclass(frozen=True)
+class Bool:
+    value: bool
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(frozen=True)
+class String:
+    value: str
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(frozen=True)
+class RefPart:
+    """One dotted part of a component reference, ``name[subscripts]``."""
+
+    name: str
+    subscripts: tuple["Expr", ...] = ()
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(frozen=True)
+class ComponentRef:
+    """A (possibly dotted, possibly subscripted) reference such as ``engine.flange_b.tau``."""
+
+    parts: tuple[RefPart, ...]
+    span: Span = field(compare=False, default=NOWHERE)
+
+    @property
+    def dotted(self) -> str:
+        """The name without subscripts, e.g. ``'gear.ratio'``."""
+        return ".".join(p.name for p in self.parts)
+
+    @property
+    def has_subscripts(self) -> bool:
+        return any(p.subscripts for p in self.parts)
+
+
+@dataclass(frozen=True)
+class UnaryOp:
+    op: str                  # '-', '+', 'not'
+    operand: "Expr"
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(frozen=True)
+class BinaryOp:
+    op: str                  # '+', '-', '*', '/', '^', '<', '<=', '>', '>=', '==', '<>', 'and', 'or'
+    left: "Expr"
+    right: "Expr"
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(frozen=True)
+class IfExpr:
+    """``if c1 then e1 elseif c2 then e2 else e3``: ``branches`` = ((c1, e1), (c2, e2))."""
+
+    branches: tuple[tuple["Expr", "Expr"], ...]
+    else_: "Expr"
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(frozen=True)
+class NamedArg:
+    name: str
+    value: "Expr"
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(frozen=True)
+class Call:
+    """A function call ``f(a, b, name=c)``: built-ins (``der``, ``sqrt``, ...) or user functions."""
+
+    func: ComponentRef
+    args: tuple["Expr", ...]
+    named_args: tuple[NamedArg, ...] = ()
+    span: Span = field(compare=False, default=NOWHERE)
+
+    @property
+    def name(self) -> str:
+        return self.func.dotted
+
+
+@dataclass(frozen=True)
+class ArrayLit:
+    """``{e1, e2, ...}``."""
+
+    elements: tuple["Expr", ...]
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+Expr = Union[Number, Bool, String, ComponentRef, UnaryOp, BinaryOp, IfExpr, Call, ArrayLit]
+
+
+# --------------------------------------------------------------------------- modifications
+
+@dataclass(frozen=True)
+class Modification:
+    """One element of a modifier list: ``name(nested...) = value``, e.g. ``gear(ratio=3.46)``.
+
+    ``name`` may be dotted (``a.b = 1``); ``value`` is None when only nested modifiers are given.
+    """
+
+    name: str
+    nested: tuple["Modification", ...] = ()
+    value: Expr | None = None
+    each: bool = False
+    final: bool = False
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+# --------------------------------------------------------------------------- annotations
+
+@dataclass(frozen=True)
+class Annotation:
+    """An ``annotation(...)``, kept as data (a modifier list); only ``inverse`` is interpreted."""
+
+    modifications: tuple[Modification, ...]
+    span: Span = field(compare=False, default=NOWHERE)
+
+    def get(self, name: str) -> Modification | None:
+        for mod in self.modifications:
+            if mod.name == name:
+                return mod
+        return None
+
+
+@dataclass(frozen=True)
+class InverseSpec:
+    """The [ext] ``annotation(inverse(inputs={...}, outputs={...}, eta={...}))``.
+
+    ``None`` in a field means "not given" (the default applies).
+    """
+
+    inputs: tuple[str, ...] | None
+    outputs: tuple[str, ...] | None
+    eta: tuple[str, ...] | None
+    span: Span = field(compare=False, default=NOWHERE)
+    #: span of each name, for diagnostics: (field, name) -> span
+    name_spans: tuple[tuple[str, str, Span], ...] = field(compare=False, default=())
+
+
+# --------------------------------------------------------------------------- elements
+
+@dataclass(frozen=True)
+class Component:
+    """A declaration: ``parameter Real m(unit="kg") = 1700 "Vehicle mass";``."""
+
+    name: str
+    type_name: str                          # 'Real', 'Integer', 'Boolean', or a dotted class name
+    variability: str | None = None          # 'parameter' | 'constant' | 'discrete' | None
+    causality: str | None = None            # 'input' | 'output' | None
+    flow: bool = False
+    stream: bool = False
+    dims: tuple[Expr, ...] = ()
+    modifications: tuple[Modification, ...] = ()
+    binding: Expr | None = None
+    description: str = ""
+    annotation: Annotation | None = None
+    protected: bool = False
+    final: bool = False
+    span: Span = field(compare=False, default=NOWHERE)
+    type_span: Span = field(compare=False, default=NOWHERE)
+    name_span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(frozen=True)
+class Extends:
+    base: str
+    modifications: tuple[Modification, ...] = ()
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(frozen=True)
+class Import:
+    """``import A.B.C;`` (name C), ``import A.B.*;`` (wildcard), ``import X = A.B;`` (alias X)."""
+
+    path: str
+    alias: str | None = None
+    wildcard: bool = False
+    span: Span = field(compare=False, default=NOWHERE)
+
+    @property
+    def local_name(self) -> str | None:
+        if self.wildcard:
+            return None
+        return self.alias or self.path.rsplit(".", 1)[-1]
+
+
+# --------------------------------------------------------------------------- equations / statements
+
+@dataclass(frozen=True)
+class Equation:
+    """``lhs = rhs;``"""
+
+    lhs: Expr
+    rhs: Expr
+    description: str = ""
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(frozen=True)
+class Connect:
+    """``connect(a, b);``"""
+
+    a: ComponentRef
+    b: ComponentRef
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(frozen=True)
+class Assignment:
+    """``target := value;`` in an algorithm section."""
+
+    target: ComponentRef
+    value: Expr
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(frozen=True)
+class IfStatement:
+    """``if c then ... elseif c2 then ... else ... end if;`` in an algorithm section."""
+
+    branches: tuple[tuple[Expr, tuple["Statement", ...]], ...]
+    else_: tuple["Statement", ...] = ()
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+Statement = Union[Assignment, IfStatement]
+EquationItem = Union[Equation, Connect]
+
+
+# --------------------------------------------------------------------------- classes
+
+CLASS_KINDS = ("model", "block", "connector", "function", "record", "package", "type")
+
+
+@dataclass(frozen=True)
+class ClassDef:
+    """A class definition of any kind; ``type X = Real(unit="V")`` is a short class (``short_base``)."""
+
+    kind: str
+    name: str
+    description: str = ""
+    extends: tuple[Extends, ...] = ()
+    imports: tuple[Import, ...] = ()
+    components: tuple[Component, ...] = ()
+    classes: tuple["ClassDef", ...] = ()
+    equations: tuple[EquationItem, ...] = ()
+    initial_equations: tuple[EquationItem, ...] = ()
+    algorithms: tuple[Statement, ...] = ()
+    annotation: Annotation | None = None
+    inverse: InverseSpec | None = None
+    partial: bool = False
+    expandable: bool = False
+    short_base: str | None = None
+    short_modifications: tuple[Modification, ...] = ()
+    span: Span = field(compare=False, default=NOWHERE)
+    name_span: Span = field(compare=False, default=NOWHERE)
+
+    def component(self, name: str) -> Component | None:
+        for comp in self.components:
+            if comp.name == name:
+                return comp
+        return None
+
+    def nested(self, name: str) -> "ClassDef | None":
+        for cls in self.classes:
+            if cls.name == name:
+                return cls
+        return None
+
+
+@dataclass(frozen=True)
+class StoredDefinition:
+    """One parsed file: an optional ``within`` and its top-level class(es)."""
+
+    file: str
+    within: str | None
+    classes: tuple[ClassDef, ...]

@@ -1,0 +1,271 @@
+"""Resolve dotted class names to classes in files, as LANGUAGE.md says (and as Modelica does).
+
+``Powertrain.Engine.IntakeManifold`` is ``<root>/Powertrain/Engine/IntakeManifold.mdl``, or a class
+of that name nested in ``<root>/Powertrain/Engine.mdl`` or ``<root>/Powertrain/Engine/package.mdl``.
+Roots are searched in order: the referencing file's own folder (and the package root its
+``within`` clause implies), each entry of ``MDLPATH``, each ``--path``, then the shipped
+``stdlib/``. Inside a class, names are first looked up lexically (nested classes and imports of
+the class and its enclosing classes, then the enclosing packages), as in Modelica.
+"""
+from __future__ import annotations
+
+import os
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable
+
+from . import ast
+from .diagnostics import Diagnostic, MdlError, suggest
+from .parser import parse_file
+
+BUILTIN_TYPES = ("Real", "Integer", "Boolean", "String")
+
+
+@dataclass(frozen=True)
+class Scope:
+    """Where the names used inside a class are looked up."""
+
+    package: str                                # fully qualified name of the enclosing package
+    file: str                                   # the file the class is written in
+    roots: tuple[Path, ...]                     # own folder (+ within root) first
+    enclosing: tuple["ResolvedClass", ...] = ()  # enclosing classes in the same file, outermost first
+
+
+@dataclass(frozen=True)
+class ResolvedClass:
+    """A class found by the loader: its fully qualified name, definition and inner scope."""
+
+    name: str
+    cls: ast.ClassDef
+    file: str
+    package: str                                # qualified name of the package it sits in
+    roots: tuple[Path, ...] = field(compare=False, default=())
+    enclosing: tuple["ResolvedClass", ...] = field(compare=False, default=())
+
+    @property
+    def inner_scope(self) -> Scope:
+        """The scope for names used inside this class."""
+        return Scope(self.name, self.file, self.roots, self.enclosing + (self,))
+
+    @property
+    def is_builtin(self) -> bool:
+        return self.file == "<builtin>"
+
+
+def builtin(name: str) -> ResolvedClass:
+    return ResolvedClass(name, ast.ClassDef(kind="type", name=name), "<builtin>", "")
+
+
+def _mdlpath_entries() -> list[Path]:
+    raw = os.environ.get("MDLPATH", "")
+    return [Path(p) for p in raw.split(os.pathsep) if p.strip()]
+
+
+class Loader:
+    """Finds, parses (once, cached by modification time) and resolves classes."""
+
+    def __init__(self, paths: Iterable[str | Path] = (), use_mdlpath: bool = True,
+                 stdlib_root: Path | None = None):
+        from stdlib import MDL_ROOT
+
+        self.extra_roots = [Path(p) for p in paths]
+        self.use_mdlpath = use_mdlpath
+        self.stdlib_root = stdlib_root or MDL_ROOT
+        self._files: dict[str, tuple[tuple[int, int], ast.StoredDefinition]] = {}
+        self._lock = threading.Lock()
+
+    # ----------------------------------------------------------------- files
+    def global_roots(self) -> list[Path]:
+        roots = (_mdlpath_entries() if self.use_mdlpath else []) + self.extra_roots + [self.stdlib_root]
+        return roots
+
+    def parse(self, path: str | Path) -> ast.StoredDefinition:
+        """Parse a file, from the cache when it has not changed since."""
+        path = Path(path)
+        key = str(path)
+        try:
+            st = path.stat()
+            stamp = (st.st_mtime_ns, st.st_size)
+        except OSError as exc:
+            raise MdlError(Diagnostic(f"cannot read the file: {exc.strerror}", file=key)) from None
+        with self._lock:
+            hit = self._files.get(key)
+            if hit is not None and hit[0] == stamp:
+                return hit[1]
+        tree = parse_file(path)
+        with self._lock:
+            self._files[key] = (stamp, tree)
+        return tree
+
+    def load_file(self, path: str | Path) -> list[ResolvedClass]:
+        """The top-level classes of a file, resolved with the scope the file implies."""
+        path = Path(path)
+        tree = self.parse(path)
+        package = tree.within or ""
+        roots = self._file_roots(path, package)
+        return [ResolvedClass(_join(package, c.name), c, str(path), package, roots) for c in tree.classes]
+
+    def _file_roots(self, path: Path, package: str) -> tuple[Path, ...]:
+        folder = path.resolve().parent
+        roots = [folder]
+        if package:
+            depth = len(package.split("."))
+            top = folder
+            for _ in range(depth):
+                top = top.parent
+            if top not in roots:
+                roots.append(top)
+        return tuple(roots)
+
+    # ----------------------------------------------------------------- lookup
+    def lookup(self, name: str, scope: Scope, span: ast.Span | None = None) -> ResolvedClass:
+        """Resolve the (possibly dotted) class name ``name`` used in ``scope``."""
+        if name in BUILTIN_TYPES:
+            return builtin(name)
+        found = self.try_lookup(name, scope)
+        if found is not None:
+            return found
+        raise MdlError(Diagnostic(self._unknown_message(name, scope), span, file=scope.file))
+
+    def try_lookup(self, name: str, scope: Scope) -> ResolvedClass | None:
+        if name in BUILTIN_TYPES:
+            return builtin(name)
+        first, _, rest = name.partition(".")
+        # 1. lexical: nested classes and imports of the enclosing classes, innermost first
+        for outer in reversed(scope.enclosing):
+            nested = outer.cls.nested(first)
+            if nested is not None:
+                hit = ResolvedClass(_join(outer.name, first), nested, outer.file, outer.name, outer.roots,
+                                    outer.enclosing + (outer,))
+                return self._descend(hit, rest) if rest else hit
+            for imp in outer.cls.imports:
+                target = self._via_import(imp, first, scope)
+                if target is not None:
+                    return self._descend(target, rest) if rest else target
+        # 2. the enclosing packages, innermost first, then the top level
+        prefix = scope.package
+        while True:
+            hit = self._global(_join(prefix, name), scope.roots)
+            if hit is not None:
+                return hit
+            if not prefix:
+                break
+            prefix = prefix.rpartition(".")[0]
+        return None
+
+    def _via_import(self, imp: ast.Import, first: str, scope: Scope) -> ResolvedClass | None:
+        if imp.wildcard:
+            return self._global(f"{imp.path}.{first}", scope.roots)
+        if imp.local_name == first:
+            return self._global(imp.path, scope.roots)
+        return None
+
+    def _descend(self, cls: ResolvedClass, rest: str) -> ResolvedClass | None:
+        for part in rest.split("."):
+            nested = cls.cls.nested(part)
+            if nested is None:
+                if cls.cls.kind != "package":   # only packages continue into folders
+                    return None
+                sub = self._global(_join(cls.name, part), cls.roots)
+                if sub is None:
+                    return None
+                cls = sub
+            else:
+                cls = ResolvedClass(_join(cls.name, part), nested, cls.file, cls.name, cls.roots,
+                                    cls.enclosing + (cls,))
+        return cls
+
+    def _global(self, qualified: str, local_roots: tuple[Path, ...] = ()) -> ResolvedClass | None:
+        """A fully qualified name, searched in the local roots then the global ones."""
+        parts = qualified.split(".")
+        roots = list(local_roots) + [r for r in self.global_roots() if r not in local_roots]
+        for root in roots:
+            hit = self._from_root(root, parts)
+            if hit is not None:
+                return hit
+        return None
+
+    def _from_root(self, root: Path, parts: list[str]) -> ResolvedClass | None:
+        folder = root
+        package = ""
+        for k, part in enumerate(parts):
+            file = folder / f"{part}.mdl"
+            pkg_dir = folder / part
+            pkg_file = pkg_dir / "package.mdl"
+            if file.is_file():
+                cls = self._class_in_file(file, part, package)
+                if cls is None:
+                    return None
+                return self._descend(cls, ".".join(parts[k + 1:])) if k + 1 < len(parts) else cls
+            if pkg_dir.is_dir():
+                if k + 1 == len(parts):
+                    if pkg_file.is_file():
+                        return self._class_in_file(pkg_file, part, package)
+                    return ResolvedClass(_join(package, part), ast.ClassDef(kind="package", name=part),
+                                         str(pkg_dir), package, (root,))
+                if pkg_file.is_file():
+                    cls = self._class_in_file(pkg_file, part, package)
+                    if cls is not None and cls.cls.nested(parts[k + 1]) is not None:
+                        return self._descend(cls, ".".join(parts[k + 1:]))
+                folder = pkg_dir
+                package = _join(package, part)
+                continue
+            return None
+        return None
+
+    def _class_in_file(self, file: Path, name: str, package: str) -> ResolvedClass | None:
+        tree = self.parse(file)
+        for cls in tree.classes:
+            if cls.name == name:
+                pkg = tree.within if tree.within is not None else package
+                return ResolvedClass(_join(pkg, name), cls, str(file), pkg, self._file_roots(file, pkg))
+        return None
+
+    # ----------------------------------------------------------------- diagnostics
+    def candidates(self, scope: Scope, dotted_prefix: str = "") -> set[str]:
+        """Class names visible under ``dotted_prefix`` (for 'did you mean' suggestions)."""
+        names: set[str] = set()
+        if not dotted_prefix:
+            names.update(BUILTIN_TYPES)
+            for outer in scope.enclosing:
+                names.update(c.name for c in outer.cls.classes)
+                names.update(i.local_name for i in outer.cls.imports if i.local_name)
+        roots = list(scope.roots) + self.global_roots()
+        packages = [dotted_prefix] if dotted_prefix else [""]
+        if not dotted_prefix and scope.package:
+            pkg = scope.package
+            while pkg:
+                packages.append(pkg)
+                pkg = pkg.rpartition(".")[0]
+        for pkg in packages:
+            for root in roots:
+                folder = root.joinpath(*pkg.split(".")) if pkg else root
+                if folder.is_dir():
+                    for entry in folder.iterdir():
+                        if entry.suffix == ".mdl" and entry.stem != "package":
+                            names.add(entry.stem)
+                        elif entry.is_dir() and not entry.name.startswith((".", "_")):
+                            names.add(entry.name)
+            if pkg:
+                hit = self._global(pkg, scope.roots)
+                if hit is not None:
+                    names.update(c.name for c in hit.cls.classes)
+        return names
+
+    def _unknown_message(self, name: str, scope: Scope) -> str:
+        parts = name.split(".")
+        # find the longest prefix that resolves, to say which part is wrong
+        for k in range(len(parts) - 1, 0, -1):
+            prefix = ".".join(parts[:k])
+            hit = self.try_lookup(prefix, scope)
+            if hit is not None:
+                bad = parts[k]
+                pool = {c.name for c in hit.cls.classes} | self.candidates(scope, hit.name)
+                return (f"unknown class '{name}': '{hit.name}' has no class '{bad}'"
+                        f"{suggest(bad, pool)}")
+        return f"unknown class '{name}'{suggest(parts[0], self.candidates(scope))}"
+
+
+def _join(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else name

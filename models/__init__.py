@@ -1,0 +1,1 @@
+"""The shipped example powertrain models (.mdl sources)."""

@@ -1,0 +1,108 @@
+"""The result of a forward or inverse simulation (the generated-code contract, DESIGN.md)."""
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+
+@dataclass
+class Result:
+    """Trajectories of one simulation run, or of a batch of runs.
+
+    Arrays are shaped ``(n_variables, n_times)``, or ``(n_variables, n_batch, n_times)`` for a
+    batch over parameter values. ``names`` maps every variable name to ``(field, row)``, e.g.
+    ``names["v"] == ("x", 0)``; ``result["v"]`` returns that row.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    y: np.ndarray
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    eta: np.ndarray | None = None
+    eta_names: tuple[str, ...] = ()
+    w: dict[str, np.ndarray] = field(default_factory=dict)
+    cycle: np.ndarray | None = None
+    stats: dict = field(default_factory=dict)
+    mode: str = "forward"
+    model: str = ""
+
+    @property
+    def names(self) -> dict[str, tuple[str, int]]:
+        table: dict[str, tuple[str, int]] = {}
+        for fld, group in (("y", self.outputs), ("u", self.inputs), ("x", self.states),
+                           ("eta", self.eta_names)):
+            for row, name in enumerate(group):
+                table[name] = (fld, row)
+        return table
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "t":
+            return self.t
+        if name in self.w:
+            return np.broadcast_to(np.asarray(self.w[name], dtype=float), self.t.shape)
+        try:
+            fld, row = self.names[name]
+        except KeyError:
+            known = ", ".join(sorted(self.names))
+            raise KeyError(f"no variable {name!r} in this result (it has: {known})") from None
+        return getattr(self, fld)[row]
+
+    @property
+    def batched(self) -> bool:
+        return self.x.ndim == 3
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Column name → 1-D array, in the CSV order: t, states, inputs, outputs, known inputs, cycle."""
+        if self.batched:
+            raise ValueError("a batch result has one trajectory per parameter set; "
+                             "select one with result.select(k) before writing columns")
+        cols: dict[str, np.ndarray] = {"t": np.asarray(self.t)}
+        for group in (self.states, self.inputs, self.outputs, tuple(self.w)):
+            for name in group:
+                if name not in cols:
+                    cols[name] = np.asarray(self[name], dtype=float)
+        if self.cycle is not None:
+            cols["cycle"] = np.asarray(self.cycle, dtype=float)
+        return cols
+
+    def select(self, k: int) -> "Result":
+        """Run ``k`` of a batch result, as an unbatched result."""
+        if not self.batched:
+            raise ValueError("not a batch result")
+        pick = (lambda a: None if a is None else a[:, k, :])
+        return Result(t=self.t, x=self.x[:, k, :], u=self.u[:, k, :], y=self.y[:, k, :],
+                      states=self.states, inputs=self.inputs, outputs=self.outputs,
+                      eta=pick(self.eta), eta_names=self.eta_names, w=self.w, cycle=self.cycle,
+                      stats=self.stats, mode=self.mode, model=self.model)
+
+    def to_csv(self, path: str | Path) -> Path:
+        path = Path(path)
+        cols = self.columns()
+        data = np.vstack([np.asarray(c, dtype=float) for c in cols.values()]).T
+        with path.open("w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(list(cols))
+            for row in data:
+                writer.writerow([repr(float(v)) for v in row])
+        return path
+
+
+def as_params(defaults: Mapping[str, float], p: Mapping[str, object] | None) -> dict[str, object]:
+    """Merge user parameters over the defaults; unknown names are an error, arrays allowed."""
+    merged: dict[str, object] = dict(defaults)
+    if p:
+        for name, value in p.items():
+            if name not in merged:
+                from difflib import get_close_matches
+                hint = get_close_matches(name, list(merged), n=1)
+                more = f" (did you mean {hint[0]!r}?)" if hint else ""
+                raise KeyError(f"unknown parameter {name!r}{more}")
+            merged[name] = value
+    return merged
