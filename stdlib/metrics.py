@@ -1,0 +1,297 @@
+"""Performance measures of a drive-cycle run (thesis chapter 5, Table 5.1).
+
+- :func:`distance`: ∫ v dt (m), exact for piecewise-linear v (trapezoid), and in km.
+- :func:`fuel_consumption`: l/100 km from a fuel mass-flow trace (kg/s), as in Table 5.1: the
+  fuel is ∫ max(flow, idle_flow) dt, with the idle flow (default **0.15 g/s**) and the fuel
+  density (default **0.745 kg/l**) as parameters, per distance driven.
+- :func:`tracking_error`: v − v_c against the *unsmoothed* cycle: RMS and max, in m/s and km/h.
+- :func:`tolerance_band` / :func:`time_outside_band`: the legal band (section 2.1.1, NEDC:
+  ±2 km/h in speed and ±1 s in time): at t it is [min_{|s−t|≤1} v_c(s) − 2 km/h,
+  max_{|s−t|≤1} v_c(s) + 2 km/h], computed exactly on the piecewise-linear cycle.
+- :func:`infeasible_stretches`: where an input leaves its [min, max] (the vehicle cannot follow,
+  or a brake would be needed), merged into stretches with times.
+- :func:`summarize` → :class:`Summary`: the table the command line prints, and a dict for JSON.
+
+Time-weighted measures (RMS, share of time) weight sample k by its share of the time axis,
+(t[k+1] − t[k−1])/2 (half steps at the ends).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import trapezoid
+
+from .cycles import as_signal
+
+__all__ = ["distance", "fuel_consumption", "fuel_mass", "tracking_error", "tolerance_band",
+           "time_outside_band", "infeasible_stretches", "Stretch", "summarize", "Summary",
+           "IDLE_FLOW", "FUEL_DENSITY"]
+
+IDLE_FLOW = 0.15e-3  #: kg/s (0.15 g/s)
+FUEL_DENSITY = 0.745  #: kg/l
+KMH = 1.0 / 3.6
+
+
+def _weights(t: np.ndarray) -> np.ndarray:
+    t = np.asarray(t, dtype=float)
+    if t.size < 2:
+        return np.ones_like(t)
+    d = np.diff(t)
+    w = np.empty_like(t)
+    w[0], w[-1] = d[0] / 2, d[-1] / 2
+    w[1:-1] = (d[1:] + d[:-1]) / 2
+    return w
+
+
+def distance(t, v) -> float:
+    """Distance (m) driven at speed ``v`` (m/s) over times ``t``."""
+    return float(trapezoid(np.asarray(v, dtype=float), np.asarray(t, dtype=float)))
+
+
+def distance_km(t, v) -> float:
+    return distance(t, v) / 1000.0
+
+
+def fuel_mass(t, fuel_flow, idle_flow: float = IDLE_FLOW) -> float:
+    """∫ max(fuel_flow, idle_flow) dt (kg); ``fuel_flow`` in kg/s."""
+    flow = np.maximum(np.asarray(fuel_flow, dtype=float), idle_flow)
+    return float(trapezoid(flow, np.asarray(t, dtype=float)))
+
+
+def fuel_consumption(t, fuel_flow, distance_m: float, idle_flow: float = IDLE_FLOW,
+                     density: float = FUEL_DENSITY) -> float:
+    """Fuel consumption in l/100 km (Table 5.1): ∫ max(flow, idle_flow) dt / density per distance.
+
+    ``fuel_flow`` in kg/s, ``distance_m`` the distance driven (m), ``idle_flow`` in kg/s
+    (default 0.15 g/s), ``density`` in kg/l (default 0.745).
+    """
+    if not distance_m > 0:
+        raise ValueError(f"fuel consumption needs a positive distance, got {distance_m!r} m")
+    litres = fuel_mass(t, fuel_flow, idle_flow) / density
+    return litres / (distance_m / 1000.0) * 100.0
+
+
+@dataclass
+class TrackingError:
+    rms: float  #: m/s
+    max: float  #: m/s, largest |v − v_c|
+    t_max: float  #: time of the largest deviation
+
+    @property
+    def rms_kmh(self) -> float:
+        return self.rms * 3.6
+
+    @property
+    def max_kmh(self) -> float:
+        return self.max * 3.6
+
+
+def tracking_error(t, v, cycle) -> TrackingError:
+    """Deviation of the simulated speed ``v`` (m/s) from the unsmoothed cycle."""
+    t = np.asarray(t, dtype=float)
+    tk, vk = as_signal(cycle)
+    dev = np.asarray(v, dtype=float) - np.interp(t, tk, vk)
+    w = _weights(t)
+    k = int(np.argmax(np.abs(dev)))
+    return TrackingError(rms=float(np.sqrt(np.sum(w * dev**2) / np.sum(w))),
+                         max=float(abs(dev[k])), t_max=float(t[k]))
+
+
+def _sparse_table(values: np.ndarray, op):
+    table = [values]
+    span = 1
+    while 2 * span <= values.size:
+        prev = table[-1]
+        table.append(op(prev[:-span], prev[span:]))
+        span *= 2
+    return table
+
+
+def _range_query(table, lo: np.ndarray, hi: np.ndarray, op, empty: float) -> np.ndarray:
+    """op over values[lo:hi] for each (lo, hi) pair, vectorised (sparse table, O(1) a query)."""
+    length = hi - lo
+    out = np.full(lo.shape, empty)
+    ok = length > 0
+    if not np.any(ok):
+        return out
+    lev = np.zeros(lo.shape, dtype=int)
+    lev[ok] = np.floor(np.log2(length[ok])).astype(int)
+    for j in np.unique(lev[ok]):
+        sel = ok & (lev == j)
+        row = table[j]
+        out[sel] = op(row[lo[sel]], row[hi[sel] - (1 << j)])
+    return out
+
+
+def tolerance_band(t, cycle, dv_kmh: float = 2.0, dt: float = 1.0):
+    """Lower and upper edge (m/s) of the tolerance band at times ``t``:
+    [min_{|s−t|≤dt} v_c(s) − dv, max_{|s−t|≤dt} v_c(s) + dv] (exact for piecewise-linear v_c)."""
+    t = np.asarray(t, dtype=float)
+    tk, vk = as_signal(cycle)
+    ends_lo, ends_hi = np.interp(t - dt, tk, vk), np.interp(t + dt, tk, vk)
+    lo = np.searchsorted(tk, t - dt, side="left")
+    hi = np.searchsorted(tk, t + dt, side="right")
+    vmin = _range_query(_sparse_table(vk, np.minimum), lo, hi, np.minimum, np.inf)
+    vmax = _range_query(_sparse_table(vk, np.maximum), lo, hi, np.maximum, -np.inf)
+    low = np.minimum(np.minimum(ends_lo, ends_hi), vmin) - dv_kmh * KMH
+    high = np.maximum(np.maximum(ends_lo, ends_hi), vmax) + dv_kmh * KMH
+    return low, high
+
+
+def time_outside_band(t, v, cycle, dv_kmh: float = 2.0, dt: float = 1.0) -> float:
+    """Share (0–1) of the time the speed ``v`` (m/s) is outside the tolerance band."""
+    low, high = tolerance_band(t, cycle, dv_kmh, dt)
+    v = np.asarray(v, dtype=float)
+    out = (v < low) | (v > high)
+    w = _weights(np.asarray(t, dtype=float))
+    return float(np.sum(w * out) / np.sum(w))
+
+
+@dataclass
+class Stretch:
+    """An interval where an input is beyond a limit (sample times of the first and last sample)."""
+
+    t_start: float
+    t_end: float
+    input: str
+    kind: str  # "above max" | "below min"
+    worst: float  # the largest (above max) or smallest (below min) value in the stretch
+
+    def describe(self) -> str:
+        return (f"{self.input} {self.kind} from {self.t_start:.2f} s to {self.t_end:.2f} s "
+                f"(worst {self.worst:.4g})")
+
+
+def infeasible_stretches(t, u, name: str, lo=None, hi=None) -> list[Stretch]:
+    """Stretches of consecutive samples where ``u`` is above ``hi`` or below ``lo`` (None: no limit)."""
+    t = np.asarray(t, dtype=float)
+    u = np.asarray(u, dtype=float)
+    found: list[tuple[float, Stretch]] = []
+    for limit, kind, mask in ((hi, "above max", None if hi is None else u > hi),
+                              (lo, "below min", None if lo is None else u < lo)):
+        if mask is None or not mask.any():
+            continue
+        edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+        starts = np.nonzero(edges == 1)[0]
+        stops = np.nonzero(edges == -1)[0]  # exclusive
+        # reduceat runs from one start to the next: mask the samples between stretches out
+        if kind == "above max":
+            seg_worst = np.maximum.reduceat(np.where(mask, u, -np.inf), starts)
+        else:
+            seg_worst = np.minimum.reduceat(np.where(mask, u, np.inf), starts)
+        for a, b, wv in zip(starts, stops, seg_worst):
+            found.append((t[a], Stretch(float(t[a]), float(t[b - 1]), name, kind, float(wv))))
+    found.sort(key=lambda p: p[0])
+    return [s for _, s in found]
+
+
+@dataclass
+class Summary:
+    """What a run's summary table says; :meth:`table` renders it, :meth:`to_dict` for JSON."""
+
+    model: str = ""
+    mode: str = ""
+    cycle: str = ""
+    driver: str = ""
+    distance_m: float = 0.0
+    cycle_distance_m: float = 0.0
+    fuel_l_per_100km: float | None = None
+    idle_flow: float = IDLE_FLOW
+    density: float = FUEL_DENSITY
+    tracking_rms: float | None = None
+    tracking_max: float | None = None
+    tracking_t_max: float | None = None
+    outside_band: float | None = None
+    stretches: list = field(default_factory=list)
+    wall_time: float | None = None
+    steps: int | None = None
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        d = {k: getattr(self, k) for k in (
+            "model", "mode", "cycle", "driver", "distance_m", "cycle_distance_m",
+            "fuel_l_per_100km", "idle_flow", "density", "tracking_rms", "tracking_max",
+            "tracking_t_max", "outside_band", "wall_time", "steps")}
+        d["distance_km"] = self.distance_m / 1000.0
+        d["stretches"] = [vars(s).copy() for s in self.stretches]
+        d.update(self.extra)
+        return d
+
+    def table(self) -> str:
+        rows: list[tuple[str, str]] = []
+        if self.model:
+            rows.append(("model", f"{self.model} ({self.mode})" if self.mode else self.model))
+        if self.cycle:
+            rows.append(("cycle", self.cycle))
+        if self.driver:
+            rows.append(("driver", self.driver))
+        rows.append(("distance", f"{self.distance_m / 1000:.3f} km (cycle {self.cycle_distance_m / 1000:.3f} km)"))
+        if self.fuel_l_per_100km is not None:
+            rows.append(("fuel", f"{self.fuel_l_per_100km:.3f} l/100 km (idle flow "
+                                 f"{self.idle_flow * 1e3:g} g/s, density {self.density:g} kg/l)"))
+        if self.tracking_rms is not None:
+            rows.append(("tracking error RMS", f"{self.tracking_rms:.4f} m/s ({self.tracking_rms * 3.6:.3f} km/h)"))
+            rows.append(("tracking error max", f"{self.tracking_max:.4f} m/s ({self.tracking_max * 3.6:.3f} km/h)"
+                                               f" at {self.tracking_t_max:.2f} s"))
+        if self.outside_band is not None:
+            rows.append(("outside ±2 km/h, ±1 s", f"{100 * self.outside_band:.2f} % of the time"))
+        for key, val in self.extra.items():
+            rows.append((key, str(val)))
+        if self.stretches:
+            rows.append(("infeasible stretches", str(len(self.stretches))))
+            for s in self.stretches[:20]:
+                rows.append(("", s.describe()))
+            if len(self.stretches) > 20:
+                rows.append(("", f"... and {len(self.stretches) - 20} more"))
+        else:
+            rows.append(("infeasible stretches", "none"))
+        if self.wall_time is not None:
+            rows.append(("wall time", f"{self.wall_time:.3f} s"))
+        if self.steps is not None:
+            rows.append(("steps", f"{self.steps}"))
+        width = max(len(k) for k, _ in rows)
+        return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+    def __str__(self) -> str:
+        return self.table()
+
+
+def summarize(result, cycle, speed: str = "v", fuel_flow: str | None = None,
+              input_limits: dict | None = None, idle_flow: float = IDLE_FLOW,
+              density: float = FUEL_DENSITY, driver: str = "", wall_time: float | None = None,
+              steps: int | None = None) -> Summary:
+    """Summary of a :class:`~stdlib.result.Result` against its (unsmoothed) cycle.
+
+    ``speed``: the variable holding the vehicle speed (m/s); ``fuel_flow``: the variable holding the
+    fuel mass flow (kg/s), if any; ``input_limits``: input name → (min or None, max or None)
+    (e.g. the module's ``INPUT_LIMITS``); wall time and steps default to ``result.stats``.
+    """
+    t = np.asarray(result.t, dtype=float)
+    stats = dict(getattr(result, "stats", {}) or {})
+    cyc_name = getattr(cycle, "name", "")
+    tk, vk = as_signal(cycle)
+    s = Summary(model=getattr(result, "model", ""), mode=getattr(result, "mode", ""),
+                cycle=cyc_name, driver=driver, idle_flow=idle_flow, density=density,
+                cycle_distance_m=float(np.sum(0.5 * (vk[1:] + vk[:-1]) * np.diff(tk))))
+    try:
+        v = np.asarray(result[speed], dtype=float)
+    except KeyError:
+        v = np.interp(t, tk, vk)
+    else:
+        te = tracking_error(t, v, cycle)
+        s.tracking_rms, s.tracking_max, s.tracking_t_max = te.rms, te.max, te.t_max
+        s.outside_band = time_outside_band(t, v, cycle)
+    s.distance_m = distance(t, v)
+    if fuel_flow is not None:
+        s.fuel_l_per_100km = fuel_consumption(t, result[fuel_flow], s.distance_m, idle_flow, density)
+    for name, (lo, hi) in (input_limits or {}).items():
+        try:
+            u = result[name]
+        except KeyError:
+            continue
+        s.stretches.extend(infeasible_stretches(t, u, name, lo, hi))
+    s.stretches.sort(key=lambda st: st.t_start)
+    s.wall_time = wall_time if wall_time is not None else stats.get("wall_time")
+    s.steps = steps if steps is not None else stats.get("steps")
+    return s
