@@ -132,6 +132,20 @@ def _kinks(tk: np.ndarray, vk: np.ndarray):
     return tk[keep], ds[keep]
 
 
+def _aligned_grid(t: np.ndarray, kt: np.ndarray):
+    """``(h, kink sample indices)`` when t is uniform and every kink lies on t's lattice."""
+    if t.size < 2 or kt.size == 0:
+        return None
+    h = (t[-1] - t[0]) / (t.size - 1)
+    if not h > 0 or np.max(np.abs(np.diff(t) - h)) > 1e-9 * h:
+        return None
+    pos = (kt - t[0]) / h
+    jk = np.rint(pos)
+    if np.max(np.abs(pos - jk)) > 1e-7:
+        return None
+    return h, jk.astype(np.int64)
+
+
 class _ReferenceMixin:
     def references(self, signals: dict, t, orders: dict | None = None) -> dict:
         """One reference per output: ``{name: signal}`` → ``{name: ndarray (r+1, n)}``."""
@@ -158,7 +172,9 @@ class SmoothDriver(_ReferenceMixin):
     G⁽⁻¹⁾, G⁽⁻²⁾ (tabulated to rounding). E0, E1 and G⁽ᵐ⁾ vanish for |t − t_k| ≥ a, so only
     samples within ``a`` of a kink are touched and any stretch farther than ``a`` from every kink
     (a constant stretch longer than 2a, minus a at each end) is reproduced exactly. No numerical
-    differentiation anywhere.
+    differentiation anywhere. On a uniform grid holding every kink (a 1-s cycle on a 0.01-s
+    grid), the kernel terms are evaluated once on a 2a/h-point stencil shared by all kinks;
+    otherwise per (sample, kink) pair.
     """
 
     a: float
@@ -182,42 +198,72 @@ class SmoothDriver(_ReferenceMixin):
         n = t.size
         out = np.zeros((order + 1, n))
         out[0] = np.interp(t, tk, vk)
-        if order >= 1:
-            slopes = np.concatenate([[0.0], np.diff(vk) / np.diff(tk), [0.0]])
-            out[1] = slopes[np.searchsorted(tk, t, side="right")]
+        slopes = np.concatenate([[0.0], np.diff(vk) / np.diff(tk), [0.0]])
         a = float(self.a)
-        i0, F1, F2 = _antiderivative_tables()
         kt, ds = _kinks(tk, vk)
-        lo = np.searchsorted(t, kt - a, side="right")
-        hi = np.searchsorted(t, kt + a, side="left")
-        counts = hi - lo
-        # chunks of kinks so that at most max_pairs (sample, kink) pairs are live at once
-        csum = np.cumsum(counts)
-        start = 0
-        while start < kt.size:
-            base = csum[start - 1] if start else 0
-            stop = max(start + 1, int(np.searchsorted(csum, base + self.max_pairs, side="right")))
-            sl = slice(start, stop)
-            cnt = counts[sl]
-            total = int(cnt.sum())
-            if total:
-                offs = np.repeat(np.cumsum(cnt) - cnt, cnt)
-                idx = np.arange(total) - offs + np.repeat(lo[sl], cnt)
-                k = np.repeat(np.arange(start, stop), cnt)
-                u = (t[idx] - kt[k]) / a
-                w = ds[k]
-                out[0] += np.bincount(idx, weights=w * a * (F2(u) - np.maximum(u, 0.0)), minlength=n)
-                if order >= 1:
-                    out[1] += np.bincount(idx, weights=w * (F1(u) - _unit_step(u)), minlength=n)
-                for r in range(2, order + 1):
-                    g = _h_derivative(r - 2)(u) / (a ** (r - 1) * i0)
-                    out[r] += np.bincount(idx, weights=w * g, minlength=n)
-            start = stop
+        grid = _aligned_grid(t, kt)
+        if grid is not None:
+            h, jk = grid
+            if order >= 1:  # slope right-continuous at the kinks, by sample index
+                jb = np.rint((tk - t[0]) / h)
+                out[1] = slopes[np.searchsorted(jb, np.arange(n), side="right")]
+            self._add_aligned(out, order, a, h, jk, ds)
+        else:
+            if order >= 1:
+                out[1] = slopes[np.searchsorted(tk, t, side="right")]
+            self._add_pairs(out, order, a, t, kt, ds)
         if perm is not None:
             inv = np.empty_like(perm)
             inv[perm] = np.arange(perm.size)
             out = out[:, inv]
         return out
+
+    @staticmethod
+    def _terms(u, order, a, ds):
+        """Weights of the kink impulses on samples at u = (t − t_k)/a, orders 0..order."""
+        i0, F1, F2 = _antiderivative_tables()
+        yield ds * a * (F2(u) - np.maximum(u, 0.0))
+        if order >= 1:
+            yield ds * (F1(u) - _unit_step(u))
+        for r in range(2, order + 1):
+            yield ds * (_h_derivative(r - 2)(u) / (a ** (r - 1) * i0))
+
+    def _add_pairs(self, out, order, a, t, kt, ds):
+        """General times: every (sample, kink) pair with |t − t_k| < a, in bounded chunks."""
+        n = t.size
+        lo = np.searchsorted(t, kt - a, side="right")
+        hi = np.searchsorted(t, kt + a, side="left")
+        counts = hi - lo
+        csum = np.cumsum(counts)
+        start = 0
+        while start < kt.size:
+            base = csum[start - 1] if start else 0
+            stop = max(start + 1, int(np.searchsorted(csum, base + self.max_pairs, side="right")))
+            cnt = counts[start:stop]
+            total = int(cnt.sum())
+            if total:
+                offs = np.repeat(np.cumsum(cnt) - cnt, cnt)
+                idx = np.arange(total) - offs + np.repeat(lo[start:stop], cnt)
+                k = np.repeat(np.arange(start, stop), cnt)
+                u = (t[idx] - kt[k]) / a
+                for r, wts in enumerate(self._terms(u, order, a, ds[k])):
+                    out[r] += np.bincount(idx, weights=wts, minlength=n)
+            start = stop
+
+    def _add_aligned(self, out, order, a, h, jk, ds):
+        """Uniform grid with every kink on a sample: one stencil of the kernel terms serves all
+        kinks (evaluated once on 2a/h points), scattered to the samples around each kink."""
+        n = out.shape[1]
+        M = int(math.floor(a / h * (1 + 1e-12)))
+        m = np.arange(-M, M + 1)
+        stencils = list(self._terms(m * h / a, order, a, np.ones(m.size)))
+        per = max(1, self.max_pairs // m.size)
+        for start in range(0, jk.size, per):
+            idx = jk[start:start + per, None] + m[None, :]
+            ok = (idx >= 0) & (idx < n)
+            w = ds[start:start + per, None]
+            for r, st in enumerate(stencils):
+                out[r] += np.bincount(idx[ok], weights=(w * st[None, :])[ok], minlength=n)
 
     def spec(self) -> str:
         return f"smooth:a={self.a:g}"

@@ -135,3 +135,17 @@ def test_unsorted_times_and_references_for_several_outputs(nedc):
         SmoothDriver(0)
     with pytest.raises(ValueError, match="derivative order"):
         d.reference(nedc, t, -1)
+
+
+def test_stencil_path_equals_pair_path(nedc):
+    """A uniform grid holding every kink takes the shared-stencil path; the same times with one
+    extra sample (no longer uniform) take the per-pair path: both give the same numbers."""
+    t = nedc.grid(0.01)[:40001]
+    d = SmoothDriver(3.0)
+    fast = d.reference(nedc, t, 4)
+    slow = d.reference(nedc, np.concatenate([t, [400.005]]), 4)[:, :-1]
+    scale = np.max(np.abs(fast), axis=1, keepdims=True)
+    assert np.max(np.abs(fast - slow) / scale) < 1e-12  # rounding of the grid times
+    # a kink at 61 s lies on the grid: the slope there is the right-hand one on both paths
+    j = np.searchsorted(t, 61.0)
+    assert t[j] == 61.0 and fast[1, j] == slow[1, j]
