@@ -24,7 +24,7 @@ from scipy.integrate import trapezoid
 
 from .cycles import as_signal
 
-__all__ = ["distance", "fuel_consumption", "fuel_mass", "tracking_error", "tolerance_band",
+__all__ = ["distance", "distance_km", "TrackingError", "fuel_consumption", "fuel_mass", "tracking_error", "tolerance_band",
            "time_outside_band", "infeasible_stretches", "Stretch", "summarize", "Summary",
            "IDLE_FLOW", "FUEL_DENSITY"]
 

@@ -8,8 +8,8 @@ file's suffix.
 
 Headless by default: figures are made with :class:`matplotlib.figure.Figure` and rendered by the
 Agg canvas, never through ``pyplot``, so no window ever opens and a backend the user chose
-interactively (``%matplotlib``, ``matplotlib.use``) is left alone. Use :func:`show` to display
-a figure through pyplot when you do want a window.
+interactively (``%matplotlib``, ``matplotlib.use``) is left alone. The returned Figure displays
+inline in a notebook; to get a window, save it or redraw with pyplot yourself.
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 
 from .cycles import as_signal
 
-__all__ = ["plot_runs", "plot_speed", "save_figure", "show", "DEFAULT_UNITS"]
+__all__ = ["plot_runs", "plot_speed", "save_figure", "DEFAULT_UNITS"]
 
 #: Units of the variable names used by the thesis' models (a name not here gets no unit).
 DEFAULT_UNITS = {
@@ -139,13 +139,3 @@ def save_figure(fig: Figure, path) -> Path:
         raise ValueError(f"cannot save a figure as {path.name!r}: use a .png, .svg or .pdf suffix")
     fig.savefig(path, dpi=120)
     return path
-
-
-def show(fig: Figure) -> None:  # pragma: no cover - interactive only
-    """Display ``fig`` in a window through pyplot (the user's backend)."""
-    import matplotlib.pyplot as plt
-
-    manager = plt.figure().canvas.manager
-    manager.canvas.figure = fig
-    fig.set_canvas(manager.canvas)
-    plt.show()
