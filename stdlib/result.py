@@ -32,6 +32,8 @@ class Result:
     stats: dict = field(default_factory=dict)
     mode: str = "forward"
     model: str = ""
+    #: every other model variable (name -> array), for plots and inspection
+    algebraic: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def names(self) -> dict[str, tuple[str, int]]:
@@ -47,10 +49,12 @@ class Result:
             return self.t
         if name in self.w:
             return np.broadcast_to(np.asarray(self.w[name], dtype=float), self.t.shape)
+        if name not in self.names and name in self.algebraic:
+            return self.algebraic[name]
         try:
             fld, row = self.names[name]
         except KeyError:
-            known = ", ".join(sorted(self.names))
+            known = ", ".join(sorted(set(self.names) | set(self.algebraic) | set(self.w)))
             raise KeyError(f"no variable {name!r} in this result (it has: {known})") from None
         return getattr(self, fld)[row]
 

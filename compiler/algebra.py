@@ -1,0 +1,333 @@
+"""Equation-system algebra shared by the structural pass and the inversion pass.
+
+Bipartite matching and strongly connected components come from scipy; this module turns them into
+a block lower triangular (BLT) sequence of blocks and solves each block: explicitly where the
+unknown can be isolated (linear, or occurring once under invertible operations), by symbolic
+linear algebra on a torn block where the torn residuals are linear, otherwise by leaving a Newton
+solve (tear variables, the causal inner assignments, residuals and their symbolic Jacobian) for
+the generated code.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from graphlib import TopologicalSorter
+from typing import Iterable, Sequence
+
+import numpy as np
+import sympy as sp
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components, maximum_bipartite_matching
+
+from .symbolic import NoEvent
+
+
+# ============================================================================ results
+
+@dataclass(frozen=True)
+class Assignment:
+    """``var := expr`` computed from variables known before it."""
+
+    var: sp.Symbol
+    expr: sp.Expr
+    source: int = -1                 # index of the equation it came from
+
+
+@dataclass(frozen=True)
+class NewtonBlock:
+    """Solve ``residuals(tears) = 0`` numerically; ``inner`` computes the torn-out unknowns from the
+    tears; ``jacobian[i][j] = d residual_i / d tear_j`` with the inner assignments substituted."""
+
+    tears: tuple[sp.Symbol, ...]
+    inner: tuple[Assignment, ...]
+    residuals: tuple[sp.Expr, ...]
+    jacobian: tuple[tuple[sp.Expr, ...], ...]
+    sources: tuple[int, ...] = ()
+
+    @property
+    def unknowns(self) -> tuple[sp.Symbol, ...]:
+        return self.tears + tuple(a.var for a in self.inner)
+
+
+Block = Assignment | NewtonBlock
+
+
+# ============================================================================ explicit solving
+
+def _in_condition(expr: sp.Expr, var: sp.Symbol) -> bool:
+    for pw in expr.atoms(sp.Piecewise):
+        for _, cond in pw.args:
+            if cond is not sp.true and var in cond.free_symbols:
+                return True
+    return False
+
+
+def _count(expr: sp.Basic, var: sp.Symbol) -> int:
+    if expr == var:
+        return 1
+    return sum(_count(a, var) for a in expr.args)
+
+
+def _invert_once(residual: sp.Expr, var: sp.Symbol) -> sp.Expr | None:
+    """Isolate ``var`` in ``residual = 0`` when it occurs exactly once under invertible operations."""
+    lhs, rhs = residual, sp.Integer(0)
+    for _ in range(64):
+        if lhs == var:
+            return rhs
+        if isinstance(lhs, sp.Add):
+            inside = [a for a in lhs.args if var in a.free_symbols]
+            if len(inside) != 1:
+                return None
+            rhs = rhs - (lhs - inside[0])
+            lhs = inside[0]
+        elif isinstance(lhs, sp.Mul):
+            inside = [a for a in lhs.args if var in a.free_symbols]
+            if len(inside) != 1:
+                return None
+            rhs = rhs / (lhs / inside[0])
+            lhs = inside[0]
+        elif isinstance(lhs, sp.Pow):
+            base, exp = lhs.args
+            if var in base.free_symbols and var not in exp.free_symbols:
+                if exp == -1:
+                    rhs = 1 / rhs
+                elif exp.is_Integer and int(exp) % 2 == 1:
+                    if int(exp) != 1:
+                        return None     # odd real roots need sign care; leave to Newton
+                elif exp.is_number and not exp.is_Integer:
+                    # fractional powers of physical quantities: the principal (positive) branch
+                    rhs = rhs ** (1 / exp)
+                else:
+                    return None
+                lhs = base
+            elif var in exp.free_symbols and var not in base.free_symbols:
+                rhs = sp.log(rhs) / sp.log(base)
+                lhs = exp
+            else:
+                return None
+        elif isinstance(lhs, sp.exp):
+            rhs = sp.log(rhs)
+            lhs = lhs.args[0]
+        elif isinstance(lhs, sp.log):
+            rhs = sp.exp(rhs)
+            lhs = lhs.args[0]
+        elif isinstance(lhs, NoEvent):
+            lhs = lhs.args[0]
+        else:
+            return None
+    return None
+
+
+def solve_explicit(residual: sp.Expr, var: sp.Symbol) -> sp.Expr | None:
+    """``var`` from ``residual = 0`` in closed form, or None (then a Newton solve is needed)."""
+    if var not in residual.free_symbols or _in_condition(residual, var):
+        return None
+    d = sp.diff(residual, var)
+    if var not in d.free_symbols:
+        if d == 0:
+            return None
+        rest = residual.xreplace({var: sp.Integer(0)})
+        return -rest / d
+    if _count(residual, var) == 1:
+        return _invert_once(residual, var)
+    return None
+
+
+# ============================================================================ matching and BLT
+
+def incidence(residuals: Sequence[sp.Expr], unknowns: Sequence[sp.Symbol]) -> csr_matrix:
+    index = {u: j for j, u in enumerate(unknowns)}
+    rows, cols = [], []
+    for i, r in enumerate(residuals):
+        for s in r.free_symbols:
+            j = index.get(s)
+            if j is not None:
+                rows.append(i)
+                cols.append(j)
+    data = np.ones(len(rows), dtype=np.int8)
+    return csr_matrix((data, (rows, cols)), shape=(len(residuals), len(unknowns)))
+
+
+def match(graph: csr_matrix) -> np.ndarray:
+    """``m[i]`` = column matched to row ``i`` or -1 (scipy's Hopcroft–Karp)."""
+    if graph.shape[0] == 0 or graph.shape[1] == 0:
+        return -np.ones(graph.shape[0], dtype=int)
+    return np.asarray(maximum_bipartite_matching(graph, perm_type="column"))
+
+
+@dataclass(frozen=True)
+class Structure:
+    """Dulmage–Mendelsohn view of a (possibly non-square) system after maximum matching."""
+
+    row_match: tuple[int, ...]
+    unmatched_rows: tuple[int, ...]
+    unmatched_cols: tuple[int, ...]
+    over_rows: tuple[int, ...]        # rows in the over-determined part
+    under_cols: tuple[int, ...]       # columns in the under-determined part
+
+    @property
+    def perfect(self) -> bool:
+        return not self.unmatched_rows and not self.unmatched_cols
+
+
+def dulmage_mendelsohn(graph: csr_matrix) -> Structure:
+    """Maximum matching, then the over-/under-determined parts by alternating paths."""
+    m = match(graph)
+    n_rows, n_cols = graph.shape
+    col_match = -np.ones(n_cols, dtype=int)
+    for i, j in enumerate(m):
+        if j >= 0:
+            col_match[j] = i
+    unmatched_rows = [i for i in range(n_rows) if m[i] < 0]
+    unmatched_cols = [j for j in range(n_cols) if col_match[j] < 0]
+    csc = graph.tocsc()
+    # over-determined: rows reachable from unmatched rows by (row -col-> matched row) paths
+    over = set(unmatched_rows)
+    stack = list(unmatched_rows)
+    while stack:
+        i = stack.pop()
+        for j in graph.indices[graph.indptr[i]:graph.indptr[i + 1]]:
+            r = col_match[j]
+            if r >= 0 and r not in over:
+                over.add(r)
+                stack.append(r)
+    # under-determined: columns reachable from unmatched columns by (col -row-> matched col)
+    under = set(unmatched_cols)
+    stack = list(unmatched_cols)
+    while stack:
+        j = stack.pop()
+        for i in csc.indices[csc.indptr[j]:csc.indptr[j + 1]]:
+            c = m[i]
+            if c >= 0 and c not in under:
+                under.add(c)
+                stack.append(c)
+    return Structure(tuple(int(x) for x in m), tuple(unmatched_rows), tuple(unmatched_cols),
+                     tuple(sorted(over)), tuple(sorted(under)))
+
+
+def blt(residuals: Sequence[sp.Expr], unknowns: Sequence[sp.Symbol]) -> list[tuple[list[int], list[int]]]:
+    """Block lower triangular order of a square, structurally regular system.
+
+    Returns ``[(equation indices, unknown indices), ...]`` in evaluation order (each block only
+    needs unknowns of earlier blocks); blocks are strongly connected components (scipy).
+    """
+    graph = incidence(residuals, unknowns)
+    m = match(graph)
+    if (m < 0).any():
+        raise ValueError("system is structurally singular")
+    n = len(residuals)
+    col_to_row = np.empty(n, dtype=int)
+    col_to_row[m] = np.arange(n)
+    # edge i -> k when equation i uses the unknown solved by equation k
+    coo = graph.tocoo()
+    src = coo.row
+    dst = col_to_row[coo.col]
+    keep = src != dst
+    dep = csr_matrix((np.ones(int(keep.sum()), dtype=np.int8), (src[keep], dst[keep])), shape=(n, n))
+    n_comp, labels = connected_components(dep, directed=True, connection="strong")
+    members: dict[int, list[int]] = {}
+    for i, lab in enumerate(labels):
+        members.setdefault(int(lab), []).append(i)
+    sorter: TopologicalSorter = TopologicalSorter()
+    for lab in range(n_comp):
+        sorter.add(lab)
+    for a, b in zip(src[keep], dst[keep]):
+        la, lb = int(labels[a]), int(labels[b])
+        if la != lb:
+            sorter.add(la, lb)        # la depends on lb
+    order = list(sorter.static_order())
+    # deterministic: static_order is deterministic for a given insertion order
+    return [(sorted(members[lab]), sorted(int(m[i]) for i in members[lab])) for lab in order]
+
+
+# ============================================================================ solving blocks
+
+def _tear(residuals: list[sp.Expr], unknowns: list[sp.Symbol]):
+    """Cellier-style tearing: causal assignments where possible, tear the busiest variable otherwise.
+
+    Returns (tears, inner assignments in order (var, expr, equation index), residual equation indices).
+    """
+    remaining_eqs = list(range(len(residuals)))
+    unknown_set = set(unknowns)
+    known: set[sp.Symbol] = set()
+    tears: list[sp.Symbol] = []
+    inner: list[tuple[sp.Symbol, sp.Expr, int]] = []
+    free = {i: residuals[i].free_symbols & unknown_set for i in remaining_eqs}
+    while len(known) < len(unknowns):
+        progress = False
+        for i in list(remaining_eqs):
+            open_vars = free[i] - known
+            if len(open_vars) == 1:
+                (var,) = open_vars
+                expr = solve_explicit(residuals[i], var)
+                if expr is not None:
+                    inner.append((var, expr, i))
+                    known.add(var)
+                    remaining_eqs.remove(i)
+                    progress = True
+                    break
+        if progress:
+            continue
+        # tear: the open variable that occurs in most remaining equations
+        counts: dict[sp.Symbol, int] = {}
+        for i in remaining_eqs:
+            for v in free[i] - known:
+                counts[v] = counts.get(v, 0) + 1
+        if not counts:
+            break
+        var = max(sorted(counts, key=lambda s: s.name), key=lambda s: counts[s])
+        tears.append(var)
+        known.add(var)
+    return tears, inner, remaining_eqs
+
+
+def solve_block(residuals: list[sp.Expr], unknowns: list[sp.Symbol], sources: list[int]) -> list[Block]:
+    """Explicit assignments for one BLT block, or a Newton block where it must stay implicit."""
+    if len(unknowns) == 1:
+        expr = solve_explicit(residuals[0], unknowns[0])
+        if expr is not None:
+            return [Assignment(unknowns[0], expr, sources[0])]
+    tears, inner, rest = _tear(residuals, unknowns)
+    if len(rest) != len(tears):
+        raise ValueError("tearing failed: the block is structurally singular")
+    # residuals of the tears, with the inner assignments substituted (innermost last)
+    torn = [residuals[i] for i in rest]
+    sub: dict[sp.Symbol, sp.Expr] = {}
+    for var, expr, _ in inner:
+        sub[var] = expr.xreplace(sub)
+    closed = [r.xreplace(sub) for r in torn]
+    inner_assign = tuple(Assignment(v, e, sources[i]) for v, e, i in inner)
+    # linear in the tears: solve them symbolically, then everything is explicit
+    jac = sp.Matrix([[sp.diff(r, t) for t in tears] for r in closed])
+    linear = all(not (entry.free_symbols & set(tears)) for entry in jac) and \
+        not any(_in_condition(r, t) for r in closed for t in tears)
+    if linear and len(tears) <= 3:
+        rhs = sp.Matrix([-r.xreplace({t: 0 for t in tears}) for r in closed])
+        try:
+            sol = jac.LUsolve(rhs)
+        except (ValueError, ZeroDivisionError):
+            sol = None
+        if sol is not None and not any(s.has(sp.nan, sp.zoo) for s in sol):
+            out: list[Block] = [Assignment(t, sp.together(s) if len(tears) > 1 else s, sources[rest[k]])
+                                for k, (t, s) in enumerate(zip(tears, sol))]
+            return out + list(inner_assign)
+    return [NewtonBlock(tuple(tears), inner_assign, tuple(closed),
+                        tuple(tuple(jac[i, j] for j in range(len(tears))) for i in range(len(tears))),
+                        tuple(sources[i] for i in rest))]
+
+
+def solve_system(residuals: Sequence[sp.Expr], unknowns: Sequence[sp.Symbol]) -> list[Block]:
+    """BLT-sort a square system and solve each block (see ``solve_block``)."""
+    blocks: list[Block] = []
+    for rows, cols in blt(residuals, unknowns):
+        blocks.extend(solve_block([residuals[i] for i in rows], [unknowns[j] for j in cols], rows))
+    return blocks
+
+
+def substitute_blocks(blocks: Iterable[Block]) -> dict[sp.Symbol, sp.Expr]:
+    """Closed forms of every explicitly assigned unknown (raises if a Newton block is present)."""
+    sub: dict[sp.Symbol, sp.Expr] = {}
+    for b in blocks:
+        if isinstance(b, NewtonBlock):
+            raise ValueError("implicit block")
+        sub[b.var] = b.expr.xreplace(sub)
+    return sub

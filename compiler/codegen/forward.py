@@ -1,0 +1,251 @@
+"""The forward simulation module: rhs, outputs, Jacobian, event functions and ``simulate``.
+
+Everything is vectorised: ``x`` may be ``(n_states,)``, ``(n_states, n_times)`` or
+``(n_states, n_batch, n_times)``; a parameter given as an array ``(n_batch,)`` broadcasts along
+the batch axis. The solver loop itself lives in ``stdlib.runtime``; the module only carries the
+model. Event conditions can be frozen (``mode``) so the solver integrates a smooth system
+between switches and stops exactly on each switching surface.
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from ..algebra import Assignment, NewtonBlock
+from ..statespace import StateSpace
+from ..symbolic import der_symbol, var_symbol
+from .common import BlockEmitter, Names, Printer, comment_text, cse_lines, header, needed_blocks, py_literal
+
+
+def _names_for(ss: StateSpace) -> Names:
+    names = Names()
+    for n in ss.parameters:
+        names.add(n)
+    for n, _ in ss.dependent:
+        names.add(n)
+    for group in (ss.states, ss.inputs, ss.known):
+        for n in group:
+            names.add(n)
+    for b in ss.blocks:
+        if isinstance(b, Assignment):
+            names.add(b.var.name)
+        else:
+            for s in b.unknowns:
+                names.add(s.name)
+    return names
+
+
+def _float(expr) -> float | None:
+    try:
+        return float(expr)
+    except (TypeError, ValueError):
+        return None
+
+
+def _parameters_function(ss: StateSpace, pr: Printer) -> list[str]:
+    lines = [
+        "def parameters(p=None):",
+        '    """The parameter tuple the model functions use: defaults, overridden by ``p``',
+        "    (name -> value or array (n_batch,)), with the dependent parameters computed.\"\"\"",
+        "    _p = _rt.merge_parameters(PARAMETERS, p)",
+    ]
+    for n in ss.parameters:
+        lines.append(f"    {pr.names[n]} = _p[{n!r}]")
+    for n, expr in ss.dependent:
+        lines.append(f"    {pr.names[n]} = {pr.doprint(expr)}")
+    allp = [pr.names[n] for n in ss.parameters] + [pr.names[n] for n, _ in ss.dependent]
+    lines.append(f"    return ({', '.join(allp)}{',' if len(allp) == 1 else ''})")
+    return lines
+
+
+def _unpack(ss: StateSpace, pr: Printer, indent="    ") -> list[str]:
+    allp = [pr.names[n] for n in ss.parameters] + [pr.names[n] for n, _ in ss.dependent]
+    lines = []
+    if allp:
+        lines.append(f"{indent}({', '.join(allp)},) = P")
+    for k, n in enumerate(ss.states):
+        lines.append(f"{indent}{pr.names[n]} = x[{k}]")
+    for k, n in enumerate(ss.inputs):
+        lines.append(f"{indent}{pr.names[n]} = u[{k}]")
+    for k, n in enumerate(ss.known):
+        lines.append(f"{indent}{pr.names[n]} = w[{k}]")
+    return lines
+
+
+def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate: str) -> str:
+    """The text of the forward module for ``ss``."""
+    names = _names_for(ss)
+    pr = Printer(names)
+    conditions = {e.symbol: e.condition for e in ss.events}
+    block_labels = {k: f"block{k}" for k, b in enumerate(ss.blocks) if isinstance(b, NewtonBlock)}
+    out: list[str] = header("forward", ss, source_hash, version, regenerate)
+    out += [
+        f'"""Forward simulation of {comment_text(ss.name)}: x\' = f(x, u, w, t), y = h(x, u, w, t)."""',
+        "import numpy as np",
+        "",
+        "from stdlib import runtime as _rt",
+        "",
+        f"MODEL = {py_literal(ss.name)}",
+        'MODE = "forward"',
+        f"SOURCE = {py_literal({'file': ss.file, 'sha256': source_hash, 'mdlc': version})}",
+        f"DESCRIPTION = {py_literal(ss.description)}",
+        f"STATES = {py_literal(ss.states)}",
+        f"INPUTS = {py_literal(ss.inputs)}",
+        f"KNOWN = {py_literal(ss.known)}",
+        f"OUTPUTS = {py_literal(ss.outputs)}",
+        f"EXTRA_OUTPUTS = {py_literal(ss.extra_outputs)}",
+        f"DISCRETE = {py_literal(tuple(n for n in ss.known if n in ss.discrete))}",
+        f"PARAMETERS = {py_literal({n: float(ss.parameter_values[n]) for n in ss.parameters})}",
+        f"DEPENDENT_PARAMETERS = {py_literal(tuple(n for n, _ in ss.dependent))}",
+        f"INPUT_LIMITS = {py_literal({n: ss.input_limits.get(n, (None, None)) for n in ss.inputs})}",
+        f"KNOWN_LIMITS = {py_literal({n: ss.input_limits.get(n, (None, None)) for n in ss.known})}",
+        f"UNITS = {py_literal(dict(sorted(ss.units.items())))}",
+        f"DESCRIPTIONS = {py_literal(dict(sorted(ss.descriptions.items())))}",
+        f"EVENTS = {py_literal(tuple(str(e.condition) for e in ss.events))}",
+        f"ALGEBRAIC = {py_literal(tuple(b.var.name for b in ss.blocks if isinstance(b, Assignment) and not b.var.name.startswith('der(')))}",
+        "",
+        "_GUESS = {}",
+    ]
+    # Newton block start guesses: start values of the tears
+    for k, b in enumerate(ss.blocks):
+        if isinstance(b, NewtonBlock):
+            guess = tuple(0.0 for _ in b.tears)
+            out.append(f"_GUESS[{block_labels[k]!r}] = {guess!r}")
+    out.append("")
+    out += _parameters_function(ss, pr)
+    out.append("")
+
+    # initial state and input start values
+    out.append("def initial_state(p=None):")
+    out.append('    """The start values of the states (they may depend on parameters)."""')
+    out.append("    P = parameters(p)")
+    out += _unpack(ss, pr)[:1]
+    x0 = ", ".join(pr.doprint(e) for e in ss.x0)
+    out.append(f"    return _rt.stack([{x0}])")
+    out.append("")
+    out.append(f"INPUT_START = {py_literal(tuple(_float(e) if _float(e) is not None else 0.0 for e in ss.u0))}")
+    out.append(f"KNOWN_START = {py_literal(tuple(_float(e) if _float(e) is not None else 0.0 for e in ss.w0))}")
+    out.append("")
+
+    ders = [der_symbol(n) for n in ss.states]
+    sources = {}
+    # --------------------------------------------------------------- rhs
+    out.append("def _rhs(t, x, u, w, P, mode=None):")
+    out.append("    \"\"\"x' = f(x, u, w, t); ``mode`` freezes the event conditions (a tuple of bools).\"\"\"")
+    out += _unpack(ss, pr)
+    idx = needed_blocks(ss.blocks, ders, conditions)
+    out += BlockEmitter(pr, conditions, frozen=True).emit(ss.blocks, idx, "    ", block_labels, sources)
+    out.append(f"    return _rt.stack([{', '.join(pr.doprint(d) for d in ders)}])")
+    out.append("")
+    # --------------------------------------------------------------- outputs
+    out.append("def _outputs(t, x, u, w, P, mode=None):")
+    out.append('    """OUTPUTS then EXTRA_OUTPUTS."""')
+    out += _unpack(ss, pr)
+    targets = set()
+    for e in ss.output_exprs:
+        targets |= e.free_symbols
+    idx = needed_blocks(ss.blocks, targets, conditions)
+    em = BlockEmitter(pr, conditions, frozen=True)
+    out += em.emit(ss.blocks, idx, "    ", block_labels, sources)
+    out.append(f"    return _rt.stack([{', '.join(pr.doprint(e) for e in ss.output_exprs)}])")
+    out.append("")
+    # --------------------------------------------------------------- every algebraic variable
+    alg = [b.var for b in ss.blocks if isinstance(b, Assignment) and not b.var.name.startswith("der(")]
+    out.append("def _algebraic(t, x, u, w, P, mode=None):")
+    out.append('    """Every algebraic variable (ALGEBRAIC), for results and plots."""')
+    out += _unpack(ss, pr)
+    idx = list(range(len(ss.blocks)))
+    out += BlockEmitter(pr, conditions, frozen=True).emit(ss.blocks, idx, "    ", block_labels, sources)
+    out.append(f"    return _rt.stack([{', '.join(pr.doprint(a) for a in alg)}])" if alg else "    return None")
+    out.append("")
+    # --------------------------------------------------------------- events
+    out.append("def _crossings(t, x, u, w, P):")
+    out.append('    """Zero-crossing functions of the event conditions (EVENTS), one row each."""')
+    if ss.events:
+        out += _unpack(ss, pr)
+        targets = set()
+        for e in ss.events:
+            targets |= e.crossing.free_symbols
+        idx = needed_blocks(ss.blocks, targets, conditions)
+        out += BlockEmitter(pr, conditions, frozen=False).emit(ss.blocks, idx, "    ", block_labels, sources)
+        out.append(f"    return _rt.stack([{', '.join(pr.doprint(e.crossing) for e in ss.events)}])")
+    else:
+        out.append("    return None")
+    out.append("")
+    out.append("def _modes(t, x, u, w, P):")
+    out.append('    """The values of the event conditions at a point (to freeze them until the next event)."""')
+    if ss.events:
+        out += _unpack(ss, pr)
+        targets = set()
+        for e in ss.events:
+            targets |= e.condition.free_symbols
+        idx = needed_blocks(ss.blocks, targets, conditions)
+        out += BlockEmitter(pr, conditions, frozen=False).emit(ss.blocks, idx, "    ", block_labels, sources)
+        out.append(f"    return tuple(bool(c) for c in ({', '.join(pr.doprint(e.condition) for e in ss.events)},))")
+    else:
+        out.append("    return None")
+    out.append("")
+    # --------------------------------------------------------------- Jacobian
+    out.append("def _jacobian(t, x, u, w, P, mode=None):")
+    out.append('    """d f / d x, shape (n_states, n_states, ...), analytic (common subexpressions shared)."""')
+    out += _unpack(ss, pr)
+    if not ss.implicit:
+        # closed forms with the event conditions as frozen symbols
+        sub: dict = {}
+        for b in ss.blocks:
+            sub[b.var] = b.expr.xreplace(sub)
+        fs = [sub[d] for d in ders]
+        xs = [var_symbol(n) for n in ss.states]
+        jac = [sp.diff(fi, xj) for fi in fs for xj in xs]
+        used_conds = set()
+        for e in jac:
+            used_conds |= {s for s in e.free_symbols if s in conditions}
+        if used_conds:
+            idx = needed_blocks(ss.blocks, set().union(*(conditions[c].free_symbols for c in used_conds)),
+                                conditions)
+            em = BlockEmitter(pr, conditions, frozen=True)
+            out += em.emit(ss.blocks, idx, "    ", block_labels, sources)
+            for c in sorted(used_conds, key=lambda s: s.name):
+                if c not in em.defined:
+                    k = int(c.name[2:])
+                    out.append(f"    {c.name} = {pr.doprint(conditions[c])} if mode is None else mode[{k}]")
+        lines, exprs = cse_lines(pr, jac, "    ")
+        out += lines
+        n = len(ss.states)
+        rows = ", ".join("[" + ", ".join(exprs[i * n:(i + 1) * n]) + "]" for i in range(n))
+        out.append(f"    return _rt.stack2([{rows}])")
+    else:
+        out.append("    return _rt.numeric_jacobian(_rhs, t, x, u, w, P, mode)")
+    out.append("")
+    # --------------------------------------------------------------- public API
+    out += [
+        "def rhs(t, x, u, p=None, w=None):",
+        "    \"\"\"x' = f(x, u, w, t); arrays (n, ...) broadcast; ``p`` overrides PARAMETERS.\"\"\"",
+        "    x, u, w, P = _rt.prepare_call(_MODULE, x, u, w, p)",
+        "    return _rhs(t, x, u, w, P)",
+        "",
+        "def outputs(t, x, u, p=None, w=None):",
+        '    """y = h(x, u, w, t): OUTPUTS then EXTRA_OUTPUTS."""',
+        "    x, u, w, P = _rt.prepare_call(_MODULE, x, u, w, p)",
+        "    return _outputs(t, x, u, w, P)",
+        "",
+        "def jacobian(t, x, u, p=None, w=None):",
+        '    """d rhs / d x, shape (n_states, n_states, ...)."""',
+        "    x, u, w, P = _rt.prepare_call(_MODULE, x, u, w, p)",
+        "    return _jacobian(t, x, u, w, P)",
+        "",
+        "def algebraic(t, x, u, p=None, w=None):",
+        '    """Every algebraic variable (ALGEBRAIC)."""',
+        "    x, u, w, P = _rt.prepare_call(_MODULE, x, u, w, p)",
+        "    return _algebraic(t, x, u, w, P)",
+        "",
+        'def simulate(t, u, p=None, x0=None, w=None, method="LSODA", rtol=1e-6, atol=None, max_step=None):',
+        '    """Integrate from ``t[0]`` over the grid ``t``; ``u`` is an array (n_inputs, len(t)),',
+        "    a callable u(t, x, y) or a driver (stdlib.drivers). Returns a ``stdlib.result.Result``.\"\"\"",
+        "    return _rt.simulate_forward(_MODULE, t, u, p=p, x0=x0, w=w, method=method, rtol=rtol, atol=atol,",
+        "                                max_step=max_step)",
+        "",
+        "import sys as _sys",
+        "_MODULE = _sys.modules[__name__]",
+        "",
+    ]
+    return "\n".join(out)

@@ -1,0 +1,461 @@
+"""AST expressions → sympy (the second pass after ``flatten``).
+
+Every variable becomes a real sympy ``Symbol`` whose name is the model name (``engine.omega``,
+``i[2]``); ``der(x)`` becomes the symbol ``der(x)``; if-expressions become ``Piecewise`` (with
+``min``/``max``/``abs``/``sign`` rewritten to ``Piecewise`` so that every switch is an explicit
+condition); ``noEvent(e)`` and ``smooth(p, e)`` are kept as the marker ``NoEvent(e)``; user
+functions are inlined by executing their algorithm symbolically; constants are substituted.
+Equations are residuals ``lhs - rhs`` that keep their source span.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import sympy as sp
+
+from dsl import ast
+from dsl.ast import Span
+from dsl.diagnostics import DiagnosticSink, MdlError, suggest
+
+from .flatten import FlatEquation, FlatFunction, FlatModel, FlatVariable
+
+
+class NoEvent(sp.Function):
+    """``noEvent(e)``: the value of ``e``, but its switches generate no events (Modelica)."""
+
+    nargs = 1
+
+    def _eval_derivative(self, s):
+        return NoEvent(self.args[0].diff(s))
+
+    def _eval_is_real(self):
+        return self.args[0].is_real
+
+
+TIME = sp.Symbol("time", real=True)
+
+
+def der_symbol(name: str) -> sp.Symbol:
+    return sp.Symbol(f"der({name})", real=True)
+
+
+def var_symbol(name: str) -> sp.Symbol:
+    return sp.Symbol(name, real=True)
+
+
+def is_der(sym: sp.Symbol) -> bool:
+    return sym.name.startswith("der(") and sym.name.endswith(")")
+
+
+def base_of(sym: sp.Symbol) -> str:
+    """``'v'`` for ``der(v)`` (and for ``der(der(v))`` the inner ``der(v)``)."""
+    return sym.name[4:-1]
+
+
+@dataclass(frozen=True)
+class SymEquation:
+    residual: sp.Expr
+    span: Span = field(compare=False, default=ast.NOWHERE)
+    text: str = ""
+    origin: str = "equation"
+
+    def describe(self) -> str:
+        where = f"{self.span.file}:{self.span.line}" if self.span.line else self.span.file
+        if self.origin in ("connect", "unconnected flow", "binding"):
+            return f"{where} ({self.origin}: {self.text})" if self.text else f"{where} ({self.origin})"
+        return f"line {self.span.line} '{self.text}'" if self.text else where
+
+
+@dataclass(frozen=True)
+class SymbolicModel:
+    """The model as sympy: unknowns, inputs, parameters (kept symbolic) and residual equations."""
+
+    name: str
+    file: str
+    unknowns: tuple[str, ...]                      # continuous variables determined by equations
+    inputs: tuple[str, ...]                        # top-level inputs, continuous and discrete
+    outputs: tuple[str, ...]                       # top-level outputs
+    discrete: frozenset[str]                       # Integer/Boolean inputs: piecewise constant, der = 0
+    parameters: tuple[str, ...]                    # free parameters (values can be set at run time)
+    parameter_values: Mapping[str, float]
+    dependent: tuple[tuple[str, sp.Expr], ...]     # parameters computed from others, in order
+    equations: tuple[SymEquation, ...]
+    initial_equations: tuple[SymEquation, ...]
+    variables: Mapping[str, FlatVariable]          # every flat variable by name (attributes, spans)
+    starts: Mapping[str, sp.Expr]                  # start values (in parameters)
+    inverse: ast.InverseSpec | None = None
+    description: str = ""
+
+    def symbol(self, name: str) -> sp.Symbol:
+        return var_symbol(name)
+
+    @property
+    def parameter_symbols(self) -> tuple[sp.Symbol, ...]:
+        return tuple(var_symbol(n) for n in self.parameters)
+
+
+_RELATIONS = {"<": sp.Lt, "<=": sp.Le, ">": sp.Gt, ">=": sp.Ge, "==": sp.Eq, "<>": sp.Ne}
+_FUNCTIONS = {"sqrt": sp.sqrt, "exp": sp.exp, "log": sp.log, "sin": sp.sin, "cos": sp.cos, "tan": sp.tan,
+              "asin": sp.asin, "acos": sp.acos, "atan": sp.atan, "sinh": sp.sinh, "cosh": sp.cosh,
+              "tanh": sp.tanh, "floor": sp.floor, "ceil": sp.ceiling}
+
+
+def piecewise_max(a, b):
+    return sp.Piecewise((a, sp.Gt(a, b)), (b, True))
+
+
+def piecewise_min(a, b):
+    return sp.Piecewise((a, sp.Lt(a, b)), (b, True))
+
+
+def piecewise_abs(a):
+    return sp.Piecewise((a, sp.Ge(a, 0)), (-a, True))
+
+
+def piecewise_sign(a):
+    return sp.Piecewise((sp.Integer(1), sp.Gt(a, 0)), (sp.Integer(-1), sp.Lt(a, 0)), (sp.Integer(0), True))
+
+
+class _Converter:
+    def __init__(self, model: FlatModel, sink: DiagnosticSink, constants: Mapping[str, sp.Expr],
+                 discrete: frozenset[str], derivable: frozenset[str]):
+        self.model = model
+        self.sink = sink
+        self.constants = constants
+        self.discrete = discrete
+        self.derivable = derivable     # names whose der() is an unknown symbol
+        self.functions = {f.name: f for f in model.functions}
+        self._inline_depth = 0
+
+    def expr(self, e: ast.Expr, env: Mapping[str, sp.Expr] | None = None) -> sp.Expr:
+        c = lambda x: self.expr(x, env)  # noqa: E731
+        if isinstance(e, ast.Number):
+            if e.is_integer:
+                return sp.Integer(int(e.text))
+            return sp.Float(e.text, 17) if len(e.text) > 15 else sp.Float(e.value)
+        if isinstance(e, ast.Bool):
+            return sp.true if e.value else sp.false
+        if isinstance(e, ast.String):
+            self.sink.add("strings cannot be used in equations", e.span)
+            return sp.Integer(0)
+        if isinstance(e, ast.ComponentRef):
+            name = e.parts[0].name if len(e.parts) == 1 else e.dotted
+            if env is not None and name in env:
+                return env[name]
+            if name == "time":
+                return TIME
+            if name in self.constants:
+                return self.constants[name]
+            return var_symbol(name)
+        if isinstance(e, ast.UnaryOp):
+            a = c(e.operand)
+            if e.op == "-":
+                return -a
+            if e.op == "+":
+                return a
+            return sp.Not(a)
+        if isinstance(e, ast.BinaryOp):
+            a, b = c(e.left), c(e.right)
+            op = e.op.lstrip(".") if e.op.startswith(".") and len(e.op) > 1 else e.op
+            if op == "+":
+                return a + b
+            if op == "-":
+                return a - b
+            if op == "*":
+                return a * b
+            if op == "/":
+                return a / b
+            if op == "^":
+                return a ** b
+            if op in _RELATIONS:
+                return _RELATIONS[op](a, b)
+            if op == "and":
+                return sp.And(a, b)
+            if op == "or":
+                return sp.Or(a, b)
+            raise AssertionError(op)
+        if isinstance(e, ast.IfExpr):
+            pieces = [(c(v), c(cond)) for cond, v in e.branches]
+            pieces.append((c(e.else_), sp.true))
+            return sp.Piecewise(*pieces)
+        if isinstance(e, ast.ArrayLit):
+            self.sink.add("array values can only be given to parameter arrays", e.span)
+            return sp.Integer(0)
+        if isinstance(e, ast.Call):
+            return self.call(e, env)
+        raise TypeError(type(e).__name__)
+
+    def call(self, e: ast.Call, env) -> sp.Expr:
+        name = e.name
+        args = [self.expr(a, env) for a in e.args]
+        if name == "der":
+            return self.derivative(args[0], e.span)
+        if name in ("noEvent",):
+            return NoEvent(args[0])
+        if name == "smooth":
+            return NoEvent(args[1]) if len(args) == 2 else sp.Integer(0)
+        if name == "initial":
+            return sp.false
+        if name == "abs":
+            return piecewise_abs(args[0])
+        if name == "sign":
+            return piecewise_sign(args[0])
+        if name == "max":
+            return piecewise_max(args[0], args[1])
+        if name == "min":
+            return piecewise_min(args[0], args[1])
+        if name == "atan2":
+            return sp.atan2(args[0], args[1])
+        if name == "log10":
+            return sp.log(args[0], 10)
+        if name == "integer":
+            return sp.floor(args[0])
+        if name in ("div", "mod", "rem", "pre"):
+            self.sink.add(f"'{name}()' is not supported in continuous models", e.span)
+            return sp.Integer(0)
+        if name in _FUNCTIONS:
+            return _FUNCTIONS[name](args[0])
+        func = self.functions.get(name)
+        if func is None:
+            self.sink.add(f"unknown function '{name}'", e.span)
+            return sp.Integer(0)
+        return self.inline(func, args, e)
+
+    def derivative(self, a: sp.Expr, span: Span) -> sp.Expr:
+        """der(expression): the total time derivative (der of a variable is its der symbol)."""
+        out = sp.Integer(0)
+        for sym in sorted(a.free_symbols, key=lambda s: s.name):
+            if sym == TIME:
+                out += sp.diff(a, sym)
+                continue
+            name = sym.name
+            if name in self.discrete or name in self.constants:
+                continue
+            var = self.model.variable(name)
+            if var is not None and var.is_parameter:
+                continue
+            if is_der(sym):
+                self.sink.add("der(der(x)) is not supported: introduce a variable for der(x)", span)
+                continue
+            out += sp.diff(a, sym) * der_symbol(name)
+        return out
+
+    def inline(self, func: FlatFunction, args: list[sp.Expr], call: ast.Call) -> sp.Expr:
+        if self._inline_depth > 20:
+            self.sink.add(f"function '{func.name}' calls itself recursively; recursion cannot be inlined",
+                          call.span)
+            return sp.Integer(0)
+        env: dict[str, sp.Expr] = {}
+        names = [n for n, _ in func.inputs]
+        if len(args) > len(names):
+            self.sink.add(f"'{func.name}' takes {len(names)} inputs, {len(args)} given", call.span)
+            return sp.Integer(0)
+        for (name, default), value in zip(func.inputs, args):
+            env[name] = value
+        for named in call.named_args:
+            if named.name not in names:
+                self.sink.add(f"'{func.name}' has no input '{named.name}'{suggest(named.name, names)}", named.span)
+                continue
+            env[named.name] = self.expr(named.value)
+        self._inline_depth += 1
+        try:
+            for name, default in func.inputs:
+                if name not in env:
+                    if default is None:
+                        self.sink.add(f"input '{name}' of '{func.name}' is not given", call.span)
+                        env[name] = sp.Integer(0)
+                    else:
+                        env[name] = self.expr(default, env)
+            for name, init in func.locals:
+                if init is not None:
+                    env[name] = self.expr(init, env)
+            self.statements(func.algorithm, env)
+        finally:
+            self._inline_depth -= 1
+        out = func.outputs[0] if func.outputs else None
+        if out is None or out not in env:
+            self.sink.add(f"function '{func.name}' does not assign its output '{out}' on every path", call.span)
+            return sp.Integer(0)
+        return env[out]
+
+    def statements(self, stmts, env: dict[str, sp.Expr]) -> None:
+        for s in stmts:
+            if isinstance(s, ast.Assignment):
+                env[s.target.dotted] = self.expr(s.value, env)
+                continue
+            # if-statement: run every branch on a copy, merge assigned values with Piecewise
+            branch_envs = []
+            conds = []
+            for cond, body in s.branches:
+                conds.append(self.expr(cond, env))
+                local = dict(env)
+                self.statements(body, local)
+                branch_envs.append(local)
+            else_env = dict(env)
+            self.statements(s.else_, else_env)
+            assigned = set()
+            for local in branch_envs + [else_env]:
+                assigned.update(k for k in local if local.get(k) is not env.get(k))
+            for name in sorted(assigned):
+                pieces = []
+                missing = False
+                for cond, local in zip(conds, branch_envs):
+                    if name not in local:
+                        missing = True
+                        break
+                    pieces.append((local[name], cond))
+                if missing or name not in else_env:
+                    # assigned on some paths only: unassigned paths leave it undefined
+                    if name in env:
+                        pieces = [(local.get(name, env[name]), cond) for cond, local in zip(conds, branch_envs)]
+                        pieces.append((else_env.get(name, env[name]), sp.true))
+                    else:
+                        continue
+                else:
+                    pieces.append((else_env[name], sp.true))
+                env[name] = sp.Piecewise(*pieces)
+
+
+def _is_logical(e) -> bool:
+    from sympy.logic.boolalg import BooleanAtom, BooleanFunction
+    return isinstance(e, (sp.core.relational.Relational, BooleanFunction, BooleanAtom))
+
+
+def _evaluate_constant(expr: sp.Expr) -> float | None:
+    if expr.free_symbols:
+        return None
+    try:
+        value = complex(expr.evalf())
+    except (TypeError, ValueError):
+        return None
+    if value.imag != 0:
+        return None
+    return value.real
+
+
+def to_symbolic(model: FlatModel) -> SymbolicModel:
+    """Convert a flat model (see the module docstring)."""
+    sink = DiagnosticSink()
+    variables = {v.name: v for v in model.variables}
+    discrete = frozenset(v.name for v in model.variables
+                         if v.variability == "discrete" or v.type in ("Integer", "Boolean"))
+    # constants first (in declaration order, each may use earlier ones)
+    constants: dict[str, sp.Expr] = {}
+    conv = _Converter(model, sink, constants, discrete, frozenset())
+    for v in model.variables:
+        if v.variability == "constant":
+            if v.binding is None:
+                sink.add(f"constant '{v.name}' has no value", v.span)
+                continue
+            value = conv.expr(v.binding)
+            if value.free_symbols:
+                sink.add(f"the value of constant '{v.name}' must not depend on variables or parameters: "
+                         + ", ".join(sorted(s.name for s in value.free_symbols)), v.span)
+                continue
+            constants[v.name] = value
+    # parameters: free (numeric value) or dependent (computed from others)
+    free: list[str] = []
+    values: dict[str, float] = {}
+    dependent_raw: dict[str, sp.Expr] = {}
+    for v in model.variables:
+        if v.variability != "parameter":
+            continue
+        expr = v.binding
+        if expr is None:
+            expr = v.attr("start")
+            if expr is None:
+                sink.add(f"parameter '{v.name}' has no value: give it one, e.g. "
+                         f"parameter Real {v.name.rpartition('.')[2]} = ...;", v.span)
+                continue
+        value = conv.expr(expr)
+        number = _evaluate_constant(value)
+        if number is not None:
+            free.append(v.name)
+            values[v.name] = number
+        else:
+            dependent_raw[v.name] = value
+    # order dependent parameters; reject references to variables and cycles
+    known = set(free)
+    dependent: list[tuple[str, sp.Expr]] = []
+    pending = dict(dependent_raw)
+    while pending:
+        progressed = False
+        for name, expr in list(pending.items()):
+            deps = {s.name for s in expr.free_symbols}
+            bad = [d for d in deps if d not in known and d not in pending]
+            if bad:
+                sink.add(f"parameter '{name}' depends on '{sorted(bad)[0]}', which is not a parameter",
+                         variables[name].span)
+                del pending[name]
+                progressed = True
+                continue
+            if deps <= known:
+                dependent.append((name, expr))
+                known.add(name)
+                del pending[name]
+                progressed = True
+        if not progressed:
+            cycle = ", ".join(sorted(pending))
+            sink.add(f"parameters depend on each other in a cycle: {cycle}", variables[sorted(pending)[0]].span)
+            break
+    inputs = tuple(v.name for v in model.variables if v.causality == "input" and v.top_level
+                   and not v.is_parameter)
+    outputs = tuple(v.name for v in model.variables if v.causality == "output" and v.top_level
+                    and not v.is_parameter)
+    unknowns = tuple(v.name for v in model.variables
+                     if not v.is_parameter and v.name not in inputs and v.type != "String")
+    sub_discrete = [v for v in model.variables if v.name in discrete and v.name not in inputs
+                    and not v.is_parameter]
+    for v in sub_discrete:
+        sink.add(f"discrete variable '{v.name}' ({v.type}) must be a parameter or a top-level input: "
+                 "discrete equations are not supported", v.span)
+
+    def convert(eqs: tuple[FlatEquation, ...]) -> tuple[SymEquation, ...]:
+        out = []
+        for eq in eqs:
+            lhs, rhs = conv.expr(eq.lhs), conv.expr(eq.rhs)
+            if _is_logical(lhs) or _is_logical(rhs):
+                sink.add("an equation cannot equate logical (Boolean) expressions", eq.span)
+                continue
+            out.append(SymEquation(sp.sympify(lhs - rhs), eq.span, eq.text, eq.origin))
+        return tuple(out)
+
+    equations = convert(model.equations)
+    initial = convert(model.initial_equations)
+    starts: dict[str, sp.Expr] = {}
+    for v in model.variables:
+        if v.is_parameter:
+            continue
+        start = v.attr("start")
+        if start is not None:
+            value = conv.expr(start)
+            bad = [s.name for s in value.free_symbols if s.name not in known]
+            if bad:
+                sink.add(f"the start value of '{v.name}' must be computable from parameters "
+                         f"('{bad[0]}' is a variable)", start.span)
+                continue
+            starts[v.name] = value
+    sink.raise_if_any()
+    return SymbolicModel(model.name, model.file, unknowns, inputs, outputs, discrete, tuple(free), values,
+                         tuple(dependent), equations, initial, variables, starts, model.inverse,
+                         model.description)
+
+
+def piecewise_conditions(expr: sp.Expr, events_only: bool = True) -> list[sp.Basic]:
+    """The conditions of the ``Piecewise`` terms of ``expr`` (skipping those under ``NoEvent``)."""
+    found: list[sp.Basic] = []
+
+    def walk(e, hidden):
+        if isinstance(e, NoEvent):
+            hidden = True
+        if isinstance(e, sp.Piecewise):
+            for value, cond in e.args:
+                if cond is not sp.true and not (events_only and hidden) and cond not in found:
+                    found.append(cond)
+        for a in e.args:
+            if isinstance(a, sp.Basic):
+                walk(a, hidden)
+
+    walk(expr, False)
+    return found

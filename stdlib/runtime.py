@@ -1,0 +1,409 @@
+"""Run-time support for generated modules: parameters, broadcasting, Newton solves, forward solver.
+
+Generated modules carry only the model (rhs, outputs, Jacobian, event functions); the loops live
+here, once. ``simulate_forward`` integrates with scipy's ``solve_ivp`` between *events*: every
+switching condition of the model is frozen while the solver integrates a smooth system, and the
+solver stops exactly where the condition's zero-crossing function changes sign, flips that
+condition and restarts, so that a switch never smears over a step.
+"""
+from __future__ import annotations
+
+import time as _time
+from typing import Callable, Mapping
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .result import Result, as_params
+
+
+class SimulationError(RuntimeError):
+    """A run that cannot go on: it says when, where and why (never a silent NaN)."""
+
+
+# ============================================================================ parameters and shapes
+
+def merge_parameters(defaults: Mapping[str, float], p: Mapping | None) -> dict:
+    """Defaults overridden by ``p``; values may be scalars or 1-D arrays of one batch length."""
+    merged = as_params(defaults, p)
+    n_batch = None
+    for name, value in merged.items():
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim > 1:
+            raise ValueError(f"parameter {name!r}: expected a scalar or an array (n_batch,), got shape {arr.shape}")
+        if arr.ndim == 1:
+            if n_batch is None:
+                n_batch = arr.shape[0]
+            elif arr.shape[0] != n_batch:
+                raise ValueError(f"parameter {name!r} has {arr.shape[0]} values, others have {n_batch}")
+            merged[name] = arr
+        else:
+            merged[name] = float(arr)
+    return merged
+
+
+def batch_size(P) -> int | None:
+    for v in P:
+        if isinstance(v, np.ndarray) and v.ndim >= 1:
+            return v.shape[0]
+    return None
+
+
+def align_batch(P: tuple, trailing: int) -> tuple:
+    """Reshape batch parameters (n_batch,) to broadcast with arrays (n_batch, n_times...)."""
+    if trailing <= 1:
+        return P
+    shape_tail = (1,) * (trailing - 1)
+    return tuple(v.reshape(v.shape[:1] + shape_tail) if isinstance(v, np.ndarray) and v.ndim == 1 else v
+                 for v in P)
+
+
+def known_values(module, w, n_times=None) -> tuple:
+    """Known inputs as a tuple in KNOWN order (defaults: their start values)."""
+    names = module.KNOWN
+    if w is None:
+        w = {}
+    if not isinstance(w, Mapping):
+        arr = np.asarray(w, dtype=float)
+        if len(names) and arr.shape[0] != len(names):
+            raise ValueError(f"w: expected {len(names)} known inputs {names}, got {arr.shape[0]}")
+        return tuple(arr[k] for k in range(len(names)))
+    unknown = [k for k in w if k not in names]
+    if unknown:
+        from difflib import get_close_matches
+        hint = get_close_matches(unknown[0], list(names), n=1)
+        more = f" (did you mean {hint[0]!r}?)" if hint else ""
+        raise KeyError(f"{unknown[0]!r} is not a known input of {module.MODEL}{more}; known inputs: {names}")
+    return tuple(np.asarray(w[n], dtype=float) if n in w else module.KNOWN_START[k] for k, n in enumerate(names))
+
+
+def prepare_call(module, x, u, w, p):
+    x = np.asarray(x, dtype=float)
+    u = np.asarray(u, dtype=float) if u is not None else np.asarray(module.INPUT_START, dtype=float)
+    wt = known_values(module, w)
+    P = module.parameters(p)
+    P = align_batch(P, x.ndim - 1)
+    return x, u, wt, P
+
+
+def stack(items) -> np.ndarray:
+    arrays = [np.asarray(a, dtype=float) for a in items]
+    if all(a.ndim == 0 for a in arrays):
+        return np.array([float(a) for a in arrays])
+    return np.stack(np.broadcast_arrays(*arrays))
+
+
+def stack2(rows) -> np.ndarray:
+    return stack([stack(r) for r in rows]) if rows else np.zeros((0, 0))
+
+
+def numeric_jacobian(rhs, t, x, u, w, P, mode=None, eps=1e-7):
+    """Forward differences (used only for models whose blocks stay implicit)."""
+    f0 = rhs(t, x, u, w, P, mode)
+    n = x.shape[0]
+    jac = np.empty((f0.shape[0], n) + f0.shape[1:])
+    for j in range(n):
+        h = eps * np.maximum(1.0, np.abs(x[j]))
+        xp = np.array(x, dtype=float, copy=True)
+        xp[j] = xp[j] + h
+        jac[:, j] = (rhs(t, xp, u, w, P, mode) - f0) / h
+    return jac
+
+
+# ============================================================================ Newton solves
+
+def newton(fn: Callable, guess, t, label: str, tol: float = 1e-10, maxiter: int = 50):
+    """Vectorised Newton: ``fn(*tears) -> (residuals, jacobian)``; returns the tears.
+
+    Converged when every residual step is below ``tol`` relative to the tear's size; otherwise a
+    ``SimulationError`` names the block, the time and the residual.
+    """
+    z = [np.asarray(g, dtype=float) for g in guess]
+    n = len(z)
+    for it in range(maxiter):
+        res, jac = fn(*z)
+        res = np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res])
+        shape = res[0].shape
+        z = [np.broadcast_to(zi, shape).astype(float) for zi in z]
+        if n == 1:
+            d = np.asarray(jac[0][0], dtype=float)
+            step = [-res[0] / d]
+        else:
+            J = np.empty(shape + (n, n))
+            for i in range(n):
+                for j in range(n):
+                    J[..., i, j] = jac[i][j]
+            R = np.stack(res, axis=-1)
+            try:
+                s = np.linalg.solve(J, -R[..., None])[..., 0]
+            except np.linalg.LinAlgError:
+                raise SimulationError(f"the Newton solve of {label} is singular at t = {_fmt_t(t)}") from None
+            step = [s[..., k] for k in range(n)]
+        z = [zi + si for zi, si in zip(z, step)]
+        size = max(float(np.max(np.abs(si) / (1.0 + np.abs(zi)))) if np.size(si) else 0.0
+                   for si, zi in zip(step, z))
+        if not np.isfinite(size):
+            break
+        if size < tol:
+            return z
+    res, _ = fn(*z)
+    worst = max(float(np.nanmax(np.abs(np.asarray(r, dtype=float)))) if np.size(r) else 0.0 for r in res)
+    raise SimulationError(f"the Newton solve of {label} does not converge at t = {_fmt_t(t)} "
+                          f"(residual {worst:.3g} after {maxiter} iterations)")
+
+
+def _fmt_t(t) -> str:
+    arr = np.atleast_1d(np.asarray(t, dtype=float))
+    if arr.size == 1:
+        return f"{arr[0]:.6g} s"
+    return f"{arr.min():.6g}..{arr.max():.6g} s"
+
+
+# ============================================================================ signals
+
+class _Signal:
+    """A tabulated signal on the grid ``t``: linear between samples, or held (zero-order)."""
+
+    def __init__(self, t: np.ndarray, values, hold: bool):
+        self.t = t
+        arr = np.asarray(values, dtype=float)
+        self.const = arr.ndim == 0
+        self.values = arr
+        self.hold = hold
+
+    def __call__(self, s: float):
+        if self.const:
+            return float(self.values)
+        if self.hold:
+            k = int(np.searchsorted(self.t, s, side="right")) - 1
+            return float(self.values[min(max(k, 0), len(self.values) - 1)])
+        return float(np.interp(s, self.t, self.values))
+
+    def on(self, grid: np.ndarray) -> np.ndarray:
+        if self.const:
+            return np.full(grid.shape, float(self.values))
+        if self.hold:
+            k = np.clip(np.searchsorted(self.t, grid, side="right") - 1, 0, len(self.values) - 1)
+            return self.values[k]
+        return np.interp(grid, self.t, self.values)
+
+    def breakpoints(self) -> np.ndarray:
+        if self.const or not self.hold:
+            return np.empty(0)
+        change = np.nonzero(np.diff(self.values) != 0)[0] + 1
+        return self.t[change]
+
+
+def _known_signals(module, t, w):
+    names = module.KNOWN
+    if w is None:
+        w = {}
+    values = known_values(module, w)
+    out = []
+    for name, v in zip(names, values):
+        arr = np.asarray(v, dtype=float)
+        if arr.ndim == 1 and arr.shape[0] != len(t):
+            raise ValueError(f"known input {name!r}: {arr.shape[0]} values for {len(t)} time points")
+        out.append(_Signal(t, arr, hold=name in module.DISCRETE))
+    return out
+
+
+# ============================================================================ forward simulation
+
+def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol=1e-6, atol=None,
+                     max_step=None, max_events=100000) -> Result:
+    """Integrate a generated forward module over the grid ``t`` (see the module docstring)."""
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
+        raise ValueError("t must be a strictly increasing 1-D array of at least two times")
+    P = module.parameters(p)
+    n_batch = batch_size(P)
+    if n_batch is not None:
+        runs = []
+        for k in range(n_batch):
+            pk = {name: (float(np.asarray(v)[k]) if np.ndim(v) == 1 else v)
+                  for name, v in _as_dict(module, p).items()}
+            x0k = None if x0 is None else np.asarray(x0, dtype=float)[:, k] if np.ndim(x0) == 2 else x0
+            runs.append(simulate_forward(module, t, u, pk, x0k, w, method, rtol, atol, max_step, max_events))
+        return _stack_results(runs)
+    started = _time.perf_counter()
+    n_x = len(module.STATES)
+    n_u = len(module.INPUTS)
+    n_y = len(module.OUTPUTS)
+    x_init = np.asarray(module.initial_state(p) if x0 is None else x0, dtype=float).reshape(n_x)
+    signals = _known_signals(module, t, w)
+
+    # the input: a tabulated array, a callable u(t, x, y), or a driver with states
+    driver = None
+    if hasattr(u, "bind"):
+        driver = u.bind(module)
+        n_z = int(driver.n_states)
+        z_init = np.asarray(driver.initial_state(), dtype=float).reshape(n_z)
+        u_of = None
+    elif callable(u):
+        n_z, z_init = 0, np.empty(0)
+        u_of = None
+    else:
+        n_z, z_init = 0, np.empty(0)
+        ua = np.asarray(u, dtype=float)
+        if ua.ndim == 1 and n_u == 1:
+            ua = ua[None, :]
+        if ua.ndim == 0 or (ua.ndim == 1 and ua.shape[0] == n_u):
+            ua = np.broadcast_to(np.reshape(ua, (n_u, 1)), (n_u, len(t)))
+        if ua.shape != (n_u, len(t)):
+            raise ValueError(f"u must have shape ({n_u}, {len(t)}) for the inputs {module.INPUTS}, got {ua.shape}")
+        u_sig = [_Signal(t, ua[k], hold=False) for k in range(n_u)]
+        u_of = lambda s: np.array([sig(s) for sig in u_sig])  # noqa: E731
+
+    def w_at(s):
+        return tuple(sig(s) for sig in signals)
+
+    def inputs_at(s, x, z, wv, mode):
+        if u_of is not None:
+            return u_of(s)
+        y = module._outputs(s, x, np.asarray(module.INPUT_START, dtype=float), wv, P, mode)[:n_y]
+        if driver is not None:
+            return np.asarray(driver.control(s, z, y), dtype=float).reshape(n_u)
+        return np.asarray(u(s, x, y), dtype=float).reshape(n_u)
+
+    # segment boundaries: changes of held known inputs and the driver's reference kinks
+    cuts = [t[0], t[-1]]
+    for sig in signals:
+        cuts.extend(sig.breakpoints())
+    if driver is not None and hasattr(driver, "breakpoints"):
+        cuts.extend(np.asarray(driver.breakpoints(), dtype=float))
+    cuts = np.unique(np.clip(np.asarray(cuts, dtype=float), t[0], t[-1]))
+
+    state = np.concatenate([x_init, z_init])
+    times, values = [], []
+    stats = {"steps": 0, "rhs_evaluations": 0, "jacobian_evaluations": 0, "events": 0, "segments": 0}
+    if atol is None:
+        nominal = np.maximum(np.abs(state), 1.0)
+        atol_v = rtol * 1e-3 * nominal
+    else:
+        atol_v = atol
+    n_events = len(module.EVENTS)
+    recent_events: list[float] = []
+
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        seg_t = a
+        wv = w_at(0.5 * (a + b))      # held inputs are constant inside a segment
+        while seg_t < b:
+            x_now, z_now = state[:n_x], state[n_x:]
+            mode = None
+            if n_events:
+                u_now = inputs_at(seg_t, x_now, z_now, wv, None)
+                mode = module._modes(seg_t, x_now, u_now, wv, P)
+
+            def f(s, y, mode=mode):
+                x, z = y[:n_x], y[n_x:]
+                uu = inputs_at(s, x, z, wv, mode)
+                dx = module._rhs(s, x, uu, wv, P, mode)
+                if n_z:
+                    yy = module._outputs(s, x, uu, wv, P, mode)[:n_y]
+                    return np.concatenate([dx, np.asarray(driver.state_derivative(s, z, yy), dtype=float)])
+                return dx
+
+            jac = None
+            if method in ("LSODA", "BDF", "Radau") and n_z == 0 and u_of is not None:
+                def jac(s, y, mode=mode):
+                    return module._jacobian(s, y, u_of(s), wv, P, mode)
+
+            events = []
+            for k in range(n_events):
+                def ev(s, y, k=k):
+                    x, z = y[:n_x], y[n_x:]
+                    uu = inputs_at(s, x, z, wv, mode)
+                    return float(module._crossings(s, x, uu, wv, P)[k])
+                ev.terminal = True
+                events.append(ev)
+            kw = {"max_step": max_step} if max_step is not None else {}
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+                sol = solve_ivp(f, (seg_t, b), state, method=method, rtol=rtol, atol=atol_v, jac=jac,
+                                events=events or None, dense_output=True, **kw)
+            if sol.status < 0:
+                raise SimulationError(f"the solver failed at t = {sol.t[-1]:.6g} s: {sol.message}")
+            stats["steps"] += max(len(sol.t) - 1, 0)
+            stats["rhs_evaluations"] += int(sol.nfev)
+            stats["jacobian_evaluations"] += int(sol.njev)
+            stats["segments"] += 1
+            end = sol.t[-1]
+            inside = (t >= seg_t) & (t <= end) if not times else (t > times[-1][-1]) & (t <= end)
+            if not times:
+                inside = (t >= seg_t) & (t <= end)
+            grid = t[inside]
+            if grid.size:
+                with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+                    times.append(grid)
+                    values.append(sol.sol(grid))
+            state = sol.y[:, -1].copy()
+            if not np.all(np.isfinite(state)):
+                raise SimulationError(f"the state became NaN or infinite at t = {end:.6g} s "
+                                      f"({_bad_states(module, state[:n_x])})")
+            if sol.status == 1:            # an event: step just past it and continue with the new modes
+                stats["events"] += 1
+                recent_events.append(end)
+                if stats["events"] > max_events:
+                    raise SimulationError(f"more than {max_events} events: stopping at t = {end:.6g} s")
+                recent_events = [e for e in recent_events if end - e < 1e-6 * max(1.0, abs(end))]
+                if len(recent_events) > 50:
+                    fired = [k for k in range(n_events) if len(sol.t_events[k])]
+                    what = module.EVENTS[fired[0]] if fired else "a switching condition"
+                    raise SimulationError(f"chattering at t = {end:.6g} s: the condition {what!r} switches "
+                                          "back and forth; smooth the model there or use noEvent()")
+                delta = 1e-9 * max(1.0, abs(end))
+                state = state + delta * f(end, state, mode)
+                seg_t = end + delta
+            else:
+                seg_t = b
+    tt = np.concatenate(times)
+    traj = np.concatenate(values, axis=1)
+    # the solver may have produced a grid point twice at a boundary: keep the first
+    _, first = np.unique(tt, return_index=True)
+    tt, traj = tt[first], traj[:, first]
+    if tt.shape != t.shape or not np.allclose(tt, t):
+        traj = np.stack([np.interp(t, tt, row) for row in traj])
+    x = traj[:n_x]
+    z = traj[n_x:]
+    W = tuple(sig.on(t) for sig in signals)
+    if u_of is not None:
+        U = np.asarray(u, dtype=float).reshape(n_u, -1) * np.ones((1, len(t))) if np.ndim(u) >= 1 else \
+            np.full((n_u, len(t)), float(u))
+    else:
+        y_grid = module._outputs(t, x, np.asarray(module.INPUT_START, dtype=float)[:, None], W, P)[:n_y]
+        if driver is not None:
+            U = np.asarray(driver.control(t, z, y_grid), dtype=float).reshape(n_u, len(t))
+        else:
+            U = np.stack([np.asarray(u(s, x[:, k], y_grid[:, k]), dtype=float).reshape(n_u)
+                          for k, s in enumerate(t)], axis=1)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        Y = module._outputs(t, x, U, W, P)
+        A = module._algebraic(t, x, U, W, P)
+    stats["wall_time"] = _time.perf_counter() - started
+    result = Result(t=t, x=x, u=U, y=Y, states=module.STATES, inputs=module.INPUTS,
+                    outputs=module.OUTPUTS + module.EXTRA_OUTPUTS,
+                    w={n: W[k] for k, n in enumerate(module.KNOWN)}, stats=stats, mode="forward",
+                    model=module.MODEL)
+    if A is not None:
+        result.algebraic = {n: A[k] for k, n in enumerate(module.ALGEBRAIC)}
+    return result
+
+
+def _bad_states(module, x) -> str:
+    bad = [n for n, v in zip(module.STATES, x) if not np.isfinite(v)]
+    return "non-finite: " + ", ".join(bad) if bad else "the states were finite just before"
+
+
+def _as_dict(module, p):
+    return dict(p or {})
+
+
+def _stack_results(runs: list[Result]) -> Result:
+    first = runs[0]
+    res = Result(t=first.t, x=np.stack([r.x for r in runs], axis=1), u=np.stack([r.u for r in runs], axis=1),
+                 y=np.stack([r.y for r in runs], axis=1), states=first.states, inputs=first.inputs,
+                 outputs=first.outputs, w=first.w, mode=first.mode, model=first.model,
+                 stats={"runs": len(runs), "steps": sum(r.stats.get("steps", 0) for r in runs),
+                        "rhs_evaluations": sum(r.stats.get("rhs_evaluations", 0) for r in runs),
+                        "wall_time": sum(r.stats.get("wall_time", 0.0) for r in runs)})
+    return res
