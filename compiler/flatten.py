@@ -368,6 +368,22 @@ class Flattener:
                 return
             size = _constant_int(dims[0])
             values: tuple = ()
+            if isinstance(binding, ast.ComponentRef) and not binding.has_subscripts:
+                # a whole parameter array passed on, e.g. gearbox(i=i): element by element
+                source = binding.parts[0].name
+                count = size
+                if count is None:
+                    count = 0
+                    while f"{source}[{count + 1}]" in self.var_index:
+                        count += 1
+                self.pending_refs = [r for r in self.pending_refs if not (r[0] == source and r[1] == binding.span)]
+                if not count:
+                    self.sink.add(f"'{binding.dotted}' is not a parameter array", binding.span)
+                    return
+                values = tuple(_ref(f"{source}[{k + 1}]", binding.span) for k in range(count))
+                for k in range(count):
+                    self.pending_refs.append((f"{source}[{k + 1}]", binding.span, f"{binding.dotted}[{k + 1}]"))
+                binding = ast.ArrayLit(values, binding.span)
             if isinstance(binding, ast.ArrayLit):
                 values = binding.elements
                 if size is None:

@@ -323,6 +323,11 @@ def analyse(model: SymbolicModel) -> StructuredModel:
     eliminated = {a.name for a in aliases}
     unknown_names = [n for n in model.unknowns if n not in eliminated]
 
+    for name in unknown_names:
+        if name in model.discrete:
+            var = model.variables[name]
+            raise MdlError(Diagnostic(f"discrete variable '{name}' ({var.type}) must be a parameter, a top-level "
+                                      "input, or equal to one: discrete equations are not supported", var.span))
     # inputs and outputs that no equation touches
     used = set().union(*(r.free_symbols for r in residuals)) if residuals else set()
     alias_targets = {a.target for a in aliases if a.target}

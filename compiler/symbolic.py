@@ -405,11 +405,6 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
                     and not v.is_parameter)
     unknowns = tuple(v.name for v in model.variables
                      if not v.is_parameter and v.name not in inputs and v.type != "String")
-    sub_discrete = [v for v in model.variables if v.name in discrete and v.name not in inputs
-                    and not v.is_parameter]
-    for v in sub_discrete:
-        sink.add(f"discrete variable '{v.name}' ({v.type}) must be a parameter or a top-level input: "
-                 "discrete equations are not supported", v.span)
 
     def convert(eqs: tuple[FlatEquation, ...]) -> tuple[SymEquation, ...]:
         out = []
