@@ -126,9 +126,20 @@ def solve_explicit(residual: sp.Expr, var: sp.Symbol) -> sp.Expr | None:
         if d == 0:
             return None
         rest = residual.xreplace({var: sp.Integer(0)})
-        return -rest / d
+        solution = -rest / d
+        if solution.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
+            # the coefficient vanishes in a branch (x = if c then y else 0 solved for y): the
+            # equation does not determine var there, so it cannot be its assignment
+            return None
+        return solution
     if _count(residual, var) == 1:
         return _invert_once(residual, var)
+    # a rational equation whose numerator is linear in var (e.g. an EGR fraction W/(W + W_c))
+    num, _den = sp.fraction(sp.together(residual))
+    if var in num.free_symbols:
+        dn = sp.diff(num, var)
+        if var not in dn.free_symbols and dn != 0:
+            return -num.xreplace({var: sp.Integer(0)}) / dn
     return None
 
 

@@ -407,3 +407,195 @@ def _stack_results(runs: list[Result]) -> Result:
                         "rhs_evaluations": sum(r.stats.get("rhs_evaluations", 0) for r in runs),
                         "wall_time": sum(r.stats.get("wall_time", 0.0) for r in runs)})
     return res
+
+
+# ============================================================================ inverse simulation
+
+def _lead_broadcast(a: np.ndarray, lead: int, shape: tuple) -> np.ndarray:
+    """Broadcast ``a`` of shape (lead dims..., trailing...) to (lead dims...) + ``shape``."""
+    tail = a.shape[lead:]
+    a = a.reshape(a.shape[:lead] + (1,) * (len(shape) - len(tail)) + tail)
+    return np.broadcast_to(a, a.shape[:lead] + tuple(shape))
+
+
+def solve_decoupling(beta: np.ndarray, rhs: np.ndarray, t=None) -> np.ndarray:
+    """u = β⁻¹ (y⁽ʳ⁾ − α) at every point: β (q, q, ...), rhs (q, ...); singular β is an error."""
+    beta = np.asarray(beta, dtype=float)
+    rhs = np.asarray(rhs, dtype=float)
+    q = rhs.shape[0]
+    shape = np.broadcast_shapes(beta.shape[2:], rhs.shape[1:])
+    beta = _lead_broadcast(beta, 2, shape)
+    rhs = _lead_broadcast(rhs, 1, shape)
+    if q == 1:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = rhs / beta[0]
+    else:
+        b = np.moveaxis(beta, (0, 1), (-2, -1))
+        r = np.moveaxis(rhs, 0, -1)[..., None]
+        try:
+            u = np.moveaxis(np.linalg.solve(b, r)[..., 0], -1, 0)
+        except np.linalg.LinAlgError:
+            u = np.full(rhs.shape, np.nan)
+            det = np.linalg.det(b)
+            ok = np.abs(det) > 0
+            u_ok = np.linalg.solve(b[ok], r[ok])[..., 0]
+            u = np.moveaxis(u, 0, -1)
+            u[ok] = u_ok
+            u = np.moveaxis(u, -1, 0)
+    return u
+
+
+def zero_dynamics_jacobian(Jpsi, Phi_x, Phi_u, F_x, F_u, rho: int) -> np.ndarray:
+    """∂s/∂η = F_x dx/dη + F_u du/dη with Jψ dx/dη = [0; I] and Φ_u du/dη = −Φ_x dx/dη (implicit
+    differentiation of ψ⁻¹ and of (3.9)); arrays (rows, cols, ...), result (d, d, ...)."""
+    mats = [np.asarray(m, dtype=float) for m in (Jpsi, Phi_x, Phi_u, F_x, F_u)]
+    shape = np.broadcast_shapes(*(m.shape[2:] for m in mats))
+    Jpsi, Phi_x, Phi_u, F_x, F_u = [np.moveaxis(_lead_broadcast(m, 2, shape), (0, 1), (-2, -1)) for m in mats]
+    n = Jpsi.shape[-1]
+    d = n - rho
+    E = np.zeros(shape + (n, d))
+    E[..., rho:, :] = np.eye(d)
+    with np.errstate(all="ignore"):
+        dx = np.linalg.solve(Jpsi, E)
+        du = -np.linalg.solve(Phi_u, Phi_x @ dx)
+        ds = F_x @ dx + F_u @ du
+    return np.moveaxis(ds, (-2, -1), (0, 1))
+
+
+def _outputs_tuple(module, Y) -> tuple:
+    if not isinstance(Y, Mapping):
+        raise TypeError("Y must be a dict: output name -> array (r+1, len(t)) of y, y', ..., y^(r)")
+    unknown = [k for k in Y if k not in module.OUTPUTS]
+    if unknown:
+        raise KeyError(f"{unknown[0]!r} is not a prescribed output of {module.MODEL}; "
+                       f"prescribed outputs: {module.OUTPUTS}")
+    out = []
+    for name, r in zip(module.OUTPUTS, module.RELATIVE_DEGREE):
+        if name not in Y:
+            raise KeyError(f"Y has no trajectory for the prescribed output {name!r}")
+        arr = np.asarray(Y[name], dtype=float)
+        if arr.ndim == 1:
+            arr = arr[None]
+        if arr.shape[0] < r + 1:
+            raise ValueError(f"output {name!r} has relative degree {r}: Y[{name!r}] needs {r + 1} rows "
+                             f"(y and its derivatives up to order {r}), got {arr.shape[0]}")
+        out.append(arr[:r + 1])
+    return tuple(out)
+
+
+def prepare_inverse_call(module, Y, eta, w, p, t):
+    Yt = _outputs_tuple(module, Y)
+    trailing = Yt[0].ndim - 1
+    P = align_batch(module.parameters(p), trailing)
+    if eta is None:
+        eta = np.asarray(module.ETA_OPERATING_POINT, dtype=float).reshape((len(module.ETA),) + (1,) * trailing)
+    else:
+        eta = np.asarray(eta, dtype=float)
+    wt = known_values(module, w)
+    return Yt, eta, wt, P, (0.0 if t is None else np.asarray(t, dtype=float))
+
+
+def _first_bad_times(t: np.ndarray, arr: np.ndarray, k: int = 3) -> str:
+    bad = ~np.isfinite(arr)
+    while bad.ndim > 1:
+        bad = bad.any(axis=0)
+    idx = np.nonzero(bad)[0]
+    shown = ", ".join(f"{t[i]:.6g}" for i in idx[:k])
+    more = f" and {len(idx) - k} more points" if len(idx) > k else ""
+    return f"t = {shown} s{more}"
+
+
+def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1e-9, iterations=None,
+                     max_iterations=50, keep_iterates=False) -> Result:
+    """Inverse dynamic simulation over the grid ``t`` (DESIGN.md contract; thesis section 3.3)."""
+    from . import zerodynamics as zd
+
+    started = _time.perf_counter()
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
+        raise ValueError("t must be a strictly increasing 1-D array of at least two times")
+    Yt = _outputs_tuple(module, Y)
+    for name, arr in zip(module.OUTPUTS, Yt):
+        if arr.shape[-1] != len(t):
+            raise ValueError(f"Y[{name!r}] has {arr.shape[-1]} samples for {len(t)} time points")
+    P0 = module.parameters(p)
+    n_batch = batch_size(P0)
+    P = align_batch(P0, 2) if n_batch is not None else P0
+    W = tuple(np.broadcast_to(v, t.shape) if np.ndim(v) else v for v in known_values(module, w))
+    d = len(module.ETA)
+    stats: dict = {"wall_time": 0.0}
+    eta = None
+
+    def evaluate(eta_arr):
+        x = module._states(t, Yt, eta_arr, W, P)
+        u = module._inputs(t, Yt, x, W, P)
+        return x, u
+
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        if d == 0:
+            x, u = evaluate(())
+            stats.update(method="algebraic (no zero dynamics): one vectorised pass", steps=1)
+        else:
+            B = n_batch or 1
+            if eta0 is None:
+                e0 = np.asarray(module.ETA_OPERATING_POINT, dtype=float)[:, None] * np.ones((1, B))
+            else:
+                e0 = np.asarray(eta0, dtype=float).reshape(d, -1) * np.ones((1, B))
+
+            def shaped(eta_arr):          # (d, B, N) -> the shape the module functions take
+                return eta_arr if n_batch is not None else eta_arr[:, 0, :]
+
+            def unshaped(a):
+                a = np.asarray(a, dtype=float)
+                return a if n_batch is not None else a[..., None, :]
+
+            def s_fn(eta_arr):
+                e = shaped(eta_arr)
+                x, u = evaluate(e)
+                return unshaped(module._zero_dynamics(t, Yt, x, u, W, P))
+
+            cls = module.ZD_CLASS
+            if module.ZD_LINEAR or cls == "unstable" or method == "picard":
+                eta_op = np.asarray(module.ETA_OPERATING_POINT, dtype=float)
+                eta_arr, info = zd.picard(s_fn, t, eta_op, np.asarray(module.ZD_MATRIX, dtype=float),
+                                          eta0=None if eta0 is None else e0, iterations=iterations, tol=tol,
+                                          max_iter=max_iterations, linear=bool(module.ZD_LINEAR),
+                                          keep_iterates=keep_iterates)
+            elif method in (None, "bdf2"):
+                def s_and_jac(eta_arr):
+                    e = shaped(eta_arr)
+                    x, u = evaluate(e)
+                    s = module._zero_dynamics(t, Yt, x, u, W, P)
+                    J = module._zd_jacobian(t, Yt, x, u, W, P)
+                    return unshaped(s), (np.asarray(J) if n_batch is not None else np.asarray(J)[:, :, None, :])
+                eta_arr, info = zd.causal_bdf2(s_and_jac, t, e0, tol=tol, max_iter=max_iterations)
+            else:
+                def s_at(tau, y, b):
+                    Yi = tuple(np.array([np.interp(tau, t, row) for row in arr.reshape(arr.shape[0], -1, len(t))[:, b if n_batch else 0]]) for arr in Yt)
+                    Wi = tuple(np.interp(tau, t, v) if np.ndim(v) else v for v in W)
+                    Pi = tuple(v.reshape(-1)[b] if isinstance(v, np.ndarray) else v for v in P)
+                    xi = module._states(tau, Yi, y, Wi, Pi)
+                    ui = module._inputs(tau, Yi, xi, Wi, Pi)
+                    return module._zero_dynamics(tau, Yi, xi, ui, Wi, Pi)
+                eta_arr, info = zd.causal_ivp(s_at, t, e0, method=method)
+            stats.update(info)
+            eta = shaped(eta_arr)
+            x, u = evaluate(eta)
+        if not np.all(np.isfinite(x)):
+            raise SimulationError("the inverse coordinate change psi^-1 is singular or undefined at "
+                                  + _first_bad_times(t, x) + " (the prescribed outputs cannot be produced there)")
+        if not np.all(np.isfinite(u)):
+            raise SimulationError("the decoupling matrix beta is singular at " + _first_bad_times(t, u)
+                                  + " (the input cannot be computed from eq. (3.9) there)")
+        y = module._outputs(t, x, u, W, P)
+        A = module._algebraic(t, x, u, W, P)
+    stats["wall_time"] = _time.perf_counter() - started
+    stats.setdefault("steps", len(t))
+    result = Result(t=t, x=np.asarray(x), u=np.asarray(u), y=np.asarray(y), states=module.STATES,
+                    inputs=module.INPUTS, outputs=module.OUTPUTS + module.EXTRA_OUTPUTS,
+                    eta=None if eta is None else np.asarray(eta), eta_names=module.ETA,
+                    w={n: np.broadcast_to(W[k], t.shape) for k, n in enumerate(module.KNOWN)},
+                    stats=stats, mode="inverse", model=module.MODEL)
+    if A is not None:
+        result.algebraic = {n: np.asarray(A[k]) for k, n in enumerate(module.ALGEBRAIC)}
+    return result

@@ -71,21 +71,17 @@ def _unpack(ss: StateSpace, pr: Printer, indent="    ") -> list[str]:
     return lines
 
 
-def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate: str) -> str:
-    """The text of the forward module for ``ss``."""
-    names = _names_for(ss)
-    pr = Printer(names)
-    conditions = {e.symbol: e.condition for e in ss.events}
-    block_labels = {k: f"block{k}" for k, b in enumerate(ss.blocks) if isinstance(b, NewtonBlock)}
-    out: list[str] = header("forward", ss, source_hash, version, regenerate)
-    out += [
-        f'"""Forward simulation of {comment_text(ss.name)}: x\' = f(x, u, w, t), y = h(x, u, w, t)."""',
+def preamble(ss: StateSpace, pr: Printer, mode: str, doc: str, source_hash: str, version: str,
+             block_labels) -> list[str]:
+    """Imports, the contract's constants, ``parameters()``, ``initial_state()`` and start values."""
+    out = [
+        f'"""{doc}"""',
         "import numpy as np",
         "",
         "from stdlib import runtime as _rt",
         "",
         f"MODEL = {py_literal(ss.name)}",
-        'MODE = "forward"',
+        f"MODE = {mode!r}",
         f"SOURCE = {py_literal({'file': ss.file, 'sha256': source_hash, 'mdlc': version})}",
         f"DESCRIPTION = {py_literal(ss.description)}",
         f"STATES = {py_literal(ss.states)}",
@@ -105,58 +101,64 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
         "",
         "_GUESS = {}",
     ]
-    # Newton block start guesses: start values of the tears
     for k, b in enumerate(ss.blocks):
         if isinstance(b, NewtonBlock):
-            guess = tuple(0.0 for _ in b.tears)
-            out.append(f"_GUESS[{block_labels[k]!r}] = {guess!r}")
+            out.append(f"_GUESS[{block_labels[k]!r}] = {tuple(0.0 for _ in b.tears)!r}")
     out.append("")
     out += _parameters_function(ss, pr)
-    out.append("")
-
-    # initial state and input start values
-    out.append("def initial_state(p=None):")
-    out.append('    """The start values of the states (they may depend on parameters)."""')
-    out.append("    P = parameters(p)")
+    out += [
+        "",
+        "def initial_state(p=None):",
+        '    """The start values of the states (they may depend on parameters)."""',
+        "    P = parameters(p)",
+    ]
     out += _unpack(ss, pr)[:1]
-    x0 = ", ".join(pr.doprint(e) for e in ss.x0)
-    out.append(f"    return _rt.stack([{x0}])")
-    out.append("")
-    out.append(f"INPUT_START = {py_literal(tuple(_float(e) if _float(e) is not None else 0.0 for e in ss.u0))}")
-    out.append(f"KNOWN_START = {py_literal(tuple(_float(e) if _float(e) is not None else 0.0 for e in ss.w0))}")
-    out.append("")
+    out.append(f"    return _rt.stack([{', '.join(pr.doprint(e) for e in ss.x0)}])")
+    out += [
+        "",
+        f"INPUT_START = {py_literal(tuple(_float(e) if _float(e) is not None else 0.0 for e in ss.u0))}",
+        f"KNOWN_START = {py_literal(tuple(_float(e) if _float(e) is not None else 0.0 for e in ss.w0))}",
+        "",
+    ]
+    return out
+
+
+def model_function(signature: str, doc: str, ss: StateSpace, pr: Printer, results, block_labels,
+                   frozen: bool) -> list[str]:
+    """A function of (t, x, u, w, P) computing the blocks ``results`` need and returning them stacked."""
+    conditions = {e.symbol: e.condition for e in ss.events}
+    lines = [f"def {signature}:", f'    """{doc}"""']
+    lines += _unpack(ss, pr)
+    targets = set()
+    for e in results:
+        targets |= sp.sympify(e).free_symbols
+    idx = needed_blocks(ss.blocks, targets, conditions)
+    lines += BlockEmitter(pr, conditions, frozen=frozen).emit(ss.blocks, idx, "    ", block_labels)
+    lines.append(f"    return _rt.stack([{', '.join(pr.doprint(e) for e in results)}])" if results else "    return None")
+    lines.append("")
+    return lines
+
+
+def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate: str) -> str:
+    """The text of the forward module for ``ss``."""
+    names = _names_for(ss)
+    pr = Printer(names)
+    conditions = {e.symbol: e.condition for e in ss.events}
+    block_labels = {k: f"block{k}" for k, b in enumerate(ss.blocks) if isinstance(b, NewtonBlock)}
+    out: list[str] = header("forward", ss, source_hash, version, regenerate)
+    out += preamble(ss, pr, "forward", f"Forward simulation of {comment_text(ss.name)}: "
+                    "x' = f(x, u, w, t), y = h(x, u, w, t).", source_hash, version, block_labels)
 
     ders = [der_symbol(n) for n in ss.states]
-    sources = {}
-    # --------------------------------------------------------------- rhs
-    out.append("def _rhs(t, x, u, w, P, mode=None):")
-    out.append("    \"\"\"x' = f(x, u, w, t); ``mode`` freezes the event conditions (a tuple of bools).\"\"\"")
-    out += _unpack(ss, pr)
-    idx = needed_blocks(ss.blocks, ders, conditions)
-    out += BlockEmitter(pr, conditions, frozen=True).emit(ss.blocks, idx, "    ", block_labels, sources)
-    out.append(f"    return _rt.stack([{', '.join(pr.doprint(d) for d in ders)}])")
-    out.append("")
-    # --------------------------------------------------------------- outputs
-    out.append("def _outputs(t, x, u, w, P, mode=None):")
-    out.append('    """OUTPUTS then EXTRA_OUTPUTS."""')
-    out += _unpack(ss, pr)
-    targets = set()
-    for e in ss.output_exprs:
-        targets |= e.free_symbols
-    idx = needed_blocks(ss.blocks, targets, conditions)
-    em = BlockEmitter(pr, conditions, frozen=True)
-    out += em.emit(ss.blocks, idx, "    ", block_labels, sources)
-    out.append(f"    return _rt.stack([{', '.join(pr.doprint(e) for e in ss.output_exprs)}])")
-    out.append("")
-    # --------------------------------------------------------------- every algebraic variable
     alg = [b.var for b in ss.blocks if isinstance(b, Assignment) and not b.var.name.startswith("der(")]
-    out.append("def _algebraic(t, x, u, w, P, mode=None):")
-    out.append('    """Every algebraic variable (ALGEBRAIC), for results and plots."""')
-    out += _unpack(ss, pr)
-    idx = list(range(len(ss.blocks)))
-    out += BlockEmitter(pr, conditions, frozen=True).emit(ss.blocks, idx, "    ", block_labels, sources)
-    out.append(f"    return _rt.stack([{', '.join(pr.doprint(a) for a in alg)}])" if alg else "    return None")
-    out.append("")
+    out += model_function("_rhs(t, x, u, w, P, mode=None)",
+                          "x' = f(x, u, w, t); ``mode`` freezes the event conditions (a tuple of bools).",
+                          ss, pr, ders, block_labels, frozen=True)
+    out += model_function("_outputs(t, x, u, w, P, mode=None)", "OUTPUTS then EXTRA_OUTPUTS.",
+                          ss, pr, list(ss.output_exprs), block_labels, frozen=True)
+    out += model_function("_algebraic(t, x, u, w, P, mode=None)",
+                          "Every algebraic variable (ALGEBRAIC), for results and plots.",
+                          ss, pr, alg, block_labels, frozen=True)
     # --------------------------------------------------------------- events
     out.append("def _crossings(t, x, u, w, P):")
     out.append('    """Zero-crossing functions of the event conditions (EVENTS), one row each."""')
@@ -166,7 +168,7 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
         for e in ss.events:
             targets |= e.crossing.free_symbols
         idx = needed_blocks(ss.blocks, targets, conditions)
-        out += BlockEmitter(pr, conditions, frozen=False).emit(ss.blocks, idx, "    ", block_labels, sources)
+        out += BlockEmitter(pr, conditions, frozen=False).emit(ss.blocks, idx, "    ", block_labels)
         out.append(f"    return _rt.stack([{', '.join(pr.doprint(e.crossing) for e in ss.events)}])")
     else:
         out.append("    return None")
@@ -179,7 +181,7 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
         for e in ss.events:
             targets |= e.condition.free_symbols
         idx = needed_blocks(ss.blocks, targets, conditions)
-        out += BlockEmitter(pr, conditions, frozen=False).emit(ss.blocks, idx, "    ", block_labels, sources)
+        out += BlockEmitter(pr, conditions, frozen=False).emit(ss.blocks, idx, "    ", block_labels)
         out.append(f"    return tuple(bool(c) for c in ({', '.join(pr.doprint(e.condition) for e in ss.events)},))")
     else:
         out.append("    return None")
@@ -203,7 +205,7 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
             idx = needed_blocks(ss.blocks, set().union(*(conditions[c].free_symbols for c in used_conds)),
                                 conditions)
             em = BlockEmitter(pr, conditions, frozen=True)
-            out += em.emit(ss.blocks, idx, "    ", block_labels, sources)
+            out += em.emit(ss.blocks, idx, "    ", block_labels)
             for c in sorted(used_conds, key=lambda s: s.name):
                 if c not in em.defined:
                     k = int(c.name[2:])

@@ -1,0 +1,178 @@
+"""The inverse simulation module: ψ⁻¹ (``states``), u = β⁻¹(y⁽ʳ⁾ − α) (``inputs``, eq. 3.9), the
+zero dynamics η′ = s(η, Y) (eq. 3.10) and its Jacobian, and ``simulate``.
+
+Everything is evaluated on whole arrays: an algebraic inverse model (no zero dynamics) runs over
+the whole time grid in one vectorised pass; the zero-dynamics solvers (``stdlib.zerodynamics``)
+call these functions on whole trajectories too.
+"""
+from __future__ import annotations
+
+import numpy as np
+import sympy as sp
+
+from ..algebra import Assignment, NewtonBlock
+from ..inversion import InverseSystem
+from ..symbolic import var_symbol
+from .common import BlockEmitter, Printer, comment_text, cse_lines, header, py_literal
+from .forward import _names_for, _unpack, model_function, preamble
+
+
+def _matrix_lines(pr: Printer, name: str, rows, indent: str = "    ") -> list[str]:
+    flat = [e for row in rows for e in row]
+    if not flat:
+        return [f"{indent}{name} = None"]
+    lines, exprs = cse_lines(pr, flat, indent, prefix=f"_{name}")
+    ncol = len(rows[0])
+    body = ", ".join("[" + ", ".join(exprs[i * ncol:(i + 1) * ncol]) + "]" for i in range(len(rows)))
+    lines.append(f"{indent}{name} = _rt.stack2([{body}])")
+    return lines
+
+
+def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regenerate: str) -> str:
+    ss = inv.statespace
+    names = _names_for(ss)
+    for group in inv.y_symbols:
+        for s in group:
+            names.add(s.name)
+    pr = Printer(names)
+    block_labels = {k: f"block{k}" for k, b in enumerate(ss.blocks) if isinstance(b, NewtonBlock)}
+    psi_labels = {k: f"psi{k}" for k, b in enumerate(inv.psi_blocks) if isinstance(b, NewtonBlock)}
+    out = header("inverse", ss, source_hash, version, regenerate)
+    out += preamble(ss, pr, "inverse", f"Inverse simulation of {comment_text(ss.name)} by stable inversion "
+                    "(Froberg 2005, chapter 3).", source_hash, version, block_labels)
+    op = inv.operating_point
+    eta_start = tuple(float(op.values[n]) for n in inv.eta)
+    out += [
+        f"ETA = {py_literal(inv.eta)}",
+        f"RELATIVE_DEGREE = {py_literal(inv.relative_degree)}",
+        f"ETA_REASON = {py_literal(inv.eta_reason)}",
+        f"PSI_INVERSE = {py_literal('closed form' if inv.psi_closed else 'numeric (Newton)')}",
+        f"OPERATING_POINT = {py_literal({k: float(v) for k, v in op.values.items()})}",
+        f"ETA_OPERATING_POINT = {py_literal(eta_start)}",
+        f"ZD_MATRIX = np.array({py_literal(inv.zd_matrix.tolist())}, dtype=float).reshape({len(inv.eta)}, {len(inv.eta)})",
+        f"ZD_EIGENVALUES = np.array({py_literal([complex(e) for e in inv.zd_eigenvalues])}, dtype=complex)",
+        f"ZD_CLASS = {py_literal(inv.zd_class)}",
+        f"ZD_LINEAR = {py_literal(bool(inv.zd_linear))}",
+        f"SINGULAR_WHERE = {py_literal(inv.singular_where)}",
+        "",
+    ]
+    for k, b in enumerate(inv.psi_blocks):
+        if isinstance(b, NewtonBlock):
+            guess = []
+            for tsym in b.tears:
+                guess.append(float(op.values.get(tsym.name, 0.0)))
+            out.append(f"_GUESS[{psi_labels[k]!r}] = {tuple(guess)!r}")
+    out.append("")
+
+    def unpack_y(indent="    "):
+        lines = []
+        for i, group in enumerate(inv.y_symbols):
+            idents = ", ".join(pr.doprint(s) for s in group)
+            lines.append(f"{indent}{idents}{',' if len(group) == 1 else ''} = Y[{i}][:{len(group)}]")
+        return lines
+
+    def unpack_eta(indent="    "):
+        return [f"{indent}{pr.names[n]} = eta[{k}]" for k, n in enumerate(inv.eta)]
+
+    allp = [pr.names[n] for n in ss.parameters] + [pr.names[n] for n, _ in ss.dependent]
+    p_unpack = [f"    ({', '.join(allp)},) = P"] if allp else []
+    w_unpack = [f"    {pr.names[n]} = w[{k}]" for k, n in enumerate(ss.known)]
+
+    # --------------------------------------------------------------- ψ⁻¹
+    out.append("def _states(t, Y, eta, w, P):")
+    out.append('    """x = psi^-1(xi, eta): the states that produce the prescribed outputs."""')
+    out += p_unpack + w_unpack + unpack_y() + unpack_eta()
+    em = BlockEmitter(pr, {}, frozen=False)
+    out += em.emit(inv.psi_blocks, range(len(inv.psi_blocks)), "    ", psi_labels)
+    out.append(f"    return _rt.stack([{', '.join(pr.names[n] for n in ss.states)}])")
+    out.append("")
+    # --------------------------------------------------------------- (3.9)
+    us = [var_symbol(n) for n in ss.inputs]
+    out.append("def _inputs(t, Y, x, w, P):")
+    out.append('    """u = beta^-1 (y^(r) - alpha), eq. (3.9): alpha and beta evaluated, beta solved numerically."""')
+    out += p_unpack + w_unpack + unpack_y()
+    out += [f"    {pr.names[n]} = x[{k}]" for k, n in enumerate(ss.states)]
+    yr = [group[-1] for group in inv.y_symbols]
+    if inv.affine:
+        lines, exprs = cse_lines(pr, list(inv.alpha) + [e for row in inv.beta for e in row], "    ", prefix="_a")
+        out += lines
+        q = len(us)
+        out.append(f"    alpha = _rt.stack([{', '.join(exprs[:q])}])")
+        beta = exprs[q:]
+        rows = ", ".join("[" + ", ".join(beta[i * q:(i + 1) * q]) + "]" for i in range(q))
+        out.append(f"    beta = _rt.stack2([{rows}])")
+        out.append(f"    y_r = _rt.stack([{', '.join(pr.doprint(s) for s in yr)}])")
+        out.append("    return _rt.solve_decoupling(beta, y_r - alpha, t)")
+    else:
+        # non-affine (3.1.3): solve phi_r(x, u) = y^(r) for u by Newton, Jacobian beta(x, u)
+        uid = [pr.names[n] for n in ss.inputs]
+        out.append(f"    def _phi({', '.join(uid)}):")
+        res = ", ".join(f"{pr.doprint(e)} - {pr.doprint(y)}" for e, y in zip(inv.phi_r, yr))
+        jac = ", ".join("(" + ", ".join(pr.doprint(e) for e in row) + ",)" for row in inv.beta)
+        out.append(f"        return ({res},), ({jac},)")
+        out.append(f"    u = _rt.newton(_phi, INPUT_START, t, 'the input equation (3.9)')")
+        out.append("    return _rt.stack(u)")
+    out.append("")
+    # --------------------------------------------------------------- zero dynamics
+    out.append("def _zero_dynamics(t, Y, x, u, w, P):")
+    out.append('    """eta\' = f_eta(x, u) at x = psi^-1(Y, eta) and u from (3.9): eq. (3.10)."""')
+    if inv.eta:
+        out += p_unpack + w_unpack
+        out += [f"    {pr.names[n]} = x[{k}]" for k, n in enumerate(ss.states)]
+        out += [f"    {pr.names[n]} = u[{k}]" for k, n in enumerate(ss.inputs)]
+        lines, exprs = cse_lines(pr, list(inv.f_eta), "    ", prefix="_z")
+        out += lines
+        out.append(f"    return _rt.stack([{', '.join(exprs)}])")
+    else:
+        out.append("    return None")
+    out.append("")
+    out.append("def _zd_jacobian(t, Y, x, u, w, P):")
+    out.append('    """d s / d eta by implicit differentiation through psi^-1 and (3.9), shape (d, d, ...)."""')
+    if inv.eta:
+        out += p_unpack + w_unpack
+        out += [f"    {pr.names[n]} = x[{k}]" for k, n in enumerate(ss.states)]
+        out += [f"    {pr.names[n]} = u[{k}]" for k, n in enumerate(ss.inputs)]
+        out += _matrix_lines(pr, "Jpsi", inv.jac_psi)
+        out += _matrix_lines(pr, "Phi_x", inv.phi_x)
+        out += _matrix_lines(pr, "Phi_u", inv.beta)
+        out += _matrix_lines(pr, "F_x", inv.f_eta_x)
+        out += _matrix_lines(pr, "F_u", inv.f_eta_u)
+        out.append(f"    return _rt.zero_dynamics_jacobian(Jpsi, Phi_x, Phi_u, F_x, F_u, {sum(inv.relative_degree)})")
+    else:
+        out.append("    return None")
+    out.append("")
+    # --------------------------------------------------------------- the forward model's outputs and algebraics
+    alg = [b.var for b in ss.blocks if isinstance(b, Assignment) and not b.var.name.startswith("der(")]
+    out += model_function("_outputs(t, x, u, w, P, mode=None)", "OUTPUTS then EXTRA_OUTPUTS (the forward model's h).",
+                          ss, pr, list(ss.output_exprs), block_labels, frozen=False)
+    out += model_function("_algebraic(t, x, u, w, P, mode=None)", "Every algebraic variable (ALGEBRAIC).",
+                          ss, pr, alg, block_labels, frozen=False)
+    # --------------------------------------------------------------- public API
+    out += [
+        "def states(Y, eta=None, p=None, w=None, t=None):",
+        '    """psi^-1: the states for Y (dict output -> array (r+1, ...)) and eta (array (len(ETA), ...))."""',
+        "    Y, eta, w, P, t = _rt.prepare_inverse_call(_MODULE, Y, eta, w, p, t)",
+        "    return _states(t, Y, eta, w, P)",
+        "",
+        "def inputs(Y, eta=None, p=None, w=None, t=None):",
+        '    """u_d = beta^-1 (y_d^(r) - alpha), eq. (3.9)."""',
+        "    Y, eta, w, P, t = _rt.prepare_inverse_call(_MODULE, Y, eta, w, p, t)",
+        "    return _inputs(t, Y, _states(t, Y, eta, w, P), w, P)",
+        "",
+        "def zero_dynamics(Y, eta=None, p=None, w=None, t=None):",
+        '    """eta\' = s(eta, Y), eq. (3.10) (None when there are no zero dynamics)."""',
+        "    Y, eta, w, P, t = _rt.prepare_inverse_call(_MODULE, Y, eta, w, p, t)",
+        "    x = _states(t, Y, eta, w, P)",
+        "    return _zero_dynamics(t, Y, x, _inputs(t, Y, x, w, P), w, P)",
+        "",
+        "def simulate(t, Y, p=None, eta0=None, w=None, method=None, tol=1e-9, iterations=None, max_iterations=50):",
+        '    """Inverse simulation on the grid ``t`` for the prescribed outputs ``Y`` (dict name -> (r+1, len(t))).',
+        "    Zero dynamics: causal (stable), Picard iteration (unstable, eq. 3.13-3.14) or exact (linear).\"\"\"",
+        "    return _rt.simulate_inverse(_MODULE, t, Y, p=p, eta0=eta0, w=w, method=method, tol=tol,",
+        "                                iterations=iterations, max_iterations=max_iterations)",
+        "",
+        "import sys as _sys",
+        "_MODULE = _sys.modules[__name__]",
+        "",
+    ]
+    return "\n".join(out)
