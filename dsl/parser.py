@@ -6,6 +6,7 @@ error it could find, each phrased in a modeller's words with what was expected a
 from __future__ import annotations
 
 import gc
+import re
 import threading
 from functools import lru_cache
 from pathlib import Path
@@ -22,6 +23,9 @@ _STRING_ESCAPES = {"n": "\n", "t": "\t", "r": "\r", "\\": "\\", '"': '"', "'": "
 
 
 def _unescape(body: str) -> str:
+    """The value of a string literal's body: backslash escapes replaced."""
+    if "\\" not in body:
+        return body
     out, i = [], 0
     while i < len(body):
         ch = body[i]
@@ -34,12 +38,18 @@ def _unescape(body: str) -> str:
     return "".join(out)
 
 
-class _Syntax(Exception):
-    """A syntax problem found while building the AST (e.g. an ``end`` name mismatch)."""
+def _new_span(file: str, line: int, column: int, end_line: int, end_column: int,
+              _new=object.__new__, _set=object.__setattr__) -> Span:
+    """``Span(file, line, column, end_line, end_column)``, made twice as fast as the frozen
+    dataclass's ``__init__`` by setting its ``__dict__`` at once (the parser makes one per node)."""
+    span = _new(Span)
+    _set(span, "__dict__", {"file": file, "line": line, "column": column, "end_line": end_line,
+                            "end_column": end_column})
+    return span
 
-    def __init__(self, diagnostic: Diagnostic):
-        super().__init__(diagnostic.message)
-        self.diagnostic = diagnostic
+
+class _ClassPrefix(tuple):
+    """``(partial, kind, expandable)`` of a class being parsed (recognised by the error recovery)."""
 
 
 class _ToAst:
@@ -48,16 +58,18 @@ class _ToAst:
     def __init__(self) -> None:
         self.file = "<input>"
         self.sink: DiagnosticSink | None = None
+        self.tokens: list = []
 
     # ---------------------------------------------------------------- helpers
-    def _span(self, meta) -> Span:
-        if getattr(meta, "empty", True):
-            return Span(self.file, 0, 0, 0, 0)
-        return Span(self.file, meta.line, meta.column, meta.end_line, max(meta.column, meta.end_column - 1)
-                    if meta.end_line == meta.line else meta.end_column - 1)
+    def _span(self, first: int, last: int) -> Span:
+        """The span from token ``first`` to token ``last`` (an empty span when ``last < first``)."""
+        if last < first:
+            return _new_span(self.file, 0, 0, 0, 0)
+        a, b = self.tokens[first], self.tokens[last]
+        return _new_span(self.file, a.line, a.column, b.end_line, b.end_column - 1)
 
     def _tspan(self, tok: "Tok") -> Span:
-        return Span(self.file, tok.line, tok.column, tok.end_line, tok.end_column - 1)
+        return _new_span(self.file, tok.line, tok.column, tok.end_line, tok.end_column - 1)
 
     def _report(self, message: str, span: Span, notes=()) -> None:
         if self.sink is not None:
@@ -68,7 +80,7 @@ class _ToAst:
         return [c for c in children if isinstance(c, Tok) and c.type in types]
 
     # ---------------------------------------------------------------- files and classes
-    def start(self, meta, children):
+    def start(self, children, first, last):
         within = None
         classes = []
         for c in children:
@@ -78,43 +90,45 @@ class _ToAst:
                 classes.append(c)
         return ast.StoredDefinition(self.file, within, tuple(classes))
 
-    def within_clause(self, meta, children):
+    def within_clause(self, children, first, last):
         names = [c for c in children if isinstance(c, str) and not isinstance(c, Tok)]
         return ("within", names[0] if names else "")
 
-    def top_class(self, meta, children):
+    def top_class(self, children, first, last):
         return children[-1]
 
-    def class_definition(self, meta, children):
+    def class_definition(self, children, first, last):
         prefixes = children[-2]
         spec = children[-1]
         partial, kind, expandable = prefixes
         if kind == "class":
             kind = "model"
         fields = dict(spec)
-        if kind == "type" and fields.get("short_base") is None:
-            kind = "type"
-        return ast.ClassDef(kind=kind, partial=partial, expandable=expandable, span=self._span(meta), **fields)
+        if kind == "operator" or expandable:
+            what = "'operator' classes" if kind == "operator" else "expandable connectors"
+            self._report(f"{what} are not part of the .mdl language (LANGUAGE.md)", fields["name_span"])
+        return ast.ClassDef(kind=kind, partial=partial, expandable=expandable, span=self._span(first, last), **fields)
 
-    def class_prefixes(self, meta, children):
+    def class_prefixes(self, children, first, last):
         partial = bool(self._toks(children, "PARTIAL"))
-        return (partial, children[-1][0], children[-1][1])
+        return _ClassPrefix((partial, children[-1][0], children[-1][1]))
 
-    def class_kind(self, meta, children):
+    def class_kind(self, children, first, last):
         expandable = bool(self._toks(children, "EXPANDABLE"))
         kind = children[-1].lower()
         return (str(kind), expandable)
 
-    def long_class_specifier(self, meta, children):
+    def long_class_specifier(self, children, first, last):
         name_tok, description, comp, _end, end_tok = children
-        if str(end_tok) != str(name_tok):
+        if str(end_tok) != str(name_tok) and not isinstance(end_tok, _VirtualTok) \
+                and not isinstance(name_tok, _VirtualTok):
             self._report(f"'end {end_tok}' does not match the class name '{name_tok}' "
                          f"(expected 'end {name_tok};')", self._tspan(end_tok))
         fields = dict(comp)
         fields.update(name=str(name_tok), description=description, name_span=self._tspan(name_tok))
         return tuple(fields.items())
 
-    def short_class_specifier(self, meta, children):
+    def short_class_specifier(self, children, first, last):
         name_tok = children[0]
         base = None
         mods: tuple = ()
@@ -131,10 +145,10 @@ class _ToAst:
         return (("name", str(name_tok)), ("name_span", self._tspan(name_tok)), ("short_base", base),
                 ("short_modifications", mods), ("description", description))
 
-    def base_prefix(self, meta, children):
+    def base_prefix(self, children, first, last):
         return ("base_prefix", [str(c) for c in children])
 
-    def composition(self, meta, children):
+    def composition(self, children, first, last):
         elements = list(children[0])
         equations, initial_equations, algorithms = [], [], []
         annotations = []
@@ -150,7 +164,7 @@ class _ToAst:
                     else:
                         target.append(item)
             elif tag == "algorithm":
-                if section[1]:
+                if section[1] and not section[4]:
                     self._report("'initial algorithm' sections are not supported; use 'initial equation'",
                                  section[3])
                 for item in section[2]:
@@ -218,10 +232,17 @@ class _ToAst:
         return ast.InverseSpec(fields.get("inputs"), fields.get("outputs"), fields.get("eta"), mod.span,
                                tuple(spans))
 
-    def public_section(self, meta, children):
+    def _misplaced_inverse(self, annotation: ast.Annotation | None, where: str) -> None:
+        """The inverse annotation belongs to the class; written after an item it would be lost."""
+        mod = annotation.get("inverse") if annotation is not None else None
+        if mod is not None:
+            self._report(f"the inverse annotation belongs to the class, not to {where}: write it as an "
+                         "item of its own (is a ';' missing before 'annotation'?)", mod.span)
+
+    def public_section(self, children, first, last):
         return ("elements", children[-1])
 
-    def protected_section(self, meta, children):
+    def protected_section(self, children, first, last):
         out = []
         for el in children[-1]:
             if isinstance(el, list):
@@ -230,50 +251,51 @@ class _ToAst:
                 out.append(el)
         return ("elements", out)
 
-    def equation_section(self, meta, children):
+    def equation_section(self, children, first, last):
         initial = bool(self._toks(children, "INITIAL"))
         items = [c for c in children if not isinstance(c, Tok)]
         return ("equations", initial, items)
 
-    def algorithm_section(self, meta, children):
+    def algorithm_section(self, children, first, last):
         initial = bool(self._toks(children, "INITIAL"))
         items = [c for c in children if not isinstance(c, Tok)]
-        return ("algorithm", initial, items, self._span(meta))
+        virtual = any(isinstance(c, _VirtualTok) for c in children)
+        return ("algorithm", initial, items, self._span(first, last), virtual)
 
-    def element_list(self, meta, children):
+    def element_list(self, children, first, last):
         return list(children)
 
-    def element_item(self, meta, children):
+    def element_item(self, children, first, last):
         return children[0]
 
-    def class_annotation(self, meta, children):
+    def class_annotation(self, children, first, last):
         return children[0]
 
-    def nested_class(self, meta, children):
+    def nested_class(self, children, first, last):
         return children[-1]
 
     # ---------------------------------------------------------------- imports, extends
-    def import_alias(self, meta, children):
-        return ast.Import(path=children[2], alias=str(children[1]), span=self._span(meta))
+    def import_alias(self, children, first, last):
+        return ast.Import(path=children[2], alias=str(children[1]), span=self._span(first, last))
 
-    def import_all(self, meta, children):
+    def import_all(self, children, first, last):
         if str(children[2]) != ".*":
             self._report("expected '.*' or ';' after the imported name", self._tspan(children[2]))
-        return ast.Import(path=children[1], wildcard=True, span=self._span(meta))
+        return ast.Import(path=children[1], wildcard=True, span=self._span(first, last))
 
-    def import_single(self, meta, children):
-        return ast.Import(path=children[1], span=self._span(meta))
+    def import_single(self, children, first, last):
+        return ast.Import(path=children[1], span=self._span(first, last))
 
-    def extends_clause(self, meta, children):
+    def extends_clause(self, children, first, last):
         base = children[1][1]
         mods: tuple = ()
         for c in children[2:]:
             if isinstance(c, tuple) and c and c[0] == "classmod":
                 mods = c[1]
-        return ast.Extends(base, mods, self._span(meta))
+        return ast.Extends(base, mods, self._span(first, last))
 
     # ---------------------------------------------------------------- components
-    def component_clause(self, meta, children):
+    def component_clause(self, children, first, last):
         final = bool(self._toks(children, "FINAL"))
         prefix = next(c for c in children if isinstance(c, dict))
         type_name, type_span = next(c[1:] for c in children if isinstance(c, tuple) and c[0] == "type")
@@ -282,8 +304,12 @@ class _ToAst:
             if isinstance(c, tuple) and c and c[0] == "subs":
                 dims = c[1]
         decls = children[-1]
+        if prefix.get("stream"):
+            self._report("stream variables are not part of the .mdl language: use 'flow' and potential "
+                         "variables", self._span(first, first))
         comps = []
         for d in decls:
+            self._misplaced_inverse(d["annotation"], "this declaration")
             comps.append(ast.Component(
                 name=d["name"], type_name=type_name, variability=prefix.get("variability"),
                 causality=prefix.get("causality"), flow=prefix.get("flow", False),
@@ -292,7 +318,7 @@ class _ToAst:
                 final=final, span=d["span"], type_span=type_span, name_span=d["name_span"]))
         return comps
 
-    def type_prefix(self, meta, children):
+    def type_prefix(self, children, first, last):
         out: dict = {}
         for tok in children:
             t = tok.type
@@ -304,13 +330,13 @@ class _ToAst:
                 out["causality"] = t.lower()
         return out
 
-    def type_specifier(self, meta, children):
-        return ("type", children[0], self._span(meta))
+    def type_specifier(self, children, first, last):
+        return ("type", children[0], self._span(first, last))
 
-    def component_list(self, meta, children):
+    def component_list(self, children, first, last):
         return list(children)
 
-    def component_declaration(self, meta, children):
+    def component_declaration(self, children, first, last):
         name_tok = children[0]
         dims: tuple = ()
         mods: tuple = ()
@@ -324,27 +350,32 @@ class _ToAst:
             elif isinstance(c, tuple) and c and c[0] == "comment":
                 description, annotation = c[1], c[2]
         return dict(name=str(name_tok), dims=dims, mods=mods, binding=binding, description=description,
-                    annotation=annotation, span=self._span(meta), name_span=self._tspan(name_tok))
+                    annotation=annotation, span=self._span(first, last), name_span=self._tspan(name_tok))
 
     # ---------------------------------------------------------------- modifications
-    def mod_class(self, meta, children):
+    def mod_class(self, children, first, last):
         mods = children[0][1]
         value = children[1] if len(children) > 1 else None
         return ("mod", mods, value)
 
-    def mod_value(self, meta, children):
+    def mod_value(self, children, first, last):
         return ("mod", (), children[-1])
 
-    def class_modification(self, meta, children):
+    def class_modification(self, children, first, last):
         return ("classmod", tuple(children[0]) if children else ())
 
-    def argument_list(self, meta, children):
+    def argument_list(self, children, first, last):
         return list(children)
 
-    def element_modification(self, meta, children):
-        each = bool(self._toks(children, "EACH"))
-        final = bool(self._toks(children, "FINAL"))
-        rest = [c for c in children if not (isinstance(c, Tok) and c.type in ("EACH", "FINAL"))]
+    def element_modification(self, children, first, last):
+        each = final = False
+        while type(children[0]) is Tok and children[0].type in ("EACH", "FINAL"):
+            if children[0].type == "EACH":
+                each = True
+            else:
+                final = True
+            children = children[1:]
+        rest = children
         name = rest[0]
         nested: tuple = ()
         value = None
@@ -352,26 +383,27 @@ class _ToAst:
             if isinstance(c, tuple) and c and c[0] == "mod":
                 nested, value = c[1], c[2]
         return ast.Modification(name=name, nested=nested, value=value, each=each, final=final,
-                                span=self._span(meta))
+                                span=self._span(first, last))
 
     # ---------------------------------------------------------------- equations and statements
-    def equation_item(self, meta, children):
+    def equation_item(self, children, first, last):
         return children[0]
 
-    def statement_item(self, meta, children):
+    def statement_item(self, children, first, last):
         return children[0]
 
-    def equation(self, meta, children):
+    def equation(self, children, first, last):
         lhs, rhs, comment = children
-        return ast.Equation(lhs, rhs, comment[1], self._span(meta))
+        self._misplaced_inverse(comment[2], "this equation")
+        return ast.Equation(lhs, rhs, comment[1], self._span(first, last))
 
-    def connect_clause(self, meta, children):
-        return ast.Connect(children[1], children[2], self._span(meta))
+    def connect_clause(self, children, first, last):
+        return ast.Connect(children[1], children[2], self._span(first, last))
 
-    def assignment(self, meta, children):
-        return ast.Assignment(children[0], children[2], self._span(meta))
+    def assignment(self, children, first, last):
+        return ast.Assignment(children[0], children[2], self._span(first, last))
 
-    def if_statement(self, meta, children):
+    def if_statement(self, children, first, last):
         # IF cond THEN items* elseif* else? END IF comment
         cond = children[1]
         body, branches, else_ = [], [], ()
@@ -382,109 +414,115 @@ class _ToAst:
                 else_ = c[1]
             elif isinstance(c, (ast.Assignment, ast.IfStatement)):
                 body.append(c)
-        return ast.IfStatement(((cond, tuple(body)),) + tuple(branches), tuple(else_), self._span(meta))
+        return ast.IfStatement(((cond, tuple(body)),) + tuple(branches), tuple(else_), self._span(first, last))
 
-    def elseif_statement(self, meta, children):
+    def elseif_statement(self, children, first, last):
         stmts = tuple(c for c in children[3:] if isinstance(c, (ast.Assignment, ast.IfStatement)))
         return ("elseif", children[1], stmts)
 
-    def else_statement(self, meta, children):
+    def else_statement(self, children, first, last):
         return ("else", tuple(c for c in children[1:] if isinstance(c, (ast.Assignment, ast.IfStatement))))
 
     # ---------------------------------------------------------------- expressions
-    def binary(self, meta, children):
+    def binary(self, children, first, last):
         left, op, right = children
         op = str(op)
-        return ast.BinaryOp(op, left, right, self._span(meta))
+        return ast.BinaryOp(op, left, right, self._span(first, last))
 
-    def unary(self, meta, children):
+    def unary(self, children, first, last):
         op, operand = children
         op = str(op)
         if op in (".-", ".+"):
             op = op[1:]
-        return ast.UnaryOp(op, operand, self._span(meta))
+        return ast.UnaryOp(op, operand, self._span(first, last))
 
-    def if_expression(self, meta, children):
+    def if_expression(self, children, first, last):
         exprs = [c for c in children if not isinstance(c, Tok)]
         cond, then = exprs[0], exprs[1]
         branches = [(cond, then)]
         for c in exprs[2:-1]:
             branches.append(c)
-        return ast.IfExpr(tuple(branches), exprs[-1], self._span(meta))
+        return ast.IfExpr(tuple(branches), exprs[-1], self._span(first, last))
 
-    def elseif_expression(self, meta, children):
+    def elseif_expression(self, children, first, last):
         return (children[1], children[3])
 
-    def number(self, meta, children):
+    def number(self, children, first, last):
         tok = children[0]
         text = str(tok)
         is_int = not ("." in text or "e" in text or "E" in text)
         return ast.Number(float(text), text, self._tspan(tok), is_int)
 
-    def string(self, meta, children):
+    def string(self, children, first, last):
         tok = children[0]
         return ast.String(_unescape(str(tok)[1:-1]), self._tspan(tok))
 
-    def true(self, meta, children):
+    def true(self, children, first, last):
         return ast.Bool(True, self._tspan(children[0]))
 
-    def false(self, meta, children):
+    def false(self, children, first, last):
         return ast.Bool(False, self._tspan(children[0]))
 
-    def call(self, meta, children):
+    def call(self, children, first, last):
         ref, (args, named) = children
-        return ast.Call(ref, tuple(args), tuple(named), self._span(meta))
+        return ast.Call(ref, tuple(args), tuple(named), self._span(first, last))
 
-    def der_call(self, meta, children):
+    def der_call(self, children, first, last):
         tok, (args, named) = children
         ref = ast.ComponentRef((ast.RefPart("der", (), self._tspan(tok)),), self._tspan(tok))
-        return ast.Call(ref, tuple(args), tuple(named), self._span(meta))
+        return ast.Call(ref, tuple(args), tuple(named), self._span(first, last))
 
-    def initial_call(self, meta, children):
+    def initial_call(self, children, first, last):
         tok = children[0]
         ref = ast.ComponentRef((ast.RefPart("initial", (), self._tspan(tok)),), self._tspan(tok))
-        return ast.Call(ref, (), (), self._span(meta))
+        return ast.Call(ref, (), (), self._span(first, last))
 
-    def array(self, meta, children):
-        return ast.ArrayLit(tuple(children[0]), self._span(meta))
+    def array(self, children, first, last):
+        return ast.ArrayLit(tuple(children[0]), self._span(first, last))
 
-    def expression_list(self, meta, children):
+    def expression_list(self, children, first, last):
         return list(children)
 
-    def function_call_args(self, meta, children):
+    def function_call_args(self, children, first, last):
         return children[0] if children else ([], [])
 
-    def function_arguments(self, meta, children):
+    def function_arguments(self, children, first, last):
         args = [c for c in children if not isinstance(c, ast.NamedArg)]
         named = [c for c in children if isinstance(c, ast.NamedArg)]
         return (args, named)
 
-    def named_argument(self, meta, children):
-        return ast.NamedArg(str(children[0]), children[1], self._span(meta))
+    def named_argument(self, children, first, last):
+        return ast.NamedArg(str(children[0]), children[1], self._span(first, last))
 
-    def component_reference(self, meta, children):
-        return ast.ComponentRef(tuple(children), self._span(meta))
+    def component_reference(self, children, first, last):
+        if first == last:                       # a plain name: the span of its only part
+            return ast.ComponentRef((children[0],), children[0].span)
+        return ast.ComponentRef(tuple(children), self._span(first, last))
 
-    def ref_part(self, meta, children):
+    def ref_part(self, children, first, last):
         tok = children[0]
         subs = children[1][1] if len(children) > 1 else ()
         return ast.RefPart(str(tok), subs, self._tspan(tok))
 
-    def array_subscripts(self, meta, children):
+    def array_subscripts(self, children, first, last):
         return ("subs", tuple(children))
 
-    def colon(self, meta, children):
-        return ast.ComponentRef((ast.RefPart(":"),), self._span(meta))
+    def colon(self, children, first, last):
+        return ast.ComponentRef((ast.RefPart(":"),), self._span(first, last))
 
-    def name(self, meta, children):
+    def name(self, children, first, last):
+        if len(children) == 1:
+            return str(children[0])
         return ".".join(str(c) for c in children)
 
-    def comment(self, meta, children):
+    def comment(self, children, first, last):
         description = children[0] if children else ""
         annotation = children[1] if len(children) > 1 else None
         return ("comment", description, annotation)
 
-    def description(self, meta, children):
+    def description(self, children, first, last):
+        if not children:
+            return ""
         parts = []
         for tok in children:
             if tok.type == "STRING":
@@ -493,8 +531,8 @@ class _ToAst:
                 self._report("descriptions are joined with '+'", self._tspan(tok))
         return "".join(parts)
 
-    def annotation(self, meta, children):
-        return ast.Annotation(children[1][1], self._span(meta))
+    def annotation(self, children, first, last):
+        return ast.Annotation(children[1][1], self._span(first, last))
 
 
 def _replace(obj, **changes):
@@ -507,18 +545,24 @@ def _replace(obj, **changes):
 # grammar.lark is compiled by lark into its LALR(1) table; the table is then driven by the small
 # loop below instead of lark's own parser front end: a single-regex lexer (keywords are reserved
 # words, so no lexer context is needed to tell them from names) and reductions that build the AST
-# directly, with source spans kept on a stack beside the values. This is several times faster
-# than lark's tree building on large files and lets the parser recover after an error.
-
-import re
-
-from lark.parsers.lalr_analysis import Shift
+# directly. Stack entries carry the indices of their first and last token instead of positions;
+# spans are made from the tokens only when a node is built. Chains of unit reductions (the
+# expression precedence levels) are taken in one step. On a syntax error the parser repairs the
+# input locally (one token inserted, deleted or replaced) or skips to the next ';' or section,
+# so that several errors in one file are all reported, without cascades.
 
 _KEYWORDS = {kw: kw.upper() for kw in (
     "within final encapsulated partial class model record block expandable connector type package "
     "function operator end public protected initial equation algorithm import extends flow stream "
     "discrete parameter constant input output each connect if then elseif else or and not true false "
     "der annotation").split()}
+#: Modelica keywords outside the .mdl language: reserved all the same (the files stay Modelica),
+#: and reported in words when used
+UNSUPPORTED_KEYWORDS = frozenset(
+    "break constrainedby elsewhen enumeration external for impure in inner loop outer pure redeclare "
+    "replaceable return when while".split())
+_KEYWORD_TYPES = frozenset(_KEYWORDS.values())
+_KEYWORDS.update((kw, "UNSUPPORTED") for kw in UNSUPPORTED_KEYWORDS)
 
 _PUNCT = {"(": "LPAR", ")": "RPAR", "[": "LSQB", "]": "RSQB", "{": "LBRACE", "}": "RBRACE", ";": "SEMICOLON",
           ",": "COMMA", ".": "DOT", "=": "EQUAL", ":": "COLON", ":=": "ASSIGN",
@@ -526,108 +570,154 @@ _PUNCT = {"(": "LPAR", ")": "RPAR", "[": "LSQB", "]": "RSQB", "{": "LBRACE", "}"
           "+": "ADD_OP", "-": "ADD_OP", ".+": "ADD_OP", ".-": "ADD_OP",
           "*": "MUL_OP", "/": "MUL_OP", ".*": "MUL_OP", "./": "MUL_OP", "^": "POW_OP", ".^": "POW_OP"}
 
+# one match per token, blanks before it included; group numbers are used by ``tokenize``
 _TOKEN_RE = re.compile(r"""
-    (?P<ws>[ \t\f\r\n]+|//[^\n]*|/\*.*?\*/)
-  | (?P<num>(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)
-  | (?P<name>[A-Za-z_][A-Za-z0-9_]*|'(?:[^'\\\r\n]|\\.)+')
-  | (?P<str>"(?:[^"\\]|\\.)*")
-  | (?P<op>:=|<=|>=|==|<>|\.[-+*/^]|[-+*/^()\[\]{};,.=:<>])
-""", re.S | re.X)
+    [ \t\f\r]*
+    (?:
+      (\n)                                               # 1 line break
+    | (//[^\n]*|/\*.*?\*/)                               # 2 comment
+    | ([A-Za-z_][A-Za-z0-9_]*|'(?:[^'\\\r\n]|\\.)+')     # 3 name or quoted name
+    | ((?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)         # 4 number
+    | ("(?:[^"\\]|\\.)*")                                # 5 string
+    | (:=|<=|>=|==|<>|\.[-+*/^]|[-+*/^()\[\]{};,.=:<>])  # 6 operator or punctuation
+    | (\Z)                                               # 7 end of text
+    )""", re.S | re.X)
 
 
 class Tok(str):
-    """A token: its text, terminal ``type`` and position (lines and columns from 1)."""
+    """A token: its text, terminal ``type`` and position (lines and columns from 1, ``end_column``
+    exclusive)."""
 
     __slots__ = ("type", "line", "column", "end_line", "end_column", "start_pos")
 
 
-class _Meta:
-    __slots__ = ("line", "column", "end_line", "end_column", "empty")
+class _VirtualTok(Tok):
+    """A token the error recovery inserted; it produces no diagnostics of its own."""
 
-    def __init__(self, pos):
-        if pos is None:
-            self.empty = True
-            self.line = self.column = self.end_line = self.end_column = 0
-        else:
-            self.empty = False
-            self.line, self.column, self.end_line, self.end_column = pos
+    __slots__ = ()
 
 
-class _LexError(Exception):
-    def __init__(self, pos: int, line: int, column: int):
-        super().__init__(f"unexpected character at {line}:{column}")
-        self.pos, self.line, self.column = pos, line, column
+def _token(cls, text: str, type_: str, line: int, column: int, end_line: int, end_column: int,
+           start_pos: int) -> Tok:
+    tok = str.__new__(cls, text)
+    tok.type, tok.line, tok.column, tok.end_line, tok.end_column, tok.start_pos = \
+        type_, line, column, end_line, end_column, start_pos
+    return tok
 
 
 def tokenize(text: str) -> list[Tok]:
-    """The token list of ``text``, ending with a ``$END`` token."""
+    """The token list of ``text``, ending with a ``$END`` token.
+
+    Characters that start no token become ``BADCHAR`` tokens, which the parser reports.
+    """
     out: list[Tok] = []
     append = out.append
-    pos, n, line, line_start = 0, len(text), 1, 0
+    pos, line, line_start = 0, 1, 0
     match = _TOKEN_RE.match
     keywords, punct = _KEYWORDS, _PUNCT
     new = str.__new__
-    while pos < n:
+    while True:
         m = match(text, pos)
         if m is None:
-            raise _LexError(pos, line, pos - line_start + 1)
-        kind = m.lastgroup
-        value = m.group()
-        end = m.end()
-        if kind == "ws":
+            # a character no token starts with: one BADCHAR token per run of them
+            start = pos
+            while text[pos] in " \t\f\r":
+                start += 1
+                pos += 1
+            end = start + 1
+            while end < len(text) and match(text, end) is None:
+                end += 1
+            tok = _token(Tok, text[start:end], "BADCHAR", line, start - line_start + 1, line,
+                         start - line_start + 2, start)
+            append(tok)
+            pos = end
+            continue
+        kind = m.lastindex
+        pos = m.end()
+        if kind == 1:
+            line += 1
+            line_start = pos
+            continue
+        value = m.group(kind)
+        if kind == 2:
             nl = value.count("\n")
             if nl:
                 line += nl
-                line_start = pos + value.rindex("\n") + 1
-            pos = end
+                line_start = m.start(2) + value.rindex("\n") + 1
             continue
+        if kind == 7:
+            break
+        start = pos - len(value)
         tok = new(Tok, value)
-        if kind == "name":
+        if kind == 3:
             tok.type = keywords.get(value, "IDENT")
-        elif kind == "num":
-            tok.type = "UNSIGNED_NUMBER"
-        elif kind == "str":
-            tok.type = "STRING"
-        else:
+        elif kind == 6:
             tok.type = punct[value]
+        elif kind == 4:
+            tok.type = "UNSIGNED_NUMBER"
+        else:
+            tok.type = "STRING"
         tok.line = line
-        tok.column = pos - line_start + 1
-        tok.start_pos = pos
-        if kind == "str" and "\n" in value:
+        tok.column = start - line_start + 1
+        tok.start_pos = start
+        if kind == 5 and "\n" in value:
             line += value.count("\n")
-            line_start = pos + value.rindex("\n") + 1
+            line_start = start + value.rindex("\n") + 1
         tok.end_line = line
-        tok.end_column = end - line_start + 1          # exclusive, as lark's
+        tok.end_column = pos - line_start + 1
         append(tok)
-        pos = end
-    eof = new(Tok, "")
-    eof.type, eof.line, eof.column, eof.end_line, eof.end_column, eof.start_pos = \
-        "$END", line, pos - line_start + 1, line, pos - line_start + 1, pos
-    append(eof)
+    col = pos - line_start + 1
+    append(_token(Tok, "", "$END", line, col, line, col, pos))
     return out
 
 
 class _ParseFailure(Exception):
-    def __init__(self, token: Tok, expected: set[str]):
+    """A syntax error: ``token`` came where the parser expected one of ``expected``."""
+
+    def __init__(self, token: Tok, expected: set[str], before: list[Tok], open_class: str | None,
+                 after: list[Tok]):
         super().__init__(f"unexpected {token.type}")
-        self.token, self.expected = token, expected
+        self.token, self.expected, self.open_class = token, expected, open_class
+        self.before = before                 # the tokens just before it, nearest last
+        self.after = after                   # the token after it (none at the end)
+        self.previous = before[-1] if before else None
+        self.repair = ""                     # how the parser went on: 'insert SEMICOLON', 'skip', ...
+        self.resume = 0                      # index of the token it went on with
 
 
 class _Splice(list):
     """The value of a helper rule (``_x``, ``__x_star_N``) whose children are spliced into the parent."""
 
 
+#: nonterminals that begin a new item (declaration, equation, statement, class): error recovery
+#: resumes in a state that expects one of them
+_ITEM_RULES = ("element_item", "equation_item", "statement_item", "top_class")
+#: terminals error recovery tries to insert, most plausible first
+_INSERT_ORDER = ("SEMICOLON", "RPAR", "RSQB", "RBRACE", "COMMA", "IDENT", "UNSIGNED_NUMBER", "MUL_OP",
+                 "ADD_OP", "EQUAL", "THEN", "IF", "END", "ELSE")
+_VIRTUAL_TEXT = {"IDENT": "_", "UNSIGNED_NUMBER": "0", "STRING": '""', "REL_OP": "<", "ADD_OP": "+",
+                 "MUL_OP": "*", "POW_OP": "^", **{v: k for k, v in _PUNCT.items() if v not in
+                                                  ("REL_OP", "ADD_OP", "MUL_OP", "POW_OP")}}
+_CLOSERS = ("SEMICOLON", "RPAR", "RSQB", "RBRACE")
+#: how many tokens after a repair must parse for the repair to be taken (fewer up to a ";")
+_CHECK_TOKENS = 12
+_MAX_ERRORS = 20
+
+
 class _Tables:
     """Lark's LALR table for grammar.lark, recoded with plain strings and per-rule reduction plans.
 
-    ``table[state][terminal or rule name]`` is ``(True, next_state)`` for a shift or goto and
-    ``(False, plan)`` for a reduction, where ``plan = (size, rule name, callback name, kept indices,
-    mode)``; mode 0 is a unit rule that passes its only child through (the expression precedence
-    chain), 1 a helper rule whose children are spliced into its parent, 2 a rule with a callback.
+    ``actions[state][terminal]`` is ``(True, next_state)`` for a shift and ``(False, plan)`` for a
+    reduction, ``gotos[state][rule name]`` the state after a reduction to that rule. A plan is
+    ``(size, rule name, callback name, kept indices or None for all, mode, pass-through)``; mode 0
+    is a unit rule that passes its only child through (the expression precedence chain), 1 a helper
+    rule whose children are spliced into its parent, 2 a rule with a callback.
     """
 
     def __init__(self) -> None:
         from lark import Lark
+        from lark.parsers.lalr_analysis import Shift
+
         lark = Lark(GRAMMAR_FILE.read_text(), parser="lalr", lexer="contextual",
                     maybe_placeholders=False, start=["start", "expression"])
         table = lark.parser.parser.parser.parse_table
@@ -642,13 +732,65 @@ class _Tables:
                 mode = 0
             else:
                 mode = 2
-            plans[rule] = (len(rule.expansion), origin, str(rule.alias or origin), keep, mode, inline1)
-        self.table = {
-            state: {str(sym): ((True, arg) if kind is Shift else (False, plans[arg]))
-                    for sym, (kind, arg) in actions.items()}
-            for state, actions in table.states.items()}
+            spliced = any(str(sym.name).startswith("_") and not sym.is_term for sym in rule.expansion)
+            plain = keep == tuple(range(len(rule.expansion))) and not spliced
+            plans[rule] = (len(rule.expansion), origin, str(rule.alias or origin), None if plain else keep,
+                           mode, inline1)
+        self.actions: dict[int, dict] = {}
+        self.gotos: dict[int, dict] = {}
+        for state, acts in table.states.items():
+            a, g = {}, {}
+            for sym, (kind, arg) in acts.items():
+                sym = str(sym)
+                if kind is Shift:
+                    (a if sym.isupper() or sym == "$END" else g)[sym] = (True, arg) if sym.isupper() or \
+                        sym == "$END" else arg
+                else:
+                    a[sym] = (False, plans[arg])
+            self.actions[state], self.gotos[state] = a, g
         self.start_states = {str(k): v for k, v in table.start_states.items()}
         self.end_states = {str(k): v for k, v in table.end_states.items()}
+        #: states where a new item may begin (error recovery resumes there)
+        self.item_states = frozenset(s for s, g in self.gotos.items() if any(r in g for r in _ITEM_RULES))
+        #: (state below, state on top, lookahead) -> state after the chain of unit reductions
+        self.unit_chains: dict[tuple[int, int, str], int] = {}
+
+    def unit_chain(self, below: int, top: int, ttype: str) -> int:
+        state = top
+        actions, gotos = self.actions, self.gotos
+        while True:
+            act = actions[state].get(ttype)
+            if act is None or act[0] or act[1][4] != 0:
+                break
+            state = gotos[below][act[1][1]]
+        self.unit_chains[(below, top, ttype)] = state
+        return state
+
+    def consumed(self, states: list[int], types, end_state: int) -> int:
+        """How many of the terminals ``types`` the parser in ``states`` can take (simulated);
+        ``len(types)`` also when the input is accepted on the way."""
+        stack = list(states)
+        actions, gotos = self.actions, self.gotos
+        for n, t in enumerate(types):
+            while True:
+                act = actions[stack[-1]].get(t)
+                if act is None:
+                    return n
+                if act[0]:
+                    stack.append(act[1])
+                    break
+                size, origin = act[1][0], act[1][1]
+                if size:
+                    del stack[-size:]
+                goto = gotos[stack[-1]][origin]
+                stack.append(goto)
+                if goto == end_state and t == "$END":
+                    return len(types)
+        return len(types)
+
+    def accepts(self, states: list[int], types, end_state: int) -> bool:
+        """Whether the parser in ``states`` can take all the terminals ``types`` (simulated)."""
+        return self.consumed(states, types, end_state) == len(types)
 
 
 @lru_cache(maxsize=1)
@@ -657,103 +799,189 @@ def _tables() -> _Tables:
 
 
 def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list) -> object:
-    """Drive the LALR table over ``tokens``; syntax errors go to ``errors`` and parsing resumes at
-    the next ';' where it can (so several errors in one file are all reported)."""
+    """Drive the LALR table over ``tokens``, building the AST with ``transformer``; syntax errors go
+    to ``errors`` and parsing goes on after each (see ``_recover``)."""
     tables = _tables()
-    table = tables.table
+    actions, gotos, unit_chains = tables.actions, tables.gotos, tables.unit_chains
     end_state = tables.end_states[start]
-    state_stack = [tables.start_states[start]]
-    value_stack: list = []
-    pos_stack: list = []
-    callbacks = {}
+    states = [tables.start_states[start]]
+    values: list = []
+    # index of the first token of each stack entry; an entry ends where the next one begins (the
+    # top one just before the look-ahead), so an empty entry begins at the token after it
+    firsts: list[int] = []
+    transformer.tokens = tokens
+    callbacks: dict = {}
+    splice = _Splice
     i = 0
-    n = len(tokens)
-    suppress_until = -1
     tok = tokens[0]
     ttype = tok.type
     while True:
-        action = table[state_stack[-1]].get(ttype)
+        action = actions[states[-1]].get(ttype)
         if action is None:
-            actions = table[state_stack[-1]]
-            expected = {k for k in actions if k.isupper() or k == "$END"}
-            if i > suppress_until:
-                errors.append(_ParseFailure(tok, expected))
-            if len(errors) >= 20 or ttype == "$END":
+            if not _recover(tables, tokens, i, states, values, firsts, errors, end_state):
                 return None
-            # panic mode: skip to the next ';' and pop states until one can take it
-            j = i
-            while j < n - 1 and tokens[j].type != "SEMICOLON":
-                j += 1
-            if tokens[j].type != "SEMICOLON":
-                return None
-            while len(state_stack) > 1 and "SEMICOLON" not in table[state_stack[-1]]:
-                state_stack.pop()
-                value_stack.pop()
-                pos_stack.pop()
-            if "SEMICOLON" not in table[state_stack[-1]]:
-                return None
-            i = j
-            suppress_until = j
+            i = errors[-1].resume
             tok = tokens[i]
             ttype = tok.type
             continue
         if action[0]:
-            state_stack.append(action[1])
-            value_stack.append(tok)
-            pos_stack.append((tok.line, tok.column, tok.end_line, tok.end_column))
+            states.append(action[1])
+            values.append(tok)
+            firsts.append(i)
             i += 1
             tok = tokens[i]
             ttype = tok.type
             continue
         size, origin, name, keep, mode, inline1 = action[1]
         if mode == 0:
-            # unit rule: the value and its position stay on the stack, only the state changes
-            state_stack[-1] = table[state_stack[-2]][origin][1]
+            # a chain of unit rules: the value stays on the stack, only the top state changes
+            below = states[-2]
+            nxt = unit_chains.get((below, states[-1], ttype))
+            if nxt is None:
+                nxt = tables.unit_chain(below, states[-1], ttype)
+            states[-1] = nxt
+            if nxt == end_state and ttype == "$END":
+                return values[-1]
             continue
         if size:
-            values = value_stack[-size:]
-            positions = pos_stack[-size:]
-            del value_stack[-size:], pos_stack[-size:], state_stack[-size:]
-            children = []
-            for k in keep:
-                v = values[k]
-                if type(v) is _Splice:
-                    if children:
-                        children.extend(v)
-                    else:
-                        children = v
-                else:
-                    children.append(v)
-            first = last = None
-            for p in positions:
-                if p is not None:
-                    first = p
-                    break
-            if first is not None:
-                for p in reversed(positions):
-                    if p is not None:
-                        last = p
-                        break
-                pos = (first[0], first[1], last[2], last[3])
+            if keep is None:
+                children = values[-size:]
             else:
-                pos = None
+                children = []
+                for k in keep:
+                    v = values[k - size]
+                    if type(v) is splice:
+                        if children:
+                            children.extend(v)
+                        else:
+                            children = v
+                    else:
+                        children.append(v)
+            first = firsts[-size]
+            del values[-size:], states[-size:]
+            if size > 1:
+                del firsts[1 - size:]
         else:
-            children, pos = [], None
+            children = []
+            first = i
+            firsts.append(i)
         if mode == 1:
-            value = children if type(children) is _Splice else _Splice(children)
+            value = children if type(children) is splice else splice(children)
         elif inline1 and len(children) == 1:
             value = children[0]
         else:
             fn = callbacks.get(name)
             if fn is None:
                 fn = callbacks[name] = getattr(transformer, name)
-            value = fn(_Meta(pos), children)
-        goto = table[state_stack[-1]][origin][1]
-        state_stack.append(goto)
-        value_stack.append(value)
-        pos_stack.append(pos)
+            value = fn(children, first, i - 1)
+        goto = gotos[states[-1]][origin]
+        states.append(goto)
+        values.append(value)
         if goto == end_state and ttype == "$END":
             return value
+
+
+def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: list, firsts: list,
+             errors: list, end_state: int) -> bool:
+    """Record the syntax error at ``tokens[i]`` and repair the input so that parsing can go on.
+
+    Tried in order, each accepted only if the next few tokens then parse: insert one token (a
+    missing ';' or ')'), delete the offending one (a stray ')'), replace it (':=' for '='); else
+    skip to the next ';' (or section keyword, or 'end Name;') and drop the unfinished item.
+    Sets ``errors[-1].resume`` to the index of the token to go on with; False means give up.
+    """
+    tok = tokens[i]
+    accepts = tables.accepts
+    # the state's terminals, less those only LALR's merged look-aheads admit here
+    expected = {k for k in tables.actions[states[-1]] if (k.isupper() or k == "$END")
+                and accepts(states, [k], end_state)}
+    failure = _ParseFailure(tok, expected, tokens[max(0, i - 4):i], _open_class(values), tokens[i + 1:i + 2])
+    errors.append(failure)
+    if len(errors) >= _MAX_ERRORS:
+        return False
+    after = _window(tokens, i)
+    rest = _window(tokens, i + 1)
+    candidates = [t for t in _INSERT_ORDER if t in expected] + sorted(expected.difference(_INSERT_ORDER))
+    candidates = [t for t in candidates if t not in ("$END", "BADCHAR")]
+    if tok.type == "UNSUPPORTED":                          # skip the whole construct
+        candidates = []
+    # local repairs, each scored by how many of the following tokens then parse: the first that
+    # lets all of them parse (a missing closer, a stray token, another missing token, a wrong one),
+    # else the best insertion of a closer that lets at least three parse
+    consumed = tables.consumed
+    inserts = [(consumed(states, [t] + after, end_state) - 1, len(after), "insert", t) for t in candidates]
+    closers = [r for r in inserts if r[3] in _CLOSERS]
+    repairs = closers[:]
+    keyword = tok.type in _KEYWORD_TYPES
+    if tok.type not in ("$END", "SEMICOLON") and candidates and rest and not (keyword and len(rest) < 2):
+        repairs.append((consumed(states, rest, end_state), len(rest), "delete", None))
+    repairs += [r for r in inserts if r[3] not in _CLOSERS]
+    if tok.type not in ("$END", "SEMICOLON") and candidates and rest:
+        repairs += [(consumed(states, [t] + rest, end_state) - 1, len(rest), "replace", t) for t in candidates]
+    full = [r for r in repairs if r[0] >= r[1]]
+    partial = [r for r in closers if r[0] >= 3]
+    best = full[0] if full else max(partial, key=lambda r: r[0], default=None)
+    if best is not None:
+        _, _, how, t = best
+        if how == "insert":
+            tokens.insert(i, _virtual(t, tok))
+            failure.resume = i
+        elif how == "replace":
+            tokens[i] = _virtual(t, tok)
+            failure.resume = i
+        else:
+            failure.resume = i + 1
+        failure.repair = f"{how} {t}" if t else how
+        return True
+    # 4. panic mode: resume after the next ';' or at the next section keyword, in a state where an
+    # item may begin, dropping the unfinished item
+    item_states = tables.item_states
+    depths = [d for d in range(len(states) - 1, -1, -1) if states[d] in item_states]
+    for p in _resume_points(tokens, i):
+        types = _window(tokens, p)
+        for d in depths:
+            if accepts(states[:d + 1], types, end_state):
+                del states[d + 1:], values[d:], firsts[d:]
+                failure.repair, failure.resume = "skip", p
+                return True
+    return False
+
+
+def _window(tokens: list[Tok], i: int) -> list[str]:
+    """The types of the tokens a repair at ``tokens[i]`` must let parse: a few, up to the next ';'."""
+    out = []
+    for tok in tokens[i:i + _CHECK_TOKENS]:
+        out.append(tok.type)
+        if tok.type == "SEMICOLON":
+            break
+    return out
+
+
+_SECTION_TYPES = frozenset(("EQUATION", "ALGORITHM", "PUBLIC", "PROTECTED", "INITIAL", "END"))
+
+
+def _resume_points(tokens: list[Tok], i: int, limit: int = 400):
+    """Token indices where parsing may resume after an error at ``tokens[i]``."""
+    n = len(tokens)
+    for p in range(i + 1, min(n, i + limit)):
+        t = tokens[p].type
+        if tokens[p - 1].type == "SEMICOLON" or t in _SECTION_TYPES or t == "$END":
+            yield p
+    if i + limit < n:
+        yield n - 1
+
+
+def _virtual(ttype: str, at: Tok) -> Tok:
+    text = _VIRTUAL_TEXT.get(ttype, ttype.lower())
+    return _token(_VirtualTok, text, ttype, at.line, at.column, at.line, at.column + 1, at.start_pos)
+
+
+def _open_class(values: list) -> str | None:
+    """The name of the innermost class whose body the parser is in (for 'missing end A;')."""
+    for k in range(len(values) - 2, -1, -1):
+        if type(values[k]) is _ClassPrefix and isinstance(values[k + 1], Tok) and values[k + 1].type == "IDENT":
+            return str(values[k + 1])
+    return None
 
 
 _LOCK = threading.Lock()
@@ -762,17 +990,14 @@ _TRANSFORMER = _ToAst()
 
 def parse(text: str, file: str = "<input>", start: str = "start"):
     """Parse the text of one .mdl file; raise ``MdlError`` listing every syntax error found."""
-    from .syntax_errors import describe_failure, describe_lex_error, precheck
+    from .syntax_errors import describe_failure, precheck
 
     SOURCES.add(file, text)
     sink = DiagnosticSink()
     sink.items.extend(precheck(text, file))
     if sink.items:
         raise MdlError(sink.items)
-    try:
-        tokens = tokenize(text)
-    except _LexError as exc:
-        raise MdlError(describe_lex_error(exc, text, file)) from None
+    tokens = tokenize(text)
     failures: list[_ParseFailure] = []
     gc_was_enabled = gc.isenabled()
     gc.disable()          # the parse allocates many small objects and no cycles: skip GC passes
@@ -783,17 +1008,23 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
             tree = _lr_parse(tokens, start, _TRANSFORMER, failures)
         finally:
             _TRANSFORMER.sink = None
+            _TRANSFORMER.tokens = ()
             if gc_was_enabled:
                 gc.enable()
-    syntax = [describe_failure(f.token, f.expected, text, file) for f in failures]
+    syntax = [describe_failure(f, text, file) for f in failures]
     if syntax:
-        # problems found while building the AST (e.g. an 'end' name mismatch) come in source order
-        sink.items = sorted(syntax + sink.items, key=lambda d: (d.span.line, d.span.column) if d.span else (0, 0))
+        # problems found while building the AST (e.g. an 'end' name mismatch) come in source order;
+        # those in a node that holds a syntax error were found in repaired input and are dropped
+        at = [(f.token.line, f.token.column) for f in failures]
+        kept = [d for d in sink.items if d.span is None or not any(
+            (d.span.line, d.span.column) <= p <= (d.span.end_line, d.span.end_column) for p in at)]
+        sink.items = sorted(syntax + kept, key=lambda d: (d.span.line, d.span.column) if d.span else (0, 0))
     sink.raise_if_any()
     return tree
 
 
 def parse_file(path: str | Path) -> ast.StoredDefinition:
+    """Parse one .mdl file (UTF-8)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")

@@ -1,4 +1,4 @@
-"""Turn lark's parse exceptions into messages a modeller can act on.
+"""Turn syntax errors into messages a modeller can act on.
 
 Raw token names (``SEMICOLON``, ``UNSIGNED_NUMBER``) never reach the user: they are described in
 words ("';'", "a number"), and families of tokens are summarised ("an expression").
@@ -14,7 +14,7 @@ _WORDS = {
     "IDENT": "a name", "UNSIGNED_NUMBER": "a number", "STRING": "a string", "SEMICOLON": "';'",
     "EQUAL": "'='", "LPAR": "'('", "RPAR": "')'", "COMMA": "','", "DOT": "'.'", "LSQB": "'['",
     "RSQB": "']'", "LBRACE": "'{'", "RBRACE": "'}'", "COLON": "':'", "ASSIGN": "':='",
-    "REL_OP": "a comparison", "ADD_OP": "'+' or '-'", "MUL_OP": "'*' or '/'", "POW_OP": "'^'",
+    "REL_OP": "a comparison", "ADD_OP": "'+'", "MUL_OP": "'*' or '/'", "POW_OP": "'^'",
     "$END": "the end of the file",
 }
 _EXPRESSION_START = {"IDENT", "UNSIGNED_NUMBER", "LPAR", "LBRACE", "STRING", "TRUE", "FALSE", "DER",
@@ -23,7 +23,12 @@ _DECLARATION_START = {"PARAMETER", "CONSTANT", "INPUT", "OUTPUT", "FLOW", "DISCR
                       "IMPORT"}
 _CLASS_KINDS = {"MODEL", "BLOCK", "CONNECTOR", "FUNCTION", "RECORD", "PACKAGE", "TYPE", "CLASS",
                 "OPERATOR", "EXPANDABLE", "PARTIAL", "ENCAPSULATED"}
+_CLASS_WORDS = ("model", "block", "connector", "function", "record", "package", "type", "class")
+_SECTIONS = {"EQUATION", "ALGORITHM", "INITIAL", "PUBLIC", "PROTECTED"}
 _OPERATORS = {"ADD_OP", "MUL_OP", "POW_OP", "REL_OP", "AND", "OR"}
+#: keywords a misspelt name may have been meant as ('paramter Real x;', 'equations')
+KEYWORDS_OF_ITEMS = ("parameter", "constant", "input", "output", "flow", "discrete", "equation",
+                     "algorithm", "protected", "public", "initial", "extends", "import", "annotation")
 
 
 def _word(name: str) -> str:
@@ -35,23 +40,45 @@ def _word(name: str) -> str:
 
 
 def expected_in_words(expected: set[str]) -> str:
-    """'an expression', "';' or ','", ... for a set of terminal names."""
+    """'an expression', "';' or ','", 'an equation, a section keyword or 'end'' ... for a set of
+    terminal names."""
     expected = set(expected)
+    expected.discard("BADCHAR")
     phrases: list[str] = []
+    item = False
     if len(expected & _EXPRESSION_START) >= 4:
         expected -= _EXPRESSION_START
-        phrases.append("an expression")
+        if "CONNECT" in expected:                   # at the start of an equation
+            expected.discard("CONNECT")
+            phrases.append("an equation")
+            item = True
+        else:
+            phrases.append("an expression")
+    elif {"IDENT", "IF"} <= expected and "ASSIGN" not in expected:   # at the start of a statement
+        expected -= {"IDENT", "IF"}
+        phrases.append("a statement")
+        item = True
     if len(expected & _CLASS_KINDS) >= 4:
         expected -= _CLASS_KINDS
-        phrases.append("a class definition")
+        expected.discard("FINAL")
+        phrases.insert(0, "a class definition")
     if len(expected & _DECLARATION_START) >= 4:
         expected -= _DECLARATION_START
         expected.discard("IDENT")
-        phrases.append("a declaration")
+        expected.discard("FINAL")
+        phrases.insert(0, "a declaration")
+        item = True
+    if item:
+        expected.discard("ANNOTATION")
+    if len(expected & _SECTIONS) >= 3:
+        expected -= _SECTIONS
+        phrases.append("a section keyword ('equation', 'algorithm', ...)")
     if len(expected & _OPERATORS) >= 3:
         expected -= _OPERATORS
         phrases.append("an operator")
-    order = ["SEMICOLON", "EQUAL", "RPAR", "COMMA", "END", "THEN", "ELSE", "ELSEIF", "EQUATION", "IDENT"]
+    if "SEMICOLON" in expected and (phrases or len(expected) > 1):
+        expected -= {"STRING", "ANNOTATION"}         # a description or annotation: rarely meant
+    order = ["SEMICOLON", "EQUAL", "RPAR", "COMMA", "THEN", "ELSE", "ELSEIF", "EQUATION", "IDENT", "END"]
     rest = sorted(expected, key=lambda n: (order.index(n) if n in order else len(order), n))
     phrases.extend(_word(n) for n in rest)
     if len(phrases) > 7:
@@ -63,12 +90,58 @@ def expected_in_words(expected: set[str]) -> str:
     return ", ".join(phrases[:-1]) + " or " + phrases[-1]
 
 
+_UNSUPPORTED = {
+    "for": "'for' loops are not part of the .mdl language: algorithm sections have ':=' assignments "
+           "and 'if' statements",
+    "while": "'while' loops are not part of the .mdl language: algorithm sections have ':=' assignments "
+             "and 'if' statements",
+    "when": "'when' (events) is not part of the .mdl language; use an if-expression",
+    "elsewhen": "'elsewhen' (events) is not part of the .mdl language; use an if-expression",
+}
+
+
+def _unsupported(word: str) -> str:
+    if word in _UNSUPPORTED:
+        return _UNSUPPORTED[word]
+    return f"'{word}' is a Modelica keyword that the .mdl language does not support (LANGUAGE.md)"
+
+
+def _misspelt_keyword(before) -> tuple | None:
+    """(token, keyword) when the item in error begins with a name that is a misspelt keyword,
+    as in 'paramter Real x;' or 'inital equation'."""
+    names = [t for t in before[-2:] if t.type == "IDENT"]
+    if not names:
+        return None
+    word = names[0]
+    if word is not before[-1] and before[-1].type != "IDENT":
+        return None
+    k = before.index(word)
+    ahead = before[k - 1] if k else None                 # what comes before the misspelt word
+    if ahead is not None and ahead.type not in ("SEMICOLON", "STRING", "EQUATION", "ALGORITHM", "PUBLIC",
+                                                "PROTECTED") and not (
+            ahead.type == "IDENT" and k >= 2 and before[k - 2].type in _CLASS_KINDS):
+        return None                                      # not at the start of an item
+    return _close_keyword(word, KEYWORDS_OF_ITEMS)
+
+
+def _close_keyword(word, keywords) -> tuple | None:
+    import difflib
+
+    text = str(word).lower()
+    if text in keywords:
+        return word, text
+    match = difflib.get_close_matches(text, keywords, n=1, cutoff=0.8)
+    return (word, match[0]) if match else None
+
+
 def _describe_token(tok) -> str:
     if tok.type == "$END":
         return "end of file"
     text = str(tok)
     if tok.type == "IDENT":
         return f"name '{text}'"
+    if tok.type == "UNSUPPORTED":
+        return f"'{text}'"
     if tok.type == "UNSIGNED_NUMBER":
         return f"number {text}"
     if tok.type == "STRING":
@@ -111,9 +184,13 @@ def _comment_start(line: str) -> int | None:
     return None
 
 
-def describe_failure(tok, expected: set[str], text: str, file: str) -> Diagnostic:
-    """A ``Diagnostic`` for an unexpected token ``tok`` where the parser expected ``expected``."""
-    expected = set(expected)
+def describe_failure(failure, text: str, file: str) -> Diagnostic:
+    """A ``Diagnostic`` for a syntax error: the unexpected token ``failure.token`` where the
+    parser expected ``failure.expected`` (``failure.repair`` says how the parser went on)."""
+    tok = failure.token
+    expected = set(failure.expected)
+    expected.discard("BADCHAR")
+    repair = failure.repair or ""
     if tok.type != "$END" and len(expected) > 1:
         expected.discard("$END")
 
@@ -122,36 +199,73 @@ def describe_failure(tok, expected: set[str], text: str, file: str) -> Diagnosti
         line, col = _line_col(text, max(end - 1, 0))
         span = Span(file, line, col, line, col)
         if "END" in expected:
-            hint = "; the class is not closed (missing 'end <Name>;'?)"
+            name = failure.open_class
+            hint = f"; the class is not closed (missing 'end {name};'?)" if name else \
+                "; the class is not closed (missing 'end <Name>;'?)"
         elif "SEMICOLON" in expected:
-            hint = "; expected ';'"
+            at = Span(file, line, col + 1, line, col + 1)
+            return Diagnostic("missing ';' after this (at the end of the file)", at)
         else:
             hint = f"; expected {expected_in_words(expected)}"
         return Diagnostic("unexpected end of file" + hint, span)
 
     line, col = tok.line, tok.column
     span = Span(file, line, col, tok.end_line, max(col, tok.end_column - 1))
+    if tok.type == "BADCHAR":
+        ch = str(tok)[0]
+        if ch.isprintable():
+            message = f"unexpected character '{ch}'"
+            if ch.isalpha():
+                message += "; names may use only the letters a-z and A-Z, digits and '_' (or be quoted: 'name')"
+        else:
+            message = f"unexpected character U+{ord(ch):04X}"
+        return Diagnostic(message, Span(file, line, col, line, col))
 
+    if tok.type == "UNSUPPORTED":
+        return Diagnostic(_unsupported(str(tok)), span)
     prev_end = _end_of_previous_token(text, tok.start_pos)
     prev_char = text[prev_end - 1] if prev_end else ""
+    previous = failure.previous
+    keyword = _misspelt_keyword(failure.before)
+    if keyword is None and tok.type == "IDENT" and len(expected & _CLASS_KINDS) >= 4 and \
+            failure.after and failure.after[0].type == "IDENT":          # 'modle A'
+        keyword = _close_keyword(tok, _CLASS_WORDS)
+    if keyword is not None:
+        wrong, meant = keyword
+        return Diagnostic(f"unknown keyword '{wrong}' (did you mean '{meant}'?)",
+                          Span(file, wrong.line, wrong.column, wrong.end_line, wrong.end_column - 1))
     if tok.type == "POW_OP" and "POW_OP" not in expected:
         return Diagnostic("'^' cannot be chained: in Modelica a^b^c is an error; "
                           "write (a^b)^c or a^(b^c)", span)
-    if tok.type == "REL_OP" and "REL_OP" not in expected:
+    if tok.type == "REL_OP" and "REL_OP" not in expected and "AND" in expected:
         return Diagnostic("comparisons cannot be chained (a < b < c); combine them with 'and'", span)
-    if tok.type == "ADD_OP" and prev_char in "*/^" and "ADD_OP" not in expected:
-        return Diagnostic(f"a sign after '{prev_char}' must be in parentheses: write "
-                          f"a {prev_char} ({tok}b), not a {prev_char} {tok}b", span)
+    if tok.type == "ADD_OP" and prev_char in "*/^+-" and "ADD_OP" not in expected:
+        simple = ("IDENT", "UNSIGNED_NUMBER")
+        a = str(failure.before[-2]) if len(failure.before) > 1 and failure.before[-2].type in simple else "a"
+        b = str(failure.after[0]) if failure.after and failure.after[0].type in simple else "b"
+        op = str(previous)
+        return Diagnostic(f"a sign after '{op}' must be in parentheses: write "
+                          f"{a} {op} ({tok}{b}), not {a} {op} {tok}{b}", span)
     if tok.type == "EQUAL" and "ASSIGN" in expected:
         return Diagnostic("use ':=' for assignments in an algorithm section", span)
     if tok.type == "ASSIGN" and "EQUAL" in expected:
         return Diagnostic("use '=' in equations (':=' is for algorithm sections)", span)
     if tok.type == "IDENT" and str(tok) in ("elsif", "elif", "endif", "else_if"):
         return Diagnostic(f"unknown keyword '{tok}' (did you mean 'elseif'?)", span)
+    if tok.type == "STRING" and previous is not None and previous.type == "STRING":
+        return Diagnostic('two strings in a row: a description is one string, or several joined with '
+                          "'+' (\"a\" + \"b\")", span)
+    if previous is not None and previous.type == "END":
+        if expected == {"IF"}:
+            return Diagnostic("write 'end if;' to close the if statement", span)
+        if "IDENT" in expected and failure.open_class:
+            return Diagnostic(f"expected the class name after 'end': write 'end {failure.open_class};'", span)
     if "SEMICOLON" in expected and prev_end is not None:
         pline, pcol = _line_col(text, prev_end - 1)
-        if pline < line or tok.type in ("IDENT", "END", "EQUATION", "PARAMETER", "INPUT", "OUTPUT",
-                                         "CONSTANT", "ALGORITHM", "PROTECTED", "PUBLIC"):
+        if repair == "insert SEMICOLON" and (pline < line or tok.type != "IDENT") or \
+                pline < line and not repair.startswith("insert") or \
+                tok.type in ("END", "EQUATION", "PARAMETER", "INPUT", "OUTPUT", "CONSTANT", "ALGORITHM",
+                             "PROTECTED", "PUBLIC"):
             at = Span(file, pline, pcol + 1, pline, pcol + 1)
             return Diagnostic(f"missing ';' after this (before {_describe_token(tok)})", at)
     return Diagnostic(f"unexpected {_describe_token(tok)}; expected {expected_in_words(expected)}", span)
@@ -189,11 +303,3 @@ def precheck(text: str, file: str) -> list[Diagnostic]:
             return out
         pos = m.end()
     return out
-
-
-def describe_lex_error(exc, text: str, file: str) -> Diagnostic:
-    ch = text[exc.pos] if exc.pos < len(text) else ""
-    span = Span(file, exc.line, exc.column, exc.line, exc.column)
-    if ch and ch.isprintable():
-        return Diagnostic(f"unexpected character '{ch}'", span)
-    return Diagnostic(f"unexpected character U+{ord(ch):04X}" if ch else "unexpected end of file", span)
