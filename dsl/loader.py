@@ -162,64 +162,58 @@ class Loader:
         return None
 
     def _descend(self, cls: ResolvedClass, rest: str) -> ResolvedClass | None:
+        """The class ``rest`` (dotted) inside ``cls``: nested in it, or, for a package stored as a
+        folder, a file or folder in it."""
         for part in rest.split("."):
             nested = cls.cls.nested(part)
-            if nested is None:
-                if cls.cls.kind != "package":   # only packages continue into folders
-                    return None
-                sub = self._global(_join(cls.name, part), cls.roots)
-                if sub is None:
-                    return None
-                cls = sub
-            else:
+            if nested is not None:
                 cls = ResolvedClass(_join(cls.name, part), nested, cls.file, cls.name, cls.roots,
                                     cls.enclosing + (cls,))
+                continue
+            folder = _package_folder(cls)
+            sub = self._entity(folder, part, cls.name) if folder is not None else None
+            if sub is None:
+                return None
+            cls = sub
         return cls
 
     def _global(self, qualified: str, local_roots: tuple[Path, ...] = ()) -> ResolvedClass | None:
-        """A fully qualified name, searched in the local roots then the global ones."""
-        parts = qualified.split(".")
+        """A fully qualified name, searched in the local roots then the global ones; the first root
+        that holds its top-level package decides (packages are not merged across roots)."""
+        first, _, rest = qualified.partition(".")
         roots = list(local_roots) + [r for r in self.global_roots() if r not in local_roots]
         for root in roots:
-            hit = self._from_root(root, parts)
-            if hit is not None:
-                return hit
+            top = self._entity(root, first, "")
+            if top is not None:
+                return self._descend(top, rest) if rest else top
         return None
 
-    def _from_root(self, root: Path, parts: list[str]) -> ResolvedClass | None:
-        folder = root
-        package = ""
-        for k, part in enumerate(parts):
-            file = folder / f"{part}.mdl"
-            pkg_dir = folder / part
+    def _entity(self, folder: Path, name: str, package: str) -> ResolvedClass | None:
+        """The class ``name`` stored in ``folder``: ``name.mdl``, or the package folder ``name/``
+        (described by its ``package.mdl`` when there is one)."""
+        file = folder / f"{name}.mdl"
+        if file.is_file():
+            return self._class_in_file(file, name, package)
+        pkg_dir = folder / name
+        if pkg_dir.is_dir():
             pkg_file = pkg_dir / "package.mdl"
-            if file.is_file():
-                cls = self._class_in_file(file, part, package)
-                if cls is None:
-                    return None
-                return self._descend(cls, ".".join(parts[k + 1:])) if k + 1 < len(parts) else cls
-            if pkg_dir.is_dir():
-                if k + 1 == len(parts):
-                    if pkg_file.is_file():
-                        return self._class_in_file(pkg_file, part, package)
-                    return ResolvedClass(_join(package, part), ast.ClassDef(kind="package", name=part),
-                                         str(pkg_dir), package, (root,))
-                if pkg_file.is_file():
-                    cls = self._class_in_file(pkg_file, part, package)
-                    if cls is not None and cls.cls.nested(parts[k + 1]) is not None:
-                        return self._descend(cls, ".".join(parts[k + 1:]))
-                folder = pkg_dir
-                package = _join(package, part)
-                continue
-            return None
+            if pkg_file.is_file():
+                return self._class_in_file(pkg_file, name, package)
+            return ResolvedClass(_join(package, name), ast.ClassDef(kind="package", name=name),
+                                 str(pkg_dir), package, (folder,))
         return None
 
     def _class_in_file(self, file: Path, name: str, package: str) -> ResolvedClass | None:
         tree = self.parse(file)
         for cls in tree.classes:
             if cls.name == name:
-                pkg = tree.within if tree.within is not None else package
-                return ResolvedClass(_join(pkg, name), cls, str(file), pkg, self._file_roots(file, pkg))
+                if tree.within is not None and tree.within != package:
+                    where = f"'within {package};'" if package else "no within clause (or 'within;')"
+                    raise MdlError(Diagnostic(
+                        f"the file says 'within {tree.within};' but it is found as class "
+                        f"'{_join(package, name)}' here; write {where}", file=str(file)))
+                return ResolvedClass(_join(package, name), cls, str(file), package,
+                                     self._file_roots(file, package))
         return None
 
     # ----------------------------------------------------------------- diagnostics
@@ -265,6 +259,18 @@ class Loader:
                 return (f"unknown class '{name}': '{hit.name}' has no class '{bad}'"
                         f"{suggest(bad, pool)}")
         return f"unknown class '{name}'{suggest(parts[0], self.candidates(scope))}"
+
+
+def _package_folder(cls: ResolvedClass) -> Path | None:
+    """The folder of a package stored as a folder (``P/`` or ``P/package.mdl``), else None."""
+    if cls.cls.kind != "package" or cls.enclosing:
+        return None
+    path = Path(cls.file)
+    if path.name == "package.mdl":
+        return path.parent
+    if path.is_dir():
+        return path
+    return None
 
 
 def _join(prefix: str, name: str) -> str:
