@@ -240,6 +240,7 @@ class Flattener:
         self.connects: list[tuple[str, bool, str, bool, Span]] = []            # a, a_inside, b, b_inside
         self.instances: dict[str, str] = {"": rc.name}                          # prefix -> class name
         self.pending_refs: list[tuple[str, Span, str]] = []                     # flat name, span, local name
+        self.unresolved: set[str] = set()       # components already reported (unknown type, ...): not again
         try:
             top = self.contents(rc)
         except MdlError as err:
@@ -305,6 +306,7 @@ class Flattener:
             type_rc = self.loader.lookup(comp.type_name, owner.inner_scope, comp.type_span)
         except MdlError as err:
             self.sink.extend(err)
+            self.unresolved.add(name)
             return
         # resolve short type definitions (type Torque = Real(unit="N.m")) down to a built-in
         type_mods: list[tuple[ast.Modification, ResolvedClass]] = []
@@ -318,16 +320,20 @@ class Flattener:
                 nxt = self.loader.lookup(type_rc.cls.short_base, _outer_scope(type_rc), type_rc.cls.name_span)
             except MdlError as err:
                 self.sink.extend(err)
+                self.unresolved.add(name)
                 return
             type_rc = nxt
         if type_rc.is_builtin:
             for m, trc in type_mods:
                 mod = merge(mod, _mod_tree_from(m, _NameTable(self, None, ""), trc))
             self._scalar(comp, owner, name, mod, type_rc.name, top_level, causality)
+            if name not in self.var_index and f"{name}[1]" not in self.var_index:
+                self.unresolved.add(name)       # rejected with a diagnostic
             return
         if comp.dims:
             self.sink.add(f"arrays of components are not supported ('{comp.name}' of type '{comp.type_name}')",
                           comp.name_span)
+            self.unresolved.add(name)
             return
         if mod is not None and mod.value is not None:
             self.sink.add(f"component '{comp.name}' of type '{comp.type_name}' cannot be given a value; "
@@ -507,19 +513,26 @@ class Flattener:
 
     def _check_references(self) -> None:
         for flat, span, local in self.pending_refs:
-            if flat in self.var_index:
+            if flat in self.var_index or self._is_unresolved(flat):
                 continue
             head, _, last = flat.rpartition(".")
             pool = [v.name.rpartition(".")[2] for v in self.variables if v.name.rpartition(".")[0] == head]
-            if head in self.instances:
+            if flat in self.instances:
+                self.sink.add(f"'{local}' is a component of type '{self.instances[flat]}', not a variable", span)
+            elif head in self.instances:
                 cls = self.instances[head]
                 self.sink.add(f"'{local}': '{cls}' has no variable '{last}'{suggest(last, pool)}", span)
-            elif flat in self.instances:
-                self.sink.add(f"'{local}' is a component, not a variable; use one of its variables, "
-                              f"e.g. '{local}.{pool[0] if pool else '...'}'" if False else
-                              f"'{local}' is a component of type '{self.instances[flat]}', not a variable", span)
             else:
                 self.sink.add(f"undefined variable '{local}'", span)
+
+    def _is_unresolved(self, flat: str) -> bool:
+        """Whether ``flat`` is (inside) a component already reported as broken."""
+        parts = flat.split(".")
+        for k in range(1, len(parts) + 1):
+            prefix = ".".join(parts[:k])
+            if prefix in self.unresolved or prefix.split("[")[0] in self.unresolved:
+                return True
+        return False
 
     # ----------------------------------------------------------------- functions
     def function(self, name: str, owner: ResolvedClass, span: Span) -> str | None:
