@@ -3,10 +3,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from dsl.diagnostics import Diagnostic, MdlError
+from dsl.diagnostics import Diagnostic, DiagnosticSink, MdlError, suggest
 from dsl.loader import Loader, ResolvedClass
 
-from .flatten import Flattener
+from .flatten import FlatModel, Flattener
 
 
 def _walk(rc: ResolvedClass):
@@ -22,17 +22,50 @@ def check_class(flattener: Flattener, rc: ResolvedClass) -> None:
     kind = rc.cls.kind
     if kind == "package":
         return
-    if kind == "function":
-        flattener.function(rc.name, rc, rc.cls.name_span)
-        return
-    if kind == "type":
-        flattener.contents(rc)
-        return
-    sub = Flattener(flattener.loader)
     try:
-        sub.flatten(rc)
+        if kind == "function":
+            flattener.function(rc.name, rc, rc.cls.name_span)
+            return
+        if kind == "type":
+            flattener.contents(rc)
+            return
+        sub = Flattener(flattener.loader)
+        flat = sub.flatten(rc)
     except MdlError as err:
         flattener.sink.extend(err)
+        return
+    check_inverse(flat, flattener.sink)
+
+
+def check_inverse(flat: FlatModel, sink: DiagnosticSink) -> None:
+    """The names of the inverse annotation: inputs are inputs of the model, outputs its outputs,
+    eta its variables, none listed twice (the counts are the inversion's business)."""
+    spec = flat.inverse
+    if spec is None:
+        return
+    top = [v for v in flat.variables if v.top_level]
+    inputs = [v.name for v in top if v.causality == "input"]
+    outputs = [v.name for v in top if v.causality == "output"]
+    unknowns = [v.name for v in flat.variables if not v.is_parameter]
+    wanted = {"inputs": ("input", inputs), "outputs": ("output", outputs), "eta": ("variable", unknowns)}
+    seen: set[tuple[str, str]] = set()
+    for field, name, span in spec.name_spans:
+        what, pool = wanted[field]
+        if (field, name) in seen:
+            sink.add(f"inverse annotation: '{name}' is listed twice in {field}", span)
+            continue
+        seen.add((field, name))
+        if name in pool:
+            continue
+        var = flat.variable(name)
+        if var is None:
+            sink.add(f"inverse annotation: '{flat.name}' has no variable '{name}'{suggest(name, pool)}", span)
+        elif field == "eta":
+            sink.add(f"inverse annotation: '{name}' is a {var.variability}, not a variable the model "
+                     "solves for, so it cannot be a zero-dynamics coordinate (eta)", span)
+        else:
+            sink.add(f"inverse annotation: '{name}' is not an {what} of '{flat.name}' "
+                     f"(its {field} must be declared '{what} Real {name}'){suggest(name, pool)}", span)
 
 
 def check_files(files, paths=()) -> tuple[list[Diagnostic], list[str]]:
@@ -50,14 +83,15 @@ def check_files(files, paths=()) -> tuple[list[Diagnostic], list[str]]:
         except MdlError as err:
             diagnostics.extend(err.diagnostics)
             continue
+        if not classes:
+            diagnostics.append(Diagnostic("the file defines no class", file=str(file)))
+            continue
         flattener = Flattener(loader)
-        count = 0
         for top in classes:
             for rc in _walk(top):
                 check_class(flattener, rc)
-                count += 1
         seen = set()
-        for d in flattener.sink.items:
+        for d in sorted(flattener.sink.items, key=_position):
             key = (d.message, d.location)
             if key not in seen:
                 seen.add(key)
@@ -66,3 +100,10 @@ def check_files(files, paths=()) -> tuple[list[Diagnostic], list[str]]:
             names = ", ".join(f"{c.cls.kind} {c.name}" for c in classes)
             summary.append(f"{file}: ok ({names})")
     return diagnostics, summary
+
+
+def _position(d: Diagnostic):
+    """Sort key: by file, then line and column (whole-model diagnostics first)."""
+    if d.span is None:
+        return (d.file or "", 0, 0)
+    return (d.span.file, d.span.line, d.span.column)
