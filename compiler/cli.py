@@ -11,11 +11,9 @@ from importlib import metadata
 
 from dsl.diagnostics import MdlError, render_all
 
+from .commands import UsageError
+
 EXIT_OK, EXIT_MODEL_ERROR, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
-
-
-class UsageError(Exception):
-    """A wrong command line (bad option value, missing file): exit status 2."""
 
 
 def _version() -> str:
@@ -74,6 +72,13 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_MODEL_ERROR
     except UsageError as err:
         print(f"mdlc: error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except (ValueError, KeyError) as err:
+        # bad values reaching the run time (a parameter array of the wrong size, a bad driver spec)
+        if args.debug:
+            raise
+        msg = err.args[0] if err.args else str(err)
+        print(f"mdlc: error: {msg}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("mdlc: interrupted", file=sys.stderr)
