@@ -198,6 +198,10 @@ class Flattener:
             if base_rc.is_builtin:
                 self.sink.add(f"cannot extend the built-in type '{ext.base}'", ext.span)
                 continue
+            if base_rc.cls.kind in ("package", "function") and base_rc.cls.kind != cls.kind:
+                self.sink.add(f"'{rc.name}' is a {cls.kind} and cannot extend the {base_rc.cls.kind} "
+                              f"'{base_rc.name}'", ext.span)
+                continue
             try:
                 base = self.contents(base_rc, stack + (rc.name,), ext.span)
             except MdlError as err:
@@ -268,8 +272,9 @@ class Flattener:
         except MdlError as err:
             self.sink.extend(err)
             return
-        if contents.kind == "function":
-            self.sink.add(f"'{rc.name}' is a function and cannot be used as the type of a component", span)
+        if contents.kind in ("function", "package"):
+            self.sink.add(f"'{rc.name}' is a {contents.kind} and cannot be used as the type of a component", span)
+            self.unresolved.add(prefix)
             return
         table = _NameTable(self, contents, prefix)
         # modifications written in extends clauses, qualified in this instance
@@ -458,6 +463,12 @@ class Flattener:
             ka, kb = (a, a_in), (b, b_in)
             ta, tb = self.connectors.get(a), self.connectors.get(b)
             if ta is None or tb is None:
+                for name, t in ((a, ta), (b, tb)):
+                    if t is None and not self._is_unresolved(name):
+                        what = f"a component of type '{self.instances[name]}'" if name in self.instances else \
+                            "a variable" if name in self.var_index else None
+                        if what is not None:
+                            self.sink.add(f"connect() joins connectors: '{name}' is {what}, not a connector", span)
                 continue
             if ta[0] != tb[0]:
                 va = sorted(n for n, _ in ta[1])
