@@ -89,6 +89,10 @@ def check_files(files, paths=()) -> tuple[list[Diagnostic], list[str]]:
         flattener = Flattener(loader)
         for top in classes:
             for rc in _walk(top):
+                for imp in rc.cls.imports:
+                    problem = loader.check_import(imp, rc.inner_scope)
+                    if problem:
+                        flattener.sink.add(problem, imp.span)
                 check_class(flattener, rc)
         seen = set()
         for d in sorted(flattener.sink.items, key=_position):

@@ -84,7 +84,9 @@ def render(diag: Diagnostic, sources: SourceMap | None = None) -> str:
     if span is not None and span.line > 0:
         text = sources.line(span.file, span.line)
         if text is not None:
-            text = text.expandtabs(1)
+            # one column per character, as the spans count them: tabs as one blank, control
+            # characters (which the terminal would not show) as '?'
+            text = "".join(" " if c == "\t" else c if c.isprintable() else "?" for c in text)
             width = 1
             if span.end_line == span.line and span.end_column >= span.column:
                 width = span.end_column - span.column + 1

@@ -73,6 +73,8 @@ class Loader:
         self.use_mdlpath = use_mdlpath
         self.stdlib_root = stdlib_root or MDL_ROOT
         self._files: dict[str, tuple[tuple[int, int], ast.StoredDefinition]] = {}
+        #: imports already reported as unknown (file, span): names through them are not reported again
+        self._broken_imports: set[tuple[str, ast.Span]] = set()
         self._lock = threading.Lock()
 
     # ----------------------------------------------------------------- files
@@ -83,12 +85,12 @@ class Loader:
     def parse(self, path: str | Path) -> ast.StoredDefinition:
         """Parse a file, from the cache when it has not changed since."""
         path = Path(path)
-        key = str(path)
+        key = str(path.resolve())
         try:
             st = path.stat()
             stamp = (st.st_mtime_ns, st.st_size)
         except OSError as exc:
-            raise MdlError(Diagnostic(f"cannot read the file: {exc.strerror}", file=key)) from None
+            raise MdlError(Diagnostic(f"cannot read the file: {exc.strerror}", file=str(path))) from None
         with self._lock:
             hit = self._files.get(key)
             if hit is not None and hit[0] == stamp:
@@ -103,6 +105,14 @@ class Loader:
         path = Path(path)
         tree = self.parse(path)
         package = tree.within or ""
+        if package:
+            # within A.B: the file is A/B/Name.mdl (or A/B/Name/package.mdl) under some root
+            folders = path.resolve().parent.parts[:-1 if path.name == "package.mdl" else None]
+            parts = tuple(package.split("."))
+            if folders[-len(parts):] != parts:
+                raise MdlError(Diagnostic(
+                    f"the file says 'within {package};' but is not in the folder {'/'.join(parts)}/ "
+                    "of that package", file=str(path)))
         roots = self._file_roots(path, package)
         return [ResolvedClass(_join(package, c.name), c, str(path), package, roots) for c in tree.classes]
 
@@ -126,6 +136,11 @@ class Loader:
         found = self.try_lookup(name, scope)
         if found is not None:
             return found
+        first = name.partition(".")[0]
+        for outer in scope.enclosing:
+            for imp in outer.cls.imports:
+                if (outer.file, imp.span) in self._broken_imports and (imp.local_name == first or imp.wildcard):
+                    raise MdlError(())          # the import itself is the error, and was reported
         raise MdlError(Diagnostic(self._unknown_message(name, scope), span, file=scope.file))
 
     def try_lookup(self, name: str, scope: Scope) -> ResolvedClass | None:
@@ -152,6 +167,17 @@ class Loader:
             if not prefix:
                 break
             prefix = prefix.rpartition(".")[0]
+        return None
+
+    def check_import(self, imp: ast.Import, scope: Scope) -> str | None:
+        """What is wrong with an import (its target is unknown, or a wildcard's is not a package)."""
+        target = self._global(imp.path, scope.roots)
+        if target is None:
+            self._broken_imports.add((scope.file, imp.span))
+            top = Scope("", scope.file, scope.roots)       # import names are fully qualified
+            return self._unknown_message(imp.path, top, f"cannot import '{imp.path}'")
+        if imp.wildcard and target.cls.kind != "package":
+            return f"'import {imp.path}.*' needs a package, but '{imp.path}' is a {target.cls.kind}"
         return None
 
     def _via_import(self, imp: ast.Import, first: str, scope: Scope) -> ResolvedClass | None:
@@ -247,7 +273,8 @@ class Loader:
                     names.update(c.name for c in hit.cls.classes)
         return names
 
-    def _unknown_message(self, name: str, scope: Scope) -> str:
+    def _unknown_message(self, name: str, scope: Scope, lead: str | None = None) -> str:
+        """'unknown class ...', saying which part of a dotted name is wrong, with a suggestion."""
         parts = name.split(".")
         # find the longest prefix that resolves, to say which part is wrong
         for k in range(len(parts) - 1, 0, -1):
@@ -256,9 +283,15 @@ class Loader:
             if hit is not None:
                 bad = parts[k]
                 pool = {c.name for c in hit.cls.classes} | self.candidates(scope, hit.name)
-                return (f"unknown class '{name}': '{hit.name}' has no class '{bad}'"
-                        f"{suggest(bad, pool)}")
-        return f"unknown class '{name}'{suggest(parts[0], self.candidates(scope))}"
+                return f"{lead or f'unknown class {name!r}'}: '{hit.name}' has no class '{bad}'{suggest(bad, pool)}"
+        hint = suggest(parts[0], self.candidates(scope))
+        if not hint and len(parts) == 1:                  # 'equations' for 'equation', ...
+            from .syntax_errors import KEYWORDS_OF_ITEMS
+            keyword = suggest(name.lower(), KEYWORDS_OF_ITEMS)
+            hint = keyword.replace("did you mean '", "did you mean the keyword '")
+        if lead:
+            return f"{lead}: there is no class '{parts[0]}'{hint}"
+        return f"unknown class '{name}'{hint}"
 
 
 def _package_folder(cls: ResolvedClass) -> Path | None:

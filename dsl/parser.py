@@ -232,6 +232,15 @@ class _ToAst:
         return ast.InverseSpec(fields.get("inputs"), fields.get("outputs"), fields.get("eta"), mod.span,
                                tuple(spans))
 
+    def _section_typo(self, type_name: str, span: Span) -> None:
+        """'equations' (or 'algoritm', 'protect', ...) read as the type of a declaration."""
+        import difflib
+
+        sections = ("equation", "algorithm", "protected", "public", "initial")
+        match = difflib.get_close_matches(type_name.lower(), sections, n=1, cutoff=0.8)
+        if match and type_name != match[0]:
+            self._report(f"unknown keyword '{type_name}' (did you mean '{match[0]}'?)", span)
+
     def _misplaced_inverse(self, annotation: ast.Annotation | None, where: str) -> None:
         """The inverse annotation belongs to the class; written after an item it would be lost."""
         mod = annotation.get("inverse") if annotation is not None else None
@@ -304,6 +313,8 @@ class _ToAst:
             if isinstance(c, tuple) and c and c[0] == "subs":
                 dims = c[1]
         decls = children[-1]
+        if not prefix and "." not in type_name:
+            self._section_typo(type_name, type_span)
         if prefix.get("stream"):
             self._report("stream variables are not part of the .mdl language: use 'flow' and potential "
                          "variables", self._span(first, first))
@@ -992,6 +1003,8 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
     """Parse the text of one .mdl file; raise ``MdlError`` listing every syntax error found."""
     from .syntax_errors import describe_failure, precheck
 
+    if text.startswith("\ufeff"):        # a byte order mark, as some editors write
+        text = text[1:]
     SOURCES.add(file, text)
     sink = DiagnosticSink()
     sink.items.extend(precheck(text, file))

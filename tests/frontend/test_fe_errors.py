@@ -178,16 +178,18 @@ SYNTAX = {
         end A;
         """, [(2, 18, "two strings in a row: a description is one string, or several joined with '+' "
                       "(\"a\" + \"b\")")]),
-    "no class name": (
+    "misspelt section keyword": (
         """
-        model
+        model A
           Real x;
+        equations
+          x = 1;
         end A;
-        """, [(2, 3, "unexpected name 'Real'; ... ")] if False else None),
+        """, [(3, 1, "unknown keyword 'equations' (did you mean 'equation'?)")]),
 }
 
 
-@pytest.mark.parametrize("name", [k for k, v in SYNTAX.items() if v[1] is not None])
+@pytest.mark.parametrize("name", list(SYNTAX))
 def test_syntax_error(name):
     text, expected = SYNTAX[name]
     assert syntax_errors(text) == expected
@@ -474,3 +476,51 @@ def test_several_semantic_errors_in_one_file_are_all_reported(check):
 
 def test_empty_file(check):
     assert check("// nothing here\n") == [(0, 0, "the file defines no class")]
+
+
+def test_imports_of_unknown_classes(check):
+    assert check("""
+        model M
+          import Nope.Thing;
+          import Powertrain.Functions.throtleFlow;
+          import Powertrain.Functions.throttleFlow.*;
+          Thing t;
+        end M;
+        """) == [
+        (2, 3, "cannot import 'Nope.Thing': there is no class 'Nope'"),
+        (3, 3, "cannot import 'Powertrain.Functions.throtleFlow': 'Powertrain.Functions' has no class "
+               "'throtleFlow' (did you mean 'throttleFlow'?)"),
+        (4, 3, "'import Powertrain.Functions.throttleFlow.*' needs a package, but "
+               "'Powertrain.Functions.throttleFlow' is a function"),
+    ]   # 'Thing t;' is not reported again: its import is the error
+
+
+def test_classes_of_the_wrong_kind(check):
+    assert check("""
+        model M
+          extends Powertrain;
+          Powertrain.Functions p;
+          Real a, b;
+        equation
+          connect(a, b);
+        end M;
+        """) == [
+        (2, 3, "'M' is a model and cannot extend the package 'Powertrain'"),
+        (3, 24, "'Powertrain.Functions' is a package and cannot be used as the type of a component"),
+        (6, 3, "connect() joins connectors: 'a' is a variable, not a connector"),
+        (6, 3, "connect() joins connectors: 'b' is a variable, not a connector"),
+    ]
+
+
+def test_within_must_match_the_folder(check):
+    assert check("within Somewhere;\nmodel M\nend M;\n") == [
+        (0, 0, "the file says 'within Somewhere;' but is not in the folder Somewhere/ of that package")]
+
+
+def test_byte_order_mark_and_control_characters(check):
+    assert check("\ufeffmodel M\n  Real x;\nequation\n  x = 1;\nend M;\n") == []
+    with pytest.raises(MdlError) as info:
+        parse("model M\n  Real x;\nequation\n  x = 1;\x00\nend M;\n", "M.mdl")
+    assert info.value.render() == ("M.mdl:4:9: error: unexpected character U+0000\n"
+                                   "    x = 1;?\n"
+                                   "          ^")
