@@ -105,6 +105,9 @@ def eliminate_aliases(model: SymbolicModel, residuals: list[sp.Expr], eq_ok: lis
     """Alias elimination in place: returns the aliases and the substitution applied."""
     differentiated = {s.name[4:-1] for r in residuals for s in r.free_symbols if is_der(s)}
     unknowns = {var_symbol(n) for n in model.unknowns}
+    # top-level inputs can be alias targets (a component input bound to one, ``gearbox.gear = gear``),
+    # never dropped
+    inputs = {var_symbol(n) for n in model.inputs}
     params = set(model.parameter_symbols) | {var_symbol(n) for n, _ in model.dependent}
     aliases: list[Alias] = []
     substitution: dict[sp.Symbol, sp.Expr] = {}
@@ -114,32 +117,38 @@ def eliminate_aliases(model: SymbolicModel, residuals: list[sp.Expr], eq_ok: lis
         for k, r in enumerate(residuals):
             if not eq_ok[k]:
                 continue
-            pair = _linear_pair(r, unknowns, params)
+            pair = _linear_pair(r, unknowns | inputs, params)
             if pair is None:
                 continue
             a, ca, b, cb = pair
             if b is None:
                 # a = -c0/ca: only for variables that are not differentiated
-                if a.name in differentiated or ca.free_symbols or ca == 0:
+                if a in inputs or a.name in differentiated or ca.free_symbols or ca == 0:
                     continue
                 value = -cb / ca
                 keep, drop, expr = None, a, value
             else:
+                if a in inputs and b in inputs:
+                    continue
                 both_der = a.name in differentiated and b.name in differentiated
                 ratio_ab = -cb / ca          # a = ratio_ab * b
                 if both_der and not (ratio_ab == 1 or ratio_ab == -1):
                     continue                 # leave constraints between states to index reduction
                 # parameter coefficients are taken to be nonzero (a gear ratio, a radius)
                 pa, pb = _priority(a.name, model, differentiated), _priority(b.name, model, differentiated)
+                if a in inputs:
+                    pa, pb = (1,), (0,)
+                elif b in inputs:
+                    pa, pb = (0,), (1,)
                 if (pa >= pb and cb != 0) or ca == 0:
                     keep, drop, expr = a, b, (-ca / cb) * a
                 else:
                     keep, drop, expr = b, a, ratio_ab * b
-                if drop.name in model.inputs:
+                if drop in inputs:
                     continue
             sub = {drop: expr}
             if drop.name in differentiated:
-                if keep is None:
+                if keep is None or keep in inputs:
                     continue
                 sub[der_symbol(drop.name)] = (expr / keep) * der_symbol(keep.name)
             for j in range(len(residuals)):
@@ -157,7 +166,7 @@ def eliminate_aliases(model: SymbolicModel, residuals: list[sp.Expr], eq_ok: lis
     final = []
     for al in aliases:
         expr = substitution[var_symbol(al.name)]
-        syms = [s for s in expr.free_symbols if s in unknowns]
+        syms = [s for s in expr.free_symbols if s in unknowns or s in inputs]
         if len(syms) == 1:
             final.append(Alias(al.name, sp.simplify(expr / syms[0]), syms[0].name))
         elif not syms:
