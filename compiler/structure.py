@@ -70,10 +70,13 @@ class StructuredModel:
 # ============================================================================ alias elimination
 
 def _priority(name: str, model: SymbolicModel, differentiated: set[str]) -> tuple:
-    """Higher is kept: differentiated, declared by the top model, an output, shallow, declared early."""
+    """Higher is kept: declared by the top model, differentiated, an output, shallow, declared early.
+
+    Top-level names come first so that a state keeps the name the modeller gave it at the top
+    (``v = chassis.v;`` makes ``v`` the state, with ``der(chassis.v)`` rewritten to ``der(v)``)."""
     var = model.variables.get(name)
     order = list(model.variables).index(name) if name in model.variables else 0
-    return (name in differentiated, bool(var and var.top_level), name in model.outputs,
+    return (bool(var and var.top_level), name in differentiated, name in model.outputs,
             -name.count("."), -order)
 
 
@@ -151,6 +154,7 @@ def eliminate_aliases(model: SymbolicModel, residuals: list[sp.Expr], eq_ok: lis
                 if keep is None or keep in inputs:
                     continue
                 sub[der_symbol(drop.name)] = (expr / keep) * der_symbol(keep.name)
+                differentiated.add(keep.name)    # der(keep) now appears in the equations
             for j in range(len(residuals)):
                 if eq_ok[j] and j != k:
                     residuals[j] = residuals[j].xreplace(sub)
