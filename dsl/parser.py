@@ -1042,8 +1042,12 @@ def parse_file(path: str | Path) -> ast.StoredDefinition:
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
-        raise MdlError(Diagnostic(f"the file is not valid UTF-8 text ({exc.reason} at byte {exc.start})",
-                                  file=str(path))) from None
+        data = exc.object
+        line_start = data.rfind(b"\n", 0, exc.start) + 1
+        line = data.count(b"\n", 0, exc.start) + 1
+        column = len(data[line_start:exc.start].decode("utf-8", errors="replace")) + 1
+        raise MdlError(Diagnostic(f"the file is not valid UTF-8 text ({exc.reason}); save it as UTF-8",
+                                  Span(str(path), line, column, line, column))) from None
     except OSError as exc:
         raise MdlError(Diagnostic(f"cannot read the file: {exc.strerror}", file=str(path))) from None
     return parse(text, str(path))
