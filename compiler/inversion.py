@@ -30,7 +30,7 @@ from dsl.diagnostics import Diagnostic, MdlError, suggest
 from . import algebra
 from .algebra import Assignment, Block, NewtonBlock
 from .statespace import StateSpace
-from .symbolic import TIME, NoEvent, var_symbol
+from .symbolic import LAMBDIFY_MODULES, TIME, NoEvent, var_symbol
 
 
 def y_symbol(output: str, k: int) -> sp.Symbol:
@@ -107,7 +107,10 @@ def _matrix(rows, values) -> np.ndarray:
 
 
 def _atomic_conditions(expr: sp.Expr) -> list[sp.Basic]:
+    """Conditions of the if-expressions of ``expr``; those under ``noEvent`` are left out: the modeller
+    declared them continuous switches (e.g. ``noEvent(abs(x))``), evaluated like any function."""
     out: list = []
+    expr = expr.replace(NoEvent, lambda a: sp.Integer(0))
     for pw in expr.atoms(sp.Piecewise):
         for _, cond in pw.args:
             if cond is sp.true:
@@ -218,6 +221,16 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
         raise _fail(ss, f"the relative degrees {tuple(relative_degree)} add up to more than the {n} states")
     # decoupling matrix (3.5) at the operating point
     beta = [[sp.diff(pr, u) for u in us] for pr in phi_r]
+    jac_xi = [[sp.diff(e, x) for x in xs] for e in xi]
+    if not at and not (_regular(beta, jac_xi, f, xs, op_values, rho) and _smooth_at(phi_r, xs, op_values)):
+        # the start values are a degenerate point (e.g. standstill): use an equilibrium instead
+        eq = _equilibrium(ss, f, xs, op_values)
+        if eq is not None and _regular(beta, jac_xi, f, xs, eq, rho) and _smooth_at(phi_r, xs, eq):
+            op_values = eq
+            values = dict(op.values)
+            values.update({x.name: float(eq[x]) for x in xs})
+            op = OperatingPoint(values, "an equilibrium at the inputs' start values (the start values "
+                                        "themselves are a degenerate point)")
     decoupling = _matrix(beta, op_values)
     singular_where = _where_singular(ss, beta, xs)
     if not np.all(np.isfinite(decoupling)) or np.linalg.matrix_rank(decoupling) < q:
@@ -244,7 +257,6 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
             states = c.free_symbols & set(xs)
             if states:
                 cond_states.append((c, states))
-    jac_xi = [[sp.diff(e, x) for x in xs] for e in xi]
     jac_xi_num = _matrix(jac_xi, op_values) if xi else np.zeros((0, n))
 
     def admissible(eta_set: tuple[sp.Symbol, ...]) -> tuple[bool, str]:
@@ -357,6 +369,51 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
         tuple(singular_where), tuple(notes))
 
 
+def _regular(beta, jac_xi, f, xs, values, rho) -> bool:
+    """Is the point usable for the linearisation: β non-singular, ξ's Jacobian of full rank, f smooth?"""
+    B = _matrix(beta, values)
+    if not np.all(np.isfinite(B)) or np.linalg.matrix_rank(B) < len(beta):
+        return False
+    if rho:
+        J = _matrix(jac_xi, values)
+        if not np.all(np.isfinite(J)) or np.linalg.matrix_rank(J) < rho:
+            return False
+    F = _matrix([[sp.diff(fi, x) for x in xs] for fi in f], values)
+    return bool(np.all(np.isfinite(F)))
+
+
+def _smooth_at(phi_r, xs, values) -> bool:
+    """Are the derivatives of y^(r) finite there (not, e.g., omega^0.8 differentiated at omega = 0)?"""
+    return bool(np.all(np.isfinite(_matrix([[sp.diff(p, x) for x in xs] for p in phi_r], values))))
+
+
+def _equilibrium(ss: StateSpace, f, xs, values) -> dict | None:
+    """A state x with f(x, u0, w0) = 0 near the start values (scipy's root finders), or None."""
+    from scipy.optimize import root
+
+    fixed = {k: v for k, v in values.items() if k not in xs}
+    funcs = sp.lambdify(xs, [fi.xreplace(fixed) for fi in f], modules=LAMBDIFY_MODULES)
+    x0 = np.array([values[x] for x in xs], dtype=float)
+    scale = np.maximum(np.abs(x0), 1.0)
+
+    def residual(z):
+        return np.asarray(funcs(*z), dtype=float)
+
+    for offset in (0.1, 1.0, 10.0):
+        for method in ("hybr", "lm"):
+            with np.errstate(all="ignore"):
+                try:
+                    sol = root(residual, x0 + offset * scale, method=method)
+                except (ValueError, TypeError, ZeroDivisionError):
+                    continue
+                res = residual(sol.x) if np.all(np.isfinite(sol.x)) else None
+            if sol.success and res is not None and np.all(np.isfinite(res)) and np.max(np.abs(res)) < 1e-6:
+                out = dict(values)
+                out.update({x: float(v) for x, v in zip(xs, sol.x)})
+                return out
+    return None
+
+
 def classify(eig: np.ndarray) -> str:
     """Zero-dynamics class from its eigenvalues: none / stable / unstable / marginal."""
     if len(eig) == 0:
@@ -412,7 +469,7 @@ def _where_singular(ss: StateSpace, beta, xs) -> list[str]:
                     found.append(str(cond))
                 continue
             fixed = {k: v for k, v in {**pv, **others}.items() if k != x}
-            g = sp.lambdify(x, value.xreplace(fixed), modules="numpy")
+            g = sp.lambdify(x, value.xreplace(fixed), modules=LAMBDIFY_MODULES)
             x0 = abs(op.values.get(x.name, 1.0)) or 1.0
             grid = np.linspace(0.0, 4.0 * x0, 4001)
             with np.errstate(all="ignore"):

@@ -26,6 +26,12 @@ class NoEvent(sp.Function):
 
     nargs = 1
 
+    @classmethod
+    def eval(cls, arg):
+        if arg.is_number:           # a switch of constants is no switch
+            return arg
+        return None
+
     def _eval_derivative(self, s):
         return NoEvent(self.args[0].diff(s))
 
@@ -34,6 +40,9 @@ class NoEvent(sp.Function):
 
 
 TIME = sp.Symbol("time", real=True)
+
+#: ``sympy.lambdify`` modules that know the NoEvent marker (it is the identity numerically)
+LAMBDIFY_MODULES = [{"NoEvent": lambda a: a}, "numpy"]
 
 
 def der_symbol(name: str) -> sp.Symbol:

@@ -94,7 +94,11 @@ def stack(items) -> np.ndarray:
 
 
 def stack2(rows) -> np.ndarray:
-    return stack([stack(r) for r in rows]) if rows else np.zeros((0, 0))
+    """A matrix (n, m, ...) from rows of entries that broadcast together."""
+    if not rows:
+        return np.zeros((0, 0))
+    arrays = np.broadcast_arrays(*[np.asarray(e, dtype=float) for r in rows for e in r])
+    return np.stack(arrays).reshape((len(rows), len(rows[0])) + arrays[0].shape)
 
 
 def numeric_jacobian(rhs, t, x, u, w, P, mode=None, eps=1e-7):
@@ -505,6 +509,33 @@ def _first_bad_times(t: np.ndarray, arr: np.ndarray, k: int = 3) -> str:
     return f"t = {shown} s{more}"
 
 
+def _quasi_static_start(module, t, Yt, W, P, e0, n_batch):
+    """η(t0) on the slow manifold, s(η, Y(t0)) = 0, when Newton finds it (else the given guess):
+    a stable, stiff zero dynamics then starts without an artificial transient."""
+    Y0 = tuple(arr[..., :1] for arr in Yt)
+    W0 = tuple(v[..., :1] if np.ndim(v) else v for v in W)
+    eta = e0.copy() if n_batch is not None else e0[:, 0].copy()
+    eta = eta[..., None]
+    for _ in range(30):
+        with np.errstate(all="ignore"):
+            x = module._states(t[:1], Y0, eta, W0, P)
+            u = module._inputs(t[:1], Y0, x, W0, P)
+            s = np.asarray(module._zero_dynamics(t[:1], Y0, x, u, W0, P), dtype=float)
+            J = np.asarray(module._zd_jacobian(t[:1], Y0, x, u, W0, P), dtype=float)
+        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(J))):
+            return e0
+        Jm = np.moveaxis(J, (0, 1), (-2, -1))
+        try:
+            step = -np.moveaxis(np.linalg.solve(Jm, np.moveaxis(s, 0, -1)[..., None])[..., 0], -1, 0)
+        except np.linalg.LinAlgError:
+            return e0
+        eta = eta + step
+        if np.max(np.abs(step) / (1.0 + np.abs(eta))) < 1e-12:
+            out = eta[..., 0]
+            return out if n_batch is not None else out[:, None]
+    return e0
+
+
 def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1e-9, iterations=None,
                      max_iterations=50, keep_iterates=False) -> Result:
     """Inverse dynamic simulation over the grid ``t`` (DESIGN.md contract; thesis section 3.3)."""
@@ -555,6 +586,8 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
                 return unshaped(module._zero_dynamics(t, Yt, x, u, W, P))
 
             cls = module.ZD_CLASS
+            if eta0 is None and cls == "stable" and not module.ZD_LINEAR:
+                e0 = _quasi_static_start(module, t, Yt, W, P, e0, n_batch)
             if module.ZD_LINEAR or cls == "unstable" or method == "picard":
                 eta_op = np.asarray(module.ETA_OPERATING_POINT, dtype=float)
                 eta_arr, info = zd.picard(s_fn, t, eta_op, np.asarray(module.ZD_MATRIX, dtype=float),
