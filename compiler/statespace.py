@@ -64,6 +64,7 @@ class StateSpace:
     block_sizes: tuple[int, ...]
     eta_hint: tuple[str, ...] | None = None        # from the inverse annotation
     eta_hint_source: str = ""
+    nominal: tuple[float, ...] = ()                # size of each state (nominal attribute, else 1)
 
     @property
     def implicit(self) -> bool:
@@ -225,9 +226,11 @@ def to_statespace(st: StructuredModel, inputs=None, outputs=None, eta=None,
     eta_hint = tuple(eta) if eta is not None else (st.inverse.eta if st.inverse is not None else None)
     eta_source = ("command line" if eta is not None else "inverse annotation") if eta_hint else ""
     sizes = tuple(1 if isinstance(b, Assignment) else len(b.unknowns) for b in st.blocks)
+    nominal = tuple(abs(_attr_number(variables.get(n), "nominal") or 1.0) for n in st.states)
     return StateSpace(
         st.name, st.file, st.description, st.states, inputs, known, outputs, extra, st.discrete,
         st.parameters, st.parameter_values, st.dependent, tuple(blocks), tuple(events),
         tuple(output_expr(n) for n in outputs + extra), f, h,
         tuple(start(n) for n in st.states), tuple(start(n) for n in inputs), tuple(start(n) for n in known),
-        limits, st.aliases, units, descriptions, st.reduction, st.n_equations, sizes, eta_hint, eta_source)
+        limits, st.aliases, units, descriptions, st.reduction, st.n_equations, sizes, eta_hint, eta_source,
+        nominal)

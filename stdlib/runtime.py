@@ -8,6 +8,7 @@ condition and restarts, so that a switch never smears over a step.
 """
 from __future__ import annotations
 
+import math
 import time as _time
 from typing import Callable, Mapping
 
@@ -99,6 +100,17 @@ def stack2(rows) -> np.ndarray:
         return np.zeros((0, 0))
     arrays = np.broadcast_arrays(*[np.asarray(e, dtype=float) for r in rows for e in r])
     return np.stack(arrays).reshape((len(rows), len(rows[0])) + arrays[0].shape)
+
+
+def rpow(base: float, exp: float) -> float:
+    """``base ** exp`` for real numbers: NaN (not complex) for a negative base, as NumPy does."""
+    if base < 0.0:
+        return math.nan
+    return base ** exp
+
+
+def sqrt(x: float) -> float:
+    return math.sqrt(x) if x >= 0.0 else math.nan
 
 
 def numeric_jacobian(rhs, t, x, u, w, P, mode=None, eps=1e-7):
@@ -257,18 +269,23 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
         if ua.shape != (n_u, len(t)):
             raise ValueError(f"u must have shape ({n_u}, {len(t)}) for the inputs {module.INPUTS}, got {ua.shape}")
         u_sig = [_Signal(t, ua[k], hold=False) for k in range(n_u)]
-        u_of = lambda s: np.array([sig(s) for sig in u_sig])  # noqa: E731
+        u_of = lambda s: [sig(s) for sig in u_sig]  # noqa: E731
 
     def w_at(s):
         return tuple(sig(s) for sig in signals)
 
+    rhs_s = module._rhs_s
+    outputs_s = module._outputs_s
+    crossings_s = module._crossings_s
+    u_start = tuple(float(v) for v in module.INPUT_START)
+
     def inputs_at(s, x, z, wv, mode):
         if u_of is not None:
             return u_of(s)
-        y = module._outputs(s, x, np.asarray(module.INPUT_START, dtype=float), wv, P, mode)[:n_y]
+        y = outputs_s(s, x, u_start, wv, P, mode)
         if driver is not None:
-            return np.asarray(driver.control(s, z, y), dtype=float).reshape(n_u)
-        return np.asarray(u(s, x, y), dtype=float).reshape(n_u)
+            return np.asarray(driver.control(s, z, y), dtype=float).reshape(n_u).tolist()
+        return np.asarray(u(s, np.asarray(x), y), dtype=float).reshape(n_u).tolist()
 
     # segment boundaries: changes of held known inputs and the driver's reference kinks
     cuts = [t[0], t[-1]]
@@ -282,8 +299,9 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
     times, values = [], []
     stats = {"steps": 0, "rhs_evaluations": 0, "jacobian_evaluations": 0, "events": 0, "segments": 0}
     if atol is None:
-        nominal = np.maximum(np.abs(state), 1.0)
-        atol_v = rtol * 1e-3 * nominal
+        nominal = np.concatenate([np.asarray(getattr(module, "NOMINAL", np.ones(n_x)), dtype=float),
+                                  np.ones(n_z)])
+        atol_v = rtol * np.maximum(np.maximum(np.abs(state), nominal), 1e-12) * 1e-2
     else:
         atol_v = atol
     n_events = len(module.EVENTS)
@@ -296,29 +314,43 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
             x_now, z_now = state[:n_x], state[n_x:]
             mode = None
             if n_events:
-                u_now = inputs_at(seg_t, x_now, z_now, wv, None)
-                mode = module._modes(seg_t, x_now, u_now, wv, P)
+                u_now = inputs_at(seg_t, x_now.tolist(), z_now, wv, None)
+                mode = module._modes(seg_t, x_now, np.asarray(u_now), wv, P)
 
             def f(s, y, mode=mode):
-                x, z = y[:n_x], y[n_x:]
+                yl = y.tolist()
+                x, z = yl[:n_x], y[n_x:]
                 uu = inputs_at(s, x, z, wv, mode)
-                dx = module._rhs(s, x, uu, wv, P, mode)
+                dx = rhs_s(s, x, uu, wv, P, mode)
+                if mode is not None and not np.isfinite(dx).all():
+                    # a trial point beyond a switching surface, outside the frozen branch's domain:
+                    # evaluate the branch that holds there (the event logic stops at the surface)
+                    dx = rhs_s(s, x, uu, wv, P, None)
                 if n_z:
-                    yy = module._outputs(s, x, uu, wv, P, mode)[:n_y]
+                    yy = outputs_s(s, x, uu, wv, P, mode)
                     return np.concatenate([dx, np.asarray(driver.state_derivative(s, z, yy), dtype=float)])
                 return dx
 
             jac = None
             if method in ("LSODA", "BDF", "Radau") and n_z == 0 and u_of is not None:
                 def jac(s, y, mode=mode):
-                    return module._jacobian(s, y, u_of(s), wv, P, mode)
+                    return module._jacobian(s, y, np.asarray(u_of(s)), wv, P, mode)
 
             events = []
+            cache = {"key": None, "value": None}
+
+            def crossings(s, y):
+                key = (s, y.tobytes())
+                if cache["key"] != key:
+                    yl = y.tolist()
+                    x, z = yl[:n_x], y[n_x:]
+                    cache["value"] = crossings_s(s, x, inputs_at(s, x, z, wv, mode), wv, P)
+                    cache["key"] = key
+                return cache["value"]
+
             for k in range(n_events):
                 def ev(s, y, k=k):
-                    x, z = y[:n_x], y[n_x:]
-                    uu = inputs_at(s, x, z, wv, mode)
-                    return float(module._crossings(s, x, uu, wv, P)[k])
+                    return float(crossings(s, y)[k])
                 ev.terminal = True
                 events.append(ev)
             kw = {"max_step": max_step} if max_step is not None else {}

@@ -210,3 +210,56 @@ def header(kind: str, ss, source_text_hash: str, version: str, regenerate: str) 
 def py_literal(value) -> str:
     """A Python literal for model data (names, descriptions, units): always via repr."""
     return repr(value)
+
+
+class ScalarPrinter(Printer):
+    """sympy → plain-Python scalar code (``math``), for the solver's one-point-at-a-time calls:
+    if-expressions become lazy ``a if c else b`` (the branch not taken is never evaluated)."""
+
+    def _module_format(self, fqn, register=True):
+        if fqn.startswith("numpy."):
+            name = fqn[len("numpy."):]
+            return {"sqrt": "math.sqrt", "exp": "math.exp", "log": "math.log", "sin": "math.sin",
+                    "cos": "math.cos", "tan": "math.tan", "arcsin": "math.asin", "arccos": "math.acos",
+                    "arctan": "math.atan", "arctan2": "math.atan2", "sinh": "math.sinh", "cosh": "math.cosh",
+                    "tanh": "math.tanh", "floor": "math.floor", "ceil": "math.ceil", "pi": "math.pi",
+                    "e": "math.e", "nan": "math.nan", "inf": "math.inf"}.get(name, "np." + name)
+        return super()._module_format(fqn, register)
+
+    def _print_Piecewise(self, expr):
+        pieces = list(expr.args)
+        value, cond = pieces[-1]
+        if cond is not sp.true:
+            out, tail = "math.nan", pieces
+        else:
+            out, tail = self._print(value), pieces[:-1]
+        for value, cond in reversed(tail):
+            out = f"({self._print(value)} if {self._print(cond)} else {out})"
+        return out
+
+    def _print_Relational(self, expr):
+        op = {"==": "==", "!=": "!=", "<": "<", "<=": "<=", ">": ">", ">=": ">="}[expr.rel_op]
+        return f"({self._print(expr.lhs)} {op} {self._print(expr.rhs)})"
+
+    def _print_And(self, expr):
+        return "(" + " and ".join(self._print(a) for a in expr.args) + ")"
+
+    def _print_Or(self, expr):
+        return "(" + " or ".join(self._print(a) for a in expr.args) + ")"
+
+    def _print_Not(self, expr):
+        return f"(not {self._print(expr.args[0])})"
+
+    def _print_Pow(self, expr, rational=False):
+        base, exp = expr.args
+        if exp.is_Integer:
+            return super()._print_Pow(expr, rational)
+        if exp == sp.Rational(1, 2):
+            return f"_rt.sqrt({self._print(base)})"
+        if exp == -sp.Rational(1, 2):
+            return f"(1/_rt.sqrt({self._print(base)}))"
+        # a real power of a negative base is NaN (as in NumPy), never a complex number
+        return f"_rt.rpow({self._print(base)}, {self._print(exp)})"
+
+    def _print_Abs(self, expr):
+        return f"abs({self._print(expr.args[0])})"

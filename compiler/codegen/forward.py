@@ -13,7 +13,7 @@ import sympy as sp
 from ..algebra import Assignment, NewtonBlock
 from ..statespace import StateSpace
 from ..symbolic import der_symbol, var_symbol
-from .common import BlockEmitter, Names, Printer, comment_text, cse_lines, header, needed_blocks, py_literal
+from .common import BlockEmitter, Names, Printer, ScalarPrinter, comment_text, cse_lines, header, needed_blocks, py_literal
 
 
 def _names_for(ss: StateSpace) -> Names:
@@ -57,11 +57,16 @@ def _parameters_function(ss: StateSpace, pr: Printer) -> list[str]:
     return lines
 
 
-def _unpack(ss: StateSpace, pr: Printer, indent="    ") -> list[str]:
+def _unpack(ss: StateSpace, pr: Printer, indent="    ", scalar: bool = False) -> list[str]:
     allp = [pr.names[n] for n in ss.parameters] + [pr.names[n] for n, _ in ss.dependent]
     lines = []
     if allp:
         lines.append(f"{indent}({', '.join(allp)},) = P")
+    if scalar:
+        for group, var in ((ss.states, "x"), (ss.inputs, "u"), (ss.known, "w")):
+            if group:
+                lines.append(f"{indent}({', '.join(pr.names[n] for n in group)},) = {var}")
+        return lines
     for k, n in enumerate(ss.states):
         lines.append(f"{indent}{pr.names[n]} = x[{k}]")
     for k, n in enumerate(ss.inputs):
@@ -76,6 +81,8 @@ def preamble(ss: StateSpace, pr: Printer, mode: str, doc: str, source_hash: str,
     """Imports, the contract's constants, ``parameters()``, ``initial_state()`` and start values."""
     out = [
         f'"""{doc}"""',
+        "import math",
+        "",
         "import numpy as np",
         "",
         "from stdlib import runtime as _rt",
@@ -97,6 +104,7 @@ def preamble(ss: StateSpace, pr: Printer, mode: str, doc: str, source_hash: str,
         f"UNITS = {py_literal(dict(sorted(ss.units.items())))}",
         f"DESCRIPTIONS = {py_literal(dict(sorted(ss.descriptions.items())))}",
         f"EVENTS = {py_literal(tuple(str(e.condition) for e in ss.events))}",
+        f"NOMINAL = {py_literal(tuple(float(v) for v in ss.nominal))}",
         f"ALGEBRAIC = {py_literal(tuple(b.var.name for b in ss.blocks if isinstance(b, Assignment) and not b.var.name.startswith('der(')))}",
         "",
         "_GUESS = {}",
@@ -124,17 +132,25 @@ def preamble(ss: StateSpace, pr: Printer, mode: str, doc: str, source_hash: str,
 
 
 def model_function(signature: str, doc: str, ss: StateSpace, pr: Printer, results, block_labels,
-                   frozen: bool) -> list[str]:
-    """A function of (t, x, u, w, P) computing the blocks ``results`` need and returning them stacked."""
+                   frozen: bool, scalar: bool = False) -> list[str]:
+    """A function of (t, x, u, w, P) computing the blocks ``results`` need and returning them stacked.
+
+    ``scalar``: the plain-Python flavour for one point at a time (x, u, w are sequences of floats).
+    """
     conditions = {e.symbol: e.condition for e in ss.events}
     lines = [f"def {signature}:", f'    """{doc}"""']
-    lines += _unpack(ss, pr)
+    lines += _unpack(ss, pr, scalar=scalar)
     targets = set()
     for e in results:
         targets |= sp.sympify(e).free_symbols
     idx = needed_blocks(ss.blocks, targets, conditions)
     lines += BlockEmitter(pr, conditions, frozen=frozen).emit(ss.blocks, idx, "    ", block_labels)
-    lines.append(f"    return _rt.stack([{', '.join(pr.doprint(e) for e in results)}])" if results else "    return None")
+    if not results:
+        lines.append("    return None")
+    elif scalar:
+        lines.append(f"    return np.array([{', '.join(pr.doprint(e) for e in results)}])")
+    else:
+        lines.append(f"    return _rt.stack([{', '.join(pr.doprint(e) for e in results)}])")
     lines.append("")
     return lines
 
@@ -156,6 +172,14 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
                           ss, pr, ders, block_labels, frozen=True)
     out += model_function("_outputs(t, x, u, w, P, mode=None)", "OUTPUTS then EXTRA_OUTPUTS.",
                           ss, pr, list(ss.output_exprs), block_labels, frozen=True)
+    # the plain-Python flavours the forward solver calls one point at a time
+    spr = ScalarPrinter(names)
+    out += model_function("_rhs_s(t, x, u, w, P, mode=None)", "_rhs for one point (sequences of floats).",
+                          ss, spr, ders, block_labels, frozen=True, scalar=True)
+    out += model_function("_outputs_s(t, x, u, w, P, mode=None)", "OUTPUTS for one point.",
+                          ss, spr, list(ss.output_exprs[:len(ss.outputs)]), block_labels, frozen=True, scalar=True)
+    out += model_function("_crossings_s(t, x, u, w, P)", "_crossings for one point.",
+                          ss, spr, [e.crossing for e in ss.events], block_labels, frozen=False, scalar=True)
     out += model_function("_algebraic(t, x, u, w, P, mode=None)",
                           "Every algebraic variable (ALGEBRAIC), for results and plots.",
                           ss, pr, alg, block_labels, frozen=True)
