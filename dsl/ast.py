@@ -30,6 +30,8 @@ NOWHERE = Span("<builtin>", 0, 0, 0, 0)
 
 @dataclass(frozen=True)
 class Number:
+    """A number literal; ``text`` as written, ``is_integer`` when it has no '.' or exponent."""
+
     value: float
     text: str
     span: Span = field(compare=False, default=NOWHERE)
@@ -38,12 +40,16 @@ class Number:
 
 @dataclass(frozen=True)
 class Bool:
+    """``true`` or ``false``."""
+
     value: bool
     span: Span = field(compare=False, default=NOWHERE)
 
 
 @dataclass(frozen=True)
 class String:
+    """A string literal, escapes replaced."""
+
     value: str
     span: Span = field(compare=False, default=NOWHERE)
 
@@ -76,6 +82,8 @@ class ComponentRef:
 
 @dataclass(frozen=True)
 class UnaryOp:
+    """``-x``, ``+x``, ``not b``."""
+
     op: str                  # '-', '+', 'not'
     operand: "Expr"
     span: Span = field(compare=False, default=NOWHERE)
@@ -83,6 +91,8 @@ class UnaryOp:
 
 @dataclass(frozen=True)
 class BinaryOp:
+    """``left op right``; element-wise operators (``.*``) keep their dot."""
+
     op: str                  # '+', '-', '*', '/', '^', '<', '<=', '>', '>=', '==', '<>', 'and', 'or'
     left: "Expr"
     right: "Expr"
@@ -100,6 +110,8 @@ class IfExpr:
 
 @dataclass(frozen=True)
 class NamedArg:
+    """``name = value`` in a call."""
+
     name: str
     value: "Expr"
     span: Span = field(compare=False, default=NOWHERE)
@@ -204,6 +216,8 @@ class Component:
 
 @dataclass(frozen=True)
 class Extends:
+    """``extends Base(modifications);``"""
+
     base: str
     modifications: tuple[Modification, ...] = ()
     span: Span = field(compare=False, default=NOWHERE)

@@ -1,7 +1,9 @@
-"""Parse .mdl text into the typed AST of ``dsl.ast`` (lark, LALR(1), contextual lexer).
+"""Parse .mdl text into the typed AST of ``dsl.ast``.
 
-``parse(text, file)`` returns a ``StoredDefinition`` or raises ``MdlError`` with every syntax
-error it could find, each phrased in a modeller's words with what was expected at that place.
+lark compiles ``grammar.lark`` into an LALR(1) table; a single-regex tokenizer and a small driver
+over that table build the AST directly (see "the parser object" below). ``parse(text, file)``
+returns a ``StoredDefinition`` or raises ``MdlError`` with every syntax error it could find, each
+phrased in a modeller's words with what was expected at that place.
 """
 from __future__ import annotations
 
@@ -46,6 +48,16 @@ def _new_span(file: str, line: int, column: int, end_line: int, end_column: int,
     _set(span, "__dict__", {"file": file, "line": line, "column": column, "end_line": end_line,
                             "end_column": end_column})
     return span
+
+
+@lru_cache(maxsize=512)
+def _section_keyword(name: str) -> str | None:
+    """The section keyword a type name is a misspelling of ('equations' -> 'equation'), if any."""
+    import difflib
+
+    sections = ("equation", "algorithm", "protected", "public", "initial")
+    match = difflib.get_close_matches(name.lower(), sections, n=1, cutoff=0.8)
+    return match[0] if match and name != match[0] else None
 
 
 class _ClassPrefix(tuple):
@@ -234,12 +246,9 @@ class _ToAst:
 
     def _section_typo(self, type_name: str, span: Span) -> None:
         """'equations' (or 'algoritm', 'protect', ...) read as the type of a declaration."""
-        import difflib
-
-        sections = ("equation", "algorithm", "protected", "public", "initial")
-        match = difflib.get_close_matches(type_name.lower(), sections, n=1, cutoff=0.8)
-        if match and type_name != match[0]:
-            self._report(f"unknown keyword '{type_name}' (did you mean '{match[0]}'?)", span)
+        keyword = _section_keyword(type_name)
+        if keyword is not None:
+            self._report(f"unknown keyword '{type_name}' (did you mean '{keyword}'?)", span)
 
     def _misplaced_inverse(self, annotation: ast.Annotation | None, where: str) -> None:
         """The inverse annotation belongs to the class; written after an item it would be lost."""
@@ -461,6 +470,8 @@ class _ToAst:
     def number(self, children, first, last):
         tok = children[0]
         text = str(tok)
+        if text.startswith("."):
+            self._report(f"a number starts with a digit in Modelica: write 0{text}", self._tspan(tok))
         is_int = not ("." in text or "e" in text or "E" in text)
         return ast.Number(float(text), text, self._tspan(tok), is_int)
 
@@ -726,41 +737,11 @@ class _Tables:
     """
 
     def __init__(self) -> None:
-        from lark import Lark
-        from lark.parsers.lalr_analysis import Shift
-
-        lark = Lark(GRAMMAR_FILE.read_text(), parser="lalr", lexer="contextual",
-                    maybe_placeholders=False, start=["start", "expression"])
-        table = lark.parser.parser.parser.parse_table
-        plans = {}
-        for rule in lark.rules:
-            keep = tuple(k for k, sym in enumerate(rule.expansion) if not getattr(sym, "filter_out", False))
-            origin = str(rule.origin.name)
-            inline1 = bool(rule.options.expand1) and not rule.alias
-            if origin.startswith("_"):
-                mode = 1
-            elif inline1 and len(rule.expansion) == 1 and keep == (0,):
-                mode = 0
-            else:
-                mode = 2
-            spliced = any(str(sym.name).startswith("_") and not sym.is_term for sym in rule.expansion)
-            plain = keep == tuple(range(len(rule.expansion))) and not spliced
-            plans[rule] = (len(rule.expansion), origin, str(rule.alias or origin), None if plain else keep,
-                           mode, inline1)
-        self.actions: dict[int, dict] = {}
-        self.gotos: dict[int, dict] = {}
-        for state, acts in table.states.items():
-            a, g = {}, {}
-            for sym, (kind, arg) in acts.items():
-                sym = str(sym)
-                if kind is Shift:
-                    (a if sym.isupper() or sym == "$END" else g)[sym] = (True, arg) if sym.isupper() or \
-                        sym == "$END" else arg
-                else:
-                    a[sym] = (False, plans[arg])
-            self.actions[state], self.gotos[state] = a, g
-        self.start_states = {str(k): v for k, v in table.start_states.items()}
-        self.end_states = {str(k): v for k, v in table.end_states.items()}
+        data = _cached_tables()
+        self.actions: dict[int, dict] = data["actions"]
+        self.gotos: dict[int, dict] = data["gotos"]
+        self.start_states: dict[str, int] = data["start_states"]
+        self.end_states: dict[str, int] = data["end_states"]
         #: states where a new item may begin (error recovery resumes there)
         self.item_states = frozenset(s for s, g in self.gotos.items() if any(r in g for r in _ITEM_RULES))
         #: (state below, state on top, lookahead) -> state after the chain of unit reductions
@@ -802,6 +783,78 @@ class _Tables:
     def accepts(self, states: list[int], types, end_state: int) -> bool:
         """Whether the parser in ``states`` can take all the terminals ``types`` (simulated)."""
         return self.consumed(states, types, end_state) == len(types)
+
+
+_TABLE_FORMAT = 1
+
+
+def _build_tables(grammar: str) -> dict:
+    """The tables of ``_Tables`` from lark's LALR(1) analysis of the grammar (about 0.1 s)."""
+    from lark import Lark
+    from lark.parsers.lalr_analysis import Shift
+
+    lark = Lark(grammar, parser="lalr", lexer="contextual", maybe_placeholders=False,
+                start=["start", "expression"])
+    table = lark.parser.parser.parser.parse_table
+    plans = {}
+    for rule in lark.rules:
+        keep = tuple(k for k, sym in enumerate(rule.expansion) if not getattr(sym, "filter_out", False))
+        origin = str(rule.origin.name)
+        inline1 = bool(rule.options.expand1) and not rule.alias
+        if origin.startswith("_"):
+            mode = 1
+        elif inline1 and len(rule.expansion) == 1 and keep == (0,):
+            mode = 0
+        else:
+            mode = 2
+        spliced = any(str(sym.name).startswith("_") and not sym.is_term for sym in rule.expansion)
+        plain = keep == tuple(range(len(rule.expansion))) and not spliced
+        plans[rule] = (len(rule.expansion), origin, str(rule.alias or origin), None if plain else keep,
+                       mode, inline1)
+    actions: dict[int, dict] = {}
+    gotos: dict[int, dict] = {}
+    for state, acts in table.states.items():
+        a, g = {}, {}
+        for sym, (kind, arg) in acts.items():
+            sym = str(sym)
+            if kind is not Shift:
+                a[sym] = (False, plans[arg])
+            elif sym.isupper() or sym == "$END":            # a terminal: shift
+                a[sym] = (True, arg)
+            else:                                           # a rule: goto
+                g[sym] = arg
+        actions[state], gotos[state] = a, g
+    return {"actions": actions, "gotos": gotos,
+            "start_states": {str(k): v for k, v in table.start_states.items()},
+            "end_states": {str(k): v for k, v in table.end_states.items()}}
+
+
+def _cached_tables() -> dict:
+    """``_build_tables``, kept in ``dsl/__pycache__`` (marshal, keyed by the grammar text and the
+    table format) so that a new process does not redo the LALR analysis; without a writable cache
+    the tables are simply built."""
+    import hashlib
+    import marshal
+    import os
+
+    grammar = GRAMMAR_FILE.read_bytes()
+    key = hashlib.sha256(grammar + bytes([_TABLE_FORMAT])).hexdigest()[:16]
+    cache = GRAMMAR_FILE.parent / "__pycache__" / f"grammar.{key}.lalr"
+    try:
+        data = marshal.loads(cache.read_bytes())
+        if isinstance(data, dict) and data.keys() == {"actions", "gotos", "start_states", "end_states"}:
+            return data
+    except (OSError, ValueError, EOFError, TypeError):
+        pass
+    data = _build_tables(grammar.decode("utf-8"))
+    try:
+        cache.parent.mkdir(exist_ok=True)
+        tmp = cache.with_name(f"{cache.name}.{os.getpid()}.tmp")
+        tmp.write_bytes(marshal.dumps(data))
+        os.replace(tmp, cache)
+    except OSError:
+        pass
+    return data
 
 
 @lru_cache(maxsize=1)
@@ -1010,10 +1063,15 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
     sink.items.extend(precheck(text, file))
     if sink.items:
         raise MdlError(sink.items)
-    tokens = tokenize(text)
-    failures: list[_ParseFailure] = []
     gc_was_enabled = gc.isenabled()
-    gc.disable()          # the parse allocates many small objects and no cycles: skip GC passes
+    gc.disable()          # tokens and nodes are many small objects and no cycles: skip GC passes
+    try:
+        tokens = tokenize(text)
+    except BaseException:
+        if gc_was_enabled:
+            gc.enable()
+        raise
+    failures: list[_ParseFailure] = []
     with _LOCK:
         _TRANSFORMER.file = file
         _TRANSFORMER.sink = sink

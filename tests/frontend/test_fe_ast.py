@@ -315,3 +315,18 @@ def test_shipped_models_parse(shipped_files):
     for path in shipped_files:
         tree = parse(path.read_text(encoding="utf-8"), str(path))
         assert tree.classes, path
+
+
+def test_lalr_table_cache(tmp_path, monkeypatch):
+    import dsl.parser as parser
+
+    grammar = tmp_path / "grammar.lark"
+    grammar.write_text(parser.GRAMMAR_FILE.read_text(encoding="utf-8"), encoding="utf-8")
+    monkeypatch.setattr(parser, "GRAMMAR_FILE", grammar)
+    built = parser._cached_tables()                       # builds and stores
+    (cache,) = (tmp_path / "__pycache__").glob("grammar.*.lalr")
+    assert parser._cached_tables() == built               # read back
+    cache.write_bytes(b"not a table")                     # a damaged cache is rebuilt
+    assert parser._cached_tables() == built
+    assert cache.read_bytes() != b"not a table"
+    assert built["actions"] == parser._tables().actions   # the same table as the shipped grammar's

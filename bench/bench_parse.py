@@ -1,0 +1,198 @@
+"""Parse time of a generated 10,000-line .mdl model (issue 2: target under 1 s on this machine).
+
+The generated model looks like the shipped ones (models/*.mdl), only much longer: parameters and
+variables with modifiers and descriptions, comment lines, and acausal equations with products,
+powers, der(), function calls and if-expressions. Run from the repository root:
+
+    python bench/bench_parse.py [--lines 10000] [--repeat 5]
+
+It prints a table and writes bench/results/parse.md.
+"""
+from __future__ import annotations
+
+import argparse
+import gc
+import os
+import platform
+import random
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from dsl.parser import _tables, parse, tokenize  # noqa: E402
+
+UNITS = ["kg", "m", "m/s", "Pa", "K", "N.m", "rad/s", "kg/s", "m3", "J/(kg.K)", "1"]
+FUNCS = ["sqrt", "exp", "log", "sin", "cos", "tanh", "abs"]
+
+
+def generate(n_lines: int, seed: int = 1) -> str:
+    """A model of about ``n_lines`` lines: half declarations, half equations, some comments."""
+    rnd = random.Random(seed)
+    n_body = n_lines - 4
+    n_decl = n_body // 2
+    params, variables = [], []
+    decl_lines, eq_lines = [], []
+    k = 0
+    while len(decl_lines) < n_decl:
+        k += 1
+        choice = rnd.random()
+        if choice < 0.04:
+            decl_lines.append(f"  // ---- group {k}: parameters and variables of subsystem {k % 17}")
+        elif choice < 0.5:
+            name = f"p_{k}"
+            params.append(name)
+            value = f"{rnd.uniform(0.01, 2000):.5g}" if rnd.random() < 0.8 else f"{rnd.uniform(1, 9):.3f}e-{rnd.randint(1, 5)}"
+            unit = rnd.choice(UNITS)
+            mods = f'(unit="{unit}", min=0)' if rnd.random() < 0.6 else f'(unit="{unit}", min=0, max=1e4)'
+            decl_lines.append(f'  parameter Real {name}{mods} = {value} "Parameter {k} of the {unit} kind";')
+        else:
+            name = f"x_{k}"
+            variables.append(name)
+            unit = rnd.choice(UNITS)
+            decl_lines.append(f'  Real {name}(unit="{unit}", start={rnd.uniform(0, 1e5):.4g}, nominal=1e5) '
+                              f'"Variable {k} ({unit})";')
+
+    def operand() -> str:
+        r = rnd.random()
+        if r < 0.45:
+            return rnd.choice(params)
+        if r < 0.9:
+            return rnd.choice(variables)
+        return f"{rnd.uniform(0.1, 100):.4g}"
+
+    def term() -> str:
+        r = rnd.random()
+        if r < 0.5:
+            return f"{operand()}*{operand()}"
+        if r < 0.7:
+            return f"{operand()}*{operand()}/{operand()}"
+        if r < 0.8:
+            return f"{operand()}^2"
+        if r < 0.9:
+            return f"{rnd.choice(FUNCS)}({operand()}/{operand()})"
+        return f"({operand()} - {operand()})*{operand()}"
+
+    n_eq = n_body - len(decl_lines)
+    j = 0
+    while len(eq_lines) < n_eq:
+        j += 1
+        r = rnd.random()
+        lhs = variables[j % len(variables)]
+        if r < 0.04:
+            eq_lines.append(f"  // ({j % 14 + 1}.{j % 9}) balance of subsystem {j}")
+        elif r < 0.35:
+            eq_lines.append(f"  {operand()}*der({lhs}) = {term()} - {term()} + {operand()};")
+        elif r < 0.45:
+            eq_lines.append(f"  {lhs} = if {operand()} > {operand()} then {term()} else {term()};")
+        elif r < 0.55 and n_eq - len(eq_lines) > 2:
+            eq_lines.append(f"  {lhs} = {term()} + {term()}")
+            eq_lines.append(f"        - {term()};")
+        else:
+            eq_lines.append(f"  {lhs} = {term()} + {term()} - {operand()};")
+    lines = ["model Bench \"Generated for bench/bench_parse.py\""] + decl_lines + ["equation"] + eq_lines
+    lines += [f"  annotation(inverse(inputs={{{variables[0]}}}, outputs={{{variables[1]}}}));", "end Bench;"]
+    return "\n".join(lines) + "\n"
+
+
+def _time(fn, repeat: int) -> list[float]:
+    out = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+FRESH = r"""
+import sys, time
+t0 = time.perf_counter()
+from dsl.parser import GRAMMAR_FILE, _build_tables, _tables, parse
+t1 = time.perf_counter()
+_tables()
+t2 = time.perf_counter()
+text = open(sys.argv[1], encoding="utf-8").read()
+t3 = time.perf_counter()
+parse(text, sys.argv[1])
+t4 = time.perf_counter()
+_build_tables(GRAMMAR_FILE.read_text())
+t5 = time.perf_counter()
+print(t1 - t0, t2 - t1, t4 - t3, t5 - t4)
+"""
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--lines", type=int, default=10_000)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "parse.md"))
+    args = ap.parse_args(argv)
+
+    text = generate(args.lines)
+    n_lines = text.count("\n")
+    tokens = tokenize(text)
+    n_tokens = len(tokens) - 1
+    _tables()
+    parse(text, "bench.mdl")                  # warm-up
+
+    gc.disable()                              # as parse() does while it tokenizes
+    tok_times = _time(lambda: tokenize(text), args.repeat)
+    gc.enable()
+    parse_times = _time(lambda: parse(text, "bench.mdl"), args.repeat)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "Bench.mdl"
+        path.write_text(text, encoding="utf-8")
+        env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        fresh = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            res = subprocess.run([sys.executable, "-c", FRESH, str(path)], capture_output=True, text=True,
+                                 env=env, check=True)
+            wall = time.perf_counter() - t0
+            imp, tab, prs, build = (float(x) for x in res.stdout.split())
+            fresh.append((wall - build, imp, tab, prs, build))
+    fresh.sort()
+    f_wall, f_imp, f_tab, f_prs, f_build = fresh[len(fresh) // 2]
+
+    rows = [
+        ("file", f"{n_lines} lines, {n_tokens} tokens ({n_tokens / n_lines:.1f} per line), {len(text) / 1024:.0f} KiB"),
+        ("tokenize, best / median", f"{min(tok_times):.3f} s / {statistics.median(tok_times):.3f} s"),
+        (f"parse (tokens + AST), best of {args.repeat}", f"{min(parse_times):.3f} s"),
+        (f"parse, median of {args.repeat}", f"{statistics.median(parse_times):.3f} s"),
+        ("parse throughput", f"{n_lines / min(parse_times):,.0f} lines/s"),
+        ("fresh process: parse", f"{f_prs:.3f} s"),
+        ("fresh process: import dsl.parser", f"{f_imp:.3f} s"),
+        ("fresh process: LALR table from cache / built by lark", f"{f_tab:.3f} s / {f_build:.3f} s"),
+        ("fresh process: wall time, start to parsed", f"{f_wall:.3f} s"),
+        ("target", "under 1 s: " + ("met" if statistics.median(parse_times) < 1.0 else "NOT met")),
+    ]
+    width = max(len(a) for a, _ in rows)
+    table = "\n".join(f"{a:<{width}}  {b}" for a, b in rows)
+    print(table)
+
+    machine = f"{platform.python_implementation()} {platform.python_version()}, {platform.machine()}, " \
+              f"{os.cpu_count()} CPUs"
+    md = ["# Parse time of a generated 10,000-line model", "",
+          f"`python bench/bench_parse.py --lines {args.lines} --repeat {args.repeat}` on {machine}.", "",
+          "| measure | value |", "|---|---|"]
+    md += [f"| {a} | {b} |" for a, b in rows]
+    md += ["", "The model mixes parameters and variables with modifiers and descriptions, comment lines and "
+           "equations like the shipped models (der(), powers, calls, if-expressions). 'parse' is "
+           "`dsl.parser.parse` on the text (tokenizer, LALR driver, AST with spans); the fresh-process "
+           "rows run it once in a new interpreter (import, loading the LALR table from dsl/__pycache__ and "
+           "building it with lark are timed apart; the wall time excludes the extra build).", ""]
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(md), encoding="utf-8")
+    print(f"written {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
