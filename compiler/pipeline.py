@@ -18,13 +18,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
-from dsl.diagnostics import Diagnostic, MdlError
-from dsl.loader import Loader
+from typing import TYPE_CHECKING
 
-from . import flatten as _flatten
-from .statespace import StateSpace, to_statespace
-from .structure import StructuredModel, analyse
-from .symbolic import SymbolicModel, to_symbolic
+from dsl.diagnostics import Diagnostic, MdlError
+
+if TYPE_CHECKING:  # the passes are imported when a model is compiled, not when a cached one is loaded
+    from dsl.loader import Loader
+
+    from .flatten import FlatModel
+    from .statespace import StateSpace
+    from .structure import StructuredModel
+    from .symbolic import SymbolicModel
 
 
 def compiler_version() -> str:
@@ -52,10 +56,10 @@ class Options:
 class Compiled:
     """Every intermediate result of one compilation (each pass's output)."""
 
-    flat: _flatten.FlatModel
-    symbolic: SymbolicModel
-    structured: StructuredModel
-    statespace: StateSpace
+    flat: "FlatModel"
+    symbolic: "SymbolicModel"
+    structured: "StructuredModel"
+    statespace: "StateSpace"
     sources: tuple[str, ...]                 # files the model was read from
     source_hash: str
 
@@ -71,8 +75,15 @@ def _hash_sources(files) -> str:
     return h.hexdigest()
 
 
-def analyse_file(path: str | Path, options: Options = Options(), loader: Loader | None = None) -> Compiled:
+def analyse_file(path: str | Path, options: Options = Options(), loader: "Loader | None" = None) -> Compiled:
     """Run the passes up to the state space."""
+    from dsl.loader import Loader
+
+    from . import flatten as _flatten
+    from .statespace import to_statespace
+    from .structure import analyse
+    from .symbolic import to_symbolic
+
     path = Path(path)
     if not path.is_file():
         raise MdlError(Diagnostic("no such file" if not path.exists() else "not a file", file=str(path)))
@@ -86,7 +97,7 @@ def analyse_file(path: str | Path, options: Options = Options(), loader: Loader 
     return Compiled(flat, sym, st, ss, files, _hash_sources(files))
 
 
-def loader_files(loader: Loader) -> list[str]:
+def loader_files(loader: "Loader") -> list[str]:
     return list(loader._files)
 
 

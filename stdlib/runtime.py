@@ -13,7 +13,6 @@ import time as _time
 from typing import Callable, Mapping
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .result import Result, as_params
 
@@ -229,6 +228,8 @@ def _known_signals(module, t, w):
 def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol=1e-6, atol=None,
                      max_step=None, max_events=100000) -> Result:
     """Integrate a generated forward module over the grid ``t`` (see the module docstring)."""
+    from scipy.integrate import solve_ivp
+
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
         raise ValueError("t must be a strictly increasing 1-D array of at least two times")
