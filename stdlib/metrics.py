@@ -158,8 +158,11 @@ class Stretch:
     kind: str  # "above max" | "below min"
     worst: float  # the largest (above max) or smallest (below min) value in the stretch
 
+    limit: float | None = None
+
     def describe(self) -> str:
-        return (f"{self.input} {self.kind} from {self.t_start:.2f} s to {self.t_end:.2f} s "
+        limit = f" {self.limit:g}" if self.limit is not None else ""
+        return (f"{self.input} {self.kind}{limit} from {self.t_start:.2f} s to {self.t_end:.2f} s "
                 f"(worst {self.worst:.4g})")
 
 
@@ -181,7 +184,7 @@ def infeasible_stretches(t, u, name: str, lo=None, hi=None) -> list[Stretch]:
         else:
             seg_worst = np.minimum.reduceat(np.where(mask, u, np.inf), starts)
         for a, b, wv in zip(starts, stops, seg_worst):
-            found.append((t[a], Stretch(float(t[a]), float(t[b - 1]), name, kind, float(wv))))
+            found.append((t[a], Stretch(float(t[a]), float(t[b - 1]), name, kind, float(wv), float(limit))))
     found.sort(key=lambda p: p[0])
     return [s for _, s in found]
 
@@ -239,7 +242,8 @@ class Summary:
         for key, val in self.extra.items():
             rows.append((key, str(val)))
         if self.stretches:
-            rows.append(("infeasible stretches", str(len(self.stretches))))
+            rows.append(("infeasible stretches", f"{len(self.stretches)} (a variable beyond its min/max: the "
+                                                 "vehicle cannot follow there, or a brake would be needed)"))
             for s in self.stretches[:20]:
                 rows.append(("", s.describe()))
             if len(self.stretches) > 20:

@@ -82,9 +82,9 @@ def test_infeasible_stretches_hand_made():
     t = np.arange(10.0)
     u = np.array([0.0, 1.2, 1.5, 0.9, 1.0, -0.2, -0.5, -0.1, 1.1, 0.5])
     s = infeasible_stretches(t, u, "A_eff", lo=0.0, hi=1.0)
-    assert s == [Stretch(1.0, 2.0, "A_eff", "above max", 1.5),
-                 Stretch(5.0, 7.0, "A_eff", "below min", -0.5),
-                 Stretch(8.0, 8.0, "A_eff", "above max", 1.1)]
+    assert s == [Stretch(1.0, 2.0, "A_eff", "above max", 1.5, 1.0),
+                 Stretch(5.0, 7.0, "A_eff", "below min", -0.5, 0.0),
+                 Stretch(8.0, 8.0, "A_eff", "above max", 1.1, 1.0)]
     assert infeasible_stretches(t, u, "A_eff") == []
     assert infeasible_stretches(t, u, "A_eff", hi=2.0) == []
 
@@ -105,7 +105,7 @@ def test_summary_table_and_dict():
     assert len(s.stretches) == 1 and (s.stretches[0].t_start, s.stretches[0].t_end) == (20.0, 30.0)
     text = s.table()
     for piece in ("Basic (inverse)", "flat", "smooth:a=5", "1.000 km", "6.705 l/100 km",
-                  "0.15 g/s", "0.745 kg/l", "1.00 % of the time", "A_eff above max from 20.00 s to 30.00 s",
+                  "0.15 g/s", "0.745 kg/l", "1.00 % of the time", "A_eff above max 1 from 20.00 s to 30.00 s",
                   "wall time", "0.250 s", "steps", "50"):
         assert piece in text, piece
     d = json.loads(json.dumps(s.to_dict()))
