@@ -213,7 +213,7 @@ def to_statespace(st: StructuredModel, inputs=None, outputs=None, eta=None,
         return expr if expr is not None else sp.Integer(0)
 
     limits = {}
-    for n in inputs + known:
+    for n in inputs + known + st.states:
         var = variables.get(n)
         limits[n] = (_attr_number(var, "min"), _attr_number(var, "max"))
     units, descriptions = {}, {}

@@ -135,6 +135,7 @@ def run_cycle(module, cycle, driver=None, p=None, dt: float = 0.1, t_end: float 
     result.cycle = cyc.speed(t)
     desc = spec if isinstance(spec, str) else repr(spec)
     summary = summarize(result, cyc, speed=speed_output(module), fuel_flow=fuel_output(module),
-                        input_limits=dict(module.INPUT_LIMITS), idle_flow=idle_flow, density=density,
+                        input_limits={**module.INPUT_LIMITS, **getattr(module, "STATE_LIMITS", {})},
+                        idle_flow=idle_flow, density=density,
                         driver=desc, wall_time=wall, steps=result.stats.get("steps"))
     return CycleRun(result, summary, cyc, desc, known)
