@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import threading
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Iterable
 
@@ -133,7 +133,13 @@ class Loader:
         """Resolve the (possibly dotted) class name ``name`` used in ``scope``."""
         if name in BUILTIN_TYPES:
             return builtin(name)
-        found = self.try_lookup(name, scope)
+        try:
+            found = self.try_lookup(name, scope)
+        except MdlError as err:             # a broken library file: say where it was needed
+            if span is None or span.line <= 0:
+                raise
+            raise MdlError(replace(d, notes=d.notes + (f"(while looking up '{name}' for {span})",))
+                           for d in err.diagnostics) from None
         if found is not None:
             return found
         first = name.partition(".")[0]
@@ -240,6 +246,11 @@ class Loader:
                         f"'{_join(package, name)}' here; write {where}", file=str(file)))
                 return ResolvedClass(_join(package, name), cls, str(file), package,
                                      self._file_roots(file, package))
+        if tree.classes:
+            found = ", ".join(f"'{c.name}'" for c in tree.classes)
+            raise MdlError(Diagnostic(f"the file is where class '{_join(package, name)}' would be, but it "
+                                      f"defines {found}; a file holds the class it is named after",
+                                      file=str(file)))
         return None
 
     # ----------------------------------------------------------------- diagnostics

@@ -213,3 +213,16 @@ def test_parse_cache(tmp_path, monkeypatch):
     assert calls == ["M.mdl", "M.mdl"]                      # changed: parsed again
     assert second is not first and second.classes[0].components[0].name == "y"
     assert loader.parse(path) is second and len(calls) == 2
+
+
+def test_a_file_must_hold_the_class_it_is_named_after(tmp_path, monkeypatch):
+    monkeypatch.delenv("MDLPATH", raising=False)
+    write(tmp_path, "Foo.mdl", "model Bar\nend Bar;\n")
+    user = user_model(tmp_path, "  Foo f;")
+    code, err, out = run_check(user)
+    assert code == 1
+    assert err.splitlines() == [
+        f"{tmp_path / 'Foo.mdl'}: error: the file is where class 'Foo' would be, but it defines 'Bar'; "
+        "a file holds the class it is named after",
+        f"  (while looking up 'Foo' for {user}:2:3)",
+        "1 error in 1 file"]
