@@ -6,6 +6,7 @@ file names) is written with ``repr`` inside string literals; comments only carry
 """
 from __future__ import annotations
 
+import builtins
 import keyword
 import re
 from typing import Iterable, Mapping, Sequence
@@ -16,8 +17,21 @@ from sympy.printing.numpy import NumPyPrinter
 from ..algebra import Assignment, Block, NewtonBlock
 from ..symbolic import TIME, NoEvent
 
-#: identifiers the generated code itself uses
-RESERVED = {"np", "_rt", "t", "x", "u", "w", "P", "p", "mode", "math", "Y", "eta", "time"}
+#: identifiers the generated code itself uses: a model name equal to one of them (a parameter
+#: called ``parameters``, ``beta`` or ``tuple``) would shadow it, so it gets a trailing underscore
+RESERVED = {"np", "_rt", "t", "x", "u", "w", "P", "p", "mode", "math", "Y", "eta", "time"} | set(dir(builtins)) | {
+    # module-level names of generated modules
+    "MODEL", "MODE", "SOURCE", "DESCRIPTION", "DESCRIPTIONS", "STATES", "INPUTS", "KNOWN", "OUTPUTS",
+    "EXTRA_OUTPUTS", "DISCRETE", "PARAMETERS", "DEPENDENT_PARAMETERS", "INPUT_LIMITS", "KNOWN_LIMITS",
+    "STATE_LIMITS", "NOMINAL", "NUMBA_READY", "UNITS", "EVENTS", "ALGEBRAIC", "INPUT_START", "KNOWN_START",
+    "ETA", "RELATIVE_DEGREE", "ETA_REASON", "PSI_INVERSE", "OPERATING_POINT", "ETA_OPERATING_POINT",
+    "ZD_MATRIX", "ZD_EIGENVALUES", "ZD_CLASS", "ZD_LINEAR", "SINGULAR_WHERE",
+    "parameters", "initial_state", "rhs", "outputs", "jacobian", "algebraic", "simulate", "states", "inputs",
+    "zero_dynamics",
+    # locals and arguments of the generated functions
+    "alpha", "beta", "y_r", "Jpsi", "Phi_x", "Phi_u", "F_x", "F_u", "frozen", "out", "x0", "eta0", "method",
+    "rtol", "atol", "tol", "max_step", "iterations", "max_iterations",
+}
 
 
 def comment_text(text: str) -> str:
@@ -76,9 +90,9 @@ class Printer(NumPyPrinter):
     def _print_Symbol(self, expr):
         if expr == TIME:
             return "t"
-        if expr.name.startswith("_c") and expr.name[2:].isdigit():
-            return expr.name
-        if expr.name.startswith("_t") and expr.name[2:].isdigit():
+        if expr.name.startswith("_") and not expr.is_real:
+            # made by the compiler (event conditions _c<k>, common subexpressions _t<k>, ...): model
+            # symbols are real, and model names starting with '_' get a trailing '_' (Names._base)
             return expr.name
         return self.names[expr.name]
 
@@ -263,3 +277,17 @@ class ScalarPrinter(Printer):
 
     def _print_Abs(self, expr):
         return f"abs({self._print(expr.args[0])})"
+
+
+class CompiledPrinter(ScalarPrinter):
+    """The scalar flavour in the subset of Python that numba compiles: guards written inline."""
+
+    def _print_Pow(self, expr, rational=False):
+        base, exp = expr.args
+        if exp.is_Integer:
+            return super(ScalarPrinter, self)._print_Pow(expr, rational)
+        b = self._print(base)
+        if exp == sp.Rational(1, 2):
+            return f"(math.sqrt({b}) if {b} >= 0.0 else math.nan)"
+        e = self._print(exp)
+        return f"(({b}) ** ({e}) if {b} >= 0.0 else math.nan)"

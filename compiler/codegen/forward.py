@@ -13,7 +13,7 @@ import sympy as sp
 from ..algebra import Assignment, NewtonBlock
 from ..statespace import StateSpace
 from ..symbolic import der_symbol, var_symbol
-from .common import BlockEmitter, Names, Printer, ScalarPrinter, comment_text, cse_lines, header, needed_blocks, py_literal
+from .common import BlockEmitter, CompiledPrinter, Names, Printer, ScalarPrinter, comment_text, cse_lines, header, needed_blocks, py_literal
 
 
 def _names_for(ss: StateSpace) -> Names:
@@ -57,6 +57,41 @@ def _parameters_function(ss: StateSpace, pr: Printer) -> list[str]:
     return lines
 
 
+def _unpack_compiled(ss: StateSpace, pr: Printer, indent="    ") -> list[str]:
+    """Unpacking for the numba-compilable flavour: every argument is a float64 array."""
+    lines = []
+    allp = [pr.names[n] for n in ss.parameters] + [pr.names[n] for n, _ in ss.dependent]
+    for k, name in enumerate(allp):
+        lines.append(f"{indent}{name} = P[{k}]")
+    for group, var in ((ss.states, "x"), (ss.inputs, "u"), (ss.known, "w")):
+        for k, n in enumerate(group):
+            lines.append(f"{indent}{pr.names[n]} = {var}[{k}]")
+    return lines
+
+
+def compiled_function(signature: str, doc: str, ss: StateSpace, pr: Printer, results, frozen: bool,
+                      as_bool: bool = False) -> list[str]:
+    """A numba-compilable function of (t, x, u, w, P[, mode, frozen]) returning a float64 array."""
+    conditions = {e.symbol: e.condition for e in ss.events}
+    lines = [f"def {signature}:", f'    """{doc}"""']
+    lines += _unpack_compiled(ss, pr)
+    targets = set()
+    for e in results:
+        targets |= sp.sympify(e).free_symbols
+    idx = needed_blocks(ss.blocks, targets, conditions)
+    em = BlockEmitter(pr, conditions, frozen=frozen)
+    em.frozen_test = "frozen"
+    body = em.emit(ss.blocks, idx, "    ", {})
+    lines += [ln.replace(" if mode is None else mode[", " if not frozen else mode[") for ln in body]
+    n = len(results)
+    lines.append(f"    out = np.empty({n}, dtype=np.bool_)" if as_bool else f"    out = np.empty({n})")
+    for k, e in enumerate(results):
+        lines.append(f"    out[{k}] = {pr.doprint(e)}")
+    lines.append("    return out")
+    lines.append("")
+    return lines
+
+
 def _unpack(ss: StateSpace, pr: Printer, indent="    ", scalar: bool = False) -> list[str]:
     allp = [pr.names[n] for n in ss.parameters] + [pr.names[n] for n, _ in ss.dependent]
     lines = []
@@ -80,7 +115,7 @@ def preamble(ss: StateSpace, pr: Printer, mode: str, doc: str, source_hash: str,
              block_labels) -> list[str]:
     """Imports, the contract's constants, ``parameters()``, ``initial_state()`` and start values."""
     out = [
-        f'"""{doc}"""',
+        py_literal(doc),                 # the docstring, as a literal: a model name may hold quotes
         "import math",
         "",
         "import numpy as np",
@@ -112,7 +147,7 @@ def preamble(ss: StateSpace, pr: Printer, mode: str, doc: str, source_hash: str,
     ]
     for k, b in enumerate(ss.blocks):
         if isinstance(b, NewtonBlock):
-            out.append(f"_GUESS[{block_labels[k]!r}] = {tuple(0.0 for _ in b.tears)!r}")
+            out.append(f"_GUESS[{block_labels[k]!r}] = {tuple(ss.guesses.get(s.name, 0.0) for s in b.tears)!r}")
     out.append("")
     out += _parameters_function(ss, pr)
     out += [
@@ -121,7 +156,8 @@ def preamble(ss: StateSpace, pr: Printer, mode: str, doc: str, source_hash: str,
         '    """The start values of the states (they may depend on parameters)."""',
         "    P = parameters(p)",
     ]
-    out += _unpack(ss, pr)[:1]
+    if ss.parameters or ss.dependent:      # the first line of _unpack unpacks the parameters
+        out += _unpack(ss, pr)[:1]
     out.append(f"    return _rt.stack([{', '.join(pr.doprint(e) for e in ss.x0)}])")
     out += [
         "",
@@ -156,6 +192,34 @@ def model_function(signature: str, doc: str, ss: StateSpace, pr: Printer, result
     return lines
 
 
+def _compiled_jacobian(ss: StateSpace, pr: Printer, entries) -> list[str]:
+    conditions = {e.symbol: e.condition for e in ss.events}
+    lines = ["def _jacobian_n(t, x, u, w, P, mode, frozen):",
+             '    """d f / d x for one point, (n_states, n_states), analytic."""']
+    lines += _unpack_compiled(ss, pr)
+    used = set()
+    for e in entries:
+        used |= {s for s in e.free_symbols if s in conditions}
+    if used:
+        idx = needed_blocks(ss.blocks, set().union(*(conditions[c].free_symbols for c in used)), conditions)
+        em = BlockEmitter(pr, conditions, frozen=True)
+        body = em.emit(ss.blocks, idx, "    ", {})
+        for c in sorted(used, key=lambda s: s.name):
+            if c not in em.defined:
+                body.append(f"    {c.name} = {pr.doprint(conditions[c])} if mode is None else mode[{int(c.name[2:])}]")
+        lines += [ln.replace(" if mode is None else mode[", " if not frozen else mode[") for ln in body]
+    cse, exprs = cse_lines(pr, entries, "    ")
+    lines += cse
+    n = len(ss.states)
+    lines.append(f"    out = np.empty(({n}, {n}))")
+    for i in range(n):
+        for j in range(n):
+            lines.append(f"    out[{i}, {j}] = {exprs[i * n + j]}")
+    lines.append("    return out")
+    lines.append("")
+    return lines
+
+
 def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate: str) -> str:
     """The text of the forward module for ``ss``."""
     names = _names_for(ss)
@@ -181,6 +245,27 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
                           ss, spr, list(ss.output_exprs[:len(ss.outputs)]), block_labels, frozen=True, scalar=True)
     out += model_function("_crossings_s(t, x, u, w, P)", "_crossings for one point.",
                           ss, spr, [e.crossing for e in ss.events], block_labels, frozen=False, scalar=True)
+    # the numba-compilable flavour (stdlib.fastode compiles and integrates it when numba is there)
+    if not ss.implicit:
+        cpr = CompiledPrinter(names)
+        out.append("NUMBA_READY = True")
+        out += compiled_function("_rhs_n(t, x, u, w, P, mode, frozen)", "x' for one point (float64 arrays).",
+                                 ss, cpr, ders, frozen=True)
+        out += compiled_function("_outputs_n(t, x, u, w, P, mode, frozen)", "OUTPUTS for one point.",
+                                 ss, cpr, list(ss.output_exprs[:len(ss.outputs)]), frozen=True)
+        out += compiled_function("_crossings_n(t, x, u, w, P)", "Zero-crossing functions for one point.",
+                                 ss, cpr, [e.crossing for e in ss.events], frozen=False)
+        out += compiled_function("_modes_n(t, x, u, w, P)", "Event conditions for one point.",
+                                 ss, cpr, [e.condition for e in ss.events], frozen=False, as_bool=True)
+        sub: dict = {}
+        for b in ss.blocks:
+            sub[b.var] = b.expr.xreplace(sub)
+        xs = [var_symbol(n) for n in ss.states]
+        jac_entries = [sp.diff(sub[d], xj) for d in ders for xj in xs]
+        out += _compiled_jacobian(ss, cpr, jac_entries)
+    else:
+        out.append("NUMBA_READY = False   # a block is solved by Newton: no compiled flavour")
+        out.append("")
     out += model_function("_algebraic(t, x, u, w, P, mode=None)",
                           "Every algebraic variable (ALGEBRAIC), for results and plots.",
                           ss, pr, alg, block_labels, frozen=True)
