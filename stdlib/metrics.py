@@ -162,8 +162,39 @@ class Stretch:
 
     def describe(self) -> str:
         limit = f" {self.limit:g}" if self.limit is not None else ""
+        if self.kind.startswith("held"):
+            why = "a brake would be needed" if self.kind == "held at min" else "the vehicle cannot follow"
+            return (f"{self.input} {self.kind}{limit} from {self.t_start:.2f} s to {self.t_end:.2f} s while "
+                    f"the speed is off the cycle by up to {self.worst * 3.6:+.1f} km/h: {why}")
         return (f"{self.input} {self.kind}{limit} from {self.t_start:.2f} s to {self.t_end:.2f} s "
                 f"(worst {self.worst:.4g})")
+
+
+def _runs(mask: np.ndarray):
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
+
+
+def saturated_stretches(t, u, name: str, deviation, lo=None, hi=None, band: float = 2.0 / 3.6,
+                        min_duration: float = 1.0) -> list[Stretch]:
+    """Forward runs: stretches where the driver holds ``u`` at a limit and the vehicle still leaves the
+    speed band — at the lower limit while too fast (a brake would be needed), at the upper limit while
+    too slow (the vehicle cannot follow). ``deviation`` is v − v_cycle."""
+    t = np.asarray(t, dtype=float)
+    u = np.asarray(u, dtype=float)
+    dev = np.asarray(deviation, dtype=float)
+    out: list[Stretch] = []
+    for limit, kind, at, off in ((lo, "held at min", lambda: u <= lo + 1e-12 * max(1.0, abs(lo)), dev > band),
+                                 (hi, "held at max", lambda: u >= hi - 1e-12 * max(1.0, abs(hi)), dev < -band)):
+        if limit is None:
+            continue
+        starts, stops = _runs(at() & off)
+        for a, b in zip(starts, stops):
+            if t[b - 1] - t[a] < min_duration:
+                continue
+            worst = float(np.max(dev[a:b]) if kind == "held at min" else np.min(dev[a:b]))
+            out.append(Stretch(float(t[a]), float(t[b - 1]), name, kind, worst, float(limit)))
+    return out
 
 
 def infeasible_stretches(t, u, name: str, lo=None, hi=None) -> list[Stretch]:
@@ -295,6 +326,9 @@ def summarize(result, cycle, speed: str = "v", fuel_flow: str | None = None,
         except KeyError:
             continue
         s.stretches.extend(infeasible_stretches(t, u, name, lo, hi))
+        if getattr(result, "mode", "") == "forward" and name in getattr(result, "inputs", ()):
+            dev = np.asarray(v, dtype=float) - np.interp(t, tk, vk)
+            s.stretches.extend(saturated_stretches(t, u, name, dev, lo, hi))
     s.stretches.sort(key=lambda st: st.t_start)
     s.wall_time = wall_time if wall_time is not None else stats.get("wall_time")
     s.steps = steps if steps is not None else stats.get("steps")
