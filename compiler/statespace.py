@@ -65,6 +65,7 @@ class StateSpace:
     eta_hint: tuple[str, ...] | None = None        # from the inverse annotation
     eta_hint_source: str = ""
     nominal: tuple[float, ...] = ()                # size of each state (nominal attribute, else 1)
+    guesses: Mapping[str, float] = field(default_factory=dict)   # start values of Newton unknowns
 
     @property
     def implicit(self) -> bool:
@@ -227,10 +228,21 @@ def to_statespace(st: StructuredModel, inputs=None, outputs=None, eta=None,
     eta_source = ("command line" if eta is not None else "inverse annotation") if eta_hint else ""
     sizes = tuple(1 if isinstance(b, Assignment) else len(b.unknowns) for b in st.blocks)
     nominal = tuple(abs(_attr_number(variables.get(n), "nominal") or 1.0) for n in st.states)
+    # Newton solves start from the start values of their unknowns (as in Modelica), else 0
+    pvals = {var_symbol(n): float(v) for n, v in st.parameter_values.items()}
+    for n, expr in st.dependent:
+        pvals[var_symbol(n)] = expr.xreplace(pvals)
+    guesses = {}
+    for b in st.blocks:
+        for sym in (b.unknowns if isinstance(b, NewtonBlock) else ()):
+            try:
+                guesses[sym.name] = float(sp.sympify(st.starts[sym.name]).xreplace(pvals))
+            except (KeyError, TypeError, ValueError):
+                pass
     return StateSpace(
         st.name, st.file, st.description, st.states, inputs, known, outputs, extra, st.discrete,
         st.parameters, st.parameter_values, st.dependent, tuple(blocks), tuple(events),
         tuple(output_expr(n) for n in outputs + extra), f, h,
         tuple(start(n) for n in st.states), tuple(start(n) for n in inputs), tuple(start(n) for n in known),
         limits, st.aliases, units, descriptions, st.reduction, st.n_equations, sizes, eta_hint, eta_source,
-        nominal)
+        nominal, guesses=guesses)
