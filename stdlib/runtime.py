@@ -262,7 +262,8 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
         u_of = None
     else:
         n_z, z_init = 0, np.empty(0)
-        ua = np.asarray(u, dtype=float)
+        # a model without inputs takes u=None (or an empty array)
+        ua = np.zeros((0, len(t))) if n_u == 0 and (u is None or np.size(u) == 0) else np.asarray(u, dtype=float)
         if ua.ndim == 1 and n_u == 1:
             ua = ua[None, :]
         if ua.ndim == 0 or (ua.ndim == 1 and ua.shape[0] == n_u):
@@ -404,8 +405,7 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
     z = traj[n_x:]
     W = tuple(sig.on(t) for sig in signals)
     if u_of is not None:
-        U = np.asarray(u, dtype=float).reshape(n_u, -1) * np.ones((1, len(t))) if np.ndim(u) >= 1 else \
-            np.full((n_u, len(t)), float(u))
+        U = np.array(ua, dtype=float)          # (n_u, len(t)), as checked above
     else:
         y_grid = module._outputs(t, x, np.asarray(module.INPUT_START, dtype=float)[:, None], W, P)[:n_y]
         if driver is not None:
