@@ -390,7 +390,12 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
                     raise SimulationError(f"chattering at t = {end:.6g} s: the condition {what!r} switches "
                                           "back and forth; smooth the model there or use noEvent()")
                 delta = 1e-9 * max(1.0, abs(end))
-                state = state + delta * f(end, state, mode)
+                # step just past the surface with the dynamics that hold there (not the old branch's,
+                # which would leave an error of delta times the jump of the derivative)
+                probe = state + delta * np.asarray(f(end, state, mode), dtype=float)
+                u_after = inputs_at(end + delta, probe[:n_x].tolist(), probe[n_x:], wv, None)
+                after = module._modes(end + delta, probe[:n_x], np.asarray(u_after), wv, P)
+                state = state + delta * np.asarray(f(end, state, after), dtype=float)
                 seg_t = end + delta
             else:
                 seg_t = b
