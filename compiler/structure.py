@@ -535,11 +535,14 @@ def _reduce_index(model, residuals, equations, unknown_names, differentiated):
             for s in pant.eqs[k].free_symbols:
                 base, order = _order_of(s)
                 if order >= 1 and base in time_varying and base not in model.inputs:
-                    if pant.var_deriv[pant.var_index[s]] < 0 if s in pant.var_index else True:
+                    if candidates_filter is not None:
+                        if s in candidates_filter:      # one order below the last level's dummies
+                            cand.add(s)
+                    elif pant.var_deriv[pant.var_index[s]] < 0 if s in pant.var_index else True:
                         cand.add(s)
-        if candidates_filter is not None:
-            cand &= candidates_filter
-        ranked = sorted(cand, key=lambda s: (_priority(_order_of(s)[0], model, differentiated_set), s.name))
+        # a derivative of order 2 or more cannot be a state's derivative in a first-order model: dummies first
+        ranked = sorted(cand, key=lambda s: (-_order_of(s)[1], _priority(_order_of(s)[0], model, differentiated_set),
+                                             s.name))
         jac_syms = set()
         rows = [pant.eqs[k] for k in level_eqs]
         jac = sp.Matrix([[sp.diff(r, s) for s in ranked] for r in rows])
