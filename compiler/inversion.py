@@ -141,6 +141,17 @@ def _is_zero(expr: sp.Expr, probe_points: list[dict]) -> bool:
 
 # ============================================================================ the pass
 
+def point_values(ss: StateSpace, values: Mapping[str, float]) -> dict:
+    """Symbol → value at a point: parameters, the given states and inputs, time 0, and the
+    piecewise-constant variables computed from them (e.g. the engaged gear ratio)."""
+    out = _param_values(ss)
+    out.update({var_symbol(k): float(v) for k, v in values.items()})
+    out[TIME] = 0.0
+    for b in ss.known_blocks:
+        out[b.var] = _evaluate(b.expr, out)
+    return out
+
+
 def operating_point(ss: StateSpace, at: Mapping[str, float] | None = None) -> OperatingPoint:
     pv = _param_values(ss)
     values: dict[str, float] = {}
@@ -178,9 +189,7 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
     continuous_w = [w for w in ws if w.name not in ss.discrete]
     pv = _param_values(ss)
     op = operating_point(ss, at)
-    op_values = dict(pv)
-    op_values.update({var_symbol(k): v for k, v in op.values.items()})
-    op_values[TIME] = 0.0
+    op_values = point_values(ss, op.values)
     rng = np.random.default_rng(7)
     probes = []
     for _ in range(3):
@@ -231,6 +240,7 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
             values.update({x.name: float(eq[x]) for x in xs})
             op = OperatingPoint(values, "an equilibrium at the inputs' start values (the start values "
                                         "themselves are a degenerate point)")
+            op_values = point_values(ss, values)
     decoupling = _matrix(beta, op_values)
     singular_where = _where_singular(ss, beta, xs)
     if not np.all(np.isfinite(decoupling)) or np.linalg.matrix_rank(decoupling) < q:
@@ -453,9 +463,9 @@ def _where_singular(ss: StateSpace, beta, xs) -> list[str]:
     found: list[str] = []
     if len(beta) != 1 or len(beta[0]) != 1:
         return found
-    pv = _param_values(ss)
+    pv = point_values(ss, operating_point(ss).values)
     op = operating_point(ss)
-    others = {var_symbol(k): v for k, v in op.values.items()}
+    others = {}
     expr = beta[0][0]
     for factor in sp.Mul.make_args(sp.factor_terms(expr)):
         states = factor.free_symbols & set(xs)

@@ -65,6 +65,7 @@ class StateSpace:
     eta_hint: tuple[str, ...] | None = None        # from the inverse annotation
     eta_hint_source: str = ""
     nominal: tuple[float, ...] = ()                # size of each state (nominal attribute, else 1)
+    known_blocks: tuple[Assignment, ...] = ()      # piecewise-constant variables kept as symbols in f, h
     guesses: Mapping[str, float] = field(default_factory=dict)   # start values of Newton unknowns
 
     @property
@@ -196,11 +197,23 @@ def to_statespace(st: StructuredModel, inputs=None, outputs=None, eta=None,
             blocks.append(NewtonBlock(b.tears, tuple(Assignment(a.var, rep(a.expr), a.source) for a in b.inner),
                                       tuple(rep(r) for r in b.residuals),
                                       tuple(tuple(rep(e) for e in row) for row in b.jacobian), b.sources))
+    # variables that only depend on parameters and discrete known inputs (a gear ratio) are
+    # piecewise constant: the closed forms keep them as symbols (their time derivative is zero)
+    known_syms = {var_symbol(n) for n in st.parameters} | {var_symbol(n) for n, _ in st.dependent} | \
+        {var_symbol(n) for n in known if n in st.discrete}
+    known_blocks = []
+    for b in st.blocks:
+        if isinstance(b, Assignment) and b.expr.free_symbols <= known_syms and not b.var.name.startswith("der("):
+            known_blocks.append(b)
+            known_syms.add(b.var)
+    known_vars = {b.var for b in known_blocks}
     # closed forms (only when every block is explicit)
     f = h = None
     if not any(isinstance(b, NewtonBlock) for b in st.blocks):
         sub: dict = {}
         for b in st.blocks:
+            if b.var in known_vars:
+                continue
             sub[b.var] = b.expr.xreplace(sub)
         f = tuple(sub.get(der_symbol(n), der_symbol(n)) for n in st.states)
         h = tuple(output_expr(n).xreplace(sub) for n in outputs + extra)
@@ -245,4 +258,4 @@ def to_statespace(st: StructuredModel, inputs=None, outputs=None, eta=None,
         tuple(output_expr(n) for n in outputs + extra), f, h,
         tuple(start(n) for n in st.states), tuple(start(n) for n in inputs), tuple(start(n) for n in known),
         limits, st.aliases, units, descriptions, st.reduction, st.n_equations, sizes, eta_hint, eta_source,
-        nominal, guesses=guesses)
+        nominal, known_blocks=tuple(known_blocks), guesses=guesses)

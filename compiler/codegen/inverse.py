@@ -77,13 +77,24 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
     allp = [pr.names[n] for n in ss.parameters] + [pr.names[n] for n, _ in ss.dependent]
     p_unpack = [f"    ({', '.join(allp)},) = P"] if allp else []
     w_unpack = [f"    {pr.names[n]} = w[{k}]" for k, n in enumerate(ss.known)]
+    # piecewise-constant variables (functions of parameters and discrete known inputs, e.g. a gear ratio)
+    w_unpack += [f"    {pr.doprint(b.var)} = {pr.doprint(b.expr)}" for b in ss.known_blocks]
 
     # --------------------------------------------------------------- ψ⁻¹
     out.append("def _states(t, Y, eta, w, P):")
     out.append('    """x = psi^-1(xi, eta): the states that produce the prescribed outputs."""')
     out += p_unpack + w_unpack + unpack_y() + unpack_eta()
-    em = BlockEmitter(pr, {}, frozen=False)
-    out += em.emit(inv.psi_blocks, range(len(inv.psi_blocks)), "    ", psi_labels)
+    if inv.psi_closed:
+        closed, sub = [], {}
+        for b in inv.psi_blocks:        # in terms of (Y, eta) only, then common subexpressions shared
+            sub[b.var] = b.expr.xreplace(sub)
+            closed.append(sub[b.var])
+        lines, exprs = cse_lines(pr, closed, "    ", prefix="_s")
+        out += lines
+        out += [f"    {pr.doprint(b.var)} = {e}" for b, e in zip(inv.psi_blocks, exprs)]
+    else:
+        em = BlockEmitter(pr, {}, frozen=False)
+        out += em.emit(inv.psi_blocks, range(len(inv.psi_blocks)), "    ", psi_labels)
     out.append(f"    return _rt.stack([{', '.join(pr.names[n] for n in ss.states)}])")
     out.append("")
     # --------------------------------------------------------------- (3.9)
