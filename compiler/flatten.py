@@ -245,6 +245,7 @@ class Flattener:
         self.instances: dict[str, str] = {"": rc.name}                          # prefix -> class name
         self.pending_refs: list[tuple[str, Span, str]] = []                     # flat name, span, local name
         self.unresolved: set[str] = set()       # components already reported (unknown type, ...): not again
+        self.pending_connectors: list[tuple[str, Span, str]] = []              # flat name, span, as written
         try:
             top = self.contents(rc)
         except MdlError as err:
@@ -256,6 +257,7 @@ class Flattener:
                                  rc.cls.name_span, rc.file))
         self._instantiate(rc, "", None, (), top_level=True)
         self._expand_connections()
+        self._check_connectors()
         self._check_references()
         self.sink.raise_if_any()
         return FlatModel(rc.name, rc.file, tuple(self.variables), tuple(self.equations), tuple(self.initial),
@@ -463,13 +465,7 @@ class Flattener:
             ka, kb = (a, a_in), (b, b_in)
             ta, tb = self.connectors.get(a), self.connectors.get(b)
             if ta is None or tb is None:
-                for name, t in ((a, ta), (b, tb)):
-                    if t is None and not self._is_unresolved(name):
-                        what = f"a component of type '{self.instances[name]}'" if name in self.instances else \
-                            "a variable" if name in self.var_index else None
-                        if what is not None:
-                            self.sink.add(f"connect() joins connectors: '{name}' is {what}, not a connector", span)
-                continue
+                continue                        # reported by _check_connectors
             if ta[0] != tb[0]:
                 va = sorted(n for n, _ in ta[1])
                 vb = sorted(n for n, _ in tb[1])
@@ -535,6 +531,24 @@ class Flattener:
                 self.sink.add(f"'{local}': '{cls}' has no variable '{last}'{suggest(last, pool)}", span)
             else:
                 self.sink.add(f"undefined variable '{local}'", span)
+
+    def _check_connectors(self) -> None:
+        """Each side of a connect() is a connector (the first part was checked when qualified)."""
+        for flat, span, local in self.pending_connectors:
+            if flat in self.connectors or self._is_unresolved(flat):
+                continue
+            head, _, last = flat.rpartition(".")
+            if flat in self.instances:
+                self.sink.add(f"connect() joins connectors: '{local}' is a component of type "
+                              f"'{self.instances[flat]}', not a connector", span)
+            elif flat in self.var_index:
+                self.sink.add(f"connect() joins connectors: '{local}' is a variable, not a connector", span)
+            elif head in self.instances:
+                pool = [n.rpartition(".")[2] for n in self.connectors if n.rpartition(".")[0] == head]
+                self.sink.add(f"'{local}': '{self.instances[head]}' has no connector '{last}'"
+                              f"{suggest(last, pool)}", span)
+            else:
+                self.sink.add(f"undefined connector '{local}'", span)
 
     def _is_unresolved(self, flat: str) -> bool:
         """Whether ``flat`` is (inside) a component already reported as broken."""
@@ -718,7 +732,6 @@ class _NameTable:
             return None
         flat = _join(self.prefix, ref.dotted)
         inside = len(ref.parts) > 1
-        self.f.pending_connectors = getattr(self.f, "pending_connectors", [])
         self.f.pending_connectors.append((flat, ref.span, ref.dotted))
         return flat, inside
 
