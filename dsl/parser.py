@@ -696,13 +696,15 @@ def tokenize(text: str) -> list[Tok]:
 class _ParseFailure(Exception):
     """A syntax error: ``token`` came where the parser expected one of ``expected``."""
 
-    def __init__(self, token: Tok, expected: set[str], before: list[Tok], open_class: str | None,
-                 after: list[Tok]):
+    def __init__(self, token: Tok, expected: set[str], tokens: list[Tok], i: int, item_start: int,
+                 open_class: str | None):
         super().__init__(f"unexpected {token.type}")
         self.token, self.expected, self.open_class = token, expected, open_class
-        self.before = before                 # the tokens just before it, nearest last
-        self.after = after                   # the token after it (none at the end)
-        self.previous = before[-1] if before else None
+        self.before = tokens[max(0, i - 4):i]    # the tokens just before it, nearest last
+        self.after = tokens[i + 1:i + 2]         # the token after it (none at the end)
+        self.item = tokens[item_start:i]         # the unfinished item (declaration, equation, ...) it ends
+        self.unclosed = _unclosed(self.item)     # the innermost '(', '[' or '{' left open in it
+        self.previous = self.before[-1] if self.before else None
         self.repair = ""                     # how the parser went on: 'insert SEMICOLON', 'skip', ...
         self.resume = 0                      # index of the token it went on with
 
@@ -959,11 +961,27 @@ def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: l
     # the state's terminals, less those only LALR's merged look-aheads admit here
     expected = {k for k in tables.actions[states[-1]] if (k.isupper() or k == "$END")
                 and accepts(states, [k], end_state)}
-    failure = _ParseFailure(tok, expected, tokens[max(0, i - 4):i], _open_class(values), tokens[i + 1:i + 2])
+    item_states = tables.item_states
+    depths = [d for d in range(len(states) - 1, -1, -1) if states[d] in item_states]
+    item_depth = depths[0] if depths else 0
+    item_start = firsts[item_depth] if item_depth < len(firsts) else i
+    open_class = _open_class(values)
+    failure = _ParseFailure(tok, expected, tokens, i, item_start, open_class[0] if open_class else None)
     errors.append(failure)
     if len(errors) >= _MAX_ERRORS:
         return False
     after = _window(tokens, i)
+    # an item of another section: an equation among the declarations ('equation' missing), ...
+    if depths and item_start < i and tok.type != "UNSUPPORTED":
+        item = [t.type for t in tokens[item_start:i]] + after     # through the token in error
+        in_function = open_class is not None and open_class[1] == "function"
+        for keyword in ("ALGORITHM" if in_function else "EQUATION", "PUBLIC"):
+            if tables.accepts(states[:item_depth + 1], [keyword] + item, end_state):
+                del states[item_depth + 1:], values[item_depth:], firsts[item_depth:]
+                tokens.insert(item_start, _virtual(keyword, tokens[item_start]))
+                failure.repair, failure.resume = "section " + keyword, item_start
+                failure.item_token = tokens[item_start + 1]
+                return True
     rest = _window(tokens, i + 1)
     candidates = [t for t in _INSERT_ORDER if t in expected] + sorted(expected.difference(_INSERT_ORDER))
     candidates = [t for t in candidates if t not in ("$END", "BADCHAR")]
@@ -999,8 +1017,6 @@ def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: l
         return True
     # 4. panic mode: resume after the next ';' or at the next section keyword, in a state where an
     # item may begin, dropping the unfinished item
-    item_states = tables.item_states
-    depths = [d for d in range(len(states) - 1, -1, -1) if states[d] in item_states]
     for p in _resume_points(tokens, i):
         types = _window(tokens, p)
         for d in depths:
@@ -1035,16 +1051,33 @@ def _resume_points(tokens: list[Tok], i: int, limit: int = 400):
         yield n - 1
 
 
+_OPENERS = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
+_CLOSING = {v: k for k, v in _OPENERS.items()}
+
+
+def _unclosed(tokens: list[Tok]) -> Tok | None:
+    """The innermost opening bracket among ``tokens`` that is not closed in them."""
+    depth = 0
+    for tok in reversed(tokens):
+        if tok.type in _CLOSING:
+            depth += 1
+        elif tok.type in _OPENERS:
+            if depth == 0:
+                return tok
+            depth -= 1
+    return None
+
+
 def _virtual(ttype: str, at: Tok) -> Tok:
     text = _VIRTUAL_TEXT.get(ttype, ttype.lower())
     return _token(_VirtualTok, text, ttype, at.line, at.column, at.line, at.column + 1, at.start_pos)
 
 
-def _open_class(values: list) -> str | None:
-    """The name of the innermost class whose body the parser is in (for 'missing end A;')."""
+def _open_class(values: list) -> tuple[str, str] | None:
+    """(name, kind) of the innermost class whose body the parser is in (for 'missing end A;')."""
     for k in range(len(values) - 2, -1, -1):
         if type(values[k]) is _ClassPrefix and isinstance(values[k + 1], Tok) and values[k + 1].type == "IDENT":
-            return str(values[k + 1])
+            return str(values[k + 1]), values[k][1]
     return None
 
 

@@ -76,7 +76,7 @@ def expected_in_words(expected: set[str]) -> str:
     if len(expected & _OPERATORS) >= 3:
         expected -= _OPERATORS
         phrases.append("an operator")
-    if "SEMICOLON" in expected and (phrases or len(expected) > 1):
+    if expected & {"SEMICOLON", "COMMA", "RPAR"} and (phrases or len(expected) > 1):
         expected -= {"STRING", "ANNOTATION"}         # a description or annotation: rarely meant
     order = ["SEMICOLON", "EQUAL", "RPAR", "COMMA", "THEN", "ELSE", "ELSEIF", "EQUATION", "IDENT", "END"]
     rest = sorted(expected, key=lambda n: (order.index(n) if n in order else len(order), n))
@@ -90,6 +90,12 @@ def expected_in_words(expected: set[str]) -> str:
     return ", ".join(phrases[:-1]) + " or " + phrases[-1]
 
 
+_CLOSER_OF = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
+_OTHER_SECTION = {
+    "EQUATION": "this is an equation, among the declarations: is the keyword 'equation' missing before it?",
+    "ALGORITHM": "this is an assignment, among the declarations: is the keyword 'algorithm' missing before it?",
+    "PUBLIC": "this is a declaration, among the equations: declarations go before the keyword 'equation'",
+}
 _UNSUPPORTED = {
     "for": "'for' loops are not part of the .mdl language: algorithm sections have ':=' assignments "
            "and 'if' statements",
@@ -211,6 +217,11 @@ def describe_failure(failure, text: str, file: str) -> Diagnostic:
 
     line, col = tok.line, tok.column
     span = Span(file, line, col, tok.end_line, max(col, tok.end_column - 1))
+    if repair.startswith("section "):
+        # the item belongs to another section; point at its first token
+        first = failure.item_token
+        at = Span(file, first.line, first.column, first.end_line, first.end_column - 1)
+        return Diagnostic(_OTHER_SECTION[repair[8:]], at)
     if tok.type == "BADCHAR":
         ch = str(tok)[0]
         if ch.isprintable():
@@ -252,6 +263,15 @@ def describe_failure(failure, text: str, file: str) -> Diagnostic:
         return Diagnostic("use '=' in equations (':=' is for algorithm sections)", span)
     if tok.type == "IDENT" and str(tok) in ("elsif", "elif", "endif", "else_if"):
         return Diagnostic(f"unknown keyword '{tok}' (did you mean 'elseif'?)", span)
+    if expected == {"EQUAL"} and any(t.type == "REL_OP" and str(t) == "==" for t in failure.item):
+        eq = next(t for t in failure.item if str(t) == "==")
+        return Diagnostic("an equation is written with '=' ('==' is a comparison)",
+                          Span(file, eq.line, eq.column, eq.end_line, eq.end_column - 1))
+    if tok.type == "SEMICOLON" and len(failure.before) >= 2 and previous.type == "IDENT" and \
+            failure.before[-2].type in _CLASS_KINDS:
+        kind, name = str(failure.before[-2]), str(previous)
+        return Diagnostic(f"no ';' after the class name: write '{kind} {name}' alone on its line "
+                          f"(the class ends with 'end {name};')", span)
     if tok.type == "STRING" and previous is not None and previous.type == "STRING":
         return Diagnostic('two strings in a row: a description is one string, or several joined with '
                           "'+' (\"a\" + \"b\")", span)
@@ -268,7 +288,13 @@ def describe_failure(failure, text: str, file: str) -> Diagnostic:
                              "PROTECTED", "PUBLIC"):
             at = Span(file, pline, pcol + 1, pline, pcol + 1)
             return Diagnostic(f"missing ';' after this (before {_describe_token(tok)})", at)
-    return Diagnostic(f"unexpected {_describe_token(tok)}; expected {expected_in_words(expected)}", span)
+    notes = ()
+    opener = failure.unclosed
+    if opener is not None and _CLOSER_OF[opener.type] in expected and \
+            tok.type not in ("IDENT", "UNSIGNED_NUMBER", "STRING"):     # (not: a ',' or operator missing)
+        notes = (f"(the '{opener}' at line {opener.line}, column {opener.column} is not closed)",)
+    return Diagnostic(f"unexpected {_describe_token(tok)}; expected {expected_in_words(expected)}", span,
+                      notes=notes)
 
 
 _SCAN = re.compile(r'//[^\n]*|/\*|"(?:[^"\\]|\\.)*"|"|\'(?:[^\'\\\n]|\\.)*\'|\'|[^/"\']+|/', re.S)

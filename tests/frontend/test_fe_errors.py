@@ -178,6 +178,46 @@ SYNTAX = {
         end A;
         """, [(2, 18, "two strings in a row: a description is one string, or several joined with '+' "
                       "(\"a\" + \"b\")")]),
+    "equation keyword missing": (
+        """
+        model A
+          Real x, y;
+          x = 1;
+          der(y) = x;
+        end A;
+        """, [(3, 3, "this is an equation, among the declarations: is the keyword 'equation' missing before it?")]),
+    "declaration among the equations": (
+        """
+        model A
+          Real x;
+        equation
+          x = 1;
+          Real y;
+        end A;
+        """, [(5, 3, "this is a declaration, among the equations: declarations go before the keyword 'equation'")]),
+    "algorithm keyword missing": (
+        """
+        function f
+          input Real a;
+          output Real b;
+          b := 2*a;
+        end f;
+        """, [(4, 3, "this is an assignment, among the declarations: is the keyword 'algorithm' missing before it?")]),
+    "== for =": (
+        """
+        model A
+          Real v;
+        equation
+          v == 1;
+        end A;
+        """, [(4, 5, "an equation is written with '=' ('==' is a comparison)")]),
+    "semicolon after the class name": (
+        """
+        model Car;
+          Real v;
+        end Car;
+        """, [(1, 10, "no ';' after the class name: write 'model Car' alone on its line (the class ends "
+                      "with 'end Car;')")]),
     "misspelt section keyword": (
         """
         model A
@@ -301,6 +341,19 @@ def test_rendering_shows_the_source_line_and_a_caret():
     assert render(d).splitlines()[0] == "models/A.mdl:4:3: error: undefined variable 'omega_w'"
     whole = Diagnostic("the system is over-determined", file="models/A.mdl")
     assert render(whole) == "models/A.mdl: error: the system is over-determined"
+
+
+def test_an_unclosed_bracket_is_named():
+    with pytest.raises(MdlError) as info:
+        parse(dedent("""
+            model A
+              Real x(start=1, unit="m";
+            end A;
+            """), "A.mdl")
+    assert info.value.render() == ("A.mdl:2:27: error: unexpected ';'; expected ')' or ','\n"
+                                   '    Real x(start=1, unit="m";\n'
+                                   "                            ^\n"
+                                   "  (the '(' at line 2, column 9 is not closed)")
 
 
 def test_caret_underlines_the_whole_token():
@@ -507,8 +560,24 @@ def test_classes_of_the_wrong_kind(check):
         """) == [
         (2, 3, "'M' is a model and cannot extend the package 'Powertrain'"),
         (3, 24, "'Powertrain.Functions' is a package and cannot be used as the type of a component"),
-        (6, 3, "connect() joins connectors: 'a' is a variable, not a connector"),
-        (6, 3, "connect() joins connectors: 'b' is a variable, not a connector"),
+        (6, 11, "connect() joins connectors: 'a' is a variable, not a connector"),
+        (6, 14, "connect() joins connectors: 'b' is a variable, not a connector"),
+    ]
+
+
+def test_connect_to_a_missing_connector(check):
+    assert check("""
+        model M
+          Powertrain.Interfaces.Flange f;
+          Powertrain.Mechanics.Inertia inertia(J=1);
+        equation
+          connect(f, inertia.flange_c);
+          connect(inertia.flange_a, nothing);
+        end M;
+        """) == [
+        (5, 14, "'inertia.flange_c': 'Powertrain.Mechanics.Inertia' has no connector 'flange_c' "
+                "(did you mean 'flange_b'?)"),
+        (6, 29, "undefined connector 'nothing'"),
     ]
 
 
