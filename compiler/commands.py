@@ -285,10 +285,13 @@ def cmd_simulate(args) -> int:
             except FileNotFoundError:
                 raise UsageError(f"no such cycle or file: {args.cycle}") from None
             from stdlib.progress import Progress
-            with Progress(1, label=f"{mode} {module.MODEL} on {cycle.name}") as bar:
+            end = cycle.t[-1] if args.t_end is None else min(args.t_end, cycle.t[-1])
+            with Progress(end, label=f"{mode} {module.MODEL} on {cycle.name}", start=cycle.t[0]) as bar:
+                extra = {"progress": bar.update} if mode == "forward" else {}
                 run = run_cycle(module, cycle, drivers[mode], p=params, dt=args.dt, t_end=args.t_end,
-                                gear=args.gear, idle_flow=args.idle_flow * 1e-3, density=args.fuel_density)
-                bar.update(1)
+                                gear=args.gear, idle_flow=args.idle_flow * 1e-3, density=args.fuel_density,
+                                **extra)
+                bar.update(end)
             runs[mode] = run
             results[f"{mode} ({run.driver})"] = run.result
             _print_summary(run, args.json, f"{mode} run" if len(modes) > 1 else "")

@@ -226,7 +226,7 @@ def _known_signals(module, t, w):
 # ============================================================================ forward simulation
 
 def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol=1e-6, atol=None,
-                     max_step=None, max_events=100000) -> Result:
+                     max_step=None, max_events=100000, progress=None) -> Result:
     """Integrate a generated forward module over the grid ``t`` (see the module docstring)."""
     from scipy.integrate import solve_ivp
 
@@ -241,7 +241,8 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
             pk = {name: (float(np.asarray(v)[k]) if np.ndim(v) == 1 else v)
                   for name, v in _as_dict(module, p).items()}
             x0k = None if x0 is None else np.asarray(x0, dtype=float)[:, k] if np.ndim(x0) == 2 else x0
-            runs.append(simulate_forward(module, t, u, pk, x0k, w, method, rtol, atol, max_step, max_events))
+            runs.append(simulate_forward(module, t, u, pk, x0k, w, method, rtol, atol, max_step, max_events,
+                                         progress))
         return _stack_results(runs)
     started = _time.perf_counter()
     n_x = len(module.STATES)
@@ -399,6 +400,8 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
                 seg_t = end + delta
             else:
                 seg_t = b
+            if progress is not None:
+                progress(seg_t)
     tt = np.concatenate(times)
     traj = np.concatenate(values, axis=1)
     # the solver may have produced a grid point twice at a boundary: keep the first

@@ -130,7 +130,8 @@ def run_cycle(module, cycle, driver=None, p=None, dt: float = 0.1, t_end: float 
         name = speed_output(module)
         if name in module.STATES:
             x0[module.STATES.index(name)] = float(cyc.speed(t[0]))
-        result = module.simulate(t, drv, p=p, x0=options.pop("x0", x0), w=known, **options)
+        from .runtime import simulate_forward
+        result = simulate_forward(module, t, drv, p=p, x0=options.pop("x0", x0), w=known, **options)
     wall = _time.perf_counter() - started
     result.cycle = cyc.speed(t)
     desc = spec if isinstance(spec, str) else repr(spec)
