@@ -305,9 +305,12 @@ def precheck(text: str, file: str) -> list[Diagnostic]:
     out: list[Diagnostic] = []
     pos = 0
     n = len(text)
+    multiline = None                     # the first string that runs over a line break
     while pos < n:
         m = _SCAN.match(text, pos)
         piece = m.group(0)
+        if multiline is None and piece.startswith('"') and len(piece) > 1 and "\n" in piece:
+            multiline = pos
         if piece == "/*":
             close = text.find("*/", pos + 2)
             if close < 0:
@@ -318,6 +321,14 @@ def precheck(text: str, file: str) -> list[Diagnostic]:
             pos = close + 2
             continue
         if piece == '"':
+            if multiline is not None:
+                # strings may span lines, so a missing '"' pairs the quotes after it wrongly; the
+                # first string that runs over a line break is the likely culprit
+                line, col = _line_col(text, multiline)
+                end_line, _ = _line_col(text, text.index('"', multiline + 1))
+                out.append(Diagnostic(f"unterminated string: this string runs on to line {end_line}; "
+                                      "is its closing '\"' missing?", Span(file, line, col, line, col)))
+                return out
             line, col = _line_col(text, pos)
             out.append(Diagnostic("unterminated string: '\"' has no matching closing quote",
                                   Span(file, line, col, line, col)))

@@ -30,6 +30,13 @@ SYNTAX = {
           x = 1;
         end A;
         """, [(2, 10, "unterminated string: '\"' has no matching closing quote")]),
+    "unterminated string followed by other strings": (
+        """
+        model A
+          parameter Real m = 1 "Mass;
+          parameter Real r = 0.3 "Radius";
+        end A;
+        """, [(2, 24, "unterminated string: this string runs on to line 3; is its closing '\"' missing?")]),
     "missing semicolon after a declaration": (
         """
         model A
