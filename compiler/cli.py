@@ -14,6 +14,8 @@ from dsl.diagnostics import MdlError, render_all
 from .commands import UsageError
 
 EXIT_OK, EXIT_MODEL_ERROR, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
+#: run-time errors of stdlib (runtime.SimulationError, zerodynamics.ZeroDynamicsError): not bugs
+_RUN_ERRORS = ("SimulationError", "ZeroDynamicsError")
 
 
 def _version() -> str:
@@ -86,6 +88,10 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as err:  # an internal error: never a traceback without --debug
         if args.debug:
             raise
+        if type(err).__name__ in _RUN_ERRORS and type(err).__module__.startswith("stdlib."):
+            # a run that cannot go on (a Newton solve, the zero dynamics): the model's or the inputs' fault
+            print(f"mdlc: error: {err}", file=sys.stderr)
+            return EXIT_MODEL_ERROR
         print(f"mdlc: internal error: {type(err).__name__}: {err}\n"
               "  (this is a bug in mdlc; run again with --debug for the traceback and report it)",
               file=sys.stderr)

@@ -202,7 +202,9 @@ class BlockEmitter:
         jac = ", ".join("(" + ", ".join(self.p.doprint(e) for e in row) + ",)" for row in b.jacobian)
         lines.append(f"{inner}return ({res},), ({jac},)")
         guess = ", ".join(tears)
-        lines.append(f"{indent}{guess}, = _rt.newton({fn}, _GUESS[{label!r}], t, {label!r})")
+        # the run-time error names the block by its unknowns (model names: as a literal)
+        what = py_literal(f"{label} (unknowns {', '.join(s.name for s in b.unknowns)})")
+        lines.append(f"{indent}{guess}, = _rt.newton({fn}, _GUESS[{label!r}], t, {what})")
         lines.append(f"{indent}_GUESS[{label!r}] = ({guess},)")
         if b.inner:
             names = ", ".join(self.p.doprint(a.var) for a in b.inner)
