@@ -115,6 +115,18 @@ class Printer(NumPyPrinter):
             out = f"np.where({self._print(cond)}, {self._print(value)}, {out})"
         return out
 
+    def _print_ComplexInfinity(self, expr):
+        # a division by zero in a branch (e.g. 1/Psi where the flow function is 0): undefined there
+        return "np.nan"
+
+    _print_NaN = _print_ComplexInfinity
+
+    def _print_Infinity(self, expr):
+        return "np.inf"
+
+    def _print_NegativeInfinity(self, expr):
+        return "(-np.inf)"
+
     def _print_BooleanTrue(self, expr):
         return "True"
 
@@ -252,6 +264,17 @@ class ScalarPrinter(Printer):
         for value, cond in reversed(tail):
             out = f"({self._print(value)} if {self._print(cond)} else {out})"
         return out
+
+    def _print_ComplexInfinity(self, expr):
+        return "math.nan"
+
+    _print_NaN = _print_ComplexInfinity
+
+    def _print_Infinity(self, expr):
+        return "math.inf"
+
+    def _print_NegativeInfinity(self, expr):
+        return "(-math.inf)"
 
     def _print_Relational(self, expr):
         op = {"==": "==", "!=": "!=", "<": "<", "<=": "<=", ">": ">", ">=": ">="}[expr.rel_op]
