@@ -343,6 +343,7 @@ def analyse(model: SymbolicModel) -> StructuredModel:
                                       "input, or equal to one: discrete equations are not supported", var.span))
     # inputs and outputs that no equation touches
     used = set().union(*(r.free_symbols for r in residuals)) if residuals else set()
+    used |= {var_symbol(s.name[4:-1]) for s in used if is_der(s)}      # der(u) uses u (reported below)
     alias_targets = {a.target for a in aliases if a.target}
     for name in model.inputs:
         if var_symbol(name) not in used and name not in alias_targets:
@@ -482,6 +483,9 @@ def _structural_error(model, equations, unknowns, dm, dm_merged, merged, n_eq, n
         rows = [i for i in dm_merged.over_rows if i not in over][:8]
         if rows:
             notes.append("they compete for the variables of: " + "; ".join(_describe_eq(equations[i]) for i in rows))
+        if dm_merged.unmatched_cols:     # an over- and an under-determined part at once: name both
+            cols = dm_merged.under_cols or dm_merged.unmatched_cols
+            notes.append("variables the equations do not determine: " + ", ".join(merged[j].name for j in cols[:12]))
         return MdlError(Diagnostic(head, None, file=model.file, notes=tuple(notes)))
     under = dm_merged.unmatched_cols or dm.unmatched_cols
     names = [merged[j].name if j < len(merged) else unknowns[j].name for j in under]
