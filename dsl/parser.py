@@ -951,10 +951,11 @@ def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: l
              errors: list, end_state: int) -> bool:
     """Record the syntax error at ``tokens[i]`` and repair the input so that parsing can go on.
 
-    Tried in order, each accepted only if the next few tokens then parse: insert one token (a
-    missing ';' or ')'), delete the offending one (a stray ')'), replace it (':=' for '='); else
-    skip to the next ';' (or section keyword, or 'end Name;') and drop the unfinished item.
-    Sets ``errors[-1].resume`` to the index of the token to go on with; False means give up.
+    Tried in order, each accepted only if the following tokens then parse: put the unfinished item
+    in the section it belongs to (a missing 'equation'); insert one token (a missing ';' or ')'),
+    delete the offending one (a stray ')'), replace it (':=' for '='); else skip to the next ';'
+    (or section keyword, or 'end Name;') and drop the unfinished item. Sets ``errors[-1].resume``
+    to the index of the token to go on with; False means give up.
     """
     tok = tokens[i]
     accepts = tables.accepts
@@ -966,13 +967,17 @@ def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: l
     item_depth = depths[0] if depths else 0
     item_start = firsts[item_depth] if item_depth < len(firsts) else i
     open_class = _open_class(values)
-    failure = _ParseFailure(tok, expected, tokens, i, item_start, open_class[0] if open_class else None)
-    errors.append(failure)
+    repeated = bool(errors) and errors[-1].token is tok     # a repair did not get past it: skip
+    if repeated:
+        failure = errors[-1]
+    else:
+        failure = _ParseFailure(tok, expected, tokens, i, item_start, open_class[0] if open_class else None)
+        errors.append(failure)
     if len(errors) >= _MAX_ERRORS:
         return False
     after = _window(tokens, i)
     # an item of another section: an equation among the declarations ('equation' missing), ...
-    if depths and item_start < i and tok.type != "UNSUPPORTED":
+    if depths and item_start < i and tok.type not in ("UNSUPPORTED",) and not repeated:
         item = [t.type for t in tokens[item_start:i]] + after     # through the token in error
         in_function = open_class is not None and open_class[1] == "function"
         for keyword in ("ALGORITHM" if in_function else "EQUATION", "PUBLIC"):
@@ -985,7 +990,7 @@ def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: l
     rest = _window(tokens, i + 1)
     candidates = [t for t in _INSERT_ORDER if t in expected] + sorted(expected.difference(_INSERT_ORDER))
     candidates = [t for t in candidates if t not in ("$END", "BADCHAR")]
-    if tok.type == "UNSUPPORTED":                          # skip the whole construct
+    if tok.type == "UNSUPPORTED" or repeated:              # skip the whole construct
         candidates = []
     # local repairs, each scored by how many of the following tokens then parse: the first that
     # lets all of them parse (a missing closer, a stray token, another missing token, a wrong one),
@@ -1022,7 +1027,9 @@ def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: l
         for d in depths:
             if accepts(states[:d + 1], types, end_state):
                 del states[d + 1:], values[d:], firsts[d:]
-                failure.repair, failure.resume = "skip", p
+                failure.resume = p
+                if not repeated:
+                    failure.repair = "skip"
                 return True
     return False
 
@@ -1116,6 +1123,10 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
             if gc_was_enabled:
                 gc.enable()
     syntax = [describe_failure(f, text, file) for f in failures]
+    if len(failures) >= _MAX_ERRORS:
+        last = syntax[-1]
+        syntax[-1] = _replace(last, notes=last.notes + (f"(stopped after {_MAX_ERRORS} errors; the rest of "
+                                                        "the file was not checked)",))
     if syntax:
         # problems found while building the AST (e.g. an 'end' name mismatch) come in source order;
         # those in a node that holds a syntax error were found in repaired input and are dropped

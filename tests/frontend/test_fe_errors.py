@@ -277,6 +277,15 @@ def test_several_syntax_errors_are_all_reported_without_cascades():
     ]
 
 
+def test_at_most_twenty_syntax_errors():
+    text = "model A\n  Real x;\nequation\n" + "".join(f"  x = {k} + ;\n" for k in range(30)) + "end A;\n"
+    with pytest.raises(MdlError) as info:
+        parse(text, "A.mdl")
+    diagnostics = info.value.diagnostics
+    assert [d.span.line for d in diagnostics] == list(range(4, 24))
+    assert diagnostics[-1].notes == ("(stopped after 20 errors; the rest of the file was not checked)",)
+
+
 def test_recovery_skips_the_rest_of_a_broken_item():
     # after the error the parser resumes at the next item; the rest of this one is not reported
     text = """

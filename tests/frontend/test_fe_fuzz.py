@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -144,6 +145,8 @@ def test_mutated_models_through_the_real_command(folder, text):
     path.write_text(text, encoding="utf-8", errors="surrogatepass")
     env = dict(os.environ)
     env.pop("MDLPATH", None)
-    proc = subprocess.run([sys.executable, "-m", "compiler.cli", "check", str(path)], capture_output=True,
-                          text=True, timeout=60, cwd=REPO, env=env)
+    mdlc = shutil.which("mdlc")
+    command = [mdlc] if mdlc else [sys.executable, "-m", "compiler.cli"]
+    proc = subprocess.run(command + ["check", str(path)], capture_output=True, text=True, timeout=60, cwd=REPO,
+                          env=env)
     assert_clean(proc.returncode, proc.stderr)
