@@ -567,11 +567,12 @@ def _replace(obj, **changes):
 # grammar.lark is compiled by lark into its LALR(1) table; the table is then driven by the small
 # loop below instead of lark's own parser front end: a single-regex lexer (keywords are reserved
 # words, so no lexer context is needed to tell them from names) and reductions that build the AST
-# directly. Stack entries carry the indices of their first and last token instead of positions;
-# spans are made from the tokens only when a node is built. Chains of unit reductions (the
-# expression precedence levels) are taken in one step. On a syntax error the parser repairs the
-# input locally (one token inserted, deleted or replaced) or skips to the next ';' or section,
-# so that several errors in one file are all reported, without cascades.
+# directly. Stack entries carry the index of their first token instead of positions; spans are
+# made from the tokens only when a node is built. Chains of unit reductions (the expression
+# precedence levels) are taken in one step. On a syntax error the parser repairs the input locally
+# (a section keyword before the unfinished item, or one token inserted, deleted or replaced) or
+# skips to the next ';' or section, so that several errors in one file are all reported, without
+# cascades (``_recover``).
 
 _KEYWORDS = {kw: kw.upper() for kw in (
     "within final encapsulated partial class model record block expandable connector type package "
@@ -1122,7 +1123,7 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
             _TRANSFORMER.tokens = ()
             if gc_was_enabled:
                 gc.enable()
-    syntax = [describe_failure(f, text, file) for f in failures]
+    syntax = [describe_failure(f, file) for f in failures]
     if len(failures) >= _MAX_ERRORS:
         last = syntax[-1]
         syntax[-1] = _replace(last, notes=last.notes + (f"(stopped after {_MAX_ERRORS} errors; the rest of "

@@ -161,36 +161,7 @@ def _line_col(text: str, pos: int) -> tuple[int, int]:
     return line, col
 
 
-def _end_of_previous_token(text: str, pos: int) -> int | None:
-    """Position just after the last code character before ``pos`` (skipping blanks and // comments)."""
-    i = pos
-    while i > 0:
-        j = i - 1
-        ch = text[j]
-        if ch in " \t\r\n\f":
-            i = j
-            continue
-        line_start = text.rfind("\n", 0, j) + 1
-        line = text[line_start:j + 1]
-        k = _comment_start(line)
-        if k is not None:
-            i = line_start + k
-            continue
-        return j + 1
-    return None
-
-
-def _comment_start(line: str) -> int | None:
-    in_str = False
-    for k, ch in enumerate(line):
-        if ch == '"' and (k == 0 or line[k - 1] != "\\"):
-            in_str = not in_str
-        elif not in_str and line.startswith("//", k):
-            return k
-    return None
-
-
-def describe_failure(failure, text: str, file: str) -> Diagnostic:
+def describe_failure(failure, file: str) -> Diagnostic:
     """A ``Diagnostic`` for a syntax error: the unexpected token ``failure.token`` where the
     parser expected ``failure.expected`` (``failure.repair`` says how the parser went on)."""
     tok = failure.token
@@ -200,9 +171,12 @@ def describe_failure(failure, text: str, file: str) -> Diagnostic:
     if tok.type != "$END" and len(expected) > 1:
         expected.discard("$END")
 
+    previous = failure.previous
     if tok.type == "$END":
-        end = _end_of_previous_token(text, len(text)) or len(text)
-        line, col = _line_col(text, max(end - 1, 0))
+        if previous is not None:          # point at the last character of the file's last token
+            line, col = previous.end_line, previous.end_column - 1
+        else:
+            line, col = tok.line, tok.column
         span = Span(file, line, col, line, col)
         if "END" in expected:
             name = failure.open_class
@@ -234,9 +208,7 @@ def describe_failure(failure, text: str, file: str) -> Diagnostic:
 
     if tok.type == "UNSUPPORTED":
         return Diagnostic(_unsupported(str(tok)), span)
-    prev_end = _end_of_previous_token(text, tok.start_pos)
-    prev_char = text[prev_end - 1] if prev_end else ""
-    previous = failure.previous
+    prev_char = str(previous)[-1:] if previous is not None else ""
     keyword = _misspelt_keyword(failure.before)
     if keyword is None and tok.type == "IDENT" and len(expected & _CLASS_KINDS) >= 4 and \
             failure.after and failure.after[0].type == "IDENT":          # 'modle A'
@@ -280,8 +252,8 @@ def describe_failure(failure, text: str, file: str) -> Diagnostic:
             return Diagnostic("write 'end if;' to close the if statement", span)
         if "IDENT" in expected and failure.open_class:
             return Diagnostic(f"expected the class name after 'end': write 'end {failure.open_class};'", span)
-    if "SEMICOLON" in expected and prev_end is not None:
-        pline, pcol = _line_col(text, prev_end - 1)
+    if "SEMICOLON" in expected and previous is not None:
+        pline, pcol = previous.end_line, previous.end_column - 1
         if repair == "insert SEMICOLON" and (pline < line or tok.type != "IDENT") or \
                 pline < line and not repair.startswith("insert") or \
                 tok.type in ("END", "EQUATION", "PARAMETER", "INPUT", "OUTPUT", "CONSTANT", "ALGORITHM",
