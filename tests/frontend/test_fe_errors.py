@@ -54,6 +54,15 @@ SYNTAX = {
           v = 1 // the comment is skipped
         end A;
         """, [(4, 8, "missing ';' after this (before 'end')")]),
+    "missing semicolon before a block comment": (
+        """
+        model A
+          Real v;
+        equation
+          v = 1 /* a comment
+                   over two lines */
+        end A;
+        """, [(4, 8, "missing ';' after this (before 'end')")]),
     "end name mismatch": (
         """
         model Engine
