@@ -207,7 +207,7 @@ def picard(s_fn: Callable, t: np.ndarray, eta_op: np.ndarray, A: np.ndarray, eta
     if eta0 is not None:
         z_init = (Tinv @ (np.asarray(eta0, dtype=float).reshape(d, -1) - eta_op[:, None])).astype(complex)
         z_init = np.broadcast_to(z_init, (d, B))
-    scale = np.maximum(np.abs(eta_op), 1e-12)[:, None, None]
+    scale = np.where(np.abs(eta_op) > 0, np.abs(eta_op), 1.0)[:, None, None]   # absolute where eta_op = 0
     changes: list[float] = []
     iterates = [eta.copy()] if keep_iterates else []
     n_iter = iterations if iterations is not None else (1 if linear else max_iter)

@@ -1,0 +1,280 @@
+"""Bad input of issue 4: each a clear error, never a NaN."""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from dsl.diagnostics import MdlError
+from stdlib.runtime import SimulationError
+from stdlib.zerodynamics import ZeroDynamicsError
+
+from .helpers import inverse_system, module, write
+
+
+def _clean(err: str) -> None:
+    assert "Traceback" not in err and "internal error" not in err
+
+
+TWO_OUTPUTS = """
+    model TwoOutputs
+      parameter Real a = 1;
+      input Real u(start=0);
+      input Real v(start=0);
+      output Real y1;
+      output Real y2;
+      Real x1(start=0);
+      Real x2(start=0);
+    equation
+      der(x1) = -a*x1 + u + v;
+      der(x2) = -x2 + x1 + v;
+      y1 = x1;
+      y2 = x2;
+      annotation(inverse(inputs={u}, outputs={y1, y2}));
+    end TwoOutputs;
+"""
+
+
+def test_more_outputs_than_inputs(tmp_path, cli):
+    path = write(tmp_path, "TwoOutputs", TWO_OUTPUTS)
+    rc, out, err = cli("compile", path, "--mode", "inverse", "-o", tmp_path / "inv.py")
+    assert rc == 1
+    _clean(err)
+    assert f"{path}: error: inverse problem is not well posed: 2 outputs prescribed, 1 input to solve for" in err
+    assert "prescribed outputs: y1, y2" in err and "inputs solved for: u" in err
+    assert not (tmp_path / "inv.py").exists()
+
+
+def test_fewer_outputs_than_inputs(tmp_path, cli):
+    path = write(tmp_path, "TwoOutputs", TWO_OUTPUTS)
+    rc, out, err = cli("compile", path, "--mode", "inverse", "--inputs", "u,v", "--outputs", "y1")
+    assert rc == 1
+    _clean(err)
+    assert "inverse problem is not well posed: 1 output prescribed, 2 inputs to solve for" in err
+    # the same choice that is well posed compiles
+    rc, out, err = cli("compile", path, "--mode", "inverse", "--inputs", "u,v", "--outputs", "y1,y2",
+                       "-o", tmp_path / "inv.py")
+    assert rc == 0 and (tmp_path / "inv.py").is_file()
+
+
+def test_output_that_no_input_reaches(tmp_path, cli):
+    path = write(tmp_path, "NoPath", """
+        model NoPath
+          parameter Real a = 1;
+          input Real u(start=0);
+          output Real y;
+          Real x1(start=0);
+          Real x2(start=1);
+        equation
+          der(x1) = -a*x1 + u;
+          der(x2) = -x2 + sin(x2);
+          y = x2;
+        end NoPath;
+    """)
+    rc, out, err = cli("compile", path, "--mode", "inverse")
+    assert rc == 1
+    _clean(err)
+    assert "output 'y' does not depend on any input: its relative degree is infinite" in err
+
+
+def test_singular_decoupling_matrix(tmp_path, cli):
+    path = write(tmp_path, "SingularBeta", """
+        model SingularBeta "both outputs see only u + v"
+          parameter Real a = 1;
+          input Real u(start=0);
+          input Real v(start=0);
+          output Real y1;
+          output Real y2;
+          Real x1(start=0);
+          Real x2(start=0);
+        equation
+          der(x1) = -a*x1 + u + v;
+          der(x2) = -x2 + 2*u + 2*v;
+          y1 = x1;
+          y2 = x2;
+        end SingularBeta;
+    """)
+    rc, out, err = cli("compile", path, "--mode", "inverse")
+    assert rc == 1
+    _clean(err)
+    assert "relative degree of outputs 'y1', 'y2' is undefined at the operating point" in err
+    assert "decoupling matrix is singular" in err
+    assert re.search(r"\[\[1\.? +1\.?\]\s*\[2\.? +2\.?\]\]", err)
+
+
+def test_relative_degree_fails_where_beta_vanishes(tmp_path):
+    """beta = x2 vanishes at x2 = 0 (the start value): undefined there, and said where."""
+    path = write(tmp_path, "Vanishing", """
+        model Vanishing
+          parameter Real a = 1;
+          input Real u(start=0);
+          output Real y;
+          Real x1(start=0);
+          Real x2(start=0);
+        equation
+          der(x1) = -a*x1 + x2*u;
+          der(x2) = 1 - x2;
+          y = x1;
+        end Vanishing;
+    """)
+    with pytest.raises(MdlError) as err:
+        inverse_system(path, at=(("x2", 0.0),))
+    text = err.value.render()
+    assert "relative degree of output 'y' is undefined at the operating point" in text
+    assert "x2=0" in text
+    # elsewhere it is defined (r = 1, no zero dynamics... x2 is eta)
+    inv = inverse_system(path, at=(("x2", 0.5),))
+    assert inv.relative_degree == (1,) and inv.eta == ("x2",)
+
+
+NO_ETA = """
+    model NoEta "y' has switches on x2 and on x3; eta can hold only one of them"
+      parameter Real a = 1;
+      input Real u(start=0);
+      output Real y;
+      Real x1(start=0);
+      Real x2(start=1);
+      Real x3(start=1);
+    equation
+      der(x1) = (if x2 > 0 then x2 else 0.5*x2) + (if x3 > 0 then x3 else 0.5*x3);
+      der(x2) = -x2 + u;
+      der(x3) = -2*x3 + u;
+      y = x1;
+    end NoEta;
+"""
+
+
+def test_no_admissible_eta(tmp_path, cli):
+    path = write(tmp_path, "NoEta", NO_ETA)
+    rc, out, err = cli("compile", path, "--mode", "inverse")
+    assert rc == 1
+    _clean(err)
+    assert "no admissible choice of" in err
+    # it says which if-expression prevents each choice
+    assert "eta = (x2): the if-expression condition 'x3 > 0'" in err
+    assert re.search(r"eta = \(x3\): the if-expression condition 'x2 > 0'", err)
+
+
+def test_eta_given_that_is_not_admissible(tmp_path, cli):
+    path = write(tmp_path, "NoEta", NO_ETA.replace("der(x1) = (if x2 > 0 then x2 else 0.5*x2) + (if x3 > 0 then x3 else 0.5*x3);",
+                                                   "der(x1) = (if x2 > 0 then x2 else 0.5*x2) + x3;"))
+    rc, out, err = cli("compile", path, "--mode", "inverse", "--eta", "x3")
+    assert rc == 1
+    _clean(err)
+    assert "eta = (x3) from the command line is not admissible" in err and "'x2 > 0'" in err
+    rc, out, err = cli("compile", path, "--mode", "inverse", "--eta", "x2", "-o", tmp_path / "inv.py")
+    assert rc == 0
+
+
+def test_singular_psi_inverse_during_a_run(tmp_path):
+    """y = exp(x): psi^-1 is x = log(y), undefined once the prescribed y reaches 0 (t = 2 pi/3)."""
+    mod = module(write(tmp_path, "Exp", """
+        model Exp
+          parameter Real a = 1;
+          input Real u(start=0);
+          output Real y;
+          Real x(start=0);
+        equation
+          der(x) = -a*x + u;
+          y = exp(x);
+        end Exp;
+    """), "inverse")
+    t = np.linspace(0.0, 4.0, 41)
+    Y = {"y": np.array([np.cos(t) + 0.5, -np.sin(t)])}
+    with pytest.raises(SimulationError) as err:
+        mod.simulate(t, Y)
+    message = str(err.value)
+    assert "inverse coordinate change psi^-1 is singular or undefined at t = 2.1, 2.2, 2.3 s" in message
+    # before that point, the inverse is finite and exact
+    ok = t < 2.0
+    res = mod.simulate(t[ok], {"y": Y["y"][:, ok]})
+    np.testing.assert_allclose(res.u[0], -np.sin(t[ok]) / Y["y"][0, ok] + np.log(Y["y"][0, ok]), rtol=1e-12)
+
+
+def test_singular_beta_during_a_run(tmp_path):
+    """x' = -a x + x u, y = x: beta = y vanishes where the prescribed y crosses 0 (t = 1 on the grid)."""
+    mod = module(write(tmp_path, "BetaZero", """
+        model BetaZero
+          parameter Real a = 1;
+          input Real u(start=1);
+          output Real y;
+          Real x(start=1);
+        equation
+          der(x) = -a*x + x*u;
+          y = x;
+        end BetaZero;
+    """), "inverse")
+    t = np.arange(31) / 10.0
+    Y = {"y": np.array([t - 1.0, np.ones_like(t)])}
+    with pytest.raises(SimulationError, match=r"decoupling matrix beta is singular at t = 1 s \(the input cannot"):
+        mod.simulate(t, Y)
+
+
+PICARD = """
+    model Hardening "unstable, strongly nonlinear zero dynamics: eta' = 2 eta + eta^3 + y"
+      parameter Real a = 1;
+      input Real u(start=0);
+      output Real y;
+      Real x1(start=0);
+      Real x2(start=0);
+    equation
+      der(x1) = -a*x1 + u;
+      der(x2) = 2*x2 + x2^3 + x1;
+      y = x1;
+    end Hardening;
+"""
+
+
+def _bvp_reference(t, y):
+    """The bounded solution of eta' = 2 eta + eta^3 + y(t) by scipy's collocation BVP solver (a second
+    method), with the quasi-static end value as the boundary condition, like the iteration."""
+    from scipy.integrate import solve_bvp
+    from scipy.interpolate import CubicSpline
+    ys = CubicSpline(t, y)
+    end = np.roots([1, 0, 2, y[-1]])
+    end = float(np.real(end[np.abs(np.imag(end)) < 1e-12][0]))
+    sol = solve_bvp(lambda s, e: np.vstack([2 * e[0] + e[0] ** 3 + ys(s)]), lambda a, b: np.array([b[0] - end]),
+                    t, np.zeros((1, t.size)), tol=1e-10, max_nodes=100000)
+    assert sol.success
+    return sol.sol(t)[0]
+
+
+def test_nonlinear_unstable_zero_dynamics_by_picard(tmp_path):
+    """A small drive: the Picard iteration converges (eta_op = 0) to the bounded solution."""
+    mod = module(write(tmp_path, "Hardening", PICARD), "inverse")
+    assert mod.ETA == ("x2",) and mod.ZD_CLASS == "unstable" and not mod.ZD_LINEAR
+    t = np.linspace(0.0, 4.0, 4001)
+    y = 0.3 * np.sin(2 * t) ** 2
+    res = mod.simulate(t, {"y": np.array([y, 0.6 * np.sin(4 * t)])})
+    assert res.stats["iterations"] > 2 and res.stats["changes"][-1] < 1e-9
+    assert relative_error_inside(res["x2"], _bvp_reference(t, y), t) < 1e-5
+
+
+def relative_error_inside(a, b, t, margin=1.0):
+    inside = t <= t[-1] - margin
+    return float(np.max(np.abs(a[inside] - b[inside])) / np.max(np.abs(b[inside])))
+
+
+def test_picard_iteration_that_does_not_converge(tmp_path):
+    mod = module(write(tmp_path, "Hardening", PICARD), "inverse")
+    t = np.linspace(0.0, 4.0, 401)
+    Y = {"y": np.array([5 * np.sin(t) ** 2, 10 * np.sin(t) * np.cos(t)])}
+    with pytest.raises(ZeroDynamicsError) as err:
+        mod.simulate(t, Y)
+    message = str(err.value)
+    assert "Picard iteration (3.13)-(3.14) does not converge" in message
+    assert "Lipschitz condition (3.15)-(3.16)" in message
+    assert re.search(r"largest deviation of eta from the operating point: [0-9.e+]+", message)
+    assert "nan" not in message.lower()
+
+
+def test_zero_dynamics_failure_through_the_command_line(tmp_path, cli):
+    path = write(tmp_path, "Hardening", PICARD)
+    t = np.linspace(0.0, 4.0, 401)
+    table = np.column_stack([t, 5 * np.sin(t) ** 2, 10 * np.sin(t) * np.cos(t)])
+    csv = tmp_path / "Y.csv"
+    np.savetxt(csv, table, delimiter=",", header="t,y,der(y)", comments="")
+    rc, out, err = cli("simulate", path, "--mode", "inverse", "--Y", csv)
+    _clean(err)
+    assert rc == 1 and "does not converge" in err
