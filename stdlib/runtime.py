@@ -641,7 +641,10 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
                     x, u = evaluate(e)
                     s = module._zero_dynamics(t, Yt, x, u, W, P)
                     J = module._zd_jacobian(t, Yt, x, u, W, P)
-                    return unshaped(s), (np.asarray(J) if n_batch is not None else np.asarray(J)[:, :, None, :])
+                    J = np.asarray(J, dtype=float)
+                    if J.ndim == 2:               # constant in time (e.g. eta' = 1): give it the time axis
+                        J = J[:, :, None, None] if n_batch is not None else J[:, :, None]
+                    return unshaped(s), (J if n_batch is not None else J[:, :, None, :])
                 eta_arr, info = zd.causal_bdf2(s_and_jac, t, e0, tol=tol, max_iter=max_iterations)
             else:
                 def s_at(tau, y, b):
