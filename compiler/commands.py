@@ -98,6 +98,8 @@ def register(sub, add_common) -> None:
     add_common(p)
     p.set_defaults(func=cmd_simulate)
 
+    from . import sweep_command; sweep_command.register(sub, add_common)
+
 
 # ============================================================================ compile
 

@@ -1,0 +1,75 @@
+"""Fixtures of the sweep tests: a private module cache (shared with dask workers), compiled modules,
+fresh module instances for references, the command line."""
+from __future__ import annotations
+
+import itertools
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+BASIC = str(ROOT / "models" / "BasicPowertrainFlat.mdl")
+FLEX = str(ROOT / "models" / "FlexPowertrainFlat.mdl")
+_fresh = itertools.count()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _private_cache(tmp_path_factory):
+    """Generated modules go to a private cache, never the user's; set in os.environ for the whole
+    session so that dask worker processes (spawned later) use the same cache."""
+    old = {k: os.environ.get(k) for k in ("MDLSIM_CACHE", "MDLPATH")}
+    os.environ["MDLSIM_CACHE"] = str(tmp_path_factory.getbasetemp() / "mdlsim-cache")
+    os.environ.pop("MDLPATH", None)
+    yield
+    for k, v in old.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
+
+
+def load(path: str, mode: str = "inverse"):
+    from compiler.pipeline import load as _load
+    return _load(path, mode)
+
+
+def fresh(path: str, mode: str = "inverse"):
+    """A new instance of the generated module (pristine Newton start values), as a fresh
+    ``mdlc simulate`` process imports it."""
+    from compiler.pipeline import import_text
+    mod = load(path, mode)
+    return import_text(Path(mod.__file__).read_text(encoding="utf-8"), f"mdlsim_sweep_test_{next(_fresh)}",
+                       Path(mod.__file__))
+
+
+@pytest.fixture(scope="session")
+def basic():
+    return load(BASIC)
+
+
+@pytest.fixture(scope="session")
+def flex():
+    return load(FLEX)
+
+
+@pytest.fixture
+def cli(capsys):
+    """cli(*argv) -> (exit status, stdout, stderr) of ``mdlc``."""
+    from compiler.cli import main
+
+    def run(*argv):
+        rc = main([str(a) for a in argv])
+        out, err = capsys.readouterr()
+        return rc, out, err
+
+    return run
+
+
+def summary_metrics(summary) -> dict:
+    """run_cycle's Summary in the sweep's metric names and units."""
+    return {"fuel_l_per_100km": summary.fuel_l_per_100km, "distance_km": summary.distance_m / 1000.0,
+            "tracking_rms_kmh": summary.tracking_rms * 3.6, "tracking_max_kmh": summary.tracking_max * 3.6,
+            "outside_band_pct": 100 * summary.outside_band, "infeasible_stretches": len(summary.stretches),
+            "infeasible_s": sum(s.t_end - s.t_start for s in summary.stretches),
+            "feasible": int(not summary.stretches)}
