@@ -111,7 +111,7 @@ def _collect_event_relations(expr: sp.Expr, continuous: set[sp.Symbol], found: l
     if isinstance(expr, sp.Piecewise) and not hidden:
         for _, cond in expr.args:
             for rel in _atomic_relations(cond):
-                if isinstance(rel, (sp.Eq, sp.Ne)):
+                if isinstance(rel, (sp.Eq, sp.Ne)) or rel.has(NoEvent):     # noEvent(x > 1): no event
                     continue
                 if rel.free_symbols & continuous and rel not in found:
                     found.append(rel)

@@ -45,6 +45,18 @@ TIME = sp.Symbol("time", real=True)
 LAMBDIFY_MODULES = [{"NoEvent": lambda a: a}, "numpy"]
 
 
+def no_event(arg):
+    """``noEvent(e)``: ``NoEvent(e)``; for a condition (``if noEvent(x > 1) then``) the marker goes on the
+    relation's operands, because a condition must stay a Boolean (``NoEvent(x - 1) > 0``)."""
+    if isinstance(arg, sp.core.relational.Relational):
+        return arg.func(NoEvent(arg.lhs - arg.rhs), 0)
+    if isinstance(arg, (sp.And, sp.Or, sp.Not)):
+        return arg.func(*[no_event(a) for a in arg.args])
+    if isinstance(arg, sp.logic.boolalg.BooleanAtom):
+        return arg
+    return NoEvent(arg)
+
+
 def der_symbol(name: str) -> sp.Symbol:
     return sp.Symbol(f"der({name})", real=True)
 
@@ -201,7 +213,7 @@ class _Converter:
         if name == "der":
             return self.derivative(args[0], e.span)
         if name in ("noEvent",):
-            return NoEvent(args[0])
+            return no_event(args[0])
         if name == "smooth":
             return NoEvent(args[1]) if len(args) == 2 else sp.Integer(0)
         if name == "initial":

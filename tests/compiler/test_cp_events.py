@@ -113,3 +113,18 @@ def test_chattering_is_a_clear_error(tmp_path):
         mod.simulate(np.linspace(0.0, 3.0, 31), np.zeros((1, 31)), **TIGHT)
     message = str(err.value)
     assert "t = 1 s" in message and ("q < x" in message or "x > q" in message)
+
+
+def test_noevent_on_the_condition(tmp_path):
+    """Modelica's usual spelling, if noEvent(x > 1) then ...: no event, the same solution (it was a
+    TypeError in the sympy conversion: a Piecewise condition must be a Boolean)."""
+    text = SWITCH.replace("if x > x_s then 2 + u else 1 + u", "if noEvent(x > x_s) then 2 + u else 1 + u") \
+        .replace("if x > 1 then -y else 1", "if noEvent(x > 1 and time > 0.5) then -y else 1") \
+        .replace("model Switch", "model NoEventCondition").replace("end Switch", "end NoEventCondition")
+    mod = module(write(tmp_path, "NoEventCondition", text))
+    assert mod.EVENTS == ()
+    t = np.linspace(0.0, 3.0, 31)
+    res = mod.simulate(t, np.zeros((1, t.size)), **TIGHT)
+    assert res.stats["events"] == 0
+    x, y = _exact(t)
+    assert np.max(np.abs(res["x"] - x)) < 1e-6 and np.max(np.abs(res["y"] - y)) < 1e-6
