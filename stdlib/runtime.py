@@ -423,15 +423,42 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
                           for k, s in enumerate(t)], axis=1)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         Y = module._outputs(t, x, U, W, P)
-        A = module._algebraic(t, x, U, W, P)
     stats["wall_time"] = _time.perf_counter() - started
     result = Result(t=t, x=x, u=U, y=Y, states=module.STATES, inputs=module.INPUTS,
                     outputs=module.OUTPUTS + module.EXTRA_OUTPUTS,
                     w={n: W[k] for k, n in enumerate(module.KNOWN)}, stats=stats, mode="forward",
                     model=module.MODEL)
-    if A is not None:
-        result.algebraic = {n: A[k] for k, n in enumerate(module.ALGEBRAIC)}
+    result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, U, W, P))
     return result
+
+
+class LazyVariables(Mapping):
+    """Name → trajectory of the algebraic variables, computed on first access (most runs never
+    look at them: a sweep wants the fuel, not the crankshaft torque)."""
+
+    def __init__(self, names, compute):
+        self._names = tuple(names)
+        self._compute = compute
+        self._values = None
+
+    def _load(self):
+        if self._values is None:
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+                arr = self._compute()
+            self._values = {} if arr is None else {n: np.asarray(arr[k]) for k, n in enumerate(self._names)}
+        return self._values
+
+    def __getitem__(self, name):
+        return self._load()[name]
+
+    def __contains__(self, name):
+        return name in self._names
+
+    def __iter__(self):
+        return iter(self._names)
+
+    def __len__(self):
+        return len(self._names)
 
 
 def _bad_states(module, x) -> str:
@@ -665,7 +692,6 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
             raise SimulationError("the decoupling matrix beta is singular at " + _first_bad_times(t, u)
                                   + " (the input cannot be computed from eq. (3.9) there)")
         y = module._outputs(t, x, u, W, P)
-        A = module._algebraic(t, x, u, W, P)
     stats["wall_time"] = _time.perf_counter() - started
     stats.setdefault("steps", len(t))
     result = Result(t=t, x=np.asarray(x), u=np.asarray(u), y=np.asarray(y), states=module.STATES,
@@ -673,6 +699,5 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
                     eta=None if eta is None else np.asarray(eta), eta_names=module.ETA,
                     w={n: np.broadcast_to(W[k], t.shape) for k, n in enumerate(module.KNOWN)},
                     stats=stats, mode="inverse", model=module.MODEL)
-    if A is not None:
-        result.algebraic = {n: np.asarray(A[k]) for k, n in enumerate(module.ALGEBRAIC)}
+    result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, u, W, P))
     return result

@@ -115,6 +115,23 @@ class Printer(NumPyPrinter):
             out = f"np.where({self._print(cond)}, {self._print(value)}, {out})"
         return out
 
+    def _print_And(self, expr):
+        args = [self._print(a) for a in expr.args]
+        out = args[0]
+        for a in args[1:]:
+            out = f"np.logical_and({out}, {a})"     # broadcasts scalars with arrays (reduce does not)
+        return out
+
+    def _print_Or(self, expr):
+        args = [self._print(a) for a in expr.args]
+        out = args[0]
+        for a in args[1:]:
+            out = f"np.logical_or({out}, {a})"
+        return out
+
+    def _print_Not(self, expr):
+        return f"np.logical_not({self._print(expr.args[0])})"
+
     def _print_ComplexInfinity(self, expr):
         # a division by zero in a branch (e.g. 1/Psi where the flow function is 0): undefined there
         return "np.nan"
