@@ -52,6 +52,10 @@ to the workers once, and every worker loads the compiled module itself through
 ``compiler.pipeline.load(path, mode, options)`` (the model file's path and the options are sent,
 never the module object), so they share the on-disk cache. With the same chunking the results
 are bit-identical to the local backend's. Dask is an optional extra: ``pip install 'mdlsim[dask]'``.
+On a cluster of your own, start the workers without dask's default ``MALLOC_TRIM_THRESHOLD_``
+(config ``distributed.nanny.pre-spawn-environ``): with it, glibc maps and faults in every
+temporary above 128 kB afresh, and the NumPy loops run several times slower (see
+:func:`_local_cluster`, which does this for the cluster it starts).
 
 **Determinism.** A generated module may keep Newton start values between calls (``_GUESS``,
 warm-started from the previous call's solution). Every chunk here starts from the module's
@@ -894,14 +898,26 @@ def _import_dask():
     return distributed
 
 
+def _local_cluster(distributed, n_workers: int):
+    """A LocalCluster of worker processes on loopback. Its workers do not get dask's default
+    ``MALLOC_TRIM_THRESHOLD_=65536``: setting it switches off glibc's adaptive mmap threshold, so
+    every temporary above 128 kB is mapped and faulted in afresh (measured: NumPy loops on NEDC-sized
+    arrays 4-7x slower in such a worker than in a plain process)."""
+    import dask
+    env = {k: v for k, v in (dask.config.get("distributed.nanny.pre-spawn-environ", None) or {}).items()
+           if k != "MALLOC_TRIM_THRESHOLD_"}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+        return distributed.LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                        dashboard_address=None, host="127.0.0.1")
+
+
 def _run_dask(ref: ModelRef, ctx, space, plan, scheduler, workers, bar):
     distributed = _import_dask()
     cluster = client = None
     own = False
     try:
         if scheduler is None:
-            cluster = distributed.LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
-                                               dashboard_address=None, host="127.0.0.1")
+            cluster = _local_cluster(distributed, workers or 2)
             client = distributed.Client(cluster)
             own = True
         elif isinstance(scheduler, distributed.Client):
