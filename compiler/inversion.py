@@ -351,21 +351,27 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
     f_eta_u = [[sp.diff(fe, u) for u in us] for fe in f_eta]
 
     # ------------------------------------------------------------ 5. linearised zero dynamics
-    zd = np.zeros((d, d))
-    if d:
-        u_op = np.array([op.values[u.name] for u in us])
-        Jpsi = _matrix(jac_psi, op_values)
-        Phi_x = _matrix(phi_x, op_values)
-        B = decoupling
-        Fx = _matrix(f_eta_x, op_values)
-        Fu = _matrix(f_eta_u, op_values)
+    def zd_matrix(values) -> np.ndarray:
+        """∂s/∂η by implicit differentiation of ψ⁻¹ and (3.9) at a point."""
         E = np.vstack([np.zeros((rho, d)), np.eye(d)])
-        dx = np.linalg.solve(Jpsi, E)
-        du = -np.linalg.solve(B, Phi_x @ dx)
-        zd = Fx @ dx + Fu @ du
-        del u_op
+        dx = np.linalg.solve(_matrix(jac_psi, values), E)
+        du = -np.linalg.solve(_matrix(beta, values), _matrix(phi_x, values) @ dx)
+        return _matrix(f_eta_x, values) @ dx + _matrix(f_eta_u, values) @ du
+
+    zd = zd_matrix(op_values) if d else np.zeros((0, 0))
     eig = np.linalg.eigvals(zd) if d else np.zeros(0, dtype=complex)
     zd_class = classify(eig)
+    if d and zd_class == "marginal" and not np.any(zd):
+        # eta' does not depend on eta at all (thesis example 3.4): an integral of known signals,
+        # stable in the thesis' sense -- it is integrated as an initial value problem
+        try:
+            elsewhere = [zd_matrix(pt) for pt in probes]
+        except np.linalg.LinAlgError:
+            elsewhere = [np.ones((d, d))]
+        if all(np.all(np.isfinite(m)) and not np.any(m) for m in elsewhere):
+            zd_class = "stable"
+            reason = reason + "; eta' does not depend on eta (an integral of the prescribed outputs, " \
+                              "as in the thesis' example 3.4), so it is integrated causally"
     zd_linear = d > 0 and _is_linear_zero_dynamics(f_eta, xs, us, psi_closed, psi_blocks, eta, phi_r, affine)
     notes = []
     if singular_where:

@@ -151,9 +151,28 @@ _MODULES: dict[str, ModuleType] = {}
 _LOCK = threading.Lock()
 
 
+_CODE_HASH: str | None = None
+
+
+def compiler_fingerprint() -> str:
+    """The version and a hash of the compiler's own sources: a cached module made by other
+    compiler code (an editable install being worked on) is never served."""
+    global _CODE_HASH
+    if _CODE_HASH is None:
+        h = hashlib.sha256(compiler_version().encode())
+        root = Path(__file__).resolve().parent.parent
+        for pkg in ("dsl", "compiler"):
+            for f in sorted((root / pkg).rglob("*")):
+                if f.suffix in (".py", ".lark") and "__pycache__" not in f.parts:
+                    h.update(f.relative_to(root).as_posix().encode())
+                    h.update(f.read_bytes())
+        _CODE_HASH = h.hexdigest()[:16]
+    return _CODE_HASH
+
+
 def _cache_key(path: Path, mode: str, options: Options) -> tuple[str, Path]:
     """A cheap key from the files the model depends on (recorded at the last compile)."""
-    return f"{path.resolve()}|{mode}|{options.key()}|{compiler_version()}", path
+    return f"{path.resolve()}|{mode}|{options.key()}|{compiler_fingerprint()}", path
 
 
 def import_text(text: str, name: str, file: Path | None = None) -> ModuleType:

@@ -378,7 +378,9 @@ def analyse(model: SymbolicModel) -> StructuredModel:
     merged_res = [r.xreplace({der_symbol(n): var_symbol(n) for n in differentiated}) for r in residuals]
     dm_merged = algebra.dulmage_mendelsohn(algebra.incidence(merged_res, merged))
     if n_eq != n_var or not dm_merged.perfect:
-        raise _structural_error(model, equations, unknowns, dm, dm_merged, merged, n_eq, n_var)
+        # counts as the modeller wrote them (alias elimination removes as many equations as variables)
+        raise _structural_error(model, equations, unknowns, dm, dm_merged, merged, n_eq, n_var,
+                                n_eq + len(aliases), n_var + len(aliases))
 
     reduction = Reduction()
     if not dm.perfect:
@@ -470,13 +472,47 @@ def _check_block_regular(model, residuals, unknowns, equations, rng) -> None:
             raise _fail(model, "an algebraic block is singular: its equations do not determine "
                         + ", ".join(u.name for u in unknowns),
                         ["equations: " + "; ".join(_describe_eq(e) for e in equations)])
+    # where every quantity in the Jacobian has an explicit start value, check it right there: a Newton
+    # solve that starts on a singular point cannot take its first step
+    exact = {var_symbol(n): v for n, v in model.parameter_values.items()}
+    for n, expr in model.dependent:
+        try:
+            exact[var_symbol(n)] = float(expr.xreplace(exact))
+        except (TypeError, ValueError):
+            return
+    for sym in symbols:
+        if sym in exact or sym == TIME:
+            continue
+        base, order = _order_of(sym)
+        start = model.starts.get(base) if order == 0 else None
+        if start is None:
+            return
+        try:
+            exact[sym] = float(start.xreplace(exact))
+        except (TypeError, ValueError):
+            return
+    exact[TIME] = 0.0
+    try:
+        at_start = np.array(jac.xreplace(exact).evalf(), dtype=float)
+    except (TypeError, ValueError):
+        return
+    if np.all(np.isfinite(at_start)) and np.linalg.matrix_rank(at_start) < len(unknowns):
+        starts = ", ".join(f"{u.name} = {exact.get(u, 0.0):g}" for u in unknowns if u in exact)
+        raise _fail(model, "an algebraic block is singular at the start values (" + starts + "): "
+                    "a Newton solve cannot start there; give its unknowns start values where its "
+                    "equations determine them",
+                    ["equations: " + "; ".join(_describe_eq(e) for e in equations),
+                     "unknowns: " + ", ".join(u.name for u in unknowns)])
 
 
-def _structural_error(model, equations, unknowns, dm, dm_merged, merged, n_eq, n_var) -> MdlError:
+def _structural_error(model, equations, unknowns, dm, dm_merged, merged, n_eq, n_var,
+                      shown_eq=None, shown_var=None) -> MdlError:
+    shown_eq = n_eq if shown_eq is None else shown_eq
+    shown_var = n_var if shown_var is None else shown_var
     notes = []
     if n_eq > n_var or dm_merged.over_rows and n_eq >= n_var:
         over = dm_merged.unmatched_rows or dm.unmatched_rows
-        head = f"the system is over-determined: {n_eq} equations for {n_var} unknowns" if n_eq > n_var else \
+        head = f"the system is over-determined: {shown_eq} equations for {shown_var} unknowns" if n_eq > n_var else \
             "the system is structurally singular: some equations over-determine their variables"
         notes.append("equations not matched to any unknown: "
                      + "; ".join(_describe_eq(equations[i]) for i in over[:8]))
@@ -489,7 +525,7 @@ def _structural_error(model, equations, unknowns, dm, dm_merged, merged, n_eq, n
         return MdlError(Diagnostic(head, None, file=model.file, notes=tuple(notes)))
     under = dm_merged.unmatched_cols or dm.unmatched_cols
     names = [merged[j].name if j < len(merged) else unknowns[j].name for j in under]
-    head = f"the system is under-determined: {n_eq} equations for {n_var} unknowns" if n_eq < n_var else \
+    head = f"the system is under-determined: {shown_eq} equations for {shown_var} unknowns" if n_eq < n_var else \
         "the system is structurally singular: some variables are not determined"
     notes.append("variables not determined by any equation: " + ", ".join(names[:12]))
     return MdlError(Diagnostic(head, None, file=model.file, notes=tuple(notes)))

@@ -127,22 +127,36 @@ def numeric_jacobian(rhs, t, x, u, w, P, mode=None, eps=1e-7):
 
 # ============================================================================ Newton solves
 
-def newton(fn: Callable, guess, t, label: str, tol: float = 1e-10, maxiter: int = 50):
-    """Vectorised Newton: ``fn(*tears) -> (residuals, jacobian)``; returns the tears.
+def newton(fn: Callable, store: dict, key: str, t, label: str, tol: float = 1e-10, maxiter: int = 50):
+    """Vectorised damped Newton: ``fn(*tears) -> (residuals, jacobian)``; returns the tears.
 
-    Converged when every residual step is below ``tol`` relative to the tear's size; otherwise a
-    ``SimulationError`` names the block, the time and the residual.
+    ``store[key]`` holds the block's start guess (``"start"``, the unknowns' start values) and the
+    last solution (``"last"``), used as the guess when the next call has the same shape (the
+    previous time point, or the previous iterate of a trajectory). Converged when every step is
+    below ``tol`` relative to the unknown's size; otherwise a ``SimulationError`` names the block,
+    the time and the residual.
     """
-    z = [np.asarray(g, dtype=float) for g in guess]
+    entry = store[key]
+    start = [np.asarray(g, dtype=float) for g in entry["start"]]
+    res0, _ = fn(*start)
+    shape = np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res0])[0].shape
+    last = entry.get("last")
+    if last is not None and all(np.shape(v) == shape for v in last):
+        z = [np.array(v, dtype=float) for v in last]
+    else:
+        z = [np.broadcast_to(v, shape).astype(float) for v in start]
     n = len(z)
+
+    def residual_size(res):
+        return np.max(np.abs(np.stack(np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res]))), axis=0)
+
     for it in range(maxiter):
         res, jac = fn(*z)
         res = np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res])
-        shape = res[0].shape
-        z = [np.broadcast_to(zi, shape).astype(float) for zi in z]
         if n == 1:
             d = np.asarray(jac[0][0], dtype=float)
-            step = [-res[0] / d]
+            with np.errstate(all="ignore"):
+                step = [np.broadcast_to(-res[0] / d, shape)]
         else:
             J = np.empty(shape + (n, n))
             for i in range(n):
@@ -150,16 +164,28 @@ def newton(fn: Callable, guess, t, label: str, tol: float = 1e-10, maxiter: int 
                     J[..., i, j] = jac[i][j]
             R = np.stack(res, axis=-1)
             try:
-                s = np.linalg.solve(J, -R[..., None])[..., 0]
+                sol = np.linalg.solve(J, -R[..., None])[..., 0]
             except np.linalg.LinAlgError:
                 raise SimulationError(f"the Newton solve of {label} is singular at t = {_fmt_t(t)}") from None
-            step = [s[..., k] for k in range(n)]
-        z = [zi + si for zi, si in zip(z, step)]
-        size = max(float(np.max(np.abs(si) / (1.0 + np.abs(zi)))) if np.size(si) else 0.0
+            step = [sol[..., k] for k in range(n)]
+        # damping: halve the step where it makes the residual worse or undefined
+        before = residual_size(res)
+        factor = np.ones(shape)
+        for _ in range(6):
+            trial = [zi + factor * si for zi, si in zip(z, step)]
+            with np.errstate(all="ignore"):
+                after = residual_size(fn(*trial)[0])
+            bad = ~np.isfinite(after) | (after > before * (1 + 1e-12)) & (after > tol)
+            if not np.any(bad):
+                break
+            factor = np.where(bad, 0.5 * factor, factor)
+        z = trial
+        size = max(float(np.max(np.abs(factor * si) / (1.0 + np.abs(zi)))) if np.size(si) else 0.0
                    for si, zi in zip(step, z))
         if not np.isfinite(size):
             break
         if size < tol:
+            entry["last"] = tuple(z)
             return z
     res, _ = fn(*z)
     worst = max(float(np.nanmax(np.abs(np.asarray(r, dtype=float)))) if np.size(r) else 0.0 for r in res)
@@ -498,6 +524,16 @@ def solve_decoupling(beta: np.ndarray, rhs: np.ndarray, t=None) -> np.ndarray:
     shape = np.broadcast_shapes(beta.shape[2:], rhs.shape[1:])
     beta = _lead_broadcast(beta, 2, shape)
     rhs = _lead_broadcast(rhs, 1, shape)
+    det = beta[0, 0] if q == 1 else np.linalg.det(np.moveaxis(beta, (0, 1), (-2, -1)))
+    if np.ndim(t) == 1 and det.ndim >= 1 and det.shape[-1] == np.shape(t)[0] and det.shape[-1] > 1:
+        # beta changing sign between two time points vanishes in between: (3.9) has no solution there
+        flips = np.nonzero(np.any(np.sign(det[..., 1:]) * np.sign(det[..., :-1]) < 0,
+                                  axis=tuple(range(det.ndim - 1))))[0]
+        if flips.size:
+            times = ", ".join(f"{0.5 * (t[k] + t[k + 1]):.6g}" for k in flips[:3])
+            more = f" and {flips.size - 3} more" if flips.size > 3 else ""
+            raise SimulationError(f"the decoupling matrix beta changes sign (so it is singular) near t = {times} s"
+                                  f"{more}: the relative degree is not defined there and eq. (3.9) has no solution")
     if q == 1:
         with np.errstate(divide="ignore", invalid="ignore"):
             u = rhs / beta[0]

@@ -507,8 +507,10 @@ def _batch_metrics(ctx: _Context, result, n: int) -> dict[str, np.ndarray]:
             if limit is None:
                 continue
             padded = np.zeros((n, N + 2), dtype=np.int8)
-            np.greater(u, limit, out=padded[:, 1:-1].view(bool)) if above else \
-                np.less(u, limit, out=padded[:, 1:-1].view(bool))
+            inner = padded[:, 1:-1].view(bool)
+            np.greater(u, limit, out=inner) if above else np.less(u, limit, out=inner)
+            if not inner.any():
+                continue
             # row-major nonzeros of the edges alternate: a stretch's start, the sample after its end
             r, c = np.nonzero(np.diff(padded, axis=1))
             rows.append(r[0::2])

@@ -233,8 +233,7 @@ class BlockEmitter:
         guess = ", ".join(tears)
         # the run-time error names the block by its unknowns (model names: as a literal)
         what = py_literal(f"{label} (unknowns {', '.join(s.name for s in b.unknowns)})")
-        lines.append(f"{indent}{guess}, = _rt.newton({fn}, _GUESS[{label!r}], t, {what})")
-        lines.append(f"{indent}_GUESS[{label!r}] = ({guess},)")
+        lines.append(f"{indent}{guess}, = _rt.newton({fn}, _GUESS, {label!r}, t, {what})")
         if b.inner:
             names = ", ".join(self.p.doprint(a.var) for a in b.inner)
             lines.append(f"{indent}# the torn-out unknowns at the solution")

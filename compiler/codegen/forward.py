@@ -57,6 +57,16 @@ def _parameters_function(ss: StateSpace, pr: Printer) -> list[str]:
     return lines
 
 
+def algebraic_symbols(ss: StateSpace) -> list:
+    """Every algebraic variable the blocks compute (explicit ones and Newton unknowns), in order."""
+    out = []
+    for b in ss.blocks:
+        for v in ([b.var] if isinstance(b, Assignment) else list(b.unknowns)):
+            if not v.name.startswith("der("):
+                out.append(v)
+    return out
+
+
 def _unpack_compiled(ss: StateSpace, pr: Printer, indent="    ") -> list[str]:
     """Unpacking for the numba-compilable flavour: every argument is a float64 array."""
     lines = []
@@ -141,13 +151,14 @@ def preamble(ss: StateSpace, pr: Printer, mode: str, doc: str, source_hash: str,
         f"DESCRIPTIONS = {py_literal(dict(sorted(ss.descriptions.items())))}",
         f"EVENTS = {py_literal(tuple(str(e.condition) for e in ss.events))}",
         f"NOMINAL = {py_literal(tuple(float(v) for v in ss.nominal))}",
-        f"ALGEBRAIC = {py_literal(tuple(b.var.name for b in ss.blocks if isinstance(b, Assignment) and not b.var.name.startswith('der(')))}",
+        f"ALGEBRAIC = {py_literal(tuple(v.name for v in algebraic_symbols(ss)))}",
         "",
         "_GUESS = {}",
     ]
     for k, b in enumerate(ss.blocks):
         if isinstance(b, NewtonBlock):
-            out.append(f"_GUESS[{block_labels[k]!r}] = {tuple(ss.guesses.get(s.name, 0.0) for s in b.tears)!r}")
+            start = tuple(ss.guesses.get(s.name, 0.0) for s in b.tears)
+            out.append(f"_GUESS[{block_labels[k]!r}] = {{'start': {start!r}, 'last': None}}")
     out.append("")
     out += _parameters_function(ss, pr)
     out += [
@@ -231,7 +242,7 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
                     "x' = f(x, u, w, t), y = h(x, u, w, t).", source_hash, version, block_labels)
 
     ders = [der_symbol(n) for n in ss.states]
-    alg = [b.var for b in ss.blocks if isinstance(b, Assignment) and not b.var.name.startswith("der(")]
+    alg = algebraic_symbols(ss)
     out += model_function("_rhs(t, x, u, w, P, mode=None)",
                           "x' = f(x, u, w, t); ``mode`` freezes the event conditions (a tuple of bools).",
                           ss, pr, ders, block_labels, frozen=True)

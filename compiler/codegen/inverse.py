@@ -14,7 +14,7 @@ from ..algebra import Assignment, NewtonBlock
 from ..inversion import InverseSystem
 from ..symbolic import var_symbol
 from .common import BlockEmitter, Printer, comment_text, cse_lines, header, py_literal
-from .forward import _names_for, _unpack, model_function, preamble
+from .forward import _names_for, _unpack, algebraic_symbols, model_function, preamble
 
 
 def _matrix_lines(pr: Printer, name: str, rows, indent: str = "    ") -> list[str]:
@@ -56,12 +56,14 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
         f"SINGULAR_WHERE = {py_literal(inv.singular_where)}",
         "",
     ]
+    if not inv.affine:
+        out.append("_GUESS['inputs'] = {'start': INPUT_START, 'last': None}")
     for k, b in enumerate(inv.psi_blocks):
         if isinstance(b, NewtonBlock):
             guess = []
             for tsym in b.tears:
                 guess.append(float(op.values.get(tsym.name, 0.0)))
-            out.append(f"_GUESS[{psi_labels[k]!r}] = {tuple(guess)!r}")
+            out.append(f"_GUESS[{psi_labels[k]!r}] = {{'start': {tuple(guess)!r}, 'last': None}}")
     out.append("")
 
     def unpack_y(indent="    "):
@@ -121,7 +123,7 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
         res = ", ".join(f"{pr.doprint(e)} - {pr.doprint(y)}" for e, y in zip(inv.phi_r, yr))
         jac = ", ".join("(" + ", ".join(pr.doprint(e) for e in row) + ",)" for row in inv.beta)
         out.append(f"        return ({res},), ({jac},)")
-        out.append(f"    u = _rt.newton(_phi, INPUT_START, t, 'the input equation (3.9)')")
+        out.append(f"    u = _rt.newton(_phi, _GUESS, 'inputs', t, 'the input equation (3.9)')")
         out.append("    return _rt.stack(u)")
     out.append("")
     # --------------------------------------------------------------- zero dynamics
@@ -153,7 +155,7 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
         out.append("    return None")
     out.append("")
     # --------------------------------------------------------------- the forward model's outputs and algebraics
-    alg = [b.var for b in ss.blocks if isinstance(b, Assignment) and not b.var.name.startswith("der(")]
+    alg = algebraic_symbols(ss)
     out += model_function("_outputs(t, x, u, w, P, mode=None)", "OUTPUTS then EXTRA_OUTPUTS (the forward model's h).",
                           ss, pr, list(ss.output_exprs), block_labels, frozen=False)
     out += model_function("_algebraic(t, x, u, w, P, mode=None)", "Every algebraic variable (ALGEBRAIC).",
