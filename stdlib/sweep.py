@@ -28,8 +28,9 @@ computed once and reused by every chunk), the gear schedule is computed once, th
 and the cycle on the grid are computed once, and the metrics are evaluated for the whole chunk at
 once (``_batch_metrics``). The automatic chunk size is derived from a measurement: one probe run
 of two parameter sets under ``tracemalloc`` gives the peak bytes per parameter set, and a chunk
-holds as many sets as fit into ``working_set`` bytes (default 32 MB, where the measured
-throughput is best: the temporaries stay in the caches), never more than ``memory_budget``
+holds as many sets as fit into ``working_set`` bytes (default 4 MB, where the measured
+throughput is best: the temporaries stay in the caches; on NEDC's 0.1 s grid one set already
+needs 2.6 MB, so a chunk is one set there, a whole-grid vector pass), never more than ``memory_budget``
 (default 256 MB, capped at a quarter of the machine's RAM). Chunks run on ``workers`` threads
 (default: the number of CPUs; NumPy releases the GIL inside its loops), each thread on its own
 instance of the generated module.
@@ -46,9 +47,11 @@ ratios).
 
 **Dask backend.** ``backend="dask"``: with ``scheduler=None`` a ``LocalCluster`` (processes,
 ``workers`` = 2 by default, loopback) is started and closed afterwards; ``scheduler="tcp://HOST:PORT"``
-connects to a running scheduler (a ``dask.distributed.Client`` may also be passed). Tasks are the
-same chunks as the local backend's; the prepared context (grid, Y_d, schedules, band) is broadcast
-to the workers once, and every worker loads the compiled module itself through
+connects to a running scheduler (a ``dask.distributed.Client`` may also be passed). The chunks
+are the local backend's, each one vectorised call; a task is a run of consecutive chunks (a few
+tasks per worker, at least 32 sets each, so that the scheduler's overhead per task does not
+show); the prepared context (grid, Y_d, schedules, band) is broadcast to the workers once, and
+every worker loads the compiled module itself through
 ``compiler.pipeline.load(path, mode, options)`` (the model file's path and the options are sent,
 never the module object), so they share the on-disk cache. With the same chunking the results
 are bit-identical to the local backend's. Dask is an optional extra: ``pip install 'mdlsim[dask]'``.
@@ -105,8 +108,10 @@ METRICS = ("fuel_l_per_100km", "distance_km", "tracking_rms_kmh", "tracking_max_
 _INT_METRICS = ("infeasible_stretches", "feasible")
 _SHIFT_PARAMETERS = ("r", "i[1]", "i[2]", "i[3]", "i[4]", "i[5]")   # what known_inputs' strategy reads
 
-WORKING_SET = 6e6         # bytes per chunk where the throughput is best (measured: bench/bench_sweep.py)
+WORKING_SET = 4e6         # bytes per chunk where the throughput is best (measured: bench/bench_sweep.py)
 MEMORY_BUDGET = 256e6     # hard upper bound of a chunk's peak memory
+TASKS_PER_WORKER = 4      # dask: tasks per worker (each a run of consecutive chunks)
+MIN_TASK_ROWS = 32        # dask: parameter sets per task at least
 
 
 class SweepError(ValueError):
@@ -579,9 +584,11 @@ def _message(err: BaseException) -> str:
     return f"{type(err).__name__}: {err}" if not str(err) else str(err).splitlines()[0]
 
 
-def _run_chunk_remote(ref: ModelRef, ctx: _Context, columns, key=None):
-    """The dask task: load the module (from the shared cache), run one chunk."""
-    return _run_chunk(ref.load(), ctx, columns, key)
+def _run_chunks_remote(ref: ModelRef, ctx: _Context, chunks):
+    """A dask task: load the module (from the shared cache), run consecutive chunks, each one
+    vectorised call exactly as the local backend runs it (so the rows are bit-identical)."""
+    module = ref.load()
+    return [_run_chunk(module, ctx, columns, key) for columns, key in chunks]
 
 
 # ============================================================================ chunk planning
@@ -940,18 +947,24 @@ def _run_dask(ref: ModelRef, ctx, space, plan, scheduler, workers, bar):
                 if key is not None:
                     _schedule_for(module, ctx, key)
         n_workers = len(client.scheduler_info().get("workers", {})) or None
-        ctx_future = client.scatter(ctx, broadcast=True)
+        ctx_future = client.scatter(ctx, broadcast=True, hash=False)   # a key of its own per sweep
         tag = uuid.uuid4().hex
-        futures = [client.submit(_run_chunk_remote, ref, ctx_future, space.columns(rows), key,
-                                 key=f"mdlsim-sweep-{tag}-{k}")
-                   for k, (rows, key) in enumerate(plan)]
-        index = {f.key: k for k, f in enumerate(futures)}
+        # a task is a run of consecutive chunks: TASKS_PER_WORKER tasks per worker balance the load,
+        # and a task is long enough (>= MIN_TASK_ROWS sets) for the scheduler's overhead not to show
+        per_task = max(1, math.ceil(len(plan) / (TASKS_PER_WORKER * (n_workers or 1))),
+                       math.ceil(MIN_TASK_ROWS / max(1, len(plan[0][0]))) if plan else 1)
+        groups = [list(range(a, min(a + per_task, len(plan)))) for a in range(0, len(plan), per_task)]
+        futures = [client.submit(_run_chunks_remote, ref, ctx_future,
+                                 [(space.columns(plan[k][0]), plan[k][1]) for k in g], key=f"mdlsim-sweep-{tag}-{j}")
+                   for j, g in enumerate(groups)]
+        index = {f.key: j for j, f in enumerate(futures)}
         outcomes = [None] * len(plan)
         done = 0
         for fut in distributed.as_completed(futures):
-            k = index[fut.key]
-            outcomes[k] = fut.result()
-            done += len(plan[k][0])
+            g = groups[index[fut.key]]
+            for k, out in zip(g, fut.result()):
+                outcomes[k] = out
+                done += len(plan[k][0])
             if bar is not None:
                 bar.update(done)
         return outcomes, n_workers
