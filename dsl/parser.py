@@ -978,7 +978,7 @@ def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: l
         return False
     after = _window(tokens, i)
     # an item of another section: an equation among the declarations ('equation' missing), ...
-    if depths and item_start < i and tok.type not in ("UNSUPPORTED",) and not repeated:
+    if depths and item_start < i and tok.type != "UNSUPPORTED" and not repeated:
         item = [t.type for t in tokens[item_start:i]] + after     # through the token in error
         in_function = open_class is not None and open_class[1] == "function"
         for keyword in ("ALGORITHM" if in_function else "EQUATION", "PUBLIC"):
@@ -1021,8 +1021,8 @@ def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: l
             failure.resume = i + 1
         failure.repair = f"{how} {t}" if t else how
         return True
-    # 4. panic mode: resume after the next ';' or at the next section keyword, in a state where an
-    # item may begin, dropping the unfinished item
+    # else panic mode: resume after the next ';' or at the next section keyword, in a state where
+    # an item may begin, dropping the unfinished item
     for p in _resume_points(tokens, i):
         types = _window(tokens, p)
         for d in depths:
