@@ -517,14 +517,18 @@ class _ToAst:
         return ast.NamedArg(str(children[0]), children[1], self._span(first, last))
 
     def component_reference(self, children, first, last):
-        if first == last:                       # a plain name: the span of its only part
-            return ast.ComponentRef((children[0],), children[0].span)
-        return ast.ComponentRef(tuple(children), self._span(first, last))
-
-    def ref_part(self, children, first, last):
-        tok = children[0]
-        subs = children[1][1] if len(children) > 1 else ()
-        return ast.RefPart(str(tok), subs, self._tspan(tok))
+        # children: name tokens, each maybe followed by its ("subs", ...); the parts are built here
+        if first == last:                       # a plain name: one part, one span
+            tok = children[0]
+            span = self._tspan(tok)
+            return ast.ComponentRef((ast.RefPart(str(tok), (), span),), span)
+        parts = []
+        for c in children:
+            if type(c) is tuple:
+                parts[-1] = ast.RefPart(parts[-1].name, c[1], parts[-1].span)
+            else:
+                parts.append(ast.RefPart(str(c), (), self._tspan(c)))
+        return ast.ComponentRef(tuple(parts), self._span(first, last))
 
     def array_subscripts(self, children, first, last):
         return ("subs", tuple(children))
