@@ -859,6 +859,9 @@ def _cached_tables() -> dict:
         tmp = cache.with_name(f"{cache.name}.{os.getpid()}.tmp")
         tmp.write_bytes(marshal.dumps(data))
         os.replace(tmp, cache)
+        for stale in cache.parent.glob("grammar.*.lalr"):   # tables of earlier grammars
+            if stale != cache:
+                stale.unlink()
     except OSError:
         pass
     return data
