@@ -48,7 +48,7 @@ def register(sub, add_common) -> None:
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="dask scheduler to connect to (default: start a local cluster)")
     p.add_argument("--workers", type=int, metavar="N",
-                   help="local: threads (default: the CPUs); dask local cluster: worker processes (default 2)")
+                   help="local: threads (default 1); dask local cluster: worker processes (default 2)")
     p.add_argument("--chunk", type=int, metavar="N", help="parameter sets per vectorised call (default: from a "
                                                           "memory measurement)")
     p.add_argument("--json", action="store_true", help="print the summary and the top rows as JSON")

@@ -31,9 +31,11 @@ of two parameter sets under ``tracemalloc`` gives the peak bytes per parameter s
 holds as many sets as fit into ``working_set`` bytes (default 4 MB, where the measured
 throughput is best: the temporaries stay in the caches; on NEDC's 0.1 s grid one set already
 needs 2.6 MB, so a chunk is one set there, a whole-grid vector pass), never more than ``memory_budget``
-(default 256 MB, capped at a quarter of the machine's RAM). Chunks run on ``workers`` threads
-(default: the number of CPUs; NumPy releases the GIL inside its loops), each thread on its own
-instance of the generated module.
+(default 256 MB, capped at a quarter of the machine's RAM). ``workers=N`` runs the chunks on N
+threads, each on its own instance of the generated module; the default is one: measured on this
+2-core machine, two threads were no faster (each NumPy pass over one set's 11 801 points takes
+microseconds, and the interpreter holds the GIL between the passes), so several cores are used
+through processes, i.e. the dask backend.
 
 **Gear schedule.** A model with the known input ``gear`` takes the cycle's prescribed schedule
 (NEDC carries one: it does not depend on any parameter, so sweeping ``r`` or ``i[k]`` leaves it
@@ -822,7 +824,7 @@ def sweep(module, cycle="NEDC", params=(), driver=None, dt: float = 0.1, chunk: 
     over ``base_params`` (fixed values), and return one row per set, in product order.
 
     ``chunk``: parameter sets per vectorised call (default: :func:`auto_chunk`); ``backend``:
-    ``"local"`` (threads over chunks, ``workers`` of them, default: the CPUs) or ``"dask"``
+    ``"local"`` (the chunks in turn, or on ``workers`` threads) or ``"dask"``
     (``scheduler``: None for a local cluster of ``workers`` (default 2) processes, an address
     ``"tcp://HOST:PORT"``, or a ``dask.distributed.Client``); ``options``: the compiler's
     :class:`compiler.pipeline.Options` (sent to dask workers with the file's path).
@@ -865,8 +867,7 @@ def sweep(module, cycle="NEDC", params=(), driver=None, dt: float = 0.1, chunk: 
 
 
 def _run_local(module, ctx, space, plan, workers, bar):
-    n_workers = workers if workers is not None else (os.cpu_count() or 1)
-    n_workers = max(1, min(int(n_workers), len(plan)))
+    n_workers = max(1, min(int(workers or 1), len(plan)))
     done = 0
 
     def task(item):

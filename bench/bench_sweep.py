@@ -1,0 +1,213 @@
+"""Benchmark: the thesis' 5^5 = 3125-run gear-ratio sweep (section 5.3.2) of the basic powertrain on
+NEDC (0.1 s grid, inverse, smooth:a=2; five values per ratio, default ±10 %).
+
+Measures the local backend (auto chunk, threads), the same sweep on a dask LocalCluster of two
+worker processes (with and without the cluster's start-up), n separate runs for a subset
+(extrapolated to 3125), the chunk size against the throughput, and a profile of where a run's time
+goes. Prints a table and writes ``bench/results/sweep.md``. Not a timed test.
+
+    python bench/bench_sweep.py [--model models/BasicPowertrainFlat.mdl] [--quick] [--no-dask]
+"""
+from __future__ import annotations
+
+import argparse
+import cProfile
+import os
+import platform
+import pstats
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from compiler.pipeline import load  # noqa: E402
+from stdlib.simulation import run_cycle  # noqa: E402
+from stdlib.sweep import ParamSpace, sweep  # noqa: E402
+
+TARGET_S = 10.0
+DRIVER = "smooth:a=2"
+
+
+def _cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def _timed(fn):
+    c0, t0 = _cpu(), time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t0, _cpu() - c0
+
+
+def gear_space(module, spread: float, n: int) -> ParamSpace:
+    return ParamSpace.parse([f"i[{k}]={(1 - spread) * module.PARAMETERS[f'i[{k}]']!r}:"
+                             f"{(1 + spread) * module.PARAMETERS[f'i[{k}]']!r}:{n}" for k in range(1, 6)])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", default=str(ROOT / "models" / "BasicPowertrainFlat.mdl"))
+    ap.add_argument("--spread", type=float, default=0.10, help="relative spread of the ratios (default 0.10)")
+    ap.add_argument("--quick", action="store_true", help="3^5 = 243 runs instead of 5^5")
+    ap.add_argument("--no-dask", action="store_true")
+    ap.add_argument("--repeat", type=int, default=3, help="repetitions of the local sweep (best reported)")
+    ap.add_argument("--subset", type=int, default=40, help="separate runs measured for the extrapolation")
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "sweep.md"))
+    args = ap.parse_args(argv)
+
+    rows: list[tuple[str, str, str, str, str]] = []   # (what, runs, wall, cpu, per run)
+    notes: list[str] = []
+    load_before = os.getloadavg()
+    (module, t_compile, _) = _timed(lambda: load(args.model, "inverse"))
+    space = gear_space(module, args.spread, 3 if args.quick else 5)
+    n = len(space)
+    print(f"{module.MODEL}: {n} gear-ratio sets on NEDC, dt 0.1 s, inverse, {DRIVER}; "
+          f"load average {load_before[0]:.2f} on {os.cpu_count()} CPUs", flush=True)
+
+    def add(what, runs, wall, cpu, extra=""):
+        rows.append((what, str(runs), f"{wall:.2f}", f"{cpu:.2f}" if cpu is not None else "-",
+                     f"{1e3 * wall / runs:.3f}" + extra))
+        print(f"  {what:<58} {runs:>5}  wall {wall:8.2f} s  cpu {cpu if cpu is not None else float('nan'):7.2f} s"
+              f"  {1e3 * wall / runs:8.3f} ms/run{extra}", flush=True)
+
+    # warm-up: the cycle's smoothing tables, the probe that sizes the chunks, thread-local modules
+    sweep(module, "NEDC", ["i[1]=13,13.1"], driver=DRIVER, progress=False)
+
+    # ---- local backend, default settings (auto chunk, one thread): best of --repeat
+    reps = [_timed(lambda: sweep(module, "NEDC", space, driver=DRIVER, progress=False)) for _ in range(args.repeat)]
+    res, wall, cpu = min(reps, key=lambda r: r[1])
+    add(f"local, auto chunk ({res.info['chunk']}), {res.info['workers']} thread, best of {args.repeat}", n, wall, cpu)
+    if args.repeat > 1:
+        notes.append("local backend, all repetitions: " + ", ".join(f"{w:.2f} s wall / {c:.2f} s cpu"
+                                                                    for _, w, c in reps))
+    local_wall, local_cpu, local_info = wall, cpu, res.info
+    best = res.top(1)
+    # ---- local backend, two threads
+    res1, wall1, cpu1 = _timed(lambda: sweep(module, "NEDC", space, driver=DRIVER, workers=2, progress=False))
+    add(f"local, auto chunk ({res1.info['chunk']}), 2 threads", n, wall1, cpu1)
+    same = all(np.array_equal(res[c], res1[c]) for c in res.columns if c != "wall_time_s")
+    notes.append(f"two threads and one thread give bit-identical rows: {same}")
+
+    # ---- the chunk size against the throughput (a subset of 625 sets, one thread)
+    sub = ParamSpace.parse([(ax.name, ax.values) for ax in space.axes[:4]], {"i[5]": space.axes[4].values[2]})
+    scan = []
+    for chunk in (1, 2, 4, 16, 64, 256):
+        r, w, c = _timed(lambda: sweep(module, "NEDC", sub, driver=DRIVER, chunk=chunk, workers=1, progress=False))
+        scan.append((chunk, len(sub), w, c))
+        print(f"    chunk {chunk:4d}: {1e3 * w / len(sub):.3f} ms/run wall, {1e3 * c / len(sub):.3f} ms/run cpu",
+              flush=True)
+
+    # ---- dask: LocalCluster of 2 worker processes, with and without its start-up
+    dask_line = None
+    if not args.no_dask:
+        try:
+            from dask import distributed
+        except ImportError:
+            notes.append("dask not installed: pip install 'mdlsim[dask]'")
+        else:
+            chunk = local_info["chunk"]
+            rd, wd, cd = _timed(lambda: sweep(args.model, "NEDC", space, driver=DRIVER, chunk=chunk, backend="dask",
+                                              progress=False))
+            add("dask, LocalCluster 2 processes, incl. start-up", n, wd, None)
+            t0 = time.perf_counter()
+            from stdlib.sweep import _local_cluster        # the cluster sweep(backend="dask") starts
+            with _local_cluster(distributed, 2) as cluster, distributed.Client(cluster) as client:
+                start = time.perf_counter() - t0
+                sweep(args.model, "NEDC", ["i[1]=13,13.1"], driver=DRIVER, chunk=chunk, backend="dask",
+                      scheduler=client, progress=False)               # workers load the module
+                rd2, wd2, _ = _timed(lambda: sweep(args.model, "NEDC", space, driver=DRIVER, chunk=chunk,
+                                                   backend="dask", scheduler=client, progress=False))
+            add("dask, running cluster (start-up excluded)", n, wd2, None)
+            ident = all(np.array_equal(rd[c], res[c]) and np.array_equal(rd2[c], res[c])
+                        for c in res.columns if c != "wall_time_s")
+            notes.append(f"cluster start-up {start:.2f} s; dask rows bit-identical to the local backend's: {ident}")
+            dask_line = wd
+
+    # ---- n separate runs (run_cycle each: smoothing, schedule, simulate, summary), extrapolated
+    cols = space.columns(np.linspace(0, n - 1, args.subset).astype(int))
+    sets = [{k: float(v[j]) for k, v in cols.items()} for j in range(args.subset)]
+    _, ws, cs = _timed(lambda: [run_cycle(module, "NEDC", DRIVER, p=p) for p in sets])
+    add(f"separate run_cycle calls, {args.subset} measured, extrapolated", n, ws / args.subset * n,
+        cs / args.subset * n, " (extrapolated)")
+    # separate mdlc simulate processes (import, cache lookup, run), extrapolated from 3
+    cmd = [sys.executable, "-m", "compiler.cli", "simulate", args.model, "--cycle", "NEDC", "--mode", "inverse",
+           "--driver", DRIVER, "--json"]
+    t0 = time.perf_counter()
+    for p in sets[:3]:
+        subprocess.run(cmd + [a for k, v in p.items() for a in ("--set", f"{k}={v!r}")], check=True,
+                       capture_output=True, cwd=ROOT)
+    wp = (time.perf_counter() - t0) / 3
+    add("separate mdlc simulate processes, 3 measured, extrapolated", n, wp * n, None, " (extrapolated)")
+
+    # ---- profile of a sweep of 243 sets (one thread): where does a run's time go?
+    small = gear_space(module, args.spread, 3)
+    prof = cProfile.Profile()
+    prof.enable()
+    sweep(module, "NEDC", small, driver=DRIVER, workers=1, progress=False)
+    prof.disable()
+    st = pstats.Stats(prof)
+    cum: dict[str, float] = {}
+    for (file, _, fn), (_, _, tt, ct, _) in st.stats.items():
+        if fn in ("_states", "_inputs", "_algebraic", "_outputs", "_zero_dynamics") and "stdlib" not in file:
+            cum[f"generated {fn}"] = cum.get(f"generated {fn}", 0.0) + ct
+        elif fn == "stack" and file.endswith(os.path.join("stdlib", "runtime.py")):
+            cum["runtime.stack (np.stack of the rows)"] = ct
+        elif fn == "simulate_inverse":
+            cum["simulate (all of the above and more)"] = ct
+        elif fn == "_batch_metrics":
+            cum["sweep metrics (_batch_metrics)"] = ct
+        elif fn == "sweep" and file.endswith(os.path.join("stdlib", "sweep.py")):
+            cum["the whole sweep"] = ct
+    prof_total = cum.get("the whole sweep", 1.0)
+    profile = sorted(cum.items(), key=lambda kv: -kv[1])
+
+    # ---- report
+    met = local_wall < TARGET_S
+    lines = [f"# Sweep benchmark: {n} gear-ratio sets of {module.MODEL} on NEDC",
+             "",
+             f"`python bench/bench_sweep.py` on {platform.node()} ({os.cpu_count()} CPUs, {platform.machine()}, "
+             f"Python {platform.python_version()}, NumPy {np.__version__}); load average before the run "
+             f"{load_before[0]:.2f} / {load_before[1]:.2f} / {load_before[2]:.2f} (the cores are shared: "
+             "wall > cpu / threads means other processes had the CPUs).",
+             "",
+             f"Sweep: i[1]..i[5] at {3 if args.quick else 5} values each, "
+             f"{100 * (1 - args.spread):.0f} %..{100 * (1 + args.spread):.0f} % of the defaults; NEDC, 0.1 s grid "
+             f"({local_info['n_times']} points), inverse, driver {DRIVER}. Best set: "
+             + ", ".join(f"{k}={best[k][0]:.4f}" for k in best.names)
+             + f" at {best['fuel_l_per_100km'][0]:.4f} l/100 km.",
+             "",
+             "| what | runs | wall [s] | cpu [s] | ms per run |",
+             "|---|---:|---:|---:|---:|"]
+    lines += [f"| {a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in rows]
+    lines += ["",
+              f"Target: the {n}-run sweep under {TARGET_S:g} s wall, local backend: "
+              f"**{'met' if met else 'missed'}** ({local_wall:.2f} s wall, best of {args.repeat}; "
+              f"{1e3 * local_cpu / n:.2f} ms of CPU per run).",
+              ""]
+    lines += [f"- {s}" for s in notes]
+    lines += ["", "## Chunk size (625 sets, one thread)", "",
+              "| chunk | ms per run, wall | ms per run, cpu |", "|---:|---:|---:|"]
+    lines += [f"| {c} | {1e3 * w / k:.3f} | {1e3 * cp / k:.3f} |" for c, k, w, cp in scan]
+    lines += ["", "Each chunk is one `simulate` call with parameter arrays of shape (chunk,). On NEDC's 11 801 "
+              "points a single set already fills the vectors; larger chunks only grow the temporaries "
+              "(about 2.6 MB per set) beyond the caches and make the allocator fault pages in (system time). "
+              "The automatic chunk is sized from a tracemalloc probe to a 4 MB working set.", "",
+              f"## Profile ({len(small)} sets, one thread, cProfile cumulative time)", "",
+              "| function | s | share of the sweep |", "|---|---:|---:|"]
+    lines += [f"| {k} | {v:.3f} | {100 * v / prof_total:.0f} % |" for k, v in profile]
+    lines.append("")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"\nwrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
