@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -65,6 +66,10 @@ def check_in_process(path: Path) -> tuple[int, str]:
     return code, err.getvalue()
 
 
+RAW = ("SEMICOLON", "IDENT", "UNSIGNED_NUMBER", "LPAR", "RPAR", "LBRACE", "RBRACE", "LSQB", "EQUAL", "COMMA",
+       "ADD_OP", "MUL_OP", "POW_OP", "REL_OP", "ASSIGN", "$END", "BADCHAR", "UNSUPPORTED", "something else")
+
+
 def assert_clean(code: int, stderr: str) -> None:
     assert code in (0, 1), stderr
     assert "Traceback" not in stderr and "internal error" not in stderr, stderr
@@ -72,6 +77,10 @@ def assert_clean(code: int, stderr: str) -> None:
         assert ": error: " in stderr
     else:
         assert stderr == ""
+    for line in stderr.splitlines():             # messages in words, never the parser's token names
+        if ": error: " in line:
+            message = re.sub(r"'[^']*'|\"[^\"]*\"", "", line.split(": error: ", 1)[1])   # less quoted text
+            assert not any(word in message for word in RAW), line
 
 
 @st.composite
