@@ -191,7 +191,7 @@ class Flattener:
                 return contents
         for ext in cls.extends:
             try:
-                base_rc = self.loader.lookup(ext.base, _outer_scope(rc) if False else rc.inner_scope, ext.span)
+                base_rc = self.loader.lookup(ext.base, rc.inner_scope, ext.span)
             except MdlError as err:
                 self.sink.extend(err)
                 continue
