@@ -121,9 +121,11 @@ def main(argv=None) -> int:
                 start = time.perf_counter() - t0
                 sweep(args.model, "NEDC", ["i[1]=13,13.1"], driver=DRIVER, chunk=chunk, backend="dask",
                       scheduler=client, progress=False)               # workers load the module
+                w0 = sum(client.run(_cpu).values())
                 rd2, wd2, _ = _timed(lambda: sweep(args.model, "NEDC", space, driver=DRIVER, chunk=chunk,
                                                    backend="dask", scheduler=client, progress=False))
-            add("dask, running cluster (start-up excluded)", n, wd2, None)
+                wcpu = sum(client.run(_cpu).values()) - w0
+            add("dask, running cluster (start-up excluded; cpu: the workers')", n, wd2, wcpu)
             ident = all(np.array_equal(rd[c], res[c]) and np.array_equal(rd2[c], res[c])
                         for c in res.columns if c != "wall_time_s")
             notes.append(f"cluster start-up {start:.2f} s; dask rows bit-identical to the local backend's: {ident}")

@@ -289,23 +289,31 @@ class ParamSpace:
 
 @dataclass(frozen=True)
 class ModelRef:
-    """What a dask worker needs to load the compiled module itself (picklable)."""
+    """What a dask worker needs to load the compiled module itself (picklable): the model file's
+    path, the mode, the compiler options, and the source hash of the client's module (a worker
+    whose file differs is an error, not a silently different model)."""
 
     path: str
     mode: str
     options: object = None
+    sha256: str = ""
 
     def load(self):
+        """The module, through the compiler's cache; kept per process for the same source hash."""
         from compiler.pipeline import Options, load
-        key = (self.path, self.mode, self.options)
+        key = (self.path, self.mode, self.options, self.sha256)
         mod = _LOADED.get(key)
         if mod is None:
             mod = load(self.path, self.mode, self.options if self.options is not None else Options())
+            got = (getattr(mod, "SOURCE", None) or {}).get("sha256", "")
+            if self.sha256 and got != self.sha256:
+                raise SweepError(f"{self.path} on this worker is not the client's model file "
+                                 f"(sha256 {got[:12]}... here, {self.sha256[:12]}... on the client)")
             _LOADED[key] = mod
         return mod
 
 
-_LOADED: dict = {}
+_LOADED: dict = {}     # on dask workers: (path, mode, options, sha256) -> module
 
 
 @dataclass
@@ -339,17 +347,21 @@ class _Context:
 
 
 def _module_of(module_or_path, mode: str, options):
+    """The module (compiled, or from the cache) and the reference dask workers load it by."""
     from compiler.pipeline import Options, load
+    options = options if options is not None else Options()
     if isinstance(module_or_path, (str, os.PathLike)):
         path = str(Path(module_or_path).resolve())
-        ref = ModelRef(path, mode, options if options is not None else Options())
-        return ref.load(), ref
-    module = module_or_path
-    ref = None
-    src = getattr(module, "SOURCE", {}) or {}
-    if src.get("file") and Path(src["file"]).is_file():
-        ref = ModelRef(str(Path(src["file"]).resolve()), module.MODE, options if options is not None else Options())
-    return module, ref
+        module = load(path, mode, options)
+    else:
+        module = module_or_path
+        src = getattr(module, "SOURCE", {}) or {}
+        path = str(Path(src["file"]).resolve()) if src.get("file") and Path(src["file"]).is_file() else None
+        if path is None:
+            return module, None
+        mode = module.MODE
+    sha = (getattr(module, "SOURCE", None) or {}).get("sha256", "")
+    return module, ModelRef(path, mode, options, sha)
 
 
 def _prepare(module, cycle, driver, space: ParamSpace | None, dt: float, t_end, gear: str, schedule: str,

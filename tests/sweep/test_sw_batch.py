@@ -125,3 +125,13 @@ def test_forward_sweep_equals_run_cycle():
         ref = summary_metrics(run_cycle(fresh(BASIC, "forward"), "NEDC", None, p={"m": m}, t_end=40).summary)
         for name in COMPARED:
             assert _close(res[name][k], ref[name]), (name, k)
+
+
+def test_worker_reference_checks_the_source():
+    """A dask worker loads the module by path; a model file that differs from the client's is an error."""
+    from compiler.pipeline import Options
+    from stdlib.sweep import ModelRef, SweepError, _module_of
+    module, ref = _module_of(BASIC, "inverse", None)
+    assert ref.path == BASIC and ref.sha256 == module.SOURCE["sha256"] and ref.load() is module
+    with pytest.raises(SweepError, match="not the client's model file"):
+        ModelRef(BASIC, "inverse", Options(), "0" * 64).load()
