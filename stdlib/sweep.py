@@ -773,9 +773,11 @@ class SweepResult:
             lines.append("fixed: " + ", ".join(f"{k}={v:g}" for k, v in self.base.items()))
         wall = i.get("wall_time")
         if wall is not None:
-            lines.append(f"backend {i.get('backend')}: {i.get('n_chunks')} chunk(s) of up to {i.get('chunk')} sets"
-                         f"{', ' + str(i['workers']) + ' worker(s)' if i.get('workers') else ''}; wall {wall:.3f} s"
-                         f" ({1e3 * wall / max(n, 1):.3f} ms per set)")
+            nc, ch, w = i.get("n_chunks"), i.get("chunk"), i.get("workers")
+            who = ("thread" if i.get("backend") == "local" else "worker") + ("s" if w != 1 else "")
+            lines.append(f"backend {i.get('backend')}: {nc} chunk{'s' if nc != 1 else ''} of "
+                         f"{'up to ' if nc != 1 and n % max(ch or 1, 1) else ''}{ch} set{'s' if ch != 1 else ''}"
+                         f"{f', {w} {who}' if w else ''}; wall {wall:.3f} s ({1e3 * wall / max(n, 1):.3f} ms per set)")
         for name, label, unit in (("fuel_l_per_100km", "fuel", "l/100 km"),
                                   ("tracking_rms_kmh", "tracking RMS", "km/h")):
             if name in self.columns:
