@@ -270,6 +270,10 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
             runs.append(simulate_forward(module, t, u, pk, x0k, w, method, rtol, atol, max_step, max_events,
                                          progress))
         return _stack_results(runs)
+    if isinstance(method, str) and (method == "compiled" or method.startswith("compiled:")):
+        from . import fastode            # the numba-compiled integrator (falls back here without numba)
+        return fastode.simulate(module, t, u, p=p, x0=x0, w=w, method=method, rtol=rtol, atol=atol,
+                                max_step=max_step, max_events=max_events, progress=progress)
     started = _time.perf_counter()
     n_x = len(module.STATES)
     n_u = len(module.INPUTS)

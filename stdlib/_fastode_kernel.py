@@ -1,0 +1,927 @@
+"""numba kernels of :mod:`stdlib.fastode` (imported only when a compiled run is asked for).
+
+One generic integrator, compiled once for every model: the model's functions come in as numba
+first-class function values (``FunctionType``), so the integrator does not depend on the model and
+its machine code is cached next to this file (``cache=True``) and loaded by the next process.
+
+Methods (``opts[0]``):
+
+* 0 — RODAS4 (Hairer & Wanner, *Solving ODEs II*, sec. IV.7, the coefficients of ``rodas.f``):
+  a 6-stage, L-stable, stiffly accurate Rosenbrock method of order 4 with an embedded order-3
+  solution for the error estimate and a continuous order-3 extension for dense output. Needs the
+  Jacobian (analytic ``_jacobian_n``; with a PID driver augmented by the control law) and ∂f/∂t
+  (a forward difference: the inputs are tabulated in time).
+* 1 — DOPRI5 (Dormand & Prince 5(4), the tableau of scipy's ``RK45``, quartic dense output).
+* 2 — DOPRI5 that switches to RODAS4 where the problem is stiff (Hairer's stiffness test of
+  ``dopri5.f``: h·ρ estimated from the last two stages beyond 3.25 fifteen times; or 8 of 20
+  attempts rejected) and back where RODAS4's step sizes would be stable for DOPRI5 (h·ρ(J) < 2
+  for 20 steps, ρ by power iteration on the Jacobian it has anyway).
+
+All share the rest: inputs interpolated linearly on the grid (or computed by the PID law from
+the plant outputs), held known inputs constant per segment, output on the grid from the dense
+output, event conditions frozen during a step and, when a condition changes over a step, the
+switching time located on the dense output (Illinois' regula falsi, bracketed) to ``event_tol``,
+the step stopped there, the condition flipped, and the integration restarted just past it.
+
+Speed notes (measured): the hot helpers are inlined (``inline='always'``): a compiled call
+with a dozen array arguments and function values costs about as much as a model evaluation.
+The cold compile of this module takes ~30-50 s on one core; numba's cache makes it ~1 s after.
+
+The model functions take float64 arrays ``(t, x, u, w, P, mode, frozen)`` (see the generated
+module's ``_rhs_n``); every array passed to them is C-contiguous.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+from numba import njit
+from numba import types as T
+from numba.core.errors import NumbaExperimentalFeatureWarning
+
+# first-class function values are "experimental" in numba; they are what lets one compiled
+# integrator serve every model
+warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning, module=__name__)
+
+F8 = T.float64
+A1 = T.float64[::1]
+A2 = T.float64[:, ::1]
+B1 = T.boolean[::1]
+I1 = T.int64[::1]
+
+SIG_RHS = A1(F8, A1, A1, A1, A1, B1, T.boolean)       # _rhs_n and _outputs_n
+SIG_JAC = A2(F8, A1, A1, A1, A1, B1, T.boolean)       # _jacobian_n
+SIG_CROSS = A1(F8, A1, A1, A1, A1)                    # _crossings_n
+SIG_MODES = B1(F8, A1, A1, A1, A1)                    # _modes_n
+
+# indices into the statistics array
+(ST_STEPS, ST_REJECTED, ST_RHS, ST_JAC, ST_EVENTS, ST_SEGMENTS, ST_LU, ST_ROOT, ST_JAC_FALLBACK, ST_SWITCHES,
+ ST_IMPLICIT, ST_EXACT_GRID) = range(12)
+N_STATS = 16
+# status codes
+OK, E_STEP, E_CHATTER, E_EVENTS, E_NONFINITE, E_MAXSTEPS, E_SINGULAR = range(7)
+
+# ---------------------------------------------------------------------------------- RODAS4
+_G = 0.25
+_C2, _C3, _C4 = 0.386, 0.21, 0.63
+_D1, _D2, _D3, _D4 = 0.25, -0.1043, 0.1035, -0.3620000000000023e-01
+_A21 = 0.1544000000000000e+01
+_A31, _A32 = 0.9466785280815826, 0.2557011698983284
+_A41, _A42, _A43 = 0.3314825187068521e+01, 0.2896124015972201e+01, 0.9986419139977817
+_A51, _A52, _A53, _A54 = 0.1221224509226641e+01, 0.6019134481288629e+01, 0.1253708332932087e+02, -0.6878860361058950
+_C21 = -0.5668800000000000e+01
+_C31, _C32 = -0.2430093356833875e+01, -0.2063599157091915
+_C41, _C42, _C43 = -0.1073529058151375, -0.9594562251023355e+01, -0.2047028614809616e+02
+_C51, _C52, _C53, _C54 = 0.7496443313967647e+01, -0.1024680431464352e+02, -0.3399990352819905e+02, 0.1170890893206160e+02
+_C61, _C62, _C63, _C64, _C65 = (0.8083246795921522e+01, -0.7981132988064893e+01, -0.3152159432874371e+02,
+                                0.1631930543123136e+02, -0.6058818238834054e+01)
+_H21, _H22, _H23, _H24, _H25 = (0.1012623508344586e+02, -0.7487995877610167e+01, -0.3480091861555747e+02,
+                                -0.7992771707568823e+01, 0.1025137723295662e+01)
+_H31, _H32, _H33, _H34, _H35 = (-0.6762803392801253, 0.6087714651680015e+01, 0.1643084320892478e+02,
+                                0.2476722511418386e+02, -0.6594389125716872e+01)
+
+# ---------------------------------------------------------------------------------- DOPRI5
+_DP_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+_DP_A = np.array([
+    [0.0, 0.0, 0.0, 0.0, 0.0],
+    [1 / 5, 0.0, 0.0, 0.0, 0.0],
+    [3 / 40, 9 / 40, 0.0, 0.0, 0.0],
+    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
+_DP_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+_DP_E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+_DP_P = np.array([
+    (1.0, -2.8535800653862835, 3.0717434641059005, -1.1270175653862835),
+    (0.0, 0.0, 0.0, 0.0),
+    (0.0, 4.023133379230305, -6.249321565289, 2.675424484351598),
+    (0.0, -3.7324019615885042, 10.068970589843675, -5.685526961588504),
+    (0.0, 2.5548038301849423, -6.399112377351017, 3.5219323679207912),
+    (0.0, -1.3744241142186024, 3.272657752246729, -1.7672812570757455),
+    (0.0, 1.3824689317781436, -3.764937863556287, 2.382468931778144)])
+
+
+# RODAS4 as tables (stage s's argument y + Σ A[s, j] k_j at t + c[s] h; its right-hand side
+# f + h D[s] ∂f/∂t + Σ G[s, j] k_j / h; y1 = y + Σ B[j] k_j; the error estimate is k_6)
+_RA = np.zeros((6, 6))
+_RA[1, 0] = _A21
+_RA[2, :2] = (_A31, _A32)
+_RA[3, :3] = (_A41, _A42, _A43)
+_RA[4, :4] = (_A51, _A52, _A53, _A54)
+_RA[5, :5] = (_A51, _A52, _A53, _A54, 1.0)
+_RG = np.zeros((6, 6))
+_RG[1, 0] = _C21
+_RG[2, :2] = (_C31, _C32)
+_RG[3, :3] = (_C41, _C42, _C43)
+_RG[4, :4] = (_C51, _C52, _C53, _C54)
+_RG[5, :5] = (_C61, _C62, _C63, _C64, _C65)
+_RC = np.array([0.0, _C2, _C3, _C4, 1.0, 1.0])
+_RD = np.array([_D1, _D2, _D3, _D4, 0.0, 0.0])
+_RB = np.array([_A51, _A52, _A53, _A54, 1.0, 1.0])
+_RH = np.array([[_H21, _H22, _H23, _H24, _H25, 0.0], [_H31, _H32, _H33, _H34, _H35, 0.0]])
+# DOPRI5's stage 7 is the solution itself (FSAL): its argument row is B
+_DPA7 = np.zeros((7, 6))
+_DPA7[:6, :5] = _DP_A
+_DPA7[6, :6] = _DP_B
+_DPC7 = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
+
+# The context tuple every helper takes (one object instead of a dozen arrays: calls between
+# compiled functions are cheap only with few arguments, and the hot ones are inlined):
+#   C = (tg, U, pid, ref_t, ref_v, ref_off, u_start, hints, P, n_x, xb, zb, u, stats)
+# tg, U: the grid and the tabulated inputs (n_u, len(tg)); pid: one row per PID
+# [kp, ki, kd, tf, lo, hi, output row, input row, state offset], its reference ref_t/ref_v
+# [ref_off[j]:ref_off[j+1]]; u_start: INPUT_START (the outputs the PID reads are evaluated at
+# it, as in the scipy path); hints: interpolation search positions; P: the parameters; n_x: the
+# plant's states (then the driver's); xb, zb, u: scratch for x, z and u; stats: counters.
+
+
+# ================================================================================== helpers
+
+@njit(inline='always')
+def _interp(tt, vv, lo, hi, t, hints, j):
+    """np.interp(t, tt[lo:hi], vv[lo:hi]) with a search that starts where the last one ended."""
+    if t <= tt[lo]:
+        return vv[lo]
+    if t >= tt[hi - 1]:
+        return vv[hi - 1]
+    k = hints[j]
+    if k < lo or k > hi - 2:
+        k = lo
+    while k < hi - 2 and tt[k + 1] <= t:
+        k += 1
+    while k > lo and tt[k] > t:
+        k -= 1
+    hints[j] = k
+    return vv[k] + (vv[k + 1] - vv[k]) * ((t - tt[k]) / (tt[k + 1] - tt[k]))
+
+
+@njit(inline='always')
+def _all_finite(a):
+    for v in a.ravel():
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(inline='always')
+def _wnorm(e, y0, y1, rtol, atol):
+    """RMS norm of e scaled by atol + rtol·max(|y0|, |y1|) (Hairer; scipy's solve_ivp)."""
+    n = e.shape[0]
+    acc = 0.0
+    for i in range(n):
+        sk = atol[i] + rtol * max(abs(y0[i]), abs(y1[i]))
+        acc += (e[i] / sk) ** 2
+    return math.sqrt(acc / n)
+
+
+@njit
+def _lu(a, piv):
+    """In-place LU with partial pivoting; False when singular."""
+    n = a.shape[0]
+    for k in range(n):
+        p = k
+        big = abs(a[k, k])
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                p = i
+        piv[k] = p
+        if big == 0.0 or not math.isfinite(big):
+            return False
+        if p != k:
+            for j in range(n):
+                tmp = a[k, j]
+                a[k, j] = a[p, j]
+                a[p, j] = tmp
+        inv = 1.0 / a[k, k]
+        for i in range(k + 1, n):
+            a[i, k] *= inv
+            f = a[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    a[i, j] -= f * a[k, j]
+    return True
+
+
+@njit(inline='always')
+def _solve(a, piv, b):
+    n = a.shape[0]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            tmp = b[k]
+            b[k] = b[p]
+            b[p] = tmp
+    for i in range(n):
+        acc = b[i]
+        for j in range(i):
+            acc -= a[i, j] * b[j]
+        b[i] = acc
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, n):
+            acc -= a[i, j] * b[j]
+        b[i] = acc / a[i, i]
+
+
+@njit(inline='always')
+def _dense(Q, theta, out):
+    """out = Q[0] + θ Q[1] + θ² Q[2] + θ³ Q[3] + θ⁴ Q[4] (the step's interpolant)."""
+    n = out.shape[0]
+    for i in range(n):
+        out[i] = Q[0, i] + theta * (Q[1, i] + theta * (Q[2, i] + theta * (Q[3, i] + theta * Q[4, i])))
+
+
+# ================================================================================== the system
+
+@njit(inline='always')
+def _inputs(outs, t, s, w, mode, frozen, C):
+    """Split s into x and z (C's xb, zb) and put the plant inputs at (t, x, z) into C's u:
+    tabulated (linear on the grid) or the PID law (4.1) on the plant's outputs."""
+    tg, U, pid, ref_t, ref_v, ref_off, u_start, hints, P, n_x, xb, zb, u, stats = C
+    for i in range(n_x):
+        xb[i] = s[i]
+    for i in range(zb.shape[0]):
+        zb[i] = s[n_x + i]
+    n_pid = pid.shape[0]
+    if n_pid == 0:
+        for k in range(u.shape[0]):
+            u[k] = _interp(tg, U[k], 0, tg.shape[0], t, hints, 0)
+        return
+    y = outs(t, xb, u_start, w, P, mode, frozen)
+    for k in range(u.shape[0]):
+        u[k] = u_start[k]
+    for j in range(n_pid):
+        kp, ki, kd, tf, lo, hi = pid[j, 0], pid[j, 1], pid[j, 2], pid[j, 3], pid[j, 4], pid[j, 5]
+        yi, ui, off = int(pid[j, 6]), int(pid[j, 7]), int(pid[j, 8])
+        r = _interp(ref_t, ref_v, ref_off[j], ref_off[j + 1], t, hints, 1 + j)
+        e = r - y[yi]
+        raw = kp * e + ki * zb[off]
+        if kd != 0.0:
+            raw += kd * (e - zb[off + 1]) / tf
+        u[ui] = min(max(raw, lo), hi)
+
+
+@njit
+def _inputs_call(outs, t, s, w, mode, frozen, C):
+    _inputs(outs, t, s, w, mode, frozen, C)
+
+
+@njit(inline='always')
+def _F(rhs, outs, t, s, w, mode, frozen, C, ds):
+    """ds = the right-hand side of the plant (and of the driver's states) at (t, s)."""
+    tg, U, pid, ref_t, ref_v, ref_off, u_start, hints, P, n_x, xb, zb, u, stats = C
+    _inputs(outs, t, s, w, mode, frozen, C)
+    dx = rhs(t, xb, u, w, P, mode, frozen)
+    stats[ST_RHS] += 1
+    if frozen and not _all_finite(dx):
+        # a trial point beyond a switching surface, outside the frozen branch's domain: the
+        # branch that holds there (the event logic stops at the surface)
+        dx = rhs(t, xb, u, w, P, mode, False)
+        stats[ST_RHS] += 1
+    for i in range(n_x):
+        ds[i] = dx[i]
+    n_pid = pid.shape[0]
+    if n_pid:
+        # the driver's states: ∫e (held while the output saturates and e pushes further out) and
+        # the filtered error of the derivative term, as BoundPID.state_derivative
+        y = outs(t, xb, u, w, P, mode, frozen)
+        for j in range(n_pid):
+            kp, ki, kd, tf, lo, hi = pid[j, 0], pid[j, 1], pid[j, 2], pid[j, 3], pid[j, 4], pid[j, 5]
+            yi, off = int(pid[j, 6]), int(pid[j, 8])
+            r = _interp(ref_t, ref_v, ref_off[j], ref_off[j + 1], t, hints, 1 + j)
+            e = r - y[yi]
+            raw = kp * e + ki * zb[off]
+            if kd != 0.0:
+                raw += kd * (e - zb[off + 1]) / tf
+            push = ki * e
+            clamp = (raw > hi and push > 0.0) or (raw < lo and push < 0.0)
+            ds[n_x + off] = 0.0 if clamp else e
+            if kd != 0.0:
+                ds[n_x + off + 1] = (e - zb[off + 1]) / tf
+
+
+@njit
+def _F_call(rhs, outs, t, s, w, mode, frozen, C, ds):
+    _F(rhs, outs, t, s, w, mode, frozen, C, ds)
+
+
+@njit
+def _jacobian(rhs, outs, jac, t, s, w, mode, C, u_scale, x_scale, J):
+    """J = ∂F/∂s: the model's analytic ∂f/∂x; with a PID driver, the chain rule through the
+    control law (∂f/∂u and ∂y/∂x by forward differences, the law's own derivatives exact)."""
+    tg, U, pid, ref_t, ref_v, ref_off, u_start, hints, P, n_x, xb, zb, u, stats = C
+    n_s = s.shape[0]
+    _inputs(outs, t, s, w, mode, True, C)
+    Jx = jac(t, xb, u, w, P, mode, True)
+    stats[ST_JAC] += 1
+    if not _all_finite(Jx):
+        Jx = jac(t, xb, u, w, P, mode, False)
+        stats[ST_JAC] += 1
+    if not _all_finite(Jx):
+        # no usable analytic Jacobian here: forward differences of the plant
+        stats[ST_JAC_FALLBACK] += 1
+        Jx = np.empty((n_x, n_x))
+        fx0 = rhs(t, xb, u, w, P, mode, True)
+        for j in range(n_x):
+            d = 1.4901161193847656e-08 * max(abs(xb[j]), x_scale[j])
+            xj = xb[j]
+            xb[j] = xj + d
+            fp = rhs(t, xb, u, w, P, mode, True)
+            xb[j] = xj
+            for i in range(n_x):
+                Jx[i, j] = (fp[i] - fx0[i]) / d
+        stats[ST_RHS] += n_x + 1
+    for i in range(n_s):
+        for j in range(n_s):
+            J[i, j] = 0.0
+    for i in range(n_x):
+        for j in range(n_x):
+            J[i, j] = Jx[i, j]
+    n_pid = pid.shape[0]
+    if n_pid == 0:
+        return
+    n_u = u.shape[0]
+    # ∂f/∂u by forward differences
+    f_u = np.zeros((n_x, n_u))
+    fb = rhs(t, xb, u, w, P, mode, True)
+    stats[ST_RHS] += 1
+    for k in range(n_u):
+        d = 1.4901161193847656e-08 * max(abs(u[k]), u_scale[k])
+        uk = u[k]
+        u[k] = uk + d
+        fp = rhs(t, xb, u, w, P, mode, True)
+        stats[ST_RHS] += 1
+        u[k] = uk
+        for i in range(n_x):
+            f_u[i, k] = (fp[i] - fb[i]) / d
+    # ∂y/∂x by forward differences (outputs at u_start, as the control law reads them)
+    y0 = outs(t, xb, u_start, w, P, mode, True)
+    n_y = y0.shape[0]
+    y_x = np.zeros((n_y, n_x))
+    for j in range(n_x):
+        d = 1.4901161193847656e-08 * max(abs(xb[j]), x_scale[j])
+        xj = xb[j]
+        xb[j] = xj + d
+        yp = outs(t, xb, u_start, w, P, mode, True)
+        xb[j] = xj
+        for i in range(n_y):
+            y_x[i, j] = (yp[i] - y0[i]) / d
+    # the control law: u_ui = clip(kp e + ki z_off + kd (e − z_off+1)/tf), e = r − y_yi
+    u_s = np.zeros((n_u, n_s))
+    for j in range(n_pid):
+        kp, ki, kd, tf, lo, hi = pid[j, 0], pid[j, 1], pid[j, 2], pid[j, 3], pid[j, 4], pid[j, 5]
+        yi, ui, off = int(pid[j, 6]), int(pid[j, 7]), int(pid[j, 8])
+        r = _interp(ref_t, ref_v, ref_off[j], ref_off[j + 1], t, hints, 1 + j)
+        e = r - y0[yi]
+        raw = kp * e + ki * zb[off]
+        gain = kp
+        if kd != 0.0:
+            raw += kd * (e - zb[off + 1]) / tf
+            gain = kp + kd / tf
+        if lo < raw < hi:
+            for c in range(n_x):
+                u_s[ui, c] = -gain * y_x[yi, c]
+            u_s[ui, n_x + off] = ki
+            if kd != 0.0:
+                u_s[ui, n_x + off + 1] = -kd / tf
+        push = ki * e
+        clamp = (raw > hi and push > 0.0) or (raw < lo and push < 0.0)
+        if not clamp:
+            for c in range(n_x):
+                J[n_x + off, c] = -y_x[yi, c]
+        if kd != 0.0:
+            for c in range(n_x):
+                J[n_x + off + 1, c] = -y_x[yi, c] / tf
+            J[n_x + off + 1, n_x + off + 1] = -1.0 / tf
+    for i in range(n_x):
+        for c in range(n_s):
+            acc = 0.0
+            for k in range(n_u):
+                acc += f_u[i, k] * u_s[k, c]
+            J[i, c] += acc
+
+
+# ================================================================================== the steps
+
+@njit(inline='always')
+def _rodas_attempt(rhs, outs, t, s, f0, fx, J, h, w, mode, C, E, piv, K, yn, ds, Q, rtol, atol):
+    """One RODAS4 step of size h from (t, s); fills yn and the interpolant Q; returns the error
+    norm (inf when the step cannot be taken: singular matrix, non-finite stages)."""
+    stats = C[13]
+    n = s.shape[0]
+    fac = 1.0 / (h * _G)
+    for i in range(n):
+        for j in range(n):
+            E[i, j] = -J[i, j]
+        E[i, i] += fac
+    stats[ST_LU] += 1
+    if not _lu(E, piv):
+        return math.inf
+    for st in range(6):
+        if st == 0:
+            for i in range(n):
+                ds[i] = f0[i]
+        else:
+            for i in range(n):
+                acc = s[i]
+                for j in range(st):
+                    acc += _RA[st, j] * K[j, i]
+                yn[i] = acc
+            _F(rhs, outs, t + _RC[st] * h, yn, w, mode, True, C, ds)
+        for i in range(n):
+            acc = 0.0
+            for j in range(st):
+                acc += _RG[st, j] * K[j, i]
+            K[st, i] = ds[i] + h * _RD[st] * fx[i] + acc / h
+        _solve(E, piv, K[st])
+    for i in range(n):
+        acc = s[i]
+        for j in range(6):
+            acc += _RB[j] * K[j, i]
+        yn[i] = acc
+    if not _all_finite(yn):
+        return math.inf
+    err = _wnorm(K[5], s, yn, rtol, atol)
+    # continuous extension: y(θ) = (1−θ) y0 + θ (y1 + (1−θ)(c3 + θ c4)), as a polynomial in θ
+    for i in range(n):
+        c3 = 0.0
+        c4 = 0.0
+        for j in range(5):
+            c3 += _RH[0, j] * K[j, i]
+            c4 += _RH[1, j] * K[j, i]
+        Q[0, i] = s[i]
+        Q[1, i] = yn[i] - s[i] + c3
+        Q[2, i] = c4 - c3
+        Q[3, i] = -c4
+        Q[4, i] = 0.0
+    return err if math.isfinite(err) else math.inf
+
+
+@njit(inline='always')
+def _dopri_attempt(rhs, outs, t, s, f0, h, w, mode, C, K, yn, ds, Q, ysti, rtol, atol, aux):
+    """One DOPRI5 step (f0 = F(t, s)); fills yn, K[6] = F(t+h, yn), Q and aux[0] = h·ρ (an estimate
+    of the step size times the Jacobian's spectral radius, Hairer's stiffness test in dopri5.f:
+    stages 6 and 7 are both at t + h); returns the error norm."""
+    n = s.shape[0]
+    for i in range(n):
+        K[0, i] = f0[i]
+    for st in range(1, 7):
+        for i in range(n):
+            acc = 0.0
+            for j in range(st):
+                acc += _DPA7[st, j] * K[j, i]
+            yn[i] = s[i] + h * acc
+        if st == 5:
+            for i in range(n):
+                ysti[i] = yn[i]
+        if st == 6 and not _all_finite(yn):
+            return math.inf
+        _F(rhs, outs, t + _DPC7[st] * h, yn, w, mode, True, C, ds)
+        for i in range(n):
+            K[st, i] = ds[i]
+    num, den = 0.0, 0.0
+    for i in range(n):
+        num += (K[6, i] - K[5, i]) ** 2
+        den += (yn[i] - ysti[i]) ** 2
+    aux[0] = h * math.sqrt(num / den) if den > 0.0 else 0.0
+    for i in range(n):
+        acc = 0.0
+        for j in range(7):
+            acc += _DP_E[j] * K[j, i]
+        ysti[i] = h * acc
+    err = _wnorm(ysti, s, yn, rtol, atol)
+    for i in range(n):
+        Q[0, i] = s[i]
+        for c in range(4):
+            acc = 0.0
+            for j in range(7):
+                acc += K[j, i] * _DP_P[j, c]
+            Q[c + 1, i] = h * acc
+    return err if math.isfinite(err) else math.inf
+
+
+@njit
+def _rodas_call(rhs, outs, t, s, f0, fx, J, h, w, mode, C, E, piv, K, yn, ds, Q, rtol, atol):
+    """_rodas_attempt, not inlined (for the rare extra steps that compute grid points)."""
+    return _rodas_attempt(rhs, outs, t, s, f0, fx, J, h, w, mode, C, E, piv, K, yn, ds, Q, rtol, atol)
+
+
+@njit
+def _spectral_radius(J, v, tmp):
+    """|λ|max of J by a few power iterations from the last estimate's vector (a heuristic: for a
+    complex pair the iterates wander, the magnitude stays about right)."""
+    n = J.shape[0]
+    rho = 0.0
+    for it in range(4):
+        nrm = 0.0
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += J[i, j] * v[j]
+            tmp[i] = acc
+            nrm += acc * acc
+        nrm = math.sqrt(nrm)
+        if nrm == 0.0 or not math.isfinite(nrm):
+            for i in range(n):
+                v[i] = 1.0 / math.sqrt(n)
+            return 0.0
+        rho = max(rho, nrm)
+        for i in range(n):
+            v[i] = tmp[i] / nrm
+    return rho
+
+
+# ================================================================================== events
+
+@njit
+def _condition_and_crossing(cross, modes, outs, t, s, w, mode, C, k):
+    """(condition k at (t, s) differs from its frozen value, crossing function k there)."""
+    _inputs(outs, t, s, w, mode, True, C)
+    P, xb, u = C[8], C[10], C[12]
+    now = modes(t, xb, u, w, P)
+    g = cross(t, xb, u, w, P)[k]
+    return now[k] != mode[k], g
+
+
+@njit
+def _locate(cross, modes, outs, k, t0, h, Q, w, mode, C, buf, tol):
+    """The switching time of condition k inside the step [t0, t0 + h] (it holds its frozen value
+    at θ = 0 and not at θ = 1): Illinois' regula falsi on the crossing function along the dense
+    output, the bracket kept by the condition's own value, bisection when the secant stalls.
+    Returns θ_hi, the smallest θ found where the condition has changed (within tol of the root)."""
+    stats = C[13]
+    lo, hi = 0.0, 1.0
+    _dense(Q, lo, buf)
+    _, g_lo = _condition_and_crossing(cross, modes, outs, t0, buf, w, mode, C, k)
+    _dense(Q, hi, buf)
+    _, g_hi = _condition_and_crossing(cross, modes, outs, t0 + h, buf, w, mode, C, k)
+    stats[ST_ROOT] += 2
+    side = 0
+    for it in range(200):
+        if (hi - lo) * h <= tol:
+            break
+        width = hi - lo
+        if math.isfinite(g_lo) and math.isfinite(g_hi) and g_hi != g_lo and (g_lo < 0.0) != (g_hi < 0.0):
+            th = hi - g_hi * (hi - lo) / (g_hi - g_lo)
+        else:
+            th = 0.5 * (lo + hi)
+        margin = 1e-3 * width             # strictly inside, a little away from the ends
+        if not (lo + margin < th < hi - margin):
+            th = min(max(th, lo + margin), hi - margin)
+        if it % 6 == 5:                   # convergence guaranteed even for nasty crossings
+            th = 0.5 * (lo + hi)
+        _dense(Q, th, buf)
+        changed, g = _condition_and_crossing(cross, modes, outs, t0 + th * h, buf, w, mode, C, k)
+        stats[ST_ROOT] += 1
+        if changed:
+            hi, g_hi = th, g
+            if side == 1:
+                g_lo *= 0.5               # Illinois: halve the stale end's value
+            side = 1
+        else:
+            lo, g_lo = th, g
+            if side == -1:
+                g_hi *= 0.5
+            side = -1
+    return hi
+
+
+# ================================================================================== the integrator
+
+def kernel_signature():
+    """The explicit signature of :func:`integrate` (its function arguments as FunctionType)."""
+    fr, fj = T.FunctionType(SIG_RHS), T.FunctionType(SIG_JAC)
+    fc, fm = T.FunctionType(SIG_CROSS), T.FunctionType(SIG_MODES)
+    return T.int64(fr, fr, fj, fc, fm, A1, A2, A1, A2, A1, A1, T.int64, A2, A1, A1, I1,
+                   A1, A1, A1, F8, A1, A1, A2, I1, A1)
+
+
+@njit(kernel_signature(), cache=True)
+def integrate(rhs, outs, jac, cross, modes, tg, U, cuts, Wseg, P, y0, n_x, pid, ref_t, ref_v, ref_off,
+              u_start, u_scale, x_scale, rtol, atol, opts, X, stats, info):
+    """Integrate over the segments ``cuts`` (held known inputs ``Wseg[k]`` on segment k) and write
+    the states on the grid ``tg`` into ``X``; returns a status code (OK or an error; ``info``
+    says when, and which condition).
+
+    ``opts``: [method (0 RODAS4, 1 DOPRI5, 2 DOPRI5 switching to RODAS4 where stiff), largest
+    step, most events, most steps, first step (0: estimated), event time tolerance (relative to
+    max(1, |t|)), end steps on the grid samples (tabulated inputs kink there), h·ρ above which
+    RODAS4's interpolant is checked (inf: never)]."""
+    method = int(opts[0])
+    h_max = opts[1]
+    max_events = int(opts[2])
+    max_steps = int(opts[3])
+    h_user = opts[4]
+    ev_rtol = opts[5]
+    stiff_grid = opts[7]
+    n_s = y0.shape[0]
+    n_u = u_start.shape[0]
+    n_pid = pid.shape[0]
+    n_g = tg.shape[0]
+    s = y0.copy()
+    mode = np.zeros(0, dtype=np.bool_)
+    n_ev = 0
+    yn = np.empty(n_s)
+    ds = np.empty(n_s)
+    f0 = np.empty(n_s)
+    fx = np.empty(n_s)
+    f1 = np.empty(n_s)
+    buf = np.empty(n_s)
+    ytmp = np.empty(n_s)
+    J = np.zeros((n_s, n_s))
+    E = np.zeros((n_s, n_s))
+    piv = np.zeros(n_s, dtype=np.int64)
+    K = np.zeros((7, n_s))
+    Q = np.zeros((5, n_s))
+    K2 = np.zeros((7, n_s))                        # (for the grid points computed by RODAS4 steps)
+    Q2 = np.zeros((5, n_s))
+    E2 = np.zeros((n_s, n_s))
+    ym = np.empty(n_s)
+    hints = np.zeros(1 + n_pid, dtype=np.int64)
+    C = (tg, U, pid, ref_t, ref_v, ref_off, u_start, hints, P, n_x, np.empty(n_x), np.empty(n_s - n_x),
+         np.empty(n_u), stats)
+    xb, u = C[10], C[12]
+    recent = np.full(51, -math.inf)
+    n_recent = 0
+    cur = 0 if method == 0 else 1                  # the method of the next step (auto starts explicit)
+    order = 4.0 if cur == 0 else 5.0
+    aux = np.zeros(1)
+    v_pow = np.full(n_s, 1.0 / math.sqrt(n_s))
+    tmp_pow = np.empty(n_s)
+    n_stiff, n_nonstiff, n_easy = 0, 0, 0
+    n_att, n_rej = 0, 0                            # DOPRI5 attempts and rejections, in windows of 20
+    for i in range(n_s):
+        X[i, 0] = s[i]
+    ig = 1
+    ik = 0
+    snap = n_pid == 0 and n_u > 0 and opts[6] != 0.0
+    h = h_user
+    steps = 0
+    for seg in range(cuts.shape[0] - 1):
+        a = cuts[seg]
+        b = cuts[seg + 1]
+        w = Wseg[seg]
+        t = a
+        stats[ST_SEGMENTS] += 1
+        # the conditions at the segment start (inputs from the unfrozen model)
+        _inputs_call(outs, t, s, w, mode, False, C)
+        mode = modes(t, xb, u, w, P)
+        n_ev = mode.shape[0]
+        _F_call(rhs, outs, t, s, w, mode, True, C, f0)
+        if h <= 0.0:
+            # initial step (Hairer & Wanner I, II.4; scipy's select_initial_step)
+            d0 = _wnorm(s, s, s, rtol, atol)
+            d1 = _wnorm(f0, s, s, rtol, atol)
+            h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+            h0 = min(h0, b - a)
+            for i in range(n_s):
+                ytmp[i] = s[i] + h0 * f0[i]
+            _F_call(rhs, outs, t + h0, ytmp, w, mode, True, C, ds)
+            for i in range(n_s):
+                buf[i] = (ds[i] - f0[i]) / h0
+            d2 = _wnorm(buf, s, s, rtol, atol)
+            if max(d1, d2) <= 1e-15:
+                h1 = max(1e-6, h0 * 1e-3)
+            else:
+                h1 = (0.01 / max(d1, d2)) ** (1.0 / order)
+            h = min(100.0 * h0, h1)
+        need_jac = True
+        rejected = False
+        h_acc, err_acc = 0.0, 0.0
+        while t < b:
+            if b - t <= 1e-13 * max(1.0, abs(b)):
+                break                                    # (the state at t is the state at b)
+            if steps >= max_steps:
+                info[0] = t
+                return E_MAXSTEPS
+            h = min(h, h_max)
+            h_prop = h
+            last = False
+            cut = False
+            if t + 1.01 * h >= b:
+                h = b - t
+                last = True
+            elif snap:
+                # tabulated inputs kink at every grid sample: end the step on the last sample it
+                # reaches (or on the next one when that is only a little further), so that no
+                # short step straddles a kink
+                while ik < n_g - 1 and tg[ik] <= t + 1e-13 * max(1.0, abs(t)):
+                    ik += 1
+                j = ik
+                while j < n_g - 1 and tg[j + 1] <= t + h:
+                    j += 1
+                if tg[j] <= t + 1.1 * h and tg[j] < b:
+                    h = tg[j] - t
+                    cut = True
+            if h <= 1e-14 * max(1.0, abs(t)):
+                info[0] = t
+                info[2] = h
+                return E_STEP
+            if cur == 0:
+                if need_jac:
+                    _jacobian(rhs, outs, jac, t, s, w, mode, C, u_scale, x_scale, J)
+                    dt = 1.4901161193847656e-08 * max(abs(t), 1e-3)
+                    _F(rhs, outs, t + dt, s, w, mode, True, C, f1)
+                    for i in range(n_s):
+                        fx[i] = (f1[i] - f0[i]) / dt
+                    need_jac = False
+                err = _rodas_attempt(rhs, outs, t, s, f0, fx, J, h, w, mode, C, E, piv, K, yn, ds, Q, rtol, atol)
+            else:
+                err = _dopri_attempt(rhs, outs, t, s, f0, h, w, mode, C, K, yn, ds, Q, ytmp, rtol, atol, aux)
+            if not (err <= 1.0):
+                # reject (a non-finite attempt shrinks hard)
+                stats[ST_REJECTED] += 1
+                if math.isfinite(err):
+                    h *= max(0.2, 0.9 * err ** (-1.0 / order))
+                else:
+                    h *= 0.25
+                rejected = True
+                if method == 2 and cur == 1:
+                    n_rej += 1
+                    n_att += 1
+                    if n_att >= 20:
+                        if n_rej >= 8:
+                            # many rejections: the explicit steps hover at a stability boundary
+                            n_stiff = 15
+                        n_att, n_rej = 0, 0
+                    if aux[0] > 3.25 or n_stiff >= 15:
+                        # a rejection beyond DOPRI5's stability boundary counts as a stiff step
+                        n_nonstiff = 0
+                        n_stiff += 1
+                        if n_stiff >= 15:
+                            cur, order = 0, 4.0
+                            n_stiff, n_easy = 0, 0
+                            h_acc = 0.0
+                            need_jac = True
+                            stats[ST_SWITCHES] += 1
+                continue
+            steps += 1
+            stats[ST_STEPS] += 1
+            t_new = b if last else t + h
+            # ---- events: a frozen condition that no longer holds at the end of the step
+            th_ev = 2.0
+            if n_ev:
+                _inputs(outs, t_new, yn, w, mode, True, C)
+                now = modes(t_new, xb, u, w, P)
+                tol = ev_rtol * max(1.0, abs(t_new))
+                for k in range(n_ev):
+                    if now[k] != mode[k]:
+                        th = _locate(cross, modes, outs, k, t, h, Q, w, mode, C, buf, tol)
+                        if th < th_ev:
+                            th_ev = th
+            t_end = t_new
+            if th_ev < 1.0:
+                t_end = t + th_ev * h
+            # ---- output on the grid (from the step's interpolant)
+            # RODAS4's continuous extension is of order 3 for non-stiff components only: on a
+            # step much longer than the stiff time scales it can be off by far more than the
+            # tolerance (Prothero-Robinson with h·λ = −800: 1e-3 at rtol 1e-6). There, check it
+            # at the middle of the step against the method itself (a step of h/2 from the same
+            # point, Jacobian and ∂f/∂t) and, when it fails, compute each grid point by such a
+            # step instead.
+            # The check is first against the cubic Hermite interpolant (y0, y1, f0, f1: f1 is the
+            # next step's f0 anyway); only where the two disagree is the half step taken.
+            exact_grid = False
+            have_f1 = False
+            if cur == 0 and th_ev > 1.0:
+                _F(rhs, outs, t_new, yn, w, mode, True, C, f1)
+                have_f1 = True
+            if cur == 0 and ig < n_g and tg[ig] < t_end:
+                if h * _spectral_radius(J, v_pow, tmp_pow) > stiff_grid:
+                    suspect = True
+                    _dense(Q, 0.5, buf)
+                    if have_f1:
+                        for i in range(n_s):
+                            ym[i] = 0.5 * (s[i] + yn[i]) + 0.125 * h * (f0[i] - f1[i]) - buf[i]
+                        suspect = _wnorm(ym, s, yn, rtol, atol) > 0.5
+                    if suspect:
+                        _rodas_call(rhs, outs, t, s, f0, fx, J, 0.5 * h, w, mode, C, E2, piv, K2, ym, ds, Q2,
+                                    rtol, atol)
+                        for i in range(n_s):
+                            buf[i] -= ym[i]
+                        if _wnorm(buf, s, ym, rtol, atol) > 0.5:
+                            exact_grid = True
+                            stats[ST_EXACT_GRID] += 1
+            while ig < n_g and tg[ig] <= t_end:
+                th = (tg[ig] - t) / h
+                if th > 1.0:
+                    th = 1.0
+                if exact_grid and th < 1.0:
+                    _rodas_call(rhs, outs, t, s, f0, fx, J, th * h, w, mode, C, E2, piv, K2, buf, ds, Q2, rtol,
+                                atol)
+                else:
+                    _dense(Q, th, buf)
+                for i in range(n_s):
+                    X[i, ig] = buf[i]
+                ig += 1
+            # ---- step-size proposal (Gustafsson's predictive controller for RODAS, as rodas.f)
+            fac = min(6.0, max(0.2, 0.9 * max(err, 1e-10) ** (-1.0 / order)))
+            if cur == 0 and h_acc > 0.0 and not rejected:
+                facg = (h_acc / h) * (max(err, 1e-10) ** 2 / max(err_acc, 1e-10)) ** 0.25 / 0.9
+                facg = min(6.0, max(0.2, 1.0 / facg))
+                fac = min(fac, facg)
+            h_acc, err_acc = h, max(1e-2, err)
+            h_next = h * fac
+            if rejected:
+                h_next = min(h_next, h)
+            rejected = False
+            took = cur
+            if cur == 0:
+                stats[ST_IMPLICIT] += 1
+            if method == 2 and cur == 1:
+                n_att += 1
+                if n_att >= 20:
+                    if n_rej >= 8:
+                        n_stiff = 14              # and this step counts as the 15th stiff one
+                        aux[0] = 4.0
+                    n_att, n_rej = 0, 0
+            if method == 2:
+                # automatic switching: DOPRI5 while h·ρ stays inside its stability region, RODAS4
+                # where the step size is held down by stability (Hairer's test in dopri5.f, and
+                # frequent rejections), back to DOPRI5 when RODAS4's steps would be stable for it
+                if cur == 1:
+                    if aux[0] > 3.25:
+                        n_nonstiff = 0
+                        n_stiff += 1
+                        if n_stiff >= 15:
+                            cur, order = 0, 4.0
+                            n_stiff, n_easy = 0, 0
+                            h_acc = 0.0
+                            need_jac = True
+                            stats[ST_SWITCHES] += 1
+                    else:
+                        n_nonstiff += 1
+                        if n_nonstiff >= 6:
+                            n_stiff = 0
+                else:
+                    rho = _spectral_radius(J, v_pow, tmp_pow)
+                    if h_next * rho < 2.0:
+                        n_easy += 1
+                        if n_easy >= 20:
+                            cur, order = 1, 5.0
+                            n_easy, n_stiff, n_nonstiff, n_att, n_rej = 0, 0, 0, 0, 0
+                            if rho > 0.0:
+                                h_next = min(h_next, 2.5 / rho)
+                            stats[ST_SWITCHES] += 1
+                    else:
+                        n_easy = 0
+            if th_ev <= 1.0:
+                # stop at the switching time, flip the condition(s), restart just past it
+                _dense(Q, th_ev, s)
+                t = t_end
+                if not _all_finite(s):
+                    info[0] = t
+                    return E_NONFINITE
+                _inputs_call(outs, t, s, w, mode, True, C)
+                now = modes(t, xb, u, w, P)
+                fired = -1
+                for k in range(n_ev):
+                    if now[k] != mode[k]:
+                        fired = k
+                        mode[k] = now[k]
+                if fired < 0:
+                    info[0] = t
+                    return E_STEP                 # cannot happen: the bracket ends where it changed
+                stats[ST_EVENTS] += 1
+                if stats[ST_EVENTS] > max_events:
+                    info[0] = t
+                    info[1] = fired
+                    return E_EVENTS
+                recent[n_recent % 51] = t
+                n_recent += 1
+                if n_recent >= 51:
+                    oldest = recent[n_recent % 51]
+                    if t - oldest < 1e-6 * max(1.0, abs(t)):
+                        info[0] = t
+                        info[1] = fired
+                        return E_CHATTER
+                h = h_next
+                _F_call(rhs, outs, t, s, w, mode, True, C, f0)
+                h_acc = 0.0
+                need_jac = True
+                continue
+            t = t_new
+            for i in range(n_s):
+                s[i] = yn[i]
+            if took == 1:
+                for i in range(n_s):
+                    f0[i] = K[6, i]
+            elif have_f1:
+                for i in range(n_s):
+                    f0[i] = f1[i]
+            else:
+                _F_call(rhs, outs, t, s, w, mode, True, C, f0)
+            need_jac = True
+            if last or cut:
+                h = max(h_next, h_prop)           # (a step cut short says little about the next)
+            else:
+                h = h_next
+        t = b
+    while ig < n_g:                                # (grid points within rounding of the end)
+        for i in range(n_s):
+            X[i, ig] = s[i]
+        ig += 1
+    info[2] = h
+    return OK
