@@ -104,7 +104,7 @@ def main(argv=None) -> int:
               flush=True)
 
     # ---- dask: LocalCluster of 2 worker processes, with and without its start-up
-    dask_line = None
+    dask_cpu = None
     if not args.no_dask:
         try:
             from dask import distributed
@@ -129,7 +129,7 @@ def main(argv=None) -> int:
             ident = all(np.array_equal(rd[c], res[c]) and np.array_equal(rd2[c], res[c])
                         for c in res.columns if c != "wall_time_s")
             notes.append(f"cluster start-up {start:.2f} s; dask rows bit-identical to the local backend's: {ident}")
-            dask_line = wd
+            dask_cpu = wcpu
 
     # ---- n separate runs (run_cycle each: smoothing, schedule, simulate, summary), extrapolated
     cols = space.columns(np.linspace(0, n - 1, args.subset).astype(int))
@@ -161,7 +161,7 @@ def main(argv=None) -> int:
         elif fn == "stack" and file.endswith(os.path.join("stdlib", "runtime.py")):
             cum["runtime.stack (np.stack of the rows)"] = ct
         elif fn == "simulate_inverse":
-            cum["simulate (all of the above and more)"] = ct
+            cum["simulate (the generated functions, stacking, checks)"] = ct
         elif fn == "_batch_metrics":
             cum["sweep metrics (_batch_metrics)"] = ct
         elif fn == "sweep" and file.endswith(os.path.join("stdlib", "sweep.py")):
@@ -203,7 +203,24 @@ def main(argv=None) -> int:
               f"## Profile ({len(small)} sets, one thread, cProfile cumulative time)", "",
               "| function | s | share of the sweep |", "|---|---:|---:|"]
     lines += [f"| {k} | {v:.3f} | {100 * v / prof_total:.0f} % |" for k, v in profile]
-    lines.append("")
+    share = {k: 100 * v / prof_total for k, v in profile}
+    gen = sum(v for k, v in share.items() if k.startswith("generated"))
+    lines += ["",
+              "## What limits it, what would reach the target with margin", "",
+              f"The CPU time per set ({1e3 * local_cpu / n:.2f} ms) is what the figure rests on; the wall time "
+              "depends on who else uses the two shared cores (the repetitions above). "
+              f"{gen:.0f} % of a sweep is the generated NumPy code of the inverse model (psi^-1, eq. (3.9), "
+              f"the outputs), {share.get('runtime.stack (np.stack of the rows)', 0):.0f} % stacking its rows, "
+              f"{share.get('sweep metrics (_batch_metrics)', 0):.0f} % the metrics. Each NumPy pass allocates a "
+              "temporary of the whole grid; batching parameter sets does not amortise anything once a set "
+              "fills the vectors (the chunk scan). What would reach the target with margin: (1) a fused "
+              "kernel per grid point for the inverse functions (the compiler already emits a numba flavour "
+              "of the forward functions; the same for _states/_inputs/_outputs would remove the temporaries; "
+              "not measured here); (2) processes on free cores: "
+              + (f"the dask workers used {dask_cpu / local_cpu:.1f}x the local CPU time for the sweep, so two "
+                 f"free cores would take about {dask_cpu / 2:.1f} s for it " if dask_cpu else "")
+              + "(two threads do not help: the interpreter holds the GIL between the short passes); (3) writing "
+              "the stacked rows into preallocated arrays in the runtime.", ""]
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
