@@ -85,6 +85,11 @@ def register(sub, add_common) -> None:
                    help="inverse run without a cycle: CSV with t and each prescribed output (and optionally "
                         "its derivatives as der(y), der(der(y)), ...)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter value")
+    p.add_argument("--solver", default="LSODA", metavar="METHOD",
+                   help="forward runs: scipy's LSODA (default), RK45, BDF, Radau, ..., or 'compiled' "
+                        "(numba, pip install mdlsim[fast]); inverse runs: 'bdf2' (default) or a scipy "
+                        "method for stable zero dynamics")
+    p.add_argument("--rtol", type=float, default=None, help="relative tolerance of forward runs (default 1e-6)")
     p.add_argument("--dt", type=float, default=0.1, help="output grid step in s (default 0.1)")
     p.add_argument("--t-end", type=float, help="stop at this time (s)")
     p.add_argument("--gear", choices=("auto", "shift"), default="auto",
@@ -290,6 +295,12 @@ def cmd_simulate(args) -> int:
             end = cycle.t[-1] if args.t_end is None else min(args.t_end, cycle.t[-1])
             with Progress(end, label=f"{mode} {module.MODEL} on {cycle.name}", start=cycle.t[0]) as bar:
                 extra = {"progress": bar.update} if mode == "forward" else {}
+                if mode == "forward":
+                    extra["method"] = args.solver
+                    if args.rtol is not None:
+                        extra["rtol"] = args.rtol
+                elif args.solver.lower() not in ("lsoda", "bdf2"):
+                    extra["method"] = args.solver
                 run = run_cycle(module, cycle, drivers[mode], p=params, dt=args.dt, t_end=args.t_end,
                                 gear=args.gear, idle_flow=args.idle_flow * 1e-3, density=args.fuel_density,
                                 **extra)
