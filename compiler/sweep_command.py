@@ -30,6 +30,10 @@ def register(sub, add_common) -> None:
     p.add_argument("--mode", choices=("inverse", "forward"), default="inverse")
     p.add_argument("--driver", metavar="SPEC",
                    help="smooth:a=5 | lowpass:tau=2 (inverse) or pid:kp=...,ki=... (forward)")
+    p.add_argument("--solver", default="LSODA", metavar="METHOD",
+                   help="as for mdlc simulate: forward runs LSODA (default), RK45, BDF, Radau, ... or 'compiled'; "
+                        "inverse runs 'bdf2' (default) or a scipy method for stable zero dynamics")
+    p.add_argument("--rtol", type=float, default=None, help="relative tolerance of forward runs (default 1e-6)")
     p.add_argument("--dt", type=float, default=0.1, help="output grid step in s (default 0.1)")
     p.add_argument("--t-end", type=float, help="stop at this time (s)")
     p.add_argument("--gear", choices=("auto", "shift"), default="auto",
@@ -98,11 +102,19 @@ def cmd_sweep(args) -> int:
         raise UsageError(str(err)) from None
     except FileNotFoundError:
         raise UsageError(f"no such cycle or file: {args.cycle}") from None
+    extra = {}
+    if args.mode == "forward":
+        extra["method"] = args.solver
+        if args.rtol is not None:
+            extra["rtol"] = args.rtol
+    elif args.solver.lower() not in ("lsoda", "bdf2"):
+        extra["method"] = args.solver
     try:
         result = sweep(args.file, cycle, space, driver=args.driver, dt=args.dt, chunk=args.chunk,
                        backend=args.backend, scheduler=args.scheduler, progress=True, t_end=args.t_end,
                        gear=args.gear, schedule=args.schedule, idle_flow=args.idle_flow * 1e-3,
-                       density=args.fuel_density, workers=args.workers, options=options, mode=args.mode)
+                       density=args.fuel_density, workers=args.workers, options=options, mode=args.mode,
+                       **extra)
     except SweepError as err:
         raise UsageError(str(err)) from None
     n_top = 10 if args.top is None else args.top
