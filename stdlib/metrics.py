@@ -197,13 +197,24 @@ def saturated_stretches(t, u, name: str, deviation, lo=None, hi=None, band: floa
     return out
 
 
+LIMIT_RTOL = 1e-9
+
+
+def limit_tolerance(u, limit, axis=-1):
+    """How far beyond a limit is still rounding: ``LIMIT_RTOL`` × the larger of |limit| and the
+    signal's magnitude (a throttle area of -1e-18 m² at standstill is 0, not infeasible)."""
+    mag = np.nanmax(np.abs(np.asarray(u, dtype=float)), axis=axis, initial=0.0)
+    return LIMIT_RTOL * np.maximum(abs(float(limit)), mag)
+
+
 def infeasible_stretches(t, u, name: str, lo=None, hi=None) -> list[Stretch]:
-    """Stretches of consecutive samples where ``u`` is above ``hi`` or below ``lo`` (None: no limit)."""
+    """Stretches of consecutive samples where ``u`` is above ``hi`` or below ``lo`` (None: no limit),
+    by more than rounding (``limit_tolerance``)."""
     t = np.asarray(t, dtype=float)
     u = np.asarray(u, dtype=float)
     found: list[tuple[float, Stretch]] = []
-    for limit, kind, mask in ((hi, "above max", None if hi is None else u > hi),
-                              (lo, "below min", None if lo is None else u < lo)):
+    for limit, kind, mask in ((hi, "above max", None if hi is None else u > hi + limit_tolerance(u, hi)),
+                              (lo, "below min", None if lo is None else u < lo - limit_tolerance(u, lo))):
         if mask is None or not mask.any():
             continue
         edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))

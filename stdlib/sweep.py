@@ -99,7 +99,7 @@ from scipy.integrate import trapezoid
 
 from .cycles import Cycle, as_signal
 from . import metrics as _metrics
-from .metrics import FUEL_DENSITY, IDLE_FLOW, _weights, tolerance_band
+from .metrics import FUEL_DENSITY, IDLE_FLOW, _weights, limit_tolerance, tolerance_band
 
 __all__ = ["SweepError", "ParamAxis", "ParamSpace", "parse_values", "parse_param", "sweep",
            "SweepResult", "CycleObjective", "Evaluation", "METRICS"]
@@ -527,7 +527,8 @@ def _batch_metrics(ctx: _Context, result, n: int) -> dict[str, np.ndarray]:
                 continue
             padded = np.zeros((n, N + 2), dtype=np.int8)
             inner = padded[:, 1:-1].view(bool)
-            np.greater(u, limit, out=inner) if above else np.less(u, limit, out=inner)
+            tol = limit_tolerance(u, limit, axis=1)[:, None]     # as metrics.infeasible_stretches
+            np.greater(u, limit + tol, out=inner) if above else np.less(u, limit - tol, out=inner)
             if not inner.any():
                 continue
             # row-major nonzeros of the edges alternate: a stretch's start, the sample after its end
