@@ -41,7 +41,6 @@ from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
-from scipy import linalg, signal
 from scipy.interpolate import BPoly, CubicHermiteSpline, PPoly
 from scipy.special import comb
 
@@ -283,6 +282,8 @@ def _chain_foh(n: int, tau: float, h: float):
     M[:n, :n] = A * h
     M[:n, n:n + 1] = B * h
     M[n, n + 1] = 1.0
+    from scipy import linalg   # the low-pass driver only: importing scipy.signal/linalg costs ~1 s
+
     E = linalg.expm(M)
     phi, g1, g2 = E[:n, :n], E[:n, n], E[:n, n + 1]
     return phi, g1 - g2, g2
@@ -304,6 +305,8 @@ def _run_chain(w: np.ndarray, n: int, tau: float, h: float) -> np.ndarray:
         if j:
             f = f + phi[j, :j] @ x[:j, :-1]
         x[j, 0] = w[0]
+        from scipy import signal
+
         x[j, 1:] = signal.lfilter([1.0], [1.0, -rho], f, zi=[rho * w[0]])[0]
     return x
 
