@@ -98,7 +98,7 @@ integrated by LSODA (rtol 1e-6), with its own step control in the first figure a
 ## Runs
 
 {C.table(["case", "run", "driver", "samples", "solver steps", "wall time (s)", "tracking RMS (m/s)",
-          "max |v − v_c| (km/h)", "A_eff range (m²)", "p_i range (kPa)"], rows)}
+          "max abs(v − v_c) (km/h)", "A_eff range (m²)", "p_i range (kPa)"], rows)}
 
 With the 1-s step both methods give qualitatively the same trajectories (as in the thesis):
 on the common 1-s grid the largest difference is {close[0] * 3.6:.2f} km/h in speed and

@@ -30,7 +30,10 @@ def main():
     runs = {}
     for label, p in VEHICLES:
         runs[("inverse", label)] = run_cycle(inv, "NEDC", driver=f"smooth:a={A}", p=p)
-        runs[("forward", label)] = run_cycle(fw, "NEDC", driver=drv, p=p)
+        # a consistent start: the inverse run's state at t = 0 (omega_e = v i / r = 0 at standstill,
+        # the shaft torsion at its static value); the module's start values have omega_e = 228 rad/s
+        x0 = np.asarray(runs[("inverse", label)].result.x)[:, 0]
+        runs[("forward", label)] = run_cycle(fw, "NEDC", driver=drv, p=p, x0=x0)
         print(label, "done")
     cyc = runs[("inverse", VEHICLES[0][0])].cycle
 
@@ -91,7 +94,10 @@ def main():
 Model `models/FlexPowertrain.mdl` (section 6.2: states v, ω_e, θ_d, p_i; relative degree 3, zero
 dynamics η = p_i, stable). Two vehicles, the same drivers: forward PID Kp = {KP:g}, Ki = {KI:g},
 Kd = 0 (brake-free, A_eff ≥ {U_MIN_FREE:g} m², see `table_5_1.md`), inverse implicit driver a = {A};
-whole NEDC with the regulation's gear schedule, 0.1 s grid.
+whole NEDC with the regulation's gear schedule, 0.1 s grid. The forward runs start from the
+inverse run's state at t = 0 (v = 0, ω_e = 0, θ_d and p_i at their standstill values): the model
+has no clutch, so at standstill the engine stands still too, and the module's start values
+(ω_e = 228 rad/s with v set to 0 by `run_cycle`) would start with a large shaft oscillation.
 
 ## Finding
 
@@ -101,7 +107,11 @@ whole NEDC with the regulation's gear schedule, 0.1 s grid.
   cycle, which does not depend on the vehicle; the inverse model returns exactly that speed.
 - **Forward: it is not**: the same PID gives deviations that differ by up to
   **{fw_diff * 3.6:.2f} km/h** ({fw_diff:.3f} m/s) between the two vehicles, because the loop gain
-  and the plant's dynamics change with mass and engine size.
+  and the plant's dynamics change with mass and engine size. The forward speed also oscillates
+  (the drive-shaft resonance, excited by the PID) in the standstill phases and after gear shifts,
+  differently for the two vehicles; the thesis notes such small oscillations for the light
+  vehicle. The inverse deviation is larger than the forward one in places: a = {A} s smooths the
+  cycle's corners by up to ±3 km/h, by design and the same for every vehicle.
 
 ## Figure 7.12 (first 200 s; speeds top, deviations bottom)
 
@@ -113,7 +123,7 @@ whole NEDC with the regulation's gear schedule, 0.1 s grid.
 
 ## Runs (whole NEDC)
 
-{C.table(["run", "vehicle", "tracking RMS (m/s)", "max |v − v_c| (km/h)", "fuel (l/100 km)",
+{C.table(["run", "vehicle", "tracking RMS (m/s)", "max abs(v − v_c) (km/h)", "fuel (l/100 km)",
           "distance (km)", "wall time (s)", "steps"], rows)}
 
 Fuel with idle flow 0.15 g/s and density 0.745 kg/l (the thesis reports no fuel for this model).

@@ -122,7 +122,10 @@ def main():
                            f"{100 * np.mean(held[moving]):.1f}",
                            f"{res['p_i'][moving].mean() / 1e3:.1f}"])
 
-    wall = [[f"{label}", f"{rows_out[key][r].wall_time:.2f}", f"{rows_out[key][r].steps}"]
+    slow = max(((rows_out[("clamped", pid)][r], pid, r) for pid in PIDS for r in RADII),
+               key=lambda e: e[0].wall_time)
+    slow_txt = (f"{pid_label(*slow[1])}, r = {slow[2]} m: {slow[0].wall_time:.0f} s and {slow[0].steps} steps")
+    wall = [[f"{label}", f"{rows_out[key][r].wall_time:.3g}", f"{rows_out[key][r].steps}"]
             for key, label in ((("free", PIDS[0]), "forward brake-free, PID 1"),
                                (("free", PIDS[1]), "forward brake-free, PID 2"),
                                (("clamped", PIDS[0]), "forward A_eff ≥ 0, PID 1"),
@@ -171,8 +174,11 @@ PID 1 = (Kp = 1.5e-4, Ki = 1e-5), PID 2 = (Kp = 5e-4, Ki = 5e-6).
 **Finding.** The inverse runs keep their order (a = 2 below a = 1 at both radii), as in the
 thesis; this holds by construction: the implicit driver's speed trace does not depend on the
 vehicle, so r changes only the plant, not the tracking. For the forward runs the thesis found the
-order reversed; in our brake-free forward runs it is {"also reversed" if not free_kept else "**not** reversed: PID 2 stays below PID 1 at both radii"}, and with
-A_eff ≥ 0 it is {"reversed" if not cl_kept else "not reversed either"}. The thesis' forward swap is a
+order reversed; in our brake-free forward runs (the like-for-like comparison with the inverse
+runs: both follow the cycle, within {max(rows_out[("free", p)][r].tracking_rms for p in PIDS for r in RADII):.2f} m/s RMS) it is {"also reversed" if not free_kept else "**not** reversed: PID 2 stays below PID 1 at both radii"}; with
+A_eff ≥ 0 it is {"reversed, as in the thesis" if not cl_kept else "not reversed either"}, but there the vehicles do not follow the
+cycle in the decelerations (RMS error about 2 m/s, 0.6–1 km too far), so that comparison is
+dominated by how far each vehicle coasts. The thesis' forward swap is a
 difference of 0.015–0.022 l/100 km between two particular tunings; whether it happens depends on
 how each PID's tracking error (its overshoots and oscillations) changes with r, which is specific
 to the plant and the solver. What we do reproduce is the mechanism: the forward
@@ -199,12 +205,12 @@ Sensitivity of the inverse a = 2 number (each row changes one thing):
 - **Idle and standstill**: the thesis' model has no clutch; ours holds the engine at idle speed with a
   slipping launch clutch at low vehicle speed (and in neutral), burning the engine's own fuel flow
   there, not only the idle-flow floor. With the larger wheel the engine turns slower at the same
-  speed and gear (ω_e = v·i/r), so it runs into the idle hold far more often:
+  speed and gear (ω_e = v·i/r), so it runs into the idle hold far more often (table below). This
+  is the likely reason why our r = 0.45 m number is further above the quick estimate of 7.1 than
+  the r = 0.3 m number is above its 8.3: the idle-speed rows of the sensitivity table move the
+  r = 0.45 m number about twice as much as the r = 0.3 m one.
+{C.table(["r (m)", "mean engine speed while moving (rpm)", "share of moving time held at idle (%)", "mean p_i while moving (kPa)"], speed_rows)}
 
-  {C.table(["r (m)", "mean engine speed while moving (rpm)", "share of moving time held at idle (%)", "mean p_i while moving (kPa)"], speed_rows)}
-
-  This is why our r = 0.45 m number is above the quick estimate of 7.1 while the r = 0.3 m number is
-  close to its 8.3; the idle speed row above shows how much the idle treatment alone moves it.
 - **Gear schedule**: we use the regulation's NEDC gear schedule (6th mapped to 5th); the thesis does
   not say which schedule it used, and a different one moves both numbers.
 - The thesis' own numbers carry its Simulink setup (ode45, rtol 1e-3, its driver implementations);
@@ -214,9 +220,10 @@ Wall time on this machine (r = 0.3 m; see `table_7_1.md` for the full timing stu
 
 {C.table(["run", "wall time (s)", "steps"], wall)}
 
-The forward runs with A_eff ≥ 0 are slow because the PID sits on its lower limit for long
-stretches (conditional integration switches the integrator on and off), and LSODA, which gets no
-Jacobian for a model closed with a driver, takes very small steps there.
+The forward runs with A_eff ≥ 0 can be slow (slowest here: {slow_txt}): the PID sits on its
+lower limit for long stretches, conditional integration switches the integrator on and off there,
+and LSODA, which gets no Jacobian for a model closed with a driver, takes very small steps. The
+brake-free runs do not hit the limit and take 15k–20k steps.
 """
     C.write_page("table_5_1", text)
     return {"inverse_order_kept": inv_kept, "forward_free_order_kept": free_kept,
