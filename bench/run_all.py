@@ -306,7 +306,7 @@ def basic_inverse(report: Report, repeat: int) -> dict:
     kp, ki = PIDS["Basic"][1]
     pid = PIDDriver(kp=kp, ki=ki, u_min=U_MIN_FREE)
     fwd = {}
-    for method, n, warm in (("LSODA", 2, 0), ("compiled", max(3, repeat // 4), 1)):
+    for method, n, warm in (("LSODA", 3, 0), ("compiled", max(3, repeat // 4), 1)):
         try:
             r, tt = timed(lambda: run_cycle(fw, "NEDC", driver=pid, method=method), n, warmup=warm)
             fwd[method] = {"times": tt, "steps": r.summary.steps, "method": r.result.stats.get("method"),
@@ -336,8 +336,10 @@ def basic_inverse(report: Report, repeat: int) -> dict:
         report.target(name, f"{ratio:,.0f}× ({sec(best(f['times']))} s / {ms(fig)} ms)", "≥ 1000×",
                       ratio >= RATIO_FWD_INV,
                       detail=(f"forward: run_cycle(fw, 'NEDC', PIDDriver(kp={kp:g}, ki={ki:g}, u_min={U_MIN_FREE:g}), "
-                              f"method='{method}'), best of {len(f['times'])}, {f['steps']} steps ({f['method'] or 'LSODA'}), "
-                              f"tracking RMS {f['rms']:.3f} m/s"),
+                              f"method='{method}'), best of {len(f['times'])} (all: "
+                              f"{', '.join(sec(x) for x in f['times'])} s), {f['steps']} steps ({f['method'] or 'LSODA'}), "
+                              f"tracking RMS {f['rms']:.3f} m/s; a ratio of two best-of-N wall times on shared "
+                              "cores: compare with the same forward run in the Table 7.1 section"),
                       profile=inv_profile, skip=INV_SKIP,
                       remedy=(f"The forward run takes {sec(best(f['times']))} s, so 1000× needs the inverse at "
                               f"{ms(best(f['times']) / RATIO_FWD_INV)} ms instead of {ms(fig)} ms"
@@ -926,14 +928,16 @@ def main(argv=None) -> int:
     if fs is not None:
         import bench_fastsim as F
         page = F.markdown(fs)
-        (results / "fastsim.md").write_text(page + f"\nMeasured by `python bench/run_all.py` (commit {commit}).\n",
+        (results / "fastsim.md").write_text(page + f"\nMeasured by `python bench/run_all.py` (commit {commit}); "
+                                            "the machine and its load average: bench/results/latest.md.\n",
                                             encoding="utf-8")
         report.section("FASTSim side by side (bench/bench_fastsim.py)", page.split("\n", 2)[2])
     if rum is not None:
         import bench_rumoca as R
         page = R.markdown(rum)
         tail = (f"\nTarget: {R.verdict_text(R.basic_ratio(rum))}.\n\nWhat limits us: {R.limits_text(rum)}\n")
-        (results / "rumoca.md").write_text(page + tail + f"\nMeasured by `python bench/run_all.py` (commit {commit}).\n",
+        (results / "rumoca.md").write_text(page + tail + f"\nMeasured by `python bench/run_all.py` (commit {commit}); "
+                                           "the machine and its load average: bench/results/latest.md.\n",
                                            encoding="utf-8")
         body = page.split("\n", 2)[2].replace("\n## ", "\n### ")
         report.section("rumoca side by side (bench/bench_rumoca.py)", body + tail)
