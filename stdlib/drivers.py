@@ -56,13 +56,25 @@ _W_MAX = 700.0  # exp(-w) underflows past here: the kernel and all its derivativ
 
 
 @lru_cache(maxsize=None)
-def _h_derivative(m: int):
-    """Numpy function of u for dᵐ/duᵐ exp(−1/(1−u²)), derived once with sympy (eq. 4.4)."""
-    import sympy as sp
+def _h_polynomial(m: int) -> np.polynomial.Polynomial:
+    """Q_m with dᵐ/duᵐ h(u) = Q_m(u) (1 − u²)^(−2m) h(u), h(u) = exp(−1/(1 − u²)) (eq. 4.4).
 
-    u = sp.Symbol("u", real=True)
-    expr = sp.diff(sp.exp(-1 / (1 - u**2)), u, m)
-    f = sp.lambdify(u, expr, modules="numpy", cse=True)
+    From h′ = −2u (1 − u²)^(−2) h: Q_0 = 1 and Q_(m+1) = Q_m′ D² + (4 m u D − 2u) Q_m, D = 1 − u².
+    """
+    P = np.polynomial.Polynomial
+    if m == 0:
+        return P([1.0])
+    q = _h_polynomial(m - 1)
+    k = m - 1
+    D = P([1.0, 0.0, -1.0])
+    u = P([0.0, 1.0])
+    return q.deriv() * D * D + (4 * k * u * D - 2 * u) * q
+
+
+@lru_cache(maxsize=None)
+def _h_derivative(m: int):
+    """Numpy function of u for dᵐ/duᵐ exp(−1/(1−u²)), analytic (eq. 4.4); 0 outside |u| < 1."""
+    q = _h_polynomial(m)
 
     def h_m(x):
         x = np.asarray(x, dtype=float)
@@ -70,7 +82,9 @@ def _h_derivative(m: int):
         one_minus = 1.0 - x * x
         inside = one_minus * _W_MAX > 1.0
         if np.any(inside):
-            out[inside] = f(x[inside])
+            xi = x[inside]
+            d = one_minus[inside]
+            out[inside] = q(xi) * d ** (-2.0 * m) * np.exp(-1.0 / d)
         return out
 
     return h_m
@@ -167,7 +181,7 @@ class SmoothDriver(_ReferenceMixin):
         v_d′(t)     = v_c′(t) + Σ Δs_k E1(t − t_k),      E1 = G⁽⁻¹⁾ − step,
         v_d⁽ʳ⁾(t)   =           Σ Δs_k G⁽ʳ⁻²⁾(t − t_k)  (r ≥ 2),
 
-    with G = g/C, its analytic derivatives G⁽ᵐ⁾ (sympy, once) and its first two antiderivatives
+    with G = g/C, its analytic derivatives G⁽ᵐ⁾ (a polynomial recurrence) and its first two antiderivatives
     G⁽⁻¹⁾, G⁽⁻²⁾ (tabulated to rounding). E0, E1 and G⁽ᵐ⁾ vanish for |t − t_k| ≥ a, so only
     samples within ``a`` of a kink are touched and any stretch farther than ``a`` from every kink
     (a constant stretch longer than 2a, minus a at each end) is reproduced exactly. No numerical
