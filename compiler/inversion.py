@@ -231,10 +231,12 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
     # decoupling matrix (3.5) at the operating point
     beta = [[sp.diff(pr, u) for u in us] for pr in phi_r]
     jac_xi = [[sp.diff(e, x) for x in xs] for e in xi]
-    if not at and not (_regular(beta, jac_xi, f, xs, op_values, rho) and _smooth_at(phi_r, xs, op_values)):
+    phi_x = [[sp.diff(pr, x) for x in xs] for pr in phi_r]          # also the linearisation's
+    jac_f = [[sp.diff(fi, x) for x in xs] for fi in f]
+    if not at and not (_regular(beta, jac_xi, jac_f, op_values, rho) and _smooth_at(phi_x, op_values)):
         # the start values are a degenerate point (e.g. standstill): use an equilibrium instead
         eq = _equilibrium(ss, f, xs, op_values)
-        if eq is not None and _regular(beta, jac_xi, f, xs, eq, rho) and _smooth_at(phi_r, xs, eq):
+        if eq is not None and _regular(beta, jac_xi, jac_f, eq, rho) and _smooth_at(phi_x, eq):
             op_values = eq
             values = dict(op.values)
             values.update({x.name: float(eq[x]) for x in xs})
@@ -346,8 +348,7 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
     eta_idx = [xs.index(e) for e in eta]
     f_eta = [f[k] for k in eta_idx]
     jac_psi = [[sp.diff(e, x) for x in xs] for e in xi] + [[sp.Integer(1 if x == e else 0) for x in xs] for e in eta]
-    phi_x = [[sp.diff(pr, x) for x in xs] for pr in phi_r]
-    f_eta_x = [[sp.diff(fe, x) for x in xs] for fe in f_eta]
+    f_eta_x = [jac_f[k] for k in eta_idx]
     f_eta_u = [[sp.diff(fe, u) for u in us] for fe in f_eta]
 
     # ------------------------------------------------------------ 5. linearised zero dynamics
@@ -385,7 +386,7 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
         tuple(singular_where), tuple(notes))
 
 
-def _regular(beta, jac_xi, f, xs, values, rho) -> bool:
+def _regular(beta, jac_xi, jac_f, values, rho) -> bool:
     """Is the point usable for the linearisation: β non-singular, ξ's Jacobian of full rank, f smooth?"""
     B = _matrix(beta, values)
     if not np.all(np.isfinite(B)) or np.linalg.matrix_rank(B) < len(beta):
@@ -394,13 +395,12 @@ def _regular(beta, jac_xi, f, xs, values, rho) -> bool:
         J = _matrix(jac_xi, values)
         if not np.all(np.isfinite(J)) or np.linalg.matrix_rank(J) < rho:
             return False
-    F = _matrix([[sp.diff(fi, x) for x in xs] for fi in f], values)
-    return bool(np.all(np.isfinite(F)))
+    return bool(np.all(np.isfinite(_matrix(jac_f, values))))
 
 
-def _smooth_at(phi_r, xs, values) -> bool:
+def _smooth_at(phi_x, values) -> bool:
     """Are the derivatives of y^(r) finite there (not, e.g., omega^0.8 differentiated at omega = 0)?"""
-    return bool(np.all(np.isfinite(_matrix([[sp.diff(p, x) for x in xs] for p in phi_r], values))))
+    return bool(np.all(np.isfinite(_matrix(phi_x, values))))
 
 
 def _equilibrium(ss: StateSpace, f, xs, values) -> dict | None:

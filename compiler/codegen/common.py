@@ -158,7 +158,8 @@ def print_expr(printer: Printer, expr: sp.Expr) -> str:
 def cse_lines(printer: Printer, exprs: Sequence[sp.Expr], indent: str, prefix: str = "_t") -> tuple[list[str], list[str]]:
     """Common subexpressions of ``exprs``: the intermediate lines and the final expressions."""
     gen = sp.numbered_symbols(prefix)
-    repl, reduced = sp.cse(list(exprs), symbols=gen, optimizations="basic", order="canonical")
+    # no pre-optimisations: their factor_terms passes cost most of a compile, for little gain
+    repl, reduced = sp.cse(list(exprs), symbols=gen, optimizations=None, order="canonical")
     lines = [f"{indent}{printer.doprint(sym)} = {printer.doprint(val)}" for sym, val in repl]
     return lines, [printer.doprint(e) for e in reduced]
 
