@@ -159,13 +159,18 @@ def compiler_fingerprint() -> str:
     compiler code (an editable install being worked on) is never served."""
     global _CODE_HASH
     if _CODE_HASH is None:
-        h = hashlib.sha256(compiler_version().encode())
+        # file names, sizes and modification times: a few stat calls, no reading (an edit changes
+        # the time; the distribution's version is only read for `mdlc --version`)
+        h = hashlib.sha256()
         root = Path(__file__).resolve().parent.parent
         for pkg in ("dsl", "compiler"):
-            for f in sorted((root / pkg).rglob("*")):
-                if f.suffix in (".py", ".lark") and "__pycache__" not in f.parts:
-                    h.update(f.relative_to(root).as_posix().encode())
-                    h.update(f.read_bytes())
+            for folder in (root / pkg, root / pkg / "codegen"):
+                if not folder.is_dir():
+                    continue
+                for entry in sorted(os.scandir(folder), key=lambda e: e.name):
+                    if entry.name.endswith((".py", ".lark")) and entry.is_file():
+                        st = entry.stat()
+                        h.update(f"{pkg}/{entry.name}:{st.st_size}:{st.st_mtime_ns};".encode())
         _CODE_HASH = h.hexdigest()[:16]
     return _CODE_HASH
 
