@@ -598,7 +598,7 @@ def kernel_signature():
                    A1, A1, A1, F8, A1, A1, A2, I1, A1)
 
 
-@njit(kernel_signature(), cache=True)
+@njit(kernel_signature(), cache=True, nogil=True)     # (threads of a sweep run in parallel)
 def integrate(rhs, outs, jac, cross, modes, tg, U, cuts, Wseg, P, y0, n_x, pid, ref_t, ref_v, ref_off,
               u_start, u_scale, x_scale, rtol, atol, opts, X, stats, info):
     """Integrate over the segments ``cuts`` (held known inputs ``Wseg[k]`` on segment k) and write
