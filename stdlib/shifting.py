@@ -18,20 +18,24 @@ relays are evaluated exactly on the piecewise-linear trace (at the breakpoints, 
 crossings and the midpoints between them), so shift times are exact crossing times.
 
 Defaults (:data:`DEFAULT_RATIOS`, wheel radius 0.3 m; chapter 9 of the thesis): the engine speed
-is n = 60·i·v/(2π·r). Up-shifts put the engine at about 1400 rpm in the new gear, down-shifts
-happen when it falls to about 1150 rpm in the current one:
+is n = 60·i·v/(2π·r). Up-shifts put the engine at about 1800–2000 rpm in the new gear and
+down-shifts happen when it falls to about 1200–1500 rpm, so that the 2.3 l engine of the thesis'
+1700 kg car keeps the torque reserve FTP-75's hard accelerations need (with earlier up-shifts, at
+about 1400 rpm, the prescribed speed would need the intake manifold above ambient pressure,
+i.e. more than full throttle, around t = 193 s):
 
 ======  ==========  ==================  ============  ====================
 shift   up at km/h  rpm before → after  down at km/h  rpm before → after
 ======  ==========  ==================  ============  ====================
-1 ↔ 2   23          2674 → 1392         19            1150 → 2209
-2 ↔ 3   35          2119 → 1421         28            1136 → 1695
-3 ↔ 4   46          1867 → 1408         38            1163 → 1542
-4 ↔ 5   58          1776 → 1402         48            1159 → 1469
+1 ↔ 2   30          3488 → 1816         20            1211 → 2325
+2 ↔ 3   50          3027 → 2029         35            1421 → 2119
+3 ↔ 4   65          2638 → 1990         50            1531 → 2029
+4 ↔ 5   80          2449 → 1932         62            1498 → 1898
 ======  ==========  ==================  ============  ====================
 
-so the engine stays within about 1135–2700 rpm above 19 km/h (below it, in 1st, it runs at
-1150 rpm·v/19 km/h: the clutch slips there); at 120 km/h in 5th it turns at 2899 rpm.
+so the engine stays within about 1200–3500 rpm above 20 km/h (below it, in 1st, it runs at
+1211 rpm·v/20 km/h, and the basic powertrain's launch clutch slips below idle speed); at 120 km/h
+in 5th it turns at 2899 rpm.
 """
 from __future__ import annotations
 
@@ -45,8 +49,8 @@ __all__ = ["ShiftStrategy", "StepSignal", "DEFAULT_RATIOS", "DEFAULT_UP_KMH", "D
            "engine_speed_rpm"]
 
 DEFAULT_RATIOS = (13.1482, 6.8464, 4.5902, 3.4621, 2.7320)
-DEFAULT_UP_KMH = (23.0, 35.0, 46.0, 58.0)
-DEFAULT_DOWN_KMH = (19.0, 28.0, 38.0, 48.0)
+DEFAULT_UP_KMH = (30.0, 50.0, 65.0, 80.0)
+DEFAULT_DOWN_KMH = (20.0, 35.0, 50.0, 62.0)
 
 
 def engine_speed_rpm(v, ratio, wheel_radius: float = 0.3):

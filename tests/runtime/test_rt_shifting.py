@@ -10,10 +10,14 @@ def _kmh(t, v):
     return Cycle("hand", t=np.asarray(t, float), v=np.asarray(v, float) / 3.6)
 
 
+# the thresholds these hand-made traces were worked out for (the defaults shift later now)
+EARLY = dict(up_kmh=(23.0, 35.0, 46.0, 58.0), down_kmh=(19.0, 28.0, 38.0, 48.0))
+
+
 def test_hysteresis_on_a_hand_made_trace():
     # km/h: up to 30 at 1 km/h/s, down to 20, up to 22, down to 18, up to 22, down to 0
     c = _kmh([0, 30, 40, 42, 46, 50, 72, 80], [0, 30, 20, 22, 18, 22, 0, 0])
-    g = ShiftStrategy().schedule(c)
+    g = ShiftStrategy(**EARLY).schedule(c)
     # neutral below 0.5 km/h; 1→2 above 23 km/h (t = 23); down to 20 and back to 22 stays in 2nd
     # (19 < v < 23: the hysteresis band); 2→1 below 19 km/h (t = 45); back up to 22 stays in
     # 1st; neutral again below 0.5 km/h (t = 71.5)
@@ -25,13 +29,22 @@ def test_hysteresis_on_a_hand_made_trace():
 
 def test_full_range_up_and_down():
     c = _kmh([0, 100, 200], [0, 100, 0])
-    g = ShiftStrategy().schedule(c)
+    g = ShiftStrategy(**EARLY).schedule(c)
     assert np.allclose(g.times, [0, 0.5, 23, 35, 46, 58, 200 - 48, 200 - 38, 200 - 28, 200 - 19, 199.5])
     assert np.array_equal(g.values, [0, 1, 2, 3, 4, 5, 4, 3, 2, 1, 0])
-    r = ShiftStrategy().ratio_signal(c)
+    r = ShiftStrategy(**EARLY).ratio_signal(c)
     assert r(100.0) == DEFAULT_RATIOS[4] and r(0.1) == 0.0
-    withg = ShiftStrategy().apply(c)
+    withg = ShiftStrategy(**EARLY).apply(c)
     assert np.array_equal(withg.gear_at([10, 30, 40, 50, 100, 190, 199.9]), [1, 2, 3, 4, 5, 1, 0])
+
+
+def test_default_thresholds_full_range():
+    # 1 km/h per second up to 100 and down again: the defaults up-shift at 30, 50, 65, 80 km/h and
+    # down-shift at 62, 50, 35, 20 km/h
+    c = _kmh([0, 100, 200], [0, 100, 0])
+    g = ShiftStrategy().schedule(c)
+    assert np.allclose(g.times, [0, 0.5, 30, 50, 65, 80, 200 - 62, 200 - 50, 200 - 35, 200 - 20, 199.5])
+    assert np.array_equal(g.values, [0, 1, 2, 3, 4, 5, 4, 3, 2, 1, 0])
 
 
 def test_custom_thresholds_and_validation():
