@@ -729,8 +729,11 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
             raise SimulationError("the inverse coordinate change psi^-1 is singular or undefined at "
                                   + _first_bad_times(t, x) + " (the prescribed outputs cannot be produced there)")
         if not np.all(np.isfinite(u)):
+            where = getattr(module, "SINGULAR_WHERE", ())
+            cause = (f"; beta vanishes where {'; '.join(where)}: the prescribed outputs need the states "
+                     "there, where the inputs have no effect (the vehicle cannot follow the cycle)") if where else ""
             raise SimulationError("the decoupling matrix beta is singular at " + _first_bad_times(t, u)
-                                  + " (the input cannot be computed from eq. (3.9) there)")
+                                  + " (the input cannot be computed from eq. (3.9) there)" + cause)
         y = module._outputs(t, x, u, W, P)
     stats["wall_time"] = _time.perf_counter() - started
     stats.setdefault("steps", len(t))
