@@ -100,7 +100,9 @@ class Printer(NumPyPrinter):
         return repr(float(expr))
 
     def _print_NoEvent(self, expr):
-        return self._print(expr.args[0])
+        # parenthesised: the marker is a function call in sympy's tree, so a sum inside it binds
+        # tighter than the product around it (k*noEvent(a + b) is k*(a + b))
+        return f"({self._print(expr.args[0])})"
 
     def _print_Piecewise(self, expr):
         pieces = list(expr.args)
