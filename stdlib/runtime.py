@@ -712,7 +712,13 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
                     if J.ndim == 2:               # constant in time (e.g. eta' = 1): give it the time axis
                         J = J[:, :, None, None] if n_batch is not None else J[:, :, None]
                     return unshaped(s), (J if n_batch is not None else J[:, :, None, :])
-                eta_arr, info = zd.causal_bdf2(s_and_jac, t, e0, tol=tol, max_iter=max_iterations)
+                # where a discrete known input (the gear) changes, s(eta, Y) jumps: restart there
+                restarts = set()
+                for name, v in zip(module.KNOWN, W):
+                    if name in module.DISCRETE and np.ndim(v) == 1:
+                        restarts.update((np.nonzero(np.diff(v) != 0)[0] + 1).tolist())
+                eta_arr, info = zd.causal_bdf2(s_and_jac, t, e0, tol=tol, max_iter=max_iterations,
+                                               restarts=sorted(restarts))
             else:
                 def s_at(tau, y, b):
                     Yi = tuple(np.array([np.interp(tau, t, row) for row in arr.reshape(arr.shape[0], -1, len(t))[:, b if n_batch else 0]]) for arr in Yt)

@@ -27,8 +27,12 @@ class ZeroDynamicsError(RuntimeError):
 
 # ============================================================================ causal (stable)
 
-def _bdf2_coefficients(t: np.ndarray):
-    """Variable-step BDF2 (implicit Euler on the first step): a0 η_n + a1 η_{n-1} + a2 η_{n-2} = c s(η_n)."""
+def _bdf2_coefficients(t: np.ndarray, restarts=()):
+    """Variable-step BDF2 (implicit Euler on the first step): a0 η_n + a1 η_{n-1} + a2 η_{n-2} = c s(η_n).
+
+    ``restarts``: indices n where s jumps (a gear change): BDF2's history is not smooth across a
+    jump, so the step into n is an implicit Euler step and BDF2 resumes after it.
+    """
     h = np.diff(t)
     n = len(t)
     a0 = np.ones(n)
@@ -45,18 +49,22 @@ def _bdf2_coefficients(t: np.ndarray):
         a1[2:] = -(1 + om) ** 2 / (1 + 2 * om)
         a2[2:] = om ** 2 / (1 + 2 * om)
         c[2:] = hn * (1 + om) / (1 + 2 * om)
+    for k in restarts:
+        for m in (k, k + 1):                 # the step into the jump and the first one after it
+            if 1 <= m < n:
+                a0[m], a1[m], a2[m], c[m] = 1.0, -1.0, 0.0, h[m - 1]
     return a0, a1, a2, c
 
 
 def causal_bdf2(s_and_jac: Callable, t: np.ndarray, eta0: np.ndarray, tol: float = 1e-10,
-                max_iter: int = 40) -> tuple[np.ndarray, dict]:
+                max_iter: int = 40, restarts=()) -> tuple[np.ndarray, dict]:
     """η on the grid, η(t0) = eta0. ``s_and_jac(eta) -> (s (d,B,N), ds/dη (d,d,B,N))``.
 
     ``eta0`` has shape (d, B); returns η of shape (d, B, N) and stats.
     """
     d, B = eta0.shape
     N = len(t)
-    a0, a1, a2, c = _bdf2_coefficients(t)
+    a0, a1, a2, c = _bdf2_coefficients(t, restarts)
     eta = np.repeat(eta0[:, :, None], N, axis=2).astype(float)
     history = []
     lower, upper = 2 * d, d - 1
