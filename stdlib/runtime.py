@@ -367,7 +367,13 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
             jac = None
             if method in ("LSODA", "BDF", "Radau") and n_z == 0 and u_of is not None:
                 def jac(s, y, mode=mode):
-                    return module._jacobian(s, y, np.asarray(u_of(s)), wv, P, mode)
+                    uu = np.asarray(u_of(s))
+                    J = module._jacobian(s, y, uu, wv, P, mode)
+                    if not np.isfinite(J).all():
+                        # e.g. 0 * (negative)**0.8 in a branch that contributes nothing: the analytic
+                        # form is not evaluable there, forward differences are
+                        J = numeric_jacobian(module._rhs, s, y, uu, wv, P, mode)
+                    return J
 
             events = []
             cache = {"key": None, "value": None}

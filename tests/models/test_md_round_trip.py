@@ -57,3 +57,15 @@ def test_nedc_round_trip(name, dt):
         compared += ts[-1] - ts[0]
     assert compared > 0.7 * 1180.0          # the stretches compared cover most of the cycle
     assert worst < 1e-3, f"speed error {worst:.3g} m/s"
+
+
+def test_forward_rolls_back_at_standstill_without_failing():
+    """Closed throttle at standstill: rolling resistance pushes the (brake-less) vehicle backwards;
+    the analytic Jacobian then has 0 * (negative)**0.8 in the slipping clutch's branch, which the
+    solver must survive (it takes differences there) — no NaN state, no failure."""
+    fwd = load("models/BasicPowertrain.mdl", "forward")
+    t = np.arange(0.0, 40.0, 0.1)
+    u = np.full((1, t.size), 1e-6)
+    res = fwd.simulate(t, u, x0=[0.0, 5000.0], w={"gear": np.zeros(t.size)}, method="LSODA")
+    assert np.all(np.isfinite(res.x))
+    assert res["v"].min() < 0.0                 # it did roll back (no brake), and was integrated there
