@@ -108,6 +108,17 @@ def rpow(base: float, exp: float) -> float:
     return base ** exp
 
 
+def power(base, exp):
+    """``base ** exp`` for an exponent of parameters: ``exp(e log b)`` when e is one non-integer
+    number (a third faster than NumPy's pow, the same values to rounding, NaN for b < 0 as pow),
+    pow itself for an integer exponent (defined for b < 0) or a batch of exponents."""
+    if np.ndim(exp) == 0 and np.size(base) > 64:   # (for a few points pow's call is cheaper)
+        e = float(exp)
+        if math.isfinite(e) and e % 1.0 != 0.0:
+            return np.exp(e * np.log(base))
+    return base ** exp
+
+
 def sqrt(x: float) -> float:
     return math.sqrt(x) if x >= 0.0 else math.nan
 
@@ -138,11 +149,14 @@ def newton(fn: Callable, store: dict, key: str, t, label: str, tol: float = 1e-1
     """
     entry = store[key]
     start = [np.asarray(g, dtype=float) for g in entry["start"]]
-    res0, _ = fn(*start)
-    shape = np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res0])[0].shape
+    # the shape of the problem from the residual at the start guess; the last solution is the
+    # better guess when it has that shape (the previous time point or trajectory iterate)
+    res, jac = fn(*start)
+    shape = np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res])[0].shape
     last = entry.get("last")
     if last is not None and all(np.shape(v) == shape for v in last):
         z = [np.array(v, dtype=float) for v in last]
+        res, jac = fn(*z)
     else:
         z = [np.broadcast_to(v, shape).astype(float) for v in start]
     n = len(z)
@@ -151,30 +165,30 @@ def newton(fn: Callable, store: dict, key: str, t, label: str, tol: float = 1e-1
         return np.max(np.abs(np.stack(np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res]))), axis=0)
 
     for it in range(maxiter):
-        res, jac = fn(*z)
+        # res, jac: at z (the evaluation at the accepted trial point of the previous iteration)
         res = np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res])
         if n == 1:
             d = np.asarray(jac[0][0], dtype=float)
             with np.errstate(all="ignore"):
                 step = [np.broadcast_to(-res[0] / d, shape)]
         else:
-            J = np.empty(shape + (n, n))
+            J = np.empty((n, n) + shape)
             for i in range(n):
                 for j in range(n):
-                    J[..., i, j] = jac[i][j]
-            R = np.stack(res, axis=-1)
-            try:
-                sol = np.linalg.solve(J, -R[..., None])[..., 0]
-            except np.linalg.LinAlgError:
-                raise SimulationError(f"the Newton solve of {label} is singular at t = {_fmt_t(t)}") from None
-            step = [sol[..., k] for k in range(n)]
+                    J[i, j] = jac[i][j]
+            R = np.stack(res)
+            sol = solve_small(J, -R[:, None])[:, 0]
+            if not np.all(np.isfinite(sol)) and np.all(np.isfinite(J)) and np.all(np.isfinite(R)):
+                raise SimulationError(f"the Newton solve of {label} is singular at t = {_fmt_t(t)}")
+            step = [sol[k] for k in range(n)]
         # damping: halve the step where it makes the residual worse or undefined
         before = residual_size(res)
         factor = np.ones(shape)
         for _ in range(6):
             trial = [zi + factor * si for zi, si in zip(z, step)]
             with np.errstate(all="ignore"):
-                after = residual_size(fn(*trial)[0])
+                res, jac = fn(*trial)
+                after = residual_size(res)
             bad = ~np.isfinite(after) | (after > before * (1 + 1e-12)) & (after > tol)
             if not np.any(bad):
                 break
@@ -537,9 +551,9 @@ def solve_decoupling(beta: np.ndarray, rhs: np.ndarray, t=None) -> np.ndarray:
     det = beta[0, 0] if q == 1 else np.linalg.det(np.moveaxis(beta, (0, 1), (-2, -1)))
     if np.ndim(t) == 1 and det.ndim >= 1 and det.shape[-1] == np.shape(t)[0] and det.shape[-1] > 1:
         # beta changing sign between two time points vanishes in between: (3.9) has no solution there
-        flips = np.nonzero(np.any(np.sign(det[..., 1:]) * np.sign(det[..., :-1]) < 0,
-                                  axis=tuple(range(det.ndim - 1))))[0]
-        if flips.size:
+        flipped = det[..., 1:] * det[..., :-1] < 0
+        if flipped.any():
+            flips = np.nonzero(np.any(flipped, axis=tuple(range(det.ndim - 1))))[0]
             times = ", ".join(f"{0.5 * (t[k] + t[k + 1]):.6g}" for k in flips[:3])
             more = f" and {flips.size - 3} more" if flips.size > 3 else ""
             raise SimulationError(f"the decoupling matrix beta changes sign (so it is singular) near t = {times} s"
@@ -563,21 +577,69 @@ def solve_decoupling(beta: np.ndarray, rhs: np.ndarray, t=None) -> np.ndarray:
     return u
 
 
+def solve_small(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """X with A X = B for many small systems at once: A (n, n, ...), B (n, k, ...), matrix axes
+    first and the points last (how the generated code lays them out). Gaussian elimination with
+    partial pivoting written over the points: for the few unknowns of ψ⁻¹ and (3.9) on a whole
+    grid, several times faster than ``np.linalg.solve``'s per-matrix LAPACK calls. A singular
+    system gives inf/NaN at its points (the caller reports them)."""
+    n, k = A.shape[0], B.shape[1]
+    shape = np.broadcast_shapes(A.shape[2:], B.shape[2:])
+    M = np.array(np.broadcast_to(A, (n, n) + shape), dtype=float).reshape(n, n, -1)
+    R = np.array(np.broadcast_to(B, (n, k) + shape), dtype=float).reshape(n, k, -1)
+    with np.errstate(all="ignore"):
+        if n == 1:
+            return (R / M[0, 0]).reshape((1, k) + shape)
+        for j in range(n - 1):
+            # partial pivoting by comparisons over the points (an argmax across the small axis
+            # and fancy-indexed swaps cost more than the elimination itself)
+            best = np.abs(M[j, j])
+            piv = np.full(best.shape, j)
+            for i in range(j + 1, n):
+                cand = np.abs(M[i, j])
+                better = cand > best
+                piv = np.where(better, i, piv)
+                best = np.where(better, cand, best)
+            for i in range(j + 1, n):
+                sel = piv == i
+                if sel.any():
+                    for T in (M, R):
+                        Ti = np.where(sel, T[j], T[i])
+                        T[j] = np.where(sel, T[i], T[j])
+                        T[i] = Ti
+            inv = 1.0 / M[j, j]
+            for i in range(j + 1, n):
+                f = M[i, j] * inv
+                M[i, j + 1:] -= f * M[j, j + 1:]
+                R[i] -= f * R[j]
+        X = np.empty_like(R)
+        for i in range(n - 1, -1, -1):
+            acc = R[i].copy()
+            for j in range(i + 1, n):
+                acc -= M[i, j] * X[j]
+            X[i] = acc / M[i, i]
+    return X.reshape((n, k) + shape)
+
+
+def _matmul(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A B for matrices (r, m, ...) and (m, c, ...) over the trailing point axes."""
+    return np.einsum("ij...,jk...->ik...", A, B)
+
+
 def zero_dynamics_jacobian(Jpsi, Phi_x, Phi_u, F_x, F_u, rho: int) -> np.ndarray:
     """∂s/∂η = F_x dx/dη + F_u du/dη with Jψ dx/dη = [0; I] and Φ_u du/dη = −Φ_x dx/dη (implicit
     differentiation of ψ⁻¹ and of (3.9)); arrays (rows, cols, ...), result (d, d, ...)."""
     mats = [np.asarray(m, dtype=float) for m in (Jpsi, Phi_x, Phi_u, F_x, F_u)]
     shape = np.broadcast_shapes(*(m.shape[2:] for m in mats))
-    Jpsi, Phi_x, Phi_u, F_x, F_u = [np.moveaxis(_lead_broadcast(m, 2, shape), (0, 1), (-2, -1)) for m in mats]
-    n = Jpsi.shape[-1]
+    Jpsi, Phi_x, Phi_u, F_x, F_u = [_lead_broadcast(m, 2, shape) for m in mats]
+    n = Jpsi.shape[0]
     d = n - rho
-    E = np.zeros(shape + (n, d))
-    E[..., rho:, :] = np.eye(d)
+    E = np.zeros((n, d) + (1,) * len(shape))
+    E[rho:, :, ...] = np.eye(d).reshape((d, d) + (1,) * len(shape))
     with np.errstate(all="ignore"):
-        dx = np.linalg.solve(Jpsi, E)
-        du = -np.linalg.solve(Phi_u, Phi_x @ dx)
-        ds = F_x @ dx + F_u @ du
-    return np.moveaxis(ds, (-2, -1), (0, 1))
+        dx = solve_small(Jpsi, E)
+        du = -solve_small(Phi_u, _matmul(Phi_x, dx))
+        return _matmul(F_x, dx) + _matmul(F_u, du)
 
 
 def _outputs_tuple(module, Y) -> tuple:

@@ -104,6 +104,20 @@ class Printer(NumPyPrinter):
         # tighter than the product around it (k*noEvent(a + b) is k*(a + b))
         return f"({self._print(expr.args[0])})"
 
+    def _print_SharedPow(self, expr):
+        return self._print(sp.Pow(*expr.args, evaluate=False))
+
+    def _print_Pow(self, expr, rational=False):
+        base, exp = expr.args
+        if exp.is_Number and not exp.is_Integer and abs(exp) != sp.S.Half and not base.is_Number:
+            # exp(e log b) is a third faster than NumPy's pow for a non-integer constant e, and the
+            # same for every base: NaN for b < 0, 0 or inf for b = 0, to rounding (1e-15) elsewhere
+            return f"np.exp({self._print(exp)}*np.log({self._print(base)}))"
+        if not exp.is_Number and not base.is_Number and exp.free_symbols and not exp.has(TIME):
+            # an exponent of parameters only: the same, decided at run time (``_rt.power``)
+            return f"_rt.power({self._print(base)}, {self._print(exp)})"
+        return super()._print_Pow(expr, rational)
+
     def _print_Piecewise(self, expr):
         pieces = list(expr.args)
         value, cond = pieces[-1]
@@ -157,11 +171,67 @@ def print_expr(printer: Printer, expr: sp.Expr) -> str:
     return printer.doprint(expr)
 
 
+class SharedPow(sp.Function):
+    """``b**c`` kept apart so that sympy does not merge it into ``b * b**c`` (see share_powers)."""
+    nargs = 2
+
+
+def _split_exponent(e: sp.Expr):
+    """``e = m + n*core`` with m an integer and n > 0 (numbers: ``core`` is the fractional part
+    and n = 1), or None."""
+    if e.is_Integer:
+        return None
+    if e.is_Number:
+        m = sp.floor(e)
+        frac = e - m
+        return int(m), sp.S.One, frac
+    m, rest = sp.expand(e).as_coeff_Add()
+    if not m.is_Integer:
+        return None
+    n, core = rest.as_coeff_Mul()
+    if not (n.is_Rational and n > 0):
+        return None
+    return int(m), n, core
+
+
+def share_powers(exprs: Sequence[sp.Expr]) -> list[sp.Expr]:
+    """Powers of one base whose exponents differ by integers or are small multiples of one another
+    computed from one power: ``b**1.8, b**0.8`` -> ``b * q, q`` with ``q = b**0.8``, and
+    ``b**(2/g), b**(1 + 1/g)`` -> ``q**2, b * q`` with ``q = b**(1/g)``. A non-integer power is the
+    most expensive operation of the generated code (several times a product); the identities hold
+    wherever the powers are real (for b < 0 both sides are NaN, at b = 0 both are 0: only
+    non-negative integer offsets m are taken)."""
+    exprs = [sp.sympify(e) for e in exprs]
+    groups: dict = {}
+    for e in exprs:
+        for p in e.atoms(sp.Pow):
+            split = _split_exponent(p.exp)
+            if split is not None and split[0] >= 0:
+                # (b**-1 * b**0.8 would be inf * 0 at b = 0 where b**-0.2 is inf: no negative m)
+                m, n, core = split
+                key = (p.base, float(core) if core.is_Number else core)
+                groups.setdefault(key, {})[p] = (m, n, core)
+    repl = {}
+    for (base, _), members in groups.items():
+        if len(members) < 2:
+            continue
+        unit = min(n for _, n, _ in members.values())
+        core = next(iter(members.values()))[2]
+        root = SharedPow(base, unit * core)
+        for p, (m, n, _) in members.items():
+            k = n / unit
+            if k.is_Integer and 1 <= k <= 4:
+                repl[p] = base ** m * (root if k == 1 else root ** int(k))
+    if not repl:
+        return exprs
+    return [e.xreplace(repl) for e in exprs]
+
+
 def cse_lines(printer: Printer, exprs: Sequence[sp.Expr], indent: str, prefix: str = "_t") -> tuple[list[str], list[str]]:
     """Common subexpressions of ``exprs``: the intermediate lines and the final expressions."""
     gen = sp.numbered_symbols(prefix)
     # no pre-optimisations: their factor_terms passes cost most of a compile, for little gain
-    repl, reduced = sp.cse(list(exprs), symbols=gen, optimizations=None, order="canonical")
+    repl, reduced = sp.cse(share_powers(exprs), symbols=gen, optimizations=None, order="canonical")
     lines = [f"{indent}{printer.doprint(sym)} = {printer.doprint(val)}" for sym, val in repl]
     return lines, [printer.doprint(e) for e in reduced]
 

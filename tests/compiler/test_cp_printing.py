@@ -35,3 +35,51 @@ def test_marker_in_a_product_keeps_its_operand_together(tmp_path):
     J = fwd.jacobian(0.0, np.array([x, z]), np.array([u]))
     jac = [[-3, -3], [2 * (z - x) - 2 * (abs(z) + x), 2 * (-1) * (z - x) + 2 * (abs(z) + x)]]
     assert np.allclose(J, jac, rtol=1e-12)
+
+
+# ---------------------------------------------------------------- powers (share_powers, exp/log)
+
+def _lines(exprs):
+    import sympy as sp
+    from compiler.codegen.common import Names, Printer, cse_lines
+    names = Names()
+    for sym in sorted(set().union(*(e.free_symbols for e in exprs)), key=str):
+        names.add(sym.name)
+    lines, out = cse_lines(Printer(names), exprs, "")
+    return names, lines, out
+
+
+def _evaluate(names, lines, out, values):
+    from stdlib import runtime as _rt
+    ns = {"np": np, "_rt": _rt, **{names[k]: v for k, v in values.items()}}
+    with np.errstate(all="ignore"):
+        for line in lines:
+            exec(line, ns)
+        return [eval(e, ns) for e in out]
+
+
+def test_powers_of_one_base_share_one_power_and_keep_their_values():
+    """b**1.8 and b**0.8 from one power; b**(2/g) and b**(1 + 1/g) from b**(1/g); the values
+    against sympy's own NumPy printing (lambdify), NaN where a real power of a negative base is
+    undefined, 0 and inf at b = 0 as pow gives them."""
+    import sympy as sp
+    b, g = sp.symbols("b g", real=True)
+    exprs = [b**sp.Float(1.8) + 3 * b**sp.Float(0.8), b**(2 / g) - b**((g + 1) / g), b**sp.Float(-0.2)]
+    names, lines, out = _lines(exprs)
+    text = "\n".join(lines + out)
+    # b**1.8 from b**0.8 (one exp/log for both); b**-0.2 apart (b**-1 * b**0.8 is NaN at b = 0)
+    assert text.count("np.exp(0.8*np.log(b))") == 1 and "1.8" not in text
+    assert text.count("np.log(") == 2
+    assert text.count("_rt.power(") == 1         # the parameter exponents: one power of b
+    bv = np.array([-2.0, 0.0, 1e-3, 0.5, 1.0, 2.0, 7.5, 1e3])
+    got = _evaluate(names, lines, out, {"b": bv, "g": 1.4})
+    ref = [sp.lambdify((b, g), e, "numpy") for e in exprs]
+    with np.errstate(all="ignore"):
+        for fn, val in zip(ref, got):
+            want = fn(bv, 1.4)
+            assert np.array_equal(np.isnan(val), np.isnan(want))
+            ok = ~np.isnan(want)
+            assert np.allclose(val[ok], want[ok], rtol=1e-13, atol=0), (val, want)
+    # an integer-valued parameter exponent keeps pow's meaning for a negative base
+    names, lines, out = _lines([b**g])
+    assert _evaluate(names, lines, out, {"b": -np.ones(100) * 2.0, "g": 3.0})[0][0] == -8.0
