@@ -112,7 +112,10 @@ def causal_bdf2(s_and_jac: Callable, t: np.ndarray, eta0: np.ndarray, tol: float
         size = float(np.max(np.abs(delta) / scale)) if delta.size else 0.0
         eta[:, :, 1:] += step * delta
         history.append(size)
-        if size < tol:
+        # converged when the step is below tol, or when the contraction of the last two steps
+        # bounds the remaining error below it (rho/(1 - rho) * step, Hairer & Wanner IV.8)
+        rho = size / history[-2] if len(history) > 1 and history[-2] > 0 else 1.0
+        if size < tol or (rho < 0.5 and rho / (1.0 - rho) * size < tol):
             return eta, {"iterations": it, "changes": history, "method": "BDF2 on the grid (all steps at once)"}
         if not np.isfinite(size) or (it > 8 and size > history[-2] > history[-3]):
             break
