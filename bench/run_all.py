@@ -411,27 +411,39 @@ def sweep_target(report: Report, repeat: int) -> dict:
     module = load(MODELS / "BasicPowertrainFlat.mdl", "inverse")
     space = S.gear_space(module, 0.10, 5)
     sweep(module, "NEDC", ["i[1]=13,13.1"], driver=S.DRIVER, progress=False)        # warm-up as bench_sweep
-    reps = []
-    for _ in range(repeat):
+    serial, forked = [], []
+    for _ in range(repeat):       # one process, then two forked worker processes, alternately
         c0, t0 = cpu_time(), time.perf_counter()
         res = sweep(module, "NEDC", space, driver=S.DRIVER, progress=False)
-        reps.append((time.perf_counter() - t0, cpu_time() - c0, res.info))
-    wall = min(r[0] for r in reps)
-    info = min(reps)[2]
+        serial.append((time.perf_counter() - t0, cpu_time() - c0, res.info))
+        t0 = time.perf_counter()
+        res2 = sweep(module, "NEDC", space, driver=S.DRIVER, progress=False, processes=True, workers=2)
+        forked.append((time.perf_counter() - t0, None, res2.info))
+        same = all(np.array_equal(res[c], res2[c], equal_nan=True) for c in res.names)
+    wall1 = min(r[0] for r in serial)
+    wall2 = min(r[0] for r in forked)
+    info = min(serial)[2]
     small = S.gear_space(module, 0.10, 3)
-    report.target(f"{len(space)}-run gear-ratio sweep, local backend",
-                  f"{wall:.2f} s (median {med([r[0] for r in reps]):.2f} s)", "< 10 s", wall < T_SWEEP,
-                  detail=(f"stdlib.sweep.sweep(BasicPowertrainFlat inverse, 'NEDC', bench_sweep.gear_space(±10 %, 5), "
-                          f"driver='{S.DRIVER}'), best of {repeat}: chunk {info.get('chunk')}, "
-                          f"{info.get('workers')} thread{'s' if info.get('workers') != 1 else ''}, {1e3 * wall / len(space):.2f} ms per set; CPU "
-                          f"{min(reps)[1]:.2f} s"),
+    common = (f"stdlib.sweep.sweep(BasicPowertrainFlat inverse, 'NEDC', bench_sweep.gear_space(±10 %, 5), "
+              f"driver='{S.DRIVER}'), best of {repeat}: chunk {info.get('chunk')}")
+    report.target(f"{len(space)}-run gear-ratio sweep, local backend, two forked processes (`processes=True`)",
+                  f"{wall2:.2f} s (median {med([r[0] for r in forked]):.2f} s)", "< 10 s", wall2 < T_SWEEP,
+                  detail=(f"{common}, processes=True, workers=2 (one per core), {1e3 * wall2 / len(space):.2f} ms "
+                          f"of wall per set; rows bit-identical to the one-process run: {same}"),
                   profile=lambda: sweep(module, "NEDC", small, driver=S.DRIVER, workers=1, progress=False),
-                  remedy=("The sweep is 3125 inverse evaluations of about the cost of the basic inverse above, "
-                          "two threads on two shared cores; 10 s needs 3.2 ms of wall per set, about 1.6 ms of "
-                          "CPU per set per core. The profile (243 sets, one thread) shows where it goes: the "
-                          "generated inverse expressions and the per-set metrics; a fused (numba) inverse "
-                          "and metrics computed in the same pass would reach it (see bench/results/sweep.md)."))
-    return {"reps": reps, "n": len(space)}
+                  remedy=("Each worker runs the chunks as the one-process sweep does; the profile (243 sets, "
+                          "one process) shows where a set's time goes: the generated inverse expressions "
+                          "and the per-set metrics."))
+    report.target(f"{len(space)}-run gear-ratio sweep, local backend, one process",
+                  f"{wall1:.2f} s (median {med([r[0] for r in serial]):.2f} s)", "< 10 s", wall1 < T_SWEEP,
+                  detail=(f"{common}, 1 thread, {1e3 * wall1 / len(space):.2f} ms per set; CPU "
+                          f"{min(serial)[1]:.2f} s"),
+                  profile=lambda: sweep(module, "NEDC", small, driver=S.DRIVER, workers=1, progress=False),
+                  remedy=("The sweep is 3125 inverse evaluations of about the cost of the basic inverse above "
+                          "in one process; 10 s needs 3.2 ms per set. The profile (243 sets) shows where it "
+                          "goes: the generated inverse expressions and the per-set metrics; the two cores "
+                          "together (processes=True, above) or a fused (numba) inverse would reach it."))
+    return {"reps": serial, "forked": forked, "n": len(space)}
 
 
 def rumoca_target(report: Report, repeat: int) -> dict | None:
@@ -842,8 +854,11 @@ def headline_section(report: Report, basic, flex, diesel_data, sweep_data) -> No
              ["DieselEGRVGT inverse, 1 Picard iteration", ms(best(diesel_data[1]["times"])),
               ms(med(diesel_data[1]["times"])), len(diesel_data[1]["times"])]]
     reps = sweep_data["reps"]
-    rows.append([f"{sweep_data['n']}-run sweep, local backend (wall; CPU {min(reps)[1]:.2f} s)", ms(min(r[0] for r in reps)),
-                 ms(med([r[0] for r in reps])), len(reps)])
+    rows.append([f"{sweep_data['n']}-run sweep, local backend, one process (wall; CPU {min(reps)[1]:.2f} s)",
+                 ms(min(r[0] for r in reps)), ms(med([r[0] for r in reps])), len(reps)])
+    forked = sweep_data["forked"]
+    rows.append([f"{sweep_data['n']}-run sweep, local backend, two forked processes (wall)",
+                 ms(min(r[0] for r in forked)), ms(med([r[0] for r in forked])), len(forked)])
     report.section("Headline measurements", "All on NEDC's 0.1-s grid with smooth:a=2 unless said otherwise.\n\n"
                    + table(["what", "best [ms]", "median [ms]", "runs"], rows))
 

@@ -52,7 +52,10 @@ def register(sub, add_common) -> None:
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="dask scheduler to connect to (default: start a local cluster)")
     p.add_argument("--workers", type=int, metavar="N",
-                   help="local: threads (default 1); dask local cluster: worker processes (default 2)")
+                   help="local: threads (default 1), with --processes processes (default: one per core); "
+                        "dask local cluster: worker processes (default 2)")
+    p.add_argument("--processes", action="store_true",
+                   help="local backend: run the chunks on forked worker processes (uses several cores)")
     p.add_argument("--chunk", type=int, metavar="N", help="parameter sets per vectorised call (default: from a "
                                                           "memory measurement)")
     p.add_argument("--json", action="store_true", help="print the summary and the top rows as JSON")
@@ -68,6 +71,8 @@ def cmd_sweep(args) -> int:
 
     if not args.param:
         raise UsageError("give at least one --param NAME=VALUES (e.g. --param 'i[2]=6.0:7.5:5')")
+    if args.processes and args.backend != "local":
+        raise UsageError("--processes is for the local backend (dask workers are processes already)")
     if args.scheduler and args.backend != "dask":
         raise UsageError("--scheduler is for --backend dask")
     if args.chunk is not None and args.chunk < 1:
@@ -113,7 +118,7 @@ def cmd_sweep(args) -> int:
         result = sweep(args.file, cycle, space, driver=args.driver, dt=args.dt, chunk=args.chunk,
                        backend=args.backend, scheduler=args.scheduler, progress=True, t_end=args.t_end,
                        gear=args.gear, schedule=args.schedule, idle_flow=args.idle_flow * 1e-3,
-                       density=args.fuel_density, workers=args.workers, options=options, mode=args.mode,
+                       density=args.fuel_density, workers=args.workers, processes=args.processes, options=options, mode=args.mode,
                        **extra)
     except SweepError as err:
         raise UsageError(str(err)) from None

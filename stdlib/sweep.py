@@ -35,7 +35,9 @@ needs 2.6 MB, so a chunk is one set there, a whole-grid vector pass), never more
 threads, each on its own instance of the generated module; the default is one: measured on this
 2-core machine, two threads were no faster (each NumPy pass over one set's 11 801 points takes
 microseconds, and the interpreter holds the GIL between the passes), so several cores are used
-through processes, i.e. the dask backend.
+through processes: ``processes=True`` (``mdlc sweep --processes``) forks ``workers`` (default: one
+per core) worker processes on this machine, which inherit the prepared cycle and module and send
+back only the rows; the dask backend for a cluster.
 
 **Gear schedule.** A model with the known input ``gear`` takes the cycle's prescribed schedule
 (NEDC carries one: it does not depend on any parameter, so sweeping ``r`` or ``i[k]`` leaves it
@@ -833,13 +835,14 @@ def sweep(module, cycle="NEDC", params=(), driver=None, dt: float = 0.1, chunk: 
           t_end: float | None = None, gear: str = "auto", schedule: str = "auto", idle_flow: float = IDLE_FLOW,
           density: float = FUEL_DENSITY, workers: int | None = None, options=None,
           working_set: float = WORKING_SET, memory_budget: float = MEMORY_BUDGET, mode: str = "inverse",
-          **simulate_options) -> SweepResult:
+          processes: bool = False, **simulate_options) -> SweepResult:
     """Run ``module`` (a generated module, or a model file path compiled in ``mode`` with
     ``options``) over ``cycle`` for every parameter set of ``params`` (see :class:`ParamSpace`),
     over ``base_params`` (fixed values), and return one row per set, in product order.
 
     ``chunk``: parameter sets per vectorised call (default: :func:`auto_chunk`); ``backend``:
-    ``"local"`` (the chunks in turn, or on ``workers`` threads) or ``"dask"``
+    ``"local"`` (the chunks in turn, on ``workers`` threads, or with ``processes`` on ``workers``
+    forked processes, default one per core) or ``"dask"``
     (``scheduler``: None for a local cluster of ``workers`` (default 2) processes, an address
     ``"tcp://HOST:PORT"``, or a ``dask.distributed.Client``); ``options``: the compiler's
     :class:`compiler.pipeline.Options` (sent to dask workers with the file's path).
@@ -867,7 +870,11 @@ def sweep(module, cycle="NEDC", params=(), driver=None, dt: float = 0.1, chunk: 
     started = _time.perf_counter()
     try:
         if backend == "local":
-            outcomes, used = _run_local(mod, ctx, space, plan, workers, bar)
+            if processes:
+                outcomes, used = _run_processes(mod, ctx, space, plan, workers, bar)
+                info["backend"] = "local (processes)"
+            else:
+                outcomes, used = _run_local(mod, ctx, space, plan, workers, bar)
         else:
             if ref is None:
                 raise SweepError("the dask backend needs the model file: pass its path (not a module object), "
@@ -910,6 +917,47 @@ def _run_local(module, ctx, space, plan, workers, bar):
             done += len(item[0])
             if bar is not None:
                 bar.update(done)
+    return outcomes, n_workers
+
+
+#: what forked sweep workers inherit (set in the parent just before the fork)
+_FORKED = None
+
+
+def _forked_task(item):
+    module, ctx, space = _FORKED
+    rows, key = item
+    return _run_chunk(module, ctx, space.columns(rows), key)
+
+
+def _run_processes(module, ctx, space, plan, workers, bar):
+    """The chunks on forked worker processes of this machine (POSIX ``fork``): each inherits the
+    module and the prepared context, and returns the metrics of its chunks (bit-identical to the
+    serial run: the same calls on the same data)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+    global _FORKED
+    if "fork" not in mp.get_all_start_methods():
+        raise SweepError("processes=True needs the 'fork' start method (Linux, macOS); "
+                         "use threads (workers=N) or the dask backend here")
+    n_workers = max(1, min(int(workers or (os.cpu_count() or 1)), len(plan)))
+    inst = _instance(module)
+    for _, key in plan:               # the schedules, once, before the fork
+        if key is not None:
+            _schedule_for(inst.module, ctx, key)
+    _FORKED = (module, ctx, space)
+    done = 0
+    outcomes = []
+    try:
+        with ProcessPoolExecutor(n_workers, mp_context=mp.get_context("fork")) as pool:
+            per = max(1, min(64, len(plan) // (8 * n_workers)))
+            for item, out in zip(plan, pool.map(_forked_task, plan, chunksize=per)):
+                outcomes.append(out)
+                done += len(item[0])
+                if bar is not None:
+                    bar.update(done)
+    finally:
+        _FORKED = None
     return outcomes, n_workers
 
 

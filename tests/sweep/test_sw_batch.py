@@ -89,6 +89,19 @@ def test_same_chunking_is_bit_identical_across_threads_and_history(flex):
         assert np.array_equal(a[name], b[name]), name
 
 
+def test_forked_processes_give_the_serial_rows(basic):
+    """processes=True: the same chunks on two forked workers, rows bit-identical and in order."""
+    params = ["i[1]=12:14:3", "i[2]=6.0,7.0", "V_d=0,0.0023"]      # V_d = 0: a failing set too
+    ref = sweep(basic, "NEDC", params, driver="smooth:a=2", chunk=1, workers=1, progress=False)
+    res = sweep(basic, "NEDC", params, driver="smooth:a=2", chunk=1, workers=2, processes=True,
+                progress=False)
+    assert res.info["workers"] == 2 and res.info["backend"] == "local (processes)"
+    assert len(res) == len(ref) == 12
+    for name in COMPARED:
+        assert np.array_equal(res[name], ref[name], equal_nan=True), name
+    assert set(res.errors) == set(ref.errors) and len(res.errors) == 6
+
+
 def test_a_failing_set_fails_alone(basic):
     res = sweep(basic, "NEDC", ["V_d=0,0.0023"], driver="smooth:a=2", chunk=2, progress=False)
     assert set(res.errors) == {0} and "psi^-1" in res.errors[0]
