@@ -159,6 +159,20 @@ def _aligned_grid(t: np.ndarray, kt: np.ndarray):
     return h, jk.astype(np.int64)
 
 
+@lru_cache(maxsize=64)
+def _stencils(order: int, a: float, h: float):
+    """The kernel terms of orders 0..order on the 2a/h + 1 samples around a kink (a uniform grid
+    of step h), computed once per (order, a, h): smoothing a cycle again on the same grid (an
+    optimisation loop's run_cycle calls) reuses them."""
+    M = int(math.floor(a / h * (1 + 1e-12)))
+    m = np.arange(-M, M + 1)
+    stencils = tuple(np.asarray(st, dtype=float) for st in SmoothDriver._terms(m * h / a, order, a, np.ones(m.size)))
+    for st in stencils:
+        st.setflags(write=False)
+    m.setflags(write=False)
+    return m, stencils
+
+
 class _ReferenceMixin:
     def references(self, signals: dict, t, orders: dict | None = None) -> dict:
         """One reference per output: ``{name: signal}`` → ``{name: ndarray (r+1, n)}``."""
@@ -218,8 +232,9 @@ class SmoothDriver(_ReferenceMixin):
         if grid is not None:
             h, jk = grid
             if order >= 1:  # slope right-continuous at the kinks, by sample index
-                jb = np.rint((tk - t[0]) / h)
-                out[1] = slopes[np.searchsorted(jb, np.arange(n), side="right")]
+                # (the number of breakpoints at or before each sample: a running count)
+                jb = np.clip(np.rint((tk - t[0]) / h), 0, n).astype(np.int64)
+                out[1] = slopes[np.cumsum(np.bincount(jb, minlength=n + 1)[:n])]
             self._add_aligned(out, order, a, h, jk, ds)
         else:
             if order >= 1:
@@ -267,16 +282,17 @@ class SmoothDriver(_ReferenceMixin):
         """Uniform grid with every kink on a sample: one stencil of the kernel terms serves all
         kinks (evaluated once on 2a/h points), scattered to the samples around each kink."""
         n = out.shape[1]
-        M = int(math.floor(a / h * (1 + 1e-12)))
-        m = np.arange(-M, M + 1)
-        stencils = list(self._terms(m * h / a, order, a, np.ones(m.size)))
+        m, stencils = _stencils(order, a, h)
         per = max(1, self.max_pairs // m.size)
         for start in range(0, jk.size, per):
             idx = jk[start:start + per, None] + m[None, :]
             ok = (idx >= 0) & (idx < n)
+            inside = bool(ok.all())
+            flat = idx.ravel() if inside else idx[ok]
             w = ds[start:start + per, None]
             for r, st in enumerate(stencils):
-                out[r] += np.bincount(idx[ok], weights=(w * st[None, :])[ok], minlength=n)
+                wts = w * st[None, :]
+                out[r] += np.bincount(flat, weights=wts.ravel() if inside else wts[ok], minlength=n)
 
     def spec(self) -> str:
         return f"smooth:a={self.a:g}"
