@@ -25,6 +25,12 @@ numba function values), and both the kernel and the model's functions are cached
 numba (``cache=True``): the kernel next to ``_fastode_kernel.py``, the model's functions next to
 the generated module's file in the mdlsim cache. A module made by ``import_text`` without a file
 cannot be cached by numba and is compiled in every process (a few seconds).
+
+Algebraic inverse models (no zero dynamics, ψ⁻¹ in closed form, u affine, e.g. the basic
+powertrain) have a compiled flavour too: ``_inverse_n`` computes ψ⁻¹ and α, β of (3.9) point by
+point in one loop (:func:`algebraic_inverse`); ``simulate_inverse`` takes it for one parameter
+set once a module has run ``COMPILE_AFTER_CALLS`` times in the process (a single command-line run
+does not pay numba's import and compile), and ``method="numpy"`` keeps the NumPy passes.
 """
 from __future__ import annotations
 
@@ -295,3 +301,65 @@ def _raise_for(module, status: int, info, max_events: int) -> None:
         raise _rt.SimulationError(f"the compiled solver took too many steps: stopping at {when}")
     raise _rt.SimulationError(f"the compiled solver failed at {when}: the step size fell below the "
                               "resolution of t (the model is undefined there, or discontinuous)")
+
+
+# ============================================================================ algebraic inverse
+
+_INVERSE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+#: calls of a module's inverse before its compiled flavour is built: a single run (a command
+#: line simulation) does not pay numba's import and compile; a sweep or an optimisation loop,
+#: which calls it thousands of times, switches after the first few
+COMPILE_AFTER_CALLS = 2
+
+
+def compile_eagerly(module) -> None:
+    """Let ``module`` (an algebraic inverse model) take its compiled loop from its first call on
+    (sweeps and objectives do: all their rows then come from the same code)."""
+    if getattr(module, "NUMBA_INVERSE", False):
+        entry = _INVERSE.setdefault(module, {"calls": 0, "fn": None})
+        entry["calls"] = max(entry["calls"], COMPILE_AFTER_CALLS)
+
+
+def algebraic_inverse(module, t, Yt, W, P):
+    """``(x, alpha, beta)`` of an algebraic inverse model on the grid ``t`` from the compiled
+    loop ``_inverse_n`` (the same expressions as ``_states`` and ``_inputs``, point by point), or
+    None where it does not apply (no numba, zero dynamics, Y with a batch axis) or is not compiled
+    yet (see ``COMPILE_AFTER_CALLS``). ``P``: one parameter set (scalars)."""
+    if not getattr(module, "NUMBA_INVERSE", False):
+        return None
+    if any(a.ndim != 2 for a in Yt) or any(np.ndim(v) > 1 for v in W):
+        return None                  # (the caller passes one parameter set: scalars)
+    entry = _INVERSE.get(module)
+    if entry is None:
+        entry = _INVERSE[module] = {"calls": 0, "fn": None}
+    if entry["fn"] is None:
+        entry["calls"] += 1
+        if entry["calls"] <= COMPILE_AFTER_CALLS or entry["calls"] > COMPILE_AFTER_CALLS + 1:
+            return None           # not yet, or compiling failed once: the NumPy passes
+        if not numba_available():
+            return None
+        from numba import njit
+        py = module._inverse_n
+        cache = os.path.isfile(getattr(getattr(py, "__code__", None), "co_filename", ""))
+        try:
+            entry["fn"] = njit(cache=cache, error_model="numpy")(py)
+            _call_inverse(entry["fn"], module, t[:2], tuple(a[..., :2] for a in Yt),
+                          tuple(v[..., :2] if np.ndim(v) else v for v in W), P)
+        except Exception:            # a numba typing error: the NumPy passes stay
+            entry["fn"] = None
+            return None
+    return _call_inverse(entry["fn"], module, t, Yt, W, P)
+
+
+def _call_inverse(fn, module, t, Yt, W, P):
+    n = t.shape[0]
+    Y = np.ascontiguousarray(np.concatenate(Yt, axis=0), dtype=float)
+    w = np.empty((len(W), n))
+    for k, v in enumerate(W):
+        w[k] = v
+    p = np.asarray(P, dtype=float)
+    q = len(module.INPUTS)
+    x = np.empty((len(module.STATES), n))
+    ab = np.empty((q + q * q, n))
+    fn(t, Y, w, p, x, ab)
+    return x, ab[:q], ab[q:].reshape((q, q, n))

@@ -545,9 +545,10 @@ def solve_decoupling(beta: np.ndarray, rhs: np.ndarray, t=None) -> np.ndarray:
     beta = np.asarray(beta, dtype=float)
     rhs = np.asarray(rhs, dtype=float)
     q = rhs.shape[0]
-    shape = np.broadcast_shapes(beta.shape[2:], rhs.shape[1:])
-    beta = _lead_broadcast(beta, 2, shape)
-    rhs = _lead_broadcast(rhs, 1, shape)
+    if beta.shape[2:] != rhs.shape[1:]:
+        shape = np.broadcast_shapes(beta.shape[2:], rhs.shape[1:])
+        beta = _lead_broadcast(beta, 2, shape)
+        rhs = _lead_broadcast(rhs, 1, shape)
     det = beta[0, 0] if q == 1 else np.linalg.det(np.moveaxis(beta, (0, 1), (-2, -1)))
     if np.ndim(t) == 1 and det.ndim >= 1 and det.shape[-1] == np.shape(t)[0] and det.shape[-1] > 1:
         # beta changing sign between two time points vanishes in between: (3.9) has no solution there
@@ -740,8 +741,22 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
 
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         if d == 0:
-            x, u = evaluate(())
-            stats.update(method="algebraic (no zero dynamics): one vectorised pass", steps=1)
+            compiled = None
+            if (n_batch is None or n_batch == 1) and method != "numpy":
+                from . import fastode
+                # one parameter set (a sweep's chunk of one: arrays of one value) as scalars
+                P1 = P0 if n_batch is None else tuple(float(v[0]) if isinstance(v, np.ndarray) else v for v in P0)
+                compiled = fastode.algebraic_inverse(module, t, Yt, W, P1)
+            if compiled is not None:
+                x, alpha, beta = compiled
+                y_r = np.stack([arr[-1] for arr in Yt])
+                u = solve_decoupling(beta, y_r - alpha, t)
+                if n_batch == 1:              # the batch axis back: (rows, 1, n_times)
+                    x, u = x[:, None], u[:, None]
+                stats.update(method="algebraic (no zero dynamics): one compiled loop (numba)", steps=1)
+            else:
+                x, u = evaluate(())
+                stats.update(method="algebraic (no zero dynamics): one vectorised pass", steps=1)
         else:
             B = n_batch or 1
             if eta0 is None:
@@ -770,7 +785,7 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
                                           eta0=None if eta0 is None else e0, iterations=iterations, tol=tol,
                                           max_iter=max_iterations, linear=bool(module.ZD_LINEAR),
                                           keep_iterates=keep_iterates)
-            elif method in (None, "bdf2"):
+            elif method in (None, "bdf2", "numpy"):
                 def s_and_jac(eta_arr):
                     e = shaped(eta_arr)
                     x, u = evaluate(e)

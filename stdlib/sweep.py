@@ -423,6 +423,10 @@ class _Instance:
     def __init__(self, module):
         self.module = module
         self.pristine = copy.deepcopy(getattr(module, "_GUESS", None))
+        # an algebraic inverse runs its compiled loop (numba) from the first set on: every row of
+        # a sweep, on any thread, process or worker, comes from the same code
+        from . import fastode
+        fastode.compile_eagerly(module)
 
     def reset(self) -> None:
         guess = getattr(self.module, "_GUESS", None)

@@ -13,7 +13,7 @@ import sympy as sp
 from ..algebra import Assignment, NewtonBlock
 from ..inversion import InverseSystem
 from ..symbolic import var_symbol
-from .common import BlockEmitter, Printer, comment_text, cse_lines, header, py_literal
+from .common import BlockEmitter, CompiledPrinter, Printer, comment_text, cse_lines, header, py_literal
 from .forward import _names_for, _unpack, algebraic_symbols, model_function, preamble
 
 
@@ -25,6 +25,49 @@ def _matrix_lines(pr: Printer, name: str, rows, indent: str = "    ") -> list[st
     ncol = len(rows[0])
     body = ", ".join("[" + ", ".join(exprs[i * ncol:(i + 1) * ncol]) + "]" for i in range(len(rows)))
     lines.append(f"{indent}{name} = _rt.stack2([{body}])")
+    return lines
+
+
+def _compiled_algebraic_inverse(inv: InverseSystem, names) -> list[str]:
+    """The numba flavour of ``_states`` and ``_inputs`` for an algebraic inverse model (no zero
+    dynamics, ψ⁻¹ in closed form, u affine): one loop over the grid computing x = ψ⁻¹(Y) and α, β
+    of (3.9) point by point, without the whole-grid temporaries of the NumPy passes
+    (``stdlib.fastode.algebraic_inverse`` compiles and calls it; the division by β stays there)."""
+    ss = inv.statespace
+    if inv.eta or not inv.psi_closed or not inv.affine:
+        return ["NUMBA_INVERSE = False   # zero dynamics, a numeric psi^-1 or a non-affine input: NumPy only", ""]
+    cpr = CompiledPrinter(names)
+    q = len(ss.inputs)
+    allp = [cpr.names[n] for n in ss.parameters] + [cpr.names[n] for n, _ in ss.dependent]
+    lines = ["NUMBA_INVERSE = True", "",
+             "def _inverse_n(_tt, Y, w, P, _x, _ab):",
+             '    """psi^-1 and alpha, beta of (3.9) at every grid point, one compiled loop: Y (rows of all',
+             '    outputs and their derivatives, N), w (known inputs, N), P (parameters) -> _x (states, N),',
+             '    _ab (alpha then beta row by row, N)."""']
+    lines += [f"    {name} = P[{k}]" for k, name in enumerate(allp)]
+    lines.append("    for _k in range(_tt.shape[0]):")
+    ind = "        "
+    lines.append(f"{ind}t = _tt[_k]")
+    lines += [f"{ind}{cpr.names[n]} = w[{k}, _k]" for k, n in enumerate(ss.known)]
+    lines += [f"{ind}{cpr.doprint(b.var)} = {cpr.doprint(b.expr)}" for b in ss.known_blocks]
+    row = 0
+    for group in inv.y_symbols:
+        for s in group:
+            lines.append(f"{ind}{cpr.doprint(s)} = Y[{row}, _k]")
+            row += 1
+    closed, sub = [], {}
+    for b in inv.psi_blocks:
+        sub[b.var] = b.expr.xreplace(sub)
+        closed.append(sub[b.var])
+    body, exprs = cse_lines(cpr, closed, ind, prefix="_s")
+    lines += body
+    lines += [f"{ind}{cpr.doprint(b.var)} = {e}" for b, e in zip(inv.psi_blocks, exprs)]
+    lines += [f"{ind}_x[{k}, _k] = {cpr.names[n]}" for k, n in enumerate(ss.states)]
+    body, exprs = cse_lines(cpr, list(inv.alpha) + [e for r in inv.beta for e in r], ind, prefix="_a")
+    lines += body
+    lines += [f"{ind}_ab[{k}, _k] = {e}" for k, e in enumerate(exprs)]
+    assert len(exprs) == q + q * q
+    lines.append("")
     return lines
 
 
@@ -126,6 +169,7 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
         out.append(f"    u = _rt.newton(_phi, _GUESS, 'inputs', t, 'the input equation (3.9)')")
         out.append("    return _rt.stack(u)")
     out.append("")
+    out += _compiled_algebraic_inverse(inv, names)
     # --------------------------------------------------------------- zero dynamics
     out.append("def _zero_dynamics(t, Y, x, u, w, P):")
     out.append('    """eta\' = f_eta(x, u) at x = psi^-1(Y, eta) and u from (3.9): eq. (3.10)."""')
@@ -183,7 +227,9 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
         "",
         "def simulate(t, Y, p=None, eta0=None, w=None, method=None, tol=1e-9, iterations=None, max_iterations=50):",
         '    """Inverse simulation on the grid ``t`` for the prescribed outputs ``Y`` (dict name -> (r+1, len(t))).',
-        "    Zero dynamics: causal (stable), Picard iteration (unstable, eq. 3.13-3.14) or exact (linear).\"\"\"",
+        "    Zero dynamics: causal (stable), Picard iteration (unstable, eq. 3.13-3.14) or exact (linear);",
+        "    ``method``: 'bdf2' (default for stable), 'picard', a scipy solver name, or 'numpy' (an algebraic",
+        "    model without its compiled loop).\"\"\"",
         "    return _rt.simulate_inverse(_MODULE, t, Y, p=p, eta0=eta0, w=w, method=method, tol=tol,",
         "                                iterations=iterations, max_iterations=max_iterations)",
         "",

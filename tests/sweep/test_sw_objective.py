@@ -1,4 +1,4 @@
-"""The optimisation API: CycleObjective returns exactly run_cycle's / mdlc simulate's numbers, is
+"""The optimisation API: CycleObjective returns run_cycle's / mdlc simulate's numbers, is
 cheap to call (no recompilation, no re-smoothing, no new gear schedule) and drives
 scipy.optimize.minimize (Nelder-Mead over two gear ratios)."""
 from __future__ import annotations
@@ -26,15 +26,21 @@ def objective():
 
 
 @pytest.mark.parametrize("path", [BASIC, FLEX])
-def test_equals_run_cycle_exactly(path):
+def test_equals_run_cycle(path):
+    """The same numbers as a fresh run_cycle: the counts exactly, the rest to 1e-12 (the
+    objective runs an algebraic model's compiled loop (numba): the same expressions point by
+    point, libm's functions instead of NumPy's; a fresh module's first run the NumPy passes)."""
     obj = CycleObjective(path, "NEDC", "smooth:a=2", names=["i[2]", "i[3]"], base_params={"m": 1500.0})
-    for x in ([6.5, 4.4], [7.2, 4.9], [6.5, 4.4]):       # a repeated point returns the same numbers
+    for x in ([6.5, 4.4], [7.2, 4.9], [6.5, 4.4], [7.2, 4.9]):       # repeated points too
         ev = obj(x)
         assert isinstance(ev, Evaluation) and float(ev) == ev["fuel_l_per_100km"]
         ref = summary_metrics(run_cycle(fresh(path), "NEDC", "smooth:a=2",
                                         p={"m": 1500.0, "i[2]": x[0], "i[3]": x[1]}).summary)
         for name in COMPARED:
-            assert ev[name] == ref[name], (name, x, ev[name], ref[name])
+            if name in ("infeasible_stretches", "feasible"):
+                assert ev[name] == ref[name], (name, x, ev[name], ref[name])
+            else:
+                assert ev[name] == pytest.approx(ref[name], rel=1e-12, abs=1e-12), (name, x, ev[name], ref[name])
         assert ev.params == {"i[2]": x[0], "i[3]": x[1]}
 
 
@@ -47,11 +53,12 @@ def test_equals_mdlc_simulate(objective):
                            "--set", "i[2]=7.1", "--json"], capture_output=True, text=True, env=env, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)["inverse"]
-    assert ev["fuel_l_per_100km"] == out["fuel_l_per_100km"]
-    assert ev["distance_km"] == out["distance_km"]
-    assert ev["tracking_rms_kmh"] == out["tracking_rms"] * 3.6
-    assert ev["tracking_max_kmh"] == out["tracking_max"] * 3.6
-    assert ev["outside_band_pct"] == 100 * out["outside_band"]
+    same = dict(rel=1e-12, abs=1e-12)      # (the objective runs the compiled loop, mdlc the NumPy passes)
+    assert ev["fuel_l_per_100km"] == pytest.approx(out["fuel_l_per_100km"], **same)
+    assert ev["distance_km"] == pytest.approx(out["distance_km"], **same)
+    assert ev["tracking_rms_kmh"] == pytest.approx(out["tracking_rms"] * 3.6, **same)
+    assert ev["tracking_max_kmh"] == pytest.approx(out["tracking_max"] * 3.6, **same)
+    assert ev["outside_band_pct"] == pytest.approx(100 * out["outside_band"], **same)
     assert ev["infeasible_stretches"] == len(out["stretches"])
     assert ev["infeasible_s"] == sum(s["t_end"] - s["t_start"] for s in out["stretches"])
 
