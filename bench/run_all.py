@@ -410,7 +410,9 @@ def sweep_target(report: Report, repeat: int) -> dict:
     from stdlib.sweep import sweep
     module = load(MODELS / "BasicPowertrainFlat.mdl", "inverse")
     space = S.gear_space(module, 0.10, 5)
-    sweep(module, "NEDC", ["i[1]=13,13.1"], driver=S.DRIVER, progress=False)        # warm-up as bench_sweep
+    # warm-up: enough sets that the sweep's instance of the module has its compiled loop (numba,
+    # after COMPILE_AFTER_CALLS calls; from numba's disk cache in the forked workers)
+    sweep(module, "NEDC", ["i[1]=13,13.1,13.2,13.3"], driver=S.DRIVER, progress=False)
     serial, forked = [], []
     for _ in range(repeat):       # one process, then two forked worker processes, alternately
         c0, t0 = cpu_time(), time.perf_counter()
