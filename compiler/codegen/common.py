@@ -78,9 +78,13 @@ class Names:
 class Printer(NumPyPrinter):
     """sympy → NumPy code with our identifiers; Piecewise as nested ``np.where``."""
 
-    def __init__(self, names: Names):
+    def __init__(self, names: Names, fast_powers: bool = False):
         super().__init__({"fully_qualified_modules": True, "inline": True, "allow_unknown_functions": False})
         self.names = names
+        #: powers of one base shared (``share_powers``) and a constant non-integer power as
+        #: exp(e log b): the inverse module's whole-grid passes; the forward module's functions,
+        #: which its solvers call at single points, keep pow as differentiated
+        self.fast_powers = fast_powers
 
     def _module_format(self, fqn, register=True):
         if fqn.startswith("numpy."):
@@ -109,7 +113,10 @@ class Printer(NumPyPrinter):
 
     def _print_Pow(self, expr, rational=False):
         base, exp = expr.args
-        if exp.is_Number and not exp.is_Integer and abs(exp) != sp.S.Half and not base.is_Number:
+        if not self.fast_powers:
+            return super()._print_Pow(expr, rational)
+        if exp.is_Number and not exp.is_Integer and abs(exp) != sp.S.Half and not base.is_Number \
+                and not float(exp).is_integer():
             # exp(e log b) is a third faster than NumPy's pow for a non-integer constant e, and the
             # same for every base: NaN for b < 0, 0 or inf for b = 0, to rounding (1e-15) elsewhere
             return f"np.exp({self._print(exp)}*np.log({self._print(base)}))"
@@ -179,7 +186,7 @@ class SharedPow(sp.Function):
 def _split_exponent(e: sp.Expr):
     """``e = m + n*core`` with m an integer and n > 0 (numbers: ``core`` is the fractional part
     and n = 1), or None."""
-    if e.is_Integer:
+    if e.is_Integer or (e.is_Number and float(e).is_integer()):
         return None
     if e.is_Number:
         m = sp.floor(e)
@@ -231,7 +238,12 @@ def cse_lines(printer: Printer, exprs: Sequence[sp.Expr], indent: str, prefix: s
     """Common subexpressions of ``exprs``: the intermediate lines and the final expressions."""
     gen = sp.numbered_symbols(prefix)
     # no pre-optimisations: their factor_terms passes cost most of a compile, for little gain
-    repl, reduced = sp.cse(share_powers(exprs), symbols=gen, optimizations=None, order="canonical")
+    # shared powers in the inverse module's NumPy passes only, where a power is a pass over the
+    # whole grid (the forward solvers meet corner points, p_i = 0 in a Rosenbrock stage, where the
+    # rewritten forms of the Jacobian divide by zero)
+    if getattr(printer, "fast_powers", False):
+        exprs = share_powers(exprs)
+    repl, reduced = sp.cse(list(exprs), symbols=gen, optimizations=None, order="canonical")
     lines = [f"{indent}{printer.doprint(sym)} = {printer.doprint(val)}" for sym, val in repl]
     return lines, [printer.doprint(e) for e in reduced]
 

@@ -77,7 +77,7 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
     for group in inv.y_symbols:
         for s in group:
             names.add(s.name)
-    pr = Printer(names)
+    pr = Printer(names, fast_powers=True)
     block_labels = {k: f"block{k}" for k, b in enumerate(ss.blocks) if isinstance(b, NewtonBlock)}
     psi_labels = {k: f"psi{k}" for k, b in enumerate(inv.psi_blocks) if isinstance(b, NewtonBlock)}
     out = header("inverse", ss, source_hash, version, regenerate)

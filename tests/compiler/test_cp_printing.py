@@ -45,7 +45,7 @@ def _lines(exprs):
     names = Names()
     for sym in sorted(set().union(*(e.free_symbols for e in exprs)), key=str):
         names.add(sym.name)
-    lines, out = cse_lines(Printer(names), exprs, "")
+    lines, out = cse_lines(Printer(names, fast_powers=True), exprs, "")
     return names, lines, out
 
 
@@ -80,6 +80,19 @@ def test_powers_of_one_base_share_one_power_and_keep_their_values():
             assert np.array_equal(np.isnan(val), np.isnan(want))
             ok = ~np.isnan(want)
             assert np.allclose(val[ok], want[ok], rtol=1e-13, atol=0), (val, want)
-    # an integer-valued parameter exponent keeps pow's meaning for a negative base
-    names, lines, out = _lines([b**g])
-    assert _evaluate(names, lines, out, {"b": -np.ones(100) * 2.0, "g": 3.0})[0][0] == -8.0
+    # an integer-valued parameter or float exponent keeps pow's meaning for a negative base
+    names, lines, out = _lines([b**g, b**sp.Float(2.0) + b**sp.Float(3.0)])
+    got = _evaluate(names, lines, out, {"b": -np.ones(100) * 2.0, "g": 3.0})
+    assert got[0][0] == -8.0 and got[1][0] == 4.0 - 8.0
+
+
+def test_forward_printing_keeps_pow():
+    """The forward module's printer (its solvers evaluate single points) prints powers as pow."""
+    import sympy as sp
+    from compiler.codegen.common import Names, Printer, cse_lines
+    b = sp.Symbol("b", real=True)
+    names = Names()
+    names.add("b")
+    lines, out = cse_lines(Printer(names), [b**sp.Float(1.8) + b**sp.Float(0.8)], "")
+    text = "\n".join(lines + out)
+    assert "np.log" not in text and "b**1.8" in text and "b**0.8" in text
