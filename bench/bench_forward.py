@@ -36,6 +36,7 @@ from compiler.pipeline import load  # noqa: E402
 from stdlib.cycles import load_cycle  # noqa: E402
 from stdlib.drivers import PIDDriver  # noqa: E402
 from stdlib.simulation import known_inputs, run_cycle, time_grid  # noqa: E402
+from stdlib.runtime import SimulationError  # noqa: E402
 
 METHODS = [("LSODA", 1e-6), ("LSODA", 1e-3),
            ("compiled", 1e-6), ("compiled", 1e-3),
@@ -162,14 +163,19 @@ def main(argv=None) -> int:
              ("basic", "PID driver", "NEDC 1180 s", lambda: pid_case("BasicPowertrainFlat", None)),
              ("flexible", "given throttle", "NEDC 0-200 s", lambda: given_throttle("FlexPowertrainFlat", 200.0)),
              ("flexible", "PID driver", "NEDC 0-200 s", lambda: pid_case("FlexPowertrainFlat", 200.0))]
-    rows, compile_times = [], {}
+    rows, compile_times, failures = [], {}, []
     for model, inp, span, make in cases:
         fw, t, u, w, x0 = make()
         first = fw.simulate(t, u, x0=x0, w=w, rtol=1e-6, method="compiled")       # compile (or load)
         compile_times[model] = compile_times.get(model, first.stats["compile_time"])
         ref = fw.simulate(t, u, x0=x0, w=w, rtol=1e-10, method="compiled:rodas4")
         for method, rtol in METHODS:
-            wall, res = timed(fw, t, u, w, x0, method, rtol, args.repeat)
+            try:
+                wall, res = timed(fw, t, u, w, x0, method, rtol, args.repeat)
+            except SimulationError as err:         # reported in the table, not a crash of the benchmark
+                failures.append((model, inp, span, method, rtol, str(err)))
+                print(f"{model:8s} {inp:14s} {method:16s} {rtol:7.0e} failed: {err}", flush=True)
+                continue
             st = res.stats
             rows.append((model, inp, span, method, rtol, wall, st["steps"], st["rhs_evaluations"],
                          st.get("rejected_steps", ""), st["events"], rel_error(res.x, ref.x)))
@@ -193,9 +199,15 @@ def main(argv=None) -> int:
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     base = {(r[0], r[1], r[4]): r[5] for r in rows if r[3] == "LSODA"}
     for r in rows:
-        speed = base[(r[0], r[1], r[4])] / r[5]
+        key = (r[0], r[1], r[4])
+        speed = f"{base[key] / r[5]:.0f}×" if key in base else "-"
         lines.append(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.0e} | {r[5] * 1e3:.1f} | {r[6]} | {r[7]} | "
-                     f"{r[8]} | {r[9]} | {r[10]:.1e} | {speed:.0f}× |")
+                     f"{r[8]} | {r[9]} | {r[10]:.1e} | {speed} |")
+    for model, inp, span, method, rtol, message in failures:
+        lines.append(f"| {model} | {inp} | {span} | {method} | {rtol:.0e} | failed | | | | | | |")
+    if failures:
+        lines += ["", "Failed runs (the solver's error as the user sees it):", ""]
+        lines += [f"- {m}, {i}, {meth} at rtol {r:.0e}: {msg}" for m, i, _, meth, r, msg in failures]
     lines += ["", "Compile time in this process (first `method=\"compiled\"` call: the model's functions, "
               "and once the kernel; both loaded from numba's on-disk cache when it has them): "
               + ", ".join(f"{k} {v:.2f} s" for k, v in compile_times.items()) + "."]

@@ -427,8 +427,13 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
                     values.append(sol.sol(grid))
             state = sol.y[:, -1].copy()
             if not np.all(np.isfinite(state)):
-                raise SimulationError(f"the state became NaN or infinite at t = {end:.6g} s "
-                                      f"({_bad_states(module, state[:n_x])})")
+                # where it happened: the first solver step with a non-finite state
+                bad = np.nonzero(~np.all(np.isfinite(sol.y[:n_x]), axis=0))[0]
+                k = int(bad[0]) if bad.size else len(sol.t) - 1
+                since = f" (finite until t = {sol.t[k - 1]:.6g} s)" if k > 0 else ""
+                raise SimulationError(f"the state became NaN or infinite at t = {sol.t[k]:.6g} s{since} "
+                                      f"({_bad_states(module, sol.y[:n_x, k])}): the model is not "
+                                      "defined there (a tighter rtol keeps the solver in its domain)")
             if sol.status == 1:            # an event: step just past it and continue with the new modes
                 stats["events"] += 1
                 recent_events.append(end)

@@ -186,3 +186,23 @@ def test_equation_counts_name_the_file_when_analysed(tmp_path):
         analyse_file(path)
     text = err.value.render()
     assert text.startswith(str(path)) and "over-determined" in text
+
+
+def test_a_state_leaving_the_model_domain_is_reported_where_it_happens(tmp_path):
+    """x' = -sqrt(x) - 1 from x = 1 reaches x = 0 at t* = 2 - 2 ln 2 = 0.6137 s, where sqrt is
+    no longer defined: the error names the solver step there (not the end of the run)."""
+    mod = module(write(tmp_path, "Drain", """
+        model Drain
+          input Real u(start=0);
+          Real x(start=1);
+        equation
+          der(x) = -sqrt(x) - 1 + u;
+        end Drain;
+    """), "forward")
+    t = np.linspace(0.0, 3.0, 31)
+    with pytest.raises(SimulationError) as err:
+        mod.simulate(t, np.zeros((1, t.size)), rtol=1e-8)
+    message = str(err.value)
+    assert "the state became NaN or infinite at t = " in message and "non-finite: x" in message
+    when = float(re.search(r"at t = ([0-9.e+-]+) s", message).group(1))
+    assert 2 - 2 * np.log(2) - 1e-3 < when < 2 - 2 * np.log(2) + 0.05
