@@ -77,7 +77,7 @@ def main(argv=None) -> int:
               f"  {1e3 * wall / runs:8.3f} ms/run{extra}", flush=True)
 
     # warm-up: the cycle's smoothing tables, the probe that sizes the chunks, thread-local modules
-    sweep(module, "NEDC", ["i[1]=13,13.1,13.2,13.3"], driver=DRIVER, progress=False)
+    sweep(module, "NEDC", gear_space(module, 0.10, 3), driver=DRIVER, progress=False)   # (compiles the loop)
 
     # ---- local backend, default settings (auto chunk, one thread): best of --repeat
     reps = [_timed(lambda: sweep(module, "NEDC", space, driver=DRIVER, progress=False)) for _ in range(args.repeat)]

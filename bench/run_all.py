@@ -301,6 +301,18 @@ def basic_inverse(report: Report, repeat: int) -> dict:
         _, ref = timed(lambda: drv.reference(cyc, t, 2), repeat, warmup=1)
         out[label] = {"call": calls, "wall": walls, "simulate": sim, "reference": ref, "n": t.size,
                       "steps": runs.summary.steps}
+    # the same runs on the compiled loop of the algebraic inverse (numba: what sweeps and
+    # CycleObjective run; a plain run_cycle keeps the NumPy passes)
+    from stdlib import fastode
+    fastode.use_compiled_inverse(inv, True)
+    try:
+        run_cycle(inv, "NEDC", "smooth:a=2", dt=0.1)                      # compile (or load) the loop
+        walls_c = [run_cycle(inv, "NEDC", "smooth:a=2", dt=0.1).summary.wall_time for _ in range(repeat)]
+        _, sim_c = timed(lambda: inv.simulate(t, Y, w=w), repeat, warmup=1)
+        method_c = inv.simulate(t, Y, w=w).stats["method"]
+    finally:
+        fastode.use_compiled_inverse(inv, False)
+    out["compiled"] = {"wall": walls_c, "simulate": sim_c, "method": method_c}
     # the forward run with the PID driver (Table 7.2's second basic driver, brake-free), same process
     from table_7_1 import PIDS, U_MIN_FREE
     kp, ki = PIDS["Basic"][1]
@@ -318,7 +330,15 @@ def basic_inverse(report: Report, repeat: int) -> dict:
     b = out["BasicPowertrain"]
     fig = best(b["wall"])
     inv_profile = inverse_pass(inv, n=50)
-    report.target("basic powertrain, inverse, NEDC, 0.1-s grid", f"{ms(fig)} ms (median {ms(med(b['wall']))} ms)",
+    c = out["compiled"]
+    figc = best(c["wall"])
+    report.target("basic powertrain, inverse, NEDC, 0.1-s grid, compiled loop (numba, as sweeps run it)",
+                  f"{ms(figc)} ms (median {ms(med(c['wall']))} ms)", "< 2 ms", figc < T_BASIC_INV,
+                  detail=(f"run_cycle(inv, 'NEDC', 'smooth:a=2').summary.wall_time (smoothing + simulate) with "
+                          f"stdlib.fastode.use_compiled_inverse(inv) ({c['method']}), best of {repeat}; "
+                          f"simulate alone {ms(best(c['simulate']))} ms"),
+                  profile=inv_profile, remedy=INV_REMEDY, skip=INV_SKIP)
+    report.target("basic powertrain, inverse, NEDC, 0.1-s grid (NumPy passes, the default)", f"{ms(fig)} ms (median {ms(med(b['wall']))} ms)",
                   "< 2 ms", fig < T_BASIC_INV,
                   detail=(f"run_cycle(inv, 'NEDC', 'smooth:a=2').summary.wall_time (smoothing + simulate), best of {repeat}; "
                           f"simulate alone {ms(best(b['simulate']))} ms, smoothing alone {ms(best(b['reference']))} ms, "
@@ -410,9 +430,9 @@ def sweep_target(report: Report, repeat: int) -> dict:
     from stdlib.sweep import sweep
     module = load(MODELS / "BasicPowertrainFlat.mdl", "inverse")
     space = S.gear_space(module, 0.10, 5)
-    # warm-up: enough sets that the sweep's instance of the module has its compiled loop (numba,
-    # after COMPILE_AFTER_CALLS calls; from numba's disk cache in the forked workers)
-    sweep(module, "NEDC", ["i[1]=13,13.1,13.2,13.3"], driver=S.DRIVER, progress=False)
+    # warm-up: a sweep large enough (COMPILED_SETS) that the sweep's instance of the module has its
+    # compiled loop (numba; loaded from numba's disk cache in the forked workers)
+    sweep(module, "NEDC", S.gear_space(module, 0.10, 3), driver=S.DRIVER, progress=False)
     serial, forked = [], []
     for _ in range(repeat):       # one process, then two forked worker processes, alternately
         c0, t0 = cpu_time(), time.perf_counter()
@@ -842,6 +862,10 @@ def headline_section(report: Report, basic, flex, diesel_data, sweep_data) -> No
     rows = [["BasicPowertrain inverse, run_cycle wall (smoothing + simulate)", ms(best(b["wall"])), ms(med(b["wall"])), len(b["wall"])],
             ["BasicPowertrain inverse, the whole run_cycle call (with the summary)", ms(best(b["call"])), ms(med(b["call"])), len(b["call"])],
             ["BasicPowertrain inverse, simulate alone (reference given)", ms(best(b["simulate"])), ms(med(b["simulate"])), len(b["simulate"])],
+            ["BasicPowertrain inverse on its compiled loop (numba), run_cycle wall", ms(best(basic["compiled"]["wall"])),
+             ms(med(basic["compiled"]["wall"])), len(basic["compiled"]["wall"])],
+            ["BasicPowertrain inverse on its compiled loop (numba), simulate alone", ms(best(basic["compiled"]["simulate"])),
+             ms(med(basic["compiled"]["simulate"])), len(basic["compiled"]["simulate"])],
             ["smoothing alone (smooth:a=2, orders 0-2, 11 801 points)", ms(best(b["reference"])), ms(med(b["reference"])), len(b["reference"])],
             ["BasicPowertrainFlat inverse, run_cycle wall", ms(best(basic["BasicPowertrainFlat"]["wall"])),
              ms(med(basic["BasicPowertrainFlat"]["wall"])), len(basic["BasicPowertrainFlat"]["wall"])]]

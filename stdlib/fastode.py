@@ -29,8 +29,9 @@ cannot be cached by numba and is compiled in every process (a few seconds).
 Algebraic inverse models (no zero dynamics, ψ⁻¹ in closed form, u affine, e.g. the basic
 powertrain) have a compiled flavour too: ``_inverse_n`` computes ψ⁻¹ and α, β of (3.9) point by
 point in one loop (:func:`algebraic_inverse`); ``simulate_inverse`` takes it for one parameter
-set once a module has run ``COMPILE_AFTER_CALLS`` times in the process (a single command-line run
-does not pay numba's import and compile), and ``method="numpy"`` keeps the NumPy passes.
+set where :func:`use_compiled_inverse` switched it on (sweeps of many sets and ``CycleObjective``
+do; a single run does not pay numba's import and compile), and ``method="numpy"`` keeps the
+NumPy passes.
 """
 from __future__ import annotations
 
@@ -306,37 +307,30 @@ def _raise_for(module, status: int, info, max_events: int) -> None:
 # ============================================================================ algebraic inverse
 
 _INVERSE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-#: calls of a module's inverse before its compiled flavour is built: a single run (a command
-#: line simulation) does not pay numba's import and compile; a sweep or an optimisation loop,
-#: which calls it thousands of times, switches after the first few
-COMPILE_AFTER_CALLS = 2
 
 
-def compile_eagerly(module) -> None:
-    """Let ``module`` (an algebraic inverse model) take its compiled loop from its first call on
-    (sweeps and objectives do: all their rows then come from the same code)."""
+def use_compiled_inverse(module, on: bool = True) -> None:
+    """Let ``module`` (an algebraic inverse model) run its compiled loop (``on``) or its NumPy
+    passes. Off by default: one run does not pay numba's import and compile (a few seconds the
+    first time on a machine, then about half a second per process from numba's disk cache), which
+    only thousands of runs repay; sweeps of many sets and ``CycleObjective`` switch it on."""
     if getattr(module, "NUMBA_INVERSE", False):
-        entry = _INVERSE.setdefault(module, {"calls": 0, "fn": None})
-        entry["calls"] = max(entry["calls"], COMPILE_AFTER_CALLS)
+        _INVERSE.setdefault(module, {"on": False, "fn": None, "failed": False})["on"] = bool(on)
 
 
 def algebraic_inverse(module, t, Yt, W, P):
     """``(x, alpha, beta)`` of an algebraic inverse model on the grid ``t`` from the compiled
     loop ``_inverse_n`` (the same expressions as ``_states`` and ``_inputs``, point by point), or
-    None where it does not apply (no numba, zero dynamics, Y with a batch axis) or is not compiled
-    yet (see ``COMPILE_AFTER_CALLS``). ``P``: one parameter set (scalars)."""
-    if not getattr(module, "NUMBA_INVERSE", False):
+    None where it is not switched on (:func:`use_compiled_inverse`) or does not apply (no numba,
+    zero dynamics, Y with a batch axis). ``P``: one parameter set (scalars)."""
+    entry = _INVERSE.get(module)
+    if entry is None or not entry["on"] or entry["failed"]:
         return None
     if any(a.ndim != 2 for a in Yt) or any(np.ndim(v) > 1 for v in W):
-        return None                  # (the caller passes one parameter set: scalars)
-    entry = _INVERSE.get(module)
-    if entry is None:
-        entry = _INVERSE[module] = {"calls": 0, "fn": None}
+        return None
     if entry["fn"] is None:
-        entry["calls"] += 1
-        if entry["calls"] <= COMPILE_AFTER_CALLS or entry["calls"] > COMPILE_AFTER_CALLS + 1:
-            return None           # not yet, or compiling failed once: the NumPy passes
         if not numba_available():
+            entry["failed"] = True
             return None
         from numba import njit
         py = module._inverse_n
@@ -346,7 +340,7 @@ def algebraic_inverse(module, t, Yt, W, P):
             _call_inverse(entry["fn"], module, t[:2], tuple(a[..., :2] for a in Yt),
                           tuple(v[..., :2] if np.ndim(v) else v for v in W), P)
         except Exception:            # a numba typing error: the NumPy passes stay
-            entry["fn"] = None
+            entry["fn"], entry["failed"] = None, True
             return None
     return _call_inverse(entry["fn"], module, t, Yt, W, P)
 

@@ -37,7 +37,11 @@ threads, each on its own instance of the generated module; the default is one: m
 microseconds, and the interpreter holds the GIL between the passes), so several cores are used
 through processes: ``processes=True`` (``mdlc sweep --processes``) forks ``workers`` (default: one
 per core) worker processes on this machine, which inherit the prepared cycle and module and send
-back only the rows; the dask backend for a cluster.
+back only the rows; the dask backend for a cluster. An algebraic inverse model runs its compiled
+loop (numba, ``stdlib.fastode.use_compiled_inverse``) for the chunks of one set (the automatic
+chunk on NEDC's 0.1-s grid) of a sweep of at least ``COMPILED_SETS`` sets and in
+``CycleObjective`` (the NumPy passes in smaller sweeps: numba's compile would cost more than it
+saves); the rows agree to 1e-12 either way.
 
 **Gear schedule.** A model with the known input ``gear`` takes the cycle's prescribed schedule
 (NEDC carries one: it does not depend on any parameter, so sweeping ``r`` or ``i[k]`` leaves it
@@ -112,6 +116,7 @@ METRICS = ("fuel_l_per_100km", "distance_km", "tracking_rms_kmh", "tracking_max_
 _INT_METRICS = ("infeasible_stretches", "feasible")
 _SHIFT_PARAMETERS = ("r", "i[1]", "i[2]", "i[3]", "i[4]", "i[5]")   # what known_inputs' strategy reads
 
+COMPILED_SETS = 200       # sweeps of at least this many sets run an algebraic inverse's compiled loop
 WORKING_SET = 4e6         # bytes per chunk where the throughput is best (measured: bench/bench_sweep.py)
 MEMORY_BUDGET = 256e6     # hard upper bound of a chunk's peak memory
 TASKS_PER_WORKER = 4      # dask: tasks per worker (each a run of consecutive chunks)
@@ -343,6 +348,7 @@ class _Context:
     weights: np.ndarray
     band: tuple                         # (low, high) of the tolerance band on the grid
     options: dict = field(default_factory=dict)   # extra keyword arguments of simulate
+    compiled: bool = False              # an algebraic inverse on its compiled loop (numba) for every row
 
     def known_for(self, key) -> dict:
         return self.schedules.get(key, self.known) if key is not None else self.known
@@ -423,10 +429,6 @@ class _Instance:
     def __init__(self, module):
         self.module = module
         self.pristine = copy.deepcopy(getattr(module, "_GUESS", None))
-        # an algebraic inverse runs its compiled loop (numba) from the first set on: every row of
-        # a sweep, on any thread, process or worker, comes from the same code
-        from . import fastode
-        fastode.compile_eagerly(module)
 
     def reset(self) -> None:
         guess = getattr(self.module, "_GUESS", None)
@@ -579,6 +581,8 @@ def _run_chunk(module, ctx: _Context, columns: Mapping[str, np.ndarray], key=Non
     """Metrics (name → array (n,)) and errors (local row → message) for one chunk of rows:
     one batched simulate; if it fails, the rows one at a time, so that one bad set fails alone."""
     inst = _instance(module)
+    from . import fastode
+    fastode.use_compiled_inverse(inst.module, ctx.compiled)   # the same for every row of a sweep
     n = len(next(iter(columns.values()))) if columns else 1
     known = _schedule_for(inst.module, ctx, key) if key is not None else ctx.known
     started = _time.perf_counter()
@@ -860,6 +864,7 @@ def sweep(module, cycle="NEDC", params=(), driver=None, dt: float = 0.1, chunk: 
     space.validate(mod)
     ctx = _prepare(mod, cycle, driver, space, dt, t_end, gear, schedule, idle_flow, density, simulate_options)
     n = len(space)
+    ctx.compiled = n >= COMPILED_SETS
     if chunk is None:
         chunk = auto_chunk(mod, ctx, n, working_set, memory_budget)
     chunk = int(chunk)
@@ -1094,6 +1099,7 @@ class CycleObjective:
         self.metric, self.penalty, self.sign = metric, float(penalty), float(sign)
         self.ctx = _prepare(self.module, cycle, driver, space, dt, t_end, gear, "auto", idle_flow, density,
                             simulate_options)
+        self.ctx.compiled = True            # an optimisation loop: the compiled loop repays its compile
         if metric == "fuel_l_per_100km" and self.ctx.fuel is None:
             raise SweepError(f"{self.module.MODEL} has no fuel flow output: choose another metric")
         self.calls = 0
