@@ -37,7 +37,9 @@ Command-line specs: :func:`parse_driver` (``"smooth:a=5"``, ``"lowpass:tau=2,ord
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from functools import lru_cache
 
 import numpy as np
@@ -98,11 +100,35 @@ def _gauss_legendre(f, lo, hi, n=16):
     return half * (f(nodes) @ w)
 
 
+#: the tables' file in ``stdlib/__pycache__`` (building them takes 0.3 s, most of a first
+#: inverse run in a process); the name changes with what they are built from
+_TABLES_FILE = Path(__file__).parent / "__pycache__" / "bump_tables.v1-801.npz"
+
+
 @lru_cache(maxsize=None)
 def _antiderivative_tables():
-    """Quintic/septic Hermite tables of F1(u) = ∫₋₁ᵘ h / I0 and F2(u) = ∫₋₁ᵘ F1 on [−1, 1].
+    """Quintic/septic Hermite tables of F1(u) = ∫₋₁ᵘ h / I0 and F2(u) = ∫₋₁ᵘ F1 on [−1, 1],
+    built once (``_build_antiderivative_tables``) and kept in ``_TABLES_FILE`` (written
+    atomically; a read-only or broken file only means building them again)."""
+    try:
+        with np.load(_TABLES_FILE) as z:
+            return float(z["i0"]), PPoly(z["c1"], z["x"]), PPoly(z["c2"], z["x"])
+    except (OSError, KeyError, ValueError):
+        pass
+    i0, F1, F2 = _build_antiderivative_tables()
+    try:
+        _TABLES_FILE.parent.mkdir(exist_ok=True)
+        tmp = _TABLES_FILE.with_name(f"{_TABLES_FILE.name}.{os.getpid()}.tmp")
+        with open(tmp, "wb") as fh:
+            np.savez(fh, i0=i0, c1=F1.c, c2=F2.c, x=F1.x)
+        os.replace(tmp, _TABLES_FILE)
+    except OSError:
+        pass
+    return i0, F1, F2
 
-    Node values come from Gauss–Legendre quadrature of h and u·h on every node interval (to
+
+def _build_antiderivative_tables():
+    """Node values come from Gauss–Legendre quadrature of h and u·h on every node interval (to
     rounding), the node derivatives from the analytic h, h′, h″: the tables are exact to ~2e-14.
     """
     h0, h1, h2 = _h_derivative(0), _h_derivative(1), _h_derivative(2)

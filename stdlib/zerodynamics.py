@@ -18,7 +18,6 @@ from typing import Callable
 
 import numpy as np
 from scipy.linalg import solve_banded
-from scipy.signal import lfilter, lfiltic
 
 
 class ZeroDynamicsError(RuntimeError):
@@ -177,6 +176,7 @@ def propagate_mode(lam: complex, b: np.ndarray, t: np.ndarray, z_start: complex 
         c0 = h[0] * (p1 - p2)
         out = np.empty((B, N), dtype=complex)
         for k in range(B):
+            from scipy.signal import lfilter, lfiltic   # (imported here: scipy.signal takes 1 s to import)
             zi = lfiltic([c1, c0], [1.0, -a], y=[z0[k]], x=[b[k, 0]])
             out[k, 0] = z0[k]
             out[k, 1:] = lfilter([c1, c0], [1.0, -a], b[k, 1:].astype(complex), zi=zi)[0]

@@ -149,3 +149,24 @@ def test_stencil_path_equals_pair_path(nedc):
     # a kink at 61 s lies on the grid: the slope there is the right-hand one on both paths
     j = np.searchsorted(t, 61.0)
     assert t[j] == 61.0 and fast[1, j] == slow[1, j]
+
+
+def test_kernel_tables_file_is_rebuilt_when_missing_or_broken(tmp_path, monkeypatch):
+    """The antiderivative tables come from their file when it is there (the same numbers as
+    building them), and are built (and the file written again) when it is missing or broken."""
+    from stdlib import drivers as D
+    path = tmp_path / "bump_tables.npz"
+    monkeypatch.setattr(D, "_TABLES_FILE", path)
+    u = np.linspace(-1.0, 1.0, 2001)
+    i0, F1, F2 = D._build_antiderivative_tables()
+    for content in (None, b"not an npz file"):
+        if content is not None:
+            path.write_bytes(content)
+        D._antiderivative_tables.cache_clear()
+        j0, G1, G2 = D._antiderivative_tables()
+        assert j0 == i0 and np.array_equal(G1(u), F1(u)) and np.array_equal(G2(u), F2(u))
+        assert path.is_file() and path.stat().st_size > 1000
+    D._antiderivative_tables.cache_clear()
+    j0, G1, G2 = D._antiderivative_tables()              # now from the file
+    assert j0 == i0 and np.array_equal(G2(u), F2(u))
+    D._antiderivative_tables.cache_clear()
