@@ -698,6 +698,7 @@ def _quasi_static_start(module, t, Yt, W, P, e0, n_batch):
     W0 = tuple(v[..., :1] if np.ndim(v) else v for v in W)
     eta = e0.copy() if n_batch is not None else e0[:, 0].copy()
     eta = eta[..., None]
+    previous = None
     for _ in range(30):
         with np.errstate(all="ignore"):
             x = module._states(t[:1], Y0, eta, W0, P)
@@ -712,9 +713,13 @@ def _quasi_static_start(module, t, Yt, W, P, e0, n_batch):
         except np.linalg.LinAlgError:
             return e0
         eta = eta + step
-        if np.max(np.abs(step) / (1.0 + np.abs(eta))) < 1e-12:
+        size = float(np.max(np.abs(step) / (1.0 + np.abs(eta))))
+        # converged: a negligible step, or one whose contraction bounds what is left (Hairer & Wanner)
+        rho = size / previous if previous else 1.0
+        if size < 1e-12 or (rho < 0.5 and rho / (1.0 - rho) * size < 1e-12):
             out = eta[..., 0]
             return out if n_batch is not None else out[:, None]
+        previous = size
     return e0
 
 
