@@ -694,6 +694,7 @@ def _first_bad_times(t: np.ndarray, arr: np.ndarray, k: int = 3) -> str:
 def _quasi_static_start(module, t, Yt, W, P, e0, n_batch):
     """η(t0) on the slow manifold, s(η, Y(t0)) = 0, when Newton finds it (else the given guess):
     a stable, stiff zero dynamics then starts without an artificial transient."""
+    from .zerodynamics import newton_converged
     Y0 = tuple(arr[..., :1] for arr in Yt)
     W0 = tuple(v[..., :1] if np.ndim(v) else v for v in W)
     eta = e0.copy() if n_batch is not None else e0[:, 0].copy()
@@ -714,9 +715,7 @@ def _quasi_static_start(module, t, Yt, W, P, e0, n_batch):
             return e0
         eta = eta + step
         size = float(np.max(np.abs(step) / (1.0 + np.abs(eta))))
-        # converged: a negligible step, or one whose contraction bounds what is left (Hairer & Wanner)
-        rho = size / previous if previous else 1.0
-        if size < 1e-12 or (rho < 0.5 and rho / (1.0 - rho) * size < 1e-12):
+        if newton_converged(size, previous, 1e-12):
             out = eta[..., 0]
             return out if n_batch is not None else out[:, None]
         previous = size

@@ -26,6 +26,14 @@ class ZeroDynamicsError(RuntimeError):
 
 # ============================================================================ causal (stable)
 
+def newton_converged(size: float, previous: float | None, tol: float) -> bool:
+    """A Newton iteration has converged when its last step ``size`` is below ``tol``, or when the
+    contraction of the last two steps bounds the remaining error below it: rho/(1 - rho) * step,
+    rho = size / previous (Hairer & Wanner, Solving ODEs II, IV.8)."""
+    rho = size / previous if previous else 1.0
+    return size < tol or (rho < 0.5 and rho / (1.0 - rho) * size < tol)
+
+
 def _bdf2_coefficients(t: np.ndarray, restarts=()):
     """Variable-step BDF2 (implicit Euler on the first step): a0 η_n + a1 η_{n-1} + a2 η_{n-2} = c s(η_n).
 
@@ -111,10 +119,7 @@ def causal_bdf2(s_and_jac: Callable, t: np.ndarray, eta0: np.ndarray, tol: float
         size = float(np.max(np.abs(delta) / scale)) if delta.size else 0.0
         eta[:, :, 1:] += step * delta
         history.append(size)
-        # converged when the step is below tol, or when the contraction of the last two steps
-        # bounds the remaining error below it (rho/(1 - rho) * step, Hairer & Wanner IV.8)
-        rho = size / history[-2] if len(history) > 1 and history[-2] > 0 else 1.0
-        if size < tol or (rho < 0.5 and rho / (1.0 - rho) * size < tol):
+        if newton_converged(size, history[-2] if len(history) > 1 else None, tol):
             return eta, {"iterations": it, "changes": history, "method": "BDF2 on the grid (all steps at once)"}
         if not np.isfinite(size) or (it > 8 and size > history[-2] > history[-3]):
             break
@@ -175,8 +180,8 @@ def propagate_mode(lam: complex, b: np.ndarray, t: np.ndarray, z_start: complex 
         c1 = h[0] * p2
         c0 = h[0] * (p1 - p2)
         out = np.empty((B, N), dtype=complex)
+        from scipy.signal import lfilter, lfiltic   # (imported here: scipy.signal takes 1 s to import)
         for k in range(B):
-            from scipy.signal import lfilter, lfiltic   # (imported here: scipy.signal takes 1 s to import)
             zi = lfiltic([c1, c0], [1.0, -a], y=[z0[k]], x=[b[k, 0]])
             out[k, 0] = z0[k]
             out[k, 1:] = lfilter([c1, c0], [1.0, -a], b[k, 1:].astype(complex), zi=zi)[0]
