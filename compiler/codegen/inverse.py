@@ -28,6 +28,16 @@ def _matrix_lines(pr: Printer, name: str, rows, indent: str = "    ") -> list[st
     return lines
 
 
+def _closed_psi_inverse(inv: InverseSystem) -> list:
+    """The closed-form blocks of psi^-1 in terms of (Y, eta) only (each block's expression with the
+    earlier ones substituted), for one common-subexpression pass over all of them."""
+    closed, sub = [], {}
+    for b in inv.psi_blocks:
+        sub[b.var] = b.expr.xreplace(sub)
+        closed.append(sub[b.var])
+    return closed
+
+
 def _compiled_algebraic_inverse(inv: InverseSystem, names) -> list[str]:
     """The numba flavour of ``_states`` and ``_inputs`` for an algebraic inverse model (no zero
     dynamics, ψ⁻¹ in closed form, u affine): one loop over the grid computing x = ψ⁻¹(Y) and α, β
@@ -55,11 +65,7 @@ def _compiled_algebraic_inverse(inv: InverseSystem, names) -> list[str]:
         for s in group:
             lines.append(f"{ind}{cpr.doprint(s)} = Y[{row}, _k]")
             row += 1
-    closed, sub = [], {}
-    for b in inv.psi_blocks:
-        sub[b.var] = b.expr.xreplace(sub)
-        closed.append(sub[b.var])
-    body, exprs = cse_lines(cpr, closed, ind, prefix="_s")
+    body, exprs = cse_lines(cpr, _closed_psi_inverse(inv), ind, prefix="_s")
     lines += body
     lines += [f"{ind}{cpr.doprint(b.var)} = {e}" for b, e in zip(inv.psi_blocks, exprs)]
     lines += [f"{ind}_x[{k}, _k] = {cpr.names[n]}" for k, n in enumerate(ss.states)]
@@ -130,11 +136,7 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
     out.append('    """x = psi^-1(xi, eta): the states that produce the prescribed outputs."""')
     out += p_unpack + w_unpack + unpack_y() + unpack_eta()
     if inv.psi_closed:
-        closed, sub = [], {}
-        for b in inv.psi_blocks:        # in terms of (Y, eta) only, then common subexpressions shared
-            sub[b.var] = b.expr.xreplace(sub)
-            closed.append(sub[b.var])
-        lines, exprs = cse_lines(pr, closed, "    ", prefix="_s")
+        lines, exprs = cse_lines(pr, _closed_psi_inverse(inv), "    ", prefix="_s")
         out += lines
         out += [f"    {pr.doprint(b.var)} = {e}" for b, e in zip(inv.psi_blocks, exprs)]
     else:
