@@ -335,13 +335,14 @@ def algebraic_inverse(module, t, Yt, W, P):
         from numba import njit
         py = module._inverse_n
         cache = os.path.isfile(getattr(getattr(py, "__code__", None), "co_filename", ""))
-        try:
-            entry["fn"] = njit(cache=cache, error_model="numpy")(py)
-            _call_inverse(entry["fn"], module, t[:2], tuple(a[..., :2] for a in Yt),
-                          tuple(v[..., :2] if np.ndim(v) else v for v in W), P)
+        try:                         # (numba compiles at the first call)
+            fn = njit(cache=cache, error_model="numpy")(py)
+            out = _call_inverse(fn, module, t, Yt, W, P)
         except Exception:            # a numba typing error: the NumPy passes stay
-            entry["fn"], entry["failed"] = None, True
+            entry["failed"] = True
             return None
+        entry["fn"] = fn
+        return out
     return _call_inverse(entry["fn"], module, t, Yt, W, P)
 
 
