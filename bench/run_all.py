@@ -433,7 +433,7 @@ def sweep_target(report: Report, repeat: int) -> dict:
     # warm-up: a sweep large enough (COMPILED_SETS) that the sweep's instance of the module has its
     # compiled loop (numba; loaded from numba's disk cache in the forked workers)
     sweep(module, "NEDC", S.gear_space(module, 0.10, 3), driver=S.DRIVER, progress=False)
-    serial, forked = [], []
+    serial, forked, same = [], [], True
     for _ in range(repeat):       # one process, then two forked worker processes, alternately
         c0, t0 = cpu_time(), time.perf_counter()
         res = sweep(module, "NEDC", space, driver=S.DRIVER, progress=False)
@@ -441,18 +441,19 @@ def sweep_target(report: Report, repeat: int) -> dict:
         t0 = time.perf_counter()
         res2 = sweep(module, "NEDC", space, driver=S.DRIVER, progress=False, processes=True, workers=2)
         forked.append((time.perf_counter() - t0, None, res2.info))
-        same = all(np.array_equal(res[c], res2[c], equal_nan=True) for c in res.names)
+        same = same and all(np.array_equal(res[c], res2[c], equal_nan=True) for c in res.names)
     wall1 = min(r[0] for r in serial)
     wall2 = min(r[0] for r in forked)
     info = min(serial)[2]
     small = S.gear_space(module, 0.10, 3)
+    profile = lambda: sweep(module, "NEDC", small, driver=S.DRIVER, workers=1, progress=False)  # noqa: E731
     common = (f"stdlib.sweep.sweep(BasicPowertrainFlat inverse, 'NEDC', bench_sweep.gear_space(±10 %, 5), "
               f"driver='{S.DRIVER}'), best of {repeat}: chunk {info.get('chunk')}")
     report.target(f"{len(space)}-run gear-ratio sweep, local backend, two forked processes (`processes=True`)",
                   f"{wall2:.2f} s (median {med([r[0] for r in forked]):.2f} s)", "< 10 s", wall2 < T_SWEEP,
                   detail=(f"{common}, processes=True, workers=2 (one per core), {1e3 * wall2 / len(space):.2f} ms "
                           f"of wall per set; rows bit-identical to the one-process run: {same}"),
-                  profile=lambda: sweep(module, "NEDC", small, driver=S.DRIVER, workers=1, progress=False),
+                  profile=profile,
                   remedy=("Each worker runs the chunks as the one-process sweep does; the profile (243 sets, "
                           "one process) shows where a set's time goes: the generated inverse expressions "
                           "and the per-set metrics."))
@@ -460,7 +461,7 @@ def sweep_target(report: Report, repeat: int) -> dict:
                   f"{wall1:.2f} s (median {med([r[0] for r in serial]):.2f} s)", "< 10 s", wall1 < T_SWEEP,
                   detail=(f"{common}, 1 thread, {1e3 * wall1 / len(space):.2f} ms per set; CPU "
                           f"{min(serial)[1]:.2f} s"),
-                  profile=lambda: sweep(module, "NEDC", small, driver=S.DRIVER, workers=1, progress=False),
+                  profile=profile,
                   remedy=("The sweep is 3125 inverse evaluations of about the cost of the basic inverse above "
                           "in one process; 10 s needs 3.2 ms per set. The profile (243 sets) shows where it "
                           "goes: the generated inverse expressions and the per-set metrics; the two cores "
