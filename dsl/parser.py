@@ -40,14 +40,42 @@ def _unescape(body: str) -> str:
     return "".join(out)
 
 
-def _new_span(file: str, line: int, column: int, end_line: int, end_column: int,
-              _new=object.__new__, _set=object.__setattr__) -> Span:
-    """``Span(file, line, column, end_line, end_column)``, made twice as fast as the frozen
-    dataclass's ``__init__`` by setting its ``__dict__`` at once (the parser makes one per node)."""
-    span = _new(Span)
-    _set(span, "__dict__", {"file": file, "line": line, "column": column, "end_line": end_line,
-                            "end_column": end_column})
-    return span
+def _fast_constructor(cls):
+    """A function that makes an instance of the frozen dataclass ``cls`` like ``cls(...)`` (same
+    parameters and defaults), twice as fast: it sets the instance's ``__dict__`` at once instead of
+    each field through the frozen ``__setattr__`` (the parser makes one per node and span; the
+    ``dsl.ast`` classes have no ``__post_init__``)."""
+    from dataclasses import MISSING, fields
+
+    params, items, env = [], [], {"_new": object.__new__, "_set_dict": vars(cls)["__dict__"].__set__,
+                                  "cls": cls}
+    for f in fields(cls):
+        if f.default is MISSING:
+            params.append(f.name)
+        else:
+            env[f"_default_{f.name}"] = f.default
+            params.append(f"{f.name}=_default_{f.name}")
+        items.append(f"{f.name!r}: {f.name}")
+    exec(f"def new({', '.join(params)}):\n"
+         f"    obj = _new(cls)\n"
+         f"    _set_dict(obj, {{{', '.join(items)}}})\n"
+         f"    return obj\n", env)
+    new = env["new"]
+    new.__name__ = new.__qualname__ = f"new_{cls.__name__}"
+    new.__doc__ = f"``{cls.__name__}(...)``, made fast (``_fast_constructor``)."
+    return new
+
+
+_new_span = _fast_constructor(Span)
+_BinaryOp = _fast_constructor(ast.BinaryOp)
+_Call = _fast_constructor(ast.Call)
+_Component = _fast_constructor(ast.Component)
+_ComponentRef = _fast_constructor(ast.ComponentRef)
+_Equation = _fast_constructor(ast.Equation)
+_Modification = _fast_constructor(ast.Modification)
+_Number = _fast_constructor(ast.Number)
+_RefPart = _fast_constructor(ast.RefPart)
+_String = _fast_constructor(ast.String)
 
 
 @lru_cache(maxsize=512)
@@ -330,7 +358,7 @@ class _ToAst:
         comps = []
         for d in decls:
             self._misplaced_inverse(d["annotation"], "this declaration")
-            comps.append(ast.Component(
+            comps.append(_Component(
                 name=d["name"], type_name=type_name, variability=prefix.get("variability"),
                 causality=prefix.get("causality"), flow=prefix.get("flow", False),
                 stream=prefix.get("stream", False), dims=dims + d["dims"], modifications=d["mods"],
@@ -402,8 +430,8 @@ class _ToAst:
         for c in rest[1:]:
             if isinstance(c, tuple) and c and c[0] == "mod":
                 nested, value = c[1], c[2]
-        return ast.Modification(name=name, nested=nested, value=value, each=each, final=final,
-                                span=self._span(first, last))
+        return _Modification(name=name, nested=nested, value=value, each=each, final=final,
+                             span=self._span(first, last))
 
     # ---------------------------------------------------------------- equations and statements
     def equation_item(self, children, first, last):
@@ -415,7 +443,7 @@ class _ToAst:
     def equation(self, children, first, last):
         lhs, rhs, comment = children
         self._misplaced_inverse(comment[2], "this equation")
-        return ast.Equation(lhs, rhs, comment[1], self._span(first, last))
+        return _Equation(lhs, rhs, comment[1], self._span(first, last))
 
     def connect_clause(self, children, first, last):
         return ast.Connect(children[1], children[2], self._span(first, last))
@@ -447,7 +475,7 @@ class _ToAst:
     def binary(self, children, first, last):
         left, op, right = children
         op = str(op)
-        return ast.BinaryOp(op, left, right, self._span(first, last))
+        return _BinaryOp(op, left, right, self._span(first, last))
 
     def unary(self, children, first, last):
         op, operand = children
@@ -473,11 +501,11 @@ class _ToAst:
         if text.startswith("."):
             self._report(f"a number starts with a digit in Modelica: write 0{text}", self._tspan(tok))
         is_int = not ("." in text or "e" in text or "E" in text)
-        return ast.Number(float(text), text, self._tspan(tok), is_int)
+        return _Number(float(text), text, self._tspan(tok), is_int)
 
     def string(self, children, first, last):
         tok = children[0]
-        return ast.String(_unescape(str(tok)[1:-1]), self._tspan(tok))
+        return _String(_unescape(str(tok)[1:-1]), self._tspan(tok))
 
     def true(self, children, first, last):
         return ast.Bool(True, self._tspan(children[0]))
@@ -487,17 +515,17 @@ class _ToAst:
 
     def call(self, children, first, last):
         ref, (args, named) = children
-        return ast.Call(ref, tuple(args), tuple(named), self._span(first, last))
+        return _Call(ref, tuple(args), tuple(named), self._span(first, last))
 
     def der_call(self, children, first, last):
         tok, (args, named) = children
-        ref = ast.ComponentRef((ast.RefPart("der", (), self._tspan(tok)),), self._tspan(tok))
-        return ast.Call(ref, tuple(args), tuple(named), self._span(first, last))
+        ref = _ComponentRef((_RefPart("der", (), self._tspan(tok)),), self._tspan(tok))
+        return _Call(ref, tuple(args), tuple(named), self._span(first, last))
 
     def initial_call(self, children, first, last):
         tok = children[0]
-        ref = ast.ComponentRef((ast.RefPart("initial", (), self._tspan(tok)),), self._tspan(tok))
-        return ast.Call(ref, (), (), self._span(first, last))
+        ref = _ComponentRef((_RefPart("initial", (), self._tspan(tok)),), self._tspan(tok))
+        return _Call(ref, (), (), self._span(first, last))
 
     def array(self, children, first, last):
         return ast.ArrayLit(tuple(children[0]), self._span(first, last))
@@ -521,20 +549,20 @@ class _ToAst:
         if first == last:                       # a plain name: one part, one span
             tok = children[0]
             span = self._tspan(tok)
-            return ast.ComponentRef((ast.RefPart(str(tok), (), span),), span)
+            return _ComponentRef((_RefPart(str(tok), (), span),), span)
         parts = []
         for c in children:
             if type(c) is tuple:
-                parts[-1] = ast.RefPart(parts[-1].name, c[1], parts[-1].span)
+                parts[-1] = _RefPart(parts[-1].name, c[1], parts[-1].span)
             else:
-                parts.append(ast.RefPart(str(c), (), self._tspan(c)))
-        return ast.ComponentRef(tuple(parts), self._span(first, last))
+                parts.append(_RefPart(str(c), (), self._tspan(c)))
+        return _ComponentRef(tuple(parts), self._span(first, last))
 
     def array_subscripts(self, children, first, last):
         return ("subs", tuple(children))
 
     def colon(self, children, first, last):
-        return ast.ComponentRef((ast.RefPart(":"),), self._span(first, last))
+        return _ComponentRef((_RefPart(":"),), self._span(first, last))
 
     def name(self, children, first, last):
         if len(children) == 1:
@@ -572,11 +600,13 @@ def _replace(obj, **changes):
 # loop below instead of lark's own parser front end: a single-regex lexer (keywords are reserved
 # words, so no lexer context is needed to tell them from names) and reductions that build the AST
 # directly. Stack entries carry the index of their first token instead of positions; spans are
-# made from the tokens only when a node is built. Chains of unit reductions (the expression
-# precedence levels) are taken in one step. On a syntax error the parser repairs the input locally
-# (a section keyword before the unfinished item, or one token inserted, deleted or replaced) or
-# skips to the next ';' or section, so that several errors in one file are all reported, without
-# cascades (``_recover``).
+# made from the tokens only when a node is built. The reductions that take only the entry just
+# pushed (the unit chains of the expression precedence levels, a number or a plain name after its
+# token) are done with the shift or the goto that pushed it, in one step (``_Tables``); nodes and
+# spans are made by ``_fast_constructor``'s functions. On a syntax error the parser repairs the
+# input locally (a section keyword before the unfinished item, or one token inserted, deleted or
+# replaced) or skips to the next ';' or section, so that several errors in one file are all
+# reported, without cascades (``_recover``).
 
 _KEYWORDS = {kw: kw.upper() for kw in (
     "within final encapsulated partial class model record block expandable connector type package "
@@ -740,7 +770,23 @@ class _Tables:
     reduction, ``gotos[state][rule name]`` the state after a reduction to that rule. A plan is
     ``(size, rule name, callback name, kept indices or None for all, mode, pass-through)``; mode 0
     is a unit rule that passes its only child through (the expression precedence chain), 1 a helper
-    rule whose children are spliced into its parent, 2 a rule with a callback.
+    rule whose children are spliced into its parent, 2 a rule with a callback. These are the tables
+    error recovery simulates the parser on (``consumed``).
+
+    The driver (``_lr_parse``) runs on a recoding of them that takes several steps at once:
+
+    * ``run[state][terminal]`` is ``(True, next_state, follow)`` for a shift and ``(False, step)``
+      for a reduction, a step being ``(size, rule name, function, kept indices or None, kind)``:
+      kind 0 passes its only child through, 1 splices (a helper rule), 2 calls the ``_ToAst``
+      function, 3 calls it unless there is exactly one child, which passes through (``?rule``).
+    * ``after[state][symbol]`` is ``(next_state, follow)``: the goto on ``symbol`` (a rule, or a
+      terminal in ``follow`` of a shift), where ``follow[lookahead]``, when present, is ``(state,
+      steps)``: the reductions that come next with that look-ahead and take only the entry just
+      pushed (the unit chains of the expression precedence levels, ``number`` after its token, a
+      plain name's part and reference, ``comment`` after an empty ``description``, ...) are done
+      at once: the entry's value goes through the non-unit ``steps`` and the top state becomes
+      ``state``. Their goto is from the same state below, so they depend on it, the symbol and
+      the look-ahead only.
     """
 
     def __init__(self) -> None:
@@ -751,19 +797,38 @@ class _Tables:
         self.end_states: dict[str, int] = data["end_states"]
         #: states where a new item may begin (error recovery resumes there)
         self.item_states = frozenset(s for s, g in self.gotos.items() if any(r in g for r in _ITEM_RULES))
-        #: (state below, state on top, lookahead) -> state after the chain of unit reductions
-        self.unit_chains: dict[tuple[int, int, str], int] = {}
+        steps = {}
+        for acts in self.actions.values():
+            for shift, arg in acts.values():
+                if not shift and arg not in steps:
+                    size, origin, name, keep, mode, inline1 = arg
+                    kind = 0 if mode == 0 else 1 if mode == 1 else 3 if inline1 else 2
+                    steps[arg] = (size, origin, getattr(_ToAst, name, None) if kind >= 2 else None, keep, kind)
+        self.after: dict[int, dict[str, tuple]] = {
+            below: {sym: self._follow(below, goto, steps) for sym, goto in gotos.items()}
+            for below, gotos in self.gotos.items()}
+        self.run: dict[int, dict[str, tuple]] = {}
+        for state, acts in self.actions.items():
+            self.run[state] = {t: (True,) + self._follow(state, arg, steps, shifted=True) if shift
+                               else (False, steps[arg]) for t, (shift, arg) in acts.items()}
 
-    def unit_chain(self, below: int, top: int, ttype: str) -> int:
-        state = top
-        actions, gotos = self.actions, self.gotos
-        while True:
-            act = actions[state].get(ttype)
-            if act is None or act[0] or act[1][4] != 0:
-                break
-            state = gotos[below][act[1][1]]
-        self.unit_chains[(below, top, ttype)] = state
-        return state
+    def _follow(self, below: int, top: int, steps: dict, shifted: bool = False) -> tuple:
+        """``(top, follow)`` of ``after``: the size-1 reductions of the entry pushed on ``below``
+        (in state ``top``) for each look-ahead (not at the end of the input after a shift)."""
+        follow = {}
+        for t in self.actions[top]:
+            state, chain = top, []
+            while t != "$END" or not shifted:
+                act = self.actions[state].get(t)
+                if act is None or act[0] or act[1][0] != 1:
+                    break
+                step = steps[act[1]]
+                if step[4] != 0 and not (step[4] == 3 and step[3] is None):   # not a pass-through
+                    chain.append(step)
+                state = self.gotos[below][step[1]]
+            if state != top:
+                follow[t] = (state, tuple(chain))
+        return top, follow
 
     def consumed(self, states: list[int], types, end_state: int) -> int:
         """How many of the terminals ``types`` the parser in ``states`` can take (simulated);
@@ -876,7 +941,7 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
     """Drive the LALR table over ``tokens``, building the AST with ``transformer``; syntax errors go
     to ``errors`` and parsing goes on after each (see ``_recover``)."""
     tables = _tables()
-    actions, gotos, unit_chains = tables.actions, tables.gotos, tables.unit_chains
+    run, after = tables.run, tables.after
     end_state = tables.end_states[start]
     states = [tables.start_states[start]]
     values: list = []
@@ -884,13 +949,12 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
     # top one just before the look-ahead), so an empty entry begins at the token after it
     firsts: list[int] = []
     transformer.tokens = tokens
-    callbacks: dict = {}
     splice = _Splice
     i = 0
     tok = tokens[0]
     ttype = tok.type
     while True:
-        action = actions[states[-1]].get(ttype)
+        action = run[states[-1]].get(ttype)
         if action is None:
             if not _recover(tables, tokens, i, states, values, firsts, errors, end_state):
                 return None
@@ -899,24 +963,22 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
             ttype = tok.type
             continue
         if action[0]:
-            states.append(action[1])
-            values.append(tok)
+            # a shift, and the reductions of the token alone that its look-ahead calls for
+            _, state, follow = action
+            value = tok
             firsts.append(i)
             i += 1
             tok = tokens[i]
             ttype = tok.type
+            chain = follow.get(ttype)
+            if chain is not None:
+                state, steps = chain
+                for step in steps:
+                    value = _step(step, value, transformer, i - 1, i - 1)
+            states.append(state)
+            values.append(value)
             continue
-        size, origin, name, keep, mode, inline1 = action[1]
-        if mode == 0:
-            # a chain of unit rules: the value stays on the stack, only the top state changes
-            below = states[-2]
-            nxt = unit_chains.get((below, states[-1], ttype))
-            if nxt is None:
-                nxt = tables.unit_chain(below, states[-1], ttype)
-            states[-1] = nxt
-            if nxt == end_state and ttype == "$END":
-                return values[-1]
-            continue
+        size, origin, fn, keep, kind = action[1]
         if size:
             if keep is None:
                 children = values[-size:]
@@ -939,20 +1001,38 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
             children = []
             first = i
             firsts.append(i)
-        if mode == 1:
+        if kind == 2:
+            value = fn(transformer, children, first, i - 1)
+        elif kind == 1:
             value = children if type(children) is splice else splice(children)
-        elif inline1 and len(children) == 1:
+        elif kind == 0 or len(children) == 1:
             value = children[0]
         else:
-            fn = callbacks.get(name)
-            if fn is None:
-                fn = callbacks[name] = getattr(transformer, name)
-            value = fn(children, first, i - 1)
-        goto = gotos[states[-1]][origin]
-        states.append(goto)
+            value = fn(transformer, children, first, i - 1)
+        state, follow = after[states[-1]][origin]
+        chain = follow.get(ttype)
+        if chain is not None:
+            state, steps = chain
+            for step in steps:
+                value = _step(step, value, transformer, first, i - 1)
+        states.append(state)
         values.append(value)
-        if goto == end_state and ttype == "$END":
+        if state == end_state and ttype == "$END":
             return value
+
+
+def _step(step: tuple, value, transformer: "_ToAst", first: int, last: int):
+    """``value`` reduced by ``step`` (of ``_Tables.run``) of size 1, for tokens ``first`` to ``last``."""
+    _, _, fn, keep, kind = step
+    if keep is None or keep and type(value) is not _Splice:
+        children = [value]
+    else:
+        children = value if keep else []
+    if kind == 1:
+        return children if type(children) is _Splice else _Splice(children)
+    if kind == 3 and len(children) == 1:
+        return children[0]
+    return fn(transformer, children, first, last)
 
 
 def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: list, firsts: list,
