@@ -31,7 +31,10 @@ powertrain) have a compiled flavour too: ``_inverse_n`` computes ψ⁻¹ and α,
 point in one loop (:func:`algebraic_inverse`); ``simulate_inverse`` takes it for one parameter
 set where :func:`use_compiled_inverse` switched it on (sweeps of many sets and ``CycleObjective``
 do; a single run does not pay numba's import and compile), and ``method="numpy"`` keeps the
-NumPy passes.
+NumPy passes. Models with stable zero dynamics and an affine input (the flexible powertrain)
+have one as well, under the same switch: ``_zd_point_n`` gives x, u and s at one grid point
+(ψ⁻¹'s torn blocks by Newton) and the kernel of :mod:`stdlib._zd_kernel` runs BDF2 step by step
+(:func:`zero_dynamics_inverse`); unstable zero dynamics stay on the Picard iteration.
 """
 from __future__ import annotations
 
@@ -310,11 +313,12 @@ _INVERSE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 def use_compiled_inverse(module, on: bool = True) -> None:
-    """Let ``module`` (an algebraic inverse model) run its compiled loop (``on``) or its NumPy
-    passes. Off by default: one run does not pay numba's import and compile (a few seconds the
-    first time on a machine, then about half a second per process from numba's disk cache), which
-    only thousands of runs repay; sweeps of many sets and ``CycleObjective`` switch it on."""
-    if getattr(module, "NUMBA_INVERSE", False):
+    """Let ``module`` (an algebraic inverse model, or one with stable zero dynamics) run its
+    compiled flavour (``on``) or its NumPy passes. Off by default: one run does not pay numba's
+    import and compile (a few seconds the first time on a machine, then about half a second per
+    process from numba's disk cache), which only thousands of runs repay; sweeps of many sets and
+    ``CycleObjective`` switch it on."""
+    if getattr(module, "NUMBA_INVERSE", False) or getattr(module, "NUMBA_ZERO_DYNAMICS", False):
         _INVERSE.setdefault(module, {"on": False, "fn": None, "failed": False})["on"] = bool(on)
 
 
@@ -358,3 +362,79 @@ def _call_inverse(fn, module, t, Yt, W, P):
     ab = np.empty((q + q * q, n))
     fn(t, Y, w, p, x, ab)
     return x, ab[:q], ab[q:].reshape((q, q, n))
+
+
+# ============================================================================ stable zero dynamics
+
+def _zd_kernel():
+    if "zd" not in _KERNEL:
+        from . import _zd_kernel
+        _KERNEL["zd"] = _zd_kernel
+    return _KERNEL["zd"]
+
+
+def zero_dynamics_inverse(module, t, Yt, W, P, eta0, quasi_static: bool, coefficients, tol: float,
+                          max_iter: int):
+    """``(eta, x, u, stats)`` of a model with stable zero dynamics on the grid ``t``: the BDF2 of
+    :func:`stdlib.zerodynamics.causal_bdf2` (its ``coefficients``) step by step in the compiled
+    kernel of :mod:`stdlib._zd_kernel`, the model at each point from its ``_zd_point_n``; None
+    where it is not switched on (:func:`use_compiled_inverse`) or does not apply (no numba, a
+    batch of parameter sets). Errors are raised as the NumPy solver raises them."""
+    from .zerodynamics import ZeroDynamicsError
+
+    entry = _INVERSE.get(module)
+    if entry is None or not entry["on"] or entry["failed"] or not getattr(module, "NUMBA_ZERO_DYNAMICS", False):
+        return None
+    if any(a.ndim != 2 for a in Yt) or any(np.ndim(v) > 1 for v in W):
+        return None
+    if entry["fn"] is None:
+        if not numba_available():
+            entry["failed"] = True
+            return None
+        from numba import njit
+        k = _zd_kernel()
+        py = module._zd_point_n
+        cache = os.path.isfile(getattr(getattr(py, "__code__", None), "co_filename", ""))
+        try:
+            entry["fn"] = njit(k.SIG_POINT, cache=cache, error_model="numpy")(py)
+        except Exception:            # a numba typing error: the NumPy passes stay
+            entry["failed"] = True
+            return None
+    k = _zd_kernel()
+    n = t.shape[0]
+    YT = np.ascontiguousarray(np.concatenate(Yt, axis=0).T, dtype=float)
+    WT = np.empty((n, len(W)))
+    for j, v in enumerate(W):
+        WT[:, j] = v
+    p = np.asarray(P, dtype=float)
+    tear = np.array(module._ZD_TEAR_START, dtype=float)
+    d, nx, q = len(module.ETA), len(module.STATES), len(module.INPUTS)
+    ETA, X, U = np.empty((n, d)), np.empty((n, nx)), np.empty((n, q))
+    stats, info = np.zeros(3), np.zeros(2)
+    a0, a1, a2, c = (np.ascontiguousarray(v, dtype=float) for v in coefficients)
+    opts = np.array([tol, max_iter, 1.0 if quasi_static else 0.0])
+    status = k.causal_bdf2(entry["fn"], np.ascontiguousarray(t, dtype=float), YT, WT, p,
+                           np.ascontiguousarray(eta0, dtype=float), tear, a0, a1, a2, c, opts, ETA, X, U,
+                           stats, info)
+    when = f"t = {info[0]:.6g} s"
+    if status == k.E_POINT:
+        code = int(info[1])
+        if code < 0:
+            where = getattr(module, "SINGULAR_WHERE", ())
+            cause = f": beta vanishes where {'; '.join(where)}" if where else ""
+            raise ZeroDynamicsError(f"the zero dynamics are not finite at {when} (the decoupling matrix beta "
+                                    f"is singular there{cause}; the input cannot be computed from eq. (3.9))")
+        raise _rt.SimulationError(f"the Newton solve of {module._ZD_TORN_BLOCKS[code - 1]} does not converge "
+                                  f"at {when}")
+    if status == k.E_NONFINITE:
+        raise ZeroDynamicsError(f"the zero dynamics are not finite at {when} (the inverse coordinate change "
+                                "or (3.9) breaks down there)")
+    if status == k.E_SINGULAR:
+        raise ZeroDynamicsError(f"the Newton matrix of the zero dynamics is singular at {when}")
+    if status == k.E_NEWTON:
+        raise ZeroDynamicsError(f"the causal solution of the zero dynamics does not converge at {when} "
+                                f"({max_iter} Newton iterations)")
+    return ETA.T, X.T, U.T, {"iterations": int(stats[k.ST_ITERATIONS]),
+                             "evaluations": int(stats[k.ST_EVALUATIONS]),
+                             "jacobians": int(stats[k.ST_JACOBIANS]),
+                             "method": "BDF2 step by step, one compiled loop (numba)"}

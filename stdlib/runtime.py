@@ -786,43 +786,58 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
                 return unshaped(module._zero_dynamics(t, Yt, x, u, W, P))
 
             cls = module.ZD_CLASS
-            if eta0 is None and cls == "stable" and not module.ZD_LINEAR:
-                e0 = _quasi_static_start(module, t, Yt, W, P, e0, n_batch)
-            if module.ZD_LINEAR or cls == "unstable" or method == "picard":
-                eta_op = np.asarray(module.ETA_OPERATING_POINT, dtype=float)
-                eta_arr, info = zd.picard(s_fn, t, eta_op, np.asarray(module.ZD_MATRIX, dtype=float),
-                                          eta0=None if eta0 is None else e0, iterations=iterations, tol=tol,
-                                          max_iter=max_iterations, linear=bool(module.ZD_LINEAR),
-                                          keep_iterates=keep_iterates)
-            elif method in (None, "bdf2", "numpy"):
-                def s_and_jac(eta_arr):
-                    e = shaped(eta_arr)
-                    x, u = evaluate(e)
-                    s = module._zero_dynamics(t, Yt, x, u, W, P)
-                    J = module._zd_jacobian(t, Yt, x, u, W, P)
-                    J = np.asarray(J, dtype=float)
-                    if J.ndim == 2:               # constant in time (e.g. eta' = 1): give it the time axis
-                        J = J[:, :, None, None] if n_batch is not None else J[:, :, None]
-                    return unshaped(s), (J if n_batch is not None else J[:, :, None, :])
-                # where a discrete known input (the gear) changes, s(eta, Y) jumps: restart there
-                restarts = set()
-                for name, v in zip(module.KNOWN, W):
-                    if name in module.DISCRETE and np.ndim(v) == 1:
-                        restarts.update((np.nonzero(np.diff(v) != 0)[0] + 1).tolist())
-                eta_arr, info = zd.causal_bdf2(s_and_jac, t, e0, tol=tol, max_iter=max_iterations,
-                                               restarts=sorted(restarts))
+            quasi_static = eta0 is None and cls == "stable" and not module.ZD_LINEAR
+            causal = not (module.ZD_LINEAR or cls == "unstable" or method == "picard")
+            # where a discrete known input (the gear) changes, s(eta, Y) jumps: BDF2 restarts there
+            restarts = set()
+            for name, v in zip(module.KNOWN, W):
+                if name in module.DISCRETE and np.ndim(v) == 1:
+                    restarts.update((np.nonzero(np.diff(v) != 0)[0] + 1).tolist())
+            compiled = None
+            if causal and method in (None, "bdf2") and (n_batch is None or n_batch == 1):
+                from . import fastode
+                P1 = P0 if n_batch is None else tuple(float(v[0]) if isinstance(v, np.ndarray) else v for v in P0)
+                compiled = fastode.zero_dynamics_inverse(
+                    module, t, Yt, W, P1, e0[:, 0], quasi_static, zd._bdf2_coefficients(t, sorted(restarts)),
+                    tol, max_iterations)
+            if compiled is not None:
+                eta, x, u, info = compiled
+                if n_batch == 1:              # the batch axis back: (rows, 1, n_times)
+                    eta, x, u = eta[:, None], x[:, None], u[:, None]
+                stats.update(info)
             else:
-                def s_at(tau, y, b):
-                    Yi = tuple(np.array([np.interp(tau, t, row) for row in arr.reshape(arr.shape[0], -1, len(t))[:, b if n_batch else 0]]) for arr in Yt)
-                    Wi = tuple(np.interp(tau, t, v) if np.ndim(v) else v for v in W)
-                    Pi = tuple(v.reshape(-1)[b] if isinstance(v, np.ndarray) else v for v in P)
-                    xi = module._states(tau, Yi, y, Wi, Pi)
-                    ui = module._inputs(tau, Yi, xi, Wi, Pi)
-                    return module._zero_dynamics(tau, Yi, xi, ui, Wi, Pi)
-                eta_arr, info = zd.causal_ivp(s_at, t, e0, method=method)
-            stats.update(info)
-            eta = shaped(eta_arr)
-            x, u = evaluate(eta)
+                if quasi_static:
+                    e0 = _quasi_static_start(module, t, Yt, W, P, e0, n_batch)
+                if not causal:
+                    eta_op = np.asarray(module.ETA_OPERATING_POINT, dtype=float)
+                    eta_arr, info = zd.picard(s_fn, t, eta_op, np.asarray(module.ZD_MATRIX, dtype=float),
+                                              eta0=None if eta0 is None else e0, iterations=iterations, tol=tol,
+                                              max_iter=max_iterations, linear=bool(module.ZD_LINEAR),
+                                              keep_iterates=keep_iterates)
+                elif method in (None, "bdf2", "numpy"):
+                    def s_and_jac(eta_arr):
+                        e = shaped(eta_arr)
+                        x, u = evaluate(e)
+                        s = module._zero_dynamics(t, Yt, x, u, W, P)
+                        J = module._zd_jacobian(t, Yt, x, u, W, P)
+                        J = np.asarray(J, dtype=float)
+                        if J.ndim == 2:               # constant in time (e.g. eta' = 1): give it the time axis
+                            J = J[:, :, None, None] if n_batch is not None else J[:, :, None]
+                        return unshaped(s), (J if n_batch is not None else J[:, :, None, :])
+                    eta_arr, info = zd.causal_bdf2(s_and_jac, t, e0, tol=tol, max_iter=max_iterations,
+                                                   restarts=sorted(restarts))
+                else:
+                    def s_at(tau, y, b):
+                        Yi = tuple(np.array([np.interp(tau, t, row) for row in arr.reshape(arr.shape[0], -1, len(t))[:, b if n_batch else 0]]) for arr in Yt)
+                        Wi = tuple(np.interp(tau, t, v) if np.ndim(v) else v for v in W)
+                        Pi = tuple(v.reshape(-1)[b] if isinstance(v, np.ndarray) else v for v in P)
+                        xi = module._states(tau, Yi, y, Wi, Pi)
+                        ui = module._inputs(tau, Yi, xi, Wi, Pi)
+                        return module._zero_dynamics(tau, Yi, xi, ui, Wi, Pi)
+                    eta_arr, info = zd.causal_ivp(s_at, t, e0, method=method)
+                stats.update(info)
+                eta = shaped(eta_arr)
+                x, u = evaluate(eta)
         if not np.all(np.isfinite(x)):
             raise SimulationError("the inverse coordinate change psi^-1 is singular or undefined at "
                                   + _first_bad_times(t, x) + " (the prescribed outputs cannot be produced there)")

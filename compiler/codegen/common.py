@@ -23,7 +23,7 @@ RESERVED = {"np", "_rt", "t", "x", "u", "w", "P", "p", "mode", "math", "Y", "eta
     # module-level names of generated modules
     "MODEL", "MODE", "SOURCE", "DESCRIPTION", "DESCRIPTIONS", "STATES", "INPUTS", "KNOWN", "OUTPUTS",
     "EXTRA_OUTPUTS", "DISCRETE", "PARAMETERS", "DEPENDENT_PARAMETERS", "INPUT_LIMITS", "KNOWN_LIMITS",
-    "STATE_LIMITS", "NOMINAL", "NUMBA_READY", "UNITS", "EVENTS", "ALGEBRAIC", "INPUT_START", "KNOWN_START",
+    "STATE_LIMITS", "NOMINAL", "NUMBA_READY", "NUMBA_INVERSE", "NUMBA_ZERO_DYNAMICS", "UNITS", "EVENTS", "ALGEBRAIC", "INPUT_START", "KNOWN_START",
     "ETA", "RELATIVE_DEGREE", "ETA_REASON", "PSI_INVERSE", "OPERATING_POINT", "ETA_OPERATING_POINT",
     "ZD_MATRIX", "ZD_EIGENVALUES", "ZD_CLASS", "ZD_LINEAR", "SINGULAR_WHERE",
     "parameters", "initial_state", "rhs", "outputs", "jacobian", "algebraic", "simulate", "states", "inputs",

@@ -77,6 +77,141 @@ def _compiled_algebraic_inverse(inv: InverseSystem, names) -> list[str]:
     return lines
 
 
+def _gauss_lines(m: int, ind: str, singular: str) -> list[str]:
+    """Gaussian elimination with partial pivoting of the local array ``_A`` (m, m + 1), in place:
+    the solution ends in its last column; ``singular`` is the statement run on a zero pivot (a
+    NaN right-hand side comes out NaN)."""
+    leave = [] if singular.startswith("return") else [f"{ind}        break"]
+    return [f"{ind}for _j in range({m}):",
+            f"{ind}    _p = _j",
+            f"{ind}    for _i in range(_j + 1, {m}):",
+            f"{ind}        if abs(_A[_i, _j]) > abs(_A[_p, _j]):",
+            f"{ind}            _p = _i",
+            f"{ind}    if not _A[_p, _j] != 0.0:",
+            f"{ind}        {singular}"] + leave + [
+            f"{ind}    for _c in range({m + 1}):",
+            f"{ind}        _A[_j, _c], _A[_p, _c] = _A[_p, _c], _A[_j, _c]",
+            f"{ind}    for _i in range(_j + 1, {m}):",
+            f"{ind}        _f = _A[_i, _j] / _A[_j, _j]",
+            f"{ind}        for _c in range(_j, {m + 1}):",
+            f"{ind}            _A[_i, _c] -= _f * _A[_j, _c]",
+            f"{ind}for _j in range({m - 1}, -1, -1):",
+            f"{ind}    _acc = _A[_j, {m}]",
+            f"{ind}    for _c in range(_j + 1, {m}):",
+            f"{ind}        _acc -= _A[_j, _c] * _A[_c, {m}]",
+            f"{ind}    _A[_j, {m}] = _acc / _A[_j, _j]"]
+
+
+def _compiled_newton(cpr: CompiledPrinter, b: NewtonBlock, ind: str, tear_offset: int, status: int) -> list[str]:
+    """A torn block of psi^-1 solved at one point: the damped Newton of ``runtime.newton`` (a step
+    halved up to six times while it makes the residual worse), its guess and its solution in
+    ``tear[tear_offset:]`` (the previous grid point's solution: the next point's guess); a block
+    that does not converge makes the point function return ``status``."""
+    m = len(b.tears)
+    z = [cpr.doprint(s) for s in b.tears]
+    res = [cpr.doprint(r) for r in b.residuals]
+    jac = [[cpr.doprint(e) for e in row] for row in b.jacobian]
+    inner = [f"{ind}    {cpr.doprint(a.var)} = {cpr.doprint(a.expr)}" for a in b.inner]
+    lines = [f"{ind}# {comment_text(', '.join(s.name for s in b.unknowns))}: Newton on the torn block"]
+    lines += [f"{ind}_v{j} = tear[{tear_offset + j}]" for j in range(m)]
+    lines += [f"{ind}_base{j} = _v{j}" for j in range(m)] + [f"{ind}_d{j} = 0.0" for j in range(m)]
+    lines += [f"{ind}_before = math.inf", f"{ind}_fac = 1.0", f"{ind}_halved = 0", f"{ind}_ok = False",
+              f"{ind}for _it in range(400):"]
+    lines += [f"{ind}    {z[j]} = _v{j}" for j in range(m)]
+    lines += inner
+    lines += [f"{ind}    _r{j} = {res[j]}" for j in range(m)]
+    size = " + ".join(f"abs(_r{j})" for j in range(m)) if m > 1 else "abs(_r0)"
+    lines += [f"{ind}    _after = {size}",
+              f"{ind}    if _it > 0 and not (_after <= _before * (1 + 1e-12) or _after <= 1e-10) and _halved < 6:",
+              f"{ind}        _fac *= 0.5",
+              f"{ind}        _halved += 1"]
+    lines += [f"{ind}        _v{j} = _base{j} + _fac * _d{j}" for j in range(m)]
+    lines += [f"{ind}        continue"]
+    steps = " or ".join(f"abs(_fac * _d{j}) >= 1e-10 * (1.0 + abs(_v{j}))" for j in range(m))
+    lines += [f"{ind}    if _it > 0 and not ({steps}):", f"{ind}        _ok = True", f"{ind}        break"]
+    if m == 1:
+        lines += [f"{ind}    _d0 = -_r0 / ({jac[0][0]})"]
+    else:
+        lines += [f"{ind}    _A = np.empty(({m}, {m + 1}))"]
+        lines += [f"{ind}    _A[{i}, {j}] = {jac[i][j]}" for i in range(m) for j in range(m)]
+        lines += [f"{ind}    _A[{i}, {m}] = -_r{i}" for i in range(m)]
+        lines += _gauss_lines(m, ind + "    ", f"_A[:, {m}] = math.nan")
+        lines += [f"{ind}    _d{j} = _A[{j}, {m}]" for j in range(m)]
+    finite = " and ".join(f"math.isfinite(_d{j})" for j in range(m))
+    lines += [f"{ind}    if not ({finite}):", f"{ind}        break",
+              f"{ind}    _before = _after", f"{ind}    _fac = 1.0", f"{ind}    _halved = 0"]
+    lines += [f"{ind}    _base{j} = _v{j}" for j in range(m)]
+    lines += [f"{ind}    _v{j} = _v{j} + _d{j}" for j in range(m)]
+    lines += [f"{ind}if not _ok:", f"{ind}    return {status}"]
+    lines += [f"{ind}tear[{tear_offset + j}] = _v{j}" for j in range(m)]
+    return lines
+
+
+def _compiled_zero_dynamics(inv: InverseSystem, names) -> list[str]:
+    """The numba flavour of ``_states``, ``_inputs`` and ``_zero_dynamics`` at one grid point, for
+    ``stdlib.fastode``'s step-by-step BDF2 of stable zero dynamics (eq. 3.10): x = psi^-1(Y, eta)
+    (closed-form blocks and torn blocks by Newton), u from (3.9) and s = f_eta(x, u). Models with
+    a non-affine input, or without zero dynamics, have none."""
+    ss = inv.statespace
+    if not inv.eta or not inv.affine:
+        return ["NUMBA_ZERO_DYNAMICS = False   # no zero dynamics, or a non-affine input: NumPy only", ""]
+    cpr = CompiledPrinter(names)
+    q = len(ss.inputs)
+    allp = [cpr.names[n] for n in ss.parameters] + [cpr.names[n] for n, _ in ss.dependent]
+    op = inv.operating_point
+    start = tuple(float(op.values.get(s.name, 0.0)) for b in inv.psi_blocks if isinstance(b, NewtonBlock)
+                  for s in b.tears)
+    torn = tuple(f"psi{k} (unknowns {', '.join(s.name for s in b.unknowns)})"
+                 for k, b in enumerate(inv.psi_blocks) if isinstance(b, NewtonBlock))
+    lines = ["NUMBA_ZERO_DYNAMICS = True",
+             f"_ZD_TEAR_START = {start!r}   # the torn blocks' unknowns at the operating point: the first guess",
+             f"_ZD_TORN_BLOCKS = {py_literal(torn)}",
+             "",
+             "def _zd_point_n(t, Yk, wk, P, eta, tear, x, u, s):",
+             '    """At one grid point: x = psi^-1(Y, eta), u = beta^-1 (y^(r) - alpha) (3.9) and s = f_eta(x, u)',
+             "    (3.10). Yk: all outputs and their derivatives, wk: the known inputs, tear: the torn blocks'",
+             "    unknowns (guess in, solution out). Returns 0, k + 1 when the k-th torn block does not",
+             '    converge, or -1 when beta is singular."""']
+    lines += [f"    {name} = P[{k}]" for k, name in enumerate(allp)]
+    ind = "    "
+    lines += [f"{ind}{cpr.names[n]} = wk[{k}]" for k, n in enumerate(ss.known)]
+    lines += [f"{ind}{cpr.doprint(b.var)} = {cpr.doprint(b.expr)}" for b in ss.known_blocks]
+    row = 0
+    for group in inv.y_symbols:
+        for sym in group:
+            lines.append(f"{ind}{cpr.doprint(sym)} = Yk[{row}]")
+            row += 1
+    lines += [f"{ind}{cpr.names[n]} = eta[{k}]" for k, n in enumerate(inv.eta)]
+    offset = newton = 0
+    for b in inv.psi_blocks:
+        if isinstance(b, NewtonBlock):
+            newton += 1
+            lines += _compiled_newton(cpr, b, ind, offset, newton)
+            offset += len(b.tears)
+            lines += [f"{ind}{cpr.doprint(a.var)} = {cpr.doprint(a.expr)}" for a in b.inner]
+        else:
+            lines.append(f"{ind}{cpr.doprint(b.var)} = {cpr.doprint(b.expr)}")
+    lines += [f"{ind}x[{k}] = {cpr.names[n]}" for k, n in enumerate(ss.states)]
+    body, exprs = cse_lines(cpr, list(inv.alpha) + [e for r in inv.beta for e in r], ind, prefix="_a")
+    lines += body
+    yr = [cpr.doprint(group[-1]) for group in inv.y_symbols]
+    if q == 1:
+        lines += [f"{ind}_u0 = ({yr[0]} - ({exprs[0]})) / ({exprs[1]})",
+                  f"{ind}if not math.isfinite(_u0):", f"{ind}    return -1", f"{ind}u[0] = _u0"]
+    else:
+        lines += [f"{ind}_A = np.empty(({q}, {q + 1}))"]
+        lines += [f"{ind}_A[{i}, {j}] = {exprs[q + i * q + j]}" for i in range(q) for j in range(q)]
+        lines += [f"{ind}_A[{i}, {q}] = {yr[i]} - ({exprs[i]})" for i in range(q)]
+        lines += _gauss_lines(q, ind, "return -1")
+        lines += [f"{ind}u[{i}] = _A[{i}, {q}]" for i in range(q)]
+    lines += [f"{ind}{cpr.names[n]} = u[{k}]" for k, n in enumerate(ss.inputs)]
+    body, exprs = cse_lines(cpr, list(inv.f_eta), ind, prefix="_z")
+    lines += body
+    lines += [f"{ind}s[{k}] = {e}" for k, e in enumerate(exprs)]
+    lines += [f"{ind}return 0", ""]
+    return lines
+
+
 def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regenerate: str) -> str:
     ss = inv.statespace
     names = _names_for(ss)
@@ -172,6 +307,7 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
         out.append("    return _rt.stack(u)")
     out.append("")
     out += _compiled_algebraic_inverse(inv, names)
+    out += _compiled_zero_dynamics(inv, names)
     # --------------------------------------------------------------- zero dynamics
     out.append("def _zero_dynamics(t, Y, x, u, w, P):")
     out.append('    """eta\' = f_eta(x, u) at x = psi^-1(Y, eta) and u from (3.9): eq. (3.10)."""')

@@ -1,9 +1,11 @@
-"""The compiled (numba) loop of an algebraic inverse model against the NumPy passes.
+"""The compiled (numba) flavours of inverse models against the NumPy passes.
 
-``_inverse_n`` evaluates the same expressions as ``_states``/``_inputs`` point by point. It is
-switched on per module (``fastode.use_compiled_inverse``): by sweeps of many sets and by
-``CycleObjective``; a plain ``simulate`` keeps the NumPy passes. The errors of a run (beta
-singular) are the same either way.
+``_inverse_n`` (algebraic models) evaluates the same expressions as ``_states``/``_inputs`` point
+by point; ``_zd_point_n`` with the kernel of ``stdlib._zd_kernel`` solves stable zero dynamics
+by BDF2 step by step, where the NumPy solver takes all steps at once: the same discrete equations,
+so the same solution to the tolerance. Both are switched on per module
+(``fastode.use_compiled_inverse``): by sweeps of many sets and by ``CycleObjective``; a plain
+``simulate`` keeps the NumPy passes. The errors of a run (beta singular) are the same either way.
 """
 from __future__ import annotations
 
@@ -18,7 +20,7 @@ from stdlib import sweep as sweep_module  # noqa: E402
 from stdlib.runtime import SimulationError  # noqa: E402
 from stdlib.simulation import _driver, as_cycle, known_inputs, reference, time_grid  # noqa: E402
 
-from fo_helpers import ROOT  # noqa: E402
+from fo_helpers import MDL, ROOT  # noqa: E402
 
 
 def _module(name, on):
@@ -66,24 +68,98 @@ def test_a_batch_of_parameter_sets_stays_on_the_numpy_path():
         fastode.use_compiled_inverse(mod, False)
 
 
-def test_models_with_zero_dynamics_have_no_compiled_loop():
+def test_models_with_zero_dynamics_have_no_compiled_algebraic_loop():
     assert load(ROOT / "models" / "FlexPowertrain.mdl", "inverse").NUMBA_INVERSE is False
 
 
-def test_beta_singular_is_reported_the_same_from_the_compiled_loop():
-    """A 9 t vehicle cannot follow NEDC's accelerations (p_i > p_a would be needed, where the
-    throttle has no authority and beta = 0): the same error, with the same times, from both."""
-    mod = _module("BasicPowertrainFlat", False)
+def _relative_error(got, want):
+    assert got.shape == want.shape
+    return np.max(np.abs(got - want) / np.max(np.abs(want), axis=-1, keepdims=True))
+
+
+@pytest.mark.parametrize("eta0", [None, [9000.0]])
+def test_compiled_bdf2_of_the_flexible_powertrain_equals_the_numpy_solver(eta0):
+    """NEDC on the 0.1-s grid, 45 gear changes (BDF2 restarts): from the slow manifold (eta0
+    None: the quasi-static start, by each solver's own Newton) and from a given p_i(0)."""
+    mod = _module("FlexPowertrain", False)
+    assert mod.NUMBA_ZERO_DYNAMICS and mod.ZD_CLASS == "stable"
+    t, Y, w = _nedc(mod)
+    ref = mod.simulate(t, Y, w=w, eta0=eta0)
+    assert ref.stats["method"] == "BDF2 on the grid (all steps at once)"
+    fastode.use_compiled_inverse(mod, True)
+    try:
+        res = mod.simulate(t, Y, w=w, eta0=eta0)
+        assert "step by step, one compiled loop" in res.stats["method"]
+        assert res.stats["iterations"] >= t.size - 1 and res.stats["jacobians"] >= 1
+        assert "all steps at once" in mod.simulate(t, Y, w=w, eta0=eta0, method="numpy").stats["method"]
+    finally:
+        fastode.use_compiled_inverse(mod, False)
+    if eta0 is not None:
+        assert res.eta[0, 0] == ref.eta[0, 0] == 9000.0
+    for got, want in ((res.eta, ref.eta), (res.x, ref.x), (res.u, ref.u), (res.y, ref.y)):
+        assert _relative_error(got, want) < 1e-9
+
+
+def test_compiled_bdf2_reports_beta_singular_at_the_time_the_numpy_solver_does():
+    """A 9 t flexible powertrain cannot follow NEDC: p_i reaches p_a, where the throttle has no
+    authority; both solvers stop at the same grid time with a ZeroDynamicsError."""
+    from stdlib.zerodynamics import ZeroDynamicsError
+    mod = _module("FlexPowertrain", False)
     t, Y, w = _nedc(mod)
     messages = []
     for on in (False, True):
         fastode.use_compiled_inverse(mod, on)
-        with pytest.raises(SimulationError) as err:
+        with pytest.raises(ZeroDynamicsError) as err:
             mod.simulate(t, Y, w=w, p={"m": 9000.0})
         messages.append(str(err.value))
     fastode.use_compiled_inverse(mod, False)
-    assert "beta" in messages[0] and messages[0] == messages[1]
-    assert fastode._INVERSE[mod]["fn"] is not None
+    when = [m.partition(" s (")[0] for m in messages]
+    assert when[0] == when[1] and when[0].endswith("t = 11.9"), messages
+    assert "beta is singular" in messages[1] and "p_i/engine.ambient.p >= 1" in messages[1]
+
+
+def _mdl_inverse(name, on):
+    mod = load(MDL / f"{name}.mdl", "inverse")
+    fastode.use_compiled_inverse(mod, on)
+    return mod
+
+
+def test_compiled_bdf2_of_a_two_input_model_against_a_scipy_reference():
+    """u from a 2x2 beta (the point function's elimination) and eta' = -3 eta - eta^3 + y1 + y2:
+    the compiled BDF2 equals the NumPy solver's to the tolerance and, on a 1-ms grid, a tight
+    Radau solution of the same ODE to BDF2's order (h^2)."""
+    from scipy.integrate import solve_ivp
+    t = np.linspace(0.0, 5.0, 5001)
+    y1, y2 = np.sin(t), 0.5 * np.cos(2 * t)
+    Y = {"y1": np.array([y1, np.cos(t)]), "y2": np.array([y2, -np.sin(2 * t)])}
+    mod = _mdl_inverse("StableZeroDynamicsMimo", False)
+    ref = mod.simulate(t, Y, eta0=[0.4])
+    fastode.use_compiled_inverse(mod, True)
+    try:
+        res = mod.simulate(t, Y, eta0=[0.4])
+    finally:
+        fastode.use_compiled_inverse(mod, False)
+    assert "compiled loop" in res.stats["method"] and "all steps at once" in ref.stats["method"]
+    for got, want in ((res.eta, ref.eta), (res.x, ref.x), (res.u, ref.u)):
+        assert _relative_error(got, want) < 1e-9
+    exact = solve_ivp(lambda tau, e: -3 * e - e ** 3 + np.sin(tau) + 0.5 * np.cos(2 * tau), (0.0, 5.0), [0.4],
+                      method="Radau", t_eval=t, rtol=1e-12, atol=1e-14).y[0]
+    assert np.max(np.abs(res.eta[0] - exact)) < 1e-5
+    # u = beta^-1 (y' - alpha): beta = [[1, 0.5], [0.3, 1]], alpha = (-x1, -x2)
+    du = np.linalg.solve([[1.0, 0.5], [0.3, 1.0]], np.array([np.cos(t) + y1, -np.sin(2 * t) + y2]))
+    np.testing.assert_allclose(res.u, du, rtol=1e-12, atol=1e-12)
+
+
+def test_unstable_zero_dynamics_stay_on_the_picard_iteration_when_switched_on():
+    mod = _mdl_inverse("UnstableZeroDynamics", True)
+    try:
+        t = np.linspace(0.0, 4.0, 401)
+        y = 0.3 * np.sin(2 * t) ** 2
+        res = mod.simulate(t, {"y": np.array([y, 0.6 * np.sin(4 * t)])})
+        assert mod.NUMBA_ZERO_DYNAMICS and mod.ZD_CLASS == "unstable"
+        assert "Picard" in res.stats["method"], res.stats["method"]
+    finally:
+        fastode.use_compiled_inverse(mod, False)
 
 
 def test_large_sweeps_run_every_row_on_the_compiled_loop_small_ones_on_numpy(monkeypatch):
