@@ -370,12 +370,38 @@ def basic_inverse(report: Report, repeat: int) -> dict:
 
 
 def flex_inverse(report: Report, repeat: int) -> dict:
+    from stdlib import fastode
     inv = load(MODELS / "FlexPowertrain.mdl", "inverse")
-    _, calls = timed(lambda: run_cycle(inv, "NEDC", "smooth:a=2"), max(3, repeat // 4), warmup=1)
-    walls = [run_cycle(inv, "NEDC", "smooth:a=2").summary.wall_time for _ in range(max(3, repeat // 4))]
+    n = max(3, repeat // 4)
+    _, calls = timed(lambda: run_cycle(inv, "NEDC", "smooth:a=2"), n, warmup=1)
+    walls = [run_cycle(inv, "NEDC", "smooth:a=2").summary.wall_time for _ in range(n)]
     r = run_cycle(inv, "NEDC", "smooth:a=2")
+    # the compiled flavour (numba: BDF2 step by step), as sweeps and CycleObjective run it
+    fastode.use_compiled_inverse(inv, True)
+    try:
+        first = time.perf_counter()
+        rc = run_cycle(inv, "NEDC", "smooth:a=2")                         # compile (or load) it
+        first = time.perf_counter() - first
+        walls_c = [run_cycle(inv, "NEDC", "smooth:a=2").summary.wall_time for _ in range(repeat)]
+        profile_c = inverse_pass(inv, n=20)
+    finally:
+        fastode.use_compiled_inverse(inv, False)
+    agree = max(float(np.max(np.abs(a - b_) / np.max(np.abs(b_), axis=-1, keepdims=True)))
+                for a, b_ in ((rc.result.x, r.result.x), (rc.result.u, r.result.u)))
+    fig_c = best(walls_c)
+    st = rc.result.stats
+    report.target("flexible powertrain, inverse, NEDC, compiled BDF2 (numba, as sweeps run it)",
+                  f"{ms(fig_c)} ms (median {ms(med(walls_c))} ms)", "< 50 ms", fig_c < T_FLEX_INV,
+                  detail=(f"run_cycle(inv, 'NEDC', 'smooth:a=2').summary.wall_time with "
+                          f"stdlib.fastode.use_compiled_inverse(inv), best of {len(walls_c)}; {st.get('method')}: "
+                          f"{rc.summary.steps} grid points, {st.get('iterations')} Newton iterations, "
+                          f"{st.get('evaluations')} point evaluations, {st.get('jacobians')} Jacobians; x and u "
+                          f"agree with the NumPy solver's to {agree:.1e} (relative); the first call in this process "
+                          f"(numba compile or cache load) {sec(first)} s"),
+                  profile=profile_c, skip=INV_SKIP,
+                  remedy="Largest entries of our code by cumulative time: {top}.")
     fig = best(walls)
-    report.target("flexible powertrain, inverse, NEDC", f"{ms(fig)} ms (median {ms(med(walls))} ms)", "< 50 ms",
+    report.target("flexible powertrain, inverse, NEDC (NumPy passes, the default)", f"{ms(fig)} ms (median {ms(med(walls))} ms)", "< 50 ms",
                   fig < T_FLEX_INV,
                   detail=(f"run_cycle(inv, 'NEDC', 'smooth:a=2').summary.wall_time, best of {len(walls)}; "
                           f"{r.result.stats.get('method')}, {r.summary.steps} grid points"),
@@ -384,11 +410,9 @@ def flex_inverse(report: Report, repeat: int) -> dict:
                   remedy=("Largest entries of our code by cumulative time: {top}. "
                           "The zero dynamics η = p_i is integrated by BDF2 with Newton iterations over the whole "
                           "grid at once; each iteration evaluates ψ⁻¹ (the generated _psi1/_states), the "
-                          "zero-dynamics Jacobian and batched small linear solves on all 11 801 points. "
-                          "Fewer Newton iterations (the exact Jacobian of the BDF2 residual, a banded solve "
-                          "of the whole grid's system once per iteration, or the quasi-static start as the "
-                          "guess) or the per-point loop compiled with numba would cut the passes over the grid."))
-    return {"wall": walls, "call": calls}
+                          "zero-dynamics Jacobian and batched small linear solves on all 11 801 points. The "
+                          "compiled flavour (the row above) runs the same BDF2 step by step in machine code."))
+    return {"wall": walls, "call": calls, "compiled": walls_c}
 
 
 def diesel(report: Report, repeat: int) -> dict:
@@ -876,6 +900,8 @@ def headline_section(report: Report, basic, flex, diesel_data, sweep_data) -> No
                      + (f" ({v['steps']} steps)" if v.get("times") else f" (failed: {v.get('error')})"),
                      ms(best(v["times"])), ms(med(v["times"])), len(v["times"])])
     rows += [["FlexPowertrain inverse, run_cycle wall", ms(best(flex["wall"])), ms(med(flex["wall"])), len(flex["wall"])],
+             ["FlexPowertrain inverse on its compiled BDF2 (numba), run_cycle wall", ms(best(flex["compiled"])),
+              ms(med(flex["compiled"])), len(flex["compiled"])],
              ["DieselEGRVGT inverse, 5 Picard iterations", ms(best(diesel_data[5]["times"])),
               ms(med(diesel_data[5]["times"])), len(diesel_data[5]["times"])],
              ["DieselEGRVGT inverse, 1 Picard iteration", ms(best(diesel_data[1]["times"])),
