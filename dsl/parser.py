@@ -7,10 +7,10 @@ phrased in a modeller's words with what was expected at that place.
 """
 from __future__ import annotations
 
+import functools
 import gc
 import re
 import threading
-from functools import lru_cache
 from pathlib import Path
 
 
@@ -78,7 +78,7 @@ _RefPart = _fast_constructor(ast.RefPart)
 _String = _fast_constructor(ast.String)
 
 
-@lru_cache(maxsize=512)
+@functools.lru_cache(maxsize=512)
 def _section_keyword(name: str) -> str | None:
     """The section keyword a type name is a misspelling of ('equations' -> 'equation'), if any."""
     import difflib
@@ -546,10 +546,6 @@ class _ToAst:
 
     def component_reference(self, children, first, last):
         # children: name tokens, each maybe followed by its ("subs", ...); the parts are built here
-        if first == last:                       # a plain name: one part, one span
-            tok = children[0]
-            span = self._tspan(tok)
-            return _ComponentRef((_RefPart(str(tok), (), span),), span)
         parts = []
         for c in children:
             if type(c) is tuple:
@@ -557,6 +553,11 @@ class _ToAst:
             else:
                 parts.append(_RefPart(str(c), (), self._tspan(c)))
         return _ComponentRef(tuple(parts), self._span(first, last))
+
+    def plain_reference(self, tok, first, last):
+        """The reference to a plain name (``component_reference`` of a lone ``_ref_part``)."""
+        span = self._tspan(tok)
+        return _ComponentRef((_RefPart(str(tok), (), span),), span)
 
     def array_subscripts(self, children, first, last):
         return ("subs", tuple(children))
@@ -827,7 +828,7 @@ class _Tables:
                     chain.append(step)
                 state = self.gotos[below][step[1]]
             if state != top:
-                follow[t] = (state, tuple(chain))
+                follow[t] = (state, _step_functions(chain))
         return top, follow
 
     def consumed(self, states: list[int], types, end_state: int) -> int:
@@ -932,7 +933,7 @@ def _cached_tables() -> dict:
     return data
 
 
-@lru_cache(maxsize=1)
+@functools.lru_cache(maxsize=1)
 def _tables() -> _Tables:
     return _Tables()
 
@@ -974,7 +975,7 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
             if chain is not None:
                 state, steps = chain
                 for step in steps:
-                    value = _step(step, value, transformer, i - 1, i - 1)
+                    value = step(transformer, value, i - 1, i - 1)
             states.append(state)
             values.append(value)
             continue
@@ -1014,17 +1015,32 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
         if chain is not None:
             state, steps = chain
             for step in steps:
-                value = _step(step, value, transformer, first, i - 1)
+                value = step(transformer, value, first, i - 1)
         states.append(state)
         values.append(value)
         if state == end_state and ttype == "$END":
             return value
 
 
-def _step(step: tuple, value, transformer: "_ToAst", first: int, last: int):
-    """``value`` reduced by ``step`` (of ``_Tables.run``) of size 1, for tokens ``first`` to ``last``."""
-    _, _, fn, keep, kind = step
-    if keep is None or keep and type(value) is not _Splice:
+def _step_functions(chain: list) -> tuple:
+    """The steps (of ``_Tables.run``) of size 1 in ``chain`` as functions ``(transformer, value,
+    first token, last token) -> value``; a name's part and its reference go in one."""
+    out = []
+    for k, (_, origin, fn, keep, kind) in enumerate(chain):
+        if origin == "component_reference" and k and chain[k - 1][1] == "_ref_part":
+            out[-1] = _ToAst.plain_reference
+        elif kind == 1 and keep is None:
+            out.append(lambda transformer, value, first, last: _Splice((value,)))
+        elif keep is None:
+            out.append(lambda transformer, value, first, last, fn=fn: fn(transformer, [value], first, last))
+        else:
+            out.append(functools.partial(_step, fn, keep, kind))
+    return tuple(out)
+
+
+def _step(fn, keep: tuple, kind: int, transformer: "_ToAst", value, first: int, last: int):
+    """``value`` reduced by a step of size 1 that keeps ``keep`` of it (the general case)."""
+    if keep and type(value) is not _Splice:
         children = [value]
     else:
         children = value if keep else []
@@ -1208,6 +1224,7 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
         finally:
             _TRANSFORMER.sink = None
             _TRANSFORMER.tokens = ()
+            del tokens            # (freed before the collector would go through them)
             if gc_was_enabled:
                 gc.enable()
     syntax = [describe_failure(f, file) for f in failures]
