@@ -670,50 +670,42 @@ def tokenize(text: str) -> list[Tok]:
     """
     out: list[Tok] = []
     append = out.append
-    pos, line, line_start = 0, 1, 0
-    match = _TOKEN_RE.match
+    end, line, line_start = 0, 1, 0
     keywords, punct = _KEYWORDS, _PUNCT
     new = str.__new__
-    while True:
-        m = match(text, pos)
-        if m is None:
-            # a character no token starts with: one BADCHAR token per run of them
-            start = pos
-            while text[pos] in " \t\f\r":
-                start += 1
-                pos += 1
-            end = start + 1
-            while end < len(text) and match(text, end) is None:
-                end += 1
-            tok = _token(Tok, text[start:end], "BADCHAR", line, start - line_start + 1, line,
-                         start - line_start + 2, start)
-            append(tok)
-            pos = end
-            continue
+    for m in _TOKEN_RE.finditer(text):
+        if m.start() != end:
+            # characters no token starts with (the search went past them): one BADCHAR token
+            bad = text[end:m.start()].lstrip(" \t\f\r")
+            start = m.start() - len(bad)
+            append(_token(Tok, bad, "BADCHAR", line, start - line_start + 1, line, start - line_start + 2,
+                          start))
         kind = m.lastindex
-        pos = m.end()
         if kind == 1:
             line += 1
-            line_start = pos
+            line_start = end = m.end()
             continue
-        value = m.group(kind)
-        if kind == 2:
+        start, end = m.span(kind)
+        value = text[start:end]
+        if kind == 3:
+            tok = new(Tok, value)
+            tok.type = keywords.get(value, "IDENT")
+        elif kind == 6:
+            tok = new(Tok, value)
+            tok.type = punct[value]
+        elif kind == 4:
+            tok = new(Tok, value)
+            tok.type = "UNSIGNED_NUMBER"
+        elif kind == 2:
             nl = value.count("\n")
             if nl:
                 line += nl
-                line_start = m.start(2) + value.rindex("\n") + 1
+                line_start = start + value.rindex("\n") + 1
             continue
-        if kind == 7:
+        elif kind == 7:
             break
-        start = pos - len(value)
-        tok = new(Tok, value)
-        if kind == 3:
-            tok.type = keywords.get(value, "IDENT")
-        elif kind == 6:
-            tok.type = punct[value]
-        elif kind == 4:
-            tok.type = "UNSIGNED_NUMBER"
         else:
+            tok = new(Tok, value)
             tok.type = "STRING"
         tok.line = line
         tok.column = start - line_start + 1
@@ -722,10 +714,10 @@ def tokenize(text: str) -> list[Tok]:
             line += value.count("\n")
             line_start = start + value.rindex("\n") + 1
         tok.end_line = line
-        tok.end_column = pos - line_start + 1
+        tok.end_column = end - line_start + 1
         append(tok)
-    col = pos - line_start + 1
-    append(_token(Tok, "", "$END", line, col, line, col, pos))
+    col = end - line_start + 1
+    append(_token(Tok, "", "$END", line, col, line, col, end))
     return out
 
 

@@ -270,10 +270,16 @@ def describe_failure(failure, file: str) -> Diagnostic:
 
 
 _SCAN = re.compile(r'//[^\n]*|/\*|"(?:[^"\\]|\\.)*"|"|\'(?:[^\'\\\n]|\\.)*\'|\'|[^/"\']+|/', re.S)
+#: a text the scan of ``precheck`` goes through without finding anything unterminated (atomic
+#: groups: each piece is the one the scan takes there, so that '/*' cannot pass as '/' and '*')
+_CLEAN = re.compile(r'(?>//[^\n]*|/\*.*?\*/|"(?:[^"\\]|\\.)*"|\'(?:[^\'\\\n]|\\.)*\'|[^/"\']+|/(?!\*))*+',
+                    re.S)
 
 
 def precheck(text: str, file: str) -> list[Diagnostic]:
     """Errors the lexer would report badly: unterminated comments, strings and quoted names."""
+    if _CLEAN.fullmatch(text):          # the common case, found in one regex match
+        return []
     out: list[Diagnostic] = []
     pos = 0
     n = len(text)
