@@ -319,7 +319,7 @@ def use_compiled_inverse(module, on: bool = True) -> None:
     process from numba's disk cache), which only thousands of runs repay; sweeps of many sets and
     ``CycleObjective`` switch it on."""
     if getattr(module, "NUMBA_INVERSE", False) or getattr(module, "NUMBA_ZERO_DYNAMICS", False):
-        _INVERSE.setdefault(module, {"on": False, "fn": None, "failed": False})["on"] = bool(on)
+        _INVERSE.setdefault(module, {"on": False, "fn": None, "failed": False, "outputs": None})["on"] = bool(on)
 
 
 def algebraic_inverse(module, t, Yt, W, P):
@@ -438,3 +438,41 @@ def zero_dynamics_inverse(module, t, Yt, W, P, eta0, quasi_static: bool, coeffic
                              "evaluations": int(stats[k.ST_EVALUATIONS]),
                              "jacobians": int(stats[k.ST_JACOBIANS]),
                              "method": "BDF2 step by step, one compiled loop (numba)"}
+
+
+# ============================================================================ outputs
+
+def inverse_outputs(module, t, x, u, W, P):
+    """The forward model's outputs h(x, u) on the grid from the compiled loop ``_outputs_grid_n``
+    where the module's compiled flavour is switched on (:func:`use_compiled_inverse`) and has one
+    (``NUMBA_OUTPUTS``); None otherwise (the caller takes ``_outputs``). ``x``, ``u``: (rows, N),
+    ``P``: one parameter set."""
+    entry = _INVERSE.get(module)
+    if entry is None or not entry["on"] or not getattr(module, "NUMBA_OUTPUTS", False):
+        return None
+    if entry.get("outputs") is None:
+        from numba import njit
+        py = module._outputs_grid_n
+        cache = os.path.isfile(getattr(getattr(py, "__code__", None), "co_filename", ""))
+        try:
+            fn = njit(cache=cache, error_model="numpy")(py)
+            y = _call_outputs(fn, module, t, x, u, W, P)
+        except Exception:            # a numba typing error: the NumPy pass stays
+            entry["outputs"] = False
+            return None
+        entry["outputs"] = fn
+        return y
+    if entry["outputs"] is False:
+        return None
+    return _call_outputs(entry["outputs"], module, t, x, u, W, P)
+
+
+def _call_outputs(fn, module, t, x, u, W, P):
+    n = t.shape[0]
+    w = np.empty((len(W), n))
+    for k, v in enumerate(W):
+        w[k] = v
+    y = np.empty((len(module.OUTPUTS) + len(module.EXTRA_OUTPUTS), n))
+    fn(t, np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float), w,
+       np.asarray(P, dtype=float), y)
+    return y

@@ -27,7 +27,9 @@ def merge_parameters(defaults: Mapping[str, float], p: Mapping | None) -> dict:
     """Defaults overridden by ``p``; values may be scalars or 1-D arrays of one batch length."""
     merged = as_params(defaults, p)
     n_batch = None
-    for name, value in merged.items():
+    # only the values given need checking: the defaults are floats (PARAMETERS of a generated module)
+    for name in (p or ()):
+        value = merged[name]
         arr = np.asarray(value, dtype=float)
         if arr.ndim > 1:
             raise ValueError(f"parameter {name!r}: expected a scalar or an array (n_batch,), got shape {arr.shape}")
@@ -271,7 +273,7 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
     from scipy.integrate import solve_ivp
 
     t = np.asarray(t, dtype=float)
-    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
+    if t.ndim != 1 or t.size < 2 or not (t[1:] > t[:-1]).all():
         raise ValueError("t must be a strictly increasing 1-D array of at least two times")
     P = module.parameters(p)
     n_batch = batch_size(P)
@@ -722,6 +724,11 @@ def _quasi_static_start(module, t, Yt, W, P, e0, n_batch):
     return e0
 
 
+def _one_set(P: tuple) -> tuple:
+    """A batch of one parameter set (a sweep's chunk of one: arrays of one value) as scalars."""
+    return tuple(float(v.reshape(-1)[0]) if isinstance(v, np.ndarray) else v for v in P)
+
+
 def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1e-9, iterations=None,
                      max_iterations=50, keep_iterates=False) -> Result:
     """Inverse dynamic simulation over the grid ``t`` (DESIGN.md contract; thesis section 3.3)."""
@@ -729,7 +736,7 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
 
     started = _time.perf_counter()
     t = np.asarray(t, dtype=float)
-    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
+    if t.ndim != 1 or t.size < 2 or not (t[1:] > t[:-1]).all():
         raise ValueError("t must be a strictly increasing 1-D array of at least two times")
     Yt = _outputs_tuple(module, Y)
     for name, arr in zip(module.OUTPUTS, Yt):
@@ -753,8 +760,7 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
             compiled = None
             if (n_batch is None or n_batch == 1) and method != "numpy":
                 from . import fastode
-                # one parameter set (a sweep's chunk of one: arrays of one value) as scalars
-                P1 = P0 if n_batch is None else tuple(float(v[0]) if isinstance(v, np.ndarray) else v for v in P0)
+                P1 = P0 if n_batch is None else _one_set(P0)
                 compiled = fastode.algebraic_inverse(module, t, Yt, W, P1)
             if compiled is not None:
                 x, alpha, beta = compiled
@@ -796,7 +802,7 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
             compiled = None
             if causal and method in (None, "bdf2") and (n_batch is None or n_batch == 1):
                 from . import fastode
-                P1 = P0 if n_batch is None else tuple(float(v[0]) if isinstance(v, np.ndarray) else v for v in P0)
+                P1 = P0 if n_batch is None else _one_set(P0)
                 compiled = fastode.zero_dynamics_inverse(
                     module, t, Yt, W, P1, e0[:, 0], quasi_static, zd._bdf2_coefficients(t, sorted(restarts)),
                     tol, max_iterations)
@@ -847,7 +853,16 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
                      "there, where the inputs have no effect (the vehicle cannot follow the cycle)") if where else ""
             raise SimulationError("the decoupling matrix beta is singular at " + _first_bad_times(t, u)
                                   + " (the input cannot be computed from eq. (3.9) there)" + cause)
-        y = module._outputs(t, x, u, W, P)
+        y = None
+        if "compiled" in stats.get("method", ""):       # (one parameter set)
+            from . import fastode
+            if n_batch is None:
+                y = fastode.inverse_outputs(module, t, x, u, W, P0)
+            else:
+                y = fastode.inverse_outputs(module, t, x[:, 0], u[:, 0], W, _one_set(P0))
+                y = None if y is None else y[:, None]
+        if y is None:
+            y = module._outputs(t, x, u, W, P)
     stats["wall_time"] = _time.perf_counter() - started
     stats.setdefault("steps", len(t))
     result = Result(t=t, x=np.asarray(x), u=np.asarray(u), y=np.asarray(y), states=module.STATES,

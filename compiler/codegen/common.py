@@ -23,7 +23,7 @@ RESERVED = {"np", "_rt", "t", "x", "u", "w", "P", "p", "mode", "math", "Y", "eta
     # module-level names of generated modules
     "MODEL", "MODE", "SOURCE", "DESCRIPTION", "DESCRIPTIONS", "STATES", "INPUTS", "KNOWN", "OUTPUTS",
     "EXTRA_OUTPUTS", "DISCRETE", "PARAMETERS", "DEPENDENT_PARAMETERS", "INPUT_LIMITS", "KNOWN_LIMITS",
-    "STATE_LIMITS", "NOMINAL", "NUMBA_READY", "NUMBA_INVERSE", "NUMBA_ZERO_DYNAMICS", "UNITS", "EVENTS", "ALGEBRAIC", "INPUT_START", "KNOWN_START",
+    "STATE_LIMITS", "NOMINAL", "NUMBA_READY", "NUMBA_INVERSE", "NUMBA_ZERO_DYNAMICS", "NUMBA_OUTPUTS", "UNITS", "EVENTS", "ALGEBRAIC", "INPUT_START", "KNOWN_START",
     "ETA", "RELATIVE_DEGREE", "ETA_REASON", "PSI_INVERSE", "OPERATING_POINT", "ETA_OPERATING_POINT",
     "ZD_MATRIX", "ZD_EIGENVALUES", "ZD_CLASS", "ZD_LINEAR", "SINGULAR_WHERE",
     "parameters", "initial_state", "rhs", "outputs", "jacobian", "algebraic", "simulate", "states", "inputs",
@@ -416,4 +416,7 @@ class CompiledPrinter(ScalarPrinter):
         if exp == sp.Rational(1, 2):
             return f"(math.sqrt({b}) if {b} >= 0.0 else math.nan)"
         e = self._print(exp)
+        if self.fast_powers and exp.is_Number and not float(exp).is_integer() and not base.is_Number:
+            # as Printer: exp(e log b) for a constant non-integer e (log(0) = -inf in compiled code)
+            return f"(math.exp({e}*math.log({b})) if {b} >= 0.0 else math.nan)"
         return f"(({b}) ** ({e}) if {b} >= 0.0 else math.nan)"

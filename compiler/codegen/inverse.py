@@ -13,7 +13,8 @@ import sympy as sp
 from ..algebra import Assignment, NewtonBlock
 from ..inversion import InverseSystem
 from ..symbolic import var_symbol
-from .common import BlockEmitter, CompiledPrinter, Printer, comment_text, cse_lines, header, py_literal
+from .common import (BlockEmitter, CompiledPrinter, Printer, comment_text, cse_lines, header, needed_blocks,
+                     py_literal)
 from .forward import _names_for, _unpack, algebraic_symbols, model_function, preamble
 
 
@@ -46,7 +47,7 @@ def _compiled_algebraic_inverse(inv: InverseSystem, names) -> list[str]:
     ss = inv.statespace
     if inv.eta or not inv.psi_closed or not inv.affine:
         return ["NUMBA_INVERSE = False   # zero dynamics, a numeric psi^-1 or a non-affine input: NumPy only", ""]
-    cpr = CompiledPrinter(names)
+    cpr = CompiledPrinter(names, fast_powers=True)
     q = len(ss.inputs)
     allp = [cpr.names[n] for n in ss.parameters] + [cpr.names[n] for n, _ in ss.dependent]
     lines = ["NUMBA_INVERSE = True", "",
@@ -155,7 +156,7 @@ def _compiled_zero_dynamics(inv: InverseSystem, names) -> list[str]:
     ss = inv.statespace
     if not inv.eta or not inv.affine:
         return ["NUMBA_ZERO_DYNAMICS = False   # no zero dynamics, or a non-affine input: NumPy only", ""]
-    cpr = CompiledPrinter(names)
+    cpr = CompiledPrinter(names, fast_powers=True)
     q = len(ss.inputs)
     allp = [cpr.names[n] for n in ss.parameters] + [cpr.names[n] for n, _ in ss.dependent]
     op = inv.operating_point
@@ -209,6 +210,37 @@ def _compiled_zero_dynamics(inv: InverseSystem, names) -> list[str]:
     lines += body
     lines += [f"{ind}s[{k}] = {e}" for k, e in enumerate(exprs)]
     lines += [f"{ind}return 0", ""]
+    return lines
+
+
+def _compiled_outputs(inv: InverseSystem, names) -> list[str]:
+    """The numba flavour of ``_outputs`` over the grid: the forward model's h(x, u) point by point
+    from the inverse run's states and inputs, without ``_outputs``' whole-grid temporaries. None
+    (NUMBA_OUTPUTS false) where an output needs a torn block (Newton) of the forward model."""
+    ss = inv.statespace
+    conditions = {e.symbol: e.condition for e in ss.events}
+    results = list(ss.output_exprs)
+    targets = set().union(*(sp.sympify(e).free_symbols for e in results)) if results else set()
+    idx = needed_blocks(ss.blocks, targets, conditions)
+    if not results or any(isinstance(ss.blocks[k], NewtonBlock) for k in idx):
+        return ["NUMBA_OUTPUTS = False   # an output needs a torn block of the forward model: NumPy only", ""]
+    cpr = CompiledPrinter(names, fast_powers=True)
+    allp = [cpr.names[n] for n in ss.parameters] + [cpr.names[n] for n, _ in ss.dependent]
+    lines = ["NUMBA_OUTPUTS = True", "",
+             "def _outputs_grid_n(_tt, X, U, w, P, _y):",
+             '    """OUTPUTS then EXTRA_OUTPUTS (the forward model\'s h) at every grid point, one compiled loop:',
+             '    X (states, N), U (inputs, N), w (known inputs, N), P (parameters) -> _y (outputs, N)."""']
+    lines += [f"    {name} = P[{k}]" for k, name in enumerate(allp)]
+    ind = "        "
+    lines.append("    for _k in range(_tt.shape[0]):")
+    lines.append(f"{ind}t = _tt[_k]")
+    for group, var in ((ss.states, "X"), (ss.inputs, "U"), (ss.known, "w")):
+        lines += [f"{ind}{cpr.names[n]} = {var}[{k}, _k]" for k, n in enumerate(group)]
+    lines += BlockEmitter(cpr, conditions, frozen=False).emit(ss.blocks, idx, ind, {})
+    body, exprs = cse_lines(cpr, results, ind, prefix="_o")
+    lines += body
+    lines += [f"{ind}_y[{k}, _k] = {e}" for k, e in enumerate(exprs)]
+    lines.append("")
     return lines
 
 
@@ -308,6 +340,7 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
     out.append("")
     out += _compiled_algebraic_inverse(inv, names)
     out += _compiled_zero_dynamics(inv, names)
+    out += _compiled_outputs(inv, names)
     # --------------------------------------------------------------- zero dynamics
     out.append("def _zero_dynamics(t, Y, x, u, w, P):")
     out.append('    """eta\' = f_eta(x, u) at x = psi^-1(Y, eta) and u from (3.9): eq. (3.10)."""')
