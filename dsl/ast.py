@@ -1,7 +1,9 @@
 """Typed abstract syntax tree of the .mdl language (LANGUAGE.md).
 
 Every node is a frozen dataclass carrying the ``Span`` of source text it came from, so that
-every later pass can point a diagnostic at ``file:line:col``.
+every later pass can point a diagnostic at ``file:line:col``. The classes have slots: a parsed model
+has hundreds of thousands of nodes and spans, which are then smaller and faster to free and for
+the garbage collector to go through.
 """
 from __future__ import annotations
 
@@ -9,7 +11,7 @@ from dataclasses import dataclass, field
 from typing import Union
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Span:
     """A region of a source file; lines and columns start at 1, ``end_column`` is inclusive."""
 
@@ -28,7 +30,7 @@ NOWHERE = Span("<builtin>", 0, 0, 0, 0)
 
 # --------------------------------------------------------------------------- expressions
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Number:
     """A number literal; ``text`` as written, ``is_integer`` when it has no '.' or exponent."""
 
@@ -38,7 +40,7 @@ class Number:
     is_integer: bool = False
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Bool:
     """``true`` or ``false``."""
 
@@ -46,7 +48,7 @@ class Bool:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class String:
     """A string literal, escapes replaced."""
 
@@ -54,7 +56,7 @@ class String:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class RefPart:
     """One dotted part of a component reference, ``name[subscripts]``."""
 
@@ -63,7 +65,7 @@ class RefPart:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class ComponentRef:
     """A (possibly dotted, possibly subscripted) reference such as ``engine.flange_b.tau``."""
 
@@ -80,7 +82,7 @@ class ComponentRef:
         return any(p.subscripts for p in self.parts)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class UnaryOp:
     """``-x``, ``+x``, ``not b``."""
 
@@ -89,7 +91,7 @@ class UnaryOp:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class BinaryOp:
     """``left op right``; element-wise operators (``.*``) keep their dot."""
 
@@ -99,7 +101,7 @@ class BinaryOp:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class IfExpr:
     """``if c1 then e1 elseif c2 then e2 else e3``: ``branches`` = ((c1, e1), (c2, e2))."""
 
@@ -108,7 +110,7 @@ class IfExpr:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class NamedArg:
     """``name = value`` in a call."""
 
@@ -117,7 +119,7 @@ class NamedArg:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Call:
     """A function call ``f(a, b, name=c)``: built-ins (``der``, ``sqrt``, ...) or user functions."""
 
@@ -131,7 +133,7 @@ class Call:
         return self.func.dotted
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class ArrayLit:
     """``{e1, e2, ...}``."""
 
@@ -144,7 +146,7 @@ Expr = Union[Number, Bool, String, ComponentRef, UnaryOp, BinaryOp, IfExpr, Call
 
 # --------------------------------------------------------------------------- modifications
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Modification:
     """One element of a modifier list: ``name(nested...) = value``, e.g. ``gear(ratio=3.46)``.
 
@@ -161,7 +163,7 @@ class Modification:
 
 # --------------------------------------------------------------------------- annotations
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Annotation:
     """An ``annotation(...)``, kept as data (a modifier list); only ``inverse`` is interpreted."""
 
@@ -175,7 +177,7 @@ class Annotation:
         return None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class InverseSpec:
     """The [ext] ``annotation(inverse(inputs={...}, outputs={...}, eta={...}))``.
 
@@ -192,7 +194,7 @@ class InverseSpec:
 
 # --------------------------------------------------------------------------- elements
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Component:
     """A declaration: ``parameter Real m(unit="kg") = 1700 "Vehicle mass";``."""
 
@@ -214,7 +216,7 @@ class Component:
     name_span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Extends:
     """``extends Base(modifications);``"""
 
@@ -223,7 +225,7 @@ class Extends:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Import:
     """``import A.B.C;`` (name C), ``import A.B.*;`` (wildcard), ``import X = A.B;`` (alias X)."""
 
@@ -241,7 +243,7 @@ class Import:
 
 # --------------------------------------------------------------------------- equations / statements
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Equation:
     """``lhs = rhs;``"""
 
@@ -251,7 +253,7 @@ class Equation:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Connect:
     """``connect(a, b);``"""
 
@@ -260,7 +262,7 @@ class Connect:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Assignment:
     """``target := value;`` in an algorithm section."""
 
@@ -269,7 +271,7 @@ class Assignment:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class IfStatement:
     """``if c then ... elseif c2 then ... else ... end if;`` in an algorithm section."""
 
@@ -287,7 +289,7 @@ EquationItem = Union[Equation, Connect]
 CLASS_KINDS = ("model", "block", "connector", "function", "record", "package", "type")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class ClassDef:
     """A class definition of any kind; ``type X = Real(unit="V")`` is a short class (``short_base``)."""
 
@@ -323,7 +325,7 @@ class ClassDef:
         return None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class StoredDefinition:
     """One parsed file: an optional ``within`` and its top-level class(es)."""
 

@@ -42,23 +42,23 @@ def _unescape(body: str) -> str:
 
 def _fast_constructor(cls):
     """A function that makes an instance of the frozen dataclass ``cls`` like ``cls(...)`` (same
-    parameters and defaults), twice as fast: it sets the instance's ``__dict__`` at once instead of
-    each field through the frozen ``__setattr__`` (the parser makes one per node and span; the
-    ``dsl.ast`` classes have no ``__post_init__``)."""
+    parameters and defaults) in half the time: it sets the slots directly instead of through the
+    frozen ``__setattr__`` (the parser makes one per node and span; the ``dsl.ast`` classes have no
+    ``__post_init__``)."""
     from dataclasses import MISSING, fields
 
-    params, items, env = [], [], {"_new": object.__new__, "_set_dict": vars(cls)["__dict__"].__set__,
-                                  "cls": cls}
+    params, body, env = [], [], {"_new": object.__new__, "cls": cls}
     for f in fields(cls):
         if f.default is MISSING:
             params.append(f.name)
         else:
             env[f"_default_{f.name}"] = f.default
             params.append(f"{f.name}=_default_{f.name}")
-        items.append(f"{f.name!r}: {f.name}")
+        env[f"_set_{f.name}"] = vars(cls)[f.name].__set__
+        body.append(f"    _set_{f.name}(obj, {f.name})\n")
     exec(f"def new({', '.join(params)}):\n"
          f"    obj = _new(cls)\n"
-         f"    _set_dict(obj, {{{', '.join(items)}}})\n"
+         f"{''.join(body)}"
          f"    return obj\n", env)
     new = env["new"]
     new.__name__ = new.__qualname__ = f"new_{cls.__name__}"
