@@ -342,28 +342,26 @@ class _ToAst:
 
     # ---------------------------------------------------------------- components
     def component_clause(self, children, first, last):
-        final = bool(self._toks(children, "FINAL"))
-        prefix = next(c for c in children if isinstance(c, dict))
-        type_name, type_span = next(c[1:] for c in children if isinstance(c, tuple) and c[0] == "type")
-        dims: tuple = ()
-        for c in children:
-            if isinstance(c, tuple) and c and c[0] == "subs":
-                dims = c[1]
-        decls = children[-1]
+        # children: FINAL?, the type prefix (a dict), ("type", name, span), ("subs", dims)?, declarations
+        final = isinstance(children[0], Tok)
+        k = 1 if final else 0
+        prefix = children[k]
+        _, type_name, type_span = children[k + 1]
+        dims = children[k + 2][1] if len(children) > k + 3 else ()
         if not prefix and "." not in type_name:
             self._section_typo(type_name, type_span)
         if prefix.get("stream"):
             self._report("stream variables are not part of the .mdl language: use 'flow' and potential "
                          "variables", self._span(first, first))
+        variability, causality = prefix.get("variability"), prefix.get("causality")
+        flow, stream = prefix.get("flow", False), prefix.get("stream", False)
         comps = []
-        for d in decls:
-            self._misplaced_inverse(d["annotation"], "this declaration")
-            comps.append(_Component(
-                name=d["name"], type_name=type_name, variability=prefix.get("variability"),
-                causality=prefix.get("causality"), flow=prefix.get("flow", False),
-                stream=prefix.get("stream", False), dims=dims + d["dims"], modifications=d["mods"],
-                binding=d["binding"], description=d["description"], annotation=d["annotation"],
-                final=final, span=d["span"], type_span=type_span, name_span=d["name_span"]))
+        for name, name_span, span, more_dims, mods, binding, description, annotation in children[-1]:
+            if annotation is not None:
+                self._misplaced_inverse(annotation, "this declaration")
+            comps.append(_Component(name, type_name, variability, causality, flow, stream, dims + more_dims,
+                                    mods, binding, description, annotation, False, final, span, type_span,
+                                    name_span))
         return comps
 
     def type_prefix(self, children, first, last):
@@ -385,20 +383,19 @@ class _ToAst:
         return list(children)
 
     def component_declaration(self, children, first, last):
+        # children: the name, ("subs", dims)?, ("mod", modifications, binding)?, ("comment", ...)
         name_tok = children[0]
         dims: tuple = ()
         mods: tuple = ()
         binding = None
-        description, annotation = "", None
-        for c in children[1:]:
-            if isinstance(c, tuple) and c and c[0] == "subs":
+        for c in children[1:-1]:
+            if c[0] == "subs":
                 dims = c[1]
-            elif isinstance(c, tuple) and c and c[0] == "mod":
-                mods, binding = c[1], c[2]
-            elif isinstance(c, tuple) and c and c[0] == "comment":
-                description, annotation = c[1], c[2]
-        return dict(name=str(name_tok), dims=dims, mods=mods, binding=binding, description=description,
-                    annotation=annotation, span=self._span(first, last), name_span=self._tspan(name_tok))
+            else:
+                _, mods, binding = c
+        _, description, annotation = children[-1]
+        return (str(name_tok), self._tspan(name_tok), self._span(first, last), dims, mods, binding, description,
+                annotation)
 
     # ---------------------------------------------------------------- modifications
     def mod_class(self, children, first, last):
@@ -416,6 +413,7 @@ class _ToAst:
         return list(children)
 
     def element_modification(self, children, first, last):
+        # children: EACH?, FINAL?, the name, ("mod", nested, value)?, the description
         each = final = False
         while type(children[0]) is Tok and children[0].type in ("EACH", "FINAL"):
             if children[0].type == "EACH":
@@ -423,15 +421,12 @@ class _ToAst:
             else:
                 final = True
             children = children[1:]
-        rest = children
-        name = rest[0]
         nested: tuple = ()
         value = None
-        for c in rest[1:]:
-            if isinstance(c, tuple) and c and c[0] == "mod":
-                nested, value = c[1], c[2]
-        return _Modification(name=name, nested=nested, value=value, each=each, final=final,
-                             span=self._span(first, last))
+        for c in children[1:]:
+            if type(c) is tuple and c[0] == "mod":
+                _, nested, value = c
+        return _Modification(children[0], nested, value, each, final, self._span(first, last))
 
     # ---------------------------------------------------------------- equations and statements
     def equation_item(self, children, first, last):
@@ -474,8 +469,7 @@ class _ToAst:
     # ---------------------------------------------------------------- expressions
     def binary(self, children, first, last):
         left, op, right = children
-        op = str(op)
-        return _BinaryOp(op, left, right, self._span(first, last))
+        return _BinaryOp(str(op), left, right, self._span(first, last))
 
     def unary(self, children, first, last):
         op, operand = children
@@ -498,14 +492,13 @@ class _ToAst:
     def number(self, children, first, last):
         tok = children[0]
         text = str(tok)
-        if text.startswith("."):
+        if text[0] == ".":
             self._report(f"a number starts with a digit in Modelica: write 0{text}", self._tspan(tok))
-        is_int = not ("." in text or "e" in text or "E" in text)
-        return _Number(float(text), text, self._tspan(tok), is_int)
+        return _Number(float(text), text, self._tspan(tok), text.isdigit())      # no '.' nor exponent
 
     def string(self, children, first, last):
         tok = children[0]
-        return _String(_unescape(str(tok)[1:-1]), self._tspan(tok))
+        return _String(_unescape(tok[1:-1]), self._tspan(tok))
 
     def true(self, children, first, last):
         return ast.Bool(True, self._tspan(children[0]))
@@ -556,7 +549,7 @@ class _ToAst:
 
     def plain_reference(self, tok, first, last):
         """The reference to a plain name (``component_reference`` of a lone ``_ref_part``)."""
-        span = self._tspan(tok)
+        span = _new_span(self.file, tok.line, tok.column, tok.end_line, tok.end_column - 1)
         return _ComponentRef((_RefPart(str(tok), (), span),), span)
 
     def array_subscripts(self, children, first, last):
