@@ -621,17 +621,19 @@ _PUNCT = {"(": "LPAR", ")": "RPAR", "[": "LSQB", "]": "RSQB", "{": "LBRACE", "}"
           "+": "ADD_OP", "-": "ADD_OP", ".+": "ADD_OP", ".-": "ADD_OP",
           "*": "MUL_OP", "/": "MUL_OP", ".*": "MUL_OP", "./": "MUL_OP", "^": "POW_OP", ".^": "POW_OP"}
 
-# one match per token, blanks before it included; group numbers are used by ``tokenize``
+# one match per token, blanks before it included; group numbers are used by ``tokenize`` (the
+# most frequent first; a comment before '/', a number before '.')
 _TOKEN_RE = re.compile(r"""
     [ \t\f\r]*
     (?:
-      (\n)                                               # 1 line break
-    | (//[^\n]*|/\*.*?\*/)                               # 2 comment
-    | ([A-Za-z_][A-Za-z0-9_]*|'(?:[^'\\\r\n]|\\.)+')     # 3 name or quoted name
-    | ((?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)         # 4 number
-    | ("(?:[^"\\]|\\.)*")                                # 5 string
-    | (:=|<=|>=|==|<>|\.[-+*/^]|[-+*/^()\[\]{};,.=:<>])  # 6 operator or punctuation
+      ([A-Za-z_][A-Za-z0-9_]*|'(?:[^'\\\r\n]|\\.)+')     # 1 name or quoted name
+    | ((?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)         # 2 number
+    | (//[^\n]*|/\*.*?\*/)                               # 3 comment
+    | (:=|<=|>=|==|<>|\.[-+*/^]|[-+*/^()\[\]{};,.=:<>])  # 4 operator or punctuation
+    | (\n)                                               # 5 line break
+    | ("(?:[^"\\]|\\.)*")                                # 6 string
     | (\Z)                                               # 7 end of text
+    | (.)                                                # 8 a character no token starts with
     )""", re.S | re.X)
 
 
@@ -659,57 +661,68 @@ def _token(cls, text: str, type_: str, line: int, column: int, end_line: int, en
 def tokenize(text: str) -> list[Tok]:
     """The token list of ``text``, ending with a ``$END`` token.
 
-    Characters that start no token become ``BADCHAR`` tokens, which the parser reports.
+    Characters that start no token become ``BADCHAR`` tokens, which the parser reports: one for
+    each run of them (blanks between them included).
     """
     out: list[Tok] = []
     append = out.append
-    end, line, line_start = 0, 1, 0
+    end, line, before_line = 0, 1, -1       # before_line: the offset just before the line's start
     keywords, punct = _KEYWORDS, _PUNCT
     new = str.__new__
     for m in _TOKEN_RE.finditer(text):
-        if m.start() != end:
-            # characters no token starts with (the search went past them): one BADCHAR token
-            bad = text[end:m.start()].lstrip(" \t\f\r")
-            start = m.start() - len(bad)
-            append(_token(Tok, bad, "BADCHAR", line, start - line_start + 1, line, start - line_start + 2,
-                          start))
         kind = m.lastindex
-        if kind == 1:
-            line += 1
-            line_start = end = m.end()
-            continue
         start, end = m.span(kind)
-        value = text[start:end]
-        if kind == 3:
+        if kind == 1:
+            value = text[start:end]
             tok = new(Tok, value)
             tok.type = keywords.get(value, "IDENT")
-        elif kind == 6:
+        elif kind == 4:
+            value = text[start:end]
             tok = new(Tok, value)
             tok.type = punct[value]
-        elif kind == 4:
-            tok = new(Tok, value)
-            tok.type = "UNSIGNED_NUMBER"
         elif kind == 2:
-            nl = value.count("\n")
-            if nl:
-                line += nl
-                line_start = start + value.rindex("\n") + 1
+            tok = new(Tok, text[start:end])
+            tok.type = "UNSIGNED_NUMBER"
+        elif kind == 5:
+            line += 1
+            before_line = start
+            continue
+        elif kind == 6:
+            value = text[start:end]
+            tok = new(Tok, value)
+            tok.type = "STRING"
+            if "\n" in value:                     # a string over several lines
+                tok.line, tok.column, tok.start_pos = line, start - before_line, start
+                line += value.count("\n")
+                before_line = start + value.rindex("\n")
+                tok.end_line, tok.end_column = line, end - before_line
+                append(tok)
+                continue
+        elif kind == 3:
+            value = text[start:end]
+            if "\n" in value:
+                line += value.count("\n")
+                before_line = start + value.rindex("\n")
             continue
         elif kind == 7:
             break
         else:
-            tok = new(Tok, value)
-            tok.type = "STRING"
-        tok.line = line
-        tok.column = start - line_start + 1
+            # a character no token starts with: a BADCHAR token, or the one just before made longer
+            prev = out[-1] if out else None
+            if prev is not None and prev.type == "BADCHAR" and m.start() == prev.start_pos + len(prev):
+                tok = _token(Tok, prev + text[m.start():end], "BADCHAR", prev.line, prev.column, line,
+                             prev.end_column, prev.start_pos)
+                out[-1] = tok
+            else:
+                append(_token(Tok, text[start:end], "BADCHAR", line, start - before_line, line,
+                              start - before_line + 1, start))
+            continue
+        tok.line = tok.end_line = line
+        tok.column = start - before_line
         tok.start_pos = start
-        if kind == 5 and "\n" in value:
-            line += value.count("\n")
-            line_start = start + value.rindex("\n") + 1
-        tok.end_line = line
-        tok.end_column = end - line_start + 1
+        tok.end_column = end - before_line
         append(tok)
-    col = end - line_start + 1
+    col = end - before_line
     append(_token(Tok, "", "$END", line, col, line, col, end))
     return out
 
@@ -766,13 +779,14 @@ class _Tables:
       kind 0 passes its only child through, 1 splices (a helper rule), 2 calls the ``_ToAst``
       function, 3 calls it unless there is exactly one child, which passes through (``?rule``).
     * ``after[state][symbol]`` is ``(next_state, follow)``: the goto on ``symbol`` (a rule, or a
-      terminal in ``follow`` of a shift), where ``follow[lookahead]``, when present, is ``(state,
+      terminal in ``follow`` of a shift). ``follow`` is None or maps a look-ahead to ``(state,
       steps)``: the reductions that come next with that look-ahead and take only the entry just
       pushed (the unit chains of the expression precedence levels, ``number`` after its token, a
       plain name's part and reference, ``comment`` after an empty ``description``, ...) are done
-      at once: the entry's value goes through the non-unit ``steps`` and the top state becomes
-      ``state``. Their goto is from the same state below, so they depend on it, the symbol and
-      the look-ahead only.
+      at once: the entry's value goes through the ``steps``, functions ``(transformer, value,
+      first token, last token) -> value`` for the reductions that are not pass-throughs, and the
+      top state becomes ``state``. Their gotos are from the same state below, so they depend on
+      it, the symbol and the look-ahead only.
     """
 
     def __init__(self) -> None:
@@ -814,7 +828,7 @@ class _Tables:
                 state = self.gotos[below][step[1]]
             if state != top:
                 follow[t] = (state, _step_functions(chain))
-        return top, follow
+        return top, follow or None
 
     def consumed(self, states: list[int], types, end_state: int) -> int:
         """How many of the terminals ``types`` the parser in ``states`` can take (simulated);
@@ -939,14 +953,16 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
     i = 0
     tok = tokens[0]
     ttype = tok.type
+    state = states[0]
     while True:
-        action = run[states[-1]].get(ttype)
+        action = run[state].get(ttype)
         if action is None:
             if not _recover(tables, tokens, i, states, values, firsts, errors, end_state):
                 return None
             i = errors[-1].resume
             tok = tokens[i]
             ttype = tok.type
+            state = states[-1]
             continue
         if action[0]:
             # a shift, and the reductions of the token alone that its look-ahead calls for
@@ -956,11 +972,12 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
             i += 1
             tok = tokens[i]
             ttype = tok.type
-            chain = follow.get(ttype)
-            if chain is not None:
-                state, steps = chain
-                for step in steps:
-                    value = step(transformer, value, i - 1, i - 1)
+            if follow is not None:
+                chain = follow.get(ttype)
+                if chain is not None:
+                    state, steps = chain
+                    for step in steps:
+                        value = step(transformer, value, i - 1, i - 1)
             states.append(state)
             values.append(value)
             continue
@@ -996,11 +1013,12 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
         else:
             value = fn(transformer, children, first, i - 1)
         state, follow = after[states[-1]][origin]
-        chain = follow.get(ttype)
-        if chain is not None:
-            state, steps = chain
-            for step in steps:
-                value = step(transformer, value, first, i - 1)
+        if follow is not None:
+            chain = follow.get(ttype)
+            if chain is not None:
+                state, steps = chain
+                for step in steps:
+                    value = step(transformer, value, first, i - 1)
         states.append(state)
         values.append(value)
         if state == end_state and ttype == "$END":
