@@ -210,29 +210,42 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
         return out
 
     # ------------------------------------------------------------ 1. relative degree
-    relative_degree, xi, phi_r = [], [], []
+    relative_degree, xi, phi_r, before_r = [], [], [], []
     for i, hi in enumerate(h):
-        phi = hi
+        phi, previous = hi, None
         for k in range(n + 1):
             depends = [u for u in us if u in phi.free_symbols and not _is_zero(sp.diff(phi, u), probes)]
             if depends:
                 relative_degree.append(k)
                 phi_r.append(phi)
+                before_r.append(previous)          # L_f^(r-1) h (phi is its Lie derivative)
                 break
             if k == n:
                 raise _fail(ss, f"output '{ss.outputs[i]}' does not depend on any input: its relative degree "
                                 "is infinite, so it cannot be prescribed",
                             [f"inputs: {', '.join(ss.inputs)}"])
             xi.append(phi)
-            phi = lie(phi)
+            previous, phi = phi, lie(phi)
     rho = sum(relative_degree)
     if rho > n:
         raise _fail(ss, f"the relative degrees {tuple(relative_degree)} add up to more than the {n} states")
     # decoupling matrix (3.5) at the operating point
     beta = [[sp.diff(pr, u) for u in us] for pr in phi_r]
     jac_xi = [[sp.diff(e, x) for x in xs] for e in xi]
-    phi_x = [[sp.diff(pr, x) for x in xs] for pr in phi_r]          # also the linearisation's
     jac_f = [[sp.diff(fi, x) for x in xs] for fi in f]
+
+    def lie_jacobian(psi):
+        """∂(L_f ψ)/∂x by the chain rule, Σ_j ∂²ψ/∂x_j∂x_k f_j + ∂ψ/∂x_j ∂f_j/∂x_k + ∂²ψ/∂t∂x_k,
+        from ψ's derivatives and the Jacobian of f: for a small ψ (an output of relative degree
+        1) far cheaper than differentiating the large L_f ψ itself, and the same function."""
+        psi_x = [sp.diff(psi, xj) for xj in xs]
+        psi_t = sp.diff(psi, TIME)
+        return [sum((sp.diff(psi_x[j], xk) * f[j] + psi_x[j] * jac_f[j][k] for j in range(n)), sp.Integer(0))
+                + sp.diff(psi_t, xk) for k, xk in enumerate(xs)]
+
+    # ∂φ_r/∂x, also the linearisation's
+    phi_x = [lie_jacobian(psi) if r == 1 else [sp.diff(pr, x) for x in xs]
+             for pr, psi, r in zip(phi_r, before_r, relative_degree)]
     if not at and not (_regular(beta, jac_xi, jac_f, op_values, rho) and _smooth_at(phi_x, op_values)):
         # the start values are a degenerate point (e.g. standstill): use an equilibrium instead
         eq = _equilibrium(ss, f, xs, op_values)

@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import trapezoid
 
 from .cycles import as_signal
 
@@ -44,9 +43,18 @@ def _weights(t: np.ndarray) -> np.ndarray:
     return w
 
 
+def trapezoid_rows(f: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """∫ f dt of each row of ``f`` (rows, len(t)) by the trapezoidal rule, as sums weighted by its
+    weights on t (``_weights``). The one reduction of the single runs' summaries and a sweep's
+    batch metrics, row by row the same whatever the number of rows, so that a sweep row equals the
+    run's summary to the bit (not a matrix product: BLAS sums in another order, and its threads
+    cost more than such a product)."""
+    return np.sum(f * weights, axis=-1)
+
+
 def distance(t, v) -> float:
     """Distance (m) driven at speed ``v`` (m/s) over times ``t``."""
-    return float(trapezoid(np.asarray(v, dtype=float), np.asarray(t, dtype=float)))
+    return float(trapezoid_rows(np.asarray(v, dtype=float)[None], _weights(t))[0])
 
 
 def distance_km(t, v) -> float:
@@ -56,7 +64,7 @@ def distance_km(t, v) -> float:
 def fuel_mass(t, fuel_flow, idle_flow: float = IDLE_FLOW) -> float:
     """∫ max(fuel_flow, idle_flow) dt (kg); ``fuel_flow`` in kg/s."""
     flow = np.maximum(np.asarray(fuel_flow, dtype=float), idle_flow)
-    return float(trapezoid(flow, np.asarray(t, dtype=float)))
+    return float(trapezoid_rows(flow[None], _weights(t))[0])
 
 
 def fuel_consumption(t, fuel_flow, distance_m: float, idle_flow: float = IDLE_FLOW,

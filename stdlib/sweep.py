@@ -101,11 +101,10 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
-from scipy.integrate import trapezoid
 
 from .cycles import Cycle, as_signal
 from . import metrics as _metrics
-from .metrics import FUEL_DENSITY, IDLE_FLOW, _weights, limit_tolerance, tolerance_band
+from .metrics import FUEL_DENSITY, IDLE_FLOW, _weights, limit_tolerance, tolerance_band, trapezoid_rows
 
 __all__ = ["SweepError", "ParamAxis", "ParamSpace", "parse_values", "parse_param", "sweep",
            "SweepResult", "CycleObjective", "Evaluation", "METRICS"]
@@ -509,14 +508,14 @@ def _batch_metrics(ctx: _Context, result, n: int) -> dict[str, np.ndarray]:
     with np.errstate(invalid="ignore", divide="ignore"):
         v = np.asarray(result[ctx.speed], dtype=float).reshape(n, N)
         out: dict[str, np.ndarray] = {}
-        dist = trapezoid(v, t, axis=-1)
+        w = ctx.weights
+        dist = trapezoid_rows(v, w)
         if ctx.fuel is not None:
             flow = np.maximum(np.asarray(result[ctx.fuel], dtype=float).reshape(n, N), ctx.idle_flow)
-            litres = trapezoid(flow, t, axis=-1) / ctx.density
+            litres = trapezoid_rows(flow, w) / ctx.density
             fuel = litres / (dist / 1000.0) * 100.0
             out["fuel_l_per_100km"] = np.where(dist > 0, fuel, np.nan)
         out["distance_km"] = dist / 1000.0
-        w = ctx.weights
         dev = v - ctx.vc
         out["tracking_rms_kmh"] = np.sqrt(np.sum(w * dev**2, axis=-1) / np.sum(w)) * 3.6
         out["tracking_max_kmh"] = np.max(np.abs(dev), axis=-1) * 3.6

@@ -9,6 +9,7 @@ from __future__ import annotations
 import builtins
 import keyword
 import re
+from functools import lru_cache
 from typing import Iterable, Mapping, Sequence
 
 import sympy as sp
@@ -236,16 +237,22 @@ def share_powers(exprs: Sequence[sp.Expr]) -> list[sp.Expr]:
 
 def cse_lines(printer: Printer, exprs: Sequence[sp.Expr], indent: str, prefix: str = "_t") -> tuple[list[str], list[str]]:
     """Common subexpressions of ``exprs``: the intermediate lines and the final expressions."""
-    gen = sp.numbered_symbols(prefix)
-    # no pre-optimisations: their factor_terms passes cost most of a compile, for little gain
-    # shared powers in the inverse module's NumPy passes only, where a power is a pass over the
-    # whole grid (the forward solvers meet corner points, p_i = 0 in a Rosenbrock stage, where the
-    # rewritten forms of the Jacobian divide by zero)
-    if getattr(printer, "fast_powers", False):
-        exprs = share_powers(exprs)
-    repl, reduced = sp.cse(list(exprs), symbols=gen, optimizations=None, order="canonical")
+    repl, reduced = _cse(tuple(sp.sympify(e) for e in exprs), prefix, bool(getattr(printer, "fast_powers", False)))
     lines = [f"{indent}{printer.doprint(sym)} = {printer.doprint(val)}" for sym, val in repl]
     return lines, [printer.doprint(e) for e in reduced]
+
+
+@lru_cache(maxsize=64)
+def _cse(exprs: tuple, prefix: str, shared_powers: bool):
+    """sympy's cse of ``exprs``, kept for the module's other flavours of the same expressions (the
+    NumPy and the compiled ``_inputs`` print one elimination twice)."""
+    # no pre-optimisations: their factor_terms passes cost most of a compile, for little gain
+    # shared powers in the inverse module only, where a power is a pass over the whole grid or
+    # the costliest operation of a compiled loop (the forward solvers meet corner points, p_i = 0
+    # in a Rosenbrock stage, where the rewritten forms of the Jacobian divide by zero)
+    if shared_powers:
+        exprs = tuple(share_powers(exprs))
+    return sp.cse(list(exprs), symbols=sp.numbered_symbols(prefix), optimizations=None, order="canonical")
 
 
 def needed_blocks(blocks: Sequence[Block], targets: Iterable[sp.Symbol], conditions: Mapping) -> list[int]:
