@@ -547,8 +547,9 @@ class _ToAst:
                 parts.append(_RefPart(str(c), (), self._tspan(c)))
         return _ComponentRef(tuple(parts), self._span(first, last))
 
-    def plain_reference(self, tok, first, last):
+    def plain_reference(self, children, first, last):
         """The reference to a plain name (``component_reference`` of a lone ``_ref_part``)."""
+        tok = children[0]
         span = _new_span(self.file, tok.line, tok.column, tok.end_line, tok.end_column - 1)
         return _ComponentRef((_RefPart(str(tok), (), span),), span)
 
@@ -783,7 +784,7 @@ class _Tables:
       steps)``: the reductions that come next with that look-ahead and take only the entry just
       pushed (the unit chains of the expression precedence levels, ``number`` after its token, a
       plain name's part and reference, ``comment`` after an empty ``description``, ...) are done
-      at once: the entry's value goes through the ``steps``, functions ``(transformer, value,
+      at once: the entry's value goes through the ``steps``, functions ``(transformer, [value],
       first token, last token) -> value`` for the reductions that are not pass-throughs, and the
       top state becomes ``state``. Their gotos are from the same state below, so they depend on
       it, the symbol and the look-ahead only.
@@ -977,7 +978,7 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
                 if chain is not None:
                     state, steps = chain
                     for step in steps:
-                        value = step(transformer, value, i - 1, i - 1)
+                        value = step(transformer, [value], i - 1, i - 1)
             states.append(state)
             values.append(value)
             continue
@@ -1018,7 +1019,7 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
             if chain is not None:
                 state, steps = chain
                 for step in steps:
-                    value = step(transformer, value, first, i - 1)
+                    value = step(transformer, [value], first, i - 1)
         states.append(state)
         values.append(value)
         if state == end_state and ttype == "$END":
@@ -1026,27 +1027,34 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
 
 
 def _step_functions(chain: list) -> tuple:
-    """The steps (of ``_Tables.run``) of size 1 in ``chain`` as functions ``(transformer, value,
-    first token, last token) -> value``; a name's part and its reference go in one."""
+    """The steps (of ``_Tables.run``) of size 1 in ``chain`` as functions ``(transformer, [value],
+    first token, last token) -> value``, most of them ``_ToAst``'s callbacks themselves; a name's
+    part and its reference go in one."""
     out = []
     for k, (_, origin, fn, keep, kind) in enumerate(chain):
         if origin == "component_reference" and k and chain[k - 1][1] == "_ref_part":
             out[-1] = _ToAst.plain_reference
         elif kind == 1 and keep is None:
-            out.append(lambda transformer, value, first, last: _Splice((value,)))
+            out.append(_splice_step)
         elif keep is None:
-            out.append(lambda transformer, value, first, last, fn=fn: fn(transformer, [value], first, last))
+            out.append(fn)
         else:
             out.append(functools.partial(_step, fn, keep, kind))
     return tuple(out)
 
 
-def _step(fn, keep: tuple, kind: int, transformer: "_ToAst", value, first: int, last: int):
-    """``value`` reduced by a step of size 1 that keeps ``keep`` of it (the general case)."""
-    if keep and type(value) is not _Splice:
-        children = [value]
-    else:
-        children = value if keep else []
+def _splice_step(transformer: "_ToAst", children: list, first: int, last: int) -> _Splice:
+    """The value of a helper rule of one child (that keeps it)."""
+    return _Splice(children)
+
+
+def _step(fn, keep: tuple, kind: int, transformer: "_ToAst", children: list, first: int, last: int):
+    """``children``, one value, reduced by a step of size 1 that keeps ``keep`` of it (the general
+    case)."""
+    if not keep:
+        children = []
+    elif type(children[0]) is _Splice:
+        children = children[0]
     if kind == 1:
         return children if type(children) is _Splice else _Splice(children)
     if kind == 3 and len(children) == 1:
