@@ -436,9 +436,10 @@ class _ToAst:
         return children[0]
 
     def equation(self, children, first, last):
-        lhs, rhs, comment = children
-        self._misplaced_inverse(comment[2], "this equation")
-        return _Equation(lhs, rhs, comment[1], self._span(first, last))
+        lhs, rhs, (_, description, annotation) = children
+        if annotation is not None:
+            self._misplaced_inverse(annotation, "this equation")
+        return _Equation(lhs, rhs, description, self._span(first, last))
 
     def connect_clause(self, children, first, last):
         return ast.Connect(children[1], children[2], self._span(first, last))
@@ -512,7 +513,8 @@ class _ToAst:
 
     def der_call(self, children, first, last):
         tok, (args, named) = children
-        ref = _ComponentRef((_RefPart("der", (), self._tspan(tok)),), self._tspan(tok))
+        span = self._tspan(tok)
+        ref = _ComponentRef((_RefPart("der", (), span),), span)
         return _Call(ref, tuple(args), tuple(named), self._span(first, last))
 
     def initial_call(self, children, first, last):
@@ -956,8 +958,9 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
     ttype = tok.type
     state = states[0]
     while True:
-        action = run[state].get(ttype)
-        if action is None:
+        try:
+            action = run[state][ttype]
+        except KeyError:                    # a syntax error
             if not _recover(tables, tokens, i, states, values, firsts, errors, end_state):
                 return None
             i = errors[-1].resume
