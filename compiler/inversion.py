@@ -30,7 +30,7 @@ from dsl.diagnostics import Diagnostic, MdlError, suggest
 from . import algebra
 from .algebra import Assignment, Block, NewtonBlock
 from .statespace import StateSpace
-from .symbolic import LAMBDIFY_MODULES, TIME, NoEvent, var_symbol
+from .symbolic import LAMBDIFY_MODULES, TIME, NoEvent, var_symbol, xreplace_shared
 
 
 def y_symbol(output: str, k: int) -> sp.Symbol:
@@ -86,10 +86,10 @@ def _param_values(ss: StateSpace) -> dict[sp.Symbol, float]:
     return values
 
 
-def _evaluate(expr, values) -> float:
+def _evaluate(expr, values, memo: dict | None = None) -> float:
     with np.errstate(all="ignore"):
         try:
-            v = expr.xreplace(values)
+            v = expr.xreplace(values) if memo is None else xreplace_shared(expr, values, memo)
             if not isinstance(v, sp.Basic):
                 return float(v)
             v = v.evalf()
@@ -101,8 +101,12 @@ def _evaluate(expr, values) -> float:
     return c.real if abs(c.imag) <= 1e-12 * max(1.0, abs(c.real)) else float("nan")
 
 
-def _matrix(rows, values) -> np.ndarray:
-    return np.array([[_evaluate(e, values) for e in row] for row in rows], dtype=float).reshape(
+def _matrix(rows, values, memo: dict | None = None) -> np.ndarray:
+    """The entries of ``rows`` at the point ``values`` (symbol -> number); ``memo`` (see
+    ``xreplace_shared``) may be shared by the matrices evaluated at one point."""
+    values = {k: sp.Float(v) if isinstance(v, float) else v for k, v in values.items()}
+    memo = {} if memo is None else memo
+    return np.array([[_evaluate(e, values, memo) for e in row] for row in rows], dtype=float).reshape(
         len(rows), len(rows[0]) if rows else 0)
 
 
@@ -368,9 +372,10 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
     def zd_matrix(values) -> np.ndarray:
         """∂s/∂η by implicit differentiation of ψ⁻¹ and (3.9) at a point."""
         E = np.vstack([np.zeros((rho, d)), np.eye(d)])
-        dx = np.linalg.solve(_matrix(jac_psi, values), E)
-        du = -np.linalg.solve(_matrix(beta, values), _matrix(phi_x, values) @ dx)
-        return _matrix(f_eta_x, values) @ dx + _matrix(f_eta_u, values) @ du
+        memo: dict = {}
+        dx = np.linalg.solve(_matrix(jac_psi, values, memo), E)
+        du = -np.linalg.solve(_matrix(beta, values, memo), _matrix(phi_x, values, memo) @ dx)
+        return _matrix(f_eta_x, values, memo) @ dx + _matrix(f_eta_u, values, memo) @ du
 
     zd = zd_matrix(op_values) if d else np.zeros((0, 0))
     eig = np.linalg.eigvals(zd) if d else np.zeros(0, dtype=complex)

@@ -104,6 +104,13 @@ def _linear_pair(r: sp.Expr, unknowns: set[sp.Symbol], params: set[sp.Symbol]):
     return uk[0], coeffs[0], None, rest
 
 
+def _ratio(expr: sp.Expr, sym: sp.Symbol) -> sp.Expr:
+    """``expr / sym`` for an alias ``expr = c * sym``: sympy's own cancellation takes ``sym`` out
+    of the product; simplify (costly: its first call imports sympy.physics) only where it did not."""
+    ratio = expr / sym
+    return sp.simplify(ratio) if ratio.has(sym) else ratio
+
+
 def eliminate_aliases(model: SymbolicModel, residuals: list[sp.Expr], eq_ok: list[bool]):
     """Alias elimination in place: returns the aliases and the substitution applied."""
     differentiated = {s.name[4:-1] for r in residuals for s in r.free_symbols if is_der(s)}
@@ -163,7 +170,7 @@ def eliminate_aliases(model: SymbolicModel, residuals: list[sp.Expr], eq_ok: lis
             substitution.update(sub)
             eq_ok[k] = False
             unknowns.discard(drop)
-            coef = sp.simplify(expr / keep) if keep is not None else expr
+            coef = _ratio(expr, keep) if keep is not None else expr
             aliases.append(Alias(drop.name, coef, keep.name if keep is not None else None))
             changed = True
     # express every alias in terms of surviving variables
@@ -172,7 +179,7 @@ def eliminate_aliases(model: SymbolicModel, residuals: list[sp.Expr], eq_ok: lis
         expr = substitution[var_symbol(al.name)]
         syms = [s for s in expr.free_symbols if s in unknowns or s in inputs]
         if len(syms) == 1:
-            final.append(Alias(al.name, sp.simplify(expr / syms[0]), syms[0].name))
+            final.append(Alias(al.name, _ratio(expr, syms[0]), syms[0].name))
         elif not syms:
             final.append(Alias(al.name, expr, None))
         else:

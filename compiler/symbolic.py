@@ -122,6 +122,38 @@ _FUNCTIONS = {"sqrt": sp.sqrt, "exp": sp.exp, "log": sp.log, "sin": sp.sin, "cos
               "tanh": sp.tanh, "floor": sp.floor, "ceil": sp.ceiling}
 
 
+def xreplace_shared(expr: sp.Basic, rule: Mapping, memo: dict) -> sp.Basic:
+    """``expr.xreplace(rule)`` with each distinct subexpression rebuilt once: ``xreplace`` rebuilds
+    a shared subexpression at every place it occurs, and the expressions of the inverse (Lie
+    derivatives, chain-rule Jacobians) hold the same large pieces many times. ``memo`` carries
+    the results to further calls with the same ``rule``."""
+    hit = rule.get(expr)
+    if hit is not None:
+        return hit
+    hit = memo.get(expr)
+    if hit is not None:
+        return hit
+    out = expr
+    if expr.args:
+        args = [xreplace_shared(a, rule, memo) for a in expr.args]
+        if any(a is not b for a, b in zip(args, expr.args)):
+            out = expr.func(*args)
+    memo[expr] = out
+    return out
+
+
+def distinct_subexpressions(exprs) -> set:
+    """Every distinct subexpression of ``exprs`` (each visited once, shared ones too)."""
+    seen: set = set()
+    stack = list(exprs)
+    while stack:
+        e = stack.pop()
+        if e not in seen:
+            seen.add(e)
+            stack.extend(e.args)
+    return seen
+
+
 def piecewise_max(a, b):
     return sp.Piecewise((a, sp.Gt(a, b)), (b, True))
 

@@ -16,7 +16,7 @@ import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 
 from ..algebra import Assignment, Block, NewtonBlock
-from ..symbolic import TIME, NoEvent
+from ..symbolic import TIME, NoEvent, distinct_subexpressions, xreplace_shared
 
 #: identifiers the generated code itself uses: a model name equal to one of them (a parameter
 #: called ``parameters``, ``beta`` or ``tuple``) would shadow it, so it gets a trailing underscore
@@ -211,14 +211,14 @@ def share_powers(exprs: Sequence[sp.Expr]) -> list[sp.Expr]:
     non-negative integer offsets m are taken)."""
     exprs = [sp.sympify(e) for e in exprs]
     groups: dict = {}
-    for e in exprs:
-        for p in e.atoms(sp.Pow):
-            split = _split_exponent(p.exp)
-            if split is not None and split[0] >= 0:
-                # (b**-1 * b**0.8 would be inf * 0 at b = 0 where b**-0.2 is inf: no negative m)
-                m, n, core = split
-                key = (p.base, float(core) if core.is_Number else core)
-                groups.setdefault(key, {})[p] = (m, n, core)
+    # (sorted: the generated code does not depend on the order of a set)
+    for p in sorted((e for e in distinct_subexpressions(exprs) if e.is_Pow), key=sp.default_sort_key):
+        split = _split_exponent(p.exp)
+        if split is not None and split[0] >= 0:
+            # (b**-1 * b**0.8 would be inf * 0 at b = 0 where b**-0.2 is inf: no negative m)
+            m, n, core = split
+            key = (p.base, float(core) if core.is_Number else core)
+            groups.setdefault(key, {})[p] = (m, n, core)
     repl = {}
     for (base, _), members in groups.items():
         if len(members) < 2:
@@ -232,7 +232,8 @@ def share_powers(exprs: Sequence[sp.Expr]) -> list[sp.Expr]:
                 repl[p] = base ** m * (root if k == 1 else root ** int(k))
     if not repl:
         return exprs
-    return [e.xreplace(repl) for e in exprs]
+    memo: dict = {}
+    return [xreplace_shared(e, repl, memo) for e in exprs]
 
 
 def cse_lines(printer: Printer, exprs: Sequence[sp.Expr], indent: str, prefix: str = "_t") -> tuple[list[str], list[str]]:
