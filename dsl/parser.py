@@ -518,8 +518,8 @@ class _ToAst:
         return _Call(ref, tuple(args), tuple(named), self._span(first, last))
 
     def initial_call(self, children, first, last):
-        tok = children[0]
-        ref = _ComponentRef((_RefPart("initial", (), self._tspan(tok)),), self._tspan(tok))
+        span = self._tspan(children[0])
+        ref = _ComponentRef((_RefPart("initial", (), span),), span)
         return _Call(ref, (), (), self._span(first, last))
 
     def array(self, children, first, last):
@@ -671,20 +671,19 @@ def tokenize(text: str) -> list[Tok]:
     append = out.append
     end, line, before_line = 0, 1, -1       # before_line: the offset just before the line's start
     keywords, punct = _KEYWORDS, _PUNCT
-    new = str.__new__
     for m in _TOKEN_RE.finditer(text):
         kind = m.lastindex
         start, end = m.span(kind)
         if kind == 1:
             value = text[start:end]
-            tok = new(Tok, value)
+            tok = Tok(value)
             tok.type = keywords.get(value, "IDENT")
         elif kind == 4:
             value = text[start:end]
-            tok = new(Tok, value)
+            tok = Tok(value)
             tok.type = punct[value]
         elif kind == 2:
-            tok = new(Tok, text[start:end])
+            tok = Tok(text[start:end])
             tok.type = "UNSIGNED_NUMBER"
         elif kind == 5:
             line += 1
@@ -692,7 +691,7 @@ def tokenize(text: str) -> list[Tok]:
             continue
         elif kind == 6:
             value = text[start:end]
-            tok = new(Tok, value)
+            tok = Tok(value)
             tok.type = "STRING"
             if "\n" in value:                     # a string over several lines
                 tok.line, tok.column, tok.start_pos = line, start - before_line, start
