@@ -274,12 +274,12 @@ def inverse_pass(mod, cycle: str = "NEDC", driver: str = "smooth:a=2", dt: float
 
 
 INV_SKIP = ("(simulate)", "(simulate_inverse)", "(evaluate)", "(run)")
-INV_REMEDY = ("The largest entries of our code by cumulative time: {top}. The run is one vectorised pass: "
-              "the generated NumPy expressions of the inverse (_inputs, _states, _outputs, each a chain of "
-              "temporaries over the 11 801 points) and the smoothing's alignment of the kernel to the cycle's "
-              "kinks (searchsorted, interp, diff in stdlib/drivers.py). Generating the numba flavour the forward "
-              "modules have for the inverse functions too (one fused loop over the grid, no temporaries) and "
-              "caching the kernel alignment per cycle and grid would remove most of it.")
+INV_REMEDY = ("The largest entries of our code by cumulative time: {top}. With the NumPy passes (the default "
+              "for one run) the generated expressions of the inverse (_inputs, _states, _outputs) are each a "
+              "chain of temporaries over the 11 801 points; the compiled flavour (numba: _inverse_n and "
+              "_outputs_grid_n, one loop each) leaves the per-point arithmetic (about 90 ns a point here, a "
+              "third of it the engine speed's power), the smoothing (about 0.5 ms: the kernel aligned to the "
+              "cycle's kinks) and the call's checks and result assembly (about 0.3 ms).")
 
 
 def basic_inverse(report: Report, repeat: int) -> dict:
