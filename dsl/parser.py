@@ -806,6 +806,10 @@ class _Tables:
                     size, origin, name, keep, mode, inline1 = arg
                     kind = 0 if mode == 0 else 1 if mode == 1 else 3 if inline1 else 2
                     steps[arg] = (size, origin, getattr(_ToAst, name, None) if kind >= 2 else None, keep, kind)
+        #: state -> the look-aheads on which it reduces one entry (where a follow chain begins)
+        self._size1 = {state: [t for t, (shift, arg) in acts.items() if not shift and arg[0] == 1]
+                       for state, acts in self.actions.items()}
+        self._chains: dict[tuple, tuple] = {}       # the step functions of each chain, made once
         self.after: dict[int, dict[str, tuple]] = {
             below: {sym: self._follow(below, goto, steps) for sym, goto in gotos.items()}
             for below, gotos in self.gotos.items()}
@@ -818,9 +822,11 @@ class _Tables:
         """``(top, follow)`` of ``after``: the size-1 reductions of the entry pushed on ``below``
         (in state ``top``) for each look-ahead (not at the end of the input after a shift)."""
         follow = {}
-        for t in self.actions[top]:
+        for t in self._size1[top]:
+            if shifted and t == "$END":
+                continue
             state, chain = top, []
-            while t != "$END" or not shifted:
+            while True:
                 act = self.actions[state].get(t)
                 if act is None or act[0] or act[1][0] != 1:
                     break
@@ -828,8 +834,11 @@ class _Tables:
                 if step[4] != 0 and not (step[4] == 3 and step[3] is None):   # not a pass-through
                     chain.append(step)
                 state = self.gotos[below][step[1]]
-            if state != top:
-                follow[t] = (state, _step_functions(chain))
+            chain = tuple(chain)
+            functions = self._chains.get(chain)
+            if functions is None:
+                functions = self._chains[chain] = _step_functions(chain)
+            follow[t] = (state, functions)
         return top, follow or None
 
     def consumed(self, states: list[int], types, end_state: int) -> int:
@@ -1028,7 +1037,7 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
             return value
 
 
-def _step_functions(chain: list) -> tuple:
+def _step_functions(chain: tuple) -> tuple:
     """The steps (of ``_Tables.run``) of size 1 in ``chain`` as functions ``(transformer, [value],
     first token, last token) -> value``, most of them ``_ToAst``'s callbacks themselves; a name's
     part and its reference go in one."""
