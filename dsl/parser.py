@@ -383,7 +383,8 @@ class _ToAst:
         return list(children)
 
     def component_declaration(self, children, first, last):
-        # children: the name, ("subs", dims)?, ("mod", modifications, binding)?, ("comment", ...)
+        # children: the name, ("subs", dims)?, ("mod", modifications, binding)?, ("comment", ...);
+        # the fields of the declared component, made into one by ``component_clause``
         name_tok = children[0]
         dims: tuple = ()
         mods: tuple = ()
