@@ -244,7 +244,11 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
         1) far cheaper than differentiating the large L_f ψ itself, and the same function."""
         psi_x = [sp.diff(psi, xj) for xj in xs]
         psi_t = sp.diff(psi, TIME)
-        return [sum((sp.diff(psi_x[j], xk) * f[j] + psi_x[j] * jac_f[j][k] for j in range(n)), sp.Integer(0))
+        hessian = {}                             # ∂²ψ/∂x_j∂x_k, symmetric: each pair once
+        for j in range(n):
+            for k in range(j, n):
+                hessian[j, k] = hessian[k, j] = sp.diff(psi_x[j], xs[k])
+        return [sum((hessian[j, k] * f[j] + psi_x[j] * jac_f[j][k] for j in range(n)), sp.Integer(0))
                 + sp.diff(psi_t, xk) for k, xk in enumerate(xs)]
 
     # ∂φ_r/∂x, also the linearisation's

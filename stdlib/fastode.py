@@ -433,7 +433,7 @@ def zero_dynamics_inverse(module, t, Yt, W, P, eta0, quasi_static: bool, coeffic
         raise ZeroDynamicsError(f"the Newton matrix of the zero dynamics is singular at {when}")
     if status == k.E_NEWTON:
         raise ZeroDynamicsError(f"the causal solution of the zero dynamics does not converge at {when} "
-                                f"({max_iter} Newton iterations)")
+                                f"({max_iter} Newton iteration{'s' if max_iter != 1 else ''} per step)")
     return ETA.T, X.T, U.T, {"iterations": int(stats[k.ST_ITERATIONS]),
                              "evaluations": int(stats[k.ST_EVALUATIONS]),
                              "jacobians": int(stats[k.ST_JACOBIANS]),

@@ -9,6 +9,8 @@ so the same solution to the tolerance. Both are switched on per module
 """
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -116,6 +118,23 @@ def test_compiled_bdf2_reports_beta_singular_at_the_time_the_numpy_solver_does()
     when = [m.partition(" s (")[0] for m in messages]
     assert when[0] == when[1] and when[0].endswith("t = 11.9"), messages
     assert "beta is singular" in messages[1] and "p_i/engine.ambient.p >= 1" in messages[1]
+
+
+def test_compiled_bdf2_that_does_not_converge_is_an_error_naming_the_time():
+    """One Newton iteration per step is not enough from the extrapolated guess: both solvers
+    raise a ZeroDynamicsError (the compiled one at the first step that fails), never a NaN."""
+    from stdlib.zerodynamics import ZeroDynamicsError
+    mod = _module("FlexPowertrain", False)
+    t, Y, w = _nedc(mod)
+    messages = []
+    for on in (False, True):
+        fastode.use_compiled_inverse(mod, on)
+        with pytest.raises(ZeroDynamicsError) as err:
+            mod.simulate(t, Y, w=w, max_iterations=1)
+        messages.append(str(err.value))
+    fastode.use_compiled_inverse(mod, False)
+    assert all("does not converge" in m for m in messages), messages
+    assert re.search(r"at t = [0-9.]+ s \(1 Newton iteration per step\)", messages[1]), messages[1]
 
 
 def _mdl_inverse(name, on):
