@@ -88,7 +88,8 @@ def register(sub, add_common) -> None:
     p.add_argument("--solver", default="LSODA", metavar="METHOD",
                    help="forward runs: scipy's LSODA (default), RK45, BDF, Radau, ..., or 'compiled' "
                         "(numba, pip install mdlsim[fast]); inverse runs: 'bdf2' (default) or a scipy "
-                        "method for stable zero dynamics")
+                        "method for stable zero dynamics, or 'compiled' (numba: the algebraic loop or BDF2 "
+                        "step by step)")
     p.add_argument("--rtol", type=float, default=None, help="relative tolerance of forward runs (default 1e-6)")
     p.add_argument("--dt", type=float, default=0.1, help="output grid step in s (default 0.1)")
     p.add_argument("--t-end", type=float, help="stop at this time (s)")

@@ -322,13 +322,37 @@ def use_compiled_inverse(module, on: bool = True) -> None:
         _INVERSE.setdefault(module, {"on": False, "fn": None, "failed": False, "outputs": None})["on"] = bool(on)
 
 
-def algebraic_inverse(module, t, Yt, W, P):
+def _inverse_entry(module, force: bool):
+    """The module's compiled-flavour record when it is to run: switched on, or asked for by the
+    call (``force``: ``simulate(..., method="compiled")``)."""
+    if force:
+        _INVERSE.setdefault(module, {"on": False, "fn": None, "failed": False, "outputs": None})
+    entry = _INVERSE.get(module)
+    if entry is None or not (entry["on"] or force) or entry["failed"]:
+        return None
+    return entry
+
+
+def inverse_unavailable_reason(module) -> str:
+    """Why ``method="compiled"`` ran the NumPy passes instead."""
+    if not numba_available():
+        return "numba is not installed (pip install mdlsim[fast])"
+    if getattr(module, "ETA", ()) and (module.ZD_CLASS != "stable" or module.ZD_LINEAR):
+        return "the zero dynamics are unstable or linear: the Picard iteration (3.13)-(3.14) runs on the NumPy passes"
+    if not (getattr(module, "NUMBA_INVERSE", False) or getattr(module, "NUMBA_ZERO_DYNAMICS", False)):
+        return "the model has no compiled inverse flavour (a numeric psi^-1 without zero dynamics, or a non-affine input)"
+    return "the compiled flavour does not apply to this call (a batch of parameter sets, or numba could not compile it)"
+
+
+def algebraic_inverse(module, t, Yt, W, P, force: bool = False):
     """``(x, alpha, beta)`` of an algebraic inverse model on the grid ``t`` from the compiled
     loop ``_inverse_n`` (the same expressions as ``_states`` and ``_inputs``, point by point), or
-    None where it is not switched on (:func:`use_compiled_inverse`) or does not apply (no numba,
-    zero dynamics, Y with a batch axis). ``P``: one parameter set (scalars)."""
-    entry = _INVERSE.get(module)
-    if entry is None or not entry["on"] or entry["failed"]:
+    None where it is not switched on (:func:`use_compiled_inverse`, or ``force``) or does not apply
+    (no numba, zero dynamics, Y with a batch axis). ``P``: one parameter set (scalars)."""
+    if not getattr(module, "NUMBA_INVERSE", False):
+        return None
+    entry = _inverse_entry(module, force)
+    if entry is None:
         return None
     if any(a.ndim != 2 for a in Yt) or any(np.ndim(v) > 1 for v in W):
         return None
@@ -374,16 +398,19 @@ def _zd_kernel():
 
 
 def zero_dynamics_inverse(module, t, Yt, W, P, eta0, quasi_static: bool, coefficients, tol: float,
-                          max_iter: int):
+                          max_iter: int, force: bool = False):
     """``(eta, x, u, stats)`` of a model with stable zero dynamics on the grid ``t``: the BDF2 of
     :func:`stdlib.zerodynamics.causal_bdf2` (its ``coefficients``) step by step in the compiled
     kernel of :mod:`stdlib._zd_kernel`, the model at each point from its ``_zd_point_n``; None
     where it is not switched on (:func:`use_compiled_inverse`) or does not apply (no numba, a
-    batch of parameter sets). Errors are raised as the NumPy solver raises them."""
+    batch of parameter sets; ``force``: run it though not switched on). Errors are raised as the
+    NumPy solver raises them."""
     from .zerodynamics import ZeroDynamicsError
 
-    entry = _INVERSE.get(module)
-    if entry is None or not entry["on"] or entry["failed"] or not getattr(module, "NUMBA_ZERO_DYNAMICS", False):
+    if not getattr(module, "NUMBA_ZERO_DYNAMICS", False):
+        return None
+    entry = _inverse_entry(module, force)
+    if entry is None:
         return None
     if any(a.ndim != 2 for a in Yt) or any(np.ndim(v) > 1 for v in W):
         return None
@@ -442,13 +469,15 @@ def zero_dynamics_inverse(module, t, Yt, W, P, eta0, quasi_static: bool, coeffic
 
 # ============================================================================ outputs
 
-def inverse_outputs(module, t, x, u, W, P):
+def inverse_outputs(module, t, x, u, W, P, force: bool = False):
     """The forward model's outputs h(x, u) on the grid from the compiled loop ``_outputs_grid_n``
     where the module's compiled flavour is switched on (:func:`use_compiled_inverse`) and has one
     (``NUMBA_OUTPUTS``); None otherwise (the caller takes ``_outputs``). ``x``, ``u``: (rows, N),
     ``P``: one parameter set."""
-    entry = _INVERSE.get(module)
-    if entry is None or not entry["on"] or not getattr(module, "NUMBA_OUTPUTS", False):
+    if not getattr(module, "NUMBA_OUTPUTS", False):
+        return None
+    entry = _inverse_entry(module, force)
+    if entry is None:
         return None
     if entry.get("outputs") is None:
         from numba import njit

@@ -761,7 +761,7 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
             if (n_batch is None or n_batch == 1) and method != "numpy":
                 from . import fastode
                 P1 = P0 if n_batch is None else _one_set(P0)
-                compiled = fastode.algebraic_inverse(module, t, Yt, W, P1)
+                compiled = fastode.algebraic_inverse(module, t, Yt, W, P1, force=method == "compiled")
             if compiled is not None:
                 x, alpha, beta = compiled
                 y_r = np.stack([arr[-1] for arr in Yt])
@@ -800,12 +800,12 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
                 if name in module.DISCRETE and np.ndim(v) == 1:
                     restarts.update((np.nonzero(np.diff(v) != 0)[0] + 1).tolist())
             compiled = None
-            if causal and method in (None, "bdf2") and (n_batch is None or n_batch == 1):
+            if causal and method in (None, "bdf2", "compiled") and (n_batch is None or n_batch == 1):
                 from . import fastode
                 P1 = P0 if n_batch is None else _one_set(P0)
                 compiled = fastode.zero_dynamics_inverse(
                     module, t, Yt, W, P1, e0[:, 0], quasi_static, zd._bdf2_coefficients(t, sorted(restarts)),
-                    tol, max_iterations)
+                    tol, max_iterations, force=method == "compiled")
             if compiled is not None:
                 eta, x, u, info = compiled
                 if n_batch == 1:              # the batch axis back: (rows, 1, n_times)
@@ -820,7 +820,7 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
                                               eta0=None if eta0 is None else e0, iterations=iterations, tol=tol,
                                               max_iter=max_iterations, linear=bool(module.ZD_LINEAR),
                                               keep_iterates=keep_iterates)
-                elif method in (None, "bdf2", "numpy"):
+                elif method in (None, "bdf2", "numpy", "compiled"):
                     def s_and_jac(eta_arr):
                         e = shaped(eta_arr)
                         x, u = evaluate(e)
@@ -856,11 +856,15 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
         y = None
         if "compiled" in stats.get("method", ""):       # (one parameter set)
             from . import fastode
+            force = method == "compiled"
             if n_batch is None:
-                y = fastode.inverse_outputs(module, t, x, u, W, P0)
+                y = fastode.inverse_outputs(module, t, x, u, W, P0, force=force)
             else:
-                y = fastode.inverse_outputs(module, t, x[:, 0], u[:, 0], W, _one_set(P0))
+                y = fastode.inverse_outputs(module, t, x[:, 0], u[:, 0], W, _one_set(P0), force=force)
                 y = None if y is None else y[:, None]
+        elif method == "compiled":
+            from . import fastode
+            stats["method"] += f" (not compiled: {fastode.inverse_unavailable_reason(module)})"
         if y is None:
             y = module._outputs(t, x, u, W, P)
     stats["wall_time"] = _time.perf_counter() - started

@@ -194,3 +194,37 @@ def test_large_sweeps_run_every_row_on_the_compiled_loop_small_ones_on_numpy(mon
     small = sweep(mod, "NEDC", ["i[1]=12.5,13"], driver="smooth:a=2", dt=1.0, chunk=1, progress=False)
     assert not fastode._INVERSE[inst]["on"]
     np.testing.assert_allclose(small["fuel_l_per_100km"], big["fuel_l_per_100km"][:2], rtol=1e-12)
+
+
+def test_method_compiled_runs_the_compiled_flavour_for_one_call():
+    """``simulate(..., method="compiled")`` without the module switch: the algebraic loop or the
+    step-by-step BDF2 for that call only, the same rows; where none applies, the NumPy passes
+    with the reason in the method."""
+    for name, word in (("BasicPowertrainFlat", "compiled loop"), ("FlexPowertrain", "step by step")):
+        mod = _module(name, False)
+        t, Y, w = _nedc(mod, dt=1.0)
+        ref = mod.simulate(t, Y, w=w)
+        res = mod.simulate(t, Y, w=w, method="compiled")
+        assert word in res.stats["method"] and "compiled" not in ref.stats["method"]
+        assert not fastode._INVERSE[mod]["on"]                 # the switch stays off
+        for got, want in ((res.x, ref.x), (res.u, ref.u), (res.y, ref.y)):
+            assert _relative_error(got, want) < 1e-9
+    mod = _mdl_inverse("UnstableZeroDynamics", False)
+    t = np.linspace(0.0, 4.0, 401)
+    res = mod.simulate(t, {"y": np.array([0.3 * np.sin(2 * t) ** 2, 0.6 * np.sin(4 * t)])}, method="compiled")
+    assert "Picard" in res.stats["method"] and "not compiled: the zero dynamics are unstable" in res.stats["method"]
+
+
+def test_the_command_line_solver_compiled_for_an_inverse_run(capsys):
+    """``mdlc simulate --mode inverse --solver compiled`` (it used to hand 'compiled' to scipy)."""
+    import json
+
+    from compiler.cli import main
+    fuel = {}
+    for solver in ("bdf2", "compiled"):
+        rc = main(["simulate", str(ROOT / "models" / "FlexPowertrain.mdl"), "--cycle", "NEDC", "--mode", "inverse",
+                   "--solver", solver, "--json"])
+        out, err = capsys.readouterr()
+        assert rc == 0, err
+        fuel[solver] = json.loads(out)["inverse"]["fuel_l_per_100km"]
+    assert fuel["compiled"] == pytest.approx(fuel["bdf2"], rel=1e-9)
