@@ -107,6 +107,12 @@ def kernel():
     return _KERNEL["integrate"]
 
 
+def _disk_cache(py) -> bool:
+    """Whether numba can cache ``py`` on disk: it caches a function by its source file, and a
+    module exec'd without a file has none."""
+    return os.path.isfile(getattr(getattr(py, "__code__", None), "co_filename", ""))
+
+
 def compile_module(module):
     """The module's numba functions as compiled dispatchers ``(rhs, outputs, jacobian, crossings,
     modes)`` and the seconds it took now (0 when compiled before in this process)."""
@@ -121,9 +127,7 @@ def compile_module(module):
     funcs = []
     for name, sig in zip(_NUMBA_FUNCTIONS, sigs):
         py = getattr(module, name)
-        # numba caches a function by its source file; a module exec'd without a file has none
-        cache = os.path.isfile(getattr(getattr(py, "__code__", None), "co_filename", ""))
-        funcs.append(njit(sig, cache=cache)(py))
+        funcs.append(njit(sig, cache=_disk_cache(py))(py))
     entry = tuple(funcs)
     _COMPILED[module] = entry
     return entry, _time.perf_counter() - started
@@ -319,18 +323,55 @@ def use_compiled_inverse(module, on: bool = True) -> None:
     process from numba's disk cache), which only thousands of runs repay; sweeps of many sets and
     ``CycleObjective`` switch it on."""
     if getattr(module, "NUMBA_INVERSE", False) or getattr(module, "NUMBA_ZERO_DYNAMICS", False):
-        _INVERSE.setdefault(module, {"on": False, "fn": None, "failed": False, "outputs": None})["on"] = bool(on)
+        _record(module)["on"] = bool(on)
+
+
+def _record(module) -> dict:
+    """The module's compiled-flavour record: switched on, and its compiled functions (``fn``: the
+    algebraic loop or the zero-dynamics point function, ``outputs``: the outputs loop; None until
+    compiled, False where numba cannot compile them)."""
+    return _INVERSE.setdefault(module, {"on": False, "fn": None, "outputs": None})
 
 
 def _inverse_entry(module, force: bool):
-    """The module's compiled-flavour record when it is to run: switched on, or asked for by the
-    call (``force``: ``simulate(..., method="compiled")``)."""
-    if force:
-        _INVERSE.setdefault(module, {"on": False, "fn": None, "failed": False, "outputs": None})
-    entry = _INVERSE.get(module)
-    if entry is None or not (entry["on"] or force) or entry["failed"]:
+    """The module's record when its compiled flavour is to run: switched on, or asked for by the
+    call (``force``: ``simulate(..., method="compiled")``), and not failed to compile."""
+    entry = _record(module) if force else _INVERSE.get(module)
+    if entry is None or not (entry["on"] or force) or entry["fn"] is False:
         return None
     return entry
+
+
+def _jit_call(entry: dict, key: str, py, call, signature=None) -> tuple[bool, object]:
+    """``(True, call(fn))`` with ``fn`` numba's compilation of ``py``, kept in ``entry[key]``; the
+    first call is made inside the guard (without a ``signature`` numba compiles there). ``(False,
+    None)`` where numba is missing or cannot compile ``py``: ``entry[key]`` becomes False and the
+    NumPy passes stay."""
+    fn = entry[key]
+    if fn is False:
+        return False, None
+    if fn is not None:
+        return True, call(fn)
+    if not numba_available():
+        entry[key] = False
+        return False, None
+    from numba import njit
+    try:
+        fn = njit(*(() if signature is None else (signature,)), cache=_disk_cache(py), error_model="numpy")(py)
+        out = call(fn)
+    except Exception:                # a numba typing error: the NumPy passes stay
+        entry[key] = False
+        return False, None
+    entry[key] = fn
+    return True, out
+
+
+def _known_rows(W, n: int) -> np.ndarray:
+    """The known inputs (scalars or arrays over the grid) as rows of one array (len(W), n)."""
+    w = np.empty((len(W), n))
+    for k, v in enumerate(W):
+        w[k] = v
+    return w
 
 
 def inverse_unavailable_reason(module) -> str:
@@ -356,35 +397,16 @@ def algebraic_inverse(module, t, Yt, W, P, force: bool = False):
         return None
     if any(a.ndim != 2 for a in Yt) or any(np.ndim(v) > 1 for v in W):
         return None
-    if entry["fn"] is None:
-        if not numba_available():
-            entry["failed"] = True
-            return None
-        from numba import njit
-        py = module._inverse_n
-        cache = os.path.isfile(getattr(getattr(py, "__code__", None), "co_filename", ""))
-        try:                         # (numba compiles at the first call)
-            fn = njit(cache=cache, error_model="numpy")(py)
-            out = _call_inverse(fn, module, t, Yt, W, P)
-        except Exception:            # a numba typing error: the NumPy passes stay
-            entry["failed"] = True
-            return None
-        entry["fn"] = fn
-        return out
-    return _call_inverse(entry["fn"], module, t, Yt, W, P)
-
-
-def _call_inverse(fn, module, t, Yt, W, P):
     n = t.shape[0]
     Y = np.ascontiguousarray(np.concatenate(Yt, axis=0), dtype=float)
-    w = np.empty((len(W), n))
-    for k, v in enumerate(W):
-        w[k] = v
+    w = _known_rows(W, n)
     p = np.asarray(P, dtype=float)
     q = len(module.INPUTS)
     x = np.empty((len(module.STATES), n))
     ab = np.empty((q + q * q, n))
-    fn(t, Y, w, p, x, ab)
+    ran, _ = _jit_call(entry, "fn", module._inverse_n, lambda fn: fn(t, Y, w, p, x, ab))
+    if not ran:
+        return None
     return x, ab[:q], ab[q:].reshape((q, q, n))
 
 
@@ -414,25 +436,13 @@ def zero_dynamics_inverse(module, t, Yt, W, P, eta0, quasi_static: bool, coeffic
         return None
     if any(a.ndim != 2 for a in Yt) or any(np.ndim(v) > 1 for v in W):
         return None
-    if entry["fn"] is None:
-        if not numba_available():
-            entry["failed"] = True
-            return None
-        from numba import njit
-        k = _zd_kernel()
-        py = module._zd_point_n
-        cache = os.path.isfile(getattr(getattr(py, "__code__", None), "co_filename", ""))
-        try:
-            entry["fn"] = njit(k.SIG_POINT, cache=cache, error_model="numpy")(py)
-        except Exception:            # a numba typing error: the NumPy passes stay
-            entry["failed"] = True
-            return None
+    if not numba_available():       # (the kernel needs it before the point function is compiled)
+        entry["fn"] = False
+        return None
     k = _zd_kernel()
     n = t.shape[0]
     YT = np.ascontiguousarray(np.concatenate(Yt, axis=0).T, dtype=float)
-    WT = np.empty((n, len(W)))
-    for j, v in enumerate(W):
-        WT[:, j] = v
+    WT = np.ascontiguousarray(_known_rows(W, n).T)
     p = np.asarray(P, dtype=float)
     tear = np.array(module._ZD_TEAR_START, dtype=float)
     d, nx, q = len(module.ETA), len(module.STATES), len(module.INPUTS)
@@ -440,9 +450,11 @@ def zero_dynamics_inverse(module, t, Yt, W, P, eta0, quasi_static: bool, coeffic
     stats, info = np.zeros(3), np.zeros(2)
     a0, a1, a2, c = (np.ascontiguousarray(v, dtype=float) for v in coefficients)
     opts = np.array([tol, max_iter, 1.0 if quasi_static else 0.0])
-    status = k.causal_bdf2(entry["fn"], np.ascontiguousarray(t, dtype=float), YT, WT, p,
-                           np.ascontiguousarray(eta0, dtype=float), tear, a0, a1, a2, c, opts, ETA, X, U,
-                           stats, info)
+    tg, e0 = np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(eta0, dtype=float)
+    ran, status = _jit_call(entry, "fn", module._zd_point_n, lambda fn: k.causal_bdf2(
+        fn, tg, YT, WT, p, e0, tear, a0, a1, a2, c, opts, ETA, X, U, stats, info), signature=k.SIG_POINT)
+    if not ran:
+        return None
     when = f"t = {info[0]:.6g} s"
     if status == k.E_POINT:
         code = int(info[1])
@@ -479,29 +491,11 @@ def inverse_outputs(module, t, x, u, W, P, force: bool = False):
     entry = _inverse_entry(module, force)
     if entry is None:
         return None
-    if entry.get("outputs") is None:
-        from numba import njit
-        py = module._outputs_grid_n
-        cache = os.path.isfile(getattr(getattr(py, "__code__", None), "co_filename", ""))
-        try:
-            fn = njit(cache=cache, error_model="numpy")(py)
-            y = _call_outputs(fn, module, t, x, u, W, P)
-        except Exception:            # a numba typing error: the NumPy pass stays
-            entry["outputs"] = False
-            return None
-        entry["outputs"] = fn
-        return y
-    if entry["outputs"] is False:
-        return None
-    return _call_outputs(entry["outputs"], module, t, x, u, W, P)
-
-
-def _call_outputs(fn, module, t, x, u, W, P):
     n = t.shape[0]
-    w = np.empty((len(W), n))
-    for k, v in enumerate(W):
-        w[k] = v
+    X, U = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float)
+    w, p = _known_rows(W, n), np.asarray(P, dtype=float)
     y = np.empty((len(module.OUTPUTS) + len(module.EXTRA_OUTPUTS), n))
-    fn(t, np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float), w,
-       np.asarray(P, dtype=float), y)
+    ran, _ = _jit_call(entry, "outputs", module._outputs_grid_n, lambda fn: fn(t, X, U, w, p, y))
+    if not ran:
+        return None
     return y
