@@ -39,6 +39,23 @@ def _closed_psi_inverse(inv: InverseSystem) -> list:
     return closed
 
 
+def _compiled_parameters(cpr: CompiledPrinter, ss) -> list[str]:
+    """The compiled flavours' parameters, one local each from the array P."""
+    allp = [cpr.names[n] for n in ss.parameters] + [cpr.names[n] for n, _ in ss.dependent]
+    return [f"    {name} = P[{k}]" for k, name in enumerate(allp)]
+
+
+def _compiled_point_data(cpr: CompiledPrinter, inv: InverseSystem, ind: str, w_at: str, y_at: str) -> list[str]:
+    """The known inputs (``w_at.format(k)``), the piecewise-constant variables made from them and
+    the prescribed outputs with their derivatives (``y_at.format(row)``) at one grid point."""
+    ss = inv.statespace
+    lines = [f"{ind}{cpr.names[n]} = {w_at.format(k)}" for k, n in enumerate(ss.known)]
+    lines += [f"{ind}{cpr.doprint(b.var)} = {cpr.doprint(b.expr)}" for b in ss.known_blocks]
+    symbols = [sym for group in inv.y_symbols for sym in group]
+    lines += [f"{ind}{cpr.doprint(sym)} = {y_at.format(row)}" for row, sym in enumerate(symbols)]
+    return lines
+
+
 def _compiled_algebraic_inverse(inv: InverseSystem, names) -> list[str]:
     """The numba flavour of ``_states`` and ``_inputs`` for an algebraic inverse model (no zero
     dynamics, ψ⁻¹ in closed form, u affine): one loop over the grid computing x = ψ⁻¹(Y) and α, β
@@ -49,23 +66,16 @@ def _compiled_algebraic_inverse(inv: InverseSystem, names) -> list[str]:
         return ["NUMBA_INVERSE = False   # zero dynamics, a numeric psi^-1 or a non-affine input: NumPy only", ""]
     cpr = CompiledPrinter(names, fast_powers=True)
     q = len(ss.inputs)
-    allp = [cpr.names[n] for n in ss.parameters] + [cpr.names[n] for n, _ in ss.dependent]
     lines = ["NUMBA_INVERSE = True", "",
              "def _inverse_n(_tt, Y, w, P, _x, _ab):",
              '    """psi^-1 and alpha, beta of (3.9) at every grid point, one compiled loop: Y (rows of all',
              '    outputs and their derivatives, N), w (known inputs, N), P (parameters) -> _x (states, N),',
              '    _ab (alpha then beta row by row, N)."""']
-    lines += [f"    {name} = P[{k}]" for k, name in enumerate(allp)]
+    lines += _compiled_parameters(cpr, ss)
     lines.append("    for _k in range(_tt.shape[0]):")
     ind = "        "
     lines.append(f"{ind}t = _tt[_k]")
-    lines += [f"{ind}{cpr.names[n]} = w[{k}, _k]" for k, n in enumerate(ss.known)]
-    lines += [f"{ind}{cpr.doprint(b.var)} = {cpr.doprint(b.expr)}" for b in ss.known_blocks]
-    row = 0
-    for group in inv.y_symbols:
-        for s in group:
-            lines.append(f"{ind}{cpr.doprint(s)} = Y[{row}, _k]")
-            row += 1
+    lines += _compiled_point_data(cpr, inv, ind, "w[{}, _k]", "Y[{}, _k]")
     body, exprs = cse_lines(cpr, _closed_psi_inverse(inv), ind, prefix="_s")
     lines += body
     lines += [f"{ind}{cpr.doprint(b.var)} = {e}" for b, e in zip(inv.psi_blocks, exprs)]
@@ -158,7 +168,6 @@ def _compiled_zero_dynamics(inv: InverseSystem, names) -> list[str]:
         return ["NUMBA_ZERO_DYNAMICS = False   # no zero dynamics, or a non-affine input: NumPy only", ""]
     cpr = CompiledPrinter(names, fast_powers=True)
     q = len(ss.inputs)
-    allp = [cpr.names[n] for n in ss.parameters] + [cpr.names[n] for n, _ in ss.dependent]
     op = inv.operating_point
     start = tuple(float(op.values.get(s.name, 0.0)) for b in inv.psi_blocks if isinstance(b, NewtonBlock)
                   for s in b.tears)
@@ -173,15 +182,9 @@ def _compiled_zero_dynamics(inv: InverseSystem, names) -> list[str]:
              "    (3.10). Yk: all outputs and their derivatives, wk: the known inputs, tear: the torn blocks'",
              "    unknowns (guess in, solution out). Returns 0, k + 1 when the k-th torn block does not",
              '    converge, or -1 when beta is singular."""']
-    lines += [f"    {name} = P[{k}]" for k, name in enumerate(allp)]
+    lines += _compiled_parameters(cpr, ss)
     ind = "    "
-    lines += [f"{ind}{cpr.names[n]} = wk[{k}]" for k, n in enumerate(ss.known)]
-    lines += [f"{ind}{cpr.doprint(b.var)} = {cpr.doprint(b.expr)}" for b in ss.known_blocks]
-    row = 0
-    for group in inv.y_symbols:
-        for sym in group:
-            lines.append(f"{ind}{cpr.doprint(sym)} = Yk[{row}]")
-            row += 1
+    lines += _compiled_point_data(cpr, inv, ind, "wk[{}]", "Yk[{}]")
     lines += [f"{ind}{cpr.names[n]} = eta[{k}]" for k, n in enumerate(inv.eta)]
     offset = newton = 0
     for b in inv.psi_blocks:
@@ -225,12 +228,11 @@ def _compiled_outputs(inv: InverseSystem, names) -> list[str]:
     if not results or any(isinstance(ss.blocks[k], NewtonBlock) for k in idx):
         return ["NUMBA_OUTPUTS = False   # an output needs a torn block of the forward model: NumPy only", ""]
     cpr = CompiledPrinter(names, fast_powers=True)
-    allp = [cpr.names[n] for n in ss.parameters] + [cpr.names[n] for n, _ in ss.dependent]
     lines = ["NUMBA_OUTPUTS = True", "",
              "def _outputs_grid_n(_tt, X, U, w, P, _y):",
              '    """OUTPUTS then EXTRA_OUTPUTS (the forward model\'s h) at every grid point, one compiled loop:',
              '    X (states, N), U (inputs, N), w (known inputs, N), P (parameters) -> _y (outputs, N)."""']
-    lines += [f"    {name} = P[{k}]" for k, name in enumerate(allp)]
+    lines += _compiled_parameters(cpr, ss)
     ind = "        "
     lines.append("    for _k in range(_tt.shape[0]):")
     lines.append(f"{ind}t = _tt[_k]")
