@@ -74,6 +74,31 @@ def test_models_with_zero_dynamics_have_no_compiled_algebraic_loop():
     assert load(ROOT / "models" / "FlexPowertrain.mdl", "inverse").NUMBA_INVERSE is False
 
 
+def _errors_both_ways(mod, error, t, Y, **options) -> list[str]:
+    """The messages of the error ``simulate`` raises on the NumPy passes and on the compiled
+    flavour."""
+    messages = []
+    try:
+        for on in (False, True):
+            fastode.use_compiled_inverse(mod, on)
+            with pytest.raises(error) as err:
+                mod.simulate(t, Y, **options)
+            messages.append(str(err.value))
+    finally:
+        fastode.use_compiled_inverse(mod, False)
+    return messages
+
+
+def test_beta_singular_is_reported_the_same_from_the_compiled_loop():
+    """A 9 t vehicle cannot follow NEDC's accelerations (p_i > p_a would be needed, where the
+    throttle has no authority and beta = 0): the same error, with the same times, from both."""
+    mod = _module("BasicPowertrainFlat", False)
+    t, Y, w = _nedc(mod)
+    messages = _errors_both_ways(mod, SimulationError, t, Y, w=w, p={"m": 9000.0})
+    assert "beta" in messages[0] and messages[0] == messages[1]
+    assert fastode._INVERSE[mod]["fn"] is not None
+
+
 def _relative_error(got, want):
     assert got.shape == want.shape
     return np.max(np.abs(got - want) / np.max(np.abs(want), axis=-1, keepdims=True))
@@ -108,13 +133,7 @@ def test_compiled_bdf2_reports_beta_singular_at_the_time_the_numpy_solver_does()
     from stdlib.zerodynamics import ZeroDynamicsError
     mod = _module("FlexPowertrain", False)
     t, Y, w = _nedc(mod)
-    messages = []
-    for on in (False, True):
-        fastode.use_compiled_inverse(mod, on)
-        with pytest.raises(ZeroDynamicsError) as err:
-            mod.simulate(t, Y, w=w, p={"m": 9000.0})
-        messages.append(str(err.value))
-    fastode.use_compiled_inverse(mod, False)
+    messages = _errors_both_ways(mod, ZeroDynamicsError, t, Y, w=w, p={"m": 9000.0})
     when = [m.partition(" s (")[0] for m in messages]
     assert when[0] == when[1] and when[0].endswith("t = 11.9"), messages
     assert "beta is singular" in messages[1] and "p_i/engine.ambient.p >= 1" in messages[1]
@@ -126,13 +145,7 @@ def test_compiled_bdf2_that_does_not_converge_is_an_error_naming_the_time():
     from stdlib.zerodynamics import ZeroDynamicsError
     mod = _module("FlexPowertrain", False)
     t, Y, w = _nedc(mod)
-    messages = []
-    for on in (False, True):
-        fastode.use_compiled_inverse(mod, on)
-        with pytest.raises(ZeroDynamicsError) as err:
-            mod.simulate(t, Y, w=w, max_iterations=1)
-        messages.append(str(err.value))
-    fastode.use_compiled_inverse(mod, False)
+    messages = _errors_both_ways(mod, ZeroDynamicsError, t, Y, w=w, max_iterations=1)
     assert all("does not converge" in m for m in messages), messages
     assert re.search(r"at t = [0-9.]+ s \(1 Newton iteration per step\)", messages[1]), messages[1]
 
