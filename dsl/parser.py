@@ -11,6 +11,8 @@ import functools
 import gc
 import re
 import threading
+from itertools import repeat
+from operator import itemgetter
 from pathlib import Path
 
 
@@ -42,23 +44,24 @@ def _unescape(body: str) -> str:
 
 def _fast_constructor(cls):
     """A function that makes an instance of the frozen dataclass ``cls`` like ``cls(...)`` (same
-    parameters and defaults) in half the time: it sets the slots directly instead of through the
-    frozen ``__setattr__`` (the parser makes one per node and span; the ``dsl.ast`` classes have no
-    ``__post_init__``)."""
+    parameters and defaults) in about a third of the time: the instance is made as one of a
+    mutable class with the same slots, filled by plain attribute stores, then given its class
+    (the parser makes one per node and span; the ``dsl.ast`` classes have no ``__post_init__``)."""
     from dataclasses import MISSING, fields
 
-    params, body, env = [], [], {"_new": object.__new__, "cls": cls}
+    twin = type(f"_Mutable{cls.__name__}", (), {"__slots__": cls.__slots__})
+    params, body, env = [], [], {"_new": object.__new__, "twin": twin, "cls": cls}
     for f in fields(cls):
         if f.default is MISSING:
             params.append(f.name)
         else:
             env[f"_default_{f.name}"] = f.default
             params.append(f"{f.name}=_default_{f.name}")
-        env[f"_set_{f.name}"] = vars(cls)[f.name].__set__
-        body.append(f"    _set_{f.name}(obj, {f.name})\n")
+        body.append(f"    obj.{f.name} = {f.name}\n")
     exec(f"def new({', '.join(params)}):\n"
-         f"    obj = _new(cls)\n"
+         f"    obj = _new(twin)\n"
          f"{''.join(body)}"
+         f"    obj.__class__ = cls\n"
          f"    return obj\n", env)
     new = env["new"]
     new.__name__ = new.__qualname__ = f"new_{cls.__name__}"
@@ -98,26 +101,38 @@ class _ToAst:
     def __init__(self) -> None:
         self.file = "<input>"
         self.sink: DiagnosticSink | None = None
-        self.tokens: list = []
+        self.use(Tokens([], [], [], [], [], [], []))
+
+    def use(self, tokens: "Tokens") -> None:
+        """Build from ``tokens`` (children that are tokens are their indices in it)."""
+        self.tokens = tokens
+        self.types, self.texts = tokens.types, tokens.texts
+        self.lines, self.columns = tokens.lines, tokens.columns
+        self.end_lines, self.last_columns = tokens.end_lines, tokens.last_columns
 
     # ---------------------------------------------------------------- helpers
     def _span(self, first: int, last: int) -> Span:
         """The span from token ``first`` to token ``last`` (an empty span when ``last < first``)."""
         if last < first:
             return _new_span(self.file, 0, 0, 0, 0)
-        a, b = self.tokens[first], self.tokens[last]
-        return _new_span(self.file, a.line, a.column, b.end_line, b.end_column - 1)
+        return _new_span(self.file, self.lines[first], self.columns[first], self.end_lines[last],
+                         self.last_columns[last])
 
-    def _tspan(self, tok: "Tok") -> Span:
-        return _new_span(self.file, tok.line, tok.column, tok.end_line, tok.end_column - 1)
+    def _tspan(self, tok: int) -> Span:
+        return _new_span(self.file, self.lines[tok], self.columns[tok], self.end_lines[tok], self.last_columns[tok])
+
+    def _text(self, tok: int) -> str:
+        return str(self.texts[tok])
+
+    def _virtual(self, tok: int) -> bool:
+        return type(self.texts[tok]) is _VirtualTok
 
     def _report(self, message: str, span: Span, notes=()) -> None:
         if self.sink is not None:
             self.sink.add(message, span, notes=tuple(notes))
 
-    @staticmethod
-    def _toks(children, *types):
-        return [c for c in children if isinstance(c, Tok) and c.type in types]
+    def _toks(self, children, *types):
+        return [c for c in children if type(c) is int and self.types[c] in types]
 
     # ---------------------------------------------------------------- files and classes
     def start(self, children, first, last):
@@ -131,7 +146,7 @@ class _ToAst:
         return ast.StoredDefinition(self.file, within, tuple(classes))
 
     def within_clause(self, children, first, last):
-        names = [c for c in children if isinstance(c, str) and not isinstance(c, Tok)]
+        names = [c for c in children if isinstance(c, str)]
         return ("within", names[0] if names else "")
 
     def top_class(self, children, first, last):
@@ -155,17 +170,16 @@ class _ToAst:
 
     def class_kind(self, children, first, last):
         expandable = bool(self._toks(children, "EXPANDABLE"))
-        kind = children[-1].lower()
-        return (str(kind), expandable)
+        return (self._text(children[-1]).lower(), expandable)
 
     def long_class_specifier(self, children, first, last):
         name_tok, description, comp, _end, end_tok = children
-        if str(end_tok) != str(name_tok) and not isinstance(end_tok, _VirtualTok) \
-                and not isinstance(name_tok, _VirtualTok):
-            self._report(f"'end {end_tok}' does not match the class name '{name_tok}' "
-                         f"(expected 'end {name_tok};')", self._tspan(end_tok))
+        name, end = self._text(name_tok), self._text(end_tok)
+        if end != name and not self._virtual(end_tok) and not self._virtual(name_tok):
+            self._report(f"'end {end}' does not match the class name '{name}' "
+                         f"(expected 'end {name};')", self._tspan(end_tok))
         fields = dict(comp)
-        fields.update(name=str(name_tok), description=description, name_span=self._tspan(name_tok))
+        fields.update(name=name, description=description, name_span=self._tspan(name_tok))
         return tuple(fields.items())
 
     def short_class_specifier(self, children, first, last):
@@ -182,11 +196,11 @@ class _ToAst:
                 description = c[1]
             elif isinstance(c, tuple) and c and c[0] == "subs":
                 self._report("array types are not supported in short class definitions", self._tspan(name_tok))
-        return (("name", str(name_tok)), ("name_span", self._tspan(name_tok)), ("short_base", base),
+        return (("name", self._text(name_tok)), ("name_span", self._tspan(name_tok)), ("short_base", base),
                 ("short_modifications", mods), ("description", description))
 
     def base_prefix(self, children, first, last):
-        return ("base_prefix", [str(c) for c in children])
+        return ("base_prefix", [self._text(c) for c in children])
 
     def composition(self, children, first, last):
         elements = list(children[0])
@@ -299,13 +313,13 @@ class _ToAst:
 
     def equation_section(self, children, first, last):
         initial = bool(self._toks(children, "INITIAL"))
-        items = [c for c in children if not isinstance(c, Tok)]
+        items = [c for c in children if type(c) is not int]
         return ("equations", initial, items)
 
     def algorithm_section(self, children, first, last):
         initial = bool(self._toks(children, "INITIAL"))
-        items = [c for c in children if not isinstance(c, Tok)]
-        virtual = any(isinstance(c, _VirtualTok) for c in children)
+        items = [c for c in children if type(c) is not int]
+        virtual = any(type(c) is int and self._virtual(c) for c in children)
         return ("algorithm", initial, items, self._span(first, last), virtual)
 
     def element_list(self, children, first, last):
@@ -322,10 +336,10 @@ class _ToAst:
 
     # ---------------------------------------------------------------- imports, extends
     def import_alias(self, children, first, last):
-        return ast.Import(path=children[2], alias=str(children[1]), span=self._span(first, last))
+        return ast.Import(path=children[2], alias=self._text(children[1]), span=self._span(first, last))
 
     def import_all(self, children, first, last):
-        if str(children[2]) != ".*":
+        if self._text(children[2]) != ".*":
             self._report("expected '.*' or ';' after the imported name", self._tspan(children[2]))
         return ast.Import(path=children[1], wildcard=True, span=self._span(first, last))
 
@@ -343,7 +357,7 @@ class _ToAst:
     # ---------------------------------------------------------------- components
     def component_clause(self, children, first, last):
         # children: FINAL?, the type prefix (a dict), ("type", name, span), ("subs", dims)?, declarations
-        final = isinstance(children[0], Tok)
+        final = type(children[0]) is int
         k = 1 if final else 0
         prefix = children[k]
         _, type_name, type_span = children[k + 1]
@@ -366,8 +380,9 @@ class _ToAst:
 
     def type_prefix(self, children, first, last):
         out: dict = {}
+        types = self.types
         for tok in children:
-            t = tok.type
+            t = types[tok]
             if t in ("FLOW", "STREAM"):
                 out[t.lower()] = True
             elif t in ("DISCRETE", "PARAMETER", "CONSTANT"):
@@ -395,7 +410,7 @@ class _ToAst:
             else:
                 _, mods, binding = c
         _, description, annotation = children[-1]
-        return (str(name_tok), self._tspan(name_tok), self._span(first, last), dims, mods, binding, description,
+        return (self._text(name_tok), self._tspan(name_tok), self._span(first, last), dims, mods, binding, description,
                 annotation)
 
     # ---------------------------------------------------------------- modifications
@@ -416,8 +431,8 @@ class _ToAst:
     def element_modification(self, children, first, last):
         # children: EACH?, FINAL?, the name, ("mod", nested, value)?, the description
         each = final = False
-        while type(children[0]) is Tok and children[0].type in ("EACH", "FINAL"):
-            if children[0].type == "EACH":
+        while type(children[0]) is int:         # EACH, FINAL (the name is a str)
+            if self.types[children[0]] == "EACH":
                 each = True
             else:
                 final = True
@@ -471,17 +486,17 @@ class _ToAst:
     # ---------------------------------------------------------------- expressions
     def binary(self, children, first, last):
         left, op, right = children
-        return _BinaryOp(str(op), left, right, self._span(first, last))
+        return _BinaryOp(str(self.texts[op]), left, right, self._span(first, last))
 
     def unary(self, children, first, last):
         op, operand = children
-        op = str(op)
+        op = self._text(op)
         if op in (".-", ".+"):
             op = op[1:]
         return ast.UnaryOp(op, operand, self._span(first, last))
 
     def if_expression(self, children, first, last):
-        exprs = [c for c in children if not isinstance(c, Tok)]
+        exprs = [c for c in children if type(c) is not int]
         cond, then = exprs[0], exprs[1]
         branches = [(cond, then)]
         for c in exprs[2:-1]:
@@ -493,14 +508,14 @@ class _ToAst:
 
     def number(self, children, first, last):
         tok = children[0]
-        text = str(tok)
+        text = str(self.texts[tok])
         if text[0] == ".":
             self._report(f"a number starts with a digit in Modelica: write 0{text}", self._tspan(tok))
         return _Number(float(text), text, self._tspan(tok), text.isdigit())      # no '.' nor exponent
 
     def string(self, children, first, last):
         tok = children[0]
-        return _String(_unescape(tok[1:-1]), self._tspan(tok))
+        return _String(_unescape(self.texts[tok][1:-1]), self._tspan(tok))
 
     def true(self, children, first, last):
         return ast.Bool(True, self._tspan(children[0]))
@@ -538,7 +553,7 @@ class _ToAst:
         return (args, named)
 
     def named_argument(self, children, first, last):
-        return ast.NamedArg(str(children[0]), children[1], self._span(first, last))
+        return ast.NamedArg(self._text(children[0]), children[1], self._span(first, last))
 
     def component_reference(self, children, first, last):
         # children: name tokens, each maybe followed by its ("subs", ...); the parts are built here
@@ -547,14 +562,14 @@ class _ToAst:
             if type(c) is tuple:
                 parts[-1] = _RefPart(parts[-1].name, c[1], parts[-1].span)
             else:
-                parts.append(_RefPart(str(c), (), self._tspan(c)))
+                parts.append(_RefPart(str(self.texts[c]), (), self._tspan(c)))
         return _ComponentRef(tuple(parts), self._span(first, last))
 
     def plain_reference(self, children, first, last):
         """The reference to a plain name (``component_reference`` of a lone ``_ref_part``)."""
         tok = children[0]
-        span = _new_span(self.file, tok.line, tok.column, tok.end_line, tok.end_column - 1)
-        return _ComponentRef((_RefPart(str(tok), (), span),), span)
+        span = _new_span(self.file, self.lines[tok], self.columns[tok], self.end_lines[tok], self.last_columns[tok])
+        return _ComponentRef((_RefPart(str(self.texts[tok]), (), span),), span)
 
     def array_subscripts(self, children, first, last):
         return ("subs", tuple(children))
@@ -563,9 +578,10 @@ class _ToAst:
         return _ComponentRef((_RefPart(":"),), self._span(first, last))
 
     def name(self, children, first, last):
+        texts = self.texts
         if len(children) == 1:
-            return str(children[0])
-        return ".".join(str(c) for c in children)
+            return str(texts[children[0]])
+        return ".".join([str(texts[c]) for c in children])
 
     def comment(self, children, first, last):
         description = children[0] if children else ""
@@ -577,9 +593,10 @@ class _ToAst:
             return ""
         parts = []
         for tok in children:
-            if tok.type == "STRING":
-                parts.append(_unescape(str(tok)[1:-1]))
-            elif str(tok) != "+":
+            text = str(self.texts[tok])
+            if self.types[tok] == "STRING":
+                parts.append(_unescape(text[1:-1]))
+            elif text != "+":
                 self._report("descriptions are joined with '+'", self._tspan(tok))
         return "".join(parts)
 
@@ -625,25 +642,31 @@ _PUNCT = {"(": "LPAR", ")": "RPAR", "[": "LSQB", "]": "RSQB", "{": "LBRACE", "}"
           "+": "ADD_OP", "-": "ADD_OP", ".+": "ADD_OP", ".-": "ADD_OP",
           "*": "MUL_OP", "/": "MUL_OP", ".*": "MUL_OP", "./": "MUL_OP", "^": "POW_OP", ".^": "POW_OP"}
 
-# one match per token, blanks before it included; group numbers are used by ``tokenize`` (the
-# most frequent first; a comment before '/', a number before '.')
+# one match per token, with the blanks, line breaks and comments before it (group 1) and the token
+# (group 2: a name or quoted name, a number, an operator or punctuation, a string, a character no
+# token starts with, or the end of the text); ``findall`` goes through the whole text in C
 _TOKEN_RE = re.compile(r"""
-    [ \t\f\r]*
-    (?:
-      ([A-Za-z_][A-Za-z0-9_]*|'(?:[^'\\\r\n]|\\.)+')     # 1 name or quoted name
-    | ((?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)         # 2 number
-    | (//[^\n]*|/\*.*?\*/)                               # 3 comment
-    | (:=|<=|>=|==|<>|\.[-+*/^]|[-+*/^()\[\]{};,.=:<>])  # 4 operator or punctuation
-    | (\n)                                               # 5 line break
-    | ("(?:[^"\\]|\\.)*")                                # 6 string
-    | (\Z)                                               # 7 end of text
-    | (.)                                                # 8 a character no token starts with
-    )""", re.S | re.X)
+    ((?:[ \t\f\r\n]+|//[^\n]*|/\*.*?\*/)*)
+    ( [A-Za-z_][A-Za-z0-9_]*|'(?:[^'\\\r\n]|\\.)+'
+    | (?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?
+    | :=|<=|>=|==|<>|\.[-+*/^]|[-+*/^()\[\]{};,.=:<>]
+    | "(?:[^"\\]|\\.)*"
+    | [^ \t\f\r\n]
+    | \Z )""", re.S | re.X)
+_BLANKS = re.compile(r"[ \t\f\r]*")
+_LINE_BREAK = re.compile("\n")
+#: the terminal of a token text: keywords and punctuation by their text, the end by '', a lone
+#: quote is a bad character (``_FIRST_CHAR`` would make it a string or a name)
+_TOKEN_TYPES = {**_KEYWORDS, **_PUNCT, "": "$END", '"': "BADCHAR", "'": "BADCHAR"}
+#: the terminal of any other token, by its first character (else BADCHAR)
+_FIRST_CHAR = {**dict.fromkeys("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz_'", "IDENT"),
+               **dict.fromkeys("0123456789.", "UNSIGNED_NUMBER"), '"': "STRING"}
 
 
 class Tok(str):
     """A token: its text, terminal ``type`` and position (lines and columns from 1, ``end_column``
-    exclusive)."""
+    exclusive). The parser keeps its tokens as ``Tokens``; these are made for error recovery, the
+    diagnostics and ``tokenize``."""
 
     __slots__ = ("type", "line", "column", "end_line", "end_column", "start_pos")
 
@@ -662,78 +685,120 @@ def _token(cls, text: str, type_: str, line: int, column: int, end_line: int, en
     return tok
 
 
-def tokenize(text: str) -> list[Tok]:
-    """The token list of ``text``, ending with a ``$END`` token.
+class Tokens:
+    """The tokens of a text as parallel lists, one entry per token, the last one ``$END``: each
+    token's ``types`` (terminal), ``texts`` (a ``_VirtualTok`` for one the error recovery
+    inserted), ``lines`` and ``columns`` (of its first character, from 1), ``end_lines`` and
+    ``last_columns`` (of its last character) and ``starts`` (offset in the text).
 
-    Characters that start no token become ``BADCHAR`` tokens, which the parser reports: one for
-    each run of them (blanks between them included).
+    The parser refers to a token by its index. ``tokens[i]`` is the token as a ``Tok``, made once;
+    ``insert`` and item assignment (error recovery's repairs) change every list alike.
     """
-    out: list[Tok] = []
-    append = out.append
-    end, line, before_line = 0, 1, -1       # before_line: the offset just before the line's start
-    keywords, punct = _KEYWORDS, _PUNCT
-    for m in _TOKEN_RE.finditer(text):
-        kind = m.lastindex
-        start, end = m.span(kind)
-        if kind == 1:
-            value = text[start:end]
-            tok = Tok(value)
-            tok.type = keywords.get(value, "IDENT")
-        elif kind == 4:
-            value = text[start:end]
-            tok = Tok(value)
-            tok.type = punct[value]
-        elif kind == 2:
-            tok = Tok(text[start:end])
-            tok.type = "UNSIGNED_NUMBER"
-        elif kind == 5:
-            line += 1
-            before_line = start
-            continue
-        elif kind == 6:
-            value = text[start:end]
-            tok = Tok(value)
-            tok.type = "STRING"
-            if "\n" in value:                     # a string over several lines
-                tok.line, tok.column, tok.start_pos = line, start - before_line, start
-                line += value.count("\n")
-                before_line = start + value.rindex("\n")
-                tok.end_line, tok.end_column = line, end - before_line
-                append(tok)
-                continue
-        elif kind == 3:
-            value = text[start:end]
-            if "\n" in value:
-                line += value.count("\n")
-                before_line = start + value.rindex("\n")
-            continue
-        elif kind == 7:
-            break
-        else:
-            # a character no token starts with: a BADCHAR token, or the one just before made longer
-            prev = out[-1] if out else None
-            if prev is not None and prev.type == "BADCHAR" and m.start() == prev.start_pos + len(prev):
-                tok = _token(Tok, prev + text[m.start():end], "BADCHAR", prev.line, prev.column, line,
-                             prev.end_column, prev.start_pos)
-                out[-1] = tok
+
+    __slots__ = ("types", "texts", "lines", "columns", "end_lines", "last_columns", "starts", "_toks")
+
+    def __init__(self, types, texts, lines, columns, end_lines, last_columns, starts) -> None:
+        self.types, self.texts, self.lines, self.columns = types, texts, lines, columns
+        self.end_lines, self.last_columns, self.starts = end_lines, last_columns, starts
+        self._toks: list = [None] * len(types)
+
+    def __len__(self) -> int:
+        return len(self.types)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self.types)))]
+        tok = self._toks[i]
+        if tok is None:
+            text = self.texts[i]
+            tok = self._toks[i] = _token(Tok, text, self.types[i], self.lines[i], self.columns[i],
+                                         self.end_lines[i], self.last_columns[i] + 1, self.starts[i])
+        return tok
+
+    def _set(self, i: int, tok: Tok, insert: bool) -> None:
+        values = (tok.type, tok, tok.line, tok.column, tok.end_line, tok.end_column - 1, tok.start_pos, tok)
+        for name, value in zip(self.__slots__, values):
+            column = getattr(self, name)
+            if insert:
+                column.insert(i, value)
             else:
-                append(_token(Tok, text[start:end], "BADCHAR", line, start - before_line, line,
-                              start - before_line + 1, start))
+                column[i] = value
+
+    def __setitem__(self, i: int, tok: Tok) -> None:
+        self._set(i, tok, insert=False)
+
+    def insert(self, i: int, tok: Tok) -> None:
+        self._set(i, tok, insert=True)
+
+
+def scan(text: str) -> Tokens:
+    """The tokens of ``text`` (``Tokens``), ending with a ``$END`` token.
+
+    One regex ``findall`` splits the text into tokens and what goes before each; the types come
+    from the token texts, the offsets from their lengths and the lines and columns from the line
+    breaks' offsets, all in C (``map``, NumPy). Characters that start no token become ``BADCHAR``
+    tokens, which the parser reports: one for each run of them on a line (blanks between them
+    included), placed at its first character.
+    """
+    import numpy as np
+
+    pairs = _TOKEN_RE.findall(text)
+    if len(pairs) > 1 and not pairs[-2][1]:       # the end, matched after the last blanks and again
+        del pairs[-1]
+    before, texts = zip(*pairs)
+    n = len(texts)
+    types = list(map(_TOKEN_TYPES.get, texts,
+                     map(_FIRST_CHAR.get, map(itemgetter(slice(0, 1)), texts), repeat("BADCHAR"))))
+    lengths = np.fromiter(map(len, texts), np.int64, n)
+    ends = np.cumsum(np.fromiter(map(len, before), np.int64, n) + lengths)
+    starts = ends - lengths
+    ends -= 1                                     # the offset of each token's last character
+    breaks = np.fromiter((m.start() for m in _LINE_BREAK.finditer(text)), np.int64)
+    line_before = np.concatenate(([-1], breaks))  # the offset of the line break before each line
+    first_line = np.searchsorted(breaks, starts)  # (lines counted from 0)
+    last_line = np.searchsorted(breaks, ends)
+    lines = (first_line + 1).tolist()
+    end_lines = (last_line + 1).tolist()
+    columns = (starts - line_before[first_line]).tolist()
+    last_columns = (ends - line_before[last_line]).tolist()
+    end_lines[-1], last_columns[-1] = lines[-1], columns[-1] - 1       # ($END is empty)
+    tokens = Tokens(types, list(texts), lines, columns, end_lines, last_columns, starts.tolist())
+    if "BADCHAR" in types:
+        _join_bad_characters(tokens, before)
+    return tokens
+
+
+def _join_bad_characters(tokens: Tokens, before: tuple) -> None:
+    """Make each run of BADCHAR tokens with only blanks between them one token (``scan``)."""
+    keep = []
+    previous = -1                                 # the BADCHAR token a run begins with, if any
+    for k, type_ in enumerate(tokens.types):
+        if type_ != "BADCHAR":
+            previous = -1
+        elif previous >= 0 and _BLANKS.fullmatch(before[k]):
+            tokens.texts[previous] += before[k] + tokens.texts[k]
+            tokens.end_lines[previous] = tokens.end_lines[k]
             continue
-        tok.line = tok.end_line = line
-        tok.column = start - before_line
-        tok.start_pos = start
-        tok.end_column = end - before_line
-        append(tok)
-    col = end - before_line
-    append(_token(Tok, "", "$END", line, col, line, col, end))
-    return out
+        else:
+            previous = k
+        keep.append(k)
+    if len(keep) < len(tokens.types):
+        for name in Tokens.__slots__[:-1]:
+            column = getattr(tokens, name)
+            column[:] = [column[k] for k in keep]
+        tokens._toks = [None] * len(keep)
+
+
+def tokenize(text: str) -> list[Tok]:
+    """The tokens of ``text`` as ``Tok`` objects, ending with a ``$END`` token (``scan``)."""
+    tokens = scan(text)
+    return [tokens[k] for k in range(len(tokens))]
 
 
 class _ParseFailure(Exception):
     """A syntax error: ``token`` came where the parser expected one of ``expected``."""
 
-    def __init__(self, token: Tok, expected: set[str], tokens: list[Tok], i: int, item_start: int,
+    def __init__(self, token: Tok, expected: set[str], tokens: "Tokens", i: int, item_start: int,
                  open_class: str | None):
         super().__init__(f"unexpected {token.type}")
         self.token, self.expected, self.open_class = token, expected, open_class
@@ -949,9 +1014,10 @@ def _tables() -> _Tables:
     return _Tables()
 
 
-def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list) -> object:
+def _lr_parse(tokens: Tokens, start: str, transformer: "_ToAst", errors: list) -> object:
     """Drive the LALR table over ``tokens``, building the AST with ``transformer``; syntax errors go
-    to ``errors`` and parsing goes on after each (see ``_recover``)."""
+    to ``errors`` and parsing goes on after each (see ``_recover``). A token's value on the stack
+    is its index."""
     tables = _tables()
     run, after = tables.run, tables.after
     end_state = tables.end_states[start]
@@ -960,11 +1026,11 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
     # index of the first token of each stack entry; an entry ends where the next one begins (the
     # top one just before the look-ahead), so an empty entry begins at the token after it
     firsts: list[int] = []
-    transformer.tokens = tokens
+    transformer.use(tokens)
+    types = tokens.types                # (error recovery changes the lists in place)
     splice = _Splice
     i = 0
-    tok = tokens[0]
-    ttype = tok.type
+    ttype = types[0]
     state = states[0]
     while True:
         try:
@@ -973,18 +1039,16 @@ def _lr_parse(tokens: list[Tok], start: str, transformer: "_ToAst", errors: list
             if not _recover(tables, tokens, i, states, values, firsts, errors, end_state):
                 return None
             i = errors[-1].resume
-            tok = tokens[i]
-            ttype = tok.type
+            ttype = types[i]
             state = states[-1]
             continue
         if action[0]:
             # a shift, and the reductions of the token alone that its look-ahead calls for
             _, state, follow = action
-            value = tok
+            value = i
             firsts.append(i)
             i += 1
-            tok = tokens[i]
-            ttype = tok.type
+            ttype = types[i]
             if follow is not None:
                 chain = follow.get(ttype)
                 if chain is not None:
@@ -1074,7 +1138,7 @@ def _step(fn, keep: tuple, kind: int, transformer: "_ToAst", children: list, fir
     return fn(transformer, children, first, last)
 
 
-def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: list, firsts: list,
+def _recover(tables: _Tables, tokens: Tokens, i: int, states: list, values: list, firsts: list,
              errors: list, end_state: int) -> bool:
     """Record the syntax error at ``tokens[i]`` and repair the input so that parsing can go on.
 
@@ -1093,7 +1157,7 @@ def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: l
     depths = [d for d in range(len(states) - 1, -1, -1) if states[d] in item_states]
     item_depth = depths[0] if depths else 0
     item_start = firsts[item_depth] if item_depth < len(firsts) else i
-    open_class = _open_class(values)
+    open_class = _open_class(values, tokens)
     repeated = bool(errors) and errors[-1].token is tok     # a repair did not get past it: skip
     if repeated:
         failure = errors[-1]
@@ -1105,7 +1169,7 @@ def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: l
     after = _window(tokens, i)
     # an item of another section: an equation among the declarations ('equation' missing), ...
     if depths and item_start < i and tok.type != "UNSUPPORTED" and not repeated:
-        item = [t.type for t in tokens[item_start:i]] + after     # through the token in error
+        item = tokens.types[item_start:i] + after     # through the token in error
         in_function = open_class is not None and open_class[1] == "function"
         for keyword in ("ALGORITHM" if in_function else "EQUATION", "PUBLIC"):
             if tables.accepts(states[:item_depth + 1], [keyword] + item, end_state):
@@ -1161,12 +1225,12 @@ def _recover(tables: _Tables, tokens: list[Tok], i: int, states: list, values: l
     return False
 
 
-def _window(tokens: list[Tok], i: int) -> list[str]:
+def _window(tokens: Tokens, i: int) -> list[str]:
     """The types of the tokens a repair at ``tokens[i]`` must let parse: a few, up to the next ';'."""
     out = []
-    for tok in tokens[i:i + _CHECK_TOKENS]:
-        out.append(tok.type)
-        if tok.type == "SEMICOLON":
+    for t in tokens.types[i:i + _CHECK_TOKENS]:
+        out.append(t)
+        if t == "SEMICOLON":
             break
     return out
 
@@ -1174,12 +1238,13 @@ def _window(tokens: list[Tok], i: int) -> list[str]:
 _SECTION_TYPES = frozenset(("EQUATION", "ALGORITHM", "PUBLIC", "PROTECTED", "INITIAL", "END"))
 
 
-def _resume_points(tokens: list[Tok], i: int, limit: int = 400):
+def _resume_points(tokens: Tokens, i: int, limit: int = 400):
     """Token indices where parsing may resume after an error at ``tokens[i]``."""
     n = len(tokens)
+    types = tokens.types
     for p in range(i + 1, min(n, i + limit)):
-        t = tokens[p].type
-        if tokens[p - 1].type == "SEMICOLON" or t in _SECTION_TYPES or t == "$END":
+        t = types[p]
+        if types[p - 1] == "SEMICOLON" or t in _SECTION_TYPES or t == "$END":
             yield p
     if i + limit < n:
         yield n - 1
@@ -1207,16 +1272,30 @@ def _virtual(ttype: str, at: Tok) -> Tok:
     return _token(_VirtualTok, text, ttype, at.line, at.column, at.line, at.column + 1, at.start_pos)
 
 
-def _open_class(values: list) -> tuple[str, str] | None:
+def _open_class(values: list, tokens: Tokens) -> tuple[str, str] | None:
     """(name, kind) of the innermost class whose body the parser is in (for 'missing end A;')."""
     for k in range(len(values) - 2, -1, -1):
-        if type(values[k]) is _ClassPrefix and isinstance(values[k + 1], Tok) and values[k + 1].type == "IDENT":
-            return str(values[k + 1]), values[k][1]
+        name = values[k + 1]
+        if type(values[k]) is _ClassPrefix and type(name) is int and tokens.types[name] == "IDENT":
+            return str(tokens.texts[name]), values[k][1]
     return None
 
 
 _LOCK = threading.Lock()
 _TRANSFORMER = _ToAst()
+_NO_TOKENS = _TRANSFORMER.tokens
+
+
+def _skip_young_collection() -> None:
+    """Move the objects the collector tracks into its oldest generation without going through
+    them: the AST's (hundreds of thousands of nodes and spans) would otherwise all be visited by
+    the young collection that the next allocation after ``gc.enable()`` sets off (0.13 s for a
+    10,000-line file), which finds nothing to free in them. ``gc.freeze()`` then ``gc.unfreeze()``
+    does it (two list splices); the full collections still go through them. Not done when the
+    program has frozen objects of its own, which unfreezing would put back."""
+    if gc.get_freeze_count() == 0:
+        gc.freeze()
+        gc.unfreeze()
 
 
 def parse(text: str, file: str = "<input>", start: str = "start"):
@@ -1233,7 +1312,7 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
     gc_was_enabled = gc.isenabled()
     gc.disable()          # tokens and nodes are many small objects and no cycles: skip GC passes
     try:
-        tokens = tokenize(text)
+        tokens = scan(text)
     except BaseException:
         if gc_was_enabled:
             gc.enable()
@@ -1246,9 +1325,10 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
             tree = _lr_parse(tokens, start, _TRANSFORMER, failures)
         finally:
             _TRANSFORMER.sink = None
-            _TRANSFORMER.tokens = ()
+            _TRANSFORMER.use(_NO_TOKENS)
             del tokens            # (freed before the collector would go through them)
             if gc_was_enabled:
+                _skip_young_collection()
                 gc.enable()
     syntax = [describe_failure(f, file) for f in failures]
     if len(failures) >= _MAX_ERRORS:
