@@ -6,6 +6,7 @@ words ("';'", "a number"), and families of tokens are summarised ("an expression
 from __future__ import annotations
 
 import re
+import sys
 
 from .ast import Span
 from .diagnostics import Diagnostic
@@ -271,14 +272,15 @@ def describe_failure(failure, file: str) -> Diagnostic:
 
 _SCAN = re.compile(r'//[^\n]*|/\*|"(?:[^"\\]|\\.)*"|"|\'(?:[^\'\\\n]|\\.)*\'|\'|[^/"\']+|/', re.S)
 #: a text the scan of ``precheck`` goes through without finding anything unterminated (atomic
-#: groups: each piece is the one the scan takes there, so that '/*' cannot pass as '/' and '*')
+#: groups: each piece is the one the scan takes there, so that '/*' cannot pass as '/' and '*');
+#: Python 3.10 has no atomic groups and goes through the scan alone
 _CLEAN = re.compile(r'(?>//[^\n]*|/\*.*?\*/|"(?:[^"\\]|\\.)*"|\'(?:[^\'\\\n]|\\.)*\'|[^/"\']+|/(?!\*))*+',
-                    re.S)
+                    re.S) if sys.version_info >= (3, 11) else None
 
 
 def precheck(text: str, file: str) -> list[Diagnostic]:
     """Errors the lexer would report badly: unterminated comments, strings and quoted names."""
-    if _CLEAN.fullmatch(text):          # the common case, found in one regex match
+    if _CLEAN is not None and _CLEAN.fullmatch(text):          # the common case, in one regex match
         return []
     out: list[Diagnostic] = []
     pos = 0
