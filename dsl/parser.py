@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import gc
 import re
+import sys
 import threading
 from itertools import repeat
 from operator import itemgetter
@@ -644,15 +645,22 @@ _PUNCT = {"(": "LPAR", ")": "RPAR", "[": "LSQB", "]": "RSQB", "{": "LBRACE", "}"
 
 # one match per token, with the blanks, line breaks and comments before it (group 1) and the token
 # (group 2: a name or quoted name, a number, an operator or punctuation, a string, a character no
-# token starts with, or the end of the text); ``findall`` goes through the whole text in C
-_TOKEN_RE = re.compile(r"""
-    ((?:[ \t\f\r\n]+|//[^\n]*|/\*.*?\*/)*)
-    ( [A-Za-z_][A-Za-z0-9_]*|'(?:[^'\\\r\n]|\\.)+'
-    | (?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?
+# token starts with, or the end of the text); ``findall`` goes through the whole text in C. No
+# piece can match a shorter way that lets the rest match, so the possessive quantifiers of Python
+# 3.11 (``P``; a fifth faster: no backtracking points kept) match the same; ``Q`` takes a run of
+# a string's plain characters at once where that is possessive (else one character at a time,
+# which cannot backtrack exponentially on a string without its closing quote).
+_TOKEN_TEMPLATE = r"""
+    ((?:[ \t\f\r\n]+P|//[^\n]*P|/\*.*?\*/)*P)
+    ( [A-Za-z_][A-Za-z0-9_]*P|'(?:[^'\\\r\n]|\\.)+P'
+    | (?:\d+P(?:\.\d*P)?|\.\d+P)(?:[eE][+-]?\d+P)?
     | :=|<=|>=|==|<>|\.[-+*/^]|[-+*/^()\[\]{};,.=:<>]
-    | "(?:[^"\\]|\\.)*"
+    | "(?:[^"\\]Q|\\.)*P"
     | [^ \t\f\r\n]
-    | \Z )""", re.S | re.X)
+    | \Z )"""
+_POSSESSIVE = sys.version_info >= (3, 11)
+_TOKEN_RE = re.compile(_TOKEN_TEMPLATE.replace("P", "+" if _POSSESSIVE else "")
+                       .replace("Q", "++" if _POSSESSIVE else ""), re.S | re.X)
 _BLANKS = re.compile(r"[ \t\f\r]*")
 _LINE_BREAK = re.compile("\n")
 #: the terminal of a token text: keywords and punctuation by their text, the end by '', a lone
@@ -840,7 +848,8 @@ class _Tables:
     rule whose children are spliced into its parent, 2 a rule with a callback. These are the tables
     error recovery simulates the parser on (``consumed``).
 
-    The driver (``_lr_parse``) runs on a recoding of them that takes several steps at once:
+    The driver (``_lr_parse``) runs on a recoding of them that takes several steps at once (lists
+    indexed by the state):
 
     * ``run[state][terminal]`` is ``(True, next_state, follow)`` for a shift and ``(False, step)``
       for a reduction, a step being ``(size, rule name, function, kept indices or None, kind)``:
@@ -876,10 +885,12 @@ class _Tables:
         self._size1 = {state: [t for t, (shift, arg) in acts.items() if not shift and arg[0] == 1]
                        for state, acts in self.actions.items()}
         self._chains: dict[tuple, tuple] = {}       # the step functions of each chain, made once
-        self.after: dict[int, dict[str, tuple]] = {
-            below: {sym: self._follow(below, goto, steps) for sym, goto in gotos.items()}
-            for below, gotos in self.gotos.items()}
-        self.run: dict[int, dict[str, tuple]] = {}
+        # (lists indexed by the state: faster to index than a dict)
+        n_states = max(self.actions) + 1
+        self.after: list[dict[str, tuple]] = [{} for _ in range(n_states)]
+        for below, gotos in self.gotos.items():
+            self.after[below] = {sym: self._follow(below, goto, steps) for sym, goto in gotos.items()}
+        self.run: list[dict[str, tuple]] = [{} for _ in range(n_states)]
         for state, acts in self.actions.items():
             self.run[state] = {t: (True,) + self._follow(state, arg, steps, shifted=True) if shift
                                else (False, steps[arg]) for t, (shift, arg) in acts.items()}
