@@ -106,3 +106,44 @@ def test_the_pattern_is_possessive_where_python_can():
 @given(st.one_of(st.text(max_size=200), st.lists(st.sampled_from(VOCABULARY + JUNK), max_size=80).map("".join)))
 def test_the_pattern_matches_like_the_plain_one(text):
     assert _TOKEN_RE.findall(text) == PLAIN.findall(text)
+
+
+def test_parsing_leaves_the_collector_as_it_was():
+    """parse() skips the young collection after building the AST (gc.freeze then unfreeze): the
+    collector is enabled again, nothing stays frozen, cycles made before the parse are still found
+    by a collection, and a program's own frozen objects stay frozen."""
+    import gc
+    import weakref
+
+    from dsl.parser import parse
+
+    class Node:
+        pass
+
+    def cycle():
+        a, b = Node(), Node()
+        a.other, b.other = b, a
+        return weakref.ref(a)
+
+    text = "model A\n  Real x;\nequation\n  der(x) = -x;\nend A;\n"
+    assert gc.isenabled()
+    dead = cycle()
+    parse(text, "A.mdl")
+    assert gc.isenabled() and gc.get_freeze_count() == 0
+    gc.collect()
+    assert dead() is None
+    kept = [Node() for _ in range(10)]
+    gc.freeze()
+    try:
+        frozen = gc.get_freeze_count()
+        parse(text, "A.mdl")
+        assert gc.get_freeze_count() == frozen
+    finally:
+        gc.unfreeze()
+    gc.disable()
+    try:
+        parse(text, "A.mdl")
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
+    assert kept
