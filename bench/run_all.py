@@ -845,7 +845,7 @@ def table_7_1(report: Report, full: bool, repeat: int, diesel_data: dict) -> Non
 # ============================================================================ 4. the other benchmarks
 
 def sub_benchmarks(report: Report, full: bool, tmp: Path) -> None:
-    runs = [("Parse", "bench_parse.py", ["--repeat", "3"], "parse.md"),
+    runs = [("Parse", "bench_parse.py", ["--repeat", "5"], "parse.md"),
             ("Smoothing drivers", "bench_smoothing.py", ["--repeat", "10"], "smoothing.md")]
     if (BENCH / "bench_forward.py").is_file():
         runs.append(("Forward integrators", "bench_forward.py",

@@ -1028,36 +1028,46 @@ def _tables() -> _Tables:
 def _lr_parse(tokens: Tokens, start: str, transformer: "_ToAst", errors: list) -> object:
     """Drive the LALR table over ``tokens``, building the AST with ``transformer``; syntax errors go
     to ``errors`` and parsing goes on after each (see ``_recover``). A token's value on the stack
-    is its index."""
+    is its index.
+
+    The stack is three lists made long enough at the start, entry ``k`` (0 the start state) at
+    index ``k`` of each, ``top`` the index of the top entry: a reduction then only moves ``top``
+    (a list's slices would have to be deleted). ``firsts[k]`` is the index of the first token of
+    entry ``k``; an entry ends where the next one begins (the top one just before the look-ahead),
+    so an empty entry begins at the token after it.
+    """
     tables = _tables()
     run, after = tables.run, tables.after
     end_state = tables.end_states[start]
-    states = [tables.start_states[start]]
-    values: list = []
-    # index of the first token of each stack entry; an entry ends where the next one begins (the
-    # top one just before the look-ahead), so an empty entry begins at the token after it
-    firsts: list[int] = []
-    transformer.use(tokens)
     types = tokens.types                # (error recovery changes the lists in place)
+    # a shift pushes one entry per token, so only empty entries can need more room (``_room``)
+    states: list[int] = [0] * (len(types) + 64)
+    values: list = [None] * len(states)
+    firsts: list[int] = [0] * len(states)
+    state = states[0] = tables.start_states[start]
+    top = 0
+    transformer.use(tokens)
     splice = _Splice
     i = 0
     ttype = types[0]
-    state = states[0]
     while True:
         try:
             action = run[state][ttype]
-        except KeyError:                    # a syntax error
-            if not _recover(tables, tokens, i, states, values, firsts, errors, end_state):
+        except KeyError:                    # a syntax error: recovered on the stack as lists
+            stack = (states[:top + 1], values[1:top + 1], firsts[1:top + 1])
+            if not _recover(tables, tokens, i, *stack, errors, end_state):
                 return None
+            top = len(stack[0]) - 1
+            states[:top + 1], values[1:top + 1], firsts[1:top + 1] = stack
             i = errors[-1].resume
+            _room(states, values, firsts, top + 2 + len(types) - i)
             ttype = types[i]
-            state = states[-1]
+            state = states[top]
             continue
         if action[0]:
             # a shift, and the reductions of the token alone that its look-ahead calls for
             _, state, follow = action
             value = i
-            firsts.append(i)
             i += 1
             ttype = types[i]
             if follow is not None:
@@ -1066,17 +1076,20 @@ def _lr_parse(tokens: Tokens, start: str, transformer: "_ToAst", errors: list) -
                     state, steps = chain
                     for step in steps:
                         value = step(transformer, [value], i - 1, i - 1)
-            states.append(state)
-            values.append(value)
+            top += 1
+            states[top] = state
+            values[top] = value
+            firsts[top] = i - 1
             continue
         size, origin, fn, keep, kind = action[1]
         if size:
+            bottom = top - size + 1
             if keep is None:
-                children = values[-size:]
+                children = values[bottom:top + 1]
             else:
                 children = []
                 for k in keep:
-                    v = values[k - size]
+                    v = values[bottom + k]
                     if type(v) is splice:
                         if children:
                             children.extend(v)
@@ -1084,14 +1097,12 @@ def _lr_parse(tokens: Tokens, start: str, transformer: "_ToAst", errors: list) -
                             children = v
                     else:
                         children.append(v)
-            first = firsts[-size]
-            del values[-size:], states[-size:]
-            if size > 1:
-                del firsts[1 - size:]
+            first = firsts[bottom]
+            top = bottom - 1
         else:
             children = []
             first = i
-            firsts.append(i)
+            _room(states, values, firsts, top + 2 + len(types) - i)
         if kind == 2:
             value = fn(transformer, children, first, i - 1)
         elif kind == 1:
@@ -1100,17 +1111,28 @@ def _lr_parse(tokens: Tokens, start: str, transformer: "_ToAst", errors: list) -
             value = children[0]
         else:
             value = fn(transformer, children, first, i - 1)
-        state, follow = after[states[-1]][origin]
+        state, follow = after[states[top]][origin]
         if follow is not None:
             chain = follow.get(ttype)
             if chain is not None:
                 state, steps = chain
                 for step in steps:
                     value = step(transformer, [value], first, i - 1)
-        states.append(state)
-        values.append(value)
+        top += 1
+        states[top] = state
+        values[top] = value
+        firsts[top] = first
         if state == end_state and ttype == "$END":
             return value
+
+
+def _room(states: list, values: list, firsts: list, size: int) -> None:
+    """Make the stack lists of ``_lr_parse`` at least ``size`` long."""
+    more = size - len(states)
+    if more > 0:
+        states.extend([0] * more)
+        values.extend([None] * more)
+        firsts.extend([0] * more)
 
 
 def _step_functions(chain: tuple) -> tuple:
