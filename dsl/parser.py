@@ -12,7 +12,6 @@ import gc
 import re
 import sys
 import threading
-from itertools import repeat
 from operator import itemgetter
 from pathlib import Path
 
@@ -671,6 +670,17 @@ _FIRST_CHAR = {**dict.fromkeys("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuv
                **dict.fromkeys("0123456789.", "UNSIGNED_NUMBER"), '"': "STRING"}
 
 
+class _TokenTypes(dict):
+    """Token text -> terminal (``_TOKEN_TYPES``), the others found by ``_FIRST_CHAR`` once per
+    text: one per file, as a name or number comes back many times in it."""
+
+    __slots__ = ()
+
+    def __missing__(self, text: str) -> str:
+        type_ = self[text] = _FIRST_CHAR.get(text[:1], "BADCHAR")
+        return type_
+
+
 class Tok(str):
     """A token: its text, terminal ``type`` and position (lines and columns from 1, ``end_column``
     exclusive). The parser keeps its tokens as ``Tokens``; these are made for error recovery, the
@@ -753,10 +763,10 @@ def scan(text: str) -> Tokens:
     pairs = _TOKEN_RE.findall(text)
     if len(pairs) > 1 and not pairs[-2][1]:       # the end, matched after the last blanks and again
         del pairs[-1]
-    before, texts = zip(*pairs)
+    before = list(map(itemgetter(0), pairs))
+    texts = list(map(itemgetter(1), pairs))
     n = len(texts)
-    types = list(map(_TOKEN_TYPES.get, texts,
-                     map(_FIRST_CHAR.get, map(itemgetter(slice(0, 1)), texts), repeat("BADCHAR"))))
+    types = list(map(_TokenTypes(_TOKEN_TYPES).__getitem__, texts))
     lengths = np.fromiter(map(len, texts), np.int64, n)
     ends = np.cumsum(np.fromiter(map(len, before), np.int64, n) + lengths)
     starts = ends - lengths
@@ -770,7 +780,7 @@ def scan(text: str) -> Tokens:
     columns = (starts - line_before[first_line]).tolist()
     last_columns = (ends - line_before[last_line]).tolist()
     end_lines[-1], last_columns[-1] = lines[-1], columns[-1] - 1       # ($END is empty)
-    tokens = Tokens(types, list(texts), lines, columns, end_lines, last_columns, starts.tolist())
+    tokens = Tokens(types, texts, lines, columns, end_lines, last_columns, starts.tolist())
     if "BADCHAR" in types:
         _join_bad_characters(tokens, before)
     return tokens
@@ -1041,7 +1051,7 @@ def _lr_parse(tokens: Tokens, start: str, transformer: "_ToAst", errors: list) -
     end_state = tables.end_states[start]
     types = tokens.types                # (error recovery changes the lists in place)
     # a shift pushes one entry per token, so only empty entries can need more room (``_room``)
-    states: list[int] = [0] * (len(types) + 64)
+    states: list[int] = [0] * (len(types) + _STACK_SLACK)
     values: list = [None] * len(states)
     firsts: list[int] = [0] * len(states)
     state = states[0] = tables.start_states[start]
@@ -1102,7 +1112,8 @@ def _lr_parse(tokens: Tokens, start: str, transformer: "_ToAst", errors: list) -
         else:
             children = []
             first = i
-            _room(states, values, firsts, top + 2 + len(types) - i)
+            if len(states) < top + 2 + len(types) - i:
+                _room(states, values, firsts, top + 2 + len(types) - i)
         if kind == 2:
             value = fn(transformer, children, first, i - 1)
         elif kind == 1:
@@ -1124,6 +1135,9 @@ def _lr_parse(tokens: Tokens, start: str, transformer: "_ToAst", errors: list) -
         firsts[top] = first
         if state == end_state and ttype == "$END":
             return value
+
+
+_STACK_SLACK = 64
 
 
 def _room(states: list, values: list, firsts: list, size: int) -> None:

@@ -147,3 +147,16 @@ def test_parsing_leaves_the_collector_as_it_was():
     finally:
         gc.enable()
     assert kept
+
+
+def test_the_parser_stack_grows_where_empty_entries_need_room(monkeypatch):
+    """The LR stack is made as long as the tokens at the start (plus a slack); empty entries (an
+    empty description, declaration list, ...) take room without a token, and the stack grows
+    for them: with no slack, every shipped model parses to the same AST."""
+    import dsl.parser as parser
+
+    for text in SEEDS:
+        expected = parser.parse(text, "M.mdl")
+        monkeypatch.setattr(parser, "_STACK_SLACK", 0)
+        assert parser.parse(text, "M.mdl") == expected
+        monkeypatch.setattr(parser, "_STACK_SLACK", 64)
