@@ -1353,17 +1353,22 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
         text = text[1:]
     SOURCES.add(file, text)
     sink = DiagnosticSink()
-    sink.items.extend(precheck(text, file))
-    if sink.items:
-        raise MdlError(sink.items)
     gc_was_enabled = gc.isenabled()
     gc.disable()          # tokens and nodes are many small objects and no cycles: skip GC passes
     try:
         tokens = scan(text)
+        # an unterminated comment leaves its '/*', an unterminated string or quoted name a lone
+        # quote, which is a bad character: else there is nothing for ``precheck`` to find
+        if "BADCHAR" in tokens.types or "/*" in text:
+            sink.items.extend(precheck(text, file))
     except BaseException:
         if gc_was_enabled:
             gc.enable()
         raise
+    if sink.items:
+        if gc_was_enabled:
+            gc.enable()
+        raise MdlError(sink.items)
     failures: list[_ParseFailure] = []
     with _LOCK:
         _TRANSFORMER.file = file
