@@ -613,9 +613,10 @@ def _replace(obj, **changes):
 #
 # grammar.lark is compiled by lark into its LALR(1) table; the table is then driven by the small
 # loop below instead of lark's own parser front end: a single-regex lexer (keywords are reserved
-# words, so no lexer context is needed to tell them from names) and reductions that build the AST
-# directly. Stack entries carry the index of their first token instead of positions; spans are
-# made from the tokens only when a node is built. The reductions that take only the entry just
+# words, so no lexer context is needed to tell them from names) whose tokens are parallel lists
+# (``Tokens``, made by ``scan`` without a Python step per token) and reductions that build the
+# AST directly. A token is its index on the stack, and stack entries carry the index of their
+# first token instead of positions; spans are made from the token lists only when a node is built. The reductions that take only the entry just
 # pushed (the unit chains of the expression precedence levels, a number or a plain name after its
 # token) are done with the shift or the goto that pushed it, in one step (``_Tables``); nodes and
 # spans are made by ``_fast_constructor``'s functions. On a syntax error the parser repairs the
