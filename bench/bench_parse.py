@@ -177,8 +177,9 @@ def main(argv=None) -> int:
         ("fresh process: LALR table from cache / built by lark", f"{f_tab:.3f} s / {f_build:.3f} s"),
         ("fresh process: wall time, start to parsed", f"{f_wall:.3f} s"),
         ("load average (1 min) while measuring", f"{load:.2f} on {os.cpu_count()} CPUs"),
-        ("target", "under 1 s: " + ("met" if min(parse_times) < 1.0 else "NOT met")
-         + f" (best of {args.repeat})"),
+        ("target", f"under 1 s, best of {args.repeat}: wall time "
+         + ("met" if min(parse_times) < 1.0 else "NOT met") + ", CPU time "
+         + ("met" if min(cpu_times) < 1.0 else "NOT met")),
     ]
     width = max(len(a) for a, _ in rows)
     table = "\n".join(f"{a:<{width}}  {b}" for a, b in rows)
@@ -195,7 +196,8 @@ def main(argv=None) -> int:
            "`dsl.parser.parse` on the text (tokenizer, LALR driver, AST with spans); the fresh-process "
            "rows run it once in a new interpreter (import, loading the LALR table from dsl/__pycache__ and "
            "building it with lark are timed apart; the wall time excludes the extra build). The machine "
-           "is shared: wall times grow with the load average, CPU time much less.", ""]
+           "is shared: wall times grow with the load average and with other machines on the same host "
+           "(then the wall time exceeds the CPU time while nothing else runs here), CPU time much less.", ""]
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(md), encoding="utf-8")
