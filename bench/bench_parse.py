@@ -4,7 +4,7 @@ The generated model looks like the shipped ones (models/*.mdl), only much longer
 variables with modifiers and descriptions, comment lines, and acausal equations with products,
 powers, der(), function calls and if-expressions. Run from the repository root:
 
-    python bench/bench_parse.py [--lines 10000] [--repeat 5]
+    python bench/bench_parse.py [--lines 10000] [--repeat 5] [--against REV]
 
 It prints a table and writes bench/results/parse.md.
 """
@@ -129,11 +129,45 @@ print(t1 - t0, t2 - t1, t4 - t3, t5 - t4)
 """
 
 
+AGAINST = r"""
+import sys, time
+sys.path.insert(0, sys.argv[1])
+import dsl.parser
+assert dsl.parser.__file__.startswith(sys.argv[1]), dsl.parser.__file__
+text = open(sys.argv[2], encoding="utf-8").read()
+dsl.parser.parse(text, "bench.mdl")
+times = []
+for _ in range(int(sys.argv[3])):
+    t0 = time.perf_counter()
+    tree = dsl.parser.parse(text, "bench.mdl")
+    times.append(time.perf_counter() - t0)
+    del tree
+print(" ".join(map(str, times)))
+"""
+
+
+def against(rev: str, path: Path, repeat: int, tmp: Path) -> tuple[list[float], list[float]]:
+    """Parse times of the text in ``path`` by the ``dsl`` package of git revision ``rev`` and by this
+    one, each in its own interpreter, taking turns (twice each), so that both see the machine alike."""
+    old = tmp / "against"
+    old.mkdir()
+    archive = subprocess.run(["git", "archive", rev, "dsl"], cwd=ROOT, capture_output=True, check=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(old)], input=archive, check=True)
+    times: dict[str, list[float]] = {"rev": [], "this": []}
+    for _ in range(2):
+        for key, root in (("rev", old), ("this", ROOT)):
+            res = subprocess.run([sys.executable, "-c", AGAINST, str(root), str(path), str(repeat)],
+                                 capture_output=True, text=True, check=True, cwd=tmp)
+            times[key] += [float(x) for x in res.stdout.split()]
+    return times["rev"], times["this"]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--lines", type=int, default=10_000)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "parse.md"))
+    ap.add_argument("--against", metavar="REV", help="also time the parser of git revision REV in the same run")
     args = ap.parse_args(argv)
 
     text = generate(args.lines)
@@ -161,6 +195,8 @@ def main(argv=None) -> int:
             wall = time.perf_counter() - t0
             imp, tab, prs, build = (float(x) for x in res.stdout.split())
             fresh.append((wall - build, imp, tab, prs, build))
+        if args.against:
+            rev_times, this_times = against(args.against, path, args.repeat, Path(tmp))
     fresh.sort()
     f_wall, f_imp, f_tab, f_prs, f_build = fresh[len(fresh) // 2]
 
@@ -177,6 +213,14 @@ def main(argv=None) -> int:
         ("fresh process: LALR table from cache / built by lark", f"{f_tab:.3f} s / {f_build:.3f} s"),
         ("fresh process: wall time, start to parsed", f"{f_wall:.3f} s"),
         ("load average (1 min) while measuring", f"{load:.2f} on {os.cpu_count()} CPUs"),
+    ]
+    if args.against:
+        rows += [
+            (f"parse by revision {args.against} / by this one, best of {2 * args.repeat}",
+             f"{min(rev_times):.3f} s / {min(this_times):.3f} s (ratio {min(this_times) / min(rev_times):.2f}; "
+             "each in its own interpreter, taking turns)"),
+        ]
+    rows += [
         ("target", f"under 1 s, best of {args.repeat}: wall time "
          + ("met" if min(parse_times) < 1.0 else "NOT met") + ", CPU time "
          + ("met" if min(cpu_times) < 1.0 else "NOT met")),
@@ -188,7 +232,8 @@ def main(argv=None) -> int:
     machine = f"{platform.python_implementation()} {platform.python_version()}, {platform.machine()}, " \
               f"{os.cpu_count()} CPUs"
     md = ["# Parse time of a generated 10,000-line model", "",
-          f"`python bench/bench_parse.py --lines {args.lines} --repeat {args.repeat}` on {machine}.", "",
+          f"`python bench/bench_parse.py --lines {args.lines} --repeat {args.repeat}"
+          + (f" --against {args.against}" if args.against else "") + f"` on {machine}.", "",
           "| measure | value |", "|---|---|"]
     md += [f"| {a} | {b} |" for a, b in rows]
     md += ["", "The model mixes parameters and variables with modifiers and descriptions, comment lines and "
