@@ -645,14 +645,15 @@ _PUNCT = {"(": "LPAR", ")": "RPAR", "[": "LSQB", "]": "RSQB", "{": "LBRACE", "}"
 
 # one match per token, with the blanks, line breaks and comments before it (group 1) and the token
 # (group 2: a name or quoted name, a number, an operator or punctuation, a string, a character no
-# token starts with, or the end of the text); ``findall`` goes through the whole text in C. No
-# piece can match a shorter way that lets the rest match, so the possessive quantifiers of Python
-# 3.11 (``P``; a fifth faster: no backtracking points kept) match the same; ``Q`` takes a run of
-# a string's plain characters at once where that is possessive (else one character at a time,
-# which cannot backtrack exponentially on a string without its closing quote).
+# token starts with, or the end of the text; as in grammar.lark, a quoted name stays on its line
+# and a string need not); ``findall`` goes through the whole text in C. No piece can match a
+# shorter way that lets the rest match, so the possessive quantifiers of Python 3.11 (``P``; a
+# fifth faster: no backtracking points kept) match the same; ``Q`` takes a run of a string's plain
+# characters at once where that is possessive (else one character at a time, which cannot
+# backtrack exponentially on a string without its closing quote).
 _TOKEN_TEMPLATE = r"""
     ((?:[ \t\f\r\n]+P|//[^\n]*P|/\*.*?\*/)*P)
-    ( [A-Za-z_][A-Za-z0-9_]*P|'(?:[^'\\\r\n]|\\.)+P'
+    ( [A-Za-z_][A-Za-z0-9_]*P|'(?:[^'\\\r\n]|\\[^\n])+P'
     | (?:\d+P(?:\.\d*P)?|\.\d+P)(?:[eE][+-]?\d+P)?
     | :=|<=|>=|==|<>|\.[-+*/^]|[-+*/^()\[\]{};,.=:<>]
     | "(?:[^"\\]Q|\\.)*P"
@@ -673,12 +674,14 @@ _FIRST_CHAR = {**dict.fromkeys("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuv
 
 class _TokenTypes(dict):
     """Token text -> terminal (``_TOKEN_TYPES``), the others found by ``_FIRST_CHAR`` once per
-    text: one per file, as a name or number comes back many times in it."""
+    text: one per file, as a name or number comes back many times in it. A number may begin with
+    any decimal digit, as ``\\d`` in the pattern (and in grammar.lark) matches them all."""
 
     __slots__ = ()
 
     def __missing__(self, text: str) -> str:
-        type_ = self[text] = _FIRST_CHAR.get(text[:1], "BADCHAR")
+        first = text[:1]
+        type_ = self[text] = _FIRST_CHAR.get(first) or ("UNSIGNED_NUMBER" if first.isdecimal() else "BADCHAR")
         return type_
 
 

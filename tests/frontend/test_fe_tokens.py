@@ -1,6 +1,6 @@
 """The scanner (``dsl.parser.scan``): every token's text, terminal and position against references
-computed from the text directly (``str.count``, ``rfind``, one regex per token class), on random and
-mutated text."""
+computed from the text directly (``str.count``, ``rfind``, and the terminals' regexes as lark
+compiles them from grammar.lark), on random and mutated text."""
 from __future__ import annotations
 
 import re
@@ -8,16 +8,17 @@ import sys
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from lark import Lark
 
-from dsl.parser import _KEYWORDS, _PUNCT, _TOKEN_RE, _TOKEN_TEMPLATE, scan, tokenize
+from dsl.parser import _KEYWORDS, _PUNCT, _TOKEN_RE, _TOKEN_TEMPLATE, GRAMMAR_FILE, scan, tokenize
 
 from .test_fe_fuzz import JUNK, SEEDS, VOCABULARY
 
 SKIPPED = re.compile(r"(?:[ \t\f\r\n]|//[^\n]*|/\*.*?\*/)*", re.S)       # blanks and comments
 BLANKS = re.compile(r"[ \t\f\r]*")
-CLASSES = [("IDENT", re.compile(r"[A-Za-z_][A-Za-z0-9_]*|'(?:[^'\\\r\n]|\\.)+'")),
-           ("UNSIGNED_NUMBER", re.compile(r"(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")),
-           ("STRING", re.compile(r'"(?:[^"\\]|\\.)*"', re.S))]
+TERMINALS = {t.name: re.compile(t.pattern.to_regexp())
+             for t in Lark(GRAMMAR_FILE.read_text(encoding="utf-8"), parser="lalr").terminals}
+CLASSES = [(name, TERMINALS[name]) for name in ("IDENT", "UNSIGNED_NUMBER", "STRING")]
 
 
 def line_column(text: str, offset: int) -> tuple[int, int]:
@@ -27,9 +28,11 @@ def line_column(text: str, offset: int) -> tuple[int, int]:
 def expected_type(token: str) -> str:
     if token in _PUNCT:
         return _PUNCT[token]
+    if token in _KEYWORDS:               # the language's keywords and Modelica's others
+        return _KEYWORDS[token]
     for name, pattern in CLASSES:
         if pattern.fullmatch(token):
-            return _KEYWORDS.get(token, name) if name == "IDENT" else name
+            return name
     return "BADCHAR"
 
 
@@ -93,6 +96,15 @@ def test_examples():
     assert got[16] == ("end", "END", 6, 2, 6, 5)
     assert got[-1] == ("", "$END", 6, 8, 6, 8)
     assert len(scan(text)) == len(tokens)
+
+
+def test_numbers_and_quoted_names_as_grammar_lark_has_them():
+    """``\\d`` matches every decimal digit, so a number may be written in other scripts' digits (as
+    lark's UNSIGNED_NUMBER would take it); a quoted name may not run over a line break."""
+    types = [[t.type for t in tokenize(text)][:-1] for text in ("\U0001d7ce", "1\u0663.5", "\u00b2",
+                                                                   "'a\\\nb'", "'a\\'b'")]
+    assert types == [["UNSIGNED_NUMBER"], ["UNSIGNED_NUMBER"], ["BADCHAR"],
+                     ["BADCHAR", "IDENT", "BADCHAR", "IDENT", "BADCHAR"], ["IDENT"]]
 
 
 PLAIN = re.compile(_TOKEN_TEMPLATE.replace("P", "").replace("Q", ""), re.S | re.X)
