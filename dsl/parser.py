@@ -568,7 +568,7 @@ class _ToAst:
     def plain_reference(self, children, first, last):
         """The reference to a plain name (``component_reference`` of a lone ``_ref_part``)."""
         tok = children[0]
-        span = _new_span(self.file, self.lines[tok], self.columns[tok], self.end_lines[tok], self.last_columns[tok])
+        span = self._tspan(tok)
         return _ComponentRef((_RefPart(str(self.texts[tok]), (), span),), span)
 
     def array_subscripts(self, children, first, last):
@@ -616,10 +616,11 @@ def _replace(obj, **changes):
 # words, so no lexer context is needed to tell them from names) whose tokens are parallel lists
 # (``Tokens``, made by ``scan`` without a Python step per token) and reductions that build the
 # AST directly. A token is its index on the stack, and stack entries carry the index of their
-# first token instead of positions; spans are made from the token lists only when a node is built. The reductions that take only the entry just
-# pushed (the unit chains of the expression precedence levels, a number or a plain name after its
-# token) are done with the shift or the goto that pushed it, in one step (``_Tables``); nodes and
-# spans are made by ``_fast_constructor``'s functions. On a syntax error the parser repairs the
+# first token instead of positions; spans are made from the token lists only when a node is
+# built. The reductions that take only the entry just pushed (the unit chains of the expression
+# precedence levels, a number or a plain name after its token) are done with the shift or the
+# goto that pushed it, in one step (``_Tables``); nodes and spans are made by
+# ``_fast_constructor``'s functions. On a syntax error the parser repairs the
 # input locally (a section keyword before the unfinished item, or one token inserted, deleted or
 # replaced) or skips to the next ';' or section, so that several errors in one file are all
 # reported, without cascades (``_recover``).
@@ -790,7 +791,7 @@ def scan(text: str) -> Tokens:
     return tokens
 
 
-def _join_bad_characters(tokens: Tokens, before: tuple) -> None:
+def _join_bad_characters(tokens: Tokens, before: list[str]) -> None:
     """Make each run of BADCHAR tokens with only blanks between them one token (``scan``)."""
     keep = []
     previous = -1                                 # the BADCHAR token a run begins with, if any
@@ -1116,8 +1117,9 @@ def _lr_parse(tokens: Tokens, start: str, transformer: "_ToAst", errors: list) -
         else:
             children = []
             first = i
-            if len(states) < top + 2 + len(types) - i:
-                _room(states, values, firsts, top + 2 + len(types) - i)
+            need = top + 2 + len(types) - i
+            if len(states) < need:
+                _room(states, values, firsts, need)
         if kind == 2:
             value = fn(transformer, children, first, i - 1)
         elif kind == 1:
@@ -1357,6 +1359,7 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
         text = text[1:]
     SOURCES.add(file, text)
     sink = DiagnosticSink()
+    failures: list[_ParseFailure] = []
     gc_was_enabled = gc.isenabled()
     gc.disable()          # tokens and nodes are many small objects and no cycles: skip GC passes
     try:
@@ -1365,27 +1368,21 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
         # quote, which is a bad character: else there is nothing for ``precheck`` to find
         if "BADCHAR" in tokens.types or "/*" in text:
             sink.items.extend(precheck(text, file))
-    except BaseException:
+        if sink.items:
+            raise MdlError(sink.items)
+        with _LOCK:
+            _TRANSFORMER.file = file
+            _TRANSFORMER.sink = sink
+            try:
+                tree = _lr_parse(tokens, start, _TRANSFORMER, failures)
+            finally:
+                _TRANSFORMER.sink = None
+                _TRANSFORMER.use(_NO_TOKENS)
+        del tokens
+    finally:
         if gc_was_enabled:
+            _skip_young_collection()
             gc.enable()
-        raise
-    if sink.items:
-        if gc_was_enabled:
-            gc.enable()
-        raise MdlError(sink.items)
-    failures: list[_ParseFailure] = []
-    with _LOCK:
-        _TRANSFORMER.file = file
-        _TRANSFORMER.sink = sink
-        try:
-            tree = _lr_parse(tokens, start, _TRANSFORMER, failures)
-        finally:
-            _TRANSFORMER.sink = None
-            _TRANSFORMER.use(_NO_TOKENS)
-            del tokens            # (freed before the collector would go through them)
-            if gc_was_enabled:
-                _skip_young_collection()
-                gc.enable()
     syntax = [describe_failure(f, file) for f in failures]
     if len(failures) >= _MAX_ERRORS:
         last = syntax[-1]
