@@ -33,9 +33,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from compiler.pipeline import load  # noqa: E402
-from stdlib.cycles import load_cycle  # noqa: E402
-from stdlib.simulation import run_cycle  # noqa: E402
+from mdlsim.compiler.pipeline import load  # noqa: E402
+from mdlsim.stdlib.cycles import load_cycle  # noqa: E402
+from mdlsim.stdlib.simulation import run_cycle  # noqa: E402
 
 VEHICLE = "2012_Ford_Fusion.yaml"
 CYCLES = ("NEDC", "FTP75")
@@ -104,8 +104,8 @@ def gear_schedule(name: str, dt: float) -> tuple[dict, str]:
         from table_7_1 import FTP75_DOWN_KMH, FTP75_UP_KMH
     except ImportError:
         return {}, "default shift strategy"
-    from stdlib.shifting import ShiftStrategy
-    from stdlib.simulation import time_grid
+    from mdlsim.stdlib.shifting import ShiftStrategy
+    from mdlsim.stdlib.simulation import time_grid
     cyc = load_cycle(name)
     gears = ShiftStrategy(up_kmh=FTP75_UP_KMH, down_kmh=FTP75_DOWN_KMH).schedule(cyc)(time_grid(cyc, dt))
     return {"w": {"gear": gears}}, f"up-shifts at {'/'.join(map(str, FTP75_UP_KMH))} km/h (table_7_1.py)"

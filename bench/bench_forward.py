@@ -32,11 +32,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from compiler.pipeline import load  # noqa: E402
-from stdlib.cycles import load_cycle  # noqa: E402
-from stdlib.drivers import PIDDriver  # noqa: E402
-from stdlib.simulation import known_inputs, run_cycle, time_grid  # noqa: E402
-from stdlib.runtime import SimulationError  # noqa: E402
+from mdlsim.compiler.pipeline import load  # noqa: E402
+from mdlsim.stdlib.cycles import load_cycle  # noqa: E402
+from mdlsim.stdlib.drivers import PIDDriver  # noqa: E402
+from mdlsim.stdlib.simulation import known_inputs, run_cycle, time_grid  # noqa: E402
+from mdlsim.stdlib.runtime import SimulationError  # noqa: E402
 
 METHODS = [("LSODA", 1e-6), ("LSODA", 1e-3),
            ("compiled", 1e-6), ("compiled", 1e-3),
@@ -83,10 +83,10 @@ def cold_compile() -> list[tuple[str, float]]:
         "t0 = time.perf_counter(); import numba; t1 = time.perf_counter()\n"
         "from stdlib import fastode\n"
         "fastode.kernel(); t2 = time.perf_counter()\n"
-        "from compiler.pipeline import load\n"
+        "from mdlsim.compiler.pipeline import load\n"
         f"m = load({str(ROOT / 'models' / 'BasicPowertrainFlat.mdl')!r}, 'forward'); t3 = time.perf_counter()\n"
         "fastode.compile_module(m); t4 = time.perf_counter()\n"
-        "from compiler.pipeline import generate, import_text\n"
+        "from mdlsim.compiler.pipeline import generate, import_text\n"
         f"text = generate({str(ROOT / 'models' / 'BasicPowertrainFlat.mdl')!r}, 'forward')[0]\n"
         "m2 = import_text(text, 'bf_nofile'); t5 = time.perf_counter()\n"
         "fastode.compile_module(m2); t6 = time.perf_counter()\n"

@@ -76,14 +76,14 @@ def rows(folder: Path):
 
 
 def basic_nedc_time(repeat: int = 20):
-    from compiler.pipeline import load
-    from stdlib.simulation import _driver, as_cycle, known_inputs, reference, time_grid
+    from mdlsim.compiler.pipeline import load
+    from mdlsim.stdlib.simulation import _driver, as_cycle, known_inputs, reference, time_grid
     mod = load(MODELS / "BasicPowertrain.mdl", "inverse")
     cyc = as_cycle("NEDC")
     t = time_grid(cyc, 0.1, None)
     Y = reference(mod, cyc, t, _driver("smooth:a=2", "inverse"))
     w = known_inputs(mod, cyc, t, None, "auto")
-    from stdlib import fastode
+    from mdlsim.stdlib import fastode
     times = {}
     for compiled in (False, True):             # the NumPy passes (default), the compiled loop (numba)
         fastode.use_compiled_inverse(mod, compiled)

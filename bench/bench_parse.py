@@ -25,7 +25,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from dsl.parser import _tables, parse, scan  # noqa: E402
+from mdlsim.dsl.parser import _tables, parse, scan  # noqa: E402
 
 UNITS = ["kg", "m", "m/s", "Pa", "K", "N.m", "rad/s", "kg/s", "m3", "J/(kg.K)", "1"]
 FUNCS = ["sqrt", "exp", "log", "sin", "cos", "tanh", "abs"]
@@ -115,7 +115,7 @@ def _time(fn, repeat: int, clock=time.perf_counter) -> list[float]:
 FRESH = r"""
 import sys, time
 t0 = time.perf_counter()
-from dsl.parser import GRAMMAR_FILE, _build_tables, _tables, parse
+from mdlsim.dsl.parser import GRAMMAR_FILE, _build_tables, _tables, parse
 t1 = time.perf_counter()
 _tables()
 t2 = time.perf_counter()
@@ -132,14 +132,14 @@ print(t1 - t0, t2 - t1, t4 - t3, t5 - t4)
 AGAINST = r"""
 import sys, time
 sys.path.insert(0, sys.argv[1])
-import dsl.parser
-assert dsl.parser.__file__.startswith(sys.argv[1]), dsl.parser.__file__
+import mdlsim.dsl.parser
+assert mdlsim.dsl.parser.__file__.startswith(sys.argv[1]), mdlsim.dsl.parser.__file__
 text = open(sys.argv[2], encoding="utf-8").read()
-dsl.parser.parse(text, "bench.mdl")
+mdlsim.dsl.parser.parse(text, "bench.mdl")
 times = []
 for _ in range(int(sys.argv[3])):
     t0 = time.perf_counter()
-    tree = dsl.parser.parse(text, "bench.mdl")
+    tree = mdlsim.dsl.parser.parse(text, "bench.mdl")
     times.append(time.perf_counter() - t0)
     del tree
 print(" ".join(map(str, times)))
@@ -202,14 +202,14 @@ def main(argv=None) -> int:
 
     rows = [
         ("file", f"{n_lines} lines, {n_tokens} tokens ({n_tokens / n_lines:.1f} per line), {len(text) / 1024:.0f} KiB"),
-        ("tokenize (dsl.parser.scan), best / median", f"{min(tok_times):.3f} s / {statistics.median(tok_times):.3f} s"),
+        ("tokenize (mdlsim.dsl.parser.scan), best / median", f"{min(tok_times):.3f} s / {statistics.median(tok_times):.3f} s"),
         (f"parse (tokens + AST), best of {args.repeat}", f"{min(parse_times):.3f} s"),
         (f"parse, median of {args.repeat}", f"{statistics.median(parse_times):.3f} s"),
         (f"parse, CPU time, best / median of {args.repeat}",
          f"{min(cpu_times):.3f} s / {statistics.median(cpu_times):.3f} s"),
         ("parse throughput", f"{n_lines / min(parse_times):,.0f} lines/s"),
         ("fresh process: parse", f"{f_prs:.3f} s"),
-        ("fresh process: import dsl.parser", f"{f_imp:.3f} s"),
+        ("fresh process: import mdlsim.dsl.parser", f"{f_imp:.3f} s"),
         ("fresh process: LALR table from cache / built by lark", f"{f_tab:.3f} s / {f_build:.3f} s"),
         ("fresh process: wall time, start to parsed", f"{f_wall:.3f} s"),
         ("load average (1 min) while measuring", f"{load:.2f} on {os.cpu_count()} CPUs"),
@@ -238,7 +238,7 @@ def main(argv=None) -> int:
     md += [f"| {a} | {b} |" for a, b in rows]
     md += ["", "The model mixes parameters and variables with modifiers and descriptions, comment lines and "
            "equations like the shipped models (der(), powers, calls, if-expressions). 'parse' is "
-           "`dsl.parser.parse` on the text (tokenizer, LALR driver, AST with spans); the fresh-process "
+           "`mdlsim.dsl.parser.parse` on the text (tokenizer, LALR driver, AST with spans); the fresh-process "
            "rows run it once in a new interpreter (import, loading the LALR table from dsl/__pycache__ and "
            "building it with lark are timed apart; the wall time excludes the extra build). The machine "
            "is shared: wall times grow with the load average and with other machines on the same host "

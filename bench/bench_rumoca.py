@@ -58,7 +58,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from compiler.pipeline import load  # noqa: E402
+from mdlsim.compiler.pipeline import load  # noqa: E402
 
 LIBRARY = ROOT / "stdlib" / "Powertrain"
 MODELS = ROOT / "models"
@@ -253,7 +253,7 @@ def run_case(case: Case, tree: Path, source: Path, repeat: int, lsoda_repeat: in
     fw = load(source, "forward")                                # the user cache: numba's cache lives next to it
     u = np.array([signal(case.inputs[n], t) for n in fw.INPUTS])
     w = dict(case.known)
-    from stdlib import fastode
+    from mdlsim.stdlib import fastode
     methods = ["LSODA"] + (["compiled"] if fastode.numba_available() and getattr(fw, "NUMBA_READY", False) else [])
     ours_x = {}
     for method in methods:

@@ -21,8 +21,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stdlib.cycles import load_cycle  # noqa: E402
-from stdlib.drivers import LowpassDriver, SmoothDriver, _kinks  # noqa: E402
+from mdlsim.stdlib.cycles import load_cycle  # noqa: E402
+from mdlsim.stdlib.drivers import LowpassDriver, SmoothDriver, _kinks  # noqa: E402
 
 CASES = [
     ("NEDC", "smooth", 5.0, 4, 0.01),

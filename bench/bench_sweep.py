@@ -26,9 +26,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from compiler.pipeline import load  # noqa: E402
-from stdlib.simulation import run_cycle  # noqa: E402
-from stdlib.sweep import ParamSpace, sweep  # noqa: E402
+from mdlsim.compiler.pipeline import load  # noqa: E402
+from mdlsim.stdlib.simulation import run_cycle  # noqa: E402
+from mdlsim.stdlib.sweep import ParamSpace, sweep  # noqa: E402
 
 TARGET_S = 10.0
 DRIVER = "smooth:a=2"
@@ -116,7 +116,7 @@ def main(argv=None) -> int:
                                               progress=False))
             add("dask, LocalCluster 2 processes, incl. start-up", n, wd, None)
             t0 = time.perf_counter()
-            from stdlib.sweep import _local_cluster        # the cluster sweep(backend="dask") starts
+            from mdlsim.stdlib.sweep import _local_cluster        # the cluster sweep(backend="dask") starts
             with _local_cluster(distributed, 2) as cluster, distributed.Client(cluster) as client:
                 start = time.perf_counter() - t0
                 sweep(args.model, "NEDC", ["i[1]=13,13.1"], driver=DRIVER, chunk=chunk, backend="dask",
@@ -138,7 +138,7 @@ def main(argv=None) -> int:
     add(f"separate run_cycle calls, {args.subset} measured, extrapolated", n, ws / args.subset * n,
         cs / args.subset * n, " (extrapolated)")
     # separate mdlc simulate processes (import, cache lookup, run), extrapolated from 3
-    cmd = [sys.executable, "-m", "compiler.cli", "simulate", args.model, "--cycle", "NEDC", "--mode", "inverse",
+    cmd = [sys.executable, "-m", "mdlsim.compiler.cli", "simulate", args.model, "--cycle", "NEDC", "--mode", "inverse",
            "--driver", DRIVER, "--json"]
     t0 = time.perf_counter()
     for p in sets[:3]:

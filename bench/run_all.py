@@ -53,11 +53,11 @@ for p in (str(ROOT), str(BENCH), str(EXPERIMENTS)):
     if p not in sys.path:
         sys.path.insert(0, p)
 
-from compiler import pipeline  # noqa: E402
-from compiler.pipeline import load  # noqa: E402
-from stdlib.cycles import load_cycle  # noqa: E402
-from stdlib.drivers import PIDDriver  # noqa: E402
-from stdlib.simulation import _driver, known_inputs, reference, run_cycle, time_grid  # noqa: E402
+from mdlsim.compiler import pipeline  # noqa: E402
+from mdlsim.compiler.pipeline import load  # noqa: E402
+from mdlsim.stdlib.cycles import load_cycle  # noqa: E402
+from mdlsim.stdlib.drivers import PIDDriver  # noqa: E402
+from mdlsim.stdlib.simulation import _driver, known_inputs, reference, run_cycle, time_grid  # noqa: E402
 
 MODELS = ROOT / "models"
 SHIPPED = sorted(p.stem for p in MODELS.glob("*.mdl"))
@@ -303,7 +303,7 @@ def basic_inverse(report: Report, repeat: int) -> dict:
                       "steps": runs.summary.steps}
     # the same runs on the compiled loop of the algebraic inverse (numba: what sweeps and
     # CycleObjective run; a plain run_cycle keeps the NumPy passes)
-    from stdlib import fastode
+    from mdlsim.stdlib import fastode
     fastode.use_compiled_inverse(inv, True)
     try:
         run_cycle(inv, "NEDC", "smooth:a=2", dt=0.1)                      # compile (or load) the loop
@@ -335,7 +335,7 @@ def basic_inverse(report: Report, repeat: int) -> dict:
     report.target("basic powertrain, inverse, NEDC, 0.1-s grid, compiled loop (numba, as sweeps run it)",
                   f"{ms(figc)} ms (median {ms(med(c['wall']))} ms)", "< 2 ms", figc < T_BASIC_INV,
                   detail=(f"run_cycle(inv, 'NEDC', 'smooth:a=2').summary.wall_time (smoothing + simulate) with "
-                          f"stdlib.fastode.use_compiled_inverse(inv) ({c['method']}), best of {repeat}; "
+                          f"mdlsim.stdlib.fastode.use_compiled_inverse(inv) ({c['method']}), best of {repeat}; "
                           f"simulate alone {ms(best(c['simulate']))} ms"),
                   profile=inv_profile, remedy=INV_REMEDY, skip=INV_SKIP)
     report.target("basic powertrain, inverse, NEDC, 0.1-s grid (NumPy passes, the default)", f"{ms(fig)} ms (median {ms(med(b['wall']))} ms)",
@@ -370,7 +370,7 @@ def basic_inverse(report: Report, repeat: int) -> dict:
 
 
 def flex_inverse(report: Report, repeat: int) -> dict:
-    from stdlib import fastode
+    from mdlsim.stdlib import fastode
     inv = load(MODELS / "FlexPowertrain.mdl", "inverse")
     n = max(3, repeat // 4)
     _, calls = timed(lambda: run_cycle(inv, "NEDC", "smooth:a=2"), n, warmup=1)
@@ -393,7 +393,7 @@ def flex_inverse(report: Report, repeat: int) -> dict:
     report.target("flexible powertrain, inverse, NEDC, compiled BDF2 (numba, as sweeps run it)",
                   f"{ms(fig_c)} ms (median {ms(med(walls_c))} ms)", "< 50 ms", fig_c < T_FLEX_INV,
                   detail=(f"run_cycle(inv, 'NEDC', 'smooth:a=2').summary.wall_time with "
-                          f"stdlib.fastode.use_compiled_inverse(inv), best of {len(walls_c)}; {st.get('method')}: "
+                          f"mdlsim.stdlib.fastode.use_compiled_inverse(inv), best of {len(walls_c)}; {st.get('method')}: "
                           f"{rc.summary.steps} grid points, {st.get('iterations')} Newton iterations, "
                           f"{st.get('evaluations')} point evaluations, {st.get('jacobians')} Jacobians; x and u "
                           f"agree with the NumPy solver's to {agree:.1e} (relative); the first call in this process "
@@ -417,7 +417,7 @@ def flex_inverse(report: Report, repeat: int) -> dict:
 
 def diesel(report: Report, repeat: int) -> dict:
     import sec_7_5 as D
-    from stdlib.runtime import simulate_inverse
+    from mdlsim.stdlib.runtime import simulate_inverse
     dinv, dfw = load(MODELS / "DieselEGRVGT.mdl", "inverse"), load(MODELS / "DieselEGRVGT.mdl", "forward")
     t = np.round(np.arange(0.0, D.T_END + D.DT / 2, D.DT), 10)
     Y = D.trajectories(t, 1.0)
@@ -451,7 +451,7 @@ def diesel(report: Report, repeat: int) -> dict:
 
 def sweep_target(report: Report, repeat: int) -> dict:
     import bench_sweep as S
-    from stdlib.sweep import sweep
+    from mdlsim.stdlib.sweep import sweep
     module = load(MODELS / "BasicPowertrainFlat.mdl", "inverse")
     space = S.gear_space(module, 0.10, 5)
     # warm-up: a sweep large enough (COMPILED_SETS) that the sweep's instance of the module has its
@@ -471,7 +471,7 @@ def sweep_target(report: Report, repeat: int) -> dict:
     info = min(serial)[2]
     small = S.gear_space(module, 0.10, 3)
     profile = lambda: sweep(module, "NEDC", small, driver=S.DRIVER, workers=1, progress=False)  # noqa: E731
-    common = (f"stdlib.sweep.sweep(BasicPowertrainFlat inverse, 'NEDC', bench_sweep.gear_space(±10 %, 5), "
+    common = (f"mdlsim.stdlib.sweep.sweep(BasicPowertrainFlat inverse, 'NEDC', bench_sweep.gear_space(±10 %, 5), "
               f"driver='{S.DRIVER}'), best of {repeat}: chunk {info.get('chunk')}")
     report.target(f"{len(space)}-run gear-ratio sweep, local backend, two forked processes (`processes=True`)",
                   f"{wall2:.2f} s (median {med([r[0] for r in forked]):.2f} s)", "< 10 s", wall2 < T_SWEEP,
@@ -540,7 +540,7 @@ def fastsim_target(report: Report, repeat: int) -> dict | None:
 CHILD = r"""
 import json, sys, time
 t0 = time.perf_counter()
-from compiler.pipeline import load
+from mdlsim.compiler.pipeline import load
 t1 = time.perf_counter()
 import numpy
 t2 = time.perf_counter()
@@ -665,13 +665,13 @@ def compile_times(report: Report, cold_repeat: int, cached_repeat: int) -> dict:
             f"'process' is the interpreter's whole life (start, imports, compile, exit). Cached, fresh process: the "
             f"same call in a new interpreter on the filled cache (best/median of {cached_repeat}), including the "
             f"import of NumPy that the generated module triggers (the child imports NumPy just before the load to "
-            f"time it apart); `import compiler.pipeline` is not included. Cached, in process: this process, the module "
+            f"time it apart); `import mdlsim.compiler.pipeline` is not included. Cached, in process: this process, the module "
             f"dropped from the in-memory table and read back from the disk cache (best/median of {cached_repeat + 2}); "
             f"'memo' is a repeated `load` served from memory. Forward modules' numba functions are compiled "
             f"lazily at the first compiled run, not here (bench/results/forward.md measures them).\n\n"
             + table(["model", "mode", "cold [s]", "cold median [s]", "cold process [s]", "cached [ms]",
                      "cached median [ms]", "cached without NumPy's import [ms]", "NumPy import [ms]",
-                     "import compiler.pipeline [ms]", "cached process [s]", "in process [ms]",
+                     "import mdlsim.compiler.pipeline [ms]", "cached process [s]", "in process [ms]",
                      "in process median [ms]", "memo", "note"], rows))
     report.section("Compile times", text)
     return data

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from dsl.diagnostics import Diagnostic, DiagnosticSink, MdlError, suggest
-from dsl.loader import Loader, ResolvedClass
+from mdlsim.dsl.diagnostics import Diagnostic, DiagnosticSink, MdlError, suggest
+from mdlsim.dsl.loader import Loader, ResolvedClass
 
 from .flatten import FlatModel, Flattener
 

@@ -1,4 +1,4 @@
-"""The ``mdlc`` command line (DESIGN.md, "Command line").
+"""The ``mdlc`` command line (README, "A short tour"; docs/architecture.md).
 
 Errors in a model are printed as diagnostics (``file:line:col: error: ...``) and the command
 exits with status 1; no Python traceback reaches the user unless ``--debug`` is given.
@@ -9,7 +9,7 @@ import argparse
 import sys
 from importlib import metadata
 
-from dsl.diagnostics import MdlError, render_all
+from mdlsim.dsl.diagnostics import MdlError, render_all
 
 from .commands import UsageError
 
@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as err:  # an internal error: never a traceback without --debug
         if args.debug:
             raise
-        if type(err).__name__ in _RUN_ERRORS and type(err).__module__.startswith("stdlib."):
+        if type(err).__name__ in _RUN_ERRORS and type(err).__module__.startswith("mdlsim.stdlib."):
             # a run that cannot go on (a Newton solve, the zero dynamics): the model's or the inputs' fault
             print(f"mdlc: error: {err}", file=sys.stderr)
             return EXIT_MODEL_ERROR

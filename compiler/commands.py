@@ -1,4 +1,4 @@
-"""The sub-commands of ``mdlc`` beyond ``check``: compile, info, simulate (DESIGN.md)."""
+"""The sub-commands of ``mdlc`` beyond ``check``: compile, info, simulate."""
 from __future__ import annotations
 
 import json
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dsl.diagnostics import MdlError
+from mdlsim.dsl.diagnostics import MdlError
 
 
 class UsageError(Exception):
@@ -124,7 +124,7 @@ def cmd_compile(args) -> int:
 # ============================================================================ info
 
 def info_dict(path, options) -> dict:
-    """What ``mdlc info --json`` prints (DESIGN.md lists the required keys)."""
+    """What ``mdlc info --json`` prints (docs/architecture.md lists the keys)."""
     from .inversion import invert
     from .pipeline import analyse_file
     from .algebra import NewtonBlock
@@ -264,8 +264,8 @@ def _print_summary(run, as_json: bool, label: str = "") -> None:
 
 
 def cmd_simulate(args) -> int:
-    from stdlib.cycles import CycleError, load_cycle
-    from stdlib.simulation import DEFAULT_FORWARD_DRIVER, DEFAULT_INVERSE_DRIVER, run_cycle
+    from mdlsim.stdlib.cycles import CycleError, load_cycle
+    from mdlsim.stdlib.simulation import DEFAULT_FORWARD_DRIVER, DEFAULT_INVERSE_DRIVER, run_cycle
     from .pipeline import load
 
     options = _options(args)
@@ -292,7 +292,7 @@ def cmd_simulate(args) -> int:
                 raise UsageError(str(err)) from None
             except FileNotFoundError:
                 raise UsageError(f"no such cycle or file: {args.cycle}") from None
-            from stdlib.progress import Progress
+            from mdlsim.stdlib.progress import Progress
             end = cycle.t[-1] if args.t_end is None else min(args.t_end, cycle.t[-1])
             with Progress(end, label=f"{mode} {module.MODEL} on {cycle.name}", start=cycle.t[0]) as bar:
                 extra = {"progress": bar.update} if mode == "forward" else {}
@@ -330,7 +330,7 @@ def cmd_simulate(args) -> int:
             paths.append(str(path))
         print(f"csv: {', '.join(paths)}", file=sys.stderr if args.json else sys.stdout)
     if args.plot:
-        from stdlib.plotting import plot_runs
+        from mdlsim.stdlib.plotting import plot_runs
         first = next(iter(results.values()))
         variables = list(first.inputs) + [s for s in first.states if s != "v"]
         path = Path(args.plot)
@@ -408,7 +408,7 @@ def _simulate_signals(module, mode: str, args, params: dict):
         if not rows:
             raise UsageError(f"{args.ycsv}: no column for the prescribed output {name!r}")
         if len(rows) < r + 1:
-            from stdlib.drivers import parse_driver
+            from mdlsim.stdlib.drivers import parse_driver
             spec = next((d for d in args.driver if not d.lower().startswith("pid")), "smooth:a=1")
             drv = parse_driver(spec)
             rows = list(drv.reference((t, rows[0]), t, r))

@@ -12,10 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Iterable
 
-from dsl import ast
-from dsl.ast import Span
-from dsl.diagnostics import DiagnosticSink, MdlError, suggest
-from dsl.loader import BUILTIN_TYPES, Loader, ResolvedClass
+from mdlsim.dsl import ast
+from mdlsim.dsl.ast import Span
+from mdlsim.dsl.diagnostics import DiagnosticSink, MdlError, suggest
+from mdlsim.dsl.loader import BUILTIN_TYPES, Loader, ResolvedClass
 
 #: attributes a modifier may set on a Real/Integer/Boolean variable
 ATTRIBUTES = ("start", "fixed", "min", "max", "unit", "nominal", "displayUnit", "quantity",
@@ -788,7 +788,7 @@ def _mod_tree_from(mod: ast.Modification, table: _NameTable, owner: ResolvedClas
 
 def _outer_scope(rc: ResolvedClass):
     """The scope a class is written in (for resolving its own short base)."""
-    from dsl.loader import Scope
+    from mdlsim.dsl.loader import Scope
     return Scope(rc.package, rc.file, rc.roots, rc.enclosing)
 
 
@@ -807,12 +807,12 @@ def _join(prefix: str, name: str) -> str:
 
 
 def _diag(message: str, span: Span | None, file: str | None = None):
-    from dsl.diagnostics import Diagnostic
+    from mdlsim.dsl.diagnostics import Diagnostic
     return Diagnostic(message, span, file=file)
 
 
 def _source_text(span: Span) -> str:
-    from dsl.diagnostics import SOURCES
+    from mdlsim.dsl.diagnostics import SOURCES
     line = SOURCES.line(span.file, span.line)
     if line is None:
         return ""

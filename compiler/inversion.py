@@ -25,7 +25,7 @@ from typing import Mapping
 import numpy as np
 import sympy as sp
 
-from dsl.diagnostics import Diagnostic, MdlError, suggest
+from mdlsim.dsl.diagnostics import Diagnostic, MdlError, suggest
 
 from . import algebra
 from .algebra import Assignment, Block, NewtonBlock

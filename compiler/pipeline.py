@@ -1,6 +1,6 @@
 """The compiler pipeline, pass by pass, and the cache of generated modules.
 
-text → AST (dsl.parser) → flat model (flatten) → sympy (symbolic) → structure (structure) →
+text → AST (mdlsim.dsl.parser) → flat model (flatten) → sympy (symbolic) → structure (structure) →
 state space (statespace) → [inverse system (inversion)] → code (codegen). Generated modules are
 deterministic and cached by the hash of everything they depend on (the model's source files,
 the compiler version, the options); the cache is written atomically (temporary file, rename),
@@ -20,10 +20,10 @@ from types import ModuleType
 
 from typing import TYPE_CHECKING
 
-from dsl.diagnostics import Diagnostic, MdlError
+from mdlsim.dsl.diagnostics import Diagnostic, MdlError
 
 if TYPE_CHECKING:  # the passes are imported when a model is compiled, not when a cached one is loaded
-    from dsl.loader import Loader
+    from mdlsim.dsl.loader import Loader
 
     from .flatten import FlatModel
     from .statespace import StateSpace
@@ -77,7 +77,7 @@ def _hash_sources(files) -> str:
 
 def analyse_file(path: str | Path, options: Options = Options(), loader: "Loader | None" = None) -> Compiled:
     """Run the passes up to the state space."""
-    from dsl.loader import Loader
+    from mdlsim.dsl.loader import Loader
 
     from . import flatten as _flatten
     from .statespace import to_statespace

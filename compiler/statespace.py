@@ -1,7 +1,7 @@
 """The explicit state-space form x' = f(x, u, w, t), y = h(x, u, w, t).
 
 States are the variables under ``der`` that survived index reduction, in declaration order, with
-the model's start values. Inputs are split as DESIGN.md says: ``inputs`` (u) are the ones the
+the model's start values. Inputs are split as the generated-code contract says (docs/architecture.md): ``inputs`` (u) are the ones the
 inverse problem solves for (the ``inverse`` annotation, default all), ``known`` (w) the rest.
 ``outputs`` are the prescribed outputs (the annotation, default all) and ``extra_outputs`` the
 model's other outputs (e.g. a fuel flow), computed in both modes.
@@ -17,7 +17,7 @@ from typing import Mapping
 
 import sympy as sp
 
-from dsl.diagnostics import Diagnostic, MdlError, suggest
+from mdlsim.dsl.diagnostics import Diagnostic, MdlError, suggest
 
 from .algebra import Assignment, Block, NewtonBlock
 from .structure import Alias, Reduction, StructuredModel
@@ -80,7 +80,7 @@ def _attr_number(var, name: str):
     expr = var.attr(name) if var is not None else None
     if expr is None:
         return None
-    from dsl import ast
+    from mdlsim.dsl import ast
     if isinstance(expr, ast.Number):
         return float(expr.value)
     if isinstance(expr, ast.UnaryOp) and expr.op == "-" and isinstance(expr.operand, ast.Number):
@@ -90,7 +90,7 @@ def _attr_number(var, name: str):
 
 def _attr_string(var, name: str) -> str:
     expr = var.attr(name) if var is not None else None
-    from dsl import ast
+    from mdlsim.dsl import ast
     return expr.value if isinstance(expr, ast.String) else ""
 
 

@@ -19,7 +19,7 @@ from typing import Mapping
 import numpy as np
 import sympy as sp
 
-from dsl.diagnostics import Diagnostic, MdlError
+from mdlsim.dsl.diagnostics import Diagnostic, MdlError
 
 from . import algebra
 from .algebra import Assignment, Block, NewtonBlock

@@ -1,5 +1,5 @@
-"""``mdlc sweep``: design-space exploration over the product of parameter values (DESIGN.md,
-"Command line"; issue 7). The work is done by :func:`stdlib.sweep.sweep`::
+"""``mdlc sweep``: design-space exploration over the product of parameter values (README,
+"Command line"; issue 7). The work is done by :func:`mdlsim.stdlib.sweep.sweep`::
 
     mdlc sweep models/BasicPowertrain.mdl --cycle NEDC --mode inverse --driver smooth:a=2 \\
         --param 'i[1]=11.8:14.5:5' --param 'i[2]=6.0:7.5:5' --set m=1500 \\
@@ -65,8 +65,8 @@ def register(sub, add_common) -> None:
 
 
 def cmd_sweep(args) -> int:
-    from stdlib.cycles import CycleError, load_cycle
-    from stdlib.sweep import METRICS, ParamSpace, SweepError, sweep
+    from mdlsim.stdlib.cycles import CycleError, load_cycle
+    from mdlsim.stdlib.sweep import METRICS, ParamSpace, SweepError, sweep
     from .pipeline import load
 
     if not args.param:

@@ -14,9 +14,9 @@ from typing import Mapping
 
 import sympy as sp
 
-from dsl import ast
-from dsl.ast import Span
-from dsl.diagnostics import DiagnosticSink, MdlError, suggest
+from mdlsim.dsl import ast
+from mdlsim.dsl.ast import Span
+from mdlsim.dsl.diagnostics import DiagnosticSink, MdlError, suggest
 
 from .flatten import FlatEquation, FlatFunction, FlatModel, FlatVariable
 

@@ -1,4 +1,4 @@
-"""Typed abstract syntax tree of the .mdl language (LANGUAGE.md).
+"""Typed abstract syntax tree of the .mdl language (docs/language.md).
 
 Every node is a frozen dataclass carrying the ``Span`` of source text it came from, so that
 every later pass can point a diagnostic at ``file:line:col``. The classes have slots: a parsed model

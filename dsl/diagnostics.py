@@ -1,4 +1,4 @@
-"""Diagnostics: ``file:line:col: error: message``, the source line and a caret (LANGUAGE.md).
+"""Diagnostics: ``file:line:col: error: message``, the source line and a caret (docs/language.md).
 
 Every pass reports problems in a model as ``Diagnostic`` values and raises ``MdlError`` holding
 one or more of them; the command line renders them with ``render`` and never shows a traceback.

@@ -1,4 +1,4 @@
-"""Resolve dotted class names to classes in files, as LANGUAGE.md says (and as Modelica does).
+"""Resolve dotted class names to classes in files, as docs/language.md says (and as Modelica does).
 
 ``Powertrain.Engine.IntakeManifold`` is ``<root>/Powertrain/Engine/IntakeManifold.mdl``, or a class
 of that name nested in ``<root>/Powertrain/Engine.mdl`` or ``<root>/Powertrain/Engine/package.mdl``.
@@ -67,7 +67,7 @@ class Loader:
 
     def __init__(self, paths: Iterable[str | Path] = (), use_mdlpath: bool = True,
                  stdlib_root: Path | None = None):
-        from stdlib import MDL_ROOT
+        from mdlsim.stdlib import MDL_ROOT
 
         self.extra_roots = [Path(p) for p in paths]
         self.use_mdlpath = use_mdlpath

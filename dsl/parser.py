@@ -1,4 +1,4 @@
-"""Parse .mdl text into the typed AST of ``dsl.ast``.
+"""Parse .mdl text into the typed AST of ``mdlsim.dsl.ast``.
 
 lark compiles ``grammar.lark`` into an LALR(1) table; a single-regex tokenizer and a small driver
 over that table build the AST directly (see "the parser object" below). ``parse(text, file)``
@@ -46,7 +46,7 @@ def _fast_constructor(cls):
     """A function that makes an instance of the frozen dataclass ``cls`` like ``cls(...)`` (same
     parameters and defaults) in about a third of the time: the instance is made as one of a
     mutable class with the same slots, filled by plain attribute stores, then given its class
-    (the parser makes one per node and span; the ``dsl.ast`` classes have no ``__post_init__``)."""
+    (the parser makes one per node and span; the ``mdlsim.dsl.ast`` classes have no ``__post_init__``)."""
     from dataclasses import MISSING, fields
 
     twin = type(f"_Mutable{cls.__name__}", (), {"__slots__": cls.__slots__})
@@ -96,7 +96,7 @@ class _ClassPrefix(tuple):
 
 
 class _ToAst:
-    """Builds ``dsl.ast`` nodes while the LALR parser reduces (inline transformer)."""
+    """Builds ``mdlsim.dsl.ast`` nodes while the LALR parser reduces (inline transformer)."""
 
     def __init__(self) -> None:
         self.file = "<input>"
@@ -161,7 +161,7 @@ class _ToAst:
         fields = dict(spec)
         if kind == "operator" or expandable:
             what = "'operator' classes" if kind == "operator" else "expandable connectors"
-            self._report(f"{what} are not part of the .mdl language (LANGUAGE.md)", fields["name_span"])
+            self._report(f"{what} are not part of the .mdl language (docs/language.md)", fields["name_span"])
         return ast.ClassDef(kind=kind, partial=partial, expandable=expandable, span=self._span(first, last), **fields)
 
     def class_prefixes(self, children, first, last):

@@ -110,7 +110,7 @@ _UNSUPPORTED = {
 def _unsupported(word: str) -> str:
     if word in _UNSUPPORTED:
         return _UNSUPPORTED[word]
-    return f"'{word}' is a Modelica keyword that the .mdl language does not support (LANGUAGE.md)"
+    return f"'{word}' is a Modelica keyword that the .mdl language does not support (docs/language.md)"
 
 
 def _misspelt_keyword(before) -> tuple | None:

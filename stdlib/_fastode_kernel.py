@@ -1,4 +1,4 @@
-"""numba kernels of :mod:`stdlib.fastode` (imported only when a compiled run is asked for).
+"""numba kernels of :mod:`mdlsim.stdlib.fastode` (imported only when a compiled run is asked for).
 
 One generic integrator, compiled once for every model: the model's functions come in as numba
 first-class function values (``FunctionType``), so the integrator does not depend on the model and

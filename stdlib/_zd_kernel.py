@@ -1,16 +1,16 @@
-"""numba kernel of :mod:`stdlib.fastode` for stable zero dynamics (imported only when asked for).
+"""numba kernel of :mod:`mdlsim.stdlib.fastode` for stable zero dynamics (imported only when asked for).
 
 ``causal_bdf2`` integrates η′ = s(η, Y_d) (eq. 3.10) causally on the grid with the variable-step
-BDF2 formula of :func:`stdlib.zerodynamics.causal_bdf2` (the same coefficients, the same implicit
+BDF2 formula of :func:`mdlsim.stdlib.zerodynamics.causal_bdf2` (the same coefficients, the same implicit
 Euler restarts where a gear changes), but step by step: at each grid point a small Newton solves
 a0 η_n + a1 η_{n-1} + a2 η_{n-2} = c s(η_n), starting from the linear extrapolation of the last two
 points. Its Jacobian a0 I − c ∂s/∂η takes ∂s/∂η by forward differences and keeps it from step to
 step while the iteration contracts well (a simplified Newton, as implicit Runge-Kutta codes do);
-it stops on the test of :func:`stdlib.zerodynamics.newton_converged`. The solution of the
+it stops on the test of :func:`mdlsim.stdlib.zerodynamics.newton_converged`. The solution of the
 discrete equations is the one the NumPy solver finds (all steps at once), to the tolerance.
 
 The model comes in as a numba first-class function value, the generated module's ``_zd_point_n``
-(x, u and s at one point, see ``compiler.codegen.inverse``), so this kernel is compiled once for
+(x, u and s at one point, see ``mdlsim.compiler.codegen.inverse``), so this kernel is compiled once for
 every model and cached next to this file.
 """
 from __future__ import annotations
@@ -69,7 +69,7 @@ def _solve(M, b, out):
 
 @njit(inline="always")
 def _converged(size, previous, tol):
-    """:func:`stdlib.zerodynamics.newton_converged`."""
+    """:func:`mdlsim.stdlib.zerodynamics.newton_converged`."""
     rho = size / previous if previous > 0.0 else 1.0
     return size < tol or (rho < 0.5 and rho / (1.0 - rho) * size < tol)
 

@@ -11,7 +11,7 @@ v_d, v_d′, …, v_d⁽ᵒʳᵈᵉʳ⁾. Two such drivers:
 
 Several outputs (the diesel case) take one reference each: ``driver.references({"lambda": sig1,
 "x_egr": sig2}, t, orders={"lambda": 1, "x_egr": 1}) -> {name: ndarray (r+1, n)}``, where a signal
-is a :class:`~stdlib.cycles.Cycle` or a piecewise-linear ``(t, values)`` pair.
+is a :class:`~mdlsim.stdlib.cycles.Cycle` or a piecewise-linear ``(t, values)`` pair.
 
 Forward simulation: the PID driver of eq. (4.1), :class:`PIDDriver`, and :class:`DiagonalPID`
 (one PID per output/input pair, for several outputs). A forward ``simulate`` integrates the

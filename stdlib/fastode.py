@@ -1,9 +1,9 @@
 """Compiled forward simulation: the generated model's numba flavour integrated by a numba kernel.
 
 ``simulate_forward(module, t, u, ..., method="compiled")`` comes here (``runtime`` dispatches on
-the method's name). The same semantics as the scipy path in :mod:`stdlib.runtime`: tabulated
+the method's name). The same semantics as the scipy path in :mod:`mdlsim.stdlib.runtime`: tabulated
 inputs linear between grid samples, held known inputs constant between their changes, the PID
-driver of :mod:`stdlib.drivers` in the loop (its states integrated with the plant's), the event
+driver of :mod:`mdlsim.stdlib.drivers` in the loop (its states integrated with the plant's), the event
 conditions frozen while integrating and each switch located and stepped over exactly, the same
 default tolerances. What changes is that the whole loop runs in machine code.
 
@@ -14,7 +14,7 @@ wherever the step size is held down by stability, and back; ``"compiled:rodas4"`
 intake manifold makes the basic one stiff at steady speeds (RODAS4 takes a few steps where DOPRI5
 takes thousands), the drive shaft makes the flexible one a lightly damped oscillator that both
 must resolve (DOPRI5, of higher order and cheaper per step, needs fewer and cheaper steps);
-``bench/bench_forward.py`` has the figures. The integrator is in :mod:`stdlib._fastode_kernel`.
+``bench/bench_forward.py`` has the figures. The integrator is in :mod:`mdlsim.stdlib._fastode_kernel`.
 
 numba is optional (``pip install mdlsim[fast]``): without it, or for a module without a
 compiled flavour (``NUMBA_READY`` false) or an input given as an arbitrary callable
@@ -33,7 +33,7 @@ set where :func:`use_compiled_inverse` switched it on (sweeps of many sets and `
 do; a single run does not pay numba's import and compile), and ``method="numpy"`` keeps the
 NumPy passes. Models with stable zero dynamics and an affine input (the flexible powertrain)
 have one as well, under the same switch: ``_zd_point_n`` gives x, u and s at one grid point
-(ψ⁻¹'s torn blocks by Newton) and the kernel of :mod:`stdlib._zd_kernel` runs BDF2 step by step
+(ψ⁻¹'s torn blocks by Newton) and the kernel of :mod:`mdlsim.stdlib._zd_kernel` runs BDF2 step by step
 (:func:`zero_dynamics_inverse`); unstable zero dynamics stay on the Picard iteration.
 """
 from __future__ import annotations
@@ -422,8 +422,8 @@ def _zd_kernel():
 def zero_dynamics_inverse(module, t, Yt, W, P, eta0, quasi_static: bool, coefficients, tol: float,
                           max_iter: int, force: bool = False):
     """``(eta, x, u, stats)`` of a model with stable zero dynamics on the grid ``t``: the BDF2 of
-    :func:`stdlib.zerodynamics.causal_bdf2` (its ``coefficients``) step by step in the compiled
-    kernel of :mod:`stdlib._zd_kernel`, the model at each point from its ``_zd_point_n``; None
+    :func:`mdlsim.stdlib.zerodynamics.causal_bdf2` (its ``coefficients``) step by step in the compiled
+    kernel of :mod:`mdlsim.stdlib._zd_kernel`, the model at each point from its ``_zd_point_n``; None
     where it is not switched on (:func:`use_compiled_inverse`) or does not apply (no numba, a
     batch of parameter sets; ``force``: run it though not switched on). Errors are raised as the
     NumPy solver raises them."""

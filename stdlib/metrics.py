@@ -315,7 +315,7 @@ def summarize(result, cycle, speed: str = "v", fuel_flow: str | None = None,
               input_limits: dict | None = None, idle_flow: float = IDLE_FLOW,
               density: float = FUEL_DENSITY, driver: str = "", wall_time: float | None = None,
               steps: int | None = None) -> Summary:
-    """Summary of a :class:`~stdlib.result.Result` against its (unsmoothed) cycle.
+    """Summary of a :class:`~mdlsim.stdlib.result.Result` against its (unsmoothed) cycle.
 
     ``speed``: the variable holding the vehicle speed (m/s); ``fuel_flow``: the variable holding the
     fuel mass flow (kg/s), if any; ``input_limits``: input name → (min or None, max or None)

@@ -1,4 +1,4 @@
-"""A small progress bar on stderr for long runs (DESIGN.md: "long runs show progress on a terminal").
+"""A small progress bar on stderr for long runs (long runs show progress on a terminal).
 
 Shown only when stderr is a terminal and the run has lasted over a second; a no-op otherwise::
 

@@ -1,4 +1,4 @@
-"""The result of a forward or inverse simulation (the generated-code contract, DESIGN.md)."""
+"""The result of a forward or inverse simulation (the generated-code contract, docs/architecture.md)."""
 from __future__ import annotations
 
 import csv

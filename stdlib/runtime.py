@@ -731,7 +731,7 @@ def _one_set(P: tuple) -> tuple:
 
 def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1e-9, iterations=None,
                      max_iterations=50, keep_iterates=False) -> Result:
-    """Inverse dynamic simulation over the grid ``t`` (DESIGN.md contract; thesis section 3.3)."""
+    """Inverse dynamic simulation over the grid ``t`` (the generated-code contract; thesis section 3.3)."""
     from . import zerodynamics as zd
 
     started = _time.perf_counter()

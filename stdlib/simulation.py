@@ -3,8 +3,8 @@
 The command line (``mdlc simulate``), the sweeps and user scripts all go through
 ``run_cycle``::
 
-    from compiler.pipeline import load
-    from stdlib.simulation import run_cycle
+    from mdlsim.compiler.pipeline import load
+    from mdlsim.stdlib.simulation import run_cycle
     inv = load("models/BasicPowertrain.mdl", "inverse")
     run = run_cycle(inv, "NEDC", driver="smooth:a=2", p={"r": 0.45})
     print(run.summary.table())

@@ -38,7 +38,7 @@ microseconds, and the interpreter holds the GIL between the passes), so several 
 through processes: ``processes=True`` (``mdlc sweep --processes``) forks ``workers`` (default: one
 per core) worker processes on this machine, which inherit the prepared cycle and module and send
 back only the rows; the dask backend for a cluster. An algebraic inverse model runs its compiled
-loop (numba, ``stdlib.fastode.use_compiled_inverse``) for the chunks of one set (the automatic
+loop (numba, ``mdlsim.stdlib.fastode.use_compiled_inverse``) for the chunks of one set (the automatic
 chunk on NEDC's 0.1-s grid) of a sweep of at least ``COMPILED_SETS`` sets and in
 ``CycleObjective`` (the NumPy passes in smaller sweeps: numba's compile would cost more than it
 saves); the rows agree to 1e-12 either way.
@@ -60,7 +60,7 @@ are the local backend's, each one vectorised call; a task is a run of consecutiv
 tasks per worker, at least 32 sets each, so that the scheduler's overhead per task does not
 show); the prepared context (grid, Y_d, schedules, band) is broadcast to the workers once, and
 every worker loads the compiled module itself through
-``compiler.pipeline.load(path, mode, options)`` (the model file's path and the options are sent,
+``mdlsim.compiler.pipeline.load(path, mode, options)`` (the model file's path and the options are sent,
 never the module object), so they share the on-disk cache. With the same chunking the results
 are bit-identical to the local backend's. Dask is an optional extra: ``pip install 'mdlsim[dask]'``.
 On a cluster of your own, start the workers without dask's default ``MALLOC_TRIM_THRESHOLD_``
@@ -77,10 +77,10 @@ thread or worker, and an objective returns the numbers a fresh ``mdlc simulate -
 density 0.745 kg/l by default; only for models with a fuel-flow output), distance, tracking error
 against the unsmoothed cycle (RMS, max, km/h), the share of time outside the ±2 km/h ±1 s band,
 infeasibility as ``run_cycle``'s summary reports it (the number of stretches where an input or a
-state leaves its [min, max], :func:`stdlib.metrics.infeasible_stretches`, and in forward runs
+state leaves its [min, max], :func:`mdlsim.stdlib.metrics.infeasible_stretches`, and in forward runs
 where the driver holds an input at a limit while the speed leaves the band; their total duration
 as the sum of last-minus-first sample times; a 0/1 ``feasible`` flag) and the wall time (the chunk's, divided by its rows).
-The formulas are those of :mod:`stdlib.metrics`, applied along the batch axis.
+The formulas are those of :mod:`mdlsim.stdlib.metrics`, applied along the batch axis.
 """
 from __future__ import annotations
 
@@ -306,7 +306,7 @@ class ModelRef:
 
     def load(self):
         """The module, through the compiler's cache; kept per process for the same source hash."""
-        from compiler.pipeline import Options, load
+        from mdlsim.compiler.pipeline import Options, load
         key = (self.path, self.mode, self.options, self.sha256)
         mod = _LOADED.get(key)
         if mod is None:
@@ -355,7 +355,7 @@ class _Context:
 
 def _module_of(module_or_path, mode: str, options):
     """The module (compiled, or from the cache) and the reference dask workers load it by."""
-    from compiler.pipeline import Options, load
+    from mdlsim.compiler.pipeline import Options, load
     options = options if options is not None else Options()
     if isinstance(module_or_path, (str, os.PathLike)):
         path = str(Path(module_or_path).resolve())
@@ -457,7 +457,7 @@ def _instance(module) -> _Instance:
             except OSError:
                 text = None
         if text is not None:
-            from compiler.pipeline import import_text
+            from mdlsim.compiler.pipeline import import_text
             name = f"{module.__name__}__sweep{next(_COPY_COUNT)}"
             mod = import_text(text, name, Path(file))
             sys.modules.pop(name, None)      # the instance's functions hold their own globals
@@ -502,7 +502,7 @@ def _simulate(inst: _Instance, ctx: _Context, p: dict, known: dict):
 
 
 def _batch_metrics(ctx: _Context, result, n: int) -> dict[str, np.ndarray]:
-    """The :mod:`stdlib.metrics` measures of every run of a (batch) result, along the batch axis."""
+    """The :mod:`mdlsim.stdlib.metrics` measures of every run of a (batch) result, along the batch axis."""
     t = ctx.t
     N = t.size
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -545,7 +545,7 @@ def _batch_metrics(ctx: _Context, result, n: int) -> dict[str, np.ndarray]:
             lengths.append(t[c[1::2] - 1] - t[c[0::2]])
         if saturated is not None and name in ctx.inputs:
             # forward runs: the driver holds the input at a limit while the speed leaves the band
-            # (stdlib.metrics.saturated_stretches, row by row: one scipy run per row anyway)
+            # (mdlsim.stdlib.metrics.saturated_stretches, row by row: one scipy run per row anyway)
             for k in range(n):
                 found = saturated(t, u[k], name, v[k] - ctx.vc, lo, hi)
                 rows.append(np.full(len(found), k, dtype=np.int64))
@@ -852,7 +852,7 @@ def sweep(module, cycle="NEDC", params=(), driver=None, dt: float = 0.1, chunk: 
     forked processes, default one per core) or ``"dask"``
     (``scheduler``: None for a local cluster of ``workers`` (default 2) processes, an address
     ``"tcp://HOST:PORT"``, or a ``dask.distributed.Client``); ``options``: the compiler's
-    :class:`compiler.pipeline.Options` (sent to dask workers with the file's path).
+    :class:`mdlsim.compiler.pipeline.Options` (sent to dask workers with the file's path).
     """
     if backend not in ("local", "dask"):
         raise SweepError(f"backend must be 'local' or 'dask', not {backend!r}")
@@ -1076,7 +1076,7 @@ class CycleObjective:
     schedule computed, the tolerance band tabulated); each call is one ``simulate`` and the
     vectorised metrics, with the module's pristine Newton start values, so that
     ``objective(x)`` returns exactly the numbers ``mdlc simulate FILE --set name=x_k ...`` reports
-    (and ``stdlib.simulation.run_cycle``). The value of ``objective(x)`` is ``metric`` (lower is
+    (and ``mdlsim.stdlib.simulation.run_cycle``). The value of ``objective(x)`` is ``metric`` (lower is
     better; ``sign=-1`` to maximise a metric); ``penalty`` (l/100 km, or the metric's unit) is
     added per second of infeasible stretches, 0 by default.
     """

@@ -1,4 +1,4 @@
-"""Code generation: readable, deterministic Python/NumPy modules (DESIGN.md, "Generated code")."""
+"""Code generation: readable, deterministic Python/NumPy modules (docs/architecture.md, "The generated-code contract")."""
 from .forward import generate_forward
 
 __all__ = ["generate_forward"]

@@ -2,7 +2,7 @@
 
 Everything is vectorised: ``x`` may be ``(n_states,)``, ``(n_states, n_times)`` or
 ``(n_states, n_batch, n_times)``; a parameter given as an array ``(n_batch,)`` broadcasts along
-the batch axis. The solver loop itself lives in ``stdlib.runtime``; the module only carries the
+the batch axis. The solver loop itself lives in ``mdlsim.stdlib.runtime``; the module only carries the
 model. Event conditions can be frozen (``mode``) so the solver integrates a smooth system
 between switches and stops exactly on each switching surface.
 """
@@ -130,7 +130,7 @@ def preamble(ss: StateSpace, pr: Printer, mode: str, doc: str, source_hash: str,
         "",
         "import numpy as np",
         "",
-        "from stdlib import runtime as _rt",
+        "from mdlsim.stdlib import runtime as _rt",
         "",
         f"MODEL = {py_literal(ss.name)}",
         f"MODE = {mode!r}",
@@ -256,7 +256,7 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
                           ss, spr, list(ss.output_exprs[:len(ss.outputs)]), block_labels, frozen=True, scalar=True)
     out += model_function("_crossings_s(t, x, u, w, P)", "_crossings for one point.",
                           ss, spr, [e.crossing for e in ss.events], block_labels, frozen=False, scalar=True)
-    # the numba-compilable flavour (stdlib.fastode compiles and integrates it when numba is there)
+    # the numba-compilable flavour (mdlsim.stdlib.fastode compiles and integrates it when numba is there)
     if not ss.implicit:
         cpr = CompiledPrinter(names)
         out.append("NUMBA_READY = True")
@@ -367,7 +367,7 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
         "",
         'def simulate(t, u, p=None, x0=None, w=None, method="LSODA", rtol=1e-6, atol=None, max_step=None):',
         '    """Integrate from ``t[0]`` over the grid ``t``; ``u`` is an array (n_inputs, len(t)),',
-        "    a callable u(t, x, y) or a driver (stdlib.drivers). Returns a ``stdlib.result.Result``.\"\"\"",
+        "    a callable u(t, x, y) or a driver (mdlsim.stdlib.drivers). Returns a ``mdlsim.stdlib.result.Result``.\"\"\"",
         "    return _rt.simulate_forward(_MODULE, t, u, p=p, x0=x0, w=w, method=method, rtol=rtol, atol=atol,",
         "                                max_step=max_step)",
         "",

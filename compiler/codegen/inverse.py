@@ -2,7 +2,7 @@
 zero dynamics η′ = s(η, Y) (eq. 3.10) and its Jacobian, and ``simulate``.
 
 Everything is evaluated on whole arrays: an algebraic inverse model (no zero dynamics) runs over
-the whole time grid in one vectorised pass; the zero-dynamics solvers (``stdlib.zerodynamics``)
+the whole time grid in one vectorised pass; the zero-dynamics solvers (``mdlsim.stdlib.zerodynamics``)
 call these functions on whole trajectories too.
 """
 from __future__ import annotations
@@ -60,7 +60,7 @@ def _compiled_algebraic_inverse(inv: InverseSystem, names) -> list[str]:
     """The numba flavour of ``_states`` and ``_inputs`` for an algebraic inverse model (no zero
     dynamics, ψ⁻¹ in closed form, u affine): one loop over the grid computing x = ψ⁻¹(Y) and α, β
     of (3.9) point by point, without the whole-grid temporaries of the NumPy passes
-    (``stdlib.fastode.algebraic_inverse`` compiles and calls it; the division by β stays there)."""
+    (``mdlsim.stdlib.fastode.algebraic_inverse`` compiles and calls it; the division by β stays there)."""
     ss = inv.statespace
     if inv.eta or not inv.psi_closed or not inv.affine:
         return ["NUMBA_INVERSE = False   # zero dynamics, a numeric psi^-1 or a non-affine input: NumPy only", ""]
@@ -160,7 +160,7 @@ def _compiled_newton(cpr: CompiledPrinter, b: NewtonBlock, ind: str, tear_offset
 
 def _compiled_zero_dynamics(inv: InverseSystem, names) -> list[str]:
     """The numba flavour of ``_states``, ``_inputs`` and ``_zero_dynamics`` at one grid point, for
-    ``stdlib.fastode``'s step-by-step BDF2 of stable zero dynamics (eq. 3.10): x = psi^-1(Y, eta)
+    ``mdlsim.stdlib.fastode``'s step-by-step BDF2 of stable zero dynamics (eq. 3.10): x = psi^-1(Y, eta)
     (closed-form blocks and torn blocks by Newton), u from (3.9) and s = f_eta(x, u). Models with
     a non-affine input, or without zero dynamics, have none."""
     ss = inv.statespace
@@ -402,7 +402,7 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
         '    """Inverse simulation on the grid ``t`` for the prescribed outputs ``Y`` (dict name -> (r+1, len(t))).',
         "    Zero dynamics: causal (stable), Picard iteration (unstable, eq. 3.13-3.14) or exact (linear);",
         "    ``method``: 'bdf2' (default for stable), 'picard', a scipy solver name, 'compiled' (the numba",
-        "    flavour for this call, see stdlib.fastode) or 'numpy' (never the numba flavour).\"\"\"",
+        "    flavour for this call, see mdlsim.stdlib.fastode) or 'numpy' (never the numba flavour).\"\"\"",
         "    return _rt.simulate_inverse(_MODULE, t, Y, p=p, eta0=eta0, w=w, method=method, tol=tol,",
         "                                iterations=iterations, max_iterations=max_iterations)",
         "",

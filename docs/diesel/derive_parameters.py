@@ -758,8 +758,8 @@ def main(argv=None):
     eig_table("   forward:", eig_sorted(evB["A"]), sorted(THESIS_FORWARD))
     eig_table("   zero dynamics:", eig_sorted(evB["Z"]), sorted(THESIS_ZERO))
 
-    # ---- baseline: REFERENCE.md's starting values (not stationary) --------------------
-    print("\n11. For reference: REFERENCE.md's suggested starting values (K_t = 2.89, not stationary)")
+    # ---- baseline: the design notes' starting values (not stationary) --------------------
+    print("\n11. For reference: the design notes' suggested starting values (K_t = 2.89, not stationary)")
     ref = dict(base)
     ref.update({PS["K_t"]: K_T_PUBLISHED, PS["T_em"]: 794.0, PS["eta_vol"]: 0.907, PS["eta_c"]: 0.736,
                 PS["eta_tm"]: 0.50, PS["Phi_c"]: 0.193, PS["u_delta"]: 105e-6})

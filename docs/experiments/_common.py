@@ -32,7 +32,7 @@ def model(name: str) -> str:
 
 
 def load(name: str, mode: str):
-    from compiler.pipeline import load as _load
+    from mdlsim.compiler.pipeline import load as _load
     return _load(model(name), mode)
 
 
@@ -50,7 +50,7 @@ def git_commit() -> str:
 
 
 def code_location() -> str:
-    import compiler
+    import mdlsim.compiler as compiler
     return str(Path(compiler.__file__).resolve().parents[1])
 
 

@@ -17,7 +17,7 @@ THESIS_ZD = (-6.8, 15.8)
 
 
 def info(name: str) -> dict:
-    out = subprocess.run([sys.executable, "-m", "compiler.cli", "info", C.model(name), "--json"],
+    out = subprocess.run([sys.executable, "-m", "mdlsim.compiler.cli", "info", C.model(name), "--json"],
                          cwd=C.ROOT, capture_output=True, text=True)
     if out.returncode != 0:
         raise RuntimeError(f"mdlc info {name}.mdl failed: {out.stderr.strip()}")

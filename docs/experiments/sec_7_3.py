@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 import _common as C
-from stdlib.drivers import PIDDriver
-from stdlib.simulation import run_cycle
+from mdlsim.stdlib.drivers import PIDDriver
+from mdlsim.stdlib.simulation import run_cycle
 
 T_END = 200.0
 KP, KI = 8e-5, 1e-6

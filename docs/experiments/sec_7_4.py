@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 import _common as C
-from stdlib.drivers import PIDDriver
-from stdlib.simulation import run_cycle
+from mdlsim.stdlib.drivers import PIDDriver
+from mdlsim.stdlib.simulation import run_cycle
 
 KP, KI = 8e-5, 1e-6
 A = 5
@@ -71,7 +71,7 @@ def main():
     fig712 = C.save(fig, "sec_7_4_fig_7_12.png")
 
     # ---------------------------------------------------------------- Figures 7.7-7.11 (1700 kg)
-    from stdlib.plotting import plot_runs
+    from mdlsim.stdlib.plotting import plot_runs
     lab = VEHICLES[0][0]
     fig77 = C.figure_path("sec_7_4_fig_7_7-7_11.png")
     plot_runs({"forward (PID)": runs[("forward", lab)].result, "inverse (a = 5)": runs[("inverse", lab)].result},

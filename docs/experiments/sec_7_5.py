@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 import _common as C
-from stdlib.drivers import SmoothDriver
-from stdlib.runtime import simulate_inverse
+from mdlsim.stdlib.drivers import SmoothDriver
+from mdlsim.stdlib.runtime import simulate_inverse
 
 T_END, DT = 10.0, 0.01
 LAMBDA0, XEGR0 = 2.77, 0.071

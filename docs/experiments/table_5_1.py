@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 import _common as C
-from stdlib.drivers import PIDDriver
-from stdlib.metrics import FUEL_DENSITY, IDLE_FLOW
-from stdlib.simulation import run_cycle
+from mdlsim.stdlib.drivers import PIDDriver
+from mdlsim.stdlib.metrics import FUEL_DENSITY, IDLE_FLOW
+from mdlsim.stdlib.simulation import run_cycle
 
 RADII = (0.3, 0.45)
 PIDS = ((1.5e-4, 1e-5), (5e-4, 5e-6))
@@ -190,7 +190,7 @@ inverse comparison is guaranteed to be about the vehicle and not about the drive
 
 Our inverse a = 2: {base[0.3]:.3f} / {base[0.45]:.3f} l/100 km against the thesis' 8.595 / 7.265
 (−{100 * (1 - base[0.3] / 8.595):.1f} % / {100 * (base[0.45] / 7.265 - 1):+.1f} %).
-REFERENCE.md's quick estimate with the same fuel definition gives about 8.3 / 7.1.
+The design notes' quick estimate with the same fuel definition gives about 8.3 / 7.1.
 
 Sensitivity of the inverse a = 2 number (each row changes one thing):
 
@@ -200,7 +200,7 @@ Sensitivity of the inverse a = 2 number (each row changes one thing):
   the inverse model uses to compute A_eff from the required air flow; the fuel flow follows from
   p_i and ω_e, which the prescribed speed fixes. (It changes the forward runs only through the
   driver's loop gain.) We use γ = {gamma:g}, the usual value for air; the thesis prints 1.26.
-- **The sign of y_i in (6.8)** shifts the air charge and so the fuel by a few percent (REFERENCE.md:
+- **The sign of y_i in (6.8)** shifts the air charge and so the fuel by a few percent (the design notes:
   8.3 / 7.1 with the printed sign, 8.0 / 6.9 with the other). We keep the printed sign.
 - **Idle and standstill**: the thesis' model has no clutch; ours holds the engine at idle speed with a
   slipping launch clutch at low vehicle speed (and in neutral), burning the engine's own fuel flow

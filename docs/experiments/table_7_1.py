@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 import _common as C
-from stdlib.drivers import PIDDriver
-from stdlib.runtime import simulate_inverse
-from stdlib.simulation import run_cycle
+from mdlsim.stdlib.drivers import PIDDriver
+from mdlsim.stdlib.runtime import simulate_inverse
+from mdlsim.stdlib.simulation import run_cycle
 
 U_MIN_FREE = -5e-3
 CYCLES = ("NEDC", "FTP75")
@@ -49,8 +49,8 @@ def gear_options(cycle) -> dict:
     FTP75 gets later up-shifts."""
     if cycle != "FTP75":
         return {}
-    from stdlib.shifting import ShiftStrategy
-    from stdlib.simulation import as_cycle, time_grid
+    from mdlsim.stdlib.shifting import ShiftStrategy
+    from mdlsim.stdlib.simulation import as_cycle, time_grid
     cyc = as_cycle(cycle)
     t = time_grid(cyc, 0.1)
     return {"w": {"gear": ShiftStrategy(up_kmh=FTP75_UP_KMH, down_kmh=FTP75_DOWN_KMH).schedule(cyc)(t)}}

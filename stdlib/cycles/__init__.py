@@ -133,7 +133,7 @@ class Cycle:
         """Prescribed gear at ``t`` (0 = neutral); raises if the cycle has no gear schedule."""
         if self.gear is None:
             raise CycleError(f"cycle {self.name!r} has no gear schedule "
-                             "(use stdlib.shifting.ShiftStrategy to make one)")
+                             "(use mdlsim.stdlib.shifting.ShiftStrategy to make one)")
         return self._step(self.gear, t)
 
     def clutch_at(self, t) -> np.ndarray:

@@ -108,7 +108,7 @@ def nedc_segments():
 
 
 def nedc():
-    """The NEDC as a :class:`~stdlib.cycles.Cycle` (speed in m/s), with gear and clutch."""
+    """The NEDC as a :class:`~mdlsim.stdlib.cycles.Cycle` (speed in m/s), with gear and clutch."""
     from . import Cycle
 
     t, v_kmh, gear, clutch, phases = nedc_segments()

@@ -14,7 +14,7 @@ def _private_cache(tmp_path_factory, monkeypatch):
 @pytest.fixture
 def cli(capsys):
     """cli(*argv) -> (exit status, stdout, stderr) of ``mdlc``."""
-    from compiler.cli import main
+    from mdlsim.compiler.cli import main
 
     def run(*argv):
         rc = main([str(a) for a in argv])

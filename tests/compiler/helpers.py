@@ -9,7 +9,7 @@ import numpy as np
 from numpy.polynomial import Polynomial
 from scipy.interpolate import CubicSpline
 
-from compiler.pipeline import Options, analyse_file, generate, import_text
+from mdlsim.compiler.pipeline import Options, analyse_file, generate, import_text
 
 ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "models"
@@ -30,7 +30,7 @@ def module(path, mode: str = "forward", **options):
 
 
 def inverse_system(path, **options):
-    from compiler.inversion import invert
+    from mdlsim.compiler.inversion import invert
     opts = Options(**options)
     compiled = analyse_file(path, opts)
     return invert(compiled.statespace, dict(opts.at))

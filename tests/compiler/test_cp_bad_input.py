@@ -7,8 +7,8 @@ import re
 import numpy as np
 import pytest
 
-from dsl.diagnostics import MdlError
-from stdlib.runtime import SimulationError
+from mdlsim.dsl.diagnostics import MdlError
+from mdlsim.stdlib.runtime import SimulationError
 
 from .helpers import analyse_file, module, write
 

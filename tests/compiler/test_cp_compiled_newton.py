@@ -11,9 +11,9 @@ import sympy as sp
 
 numba = pytest.importorskip("numba")
 
-from compiler.algebra import Assignment, NewtonBlock  # noqa: E402
-from compiler.codegen.common import CompiledPrinter, Names  # noqa: E402
-from compiler.codegen.inverse import _compiled_newton  # noqa: E402
+from mdlsim.compiler.algebra import Assignment, NewtonBlock  # noqa: E402
+from mdlsim.compiler.codegen.common import CompiledPrinter, Names  # noqa: E402
+from mdlsim.compiler.codegen.inverse import _compiled_newton  # noqa: E402
 
 a, b, z = sp.symbols("a b z", real=True)
 

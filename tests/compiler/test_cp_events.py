@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stdlib.runtime import SimulationError
+from mdlsim.stdlib.runtime import SimulationError
 
 from .helpers import module, write
 

@@ -112,6 +112,6 @@ def test_constraint_on_an_input_is_reported(tmp_path):
           x = 2*u;
         end InputConstraint;
     """)
-    from dsl.diagnostics import MdlError
+    from mdlsim.dsl.diagnostics import MdlError
     with pytest.raises(MdlError, match=r"time derivative of the input\(s\) u"):
         analyse_file(path)

@@ -6,9 +6,9 @@ import re
 import numpy as np
 import pytest
 
-from dsl.diagnostics import MdlError
-from stdlib.runtime import SimulationError
-from stdlib.zerodynamics import ZeroDynamicsError
+from mdlsim.dsl.diagnostics import MdlError
+from mdlsim.stdlib.runtime import SimulationError
+from mdlsim.stdlib.zerodynamics import ZeroDynamicsError
 
 from .helpers import inverse_system, module, write
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compiler.pipeline import generate, import_text, load
+from mdlsim.compiler.pipeline import generate, import_text, load
 
 from .helpers import ROOT, module, write
 
@@ -28,7 +28,7 @@ equation
 end 'Q"""; import os; os.system("touch PWNED6"); """';
 '''
 
-ALLOWED_IMPORTS = {"numpy", "math", "stdlib", "sys"}
+ALLOWED_IMPORTS = {"numpy", "math", "sys", "mdlsim.stdlib"}   # and from mdlsim.stdlib only the runtime
 
 
 def _static_check(text: str) -> None:
@@ -36,9 +36,10 @@ def _static_check(text: str) -> None:
     tree = ast.parse(text)
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            assert {a.name.split(".")[0] for a in node.names} <= ALLOWED_IMPORTS, ast.dump(node)
+            assert {a.name for a in node.names} <= ALLOWED_IMPORTS, ast.dump(node)
         elif isinstance(node, ast.ImportFrom):
-            assert node.module.split(".")[0] in ALLOWED_IMPORTS, ast.dump(node)
+            assert node.module in ALLOWED_IMPORTS, ast.dump(node)
+            assert node.module != "mdlsim.stdlib" or [a.name for a in node.names] == ["runtime"], ast.dump(node)
         elif isinstance(node, ast.Call):
             name = node.func.attr if isinstance(node.func, ast.Attribute) else getattr(node.func, "id", "")
             assert name not in {"system", "exec", "eval", "__import__", "popen", "open"}, ast.dump(node)
@@ -192,7 +193,7 @@ def test_concurrent_compiles_in_threads_never_show_a_half_written_module(tmp_pat
 
 SUBPROCESS = """
 import sys
-from compiler.pipeline import load
+from mdlsim.compiler.pipeline import load
 mod = load(sys.argv[1], sys.argv[2])
 print(mod.MODEL, mod.MODE)
 """

@@ -5,7 +5,7 @@
 - The basic powertrain's NEDC fuel consumption (inverse, a = 2, r = 0.3 m) lies in a plausible band:
   7-10 l/100 km with fuel = ∫ max(W_f, 0.15 g/s) dt and density 0.745 kg/l. The thesis has 8.595; our
   model, with its launch clutch and the regulation's gear schedule, gives about 8.4 (docs/table_5_1.md),
-  REFERENCE.md's quick estimate 8.3. The band is that of a plausible result for a 1700 kg car with a
+  the design notes' quick estimate 8.3. The band is that of a plausible result for a 1700 kg car with a
   2.3 l SI engine, wide enough for the modelling choices of docs/table_5_1.md (the sign of y_i, the
   idle treatment, the gear schedule: each moves the number by a few percent), narrow enough to catch
   a wrong unit or a broken fuel-flow output.
@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compiler.pipeline import load
-from stdlib.metrics import FUEL_DENSITY, IDLE_FLOW
-from stdlib.simulation import run_cycle
+from mdlsim.compiler.pipeline import load
+from mdlsim.stdlib.metrics import FUEL_DENSITY, IDLE_FLOW
+from mdlsim.stdlib.simulation import run_cycle
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 RADII = (0.3, 0.45)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compiler.pipeline import load
+from mdlsim.compiler.pipeline import load
 
 ROOT = Path(__file__).resolve().parents[2]
 MDL = Path(__file__).resolve().parent / "mdl"
@@ -27,7 +27,7 @@ def powertrain(name: str):
 def throttle_trace(name: str, t_end: float):
     """The grid, the inverse run's throttle clipped to the input limits, the gear schedule and the
     inverse run's start state over the first t_end seconds of NEDC (the brief's given input)."""
-    from stdlib.simulation import run_cycle
+    from mdlsim.stdlib.simulation import run_cycle
     inv = load(ROOT / "models" / f"{name}.mdl", "inverse")
     fw = powertrain(name)
     run = run_cycle(inv, "NEDC", "smooth:a=5", t_end=t_end)
@@ -38,9 +38,9 @@ def throttle_trace(name: str, t_end: float):
 
 def pid_setup(name: str, t_end: float):
     """The PID driver of the forward runs (kp=8e-5, ki=1e-6) on NEDC, from rest."""
-    from stdlib.cycles import load_cycle
-    from stdlib.drivers import PIDDriver
-    from stdlib.simulation import known_inputs, time_grid
+    from mdlsim.stdlib.cycles import load_cycle
+    from mdlsim.stdlib.drivers import PIDDriver
+    from mdlsim.stdlib.simulation import known_inputs, time_grid
     fw = powertrain(name)
     cyc = load_cycle("NEDC")
     t = time_grid(cyc, 0.1, t_end)

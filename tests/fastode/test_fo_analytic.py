@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("numba")
 
 from fo_helpers import mdl_model  # noqa: E402
-from stdlib.runtime import SimulationError  # noqa: E402
+from mdlsim.stdlib.runtime import SimulationError  # noqa: E402
 
 METHODS = ["compiled", "compiled:rodas4", "compiled:dopri5"]
 TIGHT = {"rtol": 1e-10, "atol": 1e-12}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fo_helpers import mdl_model
-from stdlib import fastode
+from mdlsim.stdlib import fastode
 
 T = np.linspace(0.0, 3.0, 31)
 

@@ -1,7 +1,7 @@
 """The compiled (numba) flavours of inverse models against the NumPy passes.
 
 ``_inverse_n`` (algebraic models) evaluates the same expressions as ``_states``/``_inputs`` point
-by point; ``_zd_point_n`` with the kernel of ``stdlib._zd_kernel`` solves stable zero dynamics
+by point; ``_zd_point_n`` with the kernel of ``mdlsim.stdlib._zd_kernel`` solves stable zero dynamics
 by BDF2 step by step, where the NumPy solver takes all steps at once: the same discrete equations,
 so the same solution to the tolerance. Both are switched on per module
 (``fastode.use_compiled_inverse``): by sweeps of many sets and by ``CycleObjective``; a plain
@@ -16,11 +16,11 @@ import pytest
 
 pytest.importorskip("numba")
 
-from compiler.pipeline import load  # noqa: E402
-from stdlib import fastode  # noqa: E402
-from stdlib import sweep as sweep_module  # noqa: E402
-from stdlib.runtime import SimulationError  # noqa: E402
-from stdlib.simulation import _driver, as_cycle, known_inputs, reference, time_grid  # noqa: E402
+from mdlsim.compiler.pipeline import load  # noqa: E402
+from mdlsim.stdlib import fastode  # noqa: E402
+from mdlsim.stdlib import sweep as sweep_module  # noqa: E402
+from mdlsim.stdlib.runtime import SimulationError  # noqa: E402
+from mdlsim.stdlib.simulation import _driver, as_cycle, known_inputs, reference, time_grid  # noqa: E402
 
 from fo_helpers import MDL, ROOT  # noqa: E402
 
@@ -130,7 +130,7 @@ def test_compiled_bdf2_of_the_flexible_powertrain_equals_the_numpy_solver(eta0):
 def test_compiled_bdf2_reports_beta_singular_at_the_time_the_numpy_solver_does():
     """A 9 t flexible powertrain cannot follow NEDC: p_i reaches p_a, where the throttle has no
     authority; both solvers stop at the same grid time with a ZeroDynamicsError."""
-    from stdlib.zerodynamics import ZeroDynamicsError
+    from mdlsim.stdlib.zerodynamics import ZeroDynamicsError
     mod = _module("FlexPowertrain", False)
     t, Y, w = _nedc(mod)
     messages = _errors_both_ways(mod, ZeroDynamicsError, t, Y, w=w, p={"m": 9000.0})
@@ -142,7 +142,7 @@ def test_compiled_bdf2_reports_beta_singular_at_the_time_the_numpy_solver_does()
 def test_compiled_bdf2_that_does_not_converge_is_an_error_naming_the_time():
     """One Newton iteration per step is not enough from the extrapolated guess: both solvers
     raise a ZeroDynamicsError (the compiled one at the first step that fails), never a NaN."""
-    from stdlib.zerodynamics import ZeroDynamicsError
+    from mdlsim.stdlib.zerodynamics import ZeroDynamicsError
     mod = _module("FlexPowertrain", False)
     t, Y, w = _nedc(mod)
     messages = _errors_both_ways(mod, ZeroDynamicsError, t, Y, w=w, max_iterations=1)
@@ -198,7 +198,7 @@ def test_large_sweeps_run_every_row_on_the_compiled_loop_small_ones_on_numpy(mon
     """The switch is per sweep: a sweep of COMPILED_SETS sets or more runs its rows (one set per
     call; batched chunks are NumPy passes) on the compiled loop, a smaller one on the NumPy passes,
     whatever ran in the process before."""
-    from stdlib.sweep import _instance, sweep
+    from mdlsim.stdlib.sweep import _instance, sweep
     mod = _module("BasicPowertrainFlat", False)
     monkeypatch.setattr(sweep_module, "COMPILED_SETS", 3)
     big = sweep(mod, "NEDC", ["i[1]=12.5,13,13.5"], driver="smooth:a=2", dt=1.0, chunk=1, progress=False)
@@ -232,7 +232,7 @@ def test_the_command_line_solver_compiled_for_an_inverse_run(capsys):
     """``mdlc simulate --mode inverse --solver compiled`` (it used to hand 'compiled' to scipy)."""
     import json
 
-    from compiler.cli import main
+    from mdlsim.compiler.cli import main
     fuel = {}
     for solver in ("bdf2", "compiled"):
         rc = main(["simulate", str(ROOT / "models" / "FlexPowertrain.mdl"), "--cycle", "NEDC", "--mode", "inverse",

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from compiler.checking import check_files
+from mdlsim.compiler.checking import check_files
 
 from .helpers import shipped, write
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 import textwrap
 from pathlib import Path
 
-from dsl.diagnostics import MdlError
-from dsl.parser import parse
+from mdlsim.dsl.diagnostics import MdlError
+from mdlsim.dsl.parser import parse
 
 REPO = Path(__file__).resolve().parents[2]
 

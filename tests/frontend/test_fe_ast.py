@@ -1,13 +1,13 @@
-"""Every construct of LANGUAGE.md parsed, with its AST (and a few spans) checked."""
+"""Every construct of docs/language.md parsed, with its AST (and a few spans) checked."""
 from __future__ import annotations
 
 import pytest
 
-from dsl import ast
-from dsl.ast import (ArrayLit, Assignment, BinaryOp, Bool, Call, ComponentRef, Connect, Equation, IfExpr,
+from mdlsim.dsl import ast
+from mdlsim.dsl.ast import (ArrayLit, Assignment, BinaryOp, Bool, Call, ComponentRef, Connect, Equation, IfExpr,
                      IfStatement, Import, InverseSpec, Modification, NamedArg, Number, RefPart, String,
                      UnaryOp)
-from dsl.parser import parse, parse_expression
+from mdlsim.dsl.parser import parse, parse_expression
 
 from .helpers import dedent
 
@@ -318,7 +318,7 @@ def test_shipped_models_parse(shipped_files):
 
 
 def test_lalr_table_cache(tmp_path, monkeypatch):
-    import dsl.parser as parser
+    import mdlsim.dsl.parser as parser
 
     grammar = tmp_path / "grammar.lark"
     grammar.write_text(parser.GRAMMAR_FILE.read_text(encoding="utf-8"), encoding="utf-8")

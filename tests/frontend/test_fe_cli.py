@@ -11,8 +11,8 @@ from importlib import metadata
 
 import pytest
 
-import compiler.checking
-from compiler.cli import main
+import mdlsim.compiler.checking
+from mdlsim.compiler.cli import main
 
 from .helpers import REPO, shipped, write
 
@@ -79,7 +79,7 @@ def boom(*args, **kwargs):
 
 
 def test_internal_error_without_debug_has_no_traceback(tmp_path, monkeypatch):
-    monkeypatch.setattr(compiler.checking, "check_files", boom)
+    monkeypatch.setattr(mdlsim.compiler.checking, "check_files", boom)
     code, out, err = run("check", str(write(tmp_path, "M.mdl", "model M\nend M;\n")))
     assert code == 3
     assert err == ("mdlc: internal error: RuntimeError: boom\n"
@@ -88,10 +88,10 @@ def test_internal_error_without_debug_has_no_traceback(tmp_path, monkeypatch):
 
 def test_debug_shows_the_traceback(tmp_path):
     path = write(tmp_path, "M.mdl", "model M\nend M;\n")
-    script = ("import sys, compiler.checking\n"
+    script = ("import sys, mdlsim.compiler.checking\n"
               "def boom(*a, **k):\n    raise RuntimeError('boom')\n"
-              "compiler.checking.check_files = boom\n"
-              "from compiler.cli import main\n"
+              "mdlsim.compiler.checking.check_files = boom\n"
+              "from mdlsim.compiler.cli import main\n"
               "sys.exit(main(sys.argv[1:]))\n")
     for args, shows in ((["--debug", "check", str(path)], True), (["check", str(path)], False)):
         proc = subprocess.run([sys.executable, "-c", script, *args], capture_output=True, text=True, cwd=REPO,

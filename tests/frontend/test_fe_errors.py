@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import pytest
 
-from dsl.diagnostics import Diagnostic, MdlError, render
-from dsl.parser import parse
+from mdlsim.dsl.diagnostics import Diagnostic, MdlError, render
+from mdlsim.dsl.parser import parse
 
 from .helpers import dedent, syntax_errors
 

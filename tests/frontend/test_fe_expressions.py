@@ -16,9 +16,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from sympy.parsing.sympy_parser import parse_expr, rationalize, standard_transformations
 
-from dsl import ast
-from dsl.diagnostics import MdlError
-from dsl.parser import parse_expression
+from mdlsim.dsl import ast
+from mdlsim.dsl.diagnostics import MdlError
+from mdlsim.dsl.parser import parse_expression
 
 # ----------------------------------------------------------------------------- generator
 # Syntactic levels of Modelica's expression grammar, loosest first; a text of level L may stand

@@ -16,8 +16,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from compiler.cli import main
-from dsl.parser import tokenize
+from mdlsim.compiler.cli import main
+from mdlsim.dsl.parser import tokenize
 
 from .helpers import REPO, shipped
 
@@ -155,7 +155,7 @@ def test_mutated_models_through_the_real_command(folder, text):
     env = dict(os.environ)
     env.pop("MDLPATH", None)
     mdlc = shutil.which("mdlc")
-    command = [mdlc] if mdlc else [sys.executable, "-m", "compiler.cli"]
+    command = [mdlc] if mdlc else [sys.executable, "-m", "mdlsim.compiler.cli"]
     proc = subprocess.run(command + ["check", str(path)], capture_output=True, text=True, timeout=60, cwd=REPO,
                           env=env)
     assert_clean(proc.returncode, proc.stderr)

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-import dsl.loader
-from compiler.cli import main
-from dsl.diagnostics import MdlError
-from dsl.loader import Loader
+import mdlsim.dsl.loader
+from mdlsim.compiler.cli import main
+from mdlsim.dsl.diagnostics import MdlError
+from mdlsim.dsl.loader import Loader
 
 from .helpers import write
 
@@ -198,8 +198,8 @@ def test_within_clause_must_match_where_the_file_is(lib, tmp_path):
 
 def test_parse_cache(tmp_path, monkeypatch):
     calls = []
-    real = dsl.loader.parse_file
-    monkeypatch.setattr(dsl.loader, "parse_file", lambda p: calls.append(Path(p).name) or real(p))
+    real = mdlsim.dsl.loader.parse_file
+    monkeypatch.setattr(mdlsim.dsl.loader, "parse_file", lambda p: calls.append(Path(p).name) or real(p))
     path = write(tmp_path, "M.mdl", "model M\n  Real x;\nequation\n  x = 1;\nend M;\n")
     loader = Loader(use_mdlpath=False)
     first = loader.parse(path)

@@ -1,4 +1,4 @@
-"""The scanner (``dsl.parser.scan``): every token's text, terminal and position against references
+"""The scanner (``mdlsim.dsl.parser.scan``): every token's text, terminal and position against references
 computed from the text directly (``str.count``, ``rfind``, and the terminals' regexes as lark
 compiles them from grammar.lark), on random and mutated text."""
 from __future__ import annotations
@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from lark import Lark
 
-from dsl.parser import _KEYWORDS, _PUNCT, _TOKEN_RE, _TOKEN_TEMPLATE, GRAMMAR_FILE, scan, tokenize
+from mdlsim.dsl.parser import _KEYWORDS, _PUNCT, _TOKEN_RE, _TOKEN_TEMPLATE, GRAMMAR_FILE, scan, tokenize
 
 from .test_fe_fuzz import JUNK, SEEDS, VOCABULARY
 
@@ -127,7 +127,7 @@ def test_parsing_leaves_the_collector_as_it_was():
     import gc
     import weakref
 
-    from dsl.parser import parse
+    from mdlsim.dsl.parser import parse
 
     class Node:
         pass
@@ -165,7 +165,7 @@ def test_the_parser_stack_grows_where_empty_entries_need_room(monkeypatch):
     """The LR stack is made as long as the tokens at the start (plus a slack); empty entries (an
     empty description, declaration list, ...) take room without a token, and the stack grows
     for them: with no slack, every shipped model parses to the same AST."""
-    import dsl.parser as parser
+    import mdlsim.dsl.parser as parser
 
     for text in SEEDS:
         expected = parser.parse(text, "M.mdl")

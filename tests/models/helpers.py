@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compiler.pipeline import analyse_file, generate, import_text
+from mdlsim.compiler.pipeline import analyse_file, generate, import_text
 
 ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "models"

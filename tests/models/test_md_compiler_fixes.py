@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from compiler.algebra import solve_explicit
-from compiler.pipeline import analyse_file, generate, import_text
+from mdlsim.compiler.algebra import solve_explicit
+from mdlsim.compiler.pipeline import analyse_file, generate, import_text
 
 
 def _write(tmp_path, name, text):

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from compiler import cli
-from dsl.parser import parse_file
+from mdlsim.compiler import cli
+from mdlsim.dsl.parser import parse_file
 from .helpers import LIBRARY, MODELS
 
 LIBRARY_FILES = sorted(LIBRARY.rglob("*.mdl"))

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
 
-from compiler.pipeline import load
-from stdlib.cycles import load_cycle
-from stdlib.drivers import SmoothDriver
+from mdlsim.compiler.pipeline import load
+from mdlsim.stdlib.cycles import load_cycle
+from mdlsim.stdlib.drivers import SmoothDriver
 
 SETTLE = 0.5          # s after a switch before the comparison starts
 

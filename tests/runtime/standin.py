@@ -1,4 +1,4 @@
-"""Hand-written stand-ins for generated forward modules (the contract of DESIGN.md).
+"""Hand-written stand-ins for generated forward modules (the generated-code contract, docs/architecture.md).
 
 ``first_order(tau, K, u_min, u_max)``: the plant tau·v′ = −v + K·u, state and output ``v``,
 input ``u``. ``two_channel()``: two decoupled first-order plants (outputs ``y1``, ``y2``, inputs
@@ -13,7 +13,7 @@ from types import SimpleNamespace
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from stdlib.result import Result, as_params
+from mdlsim.stdlib.result import Result, as_params
 
 
 def _module(name, states, inputs, outputs, params, limits, f, h):

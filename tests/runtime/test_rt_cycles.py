@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stdlib.cycles import Cycle, CycleError, load_cycle, read_cycle_csv
+from mdlsim.stdlib.cycles import Cycle, CycleError, load_cycle, read_cycle_csv
 
 DATA = Path(__file__).resolve().parents[2] / "stdlib" / "cycles"
 

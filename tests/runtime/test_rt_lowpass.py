@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from stdlib.cycles import Cycle, load_cycle
-from stdlib.drivers import LowpassDriver
+from mdlsim.stdlib.cycles import Cycle, load_cycle
+from mdlsim.stdlib.drivers import LowpassDriver
 
 
 def _chain(n, tau):

@@ -4,10 +4,10 @@ import json
 import numpy as np
 import pytest
 
-from stdlib.cycles import Cycle
-from stdlib.metrics import (Stretch, distance, fuel_consumption, fuel_mass, infeasible_stretches,
+from mdlsim.stdlib.cycles import Cycle
+from mdlsim.stdlib.metrics import (Stretch, distance, fuel_consumption, fuel_mass, infeasible_stretches,
                             summarize, time_outside_band, tolerance_band, tracking_error)
-from stdlib.result import Result
+from mdlsim.stdlib.result import Result
 
 
 def test_distance():

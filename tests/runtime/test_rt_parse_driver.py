@@ -1,7 +1,7 @@
 """Driver specs from the command line."""
 import pytest
 
-from stdlib.drivers import LowpassDriver, PIDDriver, SmoothDriver, parse_driver
+from mdlsim.stdlib.drivers import LowpassDriver, PIDDriver, SmoothDriver, parse_driver
 
 
 def test_good_specs():

@@ -5,8 +5,8 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from standin import first_order, two_channel
-from stdlib.cycles import Cycle
-from stdlib.drivers import DiagonalPID, PIDDriver
+from mdlsim.stdlib.cycles import Cycle
+from mdlsim.stdlib.drivers import DiagonalPID, PIDDriver
 
 
 def _simulate(module, bound, t_eval, x0):

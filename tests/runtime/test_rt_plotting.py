@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from standin import first_order
-from stdlib.cycles import Cycle
-from stdlib.drivers import PIDDriver, SmoothDriver
-from stdlib.plotting import plot_runs, save_figure
-from stdlib.result import Result
+from mdlsim.stdlib.cycles import Cycle
+from mdlsim.stdlib.drivers import PIDDriver, SmoothDriver
+from mdlsim.stdlib.plotting import plot_runs, save_figure
+from mdlsim.stdlib.result import Result
 
 
 def _runs():
@@ -50,8 +50,8 @@ def test_headless_and_leaves_the_users_backend_alone(tmp_path):
     code = textwrap.dedent(f"""
         import sys, matplotlib
         matplotlib.use("svg")                       # the user's own choice, made before us
-        from stdlib.plotting import plot_runs
-        from stdlib.result import Result
+        from mdlsim.stdlib.plotting import plot_runs
+        from mdlsim.stdlib.result import Result
         import numpy as np
         t = np.linspace(0, 10, 11)
         r = Result(t=t, x=t[None], u=t[None], y=t[None], states=("v",), inputs=("u",), outputs=("v",))

@@ -1,7 +1,7 @@
 """Progress bar: silent off a terminal and for short runs."""
 import io
 
-from stdlib.progress import Progress
+from mdlsim.stdlib.progress import Progress
 
 
 class FakeTTY(io.StringIO):

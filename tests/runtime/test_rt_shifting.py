@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from stdlib.cycles import Cycle, load_cycle
-from stdlib.shifting import DEFAULT_RATIOS, ShiftStrategy, engine_speed_rpm
+from mdlsim.stdlib.cycles import Cycle, load_cycle
+from mdlsim.stdlib.shifting import DEFAULT_RATIOS, ShiftStrategy, engine_speed_rpm
 
 
 def _kmh(t, v):

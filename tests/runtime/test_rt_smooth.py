@@ -4,8 +4,8 @@ import pytest
 import sympy as sp
 from scipy.integrate import quad
 
-from stdlib.cycles import Cycle, load_cycle
-from stdlib.drivers import SmoothDriver
+from mdlsim.stdlib.cycles import Cycle, load_cycle
+from mdlsim.stdlib.drivers import SmoothDriver
 
 
 def _kernel_derivatives(a, rmax):
@@ -154,7 +154,7 @@ def test_stencil_path_equals_pair_path(nedc):
 def test_kernel_tables_file_is_rebuilt_when_missing_or_broken(tmp_path, monkeypatch):
     """The antiderivative tables come from their file when it is there (the same numbers as
     building them), and are built (and the file written again) when it is missing or broken."""
-    from stdlib import drivers as D
+    from mdlsim.stdlib import drivers as D
     path = tmp_path / "bump_tables.npz"
     monkeypatch.setattr(D, "_TABLES_FILE", path)
     u = np.linspace(-1.0, 1.0, 2001)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stdlib.runtime import solve_small, zero_dynamics_jacobian
+from mdlsim.stdlib.runtime import solve_small, zero_dynamics_jacobian
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 6])

@@ -30,14 +30,14 @@ def _private_cache(tmp_path_factory):
 
 
 def load(path: str, mode: str = "inverse"):
-    from compiler.pipeline import load as _load
+    from mdlsim.compiler.pipeline import load as _load
     return _load(path, mode)
 
 
 def fresh(path: str, mode: str = "inverse"):
     """A new instance of the generated module (pristine Newton start values), as a fresh
     ``mdlc simulate`` process imports it."""
-    from compiler.pipeline import import_text
+    from mdlsim.compiler.pipeline import import_text
     mod = load(path, mode)
     return import_text(Path(mod.__file__).read_text(encoding="utf-8"), f"mdlsim_sweep_test_{next(_fresh)}",
                        Path(mod.__file__))
@@ -56,7 +56,7 @@ def flex():
 @pytest.fixture
 def cli(capsys):
     """cli(*argv) -> (exit status, stdout, stderr) of ``mdlc``."""
-    from compiler.cli import main
+    from mdlsim.compiler.cli import main
 
     def run(*argv):
         rc = main([str(a) for a in argv])

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stdlib.simulation import as_cycle, known_inputs, reference, run_cycle, time_grid
-from stdlib.drivers import parse_driver
-from stdlib.sweep import METRICS, sweep
+from mdlsim.stdlib.simulation import as_cycle, known_inputs, reference, run_cycle, time_grid
+from mdlsim.stdlib.drivers import parse_driver
+from mdlsim.stdlib.sweep import METRICS, sweep
 
 from .conftest import BASIC, FLEX, fresh, load, summary_metrics
 
@@ -142,8 +142,8 @@ def test_forward_sweep_equals_run_cycle():
 
 def test_worker_reference_checks_the_source():
     """A dask worker loads the module by path; a model file that differs from the client's is an error."""
-    from compiler.pipeline import Options
-    from stdlib.sweep import ModelRef, SweepError, _module_of
+    from mdlsim.compiler.pipeline import Options
+    from mdlsim.stdlib.sweep import ModelRef, SweepError, _module_of
     module, ref = _module_of(BASIC, "inverse", None)
     assert ref.path == BASIC and ref.sha256 == module.SOURCE["sha256"] and ref.load() is module
     with pytest.raises(SweepError, match="not the client's model file"):

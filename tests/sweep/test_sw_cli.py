@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from stdlib.sweep import METRICS
+from mdlsim.stdlib.sweep import METRICS
 
 from .conftest import BASIC
 

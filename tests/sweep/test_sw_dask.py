@@ -7,7 +7,7 @@ import builtins
 import numpy as np
 import pytest
 
-from stdlib.sweep import METRICS, SweepError, sweep
+from mdlsim.stdlib.sweep import METRICS, SweepError, sweep
 
 from .conftest import BASIC, FLEX
 
@@ -67,7 +67,7 @@ def test_cli_dask_backend(cluster, cli, tmp_path):
 
 
 def test_dask_needs_a_path(client):
-    from compiler.pipeline import load
+    from mdlsim.compiler.pipeline import load
     module = load(BASIC, "inverse")
     module_without_file = type(module)("anonymous")
     module_without_file.__dict__.update({k: v for k, v in vars(module).items() if k not in ("SOURCE", "__file__")})

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from stdlib.simulation import run_cycle
-from stdlib.sweep import METRICS, CycleObjective, Evaluation, SweepError
+from mdlsim.stdlib.simulation import run_cycle
+from mdlsim.stdlib.sweep import METRICS, CycleObjective, Evaluation, SweepError
 
 from .conftest import BASIC, FLEX, ROOT, fresh, summary_metrics
 
@@ -48,7 +48,7 @@ def test_equals_mdlc_simulate(objective):
     """The figures a fresh ``mdlc simulate --set ... --json`` prints."""
     ev = objective([12.5, 7.1])
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.run([sys.executable, "-m", "compiler.cli", "simulate", BASIC, "--cycle", "NEDC", "--mode",
+    proc = subprocess.run([sys.executable, "-m", "mdlsim.compiler.cli", "simulate", BASIC, "--cycle", "NEDC", "--mode",
                            "inverse", "--driver", "smooth:a=2", "--set", "m=1500", "--set", "i[1]=12.5",
                            "--set", "i[2]=7.1", "--json"], capture_output=True, text=True, env=env, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
@@ -78,9 +78,9 @@ def test_batch_equals_single_calls(objective):
 
 def test_calls_are_cheap(objective, monkeypatch):
     """No recompilation, no smoothing of the cycle, no gear schedule per call."""
-    import compiler.pipeline as pipeline
-    import stdlib.drivers as drivers
-    import stdlib.simulation as simulation
+    import mdlsim.compiler.pipeline as pipeline
+    import mdlsim.stdlib.drivers as drivers
+    import mdlsim.stdlib.simulation as simulation
     calls = []
     monkeypatch.setattr(pipeline, "generate", lambda *a, **k: calls.append("generate"))
     monkeypatch.setattr(drivers.SmoothDriver, "reference", lambda *a, **k: calls.append("reference"))

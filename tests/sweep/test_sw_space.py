@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from stdlib.sweep import ParamAxis, ParamSpace, SweepError, parse_param, parse_values
+from mdlsim.stdlib.sweep import ParamAxis, ParamSpace, SweepError, parse_param, parse_values
 
 MODEL = SimpleNamespace(MODEL="Toy", PARAMETERS={"m": 1700.0, "r": 0.3, "c_d": 0.33, "i[1]": 13.1, "i[2]": 6.8,
                                                  "i[3]": 4.6, "i[4]": 3.5, "i[5]": 2.7, "V_d": 2.3e-3})
