@@ -5,6 +5,7 @@ from pathlib import Path
 
 from mdlsim.dsl.diagnostics import Diagnostic, DiagnosticSink, MdlError, suggest
 from mdlsim.dsl.loader import Loader, ResolvedClass
+from mdlsim.stdlib import MDL_ROOT
 
 from .flatten import FlatModel, Flattener
 
@@ -70,7 +71,7 @@ def check_inverse(flat: FlatModel, sink: DiagnosticSink) -> None:
 
 def check_files(files, paths=()) -> tuple[list[Diagnostic], list[str]]:
     """All diagnostics for ``files``, and a one-line summary per file when there are none."""
-    loader = Loader(paths)
+    loader = Loader(paths, stdlib_root=MDL_ROOT)
     diagnostics: list[Diagnostic] = []
     summary: list[str] = []
     for file in files:

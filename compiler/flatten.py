@@ -16,6 +16,7 @@ from mdlsim.dsl import ast
 from mdlsim.dsl.ast import Span
 from mdlsim.dsl.diagnostics import DiagnosticSink, MdlError, suggest
 from mdlsim.dsl.loader import BUILTIN_TYPES, Loader, ResolvedClass
+from mdlsim.stdlib import MDL_ROOT
 
 #: attributes a modifier may set on a Real/Integer/Boolean variable
 ATTRIBUTES = ("start", "fixed", "min", "max", "unit", "nominal", "displayUnit", "quantity",
@@ -828,7 +829,7 @@ def flatten(loader: Loader, rc: ResolvedClass) -> FlatModel:
 
 def flatten_file(path: str, model: str | None = None, loader: Loader | None = None) -> FlatModel:
     """Load ``path`` and flatten its model (the only or the named top-level class)."""
-    loader = loader or Loader()
+    loader = loader or Loader(stdlib_root=MDL_ROOT)
     classes = loader.load_file(path)
     if not classes:
         raise MdlError(_diag("the file defines no class", None, str(path)))

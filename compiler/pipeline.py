@@ -78,6 +78,7 @@ def _hash_sources(files) -> str:
 def analyse_file(path: str | Path, options: Options = Options(), loader: "Loader | None" = None) -> Compiled:
     """Run the passes up to the state space."""
     from mdlsim.dsl.loader import Loader
+    from mdlsim.stdlib import MDL_ROOT
 
     from . import flatten as _flatten
     from .statespace import to_statespace
@@ -87,7 +88,7 @@ def analyse_file(path: str | Path, options: Options = Options(), loader: "Loader
     path = Path(path)
     if not path.is_file():
         raise MdlError(Diagnostic("no such file" if not path.exists() else "not a file", file=str(path)))
-    loader = loader or Loader(options.paths)
+    loader = loader or Loader(options.paths, stdlib_root=MDL_ROOT)
     flat = _flatten.flatten_file(str(path), options.model, loader)
     sym = to_symbolic(flat)
     st = analyse(sym)

@@ -3,9 +3,10 @@
 ``Powertrain.Engine.IntakeManifold`` is ``<root>/Powertrain/Engine/IntakeManifold.mdl``, or a class
 of that name nested in ``<root>/Powertrain/Engine.mdl`` or ``<root>/Powertrain/Engine/package.mdl``.
 Roots are searched in order: the referencing file's own folder (and the package root its
-``within`` clause implies), each entry of ``MDLPATH``, each ``--path``, then the shipped
-``stdlib/``. Inside a class, names are first looked up lexically (nested classes and imports of
-the class and its enclosing classes, then the enclosing packages), as in Modelica.
+``within`` clause implies), each entry of ``MDLPATH``, each ``--path``, then the library root the
+caller gives (the compiler gives the shipped ``stdlib/``). Inside a class, names are first looked
+up lexically (nested classes and imports of the class and its enclosing classes, then the
+enclosing packages), as in Modelica.
 """
 from __future__ import annotations
 
@@ -63,15 +64,17 @@ def _mdlpath_entries() -> list[Path]:
 
 
 class Loader:
-    """Finds, parses (once, cached by modification time) and resolves classes."""
+    """Finds, parses (once, cached by modification time) and resolves classes.
+
+    ``paths`` are the roots searched after ``MDLPATH`` (``--path``); ``stdlib_root``, the folder of
+    the shipped ``.mdl`` library, is searched last (None: no library).
+    """
 
     def __init__(self, paths: Iterable[str | Path] = (), use_mdlpath: bool = True,
                  stdlib_root: Path | None = None):
-        from mdlsim.stdlib import MDL_ROOT
-
         self.extra_roots = [Path(p) for p in paths]
         self.use_mdlpath = use_mdlpath
-        self.stdlib_root = stdlib_root or MDL_ROOT
+        self.stdlib_root = stdlib_root
         self._files: dict[str, tuple[tuple[int, int], ast.StoredDefinition]] = {}
         #: imports already reported as unknown (file, span): names through them are not reported again
         self._broken_imports: set[tuple[str, ast.Span]] = set()
@@ -79,8 +82,8 @@ class Loader:
 
     # ----------------------------------------------------------------- files
     def global_roots(self) -> list[Path]:
-        roots = (_mdlpath_entries() if self.use_mdlpath else []) + self.extra_roots + [self.stdlib_root]
-        return roots
+        library = [self.stdlib_root] if self.stdlib_root is not None else []
+        return (_mdlpath_entries() if self.use_mdlpath else []) + self.extra_roots + library
 
     def parse(self, path: str | Path) -> ast.StoredDefinition:
         """Parse a file, from the cache when it has not changed since."""

@@ -13,6 +13,7 @@ import mdlsim.dsl.loader
 from mdlsim.compiler.cli import main
 from mdlsim.dsl.diagnostics import MdlError
 from mdlsim.dsl.loader import Loader
+from mdlsim.stdlib import MDL_ROOT
 
 from .helpers import write
 
@@ -175,13 +176,14 @@ def test_search_order_own_folder_mdlpath_path_stdlib(tmp_path, monkeypatch):
 def test_the_shipped_stdlib_is_searched_last(tmp_path, monkeypatch):
     monkeypatch.delenv("MDLPATH", raising=False)
     user = user_model(tmp_path, "  import Powertrain.Functions.throttleFlow;")
-    loader = Loader()
+    loader = Loader(stdlib_root=MDL_ROOT)
     f = resolve(loader, user, "throttleFlow")
     assert f.name == "Powertrain.Functions.throttleFlow" and f.cls.kind == "function"
     assert Path(f.file).parts[-4:] == ("stdlib", "Powertrain", "Functions", "throttleFlow.mdl")
     # a package of the same name in the own folder hides the shipped one (no merging of packages)
     write(tmp_path, "Powertrain/package.mdl", "package Powertrain\nend Powertrain;\n")
-    assert Loader().try_lookup("Powertrain.Functions", loader.load_file(user)[0].inner_scope) is None
+    scope = loader.load_file(user)[0].inner_scope
+    assert Loader(stdlib_root=MDL_ROOT).try_lookup("Powertrain.Functions", scope) is None
 
 
 def test_within_clause_must_match_where_the_file_is(lib, tmp_path):
