@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import time as _time
 import weakref
 
@@ -55,6 +56,8 @@ _NUMBA_FUNCTIONS = ("_rhs_n", "_outputs_n", "_jacobian_n", "_crossings_n", "_mod
 
 _COMPILED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _KERNEL: dict = {}
+#: one compile at a time: threads of a sweep share a module and its compiled functions
+_COMPILE_LOCK = threading.RLock()
 
 
 def kernel_of(method: str) -> str:
@@ -119,18 +122,22 @@ def compile_module(module):
     entry = _COMPILED.get(module)
     if entry is not None:
         return entry, 0.0
-    kernel()
-    started = _time.perf_counter()
-    from numba import njit
-    k = _KERNEL["module"]
-    sigs = (k.SIG_RHS, k.SIG_RHS, k.SIG_JAC, k.SIG_CROSS, k.SIG_MODES)
-    funcs = []
-    for name, sig in zip(_NUMBA_FUNCTIONS, sigs):
-        py = getattr(module, name)
-        funcs.append(njit(sig, cache=_disk_cache(py))(py))
-    entry = tuple(funcs)
-    _COMPILED[module] = entry
-    return entry, _time.perf_counter() - started
+    with _COMPILE_LOCK:
+        entry = _COMPILED.get(module)
+        if entry is not None:
+            return entry, 0.0
+        kernel()
+        started = _time.perf_counter()
+        from numba import njit
+        k = _KERNEL["module"]
+        sigs = (k.SIG_RHS, k.SIG_RHS, k.SIG_JAC, k.SIG_CROSS, k.SIG_MODES)
+        funcs = []
+        for name, sig in zip(_NUMBA_FUNCTIONS, sigs):
+            py = getattr(module, name)
+            funcs.append(njit(sig, cache=_disk_cache(py))(py))
+        entry = tuple(funcs)
+        _COMPILED[module] = entry
+        return entry, _time.perf_counter() - started
 
 
 # ============================================================================ the run
@@ -352,18 +359,21 @@ def _jit_call(entry: dict, key: str, py, call, signature=None) -> tuple[bool, ob
         return False, None
     if fn is not None:
         return True, call(fn)
-    if not numba_available():
-        entry[key] = False
-        return False, None
-    from numba import njit
-    try:
-        fn = njit(*(() if signature is None else (signature,)), cache=_disk_cache(py), error_model="numpy")(py)
-        out = call(fn)
-    except Exception:                # a numba typing error: the NumPy passes stay
-        entry[key] = False
-        return False, None
-    entry[key] = fn
-    return True, out
+    with _COMPILE_LOCK:
+        if entry[key] is not None:   # compiled by another thread meanwhile
+            return _jit_call(entry, key, py, call, signature)
+        if not numba_available():
+            entry[key] = False
+            return False, None
+        from numba import njit
+        try:
+            fn = njit(*(() if signature is None else (signature,)), cache=_disk_cache(py), error_model="numpy")(py)
+            out = call(fn)
+        except Exception:            # a numba typing error: the NumPy passes stay
+            entry[key] = False
+            return False, None
+        entry[key] = fn
+        return True, out
 
 
 def _known_rows(W, n: int) -> np.ndarray:

@@ -125,37 +125,43 @@ def sqrt(x: float) -> float:
     return math.sqrt(x) if x >= 0.0 else math.nan
 
 
-def numeric_jacobian(rhs, t, x, u, w, P, mode=None, eps=1e-7):
-    """Forward differences (used only for models whose blocks stay implicit)."""
-    f0 = rhs(t, x, u, w, P, mode)
+#: relative step of the forward differences of :func:`numeric_jacobian`
+DIFFERENCE_STEP = 1e-7
+
+
+def numeric_jacobian(f: Callable, x) -> np.ndarray:
+    """∂f/∂x by forward differences, ``f(x)`` the right-hand side at the other arguments held
+    (used only for models whose blocks stay implicit)."""
+    x = np.asarray(x, dtype=float)
+    f0 = f(x)
     n = x.shape[0]
     jac = np.empty((f0.shape[0], n) + f0.shape[1:])
     for j in range(n):
-        h = eps * np.maximum(1.0, np.abs(x[j]))
+        h = DIFFERENCE_STEP * np.maximum(1.0, np.abs(x[j]))
         xp = np.array(x, dtype=float, copy=True)
         xp[j] = xp[j] + h
-        jac[:, j] = (rhs(t, xp, u, w, P, mode) - f0) / h
+        jac[:, j] = (f(xp) - f0) / h
     return jac
 
 
 # ============================================================================ Newton solves
 
-def newton(fn: Callable, store: dict, key: str, t, label: str, tol: float = 1e-10, maxiter: int = 50):
+def newton(fn: Callable, start, guess: dict | None, t, label: str, tol: float = 1e-10, maxiter: int = 50):
     """Vectorised damped Newton: ``fn(*tears) -> (residuals, jacobian)``; returns the tears.
 
-    ``store[key]`` holds the block's start guess (``"start"``, the unknowns' start values) and the
-    last solution (``"last"``), used as the guess when the next call has the same shape (the
-    previous time point, or the previous iterate of a trajectory). Converged when every step is
-    below ``tol`` relative to the unknown's size; otherwise a ``SimulationError`` names the block,
-    the time and the residual.
+    ``start``: the block's start values (the unknowns' start attributes). ``guess``: the warm
+    starts of one simulation call (``label`` -> the last solution of that block), or None: the
+    last solution is the guess when the next call has the same shape (the previous time point,
+    or the previous iterate of a trajectory), and it is stored back into ``guess``. Converged
+    when every step is below ``tol`` relative to the unknown's size; otherwise a
+    ``SimulationError`` names the block, the time and the residual.
     """
-    entry = store[key]
-    start = [np.asarray(g, dtype=float) for g in entry["start"]]
+    start = [np.asarray(g, dtype=float) for g in start]
     # the shape of the problem from the residual at the start guess; the last solution is the
     # better guess when it has that shape (the previous time point or trajectory iterate)
     res, jac = fn(*start)
     shape = np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res])[0].shape
-    last = entry.get("last")
+    last = guess.get(label) if guess is not None else None
     if last is not None and all(np.shape(v) == shape for v in last):
         z = [np.array(v, dtype=float) for v in last]
         res, jac = fn(*z)
@@ -201,7 +207,8 @@ def newton(fn: Callable, store: dict, key: str, t, label: str, tol: float = 1e-1
         if not np.isfinite(size):
             break
         if size < tol:
-            entry["last"] = tuple(z)
+            if guess is not None:
+                guess[label] = tuple(z)
             return z
     res, _ = fn(*z)
     worst = max(float(np.nanmax(np.abs(np.asarray(r, dtype=float)))) if np.size(r) else 0.0 for r in res)
@@ -291,6 +298,7 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
         return fastode.simulate(module, t, u, p=p, x0=x0, w=w, method=method, rtol=rtol, atol=atol,
                                 max_step=max_step, max_events=max_events, progress=progress)
     started = _time.perf_counter()
+    guess: dict = {}                 # the Newton warm starts of this run
     n_x = len(module.STATES)
     n_u = len(module.INPUTS)
     n_y = len(module.OUTPUTS)
@@ -331,7 +339,7 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
     def inputs_at(s, x, z, wv, mode):
         if u_of is not None:
             return u_of(s)
-        y = outputs_s(s, x, u_start, wv, P, mode)
+        y = outputs_s(s, x, u_start, wv, P, mode, guess)
         if driver is not None:
             return np.asarray(driver.control(s, z, y), dtype=float).reshape(n_u).tolist()
         return np.asarray(u(s, np.asarray(x), y), dtype=float).reshape(n_u).tolist()
@@ -364,19 +372,19 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
             mode = None
             if n_events:
                 u_now = inputs_at(seg_t, x_now.tolist(), z_now, wv, None)
-                mode = module._modes(seg_t, x_now, np.asarray(u_now), wv, P)
+                mode = module._modes(seg_t, x_now, np.asarray(u_now), wv, P, guess)
 
             def f(s, y, mode=mode):
                 yl = y.tolist()
                 x, z = yl[:n_x], y[n_x:]
                 uu = inputs_at(s, x, z, wv, mode)
-                dx = rhs_s(s, x, uu, wv, P, mode)
+                dx = rhs_s(s, x, uu, wv, P, mode, guess)
                 if mode is not None and not np.isfinite(dx).all():
                     # a trial point beyond a switching surface, outside the frozen branch's domain:
                     # evaluate the branch that holds there (the event logic stops at the surface)
-                    dx = rhs_s(s, x, uu, wv, P, None)
+                    dx = rhs_s(s, x, uu, wv, P, None, guess)
                 if n_z:
-                    yy = outputs_s(s, x, uu, wv, P, mode)
+                    yy = outputs_s(s, x, uu, wv, P, mode, guess)
                     return np.concatenate([dx, np.asarray(driver.state_derivative(s, z, yy), dtype=float)])
                 return dx
 
@@ -384,11 +392,11 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
             if method in ("LSODA", "BDF", "Radau") and n_z == 0 and u_of is not None:
                 def jac(s, y, mode=mode):
                     uu = np.asarray(u_of(s))
-                    J = module._jacobian(s, y, uu, wv, P, mode)
+                    J = module._jacobian(s, y, uu, wv, P, mode, guess)
                     if not np.isfinite(J).all():
                         # e.g. 0 * (negative)**0.8 in a branch that contributes nothing: the analytic
                         # form is not evaluable there, forward differences are
-                        J = numeric_jacobian(module._rhs, s, y, uu, wv, P, mode)
+                        J = numeric_jacobian(lambda xx: module._rhs(s, xx, uu, wv, P, mode, guess), y)
                     return J
 
             events = []
@@ -399,7 +407,7 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
                 if cache["key"] != key:
                     yl = y.tolist()
                     x, z = yl[:n_x], y[n_x:]
-                    cache["value"] = crossings_s(s, x, inputs_at(s, x, z, wv, mode), wv, P)
+                    cache["value"] = crossings_s(s, x, inputs_at(s, x, z, wv, mode), wv, P, guess)
                     cache["key"] = key
                 return cache["value"]
 
@@ -452,7 +460,7 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
                 # which would leave an error of delta times the jump of the derivative)
                 probe = state + delta * np.asarray(f(end, state, mode), dtype=float)
                 u_after = inputs_at(end + delta, probe[:n_x].tolist(), probe[n_x:], wv, None)
-                after = module._modes(end + delta, probe[:n_x], np.asarray(u_after), wv, P)
+                after = module._modes(end + delta, probe[:n_x], np.asarray(u_after), wv, P, guess)
                 state = state + delta * np.asarray(f(end, state, after), dtype=float)
                 seg_t = end + delta
             else:
@@ -472,20 +480,21 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, method="LSODA", rtol
     if u_of is not None:
         U = np.array(ua, dtype=float)          # (n_u, len(t)), as checked above
     else:
-        y_grid = module._outputs(t, x, np.asarray(module.INPUT_START, dtype=float)[:, None], W, P)[:n_y]
+        y_grid = module._outputs(t, x, np.asarray(module.INPUT_START, dtype=float)[:, None], W, P, None,
+                                 guess)[:n_y]
         if driver is not None:
             U = np.asarray(driver.control(t, z, y_grid), dtype=float).reshape(n_u, len(t))
         else:
             U = np.stack([np.asarray(u(s, x[:, k], y_grid[:, k]), dtype=float).reshape(n_u)
                           for k, s in enumerate(t)], axis=1)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        Y = module._outputs(t, x, U, W, P)
+        Y = module._outputs(t, x, U, W, P, None, guess)
     stats["wall_time"] = _time.perf_counter() - started
     result = Result(t=t, x=x, u=U, y=Y, states=module.STATES, inputs=module.INPUTS,
                     outputs=module.OUTPUTS + module.EXTRA_OUTPUTS,
                     w={n: W[k] for k, n in enumerate(module.KNOWN)}, stats=stats, mode="forward",
                     model=module.MODEL)
-    result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, U, W, P))
+    result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, U, W, P, None, guess))
     return result
 
 
@@ -693,7 +702,7 @@ def _first_bad_times(t: np.ndarray, arr: np.ndarray, k: int = 3) -> str:
     return f"t = {shown} s{more}"
 
 
-def _quasi_static_start(module, t, Yt, W, P, e0, n_batch):
+def _quasi_static_start(module, t, Yt, W, P, e0, n_batch, guess):
     """η(t0) on the slow manifold, s(η, Y(t0)) = 0, when Newton finds it (else the given guess):
     a stable, stiff zero dynamics then starts without an artificial transient."""
     from .zerodynamics import newton_converged
@@ -704,8 +713,8 @@ def _quasi_static_start(module, t, Yt, W, P, e0, n_batch):
     previous = None
     for _ in range(30):
         with np.errstate(all="ignore"):
-            x = module._states(t[:1], Y0, eta, W0, P)
-            u = module._inputs(t[:1], Y0, x, W0, P)
+            x = module._states(t[:1], Y0, eta, W0, P, guess)
+            u = module._inputs(t[:1], Y0, x, W0, P, guess)
             s = np.asarray(module._zero_dynamics(t[:1], Y0, x, u, W0, P), dtype=float)
             J = np.asarray(module._zd_jacobian(t[:1], Y0, x, u, W0, P), dtype=float)
         if not (np.all(np.isfinite(s)) and np.all(np.isfinite(J))):
@@ -749,10 +758,11 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
     d = len(module.ETA)
     stats: dict = {"wall_time": 0.0}
     eta = None
+    guess: dict = {}                 # the Newton warm starts of this run
 
     def evaluate(eta_arr):
-        x = module._states(t, Yt, eta_arr, W, P)
-        u = module._inputs(t, Yt, x, W, P)
+        x = module._states(t, Yt, eta_arr, W, P, guess)
+        u = module._inputs(t, Yt, x, W, P, guess)
         return x, u
 
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
@@ -813,7 +823,7 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
                 stats.update(info)
             else:
                 if quasi_static:
-                    e0 = _quasi_static_start(module, t, Yt, W, P, e0, n_batch)
+                    e0 = _quasi_static_start(module, t, Yt, W, P, e0, n_batch, guess)
                 if not causal:
                     eta_op = np.asarray(module.ETA_OPERATING_POINT, dtype=float)
                     eta_arr, info = zd.picard(s_fn, t, eta_op, np.asarray(module.ZD_MATRIX, dtype=float),
@@ -837,8 +847,8 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
                         Yi = tuple(np.array([np.interp(tau, t, row) for row in arr.reshape(arr.shape[0], -1, len(t))[:, b if n_batch else 0]]) for arr in Yt)
                         Wi = tuple(np.interp(tau, t, v) if np.ndim(v) else v for v in W)
                         Pi = tuple(v.reshape(-1)[b] if isinstance(v, np.ndarray) else v for v in P)
-                        xi = module._states(tau, Yi, y, Wi, Pi)
-                        ui = module._inputs(tau, Yi, xi, Wi, Pi)
+                        xi = module._states(tau, Yi, y, Wi, Pi, guess)
+                        ui = module._inputs(tau, Yi, xi, Wi, Pi, guess)
                         return module._zero_dynamics(tau, Yi, xi, ui, Wi, Pi)
                     eta_arr, info = zd.causal_ivp(s_at, t, e0, method=method)
                 stats.update(info)
@@ -866,7 +876,7 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
             from . import fastode
             stats["method"] += f" (not compiled: {fastode.inverse_unavailable_reason(module)})"
         if y is None:
-            y = module._outputs(t, x, u, W, P)
+            y = module._outputs(t, x, u, W, P, None, guess)
     stats["wall_time"] = _time.perf_counter() - started
     stats.setdefault("steps", len(t))
     result = Result(t=t, x=np.asarray(x), u=np.asarray(u), y=np.asarray(y), states=module.STATES,
@@ -874,5 +884,5 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, method=None, tol=1
                     eta=None if eta is None else np.asarray(eta), eta_names=module.ETA,
                     w={n: np.broadcast_to(W[k], t.shape) for k, n in enumerate(module.KNOWN)},
                     stats=stats, mode="inverse", model=module.MODEL)
-    result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, u, W, P))
+    result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, u, W, P, None, guess))
     return result

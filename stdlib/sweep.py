@@ -32,7 +32,7 @@ holds as many sets as fit into ``working_set`` bytes (default 4 MB, where the me
 throughput is best: the temporaries stay in the caches; on NEDC's 0.1 s grid one set already
 needs 2.6 MB, so a chunk is one set there, a whole-grid vector pass), never more than ``memory_budget``
 (default 256 MB, capped at a quarter of the machine's RAM). ``workers=N`` runs the chunks on N
-threads, each on its own instance of the generated module; the default is one: measured on this
+threads, which share the generated module (it keeps no state between calls); the default is one: measured on this
 2-core machine, two threads were no faster (each NumPy pass over one set's 11 801 points takes
 microseconds, and the interpreter holds the GIL between the passes), so several cores are used
 through processes: ``processes=True`` (``mdlc sweep --processes``) forks ``workers`` (default: one
@@ -68,10 +68,10 @@ On a cluster of your own, start the workers without dask's default ``MALLOC_TRIM
 temporary above 128 kB afresh, and the NumPy loops run several times slower (see
 :func:`_local_cluster`, which does this for the cluster it starts).
 
-**Determinism.** A generated module may keep Newton start values between calls (``_GUESS``,
-warm-started from the previous call's solution). Every chunk here starts from the module's
-pristine start values, so a row's numbers do not depend on which chunks ran before it, on which
-thread or worker, and an objective returns the numbers a fresh ``mdlc simulate --set`` prints.
+**Determinism.** A generated module keeps no state between calls: every simulate call starts
+its Newton solves from the module's start values (warm starts live only inside one call), so a
+row's numbers do not depend on which chunks ran before it, on which thread or worker, and an
+objective returns the numbers a fresh ``mdlc simulate --set`` prints.
 
 **Metrics per row** (:data:`METRICS`): fuel consumption in l/100 km (idle flow 0.15 g/s and
 density 0.745 kg/l by default; only for models with a fuel-flow output), distance, tracking error
@@ -84,14 +84,10 @@ The formulas are those of :mod:`mdlsim.stdlib.metrics`, applied along the batch 
 """
 from __future__ import annotations
 
-import copy
 import csv
-import itertools
 import math
 import os
 import re
-import sys
-import threading
 import time as _time
 import tracemalloc
 import uuid
@@ -419,56 +415,6 @@ def _schedule_for(module, ctx: _Context, key: tuple) -> dict:
     return ctx.schedules[key]
 
 
-# ============================================================================ module instances
-
-class _Instance:
-    """A private instance of a generated module: its own Newton start values (``_GUESS``), reset to
-    the pristine ones before every call, so that calls do not depend on each other."""
-
-    def __init__(self, module):
-        self.module = module
-        self.pristine = copy.deepcopy(getattr(module, "_GUESS", None))
-
-    def reset(self) -> None:
-        guess = getattr(self.module, "_GUESS", None)
-        if isinstance(guess, dict) and self.pristine is not None:
-            guess.clear()
-            guess.update(copy.deepcopy(self.pristine))
-
-
-_INSTANCES = threading.local()
-_SHARED_LOCK = threading.Lock()
-_COPY_COUNT = itertools.count()
-
-
-def _instance(module) -> _Instance:
-    """This thread's private instance of ``module`` (a fresh import of its generated source)."""
-    table = getattr(_INSTANCES, "table", None)
-    if table is None:
-        table = _INSTANCES.table = {}
-    key = getattr(module, "__file__", None) or id(module)
-    inst = table.get(key)
-    if inst is None:
-        file = getattr(module, "__file__", None)
-        text = None
-        if file and Path(file).is_file():
-            try:
-                text = Path(file).read_text(encoding="utf-8")
-            except OSError:
-                text = None
-        if text is not None:
-            from mdlsim.compiler.pipeline import import_text
-            name = f"{module.__name__}__sweep{next(_COPY_COUNT)}"
-            mod = import_text(text, name, Path(file))
-            sys.modules.pop(name, None)      # the instance's functions hold their own globals
-            inst = _Instance(mod)
-        else:                                # no source to import again: share the module, pristine
-            inst = _Instance(module)         # values from the module's text if it has one
-            inst.shared = True
-        table[key] = inst
-    return inst
-
-
 # ============================================================================ one chunk
 
 def _chunk_params(ctx: _Context, columns: Mapping[str, np.ndarray]) -> dict:
@@ -477,28 +423,30 @@ def _chunk_params(ctx: _Context, columns: Mapping[str, np.ndarray]) -> dict:
     return p
 
 
-def _simulate(inst: _Instance, ctx: _Context, p: dict, known: dict):
-    """One call of the module's simulate (batched when ``p`` holds arrays)."""
-    module = inst.module
-    lock = _SHARED_LOCK if getattr(inst, "shared", False) else None
-    if lock is not None:
-        lock.acquire()
-    try:
-        inst.reset()
-        if ctx.mode == "inverse":
-            return module.simulate(ctx.t, ctx.Y, p=p, w=known, **ctx.options)
-        cyc, t = ctx.cycle, ctx.t
-        x0 = np.array(module.initial_state(p), dtype=float)
-        n_batch = next((np.size(v) for v in p.values() if np.ndim(v) == 1), None)
-        if n_batch is not None and x0.ndim == 1:
-            x0 = np.repeat(x0[:, None], n_batch, axis=1)
-        if ctx.speed in module.STATES:
-            x0[module.STATES.index(ctx.speed)] = float(cyc.speed(t[0]))
-        opts = dict(ctx.options)
-        return module.simulate(t, ctx.driver, p=p, x0=opts.pop("x0", x0), w=known, **opts)
-    finally:
-        if lock is not None:
-            lock.release()
+def _simulate(module, ctx: _Context, p: dict, known: dict, compiled: bool):
+    """One call of the module's simulate (batched when ``p`` holds arrays); ``compiled``: an
+    inverse model runs its compiled flavour (numba) where it has one, else its NumPy passes.
+    Every call starts from the module's start values (the generated code keeps no state)."""
+    if ctx.mode == "inverse":
+        return module.simulate(ctx.t, ctx.Y, p=p, w=known, **_inverse_options(ctx.options, compiled))
+    cyc, t = ctx.cycle, ctx.t
+    x0 = np.array(module.initial_state(p), dtype=float)
+    n_batch = next((np.size(v) for v in p.values() if np.ndim(v) == 1), None)
+    if n_batch is not None and x0.ndim == 1:
+        x0 = np.repeat(x0[:, None], n_batch, axis=1)
+    if ctx.speed in module.STATES:
+        x0[module.STATES.index(ctx.speed)] = float(cyc.speed(t[0]))
+    opts = dict(ctx.options)
+    return module.simulate(t, ctx.driver, p=p, x0=opts.pop("x0", x0), w=known, **opts)
+
+
+def _inverse_options(options: dict, compiled: bool) -> dict:
+    """The inverse simulate's keyword arguments with the solver ``method`` that runs (or keeps off)
+    the compiled flavour for this call; a method the user named other than BDF2 stays."""
+    method = options.get("method")
+    if method not in (None, "bdf2"):
+        return options
+    return {**options, "method": "compiled" if compiled else "numpy"}
 
 
 def _batch_metrics(ctx: _Context, result, n: int) -> dict[str, np.ndarray]:
@@ -579,15 +527,12 @@ def _nan_metrics(ctx: _Context, n: int) -> dict[str, np.ndarray]:
 def _run_chunk(module, ctx: _Context, columns: Mapping[str, np.ndarray], key=None):
     """Metrics (name → array (n,)) and errors (local row → message) for one chunk of rows:
     one batched simulate; if it fails, the rows one at a time, so that one bad set fails alone."""
-    inst = _instance(module)
-    from . import fastode
-    fastode.use_compiled_inverse(inst.module, ctx.compiled)   # the same for every row of a sweep
     n = len(next(iter(columns.values()))) if columns else 1
-    known = _schedule_for(inst.module, ctx, key) if key is not None else ctx.known
+    known = _schedule_for(module, ctx, key) if key is not None else ctx.known
     started = _time.perf_counter()
     errors: dict[int, str] = {}
     try:
-        res = _simulate(inst, ctx, _chunk_params(ctx, columns), known)
+        res = _simulate(module, ctx, _chunk_params(ctx, columns), known, ctx.compiled)
         metrics = _batch_metrics(ctx, res, n)
     except (ArithmeticError, ValueError, RuntimeError, np.linalg.LinAlgError) as err:
         if n == 1:
@@ -623,7 +568,6 @@ def bytes_per_run(module, ctx: _Context) -> float:
     key = (getattr(module, "__file__", id(module)), ctx.t.size, ctx.mode, ctx.t[0], ctx.t[-1])
     if key in _PROBES:
         return _PROBES[key]
-    inst = _instance(module)
     first = next(iter(module.PARAMETERS))
     value = ctx.base.get(first, module.PARAMETERS[first])
     cols = {first: np.full(2, float(value))}
@@ -633,7 +577,7 @@ def bytes_per_run(module, ctx: _Context) -> float:
     tracemalloc.reset_peak()
     base_mem = tracemalloc.get_traced_memory()[0]
     try:
-        res = _simulate(inst, ctx, _chunk_params(ctx, cols), ctx.known)
+        res = _simulate(module, ctx, _chunk_params(ctx, cols), ctx.known, False)
         _batch_metrics(ctx, res, 2)
         peak = tracemalloc.get_traced_memory()[1] - base_mem
     except (ArithmeticError, ValueError, RuntimeError):
@@ -914,10 +858,9 @@ def _run_local(module, ctx, space, plan, workers, bar):
         return outcomes, 1
     from concurrent.futures import ThreadPoolExecutor
     # the schedules are filled in lazily: compute them here, once, before the threads share ctx
-    inst = _instance(module)
     for _, key in plan:
         if key is not None:
-            _schedule_for(inst.module, ctx, key)
+            _schedule_for(module, ctx, key)
     with ThreadPoolExecutor(n_workers, thread_name_prefix="mdlsim-sweep") as pool:
         outcomes = []
         for item, out in zip(plan, pool.map(task, plan)):
@@ -949,10 +892,9 @@ def _run_processes(module, ctx, space, plan, workers, bar):
         raise SweepError("processes=True needs the 'fork' start method (Linux, macOS); "
                          "use threads (workers=N) or the dask backend here")
     n_workers = max(1, min(int(workers or (os.cpu_count() or 1)), len(plan)))
-    inst = _instance(module)
     for _, key in plan:               # the schedules, once, before the fork
         if key is not None:
-            _schedule_for(inst.module, ctx, key)
+            _schedule_for(module, ctx, key)
     _FORKED = (module, ctx, space)
     done = 0
     outcomes = []
@@ -1125,13 +1067,12 @@ class CycleObjective:
         if x.size != len(self.names):
             raise ValueError(f"expected {len(self.names)} values for {', '.join(self.names)}, got {x.size}")
         values = {n: float(v) for n, v in zip(self.names, x)}
-        inst = _instance(self.module)
         key = self._key(values)
-        known = _schedule_for(inst.module, self.ctx, key) if key is not None else self.ctx.known
+        known = _schedule_for(self.module, self.ctx, key) if key is not None else self.ctx.known
         started = _time.perf_counter()
         p = dict(self.ctx.base)
         p.update(values)
-        res = _simulate(inst, self.ctx, p, known)
+        res = _simulate(self.module, self.ctx, p, known, False)
         raw = _batch_metrics(self.ctx, res, 1)
         metrics = {k: v[0].item() for k, v in raw.items()}
         metrics["wall_time_s"] = _time.perf_counter() - started

@@ -26,12 +26,12 @@ RESERVED = {"np", "_rt", "t", "x", "u", "w", "P", "p", "mode", "math", "Y", "eta
     "EXTRA_OUTPUTS", "DISCRETE", "PARAMETERS", "DEPENDENT_PARAMETERS", "INPUT_LIMITS", "KNOWN_LIMITS",
     "STATE_LIMITS", "NOMINAL", "NUMBA_READY", "NUMBA_INVERSE", "NUMBA_ZERO_DYNAMICS", "NUMBA_OUTPUTS", "UNITS", "EVENTS", "ALGEBRAIC", "INPUT_START", "KNOWN_START",
     "ETA", "RELATIVE_DEGREE", "ETA_REASON", "PSI_INVERSE", "OPERATING_POINT", "ETA_OPERATING_POINT",
-    "ZD_MATRIX", "ZD_EIGENVALUES", "ZD_CLASS", "ZD_LINEAR", "SINGULAR_WHERE",
+    "ZD_MATRIX", "ZD_EIGENVALUES", "ZD_CLASS", "ZD_LINEAR", "SINGULAR_WHERE", "NEWTON_START",
     "parameters", "initial_state", "rhs", "outputs", "jacobian", "algebraic", "simulate", "states", "inputs",
     "zero_dynamics",
     # locals and arguments of the generated functions
     "alpha", "beta", "y_r", "Jpsi", "Phi_x", "Phi_u", "F_x", "F_u", "frozen", "out", "x0", "eta0", "method",
-    "rtol", "atol", "tol", "max_step", "iterations", "max_iterations",
+    "rtol", "atol", "tol", "max_step", "iterations", "max_iterations", "guess",
 }
 
 
@@ -326,7 +326,7 @@ class BlockEmitter:
         guess = ", ".join(tears)
         # the run-time error names the block by its unknowns (model names: as a literal)
         what = py_literal(f"{label} (unknowns {', '.join(s.name for s in b.unknowns)})")
-        lines.append(f"{indent}{guess}, = _rt.newton({fn}, _GUESS, {label!r}, t, {what})")
+        lines.append(f"{indent}{guess}, = _rt.newton({fn}, NEWTON_START[{label!r}], guess, t, {what})")
         if b.inner:
             names = ", ".join(self.p.doprint(a.var) for a in b.inner)
             lines.append(f"{indent}# the torn-out unknowns at the solution")

@@ -153,12 +153,12 @@ def preamble(ss: StateSpace, pr: Printer, mode: str, doc: str, source_hash: str,
         f"NOMINAL = {py_literal(tuple(float(v) for v in ss.nominal))}",
         f"ALGEBRAIC = {py_literal(tuple(v.name for v in algebraic_symbols(ss)))}",
         "",
-        "_GUESS = {}",
+        "NEWTON_START = {}   # the torn blocks' start values (Newton's first guess), by block",
     ]
     for k, b in enumerate(ss.blocks):
         if isinstance(b, NewtonBlock):
             start = tuple(ss.guesses.get(s.name, 0.0) for s in b.tears)
-            out.append(f"_GUESS[{block_labels[k]!r}] = {{'start': {start!r}, 'last': None}}")
+            out.append(f"NEWTON_START[{block_labels[k]!r}] = {start!r}")
     out.append("")
     out += _parameters_function(ss, pr)
     out += [
@@ -243,18 +243,18 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
 
     ders = [der_symbol(n) for n in ss.states]
     alg = algebraic_symbols(ss)
-    out += model_function("_rhs(t, x, u, w, P, mode=None)",
+    out += model_function("_rhs(t, x, u, w, P, mode=None, guess=None)",
                           "x' = f(x, u, w, t); ``mode`` freezes the event conditions (a tuple of bools).",
                           ss, pr, ders, block_labels, frozen=True)
-    out += model_function("_outputs(t, x, u, w, P, mode=None)", "OUTPUTS then EXTRA_OUTPUTS.",
+    out += model_function("_outputs(t, x, u, w, P, mode=None, guess=None)", "OUTPUTS then EXTRA_OUTPUTS.",
                           ss, pr, list(ss.output_exprs), block_labels, frozen=True)
     # the plain-Python flavours the forward solver calls one point at a time
     spr = ScalarPrinter(names)
-    out += model_function("_rhs_s(t, x, u, w, P, mode=None)", "_rhs for one point (sequences of floats).",
+    out += model_function("_rhs_s(t, x, u, w, P, mode=None, guess=None)", "_rhs for one point (sequences of floats).",
                           ss, spr, ders, block_labels, frozen=True, scalar=True)
-    out += model_function("_outputs_s(t, x, u, w, P, mode=None)", "OUTPUTS for one point.",
+    out += model_function("_outputs_s(t, x, u, w, P, mode=None, guess=None)", "OUTPUTS for one point.",
                           ss, spr, list(ss.output_exprs[:len(ss.outputs)]), block_labels, frozen=True, scalar=True)
-    out += model_function("_crossings_s(t, x, u, w, P)", "_crossings for one point.",
+    out += model_function("_crossings_s(t, x, u, w, P, guess=None)", "_crossings for one point.",
                           ss, spr, [e.crossing for e in ss.events], block_labels, frozen=False, scalar=True)
     # the numba-compilable flavour (mdlsim.stdlib.fastode compiles and integrates it when numba is there)
     if not ss.implicit:
@@ -277,11 +277,11 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
     else:
         out.append("NUMBA_READY = False   # a block is solved by Newton: no compiled flavour")
         out.append("")
-    out += model_function("_algebraic(t, x, u, w, P, mode=None)",
+    out += model_function("_algebraic(t, x, u, w, P, mode=None, guess=None)",
                           "Every algebraic variable (ALGEBRAIC), for results and plots.",
                           ss, pr, alg, block_labels, frozen=True)
     # --------------------------------------------------------------- events
-    out.append("def _crossings(t, x, u, w, P):")
+    out.append("def _crossings(t, x, u, w, P, guess=None):")
     out.append('    """Zero-crossing functions of the event conditions (EVENTS), one row each."""')
     if ss.events:
         out += _unpack(ss, pr)
@@ -294,7 +294,7 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
     else:
         out.append("    return None")
     out.append("")
-    out.append("def _modes(t, x, u, w, P):")
+    out.append("def _modes(t, x, u, w, P, guess=None):")
     out.append('    """The values of the event conditions at a point (to freeze them until the next event)."""')
     if ss.events:
         out += _unpack(ss, pr)
@@ -308,7 +308,7 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
         out.append("    return None")
     out.append("")
     # --------------------------------------------------------------- Jacobian
-    out.append("def _jacobian(t, x, u, w, P, mode=None):")
+    out.append("def _jacobian(t, x, u, w, P, mode=None, guess=None):")
     out.append('    """d f / d x, shape (n_states, n_states, ...), analytic (common subexpressions shared)."""')
     out += _unpack(ss, pr)
     if not ss.implicit:
@@ -337,7 +337,7 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
         rows = ", ".join("[" + ", ".join(exprs[i * n:(i + 1) * n]) + "]" for i in range(n))
         out.append(f"    return _rt.stack2([{rows}])")
     else:
-        out.append("    return _rt.numeric_jacobian(_rhs, t, x, u, w, P, mode)")
+        out.append("    return _rt.numeric_jacobian(lambda x: _rhs(t, x, u, w, P, mode, guess), x)")
     out.append("")
     # --------------------------------------------------------------- public API
     out += [

@@ -274,14 +274,12 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
         f"SINGULAR_WHERE = {py_literal(inv.singular_where)}",
         "",
     ]
-    if not inv.affine:
-        out.append("_GUESS['inputs'] = {'start': INPUT_START, 'last': None}")
     for k, b in enumerate(inv.psi_blocks):
         if isinstance(b, NewtonBlock):
             guess = []
             for tsym in b.tears:
                 guess.append(float(op.values.get(tsym.name, 0.0)))
-            out.append(f"_GUESS[{psi_labels[k]!r}] = {{'start': {tuple(guess)!r}, 'last': None}}")
+            out.append(f"NEWTON_START[{psi_labels[k]!r}] = {tuple(guess)!r}")
     out.append("")
 
     def unpack_y(indent="    "):
@@ -301,7 +299,7 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
     w_unpack += [f"    {pr.doprint(b.var)} = {pr.doprint(b.expr)}" for b in ss.known_blocks]
 
     # --------------------------------------------------------------- ψ⁻¹
-    out.append("def _states(t, Y, eta, w, P):")
+    out.append("def _states(t, Y, eta, w, P, guess=None):")
     out.append('    """x = psi^-1(xi, eta): the states that produce the prescribed outputs."""')
     out += p_unpack + w_unpack + unpack_y() + unpack_eta()
     if inv.psi_closed:
@@ -315,7 +313,7 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
     out.append("")
     # --------------------------------------------------------------- (3.9)
     us = [var_symbol(n) for n in ss.inputs]
-    out.append("def _inputs(t, Y, x, w, P):")
+    out.append("def _inputs(t, Y, x, w, P, guess=None):")
     out.append('    """u = beta^-1 (y^(r) - alpha), eq. (3.9): alpha and beta evaluated, beta solved numerically."""')
     out += p_unpack + w_unpack + unpack_y()
     out += [f"    {pr.names[n]} = x[{k}]" for k, n in enumerate(ss.states)]
@@ -337,7 +335,7 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
         res = ", ".join(f"{pr.doprint(e)} - {pr.doprint(y)}" for e, y in zip(inv.phi_r, yr))
         jac = ", ".join("(" + ", ".join(pr.doprint(e) for e in row) + ",)" for row in inv.beta)
         out.append(f"        return ({res},), ({jac},)")
-        out.append(f"    u = _rt.newton(_phi, _GUESS, 'inputs', t, 'the input equation (3.9)')")
+        out.append("    u = _rt.newton(_phi, INPUT_START, guess, t, 'the input equation (3.9)')")
         out.append("    return _rt.stack(u)")
     out.append("")
     out += _compiled_algebraic_inverse(inv, names)
@@ -373,9 +371,9 @@ def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regener
     out.append("")
     # --------------------------------------------------------------- the forward model's outputs and algebraics
     alg = algebraic_symbols(ss)
-    out += model_function("_outputs(t, x, u, w, P, mode=None)", "OUTPUTS then EXTRA_OUTPUTS (the forward model's h).",
+    out += model_function("_outputs(t, x, u, w, P, mode=None, guess=None)", "OUTPUTS then EXTRA_OUTPUTS (the forward model's h).",
                           ss, pr, list(ss.output_exprs), block_labels, frozen=False)
-    out += model_function("_algebraic(t, x, u, w, P, mode=None)", "Every algebraic variable (ALGEBRAIC).",
+    out += model_function("_algebraic(t, x, u, w, P, mode=None, guess=None)", "Every algebraic variable (ALGEBRAIC).",
                           ss, pr, alg, block_labels, frozen=False)
     # --------------------------------------------------------------- public API
     out += [

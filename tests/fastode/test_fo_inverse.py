@@ -195,17 +195,27 @@ def test_unstable_zero_dynamics_stay_on_the_picard_iteration_when_switched_on():
 
 
 def test_large_sweeps_run_every_row_on_the_compiled_loop_small_ones_on_numpy(monkeypatch):
-    """The switch is per sweep: a sweep of COMPILED_SETS sets or more runs its rows (one set per
+    """The choice is per sweep: a sweep of COMPILED_SETS sets or more runs its rows (one set per
     call; batched chunks are NumPy passes) on the compiled loop, a smaller one on the NumPy passes,
-    whatever ran in the process before."""
-    from mdlsim.stdlib.sweep import _instance, sweep
+    whatever ran in the process before; the module's own switch stays as the user set it."""
+    from mdlsim.stdlib.sweep import sweep
     mod = _module("BasicPowertrainFlat", False)
     monkeypatch.setattr(sweep_module, "COMPILED_SETS", 3)
+    ran = []
+    original = fastode.algebraic_inverse
+
+    def recording(*args, **kwargs):
+        out = original(*args, **kwargs)
+        ran.append(out is not None)
+        return out
+
+    monkeypatch.setattr(fastode, "algebraic_inverse", recording)
     big = sweep(mod, "NEDC", ["i[1]=12.5,13,13.5"], driver="smooth:a=2", dt=1.0, chunk=1, progress=False)
-    inst = _instance(mod).module
-    assert fastode._INVERSE[inst]["on"] and fastode._INVERSE[inst]["fn"] is not None
+    assert ran == [True, True, True]
+    assert not fastode._INVERSE[mod]["on"] and fastode._INVERSE[mod]["fn"] is not None
+    ran.clear()
     small = sweep(mod, "NEDC", ["i[1]=12.5,13"], driver="smooth:a=2", dt=1.0, chunk=1, progress=False)
-    assert not fastode._INVERSE[inst]["on"]
+    assert ran == []                                          # method="numpy": not even asked
     np.testing.assert_allclose(small["fuel_l_per_100km"], big["fuel_l_per_100km"][:2], rtol=1e-12)
 
 

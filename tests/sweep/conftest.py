@@ -1,8 +1,7 @@
 """Fixtures of the sweep tests: a private module cache (shared with dask workers), compiled modules,
-fresh module instances for references, the command line."""
+the command line."""
 from __future__ import annotations
 
-import itertools
 import os
 from pathlib import Path
 
@@ -11,7 +10,6 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 BASIC = str(ROOT / "models" / "BasicPowertrainFlat.mdl")
 FLEX = str(ROOT / "models" / "FlexPowertrainFlat.mdl")
-_fresh = itertools.count()
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -35,12 +33,9 @@ def load(path: str, mode: str = "inverse"):
 
 
 def fresh(path: str, mode: str = "inverse"):
-    """A new instance of the generated module (pristine Newton start values), as a fresh
-    ``mdlc simulate`` process imports it."""
-    from mdlsim.compiler.pipeline import import_text
-    mod = load(path, mode)
-    return import_text(Path(mod.__file__).read_text(encoding="utf-8"), f"mdlsim_sweep_test_{next(_fresh)}",
-                       Path(mod.__file__))
+    """The generated module for a reference run, as ``mdlc simulate`` loads it (every simulate call
+    starts from the module's start values: a generated module keeps no state between calls)."""
+    return load(path, mode)
 
 
 @pytest.fixture(scope="session")
