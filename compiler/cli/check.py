@@ -1,0 +1,33 @@
+"""``mdlc check``: parse, load and resolve every name of the files; report every error at once."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from mdlsim.dsl.diagnostics import render_all
+
+from .. import checking
+from .common import EXIT_MODEL_ERROR, EXIT_OK, add_path
+
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("files", nargs="+", metavar="FILE")
+    add_path(p)
+    p.set_defaults(func=run)
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'s' if n != 1 else ''}"
+
+
+def run(args: argparse.Namespace) -> int:
+    diagnostics, summary = checking.check_files(args.files, args.path)
+    if diagnostics:
+        print(render_all(diagnostics), file=sys.stderr)
+        n = sum(1 for d in diagnostics if d.severity == "error")
+        print(f"{_plural(n, 'error')} in {_plural(len(args.files), 'file')}", file=sys.stderr)
+        return EXIT_MODEL_ERROR if n else EXIT_OK
+    for line in summary:
+        print(line)
+    return EXIT_OK

@@ -1,0 +1,199 @@
+"""``mdlc simulate``: a model over a drive cycle (forward with a PID driver, inverse with a
+smoothing driver, or both side by side), or over given inputs (``--input``) or outputs (``--Y``);
+a summary table, and optionally JSON, CSV and a plot."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from difflib import get_close_matches
+from pathlib import Path
+
+import numpy as np
+
+from mdlsim.stdlib.progress import Progress
+from mdlsim.stdlib.simulation import CycleRun, run_cycle
+
+from ..pipeline import load
+from . import signals
+from .common import (EXIT_OK, G_PER_S, UsageError, add_cycle, add_fuel, add_grid, add_interface, assignments,
+                     compile_options, cycle_of, solver_options)
+
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("--mode", choices=("inverse", "forward", "both"), default="inverse")
+    add_cycle(p, None, "drive cycle (speed in the CSV header's unit, e.g. time_s,speed_kmh)")
+    p.add_argument("--driver", action="append", default=[], metavar="SPEC",
+                   help="smooth:a=5 | lowpass:tau=2 | pid:kp=8e-5,ki=1e-6,kd=0 (with --mode both: one of each)")
+    p.add_argument("--input", action="append", default=[], metavar="NAME=VALUE|FILE.csv",
+                   help="forward run without a cycle: a constant input, or a CSV with columns t and input names")
+    p.add_argument("--Y", dest="ycsv", metavar="FILE.csv",
+                   help="inverse run without a cycle: CSV with t and each prescribed output (and optionally "
+                        "its derivatives as der(y), der(der(y)), ...)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter value")
+    p.add_argument("--solver", default="LSODA", metavar="METHOD",
+                   help="forward runs: scipy's LSODA (default), RK45, BDF, Radau, ..., or 'compiled' "
+                        "(numba, pip install mdlsim[fast]); inverse runs: 'bdf2' (default) or a scipy "
+                        "method for stable zero dynamics, or 'compiled' (numba: the algebraic loop or BDF2 "
+                        "step by step)")
+    add_grid(p)
+    add_fuel(p)
+    p.add_argument("--csv", metavar="OUT.csv", help="write t, states, inputs, outputs, cycle")
+    p.add_argument("--plot", metavar="OUT.png|OUT.svg", help="plot speed, inputs, states and tracking")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_interface(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    options = compile_options(args)
+    params = assignments(args.set, "--set")
+    modes = ("inverse", "forward") if args.mode == "both" else (args.mode,)
+    drivers = _drivers(args, modes)
+    if args.cycle is None and not args.input and not args.ycsv:
+        raise UsageError("give a drive cycle (--cycle NEDC), forward inputs (--input) or outputs (--Y)")
+    runs: dict[str, CycleRun] = {}
+    results = {}
+    for mode in modes:
+        module = load(args.file, mode, options)
+        _check_parameters(module, params)
+        if args.cycle is not None:
+            runs[mode] = cycle_run = _cycle_run(module, mode, args, params, drivers[mode])
+            results[f"{mode} ({cycle_run.driver})"] = cycle_run.result
+            _print_summary(cycle_run, args.json, f"{mode} run" if len(modes) > 1 else "")
+        else:
+            results[mode] = result = signals.simulate(module, mode, args, params)
+            _print_plain(result, args.json)
+    if len(runs) == 2:
+        _print_comparison(runs["inverse"], runs["forward"], args.json)
+    if args.json:
+        _print_json(runs, results)
+    if args.csv:
+        _write_csv(Path(args.csv), results, args.json)
+    if args.plot:
+        _write_plot(Path(args.plot), args, runs, results)
+    return EXIT_OK
+
+
+def _drivers(args: argparse.Namespace, modes) -> dict[str, str | None]:
+    """The driver of each mode's run: PID specs are for forward runs, the others for inverse ones."""
+    drivers: dict[str, str | None] = {m: None for m in modes}
+    for spec in args.driver:
+        kind = "forward" if spec.strip().lower().startswith("pid") else "inverse"
+        if kind not in drivers:
+            raise UsageError(f"--driver {spec}: a {'PID' if kind == 'forward' else 'smoothing'} driver is for "
+                             f"{kind} runs, but --mode is {args.mode}")
+        drivers[kind] = spec
+    return drivers
+
+
+def _check_parameters(module, params: dict) -> None:
+    for name in params:
+        if name not in module.PARAMETERS:
+            hint = get_close_matches(name, list(module.PARAMETERS), n=1)
+            more = f" (did you mean {hint[0]!r}?)" if hint else ""
+            raise UsageError(f"--set {name}: {module.MODEL} has no parameter {name!r}{more}")
+
+
+def _cycle_run(module, mode: str, args: argparse.Namespace, params: dict, driver: str | None) -> CycleRun:
+    """One run over the drive cycle, with a progress bar on the terminal."""
+    cycle = cycle_of(args)
+    end = cycle.t[-1] if args.t_end is None else min(args.t_end, cycle.t[-1])
+    with Progress(end, label=f"{mode} {module.MODEL} on {cycle.name}", start=cycle.t[0]) as bar:
+        extra = {"progress": bar.update} if mode == "forward" else {}
+        extra.update(solver_options(args, mode))
+        cycle_run = run_cycle(module, cycle, driver, p=params, dt=args.dt, t_end=args.t_end, gear=args.gear,
+                              idle_flow=args.idle_flow * G_PER_S, density=args.fuel_density, **extra)
+        bar.update(end)
+    return cycle_run
+
+
+# ============================================================================ what is printed and written
+
+def _print_summary(cycle_run: CycleRun, as_json: bool, label: str = "") -> None:
+    if as_json:
+        return
+    if label:
+        print(f"== {label}")
+    print(cycle_run.summary.table())
+
+
+def _print_plain(result, as_json: bool) -> None:
+    if as_json:
+        return
+    st = result.stats
+    print(f"{result.model} ({result.mode}): {len(result.t)} points over {result.t[0]:g}..{result.t[-1]:g} s")
+    for name in result.outputs:
+        v = result[name]
+        print(f"  {name}: {float(np.min(v)):.6g} .. {float(np.max(v)):.6g}")
+    keys = ("method", "steps", "rhs_evaluations", "events", "iterations", "wall_time")
+    print("  " + ", ".join(f"{k} {st[k]:.4g}" if isinstance(st.get(k), float) else f"{k} {st[k]}"
+                           for k in keys if k in st))
+
+
+def _f(value, digits: int) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def _print_comparison(inv: CycleRun, fwd: CycleRun, as_json: bool) -> None:
+    if as_json:
+        return
+    a, b = inv.summary, fwd.summary
+    rows = [("", "inverse", "forward"),
+            ("driver", inv.driver, fwd.driver),
+            ("fuel [l/100 km]", _f(a.fuel_l_per_100km, 3), _f(b.fuel_l_per_100km, 3)),
+            ("distance [km]", _f(a.distance_m / 1e3, 3), _f(b.distance_m / 1e3, 3)),
+            ("tracking RMS [km/h]", _f(a.tracking_rms and a.tracking_rms * 3.6, 3),
+             _f(b.tracking_rms and b.tracking_rms * 3.6, 3)),
+            ("outside band [%]", _f(a.outside_band and 100 * a.outside_band, 2),
+             _f(b.outside_band and 100 * b.outside_band, 2)),
+            ("infeasible stretches", str(len(a.stretches)), str(len(b.stretches))),
+            ("wall time [s]", _f(a.wall_time, 4), _f(b.wall_time, 4)),
+            ("steps", str(a.steps), str(b.steps))]
+    if a.wall_time and b.wall_time:
+        rows.append(("speed-up", f"{b.wall_time / a.wall_time:.0f}x", ""))
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(len(r[1]) for r in rows)
+    print("== comparison")
+    for r in rows:
+        print(f"{r[0]:<{w0}}  {r[1]:>{w1}}  {r[2]}")
+
+
+def _json_default(obj):
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    return str(obj)
+
+
+def _print_json(runs: dict[str, CycleRun], results: dict) -> None:
+    if runs:
+        out = {m: r.summary.to_dict() for m, r in runs.items()}
+    else:
+        out = {m: {"stats": {k: v for k, v in r.stats.items() if isinstance(v, (int, float, str))}}
+               for m, r in results.items()}
+    print(json.dumps(out, indent=2, default=_json_default))
+
+
+def _write_csv(path: Path, results: dict, as_json: bool) -> None:
+    """One CSV per run (``OUT_inverse.csv``, ``OUT_forward.csv`` when there are two)."""
+    paths = []
+    for mode, result in results.items():
+        out = path.with_name(f"{path.stem}_{mode.split()[0]}{path.suffix}") if len(results) > 1 else path
+        out.parent.mkdir(parents=True, exist_ok=True)
+        result.to_csv(out)
+        paths.append(str(out))
+    print(f"csv: {', '.join(paths)}", file=sys.stderr if as_json else sys.stdout)
+
+
+def _write_plot(path: Path, args: argparse.Namespace, runs: dict[str, CycleRun], results: dict) -> None:
+    from mdlsim.stdlib.plotting import plot_runs    # matplotlib: imported only when a plot is asked for
+    first = next(iter(results.values()))
+    variables = list(first.inputs) + [s for s in first.states if s != "v"]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    plot_runs(results, cycle=next(iter(runs.values())).cycle if runs else None, variables=variables,
+              path=path, title=f"{first.model} on {args.cycle}" if args.cycle else first.model)
+    print(f"plot: {path}", file=sys.stderr if args.json else sys.stdout)
