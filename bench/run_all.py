@@ -53,6 +53,7 @@ for p in (str(ROOT), str(BENCH), str(EXPERIMENTS)):
     if p not in sys.path:
         sys.path.insert(0, p)
 
+from mdlsim.compiler import cache as module_cache  # noqa: E402
 from mdlsim.compiler import pipeline  # noqa: E402
 from mdlsim.compiler.pipeline import load  # noqa: E402
 from mdlsim.stdlib.cycles import load_cycle  # noqa: E402
@@ -211,7 +212,7 @@ def section_timer(report: Report, name: str):
 
 def _where(file: str, line: int, fn_name: str) -> str:
     f = file
-    cache = str(pipeline.cache_dir()) + os.sep
+    cache = str(module_cache.cache_dir()) + os.sep
     if f.startswith(cache):
         f = "<generated>/" + f[len(cache):].split("-", 1)[0][:8] + ".py"
     elif f.startswith(str(ROOT) + os.sep):
@@ -597,8 +598,8 @@ def compile_times(report: Report, cold_repeat: int, cached_repeat: int) -> dict:
                 os.environ["MDLSIM_CACHE"] = cache
                 try:
                     for _ in range(cached_repeat + 2):
-                        for key in [k for k in pipeline._MODULES if k.startswith(cache)]:
-                            del pipeline._MODULES[key]
+                        for key in [k for k in module_cache._MODULES if k.startswith(cache)]:
+                            del module_cache._MODULES[key]
                         t0 = time.perf_counter()
                         load(path, mode)
                         inproc.append(time.perf_counter() - t0)
@@ -613,8 +614,8 @@ def compile_times(report: Report, cold_repeat: int, cached_repeat: int) -> dict:
                         os.environ.pop("MDLSIM_CACHE", None)
                     else:
                         os.environ["MDLSIM_CACHE"] = old
-                    for key in [k for k in pipeline._MODULES if k.startswith(cache)]:
-                        del pipeline._MODULES[key]
+                    for key in [k for k in module_cache._MODULES if k.startswith(cache)]:
+                        del module_cache._MODULES[key]
             error = error or next((c["error"] for c in cold + cached if c.get("error")), None)
             c_load = [c["load"] for c in cold]
             k_load = [c["load"] for c in cached]
@@ -641,7 +642,7 @@ def compile_times(report: Report, cold_repeat: int, cached_repeat: int) -> dict:
                   detail=f"parse → module written, fresh interpreter, empty cache; best of {cold_repeat}"
                          + (f"; failed: {', '.join(failed)}" if failed else ""),
                   profile=(lambda: _profile_cold(worst_cold[1])) if worst_cold[0] >= T_COMPILE_COLD else None,
-                  skip=("pipeline.py", "commands.py"),
+                  skip=("pipeline.py", "cache.py"),
                   remedy=lambda entries: cold_remedy(entries, slow_cold))
     np_import = best([c["numpy"] for d in data.values() for c in d["cached"]])
     worst_wo = max(best([c["load"] for c in d["cached"]]) for d in data.values())
@@ -652,7 +653,7 @@ def compile_times(report: Report, cold_repeat: int, cached_repeat: int) -> dict:
                           f"best; the load without it, worst over the models, {1e3 * worst_wo:.0f} ms); in this "
                           f"process (NumPy loaded) at most {1e3 * max(best(d['inproc']) for d in data.values()):.0f} ms"),
                   profile=(_profile_cached(worst_cached[1]) if worst_cached[0] >= T_COMPILE_CACHED else None),
-                  skip=("pipeline.py:188(load)",),
+                  skip=("(load)", "(lookup)"),
                   remedy=("In a fresh interpreter the cached load is mostly imports: NumPy (which any NumPy "
                           "program pays once), stdlib's runtime, and `importlib.metadata.version('mdlsim')` in "
                           "`compiler_version()` for the cache key (it scans the installed distributions); then "

@@ -5,7 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..pipeline import generate, write_atomic
+from ..cache import write_atomic
+from ..pipeline import generate
 from .common import EXIT_OK, add_interface, compile_options
 
 
