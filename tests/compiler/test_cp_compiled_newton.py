@@ -1,4 +1,4 @@
-"""The compiled (numba) Newton of a torn block of psi^-1 (``codegen.inverse._compiled_newton``), on
+"""The compiled (numba) Newton of a torn block of psi^-1 (``codegen.inverse_compiled.compiled_newton``), on
 blocks with known roots: two tears (the generated elimination), a torn-out inner unknown, a step
 that must be damped, and a block without a real root (the status code, never a NaN)."""
 from __future__ import annotations
@@ -12,8 +12,9 @@ import sympy as sp
 numba = pytest.importorskip("numba")
 
 from mdlsim.compiler.algebra import Assignment, NewtonBlock  # noqa: E402
-from mdlsim.compiler.codegen.common import CompiledPrinter, Names  # noqa: E402
-from mdlsim.compiler.codegen.inverse import _compiled_newton  # noqa: E402
+from mdlsim.compiler.codegen.names import Names  # noqa: E402
+from mdlsim.compiler.codegen.printing import CompiledPrinter  # noqa: E402
+from mdlsim.compiler.codegen.inverse_compiled import compiled_newton  # noqa: E402
 
 a, b, z = sp.symbols("a b z", real=True)
 
@@ -21,7 +22,7 @@ a, b, z = sp.symbols("a b z", real=True)
 def _solver(block: NewtonBlock, status: int = 7):
     """The block's generated lines in a function of the guess array, compiled."""
     pr = CompiledPrinter(Names())
-    body = _compiled_newton(pr, block, "    ", 0, status)
+    body = compiled_newton(pr, block, "    ", 0, status)
     src = "def solve(tear):\n" + "\n".join(body) + "\n    return 0\n"
     ns = {"math": math, "np": np}
     exec(src, ns)

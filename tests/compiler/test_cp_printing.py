@@ -40,8 +40,8 @@ def test_marker_in_a_product_keeps_its_operand_together(tmp_path):
 # ---------------------------------------------------------------- powers (share_powers, exp/log)
 
 def _lines(exprs):
-    import sympy as sp
-    from mdlsim.compiler.codegen.common import Names, Printer, cse_lines
+    from mdlsim.compiler.codegen.names import Names
+    from mdlsim.compiler.codegen.printing import Printer, cse_lines
     names = Names()
     for sym in sorted(set().union(*(e.free_symbols for e in exprs)), key=str):
         names.add(sym.name)
@@ -89,7 +89,8 @@ def test_powers_of_one_base_share_one_power_and_keep_their_values():
 def test_forward_printing_keeps_pow():
     """The forward module's printer (its solvers evaluate single points) prints powers as pow."""
     import sympy as sp
-    from mdlsim.compiler.codegen.common import Names, Printer, cse_lines
+    from mdlsim.compiler.codegen.names import Names
+    from mdlsim.compiler.codegen.printing import Printer, cse_lines
     b = sp.Symbol("b", real=True)
     names = Names()
     names.add("b")

@@ -1,79 +1,15 @@
-"""What both generated module kinds share: identifiers, the NumPy printer, headers, block emission.
-
-No text from a model file reaches generated code unescaped: names become identifiers made of
-``[A-Za-z0-9_]`` only, and every other piece of model text (names as data, descriptions, units,
-file names) is written with ``repr`` inside string literals; comments only carry sanitised text.
-"""
+"""sympy → Python text: the NumPy printer of whole-array code, the plain-Python printer of the
+solvers' one-point calls, the numba-compilable printer, and common subexpressions."""
 from __future__ import annotations
 
-import builtins
-import keyword
-import re
 from functools import lru_cache
-from typing import Iterable, Mapping, Sequence
+from typing import Sequence
 
 import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 
-from ..algebra import Assignment, Block, NewtonBlock
-from ..symbolic import TIME, NoEvent, distinct_subexpressions, xreplace_shared
-
-#: identifiers the generated code itself uses: a model name equal to one of them (a parameter
-#: called ``parameters``, ``beta`` or ``tuple``) would shadow it, so it gets a trailing underscore
-RESERVED = {"np", "_rt", "t", "x", "u", "w", "P", "p", "mode", "math", "Y", "eta", "time"} | set(dir(builtins)) | {
-    # module-level names of generated modules
-    "MODEL", "MODE", "SOURCE", "DESCRIPTION", "DESCRIPTIONS", "STATES", "INPUTS", "KNOWN", "OUTPUTS",
-    "EXTRA_OUTPUTS", "DISCRETE", "PARAMETERS", "DEPENDENT_PARAMETERS", "INPUT_LIMITS", "KNOWN_LIMITS",
-    "STATE_LIMITS", "NOMINAL", "NUMBA_READY", "NUMBA_INVERSE", "NUMBA_ZERO_DYNAMICS", "NUMBA_OUTPUTS", "UNITS", "EVENTS", "ALGEBRAIC", "INPUT_START", "KNOWN_START",
-    "ETA", "RELATIVE_DEGREE", "ETA_REASON", "PSI_INVERSE", "OPERATING_POINT", "ETA_OPERATING_POINT",
-    "ZD_MATRIX", "ZD_EIGENVALUES", "ZD_CLASS", "ZD_LINEAR", "SINGULAR_WHERE", "NEWTON_START",
-    "parameters", "initial_state", "rhs", "outputs", "jacobian", "algebraic", "simulate", "states", "inputs",
-    "zero_dynamics",
-    # locals and arguments of the generated functions
-    "alpha", "beta", "y_r", "Jpsi", "Phi_x", "Phi_u", "F_x", "F_u", "frozen", "out", "x0", "eta0", "method",
-    "rtol", "atol", "tol", "max_step", "iterations", "max_iterations", "guess",
-}
-
-
-def comment_text(text: str) -> str:
-    """Text safe inside a ``#`` comment: printable ASCII, no line breaks."""
-    return re.sub(r"[^ -~]", "?", str(text))[:200]
-
-
-class Names:
-    """Model names ↔ Python identifiers (unique, safe)."""
-
-    def __init__(self) -> None:
-        self.ident: dict[str, str] = {}
-        self.used: set[str] = set()
-
-    @staticmethod
-    def _base(name: str) -> str:
-        s = name
-        while s.startswith("der(") and s.endswith(")"):
-            s = "der_" + s[4:-1]
-        s = s.replace("'", "q_").replace(".", "_").replace("[", "_").replace("]", "")
-        s = re.sub(r"[^A-Za-z0-9_]", "_", s)
-        if not s or s[0].isdigit():
-            s = "v_" + s
-        if keyword.iskeyword(s) or s in RESERVED or s.startswith("_"):
-            s = s + "_"
-        return s
-
-    def add(self, name: str) -> str:
-        if name in self.ident:
-            return self.ident[name]
-        base = self._base(name)
-        ident, k = base, 2
-        while ident in self.used:
-            ident = f"{base}_{k}"
-            k += 1
-        self.ident[name] = ident
-        self.used.add(ident)
-        return ident
-
-    def __getitem__(self, name: str) -> str:
-        return self.ident[name] if name in self.ident else self.add(name)
+from ..symbolic import TIME, distinct_subexpressions, xreplace_shared
+from .names import Names
 
 
 class Printer(NumPyPrinter):
@@ -175,10 +111,6 @@ class Printer(NumPyPrinter):
         return "False"
 
 
-def print_expr(printer: Printer, expr: sp.Expr) -> str:
-    return printer.doprint(expr)
-
-
 class SharedPow(sp.Function):
     """``b**c`` kept apart so that sympy does not merge it into ``b * b**c`` (see share_powers)."""
     nargs = 2
@@ -236,7 +168,8 @@ def share_powers(exprs: Sequence[sp.Expr]) -> list[sp.Expr]:
     return [xreplace_shared(e, repl, memo) for e in exprs]
 
 
-def cse_lines(printer: Printer, exprs: Sequence[sp.Expr], indent: str, prefix: str = "_t") -> tuple[list[str], list[str]]:
+def cse_lines(printer: Printer, exprs: Sequence[sp.Expr], indent: str,
+              prefix: str = "_t") -> tuple[list[str], list[str]]:
     """Common subexpressions of ``exprs``: the intermediate lines and the final expressions."""
     repl, reduced = _cse(tuple(sp.sympify(e) for e in exprs), prefix, bool(getattr(printer, "fast_powers", False)))
     lines = [f"{indent}{printer.doprint(sym)} = {printer.doprint(val)}" for sym, val in repl]
@@ -254,99 +187,6 @@ def _cse(exprs: tuple, prefix: str, shared_powers: bool):
     if shared_powers:
         exprs = tuple(share_powers(exprs))
     return sp.cse(list(exprs), symbols=sp.numbered_symbols(prefix), optimizations=None, order="canonical")
-
-
-def needed_blocks(blocks: Sequence[Block], targets: Iterable[sp.Symbol], conditions: Mapping) -> list[int]:
-    """Indices of the blocks that ``targets`` depend on (transitively)."""
-    need = set(targets)
-    keep: list[int] = []
-    for k in range(len(blocks) - 1, -1, -1):
-        b = blocks[k]
-        provides = {b.var} if isinstance(b, Assignment) else set(b.unknowns)
-        if provides & need:
-            keep.append(k)
-            exprs = [b.expr] if isinstance(b, Assignment) else list(b.residuals) + [a.expr for a in b.inner]
-            for e in exprs:
-                syms = set(e.free_symbols)
-                for s in list(syms):
-                    if s in conditions:
-                        syms |= conditions[s].free_symbols
-                need |= syms
-    return sorted(keep)
-
-
-class BlockEmitter:
-    """Emits the assignments of a block sequence, defining event conditions just before first use."""
-
-    def __init__(self, printer: Printer, conditions: Mapping[sp.Symbol, sp.Basic], frozen: bool):
-        self.p = printer
-        self.conditions = conditions
-        self.frozen = frozen
-        self.defined: set[sp.Symbol] = set()
-
-    def _define_conditions(self, expr, indent: str, lines: list[str]) -> None:
-        for s in sorted(expr.free_symbols, key=lambda s: s.name):
-            if s in self.conditions and s not in self.defined:
-                k = int(s.name[2:])
-                rel = self.p.doprint(self.conditions[s])
-                if self.frozen:
-                    lines.append(f"{indent}{s.name} = {rel} if mode is None else mode[{k}]")
-                else:
-                    lines.append(f"{indent}{s.name} = {rel}")
-                self.defined.add(s)
-
-    def emit(self, blocks: Sequence[Block], indices: Iterable[int], indent: str, block_names: Mapping[int, str],
-             sources: Mapping[int, str] | None = None) -> list[str]:
-        lines: list[str] = []
-        for k in indices:
-            b = blocks[k]
-            if isinstance(b, Assignment):
-                self._define_conditions(b.expr, indent, lines)
-                where = sources.get(b.source) if sources else None
-                tail = f"  # {comment_text(where)}" if where else ""
-                lines.append(f"{indent}{self.p.doprint(b.var)} = {self.p.doprint(b.expr)}{tail}")
-            else:
-                lines.extend(self._newton(b, indent, block_names[k]))
-        return lines
-
-    def _newton(self, b: NewtonBlock, indent: str, label: str) -> list[str]:
-        """A vectorised Newton solve of one torn block (the runtime does the iteration)."""
-        lines: list[str] = []
-        for e in list(b.residuals) + [a.expr for a in b.inner]:
-            self._define_conditions(e, indent, lines)
-        tears = [self.p.doprint(s) for s in b.tears]
-        fn = f"_{label}"
-        lines.append(f"{indent}def {fn}({', '.join(tears)}):")
-        inner = indent + "    "
-        for a in b.inner:
-            lines.append(f"{inner}{self.p.doprint(a.var)} = {self.p.doprint(a.expr)}")
-        res = ", ".join(self.p.doprint(r) for r in b.residuals)
-        jac = ", ".join("(" + ", ".join(self.p.doprint(e) for e in row) + ",)" for row in b.jacobian)
-        lines.append(f"{inner}return ({res},), ({jac},)")
-        guess = ", ".join(tears)
-        # the run-time error names the block by its unknowns (model names: as a literal)
-        what = py_literal(f"{label} (unknowns {', '.join(s.name for s in b.unknowns)})")
-        lines.append(f"{indent}{guess}, = _rt.newton({fn}, NEWTON_START[{label!r}], guess, t, {what})")
-        if b.inner:
-            names = ", ".join(self.p.doprint(a.var) for a in b.inner)
-            lines.append(f"{indent}# the torn-out unknowns at the solution")
-            for a in b.inner:
-                lines.append(f"{indent}{self.p.doprint(a.var)} = {self.p.doprint(a.expr)}")
-        return lines
-
-
-def header(kind: str, ss, source_text_hash: str, version: str, regenerate: str) -> list[str]:
-    return [
-        f"# Generated by mdlc {comment_text(version)}: {kind} simulation of model {comment_text(ss.name)}.",
-        f"# Source: {comment_text(ss.file)} (sha256 {source_text_hash[:16]}...).",
-        f"# Regenerate with: {comment_text(regenerate)}",
-        "# Do not edit: changes are lost when the model is compiled again.",
-    ]
-
-
-def py_literal(value) -> str:
-    """A Python literal for model data (names, descriptions, units): always via repr."""
-    return repr(value)
 
 
 class ScalarPrinter(Printer):
