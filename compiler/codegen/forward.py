@@ -15,8 +15,8 @@ import sympy as sp
 from ..statespace import StateSpace
 from ..symbolic import der_symbol, var_symbol
 from .emit import BlockEmitter, needed_blocks
-from .module import (Context, algebraic_symbols, context, header, module_tail, names_for, preamble, unpack,
-                     unpack_compiled)
+from .module import (Context, algebraic_symbols, argument_locals, context, function, header, module_tail, names_for,
+                     preamble)
 from .names import comment_text
 from .printing import CompiledPrinter, Printer, ScalarPrinter, cse_lines
 
@@ -38,34 +38,28 @@ def model_function(signature: str, doc: str, ctx: Context, pr: Printer, results,
     ``scalar``: the plain-Python flavour for one point at a time (x, u, w are sequences of floats).
     """
     ss = ctx.ss
-    lines = [f"def {signature}:", f'    """{doc}"""']
-    lines += unpack(ss, pr, scalar=scalar)
     idx = needed_blocks(ss.blocks, _targets(results), ctx.conditions)
-    lines += BlockEmitter(pr, ctx.conditions, frozen=frozen).emit(ss.blocks, idx, "    ", ctx.block_labels)
+    body = BlockEmitter(pr, ctx.conditions, frozen=frozen).emit(ss.blocks, idx, "    ", ctx.block_labels)
     if not results:
-        lines.append("    return None")
+        body.append("    return None")
     elif scalar:
-        lines.append(f"    return np.array([{', '.join(pr.doprint(e) for e in results)}])")
+        body.append(f"    return np.array([{', '.join(pr.doprint(e) for e in results)}])")
     else:
-        lines.append(f"    return _rt.stack([{', '.join(pr.doprint(e) for e in results)}])")
-    lines.append("")
-    return lines
+        body.append(f"    return _rt.stack([{', '.join(pr.doprint(e) for e in results)}])")
+    return function(signature, doc, argument_locals(ss, pr), body) + [""]
 
 
 def compiled_function(signature: str, doc: str, ctx: Context, pr: Printer, results, frozen: bool,
                       as_bool: bool = False) -> list[str]:
     """A numba-compilable function of (t, x, u, w, P[, mode, frozen]) returning a float64 array."""
     ss = ctx.ss
-    lines = [f"def {signature}:", f'    """{doc}"""']
-    lines += unpack_compiled(ss, pr)
     idx = needed_blocks(ss.blocks, _targets(results), ctx.conditions)
-    body = BlockEmitter(pr, ctx.conditions, frozen=frozen).emit(ss.blocks, idx, "    ", {})
-    lines += [ln.replace(_FROZEN_NUMPY, _FROZEN_COMPILED) for ln in body]
-    lines.append(f"    out = np.empty({len(results)}, dtype=np.bool_)" if as_bool
-                 else f"    out = np.empty({len(results)})")
-    lines += [f"    out[{k}] = {pr.doprint(e)}" for k, e in enumerate(results)]
-    lines += ["    return out", ""]
-    return lines
+    body = [ln.replace(_FROZEN_NUMPY, _FROZEN_COMPILED)
+            for ln in BlockEmitter(pr, ctx.conditions, frozen=frozen).emit(ss.blocks, idx, "    ", {})]
+    body.append(f"    out = np.empty({len(results)}, dtype=np.bool_)" if as_bool
+                else f"    out = np.empty({len(results)})")
+    body += [f"    out[{k}] = {pr.doprint(e)}" for k, e in enumerate(results)]
+    return function(signature, doc, argument_locals(ss, pr), body + ["    return out"]) + [""]
 
 
 def _jacobian_entries(ss: StateSpace) -> list:
@@ -95,46 +89,43 @@ def _frozen_conditions(ctx: Context, pr: Printer, entries, labels) -> list[str]:
 
 
 def _compiled_jacobian(ctx: Context, pr: Printer, entries) -> list[str]:
-    lines = ["def _jacobian_n(t, x, u, w, P, mode, frozen):",
-             '    """d f / d x for one point, (n_states, n_states), analytic."""']
-    lines += unpack_compiled(ctx.ss, pr)
-    lines += [ln.replace(_FROZEN_NUMPY, _FROZEN_COMPILED) for ln in _frozen_conditions(ctx, pr, entries, {})]
+    body = [ln.replace(_FROZEN_NUMPY, _FROZEN_COMPILED) for ln in _frozen_conditions(ctx, pr, entries, {})]
     cse, exprs = cse_lines(pr, entries, "    ")
-    lines += cse
+    body += cse
     n = len(ctx.ss.states)
-    lines.append(f"    out = np.empty(({n}, {n}))")
-    lines += [f"    out[{i}, {j}] = {exprs[i * n + j]}" for i in range(n) for j in range(n)]
-    lines += ["    return out", ""]
-    return lines
+    body.append(f"    out = np.empty(({n}, {n}))")
+    body += [f"    out[{i}, {j}] = {exprs[i * n + j]}" for i in range(n) for j in range(n)]
+    return function("_jacobian_n(t, x, u, w, P, mode, frozen)",
+                    "d f / d x for one point, (n_states, n_states), analytic.",
+                    argument_locals(ctx.ss, pr), body + ["    return out"]) + [""]
 
 
 def _jacobian(ctx: Context) -> list[str]:
     """The NumPy Jacobian: closed forms (common subexpressions shared), or differences of ``_rhs``."""
     ss, pr = ctx.ss, ctx.printer
-    lines = ["def _jacobian(t, x, u, w, P, mode=None, guess=None):",
-             '    """d f / d x, shape (n_states, n_states, ...), analytic (common subexpressions shared)."""']
-    lines += unpack(ss, pr)
     if ss.implicit:
-        return lines + ["    return _rt.numeric_jacobian(lambda x: _rhs(t, x, u, w, P, mode, guess), x)", ""]
-    jac = _jacobian_entries(ss)
-    lines += _frozen_conditions(ctx, pr, jac, ctx.block_labels)
-    cse, exprs = cse_lines(pr, jac, "    ")
-    lines += cse
-    n = len(ss.states)
-    rows = ", ".join("[" + ", ".join(exprs[i * n:(i + 1) * n]) + "]" for i in range(n))
-    return lines + [f"    return _rt.stack2([{rows}])", ""]
+        body = ["    return _rt.numeric_jacobian(lambda x: _rhs(t, x, u, w, P, mode, guess), x)"]
+    else:
+        jac = _jacobian_entries(ss)
+        body = _frozen_conditions(ctx, pr, jac, ctx.block_labels)
+        cse, exprs = cse_lines(pr, jac, "    ")
+        n = len(ss.states)
+        rows = ", ".join("[" + ", ".join(exprs[i * n:(i + 1) * n]) + "]" for i in range(n))
+        body += cse + [f"    return _rt.stack2([{rows}])"]
+    return function("_jacobian(t, x, u, w, P, mode=None, guess=None)",
+                    "d f / d x, shape (n_states, n_states, ...), analytic (common subexpressions shared).",
+                    argument_locals(ss, pr), body) + [""]
 
 
 def _event_function(ctx: Context, signature: str, doc: str, exprs, returns: str) -> list[str]:
     """``_crossings`` or ``_modes``: ``returns`` formats the printed ``exprs`` (None without events)."""
-    lines = [f"def {signature}:", f'    """{doc}"""']
     if not ctx.ss.events:
-        return lines + ["    return None", ""]
+        return function(signature, doc, [], ["    return None"]) + [""]
     pr = ctx.printer
-    lines += unpack(ctx.ss, pr)
     idx = needed_blocks(ctx.ss.blocks, _targets(exprs), ctx.conditions)
-    lines += BlockEmitter(pr, ctx.conditions, frozen=False).emit(ctx.ss.blocks, idx, "    ", ctx.block_labels)
-    return lines + [f"    return {returns.format(', '.join(pr.doprint(e) for e in exprs))}", ""]
+    body = BlockEmitter(pr, ctx.conditions, frozen=False).emit(ctx.ss.blocks, idx, "    ", ctx.block_labels)
+    body.append(f"    return {returns.format(', '.join(pr.doprint(e) for e in exprs))}")
+    return function(signature, doc, argument_locals(ctx.ss, pr), body) + [""]
 
 
 def _numpy_functions(ctx: Context) -> list[str]:

@@ -14,38 +14,38 @@ from ..inversion import InverseSystem
 from . import inverse_compiled
 from .emit import BlockEmitter
 from .forward import model_function
-from .module import (Context, algebraic_symbols, context, header, module_tail, names_for, parameter_idents,
-                     preamble)
+from .module import (Context, Local, algebraic_symbols, context, function, header, local, module_tail, names_for,
+                     parameter_locals, preamble)
 from .names import comment_text, py_literal
 from .printing import Printer, cse_lines
 
 
 @dataclass(frozen=True)
 class _Locals:
-    """The lines that make a function's arguments locals."""
+    """The statements that can make a function's arguments locals (each function keeps those it uses)."""
 
-    parameters: list[str]     # P
-    known: list[str]          # w, and the piecewise-constant variables made from it
-    outputs: list[str]        # Y: each output and its derivatives
-    eta: list[str]
-    states: list[str]         # x
-    inputs: list[str]         # u
+    parameters: list[Local]     # P
+    known: list[Local]          # w, and the piecewise-constant variables made from it
+    outputs: list[Local]        # Y: each output and its derivatives
+    eta: list[Local]
+    states: list[Local]         # x
+    inputs: list[Local]         # u
 
 
 def _locals(inv: InverseSystem, pr: Printer) -> _Locals:
     ss = inv.statespace
-    allp = parameter_idents(ss, pr)
-    known = [f"    {pr.names[n]} = w[{k}]" for k, n in enumerate(ss.known)]
+    known = [local(pr.names[n], f"w[{k}]") for k, n in enumerate(ss.known)]
     # piecewise-constant variables (functions of parameters and discrete known inputs, e.g. a gear ratio)
-    known += [f"    {pr.doprint(b.var)} = {pr.doprint(b.expr)}" for b in ss.known_blocks]
+    known += [local(pr.doprint(b.var), pr.doprint(b.expr)) for b in ss.known_blocks]
     outputs = []
     for i, group in enumerate(inv.y_symbols):
-        idents = ", ".join(pr.doprint(s) for s in group)
-        outputs.append(f"    {idents}{',' if len(group) == 1 else ''} = Y[{i}][:{len(group)}]")
-    return _Locals(parameters=[f"    ({', '.join(allp)},) = P"] if allp else [], known=known, outputs=outputs,
-                   eta=[f"    {pr.names[n]} = eta[{k}]" for k, n in enumerate(inv.eta)],
-                   states=[f"    {pr.names[n]} = x[{k}]" for k, n in enumerate(ss.states)],
-                   inputs=[f"    {pr.names[n]} = u[{k}]" for k, n in enumerate(ss.inputs)])
+        idents = tuple(pr.doprint(s) for s in group)
+        comma = "," if len(group) == 1 else ""
+        outputs.append(Local(idents, f"    {', '.join(idents)}{comma} = Y[{i}][:{len(group)}]"))
+    return _Locals(parameters=parameter_locals(ss, pr), known=known, outputs=outputs,
+                   eta=[local(pr.names[n], f"eta[{k}]") for k, n in enumerate(inv.eta)],
+                   states=[local(pr.names[n], f"x[{k}]") for k, n in enumerate(ss.states)],
+                   inputs=[local(pr.names[n], f"u[{k}]") for k, n in enumerate(ss.inputs)])
 
 
 def _constants(inv: InverseSystem) -> list[str]:
@@ -83,16 +83,16 @@ def _guesses(inv: InverseSystem) -> list[str]:
 
 def _states(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
     """ψ⁻¹: one common-subexpression pass over the closed forms, or the blocks with Newton solves."""
-    lines = ["def _states(t, Y, eta, w, P, guess=None):",
-             '    """x = psi^-1(xi, eta): the states that produce the prescribed outputs."""']
-    lines += loc.parameters + loc.known + loc.outputs + loc.eta
     if inv.psi_closed:
         cse, exprs = cse_lines(pr, inverse_compiled.closed_psi_inverse(inv), "    ", prefix="_s")
-        lines += cse + [f"    {pr.doprint(b.var)} = {e}" for b, e in zip(inv.psi_blocks, exprs)]
+        body = cse + [f"    {pr.doprint(b.var)} = {e}" for b, e in zip(inv.psi_blocks, exprs)]
     else:
         em = BlockEmitter(pr, {}, frozen=False)
-        lines += em.emit(inv.psi_blocks, range(len(inv.psi_blocks)), "    ", _psi_labels(inv))
-    return lines + [f"    return _rt.stack([{', '.join(pr.names[n] for n in inv.statespace.states)}])", ""]
+        body = em.emit(inv.psi_blocks, range(len(inv.psi_blocks)), "    ", _psi_labels(inv))
+    body.append(f"    return _rt.stack([{', '.join(pr.names[n] for n in inv.statespace.states)}])")
+    return function("_states(t, Y, eta, w, P, guess=None)",
+                    "x = psi^-1(xi, eta): the states that produce the prescribed outputs.",
+                    loc.parameters + loc.known + loc.outputs + loc.eta, body) + [""]
 
 
 def _inputs_affine(inv: InverseSystem, pr: Printer) -> list[str]:
@@ -118,11 +118,10 @@ def _inputs_newton(inv: InverseSystem, pr: Printer) -> list[str]:
 
 
 def _inputs(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
-    lines = ["def _inputs(t, Y, x, w, P, guess=None):",
-             '    """u = beta^-1 (y^(r) - alpha), eq. (3.9): alpha and beta evaluated, beta solved numerically."""']
-    lines += loc.parameters + loc.known + loc.outputs + loc.states
-    lines += _inputs_affine(inv, pr) if inv.affine else _inputs_newton(inv, pr)
-    return lines + [""]
+    body = _inputs_affine(inv, pr) if inv.affine else _inputs_newton(inv, pr)
+    return function("_inputs(t, Y, x, w, P, guess=None)",
+                    "u = beta^-1 (y^(r) - alpha), eq. (3.9): alpha and beta evaluated, beta solved numerically.",
+                    loc.parameters + loc.known + loc.outputs + loc.states, body) + [""]
 
 
 def _matrix_lines(pr: Printer, name: str, rows, indent: str = "    ") -> list[str]:
@@ -137,26 +136,26 @@ def _matrix_lines(pr: Printer, name: str, rows, indent: str = "    ") -> list[st
 
 
 def _zero_dynamics(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
-    lines = ["def _zero_dynamics(t, Y, x, u, w, P):",
-             '    """eta\' = f_eta(x, u) at x = psi^-1(Y, eta) and u from (3.9): eq. (3.10)."""']
+    signature = "_zero_dynamics(t, Y, x, u, w, P)"
+    doc = "eta' = f_eta(x, u) at x = psi^-1(Y, eta) and u from (3.9): eq. (3.10)."
     if not inv.eta:
-        return lines + ["    return None", ""]
-    lines += loc.parameters + loc.known + loc.states + loc.inputs
+        return function(signature, doc, [], ["    return None"]) + [""]
     cse, exprs = cse_lines(pr, list(inv.f_eta), "    ", prefix="_z")
-    return lines + cse + [f"    return _rt.stack([{', '.join(exprs)}])", ""]
+    body = cse + [f"    return _rt.stack([{', '.join(exprs)}])"]
+    return function(signature, doc, loc.parameters + loc.known + loc.states + loc.inputs, body) + [""]
 
 
 def _zd_jacobian(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
-    lines = ["def _zd_jacobian(t, Y, x, u, w, P):",
-             '    """d s / d eta by implicit differentiation through psi^-1 and (3.9), shape (d, d, ...)."""']
+    signature = "_zd_jacobian(t, Y, x, u, w, P)"
+    doc = "d s / d eta by implicit differentiation through psi^-1 and (3.9), shape (d, d, ...)."
     if not inv.eta:
-        return lines + ["    return None", ""]
-    lines += loc.parameters + loc.known + loc.states + loc.inputs
+        return function(signature, doc, [], ["    return None"]) + [""]
+    body = []
     for name, rows in (("Jpsi", inv.jac_psi), ("Phi_x", inv.phi_x), ("Phi_u", inv.beta), ("F_x", inv.f_eta_x),
                        ("F_u", inv.f_eta_u)):
-        lines += _matrix_lines(pr, name, rows)
-    r = sum(inv.relative_degree)
-    return lines + [f"    return _rt.zero_dynamics_jacobian(Jpsi, Phi_x, Phi_u, F_x, F_u, {r})", ""]
+        body += _matrix_lines(pr, name, rows)
+    body.append(f"    return _rt.zero_dynamics_jacobian(Jpsi, Phi_x, Phi_u, F_x, F_u, {sum(inv.relative_degree)})")
+    return function(signature, doc, loc.parameters + loc.known + loc.states + loc.inputs, body) + [""]
 
 
 def _forward_model(ctx: Context) -> list[str]:

@@ -11,7 +11,7 @@ import sympy as sp
 from ..algebra import NewtonBlock
 from ..inversion import InverseSystem
 from .emit import BlockEmitter, needed_blocks
-from .module import parameter_idents
+from .module import Local, local, only_used, parameter_locals
 from .names import comment_text, py_literal
 from .printing import CompiledPrinter, cse_lines
 
@@ -21,20 +21,22 @@ NEWTON_ITERATIONS, NEWTON_HALVINGS = 400, 6
 NEWTON_GROWTH, NEWTON_RESIDUAL, NEWTON_STEP = "1e-12", "1e-10", "1e-10"
 
 
-def _parameters(cpr: CompiledPrinter, ss) -> list[str]:
-    """The compiled flavours' parameters, one local each from the array P."""
-    return [f"    {name} = P[{k}]" for k, name in enumerate(parameter_idents(ss, cpr))]
-
-
-def _point_data(cpr: CompiledPrinter, inv: InverseSystem, ind: str, w_at: str, y_at: str) -> list[str]:
+def _point_data(cpr: CompiledPrinter, inv: InverseSystem, ind: str, w_at: str, y_at: str) -> list[Local]:
     """The known inputs (``w_at.format(k)``), the piecewise-constant variables made from them and
     the prescribed outputs with their derivatives (``y_at.format(row)``) at one grid point."""
     ss = inv.statespace
-    lines = [f"{ind}{cpr.names[n]} = {w_at.format(k)}" for k, n in enumerate(ss.known)]
-    lines += [f"{ind}{cpr.doprint(b.var)} = {cpr.doprint(b.expr)}" for b in ss.known_blocks]
+    lines = [local(cpr.names[n], w_at.format(k), ind) for k, n in enumerate(ss.known)]
+    lines += [local(cpr.doprint(b.var), cpr.doprint(b.expr), ind) for b in ss.known_blocks]
     symbols = [sym for group in inv.y_symbols for sym in group]
-    lines += [f"{ind}{cpr.doprint(sym)} = {y_at.format(row)}" for row, sym in enumerate(symbols)]
-    return lines
+    return lines + [local(cpr.doprint(sym), y_at.format(row), ind) for row, sym in enumerate(symbols)]
+
+
+def _loop(head: list[str], parameters: list[Local], point: list[Local], body: list[str]) -> list[str]:
+    """``head`` (def and docstring), the parameters used, ``for _k`` over the grid, the point's data
+    used, and the loop's ``body``."""
+    ind = "        "
+    loop = [f"{ind}t = _tt[_k]"] + only_used(point, [f"{ind}t = _tt[_k]"] + body) + body
+    return head + only_used(parameters, loop) + ["    for _k in range(_tt.shape[0]):"] + loop
 
 
 def closed_psi_inverse(inv: InverseSystem) -> list:
@@ -56,25 +58,19 @@ def algebraic_inverse(inv: InverseSystem, names) -> list[str]:
     if inv.eta or not inv.psi_closed or not inv.affine:
         return ["NUMBA_INVERSE = False   # zero dynamics, a numeric psi^-1 or a non-affine input: NumPy only", ""]
     cpr = CompiledPrinter(names, fast_powers=True)
-    lines = ["NUMBA_INVERSE = True", "",
-             "def _inverse_n(_tt, Y, w, P, _x, _ab):",
-             '    """psi^-1 and alpha, beta of (3.9) at every grid point, one compiled loop: Y (rows of all',
-             '    outputs and their derivatives, N), w (known inputs, N), P (parameters) -> _x (states, N),',
-             '    _ab (alpha then beta row by row, N)."""']
-    lines += _parameters(cpr, ss)
-    lines.append("    for _k in range(_tt.shape[0]):")
+    head = ["NUMBA_INVERSE = True", "",
+            "def _inverse_n(_tt, Y, w, P, _x, _ab):",
+            '    """psi^-1 and alpha, beta of (3.9) at every grid point, one compiled loop: Y (rows of all',
+            '    outputs and their derivatives, N), w (known inputs, N), P (parameters) -> _x (states, N),',
+            '    _ab (alpha then beta row by row, N)."""']
     ind = "        "
-    lines.append(f"{ind}t = _tt[_k]")
-    lines += _point_data(cpr, inv, ind, "w[{}, _k]", "Y[{}, _k]")
     body, exprs = cse_lines(cpr, closed_psi_inverse(inv), ind, prefix="_s")
-    lines += body
-    lines += [f"{ind}{cpr.doprint(b.var)} = {e}" for b, e in zip(inv.psi_blocks, exprs)]
-    lines += [f"{ind}_x[{k}, _k] = {cpr.names[n]}" for k, n in enumerate(ss.states)]
-    body, exprs = cse_lines(cpr, list(inv.alpha) + [e for r in inv.beta for e in r], ind, prefix="_a")
-    lines += body
-    lines += [f"{ind}_ab[{k}, _k] = {e}" for k, e in enumerate(exprs)]
-    lines.append("")
-    return lines
+    body += [f"{ind}{cpr.doprint(b.var)} = {e}" for b, e in zip(inv.psi_blocks, exprs)]
+    body += [f"{ind}_x[{k}, _k] = {cpr.names[n]}" for k, n in enumerate(ss.states)]
+    cse, exprs = cse_lines(cpr, list(inv.alpha) + [e for r in inv.beta for e in r], ind, prefix="_a")
+    body += cse + [f"{ind}_ab[{k}, _k] = {e}" for k, e in enumerate(exprs)]
+    point = _point_data(cpr, inv, ind, "w[{}, _k]", "Y[{}, _k]")
+    return _loop(head, parameter_locals(ss, cpr), point, body) + [""]
 
 
 def gauss_lines(m: int, ind: str, singular: str) -> list[str]:
@@ -212,17 +208,15 @@ def zero_dynamics_point(inv: InverseSystem, names) -> list[str]:
              "    unknowns (guess in, solution out). Returns 0, k + 1 when the k-th torn block does not",
              '    converge, or -1 when beta is singular."""']
     ind = "    "
-    lines += _parameters(cpr, ss)
-    lines += _point_data(cpr, inv, ind, "wk[{}]", "Yk[{}]")
-    lines += [f"{ind}{cpr.names[n]} = eta[{k}]" for k, n in enumerate(inv.eta)]
-    lines += _psi_at_point(cpr, inv, ind)
-    lines += [f"{ind}x[{k}] = {cpr.names[n]}" for k, n in enumerate(ss.states)]
-    lines += _inputs_at_point(cpr, inv, ind)
-    lines += [f"{ind}{cpr.names[n]} = u[{k}]" for k, n in enumerate(ss.inputs)]
-    body, exprs = cse_lines(cpr, list(inv.f_eta), ind, prefix="_z")
-    lines += body
-    lines += [f"{ind}s[{k}] = {e}" for k, e in enumerate(exprs)]
-    return lines + [f"{ind}return 0", ""]
+    body = _psi_at_point(cpr, inv, ind)
+    body += [f"{ind}x[{k}] = {cpr.names[n]}" for k, n in enumerate(ss.states)]
+    body += _inputs_at_point(cpr, inv, ind)
+    body += [f"{ind}{cpr.names[n]} = u[{k}]" for k, n in enumerate(ss.inputs)]
+    cse, exprs = cse_lines(cpr, list(inv.f_eta), ind, prefix="_z")
+    body += cse + [f"{ind}s[{k}] = {e}" for k, e in enumerate(exprs)] + [f"{ind}return 0"]
+    candidates = (parameter_locals(ss, cpr) + _point_data(cpr, inv, ind, "wk[{}]", "Yk[{}]")
+                  + [local(cpr.names[n], f"eta[{k}]") for k, n in enumerate(inv.eta)])
+    return lines + only_used(candidates, body) + body + [""]
 
 
 def outputs_grid(inv: InverseSystem, names) -> list[str]:
@@ -237,19 +231,15 @@ def outputs_grid(inv: InverseSystem, names) -> list[str]:
     if not results or any(isinstance(ss.blocks[k], NewtonBlock) for k in idx):
         return ["NUMBA_OUTPUTS = False   # an output needs a torn block of the forward model: NumPy only", ""]
     cpr = CompiledPrinter(names, fast_powers=True)
-    lines = ["NUMBA_OUTPUTS = True", "",
-             "def _outputs_grid_n(_tt, X, U, w, P, _y):",
-             '    """OUTPUTS then EXTRA_OUTPUTS (the forward model\'s h) at every grid point, one compiled loop:',
-             '    X (states, N), U (inputs, N), w (known inputs, N), P (parameters) -> _y (outputs, N)."""']
-    lines += _parameters(cpr, ss)
+    head = ["NUMBA_OUTPUTS = True", "",
+            "def _outputs_grid_n(_tt, X, U, w, P, _y):",
+            '    """OUTPUTS then EXTRA_OUTPUTS (the forward model\'s h) at every grid point, one compiled loop:',
+            '    X (states, N), U (inputs, N), w (known inputs, N), P (parameters) -> _y (outputs, N)."""']
     ind = "        "
-    lines.append("    for _k in range(_tt.shape[0]):")
-    lines.append(f"{ind}t = _tt[_k]")
+    point = []
     for group, var in ((ss.states, "X"), (ss.inputs, "U"), (ss.known, "w")):
-        lines += [f"{ind}{cpr.names[n]} = {var}[{k}, _k]" for k, n in enumerate(group)]
-    lines += BlockEmitter(cpr, conditions, frozen=False).emit(ss.blocks, idx, ind, {})
-    body, exprs = cse_lines(cpr, results, ind, prefix="_o")
-    lines += body
-    lines += [f"{ind}_y[{k}, _k] = {e}" for k, e in enumerate(exprs)]
-    lines.append("")
-    return lines
+        point += [local(cpr.names[n], f"{var}[{k}, _k]", ind) for k, n in enumerate(group)]
+    body = BlockEmitter(cpr, conditions, frozen=False).emit(ss.blocks, idx, ind, {})
+    cse, exprs = cse_lines(cpr, results, ind, prefix="_o")
+    body += cse + [f"{ind}_y[{k}, _k] = {e}" for k, e in enumerate(exprs)]
+    return _loop(head, parameter_locals(ss, cpr), point, body) + [""]

@@ -5,12 +5,13 @@ that makes the module refer to itself."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import sympy as sp
 
 from ..algebra import Assignment, NewtonBlock
 from ..statespace import StateSpace
+from .layout import identifiers
 from .names import Names, comment_text, py_literal
 from .printing import Printer
 
@@ -31,13 +32,35 @@ def context(ss: StateSpace, names: Names, printer: Printer) -> Context:
                    block_labels={k: f"block{k}" for k, b in enumerate(ss.blocks) if isinstance(b, NewtonBlock)})
 
 
+def is_alias(expr, known: set[str]) -> bool:
+    """Whether a dependent parameter's ``expr`` only repeats a parameter of ``known``."""
+    return isinstance(expr, sp.Symbol) and expr.name in known
+
+
+def computed_dependents(ss: StateSpace) -> list[tuple[str, sp.Expr]]:
+    """The dependent parameters that compute something (not an alias of another parameter)."""
+    known = set(ss.parameters)
+    out = []
+    for n, expr in ss.dependent:
+        if not is_alias(expr, known):
+            out.append((n, expr))
+        known.add(n)
+    return out
+
+
 def names_for(ss: StateSpace) -> Names:
-    """The identifiers of parameters, states, inputs and block variables, in that order."""
+    """The identifiers of parameters, states, inputs and block variables, in that order; a
+    dependent parameter that only repeats another one is printed as that one's root."""
     names = Names()
     for n in ss.parameters:
         names.add(n)
-    for n, _ in ss.dependent:
-        names.add(n)
+    known = set(ss.parameters)
+    for n, expr in ss.dependent:
+        if is_alias(expr, known):
+            names.alias(n, expr.name)
+        else:
+            names.add(n)
+        known.add(n)
     for group in (ss.states, ss.inputs, ss.known):
         for n in group:
             names.add(n)
@@ -70,32 +93,51 @@ def algebraic_symbols(ss: StateSpace) -> list:
 
 
 def parameter_idents(ss: StateSpace, pr: Printer) -> list[str]:
-    """The entries of the parameter tuple, in order."""
-    return [pr.names[n] for n in ss.parameters] + [pr.names[n] for n, _ in ss.dependent]
+    """The entries of the parameter tuple, in order: the free parameters, then the dependent
+    ones that compute something."""
+    return [pr.names[n] for n in ss.parameters] + [pr.names[n] for n, _ in computed_dependents(ss)]
 
 
-def unpack(ss: StateSpace, pr: Printer, indent="    ", scalar: bool = False) -> list[str]:
-    """The parameters, states, inputs and known inputs as locals (``scalar``: x, u, w are sequences)."""
-    allp = parameter_idents(ss, pr)
-    lines = []
-    if allp:
-        lines.append(f"{indent}({', '.join(allp)},) = P")
-    if scalar:
-        for group, var in ((ss.states, "x"), (ss.inputs, "u"), (ss.known, "w")):
-            if group:
-                lines.append(f"{indent}({', '.join(pr.names[n] for n in group)},) = {var}")
-        return lines
+@dataclass(frozen=True)
+class Local:
+    """A statement that makes ``names`` locals of a function (``m = P[3]``, ``v = x[0]``, a
+    piecewise-constant variable computed from them)."""
+
+    names: tuple[str, ...]
+    line: str
+
+
+def local(ident: str, source: str, indent: str = "    ") -> Local:
+    return Local((ident,), f"{indent}{ident} = {source}")
+
+
+def only_used(candidates: Sequence[Local], body: Sequence[str]) -> list[str]:
+    """The lines of ``candidates`` that ``body`` needs, directly or through a later candidate."""
+    used = identifiers(body)
+    keep = []
+    for cand in reversed(candidates):
+        if used.intersection(cand.names):
+            keep.append(cand.line)
+            used |= identifiers([cand.line])
+    return keep[::-1]
+
+
+def function(signature: str, doc: str, candidates: Sequence[Local], body: Sequence[str]) -> list[str]:
+    """``def signature:`` with its docstring, the ``candidates`` the ``body`` uses, and the body."""
+    return [f"def {signature}:", f'    """{doc}"""'] + only_used(candidates, body) + list(body)
+
+
+def parameter_locals(ss: StateSpace, pr: Printer, indent: str = "    ") -> list[Local]:
+    """The entries of the parameter tuple ``P`` as locals."""
+    return [local(name, f"P[{k}]", indent) for k, name in enumerate(parameter_idents(ss, pr))]
+
+
+def argument_locals(ss: StateSpace, pr: Printer, indent: str = "    ", at: str = "[{}]") -> list[Local]:
+    """The parameters, states, inputs and known inputs as locals (``at``: how a row is indexed)."""
+    out = parameter_locals(ss, pr, indent)
     for group, var in ((ss.states, "x"), (ss.inputs, "u"), (ss.known, "w")):
-        lines += [f"{indent}{pr.names[n]} = {var}[{k}]" for k, n in enumerate(group)]
-    return lines
-
-
-def unpack_compiled(ss: StateSpace, pr: Printer, indent="    ") -> list[str]:
-    """Unpacking for the numba-compilable flavour: every argument is a float64 array."""
-    lines = [f"{indent}{name} = P[{k}]" for k, name in enumerate(parameter_idents(ss, pr))]
-    for group, var in ((ss.states, "x"), (ss.inputs, "u"), (ss.known, "w")):
-        lines += [f"{indent}{pr.names[n]} = {var}[{k}]" for k, n in enumerate(group)]
-    return lines
+        out += [local(pr.names[n], var + at.format(k), indent) for k, n in enumerate(group)]
+    return out
 
 
 # ============================================================================ the preamble
@@ -168,22 +210,16 @@ def _parameters_function(ss: StateSpace, pr: Printer) -> list[str]:
         "    _p = _rt.merge_parameters(PARAMETERS, p)",
     ]
     lines += [f"    {pr.names[n]} = _p[{n!r}]" for n in ss.parameters]
-    lines += [f"    {pr.names[n]} = {pr.doprint(expr)}" for n, expr in ss.dependent]
+    lines += [f"    {pr.names[n]} = {pr.doprint(expr)}" for n, expr in computed_dependents(ss)]
     allp = parameter_idents(ss, pr)
     lines.append(f"    return ({', '.join(allp)}{',' if len(allp) == 1 else ''})")
     return lines
 
 
 def _initial_state(ss: StateSpace, pr: Printer) -> list[str]:
-    lines = [
-        "def initial_state(p=None):",
-        '    """The start values of the states (they may depend on parameters)."""',
-        "    P = parameters(p)",
-    ]
-    if ss.parameters or ss.dependent:      # the first line of unpack unpacks the parameters
-        lines += unpack(ss, pr)[:1]
-    lines.append(f"    return _rt.stack([{', '.join(pr.doprint(e) for e in ss.x0)}])")
-    return lines
+    body = [f"    return _rt.stack([{', '.join(pr.doprint(e) for e in ss.x0)}])"]
+    return function("initial_state(p=None)", "The start values of the states (they may depend on parameters).",
+                    parameter_locals(ss, pr), ["    P = parameters(p)"] + body)
 
 
 def _start_values(ss: StateSpace) -> list[str]:

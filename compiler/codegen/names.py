@@ -40,7 +40,7 @@ def py_literal(value) -> str:
 
 
 class Names:
-    """Model names ↔ Python identifiers (unique, safe)."""
+    """Model names ↔ Python identifiers (unique, safe); an alias shares its root's identifier."""
 
     def __init__(self) -> None:
         self.ident: dict[str, str] = {}
@@ -70,6 +70,11 @@ class Names:
         self.ident[name] = ident
         self.used.add(ident)
         return ident
+
+    def alias(self, name: str, root: str) -> str:
+        """``name`` printed as ``root`` (a parameter that only repeats another one)."""
+        self.ident[name] = self[root]
+        return self.ident[name]
 
     def __getitem__(self, name: str) -> str:
         return self.ident[name] if name in self.ident else self.add(name)
