@@ -157,7 +157,7 @@ def _compiled_functions(ctx: Context) -> list[str]:
     ss = ctx.ss
     if ss.implicit:
         return ["NUMBA_READY = False   # a block is solved by Newton: no compiled flavour", ""]
-    cpr = CompiledPrinter(ctx.names)
+    cpr = CompiledPrinter(ctx.names, zero_division_raises=True)
     outputs = list(ss.output_exprs[:len(ss.outputs)])
     return (["NUMBA_READY = True"]
             + compiled_function("_rhs_n(t, x, u, w, P, mode, frozen)", "x' for one point (float64 arrays).",

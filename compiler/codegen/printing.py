@@ -7,6 +7,7 @@ from typing import Sequence
 
 import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
+from sympy.printing.precedence import PRECEDENCE
 
 from ..symbolic import TIME, distinct_subexpressions, xreplace_shared
 from .names import Names
@@ -15,13 +16,28 @@ from .names import Names
 class Printer(NumPyPrinter):
     """sympy → NumPy code with our identifiers; Piecewise as nested ``np.where``."""
 
-    def __init__(self, names: Names, fast_powers: bool = False):
+    def __init__(self, names: Names, fast_powers: bool = False, zero_division_raises: bool = False):
         super().__init__({"fully_qualified_modules": True, "inline": True, "allow_unknown_functions": False})
         self.names = names
         #: powers of one base shared (``share_powers``) and a constant non-integer power as
         #: exp(e log b): the inverse module's whole-grid passes; the forward module's functions,
         #: which its solvers call at single points, keep pow as differentiated
         self.fast_powers = fast_powers
+        #: code that runs where 1/0 raises but pow(0, -1) is inf (numba's Python error model, the
+        #: forward module's compiled flavour): a reciprocal stays a power there
+        self.zero_division_raises = zero_division_raises
+
+    def _is_reciprocal(self, expr) -> bool:
+        """``b**-k`` (k a positive integer), printed ``1/b**k``."""
+        return (isinstance(expr, sp.Pow) and expr.exp.is_Integer and expr.exp.is_negative
+                and not expr.base.is_Number and not self.zero_division_raises)
+
+    def parenthesize(self, item, level, strict=False):
+        if self._is_reciprocal(item):      # a quotient binds as a product does, not as a power
+            text = self._print(item)
+            prec = PRECEDENCE["Mul"]
+            return f"({text})" if prec < level or (not strict and prec <= level) else text
+        return super().parenthesize(item, level, strict)
 
     def _module_format(self, fqn, register=True):
         if fqn.startswith("numpy."):
@@ -50,6 +66,10 @@ class Printer(NumPyPrinter):
 
     def _print_Pow(self, expr, rational=False):
         base, exp = expr.args
+        if self._is_reciprocal(expr):
+            k = -int(exp)
+            denominator = self.parenthesize(base, PRECEDENCE["Pow"], strict=False)
+            return f"1/{denominator}" if k == 1 else f"1/{denominator}**{k}"
         if not self.fast_powers:
             return super()._print_Pow(expr, rational)
         if exp.is_Number and not exp.is_Integer and abs(exp) != sp.S.Half and not base.is_Number \
