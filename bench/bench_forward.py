@@ -81,15 +81,15 @@ def cold_compile() -> list[tuple[str, float]]:
         "import time, sys\n"
         f"sys.path.insert(0, {str(ROOT)!r})\n"
         "t0 = time.perf_counter(); import numba; t1 = time.perf_counter()\n"
-        "from stdlib import fastode\n"
-        "fastode.kernel(); t2 = time.perf_counter()\n"
+        "from mdlsim.stdlib.runtime import forward_compiled\n"
+        "forward_compiled.kernel(); t2 = time.perf_counter()\n"
         "from mdlsim.compiler.pipeline import load\n"
         f"m = load({str(ROOT / 'models' / 'BasicPowertrainFlat.mdl')!r}, 'forward'); t3 = time.perf_counter()\n"
-        "fastode.compile_module(m); t4 = time.perf_counter()\n"
-        "from mdlsim.compiler.pipeline import generate, import_text\n"
+        "forward_compiled.compile_module(m); t4 = time.perf_counter()\n"
+        "from mdlsim.compiler.pipeline import generate\nfrom mdlsim.stdlib.runtime import import_text\n"
         f"text = generate({str(ROOT / 'models' / 'BasicPowertrainFlat.mdl')!r}, 'forward')[0]\n"
         "m2 = import_text(text, 'bf_nofile'); t5 = time.perf_counter()\n"
-        "fastode.compile_module(m2); t6 = time.perf_counter()\n"
+        "forward_compiled.compile_module(m2); t6 = time.perf_counter()\n"
         "print(t1 - t0, t2 - t1, t4 - t3, t6 - t5)\n")
     out = []
     with tempfile.TemporaryDirectory() as cache:

@@ -83,17 +83,17 @@ def basic_nedc_time(repeat: int = 20):
     t = time_grid(cyc, 0.1, None)
     Y = reference(mod, cyc, t, _driver("smooth:a=2", "inverse"))
     w = known_inputs(mod, cyc, t, None, "auto")
-    from mdlsim.stdlib import fastode
+    from mdlsim.stdlib.runtime import use_compiled_inverse
     times = {}
     for compiled in (False, True):             # the NumPy passes (default), the compiled loop (numba)
-        fastode.use_compiled_inverse(mod, compiled)
+        use_compiled_inverse(mod, compiled)
         ts = []
         for _ in range(repeat + 3):
             started = time.perf_counter()
             res = mod.simulate(t, Y, w=w)
             ts.append(time.perf_counter() - started)
         times[res.stats["method"]] = min(ts[3:])
-    fastode.use_compiled_inverse(mod, False)
+    use_compiled_inverse(mod, False)
     return times
 
 

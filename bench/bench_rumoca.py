@@ -253,8 +253,8 @@ def run_case(case: Case, tree: Path, source: Path, repeat: int, lsoda_repeat: in
     fw = load(source, "forward")                                # the user cache: numba's cache lives next to it
     u = np.array([signal(case.inputs[n], t) for n in fw.INPUTS])
     w = dict(case.known)
-    from mdlsim.stdlib import fastode
-    methods = ["LSODA"] + (["compiled"] if fastode.numba_available() and getattr(fw, "NUMBA_READY", False) else [])
+    from mdlsim.stdlib.runtime import numba_available
+    methods = ["LSODA"] + (["compiled"] if numba_available() and getattr(fw, "NUMBA_READY", False) else [])
     ours_x = {}
     for method in methods:
         ro = Run(f"mdlsim {method}", compile_s=compile_s)

@@ -112,17 +112,17 @@ def main(argv=None) -> int:
             notes.append("dask not installed: pip install 'mdlsim[dask]'")
         else:
             chunk = local_info["chunk"]
-            rd, wd, cd = _timed(lambda: sweep(args.model, "NEDC", space, driver=DRIVER, chunk=chunk, backend="dask",
+            rd, wd, cd = _timed(lambda: sweep(module, "NEDC", space, driver=DRIVER, chunk=chunk, backend="dask",
                                               progress=False))
             add("dask, LocalCluster 2 processes, incl. start-up", n, wd, None)
             t0 = time.perf_counter()
-            from mdlsim.stdlib.sweep import _local_cluster        # the cluster sweep(backend="dask") starts
-            with _local_cluster(distributed, 2) as cluster, distributed.Client(cluster) as client:
+            from mdlsim.stdlib.sweep.backends import local_cluster   # the cluster sweep(backend="dask") starts
+            with local_cluster(distributed, 2) as cluster, distributed.Client(cluster) as client:
                 start = time.perf_counter() - t0
-                sweep(args.model, "NEDC", ["i[1]=13,13.1"], driver=DRIVER, chunk=chunk, backend="dask",
-                      scheduler=client, progress=False)               # workers load the module
+                sweep(module, "NEDC", ["i[1]=13,13.1"], driver=DRIVER, chunk=chunk, backend="dask",
+                      scheduler=client, progress=False)               # workers import the module
                 w0 = sum(client.run(_cpu).values())
-                rd2, wd2, _ = _timed(lambda: sweep(args.model, "NEDC", space, driver=DRIVER, chunk=chunk,
+                rd2, wd2, _ = _timed(lambda: sweep(module, "NEDC", space, driver=DRIVER, chunk=chunk,
                                                    backend="dask", scheduler=client, progress=False))
                 wcpu = sum(client.run(_cpu).values()) - w0
             add("dask, running cluster (start-up excluded; cpu: the workers')", n, wd2, wcpu)

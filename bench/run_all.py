@@ -304,15 +304,15 @@ def basic_inverse(report: Report, repeat: int) -> dict:
                       "steps": runs.summary.steps}
     # the same runs on the compiled loop of the algebraic inverse (numba: what sweeps and
     # CycleObjective run; a plain run_cycle keeps the NumPy passes)
-    from mdlsim.stdlib import fastode
-    fastode.use_compiled_inverse(inv, True)
+    from mdlsim.stdlib.runtime import use_compiled_inverse
+    use_compiled_inverse(inv, True)
     try:
         run_cycle(inv, "NEDC", "smooth:a=2", dt=0.1)                      # compile (or load) the loop
         walls_c = [run_cycle(inv, "NEDC", "smooth:a=2", dt=0.1).summary.wall_time for _ in range(repeat)]
         _, sim_c = timed(lambda: inv.simulate(t, Y, w=w), repeat, warmup=1)
         method_c = inv.simulate(t, Y, w=w).stats["method"]
     finally:
-        fastode.use_compiled_inverse(inv, False)
+        use_compiled_inverse(inv, False)
     out["compiled"] = {"wall": walls_c, "simulate": sim_c, "method": method_c}
     # the forward run with the PID driver (Table 7.2's second basic driver, brake-free), same process
     from table_7_1 import PIDS, U_MIN_FREE
@@ -336,7 +336,7 @@ def basic_inverse(report: Report, repeat: int) -> dict:
     report.target("basic powertrain, inverse, NEDC, 0.1-s grid, compiled loop (numba, as sweeps run it)",
                   f"{ms(figc)} ms (median {ms(med(c['wall']))} ms)", "< 2 ms", figc < T_BASIC_INV,
                   detail=(f"run_cycle(inv, 'NEDC', 'smooth:a=2').summary.wall_time (smoothing + simulate) with "
-                          f"mdlsim.stdlib.fastode.use_compiled_inverse(inv) ({c['method']}), best of {repeat}; "
+                          f"mdlsim.stdlib.use_compiled_inverse(inv) ({c['method']}), best of {repeat}; "
                           f"simulate alone {ms(best(c['simulate']))} ms"),
                   profile=inv_profile, remedy=INV_REMEDY, skip=INV_SKIP)
     report.target("basic powertrain, inverse, NEDC, 0.1-s grid (NumPy passes, the default)", f"{ms(fig)} ms (median {ms(med(b['wall']))} ms)",
@@ -371,14 +371,14 @@ def basic_inverse(report: Report, repeat: int) -> dict:
 
 
 def flex_inverse(report: Report, repeat: int) -> dict:
-    from mdlsim.stdlib import fastode
+    from mdlsim.stdlib.runtime import use_compiled_inverse
     inv = load(MODELS / "FlexPowertrain.mdl", "inverse")
     n = max(3, repeat // 4)
     _, calls = timed(lambda: run_cycle(inv, "NEDC", "smooth:a=2"), n, warmup=1)
     walls = [run_cycle(inv, "NEDC", "smooth:a=2").summary.wall_time for _ in range(n)]
     r = run_cycle(inv, "NEDC", "smooth:a=2")
     # the compiled flavour (numba: BDF2 step by step), as sweeps and CycleObjective run it
-    fastode.use_compiled_inverse(inv, True)
+    use_compiled_inverse(inv, True)
     try:
         first = time.perf_counter()
         rc = run_cycle(inv, "NEDC", "smooth:a=2")                         # compile (or load) it
@@ -386,7 +386,7 @@ def flex_inverse(report: Report, repeat: int) -> dict:
         walls_c = [run_cycle(inv, "NEDC", "smooth:a=2").summary.wall_time for _ in range(repeat)]
         profile_c = inverse_pass(inv, n=20)
     finally:
-        fastode.use_compiled_inverse(inv, False)
+        use_compiled_inverse(inv, False)
     agree = max(float(np.max(np.abs(a - b_) / np.max(np.abs(b_), axis=-1, keepdims=True)))
                 for a, b_ in ((rc.result.x, r.result.x), (rc.result.u, r.result.u)))
     fig_c = best(walls_c)
@@ -394,7 +394,7 @@ def flex_inverse(report: Report, repeat: int) -> dict:
     report.target("flexible powertrain, inverse, NEDC, compiled BDF2 (numba, as sweeps run it)",
                   f"{ms(fig_c)} ms (median {ms(med(walls_c))} ms)", "< 50 ms", fig_c < T_FLEX_INV,
                   detail=(f"run_cycle(inv, 'NEDC', 'smooth:a=2').summary.wall_time with "
-                          f"mdlsim.stdlib.fastode.use_compiled_inverse(inv), best of {len(walls_c)}; {st.get('method')}: "
+                          f"mdlsim.stdlib.use_compiled_inverse(inv), best of {len(walls_c)}; {st.get('method')}: "
                           f"{rc.summary.steps} grid points, {st.get('iterations')} Newton iterations, "
                           f"{st.get('evaluations')} point evaluations, {st.get('jacobians')} Jacobians; x and u "
                           f"agree with the NumPy solver's to {agree:.1e} (relative); the first call in this process "

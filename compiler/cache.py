@@ -1,4 +1,4 @@
-"""The on-disk cache of generated modules, and how a module's text is imported.
+"""The on-disk cache of generated modules (imported from their text by the runtime's ``import_text``).
 
 A module is stored under a key made from the model file's path, the mode, the compiler's
 options and the compiler's own sources (``compiler_fingerprint``), and named by the hash of
@@ -10,13 +10,13 @@ kept in memory.
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import os
-import sys
 import tempfile
 import threading
 from pathlib import Path
 from types import ModuleType
+
+from mdlsim.stdlib.runtime import import_text
 
 KEY_CHARS = 24                           # hex digits of the hashes in the cache's file names
 FINGERPRINT_CHARS = 16
@@ -87,18 +87,6 @@ def compiler_fingerprint() -> str:
                     h.update(f"{pkg}/{entry.name}:{st.st_size}:{st.st_mtime_ns};".encode())
         _CODE_HASH = h.hexdigest()[:FINGERPRINT_CHARS]
     return _CODE_HASH
-
-
-def import_text(text: str, name: str, file: Path | None = None) -> ModuleType:
-    """The module that ``text`` is, registered in ``sys.modules`` as ``name`` (with ``file`` as its
-    ``__file__``: tracebacks show its lines, numba caches its functions beside it)."""
-    spec = importlib.util.spec_from_loader(name, loader=None, origin=str(file) if file else None)
-    module = importlib.util.module_from_spec(spec)
-    if file is not None:
-        module.__file__ = str(file)
-    sys.modules[name] = module
-    exec(compile(text, str(file) if file else f"<{name}>", "exec"), module.__dict__)
-    return module
 
 
 def index_key(path: Path, mode: str, options_key: str) -> str:

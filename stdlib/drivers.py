@@ -46,7 +46,8 @@ import numpy as np
 from scipy.interpolate import BPoly, CubicHermiteSpline, PPoly
 from scipy.special import comb
 
-from .cycles import Cycle, as_signal
+from .common import PIDLoop
+from .cycles import as_signal
 
 __all__ = ["SmoothDriver", "LowpassDriver", "PIDDriver", "DiagonalPID", "BoundPID",
            "parse_driver", "bump_kernel"]
@@ -604,6 +605,14 @@ class BoundPID:
     def breakpoints(self) -> np.ndarray:
         return np.unique(np.concatenate([r[5] for r in self._rows]))
 
+    @property
+    def pid_loops(self) -> tuple[PIDLoop, ...]:
+        """The loops as the compiled integrator runs them (the same law as :meth:`control` and
+        :meth:`state_derivative`)."""
+        return tuple(PIDLoop(kp=pid.kp, ki=pid.ki, kd=pid.kd, tf=pid.tf, u_min=lo, u_max=hi, output=yi, input=ui,
+                             state=off, reference_t=tk, reference_v=vk)
+                     for pid, yi, ui, lo, hi, tk, vk, off in self._rows)
+
 
 # ----------------------------------------------------------------------------------------------
 # Command-line specs
@@ -620,6 +629,35 @@ def parse_driver(spec: str):
 
     A PID parsed here has no cycle yet: give it one with ``.with_cycle(cycle)``.
     """
+    kind, values = _spec_values(spec)
+
+    def num(key, positive=False):
+        try:
+            x = float(values[key])
+        except ValueError:
+            raise ValueError(f"driver spec {spec!r}: {key}={values[key]!r} is not a number") from None
+        if not math.isfinite(x) or (positive and x <= 0):
+            raise ValueError(f"driver spec {spec!r}: {key}={values[key]!r} must be "
+                             f"{'a positive' if positive else 'a finite'} number")
+        return x
+
+    if kind == "smooth":
+        return SmoothDriver(a=num("a", positive=True))
+    if kind == "lowpass":
+        order = _order(spec, values)
+        return LowpassDriver(tau=num("tau", positive=True), order=order)
+    kw = {k: num(k) for k in ("kp", "ki", "kd", "u_min", "u_max") if k in values}
+    if "tf" in values:
+        kw["tf"] = num("tf", positive=True)
+    for k in ("output", "input"):
+        if k in values:
+            kw[k] = values[k]
+    return PIDDriver(**kw)
+
+
+def _spec_values(spec: str) -> tuple[str, dict[str, str]]:
+    """``(kind, key → value text)`` of a driver spec, every key allowed for the kind, the required
+    ones given, none twice."""
     if not isinstance(spec, str) or not spec.strip():
         raise ValueError("empty driver spec (expected e.g. smooth:a=5, lowpass:tau=2, "
                          "pid:kp=8e-5,ki=1e-6,kd=0)")
@@ -643,33 +681,17 @@ def parse_driver(spec: str):
     missing = required - set(values)
     if missing:
         raise ValueError(f"driver spec {spec!r}: missing {', '.join(sorted(missing))}")
+    return kind, values
 
-    def num(key, positive=False):
-        try:
-            x = float(values[key])
-        except ValueError:
-            raise ValueError(f"driver spec {spec!r}: {key}={values[key]!r} is not a number") from None
-        if not math.isfinite(x) or (positive and x <= 0):
-            raise ValueError(f"driver spec {spec!r}: {key}={values[key]!r} must be "
-                             f"{'a positive' if positive else 'a finite'} number")
-        return x
 
-    if kind == "smooth":
-        return SmoothDriver(a=num("a", positive=True))
-    if kind == "lowpass":
-        order = None
-        if "order" in values:
-            try:
-                order = int(values["order"])
-            except ValueError:
-                raise ValueError(f"driver spec {spec!r}: order={values['order']!r} is not an integer") from None
-            if order < 1:
-                raise ValueError(f"driver spec {spec!r}: order={order} must be >= 1")
-        return LowpassDriver(tau=num("tau", positive=True), order=order)
-    kw = {k: num(k) for k in ("kp", "ki", "kd", "u_min", "u_max") if k in values}
-    if "tf" in values:
-        kw["tf"] = num("tf", positive=True)
-    for k in ("output", "input"):
-        if k in values:
-            kw[k] = values[k]
-    return PIDDriver(**kw)
+def _order(spec: str, values: dict) -> int | None:
+    """The low-pass filter's order from the spec (None: the derivative order asked for)."""
+    if "order" not in values:
+        return None
+    try:
+        order = int(values["order"])
+    except ValueError:
+        raise ValueError(f"driver spec {spec!r}: order={values['order']!r} is not an integer") from None
+    if order < 1:
+        raise ValueError(f"driver spec {spec!r}: order={order} must be >= 1")
+    return order

@@ -18,14 +18,15 @@ Time-weighted measures (RMS, share of time) weight sample k by its share of the 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from .cycles import as_signal
 
-__all__ = ["distance", "distance_km", "TrackingError", "fuel_consumption", "fuel_mass", "tracking_error", "tolerance_band",
-           "time_outside_band", "infeasible_stretches", "Stretch", "summarize", "Summary",
-           "IDLE_FLOW", "FUEL_DENSITY"]
+__all__ = ["distance", "distance_km", "TrackingError", "fuel_consumption", "fuel_mass", "tracking_error",
+           "tolerance_band", "time_outside_band", "infeasible_stretches", "Stretch", "summarize", "Summary",
+           "IDLE_FLOW", "FUEL_DENSITY", "FuelModel"]
 
 IDLE_FLOW = 0.15e-3  #: kg/s (0.15 g/s)
 FUEL_DENSITY = 0.745  #: kg/l
@@ -183,11 +184,13 @@ def _runs(mask: np.ndarray):
     return np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
 
 
-def saturated_stretches(t, u, name: str, deviation, lo=None, hi=None, band: float = 2.0 / 3.6,
+def saturated_stretches(t, u, name: str, deviation, limits=(None, None), band: float = 2.0 / 3.6,
                         min_duration: float = 1.0) -> list[Stretch]:
     """Forward runs: stretches where the driver holds ``u`` at a limit and the vehicle still leaves the
     speed band — at the lower limit while too fast (a brake would be needed), at the upper limit while
-    too slow (the vehicle cannot follow). ``deviation`` is v − v_cycle."""
+    too slow (the vehicle cannot follow). ``deviation`` is v − v_cycle; ``limits``: (min, max) of
+    ``u``, None where there is none."""
+    lo, hi = limits
     t = np.asarray(t, dtype=float)
     u = np.asarray(u, dtype=float)
     dev = np.asarray(deviation, dtype=float)
@@ -311,22 +314,29 @@ class Summary:
         return self.table()
 
 
+class FuelModel(NamedTuple):
+    """How fuel is counted (Table 5.1): the flow is at least ``idle_flow`` (kg/s), the fuel's
+    ``density`` in kg/l."""
+
+    idle_flow: float = IDLE_FLOW
+    density: float = FUEL_DENSITY
+
+
 def summarize(result, cycle, speed: str = "v", fuel_flow: str | None = None,
-              input_limits: dict | None = None, idle_flow: float = IDLE_FLOW,
-              density: float = FUEL_DENSITY, driver: str = "", wall_time: float | None = None,
-              steps: int | None = None) -> Summary:
-    """Summary of a :class:`~mdlsim.stdlib.result.Result` against its (unsmoothed) cycle.
+              input_limits: dict | None = None, fuel: FuelModel = FuelModel(), driver: str = "") -> Summary:
+    """Summary of a :class:`~mdlsim.stdlib.runtime.Result` against its (unsmoothed) cycle.
 
     ``speed``: the variable holding the vehicle speed (m/s); ``fuel_flow``: the variable holding the
-    fuel mass flow (kg/s), if any; ``input_limits``: input name → (min or None, max or None)
-    (e.g. the module's ``INPUT_LIMITS``); wall time and steps default to ``result.stats``.
+    fuel mass flow (kg/s), if any, counted by ``fuel``; ``input_limits``: input name → (min or
+    None, max or None) (e.g. the module's ``INPUT_LIMITS``); wall time and steps from
+    ``result.stats``.
     """
+    idle_flow, density = fuel.idle_flow, fuel.density
     t = np.asarray(result.t, dtype=float)
     stats = dict(getattr(result, "stats", {}) or {})
-    cyc_name = getattr(cycle, "name", "")
     tk, vk = as_signal(cycle)
     s = Summary(model=getattr(result, "model", ""), mode=getattr(result, "mode", ""),
-                cycle=cyc_name, driver=driver, idle_flow=idle_flow, density=density,
+                cycle=getattr(cycle, "name", ""), driver=driver, idle_flow=idle_flow, density=density,
                 cycle_distance_m=float(np.sum(0.5 * (vk[1:] + vk[:-1]) * np.diff(tk))))
     try:
         v = np.asarray(result[speed], dtype=float)
@@ -339,16 +349,23 @@ def summarize(result, cycle, speed: str = "v", fuel_flow: str | None = None,
     s.distance_m = distance(t, v)
     if fuel_flow is not None:
         s.fuel_l_per_100km = fuel_consumption(t, result[fuel_flow], s.distance_m, idle_flow, density)
-    for name, (lo, hi) in (input_limits or {}).items():
+    s.stretches = sorted(_stretches(result, t, v - np.interp(t, tk, vk), input_limits or {}),
+                         key=lambda st: st.t_start)
+    s.wall_time = stats.get("wall_time")
+    s.steps = stats.get("steps")
+    return s
+
+
+def _stretches(result, t: np.ndarray, deviation: np.ndarray, input_limits: dict) -> list[Stretch]:
+    """The infeasible stretches of every limited input or state; in forward runs also where the
+    driver holds an input at a limit while the speed leaves the band."""
+    out: list[Stretch] = []
+    for name, (lo, hi) in input_limits.items():
         try:
             u = result[name]
         except KeyError:
             continue
-        s.stretches.extend(infeasible_stretches(t, u, name, lo, hi))
+        out.extend(infeasible_stretches(t, u, name, lo, hi))
         if getattr(result, "mode", "") == "forward" and name in getattr(result, "inputs", ()):
-            dev = np.asarray(v, dtype=float) - np.interp(t, tk, vk)
-            s.stretches.extend(saturated_stretches(t, u, name, dev, lo, hi))
-    s.stretches.sort(key=lambda st: st.t_start)
-    s.wall_time = wall_time if wall_time is not None else stats.get("wall_time")
-    s.steps = steps if steps is not None else stats.get("steps")
-    return s
+            out.extend(saturated_stretches(t, u, name, deviation, (lo, hi)))
+    return out

@@ -13,6 +13,7 @@ inline in a notebook; to get a window, save it or redraw with pyplot yourself.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,7 @@ from matplotlib.figure import Figure
 
 from .cycles import as_signal
 
-__all__ = ["plot_runs", "plot_speed", "save_figure", "DEFAULT_UNITS"]
+__all__ = ["plot_runs", "plot_speed", "save_figure", "PlotStyle", "DEFAULT_UNITS"]
 
 #: Units of the variable names used by the thesis' models (a name not here gets no unit).
 DEFAULT_UNITS = {
@@ -72,18 +73,30 @@ def plot_speed(ax, runs, cycle=None, speed: str = "v", window=None) -> None:
     ax.legend(loc="upper right", fontsize="small")
 
 
-def plot_runs(runs, cycle=None, speed: str = "v", variables=None, window=None, path=None,
-              units: dict | None = None, title: str | None = None) -> Figure:
+@dataclass(frozen=True)
+class PlotStyle:
+    """The labels of a figure: the speed variable, units by variable name (over
+    :data:`DEFAULT_UNITS`), the title."""
+
+    speed: str = "v"
+    units: dict | None = None
+    title: str | None = None
+
+
+def plot_runs(runs, cycle=None, variables=None, window=None, path=None, **style) -> Figure:
     """Figure with speed, deviation, inputs and states of one or several runs (Figs. 7.1–7.12).
 
     ``runs``: a Result or ``{label: Result}``; ``variables``: the inputs/states to draw (default:
     all inputs, then all states other than the speed); ``window``: ``(t0, t1)``; ``path``: save
-    there too (``.png``, ``.svg`` or ``.pdf``).
+    there too (``.png``, ``.svg`` or ``.pdf``); ``style``: :class:`PlotStyle`'s speed, units,
+    title.
     """
+    style = PlotStyle(**style)
     runs = _runs(runs)
     if not runs:
         raise ValueError("plot_runs: no runs to plot")
-    units = {**DEFAULT_UNITS, **(units or {})}
+    units = {**DEFAULT_UNITS, **(style.units or {})}
+    speed = style.speed
     if variables is None:
         variables = []
         for res in runs.values():
@@ -93,43 +106,49 @@ def plot_runs(runs, cycle=None, speed: str = "v", variables=None, window=None, p
     panels = 1 + (cycle is not None) + len(variables)
     fig = Figure(figsize=(9, 2.1 * panels + 0.6), layout="constrained")
     FigureCanvasAgg(fig)
-    axes = np.atleast_1d(fig.subplots(panels, 1, sharex=True))
-    plot_speed(axes[0], runs, cycle, speed, window)
-    k = 1
+    axes = list(np.atleast_1d(fig.subplots(panels, 1, sharex=True)))
+    plot_speed(axes.pop(0), runs, cycle, speed, window)
     if cycle is not None:
-        ax = axes[k]
-        k += 1
-        tk, vk = as_signal(cycle)
-        for label, res in runs.items():
-            t = np.asarray(res.t)
-            m = _mask(t, window)
-            try:
-                dev = (np.asarray(res[speed]) - np.interp(t, tk, vk)) * 3.6
-            except KeyError:
-                continue
-            ax.plot(t[m], dev[m], lw=1.0, label=label)
-        ax.axhline(2.0, color="0.7", ls="--", lw=0.8)
-        ax.axhline(-2.0, color="0.7", ls="--", lw=0.8)
-        ax.set_ylabel(f"{speed} − v_c [km/h]")
-    for name in variables:
-        ax = axes[k]
-        k += 1
-        for label, res in runs.items():
-            t = np.asarray(res.t)
-            m = _mask(t, window)
-            try:
-                ax.plot(t[m], np.asarray(res[name])[m], lw=1.0, label=label)
-            except KeyError:
-                continue
+        _deviation_panel(axes.pop(0), runs, cycle, speed, window)
+    for name, ax in zip(variables, axes):
+        _curves(ax, runs, name, window)
         ax.set_ylabel(_label(name, units))
-    axes[-1].set_xlabel("time [s]")
+    last = fig.axes[-1]
+    last.set_xlabel("time [s]")
     if window is not None:
-        axes[-1].set_xlim(*window)
-    if title:
-        fig.suptitle(title)
+        last.set_xlim(*window)
+    if style.title:
+        fig.suptitle(style.title)
     if path is not None:
         save_figure(fig, path)
     return fig
+
+
+def _deviation_panel(ax, runs: dict, cycle, speed: str, window) -> None:
+    """v − v_c of each run (km/h) with the ±2 km/h band."""
+    tk, vk = as_signal(cycle)
+    for label, res in runs.items():
+        t = np.asarray(res.t)
+        m = _mask(t, window)
+        try:
+            dev = (np.asarray(res[speed]) - np.interp(t, tk, vk)) * 3.6
+        except KeyError:
+            continue
+        ax.plot(t[m], dev[m], lw=1.0, label=label)
+    ax.axhline(2.0, color="0.7", ls="--", lw=0.8)
+    ax.axhline(-2.0, color="0.7", ls="--", lw=0.8)
+    ax.set_ylabel(f"{speed} − v_c [km/h]")
+
+
+def _curves(ax, runs: dict, name: str, window) -> None:
+    """The variable ``name`` of each run that has it."""
+    for label, res in runs.items():
+        t = np.asarray(res.t)
+        m = _mask(t, window)
+        try:
+            ax.plot(t[m], np.asarray(res[name])[m], lw=1.0, label=label)
+        except KeyError:
+            continue
 
 
 def save_figure(fig: Figure, path) -> Path:

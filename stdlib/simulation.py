@@ -17,14 +17,15 @@ cycle's prescribed gear schedule, or a shift strategy's schedule where the cycle
 from __future__ import annotations
 
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from .cycles import Cycle, load_cycle
 from .drivers import LowpassDriver, PIDDriver, SmoothDriver, parse_driver
-from .metrics import FUEL_DENSITY, IDLE_FLOW, Summary, summarize
-from .result import Result
+from .metrics import FUEL_DENSITY, IDLE_FLOW, FuelModel, Summary, summarize
+from .runtime import Result, simulate_forward
+from .shifting import DEFAULT_RATIOS, ShiftStrategy
 
 DEFAULT_INVERSE_DRIVER = "smooth:a=5"          # thesis section 7.1
 DEFAULT_FORWARD_DRIVER = "pid:kp=8e-5,ki=1e-6,kd=0"
@@ -73,7 +74,6 @@ def known_inputs(module, cycle: Cycle, t: np.ndarray, p=None, gear: str = "auto"
         if gear == "auto" and cycle.gear is not None:
             values = cycle.gear_at(t)
         else:
-            from .shifting import DEFAULT_RATIOS, ShiftStrategy
             params = dict(module.PARAMETERS)
             params.update(p or {})
             ratios = tuple(float(np.mean(params[f"i[{k}]"])) for k in range(1, 6)) \
@@ -104,39 +104,70 @@ def reference(module, cycle: Cycle, t: np.ndarray, driver) -> dict:
     return {name: driver.reference(cycle, t, r)}
 
 
-def run_cycle(module, cycle, driver=None, p=None, dt: float = 0.1, t_end: float | None = None,
-              w: dict | None = None, gear: str = "auto", idle_flow: float = IDLE_FLOW,
-              density: float = FUEL_DENSITY, Y: dict | None = None, **options) -> CycleRun:
-    """Simulate ``module`` (forward or inverse) over a drive cycle and summarise the run."""
+@dataclass(frozen=True)
+class CycleSettings:
+    """How a run covers its cycle: the grid step ``dt`` (s) up to ``t_end`` (None: the cycle's
+    end), the gear (``"auto"``: the cycle's schedule where it has one, else the shift strategy's;
+    ``"shift"``: the strategy's), and how fuel is counted: the idle flow (kg/s) and the density (kg/l)."""
+
+    dt: float = 0.1
+    t_end: float | None = None
+    gear: str = "auto"
+    idle_flow: float = IDLE_FLOW
+    density: float = FUEL_DENSITY
+
+    @classmethod
+    def split(cls, options: dict) -> tuple:
+        """``(settings, the other options)`` from keyword arguments: this class's fields, the rest."""
+        names = {f.name for f in fields(cls)}
+        rest = dict(options)
+        return cls(**{k: rest.pop(k) for k in list(rest) if k in names}), rest
+
+
+def run_cycle(module, cycle, driver=None, p=None, w: dict | None = None, Y: dict | None = None,
+              **options) -> CycleRun:
+    """Simulate ``module`` (forward or inverse) over a drive cycle and summarise the run.
+
+    ``driver``: a spec or a driver (default: ``smooth:a=5`` inverse, the PID driver forward);
+    ``p``: parameters; ``w``: known inputs over the cycle's (the gear schedule); ``Y``: the
+    prescribed outputs instead of the smoothed cycle (inverse); ``options``: those of
+    :class:`CycleSettings` (dt, t_end, gear, idle_flow, density), any other keyword goes to the
+    module's simulate."""
+    settings, options = CycleSettings.split(options)
     cyc = as_cycle(cycle)
-    t = time_grid(cyc, dt, t_end)
-    known = known_inputs(module, cyc, t, p, gear)
+    t = time_grid(cyc, settings.dt, settings.t_end)
+    known = known_inputs(module, cyc, t, p, settings.gear)
     if w:
         known.update(w)
     started = _time.perf_counter()
     if module.MODE == "inverse":
         spec = driver or DEFAULT_INVERSE_DRIVER
-        drv = _driver(spec, "inverse")
-        Yd = Y if Y is not None else reference(module, cyc, t, drv)
+        Yd = Y if Y is not None else reference(module, cyc, t, _driver(spec, "inverse"))
         result = module.simulate(t, Yd, p=p, w=known, **options)
     else:
         spec = driver or DEFAULT_FORWARD_DRIVER
-        drv = _driver(spec, "forward")
-        if isinstance(drv, PIDDriver):
-            drv = drv.with_cycle(cyc)
-            if drv.output not in module.OUTPUTS:
-                drv = PIDDriver(**{**drv.__dict__, "output": speed_output(module)})
+        drv = _forward_driver(module, cyc, spec)
         x0 = np.array(module.initial_state(p), dtype=float)
         name = speed_output(module)
         if name in module.STATES:
             x0[module.STATES.index(name)] = float(cyc.speed(t[0]))
-        from .runtime import simulate_forward
         result = simulate_forward(module, t, drv, p=p, x0=options.pop("x0", x0), w=known, **options)
     wall = _time.perf_counter() - started
     result.cycle = cyc.speed(t)
     desc = spec if isinstance(spec, str) else repr(spec)
     summary = summarize(result, cyc, speed=speed_output(module), fuel_flow=fuel_output(module),
                         input_limits={**module.INPUT_LIMITS, **getattr(module, "STATE_LIMITS", {})},
-                        idle_flow=idle_flow, density=density,
-                        driver=desc, wall_time=wall, steps=result.stats.get("steps"))
+                        fuel=FuelModel(settings.idle_flow, settings.density), driver=desc)
+    summary.wall_time = wall
     return CycleRun(result, summary, cyc, desc, known)
+
+
+def _forward_driver(module, cycle: Cycle, spec):
+    """The forward driver of ``spec``: a PID driver gets the cycle as its reference and tracks the
+    speed output."""
+    drv = _driver(spec, "forward")
+    if isinstance(drv, PIDDriver):
+        drv = drv.with_cycle(cycle)
+        if drv.output not in module.OUTPUTS:
+            drv = PIDDriver(**{**drv.__dict__, "output": speed_output(module)})
+    return drv

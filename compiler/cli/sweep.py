@@ -71,19 +71,18 @@ def _add_backend(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     _check(args)
     space = _space(args)
-    options = compile_options(args)
-    module = load(args.file, args.mode, options)
+    module = load(args.file, args.mode, compile_options(args))
     try:
         space.validate(module)
     except SweepError as err:
         raise UsageError(str(err)) from None
     cycle = cycle_of(args)
     try:
-        result = sweep(args.file, cycle, space, driver=args.driver, dt=args.dt, chunk=args.chunk,
+        result = sweep(module, cycle, space, driver=args.driver, dt=args.dt, chunk=args.chunk,
                        backend=args.backend, scheduler=args.scheduler, progress=True, t_end=args.t_end,
                        gear=args.gear, schedule=args.schedule, idle_flow=args.idle_flow * G_PER_S,
                        density=args.fuel_density, workers=args.workers, processes=args.processes,
-                       options=options, mode=args.mode, **solver_options(args, args.mode))
+                       **solver_options(args, args.mode))
     except SweepError as err:
         raise UsageError(str(err)) from None
     n_top = DEFAULT_TOP if args.top is None else args.top

@@ -152,7 +152,7 @@ def _scalar_functions(ctx: Context) -> list[str]:
 
 
 def _compiled_functions(ctx: Context) -> list[str]:
-    """The numba-compilable flavour (mdlsim.stdlib.fastode compiles and integrates it when numba
+    """The numba-compilable flavour (mdlsim.stdlib.runtime.forward_compiled compiles and integrates it when numba
     is there); none when a block needs Newton."""
     ss = ctx.ss
     if ss.implicit:
@@ -186,7 +186,7 @@ def _public_api() -> list[str]:
             + ['def simulate(t, u, p=None, x0=None, w=None, method="LSODA", rtol=1e-6, atol=None, max_step=None):',
                '    """Integrate from ``t[0]`` over the grid ``t``; ``u`` is an array (n_inputs, len(t)),',
                "    a callable u(t, x, y) or a driver (mdlsim.stdlib.drivers). Returns a "
-               "``mdlsim.stdlib.result.Result``.\"\"\"",
+               "``mdlsim.stdlib.runtime.Result``.\"\"\"",
                "    return _rt.simulate_forward(_MODULE, t, u, p=p, x0=x0, w=w, method=method, rtol=rtol, "
                "atol=atol,",
                "                                max_step=max_step)",

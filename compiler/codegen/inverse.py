@@ -2,7 +2,7 @@
 zero dynamics η′ = s(η, Y) (eq. 3.10) and its Jacobian, and ``simulate``.
 
 Everything is evaluated on whole arrays: an algebraic inverse model (no zero dynamics) runs over
-the whole time grid in one vectorised pass; the zero-dynamics solvers (``mdlsim.stdlib.zerodynamics``)
+the whole time grid in one vectorised pass; the zero-dynamics solvers (``mdlsim.stdlib.runtime.zerodynamics``)
 call these functions on whole trajectories too. The numba flavours are in ``inverse_compiled``.
 """
 from __future__ import annotations
@@ -189,7 +189,8 @@ def _public_api() -> list[str]:
                "(dict name -> (r+1, len(t))).",
                "    Zero dynamics: causal (stable), Picard iteration (unstable, eq. 3.13-3.14) or exact (linear);",
                "    ``method``: 'bdf2' (default for stable), 'picard', a scipy solver name, 'compiled' (the numba",
-               "    flavour for this call, see mdlsim.stdlib.fastode) or 'numpy' (never the numba flavour).\"\"\"",
+               "    flavour for this call, see mdlsim.stdlib.runtime.inverse_compiled) or 'numpy' (never the numba",
+               "    flavour).\"\"\"",
                "    return _rt.simulate_inverse(_MODULE, t, Y, p=p, eta0=eta0, w=w, method=method, tol=tol,",
                "                                iterations=iterations, max_iterations=max_iterations)",
                ""])

@@ -1,4 +1,4 @@
-"""The numba flavours of the inverse module (``mdlsim.stdlib.fastode`` compiles and calls them):
+"""The numba flavours of the inverse module (``mdlsim.stdlib.runtime.inverse_compiled`` compiles and calls them):
 ``_inverse_n``, the whole algebraic inverse in one loop over the grid; ``_zd_point_n``, x, u and
 the zero dynamics at one grid point for the step-by-step BDF2 of stable zero dynamics (eq.
 3.10), with the torn blocks of ψ⁻¹ solved by a compiled Newton; ``_outputs_grid_n``, the forward
@@ -52,7 +52,7 @@ def closed_psi_inverse(inv: InverseSystem) -> list:
 def algebraic_inverse(inv: InverseSystem, names) -> list[str]:
     """``_inverse_n`` for an algebraic inverse model (no zero dynamics, ψ⁻¹ in closed form, u
     affine): one loop over the grid computing x = ψ⁻¹(Y) and α, β of (3.9) point by point, without
-    the whole-grid temporaries of the NumPy passes (``mdlsim.stdlib.fastode.algebraic_inverse``
+    the whole-grid temporaries of the NumPy passes (``mdlsim.stdlib.runtime.inverse_compiled.algebraic_inverse``
     compiles and calls it; the division by β stays there)."""
     ss = inv.statespace
     if inv.eta or not inv.psi_closed or not inv.affine:
@@ -188,7 +188,7 @@ def _inputs_at_point(cpr: CompiledPrinter, inv: InverseSystem, ind: str) -> list
 
 def zero_dynamics_point(inv: InverseSystem, names) -> list[str]:
     """``_zd_point_n``: x = psi^-1(Y, eta), u from (3.9) and s = f_eta(x, u) at one grid point, for
-    ``mdlsim.stdlib.fastode``'s step-by-step BDF2 of stable zero dynamics (eq. 3.10). Models with a
+    ``mdlsim.stdlib.runtime.inverse_compiled``'s step-by-step BDF2 of stable zero dynamics (eq. 3.10). Models with a
     non-affine input, or without zero dynamics, have none."""
     ss = inv.statespace
     if not inv.eta or not inv.affine:

@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .cycle import Cycle
+
 #: One row per operation of the regulation: (duration s, speed at the end km/h, gear, clutch
 #: disengaged, operation). The speed at the start is the end speed of the previous row.
 ECE15_OPERATIONS: tuple[tuple[float, float, int, int, str], ...] = (
@@ -107,9 +109,7 @@ def nedc_segments():
     return t, v, gear, clutch, phases
 
 
-def nedc():
+def nedc() -> Cycle:
     """The NEDC as a :class:`~mdlsim.stdlib.cycles.Cycle` (speed in m/s), with gear and clutch."""
-    from . import Cycle
-
     t, v_kmh, gear, clutch, phases = nedc_segments()
     return Cycle(name="NEDC", t=t, v=v_kmh * KMH, gear=gear, clutch=clutch, phases=phases)

@@ -8,7 +8,7 @@ import pytest
 
 from mdlsim.dsl.diagnostics import MdlError
 from mdlsim.stdlib.runtime import SimulationError
-from mdlsim.stdlib.zerodynamics import ZeroDynamicsError
+from mdlsim.stdlib.runtime import ZeroDynamicsError
 
 from .helpers import inverse_system, module, write
 

@@ -3,10 +3,9 @@
 These run without numba too (then every case falls back for that reason).
 """
 import numpy as np
-import pytest
 
 from fo_helpers import mdl_model
-from mdlsim.stdlib import fastode
+from mdlsim.stdlib.runtime import forward_compiled
 
 T = np.linspace(0.0, 3.0, 31)
 
@@ -19,14 +18,14 @@ def test_arbitrary_callable_input_falls_back():
     mod = mdl_model("Halving")
     res = mod.simulate(T, lambda t, x, y: [1.0], method="compiled", rtol=1e-8)
     assert res.stats["method"].startswith("LSODA (the compiled path is not used: ")
-    if fastode.numba_available():
+    if forward_compiled.numba_available():
         assert "arbitrary callable" in res.stats["method"]
     ref = _lsoda(mod, lambda t, x, y: [1.0])
     assert np.array_equal(res.x, ref.x)
 
 
 def test_without_numba_falls_back(monkeypatch):
-    monkeypatch.setattr(fastode, "numba_available", lambda: False)
+    monkeypatch.setattr(forward_compiled, "numba_available", lambda: False)
     mod = mdl_model("Switch")
     res = mod.simulate(T, None, method="compiled", rtol=1e-8)
     assert res.stats["method"] == ("LSODA (the compiled path is not used: numba is not installed "
@@ -40,7 +39,7 @@ def test_module_without_compiled_flavour_falls_back(monkeypatch):
     monkeypatch.setattr(mod, "NUMBA_READY", False)
     res = mod.simulate(T, None, method="compiled:rodas4", rtol=1e-8)
     assert res.stats["method"].startswith("LSODA (the compiled path is not used: ")
-    if fastode.numba_available():
+    if forward_compiled.numba_available():
         assert "NUMBA_READY is false" in res.stats["method"]
 
 
@@ -65,7 +64,7 @@ def test_a_driver_that_is_not_a_pid_falls_back():
 
     res = mod.simulate(T, Driver(), method="compiled", rtol=1e-8)
     assert res.stats["method"].startswith("LSODA (the compiled path is not used: ")
-    if fastode.numba_available():
+    if forward_compiled.numba_available():
         assert "not a PID driver" in res.stats["method"]
     assert np.allclose(res.u, 1.0)
 

@@ -1,10 +1,10 @@
 """The compiled (numba) flavours of inverse models against the NumPy passes.
 
 ``_inverse_n`` (algebraic models) evaluates the same expressions as ``_states``/``_inputs`` point
-by point; ``_zd_point_n`` with the kernel of ``mdlsim.stdlib._zd_kernel`` solves stable zero dynamics
+by point; ``_zd_point_n`` with the kernel of ``mdlsim.stdlib.runtime.zero_dynamics_kernel`` solves stable zero dynamics
 by BDF2 step by step, where the NumPy solver takes all steps at once: the same discrete equations,
 so the same solution to the tolerance. Both are switched on per module
-(``fastode.use_compiled_inverse``): by sweeps of many sets and by ``CycleObjective``; a plain
+(``use_compiled_inverse``): by sweeps of many sets and by ``CycleObjective``; a plain
 ``simulate`` keeps the NumPy passes. The errors of a run (beta singular) are the same either way.
 """
 from __future__ import annotations
@@ -17,9 +17,9 @@ import pytest
 pytest.importorskip("numba")
 
 from mdlsim.compiler.pipeline import load  # noqa: E402
-from mdlsim.stdlib import fastode  # noqa: E402
-from mdlsim.stdlib import sweep as sweep_module  # noqa: E402
-from mdlsim.stdlib.runtime import SimulationError  # noqa: E402
+from mdlsim.stdlib.runtime import inverse_compiled  # noqa: E402
+from mdlsim.stdlib.sweep import run as sweep_run  # noqa: E402
+from mdlsim.stdlib.runtime import SimulationError, ZeroDynamicsError  # noqa: E402
 from mdlsim.stdlib.simulation import _driver, as_cycle, known_inputs, reference, time_grid  # noqa: E402
 
 from fo_helpers import MDL, ROOT  # noqa: E402
@@ -27,7 +27,7 @@ from fo_helpers import MDL, ROOT  # noqa: E402
 
 def _module(name, on):
     mod = load(ROOT / "models" / f"{name}.mdl", "inverse")
-    fastode.use_compiled_inverse(mod, on)
+    inverse_compiled.use_compiled_inverse(mod, on)
     return mod
 
 
@@ -44,13 +44,13 @@ def test_compiled_loop_equals_the_numpy_passes_on_nedc(name):
     t, Y, w = _nedc(mod)
     ref = mod.simulate(t, Y, w=w)
     assert "vectorised" in ref.stats["method"]             # off: the NumPy passes
-    fastode.use_compiled_inverse(mod, True)
+    inverse_compiled.use_compiled_inverse(mod, True)
     try:
         res = mod.simulate(t, Y, w=w)
         assert "compiled loop" in res.stats["method"]
         assert "vectorised" in mod.simulate(t, Y, w=w, method="numpy").stats["method"]
     finally:
-        fastode.use_compiled_inverse(mod, False)
+        inverse_compiled.use_compiled_inverse(mod, False)
     for got, want in ((res.x, ref.x), (res.u, ref.u), (res.y, ref.y)):
         assert got.shape == want.shape
         scale = np.max(np.abs(want), axis=-1, keepdims=True)
@@ -67,7 +67,7 @@ def test_a_batch_of_parameter_sets_stays_on_the_numpy_path():
         assert "compiled loop" in single.stats["method"]
         np.testing.assert_allclose(res.u[:, 0], single.u, rtol=1e-12, atol=1e-18)
     finally:
-        fastode.use_compiled_inverse(mod, False)
+        inverse_compiled.use_compiled_inverse(mod, False)
 
 
 def test_models_with_zero_dynamics_have_no_compiled_algebraic_loop():
@@ -80,12 +80,12 @@ def _errors_both_ways(mod, error, t, Y, **options) -> list[str]:
     messages = []
     try:
         for on in (False, True):
-            fastode.use_compiled_inverse(mod, on)
+            inverse_compiled.use_compiled_inverse(mod, on)
             with pytest.raises(error) as err:
                 mod.simulate(t, Y, **options)
             messages.append(str(err.value))
     finally:
-        fastode.use_compiled_inverse(mod, False)
+        inverse_compiled.use_compiled_inverse(mod, False)
     return messages
 
 
@@ -96,7 +96,7 @@ def test_beta_singular_is_reported_the_same_from_the_compiled_loop():
     t, Y, w = _nedc(mod)
     messages = _errors_both_ways(mod, SimulationError, t, Y, w=w, p={"m": 9000.0})
     assert "beta" in messages[0] and messages[0] == messages[1]
-    assert fastode._INVERSE[mod]["fn"] is not None
+    assert inverse_compiled._INVERSE[mod]["fn"] is not None
 
 
 def _relative_error(got, want):
@@ -113,14 +113,14 @@ def test_compiled_bdf2_of_the_flexible_powertrain_equals_the_numpy_solver(eta0):
     t, Y, w = _nedc(mod)
     ref = mod.simulate(t, Y, w=w, eta0=eta0)
     assert ref.stats["method"] == "BDF2 on the grid (all steps at once)"
-    fastode.use_compiled_inverse(mod, True)
+    inverse_compiled.use_compiled_inverse(mod, True)
     try:
         res = mod.simulate(t, Y, w=w, eta0=eta0)
         assert "step by step, one compiled loop" in res.stats["method"]
         assert res.stats["iterations"] >= t.size - 1 and res.stats["jacobians"] >= 1
         assert "all steps at once" in mod.simulate(t, Y, w=w, eta0=eta0, method="numpy").stats["method"]
     finally:
-        fastode.use_compiled_inverse(mod, False)
+        inverse_compiled.use_compiled_inverse(mod, False)
     if eta0 is not None:
         assert res.eta[0, 0] == ref.eta[0, 0] == 9000.0
     for got, want in ((res.eta, ref.eta), (res.x, ref.x), (res.u, ref.u), (res.y, ref.y)):
@@ -130,7 +130,6 @@ def test_compiled_bdf2_of_the_flexible_powertrain_equals_the_numpy_solver(eta0):
 def test_compiled_bdf2_reports_beta_singular_at_the_time_the_numpy_solver_does():
     """A 9 t flexible powertrain cannot follow NEDC: p_i reaches p_a, where the throttle has no
     authority; both solvers stop at the same grid time with a ZeroDynamicsError."""
-    from mdlsim.stdlib.zerodynamics import ZeroDynamicsError
     mod = _module("FlexPowertrain", False)
     t, Y, w = _nedc(mod)
     messages = _errors_both_ways(mod, ZeroDynamicsError, t, Y, w=w, p={"m": 9000.0})
@@ -142,7 +141,6 @@ def test_compiled_bdf2_reports_beta_singular_at_the_time_the_numpy_solver_does()
 def test_compiled_bdf2_that_does_not_converge_is_an_error_naming_the_time():
     """One Newton iteration per step is not enough from the extrapolated guess: both solvers
     raise a ZeroDynamicsError (the compiled one at the first step that fails), never a NaN."""
-    from mdlsim.stdlib.zerodynamics import ZeroDynamicsError
     mod = _module("FlexPowertrain", False)
     t, Y, w = _nedc(mod)
     messages = _errors_both_ways(mod, ZeroDynamicsError, t, Y, w=w, max_iterations=1)
@@ -152,7 +150,7 @@ def test_compiled_bdf2_that_does_not_converge_is_an_error_naming_the_time():
 
 def _mdl_inverse(name, on):
     mod = load(MDL / f"{name}.mdl", "inverse")
-    fastode.use_compiled_inverse(mod, on)
+    inverse_compiled.use_compiled_inverse(mod, on)
     return mod
 
 
@@ -166,11 +164,11 @@ def test_compiled_bdf2_of_a_two_input_model_against_a_scipy_reference():
     Y = {"y1": np.array([y1, np.cos(t)]), "y2": np.array([y2, -np.sin(2 * t)])}
     mod = _mdl_inverse("StableZeroDynamicsMimo", False)
     ref = mod.simulate(t, Y, eta0=[0.4])
-    fastode.use_compiled_inverse(mod, True)
+    inverse_compiled.use_compiled_inverse(mod, True)
     try:
         res = mod.simulate(t, Y, eta0=[0.4])
     finally:
-        fastode.use_compiled_inverse(mod, False)
+        inverse_compiled.use_compiled_inverse(mod, False)
     assert "compiled loop" in res.stats["method"] and "all steps at once" in ref.stats["method"]
     for got, want in ((res.eta, ref.eta), (res.x, ref.x), (res.u, ref.u)):
         assert _relative_error(got, want) < 1e-9
@@ -191,7 +189,7 @@ def test_unstable_zero_dynamics_stay_on_the_picard_iteration_when_switched_on():
         assert mod.NUMBA_ZERO_DYNAMICS and mod.ZD_CLASS == "unstable"
         assert "Picard" in res.stats["method"], res.stats["method"]
     finally:
-        fastode.use_compiled_inverse(mod, False)
+        inverse_compiled.use_compiled_inverse(mod, False)
 
 
 def test_large_sweeps_run_every_row_on_the_compiled_loop_small_ones_on_numpy(monkeypatch):
@@ -200,19 +198,19 @@ def test_large_sweeps_run_every_row_on_the_compiled_loop_small_ones_on_numpy(mon
     whatever ran in the process before; the module's own switch stays as the user set it."""
     from mdlsim.stdlib.sweep import sweep
     mod = _module("BasicPowertrainFlat", False)
-    monkeypatch.setattr(sweep_module, "COMPILED_SETS", 3)
+    monkeypatch.setattr(sweep_run, "COMPILED_SETS", 3)
     ran = []
-    original = fastode.algebraic_inverse
+    original = inverse_compiled.algebraic_inverse
 
     def recording(*args, **kwargs):
         out = original(*args, **kwargs)
         ran.append(out is not None)
         return out
 
-    monkeypatch.setattr(fastode, "algebraic_inverse", recording)
+    monkeypatch.setattr(inverse_compiled, "algebraic_inverse", recording)
     big = sweep(mod, "NEDC", ["i[1]=12.5,13,13.5"], driver="smooth:a=2", dt=1.0, chunk=1, progress=False)
     assert ran == [True, True, True]
-    assert not fastode._INVERSE[mod]["on"] and fastode._INVERSE[mod]["fn"] is not None
+    assert not inverse_compiled._INVERSE[mod]["on"] and inverse_compiled._INVERSE[mod]["fn"] is not None
     ran.clear()
     small = sweep(mod, "NEDC", ["i[1]=12.5,13"], driver="smooth:a=2", dt=1.0, chunk=1, progress=False)
     assert ran == []                                          # method="numpy": not even asked
@@ -229,7 +227,7 @@ def test_method_compiled_runs_the_compiled_flavour_for_one_call():
         ref = mod.simulate(t, Y, w=w)
         res = mod.simulate(t, Y, w=w, method="compiled")
         assert word in res.stats["method"] and "compiled" not in ref.stats["method"]
-        assert not fastode._INVERSE[mod]["on"]                 # the switch stays off
+        assert not inverse_compiled._INVERSE[mod]["on"]                 # the switch stays off
         for got, want in ((res.x, ref.x), (res.u, ref.u), (res.y, ref.y)):
             assert _relative_error(got, want) < 1e-9
     mod = _mdl_inverse("UnstableZeroDynamics", False)

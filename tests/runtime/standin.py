@@ -13,7 +13,7 @@ from types import SimpleNamespace
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from mdlsim.stdlib.result import Result, as_params
+from mdlsim.stdlib.runtime import Result, as_params
 
 
 def _module(name, states, inputs, outputs, params, limits, f, h):

@@ -7,7 +7,7 @@ import pytest
 from mdlsim.stdlib.cycles import Cycle
 from mdlsim.stdlib.metrics import (Stretch, distance, fuel_consumption, fuel_mass, infeasible_stretches,
                             summarize, time_outside_band, tolerance_band, tracking_error)
-from mdlsim.stdlib.result import Result
+from mdlsim.stdlib.runtime import Result
 
 
 def test_distance():

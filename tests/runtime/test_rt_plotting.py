@@ -10,7 +10,7 @@ from standin import first_order
 from mdlsim.stdlib.cycles import Cycle
 from mdlsim.stdlib.drivers import PIDDriver, SmoothDriver
 from mdlsim.stdlib.plotting import plot_runs, save_figure
-from mdlsim.stdlib.result import Result
+from mdlsim.stdlib.runtime import Result
 
 
 def _runs():
@@ -33,7 +33,7 @@ def test_png_and_svg_with_overlaid_runs_and_window(tmp_path):
     assert axes[0].get_ylabel() == "v [km/h]" and axes[2].get_ylabel() == "u"
     assert axes[1].get_ylabel() == "v − v_c [km/h]"
     assert axes[-1].get_xlabel() == "time [s]" and axes[-1].get_xlim() == (0.0, 200.0)
-    labels = [l.get_label() for l in axes[0].get_lines()]
+    labels = [line.get_label() for line in axes[0].get_lines()]
     assert labels == ["cycle hill", "forward (PID)", "inverse (a=5)"]
     # the speed panel is in km/h and the window is applied to the data
     x, y = axes[0].get_lines()[2].get_data()
@@ -51,7 +51,7 @@ def test_headless_and_leaves_the_users_backend_alone(tmp_path):
         import sys, matplotlib
         matplotlib.use("svg")                       # the user's own choice, made before us
         from mdlsim.stdlib.plotting import plot_runs
-        from mdlsim.stdlib.result import Result
+        from mdlsim.stdlib.runtime import Result
         import numpy as np
         t = np.linspace(0, 10, 11)
         r = Result(t=t, x=t[None], u=t[None], y=t[None], states=("v",), inputs=("u",), outputs=("v",))

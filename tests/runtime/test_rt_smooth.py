@@ -84,7 +84,10 @@ def test_matches_quadrature_of_the_convolution_with_the_piecewise_linear_cycle()
     c = Cycle("random", t=tk, v=vk)
     a = 2.5
     G = _kernel_derivatives(a, 3)
-    vlin = lambda tau: np.interp(tau, tk, vk)
+
+    def vlin(tau):
+        return np.interp(tau, tk, vk)
+
     t = np.array([tk[5] + 0.1, tk[12], 20.0, 31.7, tk[0] - 1.0, tk[-1] + 1.5])
     R = SmoothDriver(a).reference(c, t, 3)
     for j, tj in enumerate(t):

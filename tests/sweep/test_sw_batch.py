@@ -46,7 +46,7 @@ def test_simulate_batch_equals_single_runs(path, n):
 @pytest.mark.parametrize("path, chunk", [(BASIC, 2), (FLEX, 1)])
 def test_sweep_rows_equal_run_cycle(path, chunk):
     """Every row's metrics are the summary of run_cycle on the same parameters (a fresh module)."""
-    res = sweep(path, "NEDC", ["i[1]=12:14:2", "i[2]=6.0,7.0"], driver="smooth:a=2", chunk=chunk,
+    res = sweep(load(path), "NEDC", ["i[1]=12:14:2", "i[2]=6.0,7.0"], driver="smooth:a=2", chunk=chunk,
                 progress=False, base_params={"c_r": 0.011})
     assert len(res) == 4 and not res.errors
     for k in range(len(res)):
@@ -61,7 +61,7 @@ def test_batched_zero_dynamics_metrics_equal_run_cycle():
     The stretch counts are not compared: the batch's Newton solves stop on the batch's largest
     step, so the throttle area differs at the roundoff level (1e-18 m^2), and where it is zero
     (standstill, coasting) the strict test A_eff < 0 of the summary flips on that noise."""
-    res = sweep(FLEX, "NEDC", ["i[1]=12,14", "i[2]=6.0,7.0"], driver="smooth:a=2", chunk=2, progress=False)
+    res = sweep(load(FLEX), "NEDC", ["i[1]=12,14", "i[2]=6.0,7.0"], driver="smooth:a=2", chunk=2, progress=False)
     for k in range(len(res)):
         p = {n: float(res[n][k]) for n in res.names}
         ref = summary_metrics(run_cycle(fresh(FLEX), "NEDC", "smooth:a=2", p=p).summary)
@@ -140,11 +140,25 @@ def test_forward_sweep_equals_run_cycle():
             assert _close(res[name][k], ref[name]), (name, k)
 
 
-def test_worker_reference_checks_the_source():
-    """A dask worker loads the module by path; a model file that differs from the client's is an error."""
-    from mdlsim.compiler.pipeline import Options
-    from mdlsim.stdlib.sweep import ModelRef, SweepError, _module_of
-    module, ref = _module_of(BASIC, "inverse", None)
-    assert ref.path == BASIC and ref.sha256 == module.SOURCE["sha256"] and ref.load() is module
-    with pytest.raises(SweepError, match="not the client's model file"):
-        ModelRef(BASIC, "inverse", Options(), "0" * 64).load()
+def test_a_path_is_refused_with_what_to_pass():
+    """sweep() takes a generated module: a model file's path is a TypeError that says how to load it."""
+    with pytest.raises(TypeError, match=r"takes a generated module.*pipeline\.load"):
+        sweep(BASIC, "NEDC", ["r=0.3"], progress=False)
+    with pytest.raises(TypeError, match="no mode="):
+        sweep(load(BASIC), "NEDC", ["r=0.3"], mode="inverse", progress=False)
+
+
+def test_workers_import_the_module_from_its_source():
+    """A dask worker gets the module's source text (pickled) and imports it under the client's name,
+    with the client's file where that file holds the same text (numba's cache is keyed by both)."""
+    import pickle
+
+    from mdlsim.stdlib.sweep.context import ModuleSource, _LOADED
+    module = load(BASIC)
+    source = pickle.loads(pickle.dumps(ModuleSource.of(module)))
+    _LOADED.pop(source.sha256, None)
+    copy = source.load()
+    assert copy is not module and copy.__name__ == module.__name__ and copy.__file__ == module.__file__
+    assert copy.PARAMETERS == module.PARAMETERS and source.load() is copy
+    other = ModuleSource(source.text + "\n# edited\n", module.__name__, module.__file__)
+    assert not hasattr(other.load(), "__file__") or other.load().__file__ != module.__file__

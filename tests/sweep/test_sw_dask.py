@@ -9,7 +9,7 @@ import pytest
 
 from mdlsim.stdlib.sweep import METRICS, SweepError, sweep
 
-from .conftest import BASIC, FLEX
+from .conftest import BASIC, FLEX, load
 
 distributed = pytest.importorskip("dask.distributed")
 COMPARED = [m for m in METRICS if m != "wall_time_s"]
@@ -33,8 +33,8 @@ def client(cluster):
     (FLEX, ["i[1]=12,14", "i[2]=6.0,7.0"], 2),
 ])
 def test_dask_equals_local(client, path, params, chunk):
-    local = sweep(path, "NEDC", params, driver="smooth:a=2", chunk=chunk, workers=1, progress=False)
-    remote = sweep(path, "NEDC", params, driver="smooth:a=2", chunk=chunk, backend="dask", scheduler=client,
+    local = sweep(load(path), "NEDC", params, driver="smooth:a=2", chunk=chunk, workers=1, progress=False)
+    remote = sweep(load(path), "NEDC", params, driver="smooth:a=2", chunk=chunk, backend="dask", scheduler=client,
                    progress=False)
     assert remote.info["backend"] == "dask" and remote.info["workers"] == 2
     assert remote.info["n_chunks"] == local.info["n_chunks"]
@@ -51,8 +51,8 @@ def test_scheduler_address(cluster):
     """--scheduler tcp://HOST:PORT: a Client connects to the running scheduler."""
     address = cluster.scheduler_address
     assert address.startswith("tcp://127.0.0.1:")
-    local = sweep(BASIC, "NEDC", ["r=0.28,0.3,0.32"], driver="smooth:a=2", chunk=2, progress=False)
-    remote = sweep(BASIC, "NEDC", ["r=0.28,0.3,0.32"], driver="smooth:a=2", chunk=2, backend="dask",
+    local = sweep(load(BASIC), "NEDC", ["r=0.28,0.3,0.32"], driver="smooth:a=2", chunk=2, progress=False)
+    remote = sweep(load(BASIC), "NEDC", ["r=0.28,0.3,0.32"], driver="smooth:a=2", chunk=2, backend="dask",
                    scheduler=address, progress=False)
     for name in COMPARED:
         assert np.array_equal(remote[name], local[name]), name
@@ -66,12 +66,11 @@ def test_cli_dask_backend(cluster, cli, tmp_path):
     assert "backend dask" in stdout and len(out.read_text().splitlines()) == 3
 
 
-def test_dask_needs_a_path(client):
-    from mdlsim.compiler.pipeline import load
+def test_dask_needs_a_module_with_its_source(client):
     module = load(BASIC, "inverse")
     module_without_file = type(module)("anonymous")
     module_without_file.__dict__.update({k: v for k, v in vars(module).items() if k not in ("SOURCE", "__file__")})
-    with pytest.raises(SweepError, match="pass its path"):
+    with pytest.raises(SweepError, match="module loaded from a file"):
         sweep(module_without_file, "NEDC", ["r=0.3"], driver="smooth:a=2", backend="dask", scheduler=client,
               progress=False)
 
@@ -84,6 +83,7 @@ def test_missing_extra_is_named(monkeypatch):
             raise ImportError(f"No module named {name!r}")
         return real_import(name, *args, **kwargs)
 
+    module = load(BASIC)
     monkeypatch.setattr(builtins, "__import__", no_dask)
     with pytest.raises(SweepError, match=r"pip install 'mdlsim\[dask\]'"):
-        sweep(BASIC, "NEDC", ["r=0.3"], driver="smooth:a=2", backend="dask", progress=False)
+        sweep(module, "NEDC", ["r=0.3"], driver="smooth:a=2", backend="dask", progress=False)

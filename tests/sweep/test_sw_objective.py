@@ -15,14 +15,14 @@ from scipy.optimize import minimize
 from mdlsim.stdlib.simulation import run_cycle
 from mdlsim.stdlib.sweep import METRICS, CycleObjective, Evaluation, SweepError
 
-from .conftest import BASIC, FLEX, ROOT, fresh, summary_metrics
+from .conftest import BASIC, FLEX, ROOT, fresh, load, summary_metrics
 
 COMPARED = [m for m in METRICS if m != "wall_time_s"]
 
 
 @pytest.fixture(scope="module")
 def objective():
-    return CycleObjective(BASIC, "NEDC", "smooth:a=2", names=["i[1]", "i[2]"], base_params={"m": 1500.0})
+    return CycleObjective(load(BASIC), "NEDC", "smooth:a=2", names=["i[1]", "i[2]"], base_params={"m": 1500.0})
 
 
 @pytest.mark.parametrize("path", [BASIC, FLEX])
@@ -30,7 +30,7 @@ def test_equals_run_cycle(path):
     """The same numbers as a fresh run_cycle: the counts exactly, the rest to 1e-12 (the
     objective runs an algebraic model's compiled loop (numba): the same expressions point by
     point, libm's functions instead of NumPy's; a fresh module's first run the NumPy passes)."""
-    obj = CycleObjective(path, "NEDC", "smooth:a=2", names=["i[2]", "i[3]"], base_params={"m": 1500.0})
+    obj = CycleObjective(load(path), "NEDC", "smooth:a=2", names=["i[2]", "i[3]"], base_params={"m": 1500.0})
     for x in ([6.5, 4.4], [7.2, 4.9], [6.5, 4.4], [7.2, 4.9]):       # repeated points too
         ev = obj(x)
         assert isinstance(ev, Evaluation) and float(ev) == ev["fuel_l_per_100km"]
@@ -81,10 +81,12 @@ def test_calls_are_cheap(objective, monkeypatch):
     import mdlsim.compiler.pipeline as pipeline
     import mdlsim.stdlib.drivers as drivers
     import mdlsim.stdlib.simulation as simulation
+    import mdlsim.stdlib.sweep.context as context
     calls = []
     monkeypatch.setattr(pipeline, "generate", lambda *a, **k: calls.append("generate"))
     monkeypatch.setattr(drivers.SmoothDriver, "reference", lambda *a, **k: calls.append("reference"))
     monkeypatch.setattr(simulation, "known_inputs", lambda *a, **k: calls.append("known_inputs"))
+    monkeypatch.setattr(context, "known_inputs", lambda *a, **k: calls.append("known_inputs"))
     for x in ([12.0, 6.5], [12.1, 6.6], [12.2, 6.7]):
         assert np.isfinite(objective(x))
     objective.batch([[12.0, 6.5], [12.3, 6.9]])
@@ -105,18 +107,18 @@ def test_nelder_mead_over_two_gear_ratios(objective):
 
 
 def test_penalty_and_sign():
-    obj = CycleObjective(BASIC, "NEDC", "smooth:a=2", names=["i[1]"], penalty=0.01)
+    obj = CycleObjective(load(BASIC), "NEDC", "smooth:a=2", names=["i[1]"], penalty=0.01)
     ev = obj([13.0])
     assert float(ev) == ev["fuel_l_per_100km"] + 0.01 * ev["infeasible_s"]
-    neg = CycleObjective(BASIC, "NEDC", "smooth:a=2", names=["i[1]"], metric="distance_km", sign=-1)
+    neg = CycleObjective(load(BASIC), "NEDC", "smooth:a=2", names=["i[1]"], metric="distance_km", sign=-1)
     assert float(neg([13.0])) == -neg([13.0])["distance_km"]
 
 
 def test_errors():
     with pytest.raises(SweepError, match="did you mean 'fuel_l_per_100km'"):
-        CycleObjective(BASIC, "NEDC", "smooth:a=2", names=["i[1]"], metric="fuel")
+        CycleObjective(load(BASIC), "NEDC", "smooth:a=2", names=["i[1]"], metric="fuel")
     with pytest.raises(SweepError, match="did you mean 'm'"):
-        CycleObjective(BASIC, "NEDC", "smooth:a=2", names=["mm"])
-    obj = CycleObjective(BASIC, "NEDC", "smooth:a=2", names=["i[1]", "i[2]"])
+        CycleObjective(load(BASIC), "NEDC", "smooth:a=2", names=["mm"])
+    obj = CycleObjective(load(BASIC), "NEDC", "smooth:a=2", names=["i[1]", "i[2]"])
     with pytest.raises(ValueError, match="expected 2 values"):
         obj([1.0])

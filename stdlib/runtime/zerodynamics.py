@@ -1,10 +1,10 @@
 """Solvers for the zero dynamics η′ = s(η, Y_d) of an inverse model (thesis section 3.1.2).
 
 - ``causal_bdf2``: stable zero dynamics, integrated causally on the given grid with BDF2 (L-stable,
-  so a stiff eigenvalue such as the flexible driveline's −k_ds/c_ds ≈ −9.4e3 s⁻¹ does not force
-  small steps on a 0.1 s grid). All time steps are solved at once: Newton on the whole trajectory,
-  whose Jacobian is block-banded, solved by ``scipy.linalg.solve_banded`` — every evaluation of
-  s is one vectorised call over the grid.
+  so a stiff eigenvalue such as the flexible driveline's −k_ds/c_ds does not force small steps).
+  All time steps are solved at once: Newton on the whole trajectory, whose Jacobian is
+  block-banded, solved by ``scipy.linalg.solve_banded``; every evaluation of s is one vectorised
+  call over the grid.
 - ``causal_ivp``: the same with a scipy ODE solver on interpolated Y_d (for comparison).
 - ``picard``: unstable or mixed zero dynamics, the Picard iteration (3.13)–(3.14): split by the
   eigenvectors of the linearisation A = ∂s/∂η, the stable modes integrated forward and the
@@ -13,15 +13,18 @@
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
-from scipy.linalg import solve_banded
 
+from ..common import ZeroDynamicsError
 
-class ZeroDynamicsError(RuntimeError):
-    """The zero dynamics could not be solved: the message says why and where."""
+#: below this |x|, φ1 and φ2 by their Taylor series
+PHI_SERIES_BELOW = 1e-4
+#: a real part below this fraction of the largest |λ| is on the imaginary axis
+MARGINAL = 1e-12
+#: a Picard change above this is divergence
+PICARD_DIVERGED = 1e6
 
 
 # ============================================================================ causal (stable)
@@ -34,7 +37,7 @@ def newton_converged(size: float, previous: float | None, tol: float) -> bool:
     return size < tol or (rho < 0.5 and rho / (1.0 - rho) * size < tol)
 
 
-def _bdf2_coefficients(t: np.ndarray, restarts=()):
+def bdf2_coefficients(t: np.ndarray, restarts=()):
     """Variable-step BDF2 (implicit Euler on the first step): a0 η_n + a1 η_{n-1} + a2 η_{n-2} = c s(η_n).
 
     ``restarts``: indices n where s jumps (a gear change): BDF2's history is not smooth across a
@@ -69,55 +72,27 @@ def causal_bdf2(s_and_jac: Callable, t: np.ndarray, eta0: np.ndarray, tol: float
 
     ``eta0`` has shape (d, B); returns η of shape (d, B, N) and stats.
     """
+    from scipy.linalg import solve_banded      # (imported when needed: scipy.linalg is slow to import)
+
     d, B = eta0.shape
     N = len(t)
-    a0, a1, a2, c = _bdf2_coefficients(t, restarts)
+    coefficients = bdf2_coefficients(t, restarts)
     eta = np.repeat(eta0[:, :, None], N, axis=2).astype(float)
     history = []
-    lower, upper = 2 * d, d - 1
-    M = (N - 1) * d
     for it in range(1, max_iter + 1):
         S, J = s_and_jac(eta)
-        S = np.broadcast_to(S, (d, B, N))
+        G = _bdf2_residual(eta, np.broadcast_to(S, (d, B, N)), coefficients, t)
         J = np.broadcast_to(J, (d, d, B, N))
-        G = a0 * eta - c * S
-        G[:, :, 1:] += a1[1:] * eta[:, :, :-1]
-        G[:, :, 2:] += a2[2:] * eta[:, :, :-2]
-        G = G[:, :, 1:]
-        if not np.all(np.isfinite(G)):
-            bad = np.argwhere(~np.isfinite(G))[0]
-            raise ZeroDynamicsError(f"the zero dynamics are not finite at t = {t[bad[2] + 1]:.6g} s "
-                                    "(the inverse coordinate change or (3.9) breaks down there)")
         delta = np.empty_like(G)
         for b in range(B):
-            ab = np.zeros((lower + upper + 1, M))
-            # diagonal blocks a0 I - c ds/dη
-            for i in range(d):
-                for j in range(d):
-                    val = -c[1:] * J[i, j, b, 1:]
-                    if i == j:
-                        val = val + a0[1:]
-                    rows = np.arange(N - 1) * d + i
-                    cols = np.arange(N - 1) * d + j
-                    ab[upper + rows - cols, cols] = val
-            for i in range(d):
-                # coupling to η_{n-1} (offset d) and η_{n-2} (offset 2d)
-                rows = np.arange(1, N - 1) * d + i
-                ab[upper + d, rows - d] = a1[2:]
-                rows2 = np.arange(2, N - 1) * d + i
-                if rows2.size:
-                    ab[upper + 2 * d, rows2 - 2 * d] = a2[3:]
-            rhs = -G[:, b, :].T.reshape(M)
+            ab = _banded_newton_matrix(J[:, :, b], coefficients)
             try:
-                sol = solve_banded((lower, upper), ab, rhs)
+                sol = solve_banded((2 * d, d - 1), ab, -G[:, b, :].T.reshape((N - 1) * d))
             except (np.linalg.LinAlgError, ValueError):
                 raise ZeroDynamicsError("the Newton matrix of the zero dynamics is singular") from None
             delta[:, b, :] = sol.reshape(N - 1, d).T
-        scale = 1.0 + np.abs(eta[:, :, 1:])
-        # damped step: halve until the residual does not grow (rarely needed)
-        step = 1.0
-        size = float(np.max(np.abs(delta) / scale)) if delta.size else 0.0
-        eta[:, :, 1:] += step * delta
+        size = float(np.max(np.abs(delta) / (1.0 + np.abs(eta[:, :, 1:])))) if delta.size else 0.0
+        eta[:, :, 1:] += delta
         history.append(size)
         if newton_converged(size, history[-2] if len(history) > 1 else None, tol):
             return eta, {"iterations": it, "changes": history, "method": "BDF2 on the grid (all steps at once)"}
@@ -125,6 +100,46 @@ def causal_bdf2(s_and_jac: Callable, t: np.ndarray, eta0: np.ndarray, tol: float
             break
     raise ZeroDynamicsError("the causal solution of the zero dynamics does not converge "
                             f"(Newton step sizes: {', '.join(f'{h:.2g}' for h in history[-5:])})")
+
+
+def _bdf2_residual(eta: np.ndarray, S: np.ndarray, coefficients: tuple, t: np.ndarray) -> np.ndarray:
+    """a0 η_n + a1 η_{n-1} + a2 η_{n-2} − c s(η_n) for n ≥ 1, (d, B, N − 1); finite, or an error
+    that names the first time where it is not."""
+    a0, a1, a2, c = coefficients
+    G = a0 * eta - c * S
+    G[:, :, 1:] += a1[1:] * eta[:, :, :-1]
+    G[:, :, 2:] += a2[2:] * eta[:, :, :-2]
+    G = G[:, :, 1:]
+    if not np.all(np.isfinite(G)):
+        bad = np.argwhere(~np.isfinite(G))[0]
+        raise ZeroDynamicsError(f"the zero dynamics are not finite at t = {t[bad[2] + 1]:.6g} s "
+                                "(the inverse coordinate change or (3.9) breaks down there)")
+    return G
+
+
+def _banded_newton_matrix(J: np.ndarray, coefficients: tuple) -> np.ndarray:
+    """The Newton matrix of the BDF2 residual over all steps of one parameter set in
+    ``solve_banded``'s layout (2d lower and d − 1 upper diagonals): the diagonal blocks
+    a0 I − c ∂s/∂η (``J``: (d, d, N)), the couplings a1 I to η_{n-1} and a2 I to η_{n-2}."""
+    a0, a1, a2, c = coefficients
+    d, N = J.shape[0], J.shape[-1]
+    lower, upper = 2 * d, d - 1
+    ab = np.zeros((lower + upper + 1, (N - 1) * d))
+    for i in range(d):
+        for j in range(d):
+            val = -c[1:] * J[i, j, 1:]
+            if i == j:
+                val = val + a0[1:]
+            rows = np.arange(N - 1) * d + i
+            cols = np.arange(N - 1) * d + j
+            ab[upper + rows - cols, cols] = val
+    for i in range(d):
+        rows = np.arange(1, N - 1) * d + i
+        ab[upper + d, rows - d] = a1[2:]
+        rows2 = np.arange(2, N - 1) * d + i
+        if rows2.size:
+            ab[upper + 2 * d, rows2 - 2 * d] = a2[3:]
+    return ab
 
 
 def causal_ivp(s_at: Callable, t: np.ndarray, eta0: np.ndarray, method: str = "Radau", rtol: float = 1e-8,
@@ -152,7 +167,7 @@ def causal_ivp(s_at: Callable, t: np.ndarray, eta0: np.ndarray, method: str = "R
 def _phi(x: np.ndarray):
     """φ1(x) = (eˣ − 1)/x and φ2(x) = (eˣ − 1 − x)/x², accurate near 0."""
     x = np.asarray(x, dtype=complex)
-    small = np.abs(x) < 1e-4
+    small = np.abs(x) < PHI_SERIES_BELOW
     e = np.exp(x)
     with np.errstate(all="ignore"):
         p1 = np.where(small, 1 + x / 2 + x * x / 6, (e - 1) / x)
@@ -200,74 +215,115 @@ def propagate_mode(lam: complex, b: np.ndarray, t: np.ndarray, z_start: complex 
     return out
 
 
-def picard(s_fn: Callable, t: np.ndarray, eta_op: np.ndarray, A: np.ndarray, eta0: np.ndarray | None = None,
-           iterations: int | None = None, tol: float = 1e-9, max_iter: int = 50, linear: bool = False,
-           keep_iterates: bool = False) -> tuple[np.ndarray, dict]:
+class PicardSettings(NamedTuple):
+    """How :func:`picard` iterates: from η(t0) = ``eta0`` ((d,) or (d, B); None: the bounded
+    solution), a fixed number of ``iterations`` (None: until the change is below ``tol``, at most
+    ``max_iter``), ``linear`` zero dynamics in one exact pass, the iterates kept in the stats."""
+
+    eta0: np.ndarray | None = None
+    iterations: int | None = None
+    tol: float = 1e-9
+    max_iter: int = 50
+    linear: bool = False
+    keep_iterates: bool = False
+
+
+class _Modes(NamedTuple):
+    """The linearisation A = ∂s/∂η = T diag(λ) T⁻¹ of the zero dynamics at the operating point."""
+
+    eta_op: np.ndarray
+    A: np.ndarray
+    lam: np.ndarray
+    T: np.ndarray
+    Tinv: np.ndarray
+
+    @property
+    def stable(self) -> np.ndarray:
+        return np.real(self.lam) < 0
+
+
+def picard(s_fn: Callable, t: np.ndarray, eta_op: np.ndarray, A: np.ndarray,
+           settings: PicardSettings = PicardSettings()) -> tuple[np.ndarray, dict]:
     """The Picard iteration (3.13)–(3.14) around the operating point ``eta_op`` (shape (d,)).
 
     ``s_fn(eta (d, B, N)) -> s (d, B, N)``; A = ∂s/∂η at the operating point (d, d).
     """
     d = len(eta_op)
     lam, T = np.linalg.eig(A)
-    Tinv = np.linalg.inv(T)
-    stable = np.real(lam) < 0
-    if np.any(np.abs(np.real(lam)) < 1e-12 * max(1.0, np.max(np.abs(lam)))):
+    modes = _Modes(eta_op, A, lam, T, np.linalg.inv(T))
+    if np.any(np.abs(np.real(lam)) < MARGINAL * max(1.0, np.max(np.abs(lam)))):
         raise ZeroDynamicsError("the linearised zero dynamics has an eigenvalue on the imaginary axis: "
                                 "neither causal nor non-causal integration is bounded (marginal zero dynamics)")
     norm_alpha = float(np.sum(1.0 / np.abs(np.real(lam))))
     sample = s_fn(np.broadcast_to(eta_op[:, None, None], (d, 1, len(t))))
     B = sample.shape[1]
-    N = len(t)
-    eta = np.broadcast_to(eta_op[:, None, None], (d, B, N)).astype(float).copy()
+    eta = np.broadcast_to(eta_op[:, None, None], (d, B, len(t))).astype(float).copy()
     z_init = np.zeros((d, B), dtype=complex)
-    if eta0 is not None:
-        z_init = (Tinv @ (np.asarray(eta0, dtype=float).reshape(d, -1) - eta_op[:, None])).astype(complex)
+    if settings.eta0 is not None:
+        start = np.asarray(settings.eta0, dtype=float).reshape(d, -1) - eta_op[:, None]
+        z_init = (modes.Tinv @ start).astype(complex)
         z_init = np.broadcast_to(z_init, (d, B))
     scale = np.where(np.abs(eta_op) > 0, np.abs(eta_op), 1.0)[:, None, None]   # absolute where eta_op = 0
     changes: list[float] = []
-    iterates = [eta.copy()] if keep_iterates else []
-    n_iter = iterations if iterations is not None else (1 if linear else max_iter)
+    iterates = [eta.copy()] if settings.keep_iterates else []
+    n_iter = settings.iterations if settings.iterations is not None else (1 if settings.linear else settings.max_iter)
     for m in range(1, n_iter + 1):
-        S = np.broadcast_to(s_fn(eta), (d, B, N))
-        dev = eta - eta_op[:, None, None]
-        rest = S - np.einsum("ij,jbn->ibn", A, dev)           # the nonlinearity, as a forcing
-        if not np.all(np.isfinite(rest)):
-            bad = np.argwhere(~np.isfinite(rest))[0]
-            raise ZeroDynamicsError(
-                f"the Picard iteration produced non-finite values at t = {t[bad[2]]:.6g} s in iteration {m}: "
-                "the trajectory left the region where the model is defined"
-                + _deviation_text(dev, eta_op))
-        forcing = np.einsum("ij,jbn->ibn", Tinv, rest.astype(complex))
-        z = np.empty((d, B, N), dtype=complex)
-        for k in range(d):
-            if stable[k]:
-                z[k] = propagate_mode(lam[k], forcing[k], t, z_init[k], forward=True)
-            else:
-                z_end = -forcing[k][:, -1] / lam[k]     # the bounded (quasi-static) end value
-                z[k] = propagate_mode(lam[k], forcing[k], t, z_end, forward=False)
-        new = eta_op[:, None, None] + np.real(np.einsum("ij,jbn->ibn", T, z))
+        new = _picard_pass(s_fn(eta), eta, modes, z_init, t, m)
         change = float(np.max(np.abs(new - eta) / scale))
         changes.append(change)
         eta = new
-        if keep_iterates:
+        if settings.keep_iterates:
             iterates.append(eta.copy())
-        if iterations is None and not linear:
-            if change < tol:
+        if settings.iterations is None and not settings.linear:
+            if change < settings.tol:
                 break
-            diverging = len(changes) >= 4 and changes[-1] > changes[-2] > changes[-3] > changes[-4]
-            if not np.isfinite(change) or change > 1e6 or diverging or m == n_iter:
-                raise ZeroDynamicsError(
-                    "the Picard iteration (3.13)-(3.14) does not converge (relative change per iteration: "
-                    + ", ".join(f"{c:.2g}" for c in changes[-6:]) + "): the Lipschitz condition (3.15)-(3.16) "
-                    f"on s(eta, Y) - A eta is likely violated (it needs K1 < 1/||phi||_alpha = {1 / norm_alpha:.3g}); "
-                    "the prescribed outputs drive the zero dynamics too far from the operating point"
-                    + _deviation_text(eta - eta_op[:, None, None], eta_op))
+            _check_convergence(changes, m == n_iter, norm_alpha, eta, eta_op)
     info = {"iterations": len(changes), "changes": changes, "eigenvalues": lam, "norm_alpha": norm_alpha,
-            "method": "exact (linear zero dynamics)" if linear else "Picard iteration (3.14)",
+            "method": "exact (linear zero dynamics)" if settings.linear else "Picard iteration (3.14)",
             "max_deviation": np.max(np.abs(eta - eta_op[:, None, None]), axis=(1, 2))}
-    if keep_iterates:
+    if settings.keep_iterates:
         info["iterates"] = iterates
     return eta, info
+
+
+def _picard_pass(S, eta, modes: _Modes, z_init, t, m: int) -> np.ndarray:
+    """One iteration (3.14): the nonlinearity s − A(η − η_op) at the last iterate as a forcing,
+    each mode of A integrated exactly, the stable ones forward from ``z_init``, the unstable ones
+    backward from their bounded end value."""
+    eta_op, A = modes.eta_op, modes.A
+    d, B, N = eta.shape
+    S = np.broadcast_to(S, (d, B, N))
+    dev = eta - eta_op[:, None, None]
+    rest = S - np.einsum("ij,jbn->ibn", A, dev)           # the nonlinearity, as a forcing
+    if not np.all(np.isfinite(rest)):
+        bad = np.argwhere(~np.isfinite(rest))[0]
+        raise ZeroDynamicsError(
+            f"the Picard iteration produced non-finite values at t = {t[bad[2]]:.6g} s in iteration {m}: "
+            "the trajectory left the region where the model is defined"
+            + _deviation_text(dev, eta_op))
+    forcing = np.einsum("ij,jbn->ibn", modes.Tinv, rest.astype(complex))
+    z = np.empty((d, B, N), dtype=complex)
+    stable = modes.stable
+    for k in range(d):
+        if stable[k]:
+            z[k] = propagate_mode(modes.lam[k], forcing[k], t, z_init[k], forward=True)
+        else:
+            z_end = -forcing[k][:, -1] / modes.lam[k]     # the bounded (quasi-static) end value
+            z[k] = propagate_mode(modes.lam[k], forcing[k], t, z_end, forward=False)
+    return eta_op[:, None, None] + np.real(np.einsum("ij,jbn->ibn", modes.T, z))
+
+
+def _check_convergence(changes: list, last: bool, norm_alpha: float, eta: np.ndarray, eta_op: np.ndarray) -> None:
+    """A diverging, non-finite or exhausted iteration is an error naming the Lipschitz condition."""
+    change = changes[-1]
+    diverging = len(changes) >= 4 and changes[-1] > changes[-2] > changes[-3] > changes[-4]
+    if not np.isfinite(change) or change > PICARD_DIVERGED or diverging or last:
+        raise ZeroDynamicsError(
+            "the Picard iteration (3.13)-(3.14) does not converge (relative change per iteration: "
+            + ", ".join(f"{c:.2g}" for c in changes[-6:]) + "): the Lipschitz condition (3.15)-(3.16) "
+            f"on s(eta, Y) - A eta is likely violated (it needs K1 < 1/||phi||_alpha = {1 / norm_alpha:.3g}); "
+            "the prescribed outputs drive the zero dynamics too far from the operating point"
+            + _deviation_text(eta - eta_op[:, None, None], eta_op))
 
 
 def _deviation_text(dev: np.ndarray, eta_op: np.ndarray) -> str:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -80,7 +80,9 @@ class Result:
         """Run ``k`` of a batch result, as an unbatched result."""
         if not self.batched:
             raise ValueError("not a batch result")
-        pick = (lambda a: None if a is None else a[:, k, :])
+        def pick(a):
+            return None if a is None else a[:, k, :]
+
         return Result(t=self.t, x=self.x[:, k, :], u=self.u[:, k, :], y=self.y[:, k, :],
                       states=self.states, inputs=self.inputs, outputs=self.outputs,
                       eta=pick(self.eta), eta_names=self.eta_names, w=self.w, cycle=self.cycle,
@@ -98,15 +100,41 @@ class Result:
         return path
 
 
-def as_params(defaults: Mapping[str, float], p: Mapping[str, object] | None) -> dict[str, object]:
-    """Merge user parameters over the defaults; unknown names are an error, arrays allowed."""
-    merged: dict[str, object] = dict(defaults)
-    if p:
-        for name, value in p.items():
-            if name not in merged:
-                from difflib import get_close_matches
-                hint = get_close_matches(name, list(merged), n=1)
-                more = f" (did you mean {hint[0]!r}?)" if hint else ""
-                raise KeyError(f"unknown parameter {name!r}{more}")
-            merged[name] = value
-    return merged
+class LazyVariables(Mapping):
+    """Name → trajectory of the algebraic variables, computed on first access (most runs never
+    look at them: a sweep wants the fuel, not the crankshaft torque)."""
+
+    def __init__(self, names, compute: Callable):
+        self._names = tuple(names)
+        self._compute = compute
+        self._values = None
+
+    def _load(self):
+        if self._values is None:
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+                arr = self._compute()
+            self._values = {} if arr is None else {n: np.asarray(arr[k]) for k, n in enumerate(self._names)}
+        return self._values
+
+    def __getitem__(self, name):
+        return self._load()[name]
+
+    def __contains__(self, name):
+        return name in self._names
+
+    def __iter__(self):
+        return iter(self._names)
+
+    def __len__(self):
+        return len(self._names)
+
+
+def stack_results(runs: list[Result]) -> Result:
+    """One batch result (n_variables, n_batch, n_times) from the runs of its parameter sets."""
+    first = runs[0]
+    return Result(t=first.t, x=np.stack([r.x for r in runs], axis=1), u=np.stack([r.u for r in runs], axis=1),
+                  y=np.stack([r.y for r in runs], axis=1), states=first.states, inputs=first.inputs,
+                  outputs=first.outputs, w=first.w, mode=first.mode, model=first.model,
+                  stats={"runs": len(runs), "steps": sum(r.stats.get("steps", 0) for r in runs),
+                         "rhs_evaluations": sum(r.stats.get("rhs_evaluations", 0) for r in runs),
+                         "wall_time": sum(r.stats.get("wall_time", 0.0) for r in runs)})

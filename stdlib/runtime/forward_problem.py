@@ -1,0 +1,187 @@
+"""A forward run as both integrators take it: the options, the prepared problem, the result.
+
+``simulate_forward``'s arguments become a :class:`ForwardProblem`: the grid, the parameters, the
+start state, the known inputs as signals, the input (a tabulated array, a callable u(t, x, y), or
+a bound driver whose states are integrated with the plant's), the segments between changes of
+held known inputs and kinks of the driver's reference, and the absolute tolerances. The scipy
+and the compiled integrator each turn it into the states on the grid; :func:`forward_result`
+makes the :class:`Result` from those.
+"""
+from __future__ import annotations
+
+import time as _time
+from typing import Callable, NamedTuple
+
+import numpy as np
+
+from .result import LazyVariables, Result
+from .signals import TabulatedSignal, known_signals
+
+#: the default absolute tolerance is rtol times this fraction of max(|x0|, NOMINAL)
+ATOL_FRACTION = 1e-2
+#: the smallest state scale of the default absolute tolerance
+ATOL_FLOOR = 1e-12
+
+
+class ForwardOptions(NamedTuple):
+    """How ``simulate_forward`` integrates. ``method``: a scipy ``solve_ivp`` method (``"LSODA"``,
+    ``"BDF"``, ``"Radau"``, ``"RK45"``, ...) or ``"compiled"`` (DOPRI5 switching to RODAS4 where
+    stiff), ``"compiled:rodas4"``, ``"compiled:dopri5"``; ``rtol``, ``atol`` (default: rtol·1e-2
+    of each state's scale, max(|x0|, NOMINAL)); ``max_step``; ``max_events`` (more is an error);
+    ``progress(t)``, called as the run goes. The compiled integrator's own: ``first_step`` (None:
+    estimated), ``event_tol`` (switching times, relative to max(1, |t|)), ``max_steps``,
+    ``snap_to_samples`` (end steps on the grid samples, where tabulated inputs kink) and
+    ``check_dense`` (h·ρ above which a RODAS4 step's interpolant is checked, and grid points
+    inside the step computed by RODAS4 steps when it fails; ``math.inf``: never)."""
+
+    method: str = "LSODA"
+    rtol: float = 1e-6
+    atol: object = None
+    max_step: float | None = None
+    max_events: int = 100000
+    progress: Callable | None = None
+    first_step: float | None = None
+    event_tol: float = 1e-12
+    max_steps: int = 10_000_000
+    snap_to_samples: bool = True
+    check_dense: float = 20.0
+
+    @classmethod
+    def of(cls, options: dict) -> "ForwardOptions":
+        """From keyword arguments; an unknown name is a TypeError that lists the known ones."""
+        unknown = sorted(set(options) - set(cls._fields))
+        if unknown:
+            raise TypeError(f"simulate_forward() got an unknown option {unknown[0]!r} "
+                            f"(options: {', '.join(cls._fields)})")
+        return cls(**options)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the compiled integrator is asked for."""
+        return isinstance(self.method, str) and (self.method == "compiled" or self.method.startswith("compiled:"))
+
+
+class ForwardProblem(NamedTuple):
+    """One forward run, prepared (one parameter set). Exactly one of ``driver`` (a bound driver,
+    ``bind(module)``'s result), ``u_func`` (u(t, x, y)) and ``U`` (the inputs tabulated on ``t``,
+    (n_inputs, len(t))) is given; ``z_init`` holds the driver's start states (empty without)."""
+
+    module: object
+    t: np.ndarray
+    p: object                           # the parameters as the user gave them (for initial_state)
+    P: tuple                            # the module's parameter tuple
+    x_init: np.ndarray
+    z_init: np.ndarray
+    signals: list[TabulatedSignal]      # the known inputs
+    driver: object
+    u_func: Callable | None
+    U: np.ndarray | None
+    cuts: np.ndarray                    # segment boundaries: held known inputs are constant in between
+    atol: object                        # the absolute tolerance: scalar or vector as given, else the default vector
+    options: ForwardOptions
+    guess: dict                         # the Newton warm starts of this run
+
+    @property
+    def n_x(self) -> int:
+        return self.x_init.shape[0]
+
+    @property
+    def n_z(self) -> int:
+        return self.z_init.shape[0]
+
+
+def prepare_forward(module, t: np.ndarray, u, p, x0, w, options: ForwardOptions) -> ForwardProblem:
+    """The problem of one parameter set ``p`` on the grid ``t`` (checked by ``calls.check_grid``)."""
+    n_x = len(module.STATES)
+    x_init = np.asarray(module.initial_state(p) if x0 is None else x0, dtype=float).reshape(n_x)
+    signals = known_signals(module, t, w)
+    driver, u_func, U = None, None, None
+    if hasattr(u, "bind"):
+        driver = u.bind(module)
+        n_z = int(driver.n_states)
+        z_init = np.asarray(driver.initial_state(), dtype=float).reshape(n_z)
+    else:
+        z_init = np.empty(0)
+        if callable(u):
+            u_func = u
+        else:
+            U = tabulated_inputs(module, t, u)
+    return ForwardProblem(module=module, t=t, p=p, P=module.parameters(p), x_init=x_init, z_init=z_init,
+                          signals=signals, driver=driver, u_func=u_func, U=U,
+                          cuts=_segments(t, signals, driver), atol=_absolute_tolerance(module, x_init, z_init, options),
+                          options=options, guess={})
+
+
+def tabulated_inputs(module, t: np.ndarray, u) -> np.ndarray:
+    """The inputs (n_inputs, len(t)) from an array: one row per input (one row may be 1-D), a
+    value per input (held), or nothing for a model without inputs."""
+    n_u = len(module.INPUTS)
+    ua = np.zeros((0, len(t))) if n_u == 0 and (u is None or np.size(u) == 0) else np.asarray(u, dtype=float)
+    if ua.ndim == 1 and n_u == 1:
+        ua = ua[None, :]
+    if ua.ndim == 0 or (ua.ndim == 1 and ua.shape[0] == n_u):
+        ua = np.broadcast_to(np.reshape(ua, (n_u, 1)), (n_u, len(t)))
+    if ua.shape != (n_u, len(t)):
+        raise ValueError(f"u must have shape ({n_u}, {len(t)}) for the inputs {module.INPUTS}, got {ua.shape}")
+    return ua
+
+
+def _segments(t: np.ndarray, signals: list, driver) -> np.ndarray:
+    """Segment boundaries: the ends of the grid, the changes of held known inputs and the kinks of
+    the driver's reference."""
+    cuts = [t[0], t[-1]]
+    for sig in signals:
+        cuts.extend(sig.breakpoints())
+    if driver is not None and hasattr(driver, "breakpoints"):
+        cuts.extend(np.asarray(driver.breakpoints(), dtype=float))
+    return np.unique(np.clip(np.asarray(cuts, dtype=float), t[0], t[-1]))
+
+
+def _absolute_tolerance(module, x_init: np.ndarray, z_init: np.ndarray, options: ForwardOptions):
+    """The given atol, or rtol·ATOL_FRACTION of each state's scale (the driver's: 1)."""
+    if options.atol is not None:
+        return options.atol
+    n_x = x_init.shape[0]
+    state = np.concatenate([x_init, z_init])
+    nominal = np.concatenate([np.asarray(getattr(module, "NOMINAL", np.ones(n_x)), dtype=float),
+                              np.ones(z_init.shape[0])])
+    return options.rtol * np.maximum(np.maximum(np.abs(state), nominal), ATOL_FLOOR) * ATOL_FRACTION
+
+
+def forward_result(problem: ForwardProblem, x: np.ndarray, z: np.ndarray, stats: dict, started: float) -> Result:
+    """The :class:`Result` of a run with the states ``x`` (and the driver's ``z``) on the grid: the
+    inputs on the grid (tabulated, or the driver's law on the outputs), the outputs, the known
+    inputs; ``stats["wall_time"]`` from ``started``."""
+    module, t, P, guess = problem.module, problem.t, problem.P, problem.guess
+    W = tuple(sig.on(t) for sig in problem.signals)
+    U = _inputs_on_grid(problem, x, z, W)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        Y = module._outputs(t, x, U, W, P, None, guess)
+    stats["wall_time"] = _time.perf_counter() - started
+    result = Result(t=t, x=x, u=U, y=Y, states=module.STATES, inputs=module.INPUTS,
+                    outputs=module.OUTPUTS + module.EXTRA_OUTPUTS,
+                    w={n: W[k] for k, n in enumerate(module.KNOWN)}, stats=stats, mode="forward",
+                    model=module.MODEL)
+    result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, U, W, P, None, guess))
+    return result
+
+
+def _inputs_on_grid(problem: ForwardProblem, x: np.ndarray, z: np.ndarray, W: tuple) -> np.ndarray:
+    """u on the grid (n_inputs, len(t)): the tabulated inputs, or the driver's (or the callable's)
+    u from the outputs at INPUT_START, as the run computed them."""
+    if problem.U is not None:
+        return np.array(problem.U, dtype=float)
+    module, t = problem.module, problem.t
+    n_u, n_y = len(module.INPUTS), len(module.OUTPUTS)
+    y_grid = module._outputs(t, x, np.asarray(module.INPUT_START, dtype=float)[:, None], W, problem.P, None,
+                             problem.guess)[:n_y]
+    if problem.driver is not None:
+        return np.asarray(problem.driver.control(t, z, y_grid), dtype=float).reshape(n_u, len(t))
+    return np.stack([np.asarray(problem.u_func(s, x[:, k], y_grid[:, k]), dtype=float).reshape(n_u)
+                     for k, s in enumerate(t)], axis=1)
+
+
+def bad_states(module, x) -> str:
+    """Which states are not finite in ``x``, for a message."""
+    bad = [n for n, v in zip(module.STATES, x) if not np.isfinite(v)]
+    return "non-finite: " + ", ".join(bad) if bad else "the states were finite just before"

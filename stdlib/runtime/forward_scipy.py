@@ -1,0 +1,256 @@
+"""The scipy integrator of forward runs: ``solve_ivp`` between events.
+
+Every switching condition of the model is frozen while the solver integrates a smooth system; the
+solver stops exactly where a condition's zero-crossing function changes sign, the condition is
+flipped, and the integration restarts just past the switching surface, so that a switch never
+smears over a step. The model is evaluated one point at a time by its plain-Python flavour
+(``_rhs_s``, ``_outputs_s``, ``_crossings_s``).
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from ..common import SimulationError
+from .forward_problem import ForwardProblem, bad_states, forward_result
+from .newton import numeric_jacobian
+from .result import Result
+from .signals import TabulatedSignal
+
+#: solve_ivp methods that use the model's analytic Jacobian
+IMPLICIT_METHODS = ("LSODA", "BDF", "Radau")
+#: a step past a switching surface, relative to max(1, |t|)
+EVENT_STEP = 1e-9
+#: more events than CHATTER_EVENTS within CHATTER_SPAN (relative to max(1, |t|)) is chattering
+CHATTER_EVENTS = 50
+CHATTER_SPAN = 1e-6
+
+
+class _Integration:
+    """The run's state between solver calls: the state, the trajectory so far (times and values
+    on the grid), the recent events, the statistics. ``inputs_at(s, x, z, w, mode)``: u at one
+    point; ``u_of(s)``: the tabulated inputs at s (None: a driver or callable)."""
+
+    __slots__ = ("problem", "inputs_at", "u_of", "state", "times", "values", "recent_events", "stats")
+
+    def __init__(self, problem: ForwardProblem, inputs_at: Callable, u_of: Callable | None):
+        self.problem = problem
+        self.inputs_at = inputs_at
+        self.u_of = u_of
+        self.state = np.concatenate([problem.x_init, problem.z_init])
+        self.times: list = []
+        self.values: list = []
+        self.recent_events: list = []
+        self.stats = {"steps": 0, "rhs_evaluations": 0, "jacobian_evaluations": 0, "events": 0, "segments": 0}
+
+
+def simulate(problem: ForwardProblem, started: float) -> Result:
+    """Integrate ``problem`` with scipy's ``solve_ivp`` (``problem.options.method``);
+    ``stats["wall_time"]`` from ``started``."""
+    inputs_at, u_of = _input_functions(problem)
+    run = _Integration(problem, inputs_at, u_of)
+    cuts = problem.cuts
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        _segment(run, a, b)
+    traj = _on_grid(problem.t, run.times, run.values)
+    return forward_result(problem, traj[:problem.n_x], traj[problem.n_x:], run.stats, started)
+
+
+def _input_functions(problem: ForwardProblem):
+    """``(inputs_at, u_of)``: u at one point (s, x, z, w, mode) from the tabulated inputs, the
+    driver's law or the user's callable on the outputs at INPUT_START; u_of: the tabulated
+    inputs at a time (None where u depends on the state)."""
+    module, P, guess, driver, u = problem.module, problem.P, problem.guess, problem.driver, problem.u_func
+    n_u = len(module.INPUTS)
+    outputs_s = module._outputs_s
+    u_start = tuple(float(v) for v in module.INPUT_START)
+    u_of = None
+    if problem.U is not None:
+        u_sig = [TabulatedSignal(problem.t, problem.U[k], hold=False) for k in range(n_u)]
+
+        def u_of(s):
+            return [sig(s) for sig in u_sig]
+
+    def inputs_at(s, x, z, wv, mode):
+        if u_of is not None:
+            return u_of(s)
+        y = outputs_s(s, x, u_start, wv, P, mode, guess)
+        if driver is not None:
+            return np.asarray(driver.control(s, z, y), dtype=float).reshape(n_u).tolist()
+        return np.asarray(u(s, np.asarray(x), y), dtype=float).reshape(n_u).tolist()
+
+    return inputs_at, u_of
+
+
+def _segment(run: _Integration, a: float, b: float) -> None:
+    """Integrate from ``a`` to ``b`` (held known inputs constant), stopping at every event."""
+    problem = run.problem
+    wv = tuple(sig(0.5 * (a + b)) for sig in problem.signals)
+    seg_t = a
+    while seg_t < b:
+        mode = _modes(run, seg_t, run.state, wv)
+        f = _rhs_function(run, wv, mode)
+        sol = _solve(run, f, (seg_t, b), wv, mode)
+        _record(run, sol, seg_t)
+        seg_t = _past_event(run, sol, f, wv, mode) if sol.status == 1 else b
+        if problem.options.progress is not None:
+            problem.options.progress(seg_t)
+
+
+def _modes(run: _Integration, s: float, state: np.ndarray, wv: tuple):
+    """The event conditions at (s, state), to freeze them (None for a model without events)."""
+    problem = run.problem
+    if not problem.module.EVENTS:
+        return None
+    n_x = problem.n_x
+    x, z = state[:n_x], state[n_x:]
+    u_now = run.inputs_at(s, x.tolist(), z, wv, None)
+    return problem.module._modes(s, x, np.asarray(u_now), wv, problem.P, problem.guess)
+
+
+def _rhs_function(run: _Integration, wv: tuple, mode) -> Callable:
+    """The right-hand side f(s, y, mode) of the plant and the driver's states, the conditions
+    frozen at ``mode``."""
+    problem = run.problem
+    inputs_at, rhs_s, outputs_s = run.inputs_at, problem.module._rhs_s, problem.module._outputs_s
+    P, guess, driver, n_x, n_z = problem.P, problem.guess, problem.driver, problem.n_x, problem.n_z
+
+    def f(s, y, mode=mode):
+        yl = y.tolist()
+        x, z = yl[:n_x], y[n_x:]
+        uu = inputs_at(s, x, z, wv, mode)
+        dx = rhs_s(s, x, uu, wv, P, mode, guess)
+        if mode is not None and not np.isfinite(dx).all():
+            # a trial point beyond a switching surface, outside the frozen branch's domain:
+            # evaluate the branch that holds there (the event logic stops at the surface)
+            dx = rhs_s(s, x, uu, wv, P, None, guess)
+        if n_z:
+            yy = outputs_s(s, x, uu, wv, P, mode, guess)
+            return np.concatenate([dx, np.asarray(driver.state_derivative(s, z, yy), dtype=float)])
+        return dx
+
+    return f
+
+
+def _jacobian_function(run: _Integration, wv: tuple, mode) -> Callable | None:
+    """The analytic ∂f/∂x for the implicit methods with tabulated inputs (forward differences
+    where it is not finite), else None (the solver differences)."""
+    problem = run.problem
+    u_of = run.u_of
+    if problem.options.method not in IMPLICIT_METHODS or problem.n_z or u_of is None:
+        return None
+    module, P, guess = problem.module, problem.P, problem.guess
+
+    def jac(s, y, mode=mode):
+        uu = np.asarray(u_of(s))
+        J = module._jacobian(s, y, uu, wv, P, mode, guess)
+        if not np.isfinite(J).all():
+            # e.g. 0 * (negative)**0.8 in a branch that contributes nothing: the analytic
+            # form is not evaluable there, forward differences are
+            J = numeric_jacobian(lambda xx: module._rhs(s, xx, uu, wv, P, mode, guess), y)
+        return J
+
+    return jac
+
+
+def _event_functions(run: _Integration, wv: tuple, mode) -> list:
+    """One terminal event function per zero-crossing function (evaluated once per point)."""
+    problem = run.problem
+    inputs_at, crossings_s = run.inputs_at, problem.module._crossings_s
+    P, guess, n_x = problem.P, problem.guess, problem.n_x
+    cache = {"key": None, "value": None}
+
+    def crossings(s, y):
+        key = (s, y.tobytes())
+        if cache["key"] != key:
+            yl = y.tolist()
+            x, z = yl[:n_x], y[n_x:]
+            cache["value"] = crossings_s(s, x, inputs_at(s, x, z, wv, mode), wv, P, guess)
+            cache["key"] = key
+        return cache["value"]
+
+    events = []
+    for k in range(len(problem.module.EVENTS)):
+        def ev(s, y, k=k):
+            return float(crossings(s, y)[k])
+        ev.terminal = True
+        events.append(ev)
+    return events
+
+
+def _solve(run: _Integration, f: Callable, span: tuple, wv: tuple, mode):
+    """One ``solve_ivp`` call over ``span`` from the run's state (to the first event)."""
+    from scipy.integrate import solve_ivp
+
+    options = run.problem.options
+    kw = {"max_step": options.max_step} if options.max_step is not None else {}
+    events = _event_functions(run, wv, mode)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        sol = solve_ivp(f, span, run.state, method=options.method, rtol=options.rtol, atol=run.problem.atol,
+                        jac=_jacobian_function(run, wv, mode), events=events or None, dense_output=True, **kw)
+    if sol.status < 0:
+        raise SimulationError(f"the solver failed at t = {sol.t[-1]:.6g} s: {sol.message}")
+    stats = run.stats
+    stats["steps"] += max(len(sol.t) - 1, 0)
+    stats["rhs_evaluations"] += int(sol.nfev)
+    stats["jacobian_evaluations"] += int(sol.njev)
+    stats["segments"] += 1
+    return sol
+
+
+def _record(run: _Integration, sol, seg_t: float) -> None:
+    """Keep the solution on the grid points the call covered, and its end state (finite)."""
+    t, n_x = run.problem.t, run.problem.n_x
+    end = sol.t[-1]
+    inside = (t > run.times[-1][-1]) & (t <= end) if run.times else (t >= seg_t) & (t <= end)
+    grid = t[inside]
+    if grid.size:
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            run.times.append(grid)
+            run.values.append(sol.sol(grid))
+    run.state = sol.y[:, -1].copy()
+    if not np.all(np.isfinite(run.state)):
+        # where it happened: the first solver step with a non-finite state
+        bad = np.nonzero(~np.all(np.isfinite(sol.y[:n_x]), axis=0))[0]
+        k = int(bad[0]) if bad.size else len(sol.t) - 1
+        since = f" (finite until t = {sol.t[k - 1]:.6g} s)" if k > 0 else ""
+        raise SimulationError(f"the state became NaN or infinite at t = {sol.t[k]:.6g} s{since} "
+                              f"({bad_states(run.problem.module, sol.y[:n_x, k])}): the model is not "
+                              "defined there (a tighter rtol keeps the solver in its domain)")
+
+
+def _past_event(run: _Integration, sol, f: Callable, wv: tuple, mode) -> float:
+    """After an event at the end of ``sol``: count it (too many, or chattering, is an error) and
+    step just past the surface with the dynamics that hold there (not the old branch's, which
+    would leave an error of the step times the jump of the derivative); the time after the step."""
+    problem, stats = run.problem, run.stats
+    end = sol.t[-1]
+    stats["events"] += 1
+    run.recent_events.append(end)
+    if stats["events"] > problem.options.max_events:
+        raise SimulationError(f"more than {problem.options.max_events} events: stopping at t = {end:.6g} s")
+    run.recent_events = [e for e in run.recent_events if end - e < CHATTER_SPAN * max(1.0, abs(end))]
+    if len(run.recent_events) > CHATTER_EVENTS:
+        fired = [k for k in range(len(problem.module.EVENTS)) if len(sol.t_events[k])]
+        what = problem.module.EVENTS[fired[0]] if fired else "a switching condition"
+        raise SimulationError(f"chattering at t = {end:.6g} s: the condition {what!r} switches "
+                              "back and forth; smooth the model there or use noEvent()")
+    delta = EVENT_STEP * max(1.0, abs(end))
+    state = run.state
+    probe = state + delta * np.asarray(f(end, state, mode), dtype=float)
+    after = _modes(run, end + delta, probe, wv)
+    run.state = state + delta * np.asarray(f(end, state, after), dtype=float)
+    return end + delta
+
+
+def _on_grid(t: np.ndarray, times: list, values: list) -> np.ndarray:
+    """The trajectory (n_states, len(t)) from the pieces the solver calls produced."""
+    tt = np.concatenate(times)
+    traj = np.concatenate(values, axis=1)
+    # the solver may have produced a grid point twice at a boundary: keep the first
+    _, first = np.unique(tt, return_index=True)
+    tt, traj = tt[first], traj[:, first]
+    if tt.shape != t.shape or not np.allclose(tt, t):
+        traj = np.stack([np.interp(t, tt, row) for row in traj])
+    return traj

@@ -1,0 +1,123 @@
+"""Inverse dynamic simulation (thesis section 3.3): the choice of solver for one run.
+
+Without zero dynamics, x = ψ⁻¹(Y) and u from (3.9) in one pass over the grid. With zero dynamics
+η′ = s(η, Y_d) (3.10): stable ones causally by BDF2 (from the slow manifold at t0 unless η0 is
+given), unstable or linear ones by the Picard iteration (3.13)-(3.14), or a scipy solver named by
+``method``. Each runs compiled (numba) where the module has the flavour and it is switched on or
+asked for (:mod:`.inverse_compiled`), else on the NumPy passes (:mod:`.inverse_numpy`).
+"""
+from __future__ import annotations
+
+import time as _time
+
+import numpy as np
+
+from . import inverse_compiled, inverse_numpy, zerodynamics
+from .inverse_problem import InverseOptions, InverseProblem, check_finite, inverse_result, prepare_inverse
+from .inverse_problem import states_and_inputs
+from .linalg import solve_decoupling
+from .result import Result
+
+#: the solver methods of the zero dynamics that may run compiled (None: the default, BDF2)
+COMPILED_BDF2_METHODS = (None, "bdf2", "compiled")
+#: the solver methods of the zero dynamics that run BDF2 on the NumPy passes
+NUMPY_BDF2_METHODS = (None, "bdf2", "numpy", "compiled")
+
+
+def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, **options) -> Result:
+    """Inverse dynamic simulation of a generated inverse module over the grid ``t`` for the
+    prescribed outputs ``Y`` (dict name -> (r + 1, len(t))), from η(t0) = ``eta0``; the options
+    are those of :class:`InverseOptions`."""
+    started = _time.perf_counter()
+    problem = prepare_inverse(module, t, Y, p, w, InverseOptions.of(options))
+    stats: dict = {"wall_time": 0.0}
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        if module.ETA:
+            eta, x, u = _with_zero_dynamics(problem, eta0, stats)
+        else:
+            eta, (x, u) = None, _algebraic(problem, stats)
+        check_finite(problem, x, u)
+        y = _outputs(problem, x, u, stats)
+    stats["wall_time"] = _time.perf_counter() - started
+    stats.setdefault("steps", len(problem.t))
+    return inverse_result(problem, (eta, x, u, y), stats)
+
+
+def _algebraic(problem: InverseProblem, stats: dict) -> tuple:
+    """x and u without zero dynamics: the compiled loop, or one vectorised pass."""
+    compiled = None
+    if problem.options.method != "numpy":
+        compiled = inverse_compiled.algebraic_inverse(problem)
+    if compiled is None:
+        stats.update(method="algebraic (no zero dynamics): one vectorised pass", steps=1)
+        return states_and_inputs(problem, ())
+    x, alpha, beta = compiled
+    y_r = np.stack([arr[-1] for arr in problem.Yt])
+    u = solve_decoupling(beta, y_r - alpha, problem.t)
+    if problem.n_batch == 1:              # the batch axis back: (rows, 1, n_times)
+        x, u = x[:, None], u[:, None]
+    stats.update(method="algebraic (no zero dynamics): one compiled loop (numba)", steps=1)
+    return x, u
+
+
+def _with_zero_dynamics(problem: InverseProblem, eta0, stats: dict) -> tuple:
+    """η, x and u with zero dynamics (see the module docstring for the choice of solver)."""
+    module, method = problem.module, problem.options.method
+    B = problem.n_batch or 1
+    d = len(module.ETA)
+    if eta0 is None:
+        e0 = np.asarray(module.ETA_OPERATING_POINT, dtype=float)[:, None] * np.ones((1, B))
+    else:
+        e0 = np.asarray(eta0, dtype=float).reshape(d, -1) * np.ones((1, B))
+    cls = module.ZD_CLASS
+    quasi_static = eta0 is None and cls == "stable" and not module.ZD_LINEAR
+    causal = not (module.ZD_LINEAR or cls == "unstable" or method == "picard")
+    restarts = _restarts(problem)
+    if causal and method in COMPILED_BDF2_METHODS and problem.one_set is not None:
+        compiled = inverse_compiled.zero_dynamics_inverse(problem, e0[:, 0], quasi_static,
+                                                          zerodynamics.bdf2_coefficients(problem.t, restarts))
+        if compiled is not None:
+            eta, x, u, info = compiled
+            if problem.n_batch == 1:      # the batch axis back: (rows, 1, n_times)
+                eta, x, u = eta[:, None], x[:, None], u[:, None]
+            stats.update(info)
+            return eta, x, u
+    if quasi_static:
+        e0 = inverse_numpy.quasi_static_start(problem, e0)
+    if not causal:
+        eta_arr, info = inverse_numpy.picard(problem, None if eta0 is None else e0)
+    elif method in NUMPY_BDF2_METHODS:
+        eta_arr, info = inverse_numpy.causal_bdf2(problem, e0, restarts)
+    else:
+        eta_arr, info = inverse_numpy.causal_ivp(problem, e0)
+    stats.update(info)
+    eta = inverse_numpy.shaped(problem, eta_arr)
+    x, u = states_and_inputs(problem, eta)
+    return eta, x, u
+
+
+def _restarts(problem: InverseProblem) -> list:
+    """The grid indices where a discrete known input (the gear) changes: s(η, Y) jumps there,
+    and BDF2 restarts with an implicit Euler step."""
+    restarts = set()
+    for name, v in zip(problem.module.KNOWN, problem.W):
+        if name in problem.module.DISCRETE and np.ndim(v) == 1:
+            restarts.update((np.nonzero(np.diff(v) != 0)[0] + 1).tolist())
+    return sorted(restarts)
+
+
+def _outputs(problem: InverseProblem, x, u, stats: dict):
+    """The forward model's outputs on the grid: from the compiled loop where the run was
+    compiled, else the NumPy pass (and the reason where ``method="compiled"`` did not apply)."""
+    y = None
+    if "compiled" in stats.get("method", ""):       # (one parameter set)
+        if problem.n_batch is None:
+            y = inverse_compiled.inverse_outputs(problem, x, u)
+        else:
+            y = inverse_compiled.inverse_outputs(problem, x[:, 0], u[:, 0])
+            y = None if y is None else y[:, None]
+    elif problem.options.force:
+        stats["method"] += f" (not compiled: {inverse_compiled.inverse_unavailable_reason(problem.module)})"
+    if y is None:
+        y = problem.module._outputs(problem.t, x, u, problem.W, problem.P, None, problem.guess)
+    return y

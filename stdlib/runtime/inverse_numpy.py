@@ -1,0 +1,108 @@
+"""The NumPy passes of inverse models: the zero dynamics (3.10) solved on the whole grid at once.
+
+Each function evaluates the generated module's ``_states`` (ψ⁻¹), ``_inputs`` (3.9),
+``_zero_dynamics`` and ``_zd_jacobian`` vectorised over the grid (and over a batch of parameter
+sets) and hands them to a solver of :mod:`.zerodynamics`. η has the shape (d, B, N) there: B
+parameter sets (1 without a batch), N grid points.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import zerodynamics as zd
+from .inverse_problem import InverseProblem, states_and_inputs
+
+#: Newton iterations for the start on the slow manifold, at most, and their tolerance
+QUASI_STATIC_ITERATIONS = 30
+QUASI_STATIC_TOL = 1e-12
+
+
+def shaped(problem: InverseProblem, eta_arr: np.ndarray) -> np.ndarray:
+    """η (d, B, N) in the shape the module's functions take: (d, N) without a batch."""
+    return eta_arr if problem.n_batch is not None else eta_arr[:, 0, :]
+
+
+def _unshaped(problem: InverseProblem, a) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    return a if problem.n_batch is not None else a[..., None, :]
+
+
+def quasi_static_start(problem: InverseProblem, e0: np.ndarray) -> np.ndarray:
+    """η(t0) on the slow manifold, s(η, Y(t0)) = 0, when Newton finds it (else the given guess
+    ``e0`` (d, B)): a stable, stiff zero dynamics then starts without an artificial transient."""
+    module, t, P, guess = problem.module, problem.t, problem.P, problem.guess
+    Y0 = tuple(arr[..., :1] for arr in problem.Yt)
+    W0 = tuple(v[..., :1] if np.ndim(v) else v for v in problem.W)
+    batch = problem.n_batch is not None
+    eta = (e0.copy() if batch else e0[:, 0].copy())[..., None]
+    previous = None
+    for _ in range(QUASI_STATIC_ITERATIONS):
+        with np.errstate(all="ignore"):
+            x = module._states(t[:1], Y0, eta, W0, P, guess)
+            u = module._inputs(t[:1], Y0, x, W0, P, guess)
+            s = np.asarray(module._zero_dynamics(t[:1], Y0, x, u, W0, P), dtype=float)
+            J = np.asarray(module._zd_jacobian(t[:1], Y0, x, u, W0, P), dtype=float)
+        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(J))):
+            return e0
+        Jm = np.moveaxis(J, (0, 1), (-2, -1))
+        try:
+            step = -np.moveaxis(np.linalg.solve(Jm, np.moveaxis(s, 0, -1)[..., None])[..., 0], -1, 0)
+        except np.linalg.LinAlgError:
+            return e0
+        eta = eta + step
+        size = float(np.max(np.abs(step) / (1.0 + np.abs(eta))))
+        if zd.newton_converged(size, previous, QUASI_STATIC_TOL):
+            out = eta[..., 0]
+            return out if batch else out[:, None]
+        previous = size
+    return e0
+
+
+def picard(problem: InverseProblem, eta0: np.ndarray | None) -> tuple[np.ndarray, dict]:
+    """η (d, B, N) by the Picard iteration (3.13)-(3.14) around the operating point (from
+    ``eta0`` (d, B), None: the bounded solution)."""
+    module, options = problem.module, problem.options
+
+    def s_fn(eta_arr):
+        x, u = states_and_inputs(problem, shaped(problem, eta_arr))
+        return _unshaped(problem, module._zero_dynamics(problem.t, problem.Yt, x, u, problem.W, problem.P))
+
+    eta_op = np.asarray(module.ETA_OPERATING_POINT, dtype=float)
+    settings = zd.PicardSettings(eta0=eta0, iterations=options.iterations, tol=options.tol,
+                                 max_iter=options.max_iterations, linear=bool(module.ZD_LINEAR),
+                                 keep_iterates=options.keep_iterates)
+    return zd.picard(s_fn, problem.t, eta_op, np.asarray(module.ZD_MATRIX, dtype=float), settings)
+
+
+def causal_bdf2(problem: InverseProblem, e0: np.ndarray, restarts: list) -> tuple[np.ndarray, dict]:
+    """η (d, B, N) of stable zero dynamics by BDF2 on the grid, all steps at once (restarting
+    with an implicit Euler step at the indices ``restarts``)."""
+    module, t, Yt, W, P, n_batch = problem.module, problem.t, problem.Yt, problem.W, problem.P, problem.n_batch
+
+    def s_and_jac(eta_arr):
+        x, u = states_and_inputs(problem, shaped(problem, eta_arr))
+        s = module._zero_dynamics(t, Yt, x, u, W, P)
+        J = np.asarray(module._zd_jacobian(t, Yt, x, u, W, P), dtype=float)
+        if J.ndim == 2:               # constant in time (e.g. eta' = 1): give it the time axis
+            J = J[:, :, None, None] if n_batch is not None else J[:, :, None]
+        return _unshaped(problem, s), (J if n_batch is not None else J[:, :, None, :])
+
+    return zd.causal_bdf2(s_and_jac, t, e0, tol=problem.options.tol, max_iter=problem.options.max_iterations,
+                          restarts=restarts)
+
+
+def causal_ivp(problem: InverseProblem, e0: np.ndarray) -> tuple[np.ndarray, dict]:
+    """η (d, B, N) by a scipy ODE solver (``options.method``) on Y_d interpolated in time."""
+    module, t, n_batch = problem.module, problem.t, problem.n_batch
+
+    def s_at(tau, y, b):
+        Yi = tuple(np.array([np.interp(tau, t, row)
+                             for row in arr.reshape(arr.shape[0], -1, len(t))[:, b if n_batch else 0]])
+                   for arr in problem.Yt)
+        Wi = tuple(np.interp(tau, t, v) if np.ndim(v) else v for v in problem.W)
+        Pi = tuple(v.reshape(-1)[b] if isinstance(v, np.ndarray) else v for v in problem.P)
+        xi = module._states(tau, Yi, y, Wi, Pi, problem.guess)
+        ui = module._inputs(tau, Yi, xi, Wi, Pi, problem.guess)
+        return module._zero_dynamics(tau, Yi, xi, ui, Wi, Pi)
+
+    return zd.causal_ivp(s_at, t, e0, method=problem.options.method)

@@ -1,0 +1,125 @@
+"""Newton's method for the torn blocks of generated code, vectorised over the points, and forward
+differences for right-hand sides without an analytic Jacobian."""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from ..common import SimulationError
+from .linalg import solve_small
+
+#: relative step of the forward differences of :func:`numeric_jacobian`
+DIFFERENCE_STEP = 1e-7
+#: halvings of a Newton step that makes the residual worse, at most
+MAX_HALVINGS = 6
+#: a residual may grow by this fraction (rounding) before the step counts as worse
+GROWTH_SLACK = 1e-12
+
+
+def numeric_jacobian(f: Callable, x) -> np.ndarray:
+    """∂f/∂x by forward differences, ``f(x)`` the right-hand side at the other arguments held
+    (used only for models whose blocks stay implicit)."""
+    x = np.asarray(x, dtype=float)
+    f0 = f(x)
+    n = x.shape[0]
+    jac = np.empty((f0.shape[0], n) + f0.shape[1:])
+    for j in range(n):
+        h = DIFFERENCE_STEP * np.maximum(1.0, np.abs(x[j]))
+        xp = np.array(x, dtype=float, copy=True)
+        xp[j] = xp[j] + h
+        jac[:, j] = (f(xp) - f0) / h
+    return jac
+
+
+def newton(fn: Callable, start, guess: dict | None, t, label: str, tol: float = 1e-10, maxiter: int = 50):
+    """Vectorised damped Newton: ``fn(*tears) -> (residuals, jacobian)``; returns the tears.
+
+    ``start``: the block's start values (the unknowns' start attributes). ``guess``: the warm
+    starts of one simulation call (``label`` -> the last solution of that block), or None: the
+    last solution is the guess when the next call has the same shape (the previous time point,
+    or the previous iterate of a trajectory), and it is stored back into ``guess``. Converged
+    when every step is below ``tol`` relative to the unknown's size; otherwise a
+    ``SimulationError`` names the block, the time and the residual.
+    """
+    z, res, jac, shape = _first_iterate(fn, start, guess, label)
+    for _ in range(maxiter):
+        # res, jac: at z (the evaluation at the accepted trial point of the previous iteration)
+        res = np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res])
+        step = _step(res, jac, shape, label, t)
+        z, res, jac, factor = _damped(fn, z, step, res, shape, tol)
+        size = max(float(np.max(np.abs(factor * si) / (1.0 + np.abs(zi)))) if np.size(si) else 0.0
+                   for si, zi in zip(step, z))
+        if not np.isfinite(size):
+            break
+        if size < tol:
+            if guess is not None:
+                guess[label] = tuple(z)
+            return z
+    res, _ = fn(*z)
+    worst = max(float(np.nanmax(np.abs(np.asarray(r, dtype=float)))) if np.size(r) else 0.0 for r in res)
+    raise SimulationError(f"the Newton solve of {label} does not converge at t = {_times(t)} "
+                          f"(residual {worst:.3g} after {maxiter} iterations)")
+
+
+def _first_iterate(fn: Callable, start, guess: dict | None, label: str):
+    """``(z, residuals, jacobian, shape)`` at the first iterate: the shape of the problem from the
+    residual at the start values; the last solution is the better guess when it has that shape
+    (the previous time point or trajectory iterate)."""
+    start = [np.asarray(g, dtype=float) for g in start]
+    res, jac = fn(*start)
+    shape = np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res])[0].shape
+    last = guess.get(label) if guess is not None else None
+    if last is not None and all(np.shape(v) == shape for v in last):
+        z = [np.array(v, dtype=float) for v in last]
+        res, jac = fn(*z)
+    else:
+        z = [np.broadcast_to(v, shape).astype(float) for v in start]
+    return z, res, jac, shape
+
+
+def _step(res: list, jac, shape: tuple, label: str, t) -> list:
+    """The Newton step −J⁻¹ r at every point (a singular J with finite entries is an error)."""
+    n = len(res)
+    if n == 1:
+        d = np.asarray(jac[0][0], dtype=float)
+        with np.errstate(all="ignore"):
+            return [np.broadcast_to(-res[0] / d, shape)]
+    J = np.empty((n, n) + shape)
+    for i in range(n):
+        for j in range(n):
+            J[i, j] = jac[i][j]
+    R = np.stack(res)
+    sol = solve_small(J, -R[:, None])[:, 0]
+    if not np.all(np.isfinite(sol)) and np.all(np.isfinite(J)) and np.all(np.isfinite(R)):
+        raise SimulationError(f"the Newton solve of {label} is singular at t = {_times(t)}")
+    return [sol[k] for k in range(n)]
+
+
+def _residual_size(res) -> np.ndarray:
+    return np.max(np.abs(np.stack(np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res]))), axis=0)
+
+
+def _damped(fn: Callable, z: list, step: list, res: list, shape: tuple, tol: float):
+    """``(trial, residuals, jacobian, factor)``: the step halved, point by point, where it makes
+    the residual worse or undefined (at most MAX_HALVINGS times)."""
+    before = _residual_size(res)
+    factor = np.ones(shape)
+    for _ in range(MAX_HALVINGS):
+        trial = [zi + factor * si for zi, si in zip(z, step)]
+        with np.errstate(all="ignore"):
+            res, jac = fn(*trial)
+            after = _residual_size(res)
+        bad = ~np.isfinite(after) | (after > before * (1 + GROWTH_SLACK)) & (after > tol)
+        if not np.any(bad):
+            break
+        factor = np.where(bad, 0.5 * factor, factor)
+    return trial, res, jac, factor
+
+
+def _times(t) -> str:
+    """``t`` for a message: one time, or the span of a grid."""
+    arr = np.atleast_1d(np.asarray(t, dtype=float))
+    if arr.size == 1:
+        return f"{arr[0]:.6g} s"
+    return f"{arr.min():.6g}..{arr.max():.6g} s"
