@@ -130,16 +130,22 @@ print(t1 - t0, t2 - t1, t4 - t3, t5 - t4)
 
 
 AGAINST = r"""
-import sys, time
-sys.path.insert(0, sys.argv[1])
-import mdlsim.dsl.parser
-assert mdlsim.dsl.parser.__file__.startswith(sys.argv[1]), mdlsim.dsl.parser.__file__
+import importlib.util, sys, time, types
+from pathlib import Path
+dsl = Path(sys.argv[1])            # a dsl/ folder, imported as mdlsim.dsl (the front end imports nothing else)
+sys.modules["mdlsim"] = types.ModuleType("mdlsim")
+sys.modules["mdlsim"].__path__ = []
+spec = importlib.util.spec_from_file_location("mdlsim.dsl", dsl / "__init__.py", submodule_search_locations=[str(dsl)])
+sys.modules["mdlsim.dsl"] = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(sys.modules["mdlsim.dsl"])
+from mdlsim.dsl.parser import parse
+assert Path(sys.modules["mdlsim.dsl.parser"].__file__).parent == dsl, sys.modules["mdlsim.dsl.parser"].__file__
 text = open(sys.argv[2], encoding="utf-8").read()
-mdlsim.dsl.parser.parse(text, "bench.mdl")
+parse(text, "bench.mdl")
 times = []
 for _ in range(int(sys.argv[3])):
     t0 = time.perf_counter()
-    tree = mdlsim.dsl.parser.parse(text, "bench.mdl")
+    tree = parse(text, "bench.mdl")
     times.append(time.perf_counter() - t0)
     del tree
 print(" ".join(map(str, times)))
@@ -156,7 +162,7 @@ def against(rev: str, path: Path, repeat: int, tmp: Path) -> tuple[list[float], 
     times: dict[str, list[float]] = {"rev": [], "this": []}
     for _ in range(2):
         for key, root in (("rev", old), ("this", ROOT)):
-            res = subprocess.run([sys.executable, "-c", AGAINST, str(root), str(path), str(repeat)],
+            res = subprocess.run([sys.executable, "-c", AGAINST, str(root / "dsl"), str(path), str(repeat)],
                                  capture_output=True, text=True, check=True, cwd=tmp)
             times[key] += [float(x) for x in res.stdout.split()]
     return times["rev"], times["this"]
