@@ -11,7 +11,6 @@ It prints a table and writes bench/results/parse.md.
 from __future__ import annotations
 
 import argparse
-import gc
 import os
 import platform
 import random
@@ -25,7 +24,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mdlsim.dsl.parser import _tables, parse, scan  # noqa: E402
+from mdlsim.dsl.lr import driver_table  # noqa: E402
+from mdlsim.dsl.parser import parse, scan  # noqa: E402
 
 UNITS = ["kg", "m", "m/s", "Pa", "K", "N.m", "rad/s", "kg/s", "m3", "J/(kg.K)", "1"]
 FUNCS = ["sqrt", "exp", "log", "sin", "cos", "tanh", "abs"]
@@ -115,15 +115,17 @@ def _time(fn, repeat: int, clock=time.perf_counter) -> list[float]:
 FRESH = r"""
 import sys, time
 t0 = time.perf_counter()
-from mdlsim.dsl.parser import GRAMMAR_FILE, _build_tables, _tables, parse
+from mdlsim.dsl.lr import driver_table
+from mdlsim.dsl.parser import parse
+from mdlsim.dsl.tables import GRAMMAR_FILE, build_table
 t1 = time.perf_counter()
-_tables()
+driver_table()
 t2 = time.perf_counter()
 text = open(sys.argv[1], encoding="utf-8").read()
 t3 = time.perf_counter()
 tree = parse(text, sys.argv[1])
 t4 = time.perf_counter()
-_build_tables(GRAMMAR_FILE.read_text())
+build_table(GRAMMAR_FILE.read_text())
 t5 = time.perf_counter()
 print(t1 - t0, t2 - t1, t4 - t3, t5 - t4)
 """
@@ -179,12 +181,10 @@ def main(argv=None) -> int:
     text = generate(args.lines)
     n_lines = text.count("\n")
     n_tokens = len(scan(text)) - 1
-    _tables()
+    driver_table()
     parse(text, "bench.mdl")                  # warm-up
 
-    gc.disable()                              # as parse() does while it tokenizes
     tok_times = _time(lambda: scan(text), args.repeat)
-    gc.enable()
     parse_times = _time(lambda: parse(text, "bench.mdl"), args.repeat)
     cpu_times = _time(lambda: parse(text, "bench.mdl"), args.repeat, time.process_time)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")

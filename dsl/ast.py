@@ -1,18 +1,18 @@
 """Typed abstract syntax tree of the .mdl language (docs/language.md).
 
-Every node is a frozen dataclass carrying the ``Span`` of source text it came from, so that
-every later pass can point a diagnostic at ``file:line:col``. The classes have slots: a parsed model
-has hundreds of thousands of nodes and spans, which are then smaller and faster to free and for
-the garbage collector to go through.
+Every node is a dataclass carrying the ``Span`` of source text it came from, so that every later
+pass can point a diagnostic at ``file:line:col``. Nodes are values: they compare and hash by
+their fields, spans left out, and no pass changes one once the parser has made it (a pass that
+needs another node makes a new one, e.g. with ``dataclasses.replace``). The classes have slots,
+as a parsed model has many nodes and spans.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Union
+from typing import NamedTuple, Union
 
 
-@dataclass(frozen=True, slots=True)
-class Span:
+class Span(NamedTuple):
     """A region of a source file; lines and columns start at 1, ``end_column`` is inclusive."""
 
     file: str
@@ -30,7 +30,7 @@ NOWHERE = Span("<builtin>", 0, 0, 0, 0)
 
 # --------------------------------------------------------------------------- expressions
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class Number:
     """A number literal; ``text`` as written, ``is_integer`` when it has no '.' or exponent."""
 
@@ -40,7 +40,7 @@ class Number:
     is_integer: bool = False
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class Bool:
     """``true`` or ``false``."""
 
@@ -48,7 +48,7 @@ class Bool:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class String:
     """A string literal, escapes replaced."""
 
@@ -56,7 +56,7 @@ class String:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class RefPart:
     """One dotted part of a component reference, ``name[subscripts]``."""
 
@@ -65,7 +65,7 @@ class RefPart:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class ComponentRef:
     """A (possibly dotted, possibly subscripted) reference such as ``engine.flange_b.tau``."""
 
@@ -82,7 +82,7 @@ class ComponentRef:
         return any(p.subscripts for p in self.parts)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class UnaryOp:
     """``-x``, ``+x``, ``not b``."""
 
@@ -91,7 +91,7 @@ class UnaryOp:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class BinaryOp:
     """``left op right``; element-wise operators (``.*``) keep their dot."""
 
@@ -101,7 +101,7 @@ class BinaryOp:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class IfExpr:
     """``if c1 then e1 elseif c2 then e2 else e3``: ``branches`` = ((c1, e1), (c2, e2))."""
 
@@ -110,7 +110,7 @@ class IfExpr:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class NamedArg:
     """``name = value`` in a call."""
 
@@ -119,7 +119,7 @@ class NamedArg:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class Call:
     """A function call ``f(a, b, name=c)``: built-ins (``der``, ``sqrt``, ...) or user functions."""
 
@@ -133,7 +133,7 @@ class Call:
         return self.func.dotted
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class ArrayLit:
     """``{e1, e2, ...}``."""
 
@@ -146,7 +146,7 @@ Expr = Union[Number, Bool, String, ComponentRef, UnaryOp, BinaryOp, IfExpr, Call
 
 # --------------------------------------------------------------------------- modifications
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class Modification:
     """One element of a modifier list: ``name(nested...) = value``, e.g. ``gear(ratio=3.46)``.
 
@@ -163,7 +163,7 @@ class Modification:
 
 # --------------------------------------------------------------------------- annotations
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class Annotation:
     """An ``annotation(...)``, kept as data (a modifier list); only ``inverse`` is interpreted."""
 
@@ -177,7 +177,7 @@ class Annotation:
         return None
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class InverseSpec:
     """The [ext] ``annotation(inverse(inputs={...}, outputs={...}, eta={...}))``.
 
@@ -194,7 +194,7 @@ class InverseSpec:
 
 # --------------------------------------------------------------------------- elements
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class Component:
     """A declaration: ``parameter Real m(unit="kg") = 1700 "Vehicle mass";``."""
 
@@ -216,7 +216,7 @@ class Component:
     name_span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class Extends:
     """``extends Base(modifications);``"""
 
@@ -225,7 +225,7 @@ class Extends:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class Import:
     """``import A.B.C;`` (name C), ``import A.B.*;`` (wildcard), ``import X = A.B;`` (alias X)."""
 
@@ -243,7 +243,7 @@ class Import:
 
 # --------------------------------------------------------------------------- equations / statements
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class Equation:
     """``lhs = rhs;``"""
 
@@ -253,7 +253,7 @@ class Equation:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class Connect:
     """``connect(a, b);``"""
 
@@ -262,7 +262,7 @@ class Connect:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class Assignment:
     """``target := value;`` in an algorithm section."""
 
@@ -271,7 +271,7 @@ class Assignment:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class IfStatement:
     """``if c then ... elseif c2 then ... else ... end if;`` in an algorithm section."""
 
@@ -289,7 +289,7 @@ EquationItem = Union[Equation, Connect]
 CLASS_KINDS = ("model", "block", "connector", "function", "record", "package", "type")
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class ClassDef:
     """A class definition of any kind; ``type X = Real(unit="V")`` is a short class (``short_base``)."""
 
@@ -325,7 +325,7 @@ class ClassDef:
         return None
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class StoredDefinition:
     """One parsed file: an optional ``within`` and its top-level class(es)."""
 

@@ -19,6 +19,7 @@ from typing import Iterable
 from . import ast
 from .diagnostics import Diagnostic, MdlError, suggest
 from .parser import parse_file
+from .subset import subset_errors
 
 BUILTIN_TYPES = ("Real", "Integer", "Boolean", "String")
 
@@ -76,8 +77,8 @@ class Loader:
         self.use_mdlpath = use_mdlpath
         self.stdlib_root = stdlib_root
         self._files: dict[str, tuple[tuple[int, int], ast.StoredDefinition]] = {}
-        #: imports already reported as unknown (file, span): names through them are not reported again
-        self._broken_imports: set[tuple[str, ast.Span]] = set()
+        #: imports already reported as unknown (file, line, column): names through them are not reported again
+        self._broken_imports: set[tuple[str, int, int]] = set()
         self._lock = threading.Lock()
 
     # ----------------------------------------------------------------- files
@@ -86,7 +87,8 @@ class Loader:
         return (_mdlpath_entries() if self.use_mdlpath else []) + self.extra_roots + library
 
     def parse(self, path: str | Path) -> ast.StoredDefinition:
-        """Parse a file, from the cache when it has not changed since."""
+        """Parse a file, from the cache when it has not changed since; raise ``MdlError`` when it
+        does not parse or holds what the .mdl language leaves out (``subset_errors``)."""
         path = Path(path)
         key = str(path.resolve())
         try:
@@ -99,6 +101,9 @@ class Loader:
             if hit is not None and hit[0] == stamp:
                 return hit[1]
         tree = parse_file(path)
+        errors = subset_errors(tree)
+        if errors:
+            raise MdlError(errors)
         with self._lock:
             self._files[key] = (stamp, tree)
         return tree
@@ -148,7 +153,7 @@ class Loader:
         first = name.partition(".")[0]
         for outer in scope.enclosing:
             for imp in outer.cls.imports:
-                if (outer.file, imp.span) in self._broken_imports and (imp.local_name == first or imp.wildcard):
+                if _import_key(outer.file, imp) in self._broken_imports and (imp.local_name == first or imp.wildcard):
                     raise MdlError(())          # the import itself is the error, and was reported
         raise MdlError(Diagnostic(self._unknown_message(name, scope), span, file=scope.file))
 
@@ -182,7 +187,7 @@ class Loader:
         """What is wrong with an import (its target is unknown, or a wildcard's is not a package)."""
         target = self._global(imp.path, scope.roots)
         if target is None:
-            self._broken_imports.add((scope.file, imp.span))
+            self._broken_imports.add(_import_key(scope.file, imp))
             top = Scope("", scope.file, scope.roots)       # import names are fully qualified
             return self._unknown_message(imp.path, top, f"cannot import '{imp.path}'")
         if imp.wildcard and target.cls.kind != "package":
@@ -318,6 +323,11 @@ def _package_folder(cls: ResolvedClass) -> Path | None:
     if path.is_dir():
         return path
     return None
+
+
+def _import_key(file: str, imp: ast.Import) -> tuple[str, int, int]:
+    """An import, told apart from the others by its file and place."""
+    return file, imp.span.line, imp.span.column
 
 
 def _join(prefix: str, name: str) -> str:

@@ -317,16 +317,15 @@ def test_shipped_models_parse(shipped_files):
         assert tree.classes, path
 
 
-def test_lalr_table_cache(tmp_path, monkeypatch):
-    import mdlsim.dsl.parser as parser
+def test_lalr_table_cache(tmp_path):
+    from mdlsim.dsl import tables
 
     grammar = tmp_path / "grammar.lark"
-    grammar.write_text(parser.GRAMMAR_FILE.read_text(encoding="utf-8"), encoding="utf-8")
-    monkeypatch.setattr(parser, "GRAMMAR_FILE", grammar)
-    built = parser._cached_tables()                       # builds and stores
+    grammar.write_text(tables.GRAMMAR_FILE.read_text(encoding="utf-8"), encoding="utf-8")
+    built = tables.cached_table(grammar)                  # builds and stores
     (cache,) = (tmp_path / "__pycache__").glob("grammar.*.lalr")
-    assert parser._cached_tables() == built               # read back
+    assert tables.cached_table(grammar) == built          # read back
     cache.write_bytes(b"not a table")                     # a damaged cache is rebuilt (lark may number
-    rebuilt = parser._cached_tables()                     # the states differently from run to run)
-    assert parser._cached_tables() == rebuilt and len(rebuilt["actions"]) == len(built["actions"])
-    assert len(built["actions"]) == len(parser._tables().actions)
+    rebuilt = tables.cached_table(grammar)                # the states differently from run to run)
+    assert tables.cached_table(grammar) == rebuilt and len(rebuilt.shifts) == len(built.shifts)
+    assert len(built.shifts) == len(tables.lalr_table().shifts)

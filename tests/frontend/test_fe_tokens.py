@@ -1,4 +1,4 @@
-"""The scanner (``mdlsim.dsl.parser.scan``): every token's text, terminal and position against references
+"""The scanner (``mdlsim.dsl.scanner.scan``): every token's text, terminal and position against references
 computed from the text directly (``str.count``, ``rfind``, and the terminals' regexes as lark
 compiles them from grammar.lark), on random and mutated text."""
 from __future__ import annotations
@@ -10,7 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from lark import Lark
 
-from mdlsim.dsl.parser import _KEYWORDS, _PUNCT, _TOKEN_RE, _TOKEN_TEMPLATE, GRAMMAR_FILE, scan, tokenize
+from mdlsim.dsl.scanner import KEYWORDS, PUNCTUATION, TOKEN_RE, TOKEN_TEMPLATE, scan, tokenize
+from mdlsim.dsl.tables import GRAMMAR_FILE
 
 from .test_fe_fuzz import JUNK, SEEDS, VOCABULARY
 
@@ -26,10 +27,10 @@ def line_column(text: str, offset: int) -> tuple[int, int]:
 
 
 def expected_type(token: str) -> str:
-    if token in _PUNCT:
-        return _PUNCT[token]
-    if token in _KEYWORDS:               # the language's keywords and Modelica's others
-        return _KEYWORDS[token]
+    if token in PUNCTUATION:
+        return PUNCTUATION[token]
+    if token in KEYWORDS:               # the language's keywords and Modelica's others
+        return KEYWORDS[token]
     for name, pattern in CLASSES:
         if pattern.fullmatch(token):
             return name
@@ -107,23 +108,22 @@ def test_numbers_and_quoted_names_as_grammar_lark_has_them():
                      ["BADCHAR", "IDENT", "BADCHAR", "IDENT", "BADCHAR"], ["IDENT"]]
 
 
-PLAIN = re.compile(_TOKEN_TEMPLATE.replace("P", "").replace("Q", ""), re.S | re.X)
+PLAIN = re.compile(TOKEN_TEMPLATE.replace("P", "").replace("Q", ""), re.S | re.X)
 
 
 def test_the_pattern_is_possessive_where_python_can():
-    assert ("*+" in _TOKEN_RE.pattern) == (sys.version_info >= (3, 11))
+    assert ("*+" in TOKEN_RE.pattern) == (sys.version_info >= (3, 11))
 
 
 @settings(max_examples=300, deadline=None)
 @given(st.one_of(st.text(max_size=200), st.lists(st.sampled_from(VOCABULARY + JUNK), max_size=80).map("".join)))
 def test_the_pattern_matches_like_the_plain_one(text):
-    assert _TOKEN_RE.findall(text) == PLAIN.findall(text)
+    assert TOKEN_RE.findall(text) == PLAIN.findall(text)
 
 
 def test_parsing_leaves_the_collector_as_it_was():
-    """parse() skips the young collection after building the AST (gc.freeze then unfreeze): the
-    collector is enabled again, nothing stays frozen, cycles made before the parse are still found
-    by a collection, and a program's own frozen objects stay frozen."""
+    """parse() leaves the collector as it found it: enabled (or disabled), nothing frozen, cycles
+    made before the parse still found by a collection, a program's own frozen objects frozen."""
     import gc
     import weakref
 
@@ -162,13 +162,13 @@ def test_parsing_leaves_the_collector_as_it_was():
 
 
 def test_the_parser_stack_grows_where_empty_entries_need_room(monkeypatch):
-    """The LR stack is made as long as the tokens at the start (plus a slack); empty entries (an
-    empty description, declaration list, ...) take room without a token, and the stack grows
-    for them: with no slack, every shipped model parses to the same AST."""
-    import mdlsim.dsl.parser as parser
+    """The LR stack is made with room for a few entries and grows when a push finds none: made
+    with room for the start state alone, every shipped model parses to the same AST."""
+    import mdlsim.dsl.lr as lr
+    from mdlsim.dsl.parser import parse
 
     for text in SEEDS:
-        expected = parser.parse(text, "M.mdl")
-        monkeypatch.setattr(parser, "_STACK_SLACK", 0)
-        assert parser.parse(text, "M.mdl") == expected
-        monkeypatch.setattr(parser, "_STACK_SLACK", 64)
+        expected = parse(text, "M.mdl")
+        monkeypatch.setattr(lr, "STACK_SIZE", 1)
+        assert parse(text, "M.mdl") == expected
+        monkeypatch.setattr(lr, "STACK_SIZE", 256)

@@ -1,0 +1,664 @@
+"""The AST builder: one function per rule of grammar.lark, called as the parser reduces it.
+
+Each function takes the reduced rule's children (a token as its index in the ``Tokens``, a rule
+as the value its own function made), the index of its first token and of its last, and returns
+the rule's value: an ``mdlsim.dsl.ast`` node, or one of the small types below for the parts of a
+node that its parent puts together. Problems that only the parser can see (a misspelt keyword
+read as a name, an ``end`` name that does not match) are reported to ``diagnostics``.
+"""
+from __future__ import annotations
+
+import difflib
+import functools
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+
+from . import ast
+from .ast import Span
+from .diagnostics import Diagnostic
+from .inverse import read_inverse
+from .scanner import Tokens, VirtualTok
+
+#: ``Span`` from the tuple of its fields (as ``Span._make`` without its check of the length)
+_new_span = functools.partial(tuple.__new__, Span)
+_STRING_ESCAPES = {"n": "\n", "t": "\t", "r": "\r", "\\": "\\", '"': '"', "'": "'",
+                   "a": "\a", "b": "\b", "f": "\f", "v": "\v", "?": "?"}
+_SECTION_KEYWORDS = ("equation", "algorithm", "protected", "public", "initial")
+
+
+def unescape(body: str) -> str:
+    """The value of a string literal's body: backslash escapes replaced."""
+    if "\\" not in body:
+        return body
+    out, i = [], 0
+    while i < len(body):
+        ch = body[i]
+        if ch == "\\" and i + 1 < len(body):
+            out.append(_STRING_ESCAPES.get(body[i + 1], body[i + 1]))
+            i += 2
+        else:
+            out.append(ch)
+            i += 1
+    return "".join(out)
+
+
+@lru_cache(maxsize=512)
+def _section_keyword(name: str) -> str | None:
+    """The section keyword a type name is a misspelling of ('equations' -> 'equation'), if any."""
+    match = difflib.get_close_matches(name.lower(), _SECTION_KEYWORDS, n=1, cutoff=0.8)
+    return match[0] if match and name != match[0] else None
+
+
+# ----------------------------------------------------------------------------- parts of nodes
+
+@dataclass(slots=True)
+class Within:
+    """``within name;`` (an empty name for ``within;``)."""
+
+    name: str
+
+
+@dataclass(slots=True)
+class ClassKind:
+    """The kind keyword of a class, ``expandable`` for ``expandable connector``."""
+
+    kind: str
+    expandable: bool
+
+
+@dataclass(slots=True)
+class ClassPrefix:
+    """The prefixes of a class being parsed (the error recovery looks for it on the stack)."""
+
+    partial: bool
+    kind: str
+    expandable: bool
+
+
+@dataclass(slots=True)
+class Composition:
+    """The elements, equations and algorithms of a class body, sorted by kind."""
+
+    extends: tuple[ast.Extends, ...] = ()
+    imports: tuple[ast.Import, ...] = ()
+    components: tuple[ast.Component, ...] = ()
+    classes: tuple[ast.ClassDef, ...] = ()
+    equations: tuple[ast.EquationItem, ...] = ()
+    initial_equations: tuple[ast.EquationItem, ...] = ()
+    algorithms: tuple[ast.Statement, ...] = ()
+    annotation: ast.Annotation | None = None
+
+
+@dataclass(slots=True)
+class ClassSpecifier:
+    """What a class specifier gives its class: name, description and body, or for a short class
+    (``type Voltage = Real(unit="V")``) the base and its modifications."""
+
+    name: str
+    name_span: Span
+    description: str = ""
+    body: Composition = field(default_factory=Composition)
+    short_base: str | None = None
+    short_modifications: tuple[ast.Modification, ...] = ()
+
+
+@dataclass(slots=True)
+class Elements:
+    """The elements of a public or protected section."""
+
+    items: list
+
+
+@dataclass(slots=True)
+class EquationSection:
+    """An ``equation`` or ``initial equation`` section: equations and annotations."""
+
+    initial: bool
+    items: list
+
+
+@dataclass(slots=True)
+class AlgorithmSection:
+    """An ``algorithm`` section: statements and annotations; ``virtual`` when the error recovery
+    inserted its keyword."""
+
+    initial: bool
+    items: list
+    span: Span
+    virtual: bool
+
+
+@dataclass(slots=True)
+class TypeName:
+    """The type of a declaration (or the base of an extends clause or short class)."""
+
+    name: str
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class TypePrefix:
+    """``flow``, ``stream``, the variability and the causality of a declaration."""
+
+    flow: bool = False
+    stream: bool = False
+    variability: str | None = None
+    causality: str | None = None
+
+
+NO_PREFIX = TypePrefix()
+
+
+class Subscripts(tuple):
+    """``[e1, e2, :]``: the subscript expressions."""
+
+    __slots__ = ()
+
+
+class ClassModification(tuple):
+    """``(a = 1, b(c = 2))``: the modifications."""
+
+    __slots__ = ()
+
+
+class BasePrefix(tuple):
+    """The ``input``/``output`` prefix of a short class's base (read, not kept)."""
+
+    __slots__ = ()
+
+
+@dataclass(slots=True)
+class Modifier:
+    """The modification of a declaration or of an argument: ``(nested) = value``."""
+
+    nested: tuple[ast.Modification, ...]
+    value: ast.Expr | None
+
+
+@dataclass(slots=True)
+class Comment:
+    """The description string and the annotation after a declaration, equation or clause."""
+
+    description: str
+    annotation: ast.Annotation | None
+
+
+@dataclass(slots=True)
+class Declaration:
+    """One declared name of a component clause, with what is written after it."""
+
+    name: str
+    name_span: Span
+    span: Span
+    dims: tuple
+    modifications: tuple
+    binding: ast.Expr | None
+    comment: Comment
+
+
+@dataclass(slots=True)
+class CallArgs:
+    """The positional and the named arguments of a call."""
+
+    args: list
+    named: list
+
+
+@dataclass(slots=True)
+class ElseIf:
+    """``elseif condition then statements`` of an if statement."""
+
+    condition: ast.Expr
+    body: tuple
+
+
+@dataclass(slots=True)
+class Else:
+    """``else statements`` of an if statement."""
+
+    body: tuple
+
+
+_NO_ARGS = CallArgs([], [])
+_NO_COMMENT = Comment("", None)
+_STATEMENTS = (ast.Assignment, ast.IfStatement)
+_VARIABILITIES = {"DISCRETE": "discrete", "PARAMETER": "parameter", "CONSTANT": "constant"}
+_CAUSALITIES = {"INPUT": "input", "OUTPUT": "output"}
+
+
+# ----------------------------------------------------------------------------- the builder
+
+class AstBuilder:
+    """Builds the AST of one text from the parser's reductions (a function per rule)."""
+
+    def __init__(self, tokens: Tokens, file: str) -> None:
+        self.file = file
+        self.tokens = tokens
+        self.types, self.texts = tokens.types, tokens.texts
+        self.lines, self.columns = tokens.lines, tokens.columns
+        self.end_lines, self.last_columns = tokens.end_lines, tokens.last_columns
+        self.diagnostics: list[Diagnostic] = []
+
+    # ------------------------------------------------------------------ helpers
+    def _span(self, first: int, last: int) -> Span:
+        """The span from token ``first`` to token ``last`` (an empty span when ``last < first``)."""
+        if last < first:
+            return Span(self.file, 0, 0, 0, 0)
+        return _new_span((self.file, self.lines[first], self.columns[first], self.end_lines[last],
+                          self.last_columns[last]))
+
+    def _tspan(self, tok: int) -> Span:
+        """The span of token ``tok``."""
+        return _new_span((self.file, self.lines[tok], self.columns[tok], self.end_lines[tok], self.last_columns[tok]))
+
+    def _text(self, tok: int) -> str:
+        return str(self.texts[tok])
+
+    def _virtual(self, tok: int) -> bool:
+        return type(self.texts[tok]) is VirtualTok
+
+    def _report(self, message: str, span: Span) -> None:
+        self.diagnostics.append(Diagnostic(message, span))
+
+    def _has(self, children: list, terminal: str) -> bool:
+        """Whether a token of ``terminal`` is among ``children``."""
+        return any(type(c) is int and self.types[c] == terminal for c in children)
+
+    def _section_typo(self, type_name: str, span: Span) -> None:
+        """'equations' (or 'algoritm', 'protect', ...) read as the type of a declaration."""
+        keyword = _section_keyword(type_name)
+        if keyword is not None:
+            self._report(f"unknown keyword '{type_name}' (did you mean '{keyword}'?)", span)
+
+    def _misplaced_inverse(self, annotation: ast.Annotation | None, where: str) -> None:
+        """The inverse annotation belongs to the class; written after an item it would be lost."""
+        mod = annotation.get("inverse") if annotation is not None else None
+        if mod is not None:
+            self._report(f"the inverse annotation belongs to the class, not to {where}: write it as an "
+                         "item of its own (is a ';' missing before 'annotation'?)", mod.span)
+
+    # ------------------------------------------------------------------ files and classes
+    def start(self, children, first, last):
+        within = None
+        classes = []
+        for c in children:
+            if type(c) is Within:
+                within = c.name
+            elif type(c) is ast.ClassDef:
+                classes.append(c)
+        return ast.StoredDefinition(self.file, within, tuple(classes))
+
+    def within_clause(self, children, first, last):
+        return Within(children[1] if len(children) > 1 else "")
+
+    def top_class(self, children, first, last):
+        return children[-1]
+
+    def class_definition(self, children, first, last):
+        prefix, spec = children[-2], children[-1]
+        body = spec.body
+        return ast.ClassDef(
+            kind="model" if prefix.kind == "class" else prefix.kind, name=spec.name, description=spec.description,
+            extends=body.extends, imports=body.imports, components=body.components, classes=body.classes,
+            equations=body.equations, initial_equations=body.initial_equations, algorithms=body.algorithms,
+            annotation=body.annotation, inverse=read_inverse(body.annotation), partial=prefix.partial,
+            expandable=prefix.expandable, short_base=spec.short_base, short_modifications=spec.short_modifications,
+            span=self._span(first, last), name_span=spec.name_span)
+
+    def class_prefixes(self, children, first, last):
+        kind = children[-1]
+        return ClassPrefix(len(children) > 1, kind.kind, kind.expandable)
+
+    def class_kind(self, children, first, last):
+        return ClassKind(self._text(children[-1]).lower(), len(children) > 1)
+
+    def long_class_specifier(self, children, first, last):
+        name_tok, description, body, _end, end_tok = children
+        name, end = self._text(name_tok), self._text(end_tok)
+        if end != name and not self._virtual(end_tok) and not self._virtual(name_tok):
+            self._report(f"'end {end}' does not match the class name '{name}' "
+                         f"(expected 'end {name};')", self._tspan(end_tok))
+        return ClassSpecifier(name, self._tspan(name_tok), description, body)
+
+    def short_class_specifier(self, children, first, last):
+        name_tok = children[0]
+        spec = ClassSpecifier(self._text(name_tok), self._tspan(name_tok))
+        for c in children[1:]:
+            if type(c) is TypeName:
+                spec.short_base = c.name
+            elif type(c) is ClassModification:
+                spec.short_modifications = tuple(c)
+            elif type(c) is Comment:
+                spec.description = c.description
+            elif type(c) is Subscripts:
+                self._report("array types are not supported in short class definitions", spec.name_span)
+        return spec
+
+    def base_prefix(self, children, first, last):
+        return BasePrefix(self._text(c) for c in children)
+
+    def composition(self, children, first, last):
+        elements = list(children[0])
+        equations, initial_equations, algorithms, annotations = [], [], [], []
+        for section in children[1:]:
+            if type(section) is Elements:
+                elements.extend(section.items)
+                continue
+            if type(section) is EquationSection:
+                target = initial_equations if section.initial else equations
+            else:
+                if section.initial and not section.virtual:
+                    self._report("'initial algorithm' sections are not supported; use 'initial equation'",
+                                 section.span)
+                target = algorithms
+            for item in section.items:
+                (annotations if type(item) is ast.Annotation else target).append(item)
+        body = _sorted_elements(elements, annotations)
+        body.equations, body.initial_equations = tuple(equations), tuple(initial_equations)
+        body.algorithms = tuple(algorithms)
+        return body
+
+    def public_section(self, children, first, last):
+        return Elements(children[-1])
+
+    def protected_section(self, children, first, last):
+        items = [tuple(replace(c, protected=True) for c in el) if type(el) is tuple else el for el in children[-1]]
+        return Elements(items)
+
+    def equation_section(self, children, first, last):
+        return EquationSection(self._has(children, "INITIAL"), [c for c in children if type(c) is not int])
+
+    def algorithm_section(self, children, first, last):
+        virtual = any(type(c) is int and self._virtual(c) for c in children)
+        return AlgorithmSection(self._has(children, "INITIAL"), [c for c in children if type(c) is not int],
+                                self._span(first, last), virtual)
+
+    def element_list(self, children, first, last):
+        return list(children)
+
+    def element_item(self, children, first, last):
+        return children[0]
+
+    def class_annotation(self, children, first, last):
+        return children[0]
+
+    def nested_class(self, children, first, last):
+        return children[-1]
+
+    # ------------------------------------------------------------------ imports, extends
+    def import_alias(self, children, first, last):
+        return ast.Import(path=children[2], alias=self._text(children[1]), span=self._span(first, last))
+
+    def import_all(self, children, first, last):
+        if self._text(children[2]) != ".*":
+            self._report("expected '.*' or ';' after the imported name", self._tspan(children[2]))
+        return ast.Import(path=children[1], wildcard=True, span=self._span(first, last))
+
+    def import_single(self, children, first, last):
+        return ast.Import(path=children[1], span=self._span(first, last))
+
+    def extends_clause(self, children, first, last):
+        mods = next((tuple(c) for c in children[2:] if type(c) is ClassModification), ())
+        return ast.Extends(children[1].name, mods, self._span(first, last))
+
+    # ------------------------------------------------------------------ components
+    def component_clause(self, children, first, last):
+        # children: FINAL?, the type prefix, the type name, the subscripts?, the declarations
+        final = type(children[0]) is int
+        prefix, type_name, type_span = children[final], children[final + 1].name, children[final + 1].span
+        dims = tuple(children[final + 2]) if len(children) > final + 3 else ()
+        if prefix is NO_PREFIX and "." not in type_name:
+            self._section_typo(type_name, type_span)
+        if prefix.stream:
+            self._report("stream variables are not part of the .mdl language: use 'flow' and potential "
+                         "variables", self._span(first, first))
+        variability, causality, flow, stream = prefix.variability, prefix.causality, prefix.flow, prefix.stream
+        components = []
+        for d in children[-1]:
+            annotation = d.comment.annotation
+            if annotation is not None:
+                self._misplaced_inverse(annotation, "this declaration")
+            components.append(ast.Component(
+                d.name, type_name, variability, causality, flow, stream, dims + d.dims, d.modifications, d.binding,
+                d.comment.description, annotation, False, final, d.span, type_span, d.name_span))
+        return tuple(components)
+
+    def type_prefix(self, children, first, last):
+        return _type_prefix(tuple(self.types[tok] for tok in children))
+
+    def type_specifier(self, children, first, last):
+        return TypeName(children[0], self._span(first, last))
+
+    def component_list(self, children, first, last):
+        return list(children)
+
+    def component_declaration(self, children, first, last):
+        # children: the name, the subscripts?, the modifier?, the comment
+        name_tok = children[0]
+        dims: tuple = ()
+        nested: tuple = ()
+        binding = None
+        for c in children[1:-1]:
+            if type(c) is Subscripts:
+                dims = tuple(c)
+            else:
+                nested, binding = c.nested, c.value
+        return Declaration(self._text(name_tok), self._tspan(name_tok), self._span(first, last), dims, nested,
+                           binding, children[-1])
+
+    # ------------------------------------------------------------------ modifications
+    def mod_class(self, children, first, last):
+        return Modifier(tuple(children[0]), children[1] if len(children) > 1 else None)
+
+    def mod_value(self, children, first, last):
+        return Modifier((), children[-1])
+
+    def class_modification(self, children, first, last):
+        return ClassModification(children[0] if children else ())
+
+    def argument_list(self, children, first, last):
+        return list(children)
+
+    def element_modification(self, children, first, last):
+        # children: EACH?, FINAL?, the name, the modifier?, the description
+        each = final = False
+        k = 0
+        while type(children[k]) is int:          # EACH, FINAL (the name is a str)
+            if self.types[children[k]] == "EACH":
+                each = True
+            else:
+                final = True
+            k += 1
+        nested: tuple = ()
+        value = None
+        modifier = children[k + 1]
+        if type(modifier) is Modifier:
+            nested, value = modifier.nested, modifier.value
+        return ast.Modification(children[k], nested, value, each, final, self._span(first, last))
+
+    # ------------------------------------------------------------------ equations and statements
+    def equation_item(self, children, first, last):
+        return children[0]
+
+    def statement_item(self, children, first, last):
+        return children[0]
+
+    def equation(self, children, first, last):
+        lhs, rhs, comment = children
+        if comment.annotation is not None:
+            self._misplaced_inverse(comment.annotation, "this equation")
+        return ast.Equation(lhs, rhs, comment.description, self._span(first, last))
+
+    def connect_clause(self, children, first, last):
+        return ast.Connect(children[1], children[2], self._span(first, last))
+
+    def assignment(self, children, first, last):
+        return ast.Assignment(children[0], children[2], self._span(first, last))
+
+    def if_statement(self, children, first, last):
+        # IF condition THEN statements elseif* else? END IF comment
+        body, branches, else_ = [], [], ()
+        for c in children[3:]:
+            if type(c) is ElseIf:
+                branches.append((c.condition, c.body))
+            elif type(c) is Else:
+                else_ = c.body
+            elif isinstance(c, _STATEMENTS):
+                body.append(c)
+        return ast.IfStatement(((children[1], tuple(body)),) + tuple(branches), else_, self._span(first, last))
+
+    def elseif_statement(self, children, first, last):
+        return ElseIf(children[1], tuple(c for c in children[3:] if isinstance(c, _STATEMENTS)))
+
+    def else_statement(self, children, first, last):
+        return Else(tuple(c for c in children[1:] if isinstance(c, _STATEMENTS)))
+
+    # ------------------------------------------------------------------ expressions
+    def binary(self, children, first, last):
+        left, op, right = children
+        return ast.BinaryOp(self.texts[op], left, right, self._span(first, last))
+
+    def unary(self, children, first, last):
+        op, operand = children
+        op = self._text(op)
+        if op in (".-", ".+"):
+            op = op[1:]
+        return ast.UnaryOp(op, operand, self._span(first, last))
+
+    def if_expression(self, children, first, last):
+        exprs = [c for c in children if type(c) is not int]
+        branches = [(exprs[0], exprs[1])] + exprs[2:-1]
+        return ast.IfExpr(tuple(branches), exprs[-1], self._span(first, last))
+
+    def elseif_expression(self, children, first, last):
+        return (children[1], children[3])
+
+    def number(self, children, first, last):
+        tok = children[0]
+        text = self.texts[tok]
+        if text[0] == ".":
+            self._report(f"a number starts with a digit in Modelica: write 0{text}", self._tspan(tok))
+        return ast.Number(float(text), text, self._tspan(tok), text.isdigit())      # no '.' nor exponent
+
+    def string(self, children, first, last):
+        tok = children[0]
+        return ast.String(unescape(self.texts[tok][1:-1]), self._tspan(tok))
+
+    def true(self, children, first, last):
+        return ast.Bool(True, self._tspan(children[0]))
+
+    def false(self, children, first, last):
+        return ast.Bool(False, self._tspan(children[0]))
+
+    def call(self, children, first, last):
+        ref, args = children
+        return ast.Call(ref, tuple(args.args), tuple(args.named), self._span(first, last))
+
+    def der_call(self, children, first, last):
+        tok, args = children
+        return ast.Call(self._builtin(tok, "der"), tuple(args.args), tuple(args.named), self._span(first, last))
+
+    def initial_call(self, children, first, last):
+        return ast.Call(self._builtin(children[0], "initial"), (), (), self._span(first, last))
+
+    def _builtin(self, tok: int, name: str) -> ast.ComponentRef:
+        """The reference to the built-in function ``name`` written as the keyword ``tok``."""
+        span = self._tspan(tok)
+        return ast.ComponentRef((ast.RefPart(name, (), span),), span)
+
+    def array(self, children, first, last):
+        return ast.ArrayLit(tuple(children[0]), self._span(first, last))
+
+    def expression_list(self, children, first, last):
+        return list(children)
+
+    def function_call_args(self, children, first, last):
+        return children[0] if children else _NO_ARGS
+
+    def function_arguments(self, children, first, last):
+        args = [c for c in children if type(c) is not ast.NamedArg]
+        named = [c for c in children if type(c) is ast.NamedArg]
+        return CallArgs(args, named)
+
+    def named_argument(self, children, first, last):
+        return ast.NamedArg(self._text(children[0]), children[1], self._span(first, last))
+
+    def component_reference(self, children, first, last):
+        # children: name tokens, each maybe followed by its subscripts
+        parts = []
+        for c in children:
+            if type(c) is Subscripts:
+                parts[-1] = ast.RefPart(parts[-1].name, tuple(c), parts[-1].span)
+            else:
+                parts.append(ast.RefPart(self._text(c), (), self._tspan(c)))
+        return ast.ComponentRef(tuple(parts), self._span(first, last))
+
+    def plain_reference(self, children, first, last):
+        """The reference to a plain name (``component_reference`` of a lone name without
+        subscripts, which the parser reduces with its token)."""
+        tok = children[0]
+        span = self._tspan(tok)
+        return ast.ComponentRef((ast.RefPart(self.texts[tok], (), span),), span)
+
+    def array_subscripts(self, children, first, last):
+        return Subscripts(children)
+
+    def colon(self, children, first, last):
+        return ast.ComponentRef((ast.RefPart(":"),), self._span(first, last))
+
+    def name(self, children, first, last):
+        texts = self.texts
+        if len(children) == 1:
+            return str(texts[children[0]])
+        return ".".join([str(texts[c]) for c in children])
+
+    def comment(self, children, first, last):
+        if len(children) == 1 and not children[0]:
+            return _NO_COMMENT
+        return Comment(children[0], children[1] if len(children) > 1 else None)
+
+    def description(self, children, first, last):
+        if not children:
+            return ""
+        parts = []
+        for tok in children:
+            text = self.texts[tok]
+            if self.types[tok] == "STRING":
+                parts.append(unescape(text[1:-1]))
+            elif text != "+":
+                self._report("descriptions are joined with '+'", self._tspan(tok))
+        return "".join(parts)
+
+    def annotation(self, children, first, last):
+        return ast.Annotation(tuple(children[1]), self._span(first, last))
+
+
+@lru_cache(maxsize=None)
+def _type_prefix(types: tuple[str, ...]) -> TypePrefix:
+    """The ``TypePrefix`` of the terminals of a declaration's prefix keywords."""
+    if not types:
+        return NO_PREFIX
+    variability = next((_VARIABILITIES[t] for t in types if t in _VARIABILITIES), None)
+    causality = next((_CAUSALITIES[t] for t in types if t in _CAUSALITIES), None)
+    return TypePrefix("FLOW" in types, "STREAM" in types, variability, causality)
+
+
+def _sorted_elements(elements: list, annotations: list) -> Composition:
+    """The elements of a class body sorted by kind into a ``Composition``; the annotations (those
+    of the sections, ``annotations``, then those among the elements) merged into one."""
+    extends, imports, components, classes, merged = [], [], [], [], list(annotations)
+    for el in elements:
+        if type(el) is tuple:
+            components.extend(el)
+        elif type(el) is ast.Annotation:
+            merged.append(el)
+        elif type(el) is ast.Extends:
+            extends.append(el)
+        elif type(el) is ast.Import:
+            imports.append(el)
+        elif type(el) is ast.ClassDef:
+            classes.append(el)
+    annotation = None
+    if merged:
+        annotation = ast.Annotation(tuple(m for a in merged for m in a.modifications), merged[0].span)
+    return Composition(tuple(extends), tuple(imports), tuple(components), tuple(classes), annotation=annotation)
