@@ -1,0 +1,340 @@
+"""The AST of a .mdl text as lark's own LALR parser and this Transformer make it from grammar.lark
+alone, to hold ``mdlsim.dsl.parser.parse`` to the grammar file as its specification.
+
+Written from the grammar, not from the parser's builder: each method takes the children lark
+leaves in a rule's tree (named terminals as tokens, anonymous ones dropped, optional parts
+absent) and its positions (``meta``), and makes the node the language reference describes.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+from lark import Lark, Token, Transformer, v_args
+
+from mdlsim.dsl import ast
+from mdlsim.dsl.inverse import read_inverse
+from mdlsim.dsl.tables import GRAMMAR_FILE
+
+ESCAPES = {"n": "\n", "t": "\t", "r": "\r", "\\": "\\", '"': '"', "'": "'", "a": "\a", "b": "\b", "f": "\f",
+           "v": "\v", "?": "?"}
+
+
+def lark_parser() -> Lark:
+    return Lark(GRAMMAR_FILE.read_text(encoding="utf-8"), parser="lalr", lexer="contextual",
+                start=["start", "expression"], propagate_positions=True, maybe_placeholders=False)
+
+
+def string_value(literal: str) -> str:
+    body, out, k = literal[1:-1], [], 0
+    while k < len(body):
+        if body[k] == "\\" and k + 1 < len(body):
+            out.append(ESCAPES.get(body[k + 1], body[k + 1]))
+            k += 2
+        else:
+            out.append(body[k])
+            k += 1
+    return "".join(out)
+
+
+class Subscripts(list):
+    pass
+
+
+class Section(list):
+    """The items of a section: ``kind`` is 'elements', 'equations' or 'algorithms'."""
+
+    def __init__(self, kind: str, items, initial: bool = False):
+        super().__init__(items)
+        self.kind, self.initial = kind, initial
+
+
+def tokens_of(children, *types):
+    return [c for c in children if isinstance(c, Token) and c.type in types]
+
+
+def others(children):
+    return [c for c in children if not isinstance(c, Token)]
+
+
+@v_args(meta=True)
+class ToAst(Transformer):
+    def __init__(self, file: str):
+        super().__init__()
+        self.file = file
+
+    def span(self, meta) -> ast.Span:
+        return ast.Span(self.file, meta.line, meta.column, meta.end_line, meta.end_column - 1)
+
+    def tspan(self, tok: Token) -> ast.Span:
+        return ast.Span(self.file, tok.line, tok.column, tok.end_line, tok.end_column - 1)
+
+    # ------------------------------------------------------------------ classes
+    def start(self, meta, children):
+        within = next((c[1] for c in children if isinstance(c, tuple) and c[0] == "within"), None)
+        classes = tuple(c for c in children if isinstance(c, ast.ClassDef))
+        return ast.StoredDefinition(self.file, within, classes)
+
+    def within_clause(self, meta, children):
+        names = [c for c in children if isinstance(c, str) and not isinstance(c, Token)]
+        return ("within", names[0] if names else "")
+
+    def top_class(self, meta, children):
+        return children[-1]
+
+    def nested_class(self, meta, children):
+        return children[-1]
+
+    def class_definition(self, meta, children):
+        (partial, kind, expandable), spec = children[-2], children[-1]
+        return ast.ClassDef(kind="model" if kind == "class" else kind, partial=partial, expandable=expandable,
+                            inverse=read_inverse(spec.get("annotation")), span=self.span(meta), **spec)
+
+    def class_prefixes(self, meta, children):
+        kind, expandable = children[-1]
+        return (bool(tokens_of(children, "PARTIAL")), kind, expandable)
+
+    def class_kind(self, meta, children):
+        return (str(children[-1]).lower(), bool(tokens_of(children, "EXPANDABLE")))
+
+    def long_class_specifier(self, meta, children):
+        name, description, body, _end, _end_name = children
+        return dict(name=str(name), name_span=self.tspan(name), description=description, **body)
+
+    def short_class_specifier(self, meta, children):
+        name = children[0]
+        base = next(c for c in children if isinstance(c, tuple) and c[0] == "type")[1]
+        mods = next((c[1] for c in children if isinstance(c, tuple) and c[0] == "classmod"), ())
+        description = children[-1][0]
+        return dict(name=str(name), name_span=self.tspan(name), description=description, short_base=base,
+                    short_modifications=mods)
+
+    def base_prefix(self, meta, children):
+        return ("base_prefix",)
+
+    def composition(self, meta, children):
+        elements = list(children[0])
+        equations, initial_equations, algorithms, annotations = [], [], [], []
+        for section in children[1:]:
+            if section.kind == "elements":
+                elements += section
+                continue
+            target = algorithms if section.kind == "algorithms" else \
+                initial_equations if section.initial else equations
+            for item in section:
+                (annotations if isinstance(item, ast.Annotation) else target).append(item)
+        annotations += [e for e in elements if isinstance(e, ast.Annotation)]
+        annotation = None
+        if annotations:
+            annotation = ast.Annotation(tuple(m for a in annotations for m in a.modifications), annotations[0].span)
+        return dict(
+            extends=tuple(e for e in elements if isinstance(e, ast.Extends)),
+            imports=tuple(e for e in elements if isinstance(e, ast.Import)),
+            components=tuple(c for e in elements if isinstance(e, list) for c in e),
+            classes=tuple(e for e in elements if isinstance(e, ast.ClassDef)),
+            equations=tuple(equations), initial_equations=tuple(initial_equations), algorithms=tuple(algorithms),
+            annotation=annotation)
+
+    def public_section(self, meta, children):
+        return Section("elements", children[-1])
+
+    def protected_section(self, meta, children):
+        return Section("elements", [[replace(c, protected=True) for c in e] if isinstance(e, list) else e
+                                    for e in children[-1]])
+
+    def equation_section(self, meta, children):
+        return Section("equations", others(children), initial=bool(tokens_of(children, "INITIAL")))
+
+    def algorithm_section(self, meta, children):
+        return Section("algorithms", others(children))
+
+    def element_list(self, meta, children):
+        return children
+
+    def element_item(self, meta, children):
+        return children[0]
+
+    equation_item = statement_item = class_annotation = element_item
+
+    # ------------------------------------------------------------------ imports, extends
+    def import_alias(self, meta, children):
+        return ast.Import(path=children[2], alias=str(children[1]), span=self.span(meta))
+
+    def import_all(self, meta, children):
+        return ast.Import(path=children[1], wildcard=True, span=self.span(meta))
+
+    def import_single(self, meta, children):
+        return ast.Import(path=children[1], span=self.span(meta))
+
+    def extends_clause(self, meta, children):
+        mods = next((c[1] for c in children if isinstance(c, tuple) and c[0] == "classmod"), ())
+        return ast.Extends(children[1][1], mods, self.span(meta))
+
+    # ------------------------------------------------------------------ components
+    def component_clause(self, meta, children):
+        final = bool(tokens_of(children[:1], "FINAL"))
+        prefix = next(c for c in children if isinstance(c, dict))
+        _, type_name, type_span = next(c for c in children if isinstance(c, tuple) and c[0] == "type")
+        dims = next((tuple(c) for c in children if isinstance(c, Subscripts)), ())
+        return [ast.Component(name=d["name"], type_name=type_name, variability=prefix.get("variability"),
+                              causality=prefix.get("causality"), flow="FLOW" in prefix["words"],
+                              stream="STREAM" in prefix["words"], dims=dims + d["dims"], modifications=d["mods"],
+                              binding=d["binding"], description=d["description"], annotation=d["annotation"],
+                              final=final, span=d["span"], type_span=type_span, name_span=d["name_span"])
+                for d in children[-1]]
+
+    def type_prefix(self, meta, children):
+        out = {"words": {c.type for c in children}}
+        for c in children:
+            if c.type in ("DISCRETE", "PARAMETER", "CONSTANT"):
+                out["variability"] = str(c)
+            elif c.type in ("INPUT", "OUTPUT"):
+                out["causality"] = str(c)
+        return out
+
+    def type_specifier(self, meta, children):
+        return ("type", children[0], self.span(meta))
+
+    def component_list(self, meta, children):
+        return children
+
+    def component_declaration(self, meta, children):
+        name = children[0]
+        dims = next((tuple(c) for c in children if isinstance(c, Subscripts)), ())
+        mods, binding = next((c[1:] for c in children if isinstance(c, tuple) and c[0] == "mod"), ((), None))
+        description, annotation = children[-1]
+        return dict(name=str(name), name_span=self.tspan(name), span=self.span(meta), dims=dims, mods=mods,
+                    binding=binding, description=description, annotation=annotation)
+
+    # ------------------------------------------------------------------ modifications
+    def mod_class(self, meta, children):
+        return ("mod", children[0][1], children[1] if len(children) > 1 else None)
+
+    def mod_value(self, meta, children):
+        return ("mod", (), children[-1])
+
+    def class_modification(self, meta, children):
+        return ("classmod", tuple(children[0]) if children else ())
+
+    def argument_list(self, meta, children):
+        return children
+
+    def element_modification(self, meta, children):
+        name = next(c for c in children if isinstance(c, str) and not isinstance(c, Token))
+        nested, value = next((c[1:] for c in children if isinstance(c, tuple) and c[0] == "mod"), ((), None))
+        return ast.Modification(name, nested, value, each=bool(tokens_of(children, "EACH")),
+                                final=bool(tokens_of(children, "FINAL")), span=self.span(meta))
+
+    # ------------------------------------------------------------------ equations and statements
+    def equation(self, meta, children):
+        lhs, rhs, (description, _) = children
+        return ast.Equation(lhs, rhs, description, self.span(meta))
+
+    def connect_clause(self, meta, children):
+        return ast.Connect(children[1], children[2], self.span(meta))
+
+    def assignment(self, meta, children):
+        return ast.Assignment(children[0], children[2], self.span(meta))
+
+    def if_statement(self, meta, children):
+        body = tuple(c for c in children[3:] if isinstance(c, (ast.Assignment, ast.IfStatement)))
+        branches = [(children[1], body)] + [c[1:] for c in children if isinstance(c, tuple) and c[0] == "elseif"]
+        else_ = next((c[1] for c in children if isinstance(c, tuple) and c[0] == "else"), ())
+        return ast.IfStatement(tuple(branches), else_, self.span(meta))
+
+    def elseif_statement(self, meta, children):
+        return ("elseif", children[1], tuple(others(children[3:])))
+
+    def else_statement(self, meta, children):
+        return ("else", tuple(others(children[1:])))
+
+    # ------------------------------------------------------------------ expressions
+    def binary(self, meta, children):
+        left, op, right = children
+        return ast.BinaryOp(str(op), left, right, self.span(meta))
+
+    def unary(self, meta, children):
+        op, operand = children
+        return ast.UnaryOp(str(op).lstrip("."), operand, self.span(meta))
+
+    def if_expression(self, meta, children):
+        exprs = others(children)
+        return ast.IfExpr(((exprs[0], exprs[1]),) + tuple(exprs[2:-1]), exprs[-1], self.span(meta))
+
+    def elseif_expression(self, meta, children):
+        return (children[1], children[3])
+
+    def number(self, meta, children):
+        text = str(children[0])
+        return ast.Number(float(text), text, self.tspan(children[0]), is_integer=text.isdigit())
+
+    def string(self, meta, children):
+        return ast.String(string_value(children[0]), self.tspan(children[0]))
+
+    def true(self, meta, children):
+        return ast.Bool(True, self.tspan(children[0]))
+
+    def false(self, meta, children):
+        return ast.Bool(False, self.tspan(children[0]))
+
+    def call(self, meta, children):
+        ref, (args, named) = children
+        return ast.Call(ref, args, named, self.span(meta))
+
+    def builtin(self, tok: Token, name: str) -> ast.ComponentRef:
+        return ast.ComponentRef((ast.RefPart(name, (), self.tspan(tok)),), self.tspan(tok))
+
+    def der_call(self, meta, children):
+        tok, (args, named) = children
+        return ast.Call(self.builtin(tok, "der"), args, named, self.span(meta))
+
+    def initial_call(self, meta, children):
+        return ast.Call(self.builtin(children[0], "initial"), (), (), self.span(meta))
+
+    def array(self, meta, children):
+        return ast.ArrayLit(tuple(children[0]), self.span(meta))
+
+    def expression_list(self, meta, children):
+        return children
+
+    def function_call_args(self, meta, children):
+        return children[0] if children else ((), ())
+
+    def function_arguments(self, meta, children):
+        return (tuple(c for c in children if not isinstance(c, ast.NamedArg)),
+                tuple(c for c in children if isinstance(c, ast.NamedArg)))
+
+    def named_argument(self, meta, children):
+        return ast.NamedArg(str(children[0]), children[1], self.span(meta))
+
+    def component_reference(self, meta, children):
+        parts = []
+        for c in children:
+            if isinstance(c, Subscripts):
+                parts[-1] = replace(parts[-1], subscripts=tuple(c))
+            else:
+                parts.append(ast.RefPart(str(c), (), self.tspan(c)))
+        return ast.ComponentRef(tuple(parts), self.span(meta))
+
+    def array_subscripts(self, meta, children):
+        return Subscripts(children)
+
+    def colon(self, meta, children):
+        return ast.ComponentRef((ast.RefPart(":"),), self.span(meta))
+
+    def name(self, meta, children):
+        return ".".join(map(str, children))
+
+    # ------------------------------------------------------------------ comments and annotations
+    def comment(self, meta, children):
+        return (children[0], children[1] if len(children) > 1 else None)
+
+    def description(self, meta, children):
+        return "".join(string_value(c) for c in children if c.type == "STRING")
+
+    def annotation(self, meta, children):
+        return ast.Annotation(children[1][1], self.span(meta))
+
+
+def lark_ast(parser: Lark, text: str, file: str, start: str = "start"):
+    """The AST of ``text`` as lark's parser and ``ToAst`` make it."""
+    return ToAst(file).transform(parser.parse(text, start=start))
