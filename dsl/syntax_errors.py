@@ -162,67 +162,84 @@ def _line_col(text: str, pos: int) -> tuple[int, int]:
     return line, col
 
 
+def _token_span(tok, file: str) -> Span:
+    return Span(file, tok.line, tok.column, tok.end_line, tok.end_column - 1)
+
+
 def describe_failure(failure, file: str) -> Diagnostic:
     """A ``Diagnostic`` for a syntax error: the unexpected token ``failure.token`` where the
     parser expected ``failure.expected`` (``failure.repair`` says how the parser went on)."""
     tok = failure.token
     expected = set(failure.expected)
     expected.discard("BADCHAR")
-    repair = failure.repair or ""
     if tok.type != "$END" and len(expected) > 1:
         expected.discard("$END")
-
-    previous = failure.previous
     if tok.type == "$END":
-        if previous is not None:          # point at the last character of the file's last token
-            line, col = previous.end_line, previous.end_column - 1
-        else:
-            line, col = tok.line, tok.column
-        span = Span(file, line, col, line, col)
-        if "END" in expected:
-            name = failure.open_class
-            hint = f"; the class is not closed (missing 'end {name};'?)" if name else \
-                "; the class is not closed (missing 'end <Name>;'?)"
-        elif "SEMICOLON" in expected:
-            at = Span(file, line, col + 1, line, col + 1)
-            return Diagnostic("missing ';' after this (at the end of the file)", at)
-        else:
-            hint = f"; expected {expected_in_words(expected)}"
-        return Diagnostic("unexpected end of file" + hint, span)
-
-    line, col = tok.line, tok.column
-    span = Span(file, line, col, tok.end_line, max(col, tok.end_column - 1))
-    if repair.startswith("section "):
+        return _at_end_of_file(failure, expected, file)
+    if (failure.repair or "").startswith("section "):
         # the item belongs to another section; point at its first token
-        first = failure.item_token
-        at = Span(file, first.line, first.column, first.end_line, first.end_column - 1)
-        return Diagnostic(_OTHER_SECTION[repair[8:]], at)
+        return Diagnostic(_OTHER_SECTION[failure.repair[8:]], _token_span(failure.item_token, file))
     if tok.type == "BADCHAR":
-        ch = str(tok)[0]
-        if ch.isprintable():
-            message = f"unexpected character '{ch}'"
-            if ch.isalpha():
-                message += "; names may use only the letters a-z and A-Z, digits and '_' (or be quoted: 'name')"
-        else:
-            message = f"unexpected character U+{ord(ch):04X}"
-        return Diagnostic(message, Span(file, line, col, line, col))
-
+        return _bad_character(tok, file)
+    span = Span(file, tok.line, tok.column, tok.end_line, max(tok.column, tok.end_column - 1))
     if tok.type == "UNSUPPORTED":
         return Diagnostic(_unsupported(str(tok)), span)
-    prev_char = str(previous)[-1:] if previous is not None else ""
+    for recognise in _RECOGNISERS:
+        diagnostic = recognise(failure, expected, span)
+        if diagnostic is not None:
+            return diagnostic
+    return _unexpected(failure, expected, span)
+
+
+def _at_end_of_file(failure, expected: set[str], file: str) -> Diagnostic:
+    tok, previous = failure.token, failure.previous
+    if previous is not None:          # point at the last character of the file's last token
+        line, col = previous.end_line, previous.end_column - 1
+    else:
+        line, col = tok.line, tok.column
+    if "END" in expected:
+        name = failure.open_class or "<Name>"
+        hint = f"; the class is not closed (missing 'end {name};'?)"
+    elif "SEMICOLON" in expected:
+        return Diagnostic("missing ';' after this (at the end of the file)", Span(file, line, col + 1, line, col + 1))
+    else:
+        hint = f"; expected {expected_in_words(expected)}"
+    return Diagnostic("unexpected end of file" + hint, Span(file, line, col, line, col))
+
+
+def _bad_character(tok, file: str) -> Diagnostic:
+    ch = str(tok)[0]
+    if ch.isprintable():
+        message = f"unexpected character '{ch}'"
+        if ch.isalpha():
+            message += "; names may use only the letters a-z and A-Z, digits and '_' (or be quoted: 'name')"
+    else:
+        message = f"unexpected character U+{ord(ch):04X}"
+    return Diagnostic(message, Span(file, tok.line, tok.column, tok.line, tok.column))
+
+
+def _misspelling(failure, expected: set[str], span: Span) -> Diagnostic | None:
+    """A misspelt keyword: 'paramter Real x;', 'modle A'."""
+    tok = failure.token
     keyword = _misspelt_keyword(failure.before)
     if keyword is None and tok.type == "IDENT" and len(expected & _CLASS_KINDS) >= 4 and \
             failure.after and failure.after[0].type == "IDENT":          # 'modle A'
         keyword = _close_keyword(tok, _CLASS_WORDS)
-    if keyword is not None:
-        wrong, meant = keyword
-        return Diagnostic(f"unknown keyword '{wrong}' (did you mean '{meant}'?)",
-                          Span(file, wrong.line, wrong.column, wrong.end_line, wrong.end_column - 1))
+    if keyword is None:
+        return None
+    wrong, meant = keyword
+    return Diagnostic(f"unknown keyword '{wrong}' (did you mean '{meant}'?)", _token_span(wrong, span.file))
+
+
+def _operator_misuse(failure, expected: set[str], span: Span) -> Diagnostic | None:
+    """A chained power or comparison, a sign after an operator."""
+    tok, previous = failure.token, failure.previous
     if tok.type == "POW_OP" and "POW_OP" not in expected:
         return Diagnostic("'^' cannot be chained: in Modelica a^b^c is an error; "
                           "write (a^b)^c or a^(b^c)", span)
     if tok.type == "REL_OP" and "REL_OP" not in expected and "AND" in expected:
         return Diagnostic("comparisons cannot be chained (a < b < c); combine them with 'and'", span)
+    prev_char = str(previous)[-1:] if previous is not None else ""
     if tok.type == "ADD_OP" and prev_char in "*/^+-" and "ADD_OP" not in expected:
         simple = ("IDENT", "UNSIGNED_NUMBER")
         a = str(failure.before[-2]) if len(failure.before) > 1 and failure.before[-2].type in simple else "a"
@@ -230,6 +247,12 @@ def describe_failure(failure, file: str) -> Diagnostic:
         op = str(previous)
         return Diagnostic(f"a sign after '{op}' must be in parentheses: write "
                           f"{a} {op} ({tok}{b}), not {a} {op} {tok}{b}", span)
+    return None
+
+
+def _wrong_equals(failure, expected: set[str], span: Span) -> Diagnostic | None:
+    """'=' for ':=' and the other way round, 'elsif', '==' in an equation."""
+    tok = failure.token
     if tok.type == "EQUAL" and "ASSIGN" in expected:
         return Diagnostic("use ':=' for assignments in an algorithm section", span)
     if tok.type == "ASSIGN" and "EQUAL" in expected:
@@ -238,8 +261,13 @@ def describe_failure(failure, file: str) -> Diagnostic:
         return Diagnostic(f"unknown keyword '{tok}' (did you mean 'elseif'?)", span)
     if expected == {"EQUAL"} and any(t.type == "REL_OP" and str(t) == "==" for t in failure.item):
         eq = next(t for t in failure.item if str(t) == "==")
-        return Diagnostic("an equation is written with '=' ('==' is a comparison)",
-                          Span(file, eq.line, eq.column, eq.end_line, eq.end_column - 1))
+        return Diagnostic("an equation is written with '=' ('==' is a comparison)", _token_span(eq, span.file))
+    return None
+
+
+def _misplaced_words(failure, expected: set[str], span: Span) -> Diagnostic | None:
+    """A ';' after the class name, two description strings, 'end' without its name or 'if'."""
+    tok, previous = failure.token, failure.previous
     if tok.type == "SEMICOLON" and len(failure.before) >= 2 and previous.type == "IDENT" and \
             failure.before[-2].type in _CLASS_KINDS:
         kind, name = str(failure.before[-2]), str(previous)
@@ -253,14 +281,33 @@ def describe_failure(failure, file: str) -> Diagnostic:
             return Diagnostic("write 'end if;' to close the if statement", span)
         if "IDENT" in expected and failure.open_class:
             return Diagnostic(f"expected the class name after 'end': write 'end {failure.open_class};'", span)
-    if "SEMICOLON" in expected and previous is not None:
-        pline, pcol = previous.end_line, previous.end_column - 1
-        if repair == "insert SEMICOLON" and (pline < line or tok.type != "IDENT") or \
-                pline < line and not repair.startswith("insert") or \
-                tok.type in ("END", "EQUATION", "PARAMETER", "INPUT", "OUTPUT", "CONSTANT", "ALGORITHM",
-                             "PROTECTED", "PUBLIC"):
-            at = Span(file, pline, pcol + 1, pline, pcol + 1)
-            return Diagnostic(f"missing ';' after this (before {_describe_token(tok)})", at)
+    return None
+
+
+_BEFORE_A_NEW_ITEM = ("END", "EQUATION", "PARAMETER", "INPUT", "OUTPUT", "CONSTANT", "ALGORITHM", "PROTECTED",
+                      "PUBLIC")
+
+
+def _missing_semicolon(failure, expected: set[str], span: Span) -> Diagnostic | None:
+    """A ';' missing after the previous token (on an earlier line, or before a new item)."""
+    tok, previous, repair = failure.token, failure.previous, failure.repair or ""
+    if "SEMICOLON" not in expected or previous is None:
+        return None
+    pline, pcol = previous.end_line, previous.end_column - 1
+    if repair == "insert SEMICOLON" and (pline < tok.line or tok.type != "IDENT") or \
+            pline < tok.line and not repair.startswith("insert") or tok.type in _BEFORE_A_NEW_ITEM:
+        at = Span(span.file, pline, pcol + 1, pline, pcol + 1)
+        return Diagnostic(f"missing ';' after this (before {_describe_token(tok)})", at)
+    return None
+
+
+#: the recognisers of particular mistakes, tried in order
+_RECOGNISERS = (_misspelling, _operator_misuse, _wrong_equals, _misplaced_words, _missing_semicolon)
+
+
+def _unexpected(failure, expected: set[str], span: Span) -> Diagnostic:
+    """'unexpected X; expected Y', with the bracket left open if that is what is wrong."""
+    tok = failure.token
     notes = ()
     opener = failure.unclosed
     if opener is not None and _CLOSER_OF[opener.type] in expected and \

@@ -185,15 +185,17 @@ def test_function_with_algorithm_assignments_and_if_statements():
         ("p_r", "input", False), ("gamma", "input", False), ("Psi", "output", False), ("p_crit", None, True)]
     assert cls.components[1].binding == num("1.4")
     first, if_stmt = cls.algorithms
-    assert first == Assignment(ref("p_crit"), BinaryOp("^", BinaryOp("/", num("2"), BinaryOp("+", ref("gamma"), num("1"))),
-                                                        BinaryOp("/", ref("gamma"), BinaryOp("-", ref("gamma"), num("1")))))
+    assert first == Assignment(ref("p_crit"), BinaryOp(
+        "^", BinaryOp("/", num("2"), BinaryOp("+", ref("gamma"), num("1"))),
+        BinaryOp("/", ref("gamma"), BinaryOp("-", ref("gamma"), num("1")))))
     assert isinstance(if_stmt, IfStatement)
     (c1, body1), (c2, body2) = if_stmt.branches
     assert c1 == BinaryOp(">=", ref("p_r"), num("1")) and body1 == (Assignment(ref("Psi"), num("0")),)
     assert c2 == BinaryOp(">", ref("p_r"), ref("p_crit"))
     assert body2 == (Assignment(ref("Psi"), Call(ref("sqrt"), (BinaryOp("-", num("1"), ref("p_r")),))),)
     assert if_stmt.else_[0] == Assignment(ref("Psi"), num("1"))
-    assert if_stmt.else_[1] == IfStatement(((BinaryOp(">", ref("gamma"), num("2")), (Assignment(ref("Psi"), num("2")),)),))
+    assert if_stmt.else_[1] == IfStatement(
+        ((BinaryOp(">", ref("gamma"), num("2")), (Assignment(ref("Psi"), num("2")),)),))
 
 
 def test_equations_initial_equations_and_if_expressions():

@@ -79,8 +79,9 @@ def test_models_written_in_the_tests(lark):
 
 
 @pytest.mark.parametrize("text", [
-    "1 + x*2", "-x^2 + 0.5e3*y", "if a > b then 1 elseif c then 2 else 3", "f(x, 2, y=2, z={1, 2})", "der(x) - initial()",
-    "a.b[1, :].c", "not a and b or c <> d", "'quoted name' + \"s\\\"tring\"", "(((a)))", "x .* y ./ z .^ 2 .- w"])
+    "1 + x*2", "-x^2 + 0.5e3*y", "if a > b then 1 elseif c then 2 else 3", "f(x, 2, y=2, z={1, 2})",
+    "der(x) - initial()", "a.b[1, :].c", "not a and b or c <> d", "'quoted name' + \"s\\\"tring\"", "(((a)))",
+    "x .* y ./ z .^ 2 .- w"])
 def test_expressions(lark, text):
     same(parse_expression(text, "E"), lark_ast(lark, text, "E", start="expression"), text)
 
