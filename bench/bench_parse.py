@@ -47,7 +47,10 @@ def generate(n_lines: int, seed: int = 1) -> str:
         elif choice < 0.5:
             name = f"p_{k}"
             params.append(name)
-            value = f"{rnd.uniform(0.01, 2000):.5g}" if rnd.random() < 0.8 else f"{rnd.uniform(1, 9):.3f}e-{rnd.randint(1, 5)}"
+            if rnd.random() < 0.8:
+                value = f"{rnd.uniform(0.01, 2000):.5g}"
+            else:
+                value = f"{rnd.uniform(1, 9):.3f}e-{rnd.randint(1, 5)}"
             unit = rnd.choice(UNITS)
             mods = f'(unit="{unit}", min=0)' if rnd.random() < 0.6 else f'(unit="{unit}", min=0, max=1e4)'
             decl_lines.append(f'  parameter Real {name}{mods} = {value} "Parameter {k} of the {unit} kind";')
@@ -144,30 +147,35 @@ from mdlsim.dsl.parser import parse
 assert Path(sys.modules["mdlsim.dsl.parser"].__file__).parent == dsl, sys.modules["mdlsim.dsl.parser"].__file__
 text = open(sys.argv[2], encoding="utf-8").read()
 parse(text, "bench.mdl")
-times = []
+times, cpu = [], []
 for _ in range(int(sys.argv[3])):
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     tree = parse(text, "bench.mdl")
     times.append(time.perf_counter() - t0)
+    cpu.append(time.process_time() - c0)
     del tree
 print(" ".join(map(str, times)))
+print(" ".join(map(str, cpu)))
 """
 
 
-def against(rev: str, path: Path, repeat: int, tmp: Path) -> tuple[list[float], list[float]]:
-    """Parse times of the text in ``path`` by the ``dsl`` package of git revision ``rev`` and by this
-    one, each in its own interpreter, taking turns (twice each), so that both see the machine alike."""
+def against(rev: str, path: Path, repeat: int, tmp: Path) -> dict[str, list[float]]:
+    """Parse times (wall and CPU) of the text in ``path`` by the ``dsl`` package of git revision
+    ``rev`` and by this one, each in its own interpreter, taking turns (twice each), so that both
+    see the machine alike."""
     old = tmp / "against"
     old.mkdir()
     archive = subprocess.run(["git", "archive", rev, "dsl"], cwd=ROOT, capture_output=True, check=True).stdout
     subprocess.run(["tar", "-x", "-C", str(old)], input=archive, check=True)
-    times: dict[str, list[float]] = {"rev": [], "this": []}
+    times: dict[str, list[float]] = {"rev": [], "this": [], "rev cpu": [], "this cpu": []}
     for _ in range(2):
         for key, root in (("rev", old), ("this", ROOT)):
             res = subprocess.run([sys.executable, "-c", AGAINST, str(root / "dsl"), str(path), str(repeat)],
                                  capture_output=True, text=True, check=True, cwd=tmp)
-            times[key] += [float(x) for x in res.stdout.split()]
-    return times["rev"], times["this"]
+            wall, cpu = res.stdout.splitlines()
+            times[key] += [float(x) for x in wall.split()]
+            times[key + " cpu"] += [float(x) for x in cpu.split()]
+    return times
 
 
 def main(argv=None) -> int:
@@ -202,13 +210,14 @@ def main(argv=None) -> int:
             imp, tab, prs, build = (float(x) for x in res.stdout.split())
             fresh.append((wall - build, imp, tab, prs, build))
         if args.against:
-            rev_times, this_times = against(args.against, path, args.repeat, Path(tmp))
+            rev = against(args.against, path, args.repeat, Path(tmp))
     fresh.sort()
     f_wall, f_imp, f_tab, f_prs, f_build = fresh[len(fresh) // 2]
 
     rows = [
         ("file", f"{n_lines} lines, {n_tokens} tokens ({n_tokens / n_lines:.1f} per line), {len(text) / 1024:.0f} KiB"),
-        ("tokenize (mdlsim.dsl.parser.scan), best / median", f"{min(tok_times):.3f} s / {statistics.median(tok_times):.3f} s"),
+        ("tokenize (mdlsim.dsl.parser.scan), best / median",
+         f"{min(tok_times):.3f} s / {statistics.median(tok_times):.3f} s"),
         (f"parse (tokens + AST), best of {args.repeat}", f"{min(parse_times):.3f} s"),
         (f"parse, median of {args.repeat}", f"{statistics.median(parse_times):.3f} s"),
         (f"parse, CPU time, best / median of {args.repeat}",
@@ -223,8 +232,11 @@ def main(argv=None) -> int:
     if args.against:
         rows += [
             (f"parse by revision {args.against} / by this one, best of {2 * args.repeat}",
-             f"{min(rev_times):.3f} s / {min(this_times):.3f} s (ratio {min(this_times) / min(rev_times):.2f}; "
+             f"{min(rev['rev']):.3f} s / {min(rev['this']):.3f} s (ratio {min(rev['this']) / min(rev['rev']):.2f}; "
              "each in its own interpreter, taking turns)"),
+            (f"the same, CPU time, best of {2 * args.repeat}",
+             f"{min(rev['rev cpu']):.3f} s / {min(rev['this cpu']):.3f} s "
+             f"(ratio {min(rev['this cpu']) / min(rev['rev cpu']):.2f})"),
         ]
     rows += [
         ("target", f"under 1 s, best of {args.repeat}: wall time "

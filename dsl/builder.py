@@ -424,7 +424,7 @@ class AstBuilder:
         return tuple(components)
 
     def type_prefix(self, children, first, last):
-        return _type_prefix(tuple(self.types[tok] for tok in children))
+        return _type_prefix(tuple(map(self.types.__getitem__, children)))
 
     def type_specifier(self, children, first, last):
         return TypeName(children[0], self._span(first, last))
@@ -597,7 +597,7 @@ class AstBuilder:
         """The reference to a plain name (``component_reference`` of a lone name without
         subscripts, which the parser reduces with its token)."""
         tok = children[0]
-        span = self._tspan(tok)
+        span = _new_span((self.file, self.lines[tok], self.columns[tok], self.end_lines[tok], self.last_columns[tok]))
         return ast.ComponentRef((ast.RefPart(self.texts[tok], (), span),), span)
 
     def array_subscripts(self, children, first, last):
