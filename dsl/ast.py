@@ -1,10 +1,10 @@
 """Typed abstract syntax tree of the .mdl language (docs/language.md).
 
-Every node is a dataclass carrying the ``Span`` of source text it came from, so that every later
-pass can point a diagnostic at ``file:line:col``. Nodes are values: they compare and hash by
-their fields, spans left out, and no pass changes one once the parser has made it (a pass that
-needs another node makes a new one, e.g. with ``dataclasses.replace``). The classes have slots,
-as a parsed model has many nodes and spans.
+Every node is a dataclass carrying the ``Span`` (a named tuple) of source text it came from, so
+that every later pass can point a diagnostic at ``file:line:col``. Nodes are values: they compare
+and hash by their fields, spans left out, and no pass changes one once the parser has made it (a
+pass that needs another node makes a new one, e.g. with ``dataclasses.replace``). The classes
+have slots, as a parsed model has many nodes and spans.
 """
 from __future__ import annotations
 

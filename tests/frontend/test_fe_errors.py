@@ -515,6 +515,30 @@ def test_bad_inverse_annotation_fields(check):
     ]
 
 
+def test_constructs_outside_the_language_and_a_malformed_inverse_annotation(check):
+    """Reported when the file is loaded, at the class name and at the annotation's field; each
+    class after the classes nested in it."""
+    assert check("""
+        model M
+          operator O
+          end O;
+          expandable connector C
+            Real x;
+          end C;
+          Real y;
+        equation
+          y = 1;
+          annotation(inverse(inputs={y}, inputs={y}, outputs=y + 1, eta={2*y}), inverse=3);
+        end M;
+        """) == [
+        (2, 12, "'operator' classes are not part of the .mdl language (docs/language.md)"),
+        (4, 24, "expandable connectors are not part of the .mdl language (docs/language.md)"),
+        (10, 34, "'inputs' is given twice in the inverse annotation"),
+        (10, 54, "inverse annotation field 'outputs' must be a list of variable names, e.g. outputs={v}"),
+        (10, 66, "inverse annotation field 'eta' must list variable names, not expressions"),
+    ]
+
+
 def test_inverse_annotation_names(check):
     assert check("""
         model M
