@@ -201,6 +201,7 @@ def lr_parse(tokens: Tokens, start: str, builder: AstBuilder, failures: list[Par
     state = states[0] = driver.table.start_states[start]
     top = i = 0
     ttype = types[0]
+    push, splice, kept = Push, Splice, _kept        # (locals: the loop runs per token and reduction)
     while True:
         try:
             action = actions[state][ttype]
@@ -210,7 +211,7 @@ def lr_parse(tokens: Tokens, start: str, builder: AstBuilder, failures: list[Par
                 return None
             ttype, state = types[i], states[top]
             continue
-        if type(action) is Push:        # a shift
+        if type(action) is push:        # a shift
             state, follow = action
             value = first = i
             i += 1
@@ -219,7 +220,7 @@ def lr_parse(tokens: Tokens, start: str, builder: AstBuilder, failures: list[Par
             size, rule, build, keep, kind = action
             if size:
                 bottom = top - size + 1
-                children = values[bottom:top + 1] if keep is None else _kept(values, bottom, keep)
+                children = values[bottom:top + 1] if keep is None else kept(values, bottom, keep)
                 first = firsts[bottom]
                 top = bottom - 1
             else:
@@ -228,7 +229,7 @@ def lr_parse(tokens: Tokens, start: str, builder: AstBuilder, failures: list[Par
             if kind == BUILD or (kind == BUILD_OR_PASS and len(children) != 1):
                 value = build(builder, children, first, i - 1)
             elif kind == SPLICE:
-                value = children if type(children) is Splice else Splice(children)
+                value = children if type(children) is splice else splice(children)
             else:
                 value = children[0]
             state, follow = gotos[states[top]][rule]
