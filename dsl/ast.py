@@ -280,8 +280,49 @@ class IfStatement:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-Statement = Union[Assignment, IfStatement]
-EquationItem = Union[Equation, Connect]
+@dataclass(slots=True, unsafe_hash=True)
+class WhenStatement:
+    """``when c then ... elsewhen c2 then ... end when;`` in an algorithm section."""
+
+    branches: tuple[tuple[Expr, tuple["Statement", ...]], ...]
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class CallStatement:
+    """``f(args);`` in an algorithm section (``reinit``, ``assert``, ``terminate``)."""
+
+    call: "Call"
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class IfEquation:
+    """``if c then ... elseif c2 then ... else ... end if;`` among the equations."""
+
+    branches: tuple[tuple[Expr, tuple["EquationItem", ...]], ...]
+    else_: tuple["EquationItem", ...] = ()
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class WhenEquation:
+    """``when c then ... elsewhen c2 then ... end when;`` among the equations."""
+
+    branches: tuple[tuple[Expr, tuple["EquationItem", ...]], ...]
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class CallEquation:
+    """``f(args);`` among the equations (``reinit``, ``assert``, ``terminate``)."""
+
+    call: "Call"
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+Statement = Union[Assignment, IfStatement, WhenStatement, CallStatement]
+EquationItem = Union[Equation, Connect, IfEquation, WhenEquation, CallEquation]
 
 
 # --------------------------------------------------------------------------- classes

@@ -26,6 +26,19 @@ _STRING_ESCAPES = {"n": "\n", "t": "\t", "r": "\r", "\\": "\\", '"': '"', "'": "
 _SECTION_KEYWORDS = ("equation", "algorithm", "protected", "public", "initial")
 
 
+def _when_branches(children, kinds) -> tuple:
+    """The branches of a when equation or statement: (condition, body) of the when, then of
+    each elsewhen (children: WHEN, the condition, THEN, the body and the elsewhens, END, WHEN, the
+    comment)."""
+    body, branches = [], []
+    for c in children[3:]:
+        if type(c) is ElseWhen:
+            branches.append((c.condition, c.body))
+        elif isinstance(c, kinds):
+            body.append(c)
+    return ((children[1], tuple(body)),) + tuple(branches)
+
+
 def unescape(body: str) -> str:
     """The value of a string literal's body: backslash escapes replaced."""
     if "\\" not in body:
@@ -219,9 +232,18 @@ class Else:
     body: tuple
 
 
+@dataclass(slots=True)
+class ElseWhen:
+    """``elsewhen condition then ...`` of a when equation or statement."""
+
+    condition: ast.Expr
+    body: tuple
+
+
 _NO_ARGS = CallArgs([], [])
 _NO_COMMENT = Comment("", None)
-_STATEMENTS = (ast.Assignment, ast.IfStatement)
+_STATEMENTS = (ast.Assignment, ast.IfStatement, ast.WhenStatement, ast.CallStatement)
+_EQUATIONS = (ast.Equation, ast.Connect, ast.IfEquation, ast.WhenEquation, ast.CallEquation)
 _VARIABILITIES = {"DISCRETE": "discrete", "PARAMETER": "parameter", "CONSTANT": "constant"}
 _CAUSALITIES = {"INPUT": "input", "OUTPUT": "output"}
 
@@ -512,6 +534,51 @@ class AstBuilder:
 
     def else_statement(self, children, first, last):
         return Else(tuple(c for c in children[1:] if isinstance(c, _STATEMENTS)))
+
+    def when_statement(self, children, first, last):
+        # WHEN condition THEN statements elsewhen* END WHEN comment
+        return ast.WhenStatement(_when_branches(children, _STATEMENTS), self._span(first, last))
+
+    def elsewhen_statement(self, children, first, last):
+        return ElseWhen(children[1], tuple(c for c in children[3:] if isinstance(c, _STATEMENTS)))
+
+    def call_statement(self, children, first, last):
+        return ast.CallStatement(self._call_of(children, first, last), self._span(first, last))
+
+    def if_equation(self, children, first, last):
+        # IF condition THEN equations elseif* else? END IF comment
+        body, branches, else_ = [], [], ()
+        for c in children[3:]:
+            if type(c) is ElseIf:
+                branches.append((c.condition, c.body))
+            elif type(c) is Else:
+                else_ = c.body
+            elif isinstance(c, _EQUATIONS):
+                body.append(c)
+        return ast.IfEquation(((children[1], tuple(body)),) + tuple(branches), else_, self._span(first, last))
+
+    def elseif_equation(self, children, first, last):
+        return ElseIf(children[1], tuple(c for c in children[3:] if isinstance(c, _EQUATIONS)))
+
+    def else_equation(self, children, first, last):
+        return Else(tuple(c for c in children[1:] if isinstance(c, _EQUATIONS)))
+
+    def when_equation(self, children, first, last):
+        return ast.WhenEquation(_when_branches(children, _EQUATIONS), self._span(first, last))
+
+    def elsewhen_equation(self, children, first, last):
+        return ElseWhen(children[1], tuple(c for c in children[3:] if isinstance(c, _EQUATIONS)))
+
+    def call_equation(self, children, first, last):
+        return ast.CallEquation(self._call_of(children, first, last), self._span(first, last))
+
+    def _call_of(self, children, first, last) -> ast.Call:
+        """The call ``name(args)`` of a call equation or statement (children: the name, the
+        arguments, the comment), with the span of the whole item."""
+        ref, args, comment = children
+        if comment.annotation is not None:
+            self._misplaced_inverse(comment.annotation, "this equation")
+        return ast.Call(ref, tuple(args.args), tuple(args.named), self._span(first, last))
 
     # ------------------------------------------------------------------ expressions
     def binary(self, children, first, last):

@@ -19,14 +19,14 @@ KEYWORDS = {kw: kw.upper() for kw in (
     "within final encapsulated partial class model record block expandable connector type package "
     "function operator end public protected initial equation algorithm import extends flow stream "
     "discrete parameter constant input output each connect if then elseif else or and not true false "
-    "der annotation").split()}
+    "der annotation when elsewhen").split()}
 #: the terminals of the keywords
 KEYWORD_TYPES = frozenset(KEYWORDS.values())
 #: Modelica keywords outside the .mdl language: reserved all the same (the files stay Modelica),
 #: and reported in words when used
 UNSUPPORTED_KEYWORDS = frozenset(
-    "break constrainedby elsewhen enumeration external for impure in inner loop outer pure redeclare "
-    "replaceable return when while".split())
+    "break constrainedby enumeration external for impure in inner loop outer pure redeclare "
+    "replaceable return while".split())
 KEYWORDS.update((kw, "UNSUPPORTED") for kw in UNSUPPORTED_KEYWORDS)
 
 #: operator and punctuation text -> terminal

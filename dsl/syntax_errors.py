@@ -102,8 +102,6 @@ _UNSUPPORTED = {
            "and 'if' statements",
     "while": "'while' loops are not part of the .mdl language: algorithm sections have ':=' assignments "
              "and 'if' statements",
-    "when": "'when' (events) is not part of the .mdl language; use an if-expression",
-    "elsewhen": "'elsewhen' (events) is not part of the .mdl language; use an if-expression",
 }
 
 

@@ -48,6 +48,10 @@ class Section(list):
         self.kind, self.initial = kind, initial
 
 
+STATEMENTS = (ast.Assignment, ast.IfStatement, ast.WhenStatement, ast.CallStatement)
+EQUATIONS = (ast.Equation, ast.Connect, ast.IfEquation, ast.WhenEquation, ast.CallEquation)
+
+
 def tokens_of(children, *types):
     return [c for c in children if isinstance(c, Token) and c.type in types]
 
@@ -236,7 +240,7 @@ class ToAst(Transformer):
         return ast.Assignment(children[0], children[2], self.span(meta))
 
     def if_statement(self, meta, children):
-        body = tuple(c for c in children[3:] if isinstance(c, (ast.Assignment, ast.IfStatement)))
+        body = tuple(c for c in children[3:] if isinstance(c, STATEMENTS))
         branches = [(children[1], body)] + [c[1:] for c in children if isinstance(c, tuple) and c[0] == "elseif"]
         else_ = next((c[1] for c in children if isinstance(c, tuple) and c[0] == "else"), ())
         return ast.IfStatement(tuple(branches), else_, self.span(meta))
@@ -246,6 +250,40 @@ class ToAst(Transformer):
 
     def else_statement(self, meta, children):
         return ("else", tuple(others(children[1:])))
+
+    def _branches(self, children):
+        """(condition, body) of an if or when, then of its elseif/elsewhen parts; the else body."""
+        body = tuple(c for c in children[3:] if isinstance(c, (*STATEMENTS, *EQUATIONS)))
+        branches = [(children[1], body)] + [c[1:] for c in children
+                                            if isinstance(c, tuple) and c[0] in ("elseif", "elsewhen")]
+        else_ = next((c[1] for c in children if isinstance(c, tuple) and c[0] == "else"), ())
+        return tuple(branches), else_
+
+    def when_statement(self, meta, children):
+        return ast.WhenStatement(self._branches(children)[0], self.span(meta))
+
+    def elsewhen_statement(self, meta, children):
+        return ("elsewhen", children[1], tuple(others(children[3:])))
+
+    def call_statement(self, meta, children):
+        ref, (args, named), _ = children
+        return ast.CallStatement(ast.Call(ref, args, named, self.span(meta)), self.span(meta))
+
+    def if_equation(self, meta, children):
+        branches, else_ = self._branches(children)
+        return ast.IfEquation(branches, else_, self.span(meta))
+
+    elseif_equation = elseif_statement
+    else_equation = else_statement
+
+    def when_equation(self, meta, children):
+        return ast.WhenEquation(self._branches(children)[0], self.span(meta))
+
+    elsewhen_equation = elsewhen_statement
+
+    def call_equation(self, meta, children):
+        ref, (args, named), _ = children
+        return ast.CallEquation(ast.Call(ref, args, named, self.span(meta)), self.span(meta))
 
     # ------------------------------------------------------------------ expressions
     def binary(self, meta, children):

@@ -221,6 +221,52 @@ def test_equations_initial_equations_and_if_expressions():
     assert clamp.description == "clamped"
 
 
+def test_if_and_when_equations_and_call_equations():
+    cls = one_class("""
+        model H
+          Real h, v;
+          Boolean b;
+        equation
+          if h > 1 then
+            der(h) = v;
+          elseif h > 0 then
+            der(h) = -v;
+          else
+            der(h) = 0;
+          end if;
+          when {h <= 0, b} then
+            reinit(v, -0.8*pre(v));
+            b = false;
+          elsewhen time > 3 then
+            terminate("done");
+          end when;
+          assert(h < 10, "too high");
+        algorithm
+          when sample(0, 0.1) then
+            b := not pre(b);
+          end when;
+        end H;
+        """)
+    if_eq, when_eq, check = cls.equations
+    assert isinstance(if_eq, ast.IfEquation) and len(if_eq.branches) == 2
+    assert if_eq.branches[0][0] == BinaryOp(">", ref("h"), num("1"))
+    assert if_eq.branches[1][1] == (Equation(Call(ref("der"), (ref("h"),)), UnaryOp("-", ref("v"))),)
+    assert if_eq.else_ == (Equation(Call(ref("der"), (ref("h"),)), num("0")),)
+    assert isinstance(when_eq, ast.WhenEquation) and len(when_eq.branches) == 2
+    (c1, body1), (c2, body2) = when_eq.branches
+    assert c1 == ArrayLit((BinaryOp("<=", ref("h"), num("0")), ref("b")))
+    assert body1[0] == ast.CallEquation(Call(ref("reinit"), (
+        ref("v"), UnaryOp("-", BinaryOp("*", num("0.8"), Call(ref("pre"), (ref("v"),)))))))
+    assert body1[1] == Equation(ref("b"), Bool(False))
+    assert body2 == (ast.CallEquation(Call(ref("terminate"), (String("done"),))),)
+    assert check == ast.CallEquation(Call(ref("assert"), (BinaryOp("<", ref("h"), num("10")), String("too high"))))
+    assert check.span.line == 18 and check.call.name == "assert"
+    (when_stmt,) = cls.algorithms
+    assert isinstance(when_stmt, ast.WhenStatement)
+    assert when_stmt.branches == ((Call(ref("sample"), (num("0"), num("0.1"))),
+                                   (Assignment(ref("b"), UnaryOp("not", Call(ref("pre"), (ref("b"),)))),)),)
+
+
 def test_operators_literals_and_calls():
     e = parse_expression("-2^2 + atan2(y, x)*1.8e-3 - f(a, k=2) <> 0 or true and false")
     left = BinaryOp("-", BinaryOp("+", UnaryOp("-", BinaryOp("^", num("2"), num("2"))),

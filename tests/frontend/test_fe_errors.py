@@ -153,13 +153,11 @@ SYNTAX = {
     "unsupported Modelica construct": (
         """
         model A
-          Real x;
+          outer Real x;
         equation
-          when x > 1 then
-            x = 0;
-          end when;
+          x = 1;
         end A;
-        """, [(4, 3, "'when' (events) is not part of the .mdl language; use an if-expression")]),
+        """, [(2, 3, "'outer' is a Modelica keyword that the .mdl language does not support (docs/language.md)")]),
     "expression expected": (
         """
         model A
@@ -536,6 +534,37 @@ def test_constructs_outside_the_language_and_a_malformed_inverse_annotation(chec
         (10, 34, "'inputs' is given twice in the inverse annotation"),
         (10, 54, "inverse annotation field 'outputs' must be a list of variable names, e.g. outputs={v}"),
         (10, 66, "inverse annotation field 'eta' must list variable names, not expressions"),
+    ]
+
+
+def test_equations_the_compiler_does_not_take_yet(check):
+    """If- and when-equations, when statements and reinit/assert/terminate parse (they are
+    Modelica) and are refused, each where it is written, with what it is."""
+    assert check("""
+        model M
+          Real x;
+          Boolean b;
+        equation
+          if x > 1 then
+            der(x) = 1;
+          else
+            der(x) = 0;
+          end if;
+          when x > 2 then
+            b = true;
+          end when;
+          assert(x < 3, "x too large");
+        algorithm
+          when x > 2.5 then
+            reinit(x, 0);
+          end when;
+        end M;
+        """) == [
+        (5, 3, "if-equations are not supported yet: write each equation with an if-expression "
+               "(y = if c then a else b)"),
+        (10, 3, "'when' (events) is not supported yet; use an if-expression"),
+        (13, 3, "'assert(...)' as an equation or statement is not supported yet"),
+        (15, 3, "'when' (events) is not supported yet; use an if-expression"),
     ]
 
 
