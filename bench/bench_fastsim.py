@@ -164,7 +164,8 @@ def markdown(res: dict, heading: str = "#") -> str:
            f"`SimDrive(Vehicle.from_resource('{VEHICLE}'), cyc).run()` with `cyc = Cycle.from_dict(...)` "
            "built from our cycle (speed in m/s on 1-s steps); ours: `run_cycle(inv, cycle, "
            f"'{DRIVER}', dt=...)` of `models/BasicPowertrain.mdl` in inverse mode (the whole call).", "",
-           "| tool | cycle | grid [s] | samples | best [ms] | median [ms] | core [ms] | distance [km] | fuel [l/100 km] | note |",
+           "| tool | cycle | grid [s] | samples | best [ms] | median [ms] | core [ms] | distance [km] | "
+           "fuel [l/100 km] | note |",
            "|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in res["rows"]:
         out.append(f"| {r['tool']}: {r['what']} | {r['cycle']} | {r['dt']:g} | {r['samples']} | "
@@ -173,7 +174,8 @@ def markdown(res: dict, heading: str = "#") -> str:
                    f"{_fmt(r['fuel_l_per_100km'], '.2f')} | {r['note']} |")
     out += ["", "core: FASTSim `run()` alone (without building the SimDrive); ours `summary.wall_time` "
             "(smoothing + `simulate`, without the summary metrics).", "",
-            "| cycle | our grid [s] | FASTSim best [ms] | ours best [ms] | FASTSim / ours (best) | FASTSim / ours (median) |",
+            "| cycle | our grid [s] | FASTSim best [ms] | ours best [ms] | FASTSim / ours (best) | "
+            "FASTSim / ours (median) |",
             "|---|---:|---:|---:|---:|---:|"]
     for q in res["ratios"]:
         out.append(f"| {q['cycle']} | {q['dt']:g} | {q['fastsim_ms']:.2f} | {_fmt(q['ours_ms'], '.2f')} | "

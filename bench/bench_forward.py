@@ -195,7 +195,8 @@ def main(argv=None) -> int:
              " (the whole call: the integration and the outputs on the grid). Steps: accepted steps; rhs: "
              "evaluations of the model's x′ (with the driver's); error: largest over the states of "
              "max_t |x − x_ref| / max_t |x_ref| against compiled:rodas4 at rtol 1e-10.", "",
-             "| model | input | span | method | rtol | wall [ms] | steps | rhs evaluations | rejected | events | error | speed-up vs LSODA |",
+             "| model | input | span | method | rtol | wall [ms] | steps | rhs evaluations | rejected | events | "
+             "error | speed-up vs LSODA |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     base = {(r[0], r[1], r[4]): r[5] for r in rows if r[3] == "LSODA"}
     for r in rows:
@@ -224,7 +225,8 @@ def main(argv=None) -> int:
         lines += ["", "rumoca side by side: `models/FlexPowertrain.mdl` (the composed model, 4 states) with "
                   "A_eff = 6e-5 and gear = 2 bound in a wrapper model (rumoca takes no input signals), "
                   "1180 s, 0.1-s grid, best of the repeats; ours: the same file, method=\"compiled\":", "",
-                  "| rtol | rumoca [ms] | rumoca v(1180) | compiled [ms] | compiled v(1180) | compiled steps | LSODA [ms] | LSODA v(1180) |",
+                  "| rtol | rumoca [ms] | rumoca v(1180) | compiled [ms] | compiled v(1180) | compiled steps | "
+                  "LSODA [ms] | LSODA v(1180) |",
                   "|---|---|---|---|---|---|---|---|"]
         for rtol, rt, rv, ot, ov, os_, lt, lv in rumo:
             lines.append(f"| {rtol:.0e} | {rt * 1e3:.1f} | {rv:.6g} | {ot * 1e3:.1f} | {ov:.6g} | {os_} | "

@@ -352,7 +352,8 @@ def markdown(res: dict, heading: str = "#") -> str:
         ins = ", ".join(f"{k} = {v}" for k, v in {**c.inputs, **c.known}.items())
         out += [f"{h2} {c.name} ({c.note}); 0 … {c.t_end:g} s, output every {c.dt:g} s ({r['n_points']} points)", "",
                 f"Inputs: {ins}.", "",
-                "| tool | compile [s] | first run [s] | best [ms] | median [ms] | steps | agreement with rumoca (default tol.) | (tight tol.) | note |",
+                "| tool | compile [s] | first run [s] | best [ms] | median [ms] | steps | "
+                "agreement with rumoca (default tol.) | (tight tol.) | note |",
                 "|---|---:|---:|---:|---:|---:|---|---|---|"]
         for ro in r["rows"]:
             if ro.error and not ro.times:
@@ -360,7 +361,8 @@ def markdown(res: dict, heading: str = "#") -> str:
                 continue
             out.append(f"| {ro.tool} | {_f(ro.compile_s)} | {_f(ro.first_s)} | {_f(1e3 * ro.best, '.1f')} | "
                        f"{_f(1e3 * ro.median, '.1f')} | {ro.steps if ro.steps is not None else ''} | "
-                       f"{_agree(ro.agree)} | {_agree(ro.agree_tight)} | {ro.extra}{'; ' + ro.error if ro.error else ''} |")
+                       f"{_agree(ro.agree)} | {_agree(ro.agree_tight)} | "
+                       f"{ro.extra}{'; ' + ro.error if ro.error else ''} |")
         out.append("")
     out += [f"{h2} Ratios (best of the repeats)", "",
             "| model | ours | ours [ms] | rumoca [ms] | ours / rumoca |", "|---|---|---:|---:|---:|"]
@@ -405,7 +407,8 @@ def main(argv=None) -> int:
     machine = (f"{platform.machine()}, {os.cpu_count()} CPUs (shared), Python {platform.python_version()}, "
                f"NumPy {np.__version__}; load average (1 min) {load_before[0]:.2f} before, {load_after[0]:.2f} after")
     text = text.replace("\n\n", f"\n\n`python bench/bench_rumoca.py --repeat {args.repeat}` on {machine}.\n\n", 1)
-    text += f"\nTarget: {verdict}. (Measured on BasicPowertrainIndex1: rumoca cannot simulate the shipped index-2 files.)\n\n"
+    text += (f"\nTarget: {verdict}. (Measured on BasicPowertrainIndex1: "
+             "rumoca cannot simulate the shipped index-2 files.)\n\n")
     text += "What limits us: " + limits_text(res) + "\n"
     print(text)
     out = Path(args.out)

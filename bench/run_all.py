@@ -237,10 +237,12 @@ def profile_of(fn, top: int = 12) -> tuple[str, list[tuple[str, float]]]:
     st = pstats.Stats(prof)
     total = sum(v[2] for v in st.stats.values())
     rows = sorted(st.stats.items(), key=lambda kv: -kv[1][2])[:top]
-    lines = [f"profiled wall time {wall:.3f} s (under cProfile), {total:.3f} s of own time in {len(st.stats)} functions",
+    lines = [f"profiled wall time {wall:.3f} s (under cProfile), "
+             f"{total:.3f} s of own time in {len(st.stats)} functions",
              "", "by own time:", f"{'calls':>9} {'own s':>8} {'own %':>6} {'cum s':>8}  function"]
     for (file, line, fn_name), (cc, nc, tt, ct, _) in rows:
-        lines.append(f"{nc:>9} {tt:>8.3f} {100 * tt / max(total, 1e-12):>5.1f}% {ct:>8.3f}  {_where(file, line, fn_name)}")
+        lines.append(f"{nc:>9} {tt:>8.3f} {100 * tt / max(total, 1e-12):>5.1f}% {ct:>8.3f}  "
+                     f"{_where(file, line, fn_name)}")
     own = []
     for (file, line, fn_name), (cc, nc, tt, ct, _) in st.stats.items():
         rel = _where(file, line, fn_name)
@@ -339,10 +341,12 @@ def basic_inverse(report: Report, repeat: int) -> dict:
                           f"mdlsim.stdlib.use_compiled_inverse(inv) ({c['method']}), best of {repeat}; "
                           f"simulate alone {ms(best(c['simulate']))} ms"),
                   profile=inv_profile, remedy=INV_REMEDY, skip=INV_SKIP)
-    report.target("basic powertrain, inverse, NEDC, 0.1-s grid (NumPy passes, the default)", f"{ms(fig)} ms (median {ms(med(b['wall']))} ms)",
+    report.target("basic powertrain, inverse, NEDC, 0.1-s grid (NumPy passes, the default)",
+                  f"{ms(fig)} ms (median {ms(med(b['wall']))} ms)",
                   "< 2 ms", fig < T_BASIC_INV,
-                  detail=(f"run_cycle(inv, 'NEDC', 'smooth:a=2').summary.wall_time (smoothing + simulate), best of {repeat}; "
-                          f"simulate alone {ms(best(b['simulate']))} ms, smoothing alone {ms(best(b['reference']))} ms, "
+                  detail=(f"run_cycle(inv, 'NEDC', 'smooth:a=2').summary.wall_time (smoothing + simulate), "
+                          f"best of {repeat}; simulate alone {ms(best(b['simulate']))} ms, "
+                          f"smoothing alone {ms(best(b['reference']))} ms, "
                           f"the whole run_cycle call with the summary {ms(best(b['call']))} ms; "
                           f"BasicPowertrainFlat {ms(best(out['BasicPowertrainFlat']['wall']))} ms"),
                   profile=inv_profile,
@@ -353,12 +357,14 @@ def basic_inverse(report: Report, repeat: int) -> dict:
                           "≥ 1000×", False, detail=f.get("error", ""))
             continue
         ratio = best(f["times"]) / fig
-        name = f"inverse ≥ 1000× faster than forward with the PID driver ({'scipy LSODA, the default' if method == 'LSODA' else 'compiled integrator'})"
+        name = ("inverse ≥ 1000× faster than forward with the PID driver "
+                f"({'scipy LSODA, the default' if method == 'LSODA' else 'compiled integrator'})")
         report.target(name, f"{ratio:,.0f}× ({sec(best(f['times']))} s / {ms(fig)} ms)", "≥ 1000×",
                       ratio >= RATIO_FWD_INV,
                       detail=(f"forward: run_cycle(fw, 'NEDC', PIDDriver(kp={kp:g}, ki={ki:g}, u_min={U_MIN_FREE:g}), "
                               f"method='{method}'), best of {len(f['times'])} (all: "
-                              f"{', '.join(sec(x) for x in f['times'])} s), {f['steps']} steps ({f['method'] or 'LSODA'}), "
+                              f"{', '.join(sec(x) for x in f['times'])} s), "
+                              f"{f['steps']} steps ({f['method'] or 'LSODA'}), "
                               f"tracking RMS {f['rms']:.3f} m/s; a ratio of two best-of-N wall times on shared "
                               "cores: compare with the same forward run in the Table 7.1 section"),
                       profile=inv_profile, skip=INV_SKIP,
@@ -402,7 +408,8 @@ def flex_inverse(report: Report, repeat: int) -> dict:
                   profile=profile_c, skip=INV_SKIP,
                   remedy="Largest entries of our code by cumulative time: {top}.")
     fig = best(walls)
-    report.target("flexible powertrain, inverse, NEDC (NumPy passes, the default)", f"{ms(fig)} ms (median {ms(med(walls))} ms)", "< 50 ms",
+    report.target("flexible powertrain, inverse, NEDC (NumPy passes, the default)",
+                  f"{ms(fig)} ms (median {ms(med(walls))} ms)", "< 50 ms",
                   fig < T_FLEX_INV,
                   detail=(f"run_cycle(inv, 'NEDC', 'smooth:a=2').summary.wall_time, best of {len(walls)}; "
                           f"{r.result.stats.get('method')}, {r.summary.steps} grid points"),
@@ -505,11 +512,13 @@ def rumoca_target(report: Report, repeat: int) -> dict | None:
     b = R.basic_ratio(res)
     lsoda_profile = R.lsoda_run(300.0)
     for q in b["rows"]:
-        report.target(f"forward basic powertrain (given inputs) within 3× of rumoca ({q['method'].removeprefix('mdlsim ')})",
+        report.target("forward basic powertrain (given inputs) within 3× of rumoca "
+                      f"({q['method'].removeprefix('mdlsim ')})",
                       f"{q['ratio']:.2f}× ({q['ours_ms']:.1f} ms vs rumoca {q['rumoca_ms']:.1f} ms)", "≤ 3×",
                       q["ratio"] <= RATIO_RUMOCA,
                       detail=("BasicPowertrainIndex1 (the flat file with the index-2 equation differentiated by hand; "
-                              "rumoca reports the shipped basic powertrains structurally singular), 1180 s, 0.1-s grid"),
+                              "rumoca reports the shipped basic powertrains structurally singular), "
+                              "1180 s, 0.1-s grid"),
                       profile=lsoda_profile if "LSODA" in q["method"] else None,
                       skip=("(simulate)", "(simulate_forward)"),
                       remedy=("Profile: the LSODA run over the first 300 s. What limits us: " + R.limits_text(res)
@@ -627,7 +636,8 @@ def compile_times(report: Report, cold_repeat: int, cached_repeat: int) -> dict:
             if best(k_strict) > worst_cached[0]:
                 worst_cached = (best(k_strict), f"{name} {mode}")
             rows.append([name, mode, sec(best(c_load)), sec(med(c_load)), sec(best([c["process"] for c in cold])),
-                         ms(best(k_strict)), ms(med(k_strict)), ms(best(k_load)), ms(best([c["numpy"] for c in cached])),
+                         ms(best(k_strict)), ms(med(k_strict)), ms(best(k_load)),
+                         ms(best([c["numpy"] for c in cached])),
                          ms(best([c["import"] for c in cached])),
                          sec(best([c["process"] for c in cached])), ms(best(inproc)), ms(med(inproc)),
                          f"{1e6 * memo:.0f} µs" if memo == memo else "",
@@ -646,12 +656,14 @@ def compile_times(report: Report, cold_repeat: int, cached_repeat: int) -> dict:
                   remedy=lambda entries: cold_remedy(entries, slow_cold))
     np_import = best([c["numpy"] for d in data.values() for c in d["cached"]])
     worst_wo = max(best([c["load"] for c in d["cached"]]) for d in data.values())
-    report.target("compile of each shipped model, from the cache", f"worst {1e3 * worst_cached[0]:.0f} ms ({worst_cached[1]})",
+    report.target("compile of each shipped model, from the cache",
+                  f"worst {1e3 * worst_cached[0]:.0f} ms ({worst_cached[1]})",
                   "< 0.2 s", worst_cached[0] < T_COMPILE_CACHED,
                   detail=(f"load() in a fresh interpreter on the filled cache, best of {cached_repeat}, including the "
                           f"import of NumPy the generated module triggers (timed apart: {1e3 * np_import:.0f} ms at "
                           f"best; the load without it, worst over the models, {1e3 * worst_wo:.0f} ms); in this "
-                          f"process (NumPy loaded) at most {1e3 * max(best(d['inproc']) for d in data.values()):.0f} ms"),
+                          "process (NumPy loaded) at most "
+                          f"{1e3 * max(best(d['inproc']) for d in data.values()):.0f} ms"),
                   profile=(_profile_cached(worst_cached[1]) if worst_cached[0] >= T_COMPILE_CACHED else None),
                   skip=("(load)", "(lookup)"),
                   remedy=("In a fresh interpreter the cached load is mostly imports: NumPy (which any NumPy "
@@ -666,7 +678,8 @@ def compile_times(report: Report, cold_repeat: int, cached_repeat: int) -> dict:
             f"'process' is the interpreter's whole life (start, imports, compile, exit). Cached, fresh process: the "
             f"same call in a new interpreter on the filled cache (best/median of {cached_repeat}), including the "
             f"import of NumPy that the generated module triggers (the child imports NumPy just before the load to "
-            f"time it apart); `import mdlsim.compiler.pipeline` is not included. Cached, in process: this process, the module "
+            f"time it apart); `import mdlsim.compiler.pipeline` is not included. Cached, in process: "
+            f"this process, the module "
             f"dropped from the in-memory table and read back from the disk cache (best/median of {cached_repeat + 2}); "
             f"'memo' is a repeated `load` served from memory. Forward modules' numba functions are compiled "
             f"lazily at the first compiled run, not here (bench/results/forward.md measures them).\n\n"
@@ -794,7 +807,8 @@ def table_7_1(report: Report, full: bool, repeat: int, diesel_data: dict) -> Non
                         r = run_cycle(inv, cyc, driver=f"smooth:a={a}", **gears)
                         walls.append(r.summary.wall_time)
                     method = str(r.result.stats.get("method", ""))
-                    note = f"best of {len(walls)}, median {sec(med(walls))} s; tracking RMS {r.summary.tracking_rms:.3f} m/s"
+                    note = (f"best of {len(walls)}, median {sec(med(walls))} s; "
+                            f"tracking RMS {r.summary.tracking_rms:.3f} m/s")
                     wall, steps = best(walls), r.summary.steps
                 except Exception as exc:
                     wall, steps, method, note = float("nan"), None, "", "failed: " + short_error(exc, 160)
@@ -837,7 +851,8 @@ def table_7_1(report: Report, full: bool, repeat: int, diesel_data: dict) -> Non
                      "note"], rows)
             + "\n\nDiesel engine, section 7.5's 10-s small-deviation trajectory (0.01-s grid):\n\n"
             + table(["run", "best [s]", "median [s]", "steps", "thesis s / steps"], drows)
-            + "\n\nForward / inverse (mean forward over the drivers run, mean inverse over a = 1, 2, 5; full cycles only):\n\n"
+            + "\n\nForward / inverse (mean forward over the drivers run, mean inverse over a = 1, 2, 5; "
+              "full cycles only):\n\n"
             + table(["model", "cycle", "forward method", "forward [s]", "inverse [s]", "ratio", "thesis fwd / inv"],
                     ratios))
     report.section("Table 7.1 analogue", text)
@@ -885,14 +900,19 @@ def sub_benchmarks(report: Report, full: bool, tmp: Path) -> None:
 
 def headline_section(report: Report, basic, flex, diesel_data, sweep_data) -> None:
     b, f = basic["BasicPowertrain"], basic["forward"]
-    rows = [["BasicPowertrain inverse, run_cycle wall (smoothing + simulate)", ms(best(b["wall"])), ms(med(b["wall"])), len(b["wall"])],
-            ["BasicPowertrain inverse, the whole run_cycle call (with the summary)", ms(best(b["call"])), ms(med(b["call"])), len(b["call"])],
-            ["BasicPowertrain inverse, simulate alone (reference given)", ms(best(b["simulate"])), ms(med(b["simulate"])), len(b["simulate"])],
-            ["BasicPowertrain inverse on its compiled loop (numba), run_cycle wall", ms(best(basic["compiled"]["wall"])),
-             ms(med(basic["compiled"]["wall"])), len(basic["compiled"]["wall"])],
-            ["BasicPowertrain inverse on its compiled loop (numba), simulate alone", ms(best(basic["compiled"]["simulate"])),
-             ms(med(basic["compiled"]["simulate"])), len(basic["compiled"]["simulate"])],
-            ["smoothing alone (smooth:a=2, orders 0-2, 11 801 points)", ms(best(b["reference"])), ms(med(b["reference"])), len(b["reference"])],
+    rows = [["BasicPowertrain inverse, run_cycle wall (smoothing + simulate)", ms(best(b["wall"])),
+             ms(med(b["wall"])), len(b["wall"])],
+            ["BasicPowertrain inverse, the whole run_cycle call (with the summary)", ms(best(b["call"])),
+             ms(med(b["call"])), len(b["call"])],
+            ["BasicPowertrain inverse, simulate alone (reference given)", ms(best(b["simulate"])),
+             ms(med(b["simulate"])), len(b["simulate"])],
+            ["BasicPowertrain inverse on its compiled loop (numba), run_cycle wall",
+             ms(best(basic["compiled"]["wall"])), ms(med(basic["compiled"]["wall"])), len(basic["compiled"]["wall"])],
+            ["BasicPowertrain inverse on its compiled loop (numba), simulate alone",
+             ms(best(basic["compiled"]["simulate"])), ms(med(basic["compiled"]["simulate"])),
+             len(basic["compiled"]["simulate"])],
+            ["smoothing alone (smooth:a=2, orders 0-2, 11 801 points)", ms(best(b["reference"])),
+             ms(med(b["reference"])), len(b["reference"])],
             ["BasicPowertrainFlat inverse, run_cycle wall", ms(best(basic["BasicPowertrainFlat"]["wall"])),
              ms(med(basic["BasicPowertrainFlat"]["wall"])), len(basic["BasicPowertrainFlat"]["wall"])]]
     kp, ki = basic["pid"]
@@ -900,7 +920,8 @@ def headline_section(report: Report, basic, flex, diesel_data, sweep_data) -> No
         rows.append([f"BasicPowertrain forward, PID Kp={kp:g}, Ki={ki:g}, {method}"
                      + (f" ({v['steps']} steps)" if v.get("times") else f" (failed: {v.get('error')})"),
                      ms(best(v["times"])), ms(med(v["times"])), len(v["times"])])
-    rows += [["FlexPowertrain inverse, run_cycle wall", ms(best(flex["wall"])), ms(med(flex["wall"])), len(flex["wall"])],
+    rows += [["FlexPowertrain inverse, run_cycle wall", ms(best(flex["wall"])), ms(med(flex["wall"])),
+              len(flex["wall"])],
              ["FlexPowertrain inverse on its compiled BDF2 (numba), run_cycle wall", ms(best(flex["compiled"])),
               ms(med(flex["compiled"])), len(flex["compiled"])],
              ["DieselEGRVGT inverse, 5 Picard iterations", ms(best(diesel_data[5]["times"])),
@@ -920,7 +941,8 @@ def headline_section(report: Report, basic, flex, diesel_data, sweep_data) -> No
 def render(report: Report, info: dict, args, started: float, l_before, l_after, commit: str) -> str:
     v = info["versions"]
     lines = ["# Benchmarks (issue 7): latest run", "",
-             f"`python bench/run_all.py{' --full' if args.full else ''}` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+             f"`python bench/run_all.py{' --full' if args.full else ''}` on "
+             f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
              f"commit {commit}; {time.perf_counter() - started:.0f} s in all.", "",
              f"**Machine**: {info['cpu']} ({info['clock']}), {info['logical']} logical CPUs"
              + (f" ({info['cores']} cores)" if info["cores"] else "") + f", {info['usable']} usable by this process, "
@@ -937,7 +959,8 @@ def render(report: Report, info: dict, args, started: float, l_before, l_after, 
              "## Targets", "",
              table(["target", "measured", "goal", "verdict"],
                    [[t["name"], t["figure"], t["goal"],
-                     "n/a" if t["met"] is None else ("**met**" if t["met"] else "**missed**")] for t in report.targets]),
+                     "n/a" if t["met"] is None else ("**met**" if t["met"] else "**missed**")]
+                    for t in report.targets]),
              "", "How each was measured:", ""]
     lines += [f"- {t['name']}: {t['detail']}" for t in report.targets if t["detail"]]
     lines.append("")
@@ -956,7 +979,8 @@ def render(report: Report, info: dict, args, started: float, l_before, l_after, 
         elif t.get("profile_error"):
             lines += [f"(profiling failed: {t['profile_error']})", ""]
         else:
-            lines += ["(no profile: the figure is a ratio of two runs profiled elsewhere on this page, or a comparison)", ""]
+            lines += ["(no profile: the figure is a ratio of two runs profiled elsewhere on this page, "
+                      "or a comparison)", ""]
         if t["remedy"]:
             lines += ["What would reach it: " + t["remedy"], ""]
     return "\n".join(lines).rstrip() + "\n"

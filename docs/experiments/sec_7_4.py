@@ -53,7 +53,8 @@ def main():
         f, i = runs[("forward", label)].result, runs[("inverse", label)].result
         m = (cyc.t >= WINDOW[0]) & (cyc.t <= WINDOW[1])
         top.plot(cyc.t[m], cyc.v[m] * 3.6, color="0.6", lw=3, label="NEDC")
-        for res, name, style in ((f, "forward (PID)", dict(color="C0")), (i, "inverse (a = 5)", dict(color="C3", ls="--"))):
+        for res, name, style in ((f, "forward (PID)", dict(color="C0")),
+                                 (i, "inverse (a = 5)", dict(color="C3", ls="--"))):
             w = (res.t >= WINDOW[0]) & (res.t <= WINDOW[1])
             top.plot(res.t[w], res["v"][w] * 3.6, label=name, lw=1.1, **style)
             bottom.plot(res.t[w], (res["v"][w] - cyc.speed(res.t[w])) * 3.6, label=name, lw=1.1, **style)

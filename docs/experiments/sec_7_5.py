@@ -209,8 +209,11 @@ entry of 1; η in Pa, η̃ shown in kPa). Change per iteration: max over t of |�
 {C.table(["iteration", "small trajectory", "large trajectory"], ch_rows)}
 
 The iterates of the small case are indistinguishable after the second iteration, as in the thesis;
-the change shrinks by a factor of about {cases['small']['inv'].stats['changes'][1] / cases['small']['inv'].stats['changes'][2]:.0f} per iteration. For the large trajectory it shrinks by only about
-{cases['large']['inv'].stats['changes'][3] / cases['large']['inv'].stats['changes'][4]:.1f} per iteration: the nonlinearity s(η, Y) − Aη is larger there and the contraction of
+the change shrinks by a factor of about \
+{cases['small']['inv'].stats['changes'][1] / cases['small']['inv'].stats['changes'][2]:.0f} per iteration. \
+For the large trajectory it shrinks by only about
+{cases['large']['inv'].stats['changes'][3] / cases['large']['inv'].stats['changes'][4]:.1f} per iteration: \
+the nonlinearity s(η, Y) − Aη is larger there and the contraction of
 (3.15)–(3.16) weaker.
 
 ## Inverse inputs fed to the forward model (Figures 7.13, 7.15–7.18)
@@ -240,7 +243,8 @@ Sizes of the prescribed deviations and what the inverse asks for:
   and max |Δx_egr| = {small['x_egr']:.2g} (λ moves by {span['small'][0]:.2g}): they coincide, as in Figure
   7.13.
 - Large trajectory: max |Δλ| = {large['lambda']:.2g} and max |Δx_egr| = {large['x_egr']:.2g}, i.e.
-  {large['lambda'] / small['lambda']:.0f} and {large['x_egr'] / small['x_egr']:.0f} times the small case's for a ten times larger λ step: after five iterations the inverse
+  {large['lambda'] / small['lambda']:.0f} and {large['x_egr'] / small['x_egr']:.0f} times the small case's \
+for a ten times larger λ step: after five iterations the inverse
   states and inputs do not satisfy the forward differential equation. Relative to the size of the
   step the mismatch is {100 * large['lambda'] / span['large'][0]:.2g} % of the λ step (small case:
   {100 * small['lambda'] / span['small'][0]:.2g} %). Iterating the same trajectory until the
@@ -248,7 +252,8 @@ Sizes of the prescribed deviations and what the inverse asks for:
   down to the level of the linearised model: in our implementation the large-deviation mismatch is
   the five-iteration result not having converged. The thesis attributes its mismatch to the linear
   approximation in (6.49) being poor far from the origin; that is what slows the convergence here
-  (contraction factor ≈ {cf_large:.1f} instead of ≈ {cf_small:.0f}), but for this trajectory the iteration still converges
+  (contraction factor ≈ {cf_large:.1f} instead of ≈ {cf_small:.0f}), but for this trajectory the iteration \
+still converges
   to a valid inverse. A trajectory far enough out would make it diverge (the run time then reports
   that the Lipschitz condition (3.15)–(3.16) is likely violated).
 - Linearised model: inverse and forward coincide at both sizes (max |Δλ| = {cases['small']['ldev']['lambda']:.2g} and

@@ -168,15 +168,19 @@ PID 1 = (Kp = 1.5e-4, Ki = 1e-5), PID 2 = (Kp = 5e-4, Ki = 5e-6).
 | runs | ours | preserved? | thesis |
 |---|---|---|---|
 | inverse a=2 vs a=1 | {inv_txt} | {yes(inv_kept)} | {yes(thesis_inv_kept)} (8.595 < 8.627, 7.265 < 7.271) |
-| forward brake-free PID 1 vs PID 2 | {free_txt} | {yes(free_kept)} | {yes(thesis_fw_kept)} (8.619 < 8.634, 7.315 > 7.293) |
+| forward brake-free PID 1 vs PID 2 | {free_txt} | {yes(free_kept)} | \
+{yes(thesis_fw_kept)} (8.619 < 8.634, 7.315 > 7.293) |
 | forward A_eff ≥ 0, PID 1 vs PID 2 | {cl_txt} | {yes(cl_kept)} | |
 
 **Finding.** The inverse runs keep their order (a = 2 below a = 1 at both radii), as in the
 thesis; this holds by construction: the implicit driver's speed trace does not depend on the
 vehicle, so r changes only the plant, not the tracking. For the forward runs the thesis found the
 order reversed; in our brake-free forward runs (the like-for-like comparison with the inverse
-runs: both follow the cycle, within {max(rows_out[("free", p)][r].tracking_rms for p in PIDS for r in RADII):.2f} m/s RMS) it is {"also reversed" if not free_kept else "**not** reversed: PID 2 stays below PID 1 at both radii"}; with
-A_eff ≥ 0 it is {"reversed, as in the thesis" if not cl_kept else "not reversed either"}, but there the vehicles do not follow the
+runs: both follow the cycle, within \
+{max(rows_out[("free", p)][r].tracking_rms for p in PIDS for r in RADII):.2f} m/s RMS) it is \
+{"also reversed" if not free_kept else "**not** reversed: PID 2 stays below PID 1 at both radii"}; with
+A_eff ≥ 0 it is {"reversed, as in the thesis" if not cl_kept else "not reversed either"}, \
+but there the vehicles do not follow the
 cycle in the decelerations (RMS error about 2 m/s, 0.6–1 km too far), so that comparison is
 dominated by how far each vehicle coasts. The thesis' forward swap is a
 difference of 0.015–0.022 l/100 km between two particular tunings; whether it happens depends on
@@ -209,7 +213,8 @@ Sensitivity of the inverse a = 2 number (each row changes one thing):
   is the likely reason why our r = 0.45 m number is further above the quick estimate of 7.1 than
   the r = 0.3 m number is above its 8.3: the idle-speed rows of the sensitivity table move the
   r = 0.45 m number about twice as much as the r = 0.3 m one.
-{C.table(["r (m)", "mean engine speed while moving (rpm)", "share of moving time held at idle (%)", "mean p_i while moving (kPa)"], speed_rows)}
+{C.table(["r (m)", "mean engine speed while moving (rpm)", "share of moving time held at idle (%)",
+          "mean p_i while moving (kPa)"], speed_rows)}
 
 - **Gear schedule**: we use the regulation's NEDC gear schedule (6th mapped to 5th); the thesis does
   not say which schedule it used, and a different one moves both numbers.

@@ -210,8 +210,10 @@ def main():
             is_ = [timing[(short, n, cyc)][1] for n in fin_i]
             tf = [THESIS[(short, n, cyc)][0] for n in fin_f]
             ti = [THESIS[(short, n, cyc)][0] for n in fin_i]
-            which = "" if len(fin_f) == 3 else f" (forward: driver{'s' if len(fin_f) > 1 else ''} {', '.join(map(str, fin_f))} only)"
-            ratio_rows.append([short, cyc + which, f"{np.mean(f):.3g}", f"{np.mean(i):.3g}", f"{np.mean(f) / np.mean(i):.3g}",
+            which = "" if len(fin_f) == 3 else (f" (forward: driver{'s' if len(fin_f) > 1 else ''} "
+                                                f"{', '.join(map(str, fin_f))} only)")
+            ratio_rows.append([short, cyc + which, f"{np.mean(f):.3g}", f"{np.mean(i):.3g}",
+                               f"{np.mean(f) / np.mean(i):.3g}",
                                f"{np.mean(fs) / max(np.mean(is_), 1):.3g}",
                                f"{np.mean(tf):.3g}", f"{np.mean(ti):.3g}", f"{np.mean(tf) / np.mean(ti):.3g}"])
     dk = list(diesel)
@@ -242,7 +244,8 @@ times; the step counts do not depend on it).
 All runs one after another on this machine (each forward run in a forked child process, stopped
 and reported if it has not finished after {TIME_LIMIT:g} s): wall time of the simulation call only
 (`run_cycle(...).summary.wall_time`: compiling and loading the generated module are not counted; they
-are cached; a short warm-up run per implicit driver derives the bump kernel's derivatives first). The thesis' numbers are Matlab/Simulink (2005) on the computer of that time: they are
+are cached; a short warm-up run per implicit driver derives the bump kernel's derivatives first). \
+The thesis' numbers are Matlab/Simulink (2005) on the computer of that time: they are
 **not comparable in absolute terms**, only the ratio forward/inverse is. Our forward solver is
 SciPy's LSODA (rtol 1e-6) in Python, integrating plant and PID driver together without a Jacobian;
 the inverse of the basic powertrain is algebraic (one vectorised evaluation on the 0.1-s grid:
@@ -254,7 +257,8 @@ on a 0.01-s grid. Forward drivers: Table 7.2, brake-free (A_eff ≥ {U_MIN_FREE:
 {FTP75_DOWN_KMH} km/h (gears 1↔2 … 4↔5). With the strategy's defaults (up-shifts at about 1400 rpm)
 the inverse basic powertrain fails on FTP75: in the hard accelerations around t = 193 s in 5th gear the
 prescribed speed needs p_i above ambient pressure, where the throttle flow has no authority, and
-the run time stops with "the decoupling matrix beta is singular at t = 193.5 s …". The flexible powertrain's forward runs start from the inverse
+the run time stops with "the decoupling matrix beta is singular at t = 193.5 s …". \
+The flexible powertrain's forward runs start from the inverse
 run's state at t = 0 (see `sec_7_4.md`); the basic powertrain's from its start values with v = 0.
 
 ## Basic and flexible powertrain
@@ -269,7 +273,8 @@ run's state at t = 0 (see `sec_7_4.md`); the basic powertrain's from its start v
 {C.table(["run", "wall time (s)", "steps", "thesis (s)", "thesis steps"], drows)}
 
 Diesel times are the shortest of three calls after an untimed warm-up call (the first call of a
-module pays one-off costs that are larger than these runs). The thesis used one Picard iteration for its timing; the forward diesel run is driven by the inverse
+module pays one-off costs that are larger than these runs). \
+The thesis used one Picard iteration for its timing; the forward diesel run is driven by the inverse
 inputs (there is no forward driver for it). Forward steps are LSODA's; the inverse "steps" are the
 grid points of one pass (the Picard iteration works on the whole grid at once).
 
