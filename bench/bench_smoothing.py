@@ -64,7 +64,10 @@ def main(argv=None) -> int:
            lambda x: f"{x:.1f}", lambda x: f"{x:.1f}"]
     cells = [[f(v) for f, v in zip(fmt, r)] for r in rows]
     widths = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(head)]
-    line = lambda vals: "| " + " | ".join(v.rjust(w) for v, w in zip(vals, widths)) + " |"
+
+    def line(vals):
+        return "| " + " | ".join(v.rjust(w) for v, w in zip(vals, widths)) + " |"
+
     table = "\n".join([line(head), "|" + "|".join("-" * (w + 2) for w in widths) + "|"]
                       + [line(c) for c in cells])
     print(table)

@@ -106,7 +106,7 @@ def main():
     load_before = load_average()
     rows, timing = [], {}
     for short, name in MODELS.items():
-        fw = C.load(name, "forward")
+        C.load(name, "forward")     # loaded once here, so that the forked forward runs find it in memory
         inv = C.load(name, "inverse")
         for a in SMOOTH:        # warm-up: the bump kernel's derivatives are derived once per process
             run_cycle(inv, "NEDC", driver=f"smooth:a={a}", t_end=30.0)
