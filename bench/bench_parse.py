@@ -31,13 +31,11 @@ UNITS = ["kg", "m", "m/s", "Pa", "K", "N.m", "rad/s", "kg/s", "m3", "J/(kg.K)", 
 FUNCS = ["sqrt", "exp", "log", "sin", "cos", "tanh", "abs"]
 
 
-def generate(n_lines: int, seed: int = 1) -> str:
-    """A model of about ``n_lines`` lines: half declarations, half equations, some comments."""
-    rnd = random.Random(seed)
-    n_body = n_lines - 4
-    n_decl = n_body // 2
+def _declarations(rnd: random.Random, n_decl: int) -> tuple[list[str], list[str], list[str]]:
+    """``n_decl`` declaration lines (parameters, variables, some comments) drawn from ``rnd``:
+    (parameter names, variable names, lines)."""
     params, variables = [], []
-    decl_lines, eq_lines = [], []
+    decl_lines = []
     k = 0
     while len(decl_lines) < n_decl:
         k += 1
@@ -60,6 +58,13 @@ def generate(n_lines: int, seed: int = 1) -> str:
             unit = rnd.choice(UNITS)
             decl_lines.append(f'  Real {name}(unit="{unit}", start={rnd.uniform(0, 1e5):.4g}, nominal=1e5) '
                               f'"Variable {k} ({unit})";')
+    return params, variables, decl_lines
+
+
+def _equations(rnd: random.Random, params: list[str], variables: list[str], n_eq: int) -> list[str]:
+    """``n_eq`` equation lines (some continued on a second line, some comments) over the declared
+    names, drawn from ``rnd``."""
+    eq_lines = []
 
     def operand() -> str:
         r = rnd.random()
@@ -81,7 +86,6 @@ def generate(n_lines: int, seed: int = 1) -> str:
             return f"{rnd.choice(FUNCS)}({operand()}/{operand()})"
         return f"({operand()} - {operand()})*{operand()}"
 
-    n_eq = n_body - len(decl_lines)
     j = 0
     while len(eq_lines) < n_eq:
         j += 1
@@ -98,6 +102,16 @@ def generate(n_lines: int, seed: int = 1) -> str:
             eq_lines.append(f"        - {term()};")
         else:
             eq_lines.append(f"  {lhs} = {term()} + {term()} - {operand()};")
+    return eq_lines
+
+
+def generate(n_lines: int, seed: int = 1) -> str:
+    """A model of about ``n_lines`` lines: half declarations, half equations, some comments."""
+    rnd = random.Random(seed)
+    n_body = n_lines - 4
+    n_decl = n_body // 2
+    params, variables, decl_lines = _declarations(rnd, n_decl)
+    eq_lines = _equations(rnd, params, variables, n_body - len(decl_lines))
     lines = ["model Bench \"Generated for bench/bench_parse.py\""] + decl_lines + ["equation"] + eq_lines
     lines += [f"  annotation(inverse(inputs={{{variables[0]}}}, outputs={{{variables[1]}}}));", "end Bench;"]
     return "\n".join(lines) + "\n"

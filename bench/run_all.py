@@ -751,6 +751,63 @@ def _profile_cold(label: str):
 
 # ============================================================================ 3. Table 7.1 analogue
 
+def _table_7_1_ratios(T, timing: dict) -> list:
+    """Forward / inverse rows per model, cycle and forward method: the mean forward wall time over the
+    drivers run on the whole cycle against the mean over the inverse drivers, beside the thesis' means
+    (``timing``: (model, cycle, direction, method) -> wall times)."""
+    ratios = []
+    for short in T.MODELS:
+        for cyc in T.CYCLES:
+            inv_t = np.nanmean(timing.get((short, cyc, "inverse", "inverse"), [np.nan]))
+            th_f = np.mean([T.THESIS[(short, n, cyc)][0] for n in (1, 2, 3)])
+            th_i = np.mean([T.THESIS[(short, n, cyc)][0] for n in (4, 5, 6)])
+            for method in ("LSODA", "compiled"):
+                f = timing.get((short, cyc, "forward", method))
+                if not f:
+                    continue
+                fm = np.nanmean(f)
+                ratios.append([short, cyc, method, sec(fm), sec(inv_t), sec(fm / inv_t) if fm == fm else "",
+                               f"{th_f:.3g} / {th_i:.3g} = {th_f / th_i:.3g}"])
+    return ratios
+
+
+def _table_7_1_diesel_rows(T, d: dict) -> list:
+    """The diesel rows: the inverse with 1 and 5 Picard iterations and the forward runs on its inputs,
+    best and median wall time of ``d`` (the diesel section's measurements) beside the thesis'."""
+    drows = [["inverse, 1 Picard iteration", sec(best(d[1]["times"])), sec(med(d[1]["times"])), d[1]["steps"],
+              f"{T.THESIS_DIESEL['inverse'][0]:g} / {T.THESIS_DIESEL['inverse'][1]}"],
+             ["inverse, 5 Picard iterations", sec(best(d[5]["times"])), sec(med(d[5]["times"])), d[5]["steps"], ""]]
+    for label, f in d["forward"].items():
+        drows.append([f"forward (the inverse's inputs), {label}", sec(best(f["times"])), sec(med(f["times"])),
+                      f.get("steps", "") if f.get("times") else "failed: " + f.get("error", ""),
+                      f"{T.THESIS_DIESEL['forward'][0]:g} / {T.THESIS_DIESEL['forward'][1]}"])
+    return drows
+
+
+def _table_7_1_inverse_rows(T, inv, short: str, cyc: str, gears: dict, repeat: int, timing: dict) -> list:
+    """The inverse runs of model ``short`` on ``cyc`` with Table 7.3's drivers (best of several each):
+    their table rows; each wall time is appended to ``timing`` under (short, cyc, "inverse", "inverse")."""
+    rows = []
+    for n, a in enumerate(T.SMOOTH, start=4):
+        th = T.THESIS[(short, n, cyc)]
+        try:
+            walls = []
+            for _ in range(max(3, repeat // 4)):
+                r = run_cycle(inv, cyc, driver=f"smooth:a={a}", **gears)
+                walls.append(r.summary.wall_time)
+            method = str(r.result.stats.get("method", ""))
+            note = (f"best of {len(walls)}, median {sec(med(walls))} s; "
+                    f"tracking RMS {r.summary.tracking_rms:.3f} m/s")
+            wall, steps = best(walls), r.summary.steps
+        except Exception as exc:
+            wall, steps, method, note = float("nan"), None, "", "failed: " + short_error(exc, 160)
+        timing.setdefault((short, cyc, "inverse", "inverse"), []).append(wall)
+        rows.append([f"{short} {n}", cyc, "inverse", f"a = {a}", method.split(":")[0], sec(wall),
+                     steps if steps is not None else "", f"{th[0]:g} / {th[1]}", note])
+        print("  ", rows[-1][:7], flush=True)
+    return rows
+
+
 def table_7_1(report: Report, full: bool, repeat: int, diesel_data: dict) -> None:
     import table_7_1 as T
     gear_options = getattr(T, "gear_options", lambda cycle: {})
@@ -798,44 +855,9 @@ def table_7_1(report: Report, full: bool, repeat: int, diesel_data: dict) -> Non
                     rows.append([f"{short} {n}", cyc, "forward", f"PID Kp={kp:g}, Ki={ki:g}", label, sec(wall),
                                  steps if steps is not None else "", f"{th[0]:g} / {th[1]}", note])
                     print("  ", rows[-1][:7], flush=True)
-            for n, a in enumerate(T.SMOOTH, start=4):
-                th = T.THESIS[(short, n, cyc)]
-                try:
-                    walls = []
-                    for _ in range(max(3, repeat // 4)):
-                        r = run_cycle(inv, cyc, driver=f"smooth:a={a}", **gears)
-                        walls.append(r.summary.wall_time)
-                    method = str(r.result.stats.get("method", ""))
-                    note = (f"best of {len(walls)}, median {sec(med(walls))} s; "
-                            f"tracking RMS {r.summary.tracking_rms:.3f} m/s")
-                    wall, steps = best(walls), r.summary.steps
-                except Exception as exc:
-                    wall, steps, method, note = float("nan"), None, "", "failed: " + short_error(exc, 160)
-                timing.setdefault((short, cyc, "inverse", "inverse"), []).append(wall)
-                rows.append([f"{short} {n}", cyc, "inverse", f"a = {a}", method.split(":")[0], sec(wall),
-                             steps if steps is not None else "", f"{th[0]:g} / {th[1]}", note])
-                print("  ", rows[-1][:7], flush=True)
-    ratios = []
-    for short in T.MODELS:
-        for cyc in T.CYCLES:
-            inv_t = np.nanmean(timing.get((short, cyc, "inverse", "inverse"), [np.nan]))
-            th_f = np.mean([T.THESIS[(short, n, cyc)][0] for n in (1, 2, 3)])
-            th_i = np.mean([T.THESIS[(short, n, cyc)][0] for n in (4, 5, 6)])
-            for method in ("LSODA", "compiled"):
-                f = timing.get((short, cyc, "forward", method))
-                if not f:
-                    continue
-                fm = np.nanmean(f)
-                ratios.append([short, cyc, method, sec(fm), sec(inv_t), sec(fm / inv_t) if fm == fm else "",
-                               f"{th_f:.3g} / {th_i:.3g} = {th_f / th_i:.3g}"])
-    d = diesel_data
-    drows = [["inverse, 1 Picard iteration", sec(best(d[1]["times"])), sec(med(d[1]["times"])), d[1]["steps"],
-              f"{T.THESIS_DIESEL['inverse'][0]:g} / {T.THESIS_DIESEL['inverse'][1]}"],
-             ["inverse, 5 Picard iterations", sec(best(d[5]["times"])), sec(med(d[5]["times"])), d[5]["steps"], ""]]
-    for label, f in d["forward"].items():
-        drows.append([f"forward (the inverse's inputs), {label}", sec(best(f["times"])), sec(med(f["times"])),
-                      f.get("steps", "") if f.get("times") else "failed: " + f.get("error", ""),
-                      f"{T.THESIS_DIESEL['forward'][0]:g} / {T.THESIS_DIESEL['forward'][1]}"])
+            rows += _table_7_1_inverse_rows(T, inv, short, cyc, gears, repeat, timing)
+    ratios = _table_7_1_ratios(T, timing)
+    drows = _table_7_1_diesel_rows(T, diesel_data)
     scope = ("all three PID drivers of Table 7.2 over the whole cycles (LSODA runs in forked children with "
              f"table_7_1's {getattr(T, 'TIME_LIMIT', 0):g}-s limit)" if full else
              "one PID driver per model (Table 7.2's #2 for the basic, #3 for the flexible powertrain); the "

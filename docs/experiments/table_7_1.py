@@ -102,6 +102,72 @@ def load_average() -> str:
         return "unknown"
 
 
+def diesel_runs() -> dict:
+    """The diesel model on the small trajectory of sec_7_5.py, each the best of three timed calls:
+    the inverse with one Picard iteration (as the thesis) and five, and the forward model driven by
+    the five-iteration inverse's inputs (LSODA at rtol 1e-9 and 1e-6); label -> (wall, steps, result)."""
+    import sec_7_5 as D
+    dinv, dfw = C.load("DieselEGRVGT", "inverse"), C.load("DieselEGRVGT", "forward")
+    t = np.round(np.arange(0.0, D.T_END + D.DT / 2, D.DT), 10)
+    Y = D.trajectories(t, 1.0)
+    diesel = {}
+
+    def best_of(fn, repeat=3):
+        """Shortest of ``repeat`` timed calls after one untimed warm-up call (these runs are short)."""
+        out = fn()
+        times = []
+        for _ in range(repeat):
+            with C.Stopwatch() as sw:
+                out = fn()
+            times.append(sw.seconds)
+        return min(times), out
+
+    for its in (1, 5):
+        sec, ri = best_of(lambda its=its: simulate_inverse(dinv, t, Y, iterations=its))
+        diesel[f"inverse, {its} Picard iteration{'s' if its > 1 else ''}"] = (sec, ri.stats.get("steps"), ri)
+    ri5 = diesel["inverse, 5 Picard iterations"][2]
+    sec, rf = best_of(lambda: D.forward_of(dfw, t, ri5))
+    diesel["forward (inverse inputs), LSODA rtol 1e-9"] = (sec, rf.stats.get("steps"), rf)
+    sec, rf6 = best_of(lambda: dfw.simulate(t, np.asarray(ri5.u), x0=np.asarray(ri5.x)[:, 0], method="LSODA",
+                                            rtol=1e-6))
+    diesel["forward (inverse inputs), LSODA rtol 1e-6"] = (sec, rf6.stats.get("steps"), rf6)
+    return diesel
+
+
+def forward_inverse_ratios(timing: dict, diesel: dict) -> list:
+    """Rows of the ratio table: per model and cycle the mean forward and inverse wall times and steps over
+    the drivers whose runs finished, beside the thesis' means over the same drivers; then the diesel."""
+    ratio_rows = []
+    for short in MODELS:
+        for cyc in CYCLES:
+            # only the runs that finished (a stopped forward run is left out and counted)
+            fin_f = [n for n in (1, 2, 3) if np.isfinite(timing[(short, n, cyc)][0])]
+            fin_i = [n for n in (4, 5, 6) if np.isfinite(timing[(short, n, cyc)][0])]
+            if not fin_f or not fin_i:
+                ratio_rows.append([short, cyc, f"({len(fin_f)} of 3 finished)", f"({len(fin_i)} of 3)", "", "",
+                                   "", "", ""])
+                continue
+            f = [timing[(short, n, cyc)][0] for n in fin_f]
+            i = [timing[(short, n, cyc)][0] for n in fin_i]
+            fs = [timing[(short, n, cyc)][1] for n in fin_f]
+            is_ = [timing[(short, n, cyc)][1] for n in fin_i]
+            tf = [THESIS[(short, n, cyc)][0] for n in fin_f]
+            ti = [THESIS[(short, n, cyc)][0] for n in fin_i]
+            which = "" if len(fin_f) == 3 else (f" (forward: driver{'s' if len(fin_f) > 1 else ''} "
+                                                f"{', '.join(map(str, fin_f))} only)")
+            ratio_rows.append([short, cyc + which, f"{np.mean(f):.3g}", f"{np.mean(i):.3g}",
+                               f"{np.mean(f) / np.mean(i):.3g}",
+                               f"{np.mean(fs) / max(np.mean(is_), 1):.3g}",
+                               f"{np.mean(tf):.3g}", f"{np.mean(ti):.3g}", f"{np.mean(tf) / np.mean(ti):.3g}"])
+    dk = list(diesel)
+    ratio_rows.append(["Diesel", "7.5 trajectory (10 s); forward rtol 1e-6, inverse 1 iteration",
+                       f"{diesel[dk[3]][0]:.3g}", f"{diesel[dk[0]][0]:.3g}",
+                       f"{diesel[dk[3]][0] / diesel[dk[0]][0]:.3g}",
+                       f"{(diesel[dk[3]][1] or 0) / max(diesel[dk[0]][1] or 1, 1):.3g}",
+                       "12.9", "8.66", f"{12.9 / 8.66:.3g}"])
+    return ratio_rows
+
+
 def main():
     load_before = load_average()
     rows, timing = [], {}
@@ -163,65 +229,12 @@ def main():
                             f"stopped after {TIME_LIMIT:g} s" if out[0] == "stopped" else f"failed: {out[1]}"])
         print(clamped[-1][:5], flush=True)
 
-    # diesel: the small trajectory of sec_7_5.py; inverse with one iteration (as the thesis) and five
-    import sec_7_5 as D
-    dinv, dfw = C.load("DieselEGRVGT", "inverse"), C.load("DieselEGRVGT", "forward")
-    t = np.round(np.arange(0.0, D.T_END + D.DT / 2, D.DT), 10)
-    Y = D.trajectories(t, 1.0)
-    diesel = {}
-
-    def best_of(fn, repeat=3):
-        """Shortest of ``repeat`` timed calls after one untimed warm-up call (these runs are short)."""
-        out = fn()
-        times = []
-        for _ in range(repeat):
-            with C.Stopwatch() as sw:
-                out = fn()
-            times.append(sw.seconds)
-        return min(times), out
-
-    for its in (1, 5):
-        sec, ri = best_of(lambda its=its: simulate_inverse(dinv, t, Y, iterations=its))
-        diesel[f"inverse, {its} Picard iteration{'s' if its > 1 else ''}"] = (sec, ri.stats.get("steps"), ri)
-    ri5 = diesel["inverse, 5 Picard iterations"][2]
-    sec, rf = best_of(lambda: D.forward_of(dfw, t, ri5))
-    diesel["forward (inverse inputs), LSODA rtol 1e-9"] = (sec, rf.stats.get("steps"), rf)
-    sec, rf6 = best_of(lambda: dfw.simulate(t, np.asarray(ri5.u), x0=np.asarray(ri5.x)[:, 0], method="LSODA",
-                                            rtol=1e-6))
-    diesel["forward (inverse inputs), LSODA rtol 1e-6"] = (sec, rf6.stats.get("steps"), rf6)
+    diesel = diesel_runs()
     drows = [[k, f"{v[0]:.3g}", f"{v[1]}",
               f"{THESIS_DIESEL['inverse' if k.startswith('inverse') else 'forward'][0]:g}",
               f"{THESIS_DIESEL['inverse' if k.startswith('inverse') else 'forward'][1]}"] for k, v in diesel.items()]
 
-    # ratios forward / inverse per model and cycle (mean over the three drivers of each kind)
-    ratio_rows = []
-    for short in MODELS:
-        for cyc in CYCLES:
-            # only the runs that finished (a stopped forward run is left out and counted)
-            fin_f = [n for n in (1, 2, 3) if np.isfinite(timing[(short, n, cyc)][0])]
-            fin_i = [n for n in (4, 5, 6) if np.isfinite(timing[(short, n, cyc)][0])]
-            if not fin_f or not fin_i:
-                ratio_rows.append([short, cyc, f"({len(fin_f)} of 3 finished)", f"({len(fin_i)} of 3)", "", "",
-                                   "", "", ""])
-                continue
-            f = [timing[(short, n, cyc)][0] for n in fin_f]
-            i = [timing[(short, n, cyc)][0] for n in fin_i]
-            fs = [timing[(short, n, cyc)][1] for n in fin_f]
-            is_ = [timing[(short, n, cyc)][1] for n in fin_i]
-            tf = [THESIS[(short, n, cyc)][0] for n in fin_f]
-            ti = [THESIS[(short, n, cyc)][0] for n in fin_i]
-            which = "" if len(fin_f) == 3 else (f" (forward: driver{'s' if len(fin_f) > 1 else ''} "
-                                                f"{', '.join(map(str, fin_f))} only)")
-            ratio_rows.append([short, cyc + which, f"{np.mean(f):.3g}", f"{np.mean(i):.3g}",
-                               f"{np.mean(f) / np.mean(i):.3g}",
-                               f"{np.mean(fs) / max(np.mean(is_), 1):.3g}",
-                               f"{np.mean(tf):.3g}", f"{np.mean(ti):.3g}", f"{np.mean(tf) / np.mean(ti):.3g}"])
-    dk = list(diesel)
-    ratio_rows.append(["Diesel", "7.5 trajectory (10 s); forward rtol 1e-6, inverse 1 iteration",
-                       f"{diesel[dk[3]][0]:.3g}", f"{diesel[dk[0]][0]:.3g}",
-                       f"{diesel[dk[3]][0] / diesel[dk[0]][0]:.3g}",
-                       f"{(diesel[dk[3]][1] or 0) / max(diesel[dk[0]][1] or 1, 1):.3g}",
-                       "12.9", "8.66", f"{12.9 / 8.66:.3g}"])
+    ratio_rows = forward_inverse_ratios(timing, diesel)
 
     load_after = load_average()
     stopped = [f"{k[0]} powtrn {k[1]} on {k[2]}" for k, v in timing.items() if not np.isfinite(v[0])]
