@@ -9,7 +9,7 @@ the generated code.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from graphlib import TopologicalSorter
 from typing import Iterable, Sequence
 
@@ -18,37 +18,8 @@ import sympy as sp
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, maximum_bipartite_matching
 
+from .ir import Assignment, Block, NewtonBlock
 from .symbolic import NoEvent
-
-
-# ============================================================================ results
-
-@dataclass(frozen=True)
-class Assignment:
-    """``var := expr`` computed from variables known before it."""
-
-    var: sp.Symbol
-    expr: sp.Expr
-    source: int = -1                 # index of the equation it came from
-
-
-@dataclass(frozen=True)
-class NewtonBlock:
-    """Solve ``residuals(tears) = 0`` numerically; ``inner`` computes the torn-out unknowns from the
-    tears; ``jacobian[i][j] = d residual_i / d tear_j`` with the inner assignments substituted."""
-
-    tears: tuple[sp.Symbol, ...]
-    inner: tuple[Assignment, ...]
-    residuals: tuple[sp.Expr, ...]
-    jacobian: tuple[tuple[sp.Expr, ...], ...]
-    sources: tuple[int, ...] = ()
-
-    @property
-    def unknowns(self) -> tuple[sp.Symbol, ...]:
-        return self.tears + tuple(a.var for a in self.inner)
-
-
-Block = Assignment | NewtonBlock
 
 
 # ============================================================================ explicit solving
@@ -165,7 +136,7 @@ def match(graph: csr_matrix) -> np.ndarray:
     return np.asarray(maximum_bipartite_matching(graph, perm_type="column"))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Structure:
     """Dulmage–Mendelsohn view of a (possibly non-square) system after maximum matching."""
 
@@ -211,8 +182,9 @@ def dulmage_mendelsohn(graph: csr_matrix) -> Structure:
             if c >= 0 and c not in under:
                 under.add(c)
                 stack.append(c)
-    return Structure(tuple(int(x) for x in m), tuple(unmatched_rows), tuple(unmatched_cols),
-                     tuple(sorted(over)), tuple(sorted(under)))
+    return Structure(row_match=tuple(int(x) for x in m), unmatched_rows=tuple(unmatched_rows),
+                     unmatched_cols=tuple(unmatched_cols), over_rows=tuple(sorted(over)),
+                     under_cols=tuple(sorted(under)))
 
 
 def blt(residuals: Sequence[sp.Expr], unknowns: Sequence[sp.Symbol]) -> list[tuple[list[int], list[int]]]:
@@ -296,7 +268,7 @@ def solve_block(residuals: list[sp.Expr], unknowns: list[sp.Symbol], sources: li
     if len(unknowns) == 1:
         expr = solve_explicit(residuals[0], unknowns[0])
         if expr is not None:
-            return [Assignment(unknowns[0], expr, sources[0])]
+            return [Assignment(var=unknowns[0], expr=expr, source=sources[0])]
     tears, inner, rest = _tear(residuals, unknowns)
     if len(rest) != len(tears):
         raise ValueError("tearing failed: the block is structurally singular")
@@ -306,7 +278,7 @@ def solve_block(residuals: list[sp.Expr], unknowns: list[sp.Symbol], sources: li
     for var, expr, _ in inner:
         sub[var] = expr.xreplace(sub)
     closed = [r.xreplace(sub) for r in torn]
-    inner_assign = tuple(Assignment(v, e, sources[i]) for v, e, i in inner)
+    inner_assign = tuple(Assignment(var=v, expr=e, source=sources[i]) for v, e, i in inner)
     # linear in the tears: solve them symbolically, then everything is explicit
     jac = sp.Matrix([[sp.diff(r, t) for t in tears] for r in closed])
     linear = all(not (entry.free_symbols & set(tears)) for entry in jac) and \
@@ -318,12 +290,13 @@ def solve_block(residuals: list[sp.Expr], unknowns: list[sp.Symbol], sources: li
         except (ValueError, ZeroDivisionError):
             sol = None
         if sol is not None and not any(s.has(sp.nan, sp.zoo) for s in sol):
-            out: list[Block] = [Assignment(t, sp.together(s) if len(tears) > 1 else s, sources[rest[k]])
+            out: list[Block] = [Assignment(var=t, expr=sp.together(s) if len(tears) > 1 else s,
+                                           source=sources[rest[k]])
                                 for k, (t, s) in enumerate(zip(tears, sol))]
             return out + list(inner_assign)
-    return [NewtonBlock(tuple(tears), inner_assign, tuple(closed),
-                        tuple(tuple(jac[i, j] for j in range(len(tears))) for i in range(len(tears))),
-                        tuple(sources[i] for i in rest))]
+    return [NewtonBlock(tears=tuple(tears), inner=inner_assign, residuals=tuple(closed),
+                        jacobian=tuple(tuple(jac[i, j] for j in range(len(tears))) for i in range(len(tears))),
+                        sources=tuple(sources[i] for i in rest))]
 
 
 def solve_system(residuals: Sequence[sp.Expr], unknowns: Sequence[sp.Symbol]) -> list[Block]:

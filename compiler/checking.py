@@ -7,7 +7,8 @@ from mdlsim.dsl.diagnostics import Diagnostic, DiagnosticSink, MdlError, suggest
 from mdlsim.dsl.loader import Loader, ResolvedClass
 from mdlsim.stdlib import MDL_ROOT
 
-from .flatten import FlatModel, Flattener
+from .flatten import Flattener
+from .ir import FlatModel
 
 
 def _walk(rc: ResolvedClass):

@@ -18,6 +18,8 @@ from mdlsim.dsl.diagnostics import DiagnosticSink, MdlError, suggest
 from mdlsim.dsl.loader import BUILTIN_TYPES, Loader, ResolvedClass
 from mdlsim.stdlib import MDL_ROOT
 
+from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable
+
 #: attributes a modifier may set on a Real/Integer/Boolean variable
 ATTRIBUTES = ("start", "fixed", "min", "max", "unit", "nominal", "displayUnit", "quantity",
               "stateSelect", "unbounded")
@@ -29,83 +31,6 @@ BUILTIN_FUNCTIONS = {
     "pre": 1, "div": 2, "mod": 2, "rem": 2,
 }
 BUILTIN_NAMES = ("time",)
-
-
-# ============================================================================ the flat model
-
-@dataclass(frozen=True)
-class FlatVariable:
-    """One scalar variable, parameter or constant of the flat model."""
-
-    name: str
-    type: str                               # 'Real' | 'Integer' | 'Boolean' | 'String'
-    variability: str                        # 'continuous' | 'discrete' | 'parameter' | 'constant'
-    causality: str                          # 'input' | 'output' | 'local'
-    flow: bool = False
-    binding: ast.Expr | None = None
-    attributes: tuple[tuple[str, ast.Expr], ...] = ()
-    description: str = ""
-    top_level: bool = False                 # declared by the top model itself (its interface)
-    protected: bool = False
-    span: Span = field(compare=False, default=ast.NOWHERE)
-
-    def attr(self, name: str) -> ast.Expr | None:
-        for key, value in self.attributes:
-            if key == name:
-                return value
-        return None
-
-    @property
-    def is_parameter(self) -> bool:
-        return self.variability in ("parameter", "constant")
-
-
-@dataclass(frozen=True)
-class FlatEquation:
-    """``lhs = rhs`` with fully qualified names; ``origin`` says where it came from."""
-
-    lhs: ast.Expr
-    rhs: ast.Expr
-    span: Span = field(compare=False, default=ast.NOWHERE)
-    origin: str = "equation"                # 'equation' | 'binding' | 'connect' | 'unconnected flow'
-    text: str = ""                          # the equation as written, for diagnostics
-
-
-@dataclass(frozen=True)
-class FlatFunction:
-    """A user function, its algorithm with calls resolved to qualified function names."""
-
-    name: str
-    inputs: tuple[tuple[str, ast.Expr | None], ...]          # name, default
-    outputs: tuple[str, ...]
-    locals: tuple[tuple[str, ast.Expr | None], ...]          # protected variables, initial value
-    algorithm: tuple[ast.Statement, ...]
-    span: Span = field(compare=False, default=ast.NOWHERE)
-
-
-@dataclass(frozen=True)
-class FlatModel:
-    name: str
-    file: str
-    variables: tuple[FlatVariable, ...]
-    equations: tuple[FlatEquation, ...]
-    initial_equations: tuple[FlatEquation, ...] = ()
-    functions: tuple[FlatFunction, ...] = ()
-    inverse: ast.InverseSpec | None = None
-    description: str = ""
-    connections: int = 0                    # number of connection sets expanded
-
-    def variable(self, name: str) -> FlatVariable | None:
-        for v in self.variables:
-            if v.name == name:
-                return v
-        return None
-
-    def function(self, name: str) -> FlatFunction | None:
-        for f in self.functions:
-            if f.name == name:
-                return f
-        return None
 
 
 # ============================================================================ modifications
@@ -261,9 +186,10 @@ class Flattener:
         self._check_connectors()
         self._check_references()
         self.sink.raise_if_any()
-        return FlatModel(rc.name, rc.file, tuple(self.variables), tuple(self.equations), tuple(self.initial),
-                         tuple(self._functions[k] for k in sorted(self._functions)), top.inverse,
-                         rc.cls.description, len(self.connects))
+        return FlatModel(name=rc.name, file=rc.file, variables=tuple(self.variables),
+                         equations=tuple(self.equations), initial_equations=tuple(self.initial),
+                         functions=tuple(self._functions[k] for k in sorted(self._functions)),
+                         inverse=top.inverse, description=rc.cls.description, connections=len(self.connects))
 
     def _instantiate(self, rc: ResolvedClass, prefix: str, outer: ModNode | None, stack: tuple[str, ...],
                      top_level: bool = False, span: Span | None = None) -> None:
@@ -417,23 +343,27 @@ class Flattener:
             for k in range(size):
                 element_binding = values[k] if values else None
                 self._add_variable(FlatVariable(
-                    f"{name}[{k + 1}]", type_name, variability, causality or "local", comp.flow,
-                    element_binding, tuple(attrs), comp.description, top_level, comp.protected, comp.name_span))
+                    name=f"{name}[{k + 1}]", type=type_name, variability=variability,
+                    causality=causality or "local", flow=comp.flow, binding=element_binding,
+                    attributes=tuple(attrs), description=comp.description, top_level=top_level,
+                    protected=comp.protected, span=comp.name_span))
             return
         if isinstance(binding, ast.ArrayLit):
             self.sink.add(f"'{comp.name}' is a scalar but is given an array value", binding.span)
             return
         if variability in ("parameter", "constant") or binding is None:
-            self._add_variable(FlatVariable(name, type_name, variability, causality or "local", comp.flow,
-                                            binding, tuple(attrs), comp.description, top_level,
-                                            comp.protected, comp.name_span))
+            self._add_variable(FlatVariable(name=name, type=type_name, variability=variability,
+                                            causality=causality or "local", flow=comp.flow, binding=binding,
+                                            attributes=tuple(attrs), description=comp.description,
+                                            top_level=top_level, protected=comp.protected, span=comp.name_span))
         else:
-            self._add_variable(FlatVariable(name, type_name, variability, causality or "local", comp.flow,
-                                            None, tuple(attrs), comp.description, top_level, comp.protected,
-                                            comp.name_span))
-            self.equations.append(FlatEquation(_ref(name, comp.name_span), binding,
-                                               getattr(binding, "span", comp.span), "binding",
-                                               f"{comp.name} = ..."))
+            self._add_variable(FlatVariable(name=name, type=type_name, variability=variability,
+                                            causality=causality or "local", flow=comp.flow, binding=None,
+                                            attributes=tuple(attrs), description=comp.description,
+                                            top_level=top_level, protected=comp.protected, span=comp.name_span))
+            self.equations.append(FlatEquation(lhs=_ref(name, comp.name_span), rhs=binding,
+                                               span=getattr(binding, "span", comp.span), origin="binding",
+                                               text=f"{comp.name} = ..."))
 
     def _add_variable(self, var: FlatVariable) -> None:
         self.variables.append(var)
@@ -449,7 +379,8 @@ class Flattener:
             return
         lhs = table.qualify(item.lhs, owner)
         rhs = table.qualify(item.rhs, owner)
-        out.append(FlatEquation(lhs, rhs, item.span, "equation", _source_text(item.span)))
+        out.append(FlatEquation(lhs=lhs, rhs=rhs, span=item.span, origin="equation",
+                                text=_source_text(item.span)))
 
     def _expand_connections(self) -> None:
         """Connection sets: equal potentials, zero sum of flows (inside +, outside -), Modelica 9.2."""
@@ -499,14 +430,14 @@ class Flattener:
                             total = ref if inside else ast.UnaryOp("-", ref, span)
                         else:
                             total = ast.BinaryOp("+" if inside else "-", total, ref, span)
-                    self.equations.append(FlatEquation(total, ast.Number(0.0, "0", span, True), span, "connect",
-                                                       f"sum of {var} in connection of "
-                                                       + ", ".join(c for c, _ in members)))
+                    self.equations.append(FlatEquation(
+                        lhs=total, rhs=ast.Number(0.0, "0", span, True), span=span, origin="connect",
+                        text=f"sum of {var} in connection of " + ", ".join(c for c, _ in members)))
                 else:
                     for c, _ in members[1:]:
-                        self.equations.append(FlatEquation(_ref(f"{first_name}.{var}", span),
-                                                           _ref(f"{c}.{var}", span), span, "connect",
-                                                           f"{first_name}.{var} = {c}.{var}"))
+                        self.equations.append(FlatEquation(
+                            lhs=_ref(f"{first_name}.{var}", span), rhs=_ref(f"{c}.{var}", span), span=span,
+                            origin="connect", text=f"{first_name}.{var} = {c}.{var}"))
         # flows of connectors that are not connected from the outside are zero
         for name, (cls, variables) in sorted(self.connectors.items()):
             if name in inside_connected:
@@ -516,8 +447,9 @@ class Flattener:
                     full = f"{name}.{var}"
                     var_obj = self.var_index.get(full)
                     span = var_obj.span if var_obj else ast.NOWHERE
-                    self.equations.append(FlatEquation(_ref(full, span), ast.Number(0.0, "0", span, True),
-                                                       span, "unconnected flow", f"{full} = 0 (not connected)"))
+                    self.equations.append(FlatEquation(
+                        lhs=_ref(full, span), rhs=ast.Number(0.0, "0", span, True), span=span,
+                        origin="unconnected flow", text=f"{full} = 0 (not connected)"))
 
     def _check_references(self) -> None:
         for flat, span, local in self.pending_refs:
@@ -615,7 +547,8 @@ class Flattener:
                           contents.equations[0][0].span)
         table = _FunctionNames(self, contents)
         statements = tuple(table.statement(s, rc) for s in rc.cls.algorithms)
-        return FlatFunction(rc.name, tuple(inputs), tuple(outputs), tuple(locals_), statements, rc.cls.span)
+        return FlatFunction(name=rc.name, inputs=tuple(inputs), outputs=tuple(outputs), locals=tuple(locals_),
+                            algorithm=statements, span=rc.cls.span)
 
 
 # ============================================================================ name qualification

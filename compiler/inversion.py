@@ -19,7 +19,6 @@
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass, field
 from typing import Mapping
 
 import numpy as np
@@ -28,49 +27,13 @@ import sympy as sp
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError, suggest
 
 from . import algebra
-from .algebra import Assignment, Block, NewtonBlock
-from .statespace import StateSpace
+from .ir import InverseSystem, NewtonBlock, OperatingPoint, StateSpace
 from .symbolic import LAMBDIFY_MODULES, TIME, NoEvent, var_symbol, xreplace_shared
 
 
 def y_symbol(output: str, k: int) -> sp.Symbol:
     """The symbol of the k-th derivative of a prescribed output (an entry of Y_d)."""
     return sp.Symbol(f"Y[{output}][{k}]", real=True)
-
-
-@dataclass(frozen=True)
-class OperatingPoint:
-    values: Mapping[str, float]          # states, inputs, known inputs (by name)
-    source: str                          # 'start values' | 'given (--at)' | ...
-
-
-@dataclass(frozen=True)
-class InverseSystem:
-    statespace: StateSpace
-    relative_degree: tuple[int, ...]
-    xi: tuple[sp.Expr, ...]                      # ξ in output order, functions of x (and w, t)
-    y_symbols: tuple[tuple[sp.Symbol, ...], ...]  # per output (y, y', ..., y^(r))
-    eta: tuple[str, ...]
-    eta_reason: str
-    psi_blocks: tuple[Block, ...]                # non-η states from (Y, η)
-    psi_closed: bool
-    phi_r: tuple[sp.Expr, ...]                   # y_i^(r_i) = φ_r,i(x, u)
-    affine: bool
-    alpha: tuple[sp.Expr, ...]                   # φ_r at u = 0 (affine case)
-    beta: tuple[tuple[sp.Expr, ...], ...]        # ∂φ_r/∂u
-    f_eta: tuple[sp.Expr, ...]                   # η' = f_η(x, u)
-    jac_psi: tuple[tuple[sp.Expr, ...], ...]     # ∂(ξ, η)/∂x
-    phi_x: tuple[tuple[sp.Expr, ...], ...]       # ∂φ_r/∂x
-    f_eta_x: tuple[tuple[sp.Expr, ...], ...]
-    f_eta_u: tuple[tuple[sp.Expr, ...], ...]
-    operating_point: OperatingPoint
-    decoupling: np.ndarray                       # β̃ at the operating point
-    zd_matrix: np.ndarray                        # ∂s/∂η at the operating point
-    zd_eigenvalues: np.ndarray
-    zd_class: str
-    zd_linear: bool                              # s(η, Y) is linear in η with constant coefficients
-    singular_where: tuple[str, ...] = ()         # where β vanishes (relative degree undefined)
-    notes: tuple[str, ...] = ()
 
 
 # ============================================================================ helpers
@@ -170,7 +133,7 @@ def operating_point(ss: StateSpace, at: Mapping[str, float] | None = None) -> Op
                 raise _fail(ss, f"--at: '{n}' is not a state or input of the model{suggest(n, pool)}")
             values[n] = float(v)
         source = "start values, with " + ", ".join(f"{n}={v:g}" for n, v in at.items()) + " given"
-    return OperatingPoint(values, source)
+    return OperatingPoint(values=values, source=source)
 
 
 def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSystem:
@@ -261,8 +224,8 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
             op_values = eq
             values = dict(op.values)
             values.update({x.name: float(eq[x]) for x in xs})
-            op = OperatingPoint(values, "an equilibrium at the inputs' start values (the start values "
-                                        "themselves are a degenerate point)")
+            op = OperatingPoint(values=values, source="an equilibrium at the inputs' start values (the start "
+                                                      "values themselves are a degenerate point)")
             op_values = point_values(ss, values)
     decoupling = _matrix(beta, op_values)
     singular_where = _where_singular(ss, beta, xs)
@@ -401,11 +364,13 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
         notes.append("the relative degree is only generically defined: β vanishes where "
                      + "; ".join(singular_where))
     return InverseSystem(
-        ss, tuple(relative_degree), tuple(xi), y_syms, tuple(e.name for e in eta), reason, tuple(psi_blocks),
-        psi_closed, tuple(phi_r), affine, tuple(alpha), tuple(tuple(r) for r in beta), tuple(f_eta),
-        tuple(tuple(r) for r in jac_psi), tuple(tuple(r) for r in phi_x), tuple(tuple(r) for r in f_eta_x),
-        tuple(tuple(r) for r in f_eta_u), op, decoupling, zd, eig, zd_class, zd_linear,
-        tuple(singular_where), tuple(notes))
+        statespace=ss, relative_degree=tuple(relative_degree), xi=tuple(xi), y_symbols=y_syms,
+        eta=tuple(e.name for e in eta), eta_reason=reason, psi_blocks=tuple(psi_blocks), psi_closed=psi_closed,
+        phi_r=tuple(phi_r), affine=affine, alpha=tuple(alpha), beta=tuple(tuple(r) for r in beta),
+        f_eta=tuple(f_eta), jac_psi=tuple(tuple(r) for r in jac_psi), phi_x=tuple(tuple(r) for r in phi_x),
+        f_eta_x=tuple(tuple(r) for r in f_eta_x), f_eta_u=tuple(tuple(r) for r in f_eta_u),
+        operating_point=op, decoupling=decoupling, zd_matrix=zd, zd_eigenvalues=eig, zd_class=zd_class,
+        zd_linear=zd_linear, singular_where=tuple(singular_where), notes=tuple(notes))
 
 
 def _regular(beta, jac_xi, jac_f, values, rho) -> bool:

@@ -12,75 +12,20 @@ and the forward solver stops exactly where its zero-crossing function changes si
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Mapping
-
 import sympy as sp
 
+from mdlsim.dsl import ast
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError, suggest
 
-from .algebra import Assignment, Block, NewtonBlock
-from .structure import Alias, Reduction, StructuredModel
+from .ir import (Assignment, Attributes, Block, EventCondition, Interface, NewtonBlock, Parameters, Solution,
+                 StartValues, StateSpace, StructuredModel)
 from .symbolic import TIME, NoEvent, der_symbol, var_symbol
-
-
-@dataclass(frozen=True)
-class EventCondition:
-    """``symbol`` stands for the relational ``condition``; ``crossing`` is zero on its surface."""
-
-    symbol: sp.Symbol
-    condition: sp.Basic           # in terms of block variables
-    crossing: sp.Expr
-
-
-@dataclass(frozen=True)
-class StateSpace:
-    name: str
-    file: str
-    description: str
-    states: tuple[str, ...]
-    inputs: tuple[str, ...]
-    known: tuple[str, ...]
-    outputs: tuple[str, ...]
-    extra_outputs: tuple[str, ...]
-    discrete: frozenset[str]
-    parameters: tuple[str, ...]
-    parameter_values: Mapping[str, float]
-    dependent: tuple[tuple[str, sp.Expr], ...]
-    blocks: tuple[Block, ...]                      # with event conditions replaced by their symbols
-    events: tuple[EventCondition, ...]
-    output_exprs: tuple[sp.Expr, ...]              # outputs + extra outputs, in block variables
-    f: tuple[sp.Expr, ...] | None                  # closed forms in x, u, w, p, t (real conditions)
-    h: tuple[sp.Expr, ...] | None                  # closed forms of outputs + extra outputs
-    x0: tuple[sp.Expr, ...]                        # start values (in parameters)
-    u0: tuple[sp.Expr, ...]
-    w0: tuple[sp.Expr, ...]
-    input_limits: Mapping[str, tuple[float | None, float | None]]
-    aliases: tuple[Alias, ...]
-    units: Mapping[str, str]
-    descriptions: Mapping[str, str]
-    reduction: Reduction
-    n_equations: int
-    block_sizes: tuple[int, ...]
-    eta_hint: tuple[str, ...] | None = None        # from the inverse annotation
-    eta_hint_source: str = ""
-    nominal: tuple[float, ...] = ()                # size of each state (nominal attribute, else 1)
-    known_blocks: tuple[Assignment, ...] = ()      # piecewise-constant variables kept as symbols in f, h
-    guesses: Mapping[str, float] = field(default_factory=dict)   # start values of Newton unknowns
-
-    @property
-    def implicit(self) -> bool:
-        return any(isinstance(b, NewtonBlock) for b in self.blocks)
-
-    def symbols(self, names) -> list[sp.Symbol]:
-        return [var_symbol(n) for n in names]
 
 
 def _attr_number(var, name: str):
     expr = var.attr(name) if var is not None else None
     if expr is None:
         return None
-    from mdlsim.dsl import ast
     if isinstance(expr, ast.Number):
         return float(expr.value)
     if isinstance(expr, ast.UnaryOp) and expr.op == "-" and isinstance(expr.operand, ast.Number):
@@ -90,7 +35,6 @@ def _attr_number(var, name: str):
 
 def _attr_string(var, name: str) -> str:
     expr = var.attr(name) if var is not None else None
-    from mdlsim.dsl import ast
     return expr.value if isinstance(expr, ast.String) else ""
 
 
@@ -156,20 +100,28 @@ def _resolve_interface(st: StructuredModel, inputs, outputs, source: str):
 def to_statespace(st: StructuredModel, inputs=None, outputs=None, eta=None,
                   source: str = "inverse annotation") -> StateSpace:
     """Build the explicit state-space form of a structured model."""
+    interface = _interface(st, inputs, outputs, source)
+    eta_hint = tuple(eta) if eta is not None else (st.inverse.eta if st.inverse is not None else None)
+    eta_source = ("command line" if eta is not None else "inverse annotation") if eta_hint else ""
+    return StateSpace(
+        name=st.name, file=st.file, description=st.description, interface=interface,
+        params=Parameters(names=st.parameters, values=st.parameter_values, dependent=st.dependent),
+        solution=_solution(st, interface), starts=_start_values(st, interface),
+        attributes=_attributes(st, interface), aliases=st.aliases, reduction=st.reduction,
+        eta_hint=eta_hint, eta_hint_source=eta_source)
+
+
+def _interface(st: StructuredModel, inputs, outputs, source: str) -> Interface:
     inputs, outputs = _resolve_interface(st, inputs, outputs, source)
-    known = tuple(n for n in st.inputs if n not in inputs)
-    extra = tuple(n for n in st.outputs if n not in outputs)
-    aliases = {a.name: a for a in st.aliases}
+    return Interface(states=st.states, inputs=inputs, known=tuple(n for n in st.inputs if n not in inputs),
+                     outputs=outputs, extra_outputs=tuple(n for n in st.outputs if n not in outputs),
+                     discrete=st.discrete)
 
-    def output_expr(name):
-        if name in aliases:
-            a = aliases[name]
-            return a.coefficient * var_symbol(a.target) if a.target else a.coefficient
-        return var_symbol(name)
 
-    # event conditions: relations on continuous quantities (not the discrete known inputs)
+def _event_conditions(st: StructuredModel, io: Interface) -> tuple[EventCondition, ...]:
+    """Relations on continuous quantities (not the discrete known inputs), in block order."""
     continuous = {var_symbol(n) for n in st.states} | {var_symbol(n) for n in st.algebraics} | \
-        {var_symbol(n) for n in inputs} | {var_symbol(n) for n in known if n not in st.discrete} | {TIME}
+        {var_symbol(n) for n in io.inputs} | {var_symbol(n) for n in io.known if n not in st.discrete} | {TIME}
     for b in st.blocks:
         if isinstance(b, NewtonBlock):
             continuous |= set(b.tears)
@@ -178,69 +130,74 @@ def to_statespace(st: StructuredModel, inputs=None, outputs=None, eta=None,
         exprs = [b.expr] if isinstance(b, Assignment) else list(b.residuals) + [a.expr for a in b.inner]
         for e in exprs:
             _collect_event_relations(e, continuous, relations)
-    events = []
-    replace_map = {}
-    for k, rel in enumerate(relations):
-        sym = sp.Symbol(f"_c{k}")
-        crossing = rel.lhs - rel.rhs
-        events.append(EventCondition(sym, rel, crossing))
-        replace_map[rel] = sym
+    return tuple(EventCondition(symbol=sp.Symbol(f"_c{k}"), condition=rel, crossing=rel.lhs - rel.rhs)
+                 for k, rel in enumerate(relations))
+
+
+def _with_events(blocks, events: tuple[EventCondition, ...]) -> tuple[Block, ...]:
+    """The blocks with each event condition replaced by its symbol."""
+    replace_map = {e.condition: e.symbol for e in events}
 
     def rep(e):
         return e.xreplace(replace_map) if replace_map else e
 
-    blocks = []
-    for b in st.blocks:
+    out: list[Block] = []
+    for b in blocks:
         if isinstance(b, Assignment):
-            blocks.append(Assignment(b.var, rep(b.expr), b.source))
+            out.append(Assignment(var=b.var, expr=rep(b.expr), source=b.source))
         else:
-            blocks.append(NewtonBlock(b.tears, tuple(Assignment(a.var, rep(a.expr), a.source) for a in b.inner),
-                                      tuple(rep(r) for r in b.residuals),
-                                      tuple(tuple(rep(e) for e in row) for row in b.jacobian), b.sources))
-    # variables that only depend on parameters and discrete known inputs (a gear ratio) are
-    # piecewise constant: the closed forms keep them as symbols (their time derivative is zero)
+            out.append(NewtonBlock(
+                tears=b.tears, inner=tuple(Assignment(var=a.var, expr=rep(a.expr), source=a.source) for a in b.inner),
+                residuals=tuple(rep(r) for r in b.residuals),
+                jacobian=tuple(tuple(rep(e) for e in row) for row in b.jacobian), sources=b.sources))
+    return tuple(out)
+
+
+def _known_blocks(st: StructuredModel, io: Interface) -> tuple[Assignment, ...]:
+    """Variables that only depend on parameters and discrete known inputs (a gear ratio): piecewise
+    constant, so the closed forms keep them as symbols (their time derivative is zero)."""
     known_syms = {var_symbol(n) for n in st.parameters} | {var_symbol(n) for n, _ in st.dependent} | \
-        {var_symbol(n) for n in known if n in st.discrete}
+        {var_symbol(n) for n in io.known if n in st.discrete}
     known_blocks = []
     for b in st.blocks:
         if isinstance(b, Assignment) and b.expr.free_symbols <= known_syms and not b.var.name.startswith("der("):
             known_blocks.append(b)
             known_syms.add(b.var)
+    return tuple(known_blocks)
+
+
+def _solution(st: StructuredModel, io: Interface) -> Solution:
+    aliases = {a.name: a for a in st.aliases}
+
+    def output_expr(name):
+        if name in aliases:
+            a = aliases[name]
+            return a.coefficient * var_symbol(a.target) if a.target else a.coefficient
+        return var_symbol(name)
+
+    events = _event_conditions(st, io)
+    known_blocks = _known_blocks(st, io)
     known_vars = {b.var for b in known_blocks}
-    # closed forms (only when every block is explicit)
     f = h = None
     if not any(isinstance(b, NewtonBlock) for b in st.blocks):
+        # closed forms (only when every block is explicit), with the real conditions
         sub: dict = {}
         for b in st.blocks:
             if b.var in known_vars:
                 continue
             sub[b.var] = b.expr.xreplace(sub)
         f = tuple(sub.get(der_symbol(n), der_symbol(n)) for n in st.states)
-        h = tuple(output_expr(n).xreplace(sub) for n in outputs + extra)
-    variables = st.variables
-    params = {var_symbol(n) for n in st.parameters} | {var_symbol(n) for n, _ in st.dependent}
+        h = tuple(output_expr(n).xreplace(sub) for n in io.outputs + io.extra_outputs)
+    return Solution(blocks=_with_events(st.blocks, events), events=events,
+                    output_exprs=tuple(output_expr(n) for n in io.outputs + io.extra_outputs),
+                    known_blocks=known_blocks, f=f, h=h)
 
+
+def _start_values(st: StructuredModel, io: Interface) -> StartValues:
     def start(name):
         expr = st.starts.get(name)
-        if expr is None and name in aliases and aliases[name].target:
-            pass
         return expr if expr is not None else sp.Integer(0)
 
-    limits = {}
-    for n in inputs + known + st.states:
-        var = variables.get(n)
-        limits[n] = (_attr_number(var, "min"), _attr_number(var, "max"))
-    units, descriptions = {}, {}
-    for n, var in variables.items():
-        u = _attr_string(var, "unit")
-        if u:
-            units[n] = u
-        if var.description:
-            descriptions[n] = var.description
-    eta_hint = tuple(eta) if eta is not None else (st.inverse.eta if st.inverse is not None else None)
-    eta_source = ("command line" if eta is not None else "inverse annotation") if eta_hint else ""
-    sizes = tuple(1 if isinstance(b, Assignment) else len(b.unknowns) for b in st.blocks)
-    nominal = tuple(abs(_attr_number(variables.get(n), "nominal") or 1.0) for n in st.states)
     # Newton solves start from the start values of their unknowns (as in Modelica), else 0
     pvals = {var_symbol(n): float(v) for n, v in st.parameter_values.items()}
     for n, expr in st.dependent:
@@ -252,10 +209,22 @@ def to_statespace(st: StructuredModel, inputs=None, outputs=None, eta=None,
                 guesses[sym.name] = float(sp.sympify(st.starts[sym.name]).xreplace(pvals))
             except (KeyError, TypeError, ValueError):
                 pass
-    return StateSpace(
-        st.name, st.file, st.description, st.states, inputs, known, outputs, extra, st.discrete,
-        st.parameters, st.parameter_values, st.dependent, tuple(blocks), tuple(events),
-        tuple(output_expr(n) for n in outputs + extra), f, h,
-        tuple(start(n) for n in st.states), tuple(start(n) for n in inputs), tuple(start(n) for n in known),
-        limits, st.aliases, units, descriptions, st.reduction, st.n_equations, sizes, eta_hint, eta_source,
-        nominal, known_blocks=tuple(known_blocks), guesses=guesses)
+    return StartValues(states=tuple(start(n) for n in st.states), inputs=tuple(start(n) for n in io.inputs),
+                       known=tuple(start(n) for n in io.known), guesses=guesses)
+
+
+def _attributes(st: StructuredModel, io: Interface) -> Attributes:
+    variables = st.variables
+    limits = {}
+    for n in io.inputs + io.known + st.states:
+        var = variables.get(n)
+        limits[n] = (_attr_number(var, "min"), _attr_number(var, "max"))
+    units, descriptions = {}, {}
+    for n, var in variables.items():
+        u = _attr_string(var, "unit")
+        if u:
+            units[n] = u
+        if var.description:
+            descriptions[n] = var.description
+    nominal = tuple(abs(_attr_number(variables.get(n), "nominal") or 1.0) for n in st.states)
+    return Attributes(limits=limits, units=units, descriptions=descriptions, nominal=nominal)

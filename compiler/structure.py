@@ -13,8 +13,6 @@ inputs, parameters and time. In order:
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Mapping
 
 import numpy as np
 import sympy as sp
@@ -22,49 +20,8 @@ import sympy as sp
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError
 
 from . import algebra
-from .algebra import Assignment, Block, NewtonBlock
-from .symbolic import TIME, SymbolicModel, SymEquation, der_symbol, is_der, var_symbol
-
-
-@dataclass(frozen=True)
-class Alias:
-    """``name = coefficient * target`` (``target`` None: ``name = coefficient``)."""
-
-    name: str
-    coefficient: sp.Expr
-    target: str | None
-
-
-@dataclass(frozen=True)
-class Reduction:
-    """What index reduction did, for ``mdlc info``."""
-
-    differentiated: tuple[str, ...] = ()          # descriptions of the differentiated equations
-    dummy_derivatives: tuple[str, ...] = ()       # variables demoted from state to algebraic
-    index: int = 1                                # differentiation index before reduction (1 if none)
-
-
-@dataclass(frozen=True)
-class StructuredModel:
-    name: str
-    file: str
-    states: tuple[str, ...]
-    algebraics: tuple[str, ...]                   # every other unknown, in block order
-    inputs: tuple[str, ...]
-    outputs: tuple[str, ...]
-    discrete: frozenset[str]
-    parameters: tuple[str, ...]
-    parameter_values: Mapping[str, float]
-    dependent: tuple[tuple[str, sp.Expr], ...]
-    blocks: tuple[Block, ...]
-    equations: tuple[SymEquation, ...]            # the equations the blocks came from (incl. differentiated)
-    aliases: tuple[Alias, ...]
-    reduction: Reduction
-    starts: Mapping[str, sp.Expr]
-    variables: Mapping                            # name -> FlatVariable
-    inverse: object = None
-    description: str = ""
-    n_equations: int = 0                          # equations of the flat model
+from .ir import Alias, Assignment, Block, NewtonBlock, Reduction, StructuredModel, SymbolicModel, SymEquation
+from .symbolic import TIME, der_symbol, is_der, var_symbol
 
 
 # ============================================================================ alias elimination
@@ -118,7 +75,7 @@ def eliminate_aliases(model: SymbolicModel, residuals: list[sp.Expr], eq_ok: lis
     # top-level inputs can be alias targets (a component input bound to one, ``gearbox.gear = gear``),
     # never dropped
     inputs = {var_symbol(n) for n in model.inputs}
-    params = set(model.parameter_symbols) | {var_symbol(n) for n, _ in model.dependent}
+    params = {var_symbol(n) for n in model.parameters} | {var_symbol(n) for n, _ in model.dependent}
     aliases: list[Alias] = []
     substitution: dict[sp.Symbol, sp.Expr] = {}
     changed = True
@@ -171,7 +128,7 @@ def eliminate_aliases(model: SymbolicModel, residuals: list[sp.Expr], eq_ok: lis
             eq_ok[k] = False
             unknowns.discard(drop)
             coef = _ratio(expr, keep) if keep is not None else expr
-            aliases.append(Alias(drop.name, coef, keep.name if keep is not None else None))
+            aliases.append(Alias(name=drop.name, coefficient=coef, target=keep.name if keep is not None else None))
             changed = True
     # express every alias in terms of surviving variables
     final = []
@@ -179,9 +136,9 @@ def eliminate_aliases(model: SymbolicModel, residuals: list[sp.Expr], eq_ok: lis
         expr = substitution[var_symbol(al.name)]
         syms = [s for s in expr.free_symbols if s in unknowns or s in inputs]
         if len(syms) == 1:
-            final.append(Alias(al.name, _ratio(expr, syms[0]), syms[0].name))
+            final.append(Alias(name=al.name, coefficient=_ratio(expr, syms[0]), target=syms[0].name))
         elif not syms:
-            final.append(Alias(al.name, expr, None))
+            final.append(Alias(name=al.name, coefficient=expr, target=None))
         else:
             final.append(al)
     return final, substitution
@@ -414,10 +371,12 @@ def analyse(model: SymbolicModel) -> StructuredModel:
     blocks = _propagate_constants(blocks)
     algebraics = tuple(b.var.name for b in _flat_assignments(blocks) if not is_der(b.var))
     return StructuredModel(
-        model.name, model.file, tuple(states), algebraics, model.inputs, model.outputs, model.discrete,
-        model.parameters, model.parameter_values, model.dependent, tuple(blocks), tuple(equations),
-        tuple(aliases), reduction, _merged_starts(model, aliases), model.variables, model.inverse,
-        model.description, len(model.equations))
+        name=model.name, file=model.file, states=tuple(states), algebraics=algebraics, inputs=model.inputs,
+        outputs=model.outputs, discrete=model.discrete, parameters=model.parameters,
+        parameter_values=model.parameter_values, dependent=model.dependent, blocks=tuple(blocks),
+        equations=tuple(equations), aliases=tuple(aliases), reduction=reduction,
+        starts=_merged_starts(model, aliases), variables=model.variables, inverse=model.inverse,
+        description=model.description, n_equations=len(model.equations))
 
 
 def _propagate_constants(blocks: list[Block]) -> list[Block]:
@@ -429,12 +388,12 @@ def _propagate_constants(blocks: list[Block]) -> list[Block]:
             expr = b.expr.xreplace(consts) if consts else b.expr
             if expr.is_number:
                 consts[b.var] = expr
-            out.append(Assignment(b.var, expr, b.source))
+            out.append(Assignment(var=b.var, expr=expr, source=b.source))
         elif consts:
-            inner = tuple(Assignment(a.var, a.expr.xreplace(consts), a.source) for a in b.inner)
-            out.append(NewtonBlock(b.tears, inner, tuple(r.xreplace(consts) for r in b.residuals),
-                                   tuple(tuple(e.xreplace(consts) for e in row) for row in b.jacobian),
-                                   b.sources))
+            inner = tuple(Assignment(var=a.var, expr=a.expr.xreplace(consts), source=a.source) for a in b.inner)
+            out.append(NewtonBlock(tears=b.tears, inner=inner, residuals=tuple(r.xreplace(consts) for r in b.residuals),
+                                   jacobian=tuple(tuple(e.xreplace(consts) for e in row) for row in b.jacobian),
+                                   sources=b.sources))
         else:
             out.append(b)
     return out
@@ -444,7 +403,7 @@ def _flat_assignments(blocks):
     for b in blocks:
         if isinstance(b, NewtonBlock):
             for t in b.tears:
-                yield Assignment(t, sp.Integer(0))
+                yield Assignment(var=t, expr=sp.Integer(0))
             yield from b.inner
         else:
             yield b
@@ -557,8 +516,8 @@ def _reduce_index(model, residuals, equations, unknown_names, differentiated):
     for k in range(len(equations), len(pant.eqs)):
         parent = pant.eq_parent[k]
         base_eq = new_eqs[parent]
-        new_eqs.append(SymEquation(pant.eqs[k], base_eq.span, f"d/dt({base_eq.text})" if base_eq.text else "",
-                                   "differentiated"))
+        new_eqs.append(SymEquation(residual=pant.eqs[k], span=base_eq.span,
+                                   text=f"d/dt({base_eq.text})" if base_eq.text else "", origin="differentiated"))
     # highest-order version of each differentiated equation family
     depth = {}
     for k in range(len(pant.eqs)):
@@ -635,5 +594,5 @@ def _reduce_index(model, residuals, equations, unknown_names, differentiated):
     if len(unknowns) != len(pant.eqs):
         raise _fail(model, f"index reduction produced {len(pant.eqs)} equations for {len(unknowns)} unknowns")
     differentiated_text = tuple(new_eqs[pant.eq_parent[k]].describe() for k in range(len(equations), len(pant.eqs)))
-    reduction = Reduction(differentiated_text, tuple(sorted(demoted)), index)
+    reduction = Reduction(differentiated=differentiated_text, dummy_derivatives=tuple(sorted(demoted)), index=index)
     return list(pant.eqs), new_eqs, unknowns, set(states), reduction

@@ -9,16 +9,15 @@ Equations are residuals ``lhs - rhs`` that keep their source span.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Mapping
 
 import sympy as sp
 
 from mdlsim.dsl import ast
 from mdlsim.dsl.ast import Span
-from mdlsim.dsl.diagnostics import DiagnosticSink, MdlError, suggest
+from mdlsim.dsl.diagnostics import DiagnosticSink, suggest
 
-from .flatten import FlatEquation, FlatFunction, FlatModel, FlatVariable
+from .ir import FlatEquation, FlatFunction, FlatModel, SymbolicModel, SymEquation
 
 
 class NoEvent(sp.Function):
@@ -72,48 +71,6 @@ def is_der(sym: sp.Symbol) -> bool:
 def base_of(sym: sp.Symbol) -> str:
     """``'v'`` for ``der(v)`` (and for ``der(der(v))`` the inner ``der(v)``)."""
     return sym.name[4:-1]
-
-
-@dataclass(frozen=True)
-class SymEquation:
-    residual: sp.Expr
-    span: Span = field(compare=False, default=ast.NOWHERE)
-    text: str = ""
-    origin: str = "equation"
-
-    def describe(self) -> str:
-        where = f"{self.span.file}:{self.span.line}" if self.span.line else self.span.file
-        if self.origin in ("connect", "unconnected flow", "binding"):
-            return f"{where} ({self.origin}: {self.text})" if self.text else f"{where} ({self.origin})"
-        return f"line {self.span.line} '{self.text}'" if self.text else where
-
-
-@dataclass(frozen=True)
-class SymbolicModel:
-    """The model as sympy: unknowns, inputs, parameters (kept symbolic) and residual equations."""
-
-    name: str
-    file: str
-    unknowns: tuple[str, ...]                      # continuous variables determined by equations
-    inputs: tuple[str, ...]                        # top-level inputs, continuous and discrete
-    outputs: tuple[str, ...]                       # top-level outputs
-    discrete: frozenset[str]                       # Integer/Boolean inputs: piecewise constant, der = 0
-    parameters: tuple[str, ...]                    # free parameters (values can be set at run time)
-    parameter_values: Mapping[str, float]
-    dependent: tuple[tuple[str, sp.Expr], ...]     # parameters computed from others, in order
-    equations: tuple[SymEquation, ...]
-    initial_equations: tuple[SymEquation, ...]
-    variables: Mapping[str, FlatVariable]          # every flat variable by name (attributes, spans)
-    starts: Mapping[str, sp.Expr]                  # start values (in parameters)
-    inverse: ast.InverseSpec | None = None
-    description: str = ""
-
-    def symbol(self, name: str) -> sp.Symbol:
-        return var_symbol(name)
-
-    @property
-    def parameter_symbols(self) -> tuple[sp.Symbol, ...]:
-        return tuple(var_symbol(n) for n in self.parameters)
 
 
 _RELATIONS = {"<": sp.Lt, "<=": sp.Le, ">": sp.Gt, ">=": sp.Ge, "==": sp.Eq, "<>": sp.Ne}
@@ -466,7 +423,7 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
             if _is_logical(lhs) or _is_logical(rhs):
                 sink.add("an equation cannot equate logical (Boolean) expressions", eq.span)
                 continue
-            out.append(SymEquation(sp.sympify(lhs - rhs), eq.span, eq.text, eq.origin))
+            out.append(SymEquation(residual=sp.sympify(lhs - rhs), span=eq.span, text=eq.text, origin=eq.origin))
         return tuple(out)
 
     equations = convert(model.equations)
@@ -485,9 +442,10 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
                 continue
             starts[v.name] = value
     sink.raise_if_any()
-    return SymbolicModel(model.name, model.file, unknowns, inputs, outputs, discrete, tuple(free), values,
-                         tuple(dependent), equations, initial, variables, starts, model.inverse,
-                         model.description)
+    return SymbolicModel(name=model.name, file=model.file, unknowns=unknowns, inputs=inputs, outputs=outputs,
+                         discrete=discrete, parameters=tuple(free), parameter_values=values,
+                         dependent=tuple(dependent), equations=equations, initial_equations=initial,
+                         variables=variables, starts=starts, inverse=model.inverse, description=model.description)
 
 
 def piecewise_conditions(expr: sp.Expr, events_only: bool = True) -> list[sp.Basic]:

@@ -11,7 +11,7 @@ import sympy as sp
 
 numba = pytest.importorskip("numba")
 
-from mdlsim.compiler.algebra import Assignment, NewtonBlock  # noqa: E402
+from mdlsim.compiler.ir import Assignment, NewtonBlock  # noqa: E402
 from mdlsim.compiler.codegen.names import Names  # noqa: E402
 from mdlsim.compiler.codegen.printing import CompiledPrinter  # noqa: E402
 from mdlsim.compiler.codegen.inverse_compiled import compiled_newton  # noqa: E402
@@ -46,7 +46,7 @@ def test_two_tears_converge_to_the_analytic_root():
 
 def test_an_inner_unknown_is_computed_from_the_tears():
     # z := a + 1 (torn out); z^3 = 8 -> a = 1
-    solve = _solver(_block((z**3 - 8,), (a,), (Assignment(z, a + 1),)))
+    solve = _solver(_block((z**3 - 8,), (a,), (Assignment(var=z, expr=a + 1),)))
     tear = np.array([5.0])
     assert solve(tear) == 0
     assert tear[0] == pytest.approx(1.0, rel=1e-12)
