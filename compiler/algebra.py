@@ -1,24 +1,23 @@
 """Equation-system algebra shared by the structural pass and the inversion pass.
 
-Bipartite matching and strongly connected components come from scipy; this module turns them into
-a block lower triangular (BLT) sequence of blocks and solves each block: explicitly where the
-unknown can be isolated (linear, or occurring once under invertible operations), by symbolic
-linear algebra on a torn block where the torn residuals are linear, otherwise by leaving a Newton
+A square system of sympy residuals is put in block lower triangular (BLT) order
+(``structural.blt``) and each block is solved: explicitly where the unknown can be isolated
+(linear, or occurring once under invertible operations), by symbolic linear algebra on a torn
+block (``structural.tearing``) where the torn residuals are linear, otherwise by leaving a Newton
 solve (tear variables, the causal inner assignments, residuals and their symbolic Jacobian) for
 the generated code.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from graphlib import TopologicalSorter
 from typing import Iterable, Sequence
 
 import numpy as np
 import sympy as sp
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components, maximum_bipartite_matching
 
 from .ir import Assignment, Block, NewtonBlock
+from .structural.blt import block_lower_triangular
+from .structural.tearing import tear
 from .symbolic import NoEvent
 
 
@@ -114,9 +113,10 @@ def solve_explicit(residual: sp.Expr, var: sp.Symbol) -> sp.Expr | None:
     return None
 
 
-# ============================================================================ matching and BLT
+# ============================================================================ structure of a system
 
 def incidence(residuals: Sequence[sp.Expr], unknowns: Sequence[sp.Symbol]) -> csr_matrix:
+    """The incidence graph: entry (i, j) when residual ``i`` contains unknown ``j``."""
     index = {u: j for j, u in enumerate(unknowns)}
     rows, cols = [], []
     for i, r in enumerate(residuals):
@@ -129,139 +129,13 @@ def incidence(residuals: Sequence[sp.Expr], unknowns: Sequence[sp.Symbol]) -> cs
     return csr_matrix((data, (rows, cols)), shape=(len(residuals), len(unknowns)))
 
 
-def match(graph: csr_matrix) -> np.ndarray:
-    """``m[i]`` = column matched to row ``i`` or -1 (scipy's Hopcroft–Karp)."""
-    if graph.shape[0] == 0 or graph.shape[1] == 0:
-        return -np.ones(graph.shape[0], dtype=int)
-    return np.asarray(maximum_bipartite_matching(graph, perm_type="column"))
-
-
-@dataclass(frozen=True, kw_only=True)
-class Structure:
-    """Dulmage–Mendelsohn view of a (possibly non-square) system after maximum matching."""
-
-    row_match: tuple[int, ...]
-    unmatched_rows: tuple[int, ...]
-    unmatched_cols: tuple[int, ...]
-    over_rows: tuple[int, ...]        # rows in the over-determined part
-    under_cols: tuple[int, ...]       # columns in the under-determined part
-
-    @property
-    def perfect(self) -> bool:
-        return not self.unmatched_rows and not self.unmatched_cols
-
-
-def dulmage_mendelsohn(graph: csr_matrix) -> Structure:
-    """Maximum matching, then the over-/under-determined parts by alternating paths."""
-    m = match(graph)
-    n_rows, n_cols = graph.shape
-    col_match = -np.ones(n_cols, dtype=int)
-    for i, j in enumerate(m):
-        if j >= 0:
-            col_match[j] = i
-    unmatched_rows = [i for i in range(n_rows) if m[i] < 0]
-    unmatched_cols = [j for j in range(n_cols) if col_match[j] < 0]
-    csc = graph.tocsc()
-    # over-determined: rows reachable from unmatched rows by (row -col-> matched row) paths
-    over = set(unmatched_rows)
-    stack = list(unmatched_rows)
-    while stack:
-        i = stack.pop()
-        for j in graph.indices[graph.indptr[i]:graph.indptr[i + 1]]:
-            r = col_match[j]
-            if r >= 0 and r not in over:
-                over.add(r)
-                stack.append(r)
-    # under-determined: columns reachable from unmatched columns by (col -row-> matched col)
-    under = set(unmatched_cols)
-    stack = list(unmatched_cols)
-    while stack:
-        j = stack.pop()
-        for i in csc.indices[csc.indptr[j]:csc.indptr[j + 1]]:
-            c = m[i]
-            if c >= 0 and c not in under:
-                under.add(c)
-                stack.append(c)
-    return Structure(row_match=tuple(int(x) for x in m), unmatched_rows=tuple(unmatched_rows),
-                     unmatched_cols=tuple(unmatched_cols), over_rows=tuple(sorted(over)),
-                     under_cols=tuple(sorted(under)))
-
-
 def blt(residuals: Sequence[sp.Expr], unknowns: Sequence[sp.Symbol]) -> list[tuple[list[int], list[int]]]:
-    """Block lower triangular order of a square, structurally regular system.
-
-    Returns ``[(equation indices, unknown indices), ...]`` in evaluation order (each block only
-    needs unknowns of earlier blocks); blocks are strongly connected components (scipy).
-    """
-    graph = incidence(residuals, unknowns)
-    m = match(graph)
-    if (m < 0).any():
-        raise ValueError("system is structurally singular")
-    n = len(residuals)
-    col_to_row = np.empty(n, dtype=int)
-    col_to_row[m] = np.arange(n)
-    # edge i -> k when equation i uses the unknown solved by equation k
-    coo = graph.tocoo()
-    src = coo.row
-    dst = col_to_row[coo.col]
-    keep = src != dst
-    dep = csr_matrix((np.ones(int(keep.sum()), dtype=np.int8), (src[keep], dst[keep])), shape=(n, n))
-    n_comp, labels = connected_components(dep, directed=True, connection="strong")
-    members: dict[int, list[int]] = {}
-    for i, lab in enumerate(labels):
-        members.setdefault(int(lab), []).append(i)
-    sorter: TopologicalSorter = TopologicalSorter()
-    for lab in range(n_comp):
-        sorter.add(lab)
-    for a, b in zip(src[keep], dst[keep]):
-        la, lb = int(labels[a]), int(labels[b])
-        if la != lb:
-            sorter.add(la, lb)        # la depends on lb
-    order = list(sorter.static_order())
-    # deterministic: static_order is deterministic for a given insertion order
-    return [(sorted(members[lab]), sorted(int(m[i]) for i in members[lab])) for lab in order]
+    """Block lower triangular order of a square, structurally regular system (``structural.blt``):
+    ``[(equation indices, unknown indices), ...]`` in evaluation order."""
+    return block_lower_triangular(incidence(residuals, unknowns))
 
 
 # ============================================================================ solving blocks
-
-def _tear(residuals: list[sp.Expr], unknowns: list[sp.Symbol]):
-    """Cellier-style tearing: causal assignments where possible, tear the busiest variable otherwise.
-
-    Returns (tears, inner assignments in order (var, expr, equation index), residual equation indices).
-    """
-    remaining_eqs = list(range(len(residuals)))
-    unknown_set = set(unknowns)
-    known: set[sp.Symbol] = set()
-    tears: list[sp.Symbol] = []
-    inner: list[tuple[sp.Symbol, sp.Expr, int]] = []
-    free = {i: residuals[i].free_symbols & unknown_set for i in remaining_eqs}
-    while len(known) < len(unknowns):
-        progress = False
-        for i in list(remaining_eqs):
-            open_vars = free[i] - known
-            if len(open_vars) == 1:
-                (var,) = open_vars
-                expr = solve_explicit(residuals[i], var)
-                if expr is not None:
-                    inner.append((var, expr, i))
-                    known.add(var)
-                    remaining_eqs.remove(i)
-                    progress = True
-                    break
-        if progress:
-            continue
-        # tear: the open variable that occurs in most remaining equations
-        counts: dict[sp.Symbol, int] = {}
-        for i in remaining_eqs:
-            for v in free[i] - known:
-                counts[v] = counts.get(v, 0) + 1
-        if not counts:
-            break
-        var = max(sorted(counts, key=lambda s: s.name), key=lambda s: counts[s])
-        tears.append(var)
-        known.add(var)
-    return tears, inner, remaining_eqs
-
 
 def solve_block(residuals: list[sp.Expr], unknowns: list[sp.Symbol], sources: list[int]) -> list[Block]:
     """Explicit assignments for one BLT block, or a Newton block where it must stay implicit."""
@@ -269,7 +143,11 @@ def solve_block(residuals: list[sp.Expr], unknowns: list[sp.Symbol], sources: li
         expr = solve_explicit(residuals[0], unknowns[0])
         if expr is not None:
             return [Assignment(var=unknowns[0], expr=expr, source=sources[0])]
-    tears, inner, rest = _tear(residuals, unknowns)
+    unknown_set = set(unknowns)
+    torn_loop = tear([r.free_symbols & unknown_set for r in residuals], unknowns,
+                     lambda i, var: solve_explicit(residuals[i], var), key=lambda s: s.name)
+    tears, rest = list(torn_loop.tears), list(torn_loop.residuals)
+    inner = torn_loop.assignments
     if len(rest) != len(tears):
         raise ValueError("tearing failed: the block is structurally singular")
     # residuals of the tears, with the inner assignments substituted (innermost last)

@@ -21,7 +21,7 @@ from mdlsim.stdlib.runtime import import_text
 KEY_CHARS = 24                           # hex digits of the hashes in the cache's file names
 FINGERPRINT_CHARS = 16
 #: the compiler's own sources, whose names, sizes and times make the fingerprint
-_SOURCE_FOLDERS = (("dsl", ""), ("compiler", ""), ("compiler", "codegen"))
+_SOURCE_FOLDERS = (("dsl", ""), ("compiler", ""), ("compiler", "codegen"), ("compiler", "structural"))
 _SOURCE_SUFFIXES = (".py", ".lark")
 
 _MODULES: dict[str, ModuleType] = {}     # module file -> the module imported from it
