@@ -19,6 +19,7 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass, replace
 from typing import Mapping
 
 import numpy as np
@@ -29,6 +30,14 @@ from mdlsim.dsl.diagnostics import Diagnostic, MdlError, suggest
 from . import algebra
 from .ir import InverseSystem, NewtonBlock, OperatingPoint, StateSpace
 from .symbolic import LAMBDIFY_MODULES, TIME, NoEvent, var_symbol, xreplace_shared
+
+
+#: random points near the operating point at which an expression is tested for being zero
+N_PROBES = 3
+PROBE_SEED = 7
+#: where β vanishes is searched for on a grid of ROOT_GRID points over [0, ROOT_RANGE × the operating point]
+ROOT_GRID = 4001
+ROOT_RANGE = 4.0
 
 
 def y_symbol(output: str, k: int) -> sp.Symbol:
@@ -120,6 +129,7 @@ def point_values(ss: StateSpace, values: Mapping[str, float]) -> dict:
 
 
 def operating_point(ss: StateSpace, at: Mapping[str, float] | None = None) -> OperatingPoint:
+    """The start values of states and inputs, with those given in ``at`` instead."""
     pv = _param_values(ss)
     values: dict[str, float] = {}
     for names, starts in ((ss.states, ss.x0), (ss.inputs, ss.u0), (ss.known, ss.w0)):
@@ -136,12 +146,103 @@ def operating_point(ss: StateSpace, at: Mapping[str, float] | None = None) -> Op
     return OperatingPoint(values=values, source=source)
 
 
+@dataclass(frozen=True, kw_only=True)
+class _Problem:
+    """What every step of the inversion reads: the state space, its symbols, f and h, the
+    operating point and a few random points near it (for the zero tests of ``_is_zero``)."""
+
+    ss: StateSpace
+    xs: list[sp.Symbol]
+    us: list[sp.Symbol]
+    continuous_w: list[sp.Symbol]          # known inputs that are not discrete
+    f: list[sp.Expr]
+    h: list[sp.Expr]                       # the prescribed outputs' closed forms
+    op: OperatingPoint
+    op_values: dict
+    probes: list[dict]
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Degrees:
+    """Step 1: the relative degrees, ξ = (y, y', ..., y^(r-1)) per output, y^(r) = φ_r(x, u) and
+    L_f^(r-1) h (whose Lie derivative φ_r is)."""
+
+    relative_degree: list[int]
+    xi: list[sp.Expr]
+    phi_r: list[sp.Expr]
+    before_r: list[sp.Expr | None]
+
+    @property
+    def rho(self) -> int:
+        return sum(self.relative_degree)
+
+
 def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSystem:
     """The inverse system of ``ss`` (see the module docstring)."""
+    _check_posed(ss)
+    p = _problem(ss, at)
+    n, q = len(p.xs), len(p.h)
+    # ------------------------------------------------------------ 1. relative degree
+    deg = _relative_degrees(p)
+    if deg.rho > n:
+        raise _fail(ss, f"the relative degrees {tuple(deg.relative_degree)} add up to more than the {n} states")
+    beta = [[sp.diff(pr, u) for u in p.us] for pr in deg.phi_r]
+    jac_xi = [[sp.diff(e, x) for x in p.xs] for e in deg.xi]
+    jac_f = [[sp.diff(fi, x) for x in p.xs] for fi in p.f]
+    # ∂φ_r/∂x, also the linearisation's
+    phi_x = [_lie_jacobian(p, psi, jac_f) if r == 1 else [sp.diff(pr, x) for x in p.xs]
+             for pr, psi, r in zip(deg.phi_r, deg.before_r, deg.relative_degree)]
+    if not at and not (_regular(beta, jac_xi, jac_f, p.op_values, deg.rho) and _smooth_at(phi_x, p.op_values)):
+        p = _at_equilibrium(p, beta, jac_xi, jac_f, phi_x, deg.rho)
+    # decoupling matrix (3.5) at the operating point
+    decoupling = _matrix(beta, p.op_values)
+    singular_where = _where_singular(ss, beta, p.xs)
+    if not np.all(np.isfinite(decoupling)) or np.linalg.matrix_rank(decoupling) < q:
+        raise _undefined_degree(ss, p.op, decoupling, singular_where)
+    affine = all(not (e.free_symbols & set(p.us)) for row in beta for e in row)
+    alpha = [pr.xreplace({u: 0 for u in p.us}) for pr in deg.phi_r] if affine else []
+    # ------------------------------------------------------------ 2. η
+    y_syms = tuple(tuple(y_symbol(o, k) for k in range(r + 1)) for o, r in zip(ss.outputs, deg.relative_degree))
+    eta, reason = _choose_eta(p, deg, _matrix(jac_xi, p.op_values) if deg.xi else np.zeros((0, n)))
+    # ------------------------------------------------------------ 3. ψ⁻¹
+    xi_syms = [s for ys, r in zip(y_syms, deg.relative_degree) for s in ys[:r]]
+    rest = [x for x in p.xs if x not in eta]
+    try:
+        psi_blocks = algebra.solve_system([e - ys for e, ys in zip(deg.xi, xi_syms)], rest) if rest else []
+    except ValueError:
+        raise _fail(ss, "the inverse coordinate change ψ⁻¹ is structurally singular") from None
+    psi_closed = not any(isinstance(b, NewtonBlock) for b in psi_blocks)
+    # ------------------------------------------------------------ 4. α, β, zero dynamics
+    eta_idx = [p.xs.index(e) for e in eta]
+    f_eta = [p.f[k] for k in eta_idx]
+    jac_psi = [[sp.diff(e, x) for x in p.xs] for e in deg.xi] + \
+        [[sp.Integer(1 if x == e else 0) for x in p.xs] for e in eta]
+    lin = _Linearisation(jac_psi=jac_psi, beta=beta, phi_x=phi_x, f_eta_x=[jac_f[k] for k in eta_idx],
+                         f_eta_u=[[sp.diff(fe, u) for u in p.us] for fe in f_eta], rho=deg.rho, d=len(eta))
+    # ------------------------------------------------------------ 5. linearised zero dynamics
+    zd, eig, zd_class, reason = _classify_zero_dynamics(p, lin, reason)
+    zd_linear = len(eta) > 0 and _is_linear_zero_dynamics(f_eta, p.xs + p.us, psi_blocks, deg.phi_r) \
+        and psi_closed and affine
+    notes = []
+    if singular_where:
+        notes.append("the relative degree is only generically defined: β vanishes where "
+                     + "; ".join(singular_where))
+    return InverseSystem(
+        statespace=ss, relative_degree=tuple(deg.relative_degree), xi=tuple(deg.xi), y_symbols=y_syms,
+        eta=tuple(e.name for e in eta), eta_reason=reason, psi_blocks=tuple(psi_blocks), psi_closed=psi_closed,
+        phi_r=tuple(deg.phi_r), affine=affine, alpha=tuple(alpha), beta=tuple(tuple(r) for r in beta),
+        f_eta=tuple(f_eta), jac_psi=tuple(tuple(r) for r in jac_psi), phi_x=tuple(tuple(r) for r in phi_x),
+        f_eta_x=tuple(tuple(r) for r in lin.f_eta_x), f_eta_u=tuple(tuple(r) for r in lin.f_eta_u),
+        operating_point=p.op, decoupling=decoupling, zd_matrix=zd, zd_eigenvalues=eig, zd_class=zd_class,
+        zd_linear=zd_linear, singular_where=tuple(singular_where), notes=tuple(notes))
+
+
+def _check_posed(ss: StateSpace) -> None:
+    """An explicit state space with as many inputs to solve for as outputs prescribed."""
     if ss.f is None:
         raise _fail(ss, "the inverse needs an explicit state-space form, but some algebraic blocks of this "
                         "model stay implicit (Newton solves)")
-    n, q = len(ss.states), len(ss.outputs)
+    q = len(ss.outputs)
     if len(ss.inputs) != q:
         raise _fail(ss, f"inverse problem is not well posed: {q} output{'s' if q != 1 else ''} prescribed, "
                         f"{len(ss.inputs)} input{'s' if len(ss.inputs) != 1 else ''} to solve for",
@@ -150,227 +251,235 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
                      "choose them with annotation(inverse(inputs={...}, outputs={...})) or --inputs/--outputs"])
     if q == 0:
         raise _fail(ss, "the model has no outputs to prescribe")
+
+
+def _problem(ss: StateSpace, at) -> _Problem:
     xs = [var_symbol(s) for s in ss.states]
     us = [var_symbol(s) for s in ss.inputs]
-    ws = [var_symbol(s) for s in ss.known]
-    continuous_w = [w for w in ws if w.name not in ss.discrete]
-    pv = _param_values(ss)
     op = operating_point(ss, at)
     op_values = point_values(ss, op.values)
-    rng = np.random.default_rng(7)
+    rng = np.random.default_rng(PROBE_SEED)
     probes = []
-    for _ in range(3):
+    for _ in range(N_PROBES):
         pt = dict(op_values)
         for s in xs + us:
             base = op_values.get(s, 0.0)
             pt[s] = base + (abs(base) * 0.1 + 0.1) * float(rng.uniform(0.5, 1.5))
         probes.append(pt)
-    f = list(ss.f)
-    h = list(ss.h[:q])
+    return _Problem(ss=ss, xs=xs, us=us,
+                    continuous_w=[var_symbol(s) for s in ss.known if s not in ss.discrete],
+                    f=list(ss.f), h=list(ss.h[:len(ss.outputs)]), op=op, op_values=op_values, probes=probes)
 
-    def lie(phi):
-        out = sum((sp.diff(phi, xj) * fj for xj, fj in zip(xs, f)), sp.Integer(0)) + sp.diff(phi, TIME)
-        for wv in continuous_w:
-            if sp.diff(phi, wv) != 0:
-                raise _fail(ss, f"the inverse needs the time derivative of the known input '{wv.name}'; "
-                                "make it a parameter or a discrete (Integer) input")
-        return out
 
-    # ------------------------------------------------------------ 1. relative degree
+def _lie(p: _Problem, phi: sp.Expr) -> sp.Expr:
+    """L_f φ (3.3), refused where φ depends on a continuous known input (its derivative is unknown)."""
+    out = sum((sp.diff(phi, xj) * fj for xj, fj in zip(p.xs, p.f)), sp.Integer(0)) + sp.diff(phi, TIME)
+    for wv in p.continuous_w:
+        if sp.diff(phi, wv) != 0:
+            raise _fail(p.ss, f"the inverse needs the time derivative of the known input '{wv.name}'; "
+                              "make it a parameter or a discrete (Integer) input")
+    return out
+
+
+def _relative_degrees(p: _Problem) -> _Degrees:
+    """Differentiate each output along f until an input appears (3.3)–(3.4)."""
+    n = len(p.xs)
     relative_degree, xi, phi_r, before_r = [], [], [], []
-    for i, hi in enumerate(h):
+    for i, hi in enumerate(p.h):
         phi, previous = hi, None
         for k in range(n + 1):
-            depends = [u for u in us if u in phi.free_symbols and not _is_zero(sp.diff(phi, u), probes)]
+            depends = [u for u in p.us if u in phi.free_symbols and not _is_zero(sp.diff(phi, u), p.probes)]
             if depends:
                 relative_degree.append(k)
                 phi_r.append(phi)
                 before_r.append(previous)          # L_f^(r-1) h (phi is its Lie derivative)
                 break
             if k == n:
-                raise _fail(ss, f"output '{ss.outputs[i]}' does not depend on any input: its relative degree "
-                                "is infinite, so it cannot be prescribed",
-                            [f"inputs: {', '.join(ss.inputs)}"])
+                raise _fail(p.ss, f"output '{p.ss.outputs[i]}' does not depend on any input: its relative "
+                                  "degree is infinite, so it cannot be prescribed",
+                            [f"inputs: {', '.join(p.ss.inputs)}"])
             xi.append(phi)
-            previous, phi = phi, lie(phi)
-    rho = sum(relative_degree)
-    if rho > n:
-        raise _fail(ss, f"the relative degrees {tuple(relative_degree)} add up to more than the {n} states")
-    # decoupling matrix (3.5) at the operating point
-    beta = [[sp.diff(pr, u) for u in us] for pr in phi_r]
-    jac_xi = [[sp.diff(e, x) for x in xs] for e in xi]
-    jac_f = [[sp.diff(fi, x) for x in xs] for fi in f]
+            previous, phi = phi, _lie(p, phi)
+    return _Degrees(relative_degree=relative_degree, xi=xi, phi_r=phi_r, before_r=before_r)
 
-    def lie_jacobian(psi):
-        """∂(L_f ψ)/∂x by the chain rule, Σ_j ∂²ψ/∂x_j∂x_k f_j + ∂ψ/∂x_j ∂f_j/∂x_k + ∂²ψ/∂t∂x_k,
-        from ψ's derivatives and the Jacobian of f: for a small ψ (an output of relative degree
-        1) far cheaper than differentiating the large L_f ψ itself, and the same function."""
-        psi_x = [sp.diff(psi, xj) for xj in xs]
-        psi_t = sp.diff(psi, TIME)
-        hessian = {}                             # ∂²ψ/∂x_j∂x_k, symmetric: each pair once
-        for j in range(n):
-            for k in range(j, n):
-                hessian[j, k] = hessian[k, j] = sp.diff(psi_x[j], xs[k])
-        return [sum((hessian[j, k] * f[j] + psi_x[j] * jac_f[j][k] for j in range(n)), sp.Integer(0))
-                + sp.diff(psi_t, xk) for k, xk in enumerate(xs)]
 
-    # ∂φ_r/∂x, also the linearisation's
-    phi_x = [lie_jacobian(psi) if r == 1 else [sp.diff(pr, x) for x in xs]
-             for pr, psi, r in zip(phi_r, before_r, relative_degree)]
-    if not at and not (_regular(beta, jac_xi, jac_f, op_values, rho) and _smooth_at(phi_x, op_values)):
-        # the start values are a degenerate point (e.g. standstill): use an equilibrium instead
-        eq = _equilibrium(ss, f, xs, op_values)
-        if eq is not None and _regular(beta, jac_xi, jac_f, eq, rho) and _smooth_at(phi_x, eq):
-            op_values = eq
-            values = dict(op.values)
-            values.update({x.name: float(eq[x]) for x in xs})
-            op = OperatingPoint(values=values, source="an equilibrium at the inputs' start values (the start "
-                                                      "values themselves are a degenerate point)")
-            op_values = point_values(ss, values)
-    decoupling = _matrix(beta, op_values)
-    singular_where = _where_singular(ss, beta, xs)
-    if not np.all(np.isfinite(decoupling)) or np.linalg.matrix_rank(decoupling) < q:
-        what = "L_g L_f^(r-1) h vanishes" if q == 1 else "the decoupling matrix is singular"
-        raise _fail(ss, f"relative degree of output{'s' if q > 1 else ''} "
-                        f"{', '.join(repr(o) for o in ss.outputs)} is undefined at the operating point "
-                        f"({what} there)",
-                    [f"operating point ({op.source}): " + ", ".join(f"{k}={v:g}" for k, v in op.values.items()),
-                     f"decoupling matrix: {np.array2string(decoupling, precision=4)}"]
-                    + ([f"it vanishes where {w}" for w in singular_where]))
-    affine = all(not (e.free_symbols & set(us)) for row in beta for e in row)
-    alpha = [pr.xreplace({u: 0 for u in us}) for pr in phi_r] if affine else []
+def _lie_jacobian(p: _Problem, psi: sp.Expr, jac_f) -> list[sp.Expr]:
+    """∂(L_f ψ)/∂x by the chain rule, Σ_j ∂²ψ/∂x_j∂x_k f_j + ∂ψ/∂x_j ∂f_j/∂x_k + ∂²ψ/∂t∂x_k,
+    from ψ's derivatives and the Jacobian of f: for a small ψ (an output of relative degree
+    1) far cheaper than differentiating the large L_f ψ itself, and the same function."""
+    xs, f, n = p.xs, p.f, len(p.xs)
+    psi_x = [sp.diff(psi, xj) for xj in xs]
+    psi_t = sp.diff(psi, TIME)
+    hessian = {}                             # ∂²ψ/∂x_j∂x_k, symmetric: each pair once
+    for j in range(n):
+        for k in range(j, n):
+            hessian[j, k] = hessian[k, j] = sp.diff(psi_x[j], xs[k])
+    return [sum((hessian[j, k] * f[j] + psi_x[j] * jac_f[j][k] for j in range(n)), sp.Integer(0))
+            + sp.diff(psi_t, xk) for k, xk in enumerate(xs)]
 
-    # ------------------------------------------------------------ 2. η
-    d = n - rho
-    y_syms = tuple(tuple(y_symbol(o, k) for k in range(r + 1)) for o, r in zip(ss.outputs, relative_degree))
-    output_states = set()
-    for hi in h:
-        if hi in xs:
-            output_states.add(hi)
-    cond_states = []
-    for e in xi:
-        for c in _atomic_conditions(e):
-            states = c.free_symbols & set(xs)
-            if states:
-                cond_states.append((c, states))
-    jac_xi_num = _matrix(jac_xi, op_values) if xi else np.zeros((0, n))
 
-    def admissible(eta_set: tuple[sp.Symbol, ...]) -> tuple[bool, str]:
-        known = set(eta_set) | output_states
-        for c, states in cond_states:
+def _at_equilibrium(p: _Problem, beta, jac_xi, jac_f, phi_x, rho) -> _Problem:
+    """The start values are a degenerate point (e.g. standstill): use an equilibrium instead, if
+    there is a regular one."""
+    eq = _equilibrium(p.ss, p.f, p.xs, p.op_values)
+    if eq is None or not (_regular(beta, jac_xi, jac_f, eq, rho) and _smooth_at(phi_x, eq)):
+        return p
+    values = dict(p.op.values)
+    values.update({x.name: float(eq[x]) for x in p.xs})
+    op = OperatingPoint(values=values, source="an equilibrium at the inputs' start values (the start "
+                                              "values themselves are a degenerate point)")
+    return replace(p, op=op, op_values=point_values(p.ss, values))
+
+
+def _undefined_degree(ss: StateSpace, op: OperatingPoint, decoupling, singular_where) -> MdlError:
+    q = len(ss.outputs)
+    what = "L_g L_f^(r-1) h vanishes" if q == 1 else "the decoupling matrix is singular"
+    return _fail(ss, f"relative degree of output{'s' if q > 1 else ''} "
+                     f"{', '.join(repr(o) for o in ss.outputs)} is undefined at the operating point "
+                     f"({what} there)",
+                 [f"operating point ({op.source}): " + ", ".join(f"{k}={v:g}" for k, v in op.values.items()),
+                  f"decoupling matrix: {np.array2string(decoupling, precision=4)}"]
+                 + ([f"it vanishes where {w}" for w in singular_where]))
+
+
+# ============================================================================ step 2: η
+
+class _EtaChoice:
+    """Which states may be η (section 3.2): ψ = (ξ, η) must be a local diffeomorphism at the
+    operating point, and every if-expression of ξ whose condition depends on a state must be
+    decided by η or the outputs."""
+
+    def __init__(self, p: _Problem, deg: _Degrees, jac_xi_num: np.ndarray):
+        self.p = p
+        self.rho = deg.rho
+        self.jac_xi_num = jac_xi_num
+        self.output_states = {hi for hi in p.h if hi in p.xs}
+        self.cond_states = []
+        for e in deg.xi:
+            for c in _atomic_conditions(e):
+                states = c.free_symbols & set(p.xs)
+                if states:
+                    self.cond_states.append((c, states))
+
+    def admissible(self, eta_set: tuple[sp.Symbol, ...]) -> tuple[bool, str]:
+        known = set(eta_set) | self.output_states
+        for c, states in self.cond_states:
             if not states <= known:
                 missing = ", ".join(sorted(s.name for s in states - known))
-                return False, f"the if-expression condition '{c}' in ξ depends on {missing}, which neither η nor the outputs determine"
-        rest = [k for k, x in enumerate(xs) if x not in eta_set]
-        sub = jac_xi_num[:, rest] if rest else np.zeros((rho, 0))
-        if rho and (not np.all(np.isfinite(sub)) or np.linalg.matrix_rank(sub) < rho):
+                return False, (f"the if-expression condition '{c}' in ξ depends on {missing}, which neither "
+                               "η nor the outputs determine")
+        rest = [k for k, x in enumerate(self.p.xs) if x not in eta_set]
+        sub = self.jac_xi_num[:, rest] if rest else np.zeros((self.rho, 0))
+        if self.rho and (not np.all(np.isfinite(sub)) or np.linalg.matrix_rank(sub) < self.rho):
             return False, "ψ is not a local diffeomorphism there (its Jacobian is singular at the operating point)"
         return True, ""
 
-    def switches_in_dynamics(x) -> int:
-        fi = f[xs.index(x)]
-        return sum(1 for c in _atomic_conditions(fi) if c.free_symbols & (set(xs) - output_states))
+    def switches_in_dynamics(self, x) -> int:
+        fi = self.p.f[self.p.xs.index(x)]
+        return sum(1 for c in _atomic_conditions(fi) if c.free_symbols & (set(self.p.xs) - self.output_states))
 
+
+def _choose_eta(p: _Problem, deg: _Degrees, jac_xi_num: np.ndarray) -> tuple[tuple[sp.Symbol, ...], str]:
+    """η and the reason for it: none, the annotation's or command line's, or the best admissible choice."""
+    ss, d = p.ss, len(p.xs) - deg.rho
+    choice = _EtaChoice(p, deg, jac_xi_num)
     if d == 0:
-        eta: tuple[sp.Symbol, ...] = ()
-        reason = "no zero dynamics: the relative degree equals the number of states"
-        ok, why = admissible(())
+        ok, why = choice.admissible(())
         if not ok:
             raise _fail(ss, f"no admissible coordinate change ψ: {why}")
-    elif ss.eta_hint:
-        names = ss.eta_hint
-        for nme in names:
-            if nme not in ss.states:
-                raise _fail(ss, f"eta ({ss.eta_hint_source}): '{nme}' is not a state{suggest(nme, ss.states)}; "
-                                f"states are {', '.join(ss.states)}")
-        if len(names) != d:
-            raise _fail(ss, f"eta ({ss.eta_hint_source}) names {len(names)} state(s), but the zero dynamics "
-                            f"has dimension {d} (= {n} states - relative degrees {tuple(relative_degree)})")
-        eta = tuple(var_symbol(nm) for nm in names)
-        ok, why = admissible(eta)
-        if not ok:
-            raise _fail(ss, f"eta = ({', '.join(names)}) from the {ss.eta_hint_source} is not admissible: {why}")
-        reason = f"given by the {ss.eta_hint_source}"
-    else:
-        candidates = []
-        failures = []
-        for combo in itertools.combinations(xs, d):
-            ok, why = admissible(combo)
-            if ok:
-                score = (-sum(switches_in_dynamics(x) for x in combo),
-                         -sum(xs.index(x) for x in combo))
-                candidates.append((score, combo))
-            else:
-                failures.append((combo, why))
-        if not candidates:
-            lines = [f"eta = ({', '.join(s.name for s in c)}): {why}" for c, why in failures[:6]]
-            raise _fail(ss, "no admissible choice of η: every choice leaves ψ singular or an if-expression "
-                            "undecided in ξ", lines)
-        candidates.sort(key=lambda c: c[0])
-        eta = candidates[0][1]
-        sw = -candidates[0][0][0]
-        reason_bits = []
-        if sw:
-            reason_bits.append(f"the if-expression(s) in the dynamics of {', '.join(s.name for s in eta if switches_in_dynamics(s))} "
-                               "then sit in the zero dynamics (section 3.2)")
-        if cond_states:
-            reason_bits.append("the conditions of ξ's if-expressions are decided by η and the outputs")
-        reason_bits.append("ψ is a local diffeomorphism at the operating point")
-        reason = "; ".join(reason_bits)
+        return (), "no zero dynamics: the relative degree equals the number of states"
+    if ss.eta_hint:
+        return _given_eta(ss, choice, d, deg), f"given by the {ss.eta_hint_source}"
+    return _best_eta(p, choice, d)
 
-    # ------------------------------------------------------------ 3. ψ⁻¹
-    xi_syms = [s for ys, r in zip(y_syms, relative_degree) for s in ys[:r]]
-    rest = [x for x in xs if x not in eta]
-    residuals = [e - ys for e, ys in zip(xi, xi_syms)]
-    try:
-        psi_blocks = algebra.solve_system(residuals, rest) if rest else []
-    except ValueError:
-        raise _fail(ss, "the inverse coordinate change ψ⁻¹ is structurally singular") from None
-    psi_closed = not any(isinstance(b, NewtonBlock) for b in psi_blocks)
 
-    # ------------------------------------------------------------ 4. α, β, zero dynamics
-    eta_idx = [xs.index(e) for e in eta]
-    f_eta = [f[k] for k in eta_idx]
-    jac_psi = [[sp.diff(e, x) for x in xs] for e in xi] + [[sp.Integer(1 if x == e else 0) for x in xs] for e in eta]
-    f_eta_x = [jac_f[k] for k in eta_idx]
-    f_eta_u = [[sp.diff(fe, u) for u in us] for fe in f_eta]
+def _given_eta(ss: StateSpace, choice: _EtaChoice, d: int, deg: _Degrees) -> tuple[sp.Symbol, ...]:
+    names = ss.eta_hint
+    for nme in names:
+        if nme not in ss.states:
+            raise _fail(ss, f"eta ({ss.eta_hint_source}): '{nme}' is not a state{suggest(nme, ss.states)}; "
+                            f"states are {', '.join(ss.states)}")
+    if len(names) != d:
+        raise _fail(ss, f"eta ({ss.eta_hint_source}) names {len(names)} state(s), but the zero dynamics "
+                        f"has dimension {d} (= {len(ss.states)} states - relative degrees "
+                        f"{tuple(deg.relative_degree)})")
+    eta = tuple(var_symbol(nm) for nm in names)
+    ok, why = choice.admissible(eta)
+    if not ok:
+        raise _fail(ss, f"eta = ({', '.join(names)}) from the {ss.eta_hint_source} is not admissible: {why}")
+    return eta
 
-    # ------------------------------------------------------------ 5. linearised zero dynamics
-    def zd_matrix(values) -> np.ndarray:
+
+def _best_eta(p: _Problem, choice: _EtaChoice, d: int) -> tuple[tuple[sp.Symbol, ...], str]:
+    """The admissible η with the fewest switches left in ξ's dynamics, then the latest states."""
+    xs = p.xs
+    candidates = []
+    failures = []
+    for combo in itertools.combinations(xs, d):
+        ok, why = choice.admissible(combo)
+        if ok:
+            score = (-sum(choice.switches_in_dynamics(x) for x in combo), -sum(xs.index(x) for x in combo))
+            candidates.append((score, combo))
+        else:
+            failures.append((combo, why))
+    if not candidates:
+        lines = [f"eta = ({', '.join(s.name for s in c)}): {why}" for c, why in failures[:6]]
+        raise _fail(p.ss, "no admissible choice of η: every choice leaves ψ singular or an if-expression "
+                          "undecided in ξ", lines)
+    candidates.sort(key=lambda c: c[0])
+    eta = candidates[0][1]
+    reason_bits = []
+    if -candidates[0][0][0]:
+        switching = ", ".join(s.name for s in eta if choice.switches_in_dynamics(s))
+        reason_bits.append(f"the if-expression(s) in the dynamics of {switching} then sit in the zero dynamics "
+                           "(section 3.2)")
+    if choice.cond_states:
+        reason_bits.append("the conditions of ξ's if-expressions are decided by η and the outputs")
+    reason_bits.append("ψ is a local diffeomorphism at the operating point")
+    return eta, "; ".join(reason_bits)
+
+
+# ============================================================================ step 5: linearisation
+
+@dataclass(frozen=True, kw_only=True)
+class _Linearisation:
+    """The Jacobians the linearised zero dynamics are made of."""
+
+    jac_psi: list                  # ∂(ξ, η)/∂x
+    beta: list                     # ∂φ_r/∂u
+    phi_x: list                    # ∂φ_r/∂x
+    f_eta_x: list
+    f_eta_u: list
+    rho: int
+    d: int
+
+    def zd_matrix(self, values) -> np.ndarray:
         """∂s/∂η by implicit differentiation of ψ⁻¹ and (3.9) at a point."""
-        E = np.vstack([np.zeros((rho, d)), np.eye(d)])
+        E = np.vstack([np.zeros((self.rho, self.d)), np.eye(self.d)])
         memo: dict = {}
-        dx = np.linalg.solve(_matrix(jac_psi, values, memo), E)
-        du = -np.linalg.solve(_matrix(beta, values, memo), _matrix(phi_x, values, memo) @ dx)
-        return _matrix(f_eta_x, values, memo) @ dx + _matrix(f_eta_u, values, memo) @ du
+        dx = np.linalg.solve(_matrix(self.jac_psi, values, memo), E)
+        du = -np.linalg.solve(_matrix(self.beta, values, memo), _matrix(self.phi_x, values, memo) @ dx)
+        return _matrix(self.f_eta_x, values, memo) @ dx + _matrix(self.f_eta_u, values, memo) @ du
 
-    zd = zd_matrix(op_values) if d else np.zeros((0, 0))
+
+def _classify_zero_dynamics(p: _Problem, lin: _Linearisation, reason: str):
+    """∂s/∂η at the operating point, its eigenvalues and class (and the reason, amended)."""
+    d = lin.d
+    zd = lin.zd_matrix(p.op_values) if d else np.zeros((0, 0))
     eig = np.linalg.eigvals(zd) if d else np.zeros(0, dtype=complex)
     zd_class = classify(eig)
     if d and zd_class == "marginal" and not np.any(zd):
         # eta' does not depend on eta at all (thesis example 3.4): an integral of known signals,
         # stable in the thesis' sense -- it is integrated as an initial value problem
         try:
-            elsewhere = [zd_matrix(pt) for pt in probes]
+            elsewhere = [lin.zd_matrix(pt) for pt in p.probes]
         except np.linalg.LinAlgError:
             elsewhere = [np.ones((d, d))]
         if all(np.all(np.isfinite(m)) and not np.any(m) for m in elsewhere):
             zd_class = "stable"
             reason = reason + "; eta' does not depend on eta (an integral of the prescribed outputs, " \
                               "as in the thesis' example 3.4), so it is integrated causally"
-    zd_linear = d > 0 and _is_linear_zero_dynamics(f_eta, xs, us, psi_closed, psi_blocks, eta, phi_r, affine)
-    notes = []
-    if singular_where:
-        notes.append("the relative degree is only generically defined: β vanishes where "
-                     + "; ".join(singular_where))
-    return InverseSystem(
-        statespace=ss, relative_degree=tuple(relative_degree), xi=tuple(xi), y_symbols=y_syms,
-        eta=tuple(e.name for e in eta), eta_reason=reason, psi_blocks=tuple(psi_blocks), psi_closed=psi_closed,
-        phi_r=tuple(phi_r), affine=affine, alpha=tuple(alpha), beta=tuple(tuple(r) for r in beta),
-        f_eta=tuple(f_eta), jac_psi=tuple(tuple(r) for r in jac_psi), phi_x=tuple(tuple(r) for r in phi_x),
-        f_eta_x=tuple(tuple(r) for r in f_eta_x), f_eta_u=tuple(tuple(r) for r in f_eta_u),
-        operating_point=op, decoupling=decoupling, zd_matrix=zd, zd_eigenvalues=eig, zd_class=zd_class,
-        zd_linear=zd_linear, singular_where=tuple(singular_where), notes=tuple(notes))
+    return zd, eig, zd_class, reason
 
 
 def _regular(beta, jac_xi, jac_f, values, rho) -> bool:
@@ -431,36 +540,32 @@ def classify(eig: np.ndarray) -> str:
     return "stable"
 
 
-def _is_linear_zero_dynamics(f_eta, xs, us, psi_closed, psi_blocks, eta, phi_r, affine) -> bool:
-    """True when every expression involved is linear with constant coefficients (a linear model)."""
+def _is_linear_zero_dynamics(f_eta, symbols, psi_blocks, phi_r) -> bool:
+    """True when f_η, φ_r and ψ⁻¹ are linear in ``symbols`` (x and u) with constant coefficients."""
     exprs = list(f_eta) + list(phi_r)
     for b in psi_blocks:
         if isinstance(b, NewtonBlock):
             return False
         exprs.append(b.expr)
-    syms = set(xs) | set(us)
+    syms = set(symbols)
     for e in exprs:
         if e.atoms(sp.Piecewise, NoEvent):
             return False
         for s in syms:
             if sp.diff(e, s).free_symbols & syms:
                 return False
-    return psi_closed and affine
+    return True
 
 
 def _where_singular(ss: StateSpace, beta, xs) -> list[str]:
     """Where β's state-dependent factors vanish (e.g. 'p_i = p_a'): zero branches of if-expressions,
     and roots of each factor along its state, found numerically around the operating point."""
-    from scipy.optimize import brentq
-
     found: list[str] = []
     if len(beta) != 1 or len(beta[0]) != 1:
         return found
     pv = point_values(ss, operating_point(ss).values)
     op = operating_point(ss)
-    others = {}
-    expr = beta[0][0]
-    for factor in sp.Mul.make_args(sp.factor_terms(expr)):
+    for factor in sp.Mul.make_args(sp.factor_terms(beta[0][0])):
         states = factor.free_symbols & set(xs)
         if len(states) != 1:
             continue
@@ -471,37 +576,47 @@ def _where_singular(ss: StateSpace, beta, xs) -> list[str]:
                 if cond is not sp.true:
                     found.append(str(cond))
                 continue
-            fixed = {k: v for k, v in {**pv, **others}.items() if k != x}
+            fixed = {k: v for k, v in pv.items() if k != x}
             g = sp.lambdify(x, value.xreplace(fixed), modules=LAMBDIFY_MODULES)
-            x0 = abs(op.values.get(x.name, 1.0)) or 1.0
-            grid = np.linspace(0.0, 4.0 * x0, 4001)
-            with np.errstate(all="ignore"):
-                vals = np.broadcast_to(np.asarray(g(grid.astype(complex)), dtype=complex), grid.shape)
-            vals = np.where(np.abs(vals.imag) <= 1e-12 * (1 + np.abs(vals.real)), vals.real, np.nan)
-            roots = []
-            for k in range(len(grid) - 1):
-                a, b = vals[k], vals[k + 1]
-                if not (np.isfinite(a) and np.isfinite(b)):
-                    continue
-                if a == 0.0:
-                    roots.append(grid[k])
-                elif a * b < 0:
-                    try:
-                        roots.append(brentq(lambda z: float(np.real(g(complex(z)))), grid[k], grid[k + 1]))
-                    except (ValueError, RuntimeError):
-                        pass
-            # the square-root factors of flow functions vanish at the end of their domain
-            tail = np.nonzero(np.isfinite(vals))[0]
-            if len(tail) and tail[-1] < len(grid) - 1 and abs(vals[tail[-1]]) < 1e-3 * np.nanmax(np.abs(vals)):
-                roots.append(grid[tail[-1]])
-            for root in roots:
+            for root in _roots(g, abs(op.values.get(x.name, 1.0)) or 1.0):
                 if root <= 0:
                     continue
-                label = f"{x.name} = {root:.6g}"
-                for pname, pval in ss.parameter_values.items():
-                    if pval and abs(root - pval) <= 1e-3 * abs(pval):
-                        label = f"{x.name} = {pname} ({pval:g})"
-                        break
+                label = _root_label(x, root, ss.parameter_values)
                 if label not in found:
                     found.append(label)
     return found
+
+
+def _roots(g, x0: float) -> list[float]:
+    """Roots of ``g`` on [0, ROOT_RANGE x0]: sign changes on a grid refined by brentq, and the end of
+    its real domain where it goes to zero there (the square-root factors of flow functions)."""
+    from scipy.optimize import brentq
+
+    grid = np.linspace(0.0, ROOT_RANGE * x0, ROOT_GRID)
+    with np.errstate(all="ignore"):
+        vals = np.broadcast_to(np.asarray(g(grid.astype(complex)), dtype=complex), grid.shape)
+    vals = np.where(np.abs(vals.imag) <= 1e-12 * (1 + np.abs(vals.real)), vals.real, np.nan)
+    roots = []
+    for k in range(len(grid) - 1):
+        a, b = vals[k], vals[k + 1]
+        if not (np.isfinite(a) and np.isfinite(b)):
+            continue
+        if a == 0.0:
+            roots.append(grid[k])
+        elif a * b < 0:
+            try:
+                roots.append(brentq(lambda z: float(np.real(g(complex(z)))), grid[k], grid[k + 1]))
+            except (ValueError, RuntimeError):
+                pass
+    tail = np.nonzero(np.isfinite(vals))[0]
+    if len(tail) and tail[-1] < len(grid) - 1 and abs(vals[tail[-1]]) < 1e-3 * np.nanmax(np.abs(vals)):
+        roots.append(grid[tail[-1]])
+    return roots
+
+
+def _root_label(x: sp.Symbol, root: float, parameters: Mapping[str, float]) -> str:
+    """``x = 1.2`` or, where the root is a parameter's value, ``x = p_a (1e+05)``."""
+    for pname, pval in parameters.items():
+        if pval and abs(root - pval) <= 1e-3 * abs(pval):
+            return f"{x.name} = {pname} ({pval:g})"
+    return f"{x.name} = {root:.6g}"
