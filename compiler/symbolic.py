@@ -9,9 +9,11 @@ Equations are residuals ``lhs - rhs`` that keep their source span.
 """
 from __future__ import annotations
 
+import operator
 from typing import Mapping
 
 import sympy as sp
+from sympy.logic.boolalg import BooleanAtom, BooleanFunction
 
 from mdlsim.dsl import ast
 from mdlsim.dsl.ast import Span
@@ -127,67 +129,63 @@ def piecewise_sign(a):
     return sp.Piecewise((sp.Integer(1), sp.Gt(a, 0)), (sp.Integer(-1), sp.Lt(a, 0)), (sp.Integer(0), True))
 
 
+_BINARY = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv, "^": operator.pow,
+           "and": sp.And, "or": sp.Or, **_RELATIONS}
+#: built-in operators and functions beyond ``_FUNCTIONS``, on the converted arguments
+_BUILTIN_CALLS = {
+    "noEvent": lambda args: no_event(args[0]),
+    "smooth": lambda args: NoEvent(args[1]) if len(args) == 2 else sp.Integer(0),
+    "initial": lambda args: sp.false,
+    "abs": lambda args: piecewise_abs(args[0]),
+    "sign": lambda args: piecewise_sign(args[0]),
+    "max": lambda args: piecewise_max(args[0], args[1]),
+    "min": lambda args: piecewise_min(args[0], args[1]),
+    "atan2": lambda args: sp.atan2(args[0], args[1]),
+    "log10": lambda args: sp.log(args[0], 10),
+    "integer": lambda args: sp.floor(args[0]),
+}
+
+
+def _number(e: ast.Number) -> sp.Expr:
+    if e.is_integer:
+        return sp.Integer(int(e.text))
+    return sp.Float(e.text, 17) if len(e.text) > 15 else sp.Float(e.value)
+
+
 class _Converter:
-    def __init__(self, model: FlatModel, sink: DiagnosticSink, constants: Mapping[str, sp.Expr],
-                 discrete: frozenset[str], derivable: frozenset[str]):
+    """AST expressions of one flat model → sympy, with its constants and functions."""
+
+    def __init__(self, model: FlatModel, sink: DiagnosticSink, constants: dict[str, sp.Expr],
+                 discrete: frozenset[str]):
         self.model = model
         self.sink = sink
         self.constants = constants
         self.discrete = discrete
-        self.derivable = derivable     # names whose der() is an unknown symbol
         self.functions = {f.name: f for f in model.functions}
         self._inline_depth = 0
 
     def expr(self, e: ast.Expr, env: Mapping[str, sp.Expr] | None = None) -> sp.Expr:
-        c = lambda x: self.expr(x, env)  # noqa: E731
         if isinstance(e, ast.Number):
-            if e.is_integer:
-                return sp.Integer(int(e.text))
-            return sp.Float(e.text, 17) if len(e.text) > 15 else sp.Float(e.value)
+            return _number(e)
         if isinstance(e, ast.Bool):
             return sp.true if e.value else sp.false
         if isinstance(e, ast.String):
             self.sink.add("strings cannot be used in equations", e.span)
             return sp.Integer(0)
         if isinstance(e, ast.ComponentRef):
-            name = e.parts[0].name if len(e.parts) == 1 else e.dotted
-            if env is not None and name in env:
-                return env[name]
-            if name == "time":
-                return TIME
-            if name in self.constants:
-                return self.constants[name]
-            return var_symbol(name)
+            return self.reference(e, env)
         if isinstance(e, ast.UnaryOp):
-            a = c(e.operand)
-            if e.op == "-":
-                return -a
-            if e.op == "+":
-                return a
-            return sp.Not(a)
+            a = self.expr(e.operand, env)
+            return -a if e.op == "-" else a if e.op == "+" else sp.Not(a)
         if isinstance(e, ast.BinaryOp):
-            a, b = c(e.left), c(e.right)
+            a, b = self.expr(e.left, env), self.expr(e.right, env)
             op = e.op.lstrip(".") if e.op.startswith(".") and len(e.op) > 1 else e.op
-            if op == "+":
-                return a + b
-            if op == "-":
-                return a - b
-            if op == "*":
-                return a * b
-            if op == "/":
-                return a / b
-            if op == "^":
-                return a ** b
-            if op in _RELATIONS:
-                return _RELATIONS[op](a, b)
-            if op == "and":
-                return sp.And(a, b)
-            if op == "or":
-                return sp.Or(a, b)
-            raise AssertionError(op)
+            if op not in _BINARY:
+                raise AssertionError(op)
+            return _BINARY[op](a, b)
         if isinstance(e, ast.IfExpr):
-            pieces = [(c(v), c(cond)) for cond, v in e.branches]
-            pieces.append((c(e.else_), sp.true))
+            pieces = [(self.expr(v, env), self.expr(cond, env)) for cond, v in e.branches]
+            pieces.append((self.expr(e.else_, env), sp.true))
             return sp.Piecewise(*pieces)
         if isinstance(e, ast.ArrayLit):
             self.sink.add("array values can only be given to parameter arrays", e.span)
@@ -196,31 +194,23 @@ class _Converter:
             return self.call(e, env)
         raise TypeError(type(e).__name__)
 
+    def reference(self, e: ast.ComponentRef, env) -> sp.Expr:
+        name = e.parts[0].name if len(e.parts) == 1 else e.dotted
+        if env is not None and name in env:
+            return env[name]
+        if name == "time":
+            return TIME
+        if name in self.constants:
+            return self.constants[name]
+        return var_symbol(name)
+
     def call(self, e: ast.Call, env) -> sp.Expr:
         name = e.name
         args = [self.expr(a, env) for a in e.args]
         if name == "der":
             return self.derivative(args[0], e.span)
-        if name in ("noEvent",):
-            return no_event(args[0])
-        if name == "smooth":
-            return NoEvent(args[1]) if len(args) == 2 else sp.Integer(0)
-        if name == "initial":
-            return sp.false
-        if name == "abs":
-            return piecewise_abs(args[0])
-        if name == "sign":
-            return piecewise_sign(args[0])
-        if name == "max":
-            return piecewise_max(args[0], args[1])
-        if name == "min":
-            return piecewise_min(args[0], args[1])
-        if name == "atan2":
-            return sp.atan2(args[0], args[1])
-        if name == "log10":
-            return sp.log(args[0], 10)
-        if name == "integer":
-            return sp.floor(args[0])
+        if name in _BUILTIN_CALLS:
+            return _BUILTIN_CALLS[name](args)
         if name in ("div", "mod", "rem", "pre"):
             self.sink.add(f"'{name}()' is not supported in continuous models", e.span)
             return sp.Integer(0)
@@ -304,31 +294,28 @@ class _Converter:
                 branch_envs.append(local)
             else_env = dict(env)
             self.statements(s.else_, else_env)
-            assigned = set()
-            for local in branch_envs + [else_env]:
-                assigned.update(k for k in local if local.get(k) is not env.get(k))
-            for name in sorted(assigned):
-                pieces = []
-                missing = False
-                for cond, local in zip(conds, branch_envs):
-                    if name not in local:
-                        missing = True
-                        break
-                    pieces.append((local[name], cond))
-                if missing or name not in else_env:
-                    # assigned on some paths only: unassigned paths leave it undefined
-                    if name in env:
-                        pieces = [(local.get(name, env[name]), cond) for cond, local in zip(conds, branch_envs)]
-                        pieces.append((else_env.get(name, env[name]), sp.true))
-                    else:
-                        continue
-                else:
-                    pieces.append((else_env[name], sp.true))
-                env[name] = sp.Piecewise(*pieces)
+            _merge_branches(env, conds, branch_envs, else_env)
+
+
+def _merge_branches(env: dict, conds: list, branch_envs: list[dict], else_env: dict) -> None:
+    """The values an if-statement assigns, as ``Piecewise`` over its conditions, into ``env``."""
+    assigned = set()
+    for local in branch_envs + [else_env]:
+        assigned.update(k for k in local if local.get(k) is not env.get(k))
+    for name in sorted(assigned):
+        if all(name in local for local in branch_envs) and name in else_env:
+            pieces = [(local[name], cond) for cond, local in zip(conds, branch_envs)]
+            pieces.append((else_env[name], sp.true))
+        elif name in env:
+            # assigned on some paths only: the others keep the value from before
+            pieces = [(local.get(name, env[name]), cond) for cond, local in zip(conds, branch_envs)]
+            pieces.append((else_env.get(name, env[name]), sp.true))
+        else:
+            continue        # assigned on some paths only and undefined before: left undefined
+        env[name] = sp.Piecewise(*pieces)
 
 
 def _is_logical(e) -> bool:
-    from sympy.logic.boolalg import BooleanAtom, BooleanFunction
     return isinstance(e, (sp.core.relational.Relational, BooleanFunction, BooleanAtom))
 
 
@@ -350,9 +337,30 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
     variables = {v.name: v for v in model.variables}
     discrete = frozenset(v.name for v in model.variables
                          if v.variability == "discrete" or v.type in ("Integer", "Boolean"))
-    # constants first (in declaration order, each may use earlier ones)
-    constants: dict[str, sp.Expr] = {}
-    conv = _Converter(model, sink, constants, discrete, frozenset())
+    conv = _Converter(model, sink, {}, discrete)
+    _define_constants(model, conv, sink)
+    free, values, dependent_raw = _parameters(model, conv, sink)
+    known = set(free)
+    dependent = _order_dependent(dependent_raw, known, variables, sink)
+    inputs = tuple(v.name for v in model.variables if v.causality == "input" and v.top_level
+                   and not v.is_parameter)
+    outputs = tuple(v.name for v in model.variables if v.causality == "output" and v.top_level
+                    and not v.is_parameter)
+    unknowns = tuple(v.name for v in model.variables
+                     if not v.is_parameter and v.name not in inputs and v.type != "String")
+    equations = _equations(model.equations, conv, sink)
+    initial = _equations(model.initial_equations, conv, sink)
+    starts = _starts(model, conv, known, sink)
+    sink.raise_if_any()
+    return SymbolicModel(name=model.name, file=model.file, unknowns=unknowns, inputs=inputs, outputs=outputs,
+                         discrete=discrete, parameters=tuple(free), parameter_values=values,
+                         dependent=tuple(dependent), equations=equations, initial_equations=initial,
+                         variables=variables, starts=starts, inverse=model.inverse, description=model.description)
+
+
+def _define_constants(model: FlatModel, conv: _Converter, sink: DiagnosticSink) -> None:
+    """The constants' values into ``conv.constants``, in declaration order (each may use earlier ones)."""
+    constants = conv.constants
     for v in model.variables:
         if v.variability == "constant":
             if v.binding is None:
@@ -364,7 +372,10 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
                          + ", ".join(sorted(s.name for s in value.free_symbols)), v.span)
                 continue
             constants[v.name] = value
-    # parameters: free (numeric value) or dependent (computed from others)
+
+
+def _parameters(model: FlatModel, conv: _Converter, sink: DiagnosticSink):
+    """Free parameters (a numeric value) and their values, and dependent ones (computed from others)."""
     free: list[str] = []
     values: dict[str, float] = {}
     dependent_raw: dict[str, sp.Expr] = {}
@@ -385,8 +396,12 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
             values[v.name] = number
         else:
             dependent_raw[v.name] = value
-    # order dependent parameters; reject references to variables and cycles
-    known = set(free)
+    return free, values, dependent_raw
+
+
+def _order_dependent(dependent_raw: dict, known: set[str], variables, sink: DiagnosticSink) -> list:
+    """Dependent parameters in evaluation order (``known`` grows with them); references to
+    variables and cycles are reported."""
     dependent: list[tuple[str, sp.Expr]] = []
     pending = dict(dependent_raw)
     while pending:
@@ -409,25 +424,22 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
             cycle = ", ".join(sorted(pending))
             sink.add(f"parameters depend on each other in a cycle: {cycle}", variables[sorted(pending)[0]].span)
             break
-    inputs = tuple(v.name for v in model.variables if v.causality == "input" and v.top_level
-                   and not v.is_parameter)
-    outputs = tuple(v.name for v in model.variables if v.causality == "output" and v.top_level
-                    and not v.is_parameter)
-    unknowns = tuple(v.name for v in model.variables
-                     if not v.is_parameter and v.name not in inputs and v.type != "String")
+    return dependent
 
-    def convert(eqs: tuple[FlatEquation, ...]) -> tuple[SymEquation, ...]:
-        out = []
-        for eq in eqs:
-            lhs, rhs = conv.expr(eq.lhs), conv.expr(eq.rhs)
-            if _is_logical(lhs) or _is_logical(rhs):
-                sink.add("an equation cannot equate logical (Boolean) expressions", eq.span)
-                continue
-            out.append(SymEquation(residual=sp.sympify(lhs - rhs), span=eq.span, text=eq.text, origin=eq.origin))
-        return tuple(out)
 
-    equations = convert(model.equations)
-    initial = convert(model.initial_equations)
+def _equations(eqs: tuple[FlatEquation, ...], conv: _Converter, sink: DiagnosticSink) -> tuple[SymEquation, ...]:
+    out = []
+    for eq in eqs:
+        lhs, rhs = conv.expr(eq.lhs), conv.expr(eq.rhs)
+        if _is_logical(lhs) or _is_logical(rhs):
+            sink.add("an equation cannot equate logical (Boolean) expressions", eq.span)
+            continue
+        out.append(SymEquation(residual=sp.sympify(lhs - rhs), span=eq.span, text=eq.text, origin=eq.origin))
+    return tuple(out)
+
+
+def _starts(model: FlatModel, conv: _Converter, known: set[str], sink: DiagnosticSink) -> dict[str, sp.Expr]:
+    """Start values of the variables, which must be computable from parameters."""
     starts: dict[str, sp.Expr] = {}
     for v in model.variables:
         if v.is_parameter:
@@ -441,11 +453,7 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
                          f"('{bad[0]}' is a variable)", start.span)
                 continue
             starts[v.name] = value
-    sink.raise_if_any()
-    return SymbolicModel(name=model.name, file=model.file, unknowns=unknowns, inputs=inputs, outputs=outputs,
-                         discrete=discrete, parameters=tuple(free), parameter_values=values,
-                         dependent=tuple(dependent), equations=equations, initial_equations=initial,
-                         variables=variables, starts=starts, inverse=model.inverse, description=model.description)
+    return starts
 
 
 def piecewise_conditions(expr: sp.Expr, events_only: bool = True) -> list[sp.Basic]:
