@@ -60,13 +60,15 @@ def merge(high: ModNode | None, low: ModNode | None) -> ModNode | None:
 
 # ============================================================================ class contents
 
-@dataclass
+@dataclass(kw_only=True)
 class Element:
+    """A declared component and the class that declares it (for name lookup)."""
+
     component: ast.Component
-    owner: ResolvedClass                    # the class that declares it (for name lookup)
+    owner: ResolvedClass
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Contents:
     """A class's elements and equations, inherited ones included (in Modelica's order)."""
 
@@ -81,7 +83,21 @@ class Contents:
     short_mods: tuple[ast.Modification, ...] = ()
 
 
+@dataclass(frozen=True, kw_only=True)
+class _Instance:
+    """One element being instantiated: its declaration, the class declaring it, its flat name, the
+    effective modification, and whether the top model declares it."""
+
+    comp: ast.Component
+    owner: ResolvedClass
+    name: str
+    mod: ModNode | None
+    top_level: bool
+
+
 class Flattener:
+    """Flattens model classes of one loader; ``sink`` collects the problems found."""
+
     def __init__(self, loader: Loader):
         self.loader = loader
         self.sink = DiagnosticSink()
@@ -91,6 +107,7 @@ class Flattener:
 
     # ----------------------------------------------------------------- contents with extends
     def contents(self, rc: ResolvedClass, stack: tuple[str, ...] = (), span: Span | None = None) -> Contents:
+        """The elements and equations of ``rc``, inherited ones included (cached per class)."""
         if rc.name in stack:
             cycle = " -> ".join(stack[stack.index(rc.name):] + (rc.name,))
             raise MdlError(_diag(f"extends cycle: {cycle}", span, rc.file))
@@ -98,70 +115,79 @@ class Flattener:
         if cached is not None and cached.cls.file == rc.file:
             return cached
         cls = rc.cls
-        elements: dict[str, Element] = {}
-        extends_mods: list = []
-        equations: list = []
-        initial: list = []
-        inverse = cls.inverse
         short_base = None
         if cls.short_base is not None:
             short_base = self.loader.lookup(cls.short_base, _outer_scope(rc), cls.name_span)
             if not short_base.is_builtin:
-                base = self.contents(short_base, stack + (rc.name,), cls.name_span)
-                contents = Contents(rc, dict(base.elements), list(base.extends_mods), list(base.equations),
-                                    list(base.initial_equations), inverse or base.inverse, cls.kind,
-                                    base.short_base, cls.short_modifications + base.short_mods)
-                if base.short_base is None:
-                    contents.extends_mods = list(base.extends_mods) + [(m, rc) for m in cls.short_modifications]
+                contents = self._short_class(rc, short_base, stack)
                 self._contents[rc.name] = contents
                 return contents
+        contents = Contents(cls=rc, elements={}, extends_mods=[], equations=[], initial_equations=[],
+                            inverse=cls.inverse, kind=cls.kind, short_base=short_base,
+                            short_mods=cls.short_modifications)
         for ext in cls.extends:
-            try:
-                base_rc = self.loader.lookup(ext.base, rc.inner_scope, ext.span)
-            except MdlError as err:
-                self.sink.extend(err)
-                continue
-            if base_rc.is_builtin:
-                self.sink.add(f"cannot extend the built-in type '{ext.base}'", ext.span)
-                continue
-            if base_rc.cls.kind in ("package", "function") and base_rc.cls.kind != cls.kind:
-                self.sink.add(f"'{rc.name}' is a {cls.kind} and cannot extend the {base_rc.cls.kind} "
-                              f"'{base_rc.name}'", ext.span)
-                continue
-            try:
-                base = self.contents(base_rc, stack + (rc.name,), ext.span)
-            except MdlError as err:
-                self.sink.extend(err)
-                continue
-            for name, el in base.elements.items():
-                if name in elements:
-                    self.sink.add(f"'{name}' is inherited twice (from '{base_rc.name}' and another base class)",
-                                  ext.span)
-                elements[name] = el
-            extends_mods.extend(base.extends_mods)
-            extends_mods.extend((m, rc) for m in ext.modifications)
-            equations.extend(base.equations)
-            initial.extend(base.initial_equations)
-            inverse = inverse or base.inverse
-            if base.short_base is not None and short_base is None:
-                short_base = base.short_base
+            self._inherit(contents, ext, stack)
         for comp in cls.components:
-            if comp.name in elements:
-                prev = elements[comp.name].component
-                where = f" (first declared at line {prev.span.line})" if prev.span.file == comp.span.file \
-                    else f" (inherited from {elements[comp.name].owner.name})"
+            if comp.name in contents.elements:
+                first = contents.elements[comp.name]
+                where = f" (first declared at line {first.component.span.line})" \
+                    if first.component.span.file == comp.span.file else f" (inherited from {first.owner.name})"
                 self.sink.add(f"duplicate declaration of '{comp.name}'{where}", comp.name_span)
                 continue
-            elements[comp.name] = Element(comp, rc)
-        equations.extend((e, rc) for e in cls.equations)
-        initial.extend((e, rc) for e in cls.initial_equations)
-        contents = Contents(rc, elements, extends_mods, equations, initial, inverse, cls.kind, short_base,
-                            cls.short_modifications)
+            contents.elements[comp.name] = Element(component=comp, owner=rc)
+        contents.equations.extend((e, rc) for e in cls.equations)
+        contents.initial_equations.extend((e, rc) for e in cls.initial_equations)
         self._contents[rc.name] = contents
         return contents
 
+    def _short_class(self, rc: ResolvedClass, base_rc: ResolvedClass, stack: tuple[str, ...]) -> Contents:
+        """``type X = Base(modifiers)`` of a class: Base's contents under X's modifiers."""
+        cls = rc.cls
+        base = self.contents(base_rc, stack + (rc.name,), cls.name_span)
+        contents = Contents(cls=rc, elements=dict(base.elements), extends_mods=list(base.extends_mods),
+                            equations=list(base.equations), initial_equations=list(base.initial_equations),
+                            inverse=cls.inverse or base.inverse, kind=cls.kind, short_base=base.short_base,
+                            short_mods=cls.short_modifications + base.short_mods)
+        if base.short_base is None:
+            contents.extends_mods = list(base.extends_mods) + [(m, rc) for m in cls.short_modifications]
+        return contents
+
+    def _inherit(self, contents: Contents, ext: ast.Extends, stack: tuple[str, ...]) -> None:
+        """Add what the base class of ``ext`` holds to ``contents`` (problems go to the sink)."""
+        rc, cls = contents.cls, contents.cls.cls
+        try:
+            base_rc = self.loader.lookup(ext.base, rc.inner_scope, ext.span)
+        except MdlError as err:
+            self.sink.extend(err)
+            return
+        if base_rc.is_builtin:
+            self.sink.add(f"cannot extend the built-in type '{ext.base}'", ext.span)
+            return
+        if base_rc.cls.kind in ("package", "function") and base_rc.cls.kind != cls.kind:
+            self.sink.add(f"'{rc.name}' is a {cls.kind} and cannot extend the {base_rc.cls.kind} "
+                          f"'{base_rc.name}'", ext.span)
+            return
+        try:
+            base = self.contents(base_rc, stack + (rc.name,), ext.span)
+        except MdlError as err:
+            self.sink.extend(err)
+            return
+        for name, el in base.elements.items():
+            if name in contents.elements:
+                self.sink.add(f"'{name}' is inherited twice (from '{base_rc.name}' and another base class)",
+                              ext.span)
+            contents.elements[name] = el
+        contents.extends_mods.extend(base.extends_mods)
+        contents.extends_mods.extend((m, rc) for m in ext.modifications)
+        contents.equations.extend(base.equations)
+        contents.initial_equations.extend(base.initial_equations)
+        contents.inverse = contents.inverse or base.inverse
+        if base.short_base is not None and contents.short_base is None:
+            contents.short_base = base.short_base
+
     # ----------------------------------------------------------------- instantiation
     def flatten(self, rc: ResolvedClass) -> FlatModel:
+        """Instantiate the model class ``rc``; raises with every diagnostic found."""
         self.variables: list[FlatVariable] = []
         self.var_index: dict[str, FlatVariable] = {}
         self.equations: list[FlatEquation] = []
@@ -193,6 +219,7 @@ class Flattener:
 
     def _instantiate(self, rc: ResolvedClass, prefix: str, outer: ModNode | None, stack: tuple[str, ...],
                      top_level: bool = False, span: Span | None = None) -> None:
+        """The elements and equations of an instance of ``rc`` named ``prefix``, under ``outer``."""
         if rc.name in stack:
             self.sink.add(f"'{rc.name}' contains itself (through component '{prefix}')", span)
             return
@@ -218,49 +245,27 @@ class Flattener:
         if contents.kind == "connector" or contents.kind == "record":
             self.connectors[prefix] = (rc.name, [])
         for name, el in contents.elements.items():
-            comp = el.component
-            decl = ModNode(None, comp.span)
-            for mod in comp.modifications:
-                decl = merge(_mod_tree_from(mod, table, el.owner), decl)
-            if comp.binding is not None:
-                decl.value = table.qualify(comp.binding, el.owner)
-                decl.span = comp.binding.span
             effective = merge(outer.children.get(name) if outer else None,
-                              merge(ext_mods.children.get(name), decl))
-            self._component(comp, el.owner, _join(prefix, name), effective, stack + (rc.name,),
-                            top_level, contents, prefix)
+                              merge(ext_mods.children.get(name), _declared_modification(el, table)))
+            inst = _Instance(comp=el.component, owner=el.owner, name=_join(prefix, name), mod=effective,
+                             top_level=top_level)
+            self._component(inst, stack + (rc.name,), contents)
         for item, owner in contents.equations:
             self._equation(item, owner, table, self.equations)
         for item, owner in contents.initial_equations:
             self._equation(item, owner, table, self.initial)
 
-    def _component(self, comp: ast.Component, owner: ResolvedClass, name: str, mod: ModNode | None,
-                   stack: tuple[str, ...], top_level: bool, parent: Contents, prefix: str) -> None:
-        try:
-            type_rc = self.loader.lookup(comp.type_name, owner.inner_scope, comp.type_span)
-        except MdlError as err:
-            self.sink.extend(err)
-            self.unresolved.add(name)
+    def _component(self, inst: _Instance, stack: tuple[str, ...], parent: Contents) -> None:
+        """A variable of a built-in type (through short type definitions), or a nested instance."""
+        comp, name = inst.comp, inst.name
+        type_rc, type_mods = self._resolve_type(inst)
+        if type_rc is None:
             return
-        # resolve short type definitions (type Torque = Real(unit="N.m")) down to a built-in
-        type_mods: list[tuple[ast.Modification, ResolvedClass]] = []
-        causality = comp.causality
-        seen = set()
-        while not type_rc.is_builtin and type_rc.cls.short_base is not None and type_rc.name not in seen:
-            seen.add(type_rc.name)
-            type_mods.extend((m, type_rc) for m in type_rc.cls.short_modifications)
-            base_prefixes = ()
-            try:
-                nxt = self.loader.lookup(type_rc.cls.short_base, _outer_scope(type_rc), type_rc.cls.name_span)
-            except MdlError as err:
-                self.sink.extend(err)
-                self.unresolved.add(name)
-                return
-            type_rc = nxt
         if type_rc.is_builtin:
+            mod = inst.mod
             for m, trc in type_mods:
                 mod = merge(mod, _mod_tree_from(m, _NameTable(self, None, ""), trc))
-            self._scalar(comp, owner, name, mod, type_rc.name, top_level, causality)
+            self._scalar(replace(inst, mod=mod), type_rc.name)
             if name not in self.var_index and f"{name}[1]" not in self.var_index:
                 self.unresolved.add(name)       # rejected with a diagnostic
             return
@@ -269,101 +274,135 @@ class Flattener:
                           comp.name_span)
             self.unresolved.add(name)
             return
-        if mod is not None and mod.value is not None:
+        if inst.mod is not None and inst.mod.value is not None:
             self.sink.add(f"component '{comp.name}' of type '{comp.type_name}' cannot be given a value; "
-                          "modify its elements instead, e.g. " f"{comp.name}(x=...)", mod.span)
+                          "modify its elements instead, e.g. " f"{comp.name}(x=...)", inst.mod.span)
         self.instances[name] = type_rc.name
         if parent.kind in ("connector", "record") and name.rpartition(".")[0] in self.connectors:
             self.sink.add("connectors containing other connectors or records are not supported", comp.span)
-        self._instantiate(type_rc, name, mod, stack, top_level=False, span=comp.span)
+        self._instantiate(type_rc, name, inst.mod, stack, top_level=False, span=comp.span)
 
-    def _scalar(self, comp: ast.Component, owner: ResolvedClass, name: str, mod: ModNode | None,
-                type_name: str, top_level: bool, causality: str | None) -> None:
+    def _resolve_type(self, inst: _Instance):
+        """The component's class, short type definitions (type Torque = Real(unit="N.m")) followed
+        down to a built-in, and their modifiers; (None, ()) after reporting a lookup failure."""
+        comp = inst.comp
+        try:
+            type_rc = self.loader.lookup(comp.type_name, inst.owner.inner_scope, comp.type_span)
+        except MdlError as err:
+            self.sink.extend(err)
+            self.unresolved.add(inst.name)
+            return None, ()
+        type_mods: list[tuple[ast.Modification, ResolvedClass]] = []
+        seen = set()
+        while not type_rc.is_builtin and type_rc.cls.short_base is not None and type_rc.name not in seen:
+            seen.add(type_rc.name)
+            type_mods.extend((m, type_rc) for m in type_rc.cls.short_modifications)
+            try:
+                type_rc = self.loader.lookup(type_rc.cls.short_base, _outer_scope(type_rc), type_rc.cls.name_span)
+            except MdlError as err:
+                self.sink.extend(err)
+                self.unresolved.add(inst.name)
+                return None, ()
+        return type_rc, type_mods
+
+    def _attributes(self, mod: ModNode | None, type_name: str) -> tuple[tuple[str, ast.Expr], ...]:
+        """The attributes (start, unit, ...) a modification sets on a variable of a built-in type."""
         attrs: list[tuple[str, ast.Expr]] = []
-        if mod is not None:
-            for key, node in mod.children.items():
-                if key not in ATTRIBUTES:
-                    self.sink.add(f"unknown modifier '{key}' for a {type_name} variable"
-                                  f"{suggest(key, ATTRIBUTES)}; a {type_name} has the attributes "
-                                  + ", ".join(ATTRIBUTES[:6]), node.span)
-                    continue
-                if node.children:
-                    self.sink.add(f"attribute '{key}' cannot have modifiers of its own", node.span)
-                if node.value is not None:
-                    attrs.append((key, node.value))
+        for key, node in (mod.children.items() if mod is not None else ()):
+            if key not in ATTRIBUTES:
+                self.sink.add(f"unknown modifier '{key}' for a {type_name} variable"
+                              f"{suggest(key, ATTRIBUTES)}; a {type_name} has the attributes "
+                              + ", ".join(ATTRIBUTES[:6]), node.span)
+                continue
+            if node.children:
+                self.sink.add(f"attribute '{key}' cannot have modifiers of its own", node.span)
+            if node.value is not None:
+                attrs.append((key, node.value))
+        return tuple(attrs)
+
+    def _scalar(self, inst: _Instance, type_name: str) -> None:
+        """A variable of a built-in type (a parameter array: one variable per element); a binding of
+        a non-parameter becomes an equation."""
+        comp, name = inst.comp, inst.name
+        attrs = self._attributes(inst.mod, type_name)
         variability = comp.variability or ("discrete" if type_name in ("Integer", "Boolean", "String")
                                            else "continuous")
-        binding = mod.value if mod is not None else None
-        dims = comp.dims
+        binding = inst.mod.value if inst.mod is not None else None
         connector = name.rpartition(".")[0]
         if connector in self.connectors and not comp.dims:
             self.connectors[connector][1].append((comp.name, comp.flow))
-        if dims:
-            if variability not in ("parameter", "constant"):
-                self.sink.add(f"arrays of variables are not supported: declare '{comp.name}' element by "
-                              "element, or make it a parameter array", comp.name_span)
-                return
-            if len(dims) != 1:
-                self.sink.add("only one-dimensional parameter arrays are supported", comp.name_span)
-                return
-            size = _constant_int(dims[0])
-            values: tuple = ()
-            if isinstance(binding, ast.ComponentRef) and not binding.has_subscripts:
-                # a whole parameter array passed on, e.g. gearbox(i=i): element by element
-                source = binding.parts[0].name
-                count = size
-                if count is None:
-                    count = 0
-                    while f"{source}[{count + 1}]" in self.var_index:
-                        count += 1
-                self.pending_refs = [r for r in self.pending_refs if not (r[0] == source and r[1] == binding.span)]
-                if not count:
-                    self.sink.add(f"'{binding.dotted}' is not a parameter array", binding.span)
-                    return
-                values = tuple(_ref(f"{source}[{k + 1}]", binding.span) for k in range(count))
-                for k in range(count):
-                    self.pending_refs.append((f"{source}[{k + 1}]", binding.span, f"{binding.dotted}[{k + 1}]"))
-                binding = ast.ArrayLit(values, binding.span)
-            if isinstance(binding, ast.ArrayLit):
-                values = binding.elements
-                if size is None:
-                    size = len(values)
-            if size is None:
-                self.sink.add(f"the size of '{comp.name}' must be a constant integer or ':' with a {{...}} value",
-                              comp.name_span)
-                return
-            if binding is not None and not isinstance(binding, ast.ArrayLit):
-                self.sink.add(f"parameter array '{comp.name}' needs a value written as {{e1, e2, ...}}",
-                              getattr(binding, "span", comp.span))
-                return
-            if values and len(values) != size:
-                self.sink.add(f"'{comp.name}' is declared with {size} elements but given {len(values)} values",
-                              binding.span)
-                return
-            for k in range(size):
-                element_binding = values[k] if values else None
-                self._add_variable(FlatVariable(
-                    name=f"{name}[{k + 1}]", type=type_name, variability=variability,
-                    causality=causality or "local", flow=comp.flow, binding=element_binding,
-                    attributes=tuple(attrs), description=comp.description, top_level=top_level,
-                    protected=comp.protected, span=comp.name_span))
+
+        def variable(flat_name: str, value: ast.Expr | None) -> FlatVariable:
+            return FlatVariable(name=flat_name, type=type_name, variability=variability,
+                                causality=comp.causality or "local", flow=comp.flow, binding=value,
+                                attributes=attrs, description=comp.description, top_level=inst.top_level,
+                                protected=comp.protected, span=comp.name_span)
+
+        if comp.dims:
+            for k, value in enumerate(self._array_elements(comp, variability, binding) or ()):
+                self._add_variable(variable(f"{name}[{k + 1}]", value))
             return
         if isinstance(binding, ast.ArrayLit):
             self.sink.add(f"'{comp.name}' is a scalar but is given an array value", binding.span)
             return
         if variability in ("parameter", "constant") or binding is None:
-            self._add_variable(FlatVariable(name=name, type=type_name, variability=variability,
-                                            causality=causality or "local", flow=comp.flow, binding=binding,
-                                            attributes=tuple(attrs), description=comp.description,
-                                            top_level=top_level, protected=comp.protected, span=comp.name_span))
+            self._add_variable(variable(name, binding))
         else:
-            self._add_variable(FlatVariable(name=name, type=type_name, variability=variability,
-                                            causality=causality or "local", flow=comp.flow, binding=None,
-                                            attributes=tuple(attrs), description=comp.description,
-                                            top_level=top_level, protected=comp.protected, span=comp.name_span))
+            self._add_variable(variable(name, None))
             self.equations.append(FlatEquation(lhs=_ref(name, comp.name_span), rhs=binding,
                                                span=getattr(binding, "span", comp.span), origin="binding",
                                                text=f"{comp.name} = ..."))
+
+    def _array_elements(self, comp: ast.Component, variability: str, binding: ast.Expr | None):
+        """The bindings of a parameter array's elements (None each if it has no value), or None after
+        reporting why the declaration is refused."""
+        if variability not in ("parameter", "constant"):
+            self.sink.add(f"arrays of variables are not supported: declare '{comp.name}' element by "
+                          "element, or make it a parameter array", comp.name_span)
+            return None
+        if len(comp.dims) != 1:
+            self.sink.add("only one-dimensional parameter arrays are supported", comp.name_span)
+            return None
+        size = _constant_int(comp.dims[0])
+        values: tuple = ()
+        if isinstance(binding, ast.ComponentRef) and not binding.has_subscripts:
+            binding = self._whole_array(binding, size)
+            if binding is None:
+                return None
+        if isinstance(binding, ast.ArrayLit):
+            values = binding.elements
+            if size is None:
+                size = len(values)
+        if size is None:
+            self.sink.add(f"the size of '{comp.name}' must be a constant integer or ':' with a {{...}} value",
+                          comp.name_span)
+            return None
+        if binding is not None and not isinstance(binding, ast.ArrayLit):
+            self.sink.add(f"parameter array '{comp.name}' needs a value written as {{e1, e2, ...}}",
+                          getattr(binding, "span", comp.span))
+            return None
+        if values and len(values) != size:
+            self.sink.add(f"'{comp.name}' is declared with {size} elements but given {len(values)} values",
+                          binding.span)
+            return None
+        return values if values else (None,) * size
+
+    def _whole_array(self, binding: ast.ComponentRef, size: int | None) -> ast.ArrayLit | None:
+        """A whole parameter array passed on (e.g. ``gearbox(i=i)``), element by element."""
+        source = binding.parts[0].name
+        count = size
+        if count is None:
+            count = 0
+            while f"{source}[{count + 1}]" in self.var_index:
+                count += 1
+        self.pending_refs = [r for r in self.pending_refs if not (r[0] == source and r[1] == binding.span)]
+        if not count:
+            self.sink.add(f"'{binding.dotted}' is not a parameter array", binding.span)
+            return None
+        values = tuple(_ref(f"{source}[{k + 1}]", binding.span) for k in range(count))
+        for k in range(count):
+            self.pending_refs.append((f"{source}[{k + 1}]", binding.span, f"{binding.dotted}[{k + 1}]"))
+        return ast.ArrayLit(values, binding.span)
 
     def _add_variable(self, var: FlatVariable) -> None:
         self.variables.append(var)
@@ -384,60 +423,19 @@ class Flattener:
 
     def _expand_connections(self) -> None:
         """Connection sets: equal potentials, zero sum of flows (inside +, outside -), Modelica 9.2."""
-        parent: dict[tuple[str, bool], tuple[str, bool]] = {}
-
-        def find(x):
-            while parent.get(x, x) != x:
-                parent[x] = parent.get(parent[x], parent[x])
-                x = parent[x]
-            return x
-
-        spans: dict[tuple[str, bool], Span] = {}
-        for a, a_in, b, b_in, span in self.connects:
-            ka, kb = (a, a_in), (b, b_in)
-            ta, tb = self.connectors.get(a), self.connectors.get(b)
-            if ta is None or tb is None:
-                continue                        # reported by _check_connectors
-            if ta[0] != tb[0]:
-                va = sorted(n for n, _ in ta[1])
-                vb = sorted(n for n, _ in tb[1])
-                if va != vb:
-                    self.sink.add(f"cannot connect '{a}' ({ta[0]}) to '{b}' ({tb[0]}): "
-                                  "the connectors have different variables", span)
-                    continue
-            parent.setdefault(ka, ka)
-            parent.setdefault(kb, kb)
-            spans.setdefault(ka, span)
-            spans.setdefault(kb, span)
-            ra, rb = find(ka), find(kb)
-            if ra != rb:
-                parent[ra] = rb
-        sets: dict[tuple[str, bool], list[tuple[str, bool]]] = {}
-        for key in parent:
-            sets.setdefault(find(key), []).append(key)
-        inside_connected = {name for name, inside in parent if inside}
-        for members in sorted(sets.values(), key=lambda m: sorted(m)):
+        sets, spans, inside_connected = self._connection_sets()
+        for members in sorted(sets, key=lambda m: sorted(m)):
             members = sorted(members)
-            first_name = members[0][0]
             span = spans[members[0]]
-            variables = self.connectors[first_name][1]
-            for var, is_flow in variables:
+            for var, is_flow in self.connectors[members[0][0]][1]:
                 if is_flow:
-                    terms = [(_ref(f"{c}.{var}", span), inside) for c, inside in members]
-                    total: ast.Expr | None = None
-                    for ref, inside in terms:
-                        if total is None:
-                            total = ref if inside else ast.UnaryOp("-", ref, span)
-                        else:
-                            total = ast.BinaryOp("+" if inside else "-", total, ref, span)
-                    self.equations.append(FlatEquation(
-                        lhs=total, rhs=ast.Number(0.0, "0", span, True), span=span, origin="connect",
-                        text=f"sum of {var} in connection of " + ", ".join(c for c, _ in members)))
+                    self.equations.append(_flow_sum(var, members, span))
                 else:
+                    first = members[0][0]
                     for c, _ in members[1:]:
                         self.equations.append(FlatEquation(
-                            lhs=_ref(f"{first_name}.{var}", span), rhs=_ref(f"{c}.{var}", span), span=span,
-                            origin="connect", text=f"{first_name}.{var} = {c}.{var}"))
+                            lhs=_ref(f"{first}.{var}", span), rhs=_ref(f"{c}.{var}", span), span=span,
+                            origin="connect", text=f"{first}.{var} = {c}.{var}"))
         # flows of connectors that are not connected from the outside are zero
         for name, (cls, variables) in sorted(self.connectors.items()):
             if name in inside_connected:
@@ -450,6 +448,45 @@ class Flattener:
                     self.equations.append(FlatEquation(
                         lhs=_ref(full, span), rhs=ast.Number(0.0, "0", span, True), span=span,
                         origin="unconnected flow", text=f"{full} = 0 (not connected)"))
+
+    def _connection_sets(self):
+        """The connection sets of (connector, inside?) pairs (union-find), the span that first names
+        each member, and the connectors connected from inside."""
+        parent: dict[tuple[str, bool], tuple[str, bool]] = {}
+
+        def find(x):
+            while parent.get(x, x) != x:
+                parent[x] = parent.get(parent[x], parent[x])
+                x = parent[x]
+            return x
+
+        spans: dict[tuple[str, bool], Span] = {}
+        for a, a_in, b, b_in, span in self.connects:
+            if not self._connectable(a, b, span):
+                continue
+            ka, kb = (a, a_in), (b, b_in)
+            parent.setdefault(ka, ka)
+            parent.setdefault(kb, kb)
+            spans.setdefault(ka, span)
+            spans.setdefault(kb, span)
+            ra, rb = find(ka), find(kb)
+            if ra != rb:
+                parent[ra] = rb
+        sets: dict[tuple[str, bool], list[tuple[str, bool]]] = {}
+        for key in parent:
+            sets.setdefault(find(key), []).append(key)
+        return list(sets.values()), spans, {name for name, inside in parent if inside}
+
+    def _connectable(self, a: str, b: str, span: Span) -> bool:
+        """Both sides are connectors (else reported by _check_connectors) with the same variables."""
+        ta, tb = self.connectors.get(a), self.connectors.get(b)
+        if ta is None or tb is None:
+            return False
+        if ta[0] != tb[0] and sorted(n for n, _ in ta[1]) != sorted(n for n, _ in tb[1]):
+            self.sink.add(f"cannot connect '{a}' ({ta[0]}) to '{b}' ({tb[0]}): "
+                          "the connectors have different variables", span)
+            return False
+        return True
 
     def _check_references(self) -> None:
         for flat, span, local in self.pending_refs:
@@ -718,6 +755,31 @@ def _mod_tree_from(mod: ast.Modification, table: _NameTable, owner: ResolvedClas
     for part in reversed(parts):
         node = ModNode(None, mod.span, {part: node})
     return node
+
+
+def _declared_modification(el: Element, table: _NameTable) -> ModNode:
+    """The modification written with a declaration (``J(start=1) = 2``), qualified in ``table``."""
+    comp = el.component
+    decl = ModNode(None, comp.span)
+    for mod in comp.modifications:
+        decl = merge(_mod_tree_from(mod, table, el.owner), decl)
+    if comp.binding is not None:
+        decl.value = table.qualify(comp.binding, el.owner)
+        decl.span = comp.binding.span
+    return decl
+
+
+def _flow_sum(var: str, members: list[tuple[str, bool]], span: Span) -> FlatEquation:
+    """The sum of a flow over a connection set is zero (inside connectors +, outside -)."""
+    total: ast.Expr | None = None
+    for c, inside in members:
+        ref = _ref(f"{c}.{var}", span)
+        if total is None:
+            total = ref if inside else ast.UnaryOp("-", ref, span)
+        else:
+            total = ast.BinaryOp("+" if inside else "-", total, ref, span)
+    return FlatEquation(lhs=total, rhs=ast.Number(0.0, "0", span, True), span=span, origin="connect",
+                        text=f"sum of {var} in connection of " + ", ".join(c for c, _ in members))
 
 
 def _outer_scope(rc: ResolvedClass):
