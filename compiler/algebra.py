@@ -20,6 +20,11 @@ from .structural.blt import block_lower_triangular
 from .structural.tearing import tear
 from .symbolic import NoEvent
 
+#: operations ``_invert_once`` undoes at most
+MAX_INVERSION_DEPTH = 64
+#: torn blocks linear in at most this many tears are solved symbolically (larger ones by Newton)
+MAX_LINEAR_TEARS = 3
+
 
 # ============================================================================ explicit solving
 
@@ -40,50 +45,50 @@ def _count(expr: sp.Basic, var: sp.Symbol) -> int:
 def _invert_once(residual: sp.Expr, var: sp.Symbol) -> sp.Expr | None:
     """Isolate ``var`` in ``residual = 0`` when it occurs exactly once under invertible operations."""
     lhs, rhs = residual, sp.Integer(0)
-    for _ in range(64):
+    for _ in range(MAX_INVERSION_DEPTH):
         if lhs == var:
             return rhs
-        if isinstance(lhs, sp.Add):
-            inside = [a for a in lhs.args if var in a.free_symbols]
-            if len(inside) != 1:
-                return None
-            rhs = rhs - (lhs - inside[0])
-            lhs = inside[0]
-        elif isinstance(lhs, sp.Mul):
-            inside = [a for a in lhs.args if var in a.free_symbols]
-            if len(inside) != 1:
-                return None
-            rhs = rhs / (lhs / inside[0])
-            lhs = inside[0]
-        elif isinstance(lhs, sp.Pow):
-            base, exp = lhs.args
-            if var in base.free_symbols and var not in exp.free_symbols:
-                if exp == -1:
-                    rhs = 1 / rhs
-                elif exp.is_Integer and int(exp) % 2 == 1:
-                    if int(exp) != 1:
-                        return None     # odd real roots need sign care; leave to Newton
-                elif exp.is_number and not exp.is_Integer:
-                    # fractional powers of physical quantities: the principal (positive) branch
-                    rhs = rhs ** (1 / exp)
-                else:
-                    return None
-                lhs = base
-            elif var in exp.free_symbols and var not in base.free_symbols:
-                rhs = sp.log(rhs) / sp.log(base)
-                lhs = exp
-            else:
-                return None
-        elif isinstance(lhs, sp.exp):
-            rhs = sp.log(rhs)
-            lhs = lhs.args[0]
-        elif isinstance(lhs, sp.log):
-            rhs = sp.exp(rhs)
-            lhs = lhs.args[0]
-        elif isinstance(lhs, NoEvent):
-            lhs = lhs.args[0]
-        else:
+        step = _peel(lhs, rhs, var)
+        if step is None:
             return None
+        lhs, rhs = step
+    return None
+
+
+def _peel(lhs: sp.Expr, rhs: sp.Expr, var: sp.Symbol) -> tuple[sp.Expr, sp.Expr] | None:
+    """``lhs = rhs`` with the outermost operation of ``lhs`` undone on both sides, or None."""
+    if isinstance(lhs, (sp.Add, sp.Mul)):
+        inside = [a for a in lhs.args if var in a.free_symbols]
+        if len(inside) != 1:
+            return None
+        if isinstance(lhs, sp.Add):
+            return inside[0], rhs - (lhs - inside[0])
+        return inside[0], rhs / (lhs / inside[0])
+    if isinstance(lhs, sp.Pow):
+        return _peel_power(lhs, rhs, var)
+    if isinstance(lhs, sp.exp):
+        return lhs.args[0], sp.log(rhs)
+    if isinstance(lhs, sp.log):
+        return lhs.args[0], sp.exp(rhs)
+    if isinstance(lhs, NoEvent):
+        return lhs.args[0], rhs
+    return None
+
+
+def _peel_power(lhs: sp.Pow, rhs: sp.Expr, var: sp.Symbol) -> tuple[sp.Expr, sp.Expr] | None:
+    base, exp = lhs.args
+    if var in base.free_symbols and var not in exp.free_symbols:
+        if exp == -1:
+            return base, 1 / rhs
+        if exp.is_Integer and int(exp) % 2 == 1:
+            # odd real roots need sign care; leave to Newton
+            return (base, rhs) if int(exp) == 1 else None
+        if exp.is_number and not exp.is_Integer:
+            # fractional powers of physical quantities: the principal (positive) branch
+            return base, rhs ** (1 / exp)
+        return None
+    if var in exp.free_symbols and var not in base.free_symbols:
+        return exp, sp.log(rhs) / sp.log(base)
     return None
 
 
@@ -147,34 +152,38 @@ def solve_block(residuals: list[sp.Expr], unknowns: list[sp.Symbol], sources: li
     torn_loop = tear([r.free_symbols & unknown_set for r in residuals], unknowns,
                      lambda i, var: solve_explicit(residuals[i], var), key=lambda s: s.name)
     tears, rest = list(torn_loop.tears), list(torn_loop.residuals)
-    inner = torn_loop.assignments
     if len(rest) != len(tears):
         raise ValueError("tearing failed: the block is structurally singular")
     # residuals of the tears, with the inner assignments substituted (innermost last)
-    torn = [residuals[i] for i in rest]
     sub: dict[sp.Symbol, sp.Expr] = {}
-    for var, expr, _ in inner:
+    for var, expr, _ in torn_loop.assignments:
         sub[var] = expr.xreplace(sub)
-    closed = [r.xreplace(sub) for r in torn]
-    inner_assign = tuple(Assignment(var=v, expr=e, source=sources[i]) for v, e, i in inner)
-    # linear in the tears: solve them symbolically, then everything is explicit
+    closed = [residuals[i].xreplace(sub) for i in rest]
+    inner = tuple(Assignment(var=v, expr=e, source=sources[i]) for v, e, i in torn_loop.assignments)
     jac = sp.Matrix([[sp.diff(r, t) for t in tears] for r in closed])
-    linear = all(not (entry.free_symbols & set(tears)) for entry in jac) and \
-        not any(_in_condition(r, t) for r in closed for t in tears)
-    if linear and len(tears) <= 3:
-        rhs = sp.Matrix([-r.xreplace({t: 0 for t in tears}) for r in closed])
-        try:
-            sol = jac.LUsolve(rhs)
-        except (ValueError, ZeroDivisionError):
-            sol = None
-        if sol is not None and not any(s.has(sp.nan, sp.zoo) for s in sol):
-            out: list[Block] = [Assignment(var=t, expr=sp.together(s) if len(tears) > 1 else s,
-                                           source=sources[rest[k]])
-                                for k, (t, s) in enumerate(zip(tears, sol))]
-            return out + list(inner_assign)
-    return [NewtonBlock(tears=tuple(tears), inner=inner_assign, residuals=tuple(closed),
+    explicit = _linear_tears(tears, closed, jac, [sources[i] for i in rest])
+    if explicit is not None:
+        return explicit + list(inner)
+    return [NewtonBlock(tears=tuple(tears), inner=inner, residuals=tuple(closed),
                         jacobian=tuple(tuple(jac[i, j] for j in range(len(tears))) for i in range(len(tears))),
                         sources=tuple(sources[i] for i in rest))]
+
+
+def _linear_tears(tears, closed, jac: sp.Matrix, sources) -> list[Block] | None:
+    """The tears in closed form when the torn residuals are linear in them (and few), else None."""
+    linear = all(not (entry.free_symbols & set(tears)) for entry in jac) and \
+        not any(_in_condition(r, t) for r in closed for t in tears)
+    if not linear or len(tears) > MAX_LINEAR_TEARS:
+        return None
+    rhs = sp.Matrix([-r.xreplace({t: 0 for t in tears}) for r in closed])
+    try:
+        sol = jac.LUsolve(rhs)
+    except (ValueError, ZeroDivisionError):
+        return None
+    if any(s.has(sp.nan, sp.zoo) for s in sol):
+        return None
+    return [Assignment(var=t, expr=sp.together(s) if len(tears) > 1 else s, source=sources[k])
+            for k, (t, s) in enumerate(zip(tears, sol))]
 
 
 def solve_system(residuals: Sequence[sp.Expr], unknowns: Sequence[sp.Symbol]) -> list[Block]:
