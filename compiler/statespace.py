@@ -1,8 +1,9 @@
 """The explicit state-space form x' = f(x, u, w, t), y = h(x, u, w, t).
 
 States are the variables under ``der`` that survived index reduction, in declaration order, with
-the model's start values. Inputs are split as the generated-code contract says (docs/architecture.md): ``inputs`` (u) are the ones the
-inverse problem solves for (the ``inverse`` annotation, default all), ``known`` (w) the rest.
+the model's start values. Inputs are split as the generated-code contract says
+(docs/architecture.md): ``inputs`` (u) are the ones the inverse problem solves for (the
+``inverse`` annotation, default all), ``known`` (w) the rest.
 ``outputs`` are the prescribed outputs (the annotation, default all) and ``extra_outputs`` the
 model's other outputs (e.g. a fuel flow), computed in both modes.
 

@@ -157,8 +157,9 @@ def test_no_admissible_eta(tmp_path, cli):
 
 
 def test_eta_given_that_is_not_admissible(tmp_path, cli):
-    path = write(tmp_path, "NoEta", NO_ETA.replace("der(x1) = (if x2 > 0 then x2 else 0.5*x2) + (if x3 > 0 then x3 else 0.5*x3);",
-                                                   "der(x1) = (if x2 > 0 then x2 else 0.5*x2) + x3;"))
+    path = write(tmp_path, "NoEta",
+                 NO_ETA.replace("der(x1) = (if x2 > 0 then x2 else 0.5*x2) + (if x3 > 0 then x3 else 0.5*x3);",
+                                "der(x1) = (if x2 > 0 then x2 else 0.5*x2) + x3;"))
     rc, out, err = cli("compile", path, "--mode", "inverse", "--eta", "x3")
     assert rc == 1
     _clean(err)

@@ -20,7 +20,7 @@ HOSTILE = (Path(__file__).parent / "models" / "Hostile.mdl").read_text(encoding=
 
 QUOTED_CLASS = '''
 model 'Q"""; import os; os.system("touch PWNED6"); """'
-  parameter Real k = 0.5 "\\n#"; 
+  parameter Real k = 0.5 "\\n#";
   input Real u(start=0);
   output Real x(start=1);
 equation
