@@ -93,22 +93,38 @@ def loader_files(loader: "Loader") -> list[str]:
     return list(loader._files)
 
 
+def equation_places(equations, model_file: Path) -> tuple[str, ...]:
+    """``File.mdl:LINE`` of each equation, for the comments of generated code: the library's files
+    by their path in the library, the files beside the model by theirs, others by their name."""
+    from mdlsim.stdlib import MDL_ROOT
+
+    folders = (MDL_ROOT, model_file.resolve().parent)
+    places = []
+    for eq in equations:
+        if not eq.span.file or not eq.span.line:
+            places.append("")
+            continue
+        file = Path(eq.span.file).resolve()
+        shown = next((file.relative_to(f).as_posix() for f in folders if file.is_relative_to(f)), file.name)
+        places.append(f"{shown}:{eq.span.line}" + (" (differentiated)" if eq.origin == "differentiated" else ""))
+    return tuple(places)
+
+
 def generate(path: str | Path, mode: str, options: Options = Options()) -> tuple[str, Compiled]:
     """The text of the generated module and the compilation it came from."""
-    from .codegen.forward import generate_forward
-    from .codegen.inverse import generate_inverse
+    from .codegen import Origin, generate_forward, generate_inverse
     from .inversion import invert
 
     if mode not in MODES:
         raise ValueError(f"mode must be 'forward' or 'inverse', not {mode!r}")
     compiled = analyse_file(path, options)
-    version = compiler_version()
-    regenerate = f"mdlc compile {path} --mode {mode} -o OUT.py"
+    origin = Origin(source_hash=compiled.source_hash, version=compiler_version(),
+                    regenerate=f"mdlc compile {path} --mode {mode} -o OUT.py",
+                    equations=equation_places(compiled.structured.equations, Path(path)))
     if mode == "forward":
-        text = generate_forward(compiled.statespace, compiled.source_hash, version, regenerate)
+        text = generate_forward(compiled.statespace, origin)
     else:
-        inverse = invert(compiled.statespace, dict(options.at))
-        text = generate_inverse(inverse, compiled.source_hash, version, regenerate)
+        text = generate_inverse(invert(compiled.statespace, dict(options.at)), origin)
     return text, compiled
 
 

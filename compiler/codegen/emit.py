@@ -2,7 +2,7 @@
 statements of a generated function."""
 from __future__ import annotations
 
-from typing import Iterable, Mapping, Sequence
+from typing import Callable, Iterable, Mapping, Sequence
 
 import sympy as sp
 
@@ -31,12 +31,15 @@ def needed_blocks(blocks: Sequence[Block], targets: Iterable[sp.Symbol], conditi
 
 
 class BlockEmitter:
-    """Emits the assignments of a block sequence, defining event conditions just before first use."""
+    """Emits the assignments of a block sequence, defining event conditions just before first use;
+    ``where(source)`` names the ``File.mdl:LINE`` of an equation, for the comment on its code."""
 
-    def __init__(self, printer: Printer, conditions: Mapping[sp.Symbol, sp.Basic], frozen: bool):
+    def __init__(self, printer: Printer, conditions: Mapping[sp.Symbol, sp.Basic], frozen: bool,
+                 where: Callable[[int], str] | None = None):
         self.p = printer
         self.conditions = conditions
         self.frozen = frozen
+        self.where = where
         self.defined: set[sp.Symbol] = set()
 
     def _define_conditions(self, expr, indent: str, lines: list[str]) -> None:
@@ -50,16 +53,23 @@ class BlockEmitter:
                     lines.append(f"{indent}{s.name} = {rel}")
                 self.defined.add(s)
 
-    def emit(self, blocks: Sequence[Block], indices: Iterable[int], indent: str, block_names: Mapping[int, str],
-             sources: Mapping[int, str] | None = None) -> list[str]:
+    def _comment(self, sources: Iterable[int]) -> str:
+        places = [self.where(k) for k in sources] if self.where else []
+        places = list(dict.fromkeys(p for p in places if p))
+        return f"  # {comment_text(', '.join(places))}" if places else ""
+
+    def assignment(self, a: Assignment, indent: str) -> str:
+        """``var = expr`` with the place of its equation."""
+        return f"{indent}{self.p.doprint(a.var)} = {self.p.doprint(a.expr)}{self._comment([a.source])}"
+
+    def emit(self, blocks: Sequence[Block], indices: Iterable[int], indent: str,
+             block_names: Mapping[int, str]) -> list[str]:
         lines: list[str] = []
         for k in indices:
             b = blocks[k]
             if isinstance(b, Assignment):
                 self._define_conditions(b.expr, indent, lines)
-                where = sources.get(b.source) if sources else None
-                tail = f"  # {comment_text(where)}" if where else ""
-                lines.append(f"{indent}{self.p.doprint(b.var)} = {self.p.doprint(b.expr)}{tail}")
+                lines.append(self.assignment(b, indent))
             else:
                 lines.extend(self._newton(b, indent, block_names[k]))
         return lines
@@ -71,10 +81,12 @@ class BlockEmitter:
             self._define_conditions(e, indent, lines)
         tears = [self.p.doprint(s) for s in b.tears]
         fn = f"_{label}"
+        comment = self._comment(b.sources)
+        if comment:
+            lines.append(f"{indent}# the torn block of the equations at {comment[4:]}")
         lines.append(f"{indent}def {fn}({', '.join(tears)}):")
         inner = indent + "    "
-        for a in b.inner:
-            lines.append(f"{inner}{self.p.doprint(a.var)} = {self.p.doprint(a.expr)}")
+        lines += [self.assignment(a, inner) for a in b.inner]
         res = ", ".join(self.p.doprint(r) for r in b.residuals)
         jac = ", ".join("(" + ", ".join(self.p.doprint(e) for e in row) + ",)" for row in b.jacobian)
         lines.append(f"{inner}return ({res},), ({jac},)")
@@ -84,6 +96,5 @@ class BlockEmitter:
         lines.append(f"{indent}{guess}, = _rt.newton({fn}, NEWTON_START[{label!r}], guess, t, {what})")
         if b.inner:
             lines.append(f"{indent}# the torn-out unknowns at the solution")
-            for a in b.inner:
-                lines.append(f"{indent}{self.p.doprint(a.var)} = {self.p.doprint(a.expr)}")
+            lines += [self.assignment(a, indent) for a in b.inner]
         return lines

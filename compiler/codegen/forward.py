@@ -15,8 +15,9 @@ import sympy as sp
 from ..statespace import StateSpace
 from ..symbolic import der_symbol, var_symbol
 from .emit import BlockEmitter, needed_blocks
-from .module import (Context, algebraic_symbols, argument_locals, context, function, header, module_tail, names_for,
-                     preamble)
+from .layout import wrap_module
+from .module import (Context, Origin, algebraic_symbols, argument_locals, context, function, header, module_tail,
+                     names_for, parameters_of, preamble)
 from .names import comment_text
 from .printing import CompiledPrinter, Printer, ScalarPrinter, cse_lines
 
@@ -39,14 +40,15 @@ def model_function(signature: str, doc: str, ctx: Context, pr: Printer, results,
     """
     ss = ctx.ss
     idx = needed_blocks(ss.blocks, _targets(results), ctx.conditions)
-    body = BlockEmitter(pr, ctx.conditions, frozen=frozen).emit(ss.blocks, idx, "    ", ctx.block_labels)
+    emitter = BlockEmitter(pr, ctx.conditions, frozen=frozen, where=ctx.origin.where)
+    body = emitter.emit(ss.blocks, idx, "    ", ctx.block_labels)
     if not results:
         body.append("    return None")
     elif scalar:
         body.append(f"    return np.array([{', '.join(pr.doprint(e) for e in results)}])")
     else:
         body.append(f"    return _rt.stack([{', '.join(pr.doprint(e) for e in results)}])")
-    return function(signature, doc, argument_locals(ss, pr), body) + [""]
+    return function(signature, doc, argument_locals(ss, pr), body, parameters_of(ss, pr)) + [""]
 
 
 def compiled_function(signature: str, doc: str, ctx: Context, pr: Printer, results, frozen: bool,
@@ -54,12 +56,13 @@ def compiled_function(signature: str, doc: str, ctx: Context, pr: Printer, resul
     """A numba-compilable function of (t, x, u, w, P[, mode, frozen]) returning a float64 array."""
     ss = ctx.ss
     idx = needed_blocks(ss.blocks, _targets(results), ctx.conditions)
-    body = [ln.replace(_FROZEN_NUMPY, _FROZEN_COMPILED)
-            for ln in BlockEmitter(pr, ctx.conditions, frozen=frozen).emit(ss.blocks, idx, "    ", {})]
+    emitter = BlockEmitter(pr, ctx.conditions, frozen=frozen, where=ctx.origin.where)
+    body = [ln.replace(_FROZEN_NUMPY, _FROZEN_COMPILED) for ln in emitter.emit(ss.blocks, idx, "    ", {})]
     body.append(f"    out = np.empty({len(results)}, dtype=np.bool_)" if as_bool
                 else f"    out = np.empty({len(results)})")
     body += [f"    out[{k}] = {pr.doprint(e)}" for k, e in enumerate(results)]
-    return function(signature, doc, argument_locals(ss, pr), body + ["    return out"]) + [""]
+    return function(signature, doc, argument_locals(ss, pr), body + ["    return out"],
+                    parameters_of(ss, pr, slices=False)) + [""]
 
 
 def _jacobian_entries(ss: StateSpace) -> list:
@@ -80,7 +83,7 @@ def _frozen_conditions(ctx: Context, pr: Printer, entries, labels) -> list[str]:
     if not used:
         return []
     idx = needed_blocks(ctx.ss.blocks, set().union(*(conditions[c].free_symbols for c in used)), conditions)
-    em = BlockEmitter(pr, conditions, frozen=True)
+    em = BlockEmitter(pr, conditions, frozen=True, where=ctx.origin.where)
     lines = em.emit(ctx.ss.blocks, idx, "    ", labels)
     for c in sorted(used, key=lambda s: s.name):
         if c not in em.defined:
@@ -96,8 +99,8 @@ def _compiled_jacobian(ctx: Context, pr: Printer, entries) -> list[str]:
     body.append(f"    out = np.empty(({n}, {n}))")
     body += [f"    out[{i}, {j}] = {exprs[i * n + j]}" for i in range(n) for j in range(n)]
     return function("_jacobian_n(t, x, u, w, P, mode, frozen)",
-                    "d f / d x for one point, (n_states, n_states), analytic.",
-                    argument_locals(ctx.ss, pr), body + ["    return out"]) + [""]
+                    "d f / d x for one point, (n_states, n_states), analytic.", argument_locals(ctx.ss, pr),
+                    body + ["    return out"], parameters_of(ctx.ss, pr, slices=False)) + [""]
 
 
 def _jacobian(ctx: Context) -> list[str]:
@@ -114,7 +117,7 @@ def _jacobian(ctx: Context) -> list[str]:
         body += cse + [f"    return _rt.stack2([{rows}])"]
     return function("_jacobian(t, x, u, w, P, mode=None, guess=None)",
                     "d f / d x, shape (n_states, n_states, ...), analytic (common subexpressions shared).",
-                    argument_locals(ss, pr), body) + [""]
+                    argument_locals(ss, pr), body, parameters_of(ss, pr)) + [""]
 
 
 def _event_function(ctx: Context, signature: str, doc: str, exprs, returns: str) -> list[str]:
@@ -123,9 +126,10 @@ def _event_function(ctx: Context, signature: str, doc: str, exprs, returns: str)
         return function(signature, doc, [], ["    return None"]) + [""]
     pr = ctx.printer
     idx = needed_blocks(ctx.ss.blocks, _targets(exprs), ctx.conditions)
-    body = BlockEmitter(pr, ctx.conditions, frozen=False).emit(ctx.ss.blocks, idx, "    ", ctx.block_labels)
+    emitter = BlockEmitter(pr, ctx.conditions, frozen=False, where=ctx.origin.where)
+    body = emitter.emit(ctx.ss.blocks, idx, "    ", ctx.block_labels)
     body.append(f"    return {returns.format(', '.join(pr.doprint(e) for e in exprs))}")
-    return function(signature, doc, argument_locals(ctx.ss, pr), body) + [""]
+    return function(signature, doc, argument_locals(ctx.ss, pr), body, parameters_of(ctx.ss, pr)) + [""]
 
 
 def _numpy_functions(ctx: Context) -> list[str]:
@@ -152,8 +156,8 @@ def _scalar_functions(ctx: Context) -> list[str]:
 
 
 def _compiled_functions(ctx: Context) -> list[str]:
-    """The numba-compilable flavour (mdlsim.stdlib.runtime.forward_compiled compiles and integrates it when numba
-    is there); none when a block needs Newton."""
+    """The numba-compilable flavour (mdlsim.stdlib.runtime.forward_compiled compiles and integrates
+    it when numba is there); none when a block needs Newton."""
     ss = ctx.ss
     if ss.implicit:
         return ["NUMBA_READY = False   # a block is solved by Newton: no compiled flavour", ""]
@@ -185,21 +189,20 @@ def _public_api() -> list[str]:
             + _call("algebraic", "Every algebraic variable (ALGEBRAIC).", "_algebraic")
             + ['def simulate(t, u, p=None, x0=None, w=None, method="LSODA", rtol=1e-6, atol=None, max_step=None):',
                '    """Integrate from ``t[0]`` over the grid ``t``; ``u`` is an array (n_inputs, len(t)),',
-               "    a callable u(t, x, y) or a driver (mdlsim.stdlib.drivers). Returns a "
-               "``mdlsim.stdlib.runtime.Result``.\"\"\"",
+               "    a callable u(t, x, y) or a driver (mdlsim.stdlib.drivers). Returns a",
+               "    ``mdlsim.stdlib.runtime.Result``.\"\"\"",
                "    return _rt.simulate_forward(_MODULE, t, u, p=p, x0=x0, w=w, method=method, rtol=rtol, "
                "atol=atol,",
                "                                max_step=max_step)",
                ""])
 
 
-def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate: str) -> str:
+def generate_forward(ss: StateSpace, origin: Origin) -> str:
     """The text of the forward module for ``ss``."""
     names = names_for(ss)
-    ctx = context(ss, names, Printer(names))
+    ctx = context(ss, names, Printer(names), origin)
     doc = f"Forward simulation of {comment_text(ss.name)}: x' = f(x, u, w, t), y = h(x, u, w, t)."
-    out = header("forward", ss, source_hash, version, regenerate)
-    out += preamble(ctx, "forward", doc, source_hash, version)
+    out = header("forward", ss, origin) + preamble(ctx, "forward", doc, origin)
     out += _numpy_functions(ctx) + _scalar_functions(ctx) + _compiled_functions(ctx)
     out += model_function("_algebraic(t, x, u, w, P, mode=None, guess=None)",
                           "Every algebraic variable (ALGEBRAIC), for results and plots.",
@@ -211,4 +214,4 @@ def generate_forward(ss: StateSpace, source_hash: str, version: str, regenerate:
                            "The values of the event conditions at a point (to freeze them until the next event).",
                            [e.condition for e in ss.events], "tuple(bool(c) for c in ({},))")
     out += _jacobian(ctx) + _public_api() + module_tail()
-    return "\n".join(out)
+    return wrap_module("\n".join(out))

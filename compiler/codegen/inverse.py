@@ -14,8 +14,9 @@ from ..inversion import InverseSystem
 from . import inverse_compiled
 from .emit import BlockEmitter
 from .forward import model_function
-from .module import (Context, Local, algebraic_symbols, context, function, header, local, module_tail, names_for,
-                     parameter_locals, preamble)
+from .layout import constant, wrap_module
+from .module import (Context, Local, Origin, Parameters, algebraic_symbols, context, function, header, local,
+                     module_tail, names_for, parameters_of, preamble)
 from .names import comment_text, py_literal
 from .printing import Printer, cse_lines
 
@@ -24,7 +25,7 @@ from .printing import Printer, cse_lines
 class _Locals:
     """The statements that can make a function's arguments locals (each function keeps those it uses)."""
 
-    parameters: list[Local]     # P
+    parameters: Parameters      # P
     known: list[Local]          # w, and the piecewise-constant variables made from it
     outputs: list[Local]        # Y: each output and its derivatives
     eta: list[Local]
@@ -32,17 +33,18 @@ class _Locals:
     inputs: list[Local]         # u
 
 
-def _locals(inv: InverseSystem, pr: Printer) -> _Locals:
-    ss = inv.statespace
+def _locals(inv: InverseSystem, ctx: Context) -> _Locals:
+    ss, pr = inv.statespace, ctx.printer
     known = [local(pr.names[n], f"w[{k}]") for k, n in enumerate(ss.known)]
     # piecewise-constant variables (functions of parameters and discrete known inputs, e.g. a gear ratio)
-    known += [local(pr.doprint(b.var), pr.doprint(b.expr)) for b in ss.known_blocks]
+    emitter = BlockEmitter(pr, {}, frozen=False, where=ctx.origin.where)
+    known += [Local((pr.doprint(b.var),), emitter.assignment(b, "    ")) for b in ss.known_blocks]
     outputs = []
     for i, group in enumerate(inv.y_symbols):
         idents = tuple(pr.doprint(s) for s in group)
         comma = "," if len(group) == 1 else ""
         outputs.append(Local(idents, f"    {', '.join(idents)}{comma} = Y[{i}][:{len(group)}]"))
-    return _Locals(parameters=parameter_locals(ss, pr), known=known, outputs=outputs,
+    return _Locals(parameters=parameters_of(ss, pr), known=known, outputs=outputs,
                    eta=[local(pr.names[n], f"eta[{k}]") for k, n in enumerate(inv.eta)],
                    states=[local(pr.names[n], f"x[{k}]") for k, n in enumerate(ss.states)],
                    inputs=[local(pr.names[n], f"u[{k}]") for k, n in enumerate(ss.inputs)])
@@ -51,19 +53,20 @@ def _locals(inv: InverseSystem, pr: Printer) -> _Locals:
 def _constants(inv: InverseSystem) -> list[str]:
     op = inv.operating_point
     d = len(inv.eta)
-    eta_start = tuple(float(op.values[n]) for n in inv.eta)
-    return [
-        f"ETA = {py_literal(inv.eta)}",
-        f"RELATIVE_DEGREE = {py_literal(inv.relative_degree)}",
-        f"ETA_REASON = {py_literal(inv.eta_reason)}",
-        f"PSI_INVERSE = {py_literal('closed form' if inv.psi_closed else 'numeric (Newton)')}",
-        f"OPERATING_POINT = {py_literal({k: float(v) for k, v in op.values.items()})}",
-        f"ETA_OPERATING_POINT = {py_literal(eta_start)}",
+    values = [
+        ("ETA", inv.eta),
+        ("RELATIVE_DEGREE", inv.relative_degree),
+        ("ETA_REASON", inv.eta_reason),
+        ("PSI_INVERSE", "closed form" if inv.psi_closed else "numeric (Newton)"),
+        ("OPERATING_POINT", {k: float(v) for k, v in op.values.items()}),
+        ("ETA_OPERATING_POINT", tuple(float(op.values[n]) for n in inv.eta)),
+    ]
+    return [line for name, value in values for line in constant(name, value)] + [
         f"ZD_MATRIX = np.array({py_literal(inv.zd_matrix.tolist())}, dtype=float).reshape({d}, {d})",
         f"ZD_EIGENVALUES = np.array({py_literal([complex(e) for e in inv.zd_eigenvalues])}, dtype=complex)",
-        f"ZD_CLASS = {py_literal(inv.zd_class)}",
-        f"ZD_LINEAR = {py_literal(bool(inv.zd_linear))}",
-        f"SINGULAR_WHERE = {py_literal(inv.singular_where)}",
+        *constant("ZD_CLASS", inv.zd_class),
+        *constant("ZD_LINEAR", bool(inv.zd_linear)),
+        *constant("SINGULAR_WHERE", inv.singular_where),
         "",
     ]
 
@@ -92,7 +95,7 @@ def _states(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
     body.append(f"    return _rt.stack([{', '.join(pr.names[n] for n in inv.statespace.states)}])")
     return function("_states(t, Y, eta, w, P, guess=None)",
                     "x = psi^-1(xi, eta): the states that produce the prescribed outputs.",
-                    loc.parameters + loc.known + loc.outputs + loc.eta, body) + [""]
+                    loc.known + loc.outputs + loc.eta, body, loc.parameters) + [""]
 
 
 def _inputs_affine(inv: InverseSystem, pr: Printer) -> list[str]:
@@ -121,7 +124,7 @@ def _inputs(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
     body = _inputs_affine(inv, pr) if inv.affine else _inputs_newton(inv, pr)
     return function("_inputs(t, Y, x, w, P, guess=None)",
                     "u = beta^-1 (y^(r) - alpha), eq. (3.9): alpha and beta evaluated, beta solved numerically.",
-                    loc.parameters + loc.known + loc.outputs + loc.states, body) + [""]
+                    loc.known + loc.outputs + loc.states, body, loc.parameters) + [""]
 
 
 def _matrix_lines(pr: Printer, name: str, rows, indent: str = "    ") -> list[str]:
@@ -142,7 +145,7 @@ def _zero_dynamics(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
         return function(signature, doc, [], ["    return None"]) + [""]
     cse, exprs = cse_lines(pr, list(inv.f_eta), "    ", prefix="_z")
     body = cse + [f"    return _rt.stack([{', '.join(exprs)}])"]
-    return function(signature, doc, loc.parameters + loc.known + loc.states + loc.inputs, body) + [""]
+    return function(signature, doc, loc.known + loc.states + loc.inputs, body, loc.parameters) + [""]
 
 
 def _zd_jacobian(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
@@ -155,7 +158,7 @@ def _zd_jacobian(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
                        ("F_u", inv.f_eta_u)):
         body += _matrix_lines(pr, name, rows)
     body.append(f"    return _rt.zero_dynamics_jacobian(Jpsi, Phi_x, Phi_u, F_x, F_u, {sum(inv.relative_degree)})")
-    return function(signature, doc, loc.parameters + loc.known + loc.states + loc.inputs, body) + [""]
+    return function(signature, doc, loc.known + loc.states + loc.inputs, body, loc.parameters) + [""]
 
 
 def _forward_model(ctx: Context) -> list[str]:
@@ -176,8 +179,7 @@ def _call(name: str, doc: str, body: list[str]) -> list[str]:
 
 
 def _public_api() -> list[str]:
-    return (_call("states",
-                  "psi^-1: the states for Y (dict output -> array (r+1, ...)) and eta (array (len(ETA), ...)).",
+    return (_call("states", "psi^-1: the states for Y (output -> array (r+1, ...)) and eta (array (len(ETA), ...)).",
                   ["return _states(t, Y, eta, w, P)"])
             + _call("inputs", "u_d = beta^-1 (y_d^(r) - alpha), eq. (3.9).",
                     ["return _inputs(t, Y, _states(t, Y, eta, w, P), w, P)"])
@@ -185,8 +187,8 @@ def _public_api() -> list[str]:
                     ["x = _states(t, Y, eta, w, P)", "return _zero_dynamics(t, Y, x, _inputs(t, Y, x, w, P), w, P)"])
             + ["def simulate(t, Y, p=None, eta0=None, w=None, method=None, tol=1e-9, iterations=None, "
                "max_iterations=50):",
-               '    """Inverse simulation on the grid ``t`` for the prescribed outputs ``Y`` '
-               "(dict name -> (r+1, len(t))).",
+               '    """Inverse simulation on the grid ``t`` for the prescribed outputs ``Y`` (dict name ->',
+               "    array (r+1, len(t))).",
                "    Zero dynamics: causal (stable), Picard iteration (unstable, eq. 3.13-3.14) or exact (linear);",
                "    ``method``: 'bdf2' (default for stable), 'picard', a scipy solver name, 'compiled' (the numba",
                "    flavour for this call, see mdlsim.stdlib.runtime.inverse_compiled) or 'numpy' (never the numba",
@@ -196,22 +198,21 @@ def _public_api() -> list[str]:
                ""])
 
 
-def generate_inverse(inv: InverseSystem, source_hash: str, version: str, regenerate: str) -> str:
+def generate_inverse(inv: InverseSystem, origin: Origin) -> str:
     """The text of the inverse module for ``inv``."""
     ss = inv.statespace
     names = names_for(ss)
     for group in inv.y_symbols:
         for s in group:
             names.add(s.name)
-    ctx = context(ss, names, Printer(names, fast_powers=True))
+    ctx = context(ss, names, Printer(names, fast_powers=True), origin)
     pr = ctx.printer
     doc = f"Inverse simulation of {comment_text(ss.name)} by stable inversion (Froberg 2005, chapter 3)."
-    out = header("inverse", ss, source_hash, version, regenerate)
-    out += preamble(ctx, "inverse", doc, source_hash, version) + _constants(inv) + _guesses(inv)
-    loc = _locals(inv, pr)
+    out = header("inverse", ss, origin) + preamble(ctx, "inverse", doc, origin) + _constants(inv) + _guesses(inv)
+    loc = _locals(inv, ctx)
     out += _states(inv, pr, loc) + _inputs(inv, pr, loc)
-    out += inverse_compiled.algebraic_inverse(inv, names) + inverse_compiled.zero_dynamics_point(inv, names)
-    out += inverse_compiled.outputs_grid(inv, names)
+    out += inverse_compiled.algebraic_inverse(inv, ctx) + inverse_compiled.zero_dynamics_point(inv, ctx)
+    out += inverse_compiled.outputs_grid(inv, ctx)
     out += _zero_dynamics(inv, pr, loc) + _zd_jacobian(inv, pr, loc) + _forward_model(ctx)
     out += _public_api() + module_tail()
-    return "\n".join(out)
+    return wrap_module("\n".join(out))

@@ -11,7 +11,7 @@ import sympy as sp
 from ..algebra import NewtonBlock
 from ..inversion import InverseSystem
 from .emit import BlockEmitter, needed_blocks
-from .module import Local, local, only_used, parameter_locals
+from .module import Context, Local, Parameters, local, only_used, parameters_of
 from .names import comment_text, py_literal
 from .printing import CompiledPrinter, cse_lines
 
@@ -21,22 +21,23 @@ NEWTON_ITERATIONS, NEWTON_HALVINGS = 400, 6
 NEWTON_GROWTH, NEWTON_RESIDUAL, NEWTON_STEP = "1e-12", "1e-10", "1e-10"
 
 
-def _point_data(cpr: CompiledPrinter, inv: InverseSystem, ind: str, w_at: str, y_at: str) -> list[Local]:
+def _point_data(cpr: CompiledPrinter, inv: InverseSystem, where, ind: str, w_at: str, y_at: str) -> list[Local]:
     """The known inputs (``w_at.format(k)``), the piecewise-constant variables made from them and
     the prescribed outputs with their derivatives (``y_at.format(row)``) at one grid point."""
     ss = inv.statespace
     lines = [local(cpr.names[n], w_at.format(k), ind) for k, n in enumerate(ss.known)]
-    lines += [local(cpr.doprint(b.var), cpr.doprint(b.expr), ind) for b in ss.known_blocks]
+    emitter = BlockEmitter(cpr, {}, frozen=False, where=where)
+    lines += [Local((cpr.doprint(b.var),), emitter.assignment(b, ind)) for b in ss.known_blocks]
     symbols = [sym for group in inv.y_symbols for sym in group]
     return lines + [local(cpr.doprint(sym), y_at.format(row), ind) for row, sym in enumerate(symbols)]
 
 
-def _loop(head: list[str], parameters: list[Local], point: list[Local], body: list[str]) -> list[str]:
+def _loop(head: list[str], parameters: Parameters, point: list[Local], body: list[str]) -> list[str]:
     """``head`` (def and docstring), the parameters used, ``for _k`` over the grid, the point's data
     used, and the loop's ``body``."""
     ind = "        "
     loop = [f"{ind}t = _tt[_k]"] + only_used(point, [f"{ind}t = _tt[_k]"] + body) + body
-    return head + only_used(parameters, loop) + ["    for _k in range(_tt.shape[0]):"] + loop
+    return head + only_used([], loop, parameters) + ["    for _k in range(_tt.shape[0]):"] + loop
 
 
 def closed_psi_inverse(inv: InverseSystem) -> list:
@@ -49,7 +50,7 @@ def closed_psi_inverse(inv: InverseSystem) -> list:
     return closed
 
 
-def algebraic_inverse(inv: InverseSystem, names) -> list[str]:
+def algebraic_inverse(inv: InverseSystem, ctx: Context) -> list[str]:
     """``_inverse_n`` for an algebraic inverse model (no zero dynamics, ψ⁻¹ in closed form, u
     affine): one loop over the grid computing x = ψ⁻¹(Y) and α, β of (3.9) point by point, without
     the whole-grid temporaries of the NumPy passes (``mdlsim.stdlib.runtime.inverse_compiled.algebraic_inverse``
@@ -57,7 +58,7 @@ def algebraic_inverse(inv: InverseSystem, names) -> list[str]:
     ss = inv.statespace
     if inv.eta or not inv.psi_closed or not inv.affine:
         return ["NUMBA_INVERSE = False   # zero dynamics, a numeric psi^-1 or a non-affine input: NumPy only", ""]
-    cpr = CompiledPrinter(names, fast_powers=True)
+    cpr = CompiledPrinter(ctx.names, fast_powers=True)
     head = ["NUMBA_INVERSE = True", "",
             "def _inverse_n(_tt, Y, w, P, _x, _ab):",
             '    """psi^-1 and alpha, beta of (3.9) at every grid point, one compiled loop: Y (rows of all',
@@ -69,8 +70,8 @@ def algebraic_inverse(inv: InverseSystem, names) -> list[str]:
     body += [f"{ind}_x[{k}, _k] = {cpr.names[n]}" for k, n in enumerate(ss.states)]
     cse, exprs = cse_lines(cpr, list(inv.alpha) + [e for r in inv.beta for e in r], ind, prefix="_a")
     body += cse + [f"{ind}_ab[{k}, _k] = {e}" for k, e in enumerate(exprs)]
-    point = _point_data(cpr, inv, ind, "w[{}, _k]", "Y[{}, _k]")
-    return _loop(head, parameter_locals(ss, cpr), point, body) + [""]
+    point = _point_data(cpr, inv, ctx.origin.where, ind, "w[{}, _k]", "Y[{}, _k]")
+    return _loop(head, parameters_of(ss, cpr, slices=False), point, body) + [""]
 
 
 def gauss_lines(m: int, ind: str, singular: str) -> list[str]:
@@ -186,14 +187,14 @@ def _inputs_at_point(cpr: CompiledPrinter, inv: InverseSystem, ind: str) -> list
     return lines + [f"{ind}u[{i}] = _A[{i}, {q}]" for i in range(q)]
 
 
-def zero_dynamics_point(inv: InverseSystem, names) -> list[str]:
+def zero_dynamics_point(inv: InverseSystem, ctx: Context) -> list[str]:
     """``_zd_point_n``: x = psi^-1(Y, eta), u from (3.9) and s = f_eta(x, u) at one grid point, for
     ``mdlsim.stdlib.runtime.inverse_compiled``'s step-by-step BDF2 of stable zero dynamics (eq. 3.10). Models with a
     non-affine input, or without zero dynamics, have none."""
     ss = inv.statespace
     if not inv.eta or not inv.affine:
         return ["NUMBA_ZERO_DYNAMICS = False   # no zero dynamics, or a non-affine input: NumPy only", ""]
-    cpr = CompiledPrinter(names, fast_powers=True)
+    cpr = CompiledPrinter(ctx.names, fast_powers=True)
     torn = [b for b in inv.psi_blocks if isinstance(b, NewtonBlock)]
     start = tuple(float(inv.operating_point.values.get(s.name, 0.0)) for b in torn for s in b.tears)
     labels = tuple(f"psi{k} (unknowns {', '.join(s.name for s in b.unknowns)})"
@@ -214,12 +215,12 @@ def zero_dynamics_point(inv: InverseSystem, names) -> list[str]:
     body += [f"{ind}{cpr.names[n]} = u[{k}]" for k, n in enumerate(ss.inputs)]
     cse, exprs = cse_lines(cpr, list(inv.f_eta), ind, prefix="_z")
     body += cse + [f"{ind}s[{k}] = {e}" for k, e in enumerate(exprs)] + [f"{ind}return 0"]
-    candidates = (parameter_locals(ss, cpr) + _point_data(cpr, inv, ind, "wk[{}]", "Yk[{}]")
+    candidates = (_point_data(cpr, inv, ctx.origin.where, ind, "wk[{}]", "Yk[{}]")
                   + [local(cpr.names[n], f"eta[{k}]") for k, n in enumerate(inv.eta)])
-    return lines + only_used(candidates, body) + body + [""]
+    return lines + only_used(candidates, body, parameters_of(ss, cpr, slices=False)) + body + [""]
 
 
-def outputs_grid(inv: InverseSystem, names) -> list[str]:
+def outputs_grid(inv: InverseSystem, ctx: Context) -> list[str]:
     """``_outputs_grid_n``: the forward model's h(x, u) point by point from the inverse run's
     states and inputs, without ``_outputs``' whole-grid temporaries. None (NUMBA_OUTPUTS false)
     where an output needs a torn block (Newton) of the forward model."""
@@ -230,7 +231,7 @@ def outputs_grid(inv: InverseSystem, names) -> list[str]:
     idx = needed_blocks(ss.blocks, targets, conditions)
     if not results or any(isinstance(ss.blocks[k], NewtonBlock) for k in idx):
         return ["NUMBA_OUTPUTS = False   # an output needs a torn block of the forward model: NumPy only", ""]
-    cpr = CompiledPrinter(names, fast_powers=True)
+    cpr = CompiledPrinter(ctx.names, fast_powers=True)
     head = ["NUMBA_OUTPUTS = True", "",
             "def _outputs_grid_n(_tt, X, U, w, P, _y):",
             '    """OUTPUTS then EXTRA_OUTPUTS (the forward model\'s h) at every grid point, one compiled loop:',
@@ -239,7 +240,7 @@ def outputs_grid(inv: InverseSystem, names) -> list[str]:
     point = []
     for group, var in ((ss.states, "X"), (ss.inputs, "U"), (ss.known, "w")):
         point += [local(cpr.names[n], f"{var}[{k}, _k]", ind) for k, n in enumerate(group)]
-    body = BlockEmitter(cpr, conditions, frozen=False).emit(ss.blocks, idx, ind, {})
+    body = BlockEmitter(cpr, conditions, frozen=False, where=ctx.origin.where).emit(ss.blocks, idx, ind, {})
     cse, exprs = cse_lines(cpr, results, ind, prefix="_o")
     body += cse + [f"{ind}_y[{k}, _k] = {e}" for k, e in enumerate(exprs)]
-    return _loop(head, parameter_locals(ss, cpr), point, body) + [""]
+    return _loop(head, parameters_of(ss, cpr, slices=False), point, body) + [""]
