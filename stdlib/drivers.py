@@ -200,6 +200,58 @@ def _stencils(order: int, a: float, h: float):
     return m, stencils
 
 
+#: (sample, kink) pairs scattered at once at least: temporaries of this size stay in the caches
+#: and in the allocator's pool (the whole cycle at once, 60,000 pairs on FTP75's 0.1-s grid, pays
+#: for fresh pages on every call)
+PAIRS_PER_CHUNK = 8192
+
+
+#: (sample, kink) pairs scattered at once at most (a memory bound; cycles have far fewer kinks)
+MAX_PAIRS = 2_000_000
+
+
+def _kink_chunks(jk: np.ndarray, half: int, pairs: int):
+    """``(start, stop)`` of runs of consecutive kinks, each cut where the next kink is more than
+    2·``half`` samples away (so that no sample is within ``half`` of kinks of two runs) once the run
+    holds ``pairs`` / (2·``half`` + 1) kinks, and anywhere at ``MAX_PAIRS``."""
+    width = 2 * half + 1
+    per, most = max(1, pairs // width), max(1, MAX_PAIRS // width)
+    if jk.size <= per:
+        yield 0, jk.size
+        return
+    start = 0
+    for cut in np.nonzero(np.diff(jk) > 2 * half)[0] + 1:
+        while cut - start > most:
+            yield start, start + most
+            start += most
+        if cut - start >= per:
+            yield start, int(cut)
+            start = int(cut)
+    while start < jk.size:
+        yield start, min(jk.size, start + most)
+        start += most
+
+
+def _scatter_kinks(out, m, stencils, jk, ds, pairs: int = PAIRS_PER_CHUNK):
+    """``out[r] += Σ_k Δs_k stencil_r(· − j_k)``: each order's stencil scattered to the samples
+    around each kink, in runs of kinks (:func:`_kink_chunks`) of which no two reach the same
+    sample, so every sample sums its kinks' terms in their order, whatever the runs."""
+    n, half = out.shape[1], int(m[-1])
+    for start, stop in _kink_chunks(jk, half, pairs):
+        lo = max(0, int(jk[start]) - half)
+        hi = min(n, int(jk[stop - 1]) + half + 1)
+        if hi <= lo:
+            continue
+        idx = jk[start:stop, None] + m[None, :] - lo
+        ok = (idx >= 0) & (idx < hi - lo)
+        inside = bool(ok.all())
+        flat = idx.ravel() if inside else idx[ok]
+        w = ds[start:stop, None]
+        for r, st in enumerate(stencils):
+            wts = w * st[None, :]
+            out[r, lo:hi] += np.bincount(flat, weights=wts.ravel() if inside else wts[ok], minlength=hi - lo)
+
+
 class _ReferenceMixin:
     def references(self, signals: dict, t, orders: dict | None = None) -> dict:
         """One reference per output: ``{name: signal}`` → ``{name: ndarray (r+1, n)}``."""
@@ -232,7 +284,7 @@ class SmoothDriver(_ReferenceMixin):
     """
 
     a: float
-    max_pairs: int = 2_000_000  # memory bound: (sample, kink) pairs evaluated at once
+    max_pairs: int = MAX_PAIRS  # memory bound: (sample, kink) pairs evaluated at once
 
     def __post_init__(self):
         if not (isinstance(self.a, (int, float)) and math.isfinite(self.a) and self.a > 0):
@@ -305,21 +357,14 @@ class SmoothDriver(_ReferenceMixin):
                     out[r] += np.bincount(idx, weights=wts, minlength=n)
             start = stop
 
-    def _add_aligned(self, out, order, a, h, jk, ds):
-        """Uniform grid with every kink on a sample: one stencil of the kernel terms serves all
-        kinks (evaluated once on 2a/h points), scattered to the samples around each kink."""
-        n = out.shape[1]
+    @staticmethod
+    def _add_aligned(out, order, a, h, jk, ds):
+        """Uniform grid with every kink on a sample: one stencil of the kernel terms per order
+        (evaluated once on 2a/h + 1 points) for all kinks, scattered to the samples around each
+        (:func:`_scatter_kinks`): the convolution of the kink impulses with the stencil, over the
+        kinks only."""
         m, stencils = _stencils(order, a, h)
-        per = max(1, self.max_pairs // m.size)
-        for start in range(0, jk.size, per):
-            idx = jk[start:start + per, None] + m[None, :]
-            ok = (idx >= 0) & (idx < n)
-            inside = bool(ok.all())
-            flat = idx.ravel() if inside else idx[ok]
-            w = ds[start:start + per, None]
-            for r, st in enumerate(stencils):
-                wts = w * st[None, :]
-                out[r] += np.bincount(flat, weights=wts.ravel() if inside else wts[ok], minlength=n)
+        _scatter_kinks(out, m, stencils, jk, ds)
 
     def spec(self) -> str:
         return f"smooth:a={self.a:g}"

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
+from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from .cycles import as_signal
 
@@ -133,19 +134,57 @@ def _range_query(table, lo: np.ndarray, hi: np.ndarray, op, empty: float) -> np.
     return out
 
 
-def tolerance_band(t, cycle, dv_kmh: float = 2.0, dt: float = 1.0):
-    """Lower and upper edge (m/s) of the tolerance band at times ``t``:
-    [min_{|s−t|≤dt} v_c(s) − dv, max_{|s−t|≤dt} v_c(s) + dv] (exact for piecewise-linear v_c)."""
-    t = np.asarray(t, dtype=float)
-    tk, vk = as_signal(cycle)
+#: tolerance (in steps) of a uniform grid's steps, and of a breakpoint's or the window's place on it
+LATTICE_RTOL = 1e-9
+
+
+def _window_lattice(t: np.ndarray, tk: np.ndarray, dt: float):
+    """``(h, M, lattice)`` where ``t`` is uniform of step ``h``, the window ``dt`` is ``M`` steps and
+    every breakpoint of the cycle within ``dt`` of the grid lies on the grid's lattice (``lattice``:
+    ``t`` extended by ``M`` steps on each side); None otherwise. There the cycle is linear
+    between neighbouring lattice points, so its extremes over a window are at lattice points."""
+    if t.size < 2:
+        return None
+    h = (t[-1] - t[0]) / (t.size - 1)
+    if not h > 0 or np.max(np.abs(np.diff(t) - h)) > LATTICE_RTOL * h:
+        return None
+    M = int(round(dt / h))
+    if M < 1 or abs(M * h - dt) > LATTICE_RTOL * h:
+        return None
+    near = tk[(tk > t[0] - dt - h) & (tk < t[-1] + dt + h)]
+    pos = (near - t[0]) / h
+    if near.size and np.max(np.abs(pos - np.rint(pos))) > LATTICE_RTOL:
+        return None
+    steps = h * np.arange(1, M + 1)
+    return h, M, np.concatenate([t[0] - steps[::-1], t, t[-1] + steps])
+
+
+def _window_extremes(t: np.ndarray, tk: np.ndarray, vk: np.ndarray, dt: float):
+    """``(min, max)`` of the piecewise-linear signal (tk, vk) over [t − dt, t + dt] at each ``t``:
+    on a uniform grid holding the breakpoints, a sliding-window minimum and maximum of the lattice
+    values (O(N)); otherwise the window's ends and the breakpoints inside it (a sparse table)."""
+    lattice = _window_lattice(t, tk, dt)
+    if lattice is not None:
+        _, M, grid = lattice
+        vals = np.interp(grid, tk, vk)
+        size = 2 * M + 1
+        return (minimum_filter1d(vals, size, mode="nearest")[M:M + t.size],
+                maximum_filter1d(vals, size, mode="nearest")[M:M + t.size])
     ends_lo, ends_hi = np.interp(t - dt, tk, vk), np.interp(t + dt, tk, vk)
     lo = np.searchsorted(tk, t - dt, side="left")
     hi = np.searchsorted(tk, t + dt, side="right")
     vmin = _range_query(_sparse_table(vk, np.minimum), lo, hi, np.minimum, np.inf)
     vmax = _range_query(_sparse_table(vk, np.maximum), lo, hi, np.maximum, -np.inf)
-    low = np.minimum(np.minimum(ends_lo, ends_hi), vmin) - dv_kmh * KMH
-    high = np.maximum(np.maximum(ends_lo, ends_hi), vmax) + dv_kmh * KMH
-    return low, high
+    return (np.minimum(np.minimum(ends_lo, ends_hi), vmin), np.maximum(np.maximum(ends_lo, ends_hi), vmax))
+
+
+def tolerance_band(t, cycle, dv_kmh: float = 2.0, dt: float = 1.0):
+    """Lower and upper edge (m/s) of the tolerance band at times ``t``:
+    [min_{|s−t|≤dt} v_c(s) − dv, max_{|s−t|≤dt} v_c(s) + dv] (exact for piecewise-linear v_c)."""
+    t = np.asarray(t, dtype=float)
+    tk, vk = as_signal(cycle)
+    vmin, vmax = _window_extremes(t, tk, vk, float(dt))
+    return vmin - dv_kmh * KMH, vmax + dv_kmh * KMH
 
 
 def time_outside_band(t, v, cycle, dv_kmh: float = 2.0, dt: float = 1.0) -> float:

@@ -30,6 +30,7 @@ the next row's time.
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 from pathlib import Path
 
 from .cycle import Cycle, CycleError, as_signal
@@ -56,27 +57,56 @@ def _resolve_builtin(name: str) -> Path | None:
             "nedcreference": _HERE / "nedc_reference.csv"}.get(key)
 
 
+#: user cycle files read in this process: (path, options) -> (modification time and size, Cycle)
+_FILE_CACHE: dict = {}
+#: at most this many user files are kept (the oldest read is dropped first)
+FILE_CACHE_SIZE = 32
+
+
 def load_cycle(source, speed_unit: str | None = None, time_unit: str | None = None,
                max_gap: float | None = None) -> Cycle:
-    """A shipped cycle by name (``"NEDC"``, ``"FTP75"``, ``"UDDS"``, ``"HWFET"``) or a CSV path."""
+    """A shipped cycle by name (``"NEDC"``, ``"FTP75"``, ``"UDDS"``, ``"HWFET"``) or a CSV path.
+
+    Each cycle is read and checked once per process: a shipped one on its first use, a file again
+    only when its modification time or size changed. The :class:`Cycle` returned is shared (it is
+    immutable: frozen, with read-only arrays)."""
     if isinstance(source, Cycle):
         return source
     text = str(source)
     key = re.sub(r"[\s_\-]", "", text.lower())
     if key in ("nedc", "mvec"):
-        return nedc()
-    builtin = _resolve_builtin(text)
-    if builtin is not None and not Path(text).exists():
-        names = {"ftp75": "FTP75", "udds": "UDDS", "ftp72": "UDDS", "hwfet": "HWFET",
-                 "nedcreference": "NEDC reference"}
-        cyc = read_cycle_csv(builtin, name=names[key])
-        phases = _PHASES.get("udds" if key == "ftp72" else key)
-        if phases:
-            cyc = Cycle(name=cyc.name, t=cyc.t, v=cyc.v, gear=cyc.gear, clutch=cyc.clutch,
-                        phases=phases)
-        return cyc
+        return _shipped("nedc")
+    if _resolve_builtin(text) is not None and not Path(text).exists():
+        return _shipped(key)
     path = Path(text)
-    if not path.exists():
+    try:
+        stat = path.stat()
+    except OSError:
         raise CycleError(f"{text}: no such file, and not a shipped cycle "
-                         f"(shipped: {', '.join(CYCLE_NAMES)})")
-    return read_cycle_csv(path, speed_unit=speed_unit, time_unit=time_unit, max_gap=max_gap)
+                         f"(shipped: {', '.join(CYCLE_NAMES)})") from None
+    cache_key = (str(path.resolve()), speed_unit, time_unit, max_gap)
+    stamp = (stat.st_mtime_ns, stat.st_size)
+    hit = _FILE_CACHE.get(cache_key)
+    if hit is not None and hit[0] == stamp:
+        return hit[1]
+    cyc = read_cycle_csv(path, speed_unit=speed_unit, time_unit=time_unit, max_gap=max_gap)
+    _FILE_CACHE.pop(cache_key, None)
+    while len(_FILE_CACHE) >= FILE_CACHE_SIZE:
+        _FILE_CACHE.pop(next(iter(_FILE_CACHE)))
+    _FILE_CACHE[cache_key] = (stamp, cyc)
+    return cyc
+
+
+@lru_cache(maxsize=None)
+def _shipped(key: str) -> Cycle:
+    """The shipped cycle of a normalised name (``nedc``, ``ftp75``, ...), built once per process."""
+    if key == "nedc":
+        return nedc()
+    names = {"ftp75": "FTP75", "udds": "UDDS", "ftp72": "UDDS", "hwfet": "HWFET",
+             "nedcreference": "NEDC reference"}
+    cyc = read_cycle_csv(_resolve_builtin(key), name=names[key])
+    phases = _PHASES.get("udds" if key == "ftp72" else key)
+    if phases:
+        cyc = Cycle(name=cyc.name, t=cyc.t, v=cyc.v, gear=cyc.gear, clutch=cyc.clutch,
+                    phases=phases)
+    return cyc

@@ -1,0 +1,189 @@
+"""The fast computations of issue 20 against the implementations they replaced, kept here as the
+references: the tolerance band (sliding-window minimum and maximum on a uniform grid, against the
+sparse-table range queries of every sample's window), the smoothing driver on a uniform grid (the
+stencils scattered in runs of kinks, against the scatter of the whole cycle at once: bit-identical),
+and the cycle cache (a file read again only when it changed)."""
+import os
+
+import numpy as np
+import pytest
+
+from mdlsim.stdlib.cycles import Cycle, load_cycle, read_cycle_csv
+from mdlsim.stdlib.drivers import SmoothDriver, _aligned_grid, _kinks, _scatter_kinks, _stencils
+from mdlsim.stdlib.metrics import time_outside_band, tolerance_band
+
+KMH = 1.0 / 3.6
+
+
+# -- the references: the replaced implementations, unchanged --------------------------------------
+def _old_sparse_table(values, op):
+    table = [values]
+    span = 1
+    while 2 * span <= values.size:
+        prev = table[-1]
+        table.append(op(prev[:-span], prev[span:]))
+        span *= 2
+    return table
+
+
+def _old_range_query(table, lo, hi, op, empty):
+    length = hi - lo
+    out = np.full(lo.shape, empty)
+    ok = length > 0
+    if not np.any(ok):
+        return out
+    lev = np.zeros(lo.shape, dtype=int)
+    lev[ok] = np.floor(np.log2(length[ok])).astype(int)
+    for j in np.unique(lev[ok]):
+        sel = ok & (lev == j)
+        row = table[j]
+        out[sel] = op(row[lo[sel]], row[hi[sel] - (1 << j)])
+    return out
+
+
+def _old_tolerance_band(t, tk, vk, dv_kmh=2.0, dt=1.0):
+    ends_lo, ends_hi = np.interp(t - dt, tk, vk), np.interp(t + dt, tk, vk)
+    lo = np.searchsorted(tk, t - dt, side="left")
+    hi = np.searchsorted(tk, t + dt, side="right")
+    vmin = _old_range_query(_old_sparse_table(vk, np.minimum), lo, hi, np.minimum, np.inf)
+    vmax = _old_range_query(_old_sparse_table(vk, np.maximum), lo, hi, np.maximum, -np.inf)
+    low = np.minimum(np.minimum(ends_lo, ends_hi), vmin) - dv_kmh * KMH
+    high = np.maximum(np.maximum(ends_lo, ends_hi), vmax) + dv_kmh * KMH
+    return low, high
+
+
+def _old_time_outside_band(t, v, tk, vk):
+    low, high = _old_tolerance_band(t, tk, vk)
+    out = (v < low) | (v > high)
+    d = np.diff(t)
+    w = np.concatenate([[d[0] / 2], (d[1:] + d[:-1]) / 2, [d[-1] / 2]])
+    return float(np.sum(w * out) / np.sum(w))
+
+
+class _OldSmoothDriver(SmoothDriver):
+    """The smoothing driver with the replaced scatter of the stencil around every kink."""
+
+    def _add_aligned(self, out, order, a, h, jk, ds):
+        n = out.shape[1]
+        m, stencils = _stencils(order, a, h)
+        per = max(1, self.max_pairs // m.size)
+        for start in range(0, jk.size, per):
+            idx = jk[start:start + per, None] + m[None, :]
+            ok = (idx >= 0) & (idx < n)
+            inside = bool(ok.all())
+            flat = idx.ravel() if inside else idx[ok]
+            w = ds[start:start + per, None]
+            for r, st in enumerate(stencils):
+                wts = w * st[None, :]
+                out[r] += np.bincount(flat, weights=wts.ravel() if inside else wts[ok], minlength=n)
+
+
+def _random_cycle(rng, n=400, step=(1, 6)):
+    """A random cycle with breakpoints on whole seconds: stops, ramps, plateaus and single peaks."""
+    tk = np.concatenate([[0.0], np.cumsum(rng.integers(step[0], step[1], n - 1)).astype(float)])
+    vk = np.where(rng.random(n) < 0.2, 0.0, rng.uniform(0.0, 35.0, n))
+    return Cycle("random", t=tk, v=vk)
+
+
+def _close(new, old, rtol=1e-12):
+    """Equal to ``rtol`` relative to each row's largest magnitude (where terms of both signs cancel
+    to near zero, the rounding of a sum is relative to its terms, not to the sum)."""
+    return np.all(np.abs(new - old) <= rtol * np.max(np.abs(old), axis=-1, keepdims=True))
+
+
+# -- the tolerance band ----------------------------------------------------------------------------
+@pytest.mark.parametrize("h", [1.0, 0.5, 0.1, 0.05, 0.25])
+@pytest.mark.parametrize("seed", range(4))
+def test_band_by_sliding_window_equals_range_queries(seed, h):
+    rng = np.random.default_rng(seed)
+    c = _random_cycle(rng)
+    tk, vk = np.asarray(c.t), np.asarray(c.v)
+    start = float(rng.integers(0, 20))             # grids starting inside, and ending before the end
+    end = tk[-1] - float(rng.integers(0, 20))
+    t = start + h * np.arange(int(round((end - start) / h)) + 1)
+    low, high = tolerance_band(t, c)
+    ref_low, ref_high = _old_tolerance_band(t, tk, vk)
+    assert _close(low, ref_low) and _close(high, ref_high)
+    v = np.interp(t, tk, vk) + rng.normal(0.0, 0.5, t.size)       # a noisy run around the cycle
+    assert time_outside_band(t, v, c) == pytest.approx(_old_time_outside_band(t, v, tk, vk), rel=1e-12)
+
+
+def test_band_off_the_lattice_takes_the_general_path():
+    rng = np.random.default_rng(7)
+    tk = np.cumsum(rng.uniform(0.1, 1.5, 300))       # breakpoints anywhere
+    c = Cycle("r", t=tk, v=rng.uniform(0, 30, 300))
+    for t in (np.linspace(tk[0] - 2, tk[-1] + 2, 3001), np.sort(rng.uniform(tk[0], tk[-1], 500))):
+        low, high = tolerance_band(t, c)
+        ref_low, ref_high = _old_tolerance_band(t, tk, np.asarray(c.v))
+        assert np.array_equal(low, ref_low) and np.array_equal(high, ref_high)
+
+
+@pytest.mark.parametrize("name", ["NEDC", "FTP75", "UDDS", "HWFET"])
+@pytest.mark.parametrize("h", [0.1, 1.0])
+def test_band_on_the_shipped_cycles(name, h):
+    c = load_cycle(name)
+    t = c.t[0] + h * np.arange(int(round(c.duration / h)) + 1)
+    low, high = tolerance_band(t, c)
+    ref_low, ref_high = _old_tolerance_band(t, np.asarray(c.t), np.asarray(c.v))
+    assert _close(low, ref_low) and _close(high, ref_high)
+
+
+# -- the smoothing driver --------------------------------------------------------------------------
+@pytest.mark.parametrize("a", [0.7, 2.0, 5.0])
+@pytest.mark.parametrize("h", [1.0, 0.1, 0.05, 0.5])
+@pytest.mark.parametrize("seed", range(3))
+def test_smoothing_in_runs_of_kinks_equals_the_old_scatter(seed, h, a):
+    rng = np.random.default_rng(100 + seed)
+    c = _random_cycle(rng, n=300)
+    start = float(rng.integers(-10, 10))             # grids reaching beyond the cycle's ends and inside them
+    end = c.t[-1] + float(rng.integers(-10, 10))
+    t = start + h * np.arange(int(round((end - start) / h)) + 1)
+    assert np.array_equal(SmoothDriver(a).reference(c, t, 4), _OldSmoothDriver(a).reference(c, t, 4))
+
+
+@pytest.mark.parametrize("pairs", [1, 50, 400, 10**9])
+def test_scatter_in_runs_of_kinks_equals_the_old_scatter(pairs):
+    """Whatever the runs of kinks, every sample sums its kinks' terms in the same order."""
+    rng = np.random.default_rng(pairs % 1000)
+    c = _random_cycle(rng, n=400, step=(1, 9))
+    t = -3.0 + 0.1 * np.arange(int(round((c.t[-1] + 6.0) / 0.1)) + 1)
+    kt, ds = _kinks(np.asarray(c.t), np.asarray(c.v))
+    h, jk = _aligned_grid(t, kt)
+    m, stencils = _stencils(3, 2.0, h)
+    ref = np.zeros((4, t.size))
+    _OldSmoothDriver(2.0)._add_aligned(ref, 3, 2.0, h, jk, ds)
+    out = np.zeros((4, t.size))
+    _scatter_kinks(out, m, stencils, jk, ds, pairs)
+    assert np.array_equal(out, ref)
+
+
+@pytest.mark.parametrize("name", ["NEDC", "FTP75", "UDDS", "HWFET"])
+@pytest.mark.parametrize("h", [0.1, 1.0])
+def test_smoothing_of_the_shipped_cycles(name, h):
+    c = load_cycle(name)
+    t = c.t[0] + h * np.arange(int(round(c.duration / h)) + 1)
+    assert np.array_equal(SmoothDriver(2.0).reference(c, t, 2), _OldSmoothDriver(2.0).reference(c, t, 2))
+
+
+# -- the cycle cache -------------------------------------------------------------------------------
+def test_shipped_cycles_are_read_once():
+    assert load_cycle("FTP75") is load_cycle("ftp-75")
+    assert load_cycle("NEDC") is load_cycle("nedc")
+    ref = read_cycle_csv(load_cycle.__globals__["_resolve_builtin"]("udds"))
+    udds = load_cycle("UDDS")
+    assert np.array_equal(udds.t, ref.t) and np.array_equal(udds.v, ref.v)
+    assert not udds.t.flags.writeable
+
+
+def test_user_file_is_read_again_when_it_changes(tmp_path):
+    path = tmp_path / "mine.csv"
+    path.write_text("time_s,speed_kmh\n0,0\n10,36\n20,0\n", encoding="utf-8")
+    first = load_cycle(path)
+    assert load_cycle(str(path)) is first
+    assert first.v[1] == pytest.approx(10.0)
+    path.write_text("time_s,speed_kmh\n0,0\n10,72\n20,0\n30,0\n", encoding="utf-8")
+    stamp = path.stat().st_mtime_ns
+    os.utime(path, ns=(stamp + 10**9, stamp + 10**9))            # a newer modification time
+    second = load_cycle(path)
+    assert second is not first and second.v[1] == pytest.approx(20.0) and second.t[-1] == 30.0
+    assert load_cycle(path, speed_unit="mph") is not second        # other options: read with them
