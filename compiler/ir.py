@@ -22,6 +22,7 @@ import sympy as sp
 
 from mdlsim.dsl import ast
 from mdlsim.dsl.ast import Span
+from mdlsim.dsl.diagnostics import Diagnostic
 
 
 def _view(group: str, name: str) -> property:
@@ -220,6 +221,68 @@ class StructuredModel:
     inverse: ast.InverseSpec | None = None
     description: str = ""
     n_equations: int = 0                          # equations of the flat model
+    initial_equations: tuple[SymEquation, ...] = ()   # as written (aliases not substituted)
+
+
+# ============================================================================ initialization → InitialSystem
+
+@dataclass(frozen=True, kw_only=True)
+class InitialCondition:
+    """One equation of the initial system beyond the model's own (Modelica 8.6): an initial
+    equation, a start value with ``fixed = true``, or the start value of a state that nothing else
+    fixes; ``residual = 0`` at t0, in the model's symbols (aliases substituted)."""
+
+    residual: sp.Expr
+    kind: str                                     # 'initial equation' | 'fixed start value' | 'start value'
+    variable: str = ""                            # whose start value it is (the two start kinds)
+    span: Span = field(compare=False, default=ast.NOWHERE)
+    text: str = ""                                # as written; for start values 'x = <start>'
+
+    def describe(self) -> str:
+        line = f"line {self.span.line}" if self.span.line else self.span.file
+        if self.kind == "initial equation":
+            return f"{line} '{self.text}'" if self.text else line
+        if self.kind == "fixed start value":
+            return f"the start value of '{self.variable}' (fixed = true, {line})"
+        return f"the start value of '{self.variable}' ({line})"
+
+
+@dataclass(frozen=True, kw_only=True)
+class InitialValue:
+    """How one state gets its value at t0 (for ``mdlc info``)."""
+
+    state: str
+    by: str                                       # 'initial equation' | 'fixed start value' |
+    #                                               'start value (not fixed)' | 'several conditions'
+    conditions: tuple[str, ...]                   # the conditions it follows from, described
+
+
+@dataclass(frozen=True, kw_only=True)
+class InitialSystem:
+    """The initial system solved for the states at t0: the conditions that hold there besides the
+    model's equations, and the blocks (BLT order) that compute the states from them, with the
+    model's explicit blocks substituted (closed forms in parameters, inputs, known inputs, t0)."""
+
+    states: tuple[str, ...]
+    conditions: tuple[InitialCondition, ...]      # one per state, in matching order
+    blocks: tuple[Block, ...]                     # the states from the conditions
+    guesses: Mapping[str, float]                  # Newton's start values (the states' start values)
+    values: tuple[InitialValue, ...]              # per state, in ``states`` order
+    warnings: tuple[Diagnostic, ...] = ()         # severity 'warning'
+
+
+@dataclass(frozen=True, kw_only=True)
+class InverseInitial:
+    """eta(t0) of an inverse run: the initial system's conditions that the prescribed outputs
+    leave in force (the others fix states the outputs determine), completed for the remaining
+    zero-dynamics coordinates by their default start (the quasi-static one, der(eta) = 0, for
+    stable nonlinear zero dynamics; the operating point otherwise); ``residuals = 0`` at t0 is
+    solved for eta with the states from psi^-1 and the inputs from (3.9). No residuals: no condition
+    is left in force, and the run starts as its zero dynamics' class says."""
+
+    residuals: tuple[sp.Expr, ...] = ()           # in the model's symbols
+    kept: tuple[str, ...] = ()                    # the conditions that fix eta(0), described
+    overridden: tuple[str, ...] = ()              # conditions the prescribed outputs override
 
 
 # ============================================================================ statespace → StateSpace

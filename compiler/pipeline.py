@@ -22,6 +22,7 @@ if TYPE_CHECKING:
     from mdlsim.dsl.loader import Loader
 
     from .flatten import FlatModel
+    from .ir import InitialSystem
     from .statespace import StateSpace
     from .structure import StructuredModel
     from .symbolic import SymbolicModel
@@ -63,6 +64,7 @@ class Compiled:
     statespace: "StateSpace"
     sources: tuple[str, ...]                 # files the model was read from
     source_hash: str
+    initialization: "InitialSystem | None" = None
 
 
 def analyse_file(path: str | Path, options: Options = Options(), loader: "Loader | None" = None) -> Compiled:
@@ -72,6 +74,7 @@ def analyse_file(path: str | Path, options: Options = Options(), loader: "Loader
     from mdlsim.stdlib import MDL_ROOT
 
     from .flatten import flatten_file
+    from .initialization import initialize
     from .statespace import to_statespace
     from .structure import analyse
     from .symbolic import to_symbolic
@@ -83,10 +86,11 @@ def analyse_file(path: str | Path, options: Options = Options(), loader: "Loader
     flat = flatten_file(str(path), options.model, loader)
     sym = to_symbolic(flat)
     st = analyse(sym)
+    initial = initialize(st)
     source = "command line" if (options.inputs or options.outputs) else "inverse annotation"
     ss = to_statespace(st, options.inputs, options.outputs, options.eta, source)
     files = tuple(sorted(set(loader_files(loader)) | {str(path)}))
-    return Compiled(flat, sym, st, ss, files, cache.hash_sources(files))
+    return Compiled(flat, sym, st, ss, files, cache.hash_sources(files), initial)
 
 
 def loader_files(loader: "Loader") -> list[str]:
@@ -113,6 +117,7 @@ def equation_places(equations, model_file: Path) -> tuple[str, ...]:
 def generate(path: str | Path, mode: str, options: Options = Options()) -> tuple[str, Compiled]:
     """The text of the generated module and the compilation it came from."""
     from .codegen import Origin, generate_forward, generate_inverse
+    from .initialization import for_inverse
     from .inversion import invert
 
     if mode not in MODES:
@@ -122,9 +127,11 @@ def generate(path: str | Path, mode: str, options: Options = Options()) -> tuple
                     regenerate=f"mdlc compile {path} --mode {mode} -o OUT.py",
                     equations=equation_places(compiled.structured.equations, Path(path)))
     if mode == "forward":
-        text = generate_forward(compiled.statespace, origin)
+        text = generate_forward(compiled.statespace, origin, compiled.initialization)
     else:
-        text = generate_inverse(invert(compiled.statespace, dict(options.at)), origin)
+        inverse = invert(compiled.statespace, dict(options.at))
+        start = for_inverse(compiled.structured, compiled.initialization, inverse)
+        text = generate_inverse(inverse, origin, compiled.initialization, start)
     return text, compiled
 
 

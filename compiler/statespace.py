@@ -13,6 +13,8 @@ and the forward solver stops exactly where its zero-crossing function changes si
 """
 from __future__ import annotations
 
+import dataclasses
+
 import sympy as sp
 
 from mdlsim.dsl import ast
@@ -20,7 +22,7 @@ from mdlsim.dsl.diagnostics import Diagnostic, MdlError, suggest
 
 from .ir import (Assignment, Attributes, Block, EventCondition, Interface, NewtonBlock, Parameters, Solution,
                  StartValues, StateSpace, StructuredModel)
-from .symbolic import TIME, NoEvent, der_symbol, var_symbol
+from .symbolic import INITIAL, TIME, NoEvent, der_symbol, var_symbol
 
 
 def _attr_number(var, name: str):
@@ -101,6 +103,7 @@ def _resolve_interface(st: StructuredModel, inputs, outputs, source: str):
 def to_statespace(st: StructuredModel, inputs=None, outputs=None, eta=None,
                   source: str = "inverse annotation") -> StateSpace:
     """Build the explicit state-space form of a structured model."""
+    st = _after_initialization(st)
     interface = _interface(st, inputs, outputs, source)
     eta_hint = tuple(eta) if eta is not None else (st.inverse.eta if st.inverse is not None else None)
     eta_source = ("command line" if eta is not None else "inverse annotation") if eta_hint else ""
@@ -110,6 +113,25 @@ def to_statespace(st: StructuredModel, inputs=None, outputs=None, eta=None,
         solution=_solution(st, interface), starts=_start_values(st, interface),
         attributes=_attributes(st, interface), aliases=st.aliases, reduction=st.reduction,
         eta_hint=eta_hint, eta_hint_source=eta_source)
+
+
+def _after_initialization(st: StructuredModel) -> StructuredModel:
+    """The blocks with ``initial()`` false (it is true only in the initial system)."""
+    if not any(b.expr.has(INITIAL) if isinstance(b, Assignment) else
+               any(e.has(INITIAL) for e in list(b.residuals) + [a.expr for a in b.inner]) for b in st.blocks):
+        return st
+    off = {INITIAL: sp.false}
+    blocks = []
+    for b in st.blocks:
+        if isinstance(b, Assignment):
+            blocks.append(Assignment(var=b.var, expr=b.expr.xreplace(off), source=b.source))
+        else:
+            blocks.append(NewtonBlock(
+                tears=b.tears, inner=tuple(Assignment(var=a.var, expr=a.expr.xreplace(off), source=a.source)
+                                           for a in b.inner),
+                residuals=tuple(r.xreplace(off) for r in b.residuals),
+                jacobian=tuple(tuple(e.xreplace(off) for e in row) for row in b.jacobian), sources=b.sources))
+    return dataclasses.replace(st, blocks=tuple(blocks))
 
 
 def _interface(st: StructuredModel, inputs, outputs, source: str) -> Interface:

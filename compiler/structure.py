@@ -132,7 +132,8 @@ def analyse(model: SymbolicModel) -> StructuredModel:
         parameter_values=model.parameter_values, dependent=model.dependent, blocks=tuple(blocks),
         equations=tuple(equations), aliases=tuple(aliases), reduction=reduction,
         starts=_merged_starts(model, aliases), variables=model.variables, inverse=model.inverse,
-        description=model.description, n_equations=len(model.equations))
+        description=model.description, n_equations=len(model.equations),
+        initial_equations=model.initial_equations)
 
 
 def _check_interface(model: SymbolicModel, residuals, aliases: list[Alias], unknown_names: list[str]) -> None:

@@ -41,6 +41,9 @@ class NoEvent(sp.Function):
 
 
 TIME = sp.Symbol("time", real=True)
+#: ``initial()``: a Boolean symbol, true in the initial system, false in the model's equations
+#: after it (the initialization pass and the state space substitute it)
+INITIAL = sp.Symbol("initial()")
 
 #: ``sympy.lambdify`` modules that know the NoEvent marker (it is the identity numerically)
 LAMBDIFY_MODULES = [{"NoEvent": lambda a: a}, "numpy"]
@@ -135,7 +138,7 @@ _BINARY = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operato
 _BUILTIN_CALLS = {
     "noEvent": lambda args: no_event(args[0]),
     "smooth": lambda args: NoEvent(args[1]) if len(args) == 2 else sp.Integer(0),
-    "initial": lambda args: sp.false,
+    "initial": lambda args: INITIAL,
     "abs": lambda args: piecewise_abs(args[0]),
     "sign": lambda args: piecewise_sign(args[0]),
     "max": lambda args: piecewise_max(args[0], args[1]),

@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 import numpy as np
 
-from mdlsim.dsl.diagnostics import MdlError
+from mdlsim.dsl.diagnostics import MdlError, render_all
 
 from ..algebra import NewtonBlock
 from ..inversion import InverseSystem, invert
@@ -32,11 +33,18 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def print_warnings(compiled: Compiled) -> None:
+    """The compiler's warnings (e.g. a state started from its start value), on stderr."""
+    if compiled.initialization is not None and compiled.initialization.warnings:
+        print(render_all(compiled.initialization.warnings), file=sys.stderr)
+
+
 # ============================================================================ the object
 
 def info_dict(path, options: Options) -> dict:
     """What ``mdlc info --json`` prints."""
     compiled = analyse_file(path, options)
+    print_warnings(compiled)
     info = _structure_info(compiled, path)
     try:
         inv = invert(compiled.statespace, dict(options.at))
@@ -71,7 +79,16 @@ def _structure_info(compiled: Compiled, path) -> dict:
                             "differentiated_equations": list(st.reduction.differentiated),
                             "dummy_derivatives": list(st.reduction.dummy_derivatives)},
         "events": [str(e.condition) for e in ss.events],
+        "initialization": _initialization_info(compiled),
     }
+
+
+def _initialization_info(compiled: Compiled) -> dict:
+    """State -> how it gets its initial value (by: the kind of condition; conditions: which)."""
+    init = compiled.initialization
+    if init is None:
+        return {}
+    return {v.state: {"by": v.by, "conditions": list(v.conditions)} for v in init.values}
 
 
 def _inverse_info(inv: InverseSystem) -> dict:
@@ -128,6 +145,9 @@ def _format_structure(info: dict) -> list[str]:
         add("  index 1: no index reduction needed")
     if info["events"]:
         add(f"  switching conditions (events): {'; '.join(info['events'])}")
+    if info.get("initialization"):
+        add("  initial values:")
+        lines += [f"    {name}: {'; '.join(how['conditions'])}" for name, how in info["initialization"].items()]
     return lines
 
 

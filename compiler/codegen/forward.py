@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from ..ir import InitialSystem
 from ..statespace import StateSpace
 from ..symbolic import der_symbol, var_symbol
 from .emit import BlockEmitter, needed_blocks
@@ -197,10 +198,11 @@ def _public_api() -> list[str]:
                ""])
 
 
-def generate_forward(ss: StateSpace, origin: Origin) -> str:
-    """The text of the forward module for ``ss``."""
+def generate_forward(ss: StateSpace, origin: Origin, initial: InitialSystem | None = None) -> str:
+    """The text of the forward module for ``ss`` (``initial``: its initial system; None: the states
+    start at their start values)."""
     names = names_for(ss)
-    ctx = context(ss, names, Printer(names), origin)
+    ctx = context(ss, names, Printer(names), origin, initial)
     doc = f"Forward simulation of {comment_text(ss.name)}: x' = f(x, u, w, t), y = h(x, u, w, t)."
     out = header("forward", ss, origin) + preamble(ctx, "forward", doc, origin)
     out += _numpy_functions(ctx) + _scalar_functions(ctx) + _compiled_functions(ctx)

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from ..algebra import NewtonBlock
 from ..inversion import InverseSystem
+from ..ir import InitialSystem, InverseInitial
 from . import inverse_compiled
 from .emit import BlockEmitter
 from .forward import model_function
@@ -198,14 +199,27 @@ def _public_api() -> list[str]:
                ""])
 
 
-def generate_inverse(inv: InverseSystem, origin: Origin) -> str:
-    """The text of the inverse module for ``inv``."""
+def _initial_eta(ctx: Context, start: InverseInitial | None) -> list[str]:
+    """ETA_INITIAL and ``_initial_residuals``: the conditions that fix eta(t0), on the forward model's
+    x and u (the runtime solves them for eta; without: the default start of the zero dynamics)."""
+    if start is None or not start.residuals:
+        return ["ETA_INITIAL = ()   # no initial condition fixes eta: the default start", ""]
+    return ([f"ETA_INITIAL = {py_literal(start.kept)}", ""]
+            + model_function("_initial_residuals(t, x, u, w, P, mode=None, guess=None)",
+                             "The conditions that fix eta(t0) (ETA_INITIAL), zero at the start of a run.",
+                             ctx, ctx.printer, list(start.residuals), frozen=False))
+
+
+def generate_inverse(inv: InverseSystem, origin: Origin, initial: InitialSystem | None = None,
+                     start: InverseInitial | None = None) -> str:
+    """The text of the inverse module for ``inv`` (``initial``: the model's initial system;
+    ``start``: the conditions that fix eta(t0) of a run, from ``initialization.for_inverse``)."""
     ss = inv.statespace
     names = names_for(ss)
     for group in inv.y_symbols:
         for s in group:
             names.add(s.name)
-    ctx = context(ss, names, Printer(names, fast_powers=True), origin)
+    ctx = context(ss, names, Printer(names, fast_powers=True), origin, initial)
     pr = ctx.printer
     doc = f"Inverse simulation of {comment_text(ss.name)} by stable inversion (Froberg 2005, chapter 3)."
     out = header("inverse", ss, origin) + preamble(ctx, "inverse", doc, origin) + _constants(inv) + _guesses(inv)
@@ -214,5 +228,5 @@ def generate_inverse(inv: InverseSystem, origin: Origin) -> str:
     out += inverse_compiled.algebraic_inverse(inv, ctx) + inverse_compiled.zero_dynamics_point(inv, ctx)
     out += inverse_compiled.outputs_grid(inv, ctx)
     out += _zero_dynamics(inv, pr, loc) + _zd_jacobian(inv, pr, loc) + _forward_model(ctx)
-    out += _public_api() + module_tail()
+    out += _initial_eta(ctx, start) + _public_api() + module_tail()
     return wrap_module("\n".join(out))

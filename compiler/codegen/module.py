@@ -10,7 +10,9 @@ from typing import Mapping, Sequence
 import sympy as sp
 
 from ..algebra import Assignment, NewtonBlock
+from ..ir import InitialSystem
 from ..statespace import StateSpace
+from .emit import BlockEmitter
 from .layout import constant, identifiers
 from .names import Names, comment_text, py_literal
 from .printing import Printer
@@ -26,12 +28,14 @@ class Context:
     conditions: Mapping[sp.Symbol, sp.Basic]   # event symbol -> its relation
     block_labels: Mapping[int, str]            # index of each torn block -> its name
     origin: "Origin"
+    initial: InitialSystem | None = None       # the initial system (None: the start values)
 
 
-def context(ss: StateSpace, names: Names, printer: Printer, origin: "Origin") -> Context:
+def context(ss: StateSpace, names: Names, printer: Printer, origin: "Origin",
+            initial: InitialSystem | None = None) -> Context:
     return Context(ss=ss, names=names, printer=printer, conditions={e.symbol: e.condition for e in ss.events},
                    block_labels={k: f"block{k}" for k, b in enumerate(ss.blocks) if isinstance(b, NewtonBlock)},
-                   origin=origin)
+                   origin=origin, initial=initial)
 
 
 def is_alias(expr, known: set[str]) -> bool:
@@ -247,7 +251,7 @@ def _guesses(ctx: Context) -> list[str]:
         if isinstance(b, NewtonBlock):
             start = tuple(ctx.ss.guesses.get(s.name, 0.0) for s in b.tears)
             out.append(f"NEWTON_START[{ctx.block_labels[k]!r}] = {start!r}")
-    return out
+    return out + _initial_guesses(ctx.initial)
 
 
 def _parameters_function(ss: StateSpace, pr: Printer) -> list[str]:
@@ -264,10 +268,46 @@ def _parameters_function(ss: StateSpace, pr: Printer) -> list[str]:
     return lines
 
 
-def _initial_state(ss: StateSpace, pr: Printer) -> list[str]:
-    body = [f"    return _rt.stack([{', '.join(pr.doprint(e) for e in ss.x0)}])"]
-    return function("initial_state(p=None)", "The start values of the states (they may depend on parameters).",
-                    [], ["    P = parameters(p)"] + body, parameters_of(ss, pr))
+def _initial_labels(init: InitialSystem) -> dict[int, str]:
+    """The names of the initial system's Newton blocks (keys of NEWTON_START)."""
+    return {k: f"init{k}" for k, b in enumerate(init.blocks) if isinstance(b, NewtonBlock)}
+
+
+def _initial_guesses(init: InitialSystem | None) -> list[str]:
+    """NEWTON_START entries of the initial system's Newton blocks: the states' start values."""
+    if init is None:
+        return []
+    return [f"NEWTON_START[{label!r}] = {tuple(init.guesses.get(s.name, 0.0) for s in init.blocks[k].tears)!r}"
+            for k, label in _initial_labels(init).items()]
+
+
+def _initial_state(ctx: Context) -> list[str]:
+    """``initial_state(p, u, w, t)``: the states at t0 from the initial system's blocks (closed
+    forms, or Newton from the start values); without an initial system, the start values."""
+    ss, pr, init = ctx.ss, ctx.printer, ctx.initial
+    if init is None:
+        body = [f"    return _rt.stack([{', '.join(pr.doprint(e) for e in ss.x0)}])"]
+    else:
+        body = BlockEmitter(pr, {}, frozen=False).emit(init.blocks, range(len(init.blocks)), "    ",
+                                                        _initial_labels(init))
+        body.append(f"    return _rt.stack([{', '.join(pr.names[n] for n in init.states)}])")
+    head = ["    P = parameters(p)", "    u = INPUT_START if u is None else u",
+            "    w = KNOWN_START if w is None else w", "    guess = None"]
+    candidates = []
+    for group, var in ((ss.inputs, "u"), (ss.known, "w")):
+        candidates += [local(pr.names[n], f"{var}[{k}]") for k, n in enumerate(group)]
+    doc = ('The consistent initial state (Modelica 8.6) for the parameters ``p``, the inputs ``u``\n'
+           '    and the known inputs ``w`` at time ``t`` (defaults: INPUT_START, KNOWN_START, 0): the\n'
+           '    initial equations, the fixed start values and the start values of the other states.')
+    return (["def initial_state(p=None, u=None, w=None, t=0.0):", f'    """{doc}"""'] + head
+            + only_used(candidates, body, parameters_of(ss, pr)) + body)
+
+
+def _initialization_constant(init: InitialSystem | None) -> list[str]:
+    """INITIALIZATION: state -> how it gets its initial value (for tools and ``mdlc info``)."""
+    if init is None:
+        return []
+    return ["INITIALIZATION = " + py_literal({v.state: v.by for v in init.values}), ""]
 
 
 def _start_values(ss: StateSpace) -> list[str]:
@@ -283,8 +323,8 @@ def preamble(ctx: Context, mode: str, doc: str, origin: Origin) -> list[str]:
     """Imports, the contract's constants, ``parameters()``, ``initial_state()`` and start values."""
     ss, pr = ctx.ss, ctx.printer
     return (_imports(doc) + _interface_constants(ss, mode, origin) + _attribute_constants(ss)
-            + [""] + _guesses(ctx) + [""] + _parameters_function(ss, pr) + [""] + _initial_state(ss, pr)
-            + [""] + _start_values(ss) + [""])
+            + [""] + _guesses(ctx) + [""] + _parameters_function(ss, pr) + [""]
+            + _initialization_constant(ctx.initial) + _initial_state(ctx) + [""] + _start_values(ss) + [""])
 
 
 def module_tail() -> list[str]:

@@ -92,8 +92,6 @@ class ForwardProblem(NamedTuple):
 
 def prepare_forward(module, t: np.ndarray, u, p, x0, w, options: ForwardOptions) -> ForwardProblem:
     """The problem of one parameter set ``p`` on the grid ``t`` (checked by ``calls.check_grid``)."""
-    n_x = len(module.STATES)
-    x_init = np.asarray(module.initial_state(p) if x0 is None else x0, dtype=float).reshape(n_x)
     signals = known_signals(module, t, w)
     driver, u_func, U = None, None, None
     if hasattr(u, "bind"):
@@ -106,10 +104,23 @@ def prepare_forward(module, t: np.ndarray, u, p, x0, w, options: ForwardOptions)
             u_func = u
         else:
             U = tabulated_inputs(module, t, u)
+    x_init = _initial_states(module, t, p, x0, U, signals)
     return ForwardProblem(module=module, t=t, p=p, P=module.parameters(p), x_init=x_init, z_init=z_init,
                           signals=signals, driver=driver, u_func=u_func, U=U,
                           cuts=_segments(t, signals, driver), atol=_absolute_tolerance(module, x_init, z_init, options),
                           options=options, guess={})
+
+
+def _initial_states(module, t: np.ndarray, p, x0, U: np.ndarray | None, signals: list) -> np.ndarray:
+    """``x0`` as given, else the consistent initial state of the module (Modelica 8.6) at t0 with
+    the known inputs at t0 and the inputs at t0 where they are tabulated (a driver's or a function's
+    inputs depend on the states: the inputs' start values stand in for them)."""
+    n_x = len(module.STATES)
+    if x0 is not None:
+        return np.asarray(x0, dtype=float).reshape(n_x)
+    u0 = None if U is None or U.shape[0] == 0 else U[:, 0]
+    w0 = [sig(t[0]) for sig in signals] if signals else None
+    return np.asarray(module.initial_state(p, u=u0, w=w0, t=float(t[0])), dtype=float).reshape(n_x)
 
 
 def tabulated_inputs(module, t: np.ndarray, u) -> np.ndarray:

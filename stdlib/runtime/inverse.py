@@ -1,10 +1,11 @@
 """Inverse dynamic simulation (thesis section 3.3): the choice of solver for one run.
 
 Without zero dynamics, x = ψ⁻¹(Y) and u from (3.9) in one pass over the grid. With zero dynamics
-η′ = s(η, Y_d) (3.10): stable ones causally by BDF2 (from the slow manifold at t0 unless η0 is
-given), unstable or linear ones by the Picard iteration (3.13)-(3.14), or a scipy solver named by
-``method``. Each runs compiled (numba) where the module has the flavour and it is switched on or
-asked for (:mod:`.inverse_compiled`), else on the NumPy passes (:mod:`.inverse_numpy`).
+η′ = s(η, Y_d) (3.10): stable ones causally by BDF2 (from η0 where it is given or where the
+model's initial equations fix it, else from the slow manifold at t0), unstable or linear ones by
+the Picard iteration (3.13)-(3.14), or a scipy solver named by ``method``. Each runs compiled
+(numba) where the module has the flavour and it is switched on or asked for
+(:mod:`.inverse_compiled`), else on the NumPy passes (:mod:`.inverse_numpy`).
 """
 from __future__ import annotations
 
@@ -67,6 +68,9 @@ def _with_zero_dynamics(problem: InverseProblem, eta0, stats: dict) -> tuple:
     d = len(module.ETA)
     if eta0 is None:
         e0 = np.asarray(module.ETA_OPERATING_POINT, dtype=float)[:, None] * np.ones((1, B))
+        if getattr(module, "ETA_INITIAL", ()):          # the model's initial conditions fix eta(t0)
+            e0 = inverse_numpy.initial_eta(problem, e0)
+            eta0 = e0
     else:
         e0 = np.asarray(eta0, dtype=float).reshape(d, -1) * np.ones((1, B))
     cls = module.ZD_CLASS

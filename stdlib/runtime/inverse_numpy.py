@@ -11,6 +11,7 @@ import numpy as np
 
 from . import zerodynamics as zd
 from .inverse_problem import InverseProblem, states_and_inputs
+from .newton import newton, numeric_jacobian
 
 #: Newton iterations for the start on the slow manifold, at most, and their tolerance
 QUASI_STATIC_ITERATIONS = 30
@@ -56,6 +57,32 @@ def quasi_static_start(problem: InverseProblem, e0: np.ndarray) -> np.ndarray:
             return out if batch else out[:, None]
         previous = size
     return e0
+
+
+def initial_eta(problem: InverseProblem, e0: np.ndarray) -> np.ndarray:
+    """η(t0) (d, B) where the model's initial conditions fix it: the module's ``_initial_residuals``
+    (the initial equations and fixed start values the prescribed outputs leave in force, listed in
+    ``ETA_INITIAL``) are zero at t0, with x = ψ⁻¹(Y(t0), η) and u from (3.9); Newton from ``e0``."""
+    module, t, P, guess = problem.module, problem.t, problem.P, problem.guess
+    Y0 = tuple(arr[..., :1] for arr in problem.Yt)
+    W0 = tuple(v[..., :1] if np.ndim(v) else v for v in problem.W)
+    batch = problem.n_batch is not None
+    d = len(module.ETA)
+
+    def residuals(eta):
+        x = module._states(t[:1], Y0, eta, W0, P, guess)
+        u = module._inputs(t[:1], Y0, x, W0, P, guess)
+        return np.asarray(module._initial_residuals(t[:1], x, u, W0, P, None, guess), dtype=float)
+
+    def fn(*etas):
+        eta = np.stack(etas)
+        with np.errstate(all="ignore"):
+            r, J = residuals(eta), numeric_jacobian(residuals, eta)
+        return [r[i] for i in range(d)], [[J[i, j] for j in range(d)] for i in range(d)]
+
+    start = (e0 if batch else e0[:, :1])[..., None]
+    eta = np.stack(newton(fn, [start[i] for i in range(d)], None, t[0], "the initial conditions of eta"))
+    return eta[..., 0] if batch else eta[:, :, 0]
 
 
 def picard(problem: InverseProblem, eta0: np.ndarray | None) -> tuple[np.ndarray, dict]:
