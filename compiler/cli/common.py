@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from mdlsim.stdlib.cycles import Cycle, CycleError, load_cycle
+from mdlsim.stdlib.cycles import CYCLE_NAMES, Cycle, CycleError, load_cycle
 
 from ..pipeline import Options
 
@@ -39,7 +39,7 @@ def add_interface(p: argparse.ArgumentParser) -> None:
 
 
 def add_cycle(p: argparse.ArgumentParser, default: str | None, help: str) -> None:
-    p.add_argument("--cycle", default=default, metavar="NEDC|FTP75|UDDS|HWFET|file.csv", help=help)
+    p.add_argument("--cycle", default=default, metavar="|".join(CYCLE_NAMES) + "|file.csv", help=help)
     p.add_argument("--speed-unit", help="speed unit of a cycle CSV without one in its header (kmh, mph, mps)")
 
 

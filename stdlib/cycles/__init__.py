@@ -2,15 +2,15 @@
 
 Public API::
 
-    load_cycle("NEDC" | "FTP75" | "UDDS" | "HWFET" | path, speed_unit=None, time_unit=None,
-               max_gap=None) -> Cycle
+    load_cycle("NEDC" | "FTP75" | "UDDS" | "HWFET" | "WLTC" | "US06" | path, speed_unit=None,
+               time_unit=None, max_gap=None) -> Cycle
     read_cycle_csv(path, speed_unit=None, time_unit=None, max_gap=None, name=None) -> Cycle
     Cycle(name, t, v, gear=None, clutch=None, phases={})      # frozen dataclass, SI units
     CycleError                                                 # bad cycle data (a ValueError)
     CYCLE_NAMES                                                # the shipped cycles
 
-``NEDC`` is built from its regulation (``nedc.py``); FTP-75, UDDS (= FTP-72) and HWFET are
-vendored CSVs (``SOURCES.md``).
+``NEDC`` is built from its regulation (``nedc.py``); FTP-75, UDDS (= FTP-72), HWFET, WLTC class 3b
+(``"WLTC"``, also ``"WLTC3b"``) and US06 are vendored CSVs (``SOURCES.md``).
 
 CSV format: a header line, then one row per breakpoint. Columns (case-insensitive, any order):
 ``time`` (or ``t``), ``speed`` (or ``v``, ``velocity``), optional ``gear`` (0 = neutral) and
@@ -42,19 +42,28 @@ __all__ = ["Cycle", "CycleError", "load_cycle", "read_cycle_csv", "as_signal", "
 
 _HERE = Path(__file__).resolve().parent
 
-CYCLE_NAMES = ("NEDC", "FTP75", "UDDS", "HWFET")
+CYCLE_NAMES = ("NEDC", "FTP75", "UDDS", "HWFET", "WLTC", "US06")
 _PHASES = {
     "ftp75": {"cold start": (0.0, 505.0), "transient": (505.0, 1369.0),
               "hot start": (1369.0, 1874.0)},
     "udds": {"phase 1": (0.0, 505.0), "phase 2": (505.0, 1369.0)},
+    # UN GTR No. 15, Annex 1, class 3b: Low3, Medium3-2, High3-2, Extra High3
+    "wltc": {"low": (0.0, 589.0), "medium": (589.0, 1022.0), "high": (1022.0, 1477.0),
+             "extra high": (1477.0, 1800.0)},
+}
+#: normalised name -> (file, display name, phase key)
+_BUILTIN = {
+    "ftp75": ("ftp75.csv", "FTP75", "ftp75"), "udds": ("udds.csv", "UDDS", "udds"),
+    "ftp72": ("udds.csv", "UDDS", "udds"), "hwfet": ("hwfet.csv", "HWFET", "hwfet"),
+    "wltc": ("wltc_3b.csv", "WLTC", "wltc"), "wltc3b": ("wltc_3b.csv", "WLTC", "wltc"),
+    "wltcclass3b": ("wltc_3b.csv", "WLTC", "wltc"), "us06": ("us06.csv", "US06", "us06"),
+    "nedcreference": ("nedc_reference.csv", "NEDC reference", "nedcreference"),
 }
 
 
 def _resolve_builtin(name: str) -> Path | None:
-    key = re.sub(r"[\s_\-]", "", name.lower())
-    return {"ftp75": _HERE / "ftp75.csv", "udds": _HERE / "udds.csv",
-            "ftp72": _HERE / "udds.csv", "hwfet": _HERE / "hwfet.csv",
-            "nedcreference": _HERE / "nedc_reference.csv"}.get(key)
+    entry = _BUILTIN.get(re.sub(r"[\s_\-]", "", name.lower()))
+    return None if entry is None else _HERE / entry[0]
 
 
 #: user cycle files read in this process: (path, options) -> (modification time and size, Cycle)
@@ -65,7 +74,8 @@ FILE_CACHE_SIZE = 32
 
 def load_cycle(source, speed_unit: str | None = None, time_unit: str | None = None,
                max_gap: float | None = None) -> Cycle:
-    """A shipped cycle by name (``"NEDC"``, ``"FTP75"``, ``"UDDS"``, ``"HWFET"``) or a CSV path.
+    """A shipped cycle by name (one of :data:`CYCLE_NAMES`, case and ``_``/``-``/spaces ignored;
+    ``"FTP72"`` is the UDDS, ``"WLTC3b"`` the WLTC) or a CSV path.
 
     Each cycle is read and checked once per process: a shipped one on its first use, a file again
     only when its modification time or size changed. The :class:`Cycle` returned is shared (it is
@@ -102,10 +112,9 @@ def _shipped(key: str) -> Cycle:
     """The shipped cycle of a normalised name (``nedc``, ``ftp75``, ...), built once per process."""
     if key == "nedc":
         return nedc()
-    names = {"ftp75": "FTP75", "udds": "UDDS", "ftp72": "UDDS", "hwfet": "HWFET",
-             "nedcreference": "NEDC reference"}
-    cyc = read_cycle_csv(_resolve_builtin(key), name=names[key])
-    phases = _PHASES.get("udds" if key == "ftp72" else key)
+    file, name, phase_key = _BUILTIN[key]
+    cyc = read_cycle_csv(_HERE / file, name=name)
+    phases = _PHASES.get(phase_key)
     if phases:
         cyc = Cycle(name=cyc.name, t=cyc.t, v=cyc.v, gear=cyc.gear, clutch=cyc.clutch,
                     phases=phases)

@@ -96,6 +96,42 @@ def test_ftp75_duration_distance_phases():
     assert hw.duration == 765.0 and hw.distance == pytest.approx(16507.0, rel=1e-3)
 
 
+# UN GTR No. 15, Annex 1, class 3b (Low3, Medium3-2, High3-2, Extra High3): the duration (s), the
+# distance (m) and the highest speed (km/h) of each phase, as the regulation prints them
+WLTC_3B_PHASES = {"low": (589, 3095, 56.5), "medium": (433, 4756, 76.6),
+                  "high": (455, 7162, 97.4), "extra high": (323, 8254, 131.3)}
+MILE = 1609.344
+
+
+def test_wltc_class_3b_against_gtr15():
+    wltc = load_cycle("WLTC")
+    assert load_cycle("wltc_3b").distance == wltc.distance and wltc.name == "WLTC"
+    assert wltc.duration == 1800.0
+    assert np.array_equal(np.diff(wltc.t), np.ones(1800))
+    assert wltc.distance == pytest.approx(23266.0, abs=0.5)       # 23.266 km, to the metre
+    assert list(wltc.phases) == list(WLTC_3B_PHASES)
+    for name, (duration, distance, v_max) in WLTC_3B_PHASES.items():
+        t0, t1 = wltc.phases[name]
+        assert t1 - t0 == duration
+        assert wltc.phase_distance(name) == pytest.approx(distance, abs=0.5)
+        sel = (wltc.t >= t0) & (wltc.t <= t1)
+        assert np.max(wltc.v[sel]) * 3.6 == pytest.approx(v_max, abs=1e-9)
+    # the sum of the 1801 speeds (km/h) of the independent tabulation of the regulation's table in
+    # the wltp package 0.1.2a0 (its "checksum" of class 3b)
+    assert np.sum(wltc.v) * 3.6 == pytest.approx(83758.6, abs=1e-6)
+
+
+def test_us06_against_epa():
+    us06 = load_cycle("US06")
+    assert us06.name == "US06" and us06.duration == 600.0
+    # EPA: 8.01 mi, 596 s of driving at an average of 48.37 mph (the schedule's first 6 s and
+    # last 7 s are at rest), 80.3 mph at most
+    assert us06.distance == pytest.approx(8.01 * MILE, abs=0.005 * MILE)
+    assert us06.distance / 596.0 / 0.44704 == pytest.approx(48.37, abs=0.005)
+    assert np.max(us06.v) / 0.44704 == pytest.approx(80.3, abs=1e-9)
+    assert np.all(us06.v[:6] == 0) and np.all(us06.v[-7:] == 0)
+
+
 def test_cycle_api_on_a_hand_made_trace():
     c = Cycle("tri", t=[0.0, 10.0, 20.0, 30.0], v=[0.0, 10.0, 10.0, 0.0],
               gear=[1, 2, 3, 0], clutch=[0, 0, 1, 0], phases={"a": (0, 15), "b": (15, 30)})
