@@ -72,6 +72,13 @@ def _constants(inv: InverseSystem) -> list[str]:
     ]
 
 
+#: the first statement of each whole-grid function: the shape of its points (``_rt.points_shape``),
+#: which every entry of its result is broadcast to (a constant entry too: gravity in alpha)
+_POINTS = {"states": "    _g = _rt.points_shape(Y + (eta,), P + w)",
+           "inputs": "    _g = _rt.points_shape(Y + (x,), P + w)",
+           "model": "    _g = _rt.points_shape((x, u), P + w)"}
+
+
 def _psi_labels(inv: InverseSystem) -> dict[int, str]:
     return {k: f"psi{k}" for k, b in enumerate(inv.psi_blocks) if isinstance(b, NewtonBlock)}
 
@@ -93,10 +100,10 @@ def _states(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
     else:
         em = BlockEmitter(pr, {}, frozen=False)
         body = em.emit(inv.psi_blocks, range(len(inv.psi_blocks)), "    ", _psi_labels(inv))
-    body.append(f"    return _rt.stack([{', '.join(pr.names[n] for n in inv.statespace.states)}])")
+    body.append(f"    return _rt.stack([{', '.join(pr.names[n] for n in inv.statespace.states)}], _g)")
     return function("_states(t, Y, eta, w, P, guess=None)",
                     "x = psi^-1(xi, eta): the states that produce the prescribed outputs.",
-                    loc.known + loc.outputs + loc.eta, body, loc.parameters) + [""]
+                    loc.known + loc.outputs + loc.eta, [_POINTS["states"]] + body, loc.parameters) + [""]
 
 
 def _inputs_affine(inv: InverseSystem, pr: Printer) -> list[str]:
@@ -104,9 +111,9 @@ def _inputs_affine(inv: InverseSystem, pr: Printer) -> list[str]:
     lines, exprs = cse_lines(pr, list(inv.alpha) + [e for row in inv.beta for e in row], "    ", prefix="_a")
     beta = exprs[q:]
     rows = ", ".join("[" + ", ".join(beta[i * q:(i + 1) * q]) + "]" for i in range(q))
-    return lines + [f"    alpha = _rt.stack([{', '.join(exprs[:q])}])",
-                    f"    beta = _rt.stack2([{rows}])",
-                    f"    y_r = _rt.stack([{', '.join(pr.doprint(group[-1]) for group in inv.y_symbols)}])",
+    return lines + [f"    alpha = _rt.stack([{', '.join(exprs[:q])}], _g)",
+                    f"    beta = _rt.stack2([{rows}], _g)",
+                    f"    y_r = _rt.stack([{', '.join(pr.doprint(group[-1]) for group in inv.y_symbols)}], _g)",
                     "    return _rt.solve_decoupling(beta, y_r - alpha, t)"]
 
 
@@ -118,14 +125,14 @@ def _inputs_newton(inv: InverseSystem, pr: Printer) -> list[str]:
     return [f"    def _phi({', '.join(pr.names[n] for n in inv.statespace.inputs)}):",
             f"        return ({res},), ({jac},)",
             "    u = _rt.newton(_phi, INPUT_START, guess, t, 'the input equation (3.9)')",
-            "    return _rt.stack(u)"]
+            "    return _rt.stack(u, _g)"]
 
 
 def _inputs(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
     body = _inputs_affine(inv, pr) if inv.affine else _inputs_newton(inv, pr)
     return function("_inputs(t, Y, x, w, P, guess=None)",
                     "u = beta^-1 (y^(r) - alpha), eq. (3.9): alpha and beta evaluated, beta solved numerically.",
-                    loc.known + loc.outputs + loc.states, body, loc.parameters) + [""]
+                    loc.known + loc.outputs + loc.states, [_POINTS["inputs"]] + body, loc.parameters) + [""]
 
 
 def _matrix_lines(pr: Printer, name: str, rows, indent: str = "    ") -> list[str]:
@@ -135,7 +142,7 @@ def _matrix_lines(pr: Printer, name: str, rows, indent: str = "    ") -> list[st
     lines, exprs = cse_lines(pr, flat, indent, prefix=f"_{name}")
     ncol = len(rows[0])
     body = ", ".join("[" + ", ".join(exprs[i * ncol:(i + 1) * ncol]) + "]" for i in range(len(rows)))
-    lines.append(f"{indent}{name} = _rt.stack2([{body}])")
+    lines.append(f"{indent}{name} = _rt.stack2([{body}], _g)")
     return lines
 
 
@@ -145,7 +152,7 @@ def _zero_dynamics(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
     if not inv.eta:
         return function(signature, doc, [], ["    return None"]) + [""]
     cse, exprs = cse_lines(pr, list(inv.f_eta), "    ", prefix="_z")
-    body = cse + [f"    return _rt.stack([{', '.join(exprs)}])"]
+    body = [_POINTS["model"]] + cse + [f"    return _rt.stack([{', '.join(exprs)}], _g)"]
     return function(signature, doc, loc.known + loc.states + loc.inputs, body, loc.parameters) + [""]
 
 
@@ -154,7 +161,7 @@ def _zd_jacobian(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
     doc = "d s / d eta by implicit differentiation through psi^-1 and (3.9), shape (d, d, ...)."
     if not inv.eta:
         return function(signature, doc, [], ["    return None"]) + [""]
-    body = []
+    body = [_POINTS["model"]]
     for name, rows in (("Jpsi", inv.jac_psi), ("Phi_x", inv.phi_x), ("Phi_u", inv.beta), ("F_x", inv.f_eta_x),
                        ("F_u", inv.f_eta_u)):
         body += _matrix_lines(pr, name, rows)
@@ -162,15 +169,27 @@ def _zd_jacobian(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
     return function(signature, doc, loc.known + loc.states + loc.inputs, body, loc.parameters) + [""]
 
 
+def _on_points(lines: list[str]) -> list[str]:
+    """A whole-grid function of (t, x, u, w, P) whose stacked result is broadcast to its points."""
+    out = []
+    for line in lines:
+        if line.startswith("    return _rt.stack(["):
+            out += [_POINTS["model"], line[:-1] + ", _g)"]
+        else:
+            out.append(line)
+    return out
+
+
 def _forward_model(ctx: Context) -> list[str]:
     """The forward model's outputs and algebraic variables, from the inverse run's x and u."""
     ss, pr = ctx.ss, ctx.printer
-    return (model_function("_outputs(t, x, u, w, P, mode=None, guess=None)",
-                           "OUTPUTS then EXTRA_OUTPUTS (the forward model's h).", ctx, pr, list(ss.output_exprs),
-                           frozen=False)
-            + model_function("_algebraic(t, x, u, w, P, mode=None, guess=None)",
-                             "Every algebraic variable (ALGEBRAIC).",
-                             ctx, pr, algebraic_symbols(ss), frozen=False))
+    return _on_points(
+        model_function("_outputs(t, x, u, w, P, mode=None, guess=None)",
+                       "OUTPUTS then EXTRA_OUTPUTS (the forward model's h).", ctx, pr, list(ss.output_exprs),
+                       frozen=False)
+        + model_function("_algebraic(t, x, u, w, P, mode=None, guess=None)",
+                         "Every algebraic variable (ALGEBRAIC).",
+                         ctx, pr, algebraic_symbols(ss), frozen=False))
 
 
 def _call(name: str, doc: str, body: list[str]) -> list[str]:

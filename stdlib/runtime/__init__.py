@@ -19,7 +19,7 @@ and their options are loaded with their first use (a module's import does not pa
 from importlib import import_module
 
 from ..common import SimulationError, ZeroDynamicsError
-from .arrays import power, rpow, sqrt, stack, stack2
+from .arrays import points_shape, power, rpow, sqrt, stack, stack2
 from .calls import as_params, merge_parameters, prepare_call, prepare_inverse_call
 from .linalg import solve_decoupling, solve_small, zero_dynamics_jacobian
 from .loading import import_text
@@ -33,8 +33,8 @@ _LAZY = {"simulate_forward": ".forward", "ForwardOptions": ".forward_problem", "
 
 __all__ = [
     # called by generated code
-    "merge_parameters", "prepare_call", "prepare_inverse_call", "stack", "stack2", "rpow", "power", "sqrt",
-    "newton", "numeric_jacobian", "solve_decoupling", "zero_dynamics_jacobian", "simulate_forward",
+    "merge_parameters", "prepare_call", "prepare_inverse_call", "points_shape", "stack", "stack2", "rpow", "power",
+    "sqrt", "newton", "numeric_jacobian", "solve_decoupling", "zero_dynamics_jacobian", "simulate_forward",
     "simulate_inverse",
     # for users and the tools
     "SimulationError", "ZeroDynamicsError", "Result", "LazyVariables", "ForwardOptions", "InverseOptions",

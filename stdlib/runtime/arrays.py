@@ -9,20 +9,38 @@ import numpy as np
 POW_BY_EXP_MIN_SIZE = 64
 
 
-def stack(items) -> np.ndarray:
-    """One array (n, ...) from n entries that broadcast together (floats: a vector)."""
+def points_shape(rows=(), values=()) -> tuple:
+    """The shape of the points a generated function evaluates at: the trailing shape of each
+    array of ``rows`` (variables first: Y's outputs, η, x, u) broadcast with the full shape of
+    each of ``values`` (parameters, known inputs: a scalar, a batch (n_batch, 1), a signal)."""
+    shapes = [np.shape(a)[1:] for a in rows if a is not None and np.ndim(a) >= 1]
+    shapes += [np.shape(v) for v in values if isinstance(v, np.ndarray)]
+    return np.broadcast_shapes(*shapes) if shapes else ()
+
+
+def stack(items, shape: tuple | None = None) -> np.ndarray:
+    """One array (n, ...) from n entries that broadcast together; with ``shape`` (the points'
+    shape, :func:`points_shape`) every entry is broadcast to it as well, so that an entry that is
+    a constant or a function of parameters only still has a value at every point."""
     arrays = [np.asarray(a, dtype=float) for a in items]
-    if all(a.ndim == 0 for a in arrays):
-        return np.array([float(a) for a in arrays])
-    return np.stack(np.broadcast_arrays(*arrays))
+    if shape is None:
+        if all(a.ndim == 0 for a in arrays):
+            return np.array([float(a) for a in arrays])
+        return np.stack(np.broadcast_arrays(*arrays))
+    full = np.broadcast_shapes(shape, *(a.shape for a in arrays))
+    out = np.empty((len(arrays),) + full)
+    for k, a in enumerate(arrays):
+        out[k] = a
+    return out
 
 
-def stack2(rows) -> np.ndarray:
-    """A matrix (n, m, ...) from rows of entries that broadcast together."""
+def stack2(rows, shape: tuple | None = None) -> np.ndarray:
+    """A matrix (n, m, ...) from rows of entries that broadcast together (and with ``shape``, as
+    :func:`stack`)."""
     if not rows:
-        return np.zeros((0, 0))
-    arrays = np.broadcast_arrays(*[np.asarray(e, dtype=float) for r in rows for e in r])
-    return np.stack(arrays).reshape((len(rows), len(rows[0])) + arrays[0].shape)
+        return np.zeros((0, 0) + (() if shape is None else tuple(shape)))
+    flat = stack([e for r in rows for e in r], () if shape is None else shape)
+    return flat.reshape((len(rows), len(rows[0])) + flat.shape[1:])
 
 
 def rpow(base: float, exp: float) -> float:
