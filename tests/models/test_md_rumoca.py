@@ -14,7 +14,7 @@ from .helpers import LIBRARY, MODELS, forward, model
 rumoca = pytest.importorskip("rumoca")
 
 MODEL_NAMES = ["BasicPowertrain", "BasicPowertrainFlat", "FlexPowertrain", "FlexPowertrainFlat",
-               "DieselEGRVGT", "DieselEGRVGTFlat"]
+               "DieselEGRVGT", "DieselEGRVGTFlat", "BasicPowertrainBraked"]
 
 
 @pytest.fixture(scope="module")
