@@ -137,10 +137,13 @@ def zero_dynamics_inverse(problem: InverseProblem, eta0: np.ndarray, quasi_stati
     ETA, X, U = np.empty((n, d)), np.empty((n, nx)), np.empty((n, q))
     stats, info = np.zeros(3), np.zeros(2)
     a0, a1, a2, c = (np.ascontiguousarray(v, dtype=float) for v in coefficients)
-    opts = np.array([options.tol, options.max_iterations, 1.0 if quasi_static else 0.0])
-    tg, e0 = np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(eta0, dtype=float)
-    ran, status = jit_call(entry, "fn", module._zd_point_n, lambda fn: k.causal_bdf2(
-        fn, tg, YT, WT, p, e0, tear, a0, a1, a2, c, opts, ETA, X, U, stats, info), signature=k.SIG_POINT)
+    run = k.ZeroDynamicsRun(t=np.ascontiguousarray(t, dtype=float), YT=YT, WT=WT, P=p,
+                            eta0=np.ascontiguousarray(eta0, dtype=float), tear=tear, a0=a0, a1=a1, a2=a2, c=c,
+                            ETA=ETA, X=X, U=U, stats=stats, info=info)
+    opts = k.ZeroDynamicsOptions(tol=float(options.tol), max_iter=int(options.max_iterations),
+                                 slow_manifold=bool(quasi_static))
+    ran, status = jit_call(entry, "fn", module._zd_point_n, lambda fn: k.causal_bdf2(fn, run, opts),
+                           signature=k.SIG_POINT)
     if not ran:
         return None
     _raise_for(module, k, status, info, options.max_iterations)

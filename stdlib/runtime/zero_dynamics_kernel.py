@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -36,6 +37,50 @@ SIG_POINT = T.int64(F8, A1, A1, A1, A1, A1, A1, A1, A1)
 OK, E_POINT, E_NONFINITE, E_NEWTON, E_SINGULAR = 0, 1, 2, 3, 4
 # indices into the statistics array
 ST_ITERATIONS, ST_EVALUATIONS, ST_JACOBIANS = range(3)
+
+#: the relative step of the forward differences of ∂s/∂η (at least this absolute one)
+DIFFERENCE_STEP = 1e-7
+#: the Newton iteration on the slow manifold at t0: most iterations and its tolerance
+MANIFOLD_ITERATIONS = 30
+MANIFOLD_TOL = 1e-12
+#: a contraction rate below which the estimate rho / (1 - rho) · size of the remaining error holds
+RHO_CONVERGENT = 0.5
+#: an old Jacobian is replaced when a Newton step shrinks by less than this factor
+SLOW_CONTRACTION = 0.1
+
+
+class ZeroDynamicsRun(NamedTuple):
+    """The arrays of one run of :func:`causal_bdf2`: the grid ``t``; the outputs with their
+    derivatives ``YT`` and the known inputs ``WT``, one row per grid point; the parameters ``P``;
+    η(t0) ``eta0`` (the guess where the run starts on the slow manifold); the torn variables'
+    start values ``tear``; the BDF2 coefficients ``a0``..``c`` of each step; and what the kernel
+    fills: η, x and u on the grid (rows of ``ETA``, ``X``, ``U``), the counters ``stats`` (ST_*),
+    ``info`` [time, the point function's code] of an error."""
+
+    t: np.ndarray
+    YT: np.ndarray
+    WT: np.ndarray
+    P: np.ndarray
+    eta0: np.ndarray
+    tear: np.ndarray
+    a0: np.ndarray
+    a1: np.ndarray
+    a2: np.ndarray
+    c: np.ndarray
+    ETA: np.ndarray
+    X: np.ndarray
+    U: np.ndarray
+    stats: np.ndarray
+    info: np.ndarray
+
+
+class ZeroDynamicsOptions(NamedTuple):
+    """The Newton tolerance, the most Newton iterations per step, and whether the run starts on the
+    slow manifold s(η, Y(t0)) = 0 (from eta0 as the guess)."""
+
+    tol: float
+    max_iter: int
+    slow_manifold: bool
 
 
 @njit(inline="always")
@@ -71,7 +116,7 @@ def _solve(M, b, out):
 def _converged(size, previous, tol):
     """:func:`mdlsim.stdlib.zerodynamics.newton_converged`."""
     rho = size / previous if previous > 0.0 else 1.0
-    return size < tol or (rho < 0.5 and rho / (1.0 - rho) * size < tol)
+    return size < tol or (rho < RHO_CONVERGENT and rho / (1.0 - rho) * size < tol)
 
 
 @njit(inline="always")
@@ -83,13 +128,17 @@ def _finite(a):
 
 
 @njit(inline="always")
-def _difference_jacobian(point, tk, Yk, wk, P, e, s, tear, x2, u2, s2, e2, J):
-    """∂s/∂η at ``e`` by forward differences (s at e given); False when s is undefined nearby."""
+def _difference_jacobian(point, at, e, s, scratch, J):
+    """∂s/∂η at ``e`` by forward differences into J (s at e given; ``at`` = (t, Y, w, P, tear) the
+    point function's other arguments, ``scratch`` = (e2, s2, x2, u2)); False when s is undefined
+    nearby."""
+    tk, Yk, wk, P, tear = at
+    e2, s2, x2, u2 = scratch
     d = e.shape[0]
     for j in range(d):
         for i in range(d):
             e2[i] = e[i]
-        h = 1e-7 * max(1.0, abs(e[j]))
+        h = DIFFERENCE_STEP * max(1.0, abs(e[j]))
         e2[j] = e[j] + h
         if point(tk, Yk, wk, P, e2, tear, x2, u2, s2) != 0 or not _finite(s2):
             return False
@@ -98,135 +147,161 @@ def _difference_jacobian(point, tk, Yk, wk, P, e, s, tear, x2, u2, s2, e2, J):
     return True
 
 
+@njit(inline="always")
+def _update(e, delta):
+    """The iterate moved by the Newton step; the step's size relative to the iterate (max norm)."""
+    size = 0.0
+    for i in range(e.shape[0]):
+        e[i] += delta[i]
+        size = max(size, abs(delta[i]) / (1.0 + abs(e[i])))
+    return size
+
+
+@njit
+def _slow_manifold(point, at, eta0, work, stats):
+    """η(t0) on the slow manifold: Newton on s(η, Y(t0)) = 0 from the iterate ``e`` of ``work``
+    (in place); the guess ``eta0`` stays where it fails. ``at`` = (t, Y, w, P, tear): the point
+    function's other arguments."""
+    tk, Yk, wk, P, tear = at
+    e, s, x, u, G, delta, J, M, scratch = work
+    d = e.shape[0]
+    previous = 0.0
+    for it in range(MANIFOLD_ITERATIONS):
+        st = point(tk, Yk, wk, P, e, tear, x, u, s)
+        stats[ST_EVALUATIONS] += 1
+        if st != 0 or not _finite(s):
+            break
+        if not _difference_jacobian(point, at, e, s, scratch, J):
+            break
+        stats[ST_EVALUATIONS] += d
+        for i in range(d):
+            G[i] = -s[i]
+        if not _solve(J, G, delta):
+            break
+        size = _update(e, delta)
+        if not math.isfinite(size):
+            break
+        if _converged(size, previous, MANIFOLD_TOL):
+            break
+        previous = size
+    if not _finite(e):
+        e[:] = eta0
+
+
+@njit(inline="always")
+def _guess(t, ETA, a2, k, e):
+    """The first iterate of step k: the linear extrapolation of the last two points, or the last
+    point where BDF2 restarts (the first steps, a gear change: a2 = 0); whether it restarts."""
+    restart = k < 2 or a2[k] == 0.0
+    if restart:
+        for i in range(e.shape[0]):
+            e[i] = ETA[k - 1, i]
+    else:
+        r = (t[k] - t[k - 1]) / (t[k - 1] - t[k - 2])
+        for i in range(e.shape[0]):
+            e[i] = ETA[k - 1, i] + r * (ETA[k - 1, i] - ETA[k - 2, i])
+    return restart
+
+
+@njit(inline="always")
+def _residual(coefficients, ETA, k, e, s, G):
+    """G = a0 η_k + a1 η_{k-1} + a2 η_{k-2} − c s(η_k) at the iterate ``e`` (``coefficients`` =
+    (a0, a1, a2, c) of step k)."""
+    a0, a1, a2, c = coefficients
+    for i in range(e.shape[0]):
+        G[i] = a0 * e[i] + a1 * ETA[k - 1, i] - c * s[i]
+        if k >= 2:
+            G[i] += a2 * ETA[k - 2, i]
+
+
+@njit(inline="always")
+def _newton_system(a0, c, J, M, G):
+    """The Newton matrix a0 I − c ∂s/∂η into M and the right-hand side −G."""
+    for i in range(G.shape[0]):
+        for j in range(G.shape[0]):
+            M[i, j] = -c * J[i, j]
+        M[i, i] += a0
+        G[i] = -G[i]
+
+
+@njit(inline="always")
+def _keep_jacobian(have_jacobian, size, previous, fresh):
+    """Whether ∂s/∂η stays for the next iteration: not after a slow contraction (the step shrank
+    by less than SLOW_CONTRACTION) with an old Jacobian."""
+    if previous > 0.0 and size > SLOW_CONTRACTION * previous and not fresh:
+        return False
+    return have_jacobian
+
+
+@njit(inline="always")
+def _fail(info, tk, status, code):
+    """``status``, with the time ``tk`` and the point function's ``code`` into ``info``."""
+    info[0] = tk
+    if status == E_POINT:
+        info[1] = code
+    return status
+
+
 def kernel_signature():
-    return T.int64(T.FunctionType(SIG_POINT), A1, A2, A2, A1, A1, A1, A1, A1, A1, A1, A1, A2, A2, A2, A1, A1)
+    """The explicit signature of :func:`causal_bdf2` (the point function as a FunctionType)."""
+    run = T.NamedTuple([A1, A2, A2, A1, A1, A1, A1, A1, A1, A1, A2, A2, A2, A1, A1], ZeroDynamicsRun)
+    options = T.NamedTuple([F8, T.int64, T.boolean], ZeroDynamicsOptions)
+    return T.int64(T.FunctionType(SIG_POINT), run, options)
 
 
 @njit(kernel_signature(), cache=True, nogil=True)
-def causal_bdf2(point, t, YT, WT, P, eta0, tear, a0, a1, a2, c, opts, ETA, X, U, stats, info):
-    """η, x and u on the grid ``t`` (rows of ``ETA``, ``X``, ``U``) from η(t0) = ``eta0``; returns
-    a status code (``info``: [time, the point function's code]).
-
-    ``YT``/``WT``: the outputs with their derivatives and the known inputs, one row per grid
-    point; ``a0..c``: the BDF2 coefficients of each step; ``opts``: [tolerance, most Newton
-    iterations per step, 1 to start on the slow manifold s(η, Y(t0)) = 0 (from eta0 as guess)]."""
-    tol = opts[0]
-    max_iter = int(opts[1])
-    N = t.shape[0]
+def causal_bdf2(point, run, options):
+    """η, x and u on the grid ``run.t`` (rows of ``run.ETA``, ``run.X``, ``run.U``) from η(t0) =
+    ``run.eta0`` (or from the slow manifold, see :class:`ZeroDynamicsOptions`); returns a status
+    code (``run.info``: [time, the point function's code]). Each step is a simplified Newton
+    iteration from the extrapolated guess, ∂s/∂η kept from step to step while it contracts well.
+    (The loop passes plain arrays to its helpers, not records: that measured faster.)"""
+    t, YT, WT, P, eta0, tear, a0, a1, a2, c, ETA, X, U, stats, info = run
     d = eta0.shape[0]
-    e = eta0.copy()
-    e2 = np.empty(d)
-    delta = np.empty(d)
-    G = np.empty(d)
-    s = np.empty(d)
-    s2 = np.empty(d)
-    x2 = np.empty(X.shape[1])
-    u2 = np.empty(U.shape[1])
-    J = np.zeros((d, d))
-    M = np.empty((d, d))
-    x = np.empty(X.shape[1])
-    u = np.empty(U.shape[1])
-    if opts[2] > 0.0:
-        # the slow manifold at t0: Newton on s(η, Y(t0)) = 0; the guess stays where it fails
-        previous = 0.0
-        for it in range(30):
-            st = point(t[0], YT[0], WT[0], P, e, tear, x, u, s)
-            stats[ST_EVALUATIONS] += 1
-            if st != 0 or not _finite(s):
-                break
-            if not _difference_jacobian(point, t[0], YT[0], WT[0], P, e, s, tear, x2, u2, s2, e2, J):
-                break
-            stats[ST_EVALUATIONS] += d
-            for i in range(d):
-                G[i] = -s[i]
-            if not _solve(J, G, delta):
-                break
-            size = 0.0
-            for i in range(d):
-                e[i] += delta[i]
-                size = max(size, abs(delta[i]) / (1.0 + abs(e[i])))
-            if not math.isfinite(size):
-                break
-            if _converged(size, previous, 1e-12):
-                break
-            previous = size
-        if not _finite(e):
-            e[:] = eta0
-    st = point(t[0], YT[0], WT[0], P, e, tear, x, u, s)
-    stats[ST_EVALUATIONS] += 1
-    if st != 0:
-        info[0], info[1] = t[0], st
-        return E_POINT
-    ETA[0] = e
-    X[0] = x
-    U[0] = u
-    fresh = False                       # J is ∂s/∂η at this step's first iterate
+    e, delta, G, s = eta0.copy(), np.empty(d), np.empty(d), np.empty(d)
+    x, u, J, M = np.empty(X.shape[1]), np.empty(U.shape[1]), np.zeros((d, d)), np.empty((d, d))
+    scratch = (np.empty(d), np.empty(d), np.empty(X.shape[1]), np.empty(U.shape[1]))
+    if options.slow_manifold:
+        _slow_manifold(point, (t[0], YT[0], WT[0], P, tear), eta0, (e, s, x, u, G, delta, J, M, scratch), stats)
     have_jacobian = False
-    for k in range(1, N):
-        restart = k < 2 or a2[k] == 0.0
-        if restart:
-            for i in range(d):
-                e[i] = ETA[k - 1, i]
-        else:
-            r = (t[k] - t[k - 1]) / (t[k - 1] - t[k - 2])
-            for i in range(d):
-                e[i] = ETA[k - 1, i] + r * (ETA[k - 1, i] - ETA[k - 2, i])
-        if restart:
+    for k in range(t.shape[0]):
+        if k > 0 and _guess(t, ETA, a2, k, e):
             have_jacobian = False       # s jumps here (a gear change): a new Jacobian
-        fresh = False
+        fresh = False                   # J is ∂s/∂η at this step's first iterate
         previous = 0.0
-        done = False
-        for it in range(max_iter):
+        done = k == 0
+        for it in range(options.max_iter if k > 0 else 0):
             st = point(t[k], YT[k], WT[k], P, e, tear, x, u, s)
             stats[ST_EVALUATIONS] += 1
             stats[ST_ITERATIONS] += 1
             if st != 0:
-                info[0], info[1] = t[k], st
-                return E_POINT
-            for i in range(d):
-                G[i] = a0[k] * e[i] + a1[k] * ETA[k - 1, i] - c[k] * s[i]
-                if k >= 2:
-                    G[i] += a2[k] * ETA[k - 2, i]
+                return _fail(info, t[k], E_POINT, st)
+            _residual((a0[k], a1[k], a2[k], c[k]), ETA, k, e, s, G)
             if not _finite(G):
-                info[0] = t[k]
-                return E_NONFINITE
+                return _fail(info, t[k], E_NONFINITE, 0)
             if not have_jacobian:
-                if not _difference_jacobian(point, t[k], YT[k], WT[k], P, e, s, tear, x2, u2, s2, e2, J):
-                    info[0] = t[k]
-                    return E_NONFINITE
+                if not _difference_jacobian(point, (t[k], YT[k], WT[k], P, tear), e, s, scratch, J):
+                    return _fail(info, t[k], E_NONFINITE, 0)
                 stats[ST_EVALUATIONS] += d
                 stats[ST_JACOBIANS] += 1
-                have_jacobian = True
-                fresh = True
-            for i in range(d):
-                for j in range(d):
-                    M[i, j] = -c[k] * J[i, j]
-                M[i, i] += a0[k]
-                G[i] = -G[i]
+                have_jacobian = fresh = True
+            _newton_system(a0[k], c[k], J, M, G)
             if not _solve(M, G, delta):
-                info[0] = t[k]
-                return E_SINGULAR
-            size = 0.0
-            for i in range(d):
-                e[i] += delta[i]
-                size = max(size, abs(delta[i]) / (1.0 + abs(e[i])))
+                return _fail(info, t[k], E_SINGULAR, 0)
+            size = _update(e, delta)
             if not math.isfinite(size):
-                info[0] = t[k]
-                return E_NONFINITE
-            if _converged(size, previous, tol):
+                return _fail(info, t[k], E_NONFINITE, 0)
+            if _converged(size, previous, options.tol):
                 done = True
                 break
-            if previous > 0.0 and size > 0.1 * previous and not fresh:
-                have_jacobian = False   # slow contraction with an old Jacobian: a new one
+            have_jacobian = _keep_jacobian(have_jacobian, size, previous, fresh)
             previous = size
         if not done:
-            info[0] = t[k]
-            return E_NEWTON
+            return _fail(info, t[k], E_NEWTON, 0)
         st = point(t[k], YT[k], WT[k], P, e, tear, x, u, s)
         stats[ST_EVALUATIONS] += 1
         if st != 0:
-            info[0], info[1] = t[k], st
-            return E_POINT
+            return _fail(info, t[k], E_POINT, st)
         ETA[k] = e
         X[k] = x
         U[k] = u
