@@ -45,7 +45,7 @@ def _given_throttle(load, run_cycle, name: str, t_end):
     inv = load(ROOT / "models" / f"{name}.mdl", "inverse")
     fw = load(ROOT / "models" / f"{name}.mdl", "forward")
     run = run_cycle(inv, "NEDC", "smooth:a=5", t_end=t_end)
-    u = np.clip(run.result.u, *fw.INPUT_LIMITS["A_eff"])
+    u = np.clip(run.result.u, *fw.INPUT_LIMITS[fw.INPUTS[0]])
     return fw, run.result.t, u, run.known, run.result.x[:, 0].copy()
 
 
@@ -93,20 +93,29 @@ def child(out: Path, repeat: int, only: str) -> dict:
     """Run every case (of ``only``: forward, zero-dynamics, all) ``repeat`` times; the trajectories
     into ``out`` (npz), the timings returned."""
     from mdlsim.compiler.pipeline import load
+    from mdlsim.stdlib.runtime import SimulationError
     from mdlsim.stdlib.simulation import run_cycle
     import mdlsim.stdlib.runtime as runtime
     arrays, timings = {}, {"runtime": str(Path(runtime.__file__).parent)}
     for case, timed, setup in forward_cases(load, run_cycle) if only != "zero-dynamics" else ():
-        fw, t, u, w, x0 = setup()
-        fw.simulate(t, u, x0=x0, w=w, rtol=1e-6, method="compiled")             # compile (or load)
+        try:
+            fw, t, u, w, x0 = setup()
+            fw.simulate(t, u, x0=x0, w=w, rtol=1e-6, method="compiled")         # compile (or load)
+        except Exception as exc:                 # (a model this case does not fit)
+            print(f"{case}: skipped ({type(exc).__name__}: {exc})", file=sys.stderr)
+            continue
         for method, rtol in METHODS:
             key = f"{case} | {method} | {rtol:g}"
             best, best_kernel = np.inf, np.inf
-            for _ in range(repeat if timed else 1):
-                started = time.perf_counter()
-                res = fw.simulate(t, u, x0=x0, w=w, rtol=rtol, method=method)
-                best = min(best, time.perf_counter() - started)
-                best_kernel = min(best_kernel, res.stats.get("integration_time", np.nan))
+            try:
+                for _ in range(repeat if timed else 1):
+                    started = time.perf_counter()
+                    res = fw.simulate(t, u, x0=x0, w=w, rtol=rtol, method=method)
+                    best = min(best, time.perf_counter() - started)
+                    best_kernel = min(best_kernel, res.stats.get("integration_time", np.nan))
+            except SimulationError as exc:       # (a failed run is left out of the table; stderr names it)
+                print(f"{key}: {exc}", file=sys.stderr)
+                continue
             st = res.stats
             timings[key] = {"wall": best, "kernel": best_kernel, "timed": timed, "method": st["method"],
                             "steps": st.get("steps"), "rhs": st.get("rhs_evaluations"), "events": st.get("events")}
@@ -197,7 +206,7 @@ def write(args, runs) -> None:
     this_t, this_a = runs["this"][0]
     # every round of one side gives the same numbers (the kernel is deterministic)
     stable = all(np.array_equal(a[k], runs[s][0][1][k]) for s in runs for _, a in runs[s] for k in a)
-    keys = [k for k in this_t if k != "runtime"]
+    keys = [k for k in this_t if k != "runtime" and k in other_t]
     lines = ["# The compiled kernels: this checkout against another, one run", "",
              f"`python bench/bench_kernels_against.py --against-python {args.against_python} --repeat {args.repeat} "
              f"--rounds {args.rounds} --only {args.only}` on {platform.machine()}, {os.cpu_count()} cores "
