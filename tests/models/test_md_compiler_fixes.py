@@ -5,7 +5,6 @@ Each test is a small model written to a temporary folder, analysed with ``analys
 import textwrap
 
 import numpy as np
-import pytest
 import sympy as sp
 
 from mdlsim.compiler.algebra import solve_explicit
