@@ -10,6 +10,7 @@ Equations are residuals ``lhs - rhs`` that keep their source span.
 from __future__ import annotations
 
 import operator
+from pathlib import Path
 from typing import Mapping
 
 import sympy as sp
@@ -19,6 +20,7 @@ from mdlsim.dsl import ast
 from mdlsim.dsl.ast import Span
 from mdlsim.dsl.diagnostics import DiagnosticSink, suggest
 
+from . import tables
 from .ir import FlatEquation, FlatFunction, FlatModel, SymbolicModel, SymEquation
 
 
@@ -45,8 +47,8 @@ TIME = sp.Symbol("time", real=True)
 #: after it (the initialization pass and the state space substitute it)
 INITIAL = sp.Symbol("initial()")
 
-#: ``sympy.lambdify`` modules that know the NoEvent marker (it is the identity numerically)
-LAMBDIFY_MODULES = [{"NoEvent": lambda a: a}, "numpy"]
+#: ``sympy.lambdify`` modules that know the NoEvent marker (it is the identity numerically) and tables
+LAMBDIFY_MODULES = [{"NoEvent": lambda a: a, "TableSpline": tables.evaluate}, "numpy"]
 
 
 def no_event(arg):
@@ -209,6 +211,8 @@ class _Converter:
 
     def call(self, e: ast.Call, env) -> sp.Expr:
         name = e.name
+        if name == "table1D":
+            return self.table(e, env)
         args = [self.expr(a, env) for a in e.args]
         if name == "der":
             return self.derivative(args[0], e.span)
@@ -224,6 +228,31 @@ class _Converter:
             self.sink.add(f"unknown function '{name}'", e.span)
             return sp.Integer(0)
         return self.inline(func, args, e)
+
+    def table(self, e: ast.Call, env) -> sp.Expr:
+        """``table1D(x, {nodes}, {values})`` or ``table1D(x, "file.csv")`` (:mod:`.tables`)."""
+        x = self.expr(e.args[0], env)
+        try:
+            if len(e.args) == 2 and isinstance(e.args[1], ast.String):
+                path = Path(e.span.file).parent / e.args[1].value
+                return tables.table(x, *tables.read_table_csv(path))
+            lists = [self._numbers(a, env) for a in e.args[1:]]
+            if None in lists:
+                raise tables.TableError("the nodes and the values must be lists of numbers, "
+                                        "e.g. {0, 1, 2, 3}, or a CSV file name")
+            return tables.table(x, *lists)
+        except tables.TableError as exc:
+            self.sink.add(f"table1D: {exc}", e.span)
+            return sp.Integer(0)
+
+    def _numbers(self, a: ast.Expr, env) -> list[float] | None:
+        """The numbers of an array literal (constants allowed), or None."""
+        if not isinstance(a, ast.ArrayLit):
+            return None
+        values = [self.expr(v, env) for v in a.elements]
+        if not all(v.is_number for v in values):
+            return None
+        return [float(v) for v in values]
 
     def derivative(self, a: sp.Expr, span: Span) -> sp.Expr:
         """der(expression): the total time derivative (der of a variable is its der symbol)."""

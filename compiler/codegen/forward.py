@@ -20,7 +20,7 @@ from .layout import wrap_module
 from .module import (Context, Origin, algebraic_symbols, argument_locals, context, function, header, module_tail,
                      names_for, parameters_of, preamble)
 from .names import comment_text
-from .printing import CompiledPrinter, Printer, ScalarPrinter, cse_lines
+from .printing import CompiledPrinter, Printer, ScalarPrinter, cse_lines, without_tables
 
 #: how the compiled flavour reads a frozen event condition (the NumPy flavours: ``mode is None``)
 _FROZEN_NUMPY, _FROZEN_COMPILED = " if mode is None else mode[", " if not frozen else mode["
@@ -164,7 +164,7 @@ def _compiled_functions(ctx: Context) -> list[str]:
         return ["NUMBA_READY = False   # a block is solved by Newton: no compiled flavour", ""]
     cpr = CompiledPrinter(ctx.names, zero_division_raises=True)
     outputs = list(ss.output_exprs[:len(ss.outputs)])
-    return (["NUMBA_READY = True"]
+    return without_tables(["NUMBA_READY = True"]
             + compiled_function("_rhs_n(t, x, u, w, P, mode, frozen)", "x' for one point (float64 arrays).",
                                 ctx, cpr, [der_symbol(n) for n in ss.states], frozen=True)
             + compiled_function("_outputs_n(t, x, u, w, P, mode, frozen)", "OUTPUTS for one point.",
@@ -173,7 +173,7 @@ def _compiled_functions(ctx: Context) -> list[str]:
                                 ctx, cpr, [e.crossing for e in ss.events], frozen=False)
             + compiled_function("_modes_n(t, x, u, w, P)", "Event conditions for one point.",
                                 ctx, cpr, [e.condition for e in ss.events], frozen=False, as_bool=True)
-            + _compiled_jacobian(ctx, cpr, _jacobian_entries(ss)))
+            + _compiled_jacobian(ctx, cpr, _jacobian_entries(ss)), "NUMBA_READY", "the model")
 
 
 def _call(name: str, doc: str, call: str) -> list[str]:

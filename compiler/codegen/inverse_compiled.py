@@ -13,7 +13,7 @@ from ..inversion import InverseSystem
 from .emit import BlockEmitter, needed_blocks
 from .module import Context, Local, Parameters, local, only_used, parameters_of
 from .names import comment_text, py_literal
-from .printing import CompiledPrinter, cse_lines
+from .printing import CompiledPrinter, cse_lines, without_tables
 
 #: the damped Newton of ``runtime.newton``: iterations, step halvings while the residual grows,
 #: the residual growth tolerated, the residual and the step small enough to stop
@@ -71,7 +71,8 @@ def algebraic_inverse(inv: InverseSystem, ctx: Context) -> list[str]:
     cse, exprs = cse_lines(cpr, list(inv.alpha) + [e for r in inv.beta for e in r], ind, prefix="_a")
     body += cse + [f"{ind}_ab[{k}, _k] = {e}" for k, e in enumerate(exprs)]
     point = _point_data(cpr, inv, ctx.origin.where, ind, "w[{}, _k]", "Y[{}, _k]")
-    return _loop(head, parameters_of(ss, cpr, slices=False), point, body) + [""]
+    return without_tables(_loop(head, parameters_of(ss, cpr, slices=False), point, body) + [""],
+                          "NUMBA_INVERSE", "the inverse")
 
 
 def gauss_lines(m: int, ind: str, singular: str) -> list[str]:
@@ -217,7 +218,8 @@ def zero_dynamics_point(inv: InverseSystem, ctx: Context) -> list[str]:
     body += cse + [f"{ind}s[{k}] = {e}" for k, e in enumerate(exprs)] + [f"{ind}return 0"]
     candidates = (_point_data(cpr, inv, ctx.origin.where, ind, "wk[{}]", "Yk[{}]")
                   + [local(cpr.names[n], f"eta[{k}]") for k, n in enumerate(inv.eta)])
-    return lines + only_used(candidates, body, parameters_of(ss, cpr, slices=False)) + body + [""]
+    return without_tables(lines + only_used(candidates, body, parameters_of(ss, cpr, slices=False)) + body + [""],
+                          "NUMBA_ZERO_DYNAMICS", "the zero dynamics")
 
 
 def outputs_grid(inv: InverseSystem, ctx: Context) -> list[str]:
@@ -243,4 +245,5 @@ def outputs_grid(inv: InverseSystem, ctx: Context) -> list[str]:
     body = BlockEmitter(cpr, conditions, frozen=False, where=ctx.origin.where).emit(ss.blocks, idx, ind, {})
     cse, exprs = cse_lines(cpr, results, ind, prefix="_o")
     body += cse + [f"{ind}_y[{k}, _k] = {e}" for k, e in enumerate(exprs)]
-    return _loop(head, parameters_of(ss, cpr, slices=False), point, body) + [""]
+    return without_tables(_loop(head, parameters_of(ss, cpr, slices=False), point, body) + [""],
+                          "NUMBA_OUTPUTS", "the outputs")

@@ -61,6 +61,12 @@ class Printer(NumPyPrinter):
         # tighter than the product around it (k*noEvent(a + b) is k*(a + b))
         return f"({self._print(expr.args[0])})"
 
+    def _print_TableSpline(self, expr):
+        x, nu, (degree, knots, coefficients) = expr.args
+        numbers = [", ".join(repr(float(v)) for v in seq) for seq in (knots, coefficients)]
+        return (f"_rt.table_spline({self._print(x)}, {int(nu)}, {int(degree)}, "
+                f"({numbers[0]},), ({numbers[1]},))")
+
     def _print_SharedPow(self, expr):
         return self._print(sp.Pow(*expr.args, evaluate=False))
 
@@ -271,6 +277,18 @@ class ScalarPrinter(Printer):
 
     def _print_Abs(self, expr):
         return f"abs({self._print(expr.args[0])})"
+
+
+#: what compiled code cannot call: a table is scipy's BSpline (see mdlsim.compiler.tables)
+TABLE_CALL = "_rt.table_spline("
+
+
+def without_tables(lines: list[str], flag: str, what: str) -> list[str]:
+    """``lines`` (a compiled flavour, ``flag = True`` first), or ``flag = False`` where they
+    call a table: tables run in the NumPy and plain-Python flavours only."""
+    if any(TABLE_CALL in line for line in lines):
+        return [f"{flag} = False   # a table (table1D) in {what}: NumPy only", ""]
+    return lines
 
 
 class CompiledPrinter(ScalarPrinter):

@@ -1,0 +1,122 @@
+"""Tables in the language (issue 19): ``table1D(x, {nodes}, {values})`` and ``table1D(x, "f.csv")``.
+
+The reference is scipy's own interpolating cubic spline through the nodes (``make_interp_spline``,
+k = 3) and finite differences; the inverse through a table is checked by its round trip (the
+inverse run's input, fed to the forward model, gives back the prescribed output) and against the
+table inverted by root finding on scipy's spline."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+from scipy.interpolate import make_interp_spline
+from scipy.optimize import brentq
+
+from mdlsim.compiler import cli
+from mdlsim.compiler.tables import TableSpline, table
+from mdlsim.stdlib.runtime import table_spline
+
+from .helpers import module, spline_input, write
+
+NODES = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+VALUES = [0.0, 0.393469, 0.632121, 0.77687, 0.864665, 0.917915, 0.950213]   # 1 - exp(-x), rounded
+
+TABLE_MODEL = """
+model TableOut "a position seen through a table, driven by a force: relative degree 2 through it"
+  input Real u(unit="1", start=0) "Force";
+  output Real y(unit="1", start=0) "The table at the position";
+  Real x(unit="1", start=0.5) "Position";
+  Real w(unit="1", start=0) "Speed";
+equation
+  der(x) = w;
+  der(w) = u - 0.3*w;
+  y = table1D(x, TABLE);
+  annotation(inverse(inputs={u}, outputs={y}));
+end TableOut;
+"""
+
+
+def _generated(x, nu):
+    """The generated code's evaluation of the test table (its data as the compiler builds it)."""
+    _, _, (degree, knots, coefficients) = table(sp.Symbol("x"), NODES, VALUES).args
+    return table_spline(x, nu, int(degree), tuple(float(v) for v in knots),
+                        tuple(float(v) for v in coefficients))
+
+
+def test_exact_on_the_nodes_and_scipys_spline_between():
+    ref = make_interp_spline(NODES, VALUES, k=3)
+    assert np.max(np.abs(_generated(np.array(NODES), 0) - VALUES)) < 1e-14
+    x = np.random.default_rng(1).uniform(0.0, 3.0, 500)
+    for nu in (0, 1, 2):
+        assert np.max(np.abs(_generated(x, nu) - ref(x, nu))) < 1e-12
+
+
+def test_c2_at_the_interior_nodes():
+    h = 1e-7
+    for node in NODES[1:-1]:
+        left, right = node - h, node + h
+        for nu in (0, 1, 2):
+            # continuous: the jump over 2h is of order h (the next derivative times 2h)
+            assert abs(_generated(right, nu) - _generated(left, nu)) < 1e-5
+    # the third derivative is piecewise constant and jumps at the interior knots of the spline
+    knots = table(sp.Symbol("x"), NODES, VALUES).args[2][1]
+    interior = sorted(set(float(k) for k in knots[4:-4]))
+    assert any(abs(_generated(k + h, 3) - _generated(k - h, 3)) > 1e-3 for k in interior)
+
+
+def test_the_derivative_rule_against_finite_differences():
+    s = sp.Symbol("s", real=True)
+    expr = table(s**2 + 0.5, NODES, VALUES)              # the chain rule through the argument
+    d1, d2 = sp.diff(expr, s), sp.diff(expr, s, 2)
+    assert d1.has(TableSpline) and not d1.has(sp.Derivative)
+    value = sp.lambdify(s, expr, modules=[{"TableSpline": lambda x, nu, data: _evaluate(x, nu)}, "numpy"])
+    f1 = sp.lambdify(s, d1, modules=[{"TableSpline": lambda x, nu, data: _evaluate(x, nu)}, "numpy"])
+    f2 = sp.lambdify(s, d2, modules=[{"TableSpline": lambda x, nu, data: _evaluate(x, nu)}, "numpy"])
+    h = 1e-5
+    for s0 in (0.3, 0.7, 1.1, 1.4):
+        fd1 = (value(s0 + h) - value(s0 - h)) / (2 * h)
+        fd2 = (value(s0 + h) - 2 * value(s0) + value(s0 - h)) / h**2
+        assert f1(s0) == pytest.approx(fd1, rel=1e-7)
+        assert f2(s0) == pytest.approx(fd2, rel=1e-4)
+    # a number as argument evaluates at once
+    assert float(table(sp.Float(1.0), NODES, VALUES)) == pytest.approx(0.632121, abs=1e-12)
+
+
+def _evaluate(x, nu):
+    return _generated(np.asarray(x, dtype=float), int(nu))
+
+
+def test_extrapolation_holds_the_end_nodes():
+    assert _generated(-1.0, 0) == pytest.approx(0.0, abs=1e-14)
+    assert _generated(7.0, 0) == pytest.approx(VALUES[-1], abs=1e-14)
+    assert _generated(-1.0, 1) == 0.0 and _generated(7.0, 2) == 0.0
+
+
+@pytest.mark.parametrize("data", ["{0, 0.5, 1, 1.5, 2, 2.5, 3}, {0, 0.393469, 0.632121, 0.77687, 0.864665, "
+                                  "0.917915, 0.950213}", '"curve.csv"'], ids=["inline", "csv"])
+def test_inverse_through_a_table_round_trip(tmp_path, data):
+    (tmp_path / "curve.csv").write_text("x,y\n" + "".join(f"{a},{b}\n" for a, b in zip(NODES, VALUES)))
+    path = write(tmp_path, "TableOut", TABLE_MODEL.replace("TABLE", data))
+    inv, fwd = module(path, "inverse"), module(path, "forward")
+    assert inv.RELATIVE_DEGREE == (2,)
+    # the compiled (numba) flavours cannot call scipy: the modules say so and run on NumPy
+    assert not fwd.NUMBA_READY and not inv.NUMBA_OUTPUTS
+    t = np.linspace(0.0, 6.0, 601)
+    y = np.array([0.5 + 0.2 * np.sin(t), 0.2 * np.cos(t), -0.2 * np.sin(t)])
+    res = inv.simulate(t, {"y": y})
+    ref = make_interp_spline(NODES, VALUES, k=3)
+    x_ref = np.array([brentq(lambda z: ref(z) - yk, 0.0, 3.0, xtol=1e-14) for yk in y[0]])
+    assert np.max(np.abs(res["x"] - x_ref)) < 1e-9
+    f = fwd.simulate(t, spline_input(t, res.u), x0=res.x[:, 0], rtol=1e-10, atol=1e-12)
+    assert np.max(np.abs(f["y"] - y[0])) < 1e-5
+
+
+def test_bad_tables_are_located_errors(tmp_path, capsys):
+    bad = TABLE_MODEL.replace("TABLE", "{0, 1, 1, 2}, {0, 1, 2, 3}")
+    path = write(tmp_path, "TableOut", bad)
+    assert cli.main(["info", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert "TableOut.mdl:9:" in err and "nodes must increase strictly" in err
+    path = write(tmp_path, "TableOut", TABLE_MODEL.replace("TABLE", '"missing.csv"'))
+    assert cli.main(["info", str(path)]) == 1
+    assert "cannot read table file" in capsys.readouterr().err
