@@ -28,7 +28,7 @@ BUILTIN_FUNCTIONS = {
     "der": 1, "sqrt": 1, "exp": 1, "log": 1, "log10": 1, "sin": 1, "cos": 1, "tan": 1, "asin": 1,
     "acos": 1, "atan": 1, "atan2": 2, "sinh": 1, "cosh": 1, "tanh": 1, "abs": 1, "sign": 1, "min": 2,
     "max": 2, "noEvent": 1, "smooth": 2, "initial": 0, "integer": 1, "floor": 1, "ceil": 1,
-    "pre": 1, "div": 2, "mod": 2, "rem": 2, "table1D": 3,
+    "pre": 1, "div": 2, "mod": 2, "rem": 2, "table1D": 3, "table2D": 5,
 }
 BUILTIN_NAMES = ("time",)
 
@@ -633,7 +633,7 @@ class _NameTable:
                     self.f.sink.add("smooth(order, expr) takes 2 arguments", expr.span)
             elif name in ("min", "max") and len(args) == 2 or len(args) == arity:
                 pass
-            elif name == "table1D" and len(args) == 2:
+            elif name == "table1D" and len(args) == 2 or name == "table2D" and len(args) == 3:
                 pass
             else:
                 self.f.sink.add(f"'{name}' takes {arity} argument{'s' if arity != 1 else ''}, "

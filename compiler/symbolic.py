@@ -48,7 +48,8 @@ TIME = sp.Symbol("time", real=True)
 INITIAL = sp.Symbol("initial()")
 
 #: ``sympy.lambdify`` modules that know the NoEvent marker (it is the identity numerically) and tables
-LAMBDIFY_MODULES = [{"NoEvent": lambda a: a, "TableSpline": tables.evaluate}, "numpy"]
+LAMBDIFY_MODULES = [{"NoEvent": lambda a: a, "TableSpline": tables.evaluate,
+                     "TableSpline2D": tables.evaluate2d}, "numpy"]
 
 
 def no_event(arg):
@@ -213,6 +214,8 @@ class _Converter:
         name = e.name
         if name == "table1D":
             return self.table(e, env)
+        if name == "table2D":
+            return self.table2d(e, env)
         args = [self.expr(a, env) for a in e.args]
         if name == "der":
             return self.derivative(args[0], e.span)
@@ -243,6 +246,24 @@ class _Converter:
             return tables.table(x, *lists)
         except tables.TableError as exc:
             self.sink.add(f"table1D: {exc}", e.span)
+            return sp.Integer(0)
+
+    def table2d(self, e: ast.Call, env) -> sp.Expr:
+        """``table2D(x1, x2, {nodes 1}, {nodes 2}, {{values}, ...})`` or ``table2D(x1, x2, "f.csv")``."""
+        x1, x2 = self.expr(e.args[0], env), self.expr(e.args[1], env)
+        try:
+            if len(e.args) == 3 and isinstance(e.args[2], ast.String):
+                path = Path(e.span.file).parent / e.args[2].value
+                return tables.table2d(x1, x2, *tables.read_table2d_csv(path))
+            nodes = [self._numbers(a, env) for a in e.args[2:4]]
+            rows = e.args[4].elements if isinstance(e.args[4], ast.ArrayLit) else None
+            values = None if rows is None else [self._numbers(r, env) for r in rows]
+            if None in nodes or values is None or None in values:
+                raise tables.TableError("the nodes must be lists of numbers and the values a list of "
+                                        "rows of numbers, e.g. {{1, 2}, {3, 4}}, or a CSV file name")
+            return tables.table2d(x1, x2, *nodes, values)
+        except tables.TableError as exc:
+            self.sink.add(f"table2D: {exc}", e.span)
             return sp.Integer(0)
 
     def _numbers(self, a: ast.Expr, env) -> list[float] | None:

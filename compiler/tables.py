@@ -1,5 +1,9 @@
 """Smooth tables in the language: ``table1D(x, {x_1, ..., x_n}, {y_1, ..., y_n})`` and
-``table1D(x, "file.csv")`` (two columns x, y after a header line, the file next to the model).
+``table1D(x, "file.csv")`` (two columns x, y after a header line, the file next to the model);
+``table2D(x1, x2, {nodes 1}, {nodes 2}, {{z_11, z_12, ...}, {z_21, ...}, ...})`` and
+``table2D(x1, x2, "file.csv")`` (a header row: a label, then the nodes of x2; each further row:
+a node of x1, then its values), the bicubic interpolating spline (scipy's ``RectBivariateSpline``,
+s = 0), with the same rules.
 
 A table is the C² interpolating cubic spline through its nodes (scipy's ``make_interp_spline``,
 not-a-knot ends): exact on the nodes, twice continuously differentiable between them, so that the
@@ -20,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import sympy as sp
-from scipy.interpolate import BSpline, make_interp_spline
+from scipy.interpolate import BSpline, RectBivariateSpline, make_interp_spline
 
 #: degree of the interpolating spline: cubic, C² between the nodes
 TABLE_DEGREE = 3
@@ -108,3 +112,85 @@ def read_table_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
             raise TableError(f"{path}, row {no}: {', '.join(row)!r} are not two numbers") from None
     data = np.array(values)
     return data[:, 0], data[:, 1]
+
+
+class TableSpline2D(sp.Function):
+    """``TableSpline2D(x1, x2, nu1, nu2, data)``: the derivative of order (nu1, nu2) of a 2-D table's
+    bicubic spline; ``data`` is ``Tuple(nodes 1, nodes 2, values row by row)``."""
+
+    nargs = 5
+
+    @classmethod
+    def eval(cls, x1, x2, nu1, nu2, data):
+        if x1.is_Number and x2.is_Number:
+            return sp.Float(float(evaluate2d(float(x1), float(x2), int(nu1), int(nu2), data)))
+        return None
+
+    def fdiff(self, argindex=1):
+        x1, x2, nu1, nu2, data = self.args
+        if argindex == 1:
+            return TableSpline2D(x1, x2, nu1 + 1, nu2, data)
+        if argindex == 2:
+            return TableSpline2D(x1, x2, nu1, nu2 + 1, data)
+        raise sp.ArgumentIndexError(self, argindex)
+
+    def _eval_derivative(self, s):
+        return self.fdiff(1) * self.args[0].diff(s) + self.fdiff(2) * self.args[1].diff(s)
+
+    def _eval_is_real(self):
+        return True
+
+
+def _check_nodes(nodes: np.ndarray, which: str) -> None:
+    if nodes.ndim != 1 or nodes.size < TABLE_DEGREE + 1:
+        raise TableError(f"a table needs at least {TABLE_DEGREE + 1} nodes {which} (got {nodes.size})")
+    if not np.all(np.isfinite(nodes)) or np.any(np.diff(nodes) <= 0):
+        raise TableError(f"the nodes {which} must be finite and increase strictly")
+
+
+def table2d(x1: sp.Expr, x2: sp.Expr, nodes1, nodes2, values) -> sp.Expr:
+    """The 2-D table's value at ``(x1, x2)``; ``values[i][j]`` is at ``(nodes1[i], nodes2[j])``."""
+    n1, n2 = np.asarray(nodes1, dtype=float), np.asarray(nodes2, dtype=float)
+    _check_nodes(n1, "of the first argument")
+    _check_nodes(n2, "of the second argument")
+    try:
+        z = np.asarray(values, dtype=float)
+    except ValueError:
+        raise TableError("the values must be a list of rows of equal length") from None
+    if z.shape != (n1.size, n2.size):
+        raise TableError(f"the values must be {n1.size} rows of {n2.size} (one row per node of the "
+                         f"first argument), got shape {z.shape}")
+    if not np.all(np.isfinite(z)):
+        raise TableError("the values must be finite numbers")
+    data = sp.Tuple(*(sp.Tuple(*(sp.Float(float(v)) for v in a)) for a in (n1, n2, z.ravel())))
+    return TableSpline2D(x1, x2, sp.Integer(0), sp.Integer(0), data)
+
+
+def evaluate2d(x1, x2, nu1, nu2, data):
+    """:func:`evaluate` for a 2-D table (the rule of ``_rt.table_spline2d``)."""
+    n1, n2 = np.asarray(data[0], dtype=float), np.asarray(data[1], dtype=float)
+    spl = RectBivariateSpline(n1, n2, np.asarray(data[2], dtype=float).reshape(n1.size, n2.size),
+                              kx=TABLE_DEGREE, ky=TABLE_DEGREE, s=0)
+    a, b = (np.real(np.asarray(v)).astype(float) for v in (x1, x2))
+    a, b = np.broadcast_arrays(a, b)
+    value = spl.ev(np.clip(a, n1[0], n1[-1]), np.clip(b, n2[0], n2[-1]), dx=int(nu1), dy=int(nu2))
+    outside = ((int(nu1) > 0) & ((a < n1[0]) | (a > n1[-1]))) | ((int(nu2) > 0) & ((b < n2[0]) | (b > n2[-1])))
+    return np.where(outside, 0.0, value)
+
+
+def read_table2d_csv(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The nodes and values of a 2-D table file (see the module's docstring)."""
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except OSError as exc:
+        raise TableError(f"cannot read table file {path} ({exc.strerror})") from None
+    rows = [r for r in csv.reader(text.splitlines()) if r and not r[0].lstrip().startswith("#")]
+    try:
+        nodes2 = np.array([float(v) for v in rows[0][1:]])
+        body = np.array([[float(v) for v in r] for r in rows[1:]])
+    except (ValueError, IndexError):
+        raise TableError(f"{path}: a header row (a label, then the nodes of the second argument) and "
+                         "rows of numbers (a node of the first argument, then its values) expected") from None
+    if body.ndim != 2 or body.shape[1] != nodes2.size + 1:
+        raise TableError(f"{path}: every row must have {nodes2.size + 1} numbers")
+    return body[:, 0], nodes2, body[:, 1:]

@@ -67,6 +67,12 @@ class Printer(NumPyPrinter):
         return (f"_rt.table_spline({self._print(x)}, {int(nu)}, {int(degree)}, "
                 f"({numbers[0]},), ({numbers[1]},))")
 
+    def _print_TableSpline2D(self, expr):
+        x1, x2, nu1, nu2, data = expr.args
+        numbers = [", ".join(repr(float(v)) for v in seq) for seq in data]
+        return (f"_rt.table_spline2d({self._print(x1)}, {self._print(x2)}, {int(nu1)}, {int(nu2)}, "
+                f"({numbers[0]},), ({numbers[1]},), ({numbers[2]},))")
+
     def _print_SharedPow(self, expr):
         return self._print(sp.Pow(*expr.args, evaluate=False))
 
@@ -280,7 +286,7 @@ class ScalarPrinter(Printer):
 
 
 #: what compiled code cannot call: a table is scipy's BSpline (see mdlsim.compiler.tables)
-TABLE_CALL = "_rt.table_spline("
+TABLE_CALL = "_rt.table_spline"
 
 
 def without_tables(lines: list[str], flag: str, what: str) -> list[str]:

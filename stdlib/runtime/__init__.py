@@ -25,7 +25,7 @@ from .linalg import solve_decoupling, solve_small, zero_dynamics_jacobian
 from .loading import import_text
 from .newton import newton, numeric_jacobian
 from .result import LazyVariables, Result
-from .tables import table_spline
+from .tables import table_spline, table_spline2d
 
 #: name -> the module that defines it, imported when the name is first looked up
 _LAZY = {"simulate_forward": ".forward", "ForwardOptions": ".forward_problem", "simulate_inverse": ".inverse",
@@ -36,7 +36,7 @@ __all__ = [
     # called by generated code
     "merge_parameters", "prepare_call", "prepare_inverse_call", "points_shape", "stack", "stack2", "rpow", "power",
     "sqrt", "newton", "numeric_jacobian", "solve_decoupling", "zero_dynamics_jacobian", "simulate_forward",
-    "simulate_inverse", "table_spline",
+    "simulate_inverse", "table_spline", "table_spline2d",
     # for users and the tools
     "SimulationError", "ZeroDynamicsError", "Result", "LazyVariables", "ForwardOptions", "InverseOptions",
     "as_params", "solve_small", "use_compiled_inverse", "numba_available", "import_text",

@@ -120,3 +120,89 @@ def test_bad_tables_are_located_errors(tmp_path, capsys):
     path = write(tmp_path, "TableOut", TABLE_MODEL.replace("TABLE", '"missing.csv"'))
     assert cli.main(["info", str(path)]) == 1
     assert "cannot read table file" in capsys.readouterr().err
+
+
+# ---- 2-D tables: z = x1 (1 + x2^2) / (1 + x1) sampled on a grid, rounded
+N1 = [0.0, 0.5, 1.0, 1.5, 2.0, 3.0]
+N2 = [0.0, 0.4, 0.8, 1.2, 1.6]
+Z = [[round(a * (1 + b * b) / (1 + a), 6) for b in N2] for a in N1]
+
+TABLE2D_MODEL = """
+model Table2Out "a position seen through a 2-D table at a fixed second argument q: relative degree 1"
+  parameter Real q(unit="1") = 0.7 "Second argument of the table";
+  input Real u(unit="1", start=0) "Speed";
+  output Real y(unit="1", start=0) "The table at the position";
+  Real x(unit="1", start=1.0) "Position";
+equation
+  der(x) = u;
+  y = table2D(x, q, TABLE);
+  annotation(inverse(inputs={u}, outputs={y}));
+end Table2Out;
+"""
+
+
+def _literal(rows) -> str:
+    return "{" + ", ".join("{" + ", ".join(repr(v) for v in r) + "}" for r in rows) + "}"
+
+
+def _generated2d(x1, x2, nu1, nu2):
+    from mdlsim.compiler.tables import table2d
+    from mdlsim.stdlib.runtime import table_spline2d
+    _, _, _, _, data = table2d(sp.Symbol("a"), sp.Symbol("b"), N1, N2, Z).args
+    n1, n2, z = (tuple(float(v) for v in seq) for seq in data)
+    return table_spline2d(x1, x2, nu1, nu2, n1, n2, z)
+
+
+def test_2d_exact_on_the_nodes_and_scipys_spline_between():
+    from scipy.interpolate import RectBivariateSpline
+    a, b = np.meshgrid(N1, N2, indexing="ij")
+    assert np.max(np.abs(_generated2d(a, b, 0, 0) - np.array(Z))) < 1e-12
+    ref = RectBivariateSpline(N1, N2, np.array(Z), kx=3, ky=3, s=0)
+    rng = np.random.default_rng(2)
+    x1, x2 = rng.uniform(0, 3, 300), rng.uniform(0, 1.6, 300)
+    for nu in ((0, 0), (1, 0), (0, 1), (1, 1), (2, 0), (0, 2)):
+        assert np.max(np.abs(_generated2d(x1, x2, *nu) - ref.ev(x1, x2, dx=nu[0], dy=nu[1]))) < 1e-12
+    # held at the edges outside the box, and flat there along the argument that is outside
+    assert _generated2d(5.0, 0.8, 0, 0) == pytest.approx(_generated2d(3.0, 0.8, 0, 0), abs=1e-14)
+    assert _generated2d(5.0, 0.8, 1, 0) == 0.0 and _generated2d(5.0, 0.8, 0, 1) != 0.0
+
+
+def test_2d_derivative_rule_against_finite_differences():
+    from mdlsim.compiler.tables import table2d
+    s = sp.Symbol("s", real=True)
+    expr = table2d(1 + s, s**2, N1, N2, Z)
+    d1 = sp.diff(expr, s)
+    ev = {"TableSpline2D": lambda a, b, n1, n2, data: _generated2d(a, b, int(n1), int(n2))}
+    f, f1 = (sp.lambdify(s, e, modules=[ev, "numpy"]) for e in (expr, d1))
+    h = 1e-6
+    for s0 in (0.2, 0.6, 1.0):
+        assert f1(s0) == pytest.approx((f(s0 + h) - f(s0 - h)) / (2 * h), rel=1e-7)
+
+
+@pytest.mark.parametrize("how", ["inline", "csv"])
+def test_inverse_through_a_2d_table_round_trip(tmp_path, how):
+    from scipy.interpolate import RectBivariateSpline
+    header = "x1\\x2," + ",".join(repr(b) for b in N2) + "\n"
+    (tmp_path / "map.csv").write_text(header + "".join(
+        f"{a!r}," + ",".join(repr(v) for v in row) + "\n" for a, row in zip(N1, Z)))
+    data = ('"map.csv"' if how == "csv" else
+            "{" + ", ".join(map(repr, N1)) + "}, {" + ", ".join(map(repr, N2)) + "}, " + _literal(Z))
+    path = write(tmp_path, "Table2Out", TABLE2D_MODEL.replace("TABLE", data))
+    inv, fwd = module(path, "inverse"), module(path, "forward")
+    assert inv.RELATIVE_DEGREE == (1,)
+    t = np.linspace(0.0, 5.0, 501)
+    y = np.array([0.6 + 0.15 * np.sin(t), 0.15 * np.cos(t)])
+    res = inv.simulate(t, {"y": y})
+    ref = RectBivariateSpline(N1, N2, np.array(Z), kx=3, ky=3, s=0)
+    x_ref = np.array([brentq(lambda z: ref.ev(z, 0.7) - yk, 0.0, 3.0, xtol=1e-14) for yk in y[0]])
+    assert np.max(np.abs(res["x"] - x_ref)) < 1e-9
+    f = fwd.simulate(t, spline_input(t, res.u), x0=res.x[:, 0], rtol=1e-10, atol=1e-12)
+    assert np.max(np.abs(f["y"] - y[0])) < 1e-5
+
+
+def test_bad_2d_tables_are_located_errors(tmp_path, capsys):
+    data = "{0, 1, 2, 3}, {0, 1, 2, 3}, {{0, 1, 2, 3}, {1, 2, 3, 4}}"
+    path = write(tmp_path, "Table2Out", TABLE2D_MODEL.replace("TABLE", data))
+    assert cli.main(["info", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert "Table2Out.mdl:8:" in err and "the values must be 4 rows of 4" in err
