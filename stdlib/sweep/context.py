@@ -28,10 +28,12 @@ SHIFT_PARAMETERS = ("r", "i[1]", "i[2]", "i[3]", "i[4]", "i[5]")
 @dataclass(frozen=True)
 class SweepSettings(CycleSettings):
     """How each row runs the cycle (:class:`mdlsim.stdlib.simulation.CycleSettings`: dt, t_end,
-    gear, idle_flow, density), and whether a shift strategy's schedule follows the swept ratios
-    (``schedule="auto"``) or is computed once at the base parameters (``"fixed"``)."""
+    gear, idle_flow, density), whether a shift strategy's schedule follows the swept ratios
+    (``schedule="auto"``) or is computed once at the base parameters (``"fixed"``), and the metric
+    columns to compute (``metrics``: names of :data:`.measures.METRICS`; None: all of them)."""
 
     schedule: str = "auto"
+    metrics: tuple | None = None
 
 
 @dataclass
@@ -60,6 +62,7 @@ class Context:
     band: tuple                         # (low, high) of the tolerance band on the grid
     options: dict = field(default_factory=dict)   # extra keyword arguments of simulate
     compiled: bool = False              # an inverse model on its compiled flavour (numba) for every row
+    metrics: tuple | None = None        # the metric columns asked for (None: all)
 
     def known_for(self, key) -> dict:
         return self.schedules.get(key, self.known) if key is not None else self.known

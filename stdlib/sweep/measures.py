@@ -6,6 +6,7 @@ import numpy as np
 
 from ..metrics import limit_tolerance, saturated_stretches, trapezoid_rows
 from .context import Context
+from .space import SweepError
 
 #: metric columns, in CSV order (after the swept parameters); "lower is better" for top()
 METRICS = ("fuel_l_per_100km", "distance_km", "tracking_rms_kmh", "tracking_max_kmh",
@@ -13,36 +14,67 @@ METRICS = ("fuel_l_per_100km", "distance_km", "tracking_rms_kmh", "tracking_max_
 INT_METRICS = ("infeasible_stretches", "feasible")
 
 
+#: the metrics computed together (one group's columns need the same passes over the rows)
+_GROUPS = {"fuel_l_per_100km": "distance", "distance_km": "distance", "tracking_rms_kmh": "tracking",
+           "tracking_max_kmh": "tracking", "outside_band_pct": "band", "infeasible_stretches": "infeasible",
+           "infeasible_s": "infeasible", "feasible": "infeasible"}
+
+
+def asked_metrics(names) -> tuple | None:
+    """The metric columns asked for (``sweep(..., metrics=...)``), checked against
+    :data:`METRICS` (the wall time per row is always there); None: all of them."""
+    if names is None:
+        return None
+    names = (names,) if isinstance(names, str) else tuple(names)
+    if not names:
+        raise SweepError("metrics=() asks for no metric: name at least one, or None for all")
+    for name in names:
+        if name not in _GROUPS:
+            raise SweepError(f"unknown metric {name!r} asked for; metrics: {', '.join(_GROUPS)}")
+    return names
+
+
 def batch_metrics(ctx: Context, result, n: int) -> dict[str, np.ndarray]:
-    """The :mod:`mdlsim.stdlib.metrics` measures of every run of a (batch) result of ``n`` runs."""
+    """The :mod:`mdlsim.stdlib.metrics` measures of every run of a (batch) result of ``n`` runs:
+    those of ``ctx.metrics`` (None: all)."""
+    groups = set(_GROUPS.values()) if ctx.metrics is None else {_GROUPS[m] for m in ctx.metrics}
     with np.errstate(invalid="ignore", divide="ignore"):
         v = np.asarray(result[ctx.speed], dtype=float).reshape(n, ctx.t.size)
-        out = _tracking(ctx, result, v)
-    count, duration = _infeasible(ctx, result, v)
-    out["infeasible_stretches"] = count.astype(np.int64)
-    out["infeasible_s"] = duration.astype(float)
-    out["feasible"] = (count == 0).astype(np.int64)
-    return out
+        out = _tracking(ctx, result, v, groups)
+    if "infeasible" in groups:
+        count, duration = _infeasible(ctx, result, v)
+        out["infeasible_stretches"] = count.astype(np.int64)
+        out["infeasible_s"] = duration.astype(float)
+        out["feasible"] = (count == 0).astype(np.int64)
+    return _asked(ctx, out)
 
 
-def _tracking(ctx: Context, result, v: np.ndarray) -> dict[str, np.ndarray]:
-    """Fuel, distance, tracking error against the unsmoothed cycle and time outside the band."""
+def _asked(ctx: Context, out: dict) -> dict:
+    return out if ctx.metrics is None else {k: v for k, v in out.items() if k in ctx.metrics}
+
+
+def _tracking(ctx: Context, result, v: np.ndarray, groups) -> dict[str, np.ndarray]:
+    """Fuel, distance, tracking error against the unsmoothed cycle and time outside the band (the
+    ``groups`` of them: distance, tracking, band)."""
     n, N = v.shape
     w = ctx.weights
     out: dict[str, np.ndarray] = {}
-    dist = trapezoid_rows(v, w)
-    if ctx.fuel is not None:
-        flow = np.maximum(np.asarray(result[ctx.fuel], dtype=float).reshape(n, N), ctx.idle_flow)
-        litres = trapezoid_rows(flow, w) / ctx.density
-        fuel = litres / (dist / 1000.0) * 100.0
-        out["fuel_l_per_100km"] = np.where(dist > 0, fuel, np.nan)
-    out["distance_km"] = dist / 1000.0
-    dev = v - ctx.vc
-    out["tracking_rms_kmh"] = np.sqrt(np.sum(w * dev**2, axis=-1) / np.sum(w)) * 3.6
-    out["tracking_max_kmh"] = np.max(np.abs(dev), axis=-1) * 3.6
-    low, high = ctx.band
-    outside = (v < low) | (v > high)
-    out["outside_band_pct"] = 100 * (np.sum(w * outside, axis=-1) / np.sum(w))
+    if "distance" in groups:
+        dist = trapezoid_rows(v, w)
+        if ctx.fuel is not None:
+            flow = np.maximum(np.asarray(result[ctx.fuel], dtype=float).reshape(n, N), ctx.idle_flow)
+            litres = trapezoid_rows(flow, w) / ctx.density
+            fuel = litres / (dist / 1000.0) * 100.0
+            out["fuel_l_per_100km"] = np.where(dist > 0, fuel, np.nan)
+        out["distance_km"] = dist / 1000.0
+    if "tracking" in groups:
+        dev = v - ctx.vc
+        out["tracking_rms_kmh"] = np.sqrt(np.sum(w * dev**2, axis=-1) / np.sum(w)) * 3.6
+        out["tracking_max_kmh"] = np.max(np.abs(dev), axis=-1) * 3.6
+    if "band" in groups:
+        low, high = ctx.band
+        outside = (v < low) | (v > high)
+        out["outside_band_pct"] = 100 * (np.sum(w * outside, axis=-1) / np.sum(w))
     return out
 
 
@@ -105,4 +137,4 @@ def nan_metrics(ctx: Context, n: int) -> dict[str, np.ndarray]:
         out.pop("fuel_l_per_100km")
     out["infeasible_stretches"] = np.full(n, -1, dtype=np.int64)
     out["feasible"] = np.zeros(n, dtype=np.int64)
-    return out
+    return _asked(ctx, out)

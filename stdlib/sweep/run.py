@@ -8,6 +8,7 @@ from dataclasses import dataclass, fields
 from ..progress import Progress
 from . import backends
 from .context import SweepSettings, check_module, prepare
+from .measures import asked_metrics
 from .plan import MEMORY_BUDGET, WORKING_SET, auto_chunk, plan_chunks
 from .result import SweepResult, assemble
 from .space import ParamSpace, SweepError
@@ -57,8 +58,9 @@ def sweep(module, cycle="NEDC", params=(), driver=None, *, base_params=None, pro
     in product order.
 
     ``options``: those of :class:`.context.SweepSettings` (dt, t_end, gear, schedule, idle_flow,
-    density) and of :class:`Execution` (chunk, backend, scheduler, workers, processes,
-    working_set, memory_budget); any other keyword goes to the module's simulate (e.g. method).
+    density, metrics: the metric columns to compute, None for all) and of :class:`Execution`
+    (chunk, backend, scheduler, workers, processes, working_set, memory_budget); any other keyword
+    goes to the module's simulate (e.g. method).
     """
     check_module(module)
     settings, execution, simulate_options = split_options(options, (SweepSettings, Execution), "sweep()")
@@ -69,6 +71,7 @@ def sweep(module, cycle="NEDC", params=(), driver=None, *, base_params=None, pro
     space = ParamSpace.parse(params, base_params)
     space.validate(module)
     ctx = prepare(module, cycle, driver, space, settings, simulate_options)
+    ctx.metrics = asked_metrics(settings.metrics)
     n = len(space)
     ctx.compiled = n >= COMPILED_SETS
     chunk = execution.chunk

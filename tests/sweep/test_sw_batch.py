@@ -162,3 +162,19 @@ def test_workers_import_the_module_from_its_source():
     assert copy.PARAMETERS == module.PARAMETERS and source.load() is copy
     other = ModuleSource(source.text + "\n# edited\n", module.__name__, module.__file__)
     assert not hasattr(other.load(), "__file__") or other.load().__file__ != module.__file__
+
+
+def test_only_the_metrics_asked_for():
+    """metrics=...: those columns (and the wall time), each equal to the whole sweep's; an unknown
+    name is refused with the list of metrics."""
+    from mdlsim.stdlib.sweep import SweepError
+    mod = load(BASIC)
+    params = ["i[1]=12.0:14.0:3", "i[2]=6.5,7.0"]
+    full = sweep(mod, "NEDC", params, driver="smooth:a=2", progress=False)
+    for asked in (("fuel_l_per_100km",), ("outside_band_pct", "feasible"), ("tracking_max_kmh", "infeasible_s")):
+        part = sweep(mod, "NEDC", params, driver="smooth:a=2", metrics=asked, progress=False)
+        assert part.metric_names == tuple(m for m in METRICS if m in asked) + ("wall_time_s",)
+        for name in asked:
+            assert np.array_equal(part[name], full[name])
+    with pytest.raises(SweepError, match="unknown metric 'fuel'.*fuel_l_per_100km"):
+        sweep(mod, "NEDC", params, driver="smooth:a=2", metrics=("fuel",), progress=False)
