@@ -5,8 +5,8 @@ powertrain's inverse run against its forward run (no FASTSim counterpart).
 
     python bench/bench_fastsim.py [--repeat 20] [--forward-repeat 2] [--out bench/results/fastsim.md]
 
-WLTC: the class 3b cycle from FASTSim 2.1.5's resources (``wltc_3b.csv``, 1-s steps, m/s; folder
-``--wltc-dir``, default /tmp/fs215/fastsim/resources/cycles) until the cycles ship one.
+WLTC: the shipped class 3b cycle; in a checkout without it, FASTSim 2.1.5's ``wltc_3b.csv`` (1-s
+steps, m/s; folder ``--wltc-dir``, default /tmp/fs215/fastsim/resources/cycles).
 
 FASTSim (NREL, PyPI ``fastsim``, an optional ``bench`` dependency) is the quasi-static
 ("backward-facing") tool a user would otherwise pick: per 1-s time step it asks which tractive power
@@ -40,7 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from mdlsim.compiler.pipeline import load  # noqa: E402
-from mdlsim.stdlib.cycles import Cycle, load_cycle  # noqa: E402
+from mdlsim.stdlib.cycles import CYCLE_NAMES, Cycle, load_cycle  # noqa: E402
 from mdlsim.stdlib.simulation import run_cycle  # noqa: E402
 
 VEHICLE = "2012_Ford_Fusion.yaml"
@@ -56,17 +56,13 @@ MODEL = ROOT / "models" / "BasicPowertrain.mdl"
 FASTSIM_GASOLINE_J_PER_L = 33.7 * 3.6e6 / 3.785411784
 
 
-_WLTC: dict = {}
-
-
 def our_cycle(name: str) -> Cycle:
-    """Our cycle ``name``; WLTC class 3b read from FASTSim 2.1.5's ``wltc_3b.csv`` (s, m/s)."""
-    if name != "WLTC":
+    """Our cycle ``name``: a shipped one, else (a checkout without WLTC) class 3b from FASTSim 2.1.5's
+    ``wltc_3b.csv`` (s, m/s) in ``WLTC_DIR``."""
+    if name in CYCLE_NAMES or name != "WLTC":
         return load_cycle(name)
-    if "cycle" not in _WLTC:
-        data = np.genfromtxt(WLTC_DIR / "wltc_3b.csv", delimiter=",", names=True, encoding="utf-8-sig")
-        _WLTC["cycle"] = Cycle("WLTC class 3b", t=data["cycSecs"], v=data["cycMps"])
-    return _WLTC["cycle"]
+    data = np.genfromtxt(WLTC_DIR / "wltc_3b.csv", delimiter=",", names=True, encoding="utf-8-sig")
+    return Cycle("WLTC class 3b", t=data["cycSecs"], v=data["cycMps"])
 
 
 def fastsim_cycle(name: str, dt: float = 1.0):
@@ -146,7 +142,7 @@ def time_ours(inv, name: str, dt: float, repeat: int, method: str = "numpy", dri
     NumPy passes or the compiled loop, ``method``; forward: the default PID driver)."""
     runs = []
     gears, gear_note = gear_schedule(name, dt) if "gear" in inv.KNOWN else ({}, "")
-    cyc = our_cycle(name) if name == "WLTC" else name
+    cyc = our_cycle(name)
     options = {"method": method} if inv.MODE == "inverse" else {}
     what = (f"{inv.MODEL} inverse, run_cycle({driver}), {'compiled loop' if method == 'compiled' else 'NumPy passes'}"
             if inv.MODE == "inverse" else f"{inv.MODEL} forward, run_cycle(PID), LSODA")
@@ -247,7 +243,7 @@ def markdown(res: dict, heading: str = "#") -> str:
            "built from our cycle (speed in m/s on 1-s steps); ours: `run_cycle(inv, cycle, "
            f"'{DRIVER}', dt=..., method=...)` of `models/BasicPowertrain.mdl` in inverse mode (the whole call, "
            "summary included), on the NumPy passes and on the compiled loop (numba, compiled before the timing). "
-           "WLTC: class 3b from FASTSim 2.1.5's `wltc_3b.csv`.", ""]
+           f"WLTC: class 3b ({'shipped' if 'WLTC' in CYCLE_NAMES else 'FASTSim 2.1.5: wltc_3b.csv'}).", ""]
     out += _rows_table(res["rows"])
     out += ["", "core: FASTSim `run()` alone (without building the SimDrive); ours `summary.wall_time` "
             "(smoothing + `simulate`, without the cycle's loading, the gear schedule and the summary metrics).", "",
