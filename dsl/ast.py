@@ -141,7 +141,60 @@ class ArrayLit:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-Expr = Union[Number, Bool, String, ComponentRef, UnaryOp, BinaryOp, IfExpr, Call, ArrayLit]
+@dataclass(slots=True, unsafe_hash=True)
+class MatrixLit:
+    """``[a, b; c, d]``: rows of elements, concatenated along the columns then the rows."""
+
+    rows: tuple[tuple["Expr", ...], ...]
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class Range:
+    """``start:stop`` or ``start:step:stop``."""
+
+    start: "Expr"
+    stop: "Expr"
+    step: "Expr | None" = None
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class End:
+    """``end`` in a subscript: the size of the dimension it indexes."""
+
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class ForIndex:
+    """``i in range`` of a for-equation, for-loop or comprehension (``range`` None: ``for i``)."""
+
+    name: str
+    range: "Expr | None"
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class Comprehension:
+    """``{expr for i in r, j in s}``, and the argument of a reduction ``sum(expr for i in r)``."""
+
+    expr: "Expr"
+    indices: tuple[ForIndex, ...]
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class Tuple:
+    """``(a, b)``: the outputs of a call with several, on the left of an equation or assignment
+    (an empty position is None: ``(a, , c)``)."""
+
+    elements: tuple["Expr | None", ...]
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+Expr = Union[Number, Bool, String, ComponentRef, UnaryOp, BinaryOp, IfExpr, Call, ArrayLit, MatrixLit, Range,
+             End, Comprehension, Tuple]
 
 
 # --------------------------------------------------------------------------- modifications
@@ -195,6 +248,20 @@ class InverseSpec:
 # --------------------------------------------------------------------------- elements
 
 @dataclass(slots=True, unsafe_hash=True)
+class ElementPrefixes:
+    """What is written before a declaration or a nested class beyond ``final``: ``redeclare``,
+    ``replaceable`` (with its ``constrainedby`` class and modifiers), ``inner``, ``outer``."""
+
+    redeclare: bool = False
+    replaceable: bool = False
+    inner: bool = False
+    outer: bool = False
+    constrainedby: str | None = None
+    constraint_modifications: tuple[Modification, ...] = ()
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
 class Component:
     """A declaration: ``parameter Real m(unit="kg") = 1700 "Vehicle mass";``."""
 
@@ -214,6 +281,23 @@ class Component:
     span: Span = field(compare=False, default=NOWHERE)
     type_span: Span = field(compare=False, default=NOWHERE)
     name_span: Span = field(compare=False, default=NOWHERE)
+    prefixes: "ElementPrefixes | None" = None          # redeclare, replaceable, inner, outer, ...
+    condition: Expr | None = None                      # ``if cond`` of a conditional component
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class Redeclaration:
+    """``redeclare Real x[2]`` or ``redeclare model M = N`` in a modifier list (``element`` the
+    new declaration: a ``Component`` or a short ``ClassDef``)."""
+
+    element: "Component | ClassDef"
+    each: bool = False
+    final: bool = False
+    span: Span = field(compare=False, default=NOWHERE)
+
+    @property
+    def name(self) -> str:
+        return self.element.name
 
 
 @dataclass(slots=True, unsafe_hash=True)
@@ -321,11 +405,90 @@ class CallEquation:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-Statement = Union[Assignment, IfStatement, WhenStatement, CallStatement]
-EquationItem = Union[Equation, Connect, IfEquation, WhenEquation, CallEquation]
+@dataclass(slots=True, unsafe_hash=True)
+class ForEquation:
+    """``for i in r loop equations end for;``"""
+
+    indices: tuple[ForIndex, ...]
+    equations: tuple["EquationItem", ...]
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class ForStatement:
+    """``for i in r loop statements end for;``"""
+
+    indices: tuple[ForIndex, ...]
+    body: tuple["Statement", ...]
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class WhileStatement:
+    """``while condition loop statements end while;``"""
+
+    condition: Expr
+    body: tuple["Statement", ...]
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class TupleAssignment:
+    """``(a, b) := f(x);`` (an empty position is None)."""
+
+    targets: tuple[ComponentRef | None, ...]
+    call: Call
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class Break:
+    """``break;``"""
+
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class Return:
+    """``return;``"""
+
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+Statement = Union[Assignment, IfStatement, WhenStatement, CallStatement, ForStatement, WhileStatement,
+                  TupleAssignment, Break, Return]
+EquationItem = Union[Equation, Connect, IfEquation, WhenEquation, CallEquation, ForEquation]
 
 
 # --------------------------------------------------------------------------- classes
+
+@dataclass(slots=True, unsafe_hash=True)
+class EnumLiteral:
+    """A literal of an enumeration type, ``a "description"``."""
+
+    name: str
+    description: str = ""
+    span: Span = field(compare=False, default=NOWHERE)
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class ShortPrefix:
+    """What a short class definition says about the components of its type:
+    ``connector RealInput = input Real;``, ``type Vector = Real[3];``."""
+
+    flow: bool = False
+    variability: str | None = None
+    causality: str | None = None
+    dims: tuple[Expr, ...] = ()
+
+
+@dataclass(slots=True, unsafe_hash=True)
+class External:
+    """An ``external`` clause of a function (kept to say that it is not supported where used)."""
+
+    language: str = ""
+    span: Span = field(compare=False, default=NOWHERE)
+
 
 CLASS_KINDS = ("model", "block", "connector", "function", "record", "package", "type")
 
@@ -352,6 +515,14 @@ class ClassDef:
     short_modifications: tuple[Modification, ...] = ()
     span: Span = field(compare=False, default=NOWHERE)
     name_span: Span = field(compare=False, default=NOWHERE)
+    short_prefix: ShortPrefix | None = None             # the type prefix and dimensions of a short class
+    enumeration: tuple[EnumLiteral, ...] | None = None  # the literals of ``type E = enumeration(...)``
+    algorithm_sections: tuple[tuple[Statement, ...], ...] = ()   # each algorithm section, in order
+    encapsulated: bool = False
+    final: bool = False
+    prefixes: ElementPrefixes | None = None             # of a nested class: redeclare, replaceable, ...
+    external: External | None = None
+    extends_class: bool = False                         # ``class extends B ... end B;``
 
     def component(self, name: str) -> Component | None:
         for comp in self.components:

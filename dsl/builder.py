@@ -100,12 +100,15 @@ class Composition:
     initial_equations: tuple[ast.EquationItem, ...] = ()
     algorithms: tuple[ast.Statement, ...] = ()
     annotation: ast.Annotation | None = None
+    algorithm_sections: tuple[tuple[ast.Statement, ...], ...] = ()
+    external: ast.External | None = None
 
 
 @dataclass(slots=True)
 class ClassSpecifier:
     """What a class specifier gives its class: name, description and body, or for a short class
-    (``type Voltage = Real(unit="V")``) the base and its modifications."""
+    (``type Voltage = Real(unit="V")``) the base, its prefix and its modifications, or for an
+    enumeration its literals."""
 
     name: str
     name_span: Span
@@ -113,6 +116,9 @@ class ClassSpecifier:
     body: Composition = field(default_factory=Composition)
     short_base: str | None = None
     short_modifications: tuple[ast.Modification, ...] = ()
+    short_prefix: ast.ShortPrefix | None = None
+    enumeration: tuple[ast.EnumLiteral, ...] | None = None
+    extends_class: bool = False
 
 
 @dataclass(slots=True)
@@ -174,10 +180,43 @@ class ClassModification(tuple):
     __slots__ = ()
 
 
-class BasePrefix(tuple):
-    """The ``input``/``output`` prefix of a short class's base (read, not kept)."""
+class Imports(list):
+    """The imports of one ``import A.{B, C};``."""
 
     __slots__ = ()
+
+
+class ForIndices(list):
+    """``i in r, j in s`` of a for-equation, for-loop or comprehension."""
+
+    __slots__ = ()
+
+
+@dataclass(slots=True)
+class Prefixes:
+    """``redeclare``, ``final``, ``inner``, ``outer`` before an element."""
+
+    final: bool = False
+    redeclare: bool = False
+    inner: bool = False
+    outer: bool = False
+    span: Span | None = None
+
+
+@dataclass(slots=True)
+class Constraint:
+    """``constrainedby Name(modifications)`` of a replaceable element."""
+
+    name: str
+    modifications: tuple
+
+
+@dataclass(slots=True)
+class Condition:
+    """``if condition`` of a conditional component."""
+
+    expr: ast.Expr
+    span: Span
 
 
 @dataclass(slots=True)
@@ -207,14 +246,16 @@ class Declaration:
     modifications: tuple
     binding: ast.Expr | None
     comment: Comment
+    condition: ast.Expr | None = None
 
 
 @dataclass(slots=True)
 class CallArgs:
-    """The positional and the named arguments of a call."""
+    """The positional and the named arguments of a call (``end``: the index of its ')')."""
 
     args: list
     named: list
+    end: int = -1
 
 
 @dataclass(slots=True)
@@ -242,8 +283,11 @@ class ElseWhen:
 
 _NO_ARGS = CallArgs([], [])
 _NO_COMMENT = Comment("", None)
-_STATEMENTS = (ast.Assignment, ast.IfStatement, ast.WhenStatement, ast.CallStatement)
-_EQUATIONS = (ast.Equation, ast.Connect, ast.IfEquation, ast.WhenEquation, ast.CallEquation)
+_NO_PREFIXES = Prefixes()
+_STATEMENTS = (ast.Assignment, ast.IfStatement, ast.WhenStatement, ast.ForStatement, ast.WhileStatement,
+               ast.CallStatement, ast.TupleAssignment, ast.Break, ast.Return)
+_EQUATIONS = (ast.Equation, ast.Connect, ast.IfEquation, ast.WhenEquation, ast.ForEquation, ast.CallEquation)
+_PREFIX_WORDS = {"FINAL": "final", "REDECLARE": "redeclare", "INNER": "inner", "OUTER": "outer"}
 _VARIABILITIES = {"DISCRETE": "discrete", "PARAMETER": "parameter", "CONSTANT": "constant"}
 _CAUSALITIES = {"INPUT": "input", "OUTPUT": "output"}
 
@@ -272,6 +316,10 @@ class AstBuilder:
     def _tspan(self, tok: int) -> Span:
         """The span of token ``tok``."""
         return _new_span((self.file, self.lines[tok], self.columns[tok], self.end_lines[tok], self.last_columns[tok]))
+
+    def _span_from(self, start: Span, last: int) -> Span:
+        """The span from the start of ``start`` to token ``last``."""
+        return _new_span((self.file, start.line, start.column, self.end_lines[last], self.last_columns[last]))
 
     def _text(self, tok: int) -> str:
         return str(self.texts[tok])
@@ -319,32 +367,49 @@ class AstBuilder:
     def class_definition(self, children, first, last):
         prefix, spec = children[-2], children[-1]
         body = spec.body
+        kind = "model" if prefix.kind == "class" else prefix.kind
+        inverse = read_inverse(body.annotation) if kind != "function" else None   # (Modelica's own, in a function)
         return ast.ClassDef(
-            kind="model" if prefix.kind == "class" else prefix.kind, name=spec.name, description=spec.description,
-            extends=body.extends, imports=body.imports, components=body.components, classes=body.classes,
-            equations=body.equations, initial_equations=body.initial_equations, algorithms=body.algorithms,
-            annotation=body.annotation, inverse=read_inverse(body.annotation), partial=prefix.partial,
-            expandable=prefix.expandable, short_base=spec.short_base, short_modifications=spec.short_modifications,
-            span=self._span(first, last), name_span=spec.name_span)
+            kind=kind, name=spec.name, description=spec.description, extends=body.extends, imports=body.imports,
+            components=body.components, classes=body.classes, equations=body.equations,
+            initial_equations=body.initial_equations, algorithms=body.algorithms, annotation=body.annotation,
+            inverse=inverse, partial=prefix.partial, expandable=prefix.expandable, short_base=spec.short_base,
+            short_modifications=spec.short_modifications, span=self._span(first, last), name_span=spec.name_span,
+            short_prefix=spec.short_prefix, enumeration=spec.enumeration,
+            algorithm_sections=body.algorithm_sections, encapsulated=len(children) > 2, external=body.external,
+            extends_class=spec.extends_class)
 
     def class_prefixes(self, children, first, last):
         kind = children[-1]
         return ClassPrefix(len(children) > 1, kind.kind, kind.expandable)
 
     def class_kind(self, children, first, last):
-        return ClassKind(self._text(children[-1]).lower(), len(children) > 1)
+        # 'operator record' and 'operator function' are operator classes; 'pure'/'impure' functions are functions
+        operator = len(children) > 1 and any(self.types[c] == "OPERATOR" for c in children)
+        kind = "operator" if operator else self._text(children[-1]).lower()
+        return ClassKind(kind, self.types[children[0]] == "EXPANDABLE")
 
     def long_class_specifier(self, children, first, last):
         name_tok, description, body, _end, end_tok = children
+        self._check_end(name_tok, end_tok)
+        return ClassSpecifier(self._text(name_tok), self._tspan(name_tok), description, body)
+
+    def extends_class_specifier(self, children, first, last):
+        name_tok, end_tok, body = children[1], children[-1], children[-3]
+        self._check_end(name_tok, end_tok)
+        return ClassSpecifier(self._text(name_tok), self._tspan(name_tok), children[-4], body, extends_class=True)
+
+    def _check_end(self, name_tok: int, end_tok: int) -> None:
+        """The name after 'end' is the class's."""
         name, end = self._text(name_tok), self._text(end_tok)
         if end != name and not self._virtual(end_tok) and not self._virtual(name_tok):
             self._report(f"'end {end}' does not match the class name '{name}' "
                          f"(expected 'end {name};')", self._tspan(end_tok))
-        return ClassSpecifier(name, self._tspan(name_tok), description, body)
 
     def short_class_specifier(self, children, first, last):
         name_tok = children[0]
         spec = ClassSpecifier(self._text(name_tok), self._tspan(name_tok))
+        prefix, dims = NO_PREFIX, ()
         for c in children[1:]:
             if type(c) is TypeName:
                 spec.short_base = c.name
@@ -353,18 +418,49 @@ class AstBuilder:
             elif type(c) is Comment:
                 spec.description = c.description
             elif type(c) is Subscripts:
-                self._report("array types are not supported in short class definitions", spec.name_span)
+                dims = tuple(c)
+            elif type(c) is TypePrefix:
+                prefix = c
+        if prefix.stream:
+            self._report("stream variables are not part of the .mdl language: use 'flow' and potential "
+                         "variables", spec.name_span)
+        if prefix is not NO_PREFIX or dims:
+            spec.short_prefix = ast.ShortPrefix(prefix.flow, prefix.variability, prefix.causality, dims)
         return spec
 
-    def base_prefix(self, children, first, last):
-        return BasePrefix(self._text(c) for c in children)
+    def enumeration_specifier(self, children, first, last):
+        name_tok, literals, comment = children[0], children[2] if len(children) > 3 else [], children[-1]
+        spec = ClassSpecifier(self._text(name_tok), self._tspan(name_tok), comment.description)
+        spec.enumeration = tuple(literals)
+        seen = set()
+        for literal in spec.enumeration:
+            if literal.name in seen:
+                self._report(f"the enumeration literal '{literal.name}' is given twice", literal.span)
+            seen.add(literal.name)
+        return spec
+
+    def open_enumeration(self, children, first, last):
+        spec = self.enumeration_specifier(children[:2] + children[-1:], first, last)
+        self._report("enumeration(:) (an enumeration whose literals a redeclaration gives) is not supported: "
+                     "list the literals", self._span(first, last))
+        return spec
+
+    def enum_list(self, children, first, last):
+        return list(children)
+
+    def enumeration_literal(self, children, first, last):
+        return ast.EnumLiteral(self._text(children[0]), children[1].description, self._tspan(children[0]))
 
     def composition(self, children, first, last):
         elements = list(children[0])
-        equations, initial_equations, algorithms, annotations = [], [], [], []
+        equations, initial_equations, algorithms, annotations, sections = [], [], [], [], []
+        external = None
         for section in children[1:]:
             if type(section) is Elements:
                 elements.extend(section.items)
+                continue
+            if type(section) is ast.External:
+                external = section
                 continue
             if type(section) is EquationSection:
                 target = initial_equations if section.initial else equations
@@ -373,12 +469,21 @@ class AstBuilder:
                     self._report("'initial algorithm' sections are not supported; use 'initial equation'",
                                  section.span)
                 target = algorithms
+                sections.append(tuple(item for item in section.items if type(item) is not ast.Annotation))
             for item in section.items:
                 (annotations if type(item) is ast.Annotation else target).append(item)
         body = _sorted_elements(elements, annotations)
         body.equations, body.initial_equations = tuple(equations), tuple(initial_equations)
-        body.algorithms = tuple(algorithms)
+        body.algorithms, body.algorithm_sections, body.external = tuple(algorithms), tuple(sections), external
         return body
+
+    def external_clause(self, children, first, last):
+        language = next((unescape(self.texts[c][1:-1]) for c in children
+                         if type(c) is int and self.types[c] == "STRING"), "")
+        return ast.External(language, self._tspan(children[0]))
+
+    def external_call(self, children, first, last):
+        return None
 
     def public_section(self, children, first, last):
         return Elements(children[-1])
@@ -405,7 +510,30 @@ class AstBuilder:
         return children[0]
 
     def nested_class(self, children, first, last):
-        return children[-1]
+        return _with_prefixes(children[-1], children[0], None)
+
+    def component_element(self, children, first, last):
+        return tuple(_with_prefixes(c, children[0], None) for c in children[-1])
+
+    def replaceable_class(self, children, first, last):
+        constraint = children[3] if len(children) > 3 else None
+        return _with_prefixes(children[2], children[0], constraint, self._tspan(children[1]))
+
+    def replaceable_component(self, children, first, last):
+        constraint = children[3] if len(children) > 3 else None
+        span = self._tspan(children[1])
+        return tuple(_with_prefixes(c, children[0], constraint, span) for c in children[2])
+
+    def element_prefixes(self, children, first, last):
+        if not children:
+            return _NO_PREFIXES
+        words = {_PREFIX_WORDS[self.types[c]] for c in children}
+        return Prefixes("final" in words, "redeclare" in words, "inner" in words, "outer" in words,
+                        self._span(first, last))
+
+    def constraining_clause(self, children, first, last):
+        mods = tuple(children[2]) if len(children) > 2 else ()
+        return Constraint(children[1].name, mods)
 
     # ------------------------------------------------------------------ imports, extends
     def import_alias(self, children, first, last):
@@ -419,16 +547,27 @@ class AstBuilder:
     def import_single(self, children, first, last):
         return ast.Import(path=children[1], span=self._span(first, last))
 
+    def import_some(self, children, first, last):
+        span = self._span(first, last)
+        return Imports(ast.Import(path=f"{children[1]}.{name}", span=span) for name in children[2])
+
+    def import_path(self, children, first, last):
+        if len(children) == 1:
+            return self._text(children[0])
+        return f"{children[0]}.{self._text(children[1])}"
+
+    def import_names(self, children, first, last):
+        return [self._text(c) for c in children]
+
     def extends_clause(self, children, first, last):
         mods = next((tuple(c) for c in children[2:] if type(c) is ClassModification), ())
         return ast.Extends(children[1].name, mods, self._span(first, last))
 
     # ------------------------------------------------------------------ components
     def component_clause(self, children, first, last):
-        # children: FINAL?, the type prefix, the type name, the subscripts?, the declarations
-        final = type(children[0]) is int
-        prefix, type_name, type_span = children[final], children[final + 1].name, children[final + 1].span
-        dims = tuple(children[final + 2]) if len(children) > final + 3 else ()
+        # children: the type prefix, the type name, the subscripts?, the declarations
+        prefix, type_name, type_span = children[0], children[1].name, children[1].span
+        dims = tuple(children[2]) if len(children) > 3 else ()
         if prefix is NO_PREFIX and "." not in type_name:
             self._section_typo(type_name, type_span)
         if prefix.stream:
@@ -442,7 +581,8 @@ class AstBuilder:
                 self._misplaced_inverse(annotation, "this declaration")
             components.append(ast.Component(
                 d.name, type_name, variability, causality, flow, stream, dims + d.dims, d.modifications, d.binding,
-                d.comment.description, annotation, False, final, d.span, type_span, d.name_span))
+                d.comment.description, annotation, False, False, d.span, type_span, d.name_span,
+                condition=d.condition))
         return tuple(components)
 
     def type_prefix(self, children, first, last):
@@ -455,18 +595,28 @@ class AstBuilder:
         return list(children)
 
     def component_declaration(self, children, first, last):
-        # children: the name, the subscripts?, the modifier?, the comment
+        # children: the name, the subscripts?, the modifier?, the condition?, the comment
         name_tok = children[0]
         dims: tuple = ()
         nested: tuple = ()
-        binding = None
+        binding = condition = None
         for c in children[1:-1]:
             if type(c) is Subscripts:
                 dims = tuple(c)
+            elif type(c) is Condition:
+                condition = c.expr
             else:
                 nested, binding = c.nested, c.value
         return Declaration(self._text(name_tok), self._tspan(name_tok), self._span(first, last), dims, nested,
-                           binding, children[-1])
+                           binding, children[-1], condition)
+
+    component_declaration1 = component_declaration
+
+    def condition_attribute(self, children, first, last):
+        return Condition(children[1], self._span(first, last))
+
+    def component_clause1(self, children, first, last):
+        return self.component_clause(children[:2] + [[children[2]]], first, last)[0]
 
     # ------------------------------------------------------------------ modifications
     def mod_class(self, children, first, last):
@@ -498,6 +648,28 @@ class AstBuilder:
             nested, value = modifier.nested, modifier.value
         return ast.Modification(children[k], nested, value, each, final, self._span(first, last))
 
+    def _each_final(self, children) -> tuple[bool, bool]:
+        """Whether ``each`` and ``final`` are among the tokens ``children``."""
+        return self._has(children, "EACH"), self._has(children, "FINAL")
+
+    def replaceable_modification(self, children, first, last):
+        each, final = self._each_final(children)
+        return ast.Redeclaration(children[-1], each, final, self._span(first, last))
+
+    def redeclare_class(self, children, first, last):
+        each, final = self._each_final(children)
+        return ast.Redeclaration(children[-1], each, final, self._span(first, last))
+
+    redeclare_component = redeclare_replaceable = redeclare_class
+
+    def element_replaceable(self, children, first, last):
+        constraint = children[2] if len(children) > 2 else None
+        element = children[1]
+        return _with_prefixes(element, _NO_PREFIXES, constraint, self._tspan(children[0]))
+
+    def short_class_definition(self, children, first, last):
+        return self.class_definition(children, first, last)
+
     # ------------------------------------------------------------------ equations and statements
     def equation_item(self, children, first, last):
         return children[0]
@@ -514,8 +686,37 @@ class AstBuilder:
     def connect_clause(self, children, first, last):
         return ast.Connect(children[1], children[2], self._span(first, last))
 
+    def for_equation(self, children, first, last):
+        # FOR indices LOOP equations END FOR comment
+        body = tuple(c for c in children[3:] if isinstance(c, _EQUATIONS))
+        return ast.ForEquation(tuple(children[1]), body, self._span(first, last))
+
     def assignment(self, children, first, last):
         return ast.Assignment(children[0], children[2], self._span(first, last))
+
+    def tuple_assignment(self, children, first, last):
+        # (targets) := f(args) comment
+        targets, ref, args = children[0], children[2], children[3]
+        for target in targets:
+            if target is not None and type(target) is not ast.ComponentRef:
+                self._report("the outputs of a call are assigned to variables, not to expressions", target.span)
+        call = ast.Call(ref, tuple(args.args), tuple(args.named), self._span_from(ref.span, args.end))
+        return ast.TupleAssignment(tuple(t if type(t) is ast.ComponentRef else None for t in targets),
+                                   call, self._span(first, last))
+
+    def break_statement(self, children, first, last):
+        return ast.Break(self._span(first, last))
+
+    def return_statement(self, children, first, last):
+        return ast.Return(self._span(first, last))
+
+    def for_statement(self, children, first, last):
+        body = tuple(c for c in children[3:] if isinstance(c, _STATEMENTS))
+        return ast.ForStatement(tuple(children[1]), body, self._span(first, last))
+
+    def while_statement(self, children, first, last):
+        body = tuple(c for c in children[3:] if isinstance(c, _STATEMENTS))
+        return ast.WhileStatement(children[1], body, self._span(first, last))
 
     def if_statement(self, children, first, last):
         # IF condition THEN statements elseif* else? END IF comment
@@ -636,11 +837,50 @@ class AstBuilder:
     def array(self, children, first, last):
         return ast.ArrayLit(tuple(children[0]), self._span(first, last))
 
+    def comprehension(self, children, first, last):
+        return ast.Comprehension(children[0], tuple(children[2]), self._span(first, last))
+
+    def matrix(self, children, first, last):
+        return ast.MatrixLit(tuple(tuple(row) for row in children), self._span(first, last))
+
+    def end_index(self, children, first, last):
+        return ast.End(self._tspan(children[0]))
+
+    def range(self, children, first, last):
+        if len(children) == 2:
+            return ast.Range(children[0], children[1], None, self._span(first, last))
+        return ast.Range(children[0], children[2], children[1], self._span(first, last))
+
+    def parenthesized(self, children, first, last):
+        items = children[0]
+        if len(items) == 1 and items[0] is not None:
+            return items[0]
+        return ast.Tuple(tuple(items), self._span(first, last))
+
+    def output_expression_list(self, children, first, last):
+        return list(children)
+
+    def empty_output(self, children, first, last):
+        return None
+
+    def for_indices(self, children, first, last):
+        return ForIndices(children)
+
+    def for_index(self, children, first, last):
+        name_tok = children[0]
+        return ast.ForIndex(self._text(name_tok), children[2] if len(children) > 2 else None,
+                            self._span(first, last))
+
+    def reduction_arguments(self, children, first, last):
+        return CallArgs([ast.Comprehension(children[0], tuple(children[2]), self._span(first, last))], [])
+
     def expression_list(self, children, first, last):
         return list(children)
 
     def function_call_args(self, children, first, last):
-        return children[0] if children else _NO_ARGS
+        args = children[0] if children else CallArgs([], [])
+        args.end = last
+        return args
 
     def function_arguments(self, children, first, last):
         args = [c for c in children if type(c) is not ast.NamedArg]
@@ -710,6 +950,20 @@ def _type_prefix(types: tuple[str, ...]) -> TypePrefix:
     return TypePrefix("FLOW" in types, "STREAM" in types, variability, causality)
 
 
+def _with_prefixes(element, prefixes: Prefixes, constraint: Constraint | None, replaceable: Span | None = None):
+    """A declaration or nested class with the prefixes written before it (``replaceable`` the
+    span of that keyword, when it is one)."""
+    if prefixes is _NO_PREFIXES and replaceable is None:
+        return element
+    extra = None
+    if prefixes.redeclare or prefixes.inner or prefixes.outer or replaceable is not None:
+        extra = ast.ElementPrefixes(prefixes.redeclare, replaceable is not None, prefixes.inner, prefixes.outer,
+                                    constraint.name if constraint else None,
+                                    constraint.modifications if constraint else (),
+                                    replaceable or prefixes.span or ast.NOWHERE)
+    return replace(element, final=prefixes.final or element.final, prefixes=extra)
+
+
 def _sorted_elements(elements: list, annotations: list) -> Composition:
     """The elements of a class body sorted by kind into a ``Composition``; the annotations (those
     of the sections, ``annotations``, then those among the elements) merged into one."""
@@ -723,6 +977,8 @@ def _sorted_elements(elements: list, annotations: list) -> Composition:
             extends.append(el)
         elif type(el) is ast.Import:
             imports.append(el)
+        elif type(el) is Imports:
+            imports.extend(el)
         elif type(el) is ast.ClassDef:
             classes.append(el)
     annotation = None

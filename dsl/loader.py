@@ -19,7 +19,7 @@ from typing import Iterable
 from . import ast
 from .diagnostics import Diagnostic, MdlError, suggest
 from .parser import parse_file
-from .subset import subset_errors
+from .subset import pending_errors, subset_errors
 
 BUILTIN_TYPES = ("Real", "Integer", "Boolean", "String")
 
@@ -101,7 +101,7 @@ class Loader:
             if hit is not None and hit[0] == stamp:
                 return hit[1]
         tree = parse_file(path)
-        errors = subset_errors(tree)
+        errors = subset_errors(tree) + pending_errors(tree)
         if errors:
             raise MdlError(errors)
         with self._lock:

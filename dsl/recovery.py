@@ -21,6 +21,10 @@ ITEM_RULES = ("element_item", "equation_item", "statement_item", "top_class")
 _INSERT_ORDER = ("SEMICOLON", "RPAR", "RSQB", "RBRACE", "COMMA", "IDENT", "UNSIGNED_NUMBER", "MUL_OP",
                  "ADD_OP", "EQUAL", "THEN", "IF", "END", "ELSE")
 _OPERATORS = ("REL_OP", "ADD_OP", "MUL_OP", "POW_OP")
+#: terminals a repair never inserts: words that begin a construct of their own, rarely left out
+#: (an 'external' clause or a 'break' would make a stray ';' parse)
+_NEVER_INSERTED = frozenset(("$END", "BADCHAR", "EXTERNAL", "PURE", "IMPURE", "INNER", "OUTER", "REDECLARE",
+                             "REPLACEABLE", "CONSTRAINEDBY", "BREAK", "RETURN", "END_INDEX"))
 #: the text of a token the recovery inserts
 _VIRTUAL_TEXT = {"IDENT": "_", "UNSIGNED_NUMBER": "0", "STRING": '""', "REL_OP": "<", "ADD_OP": "+",
                  "MUL_OP": "*", "POW_OP": "^", **{v: k for k, v in PUNCTUATION.items() if v not in _OPERATORS}}
@@ -149,7 +153,7 @@ def _local_repair(c: _Context, expected: set[str]) -> bool:
         return False
     after, rest = _window(tokens, i), _window(tokens, i + 1)
     candidates = [t for t in _INSERT_ORDER if t in expected] + sorted(expected.difference(_INSERT_ORDER))
-    candidates = [t for t in candidates if t not in ("$END", "BADCHAR")]
+    candidates = [t for t in candidates if t not in _NEVER_INSERTED]
     consumed = c.table.consumed
     inserts = [(consumed(states, [t] + after, c.end_state) - 1, len(after), "insert", t) for t in candidates]
     closers = [r for r in inserts if r[3] in _CLOSERS]

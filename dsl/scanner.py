@@ -19,14 +19,14 @@ KEYWORDS = {kw: kw.upper() for kw in (
     "within final encapsulated partial class model record block expandable connector type package "
     "function operator end public protected initial equation algorithm import extends flow stream "
     "discrete parameter constant input output each connect if then elseif else or and not true false "
-    "der annotation when elsewhen").split()}
-#: the terminals of the keywords
-KEYWORD_TYPES = frozenset(KEYWORDS.values())
+    "der annotation for in loop while break return enumeration replaceable redeclare constrainedby inner "
+    "outer external pure impure when elsewhen").split()}
+#: the terminals of the keywords ('end' and 'initial' have a second one, by context)
+KEYWORD_TYPES = frozenset(KEYWORDS.values()) | {"END_INDEX", "INITIAL_CALL"}
+_BRACKET_OR_END = frozenset(("LSQB", "RSQB", "END"))
 #: Modelica keywords outside the .mdl language: reserved all the same (the files stay Modelica),
 #: and reported in words when used
-UNSUPPORTED_KEYWORDS = frozenset(
-    "break constrainedby enumeration external for impure in inner loop outer pure redeclare "
-    "replaceable return while".split())
+UNSUPPORTED_KEYWORDS: frozenset[str] = frozenset()
 KEYWORDS.update((kw, "UNSUPPORTED") for kw in UNSUPPORTED_KEYWORDS)
 
 #: operator and punctuation text -> terminal
@@ -185,10 +185,32 @@ def scan(text: str) -> Tokens:
     columns = (starts - line_before[first_line]).tolist()
     last_columns = (ends - line_before[last_line]).tolist()
     end_lines[-1], last_columns[-1] = lines[-1], columns[-1] - 1       # ($END is empty)
+    _contextual_keywords(types)
     tokens = Tokens(types, texts, lines, columns, end_lines, last_columns, starts.tolist())
     if "BADCHAR" in types:
         _join_bad_characters(tokens, before)
     return tokens
+
+
+def _contextual_keywords(types: list[str]) -> None:
+    """Retype the keywords whose terminal depends on what is around them, as grammar.lark says:
+    'end' inside '[ ]' is ``END_INDEX`` (the last index of a dimension), 'initial' before '(' is
+    ``INITIAL_CALL`` (the operator initial(), not the keyword of an initial section)."""
+    if "INITIAL" in types:
+        for k in [k for k, type_ in enumerate(types) if type_ == "INITIAL"]:
+            if types[k + 1] == "LPAR":
+                types[k] = "INITIAL_CALL"
+    if "END" not in types or "LSQB" not in types:
+        return
+    brackets = 0                                  # how many '[' are open
+    for k in [k for k, type_ in enumerate(types) if type_ in _BRACKET_OR_END]:
+        type_ = types[k]
+        if type_ == "LSQB":
+            brackets += 1
+        elif type_ == "RSQB":
+            brackets = max(brackets - 1, 0)
+        elif brackets:
+            types[k] = "END_INDEX"
 
 
 def _join_bad_characters(tokens: Tokens, before: list[str]) -> None:

@@ -2,7 +2,8 @@
 language (operator classes, expandable connectors), inverse annotations not written as
 ``inverse(inputs={...}, outputs={...}, eta={...})`` with lists of names, and the equations and
 statements the compiler does not take yet (if- and when-equations, reinit, assert, terminate)
-(docs/language.md).
+(docs/language.md); and the constructs that parse but that the compiler does not handle yet
+(``pending_errors``).
 
 The loader runs ``subset_errors`` on every file it parses.
 """
@@ -24,7 +25,8 @@ def subset_errors(tree: ast.StoredDefinition) -> list[Diagnostic]:
 def _check_class(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
     for nested in cls.classes:
         _check_class(nested, out)
-    read_inverse(cls.annotation, lambda message, span: out.append(Diagnostic(message, span)))
+    if cls.kind != "function":       # a function's inverse(...) annotation is Modelica's own
+        read_inverse(cls.annotation, lambda message, span: out.append(Diagnostic(message, span)))
     if cls.kind == "operator" or cls.expandable:
         what = "'operator' classes" if cls.kind == "operator" else "expandable connectors"
         out.append(Diagnostic(f"{what} are not part of the .mdl language (docs/language.md)", cls.name_span))
@@ -49,3 +51,67 @@ def _not_yet(item) -> str | None:
     if isinstance(item, (ast.CallEquation, ast.CallStatement)):
         return f"'{item.call.name}(...)' as an equation or statement is not supported yet"
     return None
+
+
+#: constructs the parser reads that the compiler does not handle yet, by node type
+_PENDING = {
+    ast.ForEquation: "for-equations", ast.ForStatement: "for-loops", ast.WhileStatement: "while-loops",
+    ast.TupleAssignment: "assignments of several outputs (a, b) := f(x)", ast.Break: "'break' statements",
+    ast.Return: "'return' statements", ast.Range: "ranges a:b", ast.MatrixLit: "matrices [a, b; c, d]",
+    ast.Comprehension: "array comprehensions {e for i in r}", ast.End: "'end' in subscripts",
+    ast.Tuple: "lists of outputs (a, b)", ast.Redeclaration: "'redeclare' modifiers",
+}
+
+
+def pending_errors(tree: ast.StoredDefinition) -> list[Diagnostic]:
+    """The constructs of ``tree`` that parse but that the compiler does not handle yet, each with
+    its place (``_PENDING``, and enumerations, replaceable and inner/outer elements, conditional
+    components, external functions, 'class extends' and algorithm sections of models)."""
+    out: list[Diagnostic] = []
+    for cls in tree.classes:
+        _pending(cls, out)
+    return out
+
+
+def _pending(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
+    def refuse(what: str, span: ast.Span) -> None:
+        out.append(Diagnostic(f"{what} are not supported yet", span))
+
+    for nested in cls.classes:
+        _pending(nested, out)
+    if cls.enumeration is not None:
+        refuse("enumeration types", cls.name_span)
+    if cls.external is not None:
+        refuse("external functions", cls.external.span)
+    if cls.extends_class:
+        refuse("'class extends' definitions", cls.name_span)
+    if cls.short_prefix is not None and cls.short_prefix.dims:
+        refuse("array types in short class definitions", cls.name_span)
+    if cls.kind not in ("function",) and cls.algorithms:
+        refuse("algorithm sections in models", cls.algorithms[0].span)
+    for element in cls.components + cls.classes:
+        if element.prefixes is not None:
+            words = [w for w in ("redeclare", "replaceable", "inner", "outer") if getattr(element.prefixes, w)]
+            refuse(f"'{words[0]}' elements", element.prefixes.span)
+    for comp in cls.components:
+        if comp.condition is not None:
+            refuse("conditional components (declared with 'if')", comp.condition.span)
+    seen: set[int] = set()
+    for node in _nodes((cls.components, cls.extends, cls.equations, cls.initial_equations, cls.algorithms,
+                        cls.short_modifications)):
+        what = _PENDING.get(type(node))
+        if what is not None and id(node) not in seen:
+            seen.add(id(node))
+            refuse(what, node.span)
+
+
+def _nodes(value):
+    """Every AST node in ``value`` (nodes, tuples of them), depth first."""
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, (tuple, list)):
+            stack.extend(v)
+        elif hasattr(v, "__dataclass_fields__") and not isinstance(v, (ast.ClassDef, ast.Span)):
+            yield v
+            stack.extend(getattr(v, f) for f in v.__dataclass_fields__ if f != "span")

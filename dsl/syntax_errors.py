@@ -16,12 +16,13 @@ _WORDS = {
     "EQUAL": "'='", "LPAR": "'('", "RPAR": "')'", "COMMA": "','", "DOT": "'.'", "LSQB": "'['",
     "RSQB": "']'", "LBRACE": "'{'", "RBRACE": "'}'", "COLON": "':'", "ASSIGN": "':='",
     "REL_OP": "a comparison", "ADD_OP": "'+'", "MUL_OP": "'*' or '/'", "POW_OP": "'^'",
-    "$END": "the end of the file",
+    "$END": "the end of the file", "END_INDEX": "'end'", "INITIAL_CALL": "'initial'",
 }
 _EXPRESSION_START = {"IDENT", "UNSIGNED_NUMBER", "LPAR", "LBRACE", "STRING", "TRUE", "FALSE", "DER",
-                     "ADD_OP", "NOT", "IF", "INITIAL"}
+                     "ADD_OP", "NOT", "IF", "INITIAL_CALL", "END_INDEX"}
+_STATEMENT_START = {"IDENT", "IF", "FOR", "WHILE", "BREAK", "RETURN", "LPAR"}
 _DECLARATION_START = {"PARAMETER", "CONSTANT", "INPUT", "OUTPUT", "FLOW", "DISCRETE", "STREAM", "EXTENDS",
-                      "IMPORT"}
+                      "IMPORT", "REPLACEABLE", "REDECLARE", "INNER", "OUTER"}
 _CLASS_KINDS = {"MODEL", "BLOCK", "CONNECTOR", "FUNCTION", "RECORD", "PACKAGE", "TYPE", "CLASS",
                 "OPERATOR", "EXPANDABLE", "PARTIAL", "ENCAPSULATED"}
 _CLASS_WORDS = ("model", "block", "connector", "function", "record", "package", "type", "class")
@@ -48,15 +49,15 @@ def expected_in_words(expected: set[str]) -> str:
     phrases: list[str] = []
     item = False
     if len(expected & _EXPRESSION_START) >= 4:
-        expected -= _EXPRESSION_START
+        expected -= _EXPRESSION_START | {"LSQB"}     # (a matrix [a, b; c, d] is an expression too)
         if "CONNECT" in expected:                   # at the start of an equation
-            expected.discard("CONNECT")
+            expected -= {"CONNECT", "FOR"}
             phrases.append("an equation")
             item = True
         else:
             phrases.append("an expression")
     elif {"IDENT", "IF"} <= expected and "ASSIGN" not in expected:   # at the start of a statement
-        expected -= {"IDENT", "IF"}
+        expected -= _STATEMENT_START
         phrases.append("a statement")
         item = True
     if len(expected & _CLASS_KINDS) >= 4:
@@ -75,7 +76,7 @@ def expected_in_words(expected: set[str]) -> str:
         expected -= _SECTIONS
         phrases.append("a section keyword ('equation', 'algorithm', ...)")
     if len(expected & _OPERATORS) >= 3:
-        expected -= _OPERATORS
+        expected -= _OPERATORS | {"COLON"}           # (the ':' of a range is an operator too)
         phrases.append("an operator")
     if expected & {"SEMICOLON", "COMMA", "RPAR"} and (phrases or len(expected) > 1):
         expected -= {"STRING", "ANNOTATION"}         # a description or annotation: rarely meant
@@ -97,11 +98,7 @@ _OTHER_SECTION = {
     "ALGORITHM": "this is an assignment, among the declarations: is the keyword 'algorithm' missing before it?",
     "PUBLIC": "this is a declaration, among the equations: declarations go before the keyword 'equation'",
 }
-_UNSUPPORTED = {
-    "for": "'for' loops are not part of the .mdl language: algorithm sections have ':=' assignments "
-           "and 'if' statements",
-    "while": "'while' loops are not part of the .mdl language: algorithm sections have ':=' assignments "
-             "and 'if' statements",
+_UNSUPPORTED: dict[str, str] = {
 }
 
 
@@ -308,11 +305,20 @@ def _unexpected(failure, expected: set[str], span: Span) -> Diagnostic:
     tok = failure.token
     notes = ()
     opener = failure.unclosed
+    if opener is not None and opener.type == "LPAR" and expected != {"COMMA"} and not _opens_call(failure, opener):
+        expected = expected - {"COMMA"}        # (a, b) is a list of a call's outputs, not meant here
     if opener is not None and _CLOSER_OF[opener.type] in expected and \
             tok.type not in ("IDENT", "UNSIGNED_NUMBER", "STRING"):     # (not: a ',' or operator missing)
         notes = (f"(the '{opener}' at line {opener.line}, column {opener.column} is not closed)",)
     return Diagnostic(f"unexpected {_describe_token(tok)}; expected {expected_in_words(expected)}", span,
                       notes=notes)
+
+
+def _opens_call(failure, opener) -> bool:
+    """Whether the '(' ``opener`` of the item in error begins the arguments of a call."""
+    item = failure.item
+    k = next((n for n, t in enumerate(item) if t is opener), 0)
+    return k > 0 and item[k - 1].type in ("IDENT", "DER", "INITIAL_CALL", "CONNECT", "ANNOTATION")
 
 
 _SCAN = re.compile(r'//[^\n]*|/\*|"(?:[^"\\]|\\.)*"|"|\'(?:[^\'\\\n]|\\.)*\'|\'|[^/"\']+|/', re.S)

@@ -150,14 +150,6 @@ SYNTAX = {
           x = if x > 1 then 1 elsif x > 0 then 2 else 3;
         end A;
         """, [(4, 23, "unknown keyword 'elsif' (did you mean 'elseif'?)")]),
-    "unsupported Modelica construct": (
-        """
-        model A
-          outer Real x;
-        equation
-          x = 1;
-        end A;
-        """, [(2, 3, "'outer' is a Modelica keyword that the .mdl language does not support (docs/language.md)")]),
     "expression expected": (
         """
         model A
@@ -308,7 +300,7 @@ def test_recovery_skips_the_rest_of_a_broken_item():
                                    (6, 7, "unexpected ';'; expected an expression")]
 
 
-def test_errors_in_nested_classes_and_unsupported_loops():
+def test_errors_in_nested_classes_and_after_a_loop():
     text = """
         package P
           model B
@@ -339,8 +331,6 @@ def test_errors_in_nested_classes_and_unsupported_loops():
     assert syntax_errors(text) == [
         (3, 11, "missing ';' after this (before 'equation')"),
         (5, 9, "unexpected ';'; expected an expression"),
-        (11, 5, "'for' loops are not part of the .mdl language: algorithm sections have ':=' assignments "
-                "and 'if' statements"),
         (20, 13, "missing ';' after this (before 'else')"),
     ]
 
@@ -565,7 +555,20 @@ def test_equations_the_compiler_does_not_take_yet(check):
         (10, 3, "'when' (events) is not supported yet; use an if-expression"),
         (13, 3, "'assert(...)' as an equation or statement is not supported yet"),
         (15, 3, "'when' (events) is not supported yet; use an if-expression"),
+        (15, 3, "algorithm sections in models are not supported yet"),
     ]
+
+
+def test_modelica_constructs_that_parse_but_are_refused_where_written(check):
+    """Modelica constructs the compiler does not handle yet parse, and are refused at their place
+    with what they are (not as a syntax error)."""
+    assert check("""
+        model A
+          outer Real x;
+        equation
+          x = 1;
+        end A;
+        """) == [(2, 3, "'outer' elements are not supported yet")]
 
 
 def test_inverse_annotation_names(check):

@@ -81,9 +81,107 @@ def test_models_written_in_the_tests(lark):
 @pytest.mark.parametrize("text", [
     "1 + x*2", "-x^2 + 0.5e3*y", "if a > b then 1 elseif c then 2 else 3", "f(x, 2, y=2, z={1, 2})",
     "der(x) - initial()", "a.b[1, :].c", "not a and b or c <> d", "'quoted name' + \"s\\\"tring\"", "(((a)))",
-    "x .* y ./ z .^ 2 .- w"])
+    "x .* y ./ z .^ 2 .- w", "x[end - 1, 2:end] + y[end]", "{i^2 for i in 1:n}", "[1, 2; 3, 4] * [a; b]",
+    "sum(a[i]*b[j] for i in 1:3, j in 1:2)", "(a, , b)", "1:2:10", "initial() and x", "{{1, 2}, {3, 4}}"])
 def test_expressions(lark, text):
     same(parse_expression(text, "E"), lark_ast(lark, text, "E", start="expression"), text)
+
+
+EVERY_CONSTRUCT = """
+within;
+package P "every construct of the language reference"
+  import Modelica.Units.SI.{Voltage, Current};
+  import SI = Modelica.Units.SI;
+  import Modelica.Constants.*;
+  type E = enumeration(a "first", b, c) "an enumeration";
+  connector RealInput = input Real "in" annotation(x = 1);
+  type Vec3 = Real[3](each unit = "m");
+  replaceable model M = N constrainedby Q "r";
+  encapsulated partial model N
+    parameter E e = E.a;
+    final parameter Real k = 2;
+    replaceable Real x[3] constrainedby Real "desc";
+    redeclare final Real y;
+    inner Real z if false;
+    outer Real w;
+    Real a, b;
+  equation
+    for i in 1:3, j in 1:2 loop
+      x[i] = x[end] + y*i;
+      connect(p[i].n, q[j]);
+    end for;
+    assert(x[1] > 0, "x positive");
+    (a, , b) = f(x);
+  initial equation
+    x[1] = 0;
+  equation
+    y = if initial() then 1 else 2;
+  algorithm
+    for i in 1:3 loop
+      (a, b) := f(x[i]);
+      while a < 1 loop
+        a := a + 1;
+        if a > 2 then
+          break;
+        end if;
+      end while;
+    end for;
+    assert(a > 0, "a");
+    return;
+  end N;
+  pure function f "f"
+    input Real u[:];
+    output Real y;
+  external "C" y = g(u) annotation(Library = "m");
+  end f;
+  impure function h
+    input Real u;
+    output Real y;
+  algorithm
+    y := u;
+    annotation(inverse(u = h(y)), derivative = dh, smoothOrder = 1, Inline = true);
+  end h;
+  model Q
+    extends N(redeclare model M = N, redeclare Real x[3], each k = 1, redeclare replaceable Real y);
+    Real m[2, 2] = [1, 2; 3, 4];
+  end Q;
+  model R
+    extends Q;
+    class extends M "improved"
+    end M;
+  end R;
+  operator record C
+  end C;
+  expandable connector Bus
+  end Bus;
+end P;
+"""
+
+
+def test_every_construct(lark):
+    """The example of every construct of the language reference parses the same both ways."""
+    same(parse(EVERY_CONSTRUCT, "P.mdl"), lark_ast(lark, EVERY_CONSTRUCT, "P.mdl"))
+
+
+def test_the_grammar_has_no_conflicts():
+    """grammar.lark is LALR(1) as written: lark resolves no shift/reduce conflict by shifting."""
+    import logging
+
+    from lark import logger
+
+    records: list[str] = []
+    handler = logging.Handler()
+    handler.emit = lambda record: records.append(record.getMessage())
+    logger.addHandler(handler)
+    level = logger.level
+    logger.setLevel(logging.DEBUG)
+    try:
+        Lark(GRAMMAR_FILE.read_text(encoding="utf-8"), parser="lalr", lexer="contextual",
+             start=["start", "expression"], debug=True)
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(level)
+    assert not [r for r in records if "conflict" in r.lower()]
 
 
 def test_keywords_are_whole_words(lark):

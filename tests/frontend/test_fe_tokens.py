@@ -26,6 +26,10 @@ def line_column(text: str, offset: int) -> tuple[int, int]:
     return text.count("\n", 0, offset) + 1, offset - text.rfind("\n", 0, offset)
 
 
+#: the terminals a keyword gets by its context ('end' inside [ ], 'initial' before '('), and the keyword's own
+_CONTEXTUAL = {"END_INDEX": "END", "INITIAL_CALL": "INITIAL"}
+
+
 def expected_type(token: str) -> str:
     if token in PUNCTUATION:
         return PUNCTUATION[token]
@@ -56,7 +60,7 @@ def check_tokens(text: str) -> None:
             assert all(expected_type(c) == "BADCHAR" or c in " \t\f\r" for c in str(tok))
             assert tok.end_line == tok.line and tok.end_column == tok.column + 1
         else:
-            assert tok.type == expected_type(str(tok)), tok
+            assert _CONTEXTUAL.get(tok.type, tok.type) == expected_type(str(tok)), tok
             assert (tok.end_line, tok.end_column - 1) == line_column(text, last)
         end = start + len(tok)
     for a, b in zip(tokens, tokens[1:]):     # runs are joined: no two BADCHARs with only blanks between
