@@ -15,7 +15,7 @@ from typing import Iterable
 from mdlsim.dsl import ast
 from mdlsim.dsl.ast import Span
 from mdlsim.dsl.diagnostics import DiagnosticSink, MdlError, suggest
-from mdlsim.dsl.loader import BUILTIN_TYPES, Loader, ResolvedClass
+from mdlsim.dsl.loader import BUILTIN_TYPES, Loader, ResolvedClass, Scope
 from mdlsim.stdlib import MDL_ROOT
 
 from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable
@@ -685,14 +685,44 @@ class _NameTable:
         # a constant in a package, e.g. Powertrain.Constants.g
         if len(expr.parts) > 1:
             pkg = ".".join(p.name for p in expr.parts[:-1])
-            rc = self.f.loader.try_lookup(pkg, owner.inner_scope)
-            if rc is not None:
-                comp = rc.cls.component(expr.parts[-1].name)
-                if comp is not None and comp.variability == "constant" and comp.binding is not None:
-                    return _NameTable(self.f, self.f.contents(rc), "").qualify(comp.binding, rc)
+            value = self._package_constant(self.f.loader.try_lookup(pkg, owner.inner_scope), expr.parts[-1].name)
+            if value is not None:
+                return value
+        elif not first.subscripts:
+            for rc, name in self._constant_scopes(first.name, owner):
+                value = self._package_constant(rc, name)
+                if value is not None:
+                    return value
         pool = list(self.element_names()) + list(BUILTIN_NAMES)
         self.f.sink.add(f"undefined variable '{expr.dotted}'{suggest(first.name, pool)}", expr.span)
         return expr
+
+    def _package_constant(self, rc: ResolvedClass | None, name: str) -> ast.Expr | None:
+        """The value of the constant ``name`` of the class ``rc`` (None: it has none)."""
+        comp = rc.cls.component(name) if rc is not None and not rc.is_builtin else None
+        if comp is None or comp.variability != "constant" or comp.binding is None:
+            return None
+        return _NameTable(self.f, self.f.contents(rc), "").qualify(comp.binding, rc)
+
+    def _constant_scopes(self, name: str, owner: ResolvedClass):
+        """Where a plain name that is no element of ``owner`` may be a constant (Modelica 5.3.1):
+        the classes ``owner`` is nested in and their imports, innermost first, then the packages
+        of its ``within``; (class, name) pairs."""
+        loader, scope = self.f.loader, owner.inner_scope
+        for outer in reversed(scope.enclosing):
+            for imp in outer.cls.imports:
+                if imp.wildcard:
+                    yield loader.try_lookup(imp.path, scope), name
+                elif imp.local_name == name and "." in imp.path:
+                    yield loader.try_lookup(imp.path.rpartition(".")[0], scope), imp.path.rpartition(".")[2]
+            if outer is not owner:
+                yield outer, name
+            if outer.cls.encapsulated:
+                return
+        prefix = scope.enclosing[0].package if scope.enclosing else ""
+        while prefix:
+            yield loader.try_lookup(prefix, Scope("", owner.file, owner.roots)), name
+            prefix = prefix.rpartition(".")[0]
 
     def connector_ref(self, ref: ast.ComponentRef, owner: ResolvedClass) -> tuple[str, bool] | None:
         """(flat connector name, inside?) for one side of a connect()."""
@@ -786,7 +816,6 @@ def _flow_sum(var: str, members: list[tuple[str, bool]], span: Span) -> FlatEqua
 
 def _outer_scope(rc: ResolvedClass):
     """The scope a class is written in (for resolving its own short base)."""
-    from mdlsim.dsl.loader import Scope
     return Scope(rc.package, rc.file, rc.roots, rc.enclosing)
 
 
@@ -825,17 +854,9 @@ def flatten(loader: Loader, rc: ResolvedClass) -> FlatModel:
 
 
 def flatten_file(path: str, model: str | None = None, loader: Loader | None = None) -> FlatModel:
-    """Load ``path`` and flatten its model (the only or the named top-level class)."""
+    """Load ``path`` and flatten its model: the first top-level class, or the class ``model``
+    names (a top-level class or one nested in it, ``Circuit.Test``, with or without the package of
+    the file's ``within``)."""
     loader = loader or Loader(stdlib_root=MDL_ROOT)
-    classes = loader.load_file(path)
-    if not classes:
-        raise MdlError(_diag("the file defines no class", None, str(path)))
-    if model is None:
-        rc = classes[0]
-    else:
-        matches = [c for c in classes if c.cls.name == model or c.name == model]
-        if not matches:
-            raise MdlError(_diag(f"no class '{model}' in this file{suggest(model, [c.cls.name for c in classes])}",
-                                 None, str(path)))
-        rc = matches[0]
+    rc = loader.find_class(path, model)
     return flatten(loader, rc)

@@ -4,9 +4,11 @@
 of that name nested in ``<root>/Powertrain/Engine.mdl`` or ``<root>/Powertrain/Engine/package.mdl``.
 Roots are searched in order: the referencing file's own folder (and the package root its
 ``within`` clause implies), each entry of ``MDLPATH``, each ``--path``, then the library root the
-caller gives (the compiler gives the shipped ``stdlib/``). Inside a class, names are first looked
-up lexically (nested classes and imports of the class and its enclosing classes, then the
-enclosing packages), as in Modelica.
+caller gives (the compiler gives the shipped ``stdlib/``). Inside a class, a name is looked up as
+Modelica's chapter 5 says: in the class and its enclosing classes, innermost first (their nested
+classes, inherited ones included, and their imports; an ``encapsulated`` class ends this walk),
+then among the classes the file defines at its top level (several classes may share a file, and a
+package file may name itself by its full name), then in the enclosing packages, then on the roots.
 """
 from __future__ import annotations
 
@@ -79,6 +81,13 @@ class Loader:
         self._files: dict[str, tuple[tuple[int, int], ast.StoredDefinition]] = {}
         #: imports already reported as unknown (file, line, column): names through them are not reported again
         self._broken_imports: set[tuple[str, int, int]] = set()
+        #: file -> (its modification time and size, its top-level classes by name)
+        self._tops: dict[str, tuple[tuple[int, int], dict[str, ResolvedClass]]] = {}
+        #: (file, package) -> the roots of the file (``_file_roots``)
+        self._roots: dict[tuple[str, str], tuple[Path, ...]] = {}
+        #: (class, name) -> the class of that name it inherits (None: none)
+        self._inherited: dict[tuple[str, str, str], ResolvedClass | None] = {}
+        self._resolving: set[str] = set()           # classes whose base classes are being looked up
         self._lock = threading.Lock()
 
     # ----------------------------------------------------------------- files
@@ -121,10 +130,60 @@ class Loader:
                 raise MdlError(Diagnostic(
                     f"the file says 'within {package};' but is not in the folder {'/'.join(parts)}/ "
                     "of that package", file=str(path)))
-        roots = self._file_roots(path, package)
-        return [ResolvedClass(_join(package, c.name), c, str(path), package, roots) for c in tree.classes]
+        return list(self._top_classes(path).values())
+
+    def _top_classes(self, path: str | Path) -> dict[str, ResolvedClass]:
+        """The classes a file defines at its top level, by name (in the package of its ``within``);
+        looked up once per version of the file (its modification time and size)."""
+        st = os.stat(path)
+        stamp = (st.st_mtime_ns, st.st_size)
+        known = self._tops.get(str(path))
+        if known is not None and known[0] == stamp:
+            return known[1]
+        tree = self.parse(path)
+        package = tree.within or ""
+        roots = self._file_roots(Path(path), package)
+        tops = {c.name: ResolvedClass(_join(package, c.name), c, str(path), package, roots) for c in tree.classes}
+        self._tops[str(path)] = (stamp, tops)
+        return tops
+
+    def _file_classes(self, file: str) -> dict[str, ResolvedClass]:
+        """The top-level classes of ``file`` when it is a .mdl file ({} for a package folder)."""
+        if not file.endswith(".mdl"):
+            return {}
+        try:
+            return self._top_classes(file)
+        except OSError:
+            return {}
+
+    def find_class(self, path: str | Path, name: str | None) -> ResolvedClass:
+        """The class ``name`` of a file (dotted for a nested class, with or without the package of
+        the file's ``within``); its first top-level class when ``name`` is None."""
+        tops = self._top_classes(path)
+        if not tops:
+            raise MdlError(Diagnostic("the file defines no class", file=str(path)))
+        if name is None:
+            return next(iter(tops.values()))
+        first = next(iter(tops.values()))
+        if first.package and name.startswith(first.package + "."):
+            name = name[len(first.package) + 1:]
+        head, _, rest = name.partition(".")
+        top = tops.get(head)
+        found = self._descend(top, rest) if top is not None and rest else top
+        if found is None:
+            pool = [n for rc in tops.values() for n in _nested_names(rc.cls, rc.cls.name)]
+            raise MdlError(Diagnostic(f"no class '{name}' in this file{suggest(name, pool)}", file=str(path)))
+        return found
 
     def _file_roots(self, path: Path, package: str) -> tuple[Path, ...]:
+        """The file's own folder, then the root of the package its ``within`` names."""
+        key = (str(path), package)
+        if key not in self._roots:
+            self._roots[key] = self._roots_of(path, package)
+        return self._roots[key]
+
+    @staticmethod
+    def _roots_of(path: Path, package: str) -> tuple[Path, ...]:
         folder = path.resolve().parent
         roots = [folder]
         if package:
@@ -161,21 +220,17 @@ class Loader:
         if name in BUILTIN_TYPES:
             return builtin(name)
         first, _, rest = name.partition(".")
-        # 1. lexical: nested classes and imports of the enclosing classes, innermost first
-        for outer in reversed(scope.enclosing):
-            nested = outer.cls.nested(first)
-            if nested is not None:
-                hit = ResolvedClass(_join(outer.name, first), nested, outer.file, outer.name, outer.roots,
-                                    outer.enclosing + (outer,))
-                return self._descend(hit, rest) if rest else hit
-            for imp in outer.cls.imports:
-                target = self._via_import(imp, first, scope)
-                if target is not None:
-                    return self._descend(target, rest) if rest else target
-        # 2. the enclosing packages, innermost first, then the top level
-        prefix = scope.package
+        # an encapsulated class sees, beyond itself and the classes it is nested in, only the top level
+        sealed = any(c.cls.encapsulated for c in scope.enclosing)
+        hit = self._lexical(first, scope)
+        if hit is None and not (sealed and scope.enclosing[0].package):
+            hit = self._in_file(first, scope.file)
+        if hit is not None:
+            return self._descend(hit, rest) if rest else hit
+        # the enclosing packages, innermost first, then the top level
+        prefix = "" if sealed else scope.package
         while True:
-            hit = self._global(_join(prefix, name), scope.roots)
+            hit = self._global(_join(prefix, name), scope.roots, scope.file)
             if hit is not None:
                 return hit
             if not prefix:
@@ -183,9 +238,58 @@ class Loader:
             prefix = prefix.rpartition(".")[0]
         return None
 
+    def _lexical(self, first: str, scope: Scope) -> ResolvedClass | None:
+        """``first`` in the enclosing classes, innermost first: a nested class (its own or
+        inherited) or an import; the walk ends at an encapsulated class."""
+        for outer in reversed(scope.enclosing):
+            nested = outer.cls.nested(first)
+            if nested is not None:
+                return ResolvedClass(_join(outer.name, first), nested, outer.file, outer.name, outer.roots,
+                                     outer.enclosing + (outer,))
+            for imp in outer.cls.imports:
+                target = self._via_import(imp, first, scope)
+                if target is not None:
+                    return target
+            inherited = self._inherited_class(outer, first)
+            if inherited is not None:
+                return inherited
+            if outer.cls.encapsulated:
+                break
+        return None
+
+    def _in_file(self, first: str, file: str) -> ResolvedClass | None:
+        """The class ``first`` defined at the top level of ``file`` (a .mdl file), if any."""
+        return self._file_classes(file).get(first)
+
+    def _inherited_class(self, cls: ResolvedClass, name: str) -> ResolvedClass | None:
+        """The class ``name`` that ``cls`` inherits from a base class (nested in it or inherited by
+        it), looked up once per class; the base classes are looked up without it (Modelica 5.6.1)."""
+        if not cls.cls.extends or cls.name in self._resolving:
+            return None
+        key = (cls.file, cls.name, name)
+        if key in self._inherited:
+            return self._inherited[key]
+        found = None
+        self._resolving.add(cls.name)
+        try:
+            for ext in cls.cls.extends:
+                base = self.try_lookup(ext.base, cls.inner_scope)
+                if base is None or base.is_builtin:
+                    continue
+                nested = base.cls.nested(name)
+                found = ResolvedClass(_join(base.name, name), nested, base.file, base.name, base.roots,
+                                      base.enclosing + (base,)) if nested is not None else \
+                    self._inherited_class(base, name)
+                if found is not None:
+                    break
+        finally:
+            self._resolving.discard(cls.name)
+        self._inherited[key] = found
+        return found
+
     def check_import(self, imp: ast.Import, scope: Scope) -> str | None:
         """What is wrong with an import (its target is unknown, or a wildcard's is not a package)."""
-        target = self._global(imp.path, scope.roots)
+        target = self._global(imp.path, scope.roots, scope.file)
         if target is None:
             self._broken_imports.add(_import_key(scope.file, imp))
             top = Scope("", scope.file, scope.roots)       # import names are fully qualified
@@ -196,9 +300,9 @@ class Loader:
 
     def _via_import(self, imp: ast.Import, first: str, scope: Scope) -> ResolvedClass | None:
         if imp.wildcard:
-            return self._global(f"{imp.path}.{first}", scope.roots)
+            return self._global(f"{imp.path}.{first}", scope.roots, scope.file)
         if imp.local_name == first:
-            return self._global(imp.path, scope.roots)
+            return self._global(imp.path, scope.roots, scope.file)
         return None
 
     def _descend(self, cls: ResolvedClass, rest: str) -> ResolvedClass | None:
@@ -217,10 +321,23 @@ class Loader:
             cls = sub
         return cls
 
-    def _global(self, qualified: str, local_roots: tuple[Path, ...] = ()) -> ResolvedClass | None:
-        """A fully qualified name, searched in the local roots then the global ones; the first root
-        that holds its top-level package decides (packages are not merged across roots)."""
+    def _global(self, qualified: str, local_roots: tuple[Path, ...] = (), file: str = "") -> ResolvedClass | None:
+        """A fully qualified name, searched among the top-level classes of ``file`` (of the package
+        its ``within`` names), then in the local roots, then the global ones; the first root that
+        holds its top-level package decides (packages are not merged across roots)."""
         first, _, rest = qualified.partition(".")
+        if file:
+            tops = self._file_classes(file)
+            top = next(iter(tops.values()), None)
+            package = top.package if top is not None else ""
+            if package and qualified.startswith(package + "."):
+                first, _, rest = qualified[len(package) + 1:].partition(".")
+            elif package:
+                first = ""
+            hit = tops.get(first)
+            if hit is not None:
+                return self._descend(hit, rest) if rest else hit
+            first, _, rest = qualified.partition(".")
         roots = list(local_roots) + [r for r in self.global_roots() if r not in local_roots]
         for root in roots:
             top = self._entity(root, first, "")
@@ -270,6 +387,7 @@ class Loader:
             for outer in scope.enclosing:
                 names.update(c.name for c in outer.cls.classes)
                 names.update(i.local_name for i in outer.cls.imports if i.local_name)
+            names.update(self._file_classes(scope.file))
         roots = list(scope.roots) + self.global_roots()
         packages = [dotted_prefix] if dotted_prefix else [""]
         if not dotted_prefix and scope.package:
@@ -287,7 +405,7 @@ class Loader:
                         elif entry.is_dir() and not entry.name.startswith((".", "_")):
                             names.add(entry.name)
             if pkg:
-                hit = self._global(pkg, scope.roots)
+                hit = self._global(pkg, scope.roots, scope.file)
                 if hit is not None:
                     names.update(c.name for c in hit.cls.classes)
         return names
@@ -323,6 +441,11 @@ def _package_folder(cls: ResolvedClass) -> Path | None:
     if path.is_dir():
         return path
     return None
+
+
+def _nested_names(cls: ast.ClassDef, name: str) -> list[str]:
+    """The dotted names of ``cls`` (named ``name``) and of the classes nested in it."""
+    return [name] + [n for c in cls.classes for n in _nested_names(c, f"{name}.{c.name}")]
 
 
 def _import_key(file: str, imp: ast.Import) -> tuple[str, int, int]:
