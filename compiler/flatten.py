@@ -12,12 +12,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Iterable
 
+import numpy as np
+
 from mdlsim.dsl import ast
 from mdlsim.dsl.ast import Span
 from mdlsim.dsl.diagnostics import DiagnosticSink, MdlError, suggest
 from mdlsim.dsl.loader import BUILTIN_TYPES, Loader, ResolvedClass, Scope
 from mdlsim.stdlib import MDL_ROOT
 
+from .array_builtins import BuiltinScalariser
+from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number
 from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable
 
 #: attributes a modifier may set on a Real/Integer/Boolean variable
@@ -31,6 +35,9 @@ BUILTIN_FUNCTIONS = {
     "pre": 1, "div": 2, "mod": 2, "rem": 2, "table1D": 3, "table2D": 5,
 }
 BUILTIN_NAMES = ("time",)
+#: the array functions of Modelica 10.3 (their arguments are checked when the arrays are expanded)
+ARRAY_FUNCTIONS = frozenset(("sum", "product", "size", "ndims", "zeros", "ones", "fill", "identity", "linspace",
+                             "transpose", "cat", "scalar", "vector"))
 
 
 # ============================================================================ modifications
@@ -93,6 +100,7 @@ class _Instance:
     name: str
     mod: ModNode | None
     top_level: bool
+    table: "_NameTable | None" = None       # the names of the instance that declares it
 
 
 class Flattener:
@@ -104,6 +112,16 @@ class Flattener:
         self._contents: dict[str, Contents] = {}
         self._functions: dict[str, FlatFunction] = {}
         self._function_stack: list[str] = []
+        #: flat base name of each array variable -> its dimensions
+        self.array_dims: dict[str, tuple[int, ...]] = {}
+        self.arrays = BuiltinScalariser(Shapes(self.array_dims.get, self._constant_binding))
+
+    def _constant_binding(self, name: str) -> ast.Expr | None:
+        """The value of the parameter or constant of flat name ``name`` (sizes, ranges, indices)."""
+        var = self.var_index.get(name) if hasattr(self, "var_index") else None
+        if var is None or var.variability not in ("parameter", "constant"):
+            return None
+        return var.binding
 
     # ----------------------------------------------------------------- contents with extends
     def contents(self, rc: ResolvedClass, stack: tuple[str, ...] = (), span: Span | None = None) -> Contents:
@@ -198,6 +216,7 @@ class Flattener:
         self.pending_refs: list[tuple[str, Span, str]] = []                     # flat name, span, local name
         self.unresolved: set[str] = set()       # components already reported (unknown type, ...): not again
         self.pending_connectors: list[tuple[str, Span, str]] = []              # flat name, span, as written
+        self.array_dims.clear()
         try:
             top = self.contents(rc)
         except MdlError as err:
@@ -248,7 +267,7 @@ class Flattener:
             effective = merge(outer.children.get(name) if outer else None,
                               merge(ext_mods.children.get(name), _declared_modification(el, table)))
             inst = _Instance(comp=el.component, owner=el.owner, name=_join(prefix, name), mod=effective,
-                             top_level=top_level)
+                             top_level=top_level, table=table)
             self._component(inst, stack + (rc.name,), contents)
         for item, owner in contents.equations:
             self._equation(item, owner, table, self.equations)
@@ -332,18 +351,27 @@ class Flattener:
         if connector in self.connectors and not comp.dims:
             self.connectors[connector][1].append((comp.name, comp.flow))
 
-        def variable(flat_name: str, value: ast.Expr | None) -> FlatVariable:
+        def variable(flat_name: str, value: ast.Expr | None, attributes=attrs) -> FlatVariable:
             return FlatVariable(name=flat_name, type=type_name, variability=variability,
                                 causality=comp.causality or "local", flow=comp.flow, binding=value,
-                                attributes=attrs, description=comp.description, top_level=inst.top_level,
+                                attributes=attributes, description=comp.description, top_level=inst.top_level,
                                 protected=comp.protected, span=comp.name_span)
 
         if comp.dims:
-            for k, value in enumerate(self._array_elements(comp, variability, binding) or ()):
-                self._add_variable(variable(f"{name}[{k + 1}]", value))
+            try:
+                self._array_variable(inst, variable, binding, attrs)
+            except ArrayError as err:
+                self.sink.add(err.message, err.span or comp.name_span)
+                self.unresolved.add(name)
             return
-        if isinstance(binding, ast.ArrayLit):
-            self.sink.add(f"'{comp.name}' is a scalar but is given an array value", binding.span)
+        try:
+            binding = self.arrays.expand(binding) if binding is not None else None
+        except ArrayError as err:
+            self.sink.add(err.message, err.span or comp.name_span)
+            return
+        if isinstance(binding, (ast.ArrayLit, np.ndarray)):
+            self.sink.add(f"'{comp.name}' is a scalar but is given an array value", getattr(
+                inst.mod.value, "span", comp.name_span))
             return
         if variability in ("parameter", "constant") or binding is None:
             self._add_variable(variable(name, binding))
@@ -353,56 +381,58 @@ class Flattener:
                                                span=getattr(binding, "span", comp.span), origin="binding",
                                                text=f"{comp.name} = ..."))
 
-    def _array_elements(self, comp: ast.Component, variability: str, binding: ast.Expr | None):
-        """The bindings of a parameter array's elements (None each if it has no value), or None after
-        reporting why the declaration is refused."""
-        if variability not in ("parameter", "constant"):
-            self.sink.add(f"arrays of variables are not supported: declare '{comp.name}' element by "
-                          "element, or make it a parameter array", comp.name_span)
-            return None
-        if len(comp.dims) != 1:
-            self.sink.add("only one-dimensional parameter arrays are supported", comp.name_span)
-            return None
-        size = _constant_int(comp.dims[0])
-        values: tuple = ()
-        if isinstance(binding, ast.ComponentRef) and not binding.has_subscripts:
-            binding = self._whole_array(binding, size)
-            if binding is None:
-                return None
-        if isinstance(binding, ast.ArrayLit):
-            values = binding.elements
-            if size is None:
-                size = len(values)
-        if size is None:
-            self.sink.add(f"the size of '{comp.name}' must be a constant integer or ':' with a {{...}} value",
-                          comp.name_span)
-            return None
-        if binding is not None and not isinstance(binding, ast.ArrayLit):
-            self.sink.add(f"parameter array '{comp.name}' needs a value written as {{e1, e2, ...}}",
-                          getattr(binding, "span", comp.span))
-            return None
-        if values and len(values) != size:
-            self.sink.add(f"'{comp.name}' is declared with {size} elements but given {len(values)} values",
-                          binding.span)
-            return None
-        return values if values else (None,) * size
+    def _array_variable(self, inst: _Instance, variable, binding: ast.Expr | None, attrs) -> None:
+        """An array variable: one flat variable per element, ``x[1]``, ``A[2,3]`` (Modelica 10.1);
+        its value and attributes given element by element, or one for all (a scalar attribute)."""
+        comp, name = inst.comp, inst.name
+        value = self.arrays.expand(binding) if binding is not None else None
+        if value is not None and not isinstance(value, np.ndarray):
+            raise ArrayError(f"'{comp.name}' is an array but is given the scalar value", getattr(binding, "span", None))
+        dims = self._dimensions(inst, value)
+        if value is not None and value.shape != dims:
+            raise ArrayError(f"'{comp.name}' has the size {list(dims)} but is given a value of size "
+                             f"{list(value.shape)}", getattr(binding, "span", None))
+        if int(np.prod(dims)) > MAX_ELEMENTS:
+            raise ArrayError(f"'{comp.name}' has {int(np.prod(dims))} elements, more than {MAX_ELEMENTS}",
+                             comp.name_span)
+        expanded = [(key, self._attribute_values(key, a, dims)) for key, a in attrs]
+        self.array_dims[name] = dims
+        parameter = variable("", None).variability in ("parameter", "constant")
+        for k in np.ndindex(dims):
+            flat = element_name(name, tuple(i + 1 for i in k))
+            element_attrs = tuple((key, a[k] if isinstance(a, np.ndarray) else a) for key, a in expanded)
+            element_value = value[k] if value is not None else None
+            if parameter or element_value is None:
+                self._add_variable(variable(flat, element_value, element_attrs))
+                continue
+            self._add_variable(variable(flat, None, element_attrs))
+            self.equations.append(FlatEquation(lhs=_ref(flat, comp.name_span), rhs=element_value,
+                                               span=getattr(binding, "span", comp.span), origin="binding",
+                                               text=f"{comp.name} = ..."))
 
-    def _whole_array(self, binding: ast.ComponentRef, size: int | None) -> ast.ArrayLit | None:
-        """A whole parameter array passed on (e.g. ``gearbox(i=i)``), element by element."""
-        source = binding.parts[0].name
-        count = size
-        if count is None:
-            count = 0
-            while f"{source}[{count + 1}]" in self.var_index:
-                count += 1
-        self.pending_refs = [r for r in self.pending_refs if not (r[0] == source and r[1] == binding.span)]
-        if not count:
-            self.sink.add(f"'{binding.dotted}' is not a parameter array", binding.span)
-            return None
-        values = tuple(_ref(f"{source}[{k + 1}]", binding.span) for k in range(count))
-        for k in range(count):
-            self.pending_refs.append((f"{source}[{k + 1}]", binding.span, f"{binding.dotted}[{k + 1}]"))
-        return ast.ArrayLit(values, binding.span)
+    def _dimensions(self, inst: _Instance, value) -> tuple[int, ...]:
+        """The sizes of an array declaration (``x[n, 2]``; ``x[:]`` takes its value's)."""
+        dims = []
+        for k, dim in enumerate(inst.comp.dims):
+            if isinstance(dim, ast.ComponentRef) and dim.dotted == ":":
+                if value is None or value.ndim <= k:
+                    raise ArrayError(f"'{inst.comp.name}' is declared with size ':' and needs a value to take its "
+                                     "size from", inst.comp.name_span)
+                dims.append(value.shape[k])
+                continue
+            size = self.arrays.integer(inst.table.qualify(dim, inst.owner) if inst.table else dim)
+            if size < 0:
+                raise ArrayError(f"the size of '{inst.comp.name}' is negative ({size})", getattr(dim, "span", None))
+            dims.append(size)
+        return tuple(dims)
+
+    def _attribute_values(self, key: str, value: ast.Expr, dims: tuple[int, ...]):
+        """An attribute of an array variable: one value for all elements, or an array of them."""
+        expanded = self.arrays.expand(value)
+        if isinstance(expanded, np.ndarray) and expanded.shape != dims:
+            raise ArrayError(f"the attribute '{key}' has the size {list(expanded.shape)}, the array "
+                             f"{list(dims)}", getattr(value, "span", None))
+        return expanded
 
     def _add_variable(self, var: FlatVariable) -> None:
         self.variables.append(var)
@@ -410,6 +440,9 @@ class Flattener:
 
     # ----------------------------------------------------------------- equations
     def _equation(self, item: ast.EquationItem, owner: ResolvedClass, table: "_NameTable", out: list) -> None:
+        if isinstance(item, ast.ForEquation):
+            self._for_equation(item, owner, table, out)
+            return
         if isinstance(item, ast.Connect):
             a = table.connector_ref(item.a, owner)
             b = table.connector_ref(item.b, owner)
@@ -418,8 +451,34 @@ class Flattener:
             return
         lhs = table.qualify(item.lhs, owner)
         rhs = table.qualify(item.rhs, owner)
-        out.append(FlatEquation(lhs=lhs, rhs=rhs, span=item.span, origin="equation",
-                                text=_source_text(item.span)))
+        try:
+            left, right = self.arrays.expand(lhs), self.arrays.expand(rhs)
+        except ArrayError as err:
+            self.sink.add(err.message, err.span or item.span)
+            return
+        text = _source_text(item.span)
+        if not isinstance(left, np.ndarray) and not isinstance(right, np.ndarray):
+            out.append(FlatEquation(lhs=left, rhs=right, span=item.span, origin="equation", text=text))
+            return
+        if np.shape(left) != np.shape(right):
+            self.sink.add(f"the two sides of this equation have the sizes {list(np.shape(left))} and "
+                          f"{list(np.shape(right))}", item.span)
+            return
+        for k in np.ndindex(left.shape):            # an array equation: one equation per element
+            out.append(FlatEquation(lhs=left[k], rhs=right[k], span=item.span, origin="equation", text=text))
+
+    def _for_equation(self, item: ast.ForEquation, owner: ResolvedClass, table: "_NameTable", out: list) -> None:
+        """``for i in r loop ... end for``: the equations once per value of the index (Modelica 8.3.3)."""
+        try:
+            indices = tuple(replace(i, range=table.qualify(i.range, owner) if i.range is not None else None)
+                            for i in item.indices)
+            bodies = self.arrays.unrolled(item.equations, indices)
+        except ArrayError as err:
+            self.sink.add(err.message, err.span or item.span)
+            return
+        for body in bodies:
+            for equation in body:
+                self._equation(equation, owner, table, out)
 
     def _expand_connections(self) -> None:
         """Connection sets: equal potentials, zero sum of flows (inside +, outside -), Modelica 9.2."""
@@ -490,7 +549,7 @@ class Flattener:
 
     def _check_references(self) -> None:
         for flat, span, local in self.pending_refs:
-            if flat in self.var_index or self._is_unresolved(flat):
+            if flat in self.var_index or flat in self.array_dims or self._is_unresolved(flat):
                 continue
             head, _, last = flat.rpartition(".")
             pool = [v.name.rpartition(".")[2] for v in self.variables if v.name.rpartition(".")[0] == head]
@@ -618,12 +677,35 @@ class _NameTable:
             return replace(expr, elements=tuple(q(e, owner) for e in expr.elements))
         if isinstance(expr, ast.Call):
             return self.call(expr, owner)
+        if isinstance(expr, ast.MatrixLit):
+            return replace(expr, rows=tuple(tuple(q(e, owner) for e in row) for row in expr.rows))
+        if isinstance(expr, ast.Range):
+            return replace(expr, start=q(expr.start, owner), stop=q(expr.stop, owner),
+                           step=q(expr.step, owner) if expr.step is not None else None)
+        if isinstance(expr, ast.Comprehension):
+            try:
+                return self.comprehension(expr, owner)
+            except ArrayError as err:
+                self.f.sink.add(err.message, err.span or expr.span)
+                return number(0.0, expr.span)
+        if isinstance(expr, ast.End):
+            self.f.sink.add("'end' stands for a size only inside the subscripts of an array", expr.span)
+            return number(0.0, expr.span)
         raise TypeError(f"unexpected expression node {type(expr).__name__}")
+
+    def comprehension(self, expr: ast.Comprehension, owner: ResolvedClass) -> ast.ArrayLit:
+        """``{e for i in r}``: the array of ``e`` for each value of ``i`` (the ranges are constant)."""
+        indices = tuple(replace(i, range=self.qualify(i.range, owner) if i.range is not None else None)
+                        for i in expr.indices)
+        bodies = self.f.arrays.unrolled(expr.expr, indices)
+        return ast.ArrayLit(tuple(self.qualify(b, owner) for b in bodies), expr.span)
 
     def call(self, expr: ast.Call, owner: ResolvedClass) -> ast.Expr:
         name = expr.name
         args = tuple(self.qualify(a, owner) for a in expr.args)
         named = tuple(replace(n, value=self.qualify(n.value, owner)) for n in expr.named_args)
+        if name in ARRAY_FUNCTIONS and len(expr.func.parts) == 1 and not named:
+            return replace(expr, args=args)
         if name in BUILTIN_FUNCTIONS and len(expr.func.parts) == 1:
             arity = BUILTIN_FUNCTIONS[name]
             if named:
@@ -631,7 +713,7 @@ class _NameTable:
             if name == "smooth":
                 if len(args) != 2:
                     self.f.sink.add("smooth(order, expr) takes 2 arguments", expr.span)
-            elif name in ("min", "max") and len(args) == 2 or len(args) == arity:
+            elif name in ("min", "max") and len(args) in (1, 2) or len(args) == arity:
                 pass
             elif name == "table1D" and len(args) == 2 or name == "table2D" and len(args) == 3:
                 pass
@@ -648,28 +730,49 @@ class _NameTable:
         func = ast.ComponentRef((ast.RefPart(qualified, (), expr.func.span),), expr.func.span)
         return replace(expr, func=func, args=args, named_args=named)
 
-    def _subscript_suffix(self, part: ast.RefPart, owner: ResolvedClass) -> str:
-        if not part.subscripts:
-            return ""
-        if len(part.subscripts) != 1:
-            self.f.sink.add("only one subscript is supported (one-dimensional parameter arrays)", part.span)
-            return "[1]"
-        index = self._constant_index(part.subscripts[0], owner)
-        if index is None:
-            self.f.sink.add(f"the index of '{part.name}' must be a constant integer (a number or a constant)",
-                            getattr(part.subscripts[0], "span", part.span))
-            return "[1]"
-        return f"[{index}]"
+    def _element_ref(self, expr: ast.ComponentRef, owner: ResolvedClass) -> ast.Expr:
+        """An element's flat name: constant subscripts become part of it (``x[2]``, ``A[1,3]``); a
+        slice, or a subscript that is an array, stays on the last part for the scalariser."""
+        flat = self.prefix
+        last = len(expr.parts) - 1
+        for k, part in enumerate(expr.parts):
+            flat = _join(flat, part.name)
+            if not part.subscripts:
+                continue
+            subs = tuple(self._subscript(sub, flat, d, owner) for d, sub in enumerate(part.subscripts))
+            indices = [self._constant_subscript(sub) for sub in subs]
+            dims = self.f.array_dims.get(flat)
+            if dims is not None and len(indices) < len(dims):
+                indices.append(None)                # a row of a matrix: the scalariser picks it
+            if all(i is not None for i in indices):
+                _check_bounds(part, indices, self.f.array_dims.get(flat))
+                flat = element_name(flat, tuple(indices))
+            elif k == last:
+                self.f.pending_refs.append((flat, expr.span, expr.dotted))
+                return ast.ComponentRef((ast.RefPart(flat, subs, part.span),), expr.span)
+            else:
+                raise ArrayError(f"the index of '{part.name}' must be a constant integer", part.span)
+        self.f.pending_refs.append((flat, expr.span, expr.dotted))
+        return _ref(flat, expr.span)
 
-    def _constant_index(self, expr: ast.Expr, owner: ResolvedClass) -> int | None:
-        value = _constant_int(expr)
-        if value is not None:
-            return value
-        if isinstance(expr, ast.ComponentRef) and self.contents is not None:
-            el = self.contents.elements.get(expr.dotted)
-            if el is not None and el.component.variability == "constant" and el.component.binding is not None:
-                return _constant_int(el.component.binding)
-        return None
+    def _subscript(self, sub: ast.Expr, base: str, dim: int, owner: ResolvedClass) -> ast.Expr:
+        """One subscript of the array ``base``, qualified, with 'end' as the size of its dimension."""
+        if isinstance(sub, ast.ComponentRef) and sub.dotted == ":":
+            return sub
+        dims = self.f.array_dims.get(base)
+        if dims is not None and dim < len(dims):
+            sub = _with_end(sub, number(dims[dim], getattr(sub, "span", None)))
+        return self.qualify(sub, owner)
+
+    def _constant_subscript(self, sub: ast.Expr) -> int | None:
+        """The value of a subscript that is one constant integer (None: a slice, an array, or not
+        constant, which the scalariser reports)."""
+        if isinstance(sub, (ast.Range, ast.ArrayLit)) or isinstance(sub, ast.ComponentRef) and sub.dotted == ":":
+            return None
+        try:
+            return self.f.arrays.integer(sub)
+        except ArrayError:
+            return None
 
     def ref(self, expr: ast.ComponentRef, owner: ResolvedClass) -> ast.Expr:
         first = expr.parts[0]
@@ -678,10 +781,11 @@ class _NameTable:
         if first.name == ":":
             return expr
         if first.name in self.element_names():
-            flat = _join(self.prefix, "".join(
-                (("." if k else "") + p.name + self._subscript_suffix(p, owner)) for k, p in enumerate(expr.parts)))
-            self.f.pending_refs.append((flat, expr.span, expr.dotted))
-            return _ref(flat, expr.span)
+            try:
+                return self._element_ref(expr, owner)
+            except ArrayError as err:
+                self.f.sink.add(err.message, err.span or expr.span)
+                return expr
         # a constant in a package, e.g. Powertrain.Constants.g
         if len(expr.parts) > 1:
             pkg = ".".join(p.name for p in expr.parts[:-1])
@@ -819,10 +923,29 @@ def _outer_scope(rc: ResolvedClass):
     return Scope(rc.package, rc.file, rc.roots, rc.enclosing)
 
 
-def _constant_int(expr: ast.Expr) -> int | None:
-    if isinstance(expr, ast.Number) and float(expr.value).is_integer():
-        return int(expr.value)
-    return None
+def _check_bounds(part: ast.RefPart, indices: list[int], dims: tuple[int, ...] | None) -> None:
+    """Raise ``ArrayError`` when a constant index of an array variable is out of its bounds."""
+    if dims is None:
+        return
+    if len(indices) != len(dims):
+        raise ArrayError(f"'{part.name}' has {len(dims)} dimension(s), indexed with {len(indices)}", part.span)
+    for k, n in zip(indices, dims):
+        if not 1 <= k <= n:
+            raise ArrayError(f"index {k} of '{part.name}' is out of its bounds 1..{n}", part.span)
+
+
+def _with_end(node, size: ast.Number):
+    """A subscript with each 'end' (not one inside a nested subscript) replaced by ``size``."""
+    if isinstance(node, ast.End):
+        return size
+    if isinstance(node, ast.ComponentRef) or not hasattr(node, "__dataclass_fields__") or \
+            isinstance(node, (ast.Span, ast.Number, ast.String, ast.Bool)):
+        return node
+    if isinstance(node, ast.Call):
+        return replace(node, args=tuple(_with_end(a, size) for a in node.args))
+    changes = {f: _with_end(getattr(node, f), size) for f in node.__dataclass_fields__ if f != "span"
+               and not isinstance(getattr(node, f), (str, tuple))}
+    return replace(node, **changes)
 
 
 def _ref(name: str, span: Span) -> ast.ComponentRef:

@@ -55,11 +55,10 @@ def _not_yet(item) -> str | None:
 
 #: constructs the parser reads that the compiler does not handle yet, by node type
 _PENDING = {
-    ast.ForEquation: "for-equations", ast.ForStatement: "for-loops", ast.WhileStatement: "while-loops",
+    ast.ForStatement: "for-loops", ast.WhileStatement: "while-loops",
     ast.TupleAssignment: "assignments of several outputs (a, b) := f(x)", ast.Break: "'break' statements",
-    ast.Return: "'return' statements", ast.Range: "ranges a:b", ast.MatrixLit: "matrices [a, b; c, d]",
-    ast.Comprehension: "array comprehensions {e for i in r}", ast.End: "'end' in subscripts",
-    ast.Tuple: "lists of outputs (a, b)", ast.Redeclaration: "'redeclare' modifiers",
+    ast.Return: "'return' statements", ast.Tuple: "lists of outputs (a, b)",
+    ast.Redeclaration: "'redeclare' modifiers",
 }
 
 
