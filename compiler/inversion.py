@@ -234,7 +234,8 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
         f_eta=tuple(f_eta), jac_psi=tuple(tuple(r) for r in jac_psi), phi_x=tuple(tuple(r) for r in phi_x),
         f_eta_x=tuple(tuple(r) for r in lin.f_eta_x), f_eta_u=tuple(tuple(r) for r in lin.f_eta_u),
         operating_point=p.op, decoupling=decoupling, zd_matrix=zd, zd_eigenvalues=eig, zd_class=zd_class,
-        zd_linear=zd_linear, singular_where=tuple(singular_where), notes=tuple(notes))
+        zd_linear=zd_linear, singular_where=tuple(singular_where),
+        singular_conditions=tuple(_zero_branches(beta, p.us)), notes=tuple(notes))
 
 
 def _check_posed(ss: StateSpace) -> None:
@@ -555,6 +556,25 @@ def _is_linear_zero_dynamics(f_eta, symbols, psi_blocks, phi_r) -> bool:
             if sp.diff(e, s).free_symbols & syms:
                 return False
     return True
+
+
+def _zero_branches(beta, us) -> list[sp.Basic]:
+    """The conditions of the if-expression branches where an entry of β is zero (e.g. no flow
+    through the throttle once the manifold pressure reaches the ambient one): a single input's β
+    vanishes there (several inputs: not searched)."""
+    found: list[sp.Basic] = []
+    if len(beta) != 1:
+        return found
+    for row in beta:
+        for entry in row:
+            for factor in sp.Mul.make_args(sp.factor_terms(entry)):
+                if not isinstance(factor, sp.Piecewise):
+                    continue
+                for value, cond in factor.args:
+                    if value == 0 and cond is not sp.true and not (cond.free_symbols & set(us)) \
+                            and cond not in found:
+                        found.append(cond)
+    return found
 
 
 def _where_singular(ss: StateSpace, beta, xs) -> list[str]:

@@ -436,4 +436,5 @@ class InverseSystem:
     zd_class: str
     zd_linear: bool                              # s(η, Y) is linear in η with constant coefficients
     singular_where: tuple[str, ...] = ()         # where β vanishes (relative degree undefined)
+    singular_conditions: tuple[sp.Basic, ...] = ()   # the if-expression conditions where an entry of β is 0
     notes: tuple[str, ...] = ()

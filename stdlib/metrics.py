@@ -24,6 +24,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from .cycles import as_signal
+from .runtime.feasibility import BETA_SINGULAR, PSI_UNSOLVABLE, limit_tolerance
 
 __all__ = ["distance", "distance_km", "TrackingError", "fuel_consumption", "fuel_mass", "tracking_error",
            "tolerance_band", "time_outside_band", "infeasible_stretches", "Stretch", "summarize", "Summary",
@@ -32,6 +33,8 @@ __all__ = ["distance", "distance_km", "TrackingError", "fuel_consumption", "fuel
 IDLE_FLOW = 0.15e-3  #: kg/s (0.15 g/s)
 FUEL_DENSITY = 0.745  #: kg/l
 KMH = 1.0 / 3.6
+#: the most stretches a summary table lists one by one
+MAX_LISTED = 20
 
 
 def _weights(t: np.ndarray) -> np.ndarray:
@@ -247,16 +250,6 @@ def saturated_stretches(t, u, name: str, deviation, limits=(None, None), band: f
     return out
 
 
-LIMIT_RTOL = 1e-9
-
-
-def limit_tolerance(u, limit, axis=-1):
-    """How far beyond a limit is still rounding: ``LIMIT_RTOL`` × the larger of |limit| and the
-    signal's magnitude (a throttle area of -1e-18 m² at standstill is 0, not infeasible)."""
-    mag = np.nanmax(np.abs(np.asarray(u, dtype=float)), axis=axis, initial=0.0)
-    return LIMIT_RTOL * np.maximum(abs(float(limit)), mag)
-
-
 def infeasible_stretches(t, u, name: str, lo=None, hi=None) -> list[Stretch]:
     """Stretches of consecutive samples where ``u`` is above ``hi`` or below ``lo`` (None: no limit),
     by more than rounding (``limit_tolerance``)."""
@@ -299,6 +292,11 @@ class Summary:
     tracking_t_max: float | None = None
     outside_band: float | None = None
     stretches: list = field(default_factory=list)
+    #: inverse runs: the stretches where the inverse has no solution (``runtime.feasibility``)
+    #: and the number of such points, and the share of the run's time they cover
+    infeasible: list = field(default_factory=list)
+    infeasible_points: int = 0
+    infeasible_fraction: float = 0.0
     wall_time: float | None = None
     steps: int | None = None
     extra: dict = field(default_factory=dict)
@@ -310,6 +308,9 @@ class Summary:
             "tracking_t_max", "outside_band", "wall_time", "steps")}
         d["distance_km"] = self.distance_m / 1000.0
         d["stretches"] = [vars(s).copy() for s in self.stretches]
+        d["infeasible"] = [s._asdict() for s in self.infeasible]
+        d["infeasible_points"] = self.infeasible_points
+        d["infeasible_fraction"] = self.infeasible_fraction
         d.update(self.extra)
         return d
 
@@ -333,13 +334,14 @@ class Summary:
             rows.append(("outside ±2 km/h, ±1 s", f"{100 * self.outside_band:.2f} % of the time"))
         for key, val in self.extra.items():
             rows.append((key, str(val)))
+        rows += self._infeasible_rows()
         if self.stretches:
             rows.append(("infeasible stretches", f"{len(self.stretches)} (a variable beyond its min/max: the "
                                                  "vehicle cannot follow there, or a brake would be needed)"))
-            for s in self.stretches[:20]:
+            for s in self.stretches[:MAX_LISTED]:
                 rows.append(("", s.describe()))
-            if len(self.stretches) > 20:
-                rows.append(("", f"... and {len(self.stretches) - 20} more"))
+            if len(self.stretches) > MAX_LISTED:
+                rows.append(("", f"... and {len(self.stretches) - MAX_LISTED} more"))
         else:
             rows.append(("infeasible stretches", "none"))
         if self.wall_time is not None:
@@ -348,6 +350,18 @@ class Summary:
             rows.append(("steps", f"{self.steps}"))
         width = max(len(k) for k, _ in rows)
         return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+    def _infeasible_rows(self) -> list[tuple[str, str]]:
+        if not self.infeasible_points:
+            return []
+        rows = [("inverse infeasible", f"{self.infeasible_points} points ({100 * self.infeasible_fraction:.2f} % "
+                                       f"of the time) in {len(self.infeasible)} stretches: the inputs there are "
+                                       "held at their last feasible values")]
+        for s in self.infeasible[:MAX_LISTED]:
+            rows.append(("", s.describe()))
+        if len(self.infeasible) > MAX_LISTED:
+            rows.append(("", f"... and {len(self.infeasible) - MAX_LISTED} more"))
+        return rows
 
     def __str__(self) -> str:
         return self.table()
@@ -392,7 +406,21 @@ def summarize(result, cycle, speed: str = "v", fuel_flow: str | None = None,
                          key=lambda st: st.t_start)
     s.wall_time = stats.get("wall_time")
     s.steps = stats.get("steps")
+    unsolved = unsolved_points(result)
+    if unsolved is not None and unsolved.any():
+        s.infeasible = list(stats.get("infeasible", ()))
+        s.infeasible_points = int(np.count_nonzero(unsolved))
+        s.infeasible_fraction = float(np.sum(_weights(t) * unsolved) / np.sum(_weights(t)))
     return s
+
+
+def unsolved_points(result) -> np.ndarray | None:
+    """Where an inverse run has no solution (ψ⁻¹ or (3.9): the inputs are held there), per point;
+    None for a run without a feasibility mask. (Inputs beyond their limits are the stretches.)"""
+    reason = getattr(result, "infeasible_reason", None)
+    if reason is None:
+        return None
+    return (reason == PSI_UNSOLVABLE) | (reason == BETA_SINGULAR)
 
 
 def _stretches(result, t: np.ndarray, deviation: np.ndarray, input_limits: dict) -> list[Stretch]:

@@ -21,6 +21,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .cycles import as_signal
+from .metrics import unsolved_points
 
 __all__ = ["plot_runs", "plot_speed", "save_figure", "PlotStyle", "DEFAULT_UNITS"]
 
@@ -113,6 +114,7 @@ def plot_runs(runs, cycle=None, variables=None, window=None, path=None, **style)
     for name, ax in zip(variables, axes):
         _curves(ax, runs, name, window)
         ax.set_ylabel(_label(name, units))
+    _shade_unsolved(fig.axes, runs)
     last = fig.axes[-1]
     last.set_xlabel("time [s]")
     if window is not None:
@@ -122,6 +124,23 @@ def plot_runs(runs, cycle=None, variables=None, window=None, path=None, **style)
     if path is not None:
         save_figure(fig, path)
     return fig
+
+
+def _shade_unsolved(axes, runs: dict) -> None:
+    """The stretches where an inverse run has no solution (its inputs held there), shaded on
+    every panel."""
+    for res in runs.values():
+        unsolved = unsolved_points(res)
+        if unsolved is None or unsolved.ndim != 1 or not unsolved.any():
+            continue
+        t = np.asarray(res.t)
+        edges = np.diff(np.concatenate([[0], unsolved.astype(np.int8), [0]]))
+        for a, b in zip(np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]):
+            for k, ax in enumerate(axes):
+                ax.axvspan(t[a], t[b - 1], color="tab:red", alpha=0.2, lw=0,
+                           label="no solution (inputs held)" if k == 0 and a == np.argmax(unsolved) else None)
+    if axes:
+        axes[0].legend(loc="upper right", fontsize="small")
 
 
 def _deviation_panel(ax, runs: dict, cycle, speed: str, window) -> None:

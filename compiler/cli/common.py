@@ -9,6 +9,9 @@ from mdlsim.stdlib.cycles import CYCLE_NAMES, Cycle, CycleError, load_cycle
 from ..pipeline import Options
 
 EXIT_OK, EXIT_MODEL_ERROR, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
+#: with --strict: the run completed, but an inverse run has points without a solution (the
+#: summary lists the stretches; without --strict such a run exits with EXIT_OK)
+EXIT_INFEASIBLE = 4
 EXIT_INTERRUPTED = 130                   # 128 + SIGINT, as a shell reports it
 G_PER_S = 1e-3                           # --idle-flow is in g/s, the runs take kg/s
 

@@ -16,8 +16,10 @@ from mdlsim.stdlib.simulation import CycleRun, run_cycle
 
 from ..pipeline import load
 from . import signals
-from .common import (EXIT_OK, G_PER_S, UsageError, add_cycle, add_fuel, add_grid, add_interface, assignments,
-                     compile_options, cycle_of, solver_options)
+from mdlsim.stdlib.metrics import unsolved_points
+
+from .common import (EXIT_INFEASIBLE, EXIT_OK, G_PER_S, UsageError, add_cycle, add_fuel, add_grid, add_interface,
+                     assignments, compile_options, cycle_of, solver_options)
 
 
 
@@ -43,6 +45,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--csv", metavar="OUT.csv", help="write t, states, inputs, outputs, cycle")
     p.add_argument("--plot", metavar="OUT.png|OUT.svg", help="plot speed, inputs, states and tracking")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--strict", action="store_true",
+                   help=f"exit with status {EXIT_INFEASIBLE} when an inverse run has points without a solution "
+                        "(beta singular, no psi^-1); without it such a run completes with status 0")
     add_interface(p)
     p.set_defaults(func=run)
 
@@ -74,7 +79,23 @@ def run(args: argparse.Namespace) -> int:
         _write_csv(Path(args.csv), results, args.json)
     if args.plot:
         _write_plot(Path(args.plot), args, runs, results)
-    return EXIT_OK
+    return _status(results, args.strict)
+
+
+def _status(results: dict, strict: bool) -> int:
+    """EXIT_OK, or with ``strict`` EXIT_INFEASIBLE where an inverse run has points without a
+    solution; either way the command says that it completed with infeasible stretches."""
+    counts = {}
+    for label, result in results.items():
+        unsolved = unsolved_points(result)
+        if unsolved is not None and unsolved.any():
+            counts[label] = int(np.count_nonzero(unsolved))
+    if not counts:
+        return EXIT_OK
+    which = ", ".join(f"{label}: {n} point{'s' if n != 1 else ''}" for label, n in counts.items())
+    print(f"mdlc: completed with infeasible stretches ({which} without a solution; the inputs are held "
+          "there, see the summary)", file=sys.stderr)
+    return EXIT_INFEASIBLE if strict else EXIT_OK
 
 
 def _drivers(args: argparse.Namespace, modes) -> dict[str, str | None]:

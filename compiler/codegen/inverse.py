@@ -68,6 +68,7 @@ def _constants(inv: InverseSystem) -> list[str]:
         *constant("ZD_CLASS", inv.zd_class),
         *constant("ZD_LINEAR", bool(inv.zd_linear)),
         *constant("SINGULAR_WHERE", inv.singular_where),
+        *constant("SINGULAR_CONDITIONS", tuple(str(c) for c in inv.singular_conditions)),
         "",
     ]
 
@@ -133,6 +134,17 @@ def _inputs(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
     return function("_inputs(t, Y, x, w, P, guess=None)",
                     "u = beta^-1 (y^(r) - alpha), eq. (3.9): alpha and beta evaluated, beta solved numerically.",
                     loc.known + loc.outputs + loc.states, [_POINTS["inputs"]] + body, loc.parameters) + [""]
+
+
+def _singular(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
+    """Which of SINGULAR_CONDITIONS (where beta is zero) hold at each point: rows of 0/1."""
+    signature = "_singular(t, x, u, w, P)"
+    doc = "1 where each of SINGULAR_CONDITIONS (an if-branch with beta = 0) holds, else 0."
+    if not inv.singular_conditions:
+        return function(signature, doc, [], ["    return None"]) + [""]
+    conds = ", ".join(f"np.where({pr.doprint(c)}, 1.0, 0.0)" for c in inv.singular_conditions)
+    body = [_POINTS["model"], f"    return _rt.stack([{conds}], _g)"]
+    return function(signature, doc, loc.known + loc.states + loc.inputs, body, loc.parameters) + [""]
 
 
 def _matrix_lines(pr: Printer, name: str, rows, indent: str = "    ") -> list[str]:
@@ -206,15 +218,16 @@ def _public_api() -> list[str]:
             + _call("zero_dynamics", "eta' = s(eta, Y), eq. (3.10) (None when there are no zero dynamics).",
                     ["x = _states(t, Y, eta, w, P)", "return _zero_dynamics(t, Y, x, _inputs(t, Y, x, w, P), w, P)"])
             + ["def simulate(t, Y, p=None, eta0=None, w=None, method=None, tol=1e-9, iterations=None, "
-               "max_iterations=50):",
+               "max_iterations=50, strict=False):",
                '    """Inverse simulation on the grid ``t`` for the prescribed outputs ``Y`` (dict name ->',
                "    array (r+1, len(t))).",
                "    Zero dynamics: causal (stable), Picard iteration (unstable, eq. 3.13-3.14) or exact (linear);",
                "    ``method``: 'bdf2' (default for stable), 'picard', a scipy solver name, 'compiled' (the numba",
                "    flavour for this call, see mdlsim.stdlib.runtime.inverse_compiled) or 'numpy' (never the numba",
-               "    flavour).\"\"\"",
+               "    flavour). Where psi^-1 or (3.9) has no solution the run goes on (result.feasible, the",
+               "    inputs held there) unless ``strict``, which makes such points an error.\"\"\"",
                "    return _rt.simulate_inverse(_MODULE, t, Y, p=p, eta0=eta0, w=w, method=method, tol=tol,",
-               "                                iterations=iterations, max_iterations=max_iterations)",
+               "                                iterations=iterations, max_iterations=max_iterations, strict=strict)",
                ""])
 
 
@@ -246,6 +259,7 @@ def generate_inverse(inv: InverseSystem, origin: Origin, initial: InitialSystem 
     out += _states(inv, pr, loc) + _inputs(inv, pr, loc)
     out += inverse_compiled.algebraic_inverse(inv, ctx) + inverse_compiled.zero_dynamics_point(inv, ctx)
     out += inverse_compiled.outputs_grid(inv, ctx)
-    out += _zero_dynamics(inv, pr, loc) + _zd_jacobian(inv, pr, loc) + _forward_model(ctx)
+    out += _zero_dynamics(inv, pr, loc) + _zd_jacobian(inv, pr, loc) + _singular(inv, pr, loc)
+    out += _forward_model(ctx)
     out += _initial_eta(ctx, start) + _public_api() + module_tail()
     return wrap_module("\n".join(out))

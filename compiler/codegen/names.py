@@ -19,12 +19,12 @@ RESERVED = {"np", "_rt", "t", "x", "u", "w", "P", "p", "mode", "math", "Y", "eta
     "STATE_LIMITS", "NOMINAL", "NUMBA_READY", "NUMBA_INVERSE", "NUMBA_ZERO_DYNAMICS", "NUMBA_OUTPUTS", "UNITS",
     "EVENTS", "ALGEBRAIC", "INPUT_START", "KNOWN_START",
     "ETA", "RELATIVE_DEGREE", "ETA_REASON", "PSI_INVERSE", "OPERATING_POINT", "ETA_OPERATING_POINT",
-    "ZD_MATRIX", "ZD_EIGENVALUES", "ZD_CLASS", "ZD_LINEAR", "SINGULAR_WHERE", "NEWTON_START",
+    "ZD_MATRIX", "ZD_EIGENVALUES", "ZD_CLASS", "ZD_LINEAR", "SINGULAR_WHERE", "SINGULAR_CONDITIONS", "NEWTON_START",
     "parameters", "initial_state", "rhs", "outputs", "jacobian", "algebraic", "simulate", "states", "inputs",
     "zero_dynamics",
     # locals and arguments of the generated functions
     "alpha", "beta", "y_r", "Jpsi", "Phi_x", "Phi_u", "F_x", "F_u", "frozen", "out", "x0", "eta0", "method",
-    "rtol", "atol", "tol", "max_step", "iterations", "max_iterations", "guess",
+    "rtol", "atol", "tol", "max_step", "iterations", "max_iterations", "guess", "strict",
 }
 COMMENT_CHARS = 200                      # the most of a model's text a comment carries
 

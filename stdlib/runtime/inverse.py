@@ -13,7 +13,7 @@ import time as _time
 
 import numpy as np
 
-from . import inverse_compiled, inverse_numpy, zerodynamics
+from . import feasibility, inverse_compiled, inverse_numpy, zerodynamics
 from .inverse_problem import InverseOptions, InverseProblem, check_finite, inverse_result, prepare_inverse
 from .inverse_problem import states_and_inputs
 from .linalg import solve_decoupling
@@ -37,11 +37,28 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, **options) -> Resu
             eta, x, u = _with_zero_dynamics(problem, eta0, stats)
         else:
             eta, (x, u) = None, _algebraic(problem, stats)
-        check_finite(problem, x, u)
+        feasible = feasibility.assess(module, x, u)
+        if problem.options.strict or np.any(np.all(feasible.unsolved, axis=-1)):
+            check_finite(problem, x, u)        # (a run without a solution anywhere has nothing to hold)
+        eta, x, u = _continued(feasible, eta, x, u)
         y = _outputs(problem, x, u, stats)
     stats["wall_time"] = _time.perf_counter() - started
     stats.setdefault("steps", len(problem.t))
-    return inverse_result(problem, (eta, x, u, y), stats)
+    stats["infeasible_points"] = unsolved = int(np.count_nonzero(feasible.unsolved))
+    if unsolved and problem.n_batch is None:
+        stats["infeasible"] = feasibility.describe(module, problem.t, feasible,
+                                                   (problem.t, x, u, problem.W, problem.P))
+    return inverse_result(problem, (eta, x, u, y), stats, feasible)
+
+
+def _continued(feasible: feasibility.Feasibility, eta, x, u) -> tuple:
+    """The run through the points where ψ⁻¹ has no solution (η, x and u held there) or (3.9) has
+    none (u held; x is what produces the outputs there): the run goes on."""
+    no_states = feasible.reason == feasibility.PSI_UNSOLVABLE
+    no_inputs = feasible.unsolved
+    if not no_inputs.any():
+        return eta, x, u
+    return feasibility.hold(eta, no_states), feasibility.hold(x, no_states), feasibility.hold(u, no_inputs)
 
 
 def _algebraic(problem: InverseProblem, stats: dict) -> tuple:

@@ -25,13 +25,15 @@ class InverseOptions(NamedTuple):
     choice for unstable or linear zero dynamics), a scipy ``solve_ivp`` method name,
     ``"compiled"`` (the numba flavour for this call) or ``"numpy"`` (never the numba flavour);
     ``tol``; ``iterations`` (a fixed number of Picard iterations); ``max_iterations``;
-    ``keep_iterates`` (the Picard iterates in the stats)."""
+    ``keep_iterates`` (the Picard iterates in the stats); ``strict``: points where ψ⁻¹ or (3.9)
+    has no solution are an error (by default the run goes on, see :mod:`.feasibility`)."""
 
     method: str | None = None
     tol: float = 1e-9
     iterations: int | None = None
     max_iterations: int = 50
     keep_iterates: bool = False
+    strict: bool = False
 
     @classmethod
     def of(cls, options: dict) -> "InverseOptions":
@@ -118,15 +120,17 @@ def _first_bad_times(t: np.ndarray, arr: np.ndarray) -> str:
     return f"t = {shown} s{more}"
 
 
-def inverse_result(problem: InverseProblem, trajectories: tuple, stats: dict) -> Result:
+def inverse_result(problem: InverseProblem, trajectories: tuple, stats: dict, feasible=None) -> Result:
     """The :class:`Result` of the run from ``(eta, x, u, y)`` on the grid (eta None without
-    zero dynamics)."""
+    zero dynamics) and its :class:`.feasibility.Feasibility` (None: feasible everywhere)."""
     module, t, W, P, guess = problem.module, problem.t, problem.W, problem.P, problem.guess
     eta, x, u, y = trajectories
     result = Result(t=t, x=np.asarray(x), u=np.asarray(u), y=np.asarray(y), states=module.STATES,
                     inputs=module.INPUTS, outputs=module.OUTPUTS + module.EXTRA_OUTPUTS,
                     eta=None if eta is None else np.asarray(eta), eta_names=module.ETA,
                     w={n: np.broadcast_to(W[k], t.shape) for k, n in enumerate(module.KNOWN)},
-                    stats=stats, mode="inverse", model=module.MODEL)
+                    stats=stats, mode="inverse", model=module.MODEL,
+                    feasible=None if feasible is None else feasible.mask,
+                    infeasible_reason=None if feasible is None else feasible.reason)
     result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, u, W, P, None, guess))
     return result

@@ -7,16 +7,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..common import SimulationError
 from .arrays import lead_broadcast, matmul
 
-#: times of a sign change of β named in the error message
-SHOWN_SIGN_CHANGES = 3
-
-
 def solve_decoupling(beta: np.ndarray, rhs: np.ndarray, t=None) -> np.ndarray:
-    """u = β⁻¹ (y⁽ʳ⁾ − α) at every point, eq. (3.9): β (q, q, ...), rhs (q, ...); a β that changes
-    sign between two grid points of ``t`` is an error (singular in between)."""
+    """u = β⁻¹ (y⁽ʳ⁾ − α) at every point, eq. (3.9): β (q, q, ...), rhs (q, ...). Where β is
+    singular u is NaN; β changing sign between two grid points of ``t`` vanishes in between, and
+    u is NaN at both points too (the inverse is infeasible there, see :mod:`.feasibility`)."""
     beta = np.asarray(beta, dtype=float)
     rhs = np.asarray(rhs, dtype=float)
     q = rhs.shape[0]
@@ -25,24 +21,28 @@ def solve_decoupling(beta: np.ndarray, rhs: np.ndarray, t=None) -> np.ndarray:
         beta = lead_broadcast(beta, 2, shape)
         rhs = lead_broadcast(rhs, 1, shape)
     det = beta[0, 0] if q == 1 else np.linalg.det(np.moveaxis(beta, (0, 1), (-2, -1)))
-    _check_sign(det, t)
     if q == 1:
         with np.errstate(divide="ignore", invalid="ignore"):
-            return rhs / beta[0]
-    return _solve_points(beta, rhs)
+            u = rhs / beta[0]
+    else:
+        u = _solve_points(beta, rhs)
+    flipped = _sign_changes(det, t)
+    if flipped is not None:
+        u = np.where(flipped, np.nan, u)
+    return u
 
 
-def _check_sign(det: np.ndarray, t) -> None:
-    """β changing sign between two time points vanishes in between: (3.9) has no solution there."""
+def _sign_changes(det: np.ndarray, t):
+    """The points on either side of a sign change of det β along the grid ``t`` (None: none)."""
     if not (np.ndim(t) == 1 and det.ndim >= 1 and det.shape[-1] == np.shape(t)[0] and det.shape[-1] > 1):
-        return
+        return None
     flipped = det[..., 1:] * det[..., :-1] < 0
-    if flipped.any():
-        flips = np.nonzero(np.any(flipped, axis=tuple(range(det.ndim - 1))))[0]
-        times = ", ".join(f"{0.5 * (t[k] + t[k + 1]):.6g}" for k in flips[:SHOWN_SIGN_CHANGES])
-        more = f" and {flips.size - SHOWN_SIGN_CHANGES} more" if flips.size > SHOWN_SIGN_CHANGES else ""
-        raise SimulationError(f"the decoupling matrix beta changes sign (so it is singular) near t = {times} s"
-                              f"{more}: the relative degree is not defined there and eq. (3.9) has no solution")
+    if not flipped.any():
+        return None
+    near = np.zeros(det.shape, dtype=bool)
+    near[..., 1:] |= flipped
+    near[..., :-1] |= flipped
+    return near
 
 
 def _solve_points(beta: np.ndarray, rhs: np.ndarray) -> np.ndarray:

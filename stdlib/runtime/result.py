@@ -34,6 +34,10 @@ class Result:
     model: str = ""
     #: every other model variable (name -> array), for plots and inspection
     algebraic: dict[str, np.ndarray] = field(default_factory=dict)
+    #: inverse runs: per point, True where the inverse is feasible (None: not assessed), and the
+    #: reason where it is not (the codes of ``mdlsim.stdlib.runtime.feasibility.REASONS``)
+    feasible: np.ndarray | None = None
+    infeasible_reason: np.ndarray | None = None
 
     @property
     def names(self) -> dict[str, tuple[str, int]]:
@@ -74,6 +78,8 @@ class Result:
                     cols[name] = np.asarray(self[name], dtype=float)
         if self.cycle is not None:
             cols["cycle"] = np.asarray(self.cycle, dtype=float)
+        if self.feasible is not None:
+            cols["feasible"] = np.asarray(self.feasible, dtype=float)
         return cols
 
     def select(self, k: int) -> "Result":
@@ -83,10 +89,14 @@ class Result:
         def pick(a):
             return None if a is None else a[:, k, :]
 
+        def row(a):
+            return None if a is None else a[k]
+
         return Result(t=self.t, x=self.x[:, k, :], u=self.u[:, k, :], y=self.y[:, k, :],
                       states=self.states, inputs=self.inputs, outputs=self.outputs,
                       eta=pick(self.eta), eta_names=self.eta_names, w=self.w, cycle=self.cycle,
-                      stats=self.stats, mode=self.mode, model=self.model)
+                      stats=self.stats, mode=self.mode, model=self.model, feasible=row(self.feasible),
+                      infeasible_reason=row(self.infeasible_reason))
 
     def to_csv(self, path: str | Path) -> Path:
         path = Path(path)

@@ -4,20 +4,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..metrics import limit_tolerance, saturated_stretches, trapezoid_rows
+from ..metrics import limit_tolerance, saturated_stretches, trapezoid_rows, unsolved_points
 from .context import Context
 from .space import SweepError
 
 #: metric columns, in CSV order (after the swept parameters); "lower is better" for top()
+#: (infeasible_pct: the share of the time where the inverse has no solution, its inputs held there;
+#: infeasible_stretches and infeasible_s: where an input or state is beyond its limits)
 METRICS = ("fuel_l_per_100km", "distance_km", "tracking_rms_kmh", "tracking_max_kmh",
-           "outside_band_pct", "infeasible_stretches", "infeasible_s", "feasible", "wall_time_s")
+           "outside_band_pct", "infeasible_pct", "infeasible_stretches", "infeasible_s", "feasible", "wall_time_s")
 INT_METRICS = ("infeasible_stretches", "feasible")
 
 
 #: the metrics computed together (one group's columns need the same passes over the rows)
 _GROUPS = {"fuel_l_per_100km": "distance", "distance_km": "distance", "tracking_rms_kmh": "tracking",
-           "tracking_max_kmh": "tracking", "outside_band_pct": "band", "infeasible_stretches": "infeasible",
-           "infeasible_s": "infeasible", "feasible": "infeasible"}
+           "tracking_max_kmh": "tracking", "outside_band_pct": "band", "infeasible_pct": "infeasible",
+           "infeasible_stretches": "infeasible", "infeasible_s": "infeasible", "feasible": "infeasible"}
 
 
 def asked_metrics(names) -> tuple | None:
@@ -43,9 +45,13 @@ def batch_metrics(ctx: Context, result, n: int) -> dict[str, np.ndarray]:
         out = _tracking(ctx, result, v, groups)
     if "infeasible" in groups:
         count, duration = _infeasible(ctx, result, v)
+        unsolved = unsolved_points(result)
+        share = np.zeros(n) if unsolved is None else \
+            100 * np.sum(ctx.weights * unsolved.reshape(n, ctx.t.size), axis=-1) / np.sum(ctx.weights)
+        out["infeasible_pct"] = share
         out["infeasible_stretches"] = count.astype(np.int64)
         out["infeasible_s"] = duration.astype(float)
-        out["feasible"] = (count == 0).astype(np.int64)
+        out["feasible"] = ((count == 0) & (share == 0)).astype(np.int64)
     return _asked(ctx, out)
 
 

@@ -88,7 +88,7 @@ class SweepResult:
         """A fixed-width text table of the rows (parameters, then the main metrics)."""
         columns = list(columns) if columns is not None else list(self.names) + [
             m for m in ("fuel_l_per_100km", "tracking_rms_kmh", "tracking_max_kmh", "outside_band_pct",
-                        "infeasible_stretches", "infeasible_s") if m in self.columns]
+                        "infeasible_pct", "infeasible_stretches", "infeasible_s") if m in self.columns]
         rank = self.info.get("rows")
         head = ["row"] + columns
         body = []
@@ -124,7 +124,13 @@ class SweepResult:
                 if v.size:
                     lines.append(f"{label}: {v.min():.4f} .. {v.max():.4f} {unit}")
         feas = int(np.sum(self.columns["feasible"])) if "feasible" in self.columns else 0
-        lines.append(f"feasible (no input beyond its limits): {feas} of {n}")
+        lines.append(f"feasible (a solution everywhere, no input beyond its limits): {feas} of {n}")
+        if "infeasible_pct" in self.columns:
+            share = np.asarray(self.columns["infeasible_pct"], dtype=float)
+            some = int(np.count_nonzero(share > 0))
+            if some:
+                lines.append(f"with points without a solution (inputs held there): {some} of {n}, up to "
+                             f"{np.nanmax(share):.2f} % of the time")
         if self.errors:
             first = min(self.errors)
             lines.append(f"failed: {len(self.errors)} set(s), e.g. row {first}: {self.errors[first]}")

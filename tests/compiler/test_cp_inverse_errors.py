@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mdlsim.dsl.diagnostics import MdlError
-from mdlsim.stdlib.runtime import SimulationError
+from mdlsim.stdlib.runtime import SimulationError, feasibility
 from mdlsim.stdlib.runtime import ZeroDynamicsError
 
 from .helpers import inverse_system, module, write
@@ -184,13 +184,24 @@ def test_singular_psi_inverse_during_a_run(tmp_path):
     t = np.linspace(0.0, 4.0, 41)
     Y = {"y": np.array([np.cos(t) + 0.5, -np.sin(t)])}
     with pytest.raises(SimulationError) as err:
-        mod.simulate(t, Y)
+        mod.simulate(t, Y, strict=True)
     message = str(err.value)
     assert "inverse coordinate change psi^-1 is singular or undefined at t = 2.1, 2.2, 2.3 s" in message
     # before that point, the inverse is finite and exact
     ok = t < 2.0
     res = mod.simulate(t[ok], {"y": Y["y"][:, ok]})
     np.testing.assert_allclose(res.u[0], -np.sin(t[ok]) / Y["y"][0, ok] + np.log(Y["y"][0, ok]), rtol=1e-12)
+    # without strict the run goes on: y = cos t + 1/2 <= 0 on 2.1 <= t <= 4.1 - 2.1 = 4.18 (here 2.1..4.0)
+    res = mod.simulate(t, Y)
+    bad = Y["y"][0] <= 0
+    np.testing.assert_array_equal(res.feasible, ~bad)
+    np.testing.assert_array_equal(res.infeasible_reason[bad], feasibility.PSI_UNSOLVABLE)
+    last = np.nonzero(~bad)[0][-1]
+    np.testing.assert_array_equal(res.x[0, bad], res.x[0, last])         # held at the last solution
+    np.testing.assert_array_equal(res.u[0, bad], res.u[0, last])
+    (stretch,) = res.stats["infeasible"]
+    assert (stretch.t_start, stretch.t_end) == (t[bad][0], t[bad][-1])
+    assert "no states produce the prescribed y" in stretch.describe()
 
 
 def test_singular_beta_during_a_run(tmp_path):
@@ -209,7 +220,16 @@ def test_singular_beta_during_a_run(tmp_path):
     t = np.arange(31) / 10.0
     Y = {"y": np.array([t - 1.0, np.ones_like(t)])}
     with pytest.raises(SimulationError, match=r"decoupling matrix beta is singular at t = 1 s \(the input cannot"):
-        mod.simulate(t, Y)
+        mod.simulate(t, Y, strict=True)
+    # without strict: u = (y' + a y) / y = 1 + 1/(t - 1) everywhere but t = 1, held there
+    res = mod.simulate(t, Y)
+    at = np.isclose(t, 1.0)
+    np.testing.assert_array_equal(res.feasible, ~at)
+    assert res.infeasible_reason[at] == feasibility.BETA_SINGULAR and res.stats["infeasible_points"] == 1
+    np.testing.assert_allclose(res.u[0, ~at], 1 + 1 / (t[~at] - 1), rtol=1e-12)
+    assert res.u[0, at] == res.u[0, np.nonzero(at)[0] - 1]
+    (stretch,) = res.stats["infeasible"]
+    assert stretch.describe().startswith("u has no effect on y at t = 1.0-1.0 s")
 
 
 PICARD = """

@@ -94,9 +94,20 @@ def test_beta_singular_is_reported_the_same_from_the_compiled_loop():
     throttle has no authority and beta = 0): the same error, with the same times, from both."""
     mod = _module("BasicPowertrainFlat", False)
     t, Y, w = _nedc(mod)
-    messages = _errors_both_ways(mod, SimulationError, t, Y, w=w, p={"m": 9000.0})
+    messages = _errors_both_ways(mod, SimulationError, t, Y, w=w, p={"m": 9000.0}, strict=True)
     assert "beta" in messages[0] and messages[0] == messages[1]
     assert inverse_compiled._INVERSE[mod]["fn"] is not None
+    # without strict both run through, with the same points infeasible and the same inputs
+    runs = []
+    try:
+        for on in (False, True):
+            inverse_compiled.use_compiled_inverse(mod, on)
+            runs.append(mod.simulate(t, Y, w=w, p={"m": 9000.0}))
+    finally:
+        inverse_compiled.use_compiled_inverse(mod, False)
+    assert "compiled" in runs[1].stats["method"] and runs[0].stats["infeasible_points"] > 0
+    np.testing.assert_array_equal(runs[0].infeasible_reason, runs[1].infeasible_reason)
+    np.testing.assert_allclose(runs[0].u, runs[1].u, rtol=1e-9, atol=1e-15)
 
 
 def _relative_error(got, want):

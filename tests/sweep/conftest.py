@@ -65,6 +65,7 @@ def summary_metrics(summary) -> dict:
     """run_cycle's Summary in the sweep's metric names and units."""
     return {"fuel_l_per_100km": summary.fuel_l_per_100km, "distance_km": summary.distance_m / 1000.0,
             "tracking_rms_kmh": summary.tracking_rms * 3.6, "tracking_max_kmh": summary.tracking_max * 3.6,
-            "outside_band_pct": 100 * summary.outside_band, "infeasible_stretches": len(summary.stretches),
+            "outside_band_pct": 100 * summary.outside_band, "infeasible_pct": 100 * summary.infeasible_fraction,
+            "infeasible_stretches": len(summary.stretches),
             "infeasible_s": sum(s.t_end - s.t_start for s in summary.stretches),
-            "feasible": int(not summary.stretches)}
+            "feasible": int(not summary.stretches and not summary.infeasible_points)}

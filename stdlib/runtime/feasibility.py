@@ -1,0 +1,166 @@
+"""Where an inverse run cannot produce the prescribed outputs, why, and what it gives there.
+
+At a point of the grid the inverse is infeasible where ψ⁻¹ has no solution (x not finite), where
+the decoupling matrix β is singular so that (3.9) has no solution (u not finite), or where an input
+leaves its [min, max]. The run does not stop there: it carries a per-point mask and the reason,
+and the states and inputs at the points without a solution are held at their values of the last
+feasible point before (the first one after, for points at the start): a defined continuation that
+the summary reports as infeasible stretches. Inputs beyond their limits keep their values (they
+are what the vehicle would need).
+"""
+from __future__ import annotations
+
+import re
+from typing import NamedTuple
+
+import numpy as np
+
+#: the reason codes of :attr:`Feasibility.reason` (0: feasible) and what each means
+FEASIBLE, PSI_UNSOLVABLE, BETA_SINGULAR, BEYOND_LIMITS = 0, 1, 2, 3
+REASONS = {PSI_UNSOLVABLE: "psi^-1 has no solution (the prescribed outputs cannot be produced)",
+           BETA_SINGULAR: "the decoupling matrix beta is singular (the inputs have no effect on the outputs)",
+           BEYOND_LIMITS: "an input leaves its limits"}
+#: how far beyond a limit is still rounding, relative to the larger of |limit| and the signal's size
+LIMIT_RTOL = 1e-9
+
+
+class Feasibility(NamedTuple):
+    """Per point of the grid (the points' shape: (N,), or (n_batch, N)): ``mask`` True where the
+    inverse is feasible, ``reason`` the code of :data:`REASONS` where it is not (0 elsewhere)."""
+
+    mask: np.ndarray
+    reason: np.ndarray
+
+    @property
+    def unsolved(self) -> np.ndarray:
+        """The points where ψ⁻¹ or (3.9) has no solution (the inputs are held there)."""
+        return (self.reason == PSI_UNSOLVABLE) | (self.reason == BETA_SINGULAR)
+
+
+def limit_tolerance(u, limit, axis=-1):
+    """How far beyond a limit is still rounding: ``LIMIT_RTOL`` × the larger of |limit| and the
+    signal's magnitude (a throttle area of -1e-18 m² at standstill is 0, not infeasible)."""
+    mag = np.nanmax(np.abs(np.asarray(u, dtype=float)), axis=axis, initial=0.0)
+    return LIMIT_RTOL * np.maximum(abs(float(limit)), mag)
+
+
+def _beyond_limits(module, u: np.ndarray) -> np.ndarray:
+    """Points where an input the inverse solves for is beyond its min or max (more than rounding)."""
+    out = np.zeros(u.shape[1:], dtype=bool)
+    limits = getattr(module, "INPUT_LIMITS", {})
+    for k, name in enumerate(module.INPUTS):
+        lo, hi = limits.get(name, (None, None))
+        row = u[k]
+        with np.errstate(invalid="ignore"):
+            if hi is not None:
+                out |= row > hi + limit_tolerance(row, hi)[..., None]
+            if lo is not None:
+                out |= row < lo - limit_tolerance(row, lo)[..., None]
+    return out
+
+
+def assess(module, x: np.ndarray, u: np.ndarray) -> Feasibility:
+    """The feasibility of an inverse run's states ``x`` and inputs ``u`` (rows first, points last)."""
+    psi = ~np.all(np.isfinite(x), axis=0)
+    beta = ~np.all(np.isfinite(u), axis=0) & ~psi
+    limits = _beyond_limits(module, u) & ~psi & ~beta
+    reason = np.zeros(psi.shape, dtype=np.int8)
+    reason[psi] = PSI_UNSOLVABLE
+    reason[beta] = BETA_SINGULAR
+    reason[limits] = BEYOND_LIMITS
+    return Feasibility(mask=reason == FEASIBLE, reason=reason)
+
+
+def hold(a: np.ndarray, bad: np.ndarray) -> np.ndarray:
+    """``a`` (rows, points...) with the points ``bad`` (points...) replaced by the last good point
+    before them along the time axis (the first good one after, for bad points at the start); a
+    row of the batch without a good point stays as it is."""
+    if a is None or not bad.any():
+        return a
+    n = bad.shape[-1]
+    index = np.where(bad, -1, np.arange(n))
+    index = np.maximum.accumulate(index, axis=-1)
+    first_good = np.argmax(~bad, axis=-1)
+    index = np.where(index < 0, first_good[..., None], index)
+    return np.take_along_axis(a, np.broadcast_to(index, a.shape), axis=-1)
+
+
+def stretches(t: np.ndarray, reason: np.ndarray) -> list[tuple[int, int, int]]:
+    """``(first index, last index, reason code)`` of each run of consecutive infeasible points of
+    one run (``reason`` (N,)); a change of reason starts a new stretch."""
+    r = np.asarray(reason)
+    change = np.nonzero(np.diff(r) != 0)[0] + 1
+    starts = np.concatenate([[0], change])
+    ends = np.concatenate([change, [r.size]]) - 1
+    return [(int(a), int(b), int(r[a])) for a, b in zip(starts, ends) if r[a] != FEASIBLE]
+
+
+class InfeasibleStretch(NamedTuple):
+    """A stretch of consecutive points of one run where the inverse has no solution: first and
+    last sample time, the reason code, what fails (``effect``: which inputs have no effect on
+    which outputs) and why, in the model's terms (``cause``: the model's conditions that hold
+    there; may be empty)."""
+
+    t_start: float
+    t_end: float
+    reason: int
+    effect: str
+    cause: str
+
+    def describe(self) -> str:
+        """``A_eff has no effect on v at t = 194.2-195.4 s: p_i/p_a >= 1 there (...)``."""
+        return f"{self.effect} at t = {self.t_start:.1f}-{self.t_end:.1f} s" + (f": {self.cause}" if self.cause else "")
+
+
+def _active_conditions(module, index: slice, trajectories) -> list[str]:
+    """The conditions of SINGULAR_CONDITIONS (if-branches where β is zero) that hold on most of
+    the points ``index`` of the run ``trajectories`` = (t, x, u, w, P)."""
+    names = getattr(module, "SINGULAR_CONDITIONS", ())
+    if not names:
+        return []
+    t, x, u, w, P = trajectories
+    wk = tuple(v[index] if np.ndim(v) else v for v in w)
+    with np.errstate(all="ignore"):
+        held = np.asarray(module._singular(t[index], x[:, index], u[:, index], wk, P), dtype=float)
+    return [c for c, row in zip(names, held) if np.mean(row) > 0.5]
+
+
+def _described(variables, descriptions) -> str:
+    """`` (name: its description; ...)`` for the variables that have one."""
+    parts = [f"{n}: {descriptions[n]}" for n in variables if descriptions.get(n)]
+    return f" ({'; '.join(parts)})" if parts else ""
+
+
+def _mentioned(names, conditions) -> list[str]:
+    """The ``names`` that occur in the texts ``conditions`` as whole names."""
+    return [n for n in names if any(re.search(rf"(?<![\w.]){re.escape(n)}(?![\w.\[])", c) for c in conditions)]
+
+
+def explain(module, code: int, conditions: list[str]) -> tuple[str, str]:
+    """``(effect, cause)`` of the reason ``code`` for this model, in its own names: which inputs
+    have no effect on which outputs, and the model's ``conditions`` that hold there."""
+    inputs, outputs = ", ".join(module.INPUTS), ", ".join(module.OUTPUTS)
+    if code == PSI_UNSOLVABLE:
+        return f"no states produce the prescribed {outputs}", "psi^-1 has no solution there"
+    if code != BETA_SINGULAR:
+        return f"{inputs} beyond {'its' if len(module.INPUTS) == 1 else 'their'} limits", ""
+    effect = f"{inputs} {'has' if len(module.INPUTS) == 1 else 'have'} no effect on {outputs}"
+    if conditions:
+        used = _mentioned(module.STATES + module.KNOWN, conditions)
+        return effect, f"{' and '.join(conditions)} there{_described(used, getattr(module, 'DESCRIPTIONS', {}))}"
+    where = getattr(module, "SINGULAR_WHERE", ())
+    return effect, (f"the decoupling matrix beta is singular (it vanishes where {'; '.join(where)})" if where
+                    else "the decoupling matrix beta is singular there")
+
+
+def describe(module, t: np.ndarray, feasible: Feasibility, trajectories) -> list[InfeasibleStretch]:
+    """The stretches of one run where ψ⁻¹ or (3.9) has no solution (the limits are reported by
+    the summary, input by input), each with its cause; ``trajectories`` = (t, x, u, w, P) of the
+    run, continued (:func:`hold`)."""
+    out = []
+    for a, b, code in stretches(t, feasible.reason):
+        if code == BEYOND_LIMITS:
+            continue
+        active = _active_conditions(module, slice(a, b + 1), trajectories) if code == BETA_SINGULAR else []
+        out.append(InfeasibleStretch(float(t[a]), float(t[b]), code, *explain(module, code, active)))
+    return out
