@@ -622,7 +622,8 @@ def _roots(g, x0: float) -> list[float]:
         if not (np.isfinite(a) and np.isfinite(b)):
             continue
         if a == 0.0:
-            roots.append(grid[k])
+            if k == 0 or vals[k - 1] != 0.0:     # a stretch of zeros (beta = 0 on an interval) once
+                roots.append(grid[k])
         elif a * b < 0:
             try:
                 roots.append(brentq(lambda z: float(np.real(g(complex(z)))), grid[k], grid[k + 1]))

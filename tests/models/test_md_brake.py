@@ -63,3 +63,12 @@ def test_the_braked_basic_powertrain_follows_nedc():
     braking = r1["T_brake_w"] > 1.0
     assert np.all(r1["A_eff"][braking & (r1["pedal"] < 0)] == 0.0)
     assert braked.summary.fuel_l_per_100km == pytest.approx(thesis.summary.fuel_l_per_100km, rel=2e-3)
+
+
+def test_the_braked_model_names_where_its_relative_degree_is_undefined_once():
+    # beta vanishes on the whole interval p_i >= p_a (the throttle's flow is 0 there): the
+    # interval is reported by its start, not by every grid point of it
+    from mdlsim.compiler.inversion import invert
+    from .helpers import compiled
+    inv = invert(compiled(model("BasicPowertrainBraked")).statespace, {})
+    assert tuple(inv.singular_where) == ("p_i = p_a (100000)",)
