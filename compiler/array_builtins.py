@@ -12,8 +12,9 @@ from mdlsim.dsl import ast
 from .arrays import ELEMENTWISE, REDUCTIONS, ArrayError, Scalariser, _map, _stack, fold, number
 
 
-#: built-ins whose arguments are array literals of data, passed on as written (table1D's nodes)
-TAKES_ARRAY_LITERALS = frozenset(("table1D",))
+#: built-ins whose arguments after the first few (their scalar arguments, expanded as any other)
+#: are array literals of data, passed on as written (the tables' nodes and values)
+TAKES_ARRAY_LITERALS = {"table1D": 1, "table2D": 2}
 
 
 class BuiltinScalariser(Scalariser):
@@ -30,7 +31,11 @@ def call(s: Scalariser, expr: ast.Call):
     if handler is not None:
         return handler(s, expr)
     if name in TAKES_ARRAY_LITERALS:
-        return expr
+        n = TAKES_ARRAY_LITERALS[name]
+        scalars = tuple(s.expand(a) for a in expr.args[:n])
+        if any(isinstance(a, np.ndarray) for a in scalars):
+            raise ArrayError(f"'{name}' takes a scalar argument (the table's input), not an array", expr.span)
+        return replace(expr, args=scalars + tuple(expr.args[n:]))
     args = [s.expand(a) for a in expr.args]
     if name in ELEMENTWISE and len(args) == 1 and isinstance(args[0], np.ndarray):
         return _map(lambda e: replace(expr, args=(e,)), args[0])

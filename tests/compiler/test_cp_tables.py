@@ -206,3 +206,23 @@ def test_bad_2d_tables_are_located_errors(tmp_path, capsys):
     assert cli.main(["info", str(path)]) == 1
     err = capsys.readouterr().err
     assert "Table2Out.mdl:8:" in err and "the values must be 4 rows of 4" in err
+
+
+def test_a_table_of_an_array_element(tmp_path):
+    # the table's argument is scalarised like any expression (here an element of an array state)
+    text = """
+    model TableOfElement "two integrators, the second seen through a table"
+      input Real u(unit="1", start=0) "Speed";
+      output Real y(unit="1", start=0) "The table at the second position";
+      Real x[2](each unit="1", each start=1.0) "Positions";
+    equation
+      der(x[1]) = -x[1];
+      der(x[2]) = u;
+      y = table1D(x[2], {0, 0.5, 1, 1.5, 2, 2.5, 3}, {0, 0.393469, 0.632121, 0.77687, 0.864665, 0.917915, 0.950213});
+    end TableOfElement;
+    """
+    fwd = module(write(tmp_path, "TableOfElement", text), "forward")
+    t = np.linspace(0.0, 1.0, 11)
+    r = fwd.simulate(t, np.full((1, t.size), 0.5), rtol=1e-11, atol=1e-12)
+    ref = make_interp_spline(NODES, VALUES, k=3)
+    assert np.max(np.abs(r["y"] - ref(1.0 + 0.5 * t))) < 1e-8
