@@ -46,6 +46,8 @@ from mdlsim.stdlib.simulation import run_cycle  # noqa: E402
 VEHICLE = "2012_Ford_Fusion.yaml"
 CYCLES = ("NEDC", "FTP75", "UDDS", "HWFET", "WLTC")
 GRIDS = (1.0, 0.1)
+#: the flexible powertrain's cycles (its forward runs take seconds each)
+FLEX_CYCLES = ("NEDC", "FTP75")
 FLEX_MODEL = ROOT / "models" / "FlexPowertrain.mdl"
 WLTC_DIR = Path("/tmp/fs215/fastsim/resources/cycles")
 #: the speed-up over FASTSim that issue 20 asks for, by our grid step
@@ -170,7 +172,7 @@ def _ratio(ref: dict, ours: dict, key: str) -> float:
     return ref[key] / ours[key] if ours[key] == ours[key] else float("nan")
 
 
-def measure(repeat: int = 20, forward_repeat: int = 0, cycles=CYCLES) -> dict:
+def measure(repeat: int = 20, forward_repeat: int = 0, cycles=CYCLES, flex_cycles=FLEX_CYCLES) -> dict:
     """Every row, and the ratios FASTSim / ours per cycle, grid and our variant (NumPy passes,
     compiled loop); the flexible powertrain's inverse runs against its forward runs."""
     inv = load(MODEL, "inverse")
@@ -186,10 +188,10 @@ def measure(repeat: int = 20, forward_repeat: int = 0, cycles=CYCLES) -> dict:
                                "ours_ms": 1e3 * o["best"], "ratio": _ratio(fs, o, "best"),
                                "ratio_median": _ratio(fs, o, "median"), "ratio_cpu": _ratio(fs, o, "cpu_best")})
     return {"rows": rows, "ratios": ratios, "repeat": repeat,
-            "flex": measure_flex(repeat, forward_repeat, cycles) if forward_repeat > 0 else None}
+            "flex": measure_flex(repeat, forward_repeat, flex_cycles) if forward_repeat > 0 else None}
 
 
-def measure_flex(repeat: int, forward_repeat: int, cycles=CYCLES) -> dict:
+def measure_flex(repeat: int, forward_repeat: int, cycles=FLEX_CYCLES) -> dict:
     """FlexPowertrain: run_cycle inverse (NumPy passes, compiled BDF2) against run_cycle forward
     (PID driver, LSODA) on the 0.1-s grid."""
     inv, fwd = load(FLEX_MODEL, "inverse"), load(FLEX_MODEL, "forward")
@@ -291,18 +293,20 @@ def main(argv=None) -> int:
     ap.add_argument("--forward-repeat", type=int, default=2,
                     help="repeats of the flexible powertrain's (slow) forward runs; 0: leave its table out")
     ap.add_argument("--cycles", default=",".join(CYCLES))
+    ap.add_argument("--flex-cycles", default=",".join(FLEX_CYCLES))
     ap.add_argument("--wltc-dir", default=str(WLTC_DIR))
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "fastsim.md"))
     args = ap.parse_args(argv)
     WLTC_DIR = Path(args.wltc_dir)
     load_before = os.getloadavg()
-    res = measure(args.repeat, args.forward_repeat, tuple(args.cycles.split(",")))
+    res = measure(args.repeat, args.forward_repeat, tuple(args.cycles.split(",")), tuple(args.flex_cycles.split(",")))
     load_after = os.getloadavg()
     text = markdown(res)
     verdict = "; ".join(f"{v}: " + ("**met**" if targets_met(res, v) else "**missed**") for v in ("numpy", "compiled"))
     machine = (f"{platform.machine()}, {os.cpu_count()} CPUs (shared), Python {platform.python_version()}, "
                f"NumPy {np.__version__}; load average (1 min) {load_before[0]:.2f} before, {load_after[0]:.2f} after")
-    text = text.replace("\n\n", f"\n\n`python bench/bench_fastsim.py --repeat {args.repeat}` on {machine}.\n\n", 1)
+    command = f"python bench/bench_fastsim.py --repeat {args.repeat} --forward-repeat {args.forward_repeat}"
+    text = text.replace("\n\n", f"\n\n`{command}` on {machine}.\n\n", 1)
     text += (f"\nTarget (issue 20, best wall times): at least {TARGETS[0.1]:g}× FASTSim on the 0.1-s grid and "
              f"{TARGETS[1.0]:g}× on the 1-s grid on every cycle: {verdict}.\n")
     print(text)
