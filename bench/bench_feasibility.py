@@ -1,6 +1,7 @@
 """Which shipped vehicle follows which shipped cycle (issue 19): the inverse run of every vehicle
-model on every shipped cycle, the feasible fraction of the grid (no input or state beyond its
-min/max) and the infeasible stretches, or why the run stops.
+model on every shipped cycle, the feasible fraction of the grid (the inverse has a solution and no
+input or state is beyond its min/max), the infeasible stretches (limits) and the infeasible points
+(the run's own mask: no solution there, or an input beyond its limits), or why the run stops.
 
     python bench/bench_feasibility.py [--out bench/results/feasibility.md]
 
@@ -28,9 +29,12 @@ DRIVER = "smooth:a=2"
 
 
 def feasible_fraction(module, result) -> float:
-    """The fraction of grid samples where every limited input and state is within its limits."""
+    """The fraction of grid samples where the inverse has a solution and every limited input and
+    state is within its limits."""
     limits = {**module.INPUT_LIMITS, **getattr(module, "STATE_LIMITS", {})}
     ok = np.ones(result.t.size, dtype=bool)
+    if getattr(result, "feasible", None) is not None:
+        ok &= np.asarray(result.feasible, dtype=bool)
     for name, (lo, hi) in limits.items():
         try:
             u = np.asarray(result[name], dtype=float)
@@ -44,7 +48,8 @@ def feasible_fraction(module, result) -> float:
 
 
 def one(module, cycle: str) -> tuple[str, str]:
-    """(feasible fraction, stretches) of one run, or ("not run", the reason)."""
+    """(feasible fraction, stretches and points without a solution) of one run, or ("stops", the
+    reason)."""
     try:
         run = run_cycle(module, cycle, DRIVER)
     except Exception as exc:  # the runtime's own located message is the finding
@@ -52,6 +57,9 @@ def one(module, cycle: str) -> tuple[str, str]:
     st = run.summary.stretches
     kinds = sorted({f"{s.input} {s.kind}" for s in st})
     listed = f"{len(st)}" + (f" ({', '.join(kinds)})" if kinds else "")
+    feasible = getattr(run.result, "feasible", None)
+    if feasible is not None and not np.all(feasible):
+        listed += f"; {int(np.sum(~np.asarray(feasible, dtype=bool)))} infeasible points"
     return f"{100 * feasible_fraction(module, run.result):.1f} %", listed
 
 
