@@ -9,6 +9,7 @@ from mdlsim.stdlib import MDL_ROOT
 
 from .flatten import Flattener
 from .ir import FlatModel
+from .deep import run_deep
 
 
 def _walk(rc: ResolvedClass):
@@ -71,7 +72,12 @@ def check_inverse(flat: FlatModel, sink: DiagnosticSink) -> None:
 
 
 def check_files(files, paths=()) -> tuple[list[Diagnostic], list[str]]:
-    """All diagnostics for ``files``, and a one-line summary per file when there are none."""
+    """All diagnostics for ``files``, and a one-line summary per file when there are none (with
+    the stack a deep expression needs: ``deep``)."""
+    return run_deep(_check_files, files, paths)
+
+
+def _check_files(files, paths) -> tuple[list[Diagnostic], list[str]]:
     loader = Loader(paths, stdlib_root=MDL_ROOT)
     diagnostics: list[Diagnostic] = []
     summary: list[str] = []

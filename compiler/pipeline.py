@@ -17,6 +17,7 @@ from mdlsim.dsl.diagnostics import Diagnostic, MdlError
 
 from . import cache
 from .cache import import_text, write_atomic
+from .deep import run_deep
 
 if TYPE_CHECKING:
     from mdlsim.dsl.loader import Loader
@@ -68,7 +69,11 @@ class Compiled:
 
 
 def analyse_file(path: str | Path, options: Options = Options(), loader: "Loader | None" = None) -> Compiled:
-    """Run the passes up to the state space."""
+    """Run the passes up to the state space (with the stack a deep expression needs: ``deep``)."""
+    return run_deep(_analyse_file, path, options, loader)
+
+
+def _analyse_file(path: str | Path, options: Options, loader: "Loader | None") -> Compiled:
     # the passes (and sympy) are imported by a compile, not by a module served from the cache
     from mdlsim.dsl.loader import Loader
     from mdlsim.stdlib import MDL_ROOT
@@ -116,6 +121,10 @@ def equation_places(equations, model_file: Path) -> tuple[str, ...]:
 
 def generate(path: str | Path, mode: str, options: Options = Options()) -> tuple[str, Compiled]:
     """The text of the generated module and the compilation it came from."""
+    return run_deep(_generate, path, mode, options)
+
+
+def _generate(path: str | Path, mode: str, options: Options) -> tuple[str, Compiled]:
     from .codegen import Origin, generate_forward, generate_inverse
     from .initialization import for_inverse
     from .inversion import invert
@@ -138,7 +147,7 @@ def generate(path: str | Path, mode: str, options: Options = Options()) -> tuple
 def load(path: str | Path, mode: str = "forward", options: Options = Options(), use_cache: bool = True):
     """The generated module for ``path`` (compiled, or taken from the cache when nothing changed)."""
     path = Path(path)
-    key = cache.index_key(path, mode, options.key())
+    key = cache.index_key(path, mode, options.key(), options.paths)
     module = cache.lookup(key) if use_cache else None
     if module is not None:
         return module

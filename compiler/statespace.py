@@ -36,6 +36,25 @@ def _attr_number(var, name: str):
     return None
 
 
+def _merged_limits(name: str, variables, aliases) -> tuple[float | None, float | None]:
+    """``(min, max)`` of ``name``: the tightest of its own and of every variable that alias
+    elimination made equal to it (``alias = c * name`` with a number c > 0), so that a bound a
+    component declares holds in every model composed from it."""
+    var = variables.get(name)
+    lows, highs = [_attr_number(var, "min")], [_attr_number(var, "max")]
+    for al in aliases:
+        if al.target != name or not al.coefficient.is_number or not al.coefficient.is_positive:
+            continue
+        c = float(al.coefficient)
+        other = variables.get(al.name)
+        lo, hi = _attr_number(other, "min"), _attr_number(other, "max")
+        lows.append(None if lo is None else lo / c)
+        highs.append(None if hi is None else hi / c)
+    lows = [v for v in lows if v is not None]
+    highs = [v for v in highs if v is not None]
+    return (max(lows) if lows else None, min(highs) if highs else None)
+
+
 def _attr_string(var, name: str) -> str:
     expr = var.attr(name) if var is not None else None
     return expr.value if isinstance(expr, ast.String) else ""
@@ -238,10 +257,7 @@ def _start_values(st: StructuredModel, io: Interface) -> StartValues:
 
 def _attributes(st: StructuredModel, io: Interface) -> Attributes:
     variables = st.variables
-    limits = {}
-    for n in io.inputs + io.known + st.states:
-        var = variables.get(n)
-        limits[n] = (_attr_number(var, "min"), _attr_number(var, "max"))
+    limits = {n: _merged_limits(n, variables, st.aliases) for n in io.inputs + io.known + st.states}
     units, descriptions = {}, {}
     for n, var in variables.items():
         u = _attr_string(var, "unit")

@@ -9,6 +9,7 @@ Equations are residuals ``lhs - rhs`` that keep their source span.
 """
 from __future__ import annotations
 
+import math
 import operator
 from pathlib import Path
 from typing import Mapping
@@ -152,6 +153,15 @@ _BUILTIN_CALLS = {
 }
 
 
+#: the decimal exponent of the largest float (1.8e308): a constant power beyond it is an error
+MAX_DECIMAL_EXPONENT = 308
+
+
+def _short(value: sp.Expr) -> str:
+    text = f"{float(value):g}"
+    return f"({text})" if text.startswith("-") else text
+
+
 def _number(e: ast.Number) -> sp.Expr:
     if e.is_integer:
         return sp.Integer(int(e.text))
@@ -188,6 +198,8 @@ class _Converter:
             op = e.op.lstrip(".") if e.op.startswith(".") and len(e.op) > 1 else e.op
             if op not in _BINARY:
                 raise AssertionError(op)
+            if op == "^" and a.is_Number and b.is_Number:
+                return self.constant_power(a, b, e.span)
             return _BINARY[op](a, b)
         if isinstance(e, ast.IfExpr):
             pieces = [(self.expr(v, env), self.expr(cond, env)) for cond, v in e.branches]
@@ -199,6 +211,21 @@ class _Converter:
         if isinstance(e, ast.Call):
             return self.call(e, env)
         raise TypeError(type(e).__name__)
+
+    def constant_power(self, a: sp.Expr, b: sp.Expr, span) -> sp.Expr:
+        """``a^b`` of two numbers, folded only if the result is a number (a tower such as
+        10^(10^10) would take sympy's exact arithmetic hours and gigabytes): else an error here."""
+        fa, fb = float(a), float(b)
+        if fa == 0 and fb < 0:
+            why = "is infinite (zero to a negative power)"
+        elif fa != 0 and fb * math.log10(abs(fa)) > MAX_DECIMAL_EXPONENT:
+            why = f"is larger than the largest number (about 1e{MAX_DECIMAL_EXPONENT})"
+        elif fa < 0 and not fb.is_integer():
+            why = "is not a real number (a negative number to a fractional power)"
+        else:
+            return a ** b
+        self.sink.add(f"the constant {_short(a)}^{_short(b)} {why}", span)
+        return sp.Integer(0)
 
     def reference(self, e: ast.ComponentRef, env) -> sp.Expr:
         name = e.parts[0].name if len(e.parts) == 1 else e.dotted

@@ -76,23 +76,51 @@ class SourceMap:
 SOURCES = SourceMap()
 
 
+#: the most characters of a source line a diagnostic quotes (a longer one is cut around the place)
+MAX_QUOTED = 160
+#: the most characters of a message (one quoting a megabyte-long token is cut in the middle)
+MAX_MESSAGE = 1000
+_BEFORE_PLACE = 60                       # characters quoted before the place in a cut line
+
+
+def _window(text: str, column: int) -> tuple[str, int]:
+    """At most MAX_QUOTED characters of ``text`` around ``column`` (from 1), with ``...`` where
+    it was cut, and the column of the place in what is returned."""
+    if len(text) <= MAX_QUOTED:
+        return text, column
+    start = max(0, min(column - 1 - _BEFORE_PLACE, len(text) - MAX_QUOTED))
+    piece = text[start:start + MAX_QUOTED]
+    head = "..." if start > 0 else ""
+    tail = "..." if start + MAX_QUOTED < len(text) else ""
+    return head + piece + tail, column - start + len(head)
+
+
+def _cut(message: str) -> str:
+    if len(message) <= MAX_MESSAGE:
+        return message
+    half = MAX_MESSAGE // 2
+    return f"{message[:half]}... ({len(message) - 2 * half} characters left out) ...{message[-half:]}"
+
+
 def render(diag: Diagnostic, sources: SourceMap | None = None) -> str:
-    """Render one diagnostic: location, severity, message, then the source line and a caret."""
+    """Render one diagnostic: location, severity, message (cut to MAX_MESSAGE characters), then
+    the source line (cut to MAX_QUOTED characters around the place) and a caret."""
     sources = sources or SOURCES
-    out = [f"{diag.location}: {diag.severity}: {diag.message}"]
+    out = [f"{diag.location}: {diag.severity}: {_cut(diag.message)}"]
     span = diag.span
     if span is not None and span.line > 0:
         text = sources.line(span.file, span.line)
         if text is not None:
             # one column per character, as the spans count them: tabs as one blank, control
             # characters (which the terminal would not show) as '?'
-            text = "".join(" " if c == "\t" else c if c.isprintable() else "?" for c in text)
             width = 1
             if span.end_line == span.line and span.end_column >= span.column:
                 width = span.end_column - span.column + 1
-            width = max(1, min(width, len(text) - span.column + 1))
+            text, column = _window(text, span.column)
+            text = "".join(" " if c == "\t" else c if c.isprintable() else "?" for c in text)
+            width = max(1, min(width, len(text) - column + 1))
             out.append(f"  {text}")
-            out.append("  " + " " * (span.column - 1) + "^" + "~" * (width - 1))
+            out.append("  " + " " * (column - 1) + "^" + "~" * (width - 1))
     out.extend(f"  {note}" for note in diag.notes)
     return "\n".join(out)
 

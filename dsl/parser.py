@@ -41,7 +41,35 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
     diagnostics = _with_syntax_errors(builder.diagnostics, failures, file) if failures else builder.diagnostics
     if diagnostics:
         raise MdlError(diagnostics)
+    if len(tokens) > MAX_DEPTH:          # (a tree is never deeper than its text has tokens)
+        _check_depth(tree, file)
     return tree
+
+
+#: the deepest nesting of a model's syntax tree the compiler takes (a sum of n terms is n levels
+#: deep); its passes run with the stack this needs (mdlsim.compiler.deep)
+MAX_DEPTH = 20_000
+
+
+def _check_depth(tree, file: str) -> None:
+    """Refuse a tree nested deeper than MAX_DEPTH, at the place it gets too deep (an iterative walk)."""
+    stack = [(tree, 1, None)]
+    while stack:
+        node, depth, span = stack.pop()
+        span = getattr(node, "span", None) or span            # the innermost node with a place
+        if depth > MAX_DEPTH:
+            raise MdlError(Diagnostic(f"the expression is nested more than {MAX_DEPTH} levels deep (a sum or "
+                                      "product of that many terms, or as many parentheses), more than the "
+                                      "compiler takes: split it into parts", span, file=file))
+        stack.extend((child, depth + 1, span) for child in _children(node))
+
+
+def _children(node):
+    fields = getattr(type(node), "__dataclass_fields__", None)
+    values = [getattr(node, f) for f in fields] if fields else node if isinstance(node, (list, tuple)) else ()
+    for value in values:
+        if isinstance(value, (list, tuple)) and not isinstance(value, Span) or hasattr(value, "__dataclass_fields__"):
+            yield value
 
 
 def _with_syntax_errors(found: list[Diagnostic], failures: list[ParseFailure], file: str) -> list[Diagnostic]:
@@ -59,10 +87,19 @@ def _with_syntax_errors(found: list[Diagnostic], failures: list[ParseFailure], f
     return sorted(syntax + kept, key=lambda d: (d.span.line, d.span.column) if d.span else (0, 0))
 
 
+#: the largest .mdl file read (the largest shipped one has a few kilobytes; a larger file is
+#: refused before it is read, its tokens would take gigabytes)
+MAX_FILE_BYTES = 8 << 20
+
+
 def parse_file(path: str | Path) -> ast.StoredDefinition:
-    """Parse one .mdl file (UTF-8)."""
+    """Parse one .mdl file (UTF-8, at most MAX_FILE_BYTES)."""
     path = Path(path)
     try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise MdlError(Diagnostic(f"the file has {size / 2**20:.1f} MB, more than the {MAX_FILE_BYTES >> 20} MB "
+                                      "a .mdl file may have", file=str(path)))
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
         data = exc.object

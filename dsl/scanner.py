@@ -38,18 +38,22 @@ PUNCTUATION = {
     "*": "MUL_OP", "/": "MUL_OP", ".*": "MUL_OP", "./": "MUL_OP", "^": "POW_OP", ".^": "POW_OP"}
 
 # One match per token: the blanks, line breaks and comments before it (group 1) and the token
-# (group 2: a name or quoted name, a number, an operator or punctuation, a string, a character no
-# token starts with, or the end of the text). As in grammar.lark, a quoted name stays on its line
-# and a string need not. ``P`` marks where a quantifier may be possessive (no piece can match a
-# shorter way that lets the rest match, so the possessive form matches the same), ``Q`` the run of
-# a string's plain characters, taken at once where possessive quantifiers exist (one character at
-# a time otherwise, which cannot backtrack exponentially on a string without its closing quote).
+# (group 2: a name or quoted name, a number, an operator or punctuation, a string, a run of
+# characters no token starts with (nor a digit, as ``\d`` starts a number) and blanks between
+# them (a megabyte of them is one token), a lone quote, or the end of the text). As in
+# grammar.lark, a quoted name stays on its line and a string need not. ``P`` marks where a
+# quantifier may be possessive (no piece can match a shorter way that lets the rest match,
+# so the possessive form matches the same), ``Q`` the run of a string's plain characters, taken at
+# once where possessive quantifiers exist (one character at a time otherwise, which cannot
+# backtrack exponentially on a string without its closing quote).
 TOKEN_TEMPLATE = r"""
     ((?:[ \t\f\r\n]+P|//[^\n]*P|/\*.*?\*/)*P)
     ( [A-Za-z_][A-Za-z0-9_]*P|'(?:[^'\\\r\n]|\\[^\n])+P'
     | (?:\d+P(?:\.\d*P)?|\.\d+P)(?:[eE][+-]?\d+P)?
     | :=|<=|>=|==|<>|\.[-+*/^]|[-+*/^()\[\]{};,.=:<>]
     | "(?:[^"\\]Q|\\.)*P"
+    | (?:(?!\d)[^ \t\f\r\nA-Za-z_'".:;,()\[\]{}=<>+\-*/^])+P
+      (?:[ \t\f\r]+P(?:(?!\d)[^ \t\f\r\nA-Za-z_'".:;,()\[\]{}=<>+\-*/^])+P)*P
     | [^ \t\f\r\n]
     | \Z )"""
 _POSSESSIVE = sys.version_info >= (3, 11)
@@ -214,19 +218,24 @@ def _contextual_keywords(types: list[str]) -> None:
 
 
 def _join_bad_characters(tokens: Tokens, before: list[str]) -> None:
-    """Make each run of BADCHAR tokens with only blanks between them one token."""
+    """Make each run of BADCHAR tokens with only blanks between them one token (the parts of a
+    run are joined once at its end: linear in the length of the run)."""
     keep = []
     previous = -1                                 # the BADCHAR token a run begins with, if any
+    parts: list[str] = []
     for k, type_ in enumerate(tokens.types):
-        if type_ != "BADCHAR":
-            previous = -1
-        elif previous >= 0 and _BLANKS.fullmatch(before[k]):
-            tokens.texts[previous] += before[k] + tokens.texts[k]
+        if type_ == "BADCHAR" and previous >= 0 and _BLANKS.fullmatch(before[k]):
+            parts += (before[k], tokens.texts[k])
             tokens.end_lines[previous] = tokens.end_lines[k]
             continue
-        else:
-            previous = k
+        if len(parts) > 1:
+            tokens.texts[previous] = "".join(parts)
+        previous, parts = (k, [tokens.texts[k]]) if type_ == "BADCHAR" else (-1, [])
+        if type_ == "BADCHAR":            # a run is placed at its first character
+            tokens.last_columns[k] = tokens.columns[k]
         keep.append(k)
+    if len(parts) > 1:
+        tokens.texts[previous] = "".join(parts)
     if len(keep) < len(tokens.types):
         tokens.drop(keep)
 

@@ -321,11 +321,15 @@ def _opens_call(failure, opener) -> bool:
     return k > 0 and item[k - 1].type in ("IDENT", "DER", "INITIAL_CALL", "CONNECT", "ANNOTATION")
 
 
-_SCAN = re.compile(r'//[^\n]*|/\*|"(?:[^"\\]|\\.)*"|"|\'(?:[^\'\\\n]|\\.)*\'|\'|[^/"\']+|/', re.S)
+#: a string's run of plain characters: taken at once where possessive quantifiers exist (a
+#: megabyte-long string without its closing quote is then gone through in one step, not one
+#: character at a time), else one character at a time (no exponential backtracking)
+_PLAIN = r'[^"\\]++' if sys.version_info >= (3, 11) else r'[^"\\]'
+_SCAN = re.compile(r'//[^\n]*|/\*|"(?:' + _PLAIN + r'|\\.)*"|"|\'(?:[^\'\\\n]|\\.)*\'|\'|[^/"\']+|/', re.S)
 #: a text the scan of ``precheck`` goes through without finding anything unterminated (atomic
 #: groups: each piece is the one the scan takes there, so that '/*' cannot pass as '/' and '*');
 #: Python 3.10 has no atomic groups and goes through the scan alone
-_CLEAN = re.compile(r'(?>//[^\n]*|/\*.*?\*/|"(?:[^"\\]|\\.)*"|\'(?:[^\'\\\n]|\\.)*\'|[^/"\']+|/(?!\*))*+',
+_CLEAN = re.compile(r'(?>//[^\n]*|/\*.*?\*/|"(?:[^"\\]++|\\.)*+"|\'(?:[^\'\\\n]|\\.)*\'|[^/"\']+|/(?!\*))*+',
                     re.S) if sys.version_info >= (3, 11) else None
 
 

@@ -22,6 +22,7 @@ from matplotlib.figure import Figure
 
 from .cycles import as_signal
 from .metrics import unsolved_points
+from .runtime.files import open_atomic
 
 __all__ = ["plot_runs", "plot_speed", "save_figure", "PlotStyle", "DEFAULT_UNITS"]
 
@@ -175,5 +176,6 @@ def save_figure(fig: Figure, path) -> Path:
     path = Path(path)
     if path.suffix.lower() not in _SUFFIXES:
         raise ValueError(f"cannot save a figure as {path.name!r}: use a .png, .svg or .pdf suffix")
-    fig.savefig(path, dpi=120)
+    with open_atomic(path, binary=True) as fh:   # an interrupted save leaves the previous file whole
+        fig.savefig(fh, format=path.suffix.lower().lstrip("."), dpi=120)
     return path

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .cycles import Cycle, load_cycle
+from .cycles import Cycle, CycleError, load_cycle
 from .drivers import LowpassDriver, PIDDriver, SmoothDriver, parse_driver
 from .metrics import FUEL_DENSITY, IDLE_FLOW, FuelModel, Summary, summarize
 from .runtime import Result, simulate_forward
@@ -57,13 +57,24 @@ def fuel_output(module) -> str | None:
     return None
 
 
+#: the most points of a run's output grid: 1e8 points of a few variables are gigabytes
+MAX_POINTS = 1e8
+
+
 def as_cycle(cycle) -> Cycle:
     return cycle if isinstance(cycle, Cycle) else load_cycle(cycle)
 
 
 def time_grid(cycle: Cycle, dt: float, t_end: float | None = None) -> np.ndarray:
+    """The output grid: ``dt`` apart from the cycle's start to its end (or ``t_end``)."""
+    if not (dt > 0 and np.isfinite(dt)):
+        raise ValueError(f"the output grid step dt = {dt:g} s must be a positive number")
     end = cycle.t[-1] if t_end is None else min(float(t_end), cycle.t[-1])
-    n = int(round((end - cycle.t[0]) / dt))
+    points = (end - cycle.t[0]) / dt
+    if not points <= MAX_POINTS:
+        raise ValueError(f"cycle {cycle.name!r}: {points:.3g} points of {dt:g} s from t = {cycle.t[0]:g} s to "
+                         f"{end:g} s, more than the {MAX_POINTS:.0e} a run may have")
+    n = int(round(points))
     return cycle.t[0] + dt * np.arange(n + 1)
 
 
@@ -82,10 +93,31 @@ def known_inputs(module, cycle: Cycle, t: np.ndarray, p=None, gear: str = "auto"
             values = ShiftStrategy(ratios=ratios, wheel_radius=radius).schedule(cycle)(t)
         lo, hi = module.KNOWN_LIMITS.get("gear", (None, None))
         values = np.asarray(values, dtype=float)
-        if hi is not None:
-            values = np.minimum(values, hi)        # a six-speed schedule on a five-speed box: 6th -> 5th
+        if gear == "auto" and cycle.gear is not None:
+            _check_prescribed_gears(module, cycle, lo, hi)
+        elif hi is not None:
+            values = np.minimum(values, hi)        # the strategy's six speeds on a five-speed box: 6th -> 5th
         w["gear"] = values
     return w
+
+
+def _bound(value) -> str:
+    return "-" if value is None else f"{value:g}"
+
+
+def _check_prescribed_gears(module, cycle: Cycle, lo, hi) -> None:
+    """A gear the cycle prescribes must be one the model's gearbox has: never clamped silently."""
+    gears = cycle.gear
+    bad = np.zeros(gears.shape, dtype=bool)
+    if hi is not None:
+        bad |= gears > hi
+    if lo is not None:
+        bad |= gears < lo
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise CycleError(f"cycle {cycle.name!r}: gear {int(gears[k])} at t = {cycle.t[k]:g} s, but "
+                         f"{module.MODEL}'s gear has min {_bound(lo)} and max {_bound(hi)} (give the schedule of its "
+                         "gearbox, or --gear shift for the shift strategy)")
 
 
 def _driver(spec, kind: str):
@@ -171,3 +203,46 @@ def _forward_driver(module, cycle: Cycle, spec):
         if drv.output not in module.OUTPUTS:
             drv = PIDDriver(**{**drv.__dict__, "output": speed_output(module)})
     return drv
+
+
+@dataclass(frozen=True)
+class NonFinite:
+    """The first NaN or infinite value of a run: the variable, its kind (state, input, output),
+    the time and the value, the last finite value before it, and the equation that defines it
+    (where the module gives one)."""
+
+    name: str
+    kind: str
+    t: float
+    value: float
+    before: float | None
+    equation: str = ""
+
+    def message(self, run: str) -> str:
+        prev = "" if self.before is None else f" (it was {self.before:.6g} one point before)"
+        eq = f"; {self.equation}" if self.equation else ""
+        return f"{run}: {self.kind} {self.name} is {self.value} at t = {self.t:g} s{prev}{eq}"
+
+
+def first_nonfinite(result, module=None) -> NonFinite | None:
+    """The earliest NaN or infinite value of the states, inputs and outputs of one run (None if
+    every value is finite); ``module`` adds the defining equation of an output (``EQUATIONS``)."""
+    found = None
+    for fld, kind in (("x", "state"), ("u", "input"), ("y", "output")):
+        arr = np.asarray(getattr(result, fld), dtype=float)
+        if arr.size == 0 or np.isfinite(arr).all():
+            continue
+        bad = ~np.isfinite(arr.reshape(arr.shape[0], -1, arr.shape[-1]))
+        rows, _, cols = np.nonzero(bad)
+        k = int(np.argmin(cols))
+        if found is None or cols[k] < found[0]:
+            found = (int(cols[k]), int(rows[k]), fld, kind)
+    if found is None:
+        return None
+    col, row, fld, kind = found
+    names = {"x": result.states, "u": result.inputs, "y": result.outputs}[fld]
+    series = np.asarray(getattr(result, fld), dtype=float)[row].reshape(-1, result.t.size)
+    lane = int(np.argmax(~np.isfinite(series[:, col])))
+    before = float(series[lane, col - 1]) if col > 0 else None
+    equation = dict(getattr(module, "EQUATIONS", {}) or {}).get(names[row], "")
+    return NonFinite(names[row], kind, float(result.t[col]), float(series[lane, col]), before, equation)

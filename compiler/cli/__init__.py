@@ -9,13 +9,16 @@ exits with status 1; no Python traceback reaches the user unless ``--debug`` is 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
+import os
 import sys
 from importlib import metadata
 
 from mdlsim.dsl.diagnostics import MdlError
 
-from .common import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_MODEL_ERROR, EXIT_USAGE, UsageError
+from .terminal import printable_output
+from .common import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_MODEL_ERROR, EXIT_SIGPIPE, EXIT_USAGE, UsageError
 
 #: each command's module (``mdlsim.compiler.cli.<name>``) and its line in ``mdlc --help``
 COMMANDS = {
@@ -66,8 +69,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_USAGE
+    with printable_output():
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The command's exit status; what goes wrong is printed as a message with its status."""
     try:
-        return args.func(args)
+        status = args.func(args)
+        sys.stdout.flush()               # a full disk or a closed pipe is reported here, not at exit
+        return status
+    except BrokenPipeError:
+        return _closed_pipe()
     except MdlError as err:
         print(err.render(), file=sys.stderr)
         return EXIT_MODEL_ERROR
@@ -84,10 +97,42 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("mdlc: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except OSError as err:
+        # a file that cannot be read or written (a folder given as the output, a read-only place,
+        # a full disk): the user's environment, not a bug
+        if args.debug:
+            raise
+        print(f"mdlc: error: {_os_error(err)}", file=sys.stderr)
+        return EXIT_USAGE
     except Exception as err:  # an internal error: never a traceback without --debug
         if args.debug:
             raise
         return _internal_error(err)
+
+
+def _os_error(err: OSError) -> str:
+    what = err.strerror or type(err).__name__
+    if err.errno in (errno.ENOSPC, errno.EIO, errno.EDQUOT) and err.filename is None:
+        _drop_stdout()
+        return f"cannot write the output: {what}"
+    return f"{err.filename}: {what}" if err.filename else f"{what}"
+
+
+def _closed_pipe() -> int:
+    """The reader of the standard output went away (``mdlc ... | head -1``): end quietly, as Unix
+    tools do, with the status of a process ended by SIGPIPE."""
+    _drop_stdout()
+    return EXIT_SIGPIPE
+
+
+def _drop_stdout() -> None:
+    """Send what is left in the standard output's buffer nowhere: the interpreter's last flush at
+    exit must not fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass
 
 
 def _internal_error(err: Exception) -> int:

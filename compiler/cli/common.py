@@ -13,6 +13,7 @@ EXIT_OK, EXIT_MODEL_ERROR, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
 #: summary lists the stretches; without --strict such a run exits with EXIT_OK)
 EXIT_INFEASIBLE = 4
 EXIT_INTERRUPTED = 130                   # 128 + SIGINT, as a shell reports it
+EXIT_SIGPIPE = 141                       # 128 + SIGPIPE: the reader of the output went away
 G_PER_S = 1e-3                           # --idle-flow is in g/s, the runs take kg/s
 
 #: forward runs take any scipy method; inverse runs these two by their defaults (no ``method``)

@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 
 import numpy as np
 
 from mdlsim.stdlib.drivers import parse_driver
+from mdlsim.stdlib.tabular import TableError, number, read_text
 
 from .common import UsageError, assignments
 
@@ -26,27 +28,32 @@ def simulate(module, mode: str, args: argparse.Namespace, params: dict):
 
 
 def read_table(path: str) -> tuple[list[str], np.ndarray]:
-    """A numeric CSV table: its column names (time first) and its columns as rows."""
+    """A numeric CSV table: its column names (time first) and its columns as rows; every cell a
+    finite decimal number (``mdlsim.stdlib.tabular``), or an error naming its line and column."""
     try:
-        with open(path, newline="") as fh:
-            rows = list(csv.reader(fh))
+        text = read_text(path)
     except OSError as exc:
         raise UsageError(f"cannot read {path}: {exc.strerror}") from None
-    rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
+    except TableError as exc:
+        raise UsageError(str(exc)) from None
+    rows = [(no, r) for no, r in enumerate(csv.reader(io.StringIO(text)), start=1)
+            if r and not r[0].lstrip().startswith("#")]
     if len(rows) < 3:
         raise UsageError(f"{path}: needs a header row and at least two data rows")
-    header = [h.strip() for h in rows[0]]
+    header = [h.strip() for h in rows[0][1]]
+    for no, r in rows[1:]:
+        if len(r) != len(header):
+            raise UsageError(f"{path}, line {no}: {len(r)} columns, the header has {len(header)}")
     try:
-        data = np.array([[float(c) for c in r] for r in rows[1:]], dtype=float)
-    except ValueError as exc:
-        raise UsageError(f"{path}: not a numeric table ({exc})") from None
-    if data.shape[1] != len(header):
-        raise UsageError(f"{path}: {len(header)} columns in the header, {data.shape[1]} in the rows")
+        data = np.array([[number(c, f"{path}, line {no}, column {j + 1} ({header[j]!r})") for j, c in enumerate(r)]
+                         for no, r in rows[1:]], dtype=float)
+    except TableError as exc:
+        raise UsageError(str(exc)) from None
     tcol = next((k for k, h in enumerate(header) if h.lower() in TIME_COLUMNS), None)
     if tcol is None:
         raise UsageError(f"{path}: no time column (t, time or time_s)")
     if np.any(np.diff(data[:, tcol]) <= 0):
-        bad = int(np.nonzero(np.diff(data[:, tcol]) <= 0)[0][0]) + 3
+        bad = rows[int(np.nonzero(np.diff(data[:, tcol]) <= 0)[0][0]) + 2][0]
         raise UsageError(f"{path}, line {bad}: time does not increase")
     order = [tcol] + [k for k in range(len(header)) if k != tcol]
     return [header[k] for k in order], data[:, order].T

@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from mdlsim.stdlib.progress import Progress
-from mdlsim.stdlib.simulation import CycleRun, run_cycle
+from mdlsim.stdlib.common import SimulationError
+from mdlsim.stdlib.simulation import MAX_POINTS, CycleRun, first_nonfinite, run_cycle
 
 from ..pipeline import load
 from . import signals
@@ -48,6 +49,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strict", action="store_true",
                    help=f"exit with status {EXIT_INFEASIBLE} when an inverse run has points without a solution "
                         "(beta singular, no psi^-1); without it such a run completes with status 0")
+    p.add_argument("--keep-going", action="store_true",
+                   help="write and print the results even when a variable turns NaN or infinite (a warning, "
+                        "exit status 0)")
     add_interface(p)
     p.set_defaults(func=run)
 
@@ -59,26 +63,29 @@ def run(args: argparse.Namespace) -> int:
     drivers = _drivers(args, modes)
     if args.cycle is None and not args.input and not args.ycsv:
         raise UsageError("give a drive cycle (--cycle NEDC), forward inputs (--input) or outputs (--Y)")
+    _check_grid(args)
     runs: dict[str, CycleRun] = {}
     results = {}
+    failure = None
     for mode in modes:
-        module = load(args.file, mode, options)
-        _check_parameters(module, params)
-        if args.cycle is not None:
-            runs[mode] = cycle_run = _cycle_run(module, mode, args, params, drivers[mode])
-            results[f"{mode} ({cycle_run.driver})"] = cycle_run.result
-            _print_summary(cycle_run, args.json, f"{mode} run" if len(modes) > 1 else "")
-        else:
-            results[mode] = result = signals.simulate(module, mode, args, params)
-            _print_plain(result, args.json)
+        try:
+            _run_mode(mode, args, options, params, drivers[mode], runs, results)
+        except Exception as err:
+            if not results:
+                raise
+            failure = err                # --mode both: the finished inverse run is kept and written
+            break
     if len(runs) == 2:
         _print_comparison(runs["inverse"], runs["forward"], args.json)
     if args.json:
         _print_json(runs, results)
     if args.csv:
-        _write_csv(Path(args.csv), results, args.json)
+        _write_csv(Path(args.csv), results, args.json, args.mode == "both")
     if args.plot:
         _write_plot(Path(args.plot), args, runs, results)
+    if failure is not None:
+        print("mdlc: the forward run failed; the results of the inverse run were kept", file=sys.stderr)
+        raise failure
     return _status(results, args.strict)
 
 
@@ -96,6 +103,45 @@ def _status(results: dict, strict: bool) -> int:
     print(f"mdlc: completed with infeasible stretches ({which} without a solution; the inputs are held "
           "there, see the summary)", file=sys.stderr)
     return EXIT_INFEASIBLE if strict else EXIT_OK
+
+
+def _check_grid(args: argparse.Namespace) -> None:
+    """The output grid's options, before anything is compiled."""
+    if not (args.dt > 0) or not np.isfinite(args.dt):
+        raise UsageError(f"--dt {args.dt:g}: must be a positive number of seconds")
+    if args.t_end is not None and not (np.isfinite(args.t_end) and args.t_end > 0):
+        raise UsageError(f"--t-end {args.t_end:g}: must be a positive number of seconds")
+    if args.t_end is not None and args.t_end / args.dt > MAX_POINTS:
+        raise UsageError(f"--t-end {args.t_end:g} with --dt {args.dt:g}: {args.t_end / args.dt:.3g} points, "
+                         f"more than the {MAX_POINTS:.0e} a run may have")
+
+
+def _run_mode(mode: str, args, options, params: dict, driver, runs: dict, results: dict) -> None:
+    """One run (over the cycle, or the given signals), its summary printed; a run whose values
+    turn NaN or infinite fails (exit 1) unless --keep-going."""
+    module = load(args.file, mode, options)
+    _check_parameters(module, params)
+    if args.cycle is not None:
+        cycle_run = _cycle_run(module, mode, args, params, driver)
+        _check_finite(module, mode, cycle_run.result, args.keep_going)
+        runs[mode] = cycle_run
+        results[f"{mode} ({cycle_run.driver})"] = cycle_run.result
+        _print_summary(cycle_run, args.json, f"{mode} run" if args.mode == "both" else "")
+    else:
+        result = signals.simulate(module, mode, args, params)
+        _check_finite(module, mode, result, args.keep_going)
+        results[mode] = result
+        _print_plain(result, args.json)
+
+
+def _check_finite(module, mode: str, result, keep_going: bool) -> None:
+    found = first_nonfinite(result, module)
+    if found is None:
+        return
+    text = found.message(f"{mode} run of {module.MODEL}")
+    if not keep_going:
+        raise SimulationError(f"{text}\n  (nothing written; --keep-going writes the results anyway)")
+    print(f"mdlc: warning: {text}", file=sys.stderr)
 
 
 def _drivers(args: argparse.Namespace, modes) -> dict[str, str | None]:
@@ -199,11 +245,11 @@ def _print_json(runs: dict[str, CycleRun], results: dict) -> None:
     print(json.dumps(out, indent=2, default=_json_default))
 
 
-def _write_csv(path: Path, results: dict, as_json: bool) -> None:
-    """One CSV per run (``OUT_inverse.csv``, ``OUT_forward.csv`` when there are two)."""
+def _write_csv(path: Path, results: dict, as_json: bool, both: bool) -> None:
+    """One CSV per run (``OUT_inverse.csv``, ``OUT_forward.csv`` with --mode both)."""
     paths = []
     for mode, result in results.items():
-        out = path.with_name(f"{path.stem}_{mode.split()[0]}{path.suffix}") if len(results) > 1 else path
+        out = path.with_name(f"{path.stem}_{mode.split()[0]}{path.suffix}") if both else path
         out.parent.mkdir(parents=True, exist_ok=True)
         result.to_csv(out)
         paths.append(str(out))

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..tabular import TableError, number, read_text
 from .cycle import Cycle, CycleError
 
 SPEED_UNITS = {
@@ -59,9 +60,11 @@ def _read_lines(path: Path) -> tuple[int, list[str], list[tuple[int, str]]]:
     """``(header line number, header cells, data rows (line number, text))``: blank lines and
     lines starting with ``#`` left out."""
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        text = read_text(path)
     except OSError as exc:
         raise CycleError(f"{path}: cannot read ({exc.strerror})") from None
+    except TableError as exc:
+        raise CycleError(str(exc)) from None
     lines = [(no, line) for no, line in enumerate(text.splitlines(), start=1)
              if line.strip() and not line.lstrip().startswith("#")]
     if not lines:
@@ -143,27 +146,18 @@ def _speed_scale(cols: dict, speed_unit: str | None, where_h: str) -> tuple[floa
 
 
 def _numbers(path: Path, rows: list, cols: dict, line_no: np.ndarray) -> np.ndarray:
-    """The table of the columns' values (rows × columns); every cell a finite number."""
+    """The table of the columns' values (rows × columns); every cell a finite decimal number
+    (:mod:`mdlsim.stdlib.tabular`), or an error naming its line and column."""
     records = list(csv.reader(io.StringIO("\n".join(line for _, line in rows))))
     width = max(j for j, _, _ in cols.values()) + 1
     table = np.full((len(records), width), np.nan)
     for j, _, raw in cols.values():
-        cells = [rec[j].strip() if j < len(rec) else "" for rec in records]
-        empty = np.array([c == "" for c in cells])
-        if empty.any():
-            k = int(np.argmax(empty))
-            raise CycleError(f"{path}, line {line_no[k]}: missing value in column {raw!r} (a gap)")
-        try:
-            table[:, j] = np.array(cells, dtype=float)
-        except ValueError:
-            bad = next(k for k, c in enumerate(cells) if not _is_number(c))
-            raise CycleError(f"{path}, line {line_no[bad]}: {cells[bad]!r} in column {raw!r} "
-                             "is not a number") from None
-        nan = ~np.isfinite(table[:, j])
-        if nan.any():
-            k = int(np.argmax(nan))
-            raise CycleError(f"{path}, line {line_no[k]}: {cells[k]!r} in column {raw!r} "
-                             "(a gap: values must be finite numbers)")
+        for k, rec in enumerate(records):
+            where = f"{path}, line {line_no[k]}, column {j + 1} ({raw!r})"
+            try:
+                table[k, j] = number(rec[j] if j < len(rec) else "", where)
+            except TableError as exc:
+                raise CycleError(str(exc)) from None
     return table
 
 
@@ -205,11 +199,3 @@ def _signals(path: Path, table: np.ndarray, cols: dict, line_no: np.ndarray) -> 
             raise CycleError(f"{path}, line {line_no[k]}: clutch must be 0 or 1, got {vals[k]:g}")
         kw[kind] = vals.astype(int)
     return kw
-
-
-def _is_number(cell: str) -> bool:
-    try:
-        float(cell)
-        return True
-    except ValueError:
-        return False

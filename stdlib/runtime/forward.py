@@ -12,9 +12,10 @@ import time as _time
 
 import numpy as np
 
+from ..common import SimulationError
 from . import forward_compiled, forward_scipy
 from .calls import batch_size, check_grid
-from .forward_problem import ForwardOptions, ForwardProblem, prepare_forward
+from .forward_problem import ForwardOptions, ForwardProblem, prepare_forward, undefined_with
 from .result import Result, stack_results
 
 
@@ -23,7 +24,10 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, **options) -> Result
     values) with the input ``u``: an array (n_inputs, len(t)), a callable u(t, x, y) or a driver
     (``bind(module)``, see :mod:`mdlsim.stdlib.drivers`); the options are those of
     :class:`ForwardOptions`."""
-    return _simulate(module, np.ascontiguousarray(check_grid(t)), u, p, x0, w, ForwardOptions.of(options))
+    try:
+        return _simulate(module, np.ascontiguousarray(check_grid(t)), u, p, x0, w, ForwardOptions.of(options))
+    except ArithmeticError as err:       # the parameters (1/m with m = 0) before the integration
+        raise SimulationError(undefined_with(module, p, err)) from None
 
 
 def _simulate(module, t: np.ndarray, u, p, x0, w, options: ForwardOptions) -> Result:

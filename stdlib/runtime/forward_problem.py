@@ -196,3 +196,28 @@ def bad_states(module, x) -> str:
     """Which states are not finite in ``x``, for a message."""
     bad = [n for n, v in zip(module.STATES, x) if not np.isfinite(v)]
     return "non-finite: " + ", ".join(bad) if bad else "the states were finite just before"
+
+
+_ARITHMETIC = {ZeroDivisionError: "a division by zero", OverflowError: "a result too large for a number"}
+
+
+def _why(err: BaseException) -> str:
+    return _ARITHMETIC.get(type(err), f"{type(err).__name__}: {err}")
+
+
+def undefined_at(module, t: float, x, err: BaseException) -> str:
+    """The message of a right-hand side that cannot be evaluated (a division by zero, a result
+    too large for a float): when, the states there, and why."""
+    states = ", ".join(f"{n} = {float(v):.6g}" for n, v in zip(module.STATES, x))
+    return (f"the model cannot be evaluated at t = {t:.6g} s ({_why(err)}) with {states}: a parameter or a "
+            "state has a value the equations are not defined for (a zero divisor, a solution that grows "
+            "without bound)")
+
+
+def undefined_with(module, p, err: BaseException) -> str:
+    """The message of a model that cannot be evaluated with the parameters ``p``: why, and the
+    parameters given as zero (the likely divisors)."""
+    zeros = [n for n, v in (p or {}).items() if np.size(v) and np.all(np.asarray(v, dtype=float) == 0)]
+    hint = f" ({', '.join(zeros)} = 0)" if zeros else ""
+    return (f"{module.MODEL} cannot be evaluated ({_why(err)}) with the parameters given{hint}: "
+            "a parameter has a value the equations are not defined for")

@@ -13,7 +13,7 @@ from typing import Callable
 import numpy as np
 
 from ..common import SimulationError
-from .forward_problem import ForwardProblem, bad_states, forward_result
+from .forward_problem import ForwardProblem, bad_states, forward_result, undefined_at
 from .newton import numeric_jacobian
 from .result import Result
 from .signals import TabulatedSignal
@@ -120,7 +120,10 @@ def _rhs_function(run: _Integration, wv: tuple, mode) -> Callable:
         yl = y.tolist()
         x, z = yl[:n_x], y[n_x:]
         uu = inputs_at(s, x, z, wv, mode)
-        dx = rhs_s(s, x, uu, wv, P, mode, guess)
+        try:
+            dx = rhs_s(s, x, uu, wv, P, mode, guess)
+        except ArithmeticError as err:       # 1/k with k = 0, a power past the largest float
+            raise SimulationError(undefined_at(problem.module, s, x, err)) from None
         if mode is not None and not np.isfinite(dx).all():
             # a trial point beyond a switching surface, outside the frozen branch's domain:
             # evaluate the branch that holds there (the event logic stops at the surface)

@@ -13,9 +13,11 @@ import time as _time
 
 import numpy as np
 
+from ..common import SimulationError
 from . import feasibility, inverse_compiled, inverse_numpy, zerodynamics
 from .inverse_problem import InverseOptions, InverseProblem, check_finite, inverse_result, prepare_inverse
 from .inverse_problem import states_and_inputs
+from .forward_problem import undefined_with
 from .linalg import solve_decoupling
 from .result import Result
 
@@ -30,18 +32,21 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, **options) -> Resu
     prescribed outputs ``Y`` (dict name -> (r + 1, len(t))), from η(t0) = ``eta0``; the options
     are those of :class:`InverseOptions`."""
     started = _time.perf_counter()
-    problem = prepare_inverse(module, t, Y, p, w, InverseOptions.of(options))
     stats: dict = {"wall_time": 0.0}
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        if module.ETA:
-            eta, x, u = _with_zero_dynamics(problem, eta0, stats)
-        else:
-            eta, (x, u) = None, _algebraic(problem, stats)
-        feasible = feasibility.assess(module, x, u)
-        if problem.options.strict or np.any(np.all(feasible.unsolved, axis=-1)):
-            check_finite(problem, x, u)        # (a run without a solution anywhere has nothing to hold)
-        eta, x, u = _continued(feasible, eta, x, u)
-        y = _outputs(problem, x, u, stats)
+    try:
+        problem = prepare_inverse(module, t, Y, p, w, InverseOptions.of(options))
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            if module.ETA:
+                eta, x, u = _with_zero_dynamics(problem, eta0, stats)
+            else:
+                eta, (x, u) = None, _algebraic(problem, stats)
+            feasible = feasibility.assess(module, x, u)
+            if problem.options.strict or np.any(np.all(feasible.unsolved, axis=-1)):
+                check_finite(problem, x, u)    # (a run without a solution anywhere has nothing to hold)
+            eta, x, u = _continued(feasible, eta, x, u)
+            y = _outputs(problem, x, u, stats)
+    except ArithmeticError as err:       # plain floats: 1/r with r = 0 raises, as arrays would not
+        raise SimulationError(undefined_with(module, p, err)) from None
     stats["wall_time"] = _time.perf_counter() - started
     stats.setdefault("steps", len(problem.t))
     stats["infeasible_points"] = unsolved = int(np.count_nonzero(feasible.unsolved))

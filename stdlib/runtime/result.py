@@ -8,6 +8,8 @@ from typing import Callable, Mapping
 
 import numpy as np
 
+from .files import open_atomic
+
 
 @dataclass
 class Result:
@@ -99,10 +101,12 @@ class Result:
                       infeasible_reason=row(self.infeasible_reason))
 
     def to_csv(self, path: str | Path) -> Path:
+        """Write the columns (see :meth:`columns`) to ``path``, atomically: an interrupted write
+        leaves the previous file whole (:func:`.files.open_atomic`)."""
         path = Path(path)
         cols = self.columns()
         data = np.vstack([np.asarray(c, dtype=float) for c in cols.values()]).T
-        with path.open("w", newline="") as fh:
+        with open_atomic(path, newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(list(cols))
             for row in data:

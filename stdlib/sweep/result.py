@@ -11,6 +11,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..runtime.files import open_atomic
 from .measures import METRICS
 
 
@@ -76,7 +77,7 @@ class SweepResult:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         names = list(self.columns)
-        with path.open("w", newline="") as fh:
+        with open_atomic(path, newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(names + ["error"])
             cols = [self.columns[n] for n in names]

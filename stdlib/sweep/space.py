@@ -21,6 +21,9 @@ class SweepError(ValueError):
 
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+#: the most parameter sets of a sweep, checked before any is built (a set's row of metrics and
+#: parameters is some 100 bytes; ten million of them, a gigabyte)
+MAX_SETS = 10_000_000
 
 
 def _number(text: str, where: str) -> float:
@@ -61,6 +64,8 @@ def _range(item: str, where: str) -> list[float]:
     if not re.fullmatch(r"\+?\d+", c):
         raise SweepError(f"{where}: the count of {item!r} must be a whole number, got {c!r}")
     count = int(c)
+    if count > MAX_SETS:
+        raise SweepError(f"{where}: {count} values, more than the {MAX_SETS:,} parameter sets a sweep may have")
     if count < 1:
         raise SweepError(f"{where}: the count of {item!r} must be at least 1")
     if count == 1 and start != stop:
@@ -133,6 +138,10 @@ class ParamSpace:
             if ax.name in seen:
                 raise SweepError(f"--param {ax.name}: given twice (give all its values in one --param)")
             seen.add(ax.name)
+        size = math.prod(len(ax) for ax in axes)
+        if size > MAX_SETS:
+            raise SweepError(f"the parameter space {' x '.join(f'{ax.name} ({len(ax)})' for ax in axes)} has "
+                             f"{size:.3g} sets, more than the {MAX_SETS:,} a sweep may have")
         base = {normalise_name(k): float(v) for k, v in dict(base or {}).items()}
         both = seen & set(base)
         if both:

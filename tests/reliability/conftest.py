@@ -1,0 +1,54 @@
+"""Fixtures of the reliability tests (issue 17: bad input, faults, other users, limits)."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+MODEL = """
+model Decay "x' = -a x + u, with an extra output"
+  parameter Real a = 0.5;
+  input Real u(start=0);
+  output Real x(start=2);
+equation
+  der(x) = -a*x + u;
+end Decay;
+"""
+
+
+@pytest.fixture(autouse=True)
+def _private_cache(tmp_path, monkeypatch):
+    """Each test its own empty module cache (never the user's), no MDLPATH."""
+    monkeypatch.setenv("MDLSIM_CACHE", str(tmp_path / "cache"))
+    monkeypatch.delenv("MDLPATH", raising=False)
+
+
+@pytest.fixture
+def cli(capsys):
+    """cli(*argv) -> (exit status, stdout, stderr) of ``mdlc`` in this process."""
+    from mdlsim.compiler.cli import main
+
+    def run(*argv):
+        rc = main([str(a) for a in argv])
+        out, err = capsys.readouterr()
+        return rc, out, err
+
+    return run
+
+
+def write_model(folder: Path, name: str, text: str) -> Path:
+    path = folder / f"{name}.mdl"
+    path.write_text(text)
+    return path
+
+
+def mdlc(*argv, timeout: float = 120, **kw) -> subprocess.CompletedProcess:
+    """``mdlc`` in a child process (its exit status, stdout and stderr as text)."""
+    env = dict(os.environ, **kw.pop("env", {}))
+    return subprocess.run([sys.executable, "-m", "mdlsim.compiler.cli", *map(str, argv)], cwd=kw.pop("cwd", ROOT),
+                          env=env, capture_output=True, text=True, timeout=timeout, **kw)
