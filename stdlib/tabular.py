@@ -39,7 +39,7 @@ def read_text(path) -> str:
 def reason(cell: str) -> str | None:
     """Why ``cell`` (stripped) is not a finite decimal number, or None if it is one."""
     if not NUMBER.fullmatch(cell):
-        return "is not a number" if cell else "is empty (a gap)"
+        return "is not a number" if cell else "is empty: a missing value (a gap)"
     if not math.isfinite(float(cell)):
         return "is too large for a number (its magnitude exceeds 1.8e308)"
     return None

@@ -15,7 +15,7 @@ from .conftest import MODEL, write_model
     ("1_0", "'1_0' is not a number"),                                   # Python's float() reads 10
     ("1e999999", "'1e999999' is too large for a number"),              # float() reads inf
     ("nan", "'nan' is not a number"), ("inf", "'inf' is not a number"), ("-Infinity", "is not a number"),
-    ("", "'' is empty (a gap)"), ("0x10", "'0x10' is not a number"),
+    ("", "'' is empty: a missing value (a gap)"), ("0x10", "'0x10' is not a number"),
 ])
 def test_cycle_file_cells(tmp_path, cell, why):
     path = tmp_path / "c.csv"

@@ -192,9 +192,9 @@ def test_csv_speed_unit_by_option(tmp_path):
     ("time [fortnights],speed_kmh\n0,1\n", 1, "unknown time unit 'fortnights'"),
     ("time_s,speed_kmh\n0,0\n1,5\n1,6\n", 4, "does not increase"),
     ("time_s,speed_kmh\n0,0\n2,5\n1,6\n", 4, "does not increase"),
-    ("time_s,speed_kmh\n0,0\n1,\n2,6\n", 3, "missing value in column 'speed_kmh'"),
+    ("time_s,speed_kmh\n0,0\n1,\n2,6\n", 3, "column 2 ('speed_kmh'): '' is empty: a missing value (a gap)"),
     ("time_s,speed_kmh\n0,0\n1\n2,6\n", 3, "missing value"),
-    ("time_s,speed_kmh\n0,0\n1,nan\n2,6\n", 3, "a gap"),
+    ("time_s,speed_kmh\n0,0\n1,nan\n2,6\n", 3, "column 2 ('speed_kmh'): 'nan' is not a number"),
     ("time_s,speed_kmh\n0,0\n1,abc\n2,6\n", 3, "not a number"),
     ("time_s,speed_kmh\n0,0\n1,1\n2,2\n3,3\n40,3\n41,0\n", 6, "gap of 37 s after t = 3 s"),
     ("time_s,speed_kmh\n0,0\n1,-2\n", 3, "negative speed -2 kmh"),
@@ -205,7 +205,7 @@ def test_bad_csv(tmp_path, text, line, cause):
     with pytest.raises(CycleError) as err:
         read_cycle_csv(p)
     msg = str(err.value)
-    assert f"bad.csv, line {line}:" in msg, msg
+    assert f"bad.csv, line {line}:" in msg or f"bad.csv, line {line}, column " in msg, msg
     assert cause in msg, msg
 
 
