@@ -277,16 +277,20 @@ class Flattener:
     def _component(self, inst: _Instance, stack: tuple[str, ...], parent: Contents) -> None:
         """A variable of a built-in type (through short type definitions), or a nested instance."""
         comp, name = inst.comp, inst.name
-        type_rc, type_mods = self._resolve_type(inst)
+        type_rc, type_mods, chain = self._resolve_type(inst)
         if type_rc is None:
             return
         if type_rc.is_builtin:
             mod = inst.mod
             for m, trc in type_mods:
                 mod = merge(mod, _mod_tree_from(m, _NameTable(self, None, ""), trc))
-            self._scalar(replace(inst, mod=mod), type_rc.name)
-            if name not in self.var_index and f"{name}[1]" not in self.var_index:
+            comp = _with_short_prefixes(comp, chain)
+            self._scalar(replace(inst, comp=comp, mod=mod), type_rc.name)
+            if name not in self.var_index and name not in self.array_dims:
                 self.unresolved.add(name)       # rejected with a diagnostic
+            elif any(c.cls.kind == "connector" for c in chain) and not comp.dims:
+                # connector RealInput = input Real: a connector that is one variable
+                self.connectors[name] = (chain[0].name, [("", comp.flow)])
             return
         if comp.dims:
             self.sink.add(f"arrays of components are not supported ('{comp.name}' of type '{comp.type_name}')",
@@ -303,26 +307,29 @@ class Flattener:
 
     def _resolve_type(self, inst: _Instance):
         """The component's class, short type definitions (type Torque = Real(unit="N.m")) followed
-        down to a built-in, and their modifiers; (None, ()) after reporting a lookup failure."""
+        down to a built-in, their modifiers and the short classes on the way; (None, (), ()) after
+        reporting a lookup failure."""
         comp = inst.comp
         try:
             type_rc = self.loader.lookup(comp.type_name, inst.owner.inner_scope, comp.type_span)
         except MdlError as err:
             self.sink.extend(err)
             self.unresolved.add(inst.name)
-            return None, ()
+            return None, (), ()
         type_mods: list[tuple[ast.Modification, ResolvedClass]] = []
         seen = set()
+        chain: list[ResolvedClass] = []
         while not type_rc.is_builtin and type_rc.cls.short_base is not None and type_rc.name not in seen:
             seen.add(type_rc.name)
+            chain.append(type_rc)
             type_mods.extend((m, type_rc) for m in type_rc.cls.short_modifications)
             try:
                 type_rc = self.loader.lookup(type_rc.cls.short_base, _outer_scope(type_rc), type_rc.cls.name_span)
             except MdlError as err:
                 self.sink.extend(err)
                 self.unresolved.add(inst.name)
-                return None, ()
-        return type_rc, type_mods
+                return None, (), ()
+        return type_rc, type_mods, tuple(chain)
 
     def _attributes(self, mod: ModNode | None, type_name: str) -> tuple[tuple[str, ast.Expr], ...]:
         """The attributes (start, unit, ...) a modification sets on a variable of a built-in type."""
@@ -492,16 +499,16 @@ class Flattener:
                 else:
                     first = members[0][0]
                     for c, _ in members[1:]:
+                        a, b = _member(first, var), _member(c, var)
                         self.equations.append(FlatEquation(
-                            lhs=_ref(f"{first}.{var}", span), rhs=_ref(f"{c}.{var}", span), span=span,
-                            origin="connect", text=f"{first}.{var} = {c}.{var}"))
+                            lhs=_ref(a, span), rhs=_ref(b, span), span=span, origin="connect", text=f"{a} = {b}"))
         # flows of connectors that are not connected from the outside are zero
         for name, (cls, variables) in sorted(self.connectors.items()):
             if name in inside_connected:
                 continue
             for var, is_flow in variables:
                 if is_flow:
-                    full = f"{name}.{var}"
+                    full = _member(name, var)
                     var_obj = self.var_index.get(full)
                     span = var_obj.span if var_obj else ast.NOWHERE
                     self.equations.append(FlatEquation(
@@ -909,7 +916,7 @@ def _flow_sum(var: str, members: list[tuple[str, bool]], span: Span) -> FlatEqua
     """The sum of a flow over a connection set is zero (inside connectors +, outside -)."""
     total: ast.Expr | None = None
     for c, inside in members:
-        ref = _ref(f"{c}.{var}", span)
+        ref = _ref(_member(c, var), span)
         if total is None:
             total = ref if inside else ast.UnaryOp("-", ref, span)
         else:
@@ -934,6 +941,17 @@ def _check_bounds(part: ast.RefPart, indices: list[int], dims: tuple[int, ...] |
             raise ArrayError(f"index {k} of '{part.name}' is out of its bounds 1..{n}", part.span)
 
 
+def _with_short_prefixes(comp: ast.Component, chain: tuple[ResolvedClass, ...]) -> ast.Component:
+    """A component of a short class (``connector RealInput = input Real``) with the flow, the
+    variability and the causality the class gives, where the declaration gives none."""
+    prefixes = [c.cls.short_prefix for c in chain if c.cls.short_prefix is not None]
+    if not prefixes:
+        return comp
+    pick = lambda attr: next((getattr(p, attr) for p in prefixes if getattr(p, attr)), None)  # noqa: E731
+    return replace(comp, flow=comp.flow or bool(pick("flow")), variability=comp.variability or pick("variability"),
+                   causality=comp.causality or pick("causality"))
+
+
 def _with_end(node, size: ast.Number):
     """A subscript with each 'end' (not one inside a nested subscript) replaced by ``size``."""
     if isinstance(node, ast.End):
@@ -950,6 +968,11 @@ def _with_end(node, size: ast.Number):
 
 def _ref(name: str, span: Span) -> ast.ComponentRef:
     return ast.ComponentRef((ast.RefPart(name, (), span),), span)
+
+
+def _member(connector: str, var: str) -> str:
+    """The flat name of a connector's variable (the connector itself when it is one variable)."""
+    return f"{connector}.{var}" if var else connector
 
 
 def _join(prefix: str, name: str) -> str:

@@ -56,3 +56,17 @@ def test_an_encapsulated_class_does_not_see_its_enclosing_classes():
 def test_a_class_the_file_does_not_have_is_named_with_the_nested_names():
     assert messages(model_path("NestedPackages.mdl"), "Circuits.Examples.LR") == [
         (0, 0, "no class 'Circuits.Examples.LR' in this file (did you mean 'Circuits.Examples.RL'?)")]
+
+
+def test_short_connector_classes_connect_like_connectors():
+    res = simulate(model_path("ShortClasses.mdl"), "Blocks.Loop", t_end=1.0)
+    assert relative_error(res["i.y"], np.exp(-2*res.t)) < RTOL
+
+
+def test_a_short_connector_class_gives_its_causality():
+    from .helpers import forward
+    mod = forward(model_path("ShortClasses.mdl"), "Blocks.Open")
+    assert mod.INPUTS == ("u",) and mod.OUTPUTS == ("y",)
+    t = np.linspace(0, 1, 11)
+    res = mod.simulate(t, np.sin(t)[None, :])
+    assert relative_error(res["y"], 3*np.sin(t)) < RTOL
