@@ -293,9 +293,11 @@ class Flattener:
                 self.connectors[name] = (chain[0].name, [("", comp.flow)])
             return
         if comp.dims:
-            self.sink.add(f"arrays of components are not supported ('{comp.name}' of type '{comp.type_name}')",
-                          comp.name_span)
-            self.unresolved.add(name)
+            try:
+                self._component_array(inst, type_rc, stack, parent)
+            except ArrayError as err:
+                self.sink.add(err.message, err.span or comp.name_span)
+                self.unresolved.add(name)
             return
         if inst.mod is not None and inst.mod.value is not None:
             self.sink.add(f"component '{comp.name}' of type '{comp.type_name}' cannot be given a value; "
@@ -304,6 +306,19 @@ class Flattener:
         if parent.kind in ("connector", "record") and name.rpartition(".")[0] in self.connectors:
             self.sink.add("connectors containing other connectors or records are not supported", comp.span)
         self._instantiate(type_rc, name, inst.mod, stack, top_level=False, span=comp.span)
+
+    def _component_array(self, inst: _Instance, type_rc: ResolvedClass, stack: tuple[str, ...],
+                         parent: Contents) -> None:
+        """An array of components, ``Resistor r[n](R = {1, 2, 3})``: one instance per element,
+        ``r[1]``, ``r[2]``, each modifier value given for all elements or element by element."""
+        dims = self._dimensions(inst, None)
+        self.array_dims[inst.name] = dims
+        element = replace(inst.comp, dims=())
+        for k in np.ndindex(dims):
+            index = tuple(i + 1 for i in k)
+            mod = _element_modification(inst.mod, k, dims, self.arrays) if inst.mod is not None else None
+            self._component(replace(inst, comp=element, name=element_name(inst.name, index), mod=mod), stack,
+                            parent)
 
     def _resolve_type(self, inst: _Instance):
         """The component's class, short type definitions (type Torque = Real(unit="N.m")) followed
@@ -737,9 +752,10 @@ class _NameTable:
         func = ast.ComponentRef((ast.RefPart(qualified, (), expr.func.span),), expr.func.span)
         return replace(expr, func=func, args=args, named_args=named)
 
-    def _element_ref(self, expr: ast.ComponentRef, owner: ResolvedClass) -> ast.Expr:
+    def _element_ref(self, expr: ast.ComponentRef, owner: ResolvedClass, record: bool = True):
         """An element's flat name: constant subscripts become part of it (``x[2]``, ``A[1,3]``); a
-        slice, or a subscript that is an array, stays on the last part for the scalariser."""
+        slice, or a subscript that is an array, stays on the last part for the scalariser. With
+        ``record`` a reference (checked at the end), else the flat name (a str) or the slice."""
         flat = self.prefix
         last = len(expr.parts) - 1
         for k, part in enumerate(expr.parts):
@@ -755,10 +771,13 @@ class _NameTable:
                 _check_bounds(part, indices, self.f.array_dims.get(flat))
                 flat = element_name(flat, tuple(indices))
             elif k == last:
-                self.f.pending_refs.append((flat, expr.span, expr.dotted))
+                if record:
+                    self.f.pending_refs.append((flat, expr.span, expr.dotted))
                 return ast.ComponentRef((ast.RefPart(flat, subs, part.span),), expr.span)
             else:
                 raise ArrayError(f"the index of '{part.name}' must be a constant integer", part.span)
+        if not record:
+            return flat
         self.f.pending_refs.append((flat, expr.span, expr.dotted))
         return _ref(flat, expr.span)
 
@@ -836,15 +855,21 @@ class _NameTable:
             prefix = prefix.rpartition(".")[0]
 
     def connector_ref(self, ref: ast.ComponentRef, owner: ResolvedClass) -> tuple[str, bool] | None:
-        """(flat connector name, inside?) for one side of a connect()."""
-        if ref.has_subscripts:
-            self.f.sink.add("connect() of array elements is not supported", ref.span)
-            return None
+        """(flat connector name, inside?) for one side of a connect(); an element of an array of
+        components or connectors by constant subscripts (``connect(r[i].n, r[i + 1].p)`` in a for)."""
         first = ref.parts[0].name
         if first not in self.element_names():
             self.f.sink.add(f"undefined connector '{ref.dotted}'{suggest(first, self.element_names())}", ref.span)
             return None
-        flat = _join(self.prefix, ref.dotted)
+        try:
+            flat = self._element_ref(ref, owner, record=False)
+        except ArrayError as err:
+            self.f.sink.add(err.message, err.span or ref.span)
+            return None
+        if not isinstance(flat, str):
+            self.f.sink.add("connect() of whole arrays or slices is not supported: connect the elements in a "
+                            "for-equation", ref.span)
+            return None
         inside = len(ref.parts) > 1
         self.f.pending_connectors.append((flat, ref.span, ref.dotted))
         return flat, inside
@@ -939,6 +964,27 @@ def _check_bounds(part: ast.RefPart, indices: list[int], dims: tuple[int, ...] |
     for k, n in zip(indices, dims):
         if not 1 <= k <= n:
             raise ArrayError(f"index {k} of '{part.name}' is out of its bounds 1..{n}", part.span)
+
+
+def _element_modification(mod: ModNode, k: tuple[int, ...], dims: tuple[int, ...], arrays) -> ModNode:
+    """The modification of element ``k`` (0-based) of an array of components: a value that is an
+    array of the array's size is taken element by element, any other value is for every element."""
+    value = mod.value
+    if value is not None:
+        expanded = arrays.expand(value)
+        if isinstance(expanded, np.ndarray) and expanded.shape[:len(dims)] == dims:
+            value = expanded[k]
+            if isinstance(value, np.ndarray):
+                value = _array_literal(value, mod.span)
+    children = {name: _element_modification(child, k, dims, arrays) for name, child in mod.children.items()}
+    return ModNode(value, mod.span, children)
+
+
+def _array_literal(values: np.ndarray, span: Span) -> ast.ArrayLit:
+    """An array of scalar expressions as nested {...} literals."""
+    if values.ndim == 1:
+        return ast.ArrayLit(tuple(values), span)
+    return ast.ArrayLit(tuple(_array_literal(v, span) for v in values), span)
 
 
 def _with_short_prefixes(comp: ast.Component, chain: tuple[ResolvedClass, ...]) -> ast.Component:

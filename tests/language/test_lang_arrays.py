@@ -84,3 +84,22 @@ def test_array_errors_are_located_and_named(tmp_path, text, expected):
     path.write_text("model Bad\n  " + text + "\nend Bad;\n")
     got = messages(str(path))
     assert expected in [(line - 1, col, msg) for line, col, msg in got], got
+
+
+def test_arrays_of_components_connected_in_a_for_equation():
+    res = simulate(model_path("ComponentArrays.mdl"), "Ladder.RCLadder", t_end=5.0)
+    R, C, V = np.array([1, 2, 3.0]), np.array([0.5, 1, 2.0]), 4.0
+    M = np.zeros((3, 3))
+    for i in range(3):
+        M[i, i] -= 1/R[i]
+        if i > 0:
+            M[i, i - 1] += 1/R[i]
+        if i + 1 < 3:
+            M[i, i] -= 1/R[i + 1]
+            M[i, i + 1] += 1/R[i + 1]
+    M /= C[:, None]
+    b = np.array([V/(R[0]*C[0]), 0, 0])
+    steady = -np.linalg.solve(M, b)
+    v = steady[:, None] + linear_solution(M, -steady, res.t)
+    for i in range(3):
+        assert relative_error(res[f"C[{i + 1}].v"], v[i]) < RTOL
