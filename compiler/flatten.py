@@ -880,10 +880,11 @@ class _FunctionNames(_NameTable):
 
     def __init__(self, flattener: Flattener, contents: Contents):
         super().__init__(flattener, contents, "")
+        self.loop_names: list[str] = []         # the indices of the for-loops being read
 
     def ref(self, expr: ast.ComponentRef, owner: ResolvedClass) -> ast.Expr:
         name = expr.dotted
-        if name in self.element_names() and not expr.has_subscripts:
+        if name in self.element_names() and not expr.has_subscripts or name in self.loop_names:
             return expr
         if name in BUILTIN_NAMES:
             self.f.sink.add("functions cannot use 'time'; pass it as an input", expr.span)
@@ -905,6 +906,18 @@ class _FunctionNames(_NameTable):
                 if comp.causality == "input":
                     self.f.sink.add(f"cannot assign to the input '{target.dotted}'", target.span)
             return replace(stmt, value=self.qualify(stmt.value, owner))
+        if isinstance(stmt, ast.ForStatement):
+            indices = tuple(replace(i, range=self.qualify(i.range, owner) if i.range is not None else None)
+                            for i in stmt.indices)
+            self.loop_names.extend(i.name for i in indices)
+            try:
+                body = tuple(self.statement(s, owner) for s in stmt.body)
+            finally:
+                del self.loop_names[len(self.loop_names) - len(indices):]
+            return replace(stmt, indices=indices, body=body)
+        if isinstance(stmt, ast.WhileStatement):
+            return replace(stmt, condition=self.qualify(stmt.condition, owner),
+                           body=tuple(self.statement(s, owner) for s in stmt.body))
         branches = tuple((self.qualify(c, owner), tuple(self.statement(s, owner) for s in body))
                          for c, body in stmt.branches)
         return replace(stmt, branches=branches, else_=tuple(self.statement(s, owner) for s in stmt.else_))

@@ -364,6 +364,12 @@ class _Converter:
             if isinstance(s, ast.Assignment):
                 env[s.target.dotted] = self.expr(s.value, env)
                 continue
+            if isinstance(s, ast.ForStatement):
+                self._for_loop(s.indices, s.body, env)
+                continue
+            if isinstance(s, ast.WhileStatement):
+                self._while_loop(s, env)
+                continue
             # if-statement: run every branch on a copy, merge assigned values with Piecewise
             branch_envs = []
             conds = []
@@ -375,6 +381,59 @@ class _Converter:
             else_env = dict(env)
             self.statements(s.else_, else_env)
             _merge_branches(env, conds, branch_envs, else_env)
+
+
+    def _for_loop(self, indices, body, env: dict[str, sp.Expr]) -> None:
+        """``for i in a:b loop ... end for``, run once per value of ``i``: its range must be known
+        when the function is inlined (numbers, constants, sizes)."""
+        index, rest = indices[0], indices[1:]
+        values = self._range_values(index, env)
+        if values is None:
+            return
+        saved = env.get(index.name)
+        for value in values:
+            env[index.name] = value
+            if rest:
+                self._for_loop(rest, body, env)
+            else:
+                self.statements(body, env)
+        if saved is None:
+            env.pop(index.name, None)
+        else:
+            env[index.name] = saved
+
+    def _range_values(self, index: ast.ForIndex, env=None) -> list | None:
+        r = index.range
+        if isinstance(r, ast.Range):
+            bounds = [self.expr(e, env) if e is not None else sp.Integer(1) for e in (r.start, r.step, r.stop)]
+            if not all(b.is_number for b in bounds):
+                self.sink.add(f"the range of the for-loop over '{index.name}' must be known when the function is "
+                              "inlined (numbers, constants, parameters)", r.span)
+                return None
+            start, step, stop = (sp.nsimplify(b) for b in bounds)
+            count = int(sp.floor((stop - start) / step)) + 1 if step != 0 else 0
+            return [start + k * step for k in range(max(count, 0))]
+        self.sink.add(f"the for-loop over '{index.name}' needs a range a:b", getattr(r, "span", index.span))
+        return None
+
+    def _while_loop(self, s: ast.WhileStatement, env: dict[str, sp.Expr]) -> None:
+        """``while c loop ... end while``, run while ``c`` is true: ``c`` must be decided when the
+        function is inlined (a counter, not a value of the model's variables)."""
+        for _ in range(MAX_WHILE_ITERATIONS):
+            condition = self.expr(s.condition, env)
+            if condition is sp.false:
+                return
+            if condition is not sp.true:
+                self.sink.add("the condition of this while-loop depends on the model's variables: the function "
+                              "cannot be inlined (only loops whose condition is decided by numbers and counters)",
+                              s.span)
+                return
+            self.statements(s.body, env)
+        self.sink.add(f"this while-loop runs more than {MAX_WHILE_ITERATIONS} times", s.span)
+
+
+#: the most iterations of a while-loop executed when a function is inlined
+MAX_WHILE_ITERATIONS = 100_000
 
 
 def _merge_branches(env: dict, conds: list, branch_envs: list[dict], else_env: dict) -> None:
