@@ -1,6 +1,6 @@
 """Compile time against model size (issue 14): a heat rod of n cells written with for-equations,
-each cell with 10 scalar equations (its temperature, the heat flows through its two faces, and a
-chain of algebraic quantities), compiled cold (a fresh process, no module cache) to a forward
+each cell with 9 scalar equations (its temperature, the heat flow through its left face, and a
+chain of 7 algebraic quantities; 9 n + 2 in all), compiled cold (a fresh process, no module cache) to a forward
 module, for several n. Run from the repository root:
 
     python bench/bench_scale.py [--cells 100 200 500 1000] [--timeout 1800]
@@ -23,8 +23,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-#: scalar equations per cell of the generated rod
-EQUATIONS_PER_CELL = 10
+#: scalar equations per cell of the generated rod (and 2 more: the flow out of the right end, Qsum)
+EQUATIONS_PER_CELL = 9
 
 ROD = """model Rod "a heat rod of {n} cells, {per} equations each"
   parameter Integer n = {n};
@@ -97,7 +97,7 @@ def table(rows: list[dict], skipped: list[int]) -> list[str]:
              "|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['cells']} | {r['equations']} | {r['states']} | {r['flatten']:.2f} | {r['total']:.2f} |")
-    lines += [f"| {c} | {c * EQUATIONS_PER_CELL + 1} | | | over the time limit |" for c in skipped]
+    lines += [f"| {c} | {c * EQUATIONS_PER_CELL + 2} | | | over the time limit |" for c in skipped]
     return lines
 
 
@@ -125,7 +125,8 @@ def main(argv=None) -> None:
             f"`python bench/bench_scale.py --cells {' '.join(map(str, args.cells))}` at {revision}, "
             f"{time.strftime('%Y-%m-%d %H:%M')}, Python {platform.python_version()}, {os.cpu_count()} CPUs "
             "(a machine shared with other jobs: the times are wall times).", "",
-            f"A heat rod of n cells, {EQUATIONS_PER_CELL} scalar equations each, written with for-equations; "
+            f"A heat rod of n cells, {EQUATIONS_PER_CELL} scalar equations each and 2 more, written with "
+            "for-equations; "
             "each size compiled cold in a fresh process (imports not counted) to a forward module.", ""]
     text += table(rows, skipped)
     text += ["", f"Fitted exponent (total time against equations, {rows[0]['equations']} to "
