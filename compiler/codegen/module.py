@@ -12,6 +12,7 @@ import sympy as sp
 from ..algebra import Assignment, NewtonBlock
 from ..ir import InitialSystem
 from ..statespace import StateSpace
+from ..symbolic import TIME
 from .emit import BlockEmitter
 from .layout import constant, identifiers
 from .names import Names, comment_text, py_literal
@@ -230,6 +231,29 @@ def _interface_constants(ss: StateSpace, mode: str, origin: Origin) -> list[str]
     return [line for name, value in values for line in constant(name, value)]
 
 
+def time_dependent_events(ss: StateSpace) -> tuple[bool, ...]:
+    """For each event condition, whether its zero-crossing function depends on time itself other
+    than linearly between events (``sin(2*pi*time) > 0``; not ``time < 1``), also through the
+    blocks: the solver's error control does not see that dependence, so the forward runtime
+    integrates such a function along with the states to keep its steps short enough."""
+    closed: dict = {}
+    implicit: set = set()
+    for b in ss.blocks:
+        if isinstance(b, Assignment):
+            if b.expr.free_symbols & (set(closed) | {TIME}):
+                closed[b.var] = b.expr.xreplace(closed)
+        elif any(e.free_symbols & (set(closed) | implicit | {TIME}) for e in list(b.residuals)
+                 + [a.expr for a in b.inner]):
+            implicit |= set(b.unknowns) | {a.var for a in b.inner}
+    out = []
+    for e in ss.events:
+        g = e.crossing.xreplace(closed)
+        rate = sp.diff(g, TIME).replace(lambda a: isinstance(a, sp.core.relational.Relational),
+                                         lambda a: sp.Dummy())       # (the conditions hold between events)
+        out.append(bool(g.free_symbols & implicit) or TIME in rate.free_symbols)
+    return tuple(out)
+
+
 def _attribute_constants(ss: StateSpace) -> list[str]:
     no_limits = (None, None)
     values = [
@@ -239,6 +263,7 @@ def _attribute_constants(ss: StateSpace) -> list[str]:
         ("UNITS", dict(sorted(ss.units.items()))),
         ("DESCRIPTIONS", dict(sorted(ss.descriptions.items()))),
         ("EVENTS", tuple(str(e.condition) for e in ss.events)),
+        ("EVENT_TIME", time_dependent_events(ss)),
         ("NOMINAL", tuple(float(v) for v in ss.nominal)),
         ("ALGEBRAIC", tuple(v.name for v in algebraic_symbols(ss))),
     ]

@@ -1,14 +1,21 @@
-"""The scipy integrator of forward runs: ``solve_ivp`` between events.
+"""The scipy integrator of forward runs: scipy's ODE solvers (``LSODA``, ``RK45``, ...) step by step
+between events.
 
-Every switching condition of the model is frozen while the solver integrates a smooth system; the
-solver stops exactly where a condition's zero-crossing function changes sign, the condition is
-flipped, and the integration restarts just past the switching surface, so that a switch never
-smears over a step. The model is evaluated one point at a time by its plain-Python flavour
-(``_rhs_s``, ``_outputs_s``, ``_crossings_s``).
+Every switching condition of the model is frozen while the solver integrates a smooth system. An
+event is a change of a condition's value: after every step the conditions are evaluated at the
+step's end, and where one has changed the solver stops exactly where its zero-crossing function
+vanishes (Brent's method on the dense output), the condition is flipped, and the integration
+restarts just past the switching surface, so that a switch never smears over a step. A
+zero-crossing function that depends on time itself (``sin(2*pi*time)``; the module's EVENT_TIME)
+is integrated along with the states, so that the solver's error control keeps the steps short
+enough to follow it: no step jumps over a pair of its crossings. A zero-crossing function that
+stays at zero without the condition changing (``abs(f)`` with f = 0, ``sign(x)`` at x = 0) is no
+event. The model is evaluated one point at a time by its plain-Python flavour (``_rhs_s``,
+``_outputs_s``, ``_crossings_s``, ``_modes``).
 """
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -18,13 +25,32 @@ from .newton import numeric_jacobian
 from .result import Result
 from .signals import TabulatedSignal
 
-#: solve_ivp methods that use the model's analytic Jacobian
+#: scipy solvers that use the model's analytic Jacobian
 IMPLICIT_METHODS = ("LSODA", "BDF", "Radau")
 #: a step past a switching surface, relative to max(1, |t|)
 EVENT_STEP = 1e-9
 #: more events than CHATTER_EVENTS within CHATTER_SPAN (relative to max(1, |t|)) is chattering
 CHATTER_EVENTS = 50
 CHATTER_SPAN = 1e-6
+#: the switching time is located to this, relative to max(1, |t|) (well inside EVENT_STEP)
+EVENT_TIME_TOL = 1e-13
+#: the step, relative to max(1, |t|), of the difference that gives the time derivative of a
+#: zero-crossing function that depends on time itself
+TIMED_DIFFERENCE = 1.4901161193847656e-08
+
+
+class _Call(NamedTuple):
+    """What one solver call produced: the step ends ``t`` and states ``y`` (n, len(t)), the dense
+    output ``sol`` over them, ``status`` (0: at the end of the span, 1: at an event), the indices
+    of the conditions that changed there, and the solver's counts."""
+
+    t: np.ndarray
+    y: np.ndarray
+    sol: object
+    status: int
+    fired: tuple
+    nfev: int
+    njev: int
 
 
 class _Integration:
@@ -32,7 +58,7 @@ class _Integration:
     on the grid), the recent events, the statistics. ``inputs_at(s, x, z, w, mode)``: u at one
     point; ``u_of(s)``: the tabulated inputs at s (None: a driver or callable)."""
 
-    __slots__ = ("problem", "inputs_at", "u_of", "state", "times", "values", "recent_events", "stats")
+    __slots__ = ("problem", "inputs_at", "u_of", "state", "times", "values", "recent_events", "stats", "timed")
 
     def __init__(self, problem: ForwardProblem, inputs_at: Callable, u_of: Callable | None):
         self.problem = problem
@@ -43,10 +69,12 @@ class _Integration:
         self.values: list = []
         self.recent_events: list = []
         self.stats = {"steps": 0, "rhs_evaluations": 0, "jacobian_evaluations": 0, "events": 0, "segments": 0}
+        #: the conditions whose zero-crossing functions depend on time itself (integrated with the states)
+        self.timed = [k for k, timed in enumerate(getattr(problem.module, "EVENT_TIME", ())) if timed]
 
 
 def simulate(problem: ForwardProblem, started: float) -> Result:
-    """Integrate ``problem`` with scipy's ``solve_ivp`` (``problem.options.method``);
+    """Integrate ``problem`` with the scipy solver ``problem.options.method``;
     ``stats["wall_time"]`` from ``started``."""
     inputs_at, u_of = _input_functions(problem)
     run = _Integration(problem, inputs_at, u_of)
@@ -157,62 +185,154 @@ def _jacobian_function(run: _Integration, wv: tuple, mode) -> Callable | None:
     return jac
 
 
-def _event_functions(run: _Integration, wv: tuple, mode) -> list:
-    """One terminal event function per zero-crossing function (evaluated once per point)."""
+def _changed_conditions(run: _Integration, wv: tuple, mode) -> Callable:
+    """``changed(s, y)``: the indices of the conditions whose value at (s, y) differs from the
+    frozen ``mode`` (the inputs from the model as it holds there)."""
+    module, P, guess, n_x = run.problem.module, run.problem.P, run.problem.guess, run.problem.n_x
+    inputs_at = run.inputs_at
+
+    def changed(s, y):
+        yl = y.tolist()
+        x, z = yl[:n_x], y[n_x:]
+        now = module._modes(s, x, np.asarray(inputs_at(s, x, z, wv, None)), wv, P, guess)
+        return tuple(k for k, (a, b) in enumerate(zip(now, mode)) if a != b)
+
+    return changed
+
+
+def _crossing(run: _Integration, wv: tuple, mode, dense, k: int) -> Callable:
+    """The zero-crossing function of condition k along the dense output ``dense``."""
     problem = run.problem
-    inputs_at, crossings_s = run.inputs_at, problem.module._crossings_s
-    P, guess, n_x = problem.P, problem.guess, problem.n_x
-    cache = {"key": None, "value": None}
+    crossings_s, P, guess, n_x = problem.module._crossings_s, problem.P, problem.guess, problem.n_x
+    inputs_at = run.inputs_at
 
-    def crossings(s, y):
-        key = (s, y.tobytes())
-        if cache["key"] != key:
-            yl = y.tolist()
-            x, z = yl[:n_x], y[n_x:]
-            cache["value"] = crossings_s(s, x, inputs_at(s, x, z, wv, mode), wv, P, guess)
-            cache["key"] = key
-        return cache["value"]
+    def g(s):
+        y = dense(s)
+        yl = y.tolist()
+        x, z = yl[:n_x], y[n_x:]
+        return float(crossings_s(s, x, inputs_at(s, x, z, wv, mode), wv, P, guess)[k])
 
-    events = []
-    for k in range(len(problem.module.EVENTS)):
-        def ev(s, y, k=k):
-            return float(crossings(s, y)[k])
-        ev.terminal = True
-        events.append(ev)
-    return events
+    return g
 
 
-def _solve(run: _Integration, f: Callable, span: tuple, wv: tuple, mode):
-    """One ``solve_ivp`` call over ``span`` from the run's state (to the first event)."""
-    from scipy.integrate import solve_ivp
+def _first_change(run: _Integration, changed: Callable, dense, t_old: float, t_new: float):
+    """``(t_old, t_new, fired)`` where a condition has changed over the step, None where none has."""
+    fired = changed(t_new, dense(t_new))
+    return (t_old, t_new, fired) if fired else None
 
-    options = run.problem.options
+
+def _locate(run: _Integration, wv: tuple, mode, dense, bracket: tuple) -> float:
+    """The switching time inside ``bracket`` = (a, b, fired): the earliest zero of the changed
+    conditions' crossing functions (Brent's method), or where the condition itself changes
+    (bisection) for a crossing function that does not change sign there."""
+    from scipy.optimize import brentq
+
+    a, b, fired = bracket
+    tol = EVENT_TIME_TOL * max(1.0, abs(b))
+    best = b
+    for k in fired:
+        g = _crossing(run, wv, mode, dense, k)
+        ga, gb = g(a), g(b)
+        if np.isfinite(ga) and np.isfinite(gb) and (ga < 0.0) != (gb < 0.0) and ga != gb:
+            best = min(best, brentq(g, a, b, xtol=tol))
+            continue
+        changed = _changed_conditions(run, wv, mode)
+        lo, hi = a, b
+        while hi - lo > tol:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if k in changed(mid, dense(mid)) else (mid, hi)
+        best = min(best, hi)
+    return best
+
+
+def _with_timed_crossings(run: _Integration, f: Callable, jac: Callable | None, wv: tuple, mode, t0: float):
+    """``(f, jac, y0, atol)`` of the system extended by the zero-crossing functions that depend on
+    time itself (their total derivative by a difference along the trajectory): the solver's error
+    control then keeps each step short enough to follow them, so that no pair of crossings lies
+    inside one step unseen (the states alone say nothing about sin(2 pi t))."""
+    problem, timed, n = run.problem, run.timed, run.state.shape[0]
+    crossings_s, P, guess, n_x, inputs_at = problem.module._crossings_s, problem.P, problem.guess, problem.n_x, \
+        run.inputs_at
+
+    def g(s, y):
+        yl = y.tolist()
+        x, z = yl[:n_x], y[n_x:]
+        values = crossings_s(s, x, inputs_at(s, x, z, wv, mode), wv, P, guess)
+        return np.array([values[k] for k in timed], dtype=float)
+
+    def f_ext(s, y):
+        dx = np.asarray(f(s, y[:n]), dtype=float)
+        eps = TIMED_DIFFERENCE * max(1.0, abs(s))
+        return np.concatenate([dx, (g(s + eps, y[:n] + eps * dx) - g(s, y[:n])) / eps])
+
+    def jac_ext(s, y):
+        out = np.zeros((n + len(timed), n + len(timed)))
+        out[:n, :n] = jac(s, y[:n])
+        return out
+
+    g0 = g(t0, run.state)
+    atol = np.concatenate([np.broadcast_to(np.asarray(problem.atol, dtype=float), (n,)),
+                           problem.options.rtol * np.maximum(np.abs(g0), 1.0)])
+    return f_ext, (jac_ext if jac is not None else None), np.concatenate([run.state, g0]), atol
+
+
+def _solve(run: _Integration, f: Callable, span: tuple, wv: tuple, mode) -> _Call:
+    """One solver call over ``span`` from the run's state, step by step, to the first event."""
+    import scipy.integrate
+
+    options, problem, n = run.problem.options, run.problem, run.state.shape[0]
     kw = {"max_step": options.max_step} if options.max_step is not None else {}
-    events = _event_functions(run, wv, mode)
+    jac, y0, atol = _jacobian_function(run, wv, mode), run.state, problem.atol
+    if run.timed:
+        f, jac, y0, atol = _with_timed_crossings(run, f, jac, wv, mode, span[0])
+    if jac is not None:
+        kw["jac"] = jac
+    method = getattr(scipy.integrate, options.method) if isinstance(options.method, str) else options.method
+    changed = _changed_conditions(run, wv, mode) if problem.module.EVENTS else None
+    ts, ys, dense_outputs, status, fired = [span[0]], [y0], [], 0, ()
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        sol = solve_ivp(f, span, run.state, method=options.method, rtol=options.rtol, atol=run.problem.atol,
-                        jac=_jacobian_function(run, wv, mode), events=events or None, dense_output=True, **kw)
-    if sol.status < 0:
-        raise SimulationError(f"the solver failed at t = {sol.t[-1]:.6g} s: {sol.message}")
+        solver = method(f, span[0], y0, span[1], rtol=options.rtol, atol=atol, **kw)
+        while solver.status == "running":
+            message = solver.step()
+            if solver.status == "failed":
+                raise SimulationError(f"the solver failed at t = {solver.t:.6g} s: {message}")
+            dense = solver.dense_output()
+            dense_outputs.append(dense)
+
+            def state_at(s, dense=dense):
+                return dense(s)[:n]
+
+            bracket = _first_change(run, changed, state_at, solver.t_old, solver.t) if changed else None
+            if bracket is not None:
+                t_event = _locate(run, wv, mode, state_at, bracket)
+                ts.append(t_event)
+                ys.append(dense(t_event))
+                status, fired = 1, bracket[2]
+                break
+            ts.append(solver.t)
+            ys.append(solver.y.copy())
+    from scipy.integrate import OdeSolution
+    call = _Call(t=np.asarray(ts), y=np.stack(ys, axis=1), sol=OdeSolution(ts, dense_outputs) if dense_outputs
+                 else None, status=status, fired=fired, nfev=int(solver.nfev), njev=int(getattr(solver, "njev", 0)))
     stats = run.stats
-    stats["steps"] += max(len(sol.t) - 1, 0)
-    stats["rhs_evaluations"] += int(sol.nfev)
-    stats["jacobian_evaluations"] += int(sol.njev)
+    stats["steps"] += max(len(call.t) - 1, 0)
+    stats["rhs_evaluations"] += call.nfev
+    stats["jacobian_evaluations"] += call.njev
     stats["segments"] += 1
-    return sol
+    return call
 
 
 def _record(run: _Integration, sol, seg_t: float) -> None:
     """Keep the solution on the grid points the call covered, and its end state (finite)."""
-    t, n_x = run.problem.t, run.problem.n_x
+    t, n_x, n = run.problem.t, run.problem.n_x, run.state.shape[0]
     end = sol.t[-1]
     inside = (t > run.times[-1][-1]) & (t <= end) if run.times else (t >= seg_t) & (t <= end)
     grid = t[inside]
-    if grid.size:
+    if grid.size and sol.sol is not None:
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             run.times.append(grid)
-            run.values.append(sol.sol(grid))
-    run.state = sol.y[:, -1].copy()
+            run.values.append(sol.sol(grid)[:n])
+    run.state = sol.y[:n, -1].copy()
     if not np.all(np.isfinite(run.state)):
         # where it happened: the first solver step with a non-finite state
         bad = np.nonzero(~np.all(np.isfinite(sol.y[:n_x]), axis=0))[0]
@@ -229,21 +349,22 @@ def _past_event(run: _Integration, sol, f: Callable, wv: tuple, mode) -> float:
     would leave an error of the step times the jump of the derivative); the time after the step."""
     problem, stats = run.problem, run.stats
     end = sol.t[-1]
+    delta = EVENT_STEP * max(1.0, abs(end))
+    state = run.state
+    probe = state + delta * np.asarray(f(end, state, mode), dtype=float)
+    after = _modes(run, end + delta, probe, wv)
+    run.state = state + delta * np.asarray(f(end, state, after), dtype=float)
+    if tuple(after) == tuple(mode):
+        return end + delta                # the condition changed back within the step: no event
     stats["events"] += 1
     run.recent_events.append(end)
     if stats["events"] > problem.options.max_events:
         raise SimulationError(f"more than {problem.options.max_events} events: stopping at t = {end:.6g} s")
     run.recent_events = [e for e in run.recent_events if end - e < CHATTER_SPAN * max(1.0, abs(end))]
     if len(run.recent_events) > CHATTER_EVENTS:
-        fired = [k for k in range(len(problem.module.EVENTS)) if len(sol.t_events[k])]
-        what = problem.module.EVENTS[fired[0]] if fired else "a switching condition"
+        what = problem.module.EVENTS[sol.fired[0]] if sol.fired else "a switching condition"
         raise SimulationError(f"chattering at t = {end:.6g} s: the condition {what!r} switches "
                               "back and forth; smooth the model there or use noEvent()")
-    delta = EVENT_STEP * max(1.0, abs(end))
-    state = run.state
-    probe = state + delta * np.asarray(f(end, state, mode), dtype=float)
-    after = _modes(run, end + delta, probe, wv)
-    run.state = state + delta * np.asarray(f(end, state, after), dtype=float)
     return end + delta
 
 
