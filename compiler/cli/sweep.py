@@ -8,7 +8,9 @@ tour"; thesis section 5.3.2). The work is done by :func:`mdlsim.stdlib.sweep.swe
 from __future__ import annotations
 
 import argparse
+import csv
 import json
+import sys
 from difflib import get_close_matches
 from pathlib import Path
 
@@ -71,6 +73,7 @@ def _add_backend(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     _check(args)
     space = _space(args)
+    partial = PartialRows.open(Path(args.csv), space) if args.csv else None     # the place checked first
     module = load(args.file, args.mode, compile_options(args))
     try:
         space.validate(module)
@@ -82,17 +85,77 @@ def run(args: argparse.Namespace) -> int:
                        backend=args.backend, scheduler=args.scheduler, progress=True, t_end=args.t_end,
                        gear=args.gear, schedule=args.schedule, idle_flow=args.idle_flow * G_PER_S,
                        density=args.fuel_density, workers=args.workers, processes=args.processes,
-                       **solver_options(args, args.mode))
+                       on_chunk=partial, **solver_options(args, args.mode))
     except SweepError as err:
+        if partial is not None:
+            partial.discard()
         raise UsageError(str(err)) from None
+    except BaseException:
+        if partial is not None:
+            partial.keep()
+        raise
     n_top = DEFAULT_TOP if args.top is None else args.top
     best = result.top(n_top, key=args.sort, feasible_only=args.feasible_only) if n_top else None
     path = result.to_csv(args.csv) if args.csv else None
+    if partial is not None:
+        partial.discard()
     if args.json:
         _print_json(result, best, path)
     else:
         _print_text(args, result, best, path)
     return EXIT_OK
+
+
+class PartialRows:
+    """The rows of a sweep written as their chunks complete, to ``OUT.partial.csv`` beside the
+    ``--csv`` file (in chunk order: the swept parameters, the metrics, the wall time, the error):
+    what a failure or an interrupt leaves is kept there; a sweep that ends writes ``OUT.csv``
+    whole and removes it."""
+
+    def __init__(self, path: Path, space, fh) -> None:
+        self.path, self.space, self._fh = path, space, fh
+        self._writer = csv.writer(fh)
+        self.rows = 0
+        self._metrics: list[str] | None = None
+
+    @classmethod
+    def open(cls, target: Path, space) -> "PartialRows":
+        """Open the file beside ``target``: an output place that cannot be written is an error
+        before any work."""
+        if target.is_dir():
+            raise UsageError(f"--csv {target}: is a folder, not a file")
+        path = target.with_name(f"{target.stem}.partial{target.suffix or '.csv'}")
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            fh = path.open("w", newline="", encoding="utf-8")
+        except OSError as err:
+            raise UsageError(f"--csv {target}: cannot be written ({err.strerror})") from None
+        return cls(path, space, fh)
+
+    def __call__(self, item, outcome) -> None:
+        rows, _ = item
+        metrics, errors, wall = outcome
+        if self._metrics is None:
+            self._metrics = [m for m in METRICS if m in metrics and m != "wall_time_s"]
+            self._writer.writerow(list(self.space.names) + self._metrics + ["wall_time_s", "error"])
+        params = self.space.columns(rows)
+        for k in range(len(rows)):
+            self._writer.writerow([repr(float(params[n][k])) for n in self.space.names]
+                                  + [repr(metrics[m][k].item()) for m in self._metrics]
+                                  + [repr(wall / len(rows)), errors.get(k, "")])
+        self._fh.flush()
+        self.rows += len(rows)
+
+    def keep(self) -> None:
+        self._fh.close()
+        if self.rows:
+            print(f"mdlc: {self.rows} of {len(self.space)} rows kept in {self.path}", file=sys.stderr)
+        else:
+            self.path.unlink(missing_ok=True)
+
+    def discard(self) -> None:
+        self._fh.close()
+        self.path.unlink(missing_ok=True)
 
 
 def _check(args: argparse.Namespace) -> None:

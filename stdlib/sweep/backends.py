@@ -40,6 +40,9 @@ class Job:
     space: ParamSpace
     plan: list
     bar: object = None
+    #: called with (plan item, outcome) as each chunk completes, in plan order (rows written as
+    #: they complete survive a failure or an interrupt of the rest)
+    on_chunk: object = None
 
     def prepare_schedules(self) -> None:
         """The schedule-dependent known inputs, computed here once (they are filled in lazily),
@@ -68,6 +71,8 @@ def _collect(job: Job, results) -> list:
     outcomes, done = [], 0
     for item, out in zip(job.plan, results):
         outcomes.append(out)
+        if job.on_chunk is not None:
+            job.on_chunk(item, out)
         done += len(item[0])
         if job.bar is not None:
             job.bar.update(done)
@@ -95,12 +100,38 @@ def run_processes(job: Job, workers: int | None):
     n_workers = max(1, min(int(workers or (os.cpu_count() or 1)), len(job.plan)))
     job.prepare_schedules()
     _FORKED = job
+    pool = ProcessPoolExecutor(n_workers, mp_context=mp.get_context("fork"), initializer=_die_with_parent,
+                               initargs=(os.getpid(),))
     try:
-        with ProcessPoolExecutor(n_workers, mp_context=mp.get_context("fork")) as pool:
-            per = max(1, min(MAX_CHUNKS_PER_CALL, len(job.plan) // (CALLS_PER_WORKER * n_workers)))
-            return _collect(job, pool.map(_forked_task, job.plan, chunksize=per)), n_workers
+        per = max(1, min(MAX_CHUNKS_PER_CALL, len(job.plan) // (CALLS_PER_WORKER * n_workers)))
+        outcomes = _collect(job, pool.map(_forked_task, job.plan, chunksize=per)), n_workers
+    except BaseException:
+        # an interrupt or a failure: the workers stop now (shutting down would wait for every chunk)
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        raise
     finally:
         _FORKED = None
+    pool.shutdown()
+    return outcomes
+
+
+#: prctl's option that sends a signal to a process when its parent ends (Linux)
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent: int) -> None:
+    """In a forked worker: end with the parent, even a parent killed by SIGKILL (Linux's
+    PR_SET_PDEATHSIG), so that no worker is left running under PID 1."""
+    import ctypes
+    import signal
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):      # not Linux: the pool's own end-of-parent check only
+        return
+    if os.getppid() != parent:             # the parent ended before the call above
+        os._exit(1)
 
 
 def _import_dask():

@@ -52,7 +52,7 @@ def split_options(options: dict, groups: tuple, what: str) -> tuple:
 
 
 def sweep(module, cycle="NEDC", params=(), driver=None, *, base_params=None, progress: bool = True,
-          **options) -> SweepResult:
+          on_chunk=None, **options) -> SweepResult:
     """Run the generated ``module`` over ``cycle`` for every parameter set of ``params`` (see
     :class:`.space.ParamSpace`) over ``base_params`` (fixed values), and return one row per set,
     in product order.
@@ -60,7 +60,9 @@ def sweep(module, cycle="NEDC", params=(), driver=None, *, base_params=None, pro
     ``options``: those of :class:`.context.SweepSettings` (dt, t_end, gear, schedule, idle_flow,
     density, metrics: the metric columns to compute, None for all) and of :class:`Execution`
     (chunk, backend, scheduler, workers, processes, working_set, memory_budget); any other keyword
-    goes to the module's simulate (e.g. method).
+    goes to the module's simulate (e.g. method). ``on_chunk(item, outcome)``: called as each chunk
+    completes (the local backends), with the plan's ``(rows, schedule key)`` and ``(metrics,
+    errors, wall time)``.
     """
     check_module(module)
     settings, execution, simulate_options = split_options(options, (SweepSettings, Execution), "sweep()")
@@ -84,7 +86,8 @@ def sweep(module, cycle="NEDC", params=(), driver=None, *, base_params=None, pro
     info = {"model": module.MODEL, "mode": module.MODE, "cycle": ctx.cycle.name, "driver": ctx.driver_spec,
             "space": space.describe(), "backend": execution.backend, "chunk": chunk, "n_chunks": len(plan),
             "dt": settings.dt, "n_times": int(ctx.t.size)}
-    job = backends.Job(module, ctx, space, plan, Progress(n, label=f"sweep {module.MODEL}") if progress else None)
+    job = backends.Job(module, ctx, space, plan, Progress(n, label=f"sweep {module.MODEL}") if progress else None,
+                       on_chunk)
     started = _time.perf_counter()
     try:
         outcomes, used = _run(job, execution, info)

@@ -59,6 +59,10 @@ def run_chunk(module, ctx: Context, columns: Mapping[str, np.ndarray], key=None)
     try:
         res = simulate(module, ctx, chunk_params(ctx, columns), known, ctx.compiled)
         metrics = batch_metrics(ctx, res, n)
+        errors = nonfinite_rows(res, n)
+        for k in errors:                  # a NaN fuel or distance is no result: infeasible, with why
+            if "feasible" in metrics:
+                metrics["feasible"][k] = 0
     except RUN_ERRORS as err:
         if n == 1:
             metrics, errors = nan_metrics(ctx, 1), {0: _message(err)}
@@ -71,6 +75,26 @@ def run_chunk(module, ctx: Context, columns: Mapping[str, np.ndarray], key=None)
                 if e_k:
                     errors[k] = e_k[0]
     return metrics, errors, _time.perf_counter() - started
+
+
+def nonfinite_rows(result, n: int) -> dict[int, str]:
+    """Row → why, for the rows of a (batch) result of ``n`` runs whose states, inputs or outputs
+    turn NaN or infinite: the first such variable, its value and the time."""
+    found: dict[int, tuple[int, str]] = {}
+    t = np.asarray(result.t)
+    for fld, kind, names in (("x", "state", result.states), ("u", "input", result.inputs),
+                             ("y", "output", result.outputs)):
+        arr = np.asarray(getattr(result, fld), dtype=float)
+        if arr.size == 0 or np.isfinite(arr).all():
+            continue
+        arr = arr.reshape(arr.shape[0], n, t.size)
+        for var in range(arr.shape[0]):
+            bad = ~np.isfinite(arr[var])
+            for row in np.nonzero(bad.any(axis=1))[0]:
+                col = int(np.argmax(bad[row]))
+                if row not in found or col < found[row][0]:
+                    found[row] = (col, f"{kind} {names[var]} is {arr[var, row, col]} at t = {t[col]:g} s")
+    return {int(row): why for row, (_, why) in found.items()}
 
 
 def _message(err: BaseException) -> str:
