@@ -22,6 +22,7 @@ from mdlsim.stdlib import MDL_ROOT
 
 from .array_builtins import BuiltinScalariser
 from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number
+from . import if_equations
 from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable
 
 #: attributes a modifier may set on a Real/Integer/Boolean variable
@@ -464,6 +465,14 @@ class Flattener:
     def _equation(self, item: ast.EquationItem, owner: ResolvedClass, table: "_NameTable", out: list) -> None:
         if isinstance(item, ast.ForEquation):
             self._for_equation(item, owner, table, out)
+            return
+        if isinstance(item, ast.IfEquation):
+            # each equation of the branches paired into one with an if-expression (Modelica 8.3.4),
+            # then taken as any equation (qualified, arrays expanded) with origin "if-equation"
+            for eq in if_equations.equations_of(item, lambda e: e, self.sink):
+                before = len(out)
+                self._equation(ast.Equation(lhs=eq.lhs, rhs=eq.rhs, span=eq.span), owner, table, out)
+                out[before:] = [replace(f, origin="if-equation") for f in out[before:]]
             return
         if isinstance(item, ast.Connect):
             a = table.connector_ref(item.a, owner)

@@ -1,7 +1,7 @@
 """What a parsed file may not hold although it parses: Modelica classes outside the .mdl
 language (operator classes, expandable connectors), inverse annotations not written as
 ``inverse(inputs={...}, outputs={...}, eta={...})`` with lists of names, and the equations and
-statements the compiler does not take yet (if- and when-equations, reinit, assert, terminate)
+statements the compiler does not take yet (when-equations, reinit, assert, terminate)
 (docs/language.md); and the constructs that parse but that the compiler does not handle yet
 (``pending_errors``).
 
@@ -38,8 +38,6 @@ def _check_class(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
 
 #: the equations and statements that parse but are not compiled yet, and what they are called
 _NOT_YET = {
-    ast.IfEquation: "if-equations are not supported yet: write each equation with an if-expression "
-                    "(y = if c then a else b)",
     ast.WhenEquation: "'when' (events) is not supported yet; use an if-expression",
     ast.WhenStatement: "'when' (events) is not supported yet; use an if-expression",
 }

@@ -528,8 +528,8 @@ def test_constructs_outside_the_language_and_a_malformed_inverse_annotation(chec
 
 
 def test_equations_the_compiler_does_not_take_yet(check):
-    """If- and when-equations, when statements and reinit/assert/terminate parse (they are
-    Modelica) and are refused, each where it is written, with what it is."""
+    """When-equations, when statements and reinit/assert/terminate parse (they are Modelica) and
+    are refused, each where it is written, with what it is (the if-equation is fine)."""
     assert check("""
         model M
           Real x;
@@ -550,8 +550,6 @@ def test_equations_the_compiler_does_not_take_yet(check):
           end when;
         end M;
         """) == [
-        (5, 3, "if-equations are not supported yet: write each equation with an if-expression "
-               "(y = if c then a else b)"),
         (10, 3, "'when' (events) is not supported yet; use an if-expression"),
         (13, 3, "'assert(...)' as an equation or statement is not supported yet"),
         (15, 3, "'when' (events) is not supported yet; use an if-expression"),
