@@ -384,13 +384,13 @@ def _choose_eta(p: _Problem, deg: _Degrees, jac_xi_num: np.ndarray) -> tuple[tup
     """η and the reason for it: none, the annotation's or command line's, or the best admissible choice."""
     ss, d = p.ss, len(p.xs) - deg.rho
     choice = _EtaChoice(p, deg, jac_xi_num)
+    if ss.eta_hint:        # (checked also without zero dynamics: a given η of dimension 0 is refused)
+        return _given_eta(ss, choice, d, deg), f"given by the {ss.eta_hint_source}"
     if d == 0:
         ok, why = choice.admissible(())
         if not ok:
             raise _fail(ss, f"no admissible coordinate change ψ: {why}")
         return (), "no zero dynamics: the relative degree equals the number of states"
-    if ss.eta_hint:
-        return _given_eta(ss, choice, d, deg), f"given by the {ss.eta_hint_source}"
     return _best_eta(p, choice, d)
 
 

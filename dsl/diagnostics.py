@@ -31,13 +31,15 @@ class Diagnostic:
 
 
 class MdlError(Exception):
-    """An error in a model (or in what the user asked for), carrying its diagnostics."""
+    """An error in a model (or in what the user asked for), carrying its diagnostics; ``str(err)``
+    is one ``file:line:col: error: message`` line per diagnostic, as the command line prints them
+    (without the quoted source line)."""
 
     def __init__(self, diagnostics: Diagnostic | Iterable[Diagnostic]):
         if isinstance(diagnostics, Diagnostic):
             diagnostics = (diagnostics,)
         self.diagnostics: tuple[Diagnostic, ...] = tuple(diagnostics)
-        super().__init__("\n".join(d.message for d in self.diagnostics))
+        super().__init__("\n".join(f"{d.location}: {d.severity}: {d.message}" for d in self.diagnostics))
 
     def render(self, sources: "SourceMap | None" = None) -> str:
         return render_all(self.diagnostics, sources)

@@ -17,8 +17,9 @@ from importlib import metadata
 
 from mdlsim.dsl.diagnostics import MdlError
 
+from .common import (ENVIRONMENT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_MODEL_ERROR, EXIT_SIGPIPE, EXIT_USAGE,
+                     HelpFormatter, UsageError)
 from .terminal import printable_output
-from .common import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_MODEL_ERROR, EXIT_SIGPIPE, EXIT_USAGE, UsageError
 
 #: each command's module (``mdlsim.compiler.cli.<name>``) and its line in ``mdlc --help``
 COMMANDS = {
@@ -28,6 +29,16 @@ COMMANDS = {
     "simulate": "simulate a model over a drive cycle (or given inputs/outputs)",
     "sweep": "run a model over the product of parameter values (design-space exploration)",
 }
+EXAMPLES = """\
+examples:
+  mdlc check models/*.mdl
+  mdlc info models/FlexPowertrain.mdl
+  mdlc simulate models/BasicPowertrain.mdl --cycle NEDC --mode both --plot out/basic_nedc.png
+  mdlc sweep models/BasicPowertrain.mdl --cycle NEDC --param 'i[2]=6.0:7.5:5' --top 5
+  mdlc COMMAND --help                             # a command's options, defaults and examples
+
+exit status: 0 done, 1 an error in the model or the run, 2 a wrong command line, 3 an internal error.
+"""
 #: run-time errors of the runtime (SimulationError, ZeroDynamicsError): the model's or the inputs' fault
 _RUN_ERRORS = ("SimulationError", "ZeroDynamicsError")
 
@@ -50,7 +61,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     Only the command that runs is imported: ``mdlc check`` does not load sympy, scipy or the
     simulation tools."""
     parser = argparse.ArgumentParser(
-        prog="mdlc", description="Compile and simulate .mdl powertrain models, forward or inverse.")
+        prog="mdlc", description="Compile and simulate .mdl powertrain models, forward or inverse.",
+        epilog=EXAMPLES + "\n" + ENVIRONMENT, formatter_class=HelpFormatter)
     parser.add_argument("--version", action="version", version=f"mdlc (mdlsim) {_version()}")
     parser.add_argument("--debug", action="store_true", help="show Python tracebacks of internal errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

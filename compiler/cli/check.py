@@ -7,11 +7,19 @@ import sys
 from mdlsim.dsl.diagnostics import render_all
 
 from .. import checking
-from .common import EXIT_MODEL_ERROR, EXIT_OK, add_path
+from .common import EXIT_MODEL_ERROR, EXIT_OK, add_path, describe
 
+DESCRIPTION = """\
+Parse each .mdl file, load the classes it uses (from its own folder, MDLPATH, --path and the
+library) and resolve every name; report every error at once as file:line:col: error: ...
+(exit status 1), or print one line per model checked."""
+EXAMPLES = """\
+  mdlc check models/*.mdl
+  mdlc check MyCar.mdl --path ~/mdl/lib          # classes from another folder too"""
 
 
 def register(p: argparse.ArgumentParser) -> None:
+    describe(p, DESCRIPTION, EXAMPLES)
     p.add_argument("files", nargs="+", metavar="FILE")
     add_path(p)
     p.set_defaults(func=run)

@@ -16,12 +16,76 @@ EXIT_INTERRUPTED = 130                   # 128 + SIGINT, as a shell reports it
 EXIT_SIGPIPE = 141                       # 128 + SIGPIPE: the reader of the output went away
 G_PER_S = 1e-3                           # --idle-flow is in g/s, the runs take kg/s
 
-#: forward runs take any scipy method; inverse runs these two by their defaults (no ``method``)
+#: scipy's solve_ivp methods (either run takes them: forward runs the model, inverse runs stable
+#: zero dynamics)
+SCIPY_METHODS = ("LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF")
+#: --solver values of forward runs besides scipy's: the compiled integrator (numba)
+FORWARD_SOLVERS = SCIPY_METHODS + ("compiled", "compiled:auto", "compiled:dopri5", "compiled:rodas4")
+#: --solver values of inverse runs: BDF2 (the default; "lsoda", the forward default, means it too),
+#: the Picard iteration, the numba flavour, the NumPy passes only, or a scipy method
+INVERSE_SOLVERS = ("bdf2", "lsoda", "picard", "compiled", "numpy") + SCIPY_METHODS[1:]
+#: inverse --solver values that mean the default (no ``method``)
 _INVERSE_DEFAULT_SOLVERS = ("lsoda", "bdf2")
+
+#: the environment variables every command reads (``mdlc --help`` and the README list them)
+ENVIRONMENT = """\
+environment variables:
+  MDLPATH          folders searched for classes, separated by ':' (after the model file's own
+                   folder, before --path)
+  MDLSIM_CACHE     folder of the cache of generated modules (default: $XDG_CACHE_HOME/mdlsim,
+                   else ~/.cache/mdlsim)
+  XDG_CACHE_HOME   the user's cache folder, where MDLSIM_CACHE is not set
+  NUMBA_CACHE_DIR  where numba keeps the compiled integrator and model functions (default: the
+                   __pycache__ folders next to them)
+"""
 
 
 class UsageError(Exception):
     """A wrong command line (bad option value, missing file): exit status 2."""
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """argparse's help, the description and the examples as written, each option's default
+    appended where it has one and its help does not say it, repeatable options marked."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if isinstance(action, argparse._AppendAction) and "repeatable" not in text:
+            text += "; repeatable"
+        default = action.default
+        if (action.option_strings and "default" not in text and default not in (None, False, [], argparse.SUPPRESS)
+                and not isinstance(action, (argparse._StoreTrueAction, argparse._AppendAction))):
+            text += " (default: %(default)s)"
+        return text
+
+
+def describe(p: argparse.ArgumentParser, description: str, examples: str) -> None:
+    """A command's description and examples (``mdlc COMMAND --help``), in the house formatter."""
+    p.description = description
+    p.epilog = "examples:\n" + examples.rstrip() + "\n\n" + ENVIRONMENT
+    p.formatter_class = HelpFormatter
+
+
+# ============================================================================ values
+
+def _number(text: str, ok, what: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not ok(value):
+        raise argparse.ArgumentTypeError(f"{text} is not {what}")
+    return value
+
+
+def positive(text: str) -> float:
+    """An option value > 0 (a step, a tolerance, a density)."""
+    return _number(text, lambda v: v > 0 and v < float("inf"), "a positive number")
+
+
+def nonnegative(text: str) -> float:
+    """An option value >= 0 (a flow)."""
+    return _number(text, lambda v: 0 <= v < float("inf"), "a number >= 0")
 
 
 # ============================================================================ options
@@ -49,16 +113,16 @@ def add_cycle(p: argparse.ArgumentParser, default: str | None, help: str) -> Non
 
 def add_grid(p: argparse.ArgumentParser) -> None:
     """The solver's tolerance, the output grid, the end time and the gear signal."""
-    p.add_argument("--rtol", type=float, default=None, help="relative tolerance of forward runs (default 1e-6)")
-    p.add_argument("--dt", type=float, default=0.1, help="output grid step in s (default 0.1)")
-    p.add_argument("--t-end", type=float, help="stop at this time (s)")
+    p.add_argument("--rtol", type=positive, default=None, help="relative tolerance of forward runs (default 1e-6)")
+    p.add_argument("--dt", type=positive, default=0.1, help="output grid step in s (default 0.1)")
+    p.add_argument("--t-end", type=positive, help="stop at this time (s)")
     p.add_argument("--gear", choices=("auto", "shift"), default="auto",
                    help="gear signal: the cycle's schedule (auto) or the shift strategy")
 
 
 def add_fuel(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--idle-flow", type=float, default=0.15, help="idle fuel flow in g/s (default 0.15)")
-    p.add_argument("--fuel-density", type=float, default=0.745, help="fuel density in kg/l (default 0.745)")
+    p.add_argument("--idle-flow", type=nonnegative, default=0.15, help="idle fuel flow in g/s (default 0.15)")
+    p.add_argument("--fuel-density", type=positive, default=0.745, help="fuel density in kg/l (default 0.745)")
 
 
 # ============================================================================ reading them
@@ -95,15 +159,26 @@ def compile_options(args: argparse.Namespace) -> Options:
                    paths=tuple(args.path), at=tuple(sorted(assignments(getattr(args, "at", None), "--at").items())))
 
 
+def solver_of(text: str, mode: str) -> str:
+    """The ``--solver`` value as the runs take it (scipy's names in their case), or a usage error
+    naming the values that ``mode``'s runs take."""
+    known = FORWARD_SOLVERS if mode == "forward" else INVERSE_SOLVERS
+    by_lower = {k.lower(): k for k in known}
+    if text.lower() not in by_lower:
+        raise UsageError(f"--solver {text}: not a solver of {mode} runs (they take: {', '.join(known)})")
+    return by_lower[text.lower()]
+
+
 def solver_options(args: argparse.Namespace, mode: str) -> dict:
     """``method`` (and ``rtol``) for a run's ``simulate``, from ``--solver`` and ``--rtol``."""
     extra = {}
+    solver = solver_of(args.solver, mode)
     if mode == "forward":
-        extra["method"] = args.solver
+        extra["method"] = solver
         if args.rtol is not None:
             extra["rtol"] = args.rtol
-    elif args.solver.lower() not in _INVERSE_DEFAULT_SOLVERS:
-        extra["method"] = args.solver
+    elif solver.lower() not in _INVERSE_DEFAULT_SOLVERS:
+        extra["method"] = solver
     return extra
 
 

@@ -7,13 +7,22 @@ from pathlib import Path
 
 from ..cache import write_atomic
 from ..pipeline import generate
-from .common import EXIT_OK, add_interface, compile_options
+from .common import EXIT_OK, add_interface, compile_options, describe
 
+DESCRIPTION = """\
+Compile a model into a readable Python/NumPy module: forward (inputs -> states -> outputs) or
+inverse (prescribed outputs -> inputs and states, by stable inversion). The module follows the
+generated-code contract (STATES, INPUTS, OUTPUTS, PARAMETERS, UNITS, simulate(...))."""
+EXAMPLES = """\
+  mdlc compile models/BasicPowertrain.mdl --mode inverse -o build/basic_inv.py
+  mdlc compile models/DieselEGRVGT.mdl -o build/diesel_fwd.py
+  mdlc compile MyCar.mdl --mode inverse --inputs F --outputs v    # without an inverse annotation"""
 
 
 def register(p: argparse.ArgumentParser) -> None:
+    describe(p, DESCRIPTION, EXAMPLES)
     p.add_argument("file", metavar="FILE")
-    p.add_argument("--mode", choices=("forward", "inverse"), default="forward")
+    p.add_argument("--mode", choices=("forward", "inverse"), default="forward", help="which module")
     p.add_argument("-o", "--output", metavar="OUT.py", help="write the module here (default: stdout)")
     add_interface(p)
     p.set_defaults(func=run)

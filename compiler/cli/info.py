@@ -14,13 +14,24 @@ from mdlsim.dsl.diagnostics import MdlError, render_all
 from ..algebra import NewtonBlock
 from ..inversion import InverseSystem, invert
 from ..pipeline import Compiled, Options, analyse_file
-from .common import EXIT_OK, add_interface, compile_options
+from .common import EXIT_OK, add_interface, compile_options, describe
 
 #: the inverse keys when the model has no inverse problem
 _NO_INVERSE = ("relative_degree", "eta", "zero_dynamics_dim", "zero_dynamics_eigenvalues", "zero_dynamics_class")
 
 
+DESCRIPTION = """\
+What the compiler finds in a model: its states, inputs and outputs, equations and blocks, the
+index reduction; and its inverse problem: the relative degree, the zero-dynamics coordinates eta,
+the zero dynamics' eigenvalues and class (stable, unstable, none)."""
+EXAMPLES = """\
+  mdlc info models/FlexPowertrain.mdl
+  mdlc info models/DieselEGRVGT.mdl --json
+  mdlc info models/FlexPowertrain.mdl --at v=20 --eta theta_d   # another operating point, eta given"""
+
+
 def register(p: argparse.ArgumentParser) -> None:
+    describe(p, DESCRIPTION, EXAMPLES)
     p.add_argument("file", metavar="FILE")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_interface(p)

@@ -12,7 +12,7 @@ import numpy as np
 from mdlsim.stdlib.drivers import parse_driver
 from mdlsim.stdlib.tabular import TableError, number, read_text
 
-from .common import UsageError, assignments
+from .common import UsageError, assignments, solver_options
 
 TIME_COLUMNS = ("t", "time", "time_s", "t_s")
 DEFAULT_T_END = 10.0                     # s, a forward run of constant inputs without --t-end
@@ -40,7 +40,7 @@ def read_table(path: str) -> tuple[list[str], np.ndarray]:
             if r and not r[0].lstrip().startswith("#")]
     if len(rows) < 3:
         raise UsageError(f"{path}: needs a header row and at least two data rows")
-    header = [h.strip() for h in rows[0][1]]
+    header = [_column_name(h) for h in rows[0][1]]
     for no, r in rows[1:]:
         if len(r) != len(header):
             raise UsageError(f"{path}, line {no}: {len(r)} columns, the header has {len(header)}")
@@ -57,6 +57,13 @@ def read_table(path: str) -> tuple[list[str], np.ndarray]:
         raise UsageError(f"{path}, line {bad}: time does not increase")
     order = [tcol] + [k for k in range(len(header)) if k != tcol]
     return [header[k] for k in order], data[:, order].T
+
+
+def _column_name(header: str) -> str:
+    """A column's variable name: the header without its unit (``v [m/s]`` -> ``v``), as
+    ``mdlc simulate --csv`` writes them."""
+    name, bracket, _ = header.strip().partition(" [")
+    return name.strip() if bracket and header.strip().endswith("]") else header.strip()
 
 
 def _forward_table(args: argparse.Namespace):
@@ -92,7 +99,7 @@ def _forward(module, args: argparse.Namespace, params: dict):
         if n not in module.INPUTS and n not in module.KNOWN:
             raise UsageError(f"--input: {n!r} is not an input of {module.MODEL} "
                              f"(inputs: {', '.join(module.INPUTS + module.KNOWN)})")
-    return module.simulate(t, u, p=params, w=w)
+    return module.simulate(t, u, p=params, w=w, **solver_options(args, "forward"))
 
 
 def _output_rows(names: list[str], data: np.ndarray, name: str, r: int) -> list[np.ndarray]:
@@ -124,4 +131,4 @@ def _inverse(module, args: argparse.Namespace, params: dict):
             rows = list(parse_driver(spec).reference((t, rows[0]), t, r))
         Y[name] = np.vstack(rows)
     w = {n: data[names.index(n)] for n in module.KNOWN if n in names}
-    return module.simulate(t, Y, p=params, w=w)
+    return module.simulate(t, Y, p=params, w=w, **solver_options(args, "inverse"))

@@ -11,25 +11,40 @@ from pathlib import Path
 
 import numpy as np
 
+from mdlsim.stdlib.drivers import PIDDriver, parse_driver
+from mdlsim.stdlib.metrics import unsolved_points
 from mdlsim.stdlib.progress import Progress
 from mdlsim.stdlib.common import SimulationError
-from mdlsim.stdlib.simulation import MAX_POINTS, CycleRun, first_nonfinite, run_cycle
+from mdlsim.stdlib.simulation import MAX_POINTS, CycleRun, first_nonfinite, run_cycle, speed_output
 
 from ..pipeline import load
 from . import signals
-from mdlsim.stdlib.metrics import unsolved_points
-
 from .common import (EXIT_INFEASIBLE, EXIT_OK, G_PER_S, UsageError, add_cycle, add_fuel, add_grid, add_interface,
-                     assignments, compile_options, cycle_of, solver_options)
+                     assignments, compile_options, cycle_of, describe, solver_of, solver_options)
 
+DESCRIPTION = """\
+Simulate a model over a drive cycle: inverse (the cycle, smoothed by a driver, prescribes the
+speed; the inputs and states that produce it are computed), forward (a PID driver works the inputs
+to follow the cycle) or both side by side; or over given inputs (--input, forward) or given outputs
+(--Y, inverse). Prints a summary table (distance, fuel, tracking error, infeasible stretches);
+writes CSV and a plot on request. A model without inputs runs forward with --t-end alone."""
+EXAMPLES = """\
+  mdlc simulate models/BasicPowertrain.mdl --cycle NEDC --mode both --plot out/basic_nedc.png
+  mdlc simulate models/BasicPowertrain.mdl --cycle FTP75 --driver smooth:a=2 --set r=0.45 --csv out/ftp.csv
+  mdlc simulate models/BasicPowertrain.mdl --cycle NEDC --mode forward --solver compiled --csv - | head
+  mdlc simulate model.mdl --t-end 5            # a model without inputs, forward for 5 s"""
 
 
 def register(p: argparse.ArgumentParser) -> None:
+    describe(p, DESCRIPTION, EXAMPLES)
     p.add_argument("file", metavar="FILE")
-    p.add_argument("--mode", choices=("inverse", "forward", "both"), default="inverse")
+    p.add_argument("--mode", choices=("inverse", "forward", "both"), default=None,
+                   help="inverse, forward or both (default: inverse with --cycle or --Y, forward with "
+                        "--input or --t-end alone)")
     add_cycle(p, None, "drive cycle (speed in the CSV header's unit, e.g. time_s,speed_kmh)")
     p.add_argument("--driver", action="append", default=[], metavar="SPEC",
-                   help="smooth:a=5 | lowpass:tau=2 | pid:kp=8e-5,ki=1e-6,kd=0 (with --mode both: one of each)")
+                   help="smooth:a=5 | lowpass:tau=2 | pid:kp=8e-5,ki=1e-6,kd=0 (with --mode both: one of each; "
+                        "default: smooth:a=5 inverse, the PID driver forward)")
     p.add_argument("--input", action="append", default=[], metavar="NAME=VALUE|FILE.csv",
                    help="forward run without a cycle: a constant input, or a CSV with columns t and input names")
     p.add_argument("--Y", dest="ycsv", metavar="FILE.csv",
@@ -43,8 +58,12 @@ def register(p: argparse.ArgumentParser) -> None:
                         "step by step)")
     add_grid(p)
     add_fuel(p)
-    p.add_argument("--csv", metavar="OUT.csv", help="write t, states, inputs, outputs, cycle")
-    p.add_argument("--plot", metavar="OUT.png|OUT.svg", help="plot speed, inputs, states and tracking")
+    p.add_argument("--csv", metavar="OUT.csv",
+                   help="write t, states, inputs, outputs, cycle, each header with its unit ('-': to stdout, "
+                        "the summary then to stderr)")
+    p.add_argument("--plot", metavar="OUT.png|OUT.svg",
+                   help="plot the speed against the cycle and its tolerance band, the deviation, the other "
+                        "outputs, the inputs and the states, each in its declared unit")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--strict", action="store_true",
                    help=f"exit with status {EXIT_INFEASIBLE} when an inverse run has points without a solution "
@@ -59,11 +78,15 @@ def register(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     options = compile_options(args)
     params = assignments(args.set, "--set")
+    args.mode = _mode(args)
     modes = ("inverse", "forward") if args.mode == "both" else (args.mode,)
     drivers = _drivers(args, modes)
-    if args.cycle is None and not args.input and not args.ycsv:
-        raise UsageError("give a drive cycle (--cycle NEDC), forward inputs (--input) or outputs (--Y)")
+    for mode in modes:
+        solver_of(args.solver, mode)
+    if args.csv == "-" and len(modes) > 1:
+        raise UsageError("--csv -: one run goes to stdout, but --mode both makes two; give a file name")
     _check_grid(args)
+    quiet = args.json or args.csv == "-"        # the summary to stderr: stdout is the JSON or the CSV
     runs: dict[str, CycleRun] = {}
     results = {}
     failure = None
@@ -75,14 +98,17 @@ def run(args: argparse.Namespace) -> int:
                 raise
             failure = err                # --mode both: the finished inverse run is kept and written
             break
+    units = {}
+    for result in results.values():
+        units.update(result.units)
     if len(runs) == 2:
-        _print_comparison(runs["inverse"], runs["forward"], args.json)
+        _print_comparison(runs["inverse"], runs["forward"], args.json, _summary_stream(args))
     if args.json:
         _print_json(runs, results)
     if args.csv:
-        _write_csv(Path(args.csv), results, args.json, args.mode == "both")
+        _write_csv(args.csv, results, units, quiet, args.mode == "both")
     if args.plot:
-        _write_plot(Path(args.plot), args, runs, results)
+        _write_plot(Path(args.plot), args, runs, results, units)
     if failure is not None:
         print("mdlc: the forward run failed; the results of the inverse run were kept", file=sys.stderr)
         raise failure
@@ -126,12 +152,12 @@ def _run_mode(mode: str, args, options, params: dict, driver, runs: dict, result
         _check_finite(module, mode, cycle_run.result, args.keep_going)
         runs[mode] = cycle_run
         results[f"{mode} ({cycle_run.driver})"] = cycle_run.result
-        _print_summary(cycle_run, args.json, f"{mode} run" if args.mode == "both" else "")
+        _print_summary(cycle_run, args.json, f"{mode} run" if args.mode == "both" else "", _summary_stream(args))
     else:
         result = signals.simulate(module, mode, args, params)
         _check_finite(module, mode, result, args.keep_going)
         results[mode] = result
-        _print_plain(result, args.json)
+        _print_plain(result, args.json, result.units, _summary_stream(args))
 
 
 def _check_finite(module, mode: str, result, keep_going: bool) -> None:
@@ -144,14 +170,36 @@ def _check_finite(module, mode: str, result, keep_going: bool) -> None:
     print(f"mdlc: warning: {text}", file=sys.stderr)
 
 
+def _mode(args: argparse.Namespace) -> str:
+    """``--mode``, or the mode of what is given: inverse on a cycle or --Y, else forward (--input,
+    or --t-end alone for a model without inputs)."""
+    if args.cycle is None and not args.input and not args.ycsv and args.t_end is None:
+        raise UsageError("give a drive cycle (--cycle NEDC), forward inputs (--input), outputs (--Y), "
+                         "or --t-end for a model without inputs")
+    if args.mode is not None:
+        return args.mode
+    return "inverse" if args.cycle is not None or args.ycsv else "forward"
+
+
+def _summary_stream(args: argparse.Namespace):
+    """Where the summaries go: stderr when stdout carries the CSV (--csv -), else stdout."""
+    return sys.stderr if args.csv == "-" else sys.stdout
+
+
 def _drivers(args: argparse.Namespace, modes) -> dict[str, str | None]:
     """The driver of each mode's run: PID specs are for forward runs, the others for inverse ones."""
     drivers: dict[str, str | None] = {m: None for m in modes}
     for spec in args.driver:
-        kind = "forward" if spec.strip().lower().startswith("pid") else "inverse"
+        try:
+            kind = "forward" if isinstance(parse_driver(spec), PIDDriver) else "inverse"
+        except ValueError as err:
+            raise UsageError(f"--driver {spec}: {err.args[0] if err.args else err}") from None
+        what = "PID" if kind == "forward" else "smoothing"
         if kind not in drivers:
-            raise UsageError(f"--driver {spec}: a {'PID' if kind == 'forward' else 'smoothing'} driver is for "
-                             f"{kind} runs, but --mode is {args.mode}")
+            raise UsageError(f"--driver {spec}: a {what} driver is for {kind} runs, but --mode is {args.mode}")
+        if drivers[kind] is not None:
+            raise UsageError(f"--driver {spec}: a second {what} driver (the first is {drivers[kind]}); "
+                             f"give one driver per run")
         drivers[kind] = spec
     return drivers
 
@@ -179,32 +227,44 @@ def _cycle_run(module, mode: str, args: argparse.Namespace, params: dict, driver
 
 # ============================================================================ what is printed and written
 
-def _print_summary(cycle_run: CycleRun, as_json: bool, label: str = "") -> None:
+def _print_summary(cycle_run: CycleRun, as_json: bool, label: str = "", out=sys.stdout) -> None:
     if as_json:
         return
     if label:
-        print(f"== {label}")
-    print(cycle_run.summary.table())
+        print(f"== {label}", file=out)
+    print(cycle_run.summary.table(), file=out)
 
 
-def _print_plain(result, as_json: bool) -> None:
+def _print_plain(result, as_json: bool, units: dict, out=sys.stdout) -> None:
+    """The ranges of the run's outputs, inputs and states (each with its unit), and its solver's figures."""
     if as_json:
         return
     st = result.stats
-    print(f"{result.model} ({result.mode}): {len(result.t)} points over {result.t[0]:g}..{result.t[-1]:g} s")
-    for name in result.outputs:
-        v = result[name]
-        print(f"  {name}: {float(np.min(v)):.6g} .. {float(np.max(v)):.6g}")
+    print(f"{result.model} ({result.mode}): {len(result.t)} points over {result.t[0]:g}..{result.t[-1]:g} s",
+          file=out)
+    groups = (("outputs", result.outputs), ("inputs", result.inputs), ("states", result.states))
+    shown: set = set()
+    for title, group in groups:
+        group = [n for n in group if n not in shown]
+        if not group:
+            continue
+        print(f"  {title}:", file=out)
+        for name in group:
+            v = result[name]
+            unit = units.get(name, "")
+            print(f"    {name}: {float(np.min(v)):.6g} .. {float(np.max(v)):.6g}{' ' + unit if unit else ''}",
+                  file=out)
+        shown.update(group)
     keys = ("method", "steps", "rhs_evaluations", "events", "iterations", "wall_time")
     print("  " + ", ".join(f"{k} {st[k]:.4g}" if isinstance(st.get(k), float) else f"{k} {st[k]}"
-                           for k in keys if k in st))
+                           for k in keys if k in st), file=out)
 
 
 def _f(value, digits: int) -> str:
     return "-" if value is None else f"{value:.{digits}f}"
 
 
-def _print_comparison(inv: CycleRun, fwd: CycleRun, as_json: bool) -> None:
+def _print_comparison(inv: CycleRun, fwd: CycleRun, as_json: bool, out=sys.stdout) -> None:
     if as_json:
         return
     a, b = inv.summary, fwd.summary
@@ -223,9 +283,9 @@ def _print_comparison(inv: CycleRun, fwd: CycleRun, as_json: bool) -> None:
         rows.append(("speed-up", f"{b.wall_time / a.wall_time:.0f}x", ""))
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
-    print("== comparison")
+    print("== comparison", file=out)
     for r in rows:
-        print(f"{r[0]:<{w0}}  {r[1]:>{w1}}  {r[2]}")
+        print(f"{r[0]:<{w0}}  {r[1]:>{w1}}  {r[2]}", file=out)
 
 
 def _json_default(obj):
@@ -245,22 +305,27 @@ def _print_json(runs: dict[str, CycleRun], results: dict) -> None:
     print(json.dumps(out, indent=2, default=_json_default))
 
 
-def _write_csv(path: Path, results: dict, as_json: bool, both: bool) -> None:
-    """One CSV per run (``OUT_inverse.csv``, ``OUT_forward.csv`` with --mode both)."""
-    paths = []
+def _write_csv(target: str, results: dict, units: dict, quiet: bool, both: bool) -> None:
+    """One CSV per run (``OUT_inverse.csv``, ``OUT_forward.csv`` with --mode both); ``-``: stdout."""
+    if target == "-":
+        next(iter(results.values())).to_csv(sys.stdout, units=units)
+        return
+    path, paths = Path(target), []
     for mode, result in results.items():
         out = path.with_name(f"{path.stem}_{mode.split()[0]}{path.suffix}") if both else path
         out.parent.mkdir(parents=True, exist_ok=True)
-        result.to_csv(out)
+        result.to_csv(out, units=units)
         paths.append(str(out))
-    print(f"csv: {', '.join(paths)}", file=sys.stderr if as_json else sys.stdout)
+    print(f"csv: {', '.join(paths)}", file=sys.stderr if quiet else sys.stdout)
 
 
-def _write_plot(path: Path, args: argparse.Namespace, runs: dict[str, CycleRun], results: dict) -> None:
+def _write_plot(path: Path, args: argparse.Namespace, runs: dict[str, CycleRun], results: dict,
+                units: dict) -> None:
     from mdlsim.stdlib.plotting import plot_runs    # matplotlib: imported only when a plot is asked for
     first = next(iter(results.values()))
-    variables = list(first.inputs) + [s for s in first.states if s != "v"]
+    speed = speed_output(load(args.file, next(iter(runs)), compile_options(args))) if runs else None
     path.parent.mkdir(parents=True, exist_ok=True)
-    plot_runs(results, cycle=next(iter(runs.values())).cycle if runs else None, variables=variables,
-              path=path, title=f"{first.model} on {args.cycle}" if args.cycle else first.model)
-    print(f"plot: {path}", file=sys.stderr if args.json else sys.stdout)
+    plot_runs(results, cycle=next(iter(runs.values())).cycle if runs else None, path=path,
+              title=f"{first.model} on {args.cycle}" if args.cycle else first.model, units=units, speed=speed)
+    quiet = args.json or args.csv == "-"
+    print(f"plot: {path}", file=sys.stderr if quiet else sys.stdout)

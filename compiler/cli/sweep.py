@@ -18,17 +18,21 @@ from mdlsim.stdlib.sweep import METRICS, ParamSpace, SweepError, sweep
 
 from ..pipeline import load
 from .common import (EXIT_OK, G_PER_S, UsageError, add_cycle, add_fuel, add_grid, add_interface, assignments,
-                     compile_options, cycle_of, solver_options)
+                     compile_options, cycle_of, describe, solver_of, solver_options)
 
 DESCRIPTION = ("Simulate a model over a drive cycle for every combination of the --param values (their "
                "Cartesian product; the first --param varies slowest) and write one row per parameter set: the "
                "swept parameters, fuel consumption, distance, tracking error, time outside the tolerance band, "
                "infeasible stretches, wall time.")
+EXAMPLES = """\
+  mdlc sweep models/BasicPowertrain.mdl --cycle NEDC --param 'i[1]=11.8:14.5:5' --param 'i[2]=6.0:7.5:5' --top 5
+  mdlc sweep models/BasicPowertrain.mdl --param 'm=1100:1700:7' --csv out/mass.csv --processes
+  mdlc sweep models/BasicPowertrain.mdl --param 'i[2]=6.0:7.5:5' --backend dask --scheduler tcp://HOST:8786"""
 DEFAULT_TOP = 10
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.description = DESCRIPTION
+    describe(p, DESCRIPTION, EXAMPLES)
     p.add_argument("file", metavar="FILE")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUES",
                    help="a swept parameter: a list (r=0.3,0.45), a range start:stop:count with both ends "
@@ -72,6 +76,7 @@ def _add_backend(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     _check(args)
+    solver_of(args.solver, args.mode)
     space = _space(args)
     partial = PartialRows.open(Path(args.csv), space) if args.csv else None     # the place checked first
     module = load(args.file, args.mode, compile_options(args))
@@ -171,8 +176,6 @@ def _check(args: argparse.Namespace) -> None:
             raise UsageError(f"{option} {value}: must be at least 1")
     if args.top is not None and args.top < 0:
         raise UsageError(f"--top {args.top}: must be at least 0")
-    if args.dt <= 0:
-        raise UsageError(f"--dt {args.dt:g}: must be positive")
     if args.sort not in METRICS:
         hint = [m for m in METRICS if m.startswith(args.sort)] or get_close_matches(args.sort, METRICS, n=1)
         raise UsageError(f"--sort {args.sort}: not a metric" + (f" (did you mean {hint[0]!r}?)" if hint else "")

@@ -172,7 +172,7 @@ def forward_result(problem: ForwardProblem, x: np.ndarray, z: np.ndarray, stats:
     result = Result(t=t, x=x, u=U, y=Y, states=module.STATES, inputs=module.INPUTS,
                     outputs=module.OUTPUTS + module.EXTRA_OUTPUTS,
                     w={n: W[k] for k, n in enumerate(module.KNOWN)}, stats=stats, mode="forward",
-                    model=module.MODEL)
+                    model=module.MODEL, units=dict(getattr(module, "UNITS", {})))
     result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, U, W, P, None, guess))
     return result
 

@@ -131,6 +131,7 @@ def inverse_result(problem: InverseProblem, trajectories: tuple, stats: dict, fe
                     w={n: np.broadcast_to(W[k], t.shape) for k, n in enumerate(module.KNOWN)},
                     stats=stats, mode="inverse", model=module.MODEL,
                     feasible=None if feasible is None else feasible.mask,
-                    infeasible_reason=None if feasible is None else feasible.reason)
+                    infeasible_reason=None if feasible is None else feasible.reason,
+                    units=dict(getattr(module, "UNITS", {})))
     result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, u, W, P, None, guess))
     return result

@@ -40,6 +40,8 @@ class Result:
     #: reason where it is not (the codes of ``mdlsim.stdlib.runtime.feasibility.REASONS``)
     feasible: np.ndarray | None = None
     infeasible_reason: np.ndarray | None = None
+    #: the declared unit of each variable that has one (the module's ``UNITS``), for CSV and plots
+    units: dict[str, str] = field(default_factory=dict)
 
     @property
     def names(self) -> dict[str, tuple[str, int]]:
@@ -98,20 +100,32 @@ class Result:
                       states=self.states, inputs=self.inputs, outputs=self.outputs,
                       eta=pick(self.eta), eta_names=self.eta_names, w=self.w, cycle=self.cycle,
                       stats=self.stats, mode=self.mode, model=self.model, feasible=row(self.feasible),
-                      infeasible_reason=row(self.infeasible_reason))
+                      infeasible_reason=row(self.infeasible_reason), units=self.units)
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write the columns (see :meth:`columns`) to ``path``, atomically: an interrupted write
-        leaves the previous file whole (:func:`.files.open_atomic`)."""
-        path = Path(path)
+    def to_csv(self, path, units: Mapping[str, str] | None = None):
+        """Write :meth:`columns` to ``path`` (a file name, or an open text file such as
+        ``sys.stdout``), one header per column with its unit where ``units`` (default: the
+        result's, the module's ``UNITS``) has one: ``t [s]``, ``v [m/s]``, ``cycle [m/s]``."""
         cols = self.columns()
+        units = {"t": "s", **dict(self.units if units is None else units)}
+        if self.cycle is not None and self.outputs:
+            units.setdefault("cycle", units.get(self.outputs[0], ""))
+        header = [f"{name} [{units[name]}]" if units.get(name) else name for name in cols]
         data = np.vstack([np.asarray(c, dtype=float) for c in cols.values()]).T
+        if hasattr(path, "write"):
+            _write_rows(path, header, data)
+            return path
+        path = Path(path)
         with open_atomic(path, newline="") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(list(cols))
-            for row in data:
-                writer.writerow([repr(float(v)) for v in row])
+            _write_rows(fh, header, data)
         return path
+
+
+def _write_rows(fh, header: list, data: np.ndarray) -> None:
+    writer = csv.writer(fh, lineterminator="\n")
+    writer.writerow(header)
+    for row in data:
+        writer.writerow([repr(float(v)) for v in row])
 
 
 class LazyVariables(Mapping):
@@ -148,7 +162,7 @@ def stack_results(runs: list[Result]) -> Result:
     first = runs[0]
     return Result(t=first.t, x=np.stack([r.x for r in runs], axis=1), u=np.stack([r.u for r in runs], axis=1),
                   y=np.stack([r.y for r in runs], axis=1), states=first.states, inputs=first.inputs,
-                  outputs=first.outputs, w=first.w, mode=first.mode, model=first.model,
+                  outputs=first.outputs, w=first.w, mode=first.mode, model=first.model, units=first.units,
                   stats={"runs": len(runs), "steps": sum(r.stats.get("steps", 0) for r in runs),
                          "rhs_evaluations": sum(r.stats.get("rhs_evaluations", 0) for r in runs),
                          "wall_time": sum(r.stats.get("wall_time", 0.0) for r in runs)})

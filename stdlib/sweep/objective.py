@@ -22,8 +22,9 @@ DEFAULT_NAMES = ("i[1]", "i[2]", "i[3]", "i[4]", "i[5]")
 
 
 class Evaluation(float):
-    """The objective's value (a float, for optimisers) that also carries every metric of the run:
-    ``ev["distance_km"]``, ``ev.metrics`` (dict), ``ev.params`` (the parameter values used)."""
+    """The objective's value, a plain number (a float, for optimisers; printed as one: ``7.42``)
+    that also carries every metric of the run: ``ev["distance_km"]``, ``ev.metrics`` (dict),
+    ``ev.params`` (the parameter values used)."""
 
     metrics: dict
     params: dict
@@ -38,7 +39,9 @@ class Evaluation(float):
         return self.metrics[name]
 
     def __repr__(self) -> str:
-        return f"Evaluation({float(self)!r}, {self.metrics!r})"
+        return repr(float(self))
+
+    __str__ = __repr__
 
 
 @dataclass(frozen=True)

@@ -42,8 +42,8 @@ def test_png_and_svg_with_overlaid_runs_and_window(tmp_path):
     assert (tmp_path / "runs.svg").read_text().lstrip().startswith(("<?xml", "<svg"))
     with pytest.raises(ValueError, match="use a .png, .svg or .pdf suffix"):
         save_figure(fig, tmp_path / "runs.jpeg")
-    fig2 = plot_runs(runs["inverse (a=5)"], variables=["u", "v"], units={"u": "m²"})
-    assert [a.get_ylabel() for a in fig2.get_axes()] == ["v [km/h]", "u [m²]", "v [m/s]"]
+    fig2 = plot_runs(runs["inverse (a=5)"], variables=["u", "v"], units={"u": "m2", "v": "m/s"})
+    assert [a.get_ylabel() for a in fig2.get_axes()] == ["u [m²]", "v [m/s]"]   # no cycle: no speed panel
 
 
 def test_headless_and_leaves_the_users_backend_alone(tmp_path):

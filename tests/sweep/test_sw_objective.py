@@ -34,6 +34,7 @@ def test_equals_run_cycle(path):
     for x in ([6.5, 4.4], [7.2, 4.9], [6.5, 4.4], [7.2, 4.9]):       # repeated points too
         ev = obj(x)
         assert isinstance(ev, Evaluation) and float(ev) == ev["fuel_l_per_100km"]
+        assert str(ev) == repr(ev) == repr(float(ev))        # printed as the plain number (l/100 km)
         ref = summary_metrics(run_cycle(fresh(path), "NEDC", "smooth:a=2",
                                         p={"m": 1500.0, "i[2]": x[0], "i[3]": x[1]}).summary)
         for name in COMPARED:
