@@ -35,6 +35,8 @@ FUEL_DENSITY = 0.745  #: kg/l
 KMH = 1.0 / 3.6
 #: the most stretches a summary table lists one by one
 MAX_LISTED = 20
+#: the share of the time outside the tolerance band above which a run does not follow its cycle
+OFF_CYCLE_SHARE = 0.05
 
 
 def _weights(t: np.ndarray) -> np.ndarray:
@@ -314,6 +316,18 @@ class Summary:
         d.update(self.extra)
         return d
 
+    def follows_cycle(self) -> bool:
+        """Whether the run keeps to the cycle: inside its tolerance band but for at most
+        :data:`OFF_CYCLE_SHARE` of the time (a run without a band measure counts as following)."""
+        return self.outside_band is None or self.outside_band <= OFF_CYCLE_SHARE
+
+    def off_cycle(self) -> str:
+        """How far off the cycle the run is, in words."""
+        worst = "" if self.tracking_max is None else \
+            f", up to {self.tracking_max * 3.6:.1f} km/h off at {self.tracking_t_max:.0f} s"
+        share = 0.0 if self.outside_band is None else 100 * self.outside_band
+        return f"outside the ±2 km/h, ±1 s band {share:.1f} % of the time{worst}"
+
     def table(self) -> str:
         rows: list[tuple[str, str]] = []
         if self.model:
@@ -332,6 +346,10 @@ class Summary:
                                                f" at {self.tracking_t_max:.2f} s"))
         if self.outside_band is not None:
             rows.append(("outside ±2 km/h, ±1 s", f"{100 * self.outside_band:.2f} % of the time"))
+        if not self.follows_cycle():
+            why = ("where the stretches below hold an input at a limit, the vehicle cannot follow"
+                   if self.stretches else "no input is at a limit: the driver does not keep up (give its gains?)")
+            rows.append(("warning", f"the run does not follow the cycle: {self.off_cycle()}; {why}"))
         for key, val in self.extra.items():
             rows.append((key, str(val)))
         rows += self._infeasible_rows()

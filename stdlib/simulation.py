@@ -11,7 +11,8 @@ The command line (``mdlc simulate``), the sweeps and user scripts all go through
 
 Inverse runs smooth the cycle with an implicit driver (``smooth:a=...`` or ``lowpass:tau=...``)
 into the prescribed speed and its derivatives up to the relative degree; forward runs close the
-loop with a PID driver (``pid:kp=...,ki=...``). A model with a known input ``gear`` gets the
+loop with a PID driver (``pid:kp=...,ki=...``), by default (``"auto"``) a PI driver whose gains
+are derived from the model by the SIMC rule (:mod:`.tuning`). A model with a known input ``gear`` gets the
 cycle's prescribed gear schedule, or a shift strategy's schedule where the cycle has none.
 """
 from __future__ import annotations
@@ -26,9 +27,12 @@ from .drivers import LowpassDriver, PIDDriver, SmoothDriver, parse_driver
 from .metrics import FUEL_DENSITY, IDLE_FLOW, FuelModel, Summary, summarize
 from .runtime import Result, simulate_forward
 from .shifting import DEFAULT_RATIOS, ShiftStrategy
+from .tuning import derived_driver
 
 DEFAULT_INVERSE_DRIVER = "smooth:a=5"          # thesis section 7.1
-DEFAULT_FORWARD_DRIVER = "pid:kp=8e-5,ki=1e-6,kd=0"
+#: the forward driver derived from the model (the SIMC rule on an identified integrator with delay)
+AUTO_DRIVER = "auto"
+DEFAULT_FORWARD_DRIVER = AUTO_DRIVER
 
 
 @dataclass
@@ -178,7 +182,9 @@ def run_cycle(module, cycle, driver=None, p=None, w: dict | None = None, Y: dict
         result = module.simulate(t, Yd, p=p, w=known, **options)
     else:
         spec = driver or DEFAULT_FORWARD_DRIVER
-        drv = _forward_driver(module, cyc, spec)
+        drv = forward_driver(module, cyc, spec, p, (t, known))
+        if isinstance(spec, str) and spec.strip().lower() == AUTO_DRIVER:
+            spec = f"auto (SIMC): {drv.spec()}"
         x0 = np.array(module.initial_state(p), dtype=float)
         name = speed_output(module)
         if name in module.STATES:
@@ -194,9 +200,18 @@ def run_cycle(module, cycle, driver=None, p=None, w: dict | None = None, Y: dict
     return CycleRun(result, summary, cyc, desc, known)
 
 
-def _forward_driver(module, cycle: Cycle, spec):
-    """The forward driver of ``spec``: a PID driver gets the cycle as its reference and tracks the
-    speed output."""
+def forward_driver(module, cycle: Cycle, spec, p=None, known=None):
+    """The forward driver of ``spec``: ``"auto"`` derives a PI driver from the model
+    (:func:`.tuning.derived_driver`, with the known inputs ``known = (t, {name: values})`` held at
+    each operating point); a PID driver gets the cycle as its reference and tracks the speed output."""
+    if isinstance(spec, str) and spec.strip().lower() == AUTO_DRIVER:
+        if known is None:
+            t = time_grid(cycle, CycleSettings.dt)
+            known = (t, known_inputs(module, cycle, t, p))
+        t, values = known
+        held = {n: (lambda tt, v=np.broadcast_to(np.asarray(v, dtype=float), t.shape): float(np.interp(tt, t, v)))
+                for n, v in values.items()}
+        return derived_driver(module, cycle, speed_output(module), p, held)
     drv = _driver(spec, "forward")
     if isinstance(drv, PIDDriver):
         drv = drv.with_cycle(cycle)

@@ -15,7 +15,7 @@ from mdlsim.stdlib.drivers import PIDDriver, parse_driver
 from mdlsim.stdlib.metrics import unsolved_points
 from mdlsim.stdlib.progress import Progress
 from mdlsim.stdlib.common import SimulationError
-from mdlsim.stdlib.simulation import MAX_POINTS, CycleRun, first_nonfinite, run_cycle, speed_output
+from mdlsim.stdlib.simulation import AUTO_DRIVER, MAX_POINTS, CycleRun, first_nonfinite, run_cycle, speed_output
 
 from ..pipeline import load
 from . import signals
@@ -43,8 +43,9 @@ def register(p: argparse.ArgumentParser) -> None:
                         "--input or --t-end alone)")
     add_cycle(p, None, "drive cycle (speed in the CSV header's unit, e.g. time_s,speed_kmh)")
     p.add_argument("--driver", action="append", default=[], metavar="SPEC",
-                   help="smooth:a=5 | lowpass:tau=2 | pid:kp=8e-5,ki=1e-6,kd=0 (with --mode both: one of each; "
-                        "default: smooth:a=5 inverse, the PID driver forward)")
+                   help="smooth:a=5 | lowpass:tau=2 (inverse) | auto | pid:kp=8e-5,ki=1e-6,kd=0 (forward; auto: "
+                        "a PI driver with gains derived from the model by the SIMC rule); with --mode both one "
+                        "of each (default: smooth:a=5 inverse, auto forward)")
     p.add_argument("--input", action="append", default=[], metavar="NAME=VALUE|FILE.csv",
                    help="forward run without a cycle: a constant input, or a CSV with columns t and input names")
     p.add_argument("--Y", dest="ycsv", metavar="FILE.csv",
@@ -191,7 +192,8 @@ def _drivers(args: argparse.Namespace, modes) -> dict[str, str | None]:
     drivers: dict[str, str | None] = {m: None for m in modes}
     for spec in args.driver:
         try:
-            kind = "forward" if isinstance(parse_driver(spec), PIDDriver) else "inverse"
+            kind = "forward" if spec.strip().lower() == AUTO_DRIVER or isinstance(parse_driver(spec), PIDDriver) \
+                else "inverse"
         except ValueError as err:
             raise UsageError(f"--driver {spec}: {err.args[0] if err.args else err}") from None
         what = "PID" if kind == "forward" else "smoothing"
@@ -251,7 +253,7 @@ def _print_plain(result, as_json: bool, units: dict, out=sys.stdout) -> None:
         print(f"  {title}:", file=out)
         for name in group:
             v = result[name]
-            unit = units.get(name, "")
+            unit = units.get(name, "") if units.get(name) != "1" else ""     # (dimensionless: no unit)
             print(f"    {name}: {float(np.min(v)):.6g} .. {float(np.max(v)):.6g}{' ' + unit if unit else ''}",
                   file=out)
         shown.update(group)
@@ -268,6 +270,11 @@ def _print_comparison(inv: CycleRun, fwd: CycleRun, as_json: bool, out=sys.stdou
     if as_json:
         return
     a, b = inv.summary, fwd.summary
+    print("== comparison", file=out)
+    for mode, s in (("inverse", a), ("forward", b)):
+        if not s.follows_cycle():
+            print(f"note: the {mode} run does not follow the cycle ({s.off_cycle()}); its fuel and distance "
+                  "are not those of the cycle's", file=out)
     rows = [("", "inverse", "forward"),
             ("driver", inv.driver, fwd.driver),
             ("fuel [l/100 km]", _f(a.fuel_l_per_100km, 3), _f(b.fuel_l_per_100km, 3)),
@@ -283,7 +290,6 @@ def _print_comparison(inv: CycleRun, fwd: CycleRun, as_json: bool, out=sys.stdou
         rows.append(("speed-up", f"{b.wall_time / a.wall_time:.0f}x", ""))
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
-    print("== comparison", file=out)
     for r in rows:
         print(f"{r[0]:<{w0}}  {r[1]:>{w1}}  {r[2]}", file=out)
 

@@ -17,8 +17,9 @@ import numpy as np
 from ..cycles import Cycle, as_signal
 from ..metrics import _weights, tolerance_band
 from ..runtime import import_text
-from ..simulation import (DEFAULT_FORWARD_DRIVER, DEFAULT_INVERSE_DRIVER, CycleSettings, PIDDriver, _driver,
-                          as_cycle, fuel_output, known_inputs, reference, speed_output, time_grid)
+from ..simulation import (AUTO_DRIVER, DEFAULT_FORWARD_DRIVER, DEFAULT_INVERSE_DRIVER, CycleSettings, PIDDriver,
+                          _driver, forward_driver, as_cycle, fuel_output, known_inputs, reference, speed_output,
+                          time_grid)
 from .space import ParamSpace, SweepError
 
 #: the parameters the shift strategy reads (known_inputs' ratios and wheel radius)
@@ -106,6 +107,8 @@ def _references(module, cyc: Cycle, t: np.ndarray, driver) -> tuple:
         spec = driver or DEFAULT_INVERSE_DRIVER
         return spec, reference(module, cyc, t, _driver(spec, "inverse")), None
     spec = driver or DEFAULT_FORWARD_DRIVER
+    if isinstance(spec, str) and spec.strip().lower() == AUTO_DRIVER:    # derived once, at the base values
+        return spec, None, forward_driver(module, cyc, spec)
     drv = _driver(spec, "forward")
     if isinstance(drv, PIDDriver):
         drv = drv.with_cycle(cyc)

@@ -42,7 +42,8 @@ def _usage(cli, *argv) -> str:
      "--driver lowpass:tau=2: a second smoothing driver (the first is smooth:a=2); give one driver per run"),
     (("--mode", "both", "--driver", "pid:kp=1,ki=0", "--driver", "pid:kp=2,ki=0"),
      "--driver pid:kp=2,ki=0: a second PID driver"),
-    (("--mode", "inverse", "--driver", "pid:kp=1,ki=0"), "--driver pid:kp=1,ki=0: a PID driver is for forward runs, but --mode is inverse"),
+    (("--mode", "inverse", "--driver", "pid:kp=1,ki=0"),
+     "--driver pid:kp=1,ki=0: a PID driver is for forward runs, but --mode is inverse"),
     (("--driver", "smooth:b=2",), "--driver smooth:b=2:"),
     (("--mode", "both", "--csv", "-"), "--csv -: one run goes to stdout, but --mode both makes two"),
 ])
