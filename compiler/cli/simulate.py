@@ -152,7 +152,7 @@ def _run_mode(mode: str, args, options, params: dict, driver, runs: dict, result
         cycle_run = _cycle_run(module, mode, args, params, driver)
         _check_finite(module, mode, cycle_run.result, args.keep_going)
         runs[mode] = cycle_run
-        results[f"{mode} ({cycle_run.driver})"] = cycle_run.result
+        results[f"{mode} ({_short(cycle_run.driver)})"] = cycle_run.result
         _print_summary(cycle_run, args.json, f"{mode} run" if args.mode == "both" else "", _summary_stream(args))
     else:
         result = signals.simulate(module, mode, args, params)
@@ -169,6 +169,11 @@ def _check_finite(module, mode: str, result, keep_going: bool) -> None:
     if not keep_going:
         raise SimulationError(f"{text}\n  (nothing written; --keep-going writes the results anyway)")
     print(f"mdlc: warning: {text}", file=sys.stderr)
+
+
+def _short(driver: str) -> str:
+    """A run's driver as its label names it: ``auto (SIMC)`` for the derived one, else its spec."""
+    return driver.partition(":")[0] if driver.startswith(AUTO_DRIVER) else driver
 
 
 def _mode(args: argparse.Namespace) -> str:

@@ -132,10 +132,11 @@ def test_shift_strategy_schedule_follows_swept_ratios(basic):
 
 def test_forward_sweep_equals_run_cycle():
     fwd = load(BASIC, "forward")
-    res = sweep(fwd, "NEDC", ["m=1500,1700"], t_end=40, progress=False)
+    pid = "pid:kp=8e-5,ki=1e-6,kd=0"     # (the default driver is derived once, at the base values)
+    res = sweep(fwd, "NEDC", ["m=1500,1700"], driver=pid, t_end=40, progress=False)
     assert res.info["chunk"] == 1
     for k, m in enumerate((1500.0, 1700.0)):
-        ref = summary_metrics(run_cycle(fresh(BASIC, "forward"), "NEDC", None, p={"m": m}, t_end=40).summary)
+        ref = summary_metrics(run_cycle(fresh(BASIC, "forward"), "NEDC", pid, p={"m": m}, t_end=40).summary)
         for name in COMPARED:
             assert _close(res[name][k], ref[name]), (name, k)
 
