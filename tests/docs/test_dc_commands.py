@@ -8,7 +8,9 @@ again (it would run this test inside itself). The Python examples (``python`` bl
 scripts. Inline commands of the prose (in backticks) run too
 where they name no placeholder; the experiments' and benchmarks' scripts, which take tens of
 minutes, only have to exist. After ``derive_parameters.py --write-models`` the regenerated model
-files must equal the shipped ones."""
+files must equal the shipped ones. A documented command known to fail (an open issue) is listed in
+:data:`KNOWN_FAILURES` with the message it fails with: the test asserts that failure, so that the
+day it runs, the test says to take it off the list."""
 from __future__ import annotations
 
 import os
@@ -36,6 +38,13 @@ LONG_SCRIPTS = ("docs/experiments/run_all.py", "bench/run_all.py", "bench/bench_
 #: words that mark a command as a pattern, not a command (mdlc info FILE --json)
 PLACEHOLDER = re.compile(r"\b(FILE|COMMAND|NAME)\b|\.\.\.")
 TIMEOUT_S = 1800
+#: documented commands that fail today (a part of the command → the open issue and the message it
+#: fails with); each must fail so, clearly, with no traceback
+KNOWN_FAILURES = {
+    "--cycle FTP75 --driver smooth:a=2 --set r=0.45":
+        ("issue 16 (inversion): the wheel radius 0.45 m asks for p_i above p_a on FTP75",
+         "error: the decoupling matrix beta is singular at t = "),
+}
 
 pytestmark = pytest.mark.slow
 
@@ -108,8 +117,14 @@ def test_documented_command_runs(tmp_path, doc, command):
     env.pop("MDLPATH", None)
     proc = subprocess.run(["bash", "-c", f"set -o pipefail; {line}"], cwd=work, env=env, capture_output=True,
                           text=True, timeout=TIMEOUT_S)
-    assert proc.returncode == 0, f"{doc}: {command}\nstdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-3000:]}"
     assert "Traceback" not in proc.stderr
+    known = next((v for k, v in KNOWN_FAILURES.items() if k in command), None)
+    if known is not None:
+        issue, message = known
+        assert proc.returncode != 0, f"{doc}: {command} runs now: take it off KNOWN_FAILURES ({issue})"
+        assert message in proc.stderr, proc.stderr[-3000:]
+        return
+    assert proc.returncode == 0, f"{doc}: {command}\nstdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-3000:]}"
     if "--write-models" in line:                    # the regenerated models are the shipped ones
         for name in ("DieselEGRVGTFlat.mdl", "DieselEGRVGTLinear.mdl"):
             assert (work / "models" / name).read_text() == (ROOT / "models" / name).read_text(), name

@@ -11,6 +11,9 @@ import pytest
 pytest.importorskip("numba")
 
 from fo_helpers import mdl_model  # noqa: E402
+
+#: the numba kernels' first compile takes minutes in a fresh clone (README: the slow tests)
+pytestmark = pytest.mark.slow
 from mdlsim.stdlib.runtime import SimulationError  # noqa: E402
 
 METHODS = ["compiled", "compiled:rodas4", "compiled:dopri5"]

@@ -3,9 +3,13 @@
 These run without numba too (then every case falls back for that reason).
 """
 import numpy as np
+import pytest
 
 from fo_helpers import mdl_model
 from mdlsim.stdlib.runtime import forward_compiled
+
+#: the numba kernels' first compile takes minutes in a fresh clone (README: the slow tests)
+pytestmark = pytest.mark.slow
 
 T = np.linspace(0.0, 3.0, 31)
 

@@ -24,6 +24,9 @@ from mdlsim.stdlib.simulation import _driver, as_cycle, known_inputs, reference,
 
 from fo_helpers import MDL, ROOT  # noqa: E402
 
+#: the numba kernels' first compile takes minutes in a fresh clone (README: the slow tests)
+pytestmark = pytest.mark.slow
+
 
 def _module(name, on):
     mod = load(ROOT / "models" / f"{name}.mdl", "inverse")

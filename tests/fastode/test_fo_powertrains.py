@@ -12,6 +12,9 @@ pytest.importorskip("numba")
 
 from fo_helpers import pid_setup, powertrain, rel_diff, throttle_trace  # noqa: E402
 
+#: the numba kernels' first compile takes minutes in a fresh clone (README: the slow tests)
+pytestmark = pytest.mark.slow
+
 BASIC, FLEX = "BasicPowertrainFlat", "FlexPowertrainFlat"
 
 

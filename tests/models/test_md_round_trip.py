@@ -27,6 +27,7 @@ def _cache(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("MDLSIM_CACHE", str(tmp_path_factory.getbasetemp() / "mdlsim-cache"))
 
 
+@pytest.mark.slow      # the compiled integrator (numba's first compile) over the whole NEDC
 @pytest.mark.parametrize("name, dt", [("BasicPowertrain", 0.1), ("FlexPowertrain", 0.05)])
 def test_nedc_round_trip(name, dt):
     inv = load(f"models/{name}.mdl", "inverse")

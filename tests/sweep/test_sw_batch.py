@@ -26,7 +26,7 @@ def _close(a, b, rtol=RTOL):
     return bool(np.all(ok)) and np.array_equal(np.isfinite(a), np.isfinite(b))
 
 
-@pytest.mark.parametrize("path, n", [(BASIC, 6), (FLEX, 3)])
+@pytest.mark.parametrize("path, n", [(BASIC, 6), pytest.param(FLEX, 3, marks=pytest.mark.slow)])
 def test_simulate_batch_equals_single_runs(path, n):
     """One vectorised pass (basic) / one batched BDF2 solve (flex) against n separate runs."""
     cyc = as_cycle("NEDC")
@@ -43,7 +43,7 @@ def test_simulate_batch_equals_single_runs(path, n):
             assert _close(getattr(batch, field)[:, k], getattr(single, field)), (field, k)
 
 
-@pytest.mark.parametrize("path, chunk", [(BASIC, 2), (FLEX, 1)])
+@pytest.mark.parametrize("path, chunk", [(BASIC, 2), pytest.param(FLEX, 1, marks=pytest.mark.slow)])
 def test_sweep_rows_equal_run_cycle(path, chunk):
     """Every row's metrics are the summary of run_cycle on the same parameters (a fresh module)."""
     res = sweep(load(path), "NEDC", ["i[1]=12:14:2", "i[2]=6.0,7.0"], driver="smooth:a=2", chunk=chunk,

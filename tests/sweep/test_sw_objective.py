@@ -25,7 +25,7 @@ def objective():
     return CycleObjective(load(BASIC), "NEDC", "smooth:a=2", names=["i[1]", "i[2]"], base_params={"m": 1500.0})
 
 
-@pytest.mark.parametrize("path", [BASIC, FLEX])
+@pytest.mark.parametrize("path", [BASIC, pytest.param(FLEX, marks=pytest.mark.slow)])   # (numba's BDF2 kernel)
 def test_equals_run_cycle(path):
     """The same numbers as a fresh run_cycle: the counts exactly, the rest to 1e-12 (the
     objective runs an algebraic model's compiled loop (numba): the same expressions point by
