@@ -34,10 +34,12 @@ INSTALL = re.compile(r"^pip install -e (?:\.|'\.\[\w+\]') && ")
 #: the README's test command: .ci/run runs it (here it would run this test again)
 TEST_COMMAND = re.compile(r"python -m pytest\b")
 #: scripts that take tens of minutes (the thesis' experiments, the benchmarks): they must exist
-LONG_SCRIPTS = ("docs/experiments/run_all.py", "bench/run_all.py", "bench/bench_sweep.py")
+LONG_SCRIPTS = ("docs/experiments/run_all.py", "bench/run_all.py", "bench/bench_sweep.py", "bench/bench_feasibility.py")
 #: words that mark a command as a pattern, not a command (mdlc info FILE --json)
 PLACEHOLDER = re.compile(r"\b(FILE|COMMAND|NAME)\b|\.\.\.")
 TIMEOUT_S = 1800
+#: how a Python example runs: its text on python's standard input
+PYTHON_SCRIPT = "python - <<'EOF'"
 #: documented commands that fail today (a part of the command → the open issue and the message it
 #: fails with); each must fail so, clearly, with no traceback
 KNOWN_FAILURES = {
@@ -66,7 +68,7 @@ def documented_commands() -> list[tuple[str, str]]:
             if lang in ("sh", "bash", "shell") or (not lang and lines and COMMAND_WORD.match(lines[0])):
                 found.extend((rel, line) for line in lines)
             elif lang == "python":                  # an example script: run by python from its text
-                found.append((rel, f"python - <<'EOF'\n{block}EOF"))
+                found.append((rel, f"{PYTHON_SCRIPT}\n{block}EOF"))
         for span in INLINE.findall(text):
             if _whole_command(span):
                 found.append((rel, span.strip()))
@@ -82,6 +84,8 @@ def _whole_command(span: str) -> bool:
 
 
 def _runnable(command: str) -> bool:
+    if command.startswith(PYTHON_SCRIPT):
+        return True
     return not (TEST_COMMAND.search(command) or any(s in command for s in LONG_SCRIPTS)
                 or PLACEHOLDER.search(command))
 
