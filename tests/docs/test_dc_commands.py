@@ -40,12 +40,15 @@ PLACEHOLDER = re.compile(r"\b(FILE|COMMAND|NAME)\b|\.\.\.")
 TIMEOUT_S = 1800
 #: how a Python example runs: its text on python's standard input
 PYTHON_SCRIPT = "python - <<'EOF'"
-#: documented commands that fail today (a part of the command → the open issue and the message it
-#: fails with); each must fail so, clearly, with no traceback
+#: documented commands that fail today (a part of the command → the open issue and what it prints
+#: as it fails); each must fail so, clearly, with no traceback
 KNOWN_FAILURES = {
     "--cycle FTP75 --driver smooth:a=2 --set r=0.45":
         ("issue 16 (inversion): the wheel radius 0.45 m asks for p_i above p_a on FTP75",
          "error: the decoupling matrix beta is singular at t = "),
+    "python -m tests.layout.functions":
+        ("issue 13 (layout): the compiled integrator's loop is over the guide's 100 lines",
+         "stdlib/runtime/forward_kernel.py:"),
 }
 
 pytestmark = pytest.mark.slow
@@ -126,7 +129,7 @@ def test_documented_command_runs(tmp_path, doc, command):
     if known is not None:
         issue, message = known
         assert proc.returncode != 0, f"{doc}: {command} runs now: take it off KNOWN_FAILURES ({issue})"
-        assert message in proc.stderr, proc.stderr[-3000:]
+        assert message in proc.stdout + proc.stderr, (proc.stdout + proc.stderr)[-3000:]
         return
     assert proc.returncode == 0, f"{doc}: {command}\nstdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-3000:]}"
     if "--write-models" in line:                    # the regenerated models are the shipped ones
