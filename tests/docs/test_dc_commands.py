@@ -43,9 +43,6 @@ PYTHON_SCRIPT = "python - <<'EOF'"
 #: documented commands that fail today (a part of the command → the open issue and what it prints
 #: as it fails); each must fail so, clearly, with no traceback
 KNOWN_FAILURES = {
-    "--cycle FTP75 --driver smooth:a=2 --set r=0.45":
-        ("issue 16 (inversion): the wheel radius 0.45 m asks for p_i above p_a on FTP75",
-         "error: the decoupling matrix beta is singular at t = "),
     "python -m tests.layout.functions":
         ("issue 13 (layout): the compiled integrator's loop is over the guide's 100 lines",
          "stdlib/runtime/forward_kernel.py:"),
