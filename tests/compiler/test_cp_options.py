@@ -102,7 +102,7 @@ def test_summary_of_given_outputs_shows_the_inputs_computed_with_units(cli, tmp_
     a, b = (float(s) for s in line.split(":")[1].replace("m3/s", "").split(".."))
     assert a == pytest.approx(lo, rel=1e-5) and b == pytest.approx(hi, rel=1e-5) and line.endswith("m3/s")
     header = (tmp_path / "out.csv").read_text().splitlines()[0]
-    assert header == "t [s],h [m],q_in [m3/s]"
+    assert header == "t [s],h [m],q_in [m3/s],feasible"       # (feasible: 1 where the inverse has a solution)
 
 
 def test_eta_must_name_states_and_match_the_zero_dynamics(cli):

@@ -38,7 +38,8 @@ def _cache(tmp_path_factory, monkeypatch):
 def _read_csv(path: Path) -> dict[str, np.ndarray]:
     with path.open() as fh:
         rows = list(csv.reader(fh))
-    return {name: np.array([float(r[k]) for r in rows[1:]]) for k, name in enumerate(rows[0])}
+    # (each header carries the variable's unit, "A_eff [m2]": the name is what precedes it)
+    return {name.split(" [")[0]: np.array([float(r[k]) for r in rows[1:]]) for k, name in enumerate(rows[0])}
 
 
 def test_readme_ftp75_with_large_wheels_completes(tmp_path, capsys):
