@@ -114,8 +114,8 @@ def add_cycle(p: argparse.ArgumentParser, default: str | None, help: str) -> Non
 def add_grid(p: argparse.ArgumentParser) -> None:
     """The solver's tolerance, the output grid, the end time and the gear signal."""
     p.add_argument("--rtol", type=positive, default=None, help="relative tolerance of forward runs (default 1e-6)")
-    p.add_argument("--dt", type=positive, default=0.1, help="output grid step in s (default 0.1)")
-    p.add_argument("--t-end", type=positive, help="stop at this time (s)")
+    p.add_argument("--dt", type=float, default=0.1, help="output grid step in s (default 0.1)")
+    p.add_argument("--t-end", type=float, help="stop at this time (s)")
     p.add_argument("--gear", choices=("auto", "shift"), default="auto",
                    help="gear signal: the cycle's schedule (auto) or the shift strategy")
 

@@ -176,6 +176,8 @@ def _check(args: argparse.Namespace) -> None:
             raise UsageError(f"{option} {value}: must be at least 1")
     if args.top is not None and args.top < 0:
         raise UsageError(f"--top {args.top}: must be at least 0")
+    if not args.dt > 0:
+        raise UsageError(f"--dt {args.dt:g}: must be positive")
     if args.sort not in METRICS:
         hint = [m for m in METRICS if m.startswith(args.sort)] or get_close_matches(args.sort, METRICS, n=1)
         raise UsageError(f"--sort {args.sort}: not a metric" + (f" (did you mean {hint[0]!r}?)" if hint else "")

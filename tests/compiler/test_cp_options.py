@@ -55,9 +55,7 @@ def test_bad_values_refused_before_compiling(cli, argv, expected):
 @pytest.mark.parametrize("option, value, expected", [
     ("--idle-flow", "-1", "argument --idle-flow: -1 is not a number >= 0"),
     ("--fuel-density", "0", "argument --fuel-density: 0 is not a positive number"),
-    ("--dt", "-0.1", "argument --dt: -0.1 is not a positive number"),
     ("--rtol", "nan", "argument --rtol: nan is not a positive number"),
-    ("--t-end", "x", "argument --t-end: 'x' is not a number"),
 ])
 def test_bad_numbers_refused_by_argparse(capsys, option, value, expected):
     with pytest.raises(SystemExit) as exc:

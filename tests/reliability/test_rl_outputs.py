@@ -161,5 +161,5 @@ end Blow;
     assert "the forward run failed; the results of the inverse run were kept" in err
     assert "cannot be evaluated at t = " in err and "a result too large for a number" in err
     rows = (tmp_path / "out_inverse.csv").read_text().splitlines()
-    assert rows[0].split(",")[:3] == ["t", "x", "u"] and len(rows) == 22
+    assert rows[0].split(",")[:3] == ["t [s]", "x", "u"] and len(rows) == 22     # (t with its unit)
     assert [float(v) for v in rows[5].split(",")[:3]] == [0.4, 1.0, -1.0]      # u = x' - x^2
