@@ -38,6 +38,8 @@ PROBE_SEED = 7
 #: where β vanishes is searched for on a grid of ROOT_GRID points over [0, ROOT_RANGE × the operating point]
 ROOT_GRID = 4001
 ROOT_RANGE = 4.0
+#: the trim's residuals, relative to their size at the start values, at most
+TRIM_TOL = 1e-9
 
 
 def y_symbol(output: str, k: int) -> sp.Symbol:
@@ -139,11 +141,28 @@ def operating_point(ss: StateSpace, at: Mapping[str, float] | None = None) -> Op
     if at:
         pool = set(ss.states) | set(ss.inputs) | set(ss.known)
         for n, v in at.items():
-            if n not in pool:
-                raise _fail(ss, f"--at: '{n}' is not a state or input of the model{suggest(n, pool)}")
-            values[n] = float(v)
+            target, coefficient = resolve_alias(ss, n, pool)
+            if target is None:
+                names = pool | {a.name for a in ss.aliases}
+                raise _fail(ss, f"--at: '{n}' is not a state or input of the model (nor an alias of one)"
+                                f"{suggest(n, names)}")
+            values[target] = float(v) / coefficient
         source = "start values, with " + ", ".join(f"{n}={v:g}" for n, v in at.items()) + " given"
     return OperatingPoint(values=values, source=source)
+
+
+def resolve_alias(ss: StateSpace, name: str, pool) -> tuple[str | None, float]:
+    """``(variable of pool, coefficient)`` with ``name = coefficient * variable``: ``name`` itself
+    (coefficient 1), or the variable ``name`` is an alias of (alias elimination kept that one,
+    e.g. the output ``phi_out`` for ``rotor.phi``); ``(None, 0)`` where it is neither."""
+    if name in pool:
+        return name, 1.0
+    for a in ss.aliases:
+        if a.name == name and a.target in pool:
+            coefficient = _evaluate(sp.sympify(a.coefficient), _param_values(ss))
+            if np.isfinite(coefficient) and coefficient != 0:
+                return a.target, coefficient
+    return None, 0.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -192,8 +211,11 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
     # ∂φ_r/∂x, also the linearisation's
     phi_x = [_lie_jacobian(p, psi, jac_f) if r == 1 else [sp.diff(pr, x) for x in p.xs]
              for pr, psi, r in zip(deg.phi_r, deg.before_r, deg.relative_degree)]
-    if not at and not (_regular(beta, jac_xi, jac_f, p.op_values, deg.rho) and _smooth_at(phi_x, p.op_values)):
-        p = _at_equilibrium(p, beta, jac_xi, jac_f, phi_x, deg.rho)
+    if not at:
+        usable = (beta, jac_xi, jac_f, phi_x, deg.rho)
+        p = _trimmed(p, usable)
+        if not (_regular(beta, jac_xi, jac_f, p.op_values, deg.rho) and _smooth_at(phi_x, p.op_values)):
+            p = _at_equilibrium(p, beta, jac_xi, jac_f, phi_x, deg.rho)
     # decoupling matrix (3.5) at the operating point
     decoupling = _matrix(beta, p.op_values)
     singular_where = _where_singular(ss, beta, p.xs)
@@ -319,6 +341,56 @@ def _lie_jacobian(p: _Problem, psi: sp.Expr, jac_f) -> list[sp.Expr]:
             + sp.diff(psi_t, xk) for k, xk in enumerate(xs)]
 
 
+def _trimmed(p: _Problem, usable: tuple) -> _Problem:
+    """The operating point at the trim: the prescribed outputs at their start values, every
+    derivative zero (f(x, u) = 0, h(x) = h(x0)), solved for the states and the inputs from the
+    start values; the start values themselves where there is no trim, or no regular one
+    (``usable``: β, ∂ξ/∂x, ∂f/∂x, ∂φ_r/∂x and ρ, see ``_regular``)."""
+    trim = _trim(p)
+    beta, jac_xi, jac_f, phi_x, rho = usable
+    if trim is None or not (_regular(beta, jac_xi, jac_f, trim, rho) and _smooth_at(phi_x, trim)):
+        return replace(p, op=OperatingPoint(values=p.op.values, source="start values (no regular trim found)"))
+    values = dict(p.op.values)
+    values.update({s.name: float(trim[s]) for s in p.xs + p.us})
+    outputs = ", ".join(f"{o}={_evaluate(h, p.op_values):g}" for o, h in zip(p.ss.outputs, p.h))
+    op = OperatingPoint(values=values, source=f"trim: {outputs} (the outputs' start values) and every "
+                                              "derivative zero, solved for the states and inputs")
+    return replace(p, op=op, op_values=point_values(p.ss, values))
+
+
+def _trim(p: _Problem) -> dict | None:
+    """Symbol -> value at the trim (see ``_trimmed``) by scipy's root finders, or None."""
+    from scipy.optimize import root
+
+    unknowns = p.xs + p.us
+    fixed = {k: v for k, v in p.op_values.items() if k not in unknowns}
+    targets = [_evaluate(h, p.op_values) for h in p.h]
+    if not all(np.isfinite(targets)):
+        return None
+    equations = [fi.xreplace(fixed) for fi in p.f] + [h.xreplace(fixed) - y for h, y in zip(p.h, targets)]
+    funcs = sp.lambdify(unknowns, equations, modules=LAMBDIFY_MODULES)
+    z0 = np.array([p.op_values.get(s, 0.0) for s in unknowns], dtype=float)
+
+    def residual(z):
+        return np.asarray(funcs(*z), dtype=float)
+
+    with np.errstate(all="ignore"):
+        scale = 1.0 + np.abs(residual(z0)) if np.all(np.isfinite(residual(z0))) else np.ones(len(equations))
+        for method in ("hybr", "lm"):
+            try:
+                sol = root(residual, z0, method=method)
+            except (ValueError, TypeError, ZeroDivisionError, OverflowError):
+                continue
+            if not np.all(np.isfinite(sol.x)):
+                continue
+            res = residual(sol.x)
+            if np.all(np.isfinite(res)) and np.max(np.abs(res) / scale) < TRIM_TOL:
+                out = dict(p.op_values)
+                out.update({s: float(v) for s, v in zip(unknowns, sol.x)})
+                return out
+    return None
+
+
 def _at_equilibrium(p: _Problem, beta, jac_xi, jac_f, phi_x, rho) -> _Problem:
     """The start values are a degenerate point (e.g. standstill): use an equilibrium instead, if
     there is a regular one."""
@@ -395,11 +467,11 @@ def _choose_eta(p: _Problem, deg: _Degrees, jac_xi_num: np.ndarray) -> tuple[tup
 
 
 def _given_eta(ss: StateSpace, choice: _EtaChoice, d: int, deg: _Degrees) -> tuple[sp.Symbol, ...]:
-    names = ss.eta_hint
+    names = tuple(resolve_alias(ss, nme, set(ss.states))[0] or nme for nme in ss.eta_hint)
     for nme in names:
         if nme not in ss.states:
-            raise _fail(ss, f"eta ({ss.eta_hint_source}): '{nme}' is not a state{suggest(nme, ss.states)}; "
-                            f"states are {', '.join(ss.states)}")
+            raise _fail(ss, f"eta ({ss.eta_hint_source}): '{nme}' is not a state (nor an alias of one)"
+                            f"{suggest(nme, ss.states)}; states are {', '.join(ss.states)}")
     if len(names) != d:
         raise _fail(ss, f"eta ({ss.eta_hint_source}) names {len(names)} state(s), but the zero dynamics "
                         f"has dimension {d} (= {len(ss.states)} states - relative degrees "

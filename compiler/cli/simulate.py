@@ -66,6 +66,9 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="plot the speed against the cycle and its tolerance band, the deviation, the other "
                         "outputs, the inputs and the states, each in its declared unit")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--method", choices=("causal", "picard"),
+                   help="inverse runs with zero dynamics: force the causal solution (BDF2) or the non-causal one "
+                        "(the Picard iteration); default: by the class of the zero dynamics along the trajectory")
     p.add_argument("--strict", action="store_true",
                    help=f"exit with status {EXIT_INFEASIBLE} when an inverse run has points without a solution "
                         "(beta singular, no psi^-1); without it such a run completes with status 0")
@@ -226,6 +229,8 @@ def _cycle_run(module, mode: str, args: argparse.Namespace, params: dict, driver
     with Progress(end, label=f"{mode} {module.MODEL} on {cycle.name}", start=cycle.t[0]) as bar:
         extra = {"progress": bar.update} if mode == "forward" else {}
         extra.update(solver_options(args, mode))
+        if mode == "inverse" and args.method:
+            extra["method"] = args.method
         cycle_run = run_cycle(module, cycle, driver, p=params, dt=args.dt, t_end=args.t_end, gear=args.gear,
                               idle_flow=args.idle_flow * G_PER_S, density=args.fuel_density, **extra)
         bar.update(end)

@@ -60,6 +60,7 @@ def _constants(inv: InverseSystem) -> list[str]:
         ("ETA_REASON", inv.eta_reason),
         ("PSI_INVERSE", "closed form" if inv.psi_closed else "numeric (Newton)"),
         ("OPERATING_POINT", {k: float(v) for k, v in op.values.items()}),
+        ("OPERATING_POINT_SOURCE", op.source),
         ("ETA_OPERATING_POINT", tuple(float(op.values[n]) for n in inv.eta)),
     ]
     return [line for name, value in values for line in constant(name, value)] + [
@@ -145,6 +146,19 @@ def _singular(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
     conds = ", ".join(f"np.where({pr.doprint(c)}, 1.0, 0.0)" for c in inv.singular_conditions)
     body = [_POINTS["model"], f"    return _rt.stack([{conds}], _g)"]
     return function(signature, doc, loc.known + loc.states + loc.inputs, body, loc.parameters) + [""]
+
+
+def _aliases(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
+    """Every alias the alias elimination removed, as ``name -> (variable, coefficient)`` with
+    ``name = coefficient * variable`` (variable None: ``name`` is the coefficient), so that a
+    result answers to any of a variable's names."""
+    items = []
+    for a in inv.statespace.aliases:
+        target = "None" if a.target is None else py_literal(a.target)
+        items.append(f"{py_literal(a.name)}: ({target}, {pr.doprint(a.coefficient)})")
+    body = [f"    return {{{', '.join(items)}}}"]
+    return function("_aliases(P)", "name -> (variable, coefficient): name = coefficient * variable.",
+                    [], body, loc.parameters) + [""]
 
 
 def _matrix_lines(pr: Printer, name: str, rows, indent: str = "    ") -> list[str]:
@@ -260,6 +274,6 @@ def generate_inverse(inv: InverseSystem, origin: Origin, initial: InitialSystem 
     out += inverse_compiled.algebraic_inverse(inv, ctx) + inverse_compiled.zero_dynamics_point(inv, ctx)
     out += inverse_compiled.outputs_grid(inv, ctx)
     out += _zero_dynamics(inv, pr, loc) + _zd_jacobian(inv, pr, loc) + _singular(inv, pr, loc)
-    out += _forward_model(ctx)
+    out += _aliases(inv, pr, loc) + _forward_model(ctx)
     out += _initial_eta(ctx, start) + _public_api() + module_tail()
     return wrap_module("\n".join(out))

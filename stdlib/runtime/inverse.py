@@ -25,6 +25,10 @@ from .result import Result
 COMPILED_BDF2_METHODS = (None, "bdf2", "compiled")
 #: the solver methods of the zero dynamics that run BDF2 on the NumPy passes
 NUMPY_BDF2_METHODS = (None, "bdf2", "numpy", "compiled")
+#: the points of the prescribed trajectory where the class of the zero dynamics is checked, and how
+#: far right of the imaginary axis (relative to the eigenvalues' size) an eigenvalue makes it unstable
+ALONG_POINTS = 64
+ALONG_TOL = 1e-9
 
 
 def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, **options) -> Result:
@@ -95,9 +99,11 @@ def _with_zero_dynamics(problem: InverseProblem, eta0, stats: dict) -> tuple:
             eta0 = e0
     else:
         e0 = np.asarray(eta0, dtype=float).reshape(d, -1) * np.ones((1, B))
-    cls = module.ZD_CLASS
+    cls = _class_along(problem, stats) if method is None else module.ZD_CLASS
     quasi_static = eta0 is None and cls == "stable" and not module.ZD_LINEAR
-    causal = not (module.ZD_LINEAR or cls == "unstable" or method == "picard")
+    causal = method == "causal" or not (module.ZD_LINEAR or cls == "unstable" or method == "picard")
+    if method == "causal":
+        method = "bdf2"
     restarts = _restarts(problem)
     if causal and method in COMPILED_BDF2_METHODS and problem.one_set is not None:
         compiled = inverse_compiled.zero_dynamics_inverse(problem, e0[:, 0], quasi_static,
@@ -120,6 +126,35 @@ def _with_zero_dynamics(problem: InverseProblem, eta0, stats: dict) -> tuple:
     eta = inverse_numpy.shaped(problem, eta_arr)
     x, u = states_and_inputs(problem, eta)
     return eta, x, u
+
+
+def _class_along(problem: InverseProblem, stats: dict) -> str:
+    """The zero dynamics' class for this run: ZD_CLASS (at the operating point), or "unstable"
+    where their linearisation along the prescribed trajectory (at ALONG_POINTS points, η at its
+    operating value) has an eigenvalue in the right half-plane: the run then takes the
+    non-causal method. The range of the eigenvalues' real parts seen goes to the stats."""
+    module, t = problem.module, problem.t
+    cls = module.ZD_CLASS
+    if cls != "stable" or module.ZD_LINEAR or problem.n_batch is not None:
+        return cls
+    k = np.unique(np.linspace(0, t.size - 1, ALONG_POINTS).astype(int))
+    Yk = tuple(arr[..., k] for arr in problem.Yt)
+    Wk = tuple(v[..., k] if np.ndim(v) else v for v in problem.W)
+    eta = np.asarray(module.ETA_OPERATING_POINT, dtype=float)[:, None] * np.ones(k.size)
+    x = module._states(t[k], Yk, eta, Wk, problem.P, {})     # (own warm starts: the run's stay as they are)
+    u = module._inputs(t[k], Yk, x, Wk, problem.P, {})
+    J = np.broadcast_to(np.asarray(module._zd_jacobian(t[k], Yk, x, u, Wk, problem.P), dtype=float),
+                        (len(module.ETA), len(module.ETA), k.size))
+    if not np.all(np.isfinite(J)):
+        J = J[..., np.all(np.isfinite(J), axis=(0, 1))]
+    if J.shape[-1] == 0:
+        return cls
+    eig = np.linalg.eigvals(np.moveaxis(J, (0, 1), (-2, -1)))
+    stats["zd_eigenvalues_along"] = (float(eig.real.min()), float(eig.real.max()))
+    if eig.real.max() > ALONG_TOL * max(1.0, float(np.abs(eig).max())):
+        stats["zd_class_along"] = "unstable somewhere along the trajectory: non-causal (Picard)"
+        return "unstable"
+    return cls
 
 
 def _restarts(problem: InverseProblem) -> list:

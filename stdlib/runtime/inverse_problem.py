@@ -21,7 +21,8 @@ SHOWN_BAD_TIMES = 3
 
 class InverseOptions(NamedTuple):
     """How ``simulate_inverse`` solves the zero dynamics. ``method``: None or ``"bdf2"`` (stable
-    zero dynamics: BDF2 on the grid), ``"picard"`` (the Picard iteration (3.13)-(3.14), the only
+    zero dynamics: BDF2 on the grid; by default the class is checked along the trajectory too),
+    ``"causal"`` (BDF2 whatever the class), ``"picard"`` (the Picard iteration (3.13)-(3.14), the
     choice for unstable or linear zero dynamics), a scipy ``solve_ivp`` method name,
     ``"compiled"`` (the numba flavour for this call) or ``"numpy"`` (never the numba flavour);
     ``tol``; ``iterations`` (a fixed number of Picard iterations); ``max_iterations``;
@@ -134,4 +135,6 @@ def inverse_result(problem: InverseProblem, trajectories: tuple, stats: dict, fe
                     infeasible_reason=None if feasible is None else feasible.reason,
                     units=dict(getattr(module, "UNITS", {})))
     result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, u, W, P, None, guess))
+    if hasattr(module, "_aliases"):
+        result.aliases = module._aliases(P)
     return result

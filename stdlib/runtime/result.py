@@ -42,6 +42,8 @@ class Result:
     infeasible_reason: np.ndarray | None = None
     #: the declared unit of each variable that has one (the module's ``UNITS``), for CSV and plots
     units: dict[str, str] = field(default_factory=dict)
+    #: the names alias elimination removed: name -> (variable, coefficient), name = coefficient * variable
+    aliases: dict = field(default_factory=dict)
 
     @property
     def names(self) -> dict[str, tuple[str, int]]:
@@ -59,6 +61,10 @@ class Result:
             return np.broadcast_to(np.asarray(self.w[name], dtype=float), self.t.shape)
         if name not in self.names and name in self.algebraic:
             return self.algebraic[name]
+        if name not in self.names and name in self.aliases:
+            target, coefficient = self.aliases[name]
+            value = coefficient if target is None else coefficient * self[target]
+            return np.broadcast_to(np.asarray(value, dtype=float), np.shape(value) if target else self.t.shape)
         try:
             fld, row = self.names[name]
         except KeyError:
