@@ -120,7 +120,9 @@ def mutated(draw) -> str:
 token_soup = st.lists(st.sampled_from(VOCABULARY), max_size=60).map(" ".join)
 
 
-@settings(max_examples=250, deadline=2000, suppress_health_check=[HealthCheck.too_slow])
+# no per-example deadline: on a shared machine its wall clock measures the load, not the text (the time
+# and memory bounds of a check are tests/reliability's, each in a subprocess)
+@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated())
 def test_mutated_models_give_diagnostics_not_tracebacks(folder, text):
     path = folder / "Fuzz.mdl"
@@ -128,7 +130,7 @@ def test_mutated_models_give_diagnostics_not_tracebacks(folder, text):
     assert_clean(*check_in_process(path))
 
 
-@settings(max_examples=150, deadline=2000)
+@settings(max_examples=150, deadline=None)
 @given(st.one_of(token_soup, st.text(max_size=200)))
 def test_random_text_gives_diagnostics_not_tracebacks(folder, text):
     path = folder / "Random.mdl"
