@@ -105,7 +105,7 @@ def test_summary_of_given_outputs_shows_the_inputs_computed_with_units(cli, tmp_
 
 def test_eta_must_name_states_and_match_the_zero_dynamics(cli):
     rc, out, err = cli("info", TANK, "--eta", "foo")
-    assert rc == 1 and "eta (command line): 'foo' is not a state; states are h" in err
+    assert rc == 1 and "eta (command line): 'foo' is not a state (nor an alias of one); states are h" in err
     rc, out, err = cli("info", TANK, "--eta", "h")           # a state, but the tank has no zero dynamics
     assert rc == 1
     assert "eta (command line) names 1 state(s), but the zero dynamics has dimension 0" in err
