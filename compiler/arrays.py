@@ -300,7 +300,10 @@ def _size(value: np.ndarray) -> str:
 
 
 def fold(op: str, items: list, span: Span):
-    """``items[0] op items[1] op ...`` (a balanced tree, so that long sums stay shallow)."""
+    """``items[0] op items[1] op ...`` (a balanced tree, so that long sums stay shallow); the sum of
+    no items is 0 (a product of arrays whose inner size is 0)."""
+    if not items:
+        return number(0.0 if op == "+" else 1.0, span)
     if len(items) == 1:
         return items[0]
     middle = len(items) // 2

@@ -103,3 +103,21 @@ def test_arrays_of_components_connected_in_a_for_equation():
     v = steady[:, None] + linear_solution(M, -steady, res.t)
     for i in range(3):
         assert relative_error(res[f"C[{i + 1}].v"], v[i]) < RTOL
+
+
+def test_zero_size_arrays(tmp_path):
+    """A state-space block of size 0 (A[0, 0] * x[0]) adds no equation; the rest of the model runs."""
+    path = tmp_path / "Zero.mdl"
+    path.write_text("""model Zero
+  parameter Integer n = 0;
+  parameter Real A[n, n] = fill(0, n, n);
+  Real x[n];
+  Real z(start = 1, fixed = true);
+equation
+  der(x) = A*x;
+  der(z) = -z + sum(x);
+end Zero;
+""")
+    res = simulate(str(path), t_end=1.0)
+    assert res.states == ("z",)
+    assert relative_error(res["z"], np.exp(-res.t)) < RTOL
