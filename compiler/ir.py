@@ -348,6 +348,7 @@ class Attributes:
     units: Mapping[str, str]
     descriptions: Mapping[str, str]
     nominal: tuple[float, ...] = ()                # size of each state (nominal attribute, else 1)
+    declared: tuple[str, ...] = ()                 # every variable but parameters and constants, in declaration order
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -391,6 +392,7 @@ class StateSpace:
     units = _view("attributes", "units")
     descriptions = _view("attributes", "descriptions")
     nominal = _view("attributes", "nominal")
+    declared = _view("attributes", "declared")
 
     @property
     def implicit(self) -> bool:

@@ -266,4 +266,5 @@ def _attributes(st: StructuredModel, io: Interface) -> Attributes:
         if var.description:
             descriptions[n] = var.description
     nominal = tuple(abs(_attr_number(variables.get(n), "nominal") or 1.0) for n in st.states)
-    return Attributes(limits=limits, units=units, descriptions=descriptions, nominal=nominal)
+    declared = tuple(n for n, var in variables.items() if var.variability not in ("parameter", "constant"))
+    return Attributes(limits=limits, units=units, descriptions=descriptions, nominal=nominal, declared=declared)

@@ -17,8 +17,8 @@ from ..statespace import StateSpace
 from ..symbolic import der_symbol, var_symbol
 from .emit import BlockEmitter, needed_blocks
 from .layout import wrap_module
-from .module import (Context, Origin, algebraic_symbols, argument_locals, context, function, header, module_tail,
-                     names_for, parameters_of, preamble)
+from .module import (Context, Origin, algebraic_symbols, aliases_function, argument_locals, context, function, header,
+                     module_tail, names_for, parameters_of, preamble)
 from .names import comment_text
 from .printing import CompiledPrinter, Printer, ScalarPrinter, cse_lines, without_tables
 
@@ -215,5 +215,5 @@ def generate_forward(ss: StateSpace, origin: Origin, initial: InitialSystem | No
     out += _event_function(ctx, "_modes(t, x, u, w, P, guess=None)",
                            "The values of the event conditions at a point (to freeze them until the next event).",
                            [e.condition for e in ss.events], "tuple(bool(c) for c in ({},))")
-    out += _jacobian(ctx) + _public_api() + module_tail()
+    out += aliases_function(ss, ctx.printer) + _jacobian(ctx) + _public_api() + module_tail()
     return wrap_module("\n".join(out))

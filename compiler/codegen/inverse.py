@@ -16,8 +16,8 @@ from . import inverse_compiled
 from .emit import BlockEmitter
 from .forward import model_function
 from .layout import constant, wrap_module
-from .module import (Context, Local, Origin, Parameters, algebraic_symbols, context, function, header, local,
-                     module_tail, names_for, parameters_of, preamble)
+from .module import (Context, Local, Origin, Parameters, algebraic_symbols, aliases_function, context, function,
+                     header, local, module_tail, names_for, parameters_of, preamble)
 from .names import comment_text, py_literal
 from .printing import Printer, cse_lines
 
@@ -148,19 +148,6 @@ def _singular(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
     return function(signature, doc, loc.known + loc.states + loc.inputs, body, loc.parameters) + [""]
 
 
-def _aliases(inv: InverseSystem, pr: Printer, loc: _Locals) -> list[str]:
-    """Every alias the alias elimination removed, as ``name -> (variable, coefficient)`` with
-    ``name = coefficient * variable`` (variable None: ``name`` is the coefficient), so that a
-    result answers to any of a variable's names."""
-    items = []
-    for a in inv.statespace.aliases:
-        target = "None" if a.target is None else py_literal(a.target)
-        items.append(f"{py_literal(a.name)}: ({target}, {pr.doprint(a.coefficient)})")
-    body = [f"    return {{{', '.join(items)}}}"]
-    return function("_aliases(P)", "name -> (variable, coefficient): name = coefficient * variable.",
-                    [], body, loc.parameters) + [""]
-
-
 def _matrix_lines(pr: Printer, name: str, rows, indent: str = "    ") -> list[str]:
     flat = [e for row in rows for e in row]
     if not flat:
@@ -274,6 +261,6 @@ def generate_inverse(inv: InverseSystem, origin: Origin, initial: InitialSystem 
     out += inverse_compiled.algebraic_inverse(inv, ctx) + inverse_compiled.zero_dynamics_point(inv, ctx)
     out += inverse_compiled.outputs_grid(inv, ctx)
     out += _zero_dynamics(inv, pr, loc) + _zd_jacobian(inv, pr, loc) + _singular(inv, pr, loc)
-    out += _aliases(inv, pr, loc) + _forward_model(ctx)
+    out += aliases_function(inv.statespace, pr) + _forward_model(ctx)
     out += _initial_eta(ctx, start) + _public_api() + module_tail()
     return wrap_module("\n".join(out))

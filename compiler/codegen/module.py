@@ -117,6 +117,20 @@ def algebraic_symbols(ss: StateSpace) -> list:
     return out
 
 
+def aliases_function(ss: StateSpace, pr: Printer) -> list[str]:
+    """``_aliases(P)``: every variable alias elimination removed, in declaration order, as
+    ``name -> (variable, coefficient)`` with ``name = coefficient * variable`` (variable None:
+    ``name`` is the coefficient), so that a result answers to any of a variable's names."""
+    order = {n: k for k, n in enumerate(ss.declared)}
+    items = []
+    for a in sorted(ss.aliases, key=lambda a: order.get(a.name, len(order))):
+        target = "None" if a.target is None else py_literal(a.target)
+        items.append(f"{py_literal(a.name)}: ({target}, {pr.doprint(a.coefficient)})")
+    body = [f"    return {{{', '.join(items)}}}"]
+    return function("_aliases(P)", "name -> (variable, coefficient): name = coefficient * variable.",
+                    [], body, parameters_of(ss, pr)) + [""]
+
+
 def parameter_idents(ss: StateSpace, pr: Printer) -> list[str]:
     """The entries of the parameter tuple, in order: the free parameters, then the dependent
     ones that compute something."""
@@ -266,6 +280,7 @@ def _attribute_constants(ss: StateSpace) -> list[str]:
         ("EVENT_TIME", time_dependent_events(ss)),
         ("NOMINAL", tuple(float(v) for v in ss.nominal)),
         ("ALGEBRAIC", tuple(v.name for v in algebraic_symbols(ss))),
+        ("VARIABLES", ss.declared),
     ]
     return [line for name, value in values for line in constant(name, value)]
 

@@ -174,6 +174,7 @@ def forward_result(problem: ForwardProblem, x: np.ndarray, z: np.ndarray, stats:
                     w={n: W[k] for k, n in enumerate(module.KNOWN)}, stats=stats, mode="forward",
                     model=module.MODEL, units=dict(getattr(module, "UNITS", {})))
     result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, U, W, P, None, guess))
+    result.aliases, result.variables = module._aliases(P), tuple(getattr(module, "VARIABLES", ()))
     return result
 
 

@@ -135,6 +135,5 @@ def inverse_result(problem: InverseProblem, trajectories: tuple, stats: dict, fe
                     infeasible_reason=None if feasible is None else feasible.reason,
                     units=dict(getattr(module, "UNITS", {})))
     result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, u, W, P, None, guess))
-    if hasattr(module, "_aliases"):
-        result.aliases = module._aliases(P)
+    result.aliases, result.variables = module._aliases(P), tuple(getattr(module, "VARIABLES", ()))
     return result

@@ -44,6 +44,8 @@ class Result:
     units: dict[str, str] = field(default_factory=dict)
     #: the names alias elimination removed: name -> (variable, coefficient), name = coefficient * variable
     aliases: dict = field(default_factory=dict)
+    #: every variable of the model (not the parameters), in declaration order (the module's ``VARIABLES``)
+    variables: tuple[str, ...] = ()
 
     @property
     def names(self) -> dict[str, tuple[str, int]]:
@@ -62,27 +64,38 @@ class Result:
         if name not in self.names and name in self.algebraic:
             return self.algebraic[name]
         if name not in self.names and name in self.aliases:
-            target, coefficient = self.aliases[name]
-            value = coefficient if target is None else coefficient * self[target]
-            return np.broadcast_to(np.asarray(value, dtype=float), np.shape(value) if target else self.t.shape)
+            return self._alias(name)
         try:
             fld, row = self.names[name]
         except KeyError:
-            known = ", ".join(sorted(set(self.names) | set(self.algebraic) | set(self.w)))
+            known = ", ".join(sorted(set(self.names) | set(self.algebraic) | set(self.w) | set(self.aliases)))
             raise KeyError(f"no variable {name!r} in this result (it has: {known})") from None
         return getattr(self, fld)[row]
+
+    def _alias(self, name: str) -> np.ndarray:
+        """``coefficient * variable`` of an eliminated alias (a coefficient per run in a batch)."""
+        target, coefficient = self.aliases[name]
+        c = np.asarray(coefficient, dtype=float)
+        shape = self.x.shape[1:]
+        if c.ndim:                       # a batch over parameters: one coefficient per run
+            c = c.reshape(c.shape + (1,) * (len(shape) - c.ndim))
+        if target is None:
+            return np.broadcast_to(c, shape)
+        return np.broadcast_to(c * self[target], shape)
 
     @property
     def batched(self) -> bool:
         return self.x.ndim == 3
 
     def columns(self) -> dict[str, np.ndarray]:
-        """Column name → 1-D array, in the CSV order: t, states, inputs, outputs, known inputs, cycle."""
+        """Column name → 1-D array, in the CSV order: t, states, inputs, outputs, known inputs, every
+        other variable of the model in declaration order (the algebraic ones and the aliases), cycle."""
         if self.batched:
             raise ValueError("a batch result has one trajectory per parameter set; "
                              "select one with result.select(k) before writing columns")
         cols: dict[str, np.ndarray] = {"t": np.asarray(self.t)}
-        for group in (self.states, self.inputs, self.outputs, tuple(self.w)):
+        others = tuple(n for n in self.variables if n in self.algebraic or n in self.aliases)
+        for group in (self.states, self.inputs, self.outputs, tuple(self.w), others):
             for name in group:
                 if name not in cols:
                     cols[name] = np.asarray(self[name], dtype=float)
@@ -102,11 +115,13 @@ class Result:
         def row(a):
             return None if a is None else a[k]
 
-        return Result(t=self.t, x=self.x[:, k, :], u=self.u[:, k, :], y=self.y[:, k, :],
+        return Result(t=self.t, x=self.x[:, k, :], u=self.u[:, k, :], y=pick(self.y),
                       states=self.states, inputs=self.inputs, outputs=self.outputs,
                       eta=pick(self.eta), eta_names=self.eta_names, w=self.w, cycle=self.cycle,
                       stats=self.stats, mode=self.mode, model=self.model, feasible=row(self.feasible),
-                      infeasible_reason=row(self.infeasible_reason), units=self.units)
+                      infeasible_reason=row(self.infeasible_reason), units=self.units,
+                      algebraic=_selected(self.algebraic, k), aliases=_selected_aliases(self.aliases, k),
+                      variables=self.variables)
 
     def to_csv(self, path, units: Mapping[str, str] | None = None):
         """Write :meth:`columns` to ``path`` (a file name, or an open text file such as
@@ -125,6 +140,21 @@ class Result:
         with open_atomic(path, newline="") as fh:
             _write_rows(fh, header, data)
         return path
+
+
+def _selected(algebraic: Mapping, k: int) -> Mapping:
+    """Run ``k`` of each algebraic variable of a batch (computed when first asked for)."""
+    names = tuple(algebraic)
+    return LazyVariables(names, lambda: [np.asarray(algebraic[n])[k] for n in names])
+
+
+def _selected_aliases(aliases: Mapping, k: int) -> dict:
+    """The aliases of run ``k`` of a batch: its coefficient where each run has its own."""
+    out = {}
+    for name, (target, coefficient) in aliases.items():
+        c = np.asarray(coefficient, dtype=float)
+        out[name] = (target, float(c[k]) if c.ndim else coefficient)
+    return out
 
 
 def _write_rows(fh, header: list, data: np.ndarray) -> None:
@@ -166,9 +196,14 @@ class LazyVariables(Mapping):
 def stack_results(runs: list[Result]) -> Result:
     """One batch result (n_variables, n_batch, n_times) from the runs of its parameter sets."""
     first = runs[0]
+    names = tuple(first.algebraic)
+    algebraic = LazyVariables(names, lambda: [np.stack([np.asarray(r.algebraic[n]) for r in runs]) for n in names])
+    aliases = {n: (target, np.array([float(r.aliases[n][1]) for r in runs]))
+               for n, (target, _) in first.aliases.items()}
     return Result(t=first.t, x=np.stack([r.x for r in runs], axis=1), u=np.stack([r.u for r in runs], axis=1),
-                  y=np.stack([r.y for r in runs], axis=1), states=first.states, inputs=first.inputs,
-                  outputs=first.outputs, w=first.w, mode=first.mode, model=first.model, units=first.units,
+                  y=None if first.y is None else np.stack([r.y for r in runs], axis=1), states=first.states,
+                  inputs=first.inputs, outputs=first.outputs, w=first.w, mode=first.mode, model=first.model,
+                  units=first.units, algebraic=algebraic, aliases=aliases, variables=first.variables,
                   stats={"runs": len(runs), "steps": sum(r.stats.get("steps", 0) for r in runs),
                          "rhs_evaluations": sum(r.stats.get("rhs_evaluations", 0) for r in runs),
                          "wall_time": sum(r.stats.get("wall_time", 0.0) for r in runs)})
