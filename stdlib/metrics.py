@@ -28,7 +28,7 @@ from .runtime.feasibility import BETA_SINGULAR, PSI_UNSOLVABLE, limit_tolerance
 
 __all__ = ["distance", "distance_km", "TrackingError", "fuel_consumption", "fuel_mass", "tracking_error",
            "tolerance_band", "time_outside_band", "infeasible_stretches", "Stretch", "summarize", "Summary",
-           "IDLE_FLOW", "FUEL_DENSITY", "FuelModel"]
+           "IDLE_FLOW", "FUEL_DENSITY", "FuelModel", "CycleOnGrid", "on_grid"]
 
 IDLE_FLOW = 0.15e-3  #: kg/s (0.15 g/s)
 FUEL_DENSITY = 0.745  #: kg/l
@@ -270,8 +270,9 @@ def infeasible_stretches(t, u, name: str, lo=None, hi=None) -> list[Stretch]:
             seg_worst = np.maximum.reduceat(np.where(mask, u, -np.inf), starts)
         else:
             seg_worst = np.minimum.reduceat(np.where(mask, u, np.inf), starts)
-        for a, b, wv in zip(starts, stops, seg_worst):
-            found.append((t[a], Stretch(float(t[a]), float(t[b - 1]), name, kind, float(wv), float(limit))))
+        lim = float(limit)
+        found.extend((a, Stretch(a, b, name, kind, wv, lim))
+                     for a, b, wv in zip(t[starts].tolist(), t[stops - 1].tolist(), seg_worst.tolist()))
     found.sort(key=lambda p: p[0])
     return [s for _, s in found]
 
@@ -393,6 +394,32 @@ class FuelModel(NamedTuple):
     density: float = FUEL_DENSITY
 
 
+class CycleOnGrid(NamedTuple):
+    """What a summary measures a run against, from the cycle and the grid alone (computed once
+    per cycle and grid by run_cycle): the ``cycle``, the grid ``t``, the unsmoothed cycle on it
+    ``vc``, the time weights of the samples, the tolerance band's (low, high) edges and the
+    cycle's distance (m)."""
+
+    cycle: object
+    t: np.ndarray
+    vc: np.ndarray
+    weights: np.ndarray
+    band: tuple
+    cycle_distance_m: float
+
+
+def on_grid(t, cycle) -> CycleOnGrid:
+    """The :class:`CycleOnGrid` of ``cycle`` on the times ``t``."""
+    t = np.asarray(t, dtype=float)
+    tk, vk = as_signal(cycle)
+    return CycleOnGrid(cycle=cycle, t=t, vc=np.interp(t, tk, vk), weights=_weights(t), band=tolerance_band(t, cycle),
+                       cycle_distance_m=float(np.sum(0.5 * (vk[1:] + vk[:-1]) * np.diff(tk))))
+
+
+def _same_grid(grid: CycleOnGrid, t: np.ndarray) -> bool:
+    return grid.t is t or (grid.t.shape == t.shape and np.array_equal(grid.t, t))
+
+
 def summarize(result, cycle, speed: str = "v", fuel_flow: str | None = None,
               input_limits: dict | None = None, fuel: FuelModel = FuelModel(), driver: str = "") -> Summary:
     """Summary of a :class:`~mdlsim.stdlib.runtime.Result` against its (unsmoothed) cycle.
@@ -400,36 +427,57 @@ def summarize(result, cycle, speed: str = "v", fuel_flow: str | None = None,
     ``speed``: the variable holding the vehicle speed (m/s); ``fuel_flow``: the variable holding the
     fuel mass flow (kg/s), if any, counted by ``fuel``; ``input_limits``: input name → (min or
     None, max or None) (e.g. the module's ``INPUT_LIMITS``); wall time and steps from
-    ``result.stats``.
+    ``result.stats``. ``cycle``: the cycle, or the cycle on the result's grid (:func:`on_grid`,
+    which run_cycle keeps; on another grid, it is computed again here).
     """
-    idle_flow, density = fuel.idle_flow, fuel.density
     t = np.asarray(result.t, dtype=float)
+    grid = cycle if isinstance(cycle, CycleOnGrid) else None
+    if grid is not None:
+        cycle = grid.cycle
+    if grid is None or not _same_grid(grid, t):
+        grid = on_grid(t, cycle)
     stats = dict(getattr(result, "stats", {}) or {})
-    tk, vk = as_signal(cycle)
     s = Summary(model=getattr(result, "model", ""), mode=getattr(result, "mode", ""),
-                cycle=getattr(cycle, "name", ""), driver=driver, idle_flow=idle_flow, density=density,
-                cycle_distance_m=float(np.sum(0.5 * (vk[1:] + vk[:-1]) * np.diff(tk))))
-    try:
-        v = np.asarray(result[speed], dtype=float)
-    except KeyError:
-        v = np.interp(t, tk, vk)
-    else:
-        te = tracking_error(t, v, cycle)
-        s.tracking_rms, s.tracking_max, s.tracking_t_max = te.rms, te.max, te.t_max
-        s.outside_band = time_outside_band(t, v, cycle)
-    s.distance_m = distance(t, v)
+                cycle=getattr(cycle, "name", ""), driver=driver, idle_flow=fuel.idle_flow, density=fuel.density,
+                cycle_distance_m=grid.cycle_distance_m)
+    v = _tracked(s, result, speed, grid)
+    s.distance_m = float(trapezoid_rows(v[None], grid.weights)[0])
     if fuel_flow is not None:
-        s.fuel_l_per_100km = fuel_consumption(t, result[fuel_flow], s.distance_m, idle_flow, density)
-    s.stretches = sorted(_stretches(result, t, v - np.interp(t, tk, vk), input_limits or {}),
-                         key=lambda st: st.t_start)
+        s.fuel_l_per_100km = _fuel_l_per_100km(result[fuel_flow], grid.weights, s.distance_m, fuel)
+    s.stretches = sorted(_stretches(result, t, v - grid.vc, input_limits or {}), key=lambda st: st.t_start)
     s.wall_time = stats.get("wall_time")
     s.steps = stats.get("steps")
     unsolved = unsolved_points(result)
     if unsolved is not None and unsolved.any():
         s.infeasible = list(stats.get("infeasible", ()))
         s.infeasible_points = int(np.count_nonzero(unsolved))
-        s.infeasible_fraction = float(np.sum(_weights(t) * unsolved) / np.sum(_weights(t)))
+        s.infeasible_fraction = float(np.sum(grid.weights * unsolved) / np.sum(grid.weights))
     return s
+
+
+def _tracked(s: Summary, result, speed: str, grid: CycleOnGrid) -> np.ndarray:
+    """The run's speed (the cycle's where the run has none), and into ``s`` the tracking error and
+    the share of the time outside the band (as :func:`tracking_error`, :func:`time_outside_band`)."""
+    try:
+        v = np.asarray(result[speed], dtype=float)
+    except KeyError:
+        return grid.vc.copy()
+    w = grid.weights
+    dev = v - grid.vc
+    k = int(np.argmax(np.abs(dev)))
+    s.tracking_rms = float(np.sqrt(np.sum(w * dev**2) / np.sum(w)))
+    s.tracking_max, s.tracking_t_max = float(abs(dev[k])), float(grid.t[k])
+    low, high = grid.band
+    s.outside_band = float(np.sum(w * ((v < low) | (v > high))) / np.sum(w))
+    return v
+
+
+def _fuel_l_per_100km(flow, weights: np.ndarray, distance_m: float, fuel: FuelModel) -> float:
+    """:func:`fuel_consumption` with the grid's weights."""
+    if not distance_m > 0:
+        raise ValueError(f"fuel consumption needs a positive distance, got {distance_m!r} m")
+    mass = float(trapezoid_rows(np.maximum(np.asarray(flow, dtype=float), fuel.idle_flow)[None], weights)[0])
+    return mass / fuel.density / (distance_m / 1000.0) * 100.0
 
 
 def unsolved_points(result) -> np.ndarray | None:

@@ -19,12 +19,14 @@ from __future__ import annotations
 
 import time as _time
 from dataclasses import dataclass, field, fields
+from functools import lru_cache
 
 import numpy as np
 
 from .cycles import Cycle, CycleError, load_cycle
 from .drivers import LowpassDriver, PIDDriver, SmoothDriver, parse_driver
 from .metrics import FUEL_DENSITY, IDLE_FLOW, FuelModel, Summary, summarize
+from .oncycle import MAX_POINTS, prepared, time_grid  # noqa: F401  (MAX_POINTS: part of this module's names)
 from .runtime import Result, simulate_forward
 from .shifting import DEFAULT_RATIOS, ShiftStrategy
 from .tuning import derived_driver
@@ -61,29 +63,13 @@ def fuel_output(module) -> str | None:
     return None
 
 
-#: the most points of a run's output grid: 1e8 points of a few variables are gigabytes
-MAX_POINTS = 1e8
-
-
 def as_cycle(cycle) -> Cycle:
     return cycle if isinstance(cycle, Cycle) else load_cycle(cycle)
 
 
-def time_grid(cycle: Cycle, dt: float, t_end: float | None = None) -> np.ndarray:
-    """The output grid: ``dt`` apart from the cycle's start to its end (or ``t_end``)."""
-    if not (dt > 0 and np.isfinite(dt)):
-        raise ValueError(f"the output grid step dt = {dt:g} s must be a positive number")
-    end = cycle.t[-1] if t_end is None else min(float(t_end), cycle.t[-1])
-    points = (end - cycle.t[0]) / dt
-    if not points <= MAX_POINTS:
-        raise ValueError(f"cycle {cycle.name!r}: {points:.3g} points of {dt:g} s from t = {cycle.t[0]:g} s to "
-                         f"{end:g} s, more than the {MAX_POINTS:.0e} a run may have")
-    n = int(round(points))
-    return cycle.t[0] + dt * np.arange(n + 1)
-
-
-def known_inputs(module, cycle: Cycle, t: np.ndarray, p=None, gear: str = "auto") -> dict:
-    """Known inputs from the cycle: the gear schedule (prescribed, or from a shift strategy)."""
+def known_inputs(module, cycle: Cycle, t: np.ndarray, p=None, gear: str = "auto", schedule=None) -> dict:
+    """Known inputs from the cycle: the gear schedule (prescribed, or from a shift strategy's
+    ``schedule(strategy)``: its gears on ``t``, by default computed here)."""
     w: dict = {}
     if "gear" in module.KNOWN:
         if gear == "auto" and cycle.gear is not None:
@@ -94,7 +80,8 @@ def known_inputs(module, cycle: Cycle, t: np.ndarray, p=None, gear: str = "auto"
             ratios = tuple(float(np.mean(params[f"i[{k}]"])) for k in range(1, 6)) \
                 if all(f"i[{k}]" in params for k in range(1, 6)) else DEFAULT_RATIOS
             radius = float(np.mean(params.get("r", 0.3)))
-            values = ShiftStrategy(ratios=ratios, wheel_radius=radius).schedule(cycle)(t)
+            strategy = _strategy(ratios, radius)
+            values = schedule(strategy) if schedule is not None else strategy.schedule(cycle)(t)
         lo, hi = module.KNOWN_LIMITS.get("gear", (None, None))
         values = np.asarray(values, dtype=float)
         if gear == "auto" and cycle.gear is not None:
@@ -103,6 +90,12 @@ def known_inputs(module, cycle: Cycle, t: np.ndarray, p=None, gear: str = "auto"
             values = np.minimum(values, hi)        # the strategy's six speeds on a five-speed box: 6th -> 5th
         w["gear"] = values
     return w
+
+
+@lru_cache(maxsize=256)
+def _strategy(ratios: tuple, radius: float) -> ShiftStrategy:
+    """The default shift strategy for a gearbox's ratios and a wheel radius (checked once)."""
+    return ShiftStrategy(ratios=ratios, wheel_radius=radius)
 
 
 def _bound(value) -> str:
@@ -133,11 +126,12 @@ def _driver(spec, kind: str):
     return drv
 
 
-def reference(module, cycle: Cycle, t: np.ndarray, driver) -> dict:
-    """Y_d for an inverse module: the smoothed speed and its derivatives up to the relative degree."""
+def reference(module, cycle: Cycle, t: np.ndarray, driver, on=None) -> dict:
+    """Y_d for an inverse module: the smoothed speed and its derivatives up to the relative degree
+    (``on``: the cycle on the grid ``t`` (:func:`.oncycle.prepared`), which keeps them)."""
     name = speed_output(module)
     r = module.RELATIVE_DEGREE[module.OUTPUTS.index(name)]
-    return {name: driver.reference(cycle, t, r)}
+    return {name: driver.reference(cycle, t, r) if on is None else on.reference(driver, r)}
 
 
 @dataclass(frozen=True)
@@ -171,14 +165,16 @@ def run_cycle(module, cycle, driver=None, p=None, w: dict | None = None, Y: dict
     module's simulate."""
     settings, options = CycleSettings.split(options)
     cyc = as_cycle(cycle)
-    t = time_grid(cyc, settings.dt, settings.t_end)
-    known = known_inputs(module, cyc, t, p, settings.gear)
+    on = prepared(cyc, settings.dt, settings.t_end)
+    t = on.t.copy()                # (the run's own grid: a result's arrays are the caller's to change)
+    known = {} if w and set(module.KNOWN) <= set(w) else \
+        known_inputs(module, cyc, t, p, settings.gear, schedule=on.schedule)
     if w:
         known.update(w)
     started = _time.perf_counter()
     if module.MODE == "inverse":
         spec = driver or DEFAULT_INVERSE_DRIVER
-        Yd = Y if Y is not None else reference(module, cyc, t, _driver(spec, "inverse"))
+        Yd = Y if Y is not None else reference(module, cyc, t, _driver(spec, "inverse"), on)
         result = module.simulate(t, Yd, p=p, w=known, **options)
     else:
         spec = driver or DEFAULT_FORWARD_DRIVER
@@ -191,9 +187,9 @@ def run_cycle(module, cycle, driver=None, p=None, w: dict | None = None, Y: dict
             x0[module.STATES.index(name)] = float(cyc.speed(t[0]))
         result = simulate_forward(module, t, drv, p=p, x0=options.pop("x0", x0), w=known, **options)
     wall = _time.perf_counter() - started
-    result.cycle = cyc.speed(t)
+    result.cycle = on.measures.vc.copy()
     desc = spec if isinstance(spec, str) else repr(spec)
-    summary = summarize(result, cyc, speed=speed_output(module), fuel_flow=fuel_output(module),
+    summary = summarize(result, on.measures, speed=speed_output(module), fuel_flow=fuel_output(module),
                         input_limits={**module.INPUT_LIMITS, **getattr(module, "STATE_LIMITS", {})},
                         fuel=FuelModel(settings.idle_flow, settings.density), driver=desc)
     summary.wall_time = wall
