@@ -281,12 +281,13 @@ class Flattener:
         type_rc, type_mods, chain = self._resolve_type(inst)
         if type_rc is None:
             return
-        if type_rc.is_builtin:
+        enumeration = not type_rc.is_builtin and type_rc.cls.enumeration is not None
+        if type_rc.is_builtin or enumeration:       # a variable of an enumeration type: its literal's number
             mod = inst.mod
             for m, trc in type_mods:
                 mod = merge(mod, _mod_tree_from(m, _NameTable(self, None, ""), trc))
             comp = _with_short_prefixes(comp, chain)
-            self._scalar(replace(inst, comp=comp, mod=mod), type_rc.name)
+            self._scalar(replace(inst, comp=comp, mod=mod), "Integer" if enumeration else type_rc.name)
             if name not in self.var_index and name not in self.array_dims:
                 self.unresolved.add(name)       # rejected with a diagnostic
             elif any(c.cls.kind == "connector" for c in chain) and not comp.dims:
@@ -737,6 +738,10 @@ class _NameTable:
         named = tuple(replace(n, value=self.qualify(n.value, owner)) for n in expr.named_args)
         if name in ARRAY_FUNCTIONS and len(expr.func.parts) == 1 and not named:
             return replace(expr, args=args)
+        if name == "Integer" and len(expr.func.parts) == 1 and len(args) == 1 and not named:
+            # Integer(E.b): an enumeration value is its literal's number already
+            return replace(expr, func=replace(expr.func, parts=(replace(expr.func.parts[0], name="integer"),)),
+                           args=args)
         if name in BUILTIN_FUNCTIONS and len(expr.func.parts) == 1:
             arity = BUILTIN_FUNCTIONS[name]
             if named:
@@ -824,7 +829,8 @@ class _NameTable:
         # a constant in a package, e.g. Powertrain.Constants.g
         if len(expr.parts) > 1:
             pkg = ".".join(p.name for p in expr.parts[:-1])
-            value = self._package_constant(self.f.loader.try_lookup(pkg, owner.inner_scope), expr.parts[-1].name)
+            value = self._package_constant(self.f.loader.try_lookup(pkg, owner.inner_scope), expr.parts[-1].name,
+                                           expr.span)
             if value is not None:
                 return value
         elif not first.subscripts:
@@ -836,8 +842,17 @@ class _NameTable:
         self.f.sink.add(f"undefined variable '{expr.dotted}'{suggest(first.name, pool)}", expr.span)
         return expr
 
-    def _package_constant(self, rc: ResolvedClass | None, name: str) -> ast.Expr | None:
-        """The value of the constant ``name`` of the class ``rc`` (None: it has none)."""
+    def _package_constant(self, rc: ResolvedClass | None, name: str, span: Span = ast.NOWHERE) -> ast.Expr | None:
+        """The value of the constant ``name`` of the class ``rc`` (None: it has none); of a literal
+        of an enumeration type, its number (1 for the first literal, Modelica's ``Integer(E.a)``)."""
+        if rc is not None and not rc.is_builtin and rc.cls.enumeration is not None:
+            literals = [lit.name for lit in rc.cls.enumeration]
+            if name in literals:
+                return ast.Number(span=span, text=str(literals.index(name) + 1), value=literals.index(name) + 1.0,
+                                  is_integer=True)
+            self.f.sink.add(f"'{name}' is not a literal of the enumeration '{rc.name}'{suggest(name, literals)}; "
+                            "its literals are " + ", ".join(literals), span)
+            return ast.Number(span=span, text="1", value=1.0, is_integer=True)
         comp = rc.cls.component(name) if rc is not None and not rc.is_builtin else None
         if comp is None or comp.variability != "constant" or comp.binding is None:
             return None

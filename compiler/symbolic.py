@@ -178,6 +178,7 @@ class _Converter:
         self.constants = constants
         self.discrete = discrete
         self.functions = {f.name: f for f in model.functions}
+        self.strings = frozenset(v.name for v in model.variables if v.type == "String")
         self._inline_depth = 0
 
     def expr(self, e: ast.Expr, env: Mapping[str, sp.Expr] | None = None) -> sp.Expr:
@@ -235,6 +236,9 @@ class _Converter:
             return TIME
         if name in self.constants:
             return self.constants[name]
+        if name in self.strings:
+            self.sink.add(f"'{name}' is a String: strings cannot be used in equations", e.span)
+            return sp.Integer(0)
         return var_symbol(name)
 
     def call(self, e: ast.Call, env) -> sp.Expr:
@@ -459,6 +463,8 @@ def _is_logical(e) -> bool:
 
 
 def _evaluate_constant(expr: sp.Expr) -> float | None:
+    if isinstance(expr, BooleanAtom):           # a Boolean parameter's value: true is 1, false 0
+        return 1.0 if expr == sp.true else 0.0
     if expr.free_symbols:
         return None
     try:
@@ -501,7 +507,7 @@ def _define_constants(model: FlatModel, conv: _Converter, sink: DiagnosticSink) 
     """The constants' values into ``conv.constants``, in declaration order (each may use earlier ones)."""
     constants = conv.constants
     for v in model.variables:
-        if v.variability == "constant":
+        if v.variability == "constant" and v.type != "String":
             if v.binding is None:
                 sink.add(f"constant '{v.name}' has no value", v.span)
                 continue
@@ -519,7 +525,7 @@ def _parameters(model: FlatModel, conv: _Converter, sink: DiagnosticSink):
     values: dict[str, float] = {}
     dependent_raw: dict[str, sp.Expr] = {}
     for v in model.variables:
-        if v.variability != "parameter":
+        if v.variability != "parameter" or v.type == "String":     # a String is a label, never a number
             continue
         expr = v.binding
         if expr is None:

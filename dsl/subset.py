@@ -61,7 +61,7 @@ _PENDING = {
 
 def pending_errors(tree: ast.StoredDefinition) -> list[Diagnostic]:
     """The constructs of ``tree`` that parse but that the compiler does not handle yet, each with
-    its place (``_PENDING``, and enumerations, replaceable and inner/outer elements, conditional
+    its place (``_PENDING``, and replaceable and inner/outer elements, conditional
     components, external functions, 'class extends' and algorithm sections of models)."""
     out: list[Diagnostic] = []
     for cls in tree.classes:
@@ -75,8 +75,6 @@ def _pending(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
 
     for nested in cls.classes:
         _pending(nested, out)
-    if cls.enumeration is not None:
-        refuse("enumeration types", cls.name_span)
     if cls.external is not None:
         refuse("external functions", cls.external.span)
     if cls.extends_class:

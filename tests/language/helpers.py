@@ -51,3 +51,16 @@ def messages(path: str, model: str | None = None) -> list[tuple[int, int, str]]:
         return [(d.span.line, d.span.column, d.message) if d.span else (0, 0, d.message)
                 for d in err.diagnostics]
     return []
+
+
+def rumoca_run(path: str, model: str, t_end: float, dt: float, tmp_dir: Path) -> dict[str, np.ndarray]:
+    """rumoca's forward run of the class ``model`` of ``path`` (copied as a .mo file into
+    ``tmp_dir``) with tight tolerances: name -> trajectory, ``time`` included."""
+    import rumoca
+
+    target = Path(tmp_dir) / (Path(path).stem + ".mo")
+    target.write_text(Path(path).read_text(encoding="utf-8"), encoding="utf-8")
+    compiled = rumoca.Session(roots=[str(tmp_dir)]).load(str(target), model=model)
+    run = compiled.simulate(t=(0.0, t_end), dt=dt, config=rumoca.SimConfig(rtol=1e-10, atol=1e-12)).to_dict()
+    return {"time": np.asarray(run["time"], dtype=float),
+            **{k: np.asarray(v, dtype=float) for k, v in run["data"].items()}}
