@@ -12,7 +12,11 @@ from mdlsim.compiler.pipeline import load
 from mdlsim.stdlib.runtime import SimulationError
 from tests.compiler.helpers import write
 
-METHODS = ("LSODA", "RK45", "compiled")
+# numba's first compile of the integrator takes about a minute in a fresh clone: the runs on it
+# are slow tests; the runs that fall back from it (a condition on time itself) are quick
+COMPILED = pytest.param("compiled", marks=pytest.mark.slow)
+METHODS = ("LSODA", "RK45", COMPILED)
+METHODS_FALLING_BACK = ("LSODA", "RK45", "compiled")
 
 
 def _run(path, t, method, compiled_falls_back=False, **kw):
@@ -33,7 +37,7 @@ def folder(tmp_path_factory):
     return tmp_path_factory.mktemp("events")
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", METHODS_FALLING_BACK)
 def test_no_pair_of_crossings_is_missed(folder, method):
     """x' = 2 while sin(2 pi t) > 0: the right-hand side is constant between the switches, so the
     solver's steps grow past a whole period; x(5) = 5 (it was 1.0 with LSODA, 9.0 with RK45)."""
@@ -51,7 +55,7 @@ def test_no_pair_of_crossings_is_missed(folder, method):
     assert res.stats["events"] == 10                      # every crossing in (0, 5): 0.5, 1, ..., 4.5
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", METHODS_FALLING_BACK)
 def test_narrow_windows_between_long_steps(folder, method):
     """x' = 1 only while sin(20 pi t) > 0.5, a third of each 0.1 s period: x(5) = 5/3."""
     path = write(folder, "NarrowWindows", """
@@ -141,7 +145,8 @@ def test_a_state_event_located_to_the_tolerance(folder, method):
     assert res.stats["events"] == 1
 
 
-def test_real_chattering_is_still_reported(folder):
+@pytest.mark.parametrize("method", METHODS)
+def test_real_chattering_is_still_reported(folder, method):
     path = write(folder, "Sliding", """
         model Sliding
           Real x(start = 0, fixed = true);
@@ -149,8 +154,7 @@ def test_real_chattering_is_still_reported(folder):
           der(x) = if x > 1 then -2 else 1;
         end Sliding;
     """)
-    for method in METHODS:
-        with pytest.raises(SimulationError) as err:
-            _run(path, np.linspace(0.0, 3.0, 31), method)
-        message = str(err.value)
-        assert "chattering at t = 1 s" in message and ("x > 1" in message or "1 < x" in message), message
+    with pytest.raises(SimulationError) as err:
+        _run(path, np.linspace(0.0, 3.0, 31), method)
+    message = str(err.value)
+    assert "chattering at t = 1 s" in message and ("x > 1" in message or "1 < x" in message), message
