@@ -86,8 +86,8 @@ def sweep(module, cycle="NEDC", params=(), driver=None, *, base_params=None, pro
     info = {"model": module.MODEL, "mode": module.MODE, "cycle": ctx.cycle.name, "driver": ctx.driver_spec,
             "space": space.describe(), "backend": execution.backend, "chunk": chunk, "n_chunks": len(plan),
             "dt": settings.dt, "n_times": int(ctx.t.size)}
-    job = backends.Job(module, ctx, space, plan, Progress(n, label=f"sweep {module.MODEL}") if progress else None,
-                       on_chunk)
+    bar = Progress(n, label=f"sweep {module.MODEL}", announce="sets") if progress else None
+    job = backends.Job(module, ctx, space, plan, bar, on_chunk)
     started = _time.perf_counter()
     try:
         outcomes, used = _run(job, execution, info)
