@@ -93,10 +93,11 @@ def _regular_file_bytes(name, limit: int | None = None) -> bytes | None:
         fd = os.open(name, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except OSError:
         return None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):      # before fdopen, which refuses a folder
+        os.close(fd)
+        return None
     with os.fdopen(fd, "rb") as fh:
         try:
-            if not stat.S_ISREG(os.fstat(fd).st_mode):
-                return None
             data = fh.read() if limit is None else fh.read(limit + 1)
         except OSError:
             return None
@@ -104,13 +105,16 @@ def _regular_file_bytes(name, limit: int | None = None) -> bytes | None:
 
 
 def hash_sources(files) -> str:
-    """sha256 over the names and contents of ``files`` (a missing file, or one that is not a
-    regular file, hashes as such)."""
+    """sha256 over the names and contents of ``files`` (a folder, and a missing file or one that
+    is not a regular file, hash as such: a file or folder made where none was changes the hash)."""
     h = hashlib.sha256()
     for f in sorted(set(files)):
         h.update(f.encode())
         data = _regular_file_bytes(f)
-        h.update(b"<missing>" if data is None else data)
+        if data is None:
+            h.update(b"<folder>" if os.path.isdir(f) else b"<missing>")
+        else:
+            h.update(data)
     return h.hexdigest()
 
 

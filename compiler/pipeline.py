@@ -94,12 +94,8 @@ def _analyse_file(path: str | Path, options: Options, loader: "Loader | None") -
     initial = initialize(st)
     source = "command line" if (options.inputs or options.outputs) else "inverse annotation"
     ss = to_statespace(st, options.inputs, options.outputs, options.eta, source)
-    files = tuple(sorted(set(loader_files(loader)) | {str(path)}))
+    files = tuple(sorted(set(loader.files_read()) | {str(path.resolve())}))
     return Compiled(flat, sym, st, ss, files, cache.hash_sources(files), initial)
-
-
-def loader_files(loader: "Loader") -> list[str]:
-    return list(loader._files)
 
 
 def equation_places(equations, model_file: Path) -> tuple[str, ...]:

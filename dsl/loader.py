@@ -88,9 +88,22 @@ class Loader:
         #: (class, name) -> the class of that name it inherits (None: none)
         self._inherited: dict[tuple[str, str, str], ResolvedClass | None] = {}
         self._resolving: set[str] = set()           # classes whose base classes are being looked up
+        #: places a class was looked for and not found (``X.mdl``, ``X/``): a file made there
+        #: later would be found first, so a compile depends on their absence as on the files read
+        self._absent: set[str] = set()
         self._lock = threading.Lock()
 
     # ----------------------------------------------------------------- files
+    def files_read(self) -> list[str]:
+        """Every file parsed so far, and every place a class was looked for in vain (the
+        dependencies of what was loaded: a change of any, or a new file at one, changes it)."""
+        with self._lock:
+            return sorted(set(self._files) | self._absent)
+
+    def _note_absent(self, *places: Path) -> None:
+        with self._lock:
+            self._absent.update(str(p.resolve()) for p in places)
+
     def global_roots(self) -> list[Path]:
         library = [self.stdlib_root] if self.stdlib_root is not None else []
         return (_mdlpath_entries() if self.use_mdlpath else []) + self.extra_roots + library
@@ -356,8 +369,10 @@ class Loader:
             pkg_file = pkg_dir / "package.mdl"
             if pkg_file.is_file():
                 return self._class_in_file(pkg_file, name, package)
+            self._note_absent(file, pkg_file)
             return ResolvedClass(_join(package, name), ast.ClassDef(kind="package", name=name),
                                  str(pkg_dir), package, (folder,))
+        self._note_absent(file, pkg_dir)
         return None
 
     def _class_in_file(self, file: Path, name: str, package: str) -> ResolvedClass | None:

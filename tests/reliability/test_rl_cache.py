@@ -76,6 +76,26 @@ def test_stale_module_served_when_the_path_option_changes(tmp_path):
     assert [m.PARAMETERS["g.k"] for m in mods] == [2.0, 5.0]
 
 
+@pytest.mark.parametrize("shadow", ["file", "package folder"])
+def test_a_new_class_that_shadows_the_library_makes_a_new_module(tmp_path, monkeypatch, shadow):
+    """Lib is found on MDLPATH (k = 2); then a Lib is made beside the model, which is searched
+    first (k = 7): a file Lib.mdl, or a package folder Lib/ with its package.mdl. No file the first
+    compile read has changed; the module must be made again from the new Lib."""
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "Lib.mdl").write_text(LIBRARY.format(k=2.0))
+    (tmp_path / "model").mkdir()
+    path = write_model(tmp_path / "model", "UsesLib", USER)
+    monkeypatch.setenv("MDLPATH", str(tmp_path / "lib"))
+    first = load(path, "forward").PARAMETERS["g.k"]
+    if shadow == "file":
+        (tmp_path / "model" / "Lib.mdl").write_text(LIBRARY.format(k=7.0))
+    else:
+        (tmp_path / "model" / "Lib").mkdir()
+        (tmp_path / "model" / "Lib" / "package.mdl").write_text(LIBRARY.format(k=7.0))
+    _forget_imported_modules(monkeypatch)                     # as a new process would
+    assert (first, load(path, "forward").PARAMETERS["g.k"]) == (2.0, 7.0)
+
+
 def test_compiler_edit_keeping_size_and_time_changes_the_fingerprint(tmp_path, monkeypatch):
     """The compiler's code is hashed by content: an edit that keeps the file's size and
     modification time still makes a new fingerprint."""
