@@ -15,14 +15,16 @@ from .conftest import ROOT
 HEAD = "model M\n  input Real u(start=0);\n  output Real y(start=1);\nequation\n  der(y) = -y + u;\n"
 
 
+# the child's peak memory is its address space's high-water mark (VmHWM, kB): getrusage's ru_maxrss
+# would carry over the parent's peak from the fork (a test worker of 1 GB reads as a 1-GB child)
 CHILD = """
-import os, resource, sys
+import os, sys
 from mdlsim.compiler.cli import main
 try:
     status = main(sys.argv[1:])
 finally:
-    with open(os.environ["MDLC_PEAK_FILE"], "w") as fh:
-        fh.write(str(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))
+    with open("/proc/self/status") as st, open(os.environ["MDLC_PEAK_FILE"], "w") as fh:
+        fh.write(next(line.split()[1] for line in st if line.startswith("VmHWM:")))
 sys.exit(status)
 """
 
@@ -36,7 +38,7 @@ def _run(*argv, timeout=120):
         done = subprocess.run([sys.executable, "-c", CHILD, *map(str, argv)], cwd=ROOT, capture_output=True,
                               text=True, timeout=timeout, env=dict(os.environ, MDLC_PEAK_FILE=peak_file.name))
         wall = time.monotonic() - started
-        peak = int(peak_file.read() or 0) / 1024          # ru_maxrss is in kB on Linux
+        peak = int(peak_file.read() or 0) / 1024          # kB
     return done.returncode, done.stderr, wall, peak
 
 
