@@ -142,15 +142,26 @@ def blt(residuals: Sequence[sp.Expr], unknowns: Sequence[sp.Symbol]) -> list[tup
 
 # ============================================================================ solving blocks
 
-def solve_block(residuals: list[sp.Expr], unknowns: list[sp.Symbol], sources: list[int]) -> list[Block]:
-    """Explicit assignments for one BLT block, or a Newton block where it must stay implicit."""
+def solve_block(residuals: list[sp.Expr], unknowns: list[sp.Symbol], sources: list[int],
+                keep_roots: bool = False) -> list[Block]:
+    """Explicit assignments for one BLT block, or a Newton block where it must stay implicit.
+
+    ``keep_roots``: inside a loop, solve an equation for a variable only where its coefficient
+    is free of the loop's other unknowns (``x*(a - b*y) = 0`` is not solved for y: dividing by x
+    drops the root x = 0), so that a system with several solutions is solved by Newton from the
+    start values and gives the solution they lead to, as Modelica's initialization does."""
     if len(unknowns) == 1:
         expr = solve_explicit(residuals[0], unknowns[0])
         if expr is not None:
             return [Assignment(var=unknowns[0], expr=expr, source=sources[0])]
     unknown_set = set(unknowns)
-    torn_loop = tear([r.free_symbols & unknown_set for r in residuals], unknowns,
-                     lambda i, var: solve_explicit(residuals[i], var), key=lambda s: s.name)
+
+    def solve(i: int, var: sp.Symbol) -> sp.Expr | None:
+        if keep_roots and sp.diff(residuals[i], var).free_symbols & (unknown_set - {var}):
+            return None
+        return solve_explicit(residuals[i], var)
+
+    torn_loop = tear([r.free_symbols & unknown_set for r in residuals], unknowns, solve, key=lambda s: s.name)
     tears, rest = list(torn_loop.tears), list(torn_loop.residuals)
     if len(rest) != len(tears):
         raise ValueError("tearing failed: the block is structurally singular")

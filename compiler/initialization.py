@@ -292,7 +292,7 @@ def _solve(st, kept, residuals, closure: _Closure, states):
                 + ", ".join(sorted({s.name for s in implicit})) + ") to fix its states: this is not supported yet",
                 kept[eqs[0]].span, file=st.file))
         try:
-            blocks.extend(algebra.solve_block(res, [states[j] for j in unk], list(eqs)))
+            blocks.extend(algebra.solve_block(res, [states[j] for j in unk], list(eqs), keep_roots=True))
         except ValueError:
             raise MdlError(Diagnostic("the initial system is structurally singular",
                                       kept[eqs[0]].span, file=st.file,

@@ -217,3 +217,42 @@ def test_fixed_start_of_a_variable_that_is_not_a_state(folder):
     phi1, phi2 = _two_inertias_exact(t)
     assert rel(res["i1.phi"], phi1) < 1e-7 and rel(res["i2.phi"], phi2) < 1e-7
     assert rel(res["sd.phi_rel"], phi2 - phi1) < 1e-7
+
+
+LOTKA_VOLTERRA = """
+    model {name} "Lotka-Volterra in steady state at t0 (Modelica by Example's quiescent model)"
+      parameter Real alpha = 0.1;
+      parameter Real beta = 0.02;
+      parameter Real gamma = 0.4;
+      parameter Real delta = 0.02;
+      Real x{start};
+      Real y{start};
+    initial equation
+      der(x) = 0;
+      der(y) = 0;
+    equation
+      der(x) = x*(alpha - beta*y);
+      der(y) = y*(delta*x - gamma);
+    end {name};
+"""
+
+
+@pytest.mark.parametrize("name, start", [("Quiescent", ""), ("QuiescentFromTen", "(start = 10)")])
+def test_a_steady_state_with_two_solutions_is_the_one_the_start_values_lead_to(folder, name, start):
+    """Two steady states, (0, 0) and (gamma/delta, alpha/beta) = (20, 5): Newton from the start
+    values (0, the default; or 10) finds (0, 0), resp. (20, 5), and so does rumoca. Solving the
+    first equation for y (y = alpha/beta, dividing by x) would always give (20, 5)."""
+    import rumoca
+
+    text = LOTKA_VOLTERRA.format(name=name, start=start)
+    mod = module(write(folder, name, text))
+    ours = mod.simulate(np.linspace(0.0, 1.0, 3), None, **TIGHT)
+    mo = folder / "mo"
+    mo.mkdir(exist_ok=True)
+    (mo / f"{name}.mo").write_text(text)
+    theirs = rumoca.Session(roots=[str(mo)]).load(str(mo / f"{name}.mo"), model=name).simulate(
+        t=1.0, dt=0.5, config=rumoca.SimConfig(rtol=1e-10, atol=1e-10)).to_dict()["data"]
+    expected = (0.0, 0.0) if not start else (20.0, 5.0)
+    for var, value in zip(("x", "y"), expected):
+        assert np.allclose(theirs[var], value, atol=1e-9)
+        assert np.allclose(ours[var], theirs[var], rtol=1e-9, atol=1e-9), (var, ours[var], theirs[var])
