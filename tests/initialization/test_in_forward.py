@@ -256,3 +256,40 @@ def test_a_steady_state_with_two_solutions_is_the_one_the_start_values_lead_to(f
     for var, value in zip(("x", "y"), expected):
         assert np.allclose(theirs[var], value, atol=1e-9)
         assert np.allclose(ours[var], theirs[var], rtol=1e-9, atol=1e-9), (var, ours[var], theirs[var])
+
+
+COMPLEX = """
+    model ComplexInitialization "nonlinear initial equations (Modelica by Example)"
+      parameter Real alpha = 0.1;
+      parameter Real beta = 0.02;
+      parameter Real gamma = 0.4;
+      parameter Real delta = 0.02;
+      Real x(start = 1);
+      Real y(start = 1);
+    initial equation
+      der(x) = 2*y;
+      x/2 + y^2 = 5;
+    equation
+      der(x) = x*(alpha - beta*y);
+      der(y) = -y*(gamma - delta*x);
+    end ComplexInitialization;
+"""
+
+
+def test_nonlinear_initial_equations_match_rumoca(folder):
+    """x(alpha - beta y) = 2y and x/2 + y^2 = 5 from the start (1, 1), then the trajectory."""
+    import rumoca
+
+    mod = module(write(folder, "ComplexInitialization", COMPLEX))
+    t = np.linspace(0.0, 1.0, 3)
+    ours = mod.simulate(t, None, **TIGHT)
+    mo = folder / "mo"
+    mo.mkdir(exist_ok=True)
+    (mo / "ComplexInitialization.mo").write_text(COMPLEX)
+    theirs = rumoca.Session(roots=[str(mo)]).load(str(mo / "ComplexInitialization.mo"), model="ComplexInitialization") \
+        .simulate(t=1.0, dt=0.5, config=rumoca.SimConfig(rtol=1e-10, atol=1e-10)).to_dict()["data"]
+    x0, y0 = ours["x"][0], ours["y"][0]
+    assert x0 * (0.1 - 0.02 * y0) == pytest.approx(2 * y0, rel=1e-10)
+    assert x0 / 2 + y0**2 == pytest.approx(5.0, rel=1e-10)
+    for var in ("x", "y"):
+        assert rel(ours[var], theirs[var]) < 1e-6, (var, ours[var], theirs[var])
