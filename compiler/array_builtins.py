@@ -40,8 +40,23 @@ def call(s: Scalariser, expr: ast.Call):
     if name in ELEMENTWISE and len(args) == 1 and isinstance(args[0], np.ndarray):
         return _map(lambda e: replace(expr, args=(e,)), args[0])
     if any(isinstance(a, np.ndarray) for a in args):
-        raise ArrayError(f"'{expr.name}' is called with an array argument, which is not supported yet", expr.span)
+        if name in SCALAR_BUILTINS:
+            raise ArrayError(f"'{expr.name}' takes scalar arguments, not arrays", expr.span)
+        # a user function: its array arguments as {...} of their elements, for the inlining
+        args = [_literal(a, expr.span) if isinstance(a, np.ndarray) else a for a in args]
     return replace(expr, args=tuple(args))
+
+
+#: the scalar built-ins of more than one argument (an array argument there is an error)
+SCALAR_BUILTINS = frozenset(("atan2", "smooth", "div", "mod", "rem", "min", "max", "integer", "pre", "noEvent",
+                             "der", "initial"))
+
+
+def _literal(values: np.ndarray, span: ast.Span) -> ast.ArrayLit:
+    """An array of scalar expressions as nested {...} literals."""
+    if values.ndim == 1:
+        return ast.ArrayLit(tuple(values), span)
+    return ast.ArrayLit(tuple(_literal(v, span) for v in values), span)
 
 
 def _elements(s: Scalariser, expr: ast.Call) -> list:

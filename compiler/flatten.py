@@ -475,6 +475,9 @@ class Flattener:
                 self._equation(ast.Equation(lhs=eq.lhs, rhs=eq.rhs, span=eq.span), owner, table, out)
                 out[before:] = [replace(f, origin="if-equation") for f in out[before:]]
             return
+        if isinstance(item, ast.Equation) and isinstance(item.lhs, ast.Tuple):
+            self._tuple_equation(item, owner, table, out)
+            return
         if isinstance(item, ast.Connect):
             a = table.connector_ref(item.a, owner)
             b = table.connector_ref(item.b, owner)
@@ -498,6 +501,27 @@ class Flattener:
             return
         for k in np.ndindex(left.shape):            # an array equation: one equation per element
             out.append(FlatEquation(lhs=left[k], rhs=right[k], span=item.span, origin="equation", text=text))
+
+    def _tuple_equation(self, item: ast.Equation, owner: ResolvedClass, table: "_NameTable", out: list) -> None:
+        """``(a, b) = f(x)``: one equation per position given, ``a`` = the first output of ``f(x)``,
+        ``b`` the second (an empty position, ``(a, , c)``, is skipped)."""
+        call, targets = item.rhs, item.lhs.elements
+        if not isinstance(call, ast.Call) or call.name in BUILTIN_FUNCTIONS or call.name in ARRAY_FUNCTIONS:
+            self.sink.add("the right side of (a, b) = ... must be a call of a function with several outputs",
+                          getattr(call, "span", item.span))
+            return
+        qualified = self.function(call.name, owner, call.func.span)
+        if qualified is None:
+            return
+        outputs = self._functions[qualified].outputs if qualified in self._functions else ()
+        if len(targets) > len(outputs):
+            self.sink.add(f"'{call.name}' has {len(outputs)} output(s) ({', '.join(outputs)}), "
+                          f"{len(targets)} are taken here", item.lhs.span)
+            return
+        for k, target in enumerate(targets):
+            if target is not None:
+                self._equation(ast.Equation(lhs=target, rhs=replace(call, output=k), span=item.span), owner, table,
+                               out)
 
     def _for_equation(self, item: ast.ForEquation, owner: ResolvedClass, table: "_NameTable", out: list) -> None:
         """``for i in r loop ... end for``: the equations once per value of the index (Modelica 8.3.3)."""
@@ -643,7 +667,7 @@ class Flattener:
 
     def _flat_function(self, rc: ResolvedClass) -> FlatFunction:
         contents = self.contents(rc)
-        inputs, outputs, locals_ = [], [], []
+        inputs, outputs, locals_, array_inputs = [], [], [], []
         for name, el in contents.elements.items():
             comp = el.component
             if comp.type_name not in BUILTIN_TYPES:
@@ -656,9 +680,12 @@ class Flattener:
                 if not ok:
                     self.sink.add(f"function variables must be Real, Integer or Boolean ('{comp.name}')",
                                   comp.type_span)
-            if comp.dims:
-                self.sink.add("array variables in functions are not supported", comp.name_span)
             table = _FunctionNames(self, contents)
+            if comp.dims and comp.causality != "input":
+                self.sink.add("array outputs and local arrays of functions are not supported yet "
+                              "(array inputs are)", comp.name_span)
+            elif comp.dims:
+                array_inputs.append((name, tuple(table.qualify(d, el.owner) for d in comp.dims)))
             default = table.qualify(comp.binding, el.owner) if comp.binding is not None else None
             if comp.causality == "input":
                 inputs.append((name, default))
@@ -676,7 +703,7 @@ class Flattener:
         table = _FunctionNames(self, contents)
         statements = tuple(table.statement(s, rc) for s in rc.cls.algorithms)
         return FlatFunction(name=rc.name, inputs=tuple(inputs), outputs=tuple(outputs), locals=tuple(locals_),
-                            algorithm=statements, span=rc.cls.span)
+                            algorithm=statements, span=rc.cls.span, array_inputs=tuple(array_inputs))
 
 
 # ============================================================================ name qualification
@@ -908,8 +935,12 @@ class _FunctionNames(_NameTable):
 
     def ref(self, expr: ast.ComponentRef, owner: ResolvedClass) -> ast.Expr:
         name = expr.dotted
-        if name in self.element_names() and not expr.has_subscripts or name in self.loop_names:
+        if name in self.element_names() and not expr.has_subscripts or name in self.loop_names or name == ":":
             return expr
+        if len(expr.parts) == 1 and expr.parts[0].name in self.element_names():     # c[i] of an array input
+            part = expr.parts[0]
+            subscripts = tuple(self.qualify(sub, owner) for sub in part.subscripts)
+            return replace(expr, parts=(replace(part, subscripts=subscripts),))
         if name in BUILTIN_NAMES:
             self.f.sink.add("functions cannot use 'time'; pass it as an input", expr.span)
             return expr
@@ -919,17 +950,23 @@ class _FunctionNames(_NameTable):
                         expr.span)
         return expr
 
+    def _check_target(self, target: ast.ComponentRef) -> None:
+        """An assigned name must be a variable of the function, not an input."""
+        if target.dotted not in self.element_names():
+            self.f.sink.add(f"undefined variable '{target.dotted}'{suggest(target.dotted, self.element_names())}",
+                            target.span)
+        elif self.contents.elements[target.dotted].component.causality == "input":
+            self.f.sink.add(f"cannot assign to the input '{target.dotted}'", target.span)
+
     def statement(self, stmt: ast.Statement, owner: ResolvedClass) -> ast.Statement:
         if isinstance(stmt, ast.Assignment):
-            target = stmt.target
-            if target.dotted not in self.element_names():
-                self.f.sink.add(f"undefined variable '{target.dotted}'{suggest(target.dotted, self.element_names())}",
-                                target.span)
-            else:
-                comp = self.contents.elements[target.dotted].component
-                if comp.causality == "input":
-                    self.f.sink.add(f"cannot assign to the input '{target.dotted}'", target.span)
+            self._check_target(stmt.target)
             return replace(stmt, value=self.qualify(stmt.value, owner))
+        if isinstance(stmt, ast.TupleAssignment):
+            for target in stmt.targets:
+                if target is not None:
+                    self._check_target(target)
+            return replace(stmt, call=self.qualify(stmt.call, owner))
         if isinstance(stmt, ast.ForStatement):
             indices = tuple(replace(i, range=self.qualify(i.range, owner) if i.range is not None else None)
                             for i in stmt.indices)

@@ -80,6 +80,8 @@ class FlatFunction:
     locals: tuple[tuple[str, ast.Expr | None], ...]          # protected variables, initial value
     algorithm: tuple[ast.Statement, ...]
     span: Span = field(compare=False, default=ast.NOWHERE)
+    #: the array inputs and their declared sizes (an entry ':' for a size the argument gives)
+    array_inputs: tuple[tuple[str, tuple[ast.Expr, ...]], ...] = ()
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -14,6 +14,7 @@ import operator
 from pathlib import Path
 from typing import Mapping
 
+import numpy as np
 import sympy as sp
 from sympy.logic.boolalg import BooleanAtom, BooleanFunction
 
@@ -231,7 +232,10 @@ class _Converter:
     def reference(self, e: ast.ComponentRef, env) -> sp.Expr:
         name = e.parts[0].name if len(e.parts) == 1 else e.dotted
         if env is not None and name in env:
-            return env[name]
+            value = env[name]
+            if isinstance(value, np.ndarray):
+                return self.element(value, e, env)
+            return value
         if name == "time":
             return TIME
         if name in self.constants:
@@ -241,12 +245,61 @@ class _Converter:
             return sp.Integer(0)
         return var_symbol(name)
 
+    def element(self, value: np.ndarray, e: ast.ComponentRef, env) -> sp.Expr:
+        """``c[i]`` (``A[i, j]``) of an array input of a function being inlined."""
+        part = e.parts[0]
+        if len(part.subscripts) != value.ndim:
+            what = "whole-array expressions" if not part.subscripts else "slices"
+            self.sink.add(f"{what} of the array input '{part.name}' are not supported in functions yet: "
+                          f"use its elements ({part.name}[i]) in a for-loop", e.span)
+            return sp.Integer(0)
+        index = []
+        for sub, size in zip(part.subscripts, value.shape):
+            k = self.expr(sub, env)
+            if not (k.is_Integer or k.is_Float and float(k).is_integer()):
+                self.sink.add(f"the index of '{part.name}' must be known when the function is inlined", sub.span)
+                return sp.Integer(0)
+            if not 1 <= int(k) <= size:
+                self.sink.add(f"index {int(k)} of '{part.name}' is out of its bounds 1..{size}", sub.span)
+                return sp.Integer(0)
+            index.append(int(k) - 1)
+        return value[tuple(index)]
+
+    def argument(self, a: ast.Expr, env):
+        """An argument of a user function: a scalar, or an array ({...} or an array input passed on)."""
+        if isinstance(a, ast.ArrayLit):
+            return np.array([self.argument(x, env) for x in a.elements], dtype=object)
+        if isinstance(a, ast.ComponentRef) and len(a.parts) == 1 and not a.parts[0].subscripts \
+                and env is not None and isinstance(env.get(a.parts[0].name), np.ndarray):
+            return env[a.parts[0].name]
+        return self.expr(a, env)
+
+    def array_call(self, e: ast.Call, env) -> sp.Expr | None:
+        """``size(c, k)``, ``sum(c)`` and ``product(c)`` of an array input inside a function."""
+        if e.name not in ("size", "sum", "product") or not e.args:
+            return None
+        value = self.argument(e.args[0], env)
+        if not isinstance(value, np.ndarray):
+            return None
+        if e.name != "size":
+            return sp.Add(*value.ravel()) if e.name == "sum" else sp.Mul(*value.ravel())
+        k = self.expr(e.args[1], env) if len(e.args) == 2 else None
+        if k is None or not k.is_Integer or not 1 <= int(k) <= value.ndim:
+            self.sink.add(f"size(a, k) needs a dimension k from 1 to {value.ndim}", e.span)
+            return sp.Integer(0)
+        return sp.Integer(value.shape[int(k) - 1])
+
     def call(self, e: ast.Call, env) -> sp.Expr:
         name = e.name
         if name == "table1D":
             return self.table(e, env)
         if name == "table2D":
             return self.table2d(e, env)
+        folded = self.array_call(e, env) if env is not None else None
+        if folded is not None:
+            return folded
+        if name in self.functions:
+            return self.inline(self.functions[name], [self.argument(a, env) for a in e.args], e)
         args = [self.expr(a, env) for a in e.args]
         if name == "der":
             return self.derivative(args[0], e.span)
@@ -326,17 +379,32 @@ class _Converter:
         return out
 
     def inline(self, func: FlatFunction, args: list[sp.Expr], call: ast.Call) -> sp.Expr:
+        """The output ``call.output`` of ``func`` at ``args`` (its algorithm run symbolically)."""
+        env = self.run_function(func, args, call)
+        if env is None:
+            return sp.Integer(0)
+        out = func.outputs[call.output] if call.output < len(func.outputs) else None
+        if out is None or out not in env:
+            self.sink.add(f"function '{func.name}' does not assign its output '{out}' on every path", call.span)
+            return sp.Integer(0)
+        return env[out]
+
+    def run_function(self, func: FlatFunction, args: list[sp.Expr], call: ast.Call) -> dict | None:
+        """The values of ``func``'s variables after its algorithm, run on ``args`` (None after
+        reporting a problem of the call)."""
         if self._inline_depth > 20:
             self.sink.add(f"function '{func.name}' calls itself recursively; recursion cannot be inlined",
                           call.span)
-            return sp.Integer(0)
+            return None
         env: dict[str, sp.Expr] = {}
         names = [n for n, _ in func.inputs]
         if len(args) > len(names):
             self.sink.add(f"'{func.name}' takes {len(names)} inputs, {len(args)} given", call.span)
-            return sp.Integer(0)
+            return None
         for (name, default), value in zip(func.inputs, args):
             env[name] = value
+        if not self._array_inputs_fit(func, env, call):
+            return None
         for named in call.named_args:
             if named.name not in names:
                 self.sink.add(f"'{func.name}' has no input '{named.name}'{suggest(named.name, names)}", named.span)
@@ -357,11 +425,7 @@ class _Converter:
             self.statements(func.algorithm, env)
         finally:
             self._inline_depth -= 1
-        out = func.outputs[0] if func.outputs else None
-        if out is None or out not in env:
-            self.sink.add(f"function '{func.name}' does not assign its output '{out}' on every path", call.span)
-            return sp.Integer(0)
-        return env[out]
+        return env
 
     def statements(self, stmts, env: dict[str, sp.Expr]) -> None:
         for s in stmts:
@@ -373,6 +437,9 @@ class _Converter:
                 continue
             if isinstance(s, ast.WhileStatement):
                 self._while_loop(s, env)
+                continue
+            if isinstance(s, ast.TupleAssignment):
+                self._tuple_assignment(s, env)
                 continue
             # if-statement: run every branch on a copy, merge assigned values with Piecewise
             branch_envs = []
@@ -386,6 +453,56 @@ class _Converter:
             self.statements(s.else_, else_env)
             _merge_branches(env, conds, branch_envs, else_env)
 
+
+    def _array_inputs_fit(self, func: FlatFunction, env: dict, call: ast.Call) -> bool:
+        """Whether each array input is given an array of its declared size (and no other input one)."""
+        declared = dict(func.array_inputs)
+        for name, _ in func.inputs:
+            value = env.get(name)
+            if name not in declared:
+                if isinstance(value, np.ndarray):
+                    self.sink.add(f"input '{name}' of '{func.name}' is a scalar, given an array", call.span)
+                    return False
+                continue
+            if value is not None and not isinstance(value, np.ndarray):
+                self.sink.add(f"input '{name}' of '{func.name}' is an array, given a scalar", call.span)
+                return False
+            dims = declared[name]
+            if value is None or len(dims) != value.ndim:
+                if value is not None:
+                    self.sink.add(f"input '{name}' of '{func.name}' has {len(dims)} dimension(s), given "
+                                  f"{value.ndim}", call.span)
+                    return False
+                continue
+            for d, size in zip(dims, value.shape):
+                if isinstance(d, ast.ComponentRef) and d.dotted == ":":
+                    continue
+                want = self.expr(d, env)
+                if want.is_Number and int(want) != size:
+                    self.sink.add(f"input '{name}' of '{func.name}' has the size {int(want)}, given {size}",
+                                  call.span)
+                    return False
+        return True
+
+    def _tuple_assignment(self, s: ast.TupleAssignment, env: dict[str, sp.Expr]) -> None:
+        """``(a, b) := f(x)``: the function's outputs, in order, into the targets given."""
+        func = self.functions.get(s.call.name)
+        if func is None:
+            self.sink.add(f"(a, b) := {s.call.name}(...): '{s.call.name}' is not a function with several outputs",
+                          s.call.span)
+            return
+        if len(s.targets) > len(func.outputs):
+            self.sink.add(f"'{func.name}' has {len(func.outputs)} output(s), {len(s.targets)} are taken here", s.span)
+            return
+        args = [self.argument(a, env) for a in s.call.args]
+        local = self.run_function(func, args, s.call)
+        for target, out in zip(s.targets, func.outputs):
+            if target is None or local is None:
+                continue
+            if out not in local:
+                self.sink.add(f"function '{func.name}' does not assign its output '{out}' on every path", s.span)
+                continue
+            env[target.dotted] = local[out]
 
     def _for_loop(self, indices, body, env: dict[str, sp.Expr]) -> None:
         """``for i in a:b loop ... end for``, run once per value of ``i``: its range must be known

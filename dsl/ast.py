@@ -127,6 +127,7 @@ class Call:
     args: tuple["Expr", ...]
     named_args: tuple[NamedArg, ...] = ()
     span: Span = field(compare=False, default=NOWHERE)
+    output: int = 0          # which output of a function with several: k of (a, b) = f(x) (0: the first)
 
     @property
     def name(self) -> str:

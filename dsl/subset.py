@@ -53,9 +53,7 @@ def _not_yet(item) -> str | None:
 
 #: constructs the parser reads that the compiler does not handle yet, by node type
 _PENDING = {
-    ast.TupleAssignment: "assignments of several outputs (a, b) := f(x)", ast.Break: "'break' statements",
-    ast.Return: "'return' statements", ast.Tuple: "lists of outputs (a, b)",
-    ast.Redeclaration: "'redeclare' modifiers",
+    ast.Break: "'break' statements", ast.Return: "'return' statements", ast.Redeclaration: "'redeclare' modifiers",
 }
 
 

@@ -37,3 +37,63 @@ end W;
     assert messages(str(path), "W") == [
         (6, 3, "the condition of this while-loop depends on the model's variables: the function cannot be "
                "inlined (only loops whose condition is decided by numbers and counters)")]
+
+
+def test_several_outputs_as_rumoca_computes_them(tmp_path):
+    from .helpers import rumoca_run
+    path = model_path("FunctionOutputs.mdl")
+    theirs = rumoca_run(path, "FunctionOutputs", t_end=3.0, dt=0.05, tmp_dir=tmp_path)
+    res = simulate(path, "FunctionOutputs", t_end=3.0, n=theirs["time"].size)
+    t = res.t
+    assert relative_error(res["r"], np.exp(-0.1 * t)) < RTOL
+    assert relative_error(res["phi"], np.arctan2(np.sin(t), np.cos(t))) < RTOL
+    for name in ("r", "phi", "xb", "yb", "r2", "x", "y"):
+        assert relative_error(res[name], theirs[name]) < RTOL, name
+
+
+def test_array_arguments_as_rumoca_computes_them(tmp_path):
+    from .helpers import rumoca_run
+    path = model_path("Polynomials.mdl")
+    theirs = rumoca_run(path, "Polynomials", t_end=2.0, dt=0.05, tmp_dir=tmp_path)
+    res = simulate(path, "Polynomials", t_end=2.0, n=theirs["time"].size)
+    t = res.t
+    assert relative_error(res["p"], t**2 - 2*t + 0.5) < RTOL
+    assert relative_error(res["q"], -4*t) < RTOL
+    assert np.max(np.abs(res["tot"])) < 1e-12
+    for name in ("p", "q"):
+        assert relative_error(res[name], theirs[name]) < RTOL, name
+    slow = simulate(path, "Polynomials", t_end=2.0, n=5, p={"c[1]": 2.0})     # the array is a parameter
+    assert relative_error(slow["p"], 2*slow.t**2 - 2*slow.t + 0.5) < RTOL
+
+
+FUNCTION_HEAD = "function f\n  input Real c[:];\n  output Real y;\nalgorithm\n"
+
+
+def test_array_uses_outside_the_language_are_refused_by_name(tmp_path):
+    cases = [
+        (FUNCTION_HEAD + "  y := c*c;\nend f;\nmodel M\n  Real x;\nequation\n  x = f({1, 2});\nend M;\n",
+         (5, 8, "whole-array expressions of the array input 'c' are not supported in functions yet: use its "
+          "elements (c[i]) in a for-loop")),
+        (FUNCTION_HEAD + "  y := c[3];\nend f;\nmodel M\n  Real x;\nequation\n  x = f({1, 2});\nend M;\n",
+         (5, 10, "index 3 of 'c' is out of its bounds 1..2")),
+        ("function f\n  input Real c[3];\n  output Real y;\nalgorithm\n  y := c[1];\nend f;\n"
+         "model M\n  Real x;\nequation\n  x = f({1, 2});\nend M;\n",
+         (10, 7, "input 'c' of 'f' has the size 3, given 2")),
+        ("function f\n  input Real x;\n  output Real y[2];\nalgorithm\n  y[1] := x;\nend f;\n"
+         "model M\n  Real x;\nequation\n  x = 1;\nend M;\n",
+         None),
+        ("function g\n  input Real x;\n  output Real a;\n  output Real b;\nalgorithm\n  a := x;\n  b := -x;\n"
+         "end g;\nmodel M\n  Real p, q, r;\nequation\n  (p, q, r) = g(time);\nend M;\n",
+         (12, 3, "'g' has 2 output(s) (a, b), 3 are taken here")),
+    ]
+    for k, (text, expected) in enumerate(cases):
+        path = tmp_path / f"F{k}.mdl"
+        path.write_text(text)
+        found = messages(str(path), "M")
+        if expected is None:         # an array output: refused where the function is used
+            path.write_text(text.replace("Real x;\nequation\n  x = 1;", "Real z[2];\nequation\n  z = f(time);"))
+            found = messages(str(path), "M")
+            assert any("array outputs and local arrays of functions are not supported yet" in m[2]
+                       for m in found), found
+            continue
+        assert expected in found, (k, found)
