@@ -23,7 +23,8 @@ from mdlsim.stdlib import MDL_ROOT
 from .array_builtins import BuiltinScalariser
 from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number
 from . import if_equations
-from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable
+from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable, FlatWhen
+from .when_clauses import WhenFlattener
 
 #: attributes a modifier may set on a Real/Integer/Boolean variable
 ATTRIBUTES = ("start", "fixed", "min", "max", "unit", "nominal", "displayUnit", "quantity",
@@ -33,7 +34,8 @@ BUILTIN_FUNCTIONS = {
     "der": 1, "sqrt": 1, "exp": 1, "log": 1, "log10": 1, "sin": 1, "cos": 1, "tan": 1, "asin": 1,
     "acos": 1, "atan": 1, "atan2": 2, "sinh": 1, "cosh": 1, "tanh": 1, "abs": 1, "sign": 1, "min": 2,
     "max": 2, "noEvent": 1, "smooth": 2, "initial": 0, "integer": 1, "floor": 1, "ceil": 1,
-    "pre": 1, "div": 2, "mod": 2, "rem": 2, "table1D": 3, "table2D": 5,
+    "pre": 1, "edge": 1, "change": 1, "sample": 2, "terminal": 0, "div": 2, "mod": 2, "rem": 2, "table1D": 3,
+    "table2D": 5,
 }
 BUILTIN_NAMES = ("time",)
 #: the array functions of Modelica 10.3 (their arguments are checked when the arrays are expanded)
@@ -211,6 +213,7 @@ class Flattener:
         self.var_index: dict[str, FlatVariable] = {}
         self.equations: list[FlatEquation] = []
         self.initial: list[FlatEquation] = []
+        self.whens: list[FlatWhen] = []
         self.connectors: dict[str, tuple[str, list[tuple[str, bool]]]] = {}   # name -> (class, [(var, flow)])
         self.connects: list[tuple[str, bool, str, bool, Span]] = []            # a, a_inside, b, b_inside
         self.instances: dict[str, str] = {"": rc.name}                          # prefix -> class name
@@ -235,7 +238,8 @@ class Flattener:
         return FlatModel(name=rc.name, file=rc.file, variables=tuple(self.variables),
                          equations=tuple(self.equations), initial_equations=tuple(self.initial),
                          functions=tuple(self._functions[k] for k in sorted(self._functions)),
-                         inverse=top.inverse, description=rc.cls.description, connections=len(self.connects))
+                         inverse=top.inverse, description=rc.cls.description, connections=len(self.connects),
+                         whens=tuple(self.whens))
 
     def _instantiate(self, rc: ResolvedClass, prefix: str, outer: ModNode | None, stack: tuple[str, ...],
                      top_level: bool = False, span: Span | None = None) -> None:
@@ -478,6 +482,9 @@ class Flattener:
         if isinstance(item, ast.Equation) and isinstance(item.lhs, ast.Tuple):
             self._tuple_equation(item, owner, table, out)
             return
+        if isinstance(item, (ast.WhenEquation, ast.CallEquation)):
+            self._when(item, owner, table, out)
+            return
         if isinstance(item, ast.Connect):
             a = table.connector_ref(item.a, owner)
             b = table.connector_ref(item.b, owner)
@@ -522,6 +529,24 @@ class Flattener:
             if target is not None:
                 self._equation(ast.Equation(lhs=target, rhs=replace(call, output=k), span=item.span), owner, table,
                                out)
+
+    def _when(self, item, owner: ResolvedClass, table: "_NameTable", out: list) -> None:
+        """A when-equation or an ``assert(...)`` equation (:mod:`.when_clauses`), into ``self.whens``."""
+        if out is self.initial:
+            what = "when-equations" if isinstance(item, ast.WhenEquation) else f"'{item.call.name}(...)'"
+            self.sink.add(f"{what} are not allowed in an initial equation section", item.span)
+            return
+        flattener = WhenFlattener(lambda e: table.qualify(e, owner), self._expand_scalar, self.sink)
+        flat = flattener.when(item) if isinstance(item, ast.WhenEquation) else flattener.assertion(item)
+        if flat is not None:
+            self.whens.append(flat)
+
+    def _expand_scalar(self, expr: ast.Expr):
+        try:
+            return self.arrays.expand(expr)
+        except ArrayError as err:
+            self.sink.add(err.message, err.span or getattr(expr, "span", None))
+            return ast.Number(value=0.0, text="0", is_integer=True)
 
     def _for_equation(self, item: ast.ForEquation, owner: ResolvedClass, table: "_NameTable", out: list) -> None:
         """``for i in r loop ... end for``: the equations once per value of the index (Modelica 8.3.3)."""

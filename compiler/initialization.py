@@ -347,8 +347,9 @@ def _shown(c: InitialCondition) -> str:
 
 def _warnings(st: StructuredModel, kept: list[InitialCondition]) -> list[Diagnostic]:
     out = []
+    held = set(st.hybrid.discrete_states) if st.hybrid is not None else set()
     for c in kept:
-        if c.kind != START:
+        if c.kind != START or c.variable in held:     # a when-assigned variable starts at pre(v) = start
             continue
         var = st.variables[c.variable]
         given = c.variable in st.starts               # (its own, or an alias's)

@@ -85,6 +85,30 @@ class FlatFunction:
 
 
 @dataclass(frozen=True, kw_only=True)
+class FlatAction:
+    """One equation of a when-clause's branch: ``target = value`` (kind 'assign'),
+    ``reinit(target, value)``, ``assert(value, message, level)`` or ``terminate(message)``;
+    ``args`` holds the message (and the level) as written."""
+
+    kind: str                               # 'assign' | 'reinit' | 'assert' | 'terminate'
+    target: str = ""
+    value: ast.Expr | None = None
+    args: tuple[ast.Expr, ...] = ()
+    span: Span = field(compare=False, default=ast.NOWHERE)
+
+
+@dataclass(frozen=True, kw_only=True)
+class FlatWhen:
+    """``when c1 then ... elsewhen c2 then ... end when;`` (or an ``assert`` equation, a clause
+    whose one branch fires where its condition is false, also at the start: ``checked_at_start``)."""
+
+    branches: tuple[tuple[ast.Expr, tuple[FlatAction, ...]], ...]
+    span: Span = field(compare=False, default=ast.NOWHERE)
+    branch_spans: tuple[Span, ...] = ()
+    checked_at_start: bool = False
+
+
+@dataclass(frozen=True, kw_only=True)
 class FlatModel:
     """A model instantiated into scalar variables and equations (no classes, no connections left)."""
 
@@ -97,6 +121,7 @@ class FlatModel:
     inverse: ast.InverseSpec | None = None
     description: str = ""
     connections: int = 0                    # number of connection sets expanded
+    whens: tuple[FlatWhen, ...] = ()        # when-equations and assert-equations (hybrid models)
 
     def variable(self, name: str) -> FlatVariable | None:
         for v in self.variables:
@@ -112,6 +137,49 @@ class FlatModel:
 
 
 # ============================================================================ symbolic → SymbolicModel
+
+@dataclass(frozen=True, kw_only=True)
+class WhenAction:
+    """A when-branch's equation in sympy (``FlatAction``): ``value`` is the new value of
+    ``target`` (Booleans as 1/0) or, for 'assert', the condition that must hold."""
+
+    kind: str
+    target: str = ""
+    value: sp.Basic = sp.Integer(0)
+    message: str = ""
+    level: str = "error"                    # 'error' | 'warning' (assert)
+    span: Span = field(compare=False, default=ast.NOWHERE)
+
+
+@dataclass(frozen=True, kw_only=True)
+class WhenBranch:
+    """One branch of a when-clause: it fires where ``condition`` becomes true (and no earlier
+    branch of its clause fires). ``pre(v)`` is the symbol ``pre(v)``, ``sample(...)`` the
+    symbols of ``Hybrid.samples``, ``initial()``/``terminal()`` their symbols."""
+
+    condition: sp.Basic
+    actions: tuple[WhenAction, ...]
+    span: Span = field(compare=False, default=ast.NOWHERE)
+    text: str = ""                          # 'File.mdl:LINE when h <= 0', for messages
+
+
+@dataclass(frozen=True, kw_only=True)
+class WhenClause:
+    branches: tuple[WhenBranch, ...]
+    span: Span = field(compare=False, default=ast.NOWHERE)
+    checked_at_start: bool = False
+
+
+@dataclass(frozen=True, kw_only=True)
+class Hybrid:
+    """The discrete part of a model (Modelica 8.5-8.6): its when-clauses, the ``sample(start,
+    interval)`` calls they hold (in parameters), and the variables the when-clauses assign, which
+    the continuous system carries as states whose derivative is zero."""
+
+    clauses: tuple[WhenClause, ...] = ()
+    samples: tuple[tuple[sp.Expr, sp.Expr], ...] = ()
+    discrete_states: tuple[str, ...] = ()
+    time_events: tuple[sp.Expr, ...] = ()   # where a condition on time alone switches (time >= T)
 
 @dataclass(frozen=True, kw_only=True)
 class SymEquation:
@@ -148,6 +216,7 @@ class SymbolicModel:
     starts: Mapping[str, sp.Expr]                  # start values (in parameters)
     inverse: ast.InverseSpec | None = None
     description: str = ""
+    hybrid: Hybrid | None = None
 
 
 # ============================================================================ structure → StructuredModel
@@ -224,6 +293,7 @@ class StructuredModel:
     description: str = ""
     n_equations: int = 0                          # equations of the flat model
     initial_equations: tuple[SymEquation, ...] = ()   # as written (aliases not substituted)
+    hybrid: Hybrid | None = None                  # as written (aliases not substituted)
 
 
 # ============================================================================ initialization → InitialSystem
@@ -369,6 +439,7 @@ class StateSpace:
     reduction: Reduction
     eta_hint: tuple[str, ...] | None = None        # from the inverse annotation or the command line
     eta_hint_source: str = ""
+    hybrid: Hybrid | None = None                   # in block variables (aliases substituted)
 
     # the flat names code generation reads
     states = _view("interface", "states")

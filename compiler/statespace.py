@@ -22,6 +22,7 @@ from mdlsim.dsl.diagnostics import Diagnostic, MdlError, suggest
 
 from .ir import (Assignment, Attributes, Block, EventCondition, Interface, NewtonBlock, Parameters, Solution,
                  StartValues, StateSpace, StructuredModel)
+from .hybrid_space import hybrid_space
 from .symbolic import INITIAL, TIME, NoEvent, der_symbol, var_symbol
 
 
@@ -124,14 +125,15 @@ def to_statespace(st: StructuredModel, inputs=None, outputs=None, eta=None,
     """Build the explicit state-space form of a structured model."""
     st = _after_initialization(st)
     interface = _interface(st, inputs, outputs, source)
+    hybrid, watched = hybrid_space(st)
     eta_hint = tuple(eta) if eta is not None else (st.inverse.eta if st.inverse is not None else None)
     eta_source = ("command line" if eta is not None else "inverse annotation") if eta_hint else ""
     return StateSpace(
         name=st.name, file=st.file, description=st.description, interface=interface,
         params=Parameters(names=st.parameters, values=st.parameter_values, dependent=st.dependent),
-        solution=_solution(st, interface), starts=_start_values(st, interface),
+        solution=_solution(st, interface, watched), starts=_start_values(st, interface),
         attributes=_attributes(st, interface), aliases=st.aliases, reduction=st.reduction,
-        eta_hint=eta_hint, eta_hint_source=eta_source)
+        eta_hint=eta_hint, eta_hint_source=eta_source, hybrid=hybrid)
 
 
 def _after_initialization(st: StructuredModel) -> StructuredModel:
@@ -160,8 +162,9 @@ def _interface(st: StructuredModel, inputs, outputs, source: str) -> Interface:
                      discrete=st.discrete)
 
 
-def _event_conditions(st: StructuredModel, io: Interface) -> tuple[EventCondition, ...]:
-    """Relations on continuous quantities (not the discrete known inputs), in block order."""
+def _event_conditions(st: StructuredModel, io: Interface, watched=()) -> tuple[EventCondition, ...]:
+    """Relations on continuous quantities (not the discrete known inputs), in block order, then
+    the when-clauses' relations the solver watches (``watched``)."""
     continuous = {var_symbol(n) for n in st.states} | {var_symbol(n) for n in st.algebraics} | \
         {var_symbol(n) for n in io.inputs} | {var_symbol(n) for n in io.known if n not in st.discrete} | {TIME}
     for b in st.blocks:
@@ -172,6 +175,7 @@ def _event_conditions(st: StructuredModel, io: Interface) -> tuple[EventConditio
         exprs = [b.expr] if isinstance(b, Assignment) else list(b.residuals) + [a.expr for a in b.inner]
         for e in exprs:
             _collect_event_relations(e, continuous, relations)
+    relations += [r for r in watched if r not in relations]
     return tuple(EventCondition(symbol=sp.Symbol(f"_c{k}"), condition=rel, crossing=rel.lhs - rel.rhs)
                  for k, rel in enumerate(relations))
 
@@ -208,7 +212,7 @@ def _known_blocks(st: StructuredModel, io: Interface) -> tuple[Assignment, ...]:
     return tuple(known_blocks)
 
 
-def _solution(st: StructuredModel, io: Interface) -> Solution:
+def _solution(st: StructuredModel, io: Interface, watched=()) -> Solution:
     aliases = {a.name: a for a in st.aliases}
 
     def output_expr(name):
@@ -217,7 +221,7 @@ def _solution(st: StructuredModel, io: Interface) -> Solution:
             return a.coefficient * var_symbol(a.target) if a.target else a.coefficient
         return var_symbol(name)
 
-    events = _event_conditions(st, io)
+    events = _event_conditions(st, io, watched)
     known_blocks = _known_blocks(st, io)
     known_vars = {b.var for b in known_blocks}
     f = h = None

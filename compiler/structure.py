@@ -133,7 +133,7 @@ def analyse(model: SymbolicModel) -> StructuredModel:
         equations=tuple(equations), aliases=tuple(aliases), reduction=reduction,
         starts=_merged_starts(model, aliases), variables=model.variables, inverse=model.inverse,
         description=model.description, n_equations=len(model.equations),
-        initial_equations=model.initial_equations)
+        initial_equations=model.initial_equations, hybrid=model.hybrid)
 
 
 def _check_interface(model: SymbolicModel, residuals, aliases: list[Alias], unknown_names: list[str]) -> None:

@@ -23,6 +23,7 @@ from mdlsim.dsl.ast import Span
 from mdlsim.dsl.diagnostics import DiagnosticSink, suggest
 
 from . import tables
+from .hybrid import as_number, hybrid_part
 from .ir import FlatEquation, FlatFunction, FlatModel, SymbolicModel, SymEquation
 
 
@@ -45,6 +46,8 @@ class NoEvent(sp.Function):
 
 
 TIME = sp.Symbol("time", real=True)
+#: ``terminal()``: true at the end of a run only (when-clauses)
+TERMINAL = sp.Symbol("_terminal")
 #: ``initial()``: a Boolean symbol, true in the initial system, false in the model's equations
 #: after it (the initialization pass and the state space substitute it)
 INITIAL = sp.Symbol("initial()")
@@ -64,6 +67,15 @@ def no_event(arg):
     if isinstance(arg, sp.logic.boolalg.BooleanAtom):
         return arg
     return NoEvent(arg)
+
+
+#: calls of the discrete part (when-clauses), with their numbers of arguments
+_EVENT_CALLS = {"pre": 1, "edge": 1, "change": 1, "sample": 2, "terminal": 0}
+
+
+def pre_symbol(name: str) -> sp.Symbol:
+    """``pre(v)`` in a when-clause: v's value before the event."""
+    return sp.Symbol(f"pre({name})", real=True)
 
 
 def der_symbol(name: str) -> sp.Symbol:
@@ -181,6 +193,10 @@ class _Converter:
         self.functions = {f.name: f for f in model.functions}
         self.strings = frozenset(v.name for v in model.variables if v.type == "String")
         self._inline_depth = 0
+        #: the ``sample(start, interval)`` calls met (start, interval), each the symbol ``_sample<k>``
+        self.samples: list[tuple[sp.Expr, sp.Expr]] = []
+        #: converting a when-clause's condition or equations (where pre, edge, change, sample are events')
+        self.in_when = False
 
     def expr(self, e: ast.Expr, env: Mapping[str, sp.Expr] | None = None) -> sp.Expr:
         if isinstance(e, ast.Number):
@@ -305,7 +321,9 @@ class _Converter:
             return self.derivative(args[0], e.span)
         if name in _BUILTIN_CALLS:
             return _BUILTIN_CALLS[name](args)
-        if name in ("div", "mod", "rem", "pre"):
+        if name in _EVENT_CALLS:
+            return self.event_call(name, args, e)
+        if name in ("div", "mod", "rem"):
             self.sink.add(f"'{name}()' is not supported in continuous models", e.span)
             return sp.Integer(0)
         if name in _FUNCTIONS:
@@ -315,6 +333,45 @@ class _Converter:
             self.sink.add(f"unknown function '{name}'", e.span)
             return sp.Integer(0)
         return self.inline(func, args, e)
+
+    def event_call(self, name: str, args: list, e: ast.Call) -> sp.Basic:
+        """``pre(v)`` (the symbol ``pre(v)``; outside when-clauses v itself, which it equals between
+        events), ``edge(b)``, ``change(v)``, ``sample(start, interval)`` and ``terminal()``; the
+        last four only in when-clauses."""
+        if len(args) != _EVENT_CALLS[name]:
+            self.sink.add(f"'{name}()' takes {_EVENT_CALLS[name]} argument{'s' if _EVENT_CALLS[name] != 1 else ''}, "
+                          f"{len(args)} given", e.span)
+            return sp.false
+        if name != "pre" and not self.in_when:
+            self.sink.add(f"'{name}()' can only be used in the condition of a when-clause", e.span)
+            return sp.false
+        if name == "terminal":
+            return TERMINAL
+        if name == "sample":
+            return self.sample(args, e.span)
+        a = args[0]
+        if a.is_number or a in (sp.true, sp.false):
+            return sp.false if name in ("edge", "change") else a
+        if not isinstance(a, sp.Symbol) or is_der(a):
+            self.sink.add(f"the argument of '{name}()' must be a variable", e.span)
+            return sp.false
+        pre = pre_symbol(a.name) if self.in_when else a
+        if name == "pre":
+            return pre
+        return sp.And(a, sp.Not(pre)) if name == "edge" else sp.Ne(a, pre)
+
+    def sample(self, args: list, span: Span) -> sp.Symbol:
+        start, interval = args
+        bad = sorted(s.name for s in (start.free_symbols | interval.free_symbols)
+                     if (v := self.model.variable(s.name)) is None or not v.is_parameter)
+        if bad:
+            self.sink.add(f"the start and interval of sample() must be parameter expressions ('{bad[0]}' is a "
+                          "variable)", span)
+        elif interval.is_number and float(interval) <= 0:
+            self.sink.add(f"the interval of sample() must be positive, not {float(interval):g}", span)
+        if (start, interval) not in self.samples:
+            self.samples.append((start, interval))
+        return sp.Symbol(f"_sample{self.samples.index((start, interval))}")
 
     def table(self, e: ast.Call, env) -> sp.Expr:
         """``table1D(x, {nodes}, {values})`` or ``table1D(x, "file.csv")`` (:mod:`.tables`)."""
@@ -613,11 +670,17 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
     equations = _equations(model.equations, conv, sink)
     initial = _equations(model.initial_equations, conv, sink)
     starts = _starts(model, conv, known, sink)
+    hybrid, held = hybrid_part(model, conv, sink)
+    if hybrid is not None:
+        equations += held
+        discrete = discrete - set(hybrid.discrete_states)
+        starts.update({n: sp.Integer(0) for n in hybrid.discrete_states if n not in starts})
     sink.raise_if_any()
     return SymbolicModel(name=model.name, file=model.file, unknowns=unknowns, inputs=inputs, outputs=outputs,
                          discrete=discrete, parameters=tuple(free), parameter_values=values,
                          dependent=tuple(dependent), equations=equations, initial_equations=initial,
-                         variables=variables, starts=starts, inverse=model.inverse, description=model.description)
+                         variables=variables, starts=starts, inverse=model.inverse, description=model.description,
+                         hybrid=hybrid)
 
 
 def _define_constants(model: FlatModel, conv: _Converter, sink: DiagnosticSink) -> None:
@@ -714,7 +777,7 @@ def _starts(model: FlatModel, conv: _Converter, known: set[str], sink: Diagnosti
                 sink.add(f"the start value of '{v.name}' must be computable from parameters "
                          f"('{bad[0]}' is a variable)", start.span)
                 continue
-            starts[v.name] = value
+            starts[v.name] = as_number(value)
     return starts
 
 

@@ -1,7 +1,7 @@
 """What a parsed file may not hold although it parses: Modelica classes outside the .mdl
 language (operator classes, expandable connectors), inverse annotations not written as
 ``inverse(inputs={...}, outputs={...}, eta={...})`` with lists of names, and the equations and
-statements the compiler does not take yet (when-equations, reinit, assert, terminate)
+statements the compiler does not take yet (when-statements, calls as statements)
 (docs/language.md); and the constructs that parse but that the compiler does not handle yet
 (``pending_errors``).
 
@@ -36,18 +36,18 @@ def _check_class(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
             out.append(Diagnostic(message, item.span))
 
 
-#: the equations and statements that parse but are not compiled yet, and what they are called
+#: the statements that parse but are not compiled yet, and what they are called (when-equations,
+#: reinit, assert and terminate as equations are the compiler's: compiler.when_clauses)
 _NOT_YET = {
-    ast.WhenEquation: "'when' (events) is not supported yet; use an if-expression",
-    ast.WhenStatement: "'when' (events) is not supported yet; use an if-expression",
+    ast.WhenStatement: "'when' statements (in algorithm sections) are not supported; use a when-equation",
 }
 
 
 def _not_yet(item) -> str | None:
     if type(item) in _NOT_YET:
         return _NOT_YET[type(item)]
-    if isinstance(item, (ast.CallEquation, ast.CallStatement)):
-        return f"'{item.call.name}(...)' as an equation or statement is not supported yet"
+    if isinstance(item, ast.CallStatement):
+        return f"'{item.call.name}(...)' as a statement is not supported yet"
     return None
 
 

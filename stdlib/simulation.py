@@ -240,6 +240,8 @@ def first_nonfinite(result, module=None) -> NonFinite | None:
     every value is finite); ``module`` adds the defining equation of an output (``EQUATIONS``)."""
     found = None
     for fld, kind in (("x", "state"), ("u", "input"), ("y", "output")):
+        if getattr(result, fld) is None:         # a model without outputs
+            continue
         arr = np.asarray(getattr(result, fld), dtype=float)
         if arr.size == 0 or np.isfinite(arr).all():
             continue

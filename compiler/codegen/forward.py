@@ -16,6 +16,7 @@ from ..ir import InitialSystem
 from ..statespace import StateSpace
 from ..symbolic import der_symbol, var_symbol
 from .emit import BlockEmitter, needed_blocks
+from .hybrid import hybrid_functions
 from .layout import wrap_module
 from .module import (Context, Origin, algebraic_symbols, aliases_function, argument_locals, context, function, header,
                      module_tail, names_for, parameters_of, preamble)
@@ -160,6 +161,8 @@ def _compiled_functions(ctx: Context) -> list[str]:
     """The numba-compilable flavour (mdlsim.stdlib.runtime.forward_compiled compiles and integrates
     it when numba is there); none when a block needs Newton."""
     ss = ctx.ss
+    if ss.hybrid is not None:
+        return ["NUMBA_READY = False   # when-clauses: the scipy integrator's event iteration only", ""]
     if ss.implicit:
         return ["NUMBA_READY = False   # a block is solved by Newton: no compiled flavour", ""]
     cpr = CompiledPrinter(ctx.names, zero_division_raises=True)
@@ -215,5 +218,6 @@ def generate_forward(ss: StateSpace, origin: Origin, initial: InitialSystem | No
     out += _event_function(ctx, "_modes(t, x, u, w, P, guess=None)",
                            "The values of the event conditions at a point (to freeze them until the next event).",
                            [e.condition for e in ss.events], "tuple(bool(c) for c in ({},))")
+    out += hybrid_functions(ctx)
     out += aliases_function(ss, ctx.printer) + _jacobian(ctx) + _public_api() + module_tail()
     return wrap_module("\n".join(out))

@@ -52,6 +52,9 @@ def kernel_of(method: str) -> str:
 def unavailable_reason(problem: ForwardProblem) -> str | None:
     """Why the compiled integrator cannot run ``problem`` (None when it can)."""
     module = problem.module
+    if getattr(module, "HYBRID", False):
+        return (f"{getattr(module, 'MODEL', 'the model')} has when-clauses ({module.WHEN_BRANCHES[0][1]}), whose "
+                "event iteration only the scipy integrator does")
     if not numba_available():
         return NO_NUMBA
     if not getattr(module, "NUMBA_READY", False):

@@ -15,11 +15,13 @@ event. The model is evaluated one point at a time by its plain-Python flavour (`
 """
 from __future__ import annotations
 
+import warnings
 from typing import Callable, NamedTuple
 
 import numpy as np
 
 from ..common import SimulationError
+from .forward_hybrid import Discrete
 from .forward_problem import ForwardProblem, bad_states, forward_result, undefined_at
 from .newton import numeric_jacobian
 from .result import Result
@@ -58,7 +60,8 @@ class _Integration:
     on the grid), the recent events, the statistics. ``inputs_at(s, x, z, w, mode)``: u at one
     point; ``u_of(s)``: the tabulated inputs at s (None: a driver or callable)."""
 
-    __slots__ = ("problem", "inputs_at", "u_of", "state", "times", "values", "recent_events", "stats", "timed")
+    __slots__ = ("problem", "inputs_at", "u_of", "state", "times", "values", "recent_events", "stats", "timed",
+                 "discrete")
 
     def __init__(self, problem: ForwardProblem, inputs_at: Callable, u_of: Callable | None):
         self.problem = problem
@@ -71,6 +74,8 @@ class _Integration:
         self.stats = {"steps": 0, "rhs_evaluations": 0, "jacobian_evaluations": 0, "events": 0, "segments": 0}
         #: the conditions whose zero-crossing functions depend on time itself (integrated with the states)
         self.timed = [k for k, timed in enumerate(getattr(problem.module, "EVENT_TIME", ())) if timed]
+        #: the when-clauses' event iteration and time events (None: a module without when-clauses)
+        self.discrete = Discrete(problem) if getattr(problem.module, "HYBRID", False) else None
 
 
 def simulate(problem: ForwardProblem, started: float) -> Result:
@@ -79,10 +84,48 @@ def simulate(problem: ForwardProblem, started: float) -> Result:
     inputs_at, u_of = _input_functions(problem)
     run = _Integration(problem, inputs_at, u_of)
     cuts = problem.cuts
+    if run.discrete is not None:
+        _discrete_event(run, float(cuts[0]), _held(problem, cuts[0], cuts[1]), "start")
     for a, b in zip(cuts[:-1], cuts[1:]):
         _segment(run, a, b)
+        if run.discrete is not None and run.discrete.terminated is not None:
+            break
+    else:
+        if run.discrete is not None:
+            _discrete_event(run, float(cuts[-1]), _held(problem, cuts[-2], cuts[-1]), "end")
+    if run.discrete is not None:
+        problem = _discrete_stats(run)
     traj = _on_grid(problem.t, run.times, run.values)
     return forward_result(problem, traj[:problem.n_x], traj[problem.n_x:], run.stats, started)
+
+
+def _held(problem: ForwardProblem, a: float, b: float) -> tuple:
+    """The known inputs held over the segment (a, b)."""
+    return tuple(sig(0.5 * (a + b)) for sig in problem.signals)
+
+
+def _discrete_event(run: _Integration, s: float, wv: tuple, kind: str) -> None:
+    """The event iteration of the when-clauses at ``s`` (forward_hybrid) on the run's state."""
+    problem = run.problem
+    n_x = problem.n_x
+    z = run.state[n_x:]
+    x = run.discrete.iterate(s, run.state[:n_x].tolist(), lambda xx: run.inputs_at(s, xx, z, wv, None), wv, kind)
+    run.state = np.concatenate([np.asarray(x, dtype=float), z])
+
+
+def _discrete_stats(run: _Integration) -> ForwardProblem:
+    """The discrete part's statistics; the problem on the grid up to a terminate() (the run's end)."""
+    problem, discrete = run.problem, run.discrete
+    run.stats["when_events"] = discrete.events
+    run.stats["when_fired"] = list(discrete.fired)
+    run.stats["warnings"] = list(discrete.warnings)
+    if discrete.terminated is None:
+        return problem
+    end, message = discrete.terminated
+    run.stats["terminated"] = {"time": end, "message": message}
+    warnings.warn(message + " (the run ends there)", RuntimeWarning, stacklevel=3)
+    keep = problem.t <= end * (1 + EVENT_TIME_TOL) + EVENT_TIME_TOL
+    return problem._replace(t=problem.t[keep], U=None if problem.U is None else problem.U[:, keep])
 
 
 def _input_functions(problem: ForwardProblem):
@@ -114,14 +157,23 @@ def _input_functions(problem: ForwardProblem):
 def _segment(run: _Integration, a: float, b: float) -> None:
     """Integrate from ``a`` to ``b`` (held known inputs constant), stopping at every event."""
     problem = run.problem
-    wv = tuple(sig(0.5 * (a + b)) for sig in problem.signals)
+    wv = _held(problem, a, b)
     seg_t = a
+    discrete = run.discrete
     while seg_t < b:
+        scheduled = discrete.next_time_event(seg_t) if discrete is not None else np.inf
+        end = min(b, scheduled)
         mode = _modes(run, seg_t, run.state, wv)
         f = _rhs_function(run, wv, mode)
-        sol = _solve(run, f, (seg_t, b), wv, mode)
+        sol = _solve(run, f, (seg_t, end), wv, mode)
         _record(run, sol, seg_t)
-        seg_t = _past_event(run, sol, f, wv, mode) if sol.status == 1 else b
+        located = sol.t[-1]
+        seg_t = _past_event(run, sol, f, wv, mode) if sol.status == 1 else end
+        if discrete is not None and (sol.status == 1 or end == scheduled):
+            # at the located time (the state just past the surface, EVENT_STEP on)
+            _discrete_event(run, float(located) if sol.status == 1 else end, wv, "event")
+            if discrete.terminated is not None:
+                return
         if problem.options.progress is not None:
             problem.options.progress(seg_t)
 

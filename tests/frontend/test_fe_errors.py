@@ -528,8 +528,9 @@ def test_constructs_outside_the_language_and_a_malformed_inverse_annotation(chec
 
 
 def test_equations_the_compiler_does_not_take_yet(check):
-    """When-equations, when statements and reinit/assert/terminate parse (they are Modelica) and
-    are refused, each where it is written, with what it is (the if-equation is fine)."""
+    """When-equations and assert-equations pass the front end (the compiler takes them: hybrid
+    models); when statements parse (they are Modelica) and are refused where they are written,
+    with what they are (the if-equation is fine)."""
     assert check("""
         model M
           Real x;
@@ -550,9 +551,7 @@ def test_equations_the_compiler_does_not_take_yet(check):
           end when;
         end M;
         """) == [
-        (10, 3, "'when' (events) is not supported yet; use an if-expression"),
-        (13, 3, "'assert(...)' as an equation or statement is not supported yet"),
-        (15, 3, "'when' (events) is not supported yet; use an if-expression"),
+        (15, 3, "'when' statements (in algorithm sections) are not supported; use a when-equation"),
         (15, 3, "algorithm sections in models are not supported yet"),
     ]
 

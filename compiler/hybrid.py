@@ -1,0 +1,123 @@
+"""The discrete part of a model in sympy (for ``symbolic``): when-clauses (Modelica 8.3.5) and
+assert-equations as ``Hybrid``, and the equations that make the variables the when-clauses assign
+piecewise constant in the continuous system.
+
+A variable assigned in a when-clause (``n = pre(n) + 1``, ``on = true``; Real, Integer or
+Boolean) is a *discrete state*: the continuous system carries it as a state with ``der(v) = 0``
+(one equation, so a when-equation defines its left-hand side as Modelica counts it), and the
+event iteration of the forward run sets it. Booleans are 1 and 0. The converter (``symbolic``'s)
+turns ``pre``, ``edge``, ``change``, ``sample`` and ``terminal`` into their symbols while
+``in_when`` is set.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import sympy as sp
+from sympy.logic.boolalg import BooleanAtom, BooleanFunction
+
+from mdlsim.dsl import ast
+from mdlsim.dsl.diagnostics import DiagnosticSink
+
+from .ir import FlatAction, FlatModel, FlatWhen, Hybrid, SymEquation, WhenAction, WhenBranch, WhenClause
+
+#: the level of an assert without one, and the names of the levels
+DEFAULT_LEVEL = "error"
+_LEVELS = {"AssertionLevel.error": "error", "AssertionLevel.warning": "warning"}
+
+
+def is_logical(e) -> bool:
+    return isinstance(e, (sp.core.relational.Relational, BooleanFunction, BooleanAtom))
+
+
+def as_number(e: sp.Basic) -> sp.Expr:
+    """A Boolean value as 1/0 (an expression stays as it is)."""
+    if e is sp.true:
+        return sp.Integer(1)
+    if e is sp.false:
+        return sp.Integer(0)
+    return sp.Piecewise((sp.Integer(1), e), (sp.Integer(0), True)) if is_logical(e) else e
+
+
+def place(span: ast.Span) -> str:
+    return f"{Path(span.file).name}:{span.line}" if span.file else f"line {span.line}"
+
+
+class _Clauses:
+    """The conversion of one model's ``FlatWhen``s with ``conv`` (reporting to ``sink``)."""
+
+    def __init__(self, model: FlatModel, conv, sink: DiagnosticSink):
+        self.model, self.conv, self.sink = model, conv, sink
+        self.assigned: dict[str, ast.Span] = {}        # discrete state -> the clause that assigns it
+
+    def expr(self, e: ast.Expr) -> sp.Basic:
+        self.conv.in_when = True
+        try:
+            return self.conv.expr(e)
+        finally:
+            self.conv.in_when = False
+
+    def clause(self, flat: FlatWhen, index: int) -> WhenClause:
+        branches = []
+        mine: set[str] = set()
+        for (cond, actions), span in zip(flat.branches, flat.branch_spans or (flat.span,) * len(flat.branches)):
+            condition = self.expr(cond)
+            if not is_logical(condition) and not isinstance(condition, sp.Symbol):
+                self.sink.add("the condition of a when-clause must be a Boolean expression", span)
+                condition = sp.false
+            acts = tuple(a for a in (self.action(a, mine) for a in actions) if a is not None)
+            what = "assert" if flat.checked_at_start else "when"
+            branches.append(WhenBranch(condition=condition, actions=acts, span=span, text=f"{place(span)} ({what})"))
+        for name in mine:
+            self.assigned.setdefault(name, flat.span)
+        return WhenClause(branches=tuple(branches), span=flat.span, checked_at_start=flat.checked_at_start)
+
+    def action(self, a: FlatAction, mine: set[str]) -> WhenAction | None:
+        if a.kind in ("assign", "reinit"):
+            var = self.model.variable(a.target)
+            if var is None or var.is_parameter or (var.causality == "input" and var.top_level):
+                what = "not a variable" if var is None else "a parameter" if var.is_parameter else "an input"
+                self.sink.add(f"'{a.target}' is {what}: a when-clause cannot "
+                              f"{'assign' if a.kind == 'assign' else 'reinit'} it", a.span)
+                return None
+            if a.kind == "assign":
+                if a.target in self.assigned:
+                    self.sink.add(f"'{a.target}' is assigned in two when-clauses (the other at "
+                                  f"{place(self.assigned[a.target])}): a variable has one defining when-clause "
+                                  "(use elsewhen)", a.span)
+                    return None
+                mine.add(a.target)
+            return WhenAction(kind=a.kind, target=a.target, value=as_number(self.expr(a.value)), span=a.span)
+        if a.kind == "assert":
+            return WhenAction(kind="assert", value=self.expr(a.value), message=self.message(a.args[0], a.span),
+                              level=self.level(a.args[1:], a.span), span=a.span)
+        return WhenAction(kind="terminate", message=self.message(a.args[0], a.span), span=a.span)
+
+    def message(self, e: ast.Expr, span: ast.Span) -> str:
+        if isinstance(e, ast.String):
+            return e.value
+        self.sink.add("the message of assert() and terminate() must be a string literal", span)
+        return ""
+
+    def level(self, args, span: ast.Span) -> str:
+        if not args:
+            return DEFAULT_LEVEL
+        name = args[0].dotted if isinstance(args[0], ast.ComponentRef) else ""
+        if name not in _LEVELS:
+            self.sink.add("the level of assert() must be AssertionLevel.error or AssertionLevel.warning", span)
+            return DEFAULT_LEVEL
+        return _LEVELS[name]
+
+
+def hybrid_part(model: FlatModel, conv, sink: DiagnosticSink) -> tuple[Hybrid | None, tuple[SymEquation, ...]]:
+    """The model's ``Hybrid`` (None without when-clauses) and the equations ``der(v) = 0`` of its
+    discrete states (one each, placed at the clause that assigns it)."""
+    if not model.whens and not conv.samples:
+        return None, ()
+    conv_clauses = _Clauses(model, conv, sink)
+    clauses = tuple(conv_clauses.clause(w, k) for k, w in enumerate(model.whens))
+    order = [v.name for v in model.variables if v.name in conv_clauses.assigned]
+    equations = tuple(SymEquation(residual=sp.Symbol(f"der({name})", real=True), span=conv_clauses.assigned[name],
+                                  text=f"{name} is constant between events (when-clause)", origin="when")
+                      for name in order)
+    return Hybrid(clauses=clauses, samples=tuple(conv.samples), discrete_states=tuple(order)), equations

@@ -1,0 +1,127 @@
+"""The discrete part of a model in the state space's variables (for ``statespace``).
+
+The when-clauses are rewritten with the aliases substituted (a reinit or an assignment of an
+alias becomes one of its root), ``initial()`` as the symbol ``_initial``, and their conditions
+split into what the forward run watches: relations on continuous quantities become event
+conditions of the solver (located by root finding), relations on time and parameters alone
+(``time >= T``) time events, scheduled exactly, and ``sample(start, interval)`` time events too.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import sympy as sp
+
+from mdlsim.dsl.diagnostics import Diagnostic, MdlError
+
+from .ir import Hybrid, StructuredModel, WhenAction, WhenBranch
+from .symbolic import INITIAL, TIME, pre_symbol, var_symbol
+
+#: ``initial()`` in the generated when-functions
+INITIAL_FLAG = sp.Symbol("_initial")
+
+
+def _alias_map(st: StructuredModel) -> dict:
+    """name and pre(name) -> their value in the roots, for every eliminated alias."""
+    out: dict = {}
+    for a in st.aliases:
+        root = a.coefficient * var_symbol(a.target) if a.target else a.coefficient
+        out[var_symbol(a.name)] = root
+        out[pre_symbol(a.name)] = a.coefficient * pre_symbol(a.target) if a.target else a.coefficient
+    return out
+
+
+def _target(st: StructuredModel, action: WhenAction, value: sp.Expr) -> tuple[str, sp.Expr]:
+    """The state an assignment or reinit sets, and its new value (through an alias's coefficient)."""
+    alias = next((a for a in st.aliases if a.name == action.target), None)
+    name = action.target
+    if alias is not None:
+        if alias.target is None:
+            raise MdlError(Diagnostic(f"'{name}' is the constant {alias.coefficient} by the model's equations: "
+                                      f"{action.kind} cannot set it", action.span))
+        name, value = alias.target, value / alias.coefficient
+    if name not in st.states:
+        why = ("reinit() can only set a state (a variable under der() the solver integrates)"
+               if action.kind == "reinit" else "it is computed by the continuous equations")
+        raise MdlError(Diagnostic(f"'{action.target}' cannot be set by this when-clause: {why}", action.span))
+    return name, value
+
+
+def _check_pre(st: StructuredModel, expr: sp.Basic, span) -> None:
+    """pre(v) is read from the states before the event: v must be one (or an alias of one)."""
+    for s in expr.free_symbols:
+        if s.name.startswith("pre(") and s.name[4:-1] not in st.states:
+            name = s.name[4:-1]
+            raise MdlError(Diagnostic(f"pre({name}): '{name}' is not a state or a variable assigned in a "
+                                      "when-clause; pre() of other variables is not supported yet", span))
+
+
+def _branch(st: StructuredModel, b: WhenBranch, sub: dict) -> WhenBranch:
+    _check_pre(st, sp.sympify(b.condition).xreplace(sub), b.span)
+    actions = []
+    for a in b.actions:
+        _check_pre(st, sp.sympify(a.value).xreplace(sub), a.span)
+        value = sp.sympify(a.value).xreplace(sub)
+        if a.kind in ("assign", "reinit"):
+            target, value = _target(st, a, value)
+            actions.append(dataclasses.replace(a, target=target, value=value))
+        else:
+            actions.append(dataclasses.replace(a, value=value))
+    return dataclasses.replace(b, condition=sp.sympify(b.condition).xreplace(sub), actions=tuple(actions))
+
+
+def _relations(cond: sp.Basic) -> list:
+    if isinstance(cond, sp.core.relational.Relational):
+        return [cond]
+    out = []
+    for a in getattr(cond, "args", ()):
+        if isinstance(a, sp.Basic):
+            out.extend(_relations(a))
+    return out
+
+
+def watched(hybrid: Hybrid, st: StructuredModel) -> tuple[list, list]:
+    """(relations the solver watches, time-event expressions): the when-conditions' relations on
+    continuous quantities, and the times where a relation on time and parameters alone switches."""
+    params = {var_symbol(n) for n in st.parameters} | {var_symbol(n) for n, _ in st.dependent}
+    events, times = [], []
+    for clause in hybrid.clauses:
+        for b in clause.branches:
+            for rel in _relations(b.condition):
+                names = {s.name for s in rel.free_symbols}
+                if any(n.startswith(("pre(", "_")) for n in names) or isinstance(rel, (sp.Eq, sp.Ne)):
+                    continue
+                if rel.free_symbols <= params | {TIME}:
+                    solved = sp.solve(rel.lhs - rel.rhs, TIME) if TIME in rel.free_symbols else []
+                    times += [s for s in solved if s not in times and s.is_real is not False]
+                elif rel not in events:
+                    events.append(rel)
+    return events, times
+
+
+def hybrid_space(st: StructuredModel) -> tuple[Hybrid | None, list]:
+    """``st.hybrid`` in the state space's variables (see the module docstring), and the relations
+    of its conditions that the solver watches as event conditions."""
+    if st.hybrid is None:
+        return None, []
+    sub = _alias_map(st)
+    sub[INITIAL] = INITIAL_FLAG
+    clauses = tuple(dataclasses.replace(c, branches=tuple(_branch(st, b, sub) for b in c.branches))
+                    for c in st.hybrid.clauses)
+    held = []
+    for c in clauses:
+        for b in c.branches:
+            held += [a.target for a in b.actions if a.kind == "assign" and a.target not in held]
+    hybrid = dataclasses.replace(st.hybrid, clauses=clauses, discrete_states=tuple(n for n in st.states if n in held))
+    relations, times = watched(hybrid, st)
+    return dataclasses.replace(hybrid, time_events=tuple(times)), relations
+
+
+def refuse_in_inverse(hybrid: Hybrid | None) -> None:
+    """The inverse of a model with when-clauses is not derived: an error at the first clause."""
+    if hybrid is None or not hybrid.clauses:
+        return
+    clause = hybrid.clauses[0]
+    what = "assert() equations" if clause.checked_at_start else "when-clauses"
+    raise MdlError(Diagnostic(f"the model has {what} ({clause.branches[0].text}): an inverse run of a hybrid "
+                              "model is not supported yet (run it forward)", clause.span))

@@ -1,0 +1,122 @@
+"""When-equations (Modelica 8.3.5) and assert-equations (8.3.7) as ``FlatWhen`` records, for
+``flatten``.
+
+``when c1 then A elsewhen c2 then B end when;`` becomes one clause of two branches, each with its
+condition and its equations qualified and scalarised: ``v = expr`` (an assignment of ``v`` at the
+event), ``reinit(x, expr)``, ``assert(...)`` and ``terminate(msg)``. An ``assert(cond, msg,
+level)`` among the model's equations is a clause whose one branch fires where ``cond`` becomes
+false, checked at the start too. What a when-clause may not hold is refused here, by name.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from mdlsim.dsl import ast
+from mdlsim.dsl.diagnostics import DiagnosticSink
+
+from .ir import FlatAction, FlatWhen
+
+#: the calls a when-clause's branch may hold, with their numbers of arguments (least, most)
+_CALLS = {"reinit": (2, 2), "assert": (2, 3), "terminate": (1, 1)}
+
+
+class WhenFlattener:
+    """Turns when- and assert-equations into ``FlatWhen``s: ``qualify`` gives an expression flat
+    names, ``expand`` scalarises it (an array for array expressions)."""
+
+    def __init__(self, qualify: Callable[[ast.Expr], ast.Expr], expand: Callable, sink: DiagnosticSink):
+        self.qualify, self.expand, self.sink = qualify, expand, sink
+
+    def scalar(self, e: ast.Expr, span: ast.Span, what: str) -> ast.Expr | None:
+        value = self.expand(self.qualify(e))
+        if isinstance(value, np.ndarray):
+            self.sink.add(f"{what} of arrays in when-equations are not supported yet: write one per element "
+                          "(v[1] = ...)", span)
+            return None
+        return value
+
+    def when(self, item: ast.WhenEquation) -> FlatWhen | None:
+        branches = []
+        for condition, body in item.branches:
+            cond = self.scalar(condition, item.span, "conditions")
+            actions = [self.action(eq) for eq in body]
+            if cond is None or any(a is None for a in actions):
+                return None
+            branches.append((cond, tuple(actions)))
+        return FlatWhen(branches=tuple(branches), span=item.span,
+                        branch_spans=tuple(getattr(c, "span", item.span) for c, _ in item.branches))
+
+    def action(self, eq) -> FlatAction | None:
+        if isinstance(eq, ast.Equation):
+            target = self.expand(self.qualify(eq.lhs))
+            if not isinstance(target, ast.ComponentRef):
+                self.sink.add("an equation in a when-clause must be 'v = expression' with a variable on the "
+                              "left (the variable it assigns at the event)", eq.span)
+                return None
+            value = self.scalar(eq.rhs, eq.span, "equations")
+            name = _flat_name(target)
+            if value is None or name is None:
+                if name is None:
+                    self.sink.add("equations of arrays in when-equations are not supported yet: write one per "
+                                  "element (v[1] = ...)", eq.span)
+                return None
+            return FlatAction(kind="assign", target=name, value=value, span=eq.span)
+        if isinstance(eq, ast.CallEquation):
+            return self.call(eq.call, eq.span)
+        what = {ast.WhenEquation: "a when-equation inside a when-equation", ast.IfEquation: "if-equations",
+                ast.ForEquation: "for-equations", ast.Connect: "connect()"}.get(type(eq), type(eq).__name__)
+        self.sink.add(f"{what} in a when-clause {'is' if what.startswith('a ') else 'are'} not supported: "
+                      "write its equations one by one", eq.span)
+        return None
+
+    def call(self, call: ast.Call, span: ast.Span) -> FlatAction | None:
+        name = call.name
+        if name not in _CALLS:
+            self.sink.add(f"'{name}(...)' as an equation is not supported (a when-clause may hold 'v = ...', "
+                          "reinit, assert and terminate)", span)
+            return None
+        least, most = _CALLS[name]
+        args = list(call.args) + [n.value for n in call.named_args]
+        if not least <= len(args) <= most:
+            self.sink.add(f"'{name}' takes {least}{'' if least == most else f' to {most}'} arguments, "
+                          f"{len(args)} given", span)
+            return None
+        if name == "reinit":
+            target = self.expand(self.qualify(args[0]))
+            flat = _flat_name(target) if isinstance(target, ast.ComponentRef) else None
+            value = self.scalar(args[1], span, "reinit()")
+            if flat is None:
+                self.sink.add("the first argument of reinit() must be a state variable (reinit(x, expr))", span)
+                return None
+            return None if value is None else FlatAction(kind="reinit", target=flat, value=value, span=span)
+        if name == "assert":
+            cond = self.scalar(args[0], span, "assert()")
+            rest = (self.qualify(args[1]),) + tuple(args[2:])     # the level as written (AssertionLevel.*)
+            return None if cond is None else FlatAction(kind="assert", value=cond, args=rest, span=span)
+        return FlatAction(kind="terminate", args=(self.qualify(args[0]),), span=span)
+
+    def assertion(self, eq: ast.CallEquation) -> FlatWhen | None:
+        """An ``assert(...)`` among the model's equations: checked at the start and wherever its
+        condition becomes false; ``terminate`` and ``reinit`` belong in a when-clause."""
+        if eq.call.name != "assert":
+            if eq.call.name in ("reinit", "terminate"):
+                self.sink.add(f"'{eq.call.name}(...)' must be inside a when-clause "
+                              f"(when condition then {eq.call.name}(...); end when;)", eq.span)
+            else:
+                self.sink.add(f"'{eq.call.name}(...)' as an equation is not supported", eq.span)
+            return None
+        action = self.call(eq.call, eq.span)
+        if action is None:
+            return None
+        negated = ast.UnaryOp(op="not", operand=action.value, span=eq.span)
+        return FlatWhen(branches=((negated, (action,)),), span=eq.span, branch_spans=(eq.span,),
+                        checked_at_start=True)
+
+
+def _flat_name(ref: ast.ComponentRef) -> str | None:
+    """The flat name of a qualified scalar reference (None where subscripts are left)."""
+    if any(part.subscripts for part in ref.parts):
+        return None
+    return ref.parts[0].name if len(ref.parts) == 1 else ref.dotted

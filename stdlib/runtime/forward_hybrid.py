@@ -1,0 +1,169 @@
+"""The discrete part of a forward run on the scipy integrator: time events and the event
+iteration of a hybrid module (one with when-clauses, ``HYBRID``).
+
+At an event instant (the start of the run, a state event the solver located, a scheduled time
+event) the when-clauses are iterated as Modelica's specification defines it (8.6, appendix B): a
+branch fires where its condition becomes true (it was false after the previous event, or at the
+start for an assert) and no earlier branch of its clause fires; the firing branches set their
+discrete states and reinit their states from the values before the iteration (``pre``); then the
+conditions are evaluated again with the new values, until no branch fires. ``sample(start,
+interval)`` is true at ``start + k interval`` (k = 0, 1, ...) only, and those instants and the
+times where a condition on time alone switches (``time >= T``) are scheduled: the solver
+integrates up to them exactly, no root search. ``initial()`` is true at the start's iteration,
+``terminal()`` at the end's. An assert that fails stops the run with its message and time (level
+error) or warns (level warning); ``terminate()`` ends the run at its time.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+
+from ..common import SimulationError
+
+#: the most iterations of one event instant before it is an error (the clauses keep firing)
+MAX_ITERATIONS = 100
+#: two times closer than this (relative to max(1, |t|)) are one instant
+SAME_INSTANT = 1e-12
+#: Zeno behaviour: a branch whose last ZENO_FIRINGS intervals each shrink by about the same ratio
+#: (within ZENO_RATIO_SPREAD) below 1, the last shorter than ZENO_INTERVAL (relative to max(1, |t|))
+ZENO_FIRINGS, ZENO_RATIO_SPREAD, ZENO_INTERVAL = 10, 0.1, 1e-4
+
+
+class Discrete:
+    """The discrete part of one run: the module's when-functions, its sample and time events, and
+    the conditions' values after the last event (for the rising edges of the next)."""
+
+    def __init__(self, problem):
+        module, P = problem.module, problem.P
+        self.module, self.P, self.guess = module, P, problem.guess
+        self.samples = [(float(s), float(i)) for s, i in module._samples(P)]
+        for start, interval in self.samples:
+            if not interval > 0:
+                raise SimulationError(f"sample({start:g}, {interval:g}): the interval must be positive")
+        self.times = sorted(float(v) for v in module._time_events(P))
+        self.at_start = module.WHEN_AT_START
+        self.clause_of = [c for c, _ in module.WHEN_BRANCHES]
+        self.before: list | None = None
+        self.warnings: list[str] = []
+        self.terminated: tuple[float, str] | None = None
+        self.events = 0
+        self.fired: list[tuple[float, int]] = []     # (time, branch) of every firing
+
+    # ------------------------------------------------------------------ time events
+    def next_time_event(self, t: float) -> float:
+        """The first scheduled instant after ``t`` (inf without one)."""
+        tol = SAME_INSTANT * max(1.0, abs(t))
+        best = math.inf
+        for start, interval in self.samples:
+            k = max(0, math.floor((t - start) / interval))
+            while start + k * interval <= t + tol:
+                k += 1
+            best = min(best, start + k * interval)
+        return min([best] + [s for s in self.times if s > t + tol])
+
+    def sample_flags(self, t: float) -> list[bool]:
+        tol = SAME_INSTANT * max(1.0, abs(t))
+        out = []
+        for start, interval in self.samples:
+            k = round((t - start) / interval)
+            out.append(k >= 0 and abs(start + k * interval - t) <= tol)
+        return out
+
+    # ------------------------------------------------------------------ the event iteration
+    def _conditions(self, t, x, u, w, pre, flags) -> list[bool]:
+        return self.module._when_conditions_s(t, x, u, w, self.P, pre, flags, self.guess)
+
+    def _firing(self, conditions: list[bool], previous: list[bool]) -> list[bool]:
+        """The first branch of each clause whose condition has become true."""
+        fire, taken = [], set()
+        for k, (now, was) in enumerate(zip(conditions, previous)):
+            clause = self.clause_of[k]
+            on = now and not was and clause not in taken
+            if on:
+                taken.add(clause)
+            fire.append(on)
+        return fire
+
+    def iterate(self, t: float, x: list, inputs, w, kind: str = "event") -> list:
+        """The states after the event iteration at ``t`` from ``x`` (``inputs(x)``: u there);
+        ``kind``: 'start' (initial() true, asserts checked), 'end' (terminal() true) or 'event'."""
+        flags = [kind == "start", kind == "end"] + self.sample_flags(t)
+        if self.before is None:
+            quiet = [False, False] + [False] * len(self.samples)
+            held = self._conditions(t, x, inputs(x), w, list(x), quiet)
+            self.before = [False if at_start else c for c, at_start in zip(held, self.at_start)]
+        previous = self.before
+        for _ in range(MAX_ITERATIONS):
+            x, conditions, fire = self._step(t, x, inputs, w, (flags, previous))
+            if not any(fire):
+                break
+            previous = conditions
+        else:
+            self._unsettled(t, fire)
+        quiet = [False, False] + [False] * len(self.samples)
+        self.before = self._conditions(t, x, inputs(x), w, list(x), quiet)
+        return x
+
+    def _step(self, t: float, x: list, inputs, w, edges: tuple) -> tuple:
+        """One step of the event iteration with ``pre`` the states before it: the branches whose
+        conditions rise (against ``previous``) act, with the conditions evaluated again on their
+        results until the firing set and the states settle (the step's equations hold
+        together, as Modelica solves them); the states, the conditions, the branches fired."""
+        flags, previous = edges
+        pre, acted, notes = list(x), [False] * len(previous), []
+        for _ in range(MAX_ITERATIONS):
+            u = inputs(x)
+            conditions = self._conditions(t, x, u, w, pre, flags)
+            fire = self._firing(conditions, previous)
+            if not any(fire):
+                break
+            new, notes = self.module._when_actions_s(t, x, u, w, self.P, pre, fire, self.guess)
+            acted = [a or f for a, f in zip(acted, fire)]
+            if new == x:
+                break
+            x = new
+        else:
+            self._unsettled(t, fire)
+        if any(acted):
+            self.events += 1
+            self.fired += [(t, k) for k, on in enumerate(acted) if on]
+            for k in (k for k, on in enumerate(acted) if on):
+                self._zeno(k)
+            self._notes(t, notes)
+        return x, conditions, acted
+
+    def _zeno(self, branch: int) -> None:
+        """An error where ``branch`` fires at times that accumulate (a bouncing ball coming to rest):
+        past that point the model has no solution, and the solver would miss a crossing."""
+        times = [t for t, k in self.fired if k == branch][-(ZENO_FIRINGS + 2):]
+        if len(times) < ZENO_FIRINGS + 2:
+            return
+        gaps = [b - a for a, b in zip(times[:-1], times[1:])]
+        if min(gaps) <= 0 or gaps[-1] > ZENO_INTERVAL * max(1.0, abs(times[-1])):
+            return
+        ratios = [b / a for a, b in zip(gaps[:-1], gaps[1:])]
+        mean = sum(ratios) / len(ratios)
+        if not mean < 1 or max(abs(r - mean) for r in ratios) > ZENO_RATIO_SPREAD * mean:
+            return
+        limit = times[-1] + gaps[-1] * mean / (1 - mean)
+        where = self.module.WHEN_BRANCHES[branch][1]
+        raise SimulationError(f"Zeno behaviour at t = {times[-1]:.9g} s: the when-clause at {where} fires at times "
+                              f"that accumulate at t = {limit:.9g} s (each interval {mean:.3g} times the one "
+                              "before); the model has no solution past that point (e.g. hold the ball once it "
+                              "comes to rest)")
+
+    def _unsettled(self, t: float, fire: list) -> None:
+        places = sorted({self.module.WHEN_BRANCHES[k][1] for k, on in enumerate(fire) if on})
+        raise SimulationError(f"the event iteration at t = {t:.9g} s does not settle: the when-clauses at "
+                              f"{', '.join(places)} keep firing ({MAX_ITERATIONS} iterations)")
+
+    def _notes(self, t: float, notes) -> None:
+        for kind, message, where in notes:
+            if kind == "error":
+                raise SimulationError(f"assertion failed at t = {t:.9g} s ({where}): {message}")
+            if kind == "warning":
+                text = f"assertion (warning) at t = {t:.9g} s ({where}): {message}"
+                self.warnings.append(text)
+                warnings.warn(text, RuntimeWarning, stacklevel=2)
+            elif self.terminated is None:
+                self.terminated = (t, f"terminate() at t = {t:.9g} s ({where}): {message}")
