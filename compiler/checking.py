@@ -20,24 +20,26 @@ def _walk(rc: ResolvedClass):
         yield from _walk(child)
 
 
-def check_class(flattener: Flattener, rc: ResolvedClass) -> None:
-    """Resolve everything in one class; problems go to ``flattener.sink``."""
+def check_class(flattener: Flattener, rc: ResolvedClass) -> FlatModel | None:
+    """Resolve everything in one class; problems go to ``flattener.sink``; the flat model of a
+    model class that flattens."""
     kind = rc.cls.kind
     if kind == "package":
-        return
+        return None
     try:
         if kind == "function":
             flattener.function(rc.name, rc, rc.cls.name_span)
-            return
+            return None
         if kind == "type":
             flattener.contents(rc)
-            return
+            return None
         sub = Flattener(flattener.loader)
         flat = sub.flatten(rc)
     except MdlError as err:
         flattener.sink.extend(err)
-        return
+        return None
     check_inverse(flat, flattener.sink)
+    return flat
 
 
 def check_inverse(flat: FlatModel, sink: DiagnosticSink) -> None:
@@ -95,13 +97,15 @@ def _check_files(files, paths) -> tuple[list[Diagnostic], list[str]]:
             diagnostics.append(Diagnostic("the file defines no class", file=str(file)))
             continue
         flattener = Flattener(loader)
+        whens = 0
         for top in classes:
             for rc in _walk(top):
                 for imp in rc.cls.imports:
                     problem = loader.check_import(imp, rc.inner_scope)
                     if problem:
                         flattener.sink.add(problem, imp.span)
-                check_class(flattener, rc)
+                flat = check_class(flattener, rc)
+                whens += len(flat.whens) if flat is not None and rc is top else 0
         seen = set()
         for d in sorted(flattener.sink.items, key=_position):
             key = (d.message, d.location)
@@ -110,7 +114,8 @@ def _check_files(files, paths) -> tuple[list[Diagnostic], list[str]]:
                 diagnostics.append(d)
         if not flattener.sink.items:
             names = ", ".join(f"{c.cls.kind} {c.name}" for c in classes)
-            summary.append(f"{file}: ok ({names})")
+            hybrid = f"; hybrid: {whens} when-clause{'s' if whens != 1 else ''} or assert" if whens else ""
+            summary.append(f"{file}: ok ({names}{hybrid})")
     return diagnostics, summary
 
 

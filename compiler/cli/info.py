@@ -8,6 +8,7 @@ import json
 import sys
 
 import numpy as np
+import sympy as sp
 
 from mdlsim.dsl.diagnostics import MdlError, render_all
 
@@ -91,7 +92,29 @@ def _structure_info(compiled: Compiled, path) -> dict:
                             "dummy_derivatives": list(st.reduction.dummy_derivatives)},
         "events": [str(e.condition) for e in ss.events],
         "initialization": _initialization_info(compiled),
+        **_hybrid_info(ss),
     }
+
+
+def _hybrid_info(ss) -> dict:
+    """The when-clauses (each branch: its place, condition and what it sets), the discrete states
+    (each defined by its when-clause, an equation of the balance) and the sample() calls."""
+    hybrid = ss.hybrid
+    if hybrid is None:
+        return {"when_clauses": [], "discrete_states": [], "samples": []}
+
+    def shown(e) -> str:
+        return f"{float(e):g}" if e.is_number else str(e)
+
+    samples = [f"sample({shown(a)}, {shown(b)})" for a, b in hybrid.samples]
+    names = {sp.Symbol(f"_sample{k}"): sp.Symbol(text) for k, text in enumerate(samples)}
+    names.update({sp.Symbol("_initial"): sp.Symbol("initial()"), sp.Symbol("_terminal"): sp.Symbol("terminal()")})
+    clauses = [[{"place": b.text, "condition": str(sp.sympify(b.condition).xreplace(names)),
+                 "sets": [f"{'reinit ' if a.kind == 'reinit' else ''}{a.target}" for a in b.actions if a.target],
+                 "checks": [a.kind for a in b.actions if a.kind in ("assert", "terminate")]}
+                for b in c.branches] for c in hybrid.clauses]
+    return {"when_clauses": clauses, "discrete_states": list(hybrid.discrete_states),
+            "samples": samples}
 
 
 def _initialization_info(compiled: Compiled) -> dict:
@@ -156,9 +179,26 @@ def _format_structure(info: dict) -> list[str]:
         add("  index 1: no index reduction needed")
     if info["events"]:
         add(f"  switching conditions (events): {'; '.join(info['events'])}")
+    lines += _format_hybrid(info)
     if info.get("initialization"):
         add("  initial values:")
         lines += [f"    {name}: {'; '.join(how['conditions'])}" for name, how in info["initialization"].items()]
+    return lines
+
+
+def _format_hybrid(info: dict) -> list[str]:
+    if not info.get("when_clauses"):
+        return []
+    lines = [f"  when-clauses ({len(info['when_clauses'])}):"]
+    for clause in info["when_clauses"]:
+        for k, b in enumerate(clause):
+            what = ", ".join(b["sets"] + b["checks"]) or "nothing"
+            lines.append(f"    {'when' if k == 0 else 'elsewhen'} {b['condition']} ({b['place']}): {what}")
+    if info["discrete_states"]:
+        lines.append(f"  discrete variables (each defined by its when-clause, constant between events): "
+                     f"{', '.join(info['discrete_states'])}")
+    if info["samples"]:
+        lines.append("  time events: " + ", ".join(info["samples"]))
     return lines
 
 

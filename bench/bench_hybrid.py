@@ -1,0 +1,171 @@
+"""Hybrid models (when-clauses) on the scipy path, and the shipped models' forward runs of this
+checkout against another checkout's, in one run.
+
+    python bench/bench_hybrid.py [--against-python OTHER_VENV/bin/python] [--repeat 5] [--rounds 2]
+
+Cases, each the best wall time of ``--repeat`` ``simulate`` calls (after a first call that
+compiles the module), with LSODA at rtol 1e-6 (the default):
+
+* the bouncing ball (``h <= 0`` then ``reinit(v, -e*pre(v))``) over its first 10 bounces, at the
+  default tolerances and at rtol 1e-10, with the largest relative error of the bounce times
+  against the analytic ones;
+* every shipped model of ``models/`` forward from its initial state with its inputs held at
+  their start values, over ``SPAN`` s on a 0.1-s grid (the powertrains) or ``DIESEL_SPAN`` s
+  (the Diesel engines): the event machinery must not slow a model without when-clauses.
+
+``--against-python``: an interpreter whose ``mdlsim`` is the other checkout; both run this
+script as a child (``--child``) in turns, ``--rounds`` times, and the table gives the ratio
+this/other per case. Writes bench/results/hybrid.md (``--out``).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+#: the span of the shipped models' runs [s], the Diesel engines' (stiffer, slower)
+SPAN, DIESEL_SPAN = 60.0, 5.0
+BALL = """model BouncingBall
+  parameter Real e = 0.8, g = 9.81, h0 = 1;
+  Real h(start = h0, fixed = true), v(start = 0, fixed = true);
+equation
+  der(h) = v;
+  der(v) = -g;
+  when h <= 0 then
+    reinit(v, -e*pre(v));
+  end when;
+end BouncingBall;
+"""
+
+
+def _bounce_times(n: int, e=0.8, g=9.81, h0=1.0) -> np.ndarray:
+    t1 = math.sqrt(2 * h0 / g)
+    times, v = [t1], g * t1
+    for _ in range(n - 1):
+        v *= e
+        times.append(times[-1] + 2 * v / g)
+    return np.array(times)
+
+
+def _best(call, repeat: int) -> float:
+    call()
+    best = math.inf
+    for _ in range(repeat):
+        started = time.perf_counter()
+        call()
+        best = min(best, time.perf_counter() - started)
+    return best
+
+
+def _ball_cases(load, folder: Path, repeat: int) -> dict:
+    path = folder / "BouncingBall.mdl"
+    path.write_text(BALL)
+    try:
+        mod = load(path, "forward")
+    except Exception as exc:                 # a checkout without when-clauses refuses the model
+        return {f"bouncing ball, 10 bounces, rtol {r:g}": {"error": str(exc).splitlines()[0][:80]}
+                for r in (1e-6, 1e-10)}
+    expected = _bounce_times(10)
+    t = np.linspace(0.0, expected[-1] + 0.01, 801)
+    out = {}
+    for rtol in (1e-6, 1e-10):
+        res = mod.simulate(t, None, rtol=rtol, atol=rtol * 1e-2)
+        fired = np.array([s for s, _ in res.stats["when_fired"]])
+        error = float(np.max(np.abs(fired - expected) / expected)) if fired.size == 10 else math.nan
+        out[f"bouncing ball, 10 bounces, rtol {rtol:g}"] = {
+            "time": _best(lambda: mod.simulate(t, None, rtol=rtol, atol=rtol * 1e-2), repeat),
+            "bounce_error": error}
+    return out
+
+
+def _shipped_cases(load, repeat: int) -> dict:
+    out = {}
+    for path in sorted((ROOT / "models").glob("*.mdl")):
+        span = DIESEL_SPAN if path.stem.startswith("Diesel") else SPAN
+        t = np.arange(0.0, span + 1e-9, 0.1)
+        try:
+            mod = load(path, "forward")
+            u = np.asarray(mod.INPUT_START, dtype=float)[:, None] * np.ones((1, t.size))
+            out[f"{path.stem}, {span:g} s"] = {"time": _best(lambda: mod.simulate(t, u), repeat)}
+        except Exception as exc:
+            out[f"{path.stem}, {span:g} s"] = {"error": str(exc).splitlines()[0][:80]}
+    return out
+
+
+def child(repeat: int) -> dict:
+    from mdlsim.compiler.pipeline import load
+    with tempfile.TemporaryDirectory() as folder:
+        return {**_ball_cases(load, Path(folder), repeat), **_shipped_cases(load, repeat)}
+
+
+def _merge(runs: list[dict]) -> dict:
+    best: dict = {}
+    for run in runs:
+        for case, row in run.items():
+            old = best.get(case)
+            if old is None or ("time" in row and row["time"] < old.get("time", math.inf)):
+                best[case] = row
+    return best
+
+
+def _run_child(python: str, repeat: int) -> dict:
+    out = subprocess.run([python, __file__, "--child", "--repeat", str(repeat)], capture_output=True, text=True,
+                         check=True, cwd=tempfile.gettempdir())
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _cell(row: dict | None) -> str:
+    if row is None:
+        return "-"
+    return f"{row['time'] * 1e3:.2f}" if "time" in row else f"refused: {row['error']}"
+
+
+def table(ours: dict, other: dict | None, command: str) -> str:
+    lines = ["# Hybrid models (when-clauses) and the shipped models' forward runs", "",
+             f"`{command}` ({platform.node()}, {platform.python_version()}); wall time in ms, best of the repeats "
+             "and rounds; LSODA at rtol 1e-6 unless named.", ""]
+    head = "| case | this checkout [ms] | other [ms] | this/other | bounce times, largest relative error |"
+    lines += [head, "|---|---|---|---|---|"]
+    for case, row in ours.items():
+        theirs = other.get(case) if other else None
+        ratio = (f"{row['time'] / theirs['time']:.3f}" if theirs and "time" in theirs and "time" in row else "-")
+        err = f"{row['bounce_error']:.2e}" if "bounce_error" in row else ""
+        lines.append(f"| {case} | {_cell(row)} | {_cell(theirs)} | {ratio} | {err} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--against-python", default=None)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--child", action="store_true")
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "hybrid.md"))
+    args = ap.parse_args(argv)
+    if args.child:
+        print(json.dumps(child(args.repeat)))
+        return 0
+    ours, theirs = [], []
+    for _ in range(args.rounds):
+        ours.append(_run_child(sys.executable, args.repeat))
+        if args.against_python:
+            theirs.append(_run_child(args.against_python, args.repeat))
+    command = "python bench/bench_hybrid.py" + (f" --against-python {args.against_python}" if args.against_python
+                                                  else "") + f" --repeat {args.repeat} --rounds {args.rounds}"
+    text = table(_merge(ours), _merge(theirs) if theirs else None, command)
+    Path(args.out).write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
