@@ -14,6 +14,7 @@ import numpy as np
 from mdlsim.stdlib.drivers import PIDDriver, parse_driver
 from mdlsim.stdlib.metrics import unsolved_points
 from mdlsim.stdlib.progress import Progress
+from mdlsim.stdlib.runtime.calls import parameter_name
 from mdlsim.stdlib.common import SimulationError
 from mdlsim.stdlib.simulation import AUTO_DRIVER, MAX_POINTS, CycleRun, first_nonfinite, run_cycle, speed_output
 
@@ -215,8 +216,14 @@ def _drivers(args: argparse.Namespace, modes) -> dict[str, str | None]:
 
 
 def _check_parameters(module, params: dict) -> None:
+    bindings = getattr(module, "PARAMETER_BINDINGS", {})
     for name in params:
-        if name not in module.PARAMETERS:
+        if name in bindings:                 # an alias sets the parameter it is bound to
+            try:
+                parameter_name(name, module.PARAMETERS, bindings)
+            except KeyError as err:
+                raise UsageError(f"--set {name}: {err.args[0]}") from None
+        elif name not in module.PARAMETERS:
             hint = get_close_matches(name, list(module.PARAMETERS), n=1)
             more = f" (did you mean {hint[0]!r}?)" if hint else ""
             raise UsageError(f"--set {name}: {module.MODEL} has no parameter {name!r}{more}")

@@ -241,6 +241,7 @@ def _interface_constants(ss: StateSpace, mode: str, origin: Origin) -> list[str]
         ("DISCRETE", tuple(n for n in ss.known if n in ss.discrete)),
         ("PARAMETERS", {n: float(ss.parameter_values[n]) for n in ss.parameters}),
         ("DEPENDENT_PARAMETERS", tuple(n for n, _ in ss.dependent)),
+        ("PARAMETER_BINDINGS", {n: str(expr) for n, expr in ss.dependent}),
     ]
     return [line for name, value in values for line in constant(name, value)]
 
@@ -299,7 +300,7 @@ def _parameters_function(ss: StateSpace, pr: Printer) -> list[str]:
         "def parameters(p=None):",
         '    """The parameter tuple the model functions use: defaults, overridden by ``p``',
         "    (name -> value or array (n_batch,)), with the dependent parameters computed.\"\"\"",
-        "    _p = _rt.merge_parameters(PARAMETERS, p)",
+        "    _p = _rt.merge_parameters(PARAMETERS, p, PARAMETER_BINDINGS)",
     ]
     lines += [f"    {pr.names[n]} = _p[{n!r}]" for n in ss.parameters]
     lines += [f"    {pr.names[n]} = {pr.doprint(expr)}" for n, expr in computed_dependents(ss)]

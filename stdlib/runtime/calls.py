@@ -21,26 +21,51 @@ def check_grid(t) -> np.ndarray:
     return t
 
 
-def as_params(defaults: Mapping[str, float], p: Mapping[str, object] | None) -> dict[str, object]:
-    """Merge user parameters over the defaults; unknown names are an error, arrays allowed."""
+def parameter_name(name: str, defaults: Mapping[str, float], bindings: Mapping[str, str] | None = None) -> str:
+    """The parameter of ``defaults`` that ``name`` sets: itself, or the one it is bound to by a
+    plain binding (``engine.J_e = J_e``: an alias), followed along chains. A KeyError names the
+    cause for a parameter computed from an expression (set the ones it is computed from) and for
+    an unknown name (with the closest known one)."""
+    bindings = bindings or {}
+    seen: set[str] = set()
+    while name not in defaults:
+        binding = bindings.get(name)
+        if binding is None:
+            from difflib import get_close_matches   # (an error path: difflib is not imported before)
+            hint = get_close_matches(name, [*defaults, *bindings], n=1)
+            more = f" (did you mean {hint[0]!r}?)" if hint else ""
+            raise KeyError(f"unknown parameter {name!r}{more}")
+        if (binding not in defaults and binding not in bindings) or binding in seen:
+            raise KeyError(f"parameter {name!r} is computed from its binding ({name} = {binding}): "
+                           "set the parameters it is computed from")
+        seen.add(name)
+        name = binding
+    return name
+
+
+def as_params(defaults: Mapping[str, float], p: Mapping[str, object] | None,
+              bindings: Mapping[str, str] | None = None) -> dict[str, object]:
+    """Merge user parameters over the defaults; a parameter bound to another (an alias) sets that
+    one; unknown and computed names are an error (``parameter_name``), arrays allowed."""
     merged: dict[str, object] = dict(defaults)
-    if p:
-        for name, value in p.items():
-            if name not in merged:
-                from difflib import get_close_matches   # (an error path: difflib is not imported before)
-                hint = get_close_matches(name, list(merged), n=1)
-                more = f" (did you mean {hint[0]!r}?)" if hint else ""
-                raise KeyError(f"unknown parameter {name!r}{more}")
-            merged[name] = value
+    given: dict[str, str] = {}
+    for name, value in (p or {}).items():
+        target = parameter_name(name, defaults, bindings)
+        if target in given and target != name:
+            raise KeyError(f"parameter {target!r} is given twice: as {given[target]!r} and as {name!r}")
+        given[target] = name
+        merged[target] = value
     return merged
 
 
-def merge_parameters(defaults: Mapping[str, float], p: Mapping | None) -> dict:
-    """Defaults overridden by ``p``; values may be scalars or 1-D arrays of one batch length."""
-    merged = as_params(defaults, p)
+def merge_parameters(defaults: Mapping[str, float], p: Mapping | None,
+                     bindings: Mapping[str, str] | None = None) -> dict:
+    """Defaults overridden by ``p`` (aliases by ``bindings``, see ``as_params``); values may be
+    scalars or 1-D arrays of one batch length."""
+    merged = as_params(defaults, p, bindings)
     n_batch = None
     # only the values given need checking: the defaults are floats (PARAMETERS of a generated module)
-    for name in (p or ()):
+    for name in (parameter_name(n, defaults, bindings) for n in (p or ())):
         arr = np.asarray(merged[name], dtype=float)
         if arr.ndim > 1:
             raise ValueError(f"parameter {name!r}: expected a scalar or an array (n_batch,), got shape {arr.shape}")

@@ -101,9 +101,14 @@ def parse_param(text: str) -> ParamAxis:
     return ParamAxis(name, parse_values(spec, name), spec.strip())
 
 
-def check_name(name: str, parameters: Mapping, model: str, what: str = "--param") -> None:
+def check_name(name: str, parameters: Mapping, model: str, what: str = "--param",
+               bindings: Mapping[str, str] | None = None) -> None:
     if name in parameters:
         return
+    if bindings and name in bindings:
+        binding = bindings[name]
+        instead = f"use {binding}" if binding in parameters else "use the parameters of its binding"
+        raise SweepError(f"{what} {name}: {name} is bound in {model} ({name} = {binding}): {instead}")
     elements = sorted((k for k in parameters if k.startswith(name + "[")),
                       key=lambda k: int(re.sub(r"\D", "", k[len(name):]) or 0))
     if elements:
@@ -163,10 +168,11 @@ class ParamSpace:
     def validate(self, module) -> None:
         """Every swept and fixed name must be a parameter of ``module`` (with a did-you-mean)."""
         model = getattr(module, "MODEL", "the model")
+        bindings = getattr(module, "PARAMETER_BINDINGS", {})
         for ax in self.axes:
-            check_name(ax.name, module.PARAMETERS, model)
+            check_name(ax.name, module.PARAMETERS, model, bindings=bindings)
         for name in self.base:
-            check_name(name, module.PARAMETERS, model, "--set")
+            check_name(name, module.PARAMETERS, model, "--set", bindings)
 
     def columns(self, rows=None) -> dict[str, np.ndarray]:
         """Parameter columns (name → values) for the row indices ``rows`` (default: all rows)."""
