@@ -22,7 +22,7 @@ from mdlsim.stdlib import MDL_ROOT
 
 from .array_builtins import BuiltinScalariser
 from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number
-from . import if_equations
+from . import algorithms, if_equations
 from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable, FlatWhen
 from .when_clauses import WhenFlattener
 
@@ -91,6 +91,7 @@ class Contents:
     kind: str
     short_base: ResolvedClass | None = None         # type X = Real(...)
     short_mods: tuple[ast.Modification, ...] = ()
+    algorithms: list[tuple[tuple[ast.Statement, ...], ResolvedClass]] = field(default_factory=list)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -158,6 +159,8 @@ class Flattener:
             contents.elements[comp.name] = Element(component=comp, owner=rc)
         contents.equations.extend((e, rc) for e in cls.equations)
         contents.initial_equations.extend((e, rc) for e in cls.initial_equations)
+        if cls.kind != "function":
+            contents.algorithms.extend((section, rc) for section in cls.algorithm_sections)
         self._contents[rc.name] = contents
         return contents
 
@@ -168,7 +171,7 @@ class Flattener:
         contents = Contents(cls=rc, elements=dict(base.elements), extends_mods=list(base.extends_mods),
                             equations=list(base.equations), initial_equations=list(base.initial_equations),
                             inverse=cls.inverse or base.inverse, kind=cls.kind, short_base=base.short_base,
-                            short_mods=cls.short_modifications + base.short_mods)
+                            short_mods=cls.short_modifications + base.short_mods, algorithms=list(base.algorithms))
         if base.short_base is None:
             contents.extends_mods = list(base.extends_mods) + [(m, rc) for m in cls.short_modifications]
         return contents
@@ -202,6 +205,7 @@ class Flattener:
         contents.extends_mods.extend((m, rc) for m in ext.modifications)
         contents.equations.extend(base.equations)
         contents.initial_equations.extend(base.initial_equations)
+        contents.algorithms.extend(base.algorithms)
         contents.inverse = contents.inverse or base.inverse
         if base.short_base is not None and contents.short_base is None:
             contents.short_base = base.short_base
@@ -278,6 +282,10 @@ class Flattener:
             self._equation(item, owner, table, self.equations)
         for item, owner in contents.initial_equations:
             self._equation(item, owner, table, self.initial)
+        for section, owner in contents.algorithms:
+            self.equations += algorithms.equations_of(section, algorithms.Section(
+                qualify=lambda e, owner=owner: table.qualify(e, owner), expand=self.arrays.expand,
+                unroll=self.arrays.unrolled, sink=self.sink))
 
     def _component(self, inst: _Instance, stack: tuple[str, ...], parent: Contents) -> None:
         """A variable of a built-in type (through short type definitions), or a nested instance."""

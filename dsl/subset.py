@@ -60,7 +60,7 @@ _PENDING = {
 def pending_errors(tree: ast.StoredDefinition) -> list[Diagnostic]:
     """The constructs of ``tree`` that parse but that the compiler does not handle yet, each with
     its place (``_PENDING``, and replaceable and inner/outer elements, conditional
-    components, external functions, 'class extends' and algorithm sections of models)."""
+    components, external functions and 'class extends')."""
     out: list[Diagnostic] = []
     for cls in tree.classes:
         _pending(cls, out)
@@ -79,8 +79,6 @@ def _pending(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
         refuse("'class extends' definitions", cls.name_span)
     if cls.short_prefix is not None and cls.short_prefix.dims:
         refuse("array types in short class definitions", cls.name_span)
-    if cls.kind not in ("function",) and cls.algorithms:
-        refuse("algorithm sections in models", cls.algorithms[0].span)
     for element in cls.components + cls.classes:
         if element.prefixes is not None:
             words = [w for w in ("redeclare", "replaceable", "inner", "outer") if getattr(element.prefixes, w)]

@@ -552,7 +552,6 @@ def test_equations_the_compiler_does_not_take_yet(check):
         end M;
         """) == [
         (15, 3, "'when' statements (in algorithm sections) are not supported; use a when-equation"),
-        (15, 3, "algorithm sections in models are not supported yet"),
     ]
 
 
