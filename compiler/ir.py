@@ -217,6 +217,7 @@ class SymbolicModel:
     inverse: ast.InverseSpec | None = None
     description: str = ""
     hybrid: Hybrid | None = None
+    table_files: tuple[str, ...] = ()              # CSV files of table1D/table2D (compile cache inputs)
 
 
 # ============================================================================ structure → StructuredModel

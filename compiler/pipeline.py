@@ -94,7 +94,8 @@ def _analyse_file(path: str | Path, options: Options, loader: "Loader | None") -
     initial = initialize(st)
     source = "command line" if (options.inputs or options.outputs) else "inverse annotation"
     ss = to_statespace(st, options.inputs, options.outputs, options.eta, source)
-    files = tuple(sorted(set(loader.files_read()) | {str(path.resolve())}))
+    # a table's CSV file is a source too: a changed table recompiles the model
+    files = tuple(sorted(set(loader.files_read()) | {str(path.resolve())} | set(sym.table_files)))
     return Compiled(flat, sym, st, ss, files, cache.hash_sources(files), initial)
 
 

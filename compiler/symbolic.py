@@ -197,6 +197,7 @@ class _Converter:
         self.samples: list[tuple[sp.Expr, sp.Expr]] = []
         #: converting a when-clause's condition or equations (where pre, edge, change, sample are events')
         self.in_when = False
+        self.table_files: set[str] = set()
 
     def expr(self, e: ast.Expr, env: Mapping[str, sp.Expr] | None = None) -> sp.Expr:
         if isinstance(e, ast.Number):
@@ -379,6 +380,7 @@ class _Converter:
         try:
             if len(e.args) == 2 and isinstance(e.args[1], ast.String):
                 path = Path(e.span.file).parent / e.args[1].value
+                self.table_files.add(str(path))
                 return tables.table(x, *tables.read_table_csv(path))
             lists = [self._numbers(a, env) for a in e.args[1:]]
             if None in lists:
@@ -395,6 +397,7 @@ class _Converter:
         try:
             if len(e.args) == 3 and isinstance(e.args[2], ast.String):
                 path = Path(e.span.file).parent / e.args[2].value
+                self.table_files.add(str(path))
                 return tables.table2d(x1, x2, *tables.read_table2d_csv(path))
             nodes = [self._numbers(a, env) for a in e.args[2:4]]
             rows = e.args[4].elements if isinstance(e.args[4], ast.ArrayLit) else None
@@ -680,7 +683,7 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
                          discrete=discrete, parameters=tuple(free), parameter_values=values,
                          dependent=tuple(dependent), equations=equations, initial_equations=initial,
                          variables=variables, starts=starts, inverse=model.inverse, description=model.description,
-                         hybrid=hybrid)
+                         hybrid=hybrid, table_files=tuple(sorted(conv.table_files)))
 
 
 def _define_constants(model: FlatModel, conv: _Converter, sink: DiagnosticSink) -> None:

@@ -226,3 +226,29 @@ def test_a_table_of_an_array_element(tmp_path):
     r = fwd.simulate(t, np.full((1, t.size), 0.5), rtol=1e-11, atol=1e-12)
     ref = make_interp_spline(NODES, VALUES, k=3)
     assert np.max(np.abs(r["y"] - ref(1.0 + 0.5 * t))) < 1e-8
+
+
+def test_a_changed_table_file_recompiles_the_model(tmp_path):
+    # the CSV file is a source of the compiled module: the module cache must not serve the old table
+    from mdlsim.compiler.pipeline import load
+
+    text = """
+    model TableFromFile "an output through a table read from a file next to the model"
+      input Real u(unit="1", start=0) "Speed";
+      output Real y(unit="1", start=0) "The table at the position";
+      Real x(unit="1", start=1.0) "Position";
+    equation
+      der(x) = u;
+      y = table1D(x, "t.csv");
+    end TableFromFile;
+    """
+    path = write(tmp_path, "TableFromFile", text)
+    csv_file = tmp_path / "t.csv"
+    t = np.array([0.0, 1e-3])
+    outs = []
+    for scale in (1.0, 2.0):
+        csv_file.write_text("x,y\n" + "".join(f"{x!r},{scale * y!r}\n" for x, y in zip(NODES, VALUES)))
+        r = load(path, "forward").simulate(t, np.zeros((1, t.size)))
+        outs.append(float(r["y"][0]))
+    ref = float(make_interp_spline(NODES, VALUES, k=3)(1.0))
+    assert outs == pytest.approx([ref, 2 * ref], rel=1e-9)
