@@ -41,6 +41,9 @@ def test_a_clean_install_adds_only_the_mdlsim_namespace(tmp_path):
     assert (installed / "models" / "BasicPowertrain.mdl").is_file()
     assert (installed / "stdlib" / "Powertrain" / "Vehicle").is_dir()
     assert (installed / "stdlib" / "cycles" / "ftp75.csv").is_file()
+    # the electric car's tables and FASTSim's vehicle file it is read from
+    assert (installed / "models" / "ElectricCar_machine.csv").is_file()
+    assert (installed / "models" / "fastsim" / "2016_Nissan_Leaf_30_kWh_thrml.yaml").is_file()
     # the installed copy is importable from anywhere (not the source tree)
     out = subprocess.run([str(python), "-c", "import mdlsim.dsl.ast as a; print(a.__file__)"],
                          check=True, capture_output=True, text=True, cwd=tmp_path).stdout
