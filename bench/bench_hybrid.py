@@ -14,14 +14,15 @@ compiles the module), with LSODA at rtol 1e-6 (the default):
   (the Diesel engines): the event machinery must not slow a model without when-clauses.
 
 ``--against-python``: an interpreter whose ``mdlsim`` is the other checkout; both run this
-script as a child (``--child``) in turns, ``--rounds`` times, and the table gives the ratio
-this/other per case. Writes bench/results/hybrid.md (``--out``).
+script as a child (``--child``, each with a module cache of its own) in turns, ``--rounds``
+times, and the table gives the ratio this/other per case. Writes bench/results/hybrid.md (``--out``).
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import os
 import platform
 import subprocess
 import sys
@@ -33,7 +34,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the span of the shipped models' runs [s], the Diesel engines' (stiffer, slower)
-SPAN, DIESEL_SPAN = 60.0, 5.0
+SPAN, DIESEL_SPAN = 60.0, 50.0
 BALL = """model BouncingBall
   parameter Real e = 0.8, g = 9.81, h0 = 1;
   Real h(start = h0, fixed = true), v(start = 0, fixed = true);
@@ -117,9 +118,11 @@ def _merge(runs: list[dict]) -> dict:
     return best
 
 
-def _run_child(python: str, repeat: int) -> dict:
+def _run_child(python: str, repeat: int, cache: Path) -> dict:
+    """One child run; ``cache``: its own module cache (the two checkouts' modules differ)."""
+    env = {**os.environ, "MDLSIM_CACHE": str(cache)}
     out = subprocess.run([python, __file__, "--child", "--repeat", str(repeat)], capture_output=True, text=True,
-                         check=True, cwd=tempfile.gettempdir())
+                         check=True, cwd=tempfile.gettempdir(), env=env)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -155,10 +158,11 @@ def main(argv=None) -> int:
         print(json.dumps(child(args.repeat)))
         return 0
     ours, theirs = [], []
-    for _ in range(args.rounds):
-        ours.append(_run_child(sys.executable, args.repeat))
-        if args.against_python:
-            theirs.append(_run_child(args.against_python, args.repeat))
+    with tempfile.TemporaryDirectory() as caches:
+        for _ in range(args.rounds):
+            ours.append(_run_child(sys.executable, args.repeat, Path(caches) / "this"))
+            if args.against_python:
+                theirs.append(_run_child(args.against_python, args.repeat, Path(caches) / "other"))
     command = "python bench/bench_hybrid.py" + (f" --against-python {args.against_python}" if args.against_python
                                                   else "") + f" --repeat {args.repeat} --rounds {args.rounds}"
     text = table(_merge(ours), _merge(theirs) if theirs else None, command)

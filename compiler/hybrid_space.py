@@ -56,7 +56,22 @@ def _check_pre(st: StructuredModel, expr: sp.Basic, span) -> None:
                                       "when-clause; pre() of other variables is not supported yet", span))
 
 
+def _closed_in_time(condition: sp.Basic, st: StructuredModel) -> sp.Basic:
+    """``time > T`` as ``time >= T`` (and ``<`` as ``<=``) where T is a parameter expression: the
+    same condition but at the instant itself, where the time event is scheduled (a strict relation
+    would be false there and rise unseen just after)."""
+    params = {var_symbol(n) for n in st.parameters} | {var_symbol(n) for n, _ in st.dependent} | {TIME}
+
+    def strict_in_time(e) -> bool:
+        return (isinstance(e, (sp.StrictGreaterThan, sp.StrictLessThan)) and TIME in e.free_symbols
+                and e.free_symbols <= params)
+
+    return condition.replace(strict_in_time, lambda e: (sp.Ge if isinstance(e, sp.StrictGreaterThan) else sp.Le)(
+        e.lhs, e.rhs))
+
+
 def _branch(st: StructuredModel, b: WhenBranch, sub: dict) -> WhenBranch:
+    b = dataclasses.replace(b, condition=_closed_in_time(sp.sympify(b.condition), st))
     _check_pre(st, sp.sympify(b.condition).xreplace(sub), b.span)
     actions = []
     for a in b.actions:
@@ -116,12 +131,3 @@ def hybrid_space(st: StructuredModel) -> tuple[Hybrid | None, list]:
     relations, times = watched(hybrid, st)
     return dataclasses.replace(hybrid, time_events=tuple(times)), relations
 
-
-def refuse_in_inverse(hybrid: Hybrid | None) -> None:
-    """The inverse of a model with when-clauses is not derived: an error at the first clause."""
-    if hybrid is None or not hybrid.clauses:
-        return
-    clause = hybrid.clauses[0]
-    what = "assert() equations" if clause.checked_at_start else "when-clauses"
-    raise MdlError(Diagnostic(f"the model has {what} ({clause.branches[0].text}): an inverse run of a hybrid "
-                              "model is not supported yet (run it forward)", clause.span))

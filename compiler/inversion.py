@@ -28,7 +28,7 @@ import sympy as sp
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError, suggest
 
 from . import algebra
-from .hybrid_space import refuse_in_inverse
+from .hybrid_inverse import known_discrete
 from .ir import InverseSystem, NewtonBlock, OperatingPoint, StateSpace
 from .symbolic import LAMBDIFY_MODULES, TIME, NoEvent, var_symbol, xreplace_shared
 
@@ -199,7 +199,7 @@ class _Degrees:
 
 def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSystem:
     """The inverse system of ``ss`` (see the module docstring)."""
-    refuse_in_inverse(ss.hybrid)
+    ss = known_discrete(ss)
     _check_posed(ss)
     p = _problem(ss, at)
     n, q = len(p.xs), len(p.h)

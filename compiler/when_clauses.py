@@ -38,15 +38,26 @@ class WhenFlattener:
         return value
 
     def when(self, item: ast.WhenEquation) -> FlatWhen | None:
-        branches = []
+        """The clause; a vector condition ``when {c1, c2} then`` (it acts where any of them becomes
+        true) is one branch per element, each with the branch's equations."""
+        branches, spans = [], []
         for condition, body in item.branches:
-            cond = self.scalar(condition, item.span, "conditions")
+            conds = self.conditions(condition, item.span)
             actions = [self.action(eq) for eq in body]
-            if cond is None or any(a is None for a in actions):
+            if conds is None or any(a is None for a in actions):
                 return None
-            branches.append((cond, tuple(actions)))
-        return FlatWhen(branches=tuple(branches), span=item.span,
-                        branch_spans=tuple(getattr(c, "span", item.span) for c, _ in item.branches))
+            branches += [(c, tuple(actions)) for c in conds]
+            spans += [getattr(condition, "span", item.span)] * len(conds)
+        return FlatWhen(branches=tuple(branches), span=item.span, branch_spans=tuple(spans))
+
+    def conditions(self, condition: ast.Expr, span: ast.Span) -> list | None:
+        value = self.expand(self.qualify(condition))
+        if not isinstance(value, np.ndarray):
+            return [value]
+        if value.ndim != 1 or value.size == 0:
+            self.sink.add("the condition of a when-clause must be a Boolean or a vector of Booleans {c1, c2}", span)
+            return None
+        return list(value)
 
     def action(self, eq) -> FlatAction | None:
         if isinstance(eq, ast.Equation):

@@ -13,6 +13,7 @@ from ..algebra import NewtonBlock
 from ..inversion import InverseSystem
 from ..ir import InitialSystem, InverseInitial
 from . import inverse_compiled
+from .hybrid import hybrid_functions, inverse_rows
 from .emit import BlockEmitter
 from .forward import model_function
 from .layout import constant, wrap_module
@@ -262,5 +263,6 @@ def generate_inverse(inv: InverseSystem, origin: Origin, initial: InitialSystem 
     out += inverse_compiled.outputs_grid(inv, ctx)
     out += _zero_dynamics(inv, pr, loc) + _zd_jacobian(inv, pr, loc) + _singular(inv, pr, loc)
     out += aliases_function(inv.statespace, pr) + _forward_model(ctx)
+    out += hybrid_functions(ctx, inverse_rows(inv))
     out += _initial_eta(ctx, start) + _public_api() + module_tail()
     return wrap_module("\n".join(out))

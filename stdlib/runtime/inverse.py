@@ -14,7 +14,7 @@ import time as _time
 import numpy as np
 
 from ..common import SimulationError
-from . import feasibility, inverse_compiled, inverse_numpy, zerodynamics
+from . import feasibility, inverse_compiled, inverse_hybrid, inverse_numpy, zerodynamics
 from .inverse_problem import InverseOptions, InverseProblem, check_finite, inverse_result, prepare_inverse
 from .inverse_problem import states_and_inputs
 from .forward_problem import undefined_with
@@ -37,6 +37,8 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, **options) -> Resu
     are those of :class:`InverseOptions`."""
     started = _time.perf_counter()
     stats: dict = {"wall_time": 0.0}
+    if getattr(module, "HYBRID", False):       # when-clauses on known signals: their variables first
+        w = inverse_hybrid.with_discrete(module, t, Y, p, w)
     try:
         problem = prepare_inverse(module, t, Y, p, w, InverseOptions.of(options))
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):

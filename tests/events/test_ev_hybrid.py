@@ -290,3 +290,47 @@ def test_compiled_integrator_falls_back_to_scipy_saying_so(folder):
     assert "\n" not in method
     expected = _bounce_times(3)
     assert np.max(np.abs(_fired(res) - expected) / expected) < 1e-6
+
+
+def test_strict_time_condition_fires_at_its_instant(folder):
+    """when time > T (strict): true just after T, so the clause acts at T (a time event there),
+    not never."""
+    mod = load(write(folder, "Strict", """
+        model Strict
+          parameter Real T = 0.5;
+          discrete Real k(start = 0);
+          Real x(start = 0, fixed = true);
+        equation
+          der(x) = k;
+          when time > T then
+            k = 3;
+          end when;
+        end Strict;
+    """))
+    t = np.linspace(0.0, 1.0, 11)
+    res = mod.simulate(t, None)
+    assert list(_fired(res)) == [0.5]
+    assert np.max(np.abs(res["x"] - 3 * np.maximum(t - 0.5, 0))) < 1e-12
+
+
+def test_vector_condition_and_a_when_clause_in_a_component(folder):
+    """when {initial(), sample(0.25, 0.5)} in a component (declared twice): each instance acts at
+    the start and at 0.25, 0.75, ...; its counter is the instance's own (c1.n, c2.n)."""
+    mod = load(write(folder, "Instances", """
+        model Instances
+          model Ticker
+            parameter Real offset = 0.25;
+            Integer n(start = 0);
+          equation
+            when {initial(), sample(offset, 0.5)} then
+              n = pre(n) + 1;
+            end when;
+          end Ticker;
+          Ticker c1;
+          Ticker c2(offset = 0.1);
+        end Instances;
+    """))
+    t = np.array([0.0, 0.05, 0.2, 0.3, 0.7, 0.8, 1.0])
+    res = mod.simulate(t, None)
+    assert list(res["c1.n"]) == [1, 1, 1, 2, 2, 3, 3]
+    assert list(res["c2.n"]) == [1, 1, 2, 2, 3, 3, 3]

@@ -62,9 +62,11 @@ def test_over_determined_when_variable_is_a_located_error(tmp_path, cli):
     assert "Twice.mdl" in err and "over-determined" in err, err
 
 
-def test_inverse_compile_of_a_hybrid_model_is_refused_at_the_clause(tmp_path, cli):
-    path = write(tmp_path, "Counter", COUNTER)
+def test_inverse_compile_of_a_clause_on_a_state_is_refused_at_the_clause(tmp_path, cli):
+    """x is a state the inverse computes (not a prescribed output): the clause cannot be evaluated
+    before the run."""
+    path = write(tmp_path, "Counter", COUNTER.replace("sample(0, 0.1)", "x > 0.5"))
     rc, out, err = cli("compile", path, "--mode", "inverse", "-o", tmp_path / "out.py")
     assert rc != 0
-    assert "Counter.mdl:6:3: error: the model has when-clauses (Counter.mdl:6 (when)): an inverse run of a " \
-           "hybrid model is not supported yet" in err, err
+    assert "Counter.mdl:6:8: error: the when-clause at Counter.mdl:6 cannot be part of an inverse run: it " \
+           "depends on 'x', which the inverse run does not know before it runs" in err, err
