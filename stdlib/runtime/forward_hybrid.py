@@ -24,9 +24,12 @@ from ..common import SimulationError
 MAX_ITERATIONS = 100
 #: two times closer than this (relative to max(1, |t|)) are one instant
 SAME_INSTANT = 1e-12
+#: the most event instants where a when-clause acts (ForwardOptions.max_events where given)
+DEFAULT_MAX_EVENTS = 100_000
 #: Zeno behaviour: a branch whose last ZENO_FIRINGS intervals each shrink by about the same ratio
-#: (within ZENO_RATIO_SPREAD) below 1, the last shorter than ZENO_INTERVAL (relative to max(1, |t|))
-ZENO_FIRINGS, ZENO_RATIO_SPREAD, ZENO_INTERVAL = 10, 0.1, 1e-4
+#: (within ZENO_RATIO_SPREAD) below ZENO_RATIO, the last shorter than ZENO_INTERVAL (relative to
+#: max(1, |t|)); equal intervals (a fast sample) are no Zeno behaviour
+ZENO_FIRINGS, ZENO_RATIO, ZENO_RATIO_SPREAD, ZENO_INTERVAL = 10, 0.99, 0.1, 1e-4
 
 
 class Discrete:
@@ -48,6 +51,8 @@ class Discrete:
         self.terminated: tuple[float, str] | None = None
         self.events = 0
         self.fired: list[tuple[float, int]] = []     # (time, branch) of every firing
+        options = getattr(problem, "options", None)
+        self.max_events = getattr(options, "max_events", DEFAULT_MAX_EVENTS)
 
     # ------------------------------------------------------------------ time events
     def next_time_event(self, t: float) -> float:
@@ -126,6 +131,10 @@ class Discrete:
             self._unsettled(t, fire)
         if any(acted):
             self.events += 1
+            if self.events > self.max_events:
+                where = self.module.WHEN_BRANCHES[acted.index(True)][1]
+                raise SimulationError(f"more than {self.max_events} event instants where when-clauses act: stopping "
+                                      f"at t = {t:.9g} s (the when-clause at {where})")
             self.fired += [(t, k) for k, on in enumerate(acted) if on]
             for k in (k for k, on in enumerate(acted) if on):
                 self._zeno(k)
@@ -143,7 +152,7 @@ class Discrete:
             return
         ratios = [b / a for a, b in zip(gaps[:-1], gaps[1:])]
         mean = sum(ratios) / len(ratios)
-        if not mean < 1 or max(abs(r - mean) for r in ratios) > ZENO_RATIO_SPREAD * mean:
+        if not mean < ZENO_RATIO or max(abs(r - mean) for r in ratios) > ZENO_RATIO_SPREAD * mean:
             return
         limit = times[-1] + gaps[-1] * mean / (1 - mean)
         where = self.module.WHEN_BRANCHES[branch][1]

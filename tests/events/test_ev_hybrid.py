@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mdlsim.compiler.pipeline import load
-from mdlsim.stdlib.runtime import SimulationError
+from mdlsim.stdlib.runtime import SimulationError, simulate_forward
 from tests.compiler.helpers import write
 
 BALL = """
@@ -334,3 +334,20 @@ def test_vector_condition_and_a_when_clause_in_a_component(folder):
     res = mod.simulate(t, None)
     assert list(res["c1.n"]) == [1, 1, 1, 2, 2, 3, 3]
     assert list(res["c2.n"]) == [1, 1, 2, 2, 3, 3, 3]
+
+
+def test_too_many_time_events_stop_with_a_message(folder):
+    """sample(0, 1e-6) over a second would be a million event instants: max_events stops the run
+    with the time and the clause instead of running for hours."""
+    mod = load(write(folder, "Fast", """
+        model Fast
+          Integer n(start = 0);
+        equation
+          when sample(0, 1e-6) then
+            n = pre(n) + 1;
+          end when;
+        end Fast;
+    """))
+    with pytest.raises(SimulationError, match=r"more than 200 event instants where when-clauses act: stopping at "
+                                              r"t = 0\.0002 s \(the when-clause at Fast\.mdl:4 \(when\)\)"):
+        simulate_forward(mod, np.linspace(0.0, 1.0, 11), None, max_events=200)
