@@ -10,7 +10,7 @@ found is collected, so that a model with several mistakes reports all of them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Iterable
+from typing import Iterable, Mapping
 
 import numpy as np
 
@@ -53,6 +53,10 @@ class ModNode:
     span: Span | None = None
     children: dict[str, "ModNode"] = field(default_factory=dict)
     used: bool = False
+    #: ``redeclare Y x``: the new declaration of this element and the class it is written in
+    redeclared: "tuple[ast.Component, ResolvedClass] | None" = None
+    #: ``redeclare model X = W``: the classes this element's instance sees under the names X
+    classes: dict[str, ResolvedClass] = field(default_factory=dict)
 
 
 def merge(high: ModNode | None, low: ModNode | None) -> ModNode | None:
@@ -62,7 +66,8 @@ def merge(high: ModNode | None, low: ModNode | None) -> ModNode | None:
     if low is None:
         return high
     out = ModNode(high.value if high.value is not None else low.value,
-                  high.span if high.value is not None else low.span)
+                  high.span if high.value is not None else low.span,
+                  redeclared=high.redeclared or low.redeclared, classes={**low.classes, **high.classes})
     for name in list(low.children) + [n for n in high.children if n not in low.children]:
         out.children[name] = merge(high.children.get(name), low.children.get(name))
     return out
@@ -92,6 +97,7 @@ class Contents:
     short_base: ResolvedClass | None = None         # type X = Real(...)
     short_mods: tuple[ast.Modification, ...] = ()
     algorithms: list[tuple[tuple[ast.Statement, ...], ResolvedClass]] = field(default_factory=list)
+    classes: dict[str, ResolvedClass] = field(default_factory=dict)   # ``redeclare model X = W`` elements
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -105,6 +111,7 @@ class _Instance:
     mod: ModNode | None
     top_level: bool
     table: "_NameTable | None" = None       # the names of the instance that declares it
+    classes: Mapping[str, ResolvedClass] = field(default_factory=dict)   # redeclared classes it sees
 
 
 class Flattener:
@@ -149,7 +156,13 @@ class Flattener:
                             short_mods=cls.short_modifications)
         for ext in cls.extends:
             self._inherit(contents, ext, stack)
+        for nested in cls.classes:
+            if nested.prefixes is not None and nested.prefixes.redeclare:     # redeclare model X = W
+                contents.classes[nested.name] = self.loader.lookup(nested.name, rc.inner_scope, nested.name_span)
         for comp in cls.components:
+            if comp.name in contents.elements and comp.prefixes is not None and comp.prefixes.redeclare:
+                contents.elements[comp.name] = Element(component=comp, owner=rc)     # redeclare Y x
+                continue
             if comp.name in contents.elements:
                 first = contents.elements[comp.name]
                 where = f" (first declared at line {first.component.span.line})" \
@@ -206,6 +219,7 @@ class Flattener:
         contents.equations.extend(base.equations)
         contents.initial_equations.extend(base.initial_equations)
         contents.algorithms.extend(base.algorithms)
+        contents.classes = {**base.classes, **contents.classes}
         contents.inverse = contents.inverse or base.inverse
         if base.short_base is not None and contents.short_base is None:
             contents.short_base = base.short_base
@@ -272,12 +286,19 @@ class Flattener:
                                   f"{suggest(name, contents.elements)}", node.span)
         if contents.kind == "connector" or contents.kind == "record":
             self.connectors[prefix] = (rc.name, [])
+        classes = {**contents.classes, **ext_mods.classes, **(outer.classes if outer else {})}
         for name, el in contents.elements.items():
-            effective = merge(outer.children.get(name) if outer else None,
-                              merge(ext_mods.children.get(name), _declared_modification(el, table)))
-            inst = _Instance(comp=el.component, owner=el.owner, name=_join(prefix, name), mod=effective,
-                             top_level=top_level, table=table)
-            self._component(inst, stack + (rc.name,), contents)
+            modified = merge(outer.children.get(name) if outer else None, ext_mods.children.get(name))
+            if modified is not None and el.component.final and (modified.value is not None or modified.children):
+                self.sink.add(f"'{name}' is declared final in '{el.owner.name}' and cannot be modified", modified.span)
+                modified = None
+            if modified is not None and modified.redeclared is not None:
+                inst = _redeclared(el, modified, _join(prefix, name), top_level, table)
+            else:
+                inst = _Instance(comp=el.component, owner=el.owner, name=_join(prefix, name),
+                                 mod=merge(modified, _declared_modification(el, table)), top_level=top_level,
+                                 table=table)
+            self._component(replace(inst, classes=classes), stack + (rc.name,), contents)
         for item, owner in contents.equations:
             self._equation(item, owner, table, self.equations)
         for item, owner in contents.initial_equations:
@@ -306,6 +327,8 @@ class Flattener:
                 # connector RealInput = input Real: a connector that is one variable
                 self.connectors[name] = (chain[0].name, [("", comp.flow)])
             return
+        for m, trc in type_mods:      # model Fast = Decay(k = 3): the short class's modifiers
+            inst = replace(inst, mod=merge(inst.mod, _mod_tree_from(m, _NameTable(self, None, ""), trc)))
         if comp.dims:
             try:
                 self._component_array(inst, type_rc, stack, parent)
@@ -340,7 +363,8 @@ class Flattener:
         reporting a lookup failure."""
         comp = inst.comp
         try:
-            type_rc = self.loader.lookup(comp.type_name, inst.owner.inner_scope, comp.type_span)
+            type_rc = inst.classes.get(comp.type_name) or \
+                self.loader.lookup(comp.type_name, inst.owner.inner_scope, comp.type_span)
         except MdlError as err:
             self.sink.extend(err)
             self.unresolved.add(inst.name)
@@ -1019,11 +1043,44 @@ class _FunctionNames(_NameTable):
 
 # ============================================================================ helpers
 
+def _redeclared(el: Element, modified: ModNode, name: str, top_level: bool, table: "_NameTable") -> _Instance:
+    """The instance of an element that ``redeclare Y x(...)`` replaces: the new type and
+    modifiers (the old declaration's are dropped, Modelica 7.3), its dimensions and prefixes kept
+    unless the new declaration gives its own."""
+    new, where = modified.redeclared
+    old = el.component
+    comp = replace(old, type_name=new.type_name, type_span=new.type_span, modifications=new.modifications,
+                   binding=new.binding, dims=new.dims or old.dims, description=new.description or old.description)
+    return _Instance(comp=comp, owner=where, name=name, mod=modified, top_level=top_level, table=table)
+
+
+def _redeclaration_tree(mod: ast.Redeclaration, table: _NameTable, owner: ResolvedClass) -> ModNode:
+    """``redeclare Y x(k = 1)`` (a node for x with the new declaration and its modifiers) or
+    ``redeclare model X = W(k = 1)`` (the class X of the modified instance is W with its modifiers)."""
+    element = mod.element
+    if isinstance(element, ast.ClassDef):
+        span = element.name_span
+        rc = ResolvedClass(name=f"{owner.name}.{element.name}@{span.line}:{span.column}", cls=element,
+                           file=owner.file, package=owner.name, roots=owner.roots,
+                           enclosing=owner.enclosing + (owner,))
+        return ModNode(None, mod.span, classes={element.name: rc})
+    node = ModNode(None, mod.span, redeclared=(element, owner))
+    for sub in element.modifications:
+        node = merge(_mod_tree_from(sub, table, owner), node)
+    if element.binding is not None:
+        node.value, node.span = table.qualify(element.binding, owner), element.binding.span
+    node.redeclared = (element, owner)
+    return ModNode(None, mod.span, {element.name: node})
+
+
 def _mod_tree_from(mod: ast.Modification, table: _NameTable, owner: ResolvedClass) -> ModNode:
     """A ``ModNode`` rooted above ``mod`` (dotted names expanded), values qualified in ``table``."""
+    if isinstance(mod, ast.Redeclaration):
+        return _redeclaration_tree(mod, table, owner)
     node = ModNode(table.qualify(mod.value, owner) if mod.value is not None else None, mod.span)
     for sub in mod.nested:
         sub_root = _mod_tree_from(sub, table, owner)
+        node.classes.update(sub_root.classes)
         for name, child in sub_root.children.items():
             node.children[name] = merge(child, node.children.get(name))
     parts = mod.name.split(".")

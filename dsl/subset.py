@@ -53,7 +53,7 @@ def _not_yet(item) -> str | None:
 
 #: constructs the parser reads that the compiler does not handle yet, by node type
 _PENDING = {
-    ast.Break: "'break' statements", ast.Return: "'return' statements", ast.Redeclaration: "'redeclare' modifiers",
+    ast.Break: "'break' statements", ast.Return: "'return' statements",
 }
 
 
@@ -81,8 +81,9 @@ def _pending(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
         refuse("array types in short class definitions", cls.name_span)
     for element in cls.components + cls.classes:
         if element.prefixes is not None:
-            words = [w for w in ("redeclare", "replaceable", "inner", "outer") if getattr(element.prefixes, w)]
-            refuse(f"'{words[0]}' elements", element.prefixes.span)
+            words = [w for w in ("inner", "outer") if getattr(element.prefixes, w)]
+            if words:
+                refuse(f"'{words[0]}' elements", element.prefixes.span)
     for comp in cls.components:
         if comp.condition is not None:
             refuse("conditional components (declared with 'if')", comp.condition.span)

@@ -1,0 +1,72 @@
+"""replaceable / redeclare (Modelica 7.3) in the common forms, short classes with modifiers,
+final elements: each circuit against its analytic solution v_C = V (1 - exp(-t/(R C))), the short
+class against rumoca too."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from .helpers import RTOL, messages, model_path, relative_error, rumoca_run, simulate
+
+PATH = model_path("Replaceable.mdl")
+
+
+def charging(t, v, r, c=0.5):
+    return v * (1 - np.exp(-t / (r * c)))
+
+
+def test_a_redeclared_class_and_component_in_modifiers():
+    res = simulate(PATH, "Circuit", t_end=2.0)
+    t = res.t
+    assert relative_error(res["a.C.v"], charging(t, 2, 1.0)) < RTOL           # as declared
+    assert relative_error(res["b.C.v"], charging(t, 2, 1 / 4)) < RTOL         # Load = Conductor(G = 4)
+    assert relative_error(res["c.C.v"], charging(t, 3, 0.25)) < RTOL          # source, and Load = Resistor(R = 0.25)
+    assert relative_error(res["b.load.i"], 4 * res["b.load.v"]) < RTOL
+
+
+def test_a_redeclaration_in_an_extends_clause():
+    res = simulate(PATH, "Extended", t_end=2.0)
+    assert relative_error(res["C.v"], charging(res.t, 2, 1 / 0.5)) < RTOL
+
+
+def test_a_redeclared_element_of_a_class_body():
+    res = simulate(PATH, "Replaced", t_end=2.0)
+    assert relative_error(res["C.v"], charging(res.t, 5, 1.0)) < RTOL
+
+
+SHORT = """model Decay
+  parameter Real k = 1;
+  Real x(start = 1, fixed = true);
+equation
+  der(x) = -k*x;
+end Decay;
+
+model Fast = Decay(k = 3) "a short class with a modifier";
+
+model Top
+  Fast f;
+  Fast g(k = 0.5);
+end Top;
+"""
+
+
+def test_a_short_class_keeps_its_modifiers_as_rumoca_does(tmp_path):
+    path = tmp_path / "Short.mdl"
+    path.write_text(SHORT)
+    theirs = rumoca_run(str(path), "Top", t_end=1.0, dt=0.05, tmp_dir=tmp_path)
+    res = simulate(str(path), "Top", t_end=1.0, n=theirs["time"].size)
+    assert relative_error(res["f.x"], np.exp(-3 * res.t)) < RTOL          # k = 3 was lost before
+    assert relative_error(res["g.x"], np.exp(-0.5 * res.t)) < RTOL
+    assert relative_error(res["f.x"], theirs["f.x"]) < RTOL and relative_error(res["g.x"], theirs["g.x"]) < RTOL
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("model D\n  final parameter Real k = 1;\n  Real x;\nequation\n  der(x) = -k*x;\nend D;\n"
+     "model M\n  D d(k = 2);\nend M;\n", (8, 7, "'k' is declared final in 'D' and cannot be modified")),
+    ("model D\n  Real x;\nequation\n  der(x) = -x;\nend D;\nmodel M\n  inner D d;\nend M;\n",
+     (7, 3, "'inner' elements are not supported yet")),
+])
+def test_refused_forms_name_their_place(tmp_path, text, expected):
+    path = tmp_path / "F.mdl"
+    path.write_text(text)
+    assert expected in messages(str(path), "M"), messages(str(path), "M")
