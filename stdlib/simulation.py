@@ -23,6 +23,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from . import electric
 from .cycles import Cycle, CycleError, load_cycle
 from .drivers import LowpassDriver, PIDDriver, SmoothDriver, parse_driver
 from .metrics import FUEL_DENSITY, IDLE_FLOW, FuelModel, Summary, summarize
@@ -193,6 +194,8 @@ def run_cycle(module, cycle, driver=None, p=None, w: dict | None = None, Y: dict
                         input_limits={**module.INPUT_LIMITS, **getattr(module, "STATE_LIMITS", {})},
                         fuel=FuelModel(settings.idle_flow, settings.density), driver=desc)
     summary.wall_time = wall
+    if electric.is_electric(module):
+        summary.extra.update(electric.summary_rows(module, result, summary.distance_m))
     return CycleRun(result, summary, cyc, desc, known)
 
 
