@@ -5,7 +5,10 @@ chemical energy is the traction at the wheels plus every loss plus the auxiliari
 from __future__ import annotations
 
 import functools
+import importlib.util
+import json
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -13,7 +16,7 @@ import pytest
 from mdlsim.compiler.pipeline import load
 from mdlsim.stdlib import fastsim_vehicle as fv
 from mdlsim.stdlib.simulation import run_cycle
-from .helpers import model
+from .helpers import ROOT, model
 
 CAR = model("ElectricCar")
 W_NODE = 500.0            # rad/s: a speed node of the loss map
@@ -118,3 +121,63 @@ def test_energy_balance_closes_on_udds():
     d_soc = r["SOC"][0] - r["SOC"][-1]
     assert d_soc == pytest.approx(energy(r["battery.I"]) / (108e6 / V_NOM), rel=1e-4)
     assert 0.05 < r["SOC"][-1] < r["SOC"][0] == pytest.approx(0.95)
+    # the summary's rows: the same balance from the model's own P_traction, P_losses, P_auxiliaries
+    extra = run.summary.extra
+    chem_kwh = e_bat / 3.6e6 / (run.summary.distance_m / 1e5)
+    assert extra["electricity"].startswith(f"{chem_kwh:.3f} kWh/100 km from the battery")
+    residual = float(extra["energy balance"].split("residual ")[1].split()[0])
+    assert abs(residual) < 1e-9
+    assert extra["SOC"].startswith("0.9500 -> ") and extra["limits"].startswith("none reached")
+
+
+def test_us06_asks_for_more_torque_than_the_machine_has_and_the_summary_says_where():
+    run = run_cycle(_module("inverse"), "US06", "smooth:a=0.5", dt=0.1)
+    r, t = run.result, run.result.t
+    w = r["v"] / R_WHEEL * I_R
+    beyond = np.abs(r["machine.tau"]) > 80e3 / np.maximum(w, 80e3 / 254.0) + 1e-9     # the limit by hand
+    assert beyond.any() and np.array_equal(beyond, r["machine.margin"] < 0)
+    assert 45.0 < t[beyond].min() < 55.0                             # from the first hard acceleration on
+    assert "machine.margin below 0" in run.summary.extra["limits"]
+    assert any(s.input == "tau_req" and s.kind == "above max" for s in run.summary.stretches)   # 254 N.m
+
+
+# ---------------------------------------------------------------- side by side with FASTSim
+FASTSIM_CYCLES = ("UDDS", "HWFET", "WLTC")
+RECORDED = ROOT / "bench" / "results" / "fastsim_ev.json"
+#: issue 19's goal where the two models describe the same physics (the energy at the battery's
+#: terminals: road load, wheels, reduction, machine, auxiliaries); the chemical energy differs by
+#: the batteries' models (docs/electric_car.md)
+SAME_PHYSICS = 0.03
+#: FASTSim with its machine table interpolated as ours: what is left is the cycle's discretisation
+SAME_TABLE = 0.01
+
+
+def _fastsim_figures() -> tuple[dict, str]:
+    """FASTSim's figures for the Leaf on the three cycles: computed by FASTSim now where it is
+    installed (the bench extra), else those it computed in the last bench run (bench_fastsim_ev.py)."""
+    if importlib.util.find_spec("fastsim") is None:
+        return json.loads(RECORDED.read_text()), "recorded"
+    sys.path.insert(0, str(ROOT / "bench"))
+    from bench_fastsim_ev import fastsim_run
+    return {c: {"fastsim": fastsim_run(c, 0), "fastsim_linear": fastsim_run(c, 0, linear_map=True)}
+            for c in FASTSIM_CYCLES}, "computed"
+
+
+def test_energy_within_3_percent_of_fastsim_where_the_physics_is_the_same():
+    sys.path.insert(0, str(ROOT / "bench"))
+    from bench_fastsim_ev import our_run
+
+    figures, how = _fastsim_figures()
+    inv = _module("inverse")
+    for cycle in FASTSIM_CYCLES:
+        fs, lin = figures[cycle]["fastsim"], figures[cycle]["fastsim_linear"]
+        ours = our_run(inv, cycle, 0)
+        assert ours["distance_m"] == pytest.approx(fs["distance_m"], rel=1e-3), cycle
+        terminal = fv.per_100km(ours["terminal_j"], ours["distance_m"])
+        reference, same_table = (fv.per_100km(r["terminal_j"], r["distance_m"]) for r in (fs, lin))
+        assert terminal == pytest.approx(reference, rel=SAME_PHYSICS), (cycle, how)
+        assert terminal == pytest.approx(same_table, rel=SAME_TABLE), (cycle, how)
+        # the chemical energy: ours lower by the batteries' losses and FASTSim's lower-node table
+        explained = (fs["battery_loss_j"] - ours["battery_loss_j"] + fs["machine_loss_j"] - lin["machine_loss_j"])
+        assert ours["chemical_j"] + explained == pytest.approx(fs["chemical_j"], rel=SAME_TABLE), (cycle, how)
+        assert ours["soc_end"] == pytest.approx(fs["soc_end"], abs=0.003), (cycle, how)
