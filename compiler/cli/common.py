@@ -3,6 +3,7 @@ one command takes (``--path``, the inverse interface, the run on a drive cycle) 
 from __future__ import annotations
 
 import argparse
+import os
 
 from mdlsim.stdlib.cycles import CYCLE_NAMES, Cycle, CycleError, load_cycle
 
@@ -19,13 +20,19 @@ G_PER_S = 1e-3                           # --idle-flow is in g/s, the runs take 
 #: scipy's solve_ivp methods (either run takes them: forward runs the model, inverse runs stable
 #: zero dynamics)
 SCIPY_METHODS = ("LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF")
-#: --solver values of forward runs besides scipy's: the compiled integrator (numba)
-FORWARD_SOLVERS = SCIPY_METHODS + ("compiled", "compiled:auto", "compiled:dopri5", "compiled:rodas4")
-#: --solver values of inverse runs: BDF2 (the default; "lsoda", the forward default, means it too),
-#: the Picard iteration, the numba flavour, the NumPy passes only, or a scipy method
-INVERSE_SOLVERS = ("bdf2", "lsoda", "picard", "compiled", "numpy") + SCIPY_METHODS[1:]
+#: the default --solver: forward runs on the compiled integrator wherever it applies (else LSODA,
+#: saying why), inverse runs on their default (BDF2 for stable zero dynamics)
+AUTO_SOLVER = "auto"
+#: the environment variable that sets another default --solver
+SOLVER_VARIABLE = "MDLSIM_SOLVER"
+#: --solver values of forward runs besides scipy's: auto, the compiled integrator (numba)
+FORWARD_SOLVERS = (AUTO_SOLVER,) + SCIPY_METHODS + ("compiled", "compiled:auto", "compiled:dopri5",
+                                                    "compiled:rodas4")
+#: --solver values of inverse runs: BDF2 (the default; "auto" and "lsoda" mean it too), the Picard
+#: iteration, the numba flavour, the NumPy passes only, or a scipy method
+INVERSE_SOLVERS = (AUTO_SOLVER, "bdf2", "lsoda", "picard", "compiled", "numpy") + SCIPY_METHODS[1:]
 #: inverse --solver values that mean the default (no ``method``)
-_INVERSE_DEFAULT_SOLVERS = ("lsoda", "bdf2")
+_INVERSE_DEFAULT_SOLVERS = (AUTO_SOLVER, "lsoda", "bdf2")
 
 #: the environment variables every command reads (``mdlc --help`` and the README list them)
 ENVIRONMENT = """\
@@ -37,6 +44,8 @@ environment variables:
   XDG_CACHE_HOME   the user's cache folder, where MDLSIM_CACHE is not set
   NUMBA_CACHE_DIR  where numba keeps the compiled integrator and model functions (default: the
                    __pycache__ folders next to them)
+  MDLSIM_SOLVER    the default --solver (default: auto, the compiled integrator wherever it
+                   applies; e.g. LSODA to keep to scipy's)
 """
 
 
@@ -157,6 +166,16 @@ def compile_options(args: argparse.Namespace) -> Options:
     return Options(model=getattr(args, "model", None), inputs=names(getattr(args, "inputs", None)),
                    outputs=names(getattr(args, "outputs", None)), eta=names(getattr(args, "eta", None)),
                    paths=tuple(args.path), at=tuple(sorted(assignments(getattr(args, "at", None), "--at").items())))
+
+
+def default_solver() -> str:
+    """The default ``--solver``: ``$MDLSIM_SOLVER``, else ``auto``."""
+    return os.environ.get(SOLVER_VARIABLE, "").strip() or AUTO_SOLVER
+
+
+def add_solver(p: argparse.ArgumentParser, text: str) -> None:
+    """``--solver``, its default ``default_solver()`` (``auto`` unless ``$MDLSIM_SOLVER`` says)."""
+    p.add_argument("--solver", default=default_solver(), metavar="METHOD", help=text)
 
 
 def solver_of(text: str, mode: str) -> str:

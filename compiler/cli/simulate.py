@@ -21,7 +21,7 @@ from mdlsim.stdlib.simulation import AUTO_DRIVER, MAX_POINTS, CycleRun, first_no
 from ..pipeline import load
 from . import signals
 from .common import (EXIT_INFEASIBLE, EXIT_OK, G_PER_S, UsageError, add_cycle, add_fuel, add_grid, add_interface,
-                     assignments, compile_options, cycle_of, describe, solver_of, solver_options)
+                     add_solver, assignments, compile_options, cycle_of, describe, solver_of, solver_options)
 
 DESCRIPTION = """\
 Simulate a model over a drive cycle: inverse (the cycle, smoothed by a driver, prescribes the
@@ -53,11 +53,10 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="inverse run without a cycle: CSV with t and each prescribed output (and optionally "
                         "its derivatives as der(y), der(der(y)), ...)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter value")
-    p.add_argument("--solver", default="LSODA", metavar="METHOD",
-                   help="forward runs: scipy's LSODA (default), RK45, BDF, Radau, ..., or 'compiled' "
-                        "(numba, pip install mdlsim[fast]); inverse runs: 'bdf2' (default) or a scipy "
-                        "method for stable zero dynamics, or 'compiled' (numba: the algebraic loop or BDF2 "
-                        "step by step)")
+    add_solver(p, "forward runs: 'auto' (default: the compiled integrator, numba, wherever it applies, "
+                  "else LSODA, saying why), scipy's LSODA, RK45, BDF, Radau, ..., or 'compiled' "
+                  "(compiled:dopri5, compiled:rodas4); inverse runs: 'auto' = 'bdf2' for stable zero "
+                  "dynamics, a scipy method, or 'compiled' (numba: the algebraic loop or BDF2 step by step)")
     add_grid(p)
     add_fuel(p)
     p.add_argument("--csv", metavar="OUT.csv",

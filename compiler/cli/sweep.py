@@ -18,7 +18,7 @@ from mdlsim.stdlib.sweep import METRICS, ParamSpace, SweepError, sweep
 
 from ..pipeline import load
 from .common import (EXIT_OK, G_PER_S, UsageError, add_cycle, add_fuel, add_grid, add_interface, assignments,
-                     compile_options, cycle_of, describe, solver_of, solver_options)
+                     add_solver, compile_options, cycle_of, describe, solver_of, solver_options)
 
 DESCRIPTION = ("Simulate a model over a drive cycle for every combination of the --param values (their "
                "Cartesian product; the first --param varies slowest) and write one row per parameter set: the "
@@ -42,9 +42,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mode", choices=("inverse", "forward"), default="inverse")
     p.add_argument("--driver", metavar="SPEC",
                    help="smooth:a=5 | lowpass:tau=2 (inverse) or pid:kp=...,ki=... (forward)")
-    p.add_argument("--solver", default="LSODA", metavar="METHOD",
-                   help="as for mdlc simulate: forward runs LSODA (default), RK45, BDF, Radau, ... or 'compiled'; "
-                        "inverse runs 'bdf2' (default) or a scipy method for stable zero dynamics")
+    add_solver(p, "as for mdlc simulate: forward runs 'auto' (default: compiled wherever it applies), LSODA, "
+                  "RK45, BDF, Radau, ... or 'compiled'; inverse runs 'bdf2' (= auto) or a scipy method for "
+                  "stable zero dynamics")
     add_grid(p)
     p.add_argument("--schedule", choices=("auto", "fixed"), default="auto",
                    help="with the shift strategy and swept ratios or wheel radius: one schedule per "

@@ -1,9 +1,9 @@
 """Forward simulation: the choice of integrator for one run.
 
-``method="compiled..."`` runs the compiled integrator (:mod:`.forward_compiled`) where it can
-(numba installed, a module with a compiled flavour, tabulated inputs or a PID driver); elsewhere,
-and for every other method, the scipy integrator (:mod:`.forward_scipy`) runs, and
-``result.stats["method"]`` says why the compiled one did not. A batch of parameter sets runs
+``method="compiled..."`` (and ``"auto"``) runs the compiled integrator (:mod:`.forward_compiled`)
+where it can (numba installed, a module with a compiled flavour, tabulated inputs or a PID
+driver); elsewhere, and for every other method, the scipy integrator (:mod:`.forward_scipy`) runs,
+and ``result.stats["method"]`` says why the compiled one did not. A batch of parameter sets runs
 one set after the other.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 from ..common import SimulationError
 from . import forward_compiled, forward_scipy
 from .calls import batch_size, check_grid
-from .forward_problem import ForwardOptions, ForwardProblem, prepare_forward, undefined_with
+from .forward_problem import AUTO, ForwardOptions, ForwardProblem, prepare_forward, undefined_with
 from .result import Result, stack_results
 
 
@@ -34,7 +34,7 @@ def _simulate(module, t: np.ndarray, u, p, x0, w, options: ForwardOptions) -> Re
     started = _time.perf_counter()
     if batch_size(module.parameters(p)) is not None:
         return _batch(module, t, u, p, x0, w, options)
-    if options.compiled:
+    if options.compiled and options.method != AUTO:
         forward_compiled.kernel_of(options.method)      # an unknown kernel is an error before the run
     problem = prepare_forward(module, t, u, p, x0, w, options)
     if not options.compiled:
@@ -48,6 +48,8 @@ def _simulate(module, t: np.ndarray, u, p, x0, w, options: ForwardOptions) -> Re
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             reason = f"numba could not compile the model ({first})"
         else:                                # wall_time: the whole call but the compile
+            if problem.options.method == AUTO:
+                problem = problem._replace(options=problem.options._replace(method="compiled"))
             return forward_compiled.simulate(problem, functions, compile_time,
                                              started + _time.perf_counter() - compiling)
     return _scipy_instead(problem, reason, started)
@@ -57,7 +59,8 @@ def _scipy_instead(problem: ForwardProblem, reason: str, started: float) -> Resu
     """The run on the scipy integrator (LSODA) where the compiled one cannot run, saying why."""
     lsoda = problem._replace(options=problem.options._replace(method="LSODA"))
     result = forward_scipy.simulate(lsoda, started)
-    result.stats["method"] = f"LSODA (the compiled path is not used: {reason})"
+    auto = problem.options.method == AUTO
+    result.stats["method"] = f"LSODA ({'auto: ' if auto else ''}the compiled path is not used: {reason})"
     return result
 
 

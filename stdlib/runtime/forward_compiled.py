@@ -24,7 +24,7 @@ import numpy as np
 
 from ..common import SimulationError
 from .forward_problem import ForwardProblem, bad_states, forward_result
-from .jit import COMPILE_LOCK, NO_NUMBA, disk_cache, numba_available
+from .jit import COMPILE_LOCK, NO_NUMBA, announced, disk_cache, numba_available
 from .result import Result
 
 KERNELS = {"rodas4": 0, "dopri5": 1, "auto": 2}
@@ -78,7 +78,8 @@ def kernel():
     """The compiled integrator (imported, i.e. compiled or loaded from numba's cache, once)."""
     if "integrate" not in _KERNEL:
         started = _time.perf_counter()
-        from . import forward_kernel as k
+        with announced("the compiled forward integrator"):
+            from . import forward_kernel as k
         _KERNEL["module"] = k
         _KERNEL["integrate"] = k.integrate
         _KERNEL["compile_time"] = _time.perf_counter() - started
@@ -102,9 +103,10 @@ def compile_module(module):
         k = _KERNEL["module"]
         sigs = (k.SIG_RHS, k.SIG_RHS, k.SIG_JAC, k.SIG_CROSS, k.SIG_MODES)
         funcs = []
-        for name, sig in zip(_NUMBA_FUNCTIONS, sigs):
-            py = getattr(module, name)
-            funcs.append(njit(sig, cache=disk_cache(py))(py))
+        with announced(f"the functions of {getattr(module, 'MODEL', 'the model')}"):
+            for name, sig in zip(_NUMBA_FUNCTIONS, sigs):
+                py = getattr(module, name)
+                funcs.append(njit(sig, cache=disk_cache(py))(py))
         entry = tuple(funcs)
         _COMPILED[module] = entry
         return entry, _time.perf_counter() - started

@@ -21,15 +21,19 @@ from .signals import TabulatedSignal, known_signals
 ATOL_FRACTION = 1e-2
 #: the smallest state scale of the default absolute tolerance
 ATOL_FLOOR = 1e-12
+#: the method that picks the compiled integrator where it applies, else LSODA
+AUTO = "auto"
 
 
 class ForwardOptions(NamedTuple):
     """How ``simulate_forward`` integrates. ``method``: a scipy ``solve_ivp`` method (``"LSODA"``,
     ``"BDF"``, ``"Radau"``, ``"RK45"``, ...) or ``"compiled"`` (DOPRI5 switching to RODAS4 where
-    stiff), ``"compiled:rodas4"``, ``"compiled:dopri5"``; ``rtol``, ``atol`` (default: rtol·1e-2
-    of each state's scale, max(|x0|, NOMINAL)); ``max_step``; ``max_events`` (more is an error);
-    ``progress(t)``, called as the run goes. The compiled integrator's own: ``first_step`` (None:
-    estimated), ``event_tol`` (switching times, relative to max(1, |t|)), ``max_steps``,
+    stiff), ``"compiled:rodas4"``, ``"compiled:dopri5"``, or ``"auto"``: the compiled integrator
+    wherever it can run the problem, else LSODA (``result.stats["method"]`` says why); ``rtol``,
+    ``atol`` (default: rtol·1e-2 of each state's scale, max(|x0|, NOMINAL)); ``max_step``;
+    ``max_events`` (more is an error); ``progress(t)``, called as the run goes. The compiled
+    integrator's own: ``first_step`` (None: estimated), ``event_tol`` (switching times, relative
+    to max(1, |t|)), ``max_steps``,
     ``snap_to_samples`` (end steps on the grid samples, where tabulated inputs kink) and
     ``check_dense`` (h·ρ above which a RODAS4 step's interpolant is checked, and grid points
     inside the step computed by RODAS4 steps when it fails; ``math.inf``: never)."""
@@ -58,7 +62,8 @@ class ForwardOptions(NamedTuple):
     @property
     def compiled(self) -> bool:
         """Whether the compiled integrator is asked for."""
-        return isinstance(self.method, str) and (self.method == "compiled" or self.method.startswith("compiled:"))
+        method = self.method
+        return isinstance(method, str) and (method in ("compiled", AUTO) or method.startswith("compiled:"))
 
 
 class ForwardProblem(NamedTuple):

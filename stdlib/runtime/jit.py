@@ -1,18 +1,43 @@
 """numba, where it is installed: compiling a generated module's functions, once, under a lock.
 
-numba is optional (``pip install mdlsim[fast]``); without it every compiled path says so and the
+numba is installed with mdlsim; where it cannot be imported, every compiled path says so and the
 NumPy or scipy path runs. numba caches a compiled function on disk by its source file, so a
-module imported from text without a file is compiled in every process.
+module imported from text without a file is compiled in every process. A compile that takes
+long (the first, before numba's cache holds it) is announced on stderr (``announced``).
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 import threading
 from typing import Callable
 
 #: one compile at a time: threads of a sweep share a module and its compiled functions
 COMPILE_LOCK = threading.RLock()
-NO_NUMBA = "numba is not installed (pip install mdlsim[fast])"
+NO_NUMBA = "numba cannot be imported (pip install numba)"
+#: seconds after which a compile still running is announced: a first compile takes a minute or so,
+#: a load from numba's cache a few seconds at most, even on a busy machine
+COMPILE_NOTICE_AFTER = 10.0
+
+
+def _say_compiling(what: str) -> None:
+    sys.stderr.write(f"mdlsim: numba is compiling {what} (a first run: a minute or so, once; later runs "
+                     "load it from numba's cache)\n")
+    sys.stderr.flush()
+
+
+@contextlib.contextmanager
+def announced(what: str, after: float = COMPILE_NOTICE_AFTER):
+    """Say on stderr that numba is compiling ``what`` if the block lasts over ``after`` seconds
+    (a first compile does; a load from numba's cache does not), once per block."""
+    timer = threading.Timer(after, _say_compiling, args=(what,))
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
 
 
 def numba_available() -> bool:
@@ -48,8 +73,9 @@ def jit_call(entry: dict, key: str, py, call: Callable, signature=None) -> tuple
             return False, None
         from numba import njit
         try:
-            fn = njit(*(() if signature is None else (signature,)), cache=disk_cache(py), error_model="numpy")(py)
-            out = call(fn)
+            with announced(f"a compiled inverse function ({py.__name__})"):
+                fn = njit(*(() if signature is None else (signature,)), cache=disk_cache(py), error_model="numpy")(py)
+                out = call(fn)
         except Exception:            # a numba typing error: the NumPy passes stay
             entry[key] = False
             return False, None

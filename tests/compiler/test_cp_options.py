@@ -35,8 +35,8 @@ def _usage(cli, *argv) -> str:
 
 
 @pytest.mark.parametrize("argv, expected", [
-    (("--mode", "inverse", "--solver", "FOO"), "--solver FOO: not a solver of inverse runs (they take: bdf2,"),
-    (("--mode", "forward", "--solver", "bdf2"), "--solver bdf2: not a solver of forward runs (they take: LSODA,"),
+    (("--mode", "inverse", "--solver", "FOO"), "--solver FOO: not a solver of inverse runs (they take: auto, bdf2,"),
+    (("--mode", "forward", "--solver", "bdf2"), "--solver bdf2: not a solver of forward runs (they take: auto, LSODA,"),
     (("--mode", "both", "--solver", "picard"), "--solver picard: not a solver of forward runs"),
     (("--mode", "both", "--driver", "smooth:a=2", "--driver", "lowpass:tau=2"),
      "--driver lowpass:tau=2: a second smoothing driver (the first is smooth:a=2); give one driver per run"),

@@ -121,6 +121,7 @@ def test_documented_command_runs(tmp_path, doc, command):
     env = dict(os.environ, MDLSIM_CACHE=os.environ.get("MDLSIM_CACHE", str(tmp_path / "cache")),
                PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
     env.pop("MDLPATH", None)
+    env.pop("MDLSIM_SOLVER", None)                   # the default solver, as a user has it
     proc = subprocess.run(["bash", "-c", f"set -o pipefail; {line}"], cwd=work, env=env, capture_output=True,
                           text=True, timeout=TIMEOUT_S)
     assert "Traceback" not in proc.stderr

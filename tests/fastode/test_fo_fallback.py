@@ -32,8 +32,8 @@ def test_without_numba_falls_back(monkeypatch):
     monkeypatch.setattr(forward_compiled, "numba_available", lambda: False)
     mod = mdl_model("Switch")
     res = mod.simulate(T, None, method="compiled", rtol=1e-8)
-    assert res.stats["method"] == ("LSODA (the compiled path is not used: numba is not installed "
-                                   "(pip install mdlsim[fast]))")
+    assert res.stats["method"] == ("LSODA (the compiled path is not used: numba cannot be imported "
+                                   "(pip install numba))")
     assert np.array_equal(res.x, _lsoda(mod, None).x)
     assert res.stats["events"] == 1
 
@@ -99,5 +99,5 @@ def test_a_process_without_numba(tmp_path):
                          timeout=120)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.strip().splitlines()
-    assert lines[0] == "LSODA (the compiled path is not used: numba is not installed (pip install mdlsim[fast]))"
+    assert lines[0] == "LSODA (the compiled path is not used: numba cannot be imported (pip install numba))"
     assert lines[1] == "False"
