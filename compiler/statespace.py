@@ -103,11 +103,15 @@ def _resolve_interface(st: StructuredModel, inputs, outputs, source: str):
     if inv is not None:
         for fieldname, name, span in inv.name_spans:
             spans[(fieldname, name)] = span
+            for element in whole_arrays((name,), st.variables):
+                spans.setdefault((fieldname, element), span)
+    inputs = None if inputs is None else whole_arrays(inputs, st.variables)
+    outputs = None if outputs is None else whole_arrays(outputs, st.variables)
     if inputs is None and inv is not None and inv.inputs is not None:
-        inputs = inv.inputs
+        inputs = whole_arrays(inv.inputs, st.variables)
         check(inputs, st.inputs, "an input", lambda n: spans.get(("inputs", n)))
     if outputs is None and inv is not None and inv.outputs is not None:
-        outputs = inv.outputs
+        outputs = whole_arrays(inv.outputs, st.variables)
         check(outputs, st.outputs, "an output", lambda n: spans.get(("outputs", n)))
     inputs = tuple(inputs) if inputs is not None else tuple(n for n in st.inputs if n not in st.discrete)
     outputs = tuple(outputs) if outputs is not None else st.outputs
@@ -120,6 +124,17 @@ def _resolve_interface(st: StructuredModel, inputs, outputs, source: str):
     return inputs, outputs
 
 
+def whole_arrays(names, variables) -> tuple[str, ...]:
+    """``names`` with each name of a whole array (``T``, not a variable itself) replaced by its
+    elements in declaration order (``T[1]``, ``T[2]``, ...)."""
+    out: list[str] = []
+    for name in names:
+        elements = [] if name in variables else [v for v in variables if v.startswith(name + "[")
+                                                 and "." not in v[len(name):].split("]", 1)[-1][:1]]
+        out += elements or [name]
+    return tuple(out)
+
+
 def to_statespace(st: StructuredModel, inputs=None, outputs=None, eta=None,
                   source: str = "inverse annotation") -> StateSpace:
     """Build the explicit state-space form of a structured model."""
@@ -127,6 +142,7 @@ def to_statespace(st: StructuredModel, inputs=None, outputs=None, eta=None,
     interface = _interface(st, inputs, outputs, source)
     hybrid, watched = hybrid_space(st)
     eta_hint = tuple(eta) if eta is not None else (st.inverse.eta if st.inverse is not None else None)
+    eta_hint = None if eta_hint is None else whole_arrays(eta_hint, st.variables)
     eta_source = ("command line" if eta is not None else "inverse annotation") if eta_hint else ""
     return StateSpace(
         name=st.name, file=st.file, description=st.description, interface=interface,

@@ -1,7 +1,8 @@
 """The inverse annotation of a class, read into an ``InverseSpec``.
 
 ``annotation(inverse(inputs={u}, outputs={y}, eta={z}))`` names the inputs to solve for, the
-outputs that are prescribed and the zero-dynamics coordinates; each field is optional.
+outputs that are prescribed and the zero-dynamics coordinates; each field is optional. A name may
+be an array element (``T[3]``) or a whole array (``T``: all its elements, in order).
 """
 from __future__ import annotations
 
@@ -57,9 +58,23 @@ def _field_names(sub: ast.Modification, report: Report) -> list[tuple[str, ast.S
         return None
     names = []
     for element in value.elements:
-        if isinstance(element, ast.ComponentRef) and not element.has_subscripts:
-            names.append((element.dotted, element.span))
+        name = _element_name(element) if isinstance(element, ast.ComponentRef) else None
+        if name is not None:
+            names.append((name, element.span))
         else:
             report(f"inverse annotation field '{sub.name}' must list variable names, not expressions",
                    getattr(element, "span", sub.span))
     return names
+
+
+def _element_name(ref: ast.ComponentRef) -> str | None:
+    """The flat name a reference stands for: ``v``, ``engine.omega``, an array element with integer
+    subscripts ``T[3]``, ``A[2,3]``, ``r[2].v`` (a whole array ``T`` stands for all its elements);
+    None for other subscripts."""
+    parts = []
+    for part in ref.parts:
+        subs = part.subscripts
+        if not all(isinstance(s, ast.Number) and s.is_integer for s in subs):
+            return None
+        parts.append(part.name + (f"[{','.join(s.text for s in subs)}]" if subs else ""))
+    return ".".join(parts)
