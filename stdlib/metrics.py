@@ -24,7 +24,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from .cycles import as_signal
-from .runtime.feasibility import BETA_SINGULAR, PSI_UNSOLVABLE, limit_tolerance
+from .runtime.feasibility import BETA_SINGULAR, PSI_UNSOLVABLE, limit_tolerance, signal_magnitude
 
 __all__ = ["distance", "distance_km", "TrackingError", "fuel_consumption", "fuel_mass", "tracking_error",
            "tolerance_band", "time_outside_band", "infeasible_stretches", "Stretch", "summarize", "Summary",
@@ -258,8 +258,10 @@ def infeasible_stretches(t, u, name: str, lo=None, hi=None) -> list[Stretch]:
     t = np.asarray(t, dtype=float)
     u = np.asarray(u, dtype=float)
     found: list[tuple[float, Stretch]] = []
-    for limit, kind, mask in ((hi, "above max", None if hi is None else u > hi + limit_tolerance(u, hi)),
-                              (lo, "below min", None if lo is None else u < lo - limit_tolerance(u, lo))):
+    mag = signal_magnitude(u)
+    above = None if hi is None else u > hi + limit_tolerance(u, hi, magnitude=mag)
+    below = None if lo is None else u < lo - limit_tolerance(u, lo, magnitude=mag)
+    for limit, kind, mask in ((hi, "above max", above), (lo, "below min", below)):
         if mask is None or not mask.any():
             continue
         edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))

@@ -37,10 +37,16 @@ class Feasibility(NamedTuple):
         return (self.reason == PSI_UNSOLVABLE) | (self.reason == BETA_SINGULAR)
 
 
-def limit_tolerance(u, limit, axis=-1):
+def signal_magnitude(u, axis=-1):
+    """A signal's magnitude: the largest |u| (NaN ignored) along ``axis``."""
+    return np.nanmax(np.abs(np.asarray(u, dtype=float)), axis=axis, initial=0.0)
+
+
+def limit_tolerance(u, limit, axis=-1, magnitude=None):
     """How far beyond a limit is still rounding: ``LIMIT_RTOL`` × the larger of |limit| and the
-    signal's magnitude (a throttle area of -1e-18 m² at standstill is 0, not infeasible)."""
-    mag = np.nanmax(np.abs(np.asarray(u, dtype=float)), axis=axis, initial=0.0)
+    signal's magnitude (a throttle area of -1e-18 m² at standstill is 0, not infeasible);
+    ``magnitude``: :func:`signal_magnitude` of ``u`` where the caller has it."""
+    mag = signal_magnitude(u, axis) if magnitude is None else magnitude
     return LIMIT_RTOL * np.maximum(abs(float(limit)), mag)
 
 
@@ -51,11 +57,12 @@ def _beyond_limits(module, u: np.ndarray) -> np.ndarray:
     for k, name in enumerate(module.INPUTS):
         lo, hi = limits.get(name, (None, None))
         row = u[k]
+        mag = signal_magnitude(row) if (lo, hi) != (None, None) else None
         with np.errstate(invalid="ignore"):
             if hi is not None:
-                out |= row > hi + limit_tolerance(row, hi)[..., None]
+                out |= row > hi + limit_tolerance(row, hi, magnitude=mag)[..., None]
             if lo is not None:
-                out |= row < lo - limit_tolerance(row, lo)[..., None]
+                out |= row < lo - limit_tolerance(row, lo, magnitude=mag)[..., None]
     return out
 
 

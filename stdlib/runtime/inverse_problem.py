@@ -65,14 +65,9 @@ class InverseProblem(NamedTuple):
     W: tuple
     options: InverseOptions
     guess: dict                         # the Newton warm starts of this run
-
-    @property
-    def one_set(self) -> tuple | None:
-        """The parameters as one set of scalars where the compiled flavours apply (one set, or a
-        batch of one), else None."""
-        if self.n_batch is None:
-            return self.P0
-        return one_set(self.P0) if self.n_batch == 1 else None
+    #: the parameters as one set of scalars where the compiled flavours apply (one set, or a
+    #: batch of one), else None
+    one_set: tuple | None = None
 
 
 def prepare_inverse(module, t, Y, p, w, options: InverseOptions) -> InverseProblem:
@@ -86,7 +81,8 @@ def prepare_inverse(module, t, Y, p, w, options: InverseOptions) -> InverseProbl
     n_batch = batch_size(P0)
     W = tuple(np.broadcast_to(v, t.shape) if np.ndim(v) else v for v in known_values(module, w))
     return InverseProblem(module=module, t=t, Yt=Yt, P0=P0, P=align_batch(P0, 2) if n_batch is not None else P0,
-                          n_batch=n_batch, W=W, options=options, guess={})
+                          n_batch=n_batch, W=W, options=options, guess={},
+                          one_set=P0 if n_batch is None else (one_set(P0) if n_batch == 1 else None))
 
 
 def states_and_inputs(problem: InverseProblem, eta) -> tuple:

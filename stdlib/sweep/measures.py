@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..metrics import limit_tolerance, saturated_stretches, trapezoid_rows, unsolved_points
+from ..metrics import limit_tolerance, saturated_stretches, signal_magnitude, trapezoid_rows, unsolved_points
 from .context import Context
 from .space import SweepError
 
@@ -96,10 +96,11 @@ def _infeasible(ctx: Context, result, v: np.ndarray) -> tuple[np.ndarray, np.nda
             u = np.asarray(result[name], dtype=float).reshape(n, N)
         except KeyError:
             continue
+        mag = signal_magnitude(u, axis=1)
         for limit, above in ((hi, True), (lo, False)):
             if limit is None:
                 continue
-            found = _beyond(t, u, limit, above)
+            found = _beyond(t, u, (limit, limit_tolerance(u, limit, axis=1, magnitude=mag)), above)
             if found is not None:
                 rows.append(found[0])
                 starts.append(found[1])
@@ -121,18 +122,20 @@ def _infeasible(ctx: Context, result, v: np.ndarray) -> tuple[np.ndarray, np.nda
     return np.bincount(r, minlength=n), np.bincount(r[order], weights=d[order], minlength=n)
 
 
-def _beyond(t: np.ndarray, u: np.ndarray, limit: float, above: bool):
-    """``(row, start time, duration)`` of every stretch where ``u`` (rows, N) is beyond ``limit``
-    (by more than metrics.limit_tolerance), None where there is none."""
+def _beyond(t: np.ndarray, u: np.ndarray, limit: tuple, above: bool):
+    """``(row, start time, duration)`` of every stretch where ``u`` (rows, N) is beyond the limit
+    of ``limit = (value, tolerance per row)`` (by more than metrics.limit_tolerance), None where
+    there is none."""
     n, N = u.shape
-    padded = np.zeros((n, N + 2), dtype=np.int8)
-    inner = padded[:, 1:-1].view(bool)
-    tol = limit_tolerance(u, limit, axis=1)[:, None]     # as metrics.infeasible_stretches
-    np.greater(u, limit + tol, out=inner) if above else np.less(u, limit - tol, out=inner)
+    value, tol = limit
+    padded = np.zeros((n, N + 2), dtype=bool)
+    inner = padded[:, 1:-1]
+    tol = tol[:, None]                                    # as metrics.infeasible_stretches
+    np.greater(u, value + tol, out=inner) if above else np.less(u, value - tol, out=inner)
     if not inner.any():
         return None
-    # row-major nonzeros of the edges alternate: a stretch's start, the sample after its end
-    r, c = np.nonzero(np.diff(padded, axis=1))
+    # row-major changes of the padded mask alternate: a stretch's start, the sample after its end
+    r, c = np.divmod(np.flatnonzero(padded[:, 1:] != padded[:, :-1]), N + 1)
     return r[0::2], t[c[0::2]], t[c[1::2] - 1] - t[c[0::2]]
 
 
