@@ -34,20 +34,23 @@ LEAF_PEAK_TORQUE = 254.0
 #: the pack's nominal voltage, V (96 cells in series); the energy figures do not depend on it:
 #: the resistance is derived from FASTSim's efficiency, R ∝ V²
 LEAF_NOMINAL_VOLTAGE = 360.0
+#: the 2016 Leaf's top motor speed, rad/s (Nissan's specification: 10,390 rpm)
+LEAF_TOP_SPEED = 10390.0 * 2.0 * np.pi / 60.0
+#: an assumption, not FASTSim's (its file gives no battery mass): the pack's specific energy,
+#: 0.1 kWh/kg, for the mass of other battery sizes than the file's (the sweep of docs/ev_sweep.md)
+PACK_SPECIFIC_ENERGY = 0.1 * 3.6e6
 #: FASTSim 3.1's air density, kg/m³: ``fastsim.Air.get_density()`` at its default ambient (22 °C at
 #: 180 m, NASA's standard atmosphere), what its drag power is computed with (its history reports
 #: 1.2 kg/m³, the drag power is 0.97737 of that density's)
 FASTSIM_AIR_DENSITY = 1.1728476932776806
 #: FASTSim's gravitational acceleration, m/s²
 FASTSIM_GRAVITY = 9.81
-#: the battery's resistance is the one whose loss at this discharge rate (1/h: the whole capacity
-#: in one hour) is FASTSim's constant efficiency's
-REFERENCE_C_RATE_PER_S = 1.0 / 3600.0
-#: the machine's speed range of the loss map, rad/s (the Leaf's top speed is below 900 rad/s)
-MAP_SPEED_MAX = 1000.0
+#: the machine's speed range of the loss map, rad/s (beyond the Leaf's top speed)
+MAP_SPEED_MAX = 1100.0
 #: nodes of the loss map on each axis (the loss has a kink where the power is 0, and FASTSim's
 #: efficiency table kinks along hyperbolas w tau = const: the spline's error shrinks with the step)
-MAP_NODES = 81
+MAP_SPEED_NODES = 89
+MAP_TORQUE_NODES = 81
 
 
 def read_vehicle(path: str | Path = LEAF_FILE) -> dict:
@@ -88,22 +91,21 @@ def bev_parameters(veh: dict) -> dict:
     """ElectricCar's parameters from FASTSim's vehicle ``veh`` (see the module docstring)."""
     bev, chassis = _bev(veh), veh["chassis"]
     res = bev["res"]
-    eta_res = _constant(res["eff_interp"], "battery efficiency")
     capacity_j = float(res["energy_capacity_joules"])
-    p_ref = capacity_j * REFERENCE_C_RATE_PER_S
-    v_nom = LEAF_NOMINAL_VOLTAGE
     return {
-        "m": float(veh["mass_kilograms"]), "r": float(chassis["wheel_radius_meters"]),
+        "m_ref": float(veh["mass_kilograms"]), "r": float(chassis["wheel_radius_meters"]),
         "c_d": float(chassis["drag_coef"]), "A": float(chassis["frontal_area_square_meters"]),
         "c_r": float(chassis["wheel_rr_coef"]), "rho": FASTSIM_AIR_DENSITY, "g": FASTSIM_GRAVITY,
         "J_w": float(chassis["num_wheels"]) * float(chassis["wheel_inertia_kilogram_square_meters"]),
         "i_r": LEAF_REDUCTION_RATIO,
         "eta_r": _constant(bev["transmission"]["eff_interp"], "transmission efficiency"),
-        "tau_max": LEAF_PEAK_TORQUE, "P_max": float(bev["em"]["pwr_out_max_watts"]),
-        "Q": capacity_j / v_nom,
-        # at P_chem = p_ref the loss R I² (I = p_ref / V_oc) is FASTSim's p_ref (1 - eta)
-        "R_b": v_nom**2 * (1.0 - eta_res) / p_ref,
-        "I_max": float(res["pwr_out_max_watts"]) / v_nom,
+        "tau_max": LEAF_PEAK_TORQUE, "P_max": float(bev["em"]["pwr_out_max_watts"]), "w_max": LEAF_TOP_SPEED,
+        # the model derives the capacity E/V_nom, the resistance V_nom² (1 - eta_1C) / (E / 1 h)
+        # (its loss at the one-hour discharge power is FASTSim's constant efficiency's) and the
+        # current limit c_max E / V_nom
+        "E_bat": capacity_j, "E_ref": capacity_j, "V_nom": LEAF_NOMINAL_VOLTAGE,
+        "eta_1C": _constant(res["eff_interp"], "battery efficiency"),
+        "c_max": float(res["pwr_out_max_watts"]) / capacity_j, "e_spec": PACK_SPECIFIC_ENERGY,
         "SOC_min": float(res["min_soc"]), "SOC_max": float(res["max_soc"]),
         "P_aux": float(veh["pwr_aux_base_watts"]),
     }
@@ -123,8 +125,8 @@ def machine_losses(veh: dict, w: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 def map_nodes(params: dict) -> tuple[np.ndarray, np.ndarray]:
     """The loss map's speed and torque nodes: 0 to MAP_SPEED_MAX, -tau_max to tau_max."""
-    return (np.linspace(0.0, MAP_SPEED_MAX, MAP_NODES),
-            np.linspace(-params["tau_max"], params["tau_max"], MAP_NODES))
+    return (np.linspace(0.0, MAP_SPEED_MAX, MAP_SPEED_NODES),
+            np.linspace(-params["tau_max"], params["tau_max"], MAP_TORQUE_NODES))
 
 
 def write_tables(veh: dict, folder: str | Path) -> list[Path]:

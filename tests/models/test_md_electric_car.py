@@ -29,10 +29,10 @@ def _module(mode: str):
     return load(CAR, mode)
 
 
-def _at(tau_req: float, w: float = W_NODE, soc: float = 0.9):
+def _at(tau_req: float, w: float = W_NODE, soc: float = 0.9, p=None):
     """Every variable of the car at machine speed ``w``, SOC ``soc`` and the request ``tau_req``."""
     fwd = _module("forward")
-    r = fwd.simulate(np.array([0.0, 1e-6]), np.full((1, 2), tau_req), x0=[w * R_WHEEL / I_R, soc])
+    r = fwd.simulate(np.array([0.0, 1e-6]), np.full((1, 2), tau_req), p=p, x0=[w * R_WHEEL / I_R, soc])
     return _First(r)
 
 
@@ -46,9 +46,9 @@ class _First:
         return float(self.result[name][0])
 
 
-def _current(p: float) -> float:
+def _current(p: float, r_b: float = R_B) -> float:
     # P = (V_oc - R I) I, the root that goes to P / V_oc as R -> 0
-    return (V_NOM - math.sqrt(V_NOM**2 - 4 * R_B * p)) / (2 * R_B)
+    return (V_NOM - math.sqrt(V_NOM**2 - 4 * r_b * p)) / (2 * r_b)
 
 
 def test_driving_point_by_hand():
@@ -90,11 +90,18 @@ def test_parameters_and_tables_are_fastsims():
     params = fv.bev_parameters(veh)
     defaults = _module("inverse").PARAMETERS
     assert {k: defaults[k] for k in params} == pytest.approx(params, rel=1e-9)
-    assert params["m"] == veh["mass_kilograms"] and params["P_aux"] == veh["pwr_aux_base_watts"]
+    assert params["m_ref"] == veh["mass_kilograms"] and params["P_aux"] == veh["pwr_aux_base_watts"]
     w, tau = fv.map_nodes(params)
     table = np.genfromtxt(model("ElectricCar_machine").replace(".mdl", ".csv"), delimiter=",", skip_header=2)
     assert np.allclose(table[:, 0], w) and np.allclose(table[:, 1:], fv.machine_losses(veh, w[:, None], tau[None, :]),
                                                        rtol=1e-9, atol=1e-6)
+
+
+def test_a_battery_twice_as_large_has_half_the_resistance_and_twice_the_current_limit():
+    r = _at(101.6, p={"E_bat": 216e6})
+    p_bat = 101.6 * W_NODE / (0.95 - 0.01 * 0.035 / 0.2) + P_AUX
+    assert r["battery.I"] == pytest.approx(_current(p_bat, R_B / 2), rel=1e-9)
+    assert r["battery.margin_I"] == pytest.approx(2 * 86e3 / V_NOM - r["battery.I"], rel=1e-9)
 
 
 def test_refuses_a_vehicle_that_is_not_electric():
