@@ -3,8 +3,8 @@
     python docs/experiments/run_all.py            # all (about half an hour on 2 shared cores)
     python docs/experiments/run_all.py sec_7_5    # only the named ones
 
-Writes docs/table_5_1.md, sec_7_3.md, sec_7_4.md, sec_7_5.md, diesel_eigenvalues.md, table_7_1.md
-and their figures under docs/figures/.
+Writes docs/table_5_1.md, sec_7_3.md, sec_7_4.md, sec_7_5.md, diesel_eigenvalues.md, table_7_1.md,
+ev_sweep.md and their figures under docs/figures/.
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import traceback
 
 import _common  # noqa: F401  (sets up paths and the Agg backend)
 
-EXPERIMENTS = ("diesel_eigenvalues", "sec_7_5", "sec_7_3", "table_5_1", "sec_7_4", "table_7_1")
+EXPERIMENTS = ("diesel_eigenvalues", "sec_7_5", "sec_7_3", "table_5_1", "sec_7_4", "table_7_1", "ev_sweep")
 
 
 def main(names=None) -> int:
