@@ -1,4 +1,6 @@
-"""``mdlc check``: parse files, load and resolve every name, collect every diagnostic."""
+"""``mdlc check``: parse files, load and resolve every name, collect every diagnostic; a model meant
+to be simulated as it is (``_closed``) is also analysed as a compile would, so that a model that
+checks compiles."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,6 +11,7 @@ from mdlsim.stdlib import MDL_ROOT
 
 from .flatten import Flattener
 from .ir import FlatModel
+from .statespace import whole_arrays
 from .deep import run_deep
 
 
@@ -39,7 +42,42 @@ def check_class(flattener: Flattener, rc: ResolvedClass) -> FlatModel | None:
         flattener.sink.extend(err)
         return None
     check_inverse(flat, flattener.sink)
+    if _closed(rc, sub) and not flattener.sink.items:
+        check_compiles(flat, flattener.sink)
     return flat
+
+
+def _closed(rc: ResolvedClass, flattener: Flattener) -> bool:
+    """Whether ``rc`` is a model meant to be simulated as it is: a model or block, not partial,
+    not of the shipped library, with no physical connector of its own (one with a flow variable: a
+    component to be connected in another model; Modelica checks such classes for local balance,
+    which is not done here)."""
+    if rc.cls.kind not in ("model", "block", "class") or rc.cls.partial:
+        return False
+    if Path(rc.file).resolve().is_relative_to(Path(MDL_ROOT).resolve()):
+        return False        # the shipped library's classes are components, analysed where a model uses them
+    return not any("." not in name and any(flow for _, flow in members)
+                   for name, (_, members) in flattener.connectors.items())
+
+
+def check_compiles(flat: FlatModel, sink: DiagnosticSink) -> None:
+    """What a compile of a closed model refuses beyond flattening, into ``sink``: its symbolic
+    form (types, functions), its balance and structure, its initial system, its state space and,
+    with an inverse annotation, the inverse problem."""
+    from .initialization import initialize
+    from .inversion import invert
+    from .statespace import to_statespace
+    from .structure import analyse
+    from .symbolic import to_symbolic
+
+    try:
+        structured = analyse(to_symbolic(flat))
+        initialize(structured)
+        space = to_statespace(structured)
+        if flat.inverse is not None:
+            invert(space)
+    except MdlError as err:
+        sink.extend(err)
 
 
 def check_inverse(flat: FlatModel, sink: DiagnosticSink) -> None:
@@ -54,23 +92,32 @@ def check_inverse(flat: FlatModel, sink: DiagnosticSink) -> None:
     unknowns = [v.name for v in flat.variables if not v.is_parameter]
     wanted = {"inputs": ("input", inputs), "outputs": ("output", outputs), "eta": ("variable", unknowns)}
     seen: set[tuple[str, str]] = set()
-    for field, name, span in spec.name_spans:
-        what, pool = wanted[field]
-        if (field, name) in seen:
-            sink.add(f"inverse annotation: '{name}' is listed twice in {field}", span)
-            continue
-        seen.add((field, name))
-        if name in pool:
-            continue
-        var = flat.variable(name)
-        if var is None:
-            sink.add(f"inverse annotation: '{flat.name}' has no variable '{name}'{suggest(name, pool)}", span)
-        elif field == "eta":
-            sink.add(f"inverse annotation: '{name}' is a {var.variability}, not a variable the model "
-                     "solves for, so it cannot be a zero-dynamics coordinate (eta)", span)
-        else:
-            sink.add(f"inverse annotation: '{name}' is not an {what} of '{flat.name}' "
-                     f"(its {field} must be declared '{what} Real {name}'){suggest(name, pool)}", span)
+    declared = {v.name: v for v in flat.variables}
+    for field, written, span in spec.name_spans:
+        for name in whole_arrays((written,), declared):
+            _check_inverse_name(flat, field, name, span, wanted[field], seen, sink)
+
+
+def _check_inverse_name(flat: FlatModel, field: str, name: str, span, wanted: tuple, seen: set,
+                        sink: DiagnosticSink) -> None:
+    """One name of the field ``field`` of the inverse annotation (``wanted``: what it must be, and
+    the names that are)."""
+    what, pool = wanted
+    if (field, name) in seen:
+        sink.add(f"inverse annotation: '{name}' is listed twice in {field}", span)
+        return
+    seen.add((field, name))
+    if name in pool:
+        return
+    var = flat.variable(name)
+    if var is None:
+        sink.add(f"inverse annotation: '{flat.name}' has no variable '{name}'{suggest(name, pool)}", span)
+    elif field == "eta":
+        sink.add(f"inverse annotation: '{name}' is a {var.variability}, not a variable the model "
+                 "solves for, so it cannot be a zero-dynamics coordinate (eta)", span)
+    else:
+        sink.add(f"inverse annotation: '{name}' is not an {what} of '{flat.name}' "
+                 f"(its {field} must be declared '{what} Real {name}'){suggest(name, pool)}", span)
 
 
 def check_files(files, paths=()) -> tuple[list[Diagnostic], list[str]]:
