@@ -131,7 +131,8 @@ def _generate(path: str | Path, mode: str, options: Options) -> tuple[str, Compi
     compiled = analyse_file(path, options)
     origin = Origin(source_hash=compiled.source_hash, version=compiler_version(),
                     regenerate=f"mdlc compile {path} --mode {mode} -o OUT.py",
-                    equations=equation_places(compiled.structured.equations, Path(path)))
+                    equations=equation_places(compiled.structured.equations, Path(path)),
+                    texts=tuple(getattr(eq, "text", "") for eq in compiled.structured.equations))
     if mode == "forward":
         text = generate_forward(compiled.statespace, origin, compiled.initialization)
     else:

@@ -234,7 +234,7 @@ class NonFinite:
 
     def message(self, run: str) -> str:
         prev = "" if self.before is None else f" (it was {self.before:.6g} one point before)"
-        eq = f"; {self.equation}" if self.equation else ""
+        eq = f"; from the equation {self.equation}" if self.equation else ""
         return f"{run}: {self.kind} {self.name} is {self.value} at t = {self.t:g} s{prev}{eq}"
 
 
@@ -260,5 +260,6 @@ def first_nonfinite(result, module=None) -> NonFinite | None:
     series = np.asarray(getattr(result, fld), dtype=float)[row].reshape(-1, result.t.size)
     lane = int(np.argmax(~np.isfinite(series[:, col])))
     before = float(series[lane, col - 1]) if col > 0 else None
-    equation = dict(getattr(module, "EQUATIONS", {}) or {}).get(names[row], "")
+    key = f"der({names[row]})" if kind == "state" else names[row]   # a state: the equation of its derivative
+    equation = dict(getattr(module, "EQUATIONS", {}) or {}).get(key, "")
     return NonFinite(names[row], kind, float(result.t[col]), float(series[lane, col]), before, equation)

@@ -15,7 +15,7 @@ from ..statespace import StateSpace
 from ..symbolic import TIME
 from .emit import BlockEmitter
 from .layout import constant, identifiers
-from .names import Names, comment_text, py_literal
+from .names import COMMENT_CHARS, Names, comment_text, py_literal
 from .printing import Printer
 
 
@@ -85,15 +85,33 @@ class Origin:
     """Where a generated module comes from: the hash of the model's source files, the compiler's
     version, the command that makes the module again, and where each equation of the structured
     model is written (``File.mdl:LINE``, by the index an ``Assignment.source`` holds; empty where
-    it is not known)."""
+    it is not known) and its text as the modeller wrote it (``texts``, by the same index)."""
 
     source_hash: str
     version: str
     regenerate: str
     equations: tuple[str, ...] = ()
+    texts: tuple[str, ...] = ()
 
     def where(self, source: int) -> str:
         return self.equations[source] if 0 <= source < len(self.equations) else ""
+
+    def text(self, source: int) -> str:
+        return self.texts[source] if 0 <= source < len(self.texts) else ""
+
+
+def defining_equations(ss: StateSpace, origin: Origin) -> dict[str, str]:
+    """For each variable an equation of the model assigns (a state's ``der(x)`` included), that
+    equation as written and where (``z = sqrt(w) (Sq.mdl:9)``): what a non-finite value's message
+    names."""
+    out = {}
+    for b in ss.blocks:
+        text = origin.text(b.source) if isinstance(b, Assignment) else ""
+        if text:
+            text = text if len(text) <= COMMENT_CHARS else text[:COMMENT_CHARS] + "..."
+            where = origin.where(b.source)
+            out[str(b.var)] = f"{text} ({where})" if where else text
+    return out
 
 
 def header(kind: str, ss: StateSpace, origin: Origin) -> list[str]:
@@ -242,6 +260,7 @@ def _interface_constants(ss: StateSpace, mode: str, origin: Origin) -> list[str]
         ("PARAMETERS", {n: float(ss.parameter_values[n]) for n in ss.parameters}),
         ("DEPENDENT_PARAMETERS", tuple(n for n, _ in ss.dependent)),
         ("PARAMETER_BINDINGS", {n: str(expr) for n, expr in ss.dependent}),
+        ("EQUATIONS", defining_equations(ss, origin)),
     ]
     return [line for name, value in values for line in constant(name, value)]
 

@@ -199,9 +199,13 @@ def _inputs_on_grid(problem: ForwardProblem, x: np.ndarray, z: np.ndarray, W: tu
 
 
 def bad_states(module, x) -> str:
-    """Which states are not finite in ``x``, for a message."""
+    """Which states are not finite in ``x``, for a message, with the equation of the first one's
+    derivative where the module gives it (``EQUATIONS``)."""
     bad = [n for n, v in zip(module.STATES, x) if not np.isfinite(v)]
-    return "non-finite: " + ", ".join(bad) if bad else "the states were finite just before"
+    if not bad:
+        return "the states were finite just before"
+    equation = dict(getattr(module, "EQUATIONS", {}) or {}).get(f"der({bad[0]})", "")
+    return "non-finite: " + ", ".join(bad) + (f"; from the equation {equation}" if equation else "")
 
 
 _ARITHMETIC = {ZeroDivisionError: "a division by zero", OverflowError: "a result too large for a number"}

@@ -204,5 +204,6 @@ def test_a_state_leaving_the_model_domain_is_reported_where_it_happens(tmp_path)
         mod.simulate(t, np.zeros((1, t.size)), rtol=1e-8)
     message = str(err.value)
     assert "the state became NaN or infinite at t = " in message and "non-finite: x" in message
+    assert "from the equation der(x) = -sqrt(x) - 1 + u (Drain.mdl:5)" in message, message
     when = float(re.search(r"at t = ([0-9.e+-]+) s", message).group(1))
     assert 2 - 2 * np.log(2) - 1e-3 < when < 2 - 2 * np.log(2) + 0.05

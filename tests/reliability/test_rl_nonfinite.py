@@ -26,6 +26,8 @@ def test_output_turning_nan_fails_with_time_and_variable(tmp_path, cli):
                        "--csv", tmp_path / "o.csv")
     assert rc == 1 and out == ""
     assert "mdlc: error: forward run of Sq: output z is nan at t = 0 s" in err
+    line = SQRT.splitlines().index("  z = sqrt(y - 2);") + 1
+    assert f"; from the equation z = sqrt(y - 2) (Sq.mdl:{line})" in err     # the equation, where written
     assert not (tmp_path / "o.csv").exists()
 
 
