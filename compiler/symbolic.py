@@ -133,12 +133,21 @@ def distinct_subexpressions(exprs) -> set:
     return seen
 
 
+def _relation(rel, a, b):
+    """``rel(a, b)``; where both sides share a variable, as ``rel(a - b, 0)``: sympy's Piecewise
+    recurses without end on some such conditions written side against side (e.g.
+    min(SOC - SOC_min, SOC_max - SOC), symbols of those names)."""
+    if a.free_symbols & b.free_symbols:
+        return rel(a - b, 0)
+    return rel(a, b)
+
+
 def piecewise_max(a, b):
-    return sp.Piecewise((a, sp.Gt(a, b)), (b, True))
+    return sp.Piecewise((a, _relation(sp.Gt, a, b)), (b, True))
 
 
 def piecewise_min(a, b):
-    return sp.Piecewise((a, sp.Lt(a, b)), (b, True))
+    return sp.Piecewise((a, _relation(sp.Lt, a, b)), (b, True))
 
 
 def piecewise_abs(a):
