@@ -504,6 +504,13 @@ class Flattener:
             self._for_equation(item, owner, table, out)
             return
         if isinstance(item, ast.IfEquation):
+            chosen = if_equations.chosen_branch(item, lambda e: table.qualify(e, owner), self._structural_value)
+            if chosen is not None:          # decided by Boolean/Integer parameters: only that branch
+                body, parameters = chosen
+                self._fix_parameters(parameters)
+                for equation in body:
+                    self._equation(equation, owner, table, out)
+                return
             # each equation of the branches paired into one with an if-expression (Modelica 8.3.4),
             # then taken as any equation (qualified, arrays expanded) with origin "if-equation"
             for eq in if_equations.equations_of(item, lambda e: e, self.sink):
@@ -540,6 +547,31 @@ class Flattener:
             return
         for k in np.ndindex(left.shape):            # an array equation: one equation per element
             out.append(FlatEquation(lhs=left[k], rhs=right[k], span=item.span, origin="equation", text=text))
+
+    def _structural_value(self, name: str) -> float | bool | None:
+        """The literal value of a Boolean or Integer (or enumeration) parameter or constant, which
+        can decide an if-equation when the model is compiled; None for anything else."""
+        var = self.var_index.get(name)
+        if var is None or var.type not in ("Boolean", "Integer") or var.variability not in ("parameter", "constant"):
+            return None
+        value = var.binding
+        if isinstance(value, ast.Bool):
+            return value.value
+        if isinstance(value, ast.Number):
+            return value.value
+        if isinstance(value, ast.UnaryOp) and value.op == "-" and isinstance(value.operand, ast.Number):
+            return -value.operand.value
+        return None
+
+    def _fix_parameters(self, names) -> None:
+        """The parameters that chose a branch of an if-equation become constants: another value
+        would need other equations, so they cannot be set when the model runs."""
+        for name in names:
+            var = self.var_index[name]
+            if var.variability == "parameter":
+                fixed = replace(var, variability="constant")
+                self.var_index[name] = fixed
+                self.variables[self.variables.index(var)] = fixed
 
     def _tuple_equation(self, item: ast.Equation, owner: ResolvedClass, table: "_NameTable", out: list) -> None:
         """``(a, b) = f(x)``: one equation per position given, ``a`` = the first output of ``f(x)``,

@@ -101,3 +101,50 @@ def _merge(conditions: list[ast.Expr], pieces: list[BranchEquation]) -> BranchEq
     residuals = [ast.BinaryOp("-", p.lhs, p.rhs, p.span) for p in pieces]
     zero = ast.Number(0.0, "0", span, is_integer=True)
     return BranchEquation(ast.IfExpr(tuple(zip(conditions, residuals[:-1])), residuals[-1], span), zero, span)
+
+
+# ============================================================================ structural conditions
+
+#: the relations and operators a condition on Boolean/Integer parameters is decided with
+_DECIDE = {
+    "==": lambda a, b: a == b, "<>": lambda a, b: a != b, "<": lambda a, b: a < b, "<=": lambda a, b: a <= b,
+    ">": lambda a, b: a > b, ">=": lambda a, b: a >= b, "and": lambda a, b: bool(a) and bool(b),
+    "or": lambda a, b: bool(a) or bool(b), "+": lambda a, b: a + b, "-": lambda a, b: a - b,
+    "*": lambda a, b: a * b,
+}
+
+
+def chosen_branch(item: ast.IfEquation, qualify: Callable[[ast.Expr], ast.Expr],
+                  value_of: Callable[[str], float | bool | None]):
+    """``(equations, parameters)`` of the branch an if-equation takes when its conditions are
+    decided by Boolean, Integer and enumeration parameters and constants with literal values
+    (``if useHeatPort then ...``: Modelica's structural parameters), and the parameters that
+    decided it; None when a condition depends on anything else (the if-equation then switches
+    at run time)."""
+    used: set[str] = set()
+    for cond, body in item.branches:
+        decided = _decide(qualify(cond), value_of, used)
+        if decided is None:
+            return None
+        if decided:
+            return body, used
+    return item.else_, used
+
+
+def _decide(expr, value_of, used: set[str]):
+    if isinstance(expr, ast.Bool):
+        return expr.value
+    if isinstance(expr, ast.Number):
+        return expr.value
+    if isinstance(expr, ast.ComponentRef) and len(expr.parts) == 1 and not expr.parts[0].subscripts:
+        value = value_of(expr.parts[0].name)
+        if value is not None:
+            used.add(expr.parts[0].name)
+        return value
+    if isinstance(expr, ast.UnaryOp):
+        a = _decide(expr.operand, value_of, used)
+        return None if a is None else (not a) if expr.op == "not" else -a if expr.op == "-" else a
+    if isinstance(expr, ast.BinaryOp) and expr.op in _DECIDE:
+        a, b = _decide(expr.left, value_of, used), _decide(expr.right, value_of, used)
+        return None if a is None or b is None else _DECIDE[expr.op](a, b)
+    return None

@@ -50,6 +50,8 @@ CORPUS = [
          dt=2.0),
     Case("LCLadder.mdl", "LCLadder", 5.0, ("L[1].i", "C[2].v", "C[4].v", "Rl.i")),
     Case("SlidingMass.mdl", "SlidingMass", 6.0, ("s", "v", "F_f")),
+    Case("ConditionalDynamics.mdl", "ConditionalDynamics", 4.0, ("damped.inertia.w", "free.inertia.w", "lag.y",
+                                                                 "ideal.y")),
     Case("RoomHeating.mdl", "RoomHeating", 20000.0, ("room.T", "wall.T", "control.y", "toOutside.Q_flow"), dt=100.0),
 ]
 

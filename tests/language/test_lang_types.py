@@ -73,3 +73,18 @@ def test_refused_type_uses_name_their_place(tmp_path, body, expected):
     found = messages(write(tmp_path, f"model M\n{body}\nend M;\n"))
     line, column, message = expected
     assert (line, column, message) in found, found
+
+
+def test_if_equations_on_boolean_and_integer_parameters_are_decided_when_compiled():
+    from .helpers import forward
+    path = model_path("ConditionalDynamics.mdl")
+    res = simulate(path, "ConditionalDynamics", t_end=4.0)
+    t = res.t
+    assert relative_error(res["free.inertia.w"], t) < RTOL                      # no damper connected
+    assert relative_error(res["damped.inertia.w"], 2 * (1 - np.exp(-t / 2))) < RTOL
+    assert relative_error(res["ideal.y"], res["damped.inertia.w"]) < RTOL       # y = u
+    mod = forward(path, "ConditionalDynamics")
+    assert "lag.y" in mod.STATES and "ideal.y" not in mod.STATES
+    # the parameters that chose the equations are fixed: another value would need other equations
+    assert not {"lag.dynamic", "ideal.dynamic", "damped.dampers", "free.dampers"} & set(mod.PARAMETERS)
+    assert "lag.T" in mod.PARAMETERS
