@@ -9,9 +9,10 @@ compiles the module), with LSODA at rtol 1e-6 (the default):
 * the bouncing ball (``h <= 0`` then ``reinit(v, -e*pre(v))``) over its first 10 bounces, at the
   default tolerances and at rtol 1e-10, with the largest relative error of the bounce times
   against the analytic ones;
-* every shipped model of ``models/`` forward from its initial state with its inputs held at
-  their start values, over ``SPAN`` s on a 0.1-s grid (the powertrains) or ``DIESEL_SPAN`` s
-  (the Diesel engines): the event machinery must not slow a model without when-clauses.
+* every shipped model of ``models/`` forward from its initial state with its inputs varied
+  around their start values (``_varied``), over ``SPAN`` s on a 0.1-s grid (the powertrains) or
+  ``DIESEL_SPAN`` s (the Diesel engines): the event machinery must not slow a model without
+  when-clauses.
 
 ``--against-python``: an interpreter whose ``mdlsim`` is the other checkout; both run this
 script as a child (``--child``, each with a module cache of its own) in turns, ``--rounds``
@@ -35,6 +36,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 #: the span of the shipped models' runs [s], the Diesel engines' (stiffer, slower)
 SPAN, DIESEL_SPAN = 60.0, 50.0
+#: the shipped models' inputs vary by this fraction of their start values, with this period [s]
+VARIATION, PERIOD = 0.3, 20.0
 BALL = """model BouncingBall
   parameter Real e = 0.8, g = 9.81, h0 = 1;
   Real h(start = h0, fixed = true), v(start = 0, fixed = true);
@@ -57,14 +60,17 @@ def _bounce_times(n: int, e=0.8, g=9.81, h0=1.0) -> np.ndarray:
     return np.array(times)
 
 
-def _best(call, repeat: int) -> float:
+def _best(call, repeat: int) -> dict:
+    """The best wall time and the best CPU time of this process (less disturbed by other
+    processes on a shared machine) of ``repeat`` calls after a first one."""
     call()
-    best = math.inf
+    wall = cpu = math.inf
     for _ in range(repeat):
-        started = time.perf_counter()
+        started, started_cpu = time.perf_counter(), time.process_time()
         call()
-        best = min(best, time.perf_counter() - started)
-    return best
+        wall = min(wall, time.perf_counter() - started)
+        cpu = min(cpu, time.process_time() - started_cpu)
+    return {"time": wall, "cpu": cpu}
 
 
 def _ball_cases(load, folder: Path, repeat: int) -> dict:
@@ -83,9 +89,15 @@ def _ball_cases(load, folder: Path, repeat: int) -> dict:
         fired = np.array([s for s, _ in res.stats["when_fired"]])
         error = float(np.max(np.abs(fired - expected) / expected)) if fired.size == 10 else math.nan
         out[f"bouncing ball, 10 bounces, rtol {rtol:g}"] = {
-            "time": _best(lambda: mod.simulate(t, None, rtol=rtol, atol=rtol * 1e-2), repeat),
-            "bounce_error": error}
+            **_best(lambda: mod.simulate(t, None, rtol=rtol, atol=rtol * 1e-2), repeat), "bounce_error": error}
     return out
+
+
+def _varied(u0: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The inputs around their start values, +-VARIATION of them with a period of PERIOD s (each
+    input a phase of its own), so that the solver has something to follow."""
+    phase = np.arange(u0.size)[:, None]
+    return u0[:, None] * (1 + VARIATION * np.sin(2 * np.pi * t[None, :] / PERIOD + phase))
 
 
 def _shipped_cases(load, repeat: int) -> dict:
@@ -95,8 +107,8 @@ def _shipped_cases(load, repeat: int) -> dict:
         t = np.arange(0.0, span + 1e-9, 0.1)
         try:
             mod = load(path, "forward")
-            u = np.asarray(mod.INPUT_START, dtype=float)[:, None] * np.ones((1, t.size))
-            out[f"{path.stem}, {span:g} s"] = {"time": _best(lambda: mod.simulate(t, u), repeat)}
+            u = _varied(np.asarray(mod.INPUT_START, dtype=float), t)
+            out[f"{path.stem}, {span:g} s"] = _best(lambda: mod.simulate(t, u), repeat)
         except Exception as exc:
             out[f"{path.stem}, {span:g} s"] = {"error": str(exc).splitlines()[0][:80]}
     return out
@@ -109,12 +121,14 @@ def child(repeat: int) -> dict:
 
 
 def _merge(runs: list[dict]) -> dict:
+    """Per case the best wall and the best CPU time over the rounds."""
     best: dict = {}
     for run in runs:
         for case, row in run.items():
-            old = best.get(case)
-            if old is None or ("time" in row and row["time"] < old.get("time", math.inf)):
-                best[case] = row
+            old = best.setdefault(case, dict(row))
+            for key in ("time", "cpu"):
+                if key in row:
+                    old[key] = min(old.get(key, math.inf), row[key])
     return best
 
 
@@ -126,23 +140,28 @@ def _run_child(python: str, repeat: int, cache: Path) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _cell(row: dict | None) -> str:
+def _cell(row: dict | None, key: str) -> str:
     if row is None:
         return "-"
-    return f"{row['time'] * 1e3:.2f}" if "time" in row else f"refused: {row['error']}"
+    return f"{row[key] * 1e3:.2f}" if key in row else f"refused: {row['error'][:40]}"
+
+
+def _ratio(row: dict, theirs: dict | None, key: str) -> str:
+    return f"{row[key] / theirs[key]:.3f}" if theirs and key in theirs and key in row else "-"
 
 
 def table(ours: dict, other: dict | None, command: str) -> str:
     lines = ["# Hybrid models (when-clauses) and the shipped models' forward runs", "",
-             f"`{command}` ({platform.node()}, {platform.python_version()}); wall time in ms, best of the repeats "
-             "and rounds; LSODA at rtol 1e-6 unless named.", ""]
-    head = "| case | this checkout [ms] | other [ms] | this/other | bounce times, largest relative error |"
-    lines += [head, "|---|---|---|---|---|"]
+             f"`{command}` ({platform.node()}, {platform.python_version()}, load average "
+             f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the end); best of the repeats and rounds "
+             "of the wall time and of the process's CPU time, in ms; LSODA at rtol 1e-6 unless named.", ""]
+    lines += ["| case | this, wall | other, wall | this/other, wall | this, CPU | other, CPU | this/other, CPU "
+              "| bounce times, largest relative error |", "|---|---|---|---|---|---|---|---|"]
     for case, row in ours.items():
         theirs = other.get(case) if other else None
-        ratio = (f"{row['time'] / theirs['time']:.3f}" if theirs and "time" in theirs and "time" in row else "-")
         err = f"{row['bounce_error']:.2e}" if "bounce_error" in row else ""
-        lines.append(f"| {case} | {_cell(row)} | {_cell(theirs)} | {ratio} | {err} |")
+        lines.append(f"| {case} | {_cell(row, 'time')} | {_cell(theirs, 'time')} | {_ratio(row, theirs, 'time')} "
+                     f"| {_cell(row, 'cpu')} | {_cell(theirs, 'cpu')} | {_ratio(row, theirs, 'cpu')} | {err} |")
     return "\n".join(lines) + "\n"
 
 

@@ -95,20 +95,29 @@ def _relations(cond: sp.Basic) -> list:
     return out
 
 
+def _is_time_event(rel, params: set) -> bool:
+    """A relation on time and parameters alone, linear in time (``time >= T``): it switches once,
+    at a time known before the run."""
+    if TIME not in rel.free_symbols or not rel.free_symbols <= params | {TIME}:
+        return False
+    return TIME not in sp.diff(rel.lhs - rel.rhs, TIME).free_symbols
+
+
 def watched(hybrid: Hybrid, st: StructuredModel) -> tuple[list, list]:
     """(relations the solver watches, time-event expressions): the when-conditions' relations on
-    continuous quantities, and the times where a relation on time and parameters alone switches."""
+    continuous quantities (``pre(v)`` as v, which it equals between events), and the times where a
+    relation on time and parameters alone, linear in time, switches; a relation on time alone that
+    is not linear in it (``sin(time) > 0.5`` switches again and again) is watched by the solver."""
     params = {var_symbol(n) for n in st.parameters} | {var_symbol(n) for n, _ in st.dependent}
     events, times = [], []
     for clause in hybrid.clauses:
         for b in clause.branches:
             for rel in _relations(b.condition):
-                names = {s.name for s in rel.free_symbols}
-                if any(n.startswith(("pre(", "_")) for n in names) or isinstance(rel, (sp.Eq, sp.Ne)):
+                rel = rel.xreplace({s: var_symbol(s.name[4:-1]) for s in rel.free_symbols if s.name.startswith("pre(")})
+                if isinstance(rel, (sp.Eq, sp.Ne)) or not rel.free_symbols - params:
                     continue
-                if rel.free_symbols <= params | {TIME}:
-                    solved = sp.solve(rel.lhs - rel.rhs, TIME) if TIME in rel.free_symbols else []
-                    times += [s for s in solved if s not in times and s.is_real is not False]
+                if _is_time_event(rel, params):
+                    times += [s for s in sp.solve(rel.lhs - rel.rhs, TIME) if s not in times]
                 elif rel not in events:
                     events.append(rel)
     return events, times

@@ -145,6 +145,10 @@ def _check_interface(model: SymbolicModel, residuals, aliases: list[Alias], unkn
                                       "input, or equal to one: discrete equations are not supported", var.span))
     used = set().union(*(r.free_symbols for r in residuals)) if residuals else set()
     used |= {var_symbol(s.name[4:-1]) for s in used if is_der(s)}      # der(u) uses u (reported below)
+    for clause in (model.hybrid.clauses if model.hybrid is not None else ()):     # when-clauses use inputs too
+        for b in clause.branches:
+            used |= set().union(sp.sympify(b.condition).free_symbols, *(sp.sympify(a.value).free_symbols
+                                                                       for a in b.actions))
     alias_targets = {a.target for a in aliases if a.target}
     eliminated = {a.name for a in aliases}
     for name in model.inputs:

@@ -51,6 +51,8 @@ class Discrete:
         self.terminated: tuple[float, str] | None = None
         self.events = 0
         self.fired: list[tuple[float, int]] = []     # (time, branch) of every firing
+        #: the time an event instant is reported at (a state event's located time), None: its own
+        self.instant: float | None = None
         options = getattr(problem, "options", None)
         self.max_events = getattr(options, "max_events", DEFAULT_MAX_EVENTS)
 
@@ -130,16 +132,21 @@ class Discrete:
         else:
             self._unsettled(t, fire)
         if any(acted):
-            self.events += 1
-            if self.events > self.max_events:
-                where = self.module.WHEN_BRANCHES[acted.index(True)][1]
-                raise SimulationError(f"more than {self.max_events} event instants where when-clauses act: stopping "
-                                      f"at t = {t:.9g} s (the when-clause at {where})")
-            self.fired += [(t, k) for k, on in enumerate(acted) if on]
-            for k in (k for k, on in enumerate(acted) if on):
-                self._zeno(k)
-            self._notes(t, notes)
+            self._acted(self.instant if self.instant is not None else t, acted, notes)
         return x, conditions, acted
+
+    def _acted(self, t: float, acted: list, notes) -> None:
+        """Count an instant where branches acted (at ``t``), check for too many and for Zeno
+        behaviour, and raise or record its assertions and terminations."""
+        self.events += 1
+        if self.events > self.max_events:
+            where = self.module.WHEN_BRANCHES[acted.index(True)][1]
+            raise SimulationError(f"more than {self.max_events} event instants where when-clauses act: stopping "
+                                  f"at t = {t:.9g} s (the when-clause at {where})")
+        self.fired += [(t, k) for k, on in enumerate(acted) if on]
+        for k in (k for k, on in enumerate(acted) if on):
+            self._zeno(k)
+        self._notes(t, notes)
 
     def _zeno(self, branch: int) -> None:
         """An error where ``branch`` fires at times that accumulate (a bouncing ball coming to rest):

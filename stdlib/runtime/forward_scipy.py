@@ -110,6 +110,7 @@ def _discrete_event(run: _Integration, s: float, wv: tuple, kind: str) -> None:
     n_x = problem.n_x
     z = run.state[n_x:]
     x = run.discrete.iterate(s, run.state[:n_x].tolist(), lambda xx: run.inputs_at(s, xx, z, wv, None), wv, kind)
+    run.discrete.instant = None
     run.state = np.concatenate([np.asarray(x, dtype=float), z])
 
 
@@ -160,6 +161,8 @@ def _segment(run: _Integration, a: float, b: float) -> None:
     wv = _held(problem, a, b)
     seg_t = a
     discrete = run.discrete
+    if discrete is not None and a > problem.cuts[0] and problem.signals:
+        _discrete_event(run, a, wv, "event")     # a condition on a known input that changed here
     while seg_t < b:
         scheduled = discrete.next_time_event(seg_t) if discrete is not None else np.inf
         end = min(b, scheduled)
@@ -170,8 +173,10 @@ def _segment(run: _Integration, a: float, b: float) -> None:
         located = sol.t[-1]
         seg_t = _past_event(run, sol, f, wv, mode) if sol.status == 1 else end
         if discrete is not None and (sol.status == 1 or end == scheduled):
-            # at the located time (the state just past the surface, EVENT_STEP on)
-            _discrete_event(run, float(located) if sol.status == 1 else end, wv, "event")
+            # just past the surface (conditions on time itself hold their new value there), the
+            # instant reported as the located time
+            discrete.instant = float(located) if sol.status == 1 else None
+            _discrete_event(run, seg_t, wv, "event")
             if discrete.terminated is not None:
                 return
         if problem.options.progress is not None:

@@ -351,3 +351,55 @@ def test_too_many_time_events_stop_with_a_message(folder):
     with pytest.raises(SimulationError, match=r"more than 200 event instants where when-clauses act: stopping at "
                                               r"t = 0\.0002 s \(the when-clause at Fast\.mdl:4 \(when\)\)"):
         simulate_forward(mod, np.linspace(0.0, 1.0, 11), None, max_events=200)
+
+
+def test_conditions_on_time_itself_and_on_pre_are_watched(folder):
+    """sin(2 pi time) > 0.5 switches twice a period (watched by the solver, not one scheduled
+    time): it rises at 1/12 + k; time >= pre(T0) + 0.3 (pre: between events T0 itself) rises 0.3 s
+    after each reset."""
+    mod = load(write(folder, "Watched", """
+        model Watched
+          constant Real pi = 3.141592653589793;
+          Integer n(start = 0);
+          discrete Real T0(start = 0);
+          Integer m(start = 0);
+          Real x(start = 0, fixed = true);
+        equation
+          der(x) = 1;
+          when sin(2*pi*time) > 0.5 then
+            n = pre(n) + 1;
+          end when;
+          when time >= pre(T0) + 0.3 then
+            T0 = time;
+            m = pre(m) + 1;
+          end when;
+        end Watched;
+    """))
+    res = mod.simulate(np.linspace(0.0, 3.0, 31), None, rtol=1e-10, atol=1e-12)
+    rises = _fired(res, 0)
+    assert rises == pytest.approx(1 / 12 + np.arange(3), abs=1e-7)
+    resets = _fired(res, 1)                          # (the tenth is just past the end, 3 s)
+    assert resets == pytest.approx(0.3 * np.arange(1, 10), abs=1e-7)
+    assert res["n"][-1] == 3 and res["m"][-1] == 9
+
+
+def test_condition_on_a_known_input_acts_where_the_input_changes(folder):
+    """A known (discrete) input that steps from 1 to 3 at t = 0.5: when gear > 2 acts there."""
+    mod = load(write(folder, "Known", """
+        model Known
+          input Integer gear(start = 1);
+          input Real u;
+          discrete Real k(start = 0);
+          Real x(start = 0, fixed = true);
+        equation
+          der(x) = u + k;
+          when gear > 2 then
+            k = 10;
+          end when;
+        end Known;
+    """))
+    t = np.linspace(0.0, 1.0, 11)
+    gear = np.where(t < 0.5, 1.0, 3.0)
+    res = mod.simulate(t, np.zeros((1, t.size)), w={"gear": gear})
+    assert _fired(res) == pytest.approx([0.5])
+    assert np.max(np.abs(res["x"] - 10 * np.maximum(t - 0.5, 0))) < 1e-9
