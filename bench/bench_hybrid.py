@@ -172,6 +172,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--child", action="store_true")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "hybrid.md"))
+    ap.add_argument("--note", default="", help="a line under the header: which checkouts were compared")
     args = ap.parse_args(argv)
     if args.child:
         print(json.dumps(child(args.repeat)))
@@ -185,6 +186,9 @@ def main(argv=None) -> int:
     command = "python bench/bench_hybrid.py" + (f" --against-python {args.against_python}" if args.against_python
                                                   else "") + f" --repeat {args.repeat} --rounds {args.rounds}"
     text = table(_merge(ours), _merge(theirs) if theirs else None, command)
+    if args.note:
+        head, _, rest = text.partition("\n\n")
+        text = f"{head}\n\n{args.note}\n\n{rest}"
     Path(args.out).write_text(text)
     print(text)
     return 0

@@ -106,7 +106,7 @@ class Discrete:
                 break
             previous = conditions
         else:
-            self._unsettled(t, fire)
+            self._unsettled(self.instant if self.instant is not None else t, fire)
         quiet = [False, False] + [False] * len(self.samples)
         self.before = self._conditions(t, x, inputs(x), w, list(x), quiet)
         return x
@@ -130,7 +130,7 @@ class Discrete:
                 break
             x = new
         else:
-            self._unsettled(t, fire)
+            self._unsettled(self.instant if self.instant is not None else t, fire)
         if any(acted):
             self._acted(self.instant if self.instant is not None else t, acted, notes)
         return x, conditions, acted

@@ -143,23 +143,26 @@ def test_sampled_counter_is_exact(folder):
     assert np.max(np.abs(fired - 0.1 * np.arange(fired.size))) < 1e-14
 
 
+PULSE = """
+    model PulseGenerator
+      parameter Real amplitude = 2, width = 0.2, period = 0.5;
+      discrete Real T0(start = 0) "start of the current period";
+      Real y;
+      Real x(start = 0, fixed = true);
+    equation
+      when sample(0, period) then
+        T0 = time;
+      end when;
+      y = if time < T0 + width then amplitude else 0;
+      der(x) = y;
+    end PulseGenerator;
+"""
+
+
 def test_pulse_generator_from_a_sample_and_a_time_relation(folder):
     """Modelica.Blocks.Sources.Pulse's way: T0 = time at each sample(0, period), y = amplitude
     while time < T0 + width; x' = y is amplitude * width per period plus the current pulse."""
-    mod = load(write(folder, "PulseGenerator", """
-        model PulseGenerator
-          parameter Real amplitude = 2, width = 0.2, period = 0.5;
-          discrete Real T0(start = 0) "start of the current period";
-          Real y;
-          Real x(start = 0, fixed = true);
-        equation
-          when sample(0, period) then
-            T0 = time;
-          end when;
-          y = if time < T0 + width then amplitude else 0;
-          der(x) = y;
-        end PulseGenerator;
-    """))
+    mod = load(write(folder, "PulseGenerator", PULSE))
     t = np.linspace(0.0, 2.3, 47)
     res = mod.simulate(t, None, rtol=1e-10, atol=1e-12)
     periods = np.floor(t / 0.5 + 1e-12)
@@ -256,6 +259,7 @@ COUNTER = """
     ("BouncingBall", BALL, 3.5, ("h", "v")),
     ("Thermostat", THERMOSTAT, 6.0, ("T", "on")),
     ("Counter", COUNTER, 1.0, ("n", "x")),
+    ("PulseGenerator", PULSE, 2.3, ("x", "T0")),
 ])
 def test_hybrid_models_agree_with_rumoca(folder, name, source, t_end, variables):
     """rumoca (an independent Modelica compiler and simulator) on the same source: the
@@ -403,3 +407,28 @@ def test_condition_on_a_known_input_acts_where_the_input_changes(folder):
     res = mod.simulate(t, np.zeros((1, t.size)), w={"gear": gear})
     assert _fired(res) == pytest.approx([0.5])
     assert np.max(np.abs(res["x"] - 10 * np.maximum(t - 0.5, 0))) < 1e-9
+
+
+def test_event_iteration_that_does_not_settle_is_a_located_error(folder):
+    """a flips at every iteration once go is set (its conditions read pre(a), which each
+    iteration updates): an error with the time and the clause, not a hang."""
+    mod = load(write(folder, "Flip", """
+        model Flip
+          Boolean go(start = false);
+          Boolean a(start = false);
+          Real x(start = 0, fixed = true);
+        equation
+          der(x) = 1;
+          when x > 0.5 then
+            go = true;
+          end when;
+          when go and pre(a) then
+            a = false;
+          elsewhen go and not pre(a) then
+            a = true;
+          end when;
+        end Flip;
+    """))
+    with pytest.raises(SimulationError, match=r"the event iteration at t = 0\.5\d* s does not settle: the "
+                                              r"when-clauses at Flip\.mdl:1[02] \(when\) keep firing"):
+        mod.simulate(np.linspace(0.0, 1.0, 11), None)
