@@ -191,11 +191,11 @@ def _options_row(problem: ForwardProblem, kname: str) -> np.ndarray:
 
 def _integrate(problem: ForwardProblem, functions: tuple, a: dict, opts, outputs: tuple) -> int:
     """One call of the kernel; ``outputs``: the states on the grid, the counters, the error info."""
-    X, st, info = outputs
     rhs, outs, jac, cross, modes = functions
-    return kernel()(rhs, outs, jac, cross, modes, a["t"], a["U"], a["cuts"], a["Wseg"], a["P"], a["state"],
-                    problem.n_x, a["pid"], a["ref_t"], a["ref_v"], a["ref_off"], a["u_start"], a["u_scale"],
-                    a["x_scale"], float(problem.options.rtol), a["atol"], opts, X, st, info)
+    kernel_problem = (a["t"], a["U"], a["cuts"], a["Wseg"], a["P"], a["state"], int(problem.n_x), a["pid"], a["ref_t"],
+                      a["ref_v"], a["ref_off"], a["u_start"], a["u_scale"], a["x_scale"], float(problem.options.rtol),
+                      a["atol"], opts)
+    return kernel()(rhs, outs, jac, cross, modes, kernel_problem, outputs)
 
 
 def _stats(st: np.ndarray, kname: str, t_run: float) -> dict:

@@ -73,7 +73,8 @@ _A51, _A52, _A53, _A54 = 0.1221224509226641e+01, 0.6019134481288629e+01, 0.12537
 _C21 = -0.5668800000000000e+01
 _C31, _C32 = -0.2430093356833875e+01, -0.2063599157091915
 _C41, _C42, _C43 = -0.1073529058151375, -0.9594562251023355e+01, -0.2047028614809616e+02
-_C51, _C52, _C53, _C54 = 0.7496443313967647e+01, -0.1024680431464352e+02, -0.3399990352819905e+02, 0.1170890893206160e+02
+_C51, _C52, _C53, _C54 = (0.7496443313967647e+01, -0.1024680431464352e+02, -0.3399990352819905e+02,
+                          0.1170890893206160e+02)
 _C61, _C62, _C63, _C64, _C65 = (0.8083246795921522e+01, -0.7981132988064893e+01, -0.3152159432874371e+02,
                                 0.1631930543123136e+02, -0.6058818238834054e+01)
 _H21, _H22, _H23, _H24, _H25 = (0.1012623508344586e+02, -0.7487995877610167e+01, -0.3480091861555747e+02,
@@ -269,8 +270,10 @@ def _inputs_call(outs, t, s, w, mode, frozen, C):
 
 
 @njit(inline='always')
-def _F(rhs, outs, t, s, w, mode, frozen, C, ds):
+def _F(M, t, s, seg, frozen, C, ds):
     """ds = the right-hand side of the plant (and of the driver's states) at (t, s)."""
+    rhs, outs = M[0], M[1]
+    w, mode = seg
     tg, U, pid, ref_t, ref_v, ref_off, u_start, hints, P, n_x, xb, zb, u, stats = C
     _inputs(outs, t, s, w, mode, frozen, C)
     dx = rhs(t, xb, u, w, P, mode, frozen)
@@ -303,47 +306,76 @@ def _F(rhs, outs, t, s, w, mode, frozen, C, ds):
 
 
 @njit
-def _F_call(rhs, outs, t, s, w, mode, frozen, C, ds):
-    _F(rhs, outs, t, s, w, mode, frozen, C, ds)
+def _F_call(M, t, s, seg, frozen, C, ds):
+    _F(M, t, s, seg, frozen, C, ds)
 
 
 @njit
-def _jacobian(rhs, outs, jac, t, s, w, mode, C, u_scale, x_scale, J):
+def _jacobian(M, t, s, seg, C, scales, J):
     """J = ∂F/∂s: the model's analytic ∂f/∂x; with a PID driver, the chain rule through the
-    control law (∂f/∂u and ∂y/∂x by forward differences, the law's own derivatives exact)."""
-    tg, U, pid, ref_t, ref_v, ref_off, u_start, hints, P, n_x, xb, zb, u, stats = C
+    control law (∂f/∂u and ∂y/∂x by forward differences, the law's own derivatives exact);
+    ``scales``: (the inputs' scales, the states' scales) of the differences."""
+    w, mode = seg
+    n_x = C[9]
     n_s = s.shape[0]
-    _inputs(outs, t, s, w, mode, True, C)
-    Jx = jac(t, xb, u, w, P, mode, True)
-    stats[ST_JAC] += 1
-    if not _all_finite(Jx):
-        Jx = jac(t, xb, u, w, P, mode, False)
-        stats[ST_JAC] += 1
-    if not _all_finite(Jx):
-        # no usable analytic Jacobian here: forward differences of the plant
-        stats[ST_JAC_FALLBACK] += 1
-        Jx = np.empty((n_x, n_x))
-        fx0 = rhs(t, xb, u, w, P, mode, True)
-        for j in range(n_x):
-            d = 1.4901161193847656e-08 * max(abs(xb[j]), x_scale[j])
-            xj = xb[j]
-            xb[j] = xj + d
-            fp = rhs(t, xb, u, w, P, mode, True)
-            xb[j] = xj
-            for i in range(n_x):
-                Jx[i, j] = (fp[i] - fx0[i]) / d
-        stats[ST_RHS] += n_x + 1
+    _inputs(M[1], t, s, w, mode, True, C)
+    Jx = _plant_jacobian(M, t, seg, C, scales[1])
     for i in range(n_s):
         for j in range(n_s):
             J[i, j] = 0.0
     for i in range(n_x):
         for j in range(n_x):
             J[i, j] = Jx[i, j]
-    n_pid = pid.shape[0]
-    if n_pid == 0:
+    if C[2].shape[0] == 0:
         return
+    f_u = _input_differences(M, t, seg, C, scales[0])
+    y0, y_x = _output_differences(M, t, seg, C, scales[1])
+    u_s = _control_law(t, C, y0, y_x, J)
+    for i in range(n_x):
+        for c in range(n_s):
+            acc = 0.0
+            for k in range(f_u.shape[1]):
+                acc += f_u[i, k] * u_s[k, c]
+            J[i, c] += acc
+
+
+@njit(inline='always')
+def _plant_jacobian(M, t, seg, C, x_scale):
+    """∂f/∂x at (t, x, u) (C's xb, u): analytic, frozen or else unfrozen; where neither is finite,
+    forward differences of the plant."""
+    rhs, jac = M[0], M[2]
+    w, mode = seg
+    P, n_x, xb, u, stats = C[8], C[9], C[10], C[12], C[13]
+    Jx = jac(t, xb, u, w, P, mode, True)
+    stats[ST_JAC] += 1
+    if not _all_finite(Jx):
+        Jx = jac(t, xb, u, w, P, mode, False)
+        stats[ST_JAC] += 1
+    if _all_finite(Jx):
+        return Jx
+    # no usable analytic Jacobian here: forward differences of the plant
+    stats[ST_JAC_FALLBACK] += 1
+    Jx = np.empty((n_x, n_x))
+    fx0 = rhs(t, xb, u, w, P, mode, True)
+    for j in range(n_x):
+        d = 1.4901161193847656e-08 * max(abs(xb[j]), x_scale[j])
+        xj = xb[j]
+        xb[j] = xj + d
+        fp = rhs(t, xb, u, w, P, mode, True)
+        xb[j] = xj
+        for i in range(n_x):
+            Jx[i, j] = (fp[i] - fx0[i]) / d
+    stats[ST_RHS] += n_x + 1
+    return Jx
+
+
+@njit(inline='always')
+def _input_differences(M, t, seg, C, u_scale):
+    """∂f/∂u (n_x, n_u) at (t, x, u) by forward differences."""
+    rhs = M[0]
+    w, mode = seg
+    P, n_x, xb, u, stats = C[8], C[9], C[10], C[12], C[13]
     n_u = u.shape[0]
-    # ∂f/∂u by forward differences
     f_u = np.zeros((n_x, n_u))
     fb = rhs(t, xb, u, w, P, mode, True)
     stats[ST_RHS] += 1
@@ -356,7 +388,16 @@ def _jacobian(rhs, outs, jac, t, s, w, mode, C, u_scale, x_scale, J):
         u[k] = uk
         for i in range(n_x):
             f_u[i, k] = (fp[i] - fb[i]) / d
-    # ∂y/∂x by forward differences (outputs at u_start, as the control law reads them)
+    return f_u
+
+
+@njit(inline='always')
+def _output_differences(M, t, seg, C, x_scale):
+    """``(y0, ∂y/∂x)``: the outputs at (t, x) and their derivatives by forward differences (at
+    u_start, as the control law reads them)."""
+    outs = M[1]
+    w, mode = seg
+    u_start, P, n_x, xb = C[6], C[8], C[9], C[10]
     y0 = outs(t, xb, u_start, w, P, mode, True)
     n_y = y0.shape[0]
     y_x = np.zeros((n_y, n_x))
@@ -368,9 +409,16 @@ def _jacobian(rhs, outs, jac, t, s, w, mode, C, u_scale, x_scale, J):
         xb[j] = xj
         for i in range(n_y):
             y_x[i, j] = (yp[i] - y0[i]) / d
-    # the control law: u_ui = clip(kp e + ki z_off + kd (e − z_off+1)/tf), e = r − y_yi
-    u_s = np.zeros((n_u, n_s))
-    for j in range(n_pid):
+    return y0, y_x
+
+
+@njit(inline='always')
+def _control_law(t, C, y0, y_x, J):
+    """∂u/∂s (n_u, n_s) of the control law u_ui = clip(kp e + ki z_off + kd (e − z_off+1)/tf),
+    e = r − y_yi, and the driver's rows of J (its states' derivatives)."""
+    pid, ref_t, ref_v, ref_off, hints, n_x, zb, u = C[2], C[3], C[4], C[5], C[7], C[9], C[11], C[12]
+    u_s = np.zeros((u.shape[0], J.shape[0]))
+    for j in range(pid.shape[0]):
         kp, ki, kd, tf, lo, hi = pid[j, 0], pid[j, 1], pid[j, 2], pid[j, 3], pid[j, 4], pid[j, 5]
         yi, ui, off = int(pid[j, 6]), int(pid[j, 7]), int(pid[j, 8])
         r = _interp(ref_t, ref_v, ref_off[j], ref_off[j + 1], t, hints, 1 + j)
@@ -395,18 +443,15 @@ def _jacobian(rhs, outs, jac, t, s, w, mode, C, u_scale, x_scale, J):
             for c in range(n_x):
                 J[n_x + off + 1, c] = -y_x[yi, c] / tf
             J[n_x + off + 1, n_x + off + 1] = -1.0 / tf
-    for i in range(n_x):
-        for c in range(n_s):
-            acc = 0.0
-            for k in range(n_u):
-                acc += f_u[i, k] * u_s[k, c]
-            J[i, c] += acc
+    return u_s
 
 
 # ================================================================================== the steps
 
 @njit(inline='always')
-def _rodas_attempt(rhs, outs, t, s, f0, fx, J, h, w, mode, C, E, piv, K, yn, ds, Q, rtol, atol):
+def _rodas_attempt(M, t, h, seg, C, R, tol):
+    s, f0, fx, J, E, piv, K, yn, ds, Q = R
+    rtol, atol = tol
     """One RODAS4 step of size h from (t, s); fills yn and the interpolant Q; returns the error
     norm (inf when the step cannot be taken: singular matrix, non-finite stages)."""
     stats = C[13]
@@ -429,7 +474,7 @@ def _rodas_attempt(rhs, outs, t, s, f0, fx, J, h, w, mode, C, E, piv, K, yn, ds,
                 for j in range(st):
                     acc += _RA[st, j] * K[j, i]
                 yn[i] = acc
-            _F(rhs, outs, t + _RC[st] * h, yn, w, mode, True, C, ds)
+            _F(M, t + _RC[st] * h, yn, seg, True, C, ds)
         for i in range(n):
             acc = 0.0
             for j in range(st):
@@ -444,8 +489,15 @@ def _rodas_attempt(rhs, outs, t, s, f0, fx, J, h, w, mode, C, E, piv, K, yn, ds,
     if not _all_finite(yn):
         return math.inf
     err = _wnorm(K[5], s, yn, rtol, atol)
-    # continuous extension: y(θ) = (1−θ) y0 + θ (y1 + (1−θ)(c3 + θ c4)), as a polynomial in θ
-    for i in range(n):
+    _rodas_interpolant(s, yn, K, Q)
+    return err if math.isfinite(err) else math.inf
+
+
+@njit(inline='always')
+def _rodas_interpolant(s, yn, K, Q):
+    """RODAS4's continuous extension y(θ) = (1−θ) y0 + θ (y1 + (1−θ)(c3 + θ c4)), as a polynomial
+    in θ (Q's rows: its coefficients)."""
+    for i in range(s.shape[0]):
         c3 = 0.0
         c4 = 0.0
         for j in range(5):
@@ -456,11 +508,12 @@ def _rodas_attempt(rhs, outs, t, s, f0, fx, J, h, w, mode, C, E, piv, K, yn, ds,
         Q[2, i] = c4 - c3
         Q[3, i] = -c4
         Q[4, i] = 0.0
-    return err if math.isfinite(err) else math.inf
 
 
 @njit(inline='always')
-def _dopri_attempt(rhs, outs, t, s, f0, h, w, mode, C, K, yn, ds, Q, ysti, rtol, atol, aux):
+def _dopri_attempt(M, t, h, seg, C, D, tol):
+    s, f0, K, yn, ds, Q, ysti, aux = D
+    rtol, atol = tol
     """One DOPRI5 step (f0 = F(t, s)); fills yn, K[6] = F(t+h, yn), Q and aux[0] = h·ρ (an estimate
     of the step size times the Jacobian's spectral radius, Hairer's stiffness test in dopri5.f:
     stages 6 and 7 are both at t + h); returns the error norm."""
@@ -478,7 +531,7 @@ def _dopri_attempt(rhs, outs, t, s, f0, h, w, mode, C, K, yn, ds, Q, ysti, rtol,
                 ysti[i] = yn[i]
         if st == 6 and not _all_finite(yn):
             return math.inf
-        _F(rhs, outs, t + _DPC7[st] * h, yn, w, mode, True, C, ds)
+        _F(M, t + _DPC7[st] * h, yn, seg, True, C, ds)
         for i in range(n):
             K[st, i] = ds[i]
     num, den = 0.0, 0.0
@@ -503,9 +556,9 @@ def _dopri_attempt(rhs, outs, t, s, f0, h, w, mode, C, K, yn, ds, Q, ysti, rtol,
 
 
 @njit
-def _rodas_call(rhs, outs, t, s, f0, fx, J, h, w, mode, C, E, piv, K, yn, ds, Q, rtol, atol):
+def _rodas_call(M, t, h, seg, C, R, tol):
     """_rodas_attempt, not inlined (for the rare extra steps that compute grid points)."""
-    return _rodas_attempt(rhs, outs, t, s, f0, fx, J, h, w, mode, C, E, piv, K, yn, ds, Q, rtol, atol)
+    return _rodas_attempt(M, t, h, seg, C, R, tol)
 
 
 @njit
@@ -536,8 +589,10 @@ def _spectral_radius(J, v, tmp):
 # ================================================================================== events
 
 @njit
-def _condition_and_crossing(cross, modes, outs, t, s, w, mode, C, k):
+def _condition_and_crossing(M, seg, C, k, t, s):
     """(condition k at (t, s) differs from its frozen value, crossing function k there)."""
+    outs, cross, modes = M[1], M[3], M[4]
+    w, mode = seg
     _inputs(outs, t, s, w, mode, True, C)
     P, xb, u = C[8], C[10], C[12]
     now = modes(t, xb, u, w, P)
@@ -546,17 +601,19 @@ def _condition_and_crossing(cross, modes, outs, t, s, w, mode, C, k):
 
 
 @njit
-def _locate(cross, modes, outs, k, t0, h, Q, w, mode, C, buf, tol):
-    """The switching time of condition k inside the step [t0, t0 + h] (it holds its frozen value
-    at θ = 0 and not at θ = 1): Illinois' regula falsi on the crossing function along the dense
-    output, the bracket kept by the condition's own value, bisection when the secant stalls.
-    Returns θ_hi, the smallest θ found where the condition has changed (within tol of the root)."""
+def _locate(M, seg, C, k, step, buf, tol):
+    """The switching time of condition k inside the step ``step = (t0, h, Q)`` from t0 to t0 + h
+    (Q: its interpolant; the condition holds its frozen value at θ = 0 and not at θ = 1):
+    Illinois' regula falsi on the crossing function along the dense output, the bracket kept by
+    the condition's own value, bisection when the secant stalls. Returns θ_hi, the smallest θ
+    found where the condition has changed (within tol of the root)."""
+    t0, h, Q = step
     stats = C[13]
     lo, hi = 0.0, 1.0
     _dense(Q, lo, buf)
-    _, g_lo = _condition_and_crossing(cross, modes, outs, t0, buf, w, mode, C, k)
+    _, g_lo = _condition_and_crossing(M, seg, C, k, t0, buf)
     _dense(Q, hi, buf)
-    _, g_hi = _condition_and_crossing(cross, modes, outs, t0 + h, buf, w, mode, C, k)
+    _, g_hi = _condition_and_crossing(M, seg, C, k, t0 + h, buf)
     stats[ST_ROOT] += 2
     side = 0
     for it in range(200):
@@ -573,7 +630,7 @@ def _locate(cross, modes, outs, k, t0, h, Q, w, mode, C, buf, tol):
         if it % 6 == 5:                   # convergence guaranteed even for nasty crossings
             th = 0.5 * (lo + hi)
         _dense(Q, th, buf)
-        changed, g = _condition_and_crossing(cross, modes, outs, t0 + th * h, buf, w, mode, C, k)
+        changed, g = _condition_and_crossing(M, seg, C, k, t0 + th * h, buf)
         stats[ST_ROOT] += 1
         if changed:
             hi, g_hi = th, g
@@ -594,21 +651,23 @@ def kernel_signature():
     """The explicit signature of :func:`integrate` (its function arguments as FunctionType)."""
     fr, fj = T.FunctionType(SIG_RHS), T.FunctionType(SIG_JAC)
     fc, fm = T.FunctionType(SIG_CROSS), T.FunctionType(SIG_MODES)
-    return T.int64(fr, fr, fj, fc, fm, A1, A2, A1, A2, A1, A1, T.int64, A2, A1, A1, I1,
-                   A1, A1, A1, F8, A1, A1, A2, I1, A1)
+    problem = T.Tuple((A1, A2, A1, A2, A1, A1, T.int64, A2, A1, A1, I1, A1, A1, A1, F8, A1, A1))
+    return T.int64(fr, fr, fj, fc, fm, problem, T.Tuple((A2, I1, A1)))
 
 
 @njit(kernel_signature(), cache=True, nogil=True)     # (threads of a sweep run in parallel)
-def integrate(rhs, outs, jac, cross, modes, tg, U, cuts, Wseg, P, y0, n_x, pid, ref_t, ref_v, ref_off,
-              u_start, u_scale, x_scale, rtol, atol, opts, X, stats, info):
+def integrate(rhs, outs, jac, cross, modes, problem, out):
     """Integrate over the segments ``cuts`` (held known inputs ``Wseg[k]`` on segment k) and write
     the states on the grid ``tg`` into ``X``; returns a status code (OK or an error; ``info``
-    says when, and which condition).
+    says when, and which condition). ``problem = (tg, U, cuts, Wseg, P, y0, n_x, pid, ref_t, ref_v,
+    ref_off, u_start, u_scale, x_scale, rtol, atol, opts)``, ``out = (X, stats, info)``.
 
     ``opts``: [method (0 RODAS4, 1 DOPRI5, 2 DOPRI5 switching to RODAS4 where stiff), largest
     step, most events, most steps, first step (0: estimated), event time tolerance (relative to
     max(1, |t|)), end steps on the grid samples (tabulated inputs kink there), h·ρ above which
     RODAS4's interpolant is checked (inf: never)]."""
+    tg, U, cuts, Wseg, P, y0, n_x, pid, ref_t, ref_v, ref_off, u_start, u_scale, x_scale, rtol, atol, opts = problem
+    X, stats, info = out
     method = int(opts[0])
     h_max = opts[1]
     max_events = int(opts[2])
@@ -669,7 +728,7 @@ def integrate(rhs, outs, jac, cross, modes, tg, U, cuts, Wseg, P, y0, n_x, pid, 
         _inputs_call(outs, t, s, w, mode, False, C)
         mode = modes(t, xb, u, w, P)
         n_ev = mode.shape[0]
-        _F_call(rhs, outs, t, s, w, mode, True, C, f0)
+        _F_call((rhs, outs), t, s, (w, mode), True, C, f0)
         if h <= 0.0:
             # initial step (Hairer & Wanner I, II.4; scipy's select_initial_step)
             d0 = _wnorm(s, s, s, rtol, atol)
@@ -678,7 +737,7 @@ def integrate(rhs, outs, jac, cross, modes, tg, U, cuts, Wseg, P, y0, n_x, pid, 
             h0 = min(h0, b - a)
             for i in range(n_s):
                 ytmp[i] = s[i] + h0 * f0[i]
-            _F_call(rhs, outs, t + h0, ytmp, w, mode, True, C, ds)
+            _F_call((rhs, outs), t + h0, ytmp, (w, mode), True, C, ds)
             for i in range(n_s):
                 buf[i] = (ds[i] - f0[i]) / h0
             d2 = _wnorm(buf, s, s, rtol, atol)
@@ -721,15 +780,16 @@ def integrate(rhs, outs, jac, cross, modes, tg, U, cuts, Wseg, P, y0, n_x, pid, 
                 return E_STEP
             if cur == 0:
                 if need_jac:
-                    _jacobian(rhs, outs, jac, t, s, w, mode, C, u_scale, x_scale, J)
+                    _jacobian((rhs, outs, jac), t, s, (w, mode), C, (u_scale, x_scale), J)
                     dt = 1.4901161193847656e-08 * max(abs(t), 1e-3)
-                    _F(rhs, outs, t + dt, s, w, mode, True, C, f1)
+                    _F((rhs, outs), t + dt, s, (w, mode), True, C, f1)
                     for i in range(n_s):
                         fx[i] = (f1[i] - f0[i]) / dt
                     need_jac = False
-                err = _rodas_attempt(rhs, outs, t, s, f0, fx, J, h, w, mode, C, E, piv, K, yn, ds, Q, rtol, atol)
+                err = _rodas_attempt((rhs, outs), t, h, (w, mode), C, (s, f0, fx, J, E, piv, K, yn, ds, Q),
+                                     (rtol, atol))
             else:
-                err = _dopri_attempt(rhs, outs, t, s, f0, h, w, mode, C, K, yn, ds, Q, ytmp, rtol, atol, aux)
+                err = _dopri_attempt((rhs, outs), t, h, (w, mode), C, (s, f0, K, yn, ds, Q, ytmp, aux), (rtol, atol))
             if not (err <= 1.0):
                 # reject (a non-finite attempt shrinks hard)
                 stats[ST_REJECTED] += 1
@@ -768,7 +828,7 @@ def integrate(rhs, outs, jac, cross, modes, tg, U, cuts, Wseg, P, y0, n_x, pid, 
                 tol = ev_rtol * max(1.0, abs(t_new))
                 for k in range(n_ev):
                     if now[k] != mode[k]:
-                        th = _locate(cross, modes, outs, k, t, h, Q, w, mode, C, buf, tol)
+                        th = _locate((rhs, outs, jac, cross, modes), (w, mode), C, k, (t, h, Q), buf, tol)
                         if th < th_ev:
                             th_ev = th
             t_end = t_new
@@ -786,7 +846,7 @@ def integrate(rhs, outs, jac, cross, modes, tg, U, cuts, Wseg, P, y0, n_x, pid, 
             exact_grid = False
             have_f1 = False
             if cur == 0 and th_ev > 1.0:
-                _F(rhs, outs, t_new, yn, w, mode, True, C, f1)
+                _F((rhs, outs), t_new, yn, (w, mode), True, C, f1)
                 have_f1 = True
             if cur == 0 and ig < n_g and tg[ig] < t_end:
                 if h * _spectral_radius(J, v_pow, tmp_pow) > stiff_grid:
@@ -797,8 +857,8 @@ def integrate(rhs, outs, jac, cross, modes, tg, U, cuts, Wseg, P, y0, n_x, pid, 
                             ym[i] = 0.5 * (s[i] + yn[i]) + 0.125 * h * (f0[i] - f1[i]) - buf[i]
                         suspect = _wnorm(ym, s, yn, rtol, atol) > 0.5
                     if suspect:
-                        _rodas_call(rhs, outs, t, s, f0, fx, J, 0.5 * h, w, mode, C, E2, piv, K2, ym, ds, Q2,
-                                    rtol, atol)
+                        _rodas_call((rhs, outs), t, 0.5 * h, (w, mode), C, (s, f0, fx, J, E2, piv, K2, ym, ds, Q2),
+                                    (rtol, atol))
                         for i in range(n_s):
                             buf[i] -= ym[i]
                         if _wnorm(buf, s, ym, rtol, atol) > 0.5:
@@ -809,8 +869,8 @@ def integrate(rhs, outs, jac, cross, modes, tg, U, cuts, Wseg, P, y0, n_x, pid, 
                 if th > 1.0:
                     th = 1.0
                 if exact_grid and th < 1.0:
-                    _rodas_call(rhs, outs, t, s, f0, fx, J, th * h, w, mode, C, E2, piv, K2, buf, ds, Q2, rtol,
-                                atol)
+                    _rodas_call((rhs, outs), t, th * h, (w, mode), C, (s, f0, fx, J, E2, piv, K2, buf, ds, Q2),
+                                (rtol, atol))
                 else:
                     _dense(Q, th, buf)
                 for i in range(n_s):
@@ -898,7 +958,7 @@ def integrate(rhs, outs, jac, cross, modes, tg, U, cuts, Wseg, P, y0, n_x, pid, 
                         info[1] = fired
                         return E_CHATTER
                 h = h_next
-                _F_call(rhs, outs, t, s, w, mode, True, C, f0)
+                _F_call((rhs, outs), t, s, (w, mode), True, C, f0)
                 h_acc = 0.0
                 need_jac = True
                 continue
@@ -912,7 +972,7 @@ def integrate(rhs, outs, jac, cross, modes, tg, U, cuts, Wseg, P, y0, n_x, pid, 
                 for i in range(n_s):
                     f0[i] = f1[i]
             else:
-                _F_call(rhs, outs, t, s, w, mode, True, C, f0)
+                _F_call((rhs, outs), t, s, (w, mode), True, C, f0)
             need_jac = True
             if last or cut:
                 h = max(h_next, h_prop)           # (a step cut short says little about the next)
