@@ -286,7 +286,7 @@ class Flattener:
                                   f"{suggest(name, contents.elements)}", node.span)
         if contents.kind == "connector" or contents.kind == "record":
             self.connectors[prefix] = (rc.name, [])
-        classes = {**contents.classes, **ext_mods.classes, **(outer.classes if outer else {})}
+        classes = self._seen_classes(contents, ext_mods, outer)
         for name, el in contents.elements.items():
             modified = merge(outer.children.get(name) if outer else None, ext_mods.children.get(name))
             if modified is not None and el.component.final and (modified.value is not None or modified.children):
@@ -307,6 +307,17 @@ class Flattener:
             self.equations += algorithms.equations_of(section, algorithms.Section(
                 qualify=lambda e, owner=owner: table.qualify(e, owner), expand=self.arrays.expand,
                 unroll=self.arrays.unrolled, sink=self.sink))
+
+    def _seen_classes(self, contents: Contents, ext_mods: ModNode, outer: ModNode | None) -> dict:
+        """The classes an instance's components see under redeclared names (``redeclare model X
+        = W``); a redeclared function or package is refused (its uses are not components)."""
+        classes = {**contents.classes, **ext_mods.classes, **(outer.classes if outer else {})}
+        for name, rc in list(classes.items()):
+            if rc.cls.kind in ("function", "package"):
+                self.sink.add(f"redeclaring the {rc.cls.kind} '{name}' is not supported (models, blocks, "
+                              "connectors, records and types can be redeclared)", rc.cls.name_span)
+                del classes[name]
+        return classes
 
     def _component(self, inst: _Instance, stack: tuple[str, ...], parent: Contents) -> None:
         """A variable of a built-in type (through short type definitions), or a nested instance."""
@@ -745,6 +756,17 @@ class Flattener:
         if rc.cls.kind != "function":
             self.sink.add(f"'{name}' is a {rc.cls.kind}, not a function", span)
             return None
+        seen = set()
+        while rc.cls.short_base is not None and rc.name not in seen:     # function h = f: f
+            seen.add(rc.name)
+            if rc.cls.short_modifications:
+                self.sink.add(f"a short function class with modifiers ('{rc.name}') is not supported", span)
+                return None
+            try:
+                rc = self.loader.lookup(rc.cls.short_base, _outer_scope(rc), rc.cls.name_span)
+            except MdlError as err:
+                self.sink.extend(err)
+                return None
         if rc.name in self._functions or rc.name in self._function_stack:
             return rc.name
         self._function_stack.append(rc.name)

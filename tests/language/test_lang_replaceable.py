@@ -70,3 +70,43 @@ def test_refused_forms_name_their_place(tmp_path, text, expected):
     path = tmp_path / "F.mdl"
     path.write_text(text)
     assert expected in messages(str(path), "M"), messages(str(path), "M")
+
+
+FUNCTIONS = """package Lib
+  function f
+    input Real x;
+    output Real y;
+  algorithm
+    y := x;
+  end f;
+  function g
+    input Real x;
+    output Real y;
+  algorithm
+    y := 2*x;
+  end g;
+  model M
+    replaceable function h = f "a short function class: f under another name";
+    Real z;
+  equation
+    z = h(time);
+  end M;
+end Lib;
+model Top
+  Lib.M m;
+end Top;
+"""
+
+
+def test_a_short_function_class_is_its_base_function(tmp_path):
+    path = tmp_path / "Fun.mdl"
+    path.write_text(FUNCTIONS)
+    res = simulate(str(path), "Top", t_end=1.0, n=11)
+    assert relative_error(res["m.z"], res.t) < RTOL
+
+
+def test_redeclaring_a_function_is_refused_not_ignored(tmp_path):
+    path = tmp_path / "Fun.mdl"
+    path.write_text(FUNCTIONS.replace("  Lib.M m;", "  Lib.M m(redeclare function h = Lib.g);"))
+    assert (22, 30, "redeclaring the function 'h' is not supported (models, blocks, connectors, records and "
+                    "types can be redeclared)") in messages(str(path), "Top")
