@@ -78,9 +78,9 @@ def known_inputs(module, cycle: Cycle, t: np.ndarray, p=None, gear: str = "auto"
         else:
             params = dict(module.PARAMETERS)
             params.update(p or {})
-            ratios = tuple(float(np.mean(params[f"i[{k}]"])) for k in range(1, 6)) \
+            ratios = tuple(_mean(params[f"i[{k}]"]) for k in range(1, 6)) \
                 if all(f"i[{k}]" in params for k in range(1, 6)) else DEFAULT_RATIOS
-            radius = float(np.mean(params.get("r", 0.3)))
+            radius = _mean(params.get("r", 0.3))
             strategy = _strategy(ratios, radius)
             values = schedule(strategy) if schedule is not None else strategy.schedule(cycle)(t)
         lo, hi = module.KNOWN_LIMITS.get("gear", (None, None))
@@ -91,6 +91,11 @@ def known_inputs(module, cycle: Cycle, t: np.ndarray, p=None, gear: str = "auto"
             values = np.minimum(values, hi)        # the strategy's six speeds on a five-speed box: 6th -> 5th
         w["gear"] = values
     return w
+
+
+def _mean(value) -> float:
+    """A parameter's value (the mean of a batch of them) as a float."""
+    return float(value) if isinstance(value, (int, float)) else float(np.mean(value))
 
 
 @lru_cache(maxsize=256)
@@ -118,8 +123,17 @@ def _check_prescribed_gears(module, cycle: Cycle, lo, hi) -> None:
                          "gearbox, or --gear shift for the shift strategy)")
 
 
+@lru_cache(maxsize=64)
+def _smoothing_driver(spec: str):
+    """An inverse run's driver spec parsed (once: the smoothing drivers are frozen)."""
+    return parse_driver(spec)
+
+
 def _driver(spec, kind: str):
-    drv = parse_driver(spec) if isinstance(spec, str) else spec
+    if isinstance(spec, str):
+        drv = _smoothing_driver(spec) if kind == "inverse" else parse_driver(spec)
+    else:
+        drv = spec
     if kind == "inverse" and not isinstance(drv, (SmoothDriver, LowpassDriver)):
         raise ValueError(f"an inverse run needs a smoothing driver (smooth:a=... or lowpass:tau=...), not {spec!r}")
     if kind == "forward" and not isinstance(drv, PIDDriver) and not hasattr(drv, "bind"):
