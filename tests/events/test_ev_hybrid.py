@@ -432,3 +432,48 @@ def test_event_iteration_that_does_not_settle_is_a_located_error(folder):
     with pytest.raises(SimulationError, match=r"the event iteration at t = 0\.5\d* s does not settle: the "
                                               r"when-clauses at Flip\.mdl:1[02] \(when\) keep firing"):
         mod.simulate(np.linspace(0.0, 1.0, 11), None)
+
+
+def test_modelica_by_example_bouncing_ball(folder):
+    """The ball as Modelica by Example writes it: its own types, an initial equation, v = der(h),
+    the strict h < 0: its bounces at the analytic times too."""
+    mod = load(write(folder, "MBEBall", """
+        model MBEBall "The 'classic' bouncing ball model"
+          type Height=Real(unit="m");
+          type Velocity=Real(unit="m/s");
+          parameter Real e=0.8 "Coefficient of restitution";
+          parameter Height h0=1.0 "Initial height";
+          Height h;
+          Velocity v;
+        initial equation
+          h = h0;
+        equation
+          v = der(h);
+          der(v) = -9.81;
+          when h<0 then
+            reinit(v, -e*pre(v));
+          end when;
+        end MBEBall;
+    """))
+    expected = _bounce_times(6)
+    res = mod.simulate(np.linspace(0.0, 3.0, 301), None, rtol=1e-10, atol=1e-12)
+    assert np.max(np.abs(_fired(res) - expected) / expected) < 1e-6
+
+
+def test_sample_and_hold(folder):
+    """y = x at every sample(0, 0.125) and held in between: y(t) = sin(0.125 floor(t / 0.125))."""
+    mod = load(write(folder, "SampleHold", """
+        model SampleHold
+          parameter Real sample_time(unit="s") = 0.125;
+          Real x "the continuous signal";
+          discrete Real y "the sampled value";
+        equation
+          x = sin(time);
+          when sample(0, sample_time) then
+            y = x;
+          end when;
+        end SampleHold;
+    """))
+    t = np.linspace(0.003, 0.993, 34)               # no grid point on a sample instant
+    res = mod.simulate(t, None)
+    assert np.max(np.abs(res["y"] - np.sin(0.125 * np.floor(t / 0.125)))) < 1e-15
