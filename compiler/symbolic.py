@@ -206,6 +206,8 @@ class _Converter:
         self.samples: list[tuple[sp.Expr, sp.Expr]] = []
         #: converting a when-clause's condition or equations (where pre, edge, change, sample are events')
         self.in_when = False
+        #: the Boolean variables an equation b = <condition> defines
+        self.defined_booleans: set[str] = set()
         self.table_files: set[str] = set()
 
     def expr(self, e: ast.Expr, env: Mapping[str, sp.Expr] | None = None) -> sp.Expr:
@@ -679,7 +681,9 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
                     and not v.is_parameter)
     unknowns = tuple(v.name for v in model.variables
                      if not v.is_parameter and v.name not in inputs and v.type != "String")
-    equations = _equations(model.equations, conv, sink)
+    booleans = {v.name for v in model.variables if v.type == "Boolean" and not v.is_parameter}
+    equations = _equations(model.equations, conv, sink, booleans)
+    discrete = discrete - conv.defined_booleans           # b = x > 0: an algebraic variable, 1 or 0
     initial = _equations(model.initial_equations, conv, sink)
     starts = _starts(model, conv, known, sink)
     hybrid, held = hybrid_part(model, conv, sink)
@@ -764,11 +768,18 @@ def _order_dependent(dependent_raw: dict, known: set[str], variables, sink: Diag
     return dependent
 
 
-def _equations(eqs: tuple[FlatEquation, ...], conv: _Converter, sink: DiagnosticSink) -> tuple[SymEquation, ...]:
+def _equations(eqs: tuple[FlatEquation, ...], conv: _Converter, sink: DiagnosticSink,
+               booleans: set[str] | None = None) -> tuple[SymEquation, ...]:
+    """The residuals; ``b = <condition>`` of a Boolean variable b (in ``booleans``, which keeps
+    those so defined and loses the others) is ``b = if condition then 1 else 0``."""
     out = []
     for eq in eqs:
         lhs, rhs = conv.expr(eq.lhs), conv.expr(eq.rhs)
-        if _is_logical(lhs) or _is_logical(rhs):
+        if _is_logical(rhs) and isinstance(lhs, sp.Symbol) and booleans is not None and lhs.name in booleans:
+            booleans.discard(lhs.name)
+            conv.defined_booleans.add(lhs.name)
+            rhs = as_number(rhs)
+        elif _is_logical(lhs) or _is_logical(rhs):
             sink.add("an equation cannot equate logical (Boolean) expressions", eq.span)
             continue
         out.append(SymEquation(residual=sp.sympify(lhs - rhs), span=eq.span, text=eq.text, origin=eq.origin))

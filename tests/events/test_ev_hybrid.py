@@ -477,3 +477,32 @@ def test_sample_and_hold(folder):
     t = np.linspace(0.003, 0.993, 34)               # no grid point on a sample instant
     res = mod.simulate(t, None)
     assert np.max(np.abs(res["y"] - np.sin(0.125 * np.floor(t / 0.125)))) < 1e-15
+
+
+def test_boolean_defined_by_a_condition(folder):
+    """Boolean tooCold = T < Tlow (an equation, not a when-clause) switches with the event of its
+    relation; the thermostat written with it switches at the same analytic times."""
+    mod = load(write(folder, "Thermostat2", """
+        model Thermostat2
+          parameter Real Tlow = 15, Thigh = 25, Th = 30;
+          Boolean on(start = false);
+          Boolean tooCold = T < Tlow;
+          Boolean tooHot;
+          Real T(start = 20, fixed = true);
+        equation
+          tooHot = T > Thigh;
+          der(T) = if on then Th - T else -T;
+          when tooCold then
+            on = true;
+          elsewhen tooHot then
+            on = false;
+          end when;
+        end Thermostat2;
+    """))
+    res = mod.simulate(np.linspace(0.0, 6.0, 61), None, rtol=1e-10, atol=1e-10)
+    first = math.log(20 / 15)
+    ons, offs = _fired(res, 0), _fired(res, 1)
+    assert ons == pytest.approx(first + math.log(5) * np.arange(4), rel=1e-6)
+    assert offs == pytest.approx(first + math.log(3) + math.log(5) * np.arange(3), rel=1e-6)
+    # (true for an instant only: heating starts as soon as T falls below Tlow)
+    assert np.array_equal(res["tooCold"], (res["T"] < 15).astype(float))
