@@ -67,13 +67,22 @@ def compiled_function(signature: str, doc: str, ctx: Context, pr: Printer, resul
                     parameters_of(ss, pr, slices=False)) + [""]
 
 
-def _jacobian_entries(ss: StateSpace) -> list:
-    """d f_i / d x_j, row by row, of the closed forms with the event conditions as frozen symbols."""
+def _jacobian_entries(ss: StateSpace) -> dict[tuple[int, int], sp.Expr]:
+    """The nonzero d f_i / d x_j by (i, j), row by row, of the closed forms with the event
+    conditions as frozen symbols: each f_i differentiated by the states it contains only, so that
+    a model of n cells costs O(n), not O(n^2), and its code lists the nonzero entries."""
     sub: dict = {}
     for b in ss.blocks:
         sub[b.var] = b.expr.xreplace(sub)
-    xs = [var_symbol(n) for n in ss.states]
-    return [sp.diff(sub[der_symbol(n)], xj) for n in ss.states for xj in xs]
+    index = {var_symbol(n): j for j, n in enumerate(ss.states)}
+    entries = {}
+    for i, n in enumerate(ss.states):
+        f = sub[der_symbol(n)]
+        for x in sorted(f.free_symbols & index.keys(), key=index.get):
+            d = sp.diff(f, x)
+            if d != 0:
+                entries[(i, index[x])] = d
+    return entries
 
 
 def _frozen_conditions(ctx: Context, pr: Printer, entries, labels) -> list[str]:
@@ -93,13 +102,13 @@ def _frozen_conditions(ctx: Context, pr: Printer, entries, labels) -> list[str]:
     return lines
 
 
-def _compiled_jacobian(ctx: Context, pr: Printer, entries) -> list[str]:
-    body = [ln.replace(_FROZEN_NUMPY, _FROZEN_COMPILED) for ln in _frozen_conditions(ctx, pr, entries, {})]
-    cse, exprs = cse_lines(pr, entries, "    ")
+def _compiled_jacobian(ctx: Context, pr: Printer, entries: dict) -> list[str]:
+    body = [ln.replace(_FROZEN_NUMPY, _FROZEN_COMPILED) for ln in _frozen_conditions(ctx, pr, entries.values(), {})]
+    cse, exprs = cse_lines(pr, list(entries.values()), "    ")
     body += cse
     n = len(ctx.ss.states)
-    body.append(f"    out = np.empty(({n}, {n}))")
-    body += [f"    out[{i}, {j}] = {exprs[i * n + j]}" for i in range(n) for j in range(n)]
+    body.append(f"    out = np.zeros(({n}, {n}))")
+    body += [f"    out[{i}, {j}] = {e}" for (i, j), e in zip(entries, exprs)]
     return function("_jacobian_n(t, x, u, w, P, mode, frozen)",
                     "d f / d x for one point, (n_states, n_states), analytic.", argument_locals(ctx.ss, pr),
                     body + ["    return out"], parameters_of(ctx.ss, pr, slices=False)) + [""]
@@ -112,11 +121,11 @@ def _jacobian(ctx: Context) -> list[str]:
         body = ["    return _rt.numeric_jacobian(lambda x: _rhs(t, x, u, w, P, mode, guess), x)"]
     else:
         jac = _jacobian_entries(ss)
-        body = _frozen_conditions(ctx, pr, jac, ctx.block_labels)
-        cse, exprs = cse_lines(pr, jac, "    ")
+        body = _frozen_conditions(ctx, pr, jac.values(), ctx.block_labels)
+        cse, exprs = cse_lines(pr, list(jac.values()), "    ")
         n = len(ss.states)
-        rows = ", ".join("[" + ", ".join(exprs[i * n:(i + 1) * n]) + "]" for i in range(n))
-        body += cse + [f"    return _rt.stack2([{rows}])"]
+        nonzero = ", ".join(f"({i}, {j}): {e}" for (i, j), e in zip(jac, exprs))
+        body += cse + [f"    return _rt.sparse_matrix({n}, {n}, {{{nonzero}}})"]
     return function("_jacobian(t, x, u, w, P, mode=None, guess=None)",
                     "d f / d x, shape (n_states, n_states, ...), analytic (common subexpressions shared).",
                     argument_locals(ss, pr), body, parameters_of(ss, pr)) + [""]

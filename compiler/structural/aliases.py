@@ -9,6 +9,7 @@ radius).
 """
 from __future__ import annotations
 
+from collections import defaultdict
 from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
 
@@ -77,6 +78,13 @@ class _Elimination:
         self.priority = priority
         self.aliases: list[Alias] = []
         self.substitution: dict[sp.Symbol, sp.Expr] = {}
+        # which equations, and which substitutions, a symbol occurs in: a substitution is applied
+        # where its variable occurs only, so that an elimination costs O(n), not O(n^2)
+        self.occurs_in: dict[sp.Symbol, set[int]] = defaultdict(set)
+        for j, r in enumerate(self.residuals):
+            for sym in r.free_symbols:
+                self.occurs_in[sym].add(j)
+        self.used_by: dict[sp.Symbol, set[sp.Symbol]] = defaultdict(set)
 
     def alias_of(self, r: sp.Expr):
         """``(keep, drop, expr)``: equation ``r`` says ``drop = expr`` (``keep`` its one variable, or
@@ -115,12 +123,19 @@ class _Elimination:
 
     def apply(self, k: int, keep, drop, expr, sub: dict) -> None:
         """Drop equation ``k`` and variable ``drop``; substitute ``sub`` in every other equation."""
-        for j in range(len(self.residuals)):
+        for j in sorted(set().union(*(self.occurs_in.get(v, ()) for v in sub))):
             if self.live[j] and j != k:
                 self.residuals[j] = self.residuals[j].xreplace(sub)
-        for s, e in list(self.substitution.items()):
-            self.substitution[s] = e.xreplace(sub)
+                for sym in self.residuals[j].free_symbols:
+                    self.occurs_in[sym].add(j)
+        for s in list(set().union(*(self.used_by.get(v, ()) for v in sub))):
+            self.substitution[s] = self.substitution[s].xreplace(sub)
+            for sym in self.substitution[s].free_symbols:
+                self.used_by[sym].add(s)
         self.substitution.update(sub)
+        for s, e in sub.items():
+            for sym in e.free_symbols:
+                self.used_by[sym].add(s)
         self.live[k] = False
         self.unknowns.discard(drop)
         coef = _ratio(expr, keep) if keep is not None else expr

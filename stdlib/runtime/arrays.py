@@ -43,6 +43,16 @@ def stack2(rows, shape: tuple | None = None) -> np.ndarray:
     return flat.reshape((len(rows), len(rows[0])) + flat.shape[1:])
 
 
+def sparse_matrix(n: int, m: int, entries: dict) -> np.ndarray:
+    """A matrix (n, m, ...) of zeros but at ``entries`` ({(i, j): value}), whose values broadcast
+    together (a Jacobian that lists its nonzero entries only)."""
+    grid = np.broadcast_shapes(*(np.shape(v) for v in entries.values())) if entries else ()
+    out = np.zeros((n, m) + grid)
+    for (i, j), value in entries.items():
+        out[i, j] = value
+    return out
+
+
 def rpow(base: float, exp: float) -> float:
     """``base ** exp`` for real numbers: NaN (not complex) for a negative base, as NumPy does."""
     if base < 0.0:
