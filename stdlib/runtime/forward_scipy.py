@@ -39,6 +39,10 @@ EVENT_TIME_TOL = 1e-13
 #: the step, relative to max(1, |t|), of the difference that gives the time derivative of a
 #: zero-crossing function that depends on time itself
 TIMED_DIFFERENCE = 1.4901161193847656e-08
+#: CRAWL_STEPS consecutive steps that advance less than CRAWL_FRACTION of the run's span: the solver
+#: crawls (at that rate the run needs more than CRAWL_STEPS / CRAWL_FRACTION = 10**6 steps), an error
+CRAWL_STEPS = 20000
+CRAWL_FRACTION = 0.02
 
 
 class _Call(NamedTuple):
@@ -347,6 +351,7 @@ def _solve(run: _Integration, f: Callable, span: tuple, wv: tuple, mode) -> _Cal
     method = getattr(scipy.integrate, options.method) if isinstance(options.method, str) else options.method
     changed = _changed_conditions(run, wv, mode) if problem.module.EVENTS else None
     ts, ys, dense_outputs, status, fired = [span[0]], [y0], [], 0, ()
+    crawl = _crawl_watch(problem)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         solver = method(f, span[0], y0, span[1], rtol=options.rtol, atol=atol, **kw)
         while solver.status == "running":
@@ -368,6 +373,7 @@ def _solve(run: _Integration, f: Callable, span: tuple, wv: tuple, mode) -> _Cal
                 break
             ts.append(solver.t)
             ys.append(solver.y.copy())
+            crawl(ts)
     from scipy.integrate import OdeSolution
     call = _Call(t=np.asarray(ts), y=np.stack(ys, axis=1), sol=OdeSolution(ts, dense_outputs) if dense_outputs
                  else None, status=status, fired=fired, nfev=int(solver.nfev), njev=int(getattr(solver, "njev", 0)))
@@ -377,6 +383,27 @@ def _solve(run: _Integration, f: Callable, span: tuple, wv: tuple, mode) -> _Cal
     stats["jacobian_evaluations"] += call.njev
     stats["segments"] += 1
     return call
+
+
+def _crawl_watch(problem: ForwardProblem) -> Callable:
+    """``crawl(ts)`` after each step (ts: the step ends so far): an error where the last
+    CRAWL_STEPS steps advanced less than CRAWL_FRACTION of the run's span. A right-hand side that
+    jumps where the solver is not told (a switch under noEvent() that flips back and forth at a
+    sliding point) makes it take ever-repeated tiny steps: a run that would never end."""
+    span = float(problem.t[-1] - problem.t[0])
+
+    def crawl(ts: list) -> None:
+        if len(ts) <= CRAWL_STEPS or ts[-1] - ts[-1 - CRAWL_STEPS] >= CRAWL_FRACTION * span:
+            return
+        raise SimulationError(
+            f"the solver crawls at t = {ts[-1]:.6g} s (steps of {ts[-1] - ts[-2]:.3g} s): {CRAWL_STEPS} steps advanced "
+            f"{ts[-1] - ts[-1 - CRAWL_STEPS]:.3g} s of the {span:.6g} s run (at this rate it needs more than "
+            f"{CRAWL_STEPS / CRAWL_FRACTION:.0e} steps). The right-hand side jumps there "
+            "without an event, e.g. a condition under noEvent() that switches back and forth (a sliding "
+            "point): without noEvent() the switch is an event (and chattering is reported), or smooth "
+            "the model there")
+
+    return crawl
 
 
 def _record(run: _Integration, sol, seg_t: float) -> None:

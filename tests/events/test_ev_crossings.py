@@ -158,3 +158,26 @@ def test_real_chattering_is_still_reported(folder, method):
         _run(path, np.linspace(0.0, 3.0, 31), method)
     message = str(err.value)
     assert "chattering at t = 1 s" in message and ("x > 1" in message or "1 < x" in message), message
+
+
+def test_a_sliding_point_under_noevent_ends_with_a_message(folder):
+    """der(x) = if noEvent(x >= 1) then -1 else 1 from x = 2 (Modelica by Example's WithoutChatter):
+    x = 2 - t reaches the switching surface at t = 1 and the right-hand side flips sign there
+    without an event, so the implicit solvers' steps shrink to about 1e-7 s and stay there (the
+    run never ended). With the default solver (LSODA) it ends with a message naming the time,
+    within seconds."""
+    import time
+    path = write(folder, "Sliding", """
+        model Sliding
+          Real x(start = 2, fixed = true);
+        equation
+          der(x) = if noEvent(x >= 1) then -1 else 1;
+        end Sliding;
+    """)
+    mod = load(path, "forward")
+    started = time.monotonic()
+    with pytest.raises(SimulationError, match=r"the solver crawls at t = 1\.0\d* s .*noEvent\(\)") as err:
+        mod.simulate(np.linspace(0.0, 2.0, 21), None)
+    assert time.monotonic() - started < 30
+    at = float(str(err.value).split("t = ")[1].split(" s")[0])
+    assert 1.0 <= at < 1.1                 # the analytic arrival on the surface is t = 1
