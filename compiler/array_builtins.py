@@ -44,7 +44,14 @@ def call(s: Scalariser, expr: ast.Call):
             raise ArrayError(f"'{expr.name}' takes scalar arguments, not arrays", expr.span)
         # a user function: its array arguments as {...} of their elements, for the inlining
         args = [_literal(a, expr.span) if isinstance(a, np.ndarray) else a for a in args]
-    return replace(expr, args=tuple(args))
+    out = replace(expr, args=tuple(args))
+    dims = s.shapes.result(out) if name not in SCALAR_BUILTINS else None
+    if not dims:
+        return out
+    result = np.empty(dims, dtype=object)          # an array output: one call per element
+    for k in np.ndindex(*dims):
+        result[k] = replace(out, element=k)
+    return result
 
 
 #: the scalar built-ins of more than one argument (an array argument there is an error)

@@ -46,6 +46,8 @@ class Shapes:
 
     dims: Callable[[str], tuple[int, ...] | None]
     binding: Callable[[str], ast.Expr | None]
+    #: the dimensions of the output a call of a user function gives (None: a scalar, or no such function)
+    result: Callable[[ast.Call], tuple[int, ...] | None] = lambda call: None
 
 
 def number(value: float, span: Span) -> ast.Number:

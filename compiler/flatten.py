@@ -21,7 +21,7 @@ from mdlsim.dsl.loader import BUILTIN_TYPES, Loader, ResolvedClass, Scope
 from mdlsim.stdlib import MDL_ROOT
 
 from .array_builtins import BuiltinScalariser
-from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number
+from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number, substitute
 from . import algorithms, if_equations
 from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable, FlatWhen
 from .when_clauses import WhenFlattener
@@ -125,7 +125,21 @@ class Flattener:
         self._function_stack: list[str] = []
         #: flat base name of each array variable -> its dimensions
         self.array_dims: dict[str, tuple[int, ...]] = {}
-        self.arrays = BuiltinScalariser(Shapes(self.array_dims.get, self._constant_binding))
+        self.arrays = BuiltinScalariser(Shapes(self.array_dims.get, self._constant_binding, self._result_dims))
+
+    def _result_dims(self, call: ast.Call) -> tuple[int, ...] | None:
+        """The dimensions of the array output of a user function's call (its sizes, expressions
+        of the inputs, evaluated with the call's arguments); None for a scalar output."""
+        func = self._functions.get(call.name)
+        if func is None or call.output >= len(func.outputs):
+            return None
+        dims = dict(func.array_variables).get(func.outputs[call.output])
+        if dims is None:
+            return None
+        given = {name: arg for (name, _), arg in zip(func.inputs, call.args)}
+        given.update({n.name: n.value for n in call.named_args})
+        given.update({name: d for name, d in func.inputs if name not in given and d is not None})
+        return tuple(self.arrays.integer(substitute(d, given)) for d in dims)
 
     def _constant_binding(self, name: str) -> ast.Expr | None:
         """The value of the parameter or constant of flat name ``name`` (sizes, ranges, indices)."""
@@ -778,7 +792,7 @@ class Flattener:
 
     def _flat_function(self, rc: ResolvedClass) -> FlatFunction:
         contents = self.contents(rc)
-        inputs, outputs, locals_, array_inputs = [], [], [], []
+        inputs, outputs, locals_, array_inputs, array_variables = [], [], [], [], []
         for name, el in contents.elements.items():
             comp = el.component
             if comp.type_name not in BUILTIN_TYPES:
@@ -792,11 +806,9 @@ class Flattener:
                     self.sink.add(f"function variables must be Real, Integer or Boolean ('{comp.name}')",
                                   comp.type_span)
             table = _FunctionNames(self, contents)
-            if comp.dims and comp.causality != "input":
-                self.sink.add("array outputs and local arrays of functions are not supported yet "
-                              "(array inputs are)", comp.name_span)
-            elif comp.dims:
-                array_inputs.append((name, tuple(table.qualify(d, el.owner) for d in comp.dims)))
+            if comp.dims:
+                dims = tuple(table.qualify(d, el.owner) for d in comp.dims)
+                (array_inputs if comp.causality == "input" else array_variables).append((name, dims))
             default = table.qualify(comp.binding, el.owner) if comp.binding is not None else None
             if comp.causality == "input":
                 inputs.append((name, default))
@@ -814,7 +826,8 @@ class Flattener:
         table = _FunctionNames(self, contents)
         statements = tuple(table.statement(s, rc) for s in rc.cls.algorithms)
         return FlatFunction(name=rc.name, inputs=tuple(inputs), outputs=tuple(outputs), locals=tuple(locals_),
-                            algorithm=statements, span=rc.cls.span, array_inputs=tuple(array_inputs))
+                            algorithm=statements, span=rc.cls.span, array_inputs=tuple(array_inputs),
+                            array_variables=tuple(array_variables))
 
 
 # ============================================================================ name qualification

@@ -82,6 +82,8 @@ class FlatFunction:
     span: Span = field(compare=False, default=ast.NOWHERE)
     #: the array inputs and their declared sizes (an entry ':' for a size the argument gives)
     array_inputs: tuple[tuple[str, tuple[ast.Expr, ...]], ...] = ()
+    #: the array outputs and protected arrays and their sizes (expressions of the inputs)
+    array_variables: tuple[tuple[str, tuple[ast.Expr, ...]], ...] = ()
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -278,20 +278,17 @@ class _Converter:
         part = e.parts[0]
         if len(part.subscripts) != value.ndim:
             what = "whole-array expressions" if not part.subscripts else "slices"
-            self.sink.add(f"{what} of the array input '{part.name}' are not supported in functions yet: "
+            self.sink.add(f"{what} of the array '{part.name}' are not supported in functions yet: "
                           f"use its elements ({part.name}[i]) in a for-loop", e.span)
             return sp.Integer(0)
-        index = []
-        for sub, size in zip(part.subscripts, value.shape):
-            k = self.expr(sub, env)
-            if not (k.is_Integer or k.is_Float and float(k).is_integer()):
-                self.sink.add(f"the index of '{part.name}' must be known when the function is inlined", sub.span)
-                return sp.Integer(0)
-            if not 1 <= int(k) <= size:
-                self.sink.add(f"index {int(k)} of '{part.name}' is out of its bounds 1..{size}", sub.span)
-                return sp.Integer(0)
-            index.append(int(k) - 1)
-        return value[tuple(index)]
+        index = self._index(part, value.shape, e, env)
+        if index is None:
+            return sp.Integer(0)
+        if value[index] is None:
+            self.sink.add(f"'{part.name}[{', '.join(str(k + 1) for k in index)}]' is read before it is assigned",
+                          e.span)
+            return sp.Integer(0)
+        return value[index]
 
     def argument(self, a: ast.Expr, env):
         """An argument of a user function: a scalar, or an array ({...} or an array input passed on)."""
@@ -455,10 +452,14 @@ class _Converter:
         if env is None:
             return sp.Integer(0)
         out = func.outputs[call.output] if call.output < len(func.outputs) else None
-        if out is None or out not in env:
-            self.sink.add(f"function '{func.name}' does not assign its output '{out}' on every path", call.span)
+        value = env.get(out) if out is not None else None
+        if isinstance(value, np.ndarray):
+            value = value[call.element] if len(call.element) == value.ndim else None
+        if value is None:
+            what = f"'{out}'" + (f" (element {[k + 1 for k in call.element]})" if call.element else "")
+            self.sink.add(f"function '{func.name}' does not assign its output {what} on every path", call.span)
             return sp.Integer(0)
-        return env[out]
+        return value
 
     def run_function(self, func: FlatFunction, args: list[sp.Expr], call: ast.Call) -> dict | None:
         """The values of ``func``'s variables after its algorithm, run on ``args`` (None after
@@ -490,9 +491,11 @@ class _Converter:
                         env[name] = sp.Integer(0)
                     else:
                         env[name] = self.expr(default, env)
+            for name, dims in func.array_variables:       # array outputs and locals, unassigned
+                env[name] = np.full(tuple(int(self.expr(d, env)) for d in dims), None, dtype=object)
             for name, init in func.locals:
                 if init is not None:
-                    env[name] = self.expr(init, env)
+                    env[name] = self.argument(init, env)
             self.statements(func.algorithm, env)
         finally:
             self._inline_depth -= 1
@@ -501,7 +504,7 @@ class _Converter:
     def statements(self, stmts, env: dict[str, sp.Expr]) -> None:
         for s in stmts:
             if isinstance(s, ast.Assignment):
-                env[s.target.dotted] = self.expr(s.value, env)
+                self._assign(s, env)
                 continue
             if isinstance(s, ast.ForStatement):
                 self._for_loop(s.indices, s.body, env)
@@ -554,6 +557,46 @@ class _Converter:
                                   call.span)
                     return False
         return True
+
+    def _assign(self, s: ast.Assignment, env: dict) -> None:
+        """``v := e``; ``y[i] := e`` of an array output or local (the array copied, so that the
+        branches of an if-statement keep their own); ``y := {...}`` of a whole array."""
+        name, part = s.target.dotted, s.target.parts[-1]
+        current = env.get(name)
+        if not isinstance(current, np.ndarray):
+            env[name] = self.expr(s.value, env)
+            return
+        if not part.subscripts:
+            value = self.argument(s.value, env)
+            if not isinstance(value, np.ndarray) or value.shape != current.shape:
+                self.sink.add(f"'{name}' is an array of size {list(current.shape)}: assign it an array of that "
+                              "size ({...}) or its elements", s.span)
+                return
+            env[name] = value
+            return
+        index = self._index(part, current.shape, s.target, env)
+        if index is not None:
+            updated = current.copy()
+            updated[index] = self.expr(s.value, env)
+            env[name] = updated
+
+    def _index(self, part: ast.RefPart, shape, ref, env) -> tuple | None:
+        """The 0-based index of ``part``'s subscripts into an array of ``shape`` (None after reporting)."""
+        if len(part.subscripts) != len(shape):
+            self.sink.add(f"'{part.name}' has {len(shape)} dimension(s): index every one "
+                          "(slices are not supported in functions yet)", ref.span)
+            return None
+        index = []
+        for sub, size in zip(part.subscripts, shape):
+            k = self.expr(sub, env)
+            if not (k.is_Integer or k.is_Float and float(k).is_integer()):
+                self.sink.add(f"the index of '{part.name}' must be known when the function is inlined", sub.span)
+                return None
+            if not 1 <= int(k) <= size:
+                self.sink.add(f"index {int(k)} of '{part.name}' is out of its bounds 1..{size}", sub.span)
+                return None
+            index.append(int(k) - 1)
+        return tuple(index)
 
     def _tuple_assignment(self, s: ast.TupleAssignment, env: dict[str, sp.Expr]) -> None:
         """``(a, b) := f(x)``: the function's outputs, in order, into the targets given."""
@@ -634,6 +677,9 @@ def _merge_branches(env: dict, conds: list, branch_envs: list[dict], else_env: d
     for local in branch_envs + [else_env]:
         assigned.update(k for k in local if local.get(k) is not env.get(k))
     for name in sorted(assigned):
+        if any(isinstance(local.get(name), np.ndarray) for local in branch_envs + [else_env, env]):
+            env[name] = _merge_arrays(name, env, conds, branch_envs, else_env)
+            continue
         if all(name in local for local in branch_envs) and name in else_env:
             pieces = [(local[name], cond) for cond, local in zip(conds, branch_envs)]
             pieces.append((else_env[name], sp.true))
@@ -644,6 +690,22 @@ def _merge_branches(env: dict, conds: list, branch_envs: list[dict], else_env: d
         else:
             continue        # assigned on some paths only and undefined before: left undefined
         env[name] = sp.Piecewise(*pieces)
+
+
+def _merge_arrays(name: str, env: dict, conds: list, branch_envs: list[dict], else_env: dict) -> np.ndarray:
+    """An array an if-statement assigns elements of: each element a ``Piecewise`` over the
+    conditions (an element no path assigns stays unassigned)."""
+    before = env[name]
+    out = before.copy()
+    for k in np.ndindex(before.shape):
+        values = [local[name][k] for local in branch_envs] + [else_env[name][k]]
+        if all(v is before[k] for v in values):
+            continue
+        if any(v is None for v in values):
+            out[k] = None            # assigned on some paths only, and not before: unassigned
+            continue
+        out[k] = sp.Piecewise(*[(v, c) for v, c in zip(values, conds)], (values[-1], sp.true))
+    return out
 
 
 def _is_logical(e) -> bool:

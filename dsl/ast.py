@@ -128,6 +128,7 @@ class Call:
     named_args: tuple[NamedArg, ...] = ()
     span: Span = field(compare=False, default=NOWHERE)
     output: int = 0          # which output of a function with several: k of (a, b) = f(x) (0: the first)
+    element: tuple[int, ...] = ()   # of an array output: the element (0-based) this call stands for
 
     @property
     def name(self) -> str:

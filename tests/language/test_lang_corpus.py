@@ -52,6 +52,7 @@ CORPUS = [
     Case("SlidingMass.mdl", "SlidingMass", 6.0, ("s", "v", "F_f")),
     Case("ConditionalDynamics.mdl", "ConditionalDynamics", 4.0, ("damped.inertia.w", "free.inertia.w", "lag.y",
                                                                  "ideal.y")),
+    Case("ArrayResults.mdl", "ArrayResults", 2.0, ("s[1]", "s[2]", "s[3]", "r[1]", "r[2]")),
     Case("RoomHeating.mdl", "RoomHeating", 20000.0, ("room.T", "wall.T", "control.y", "toOutside.Q_flow"), dt=100.0),
 ]
 

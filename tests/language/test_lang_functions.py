@@ -72,7 +72,7 @@ FUNCTION_HEAD = "function f\n  input Real c[:];\n  output Real y;\nalgorithm\n"
 def test_array_uses_outside_the_language_are_refused_by_name(tmp_path):
     cases = [
         (FUNCTION_HEAD + "  y := c*c;\nend f;\nmodel M\n  Real x;\nequation\n  x = f({1, 2});\nend M;\n",
-         (5, 8, "whole-array expressions of the array input 'c' are not supported in functions yet: use its "
+         (5, 8, "whole-array expressions of the array 'c' are not supported in functions yet: use its "
           "elements (c[i]) in a for-loop")),
         (FUNCTION_HEAD + "  y := c[3];\nend f;\nmodel M\n  Real x;\nequation\n  x = f({1, 2});\nend M;\n",
          (5, 10, "index 3 of 'c' is out of its bounds 1..2")),
@@ -80,8 +80,8 @@ def test_array_uses_outside_the_language_are_refused_by_name(tmp_path):
          "model M\n  Real x;\nequation\n  x = f({1, 2});\nend M;\n",
          (10, 7, "input 'c' of 'f' has the size 3, given 2")),
         ("function f\n  input Real x;\n  output Real y[2];\nalgorithm\n  y[1] := x;\nend f;\n"
-         "model M\n  Real x;\nequation\n  x = 1;\nend M;\n",
-         None),
+         "model M\n  Real z[2];\nequation\n  z = f(time);\nend M;\n",
+         (10, 7, "function 'f' does not assign its output 'y' (element [2]) on every path")),
         ("function g\n  input Real x;\n  output Real a;\n  output Real b;\nalgorithm\n  a := x;\n  b := -x;\n"
          "end g;\nmodel M\n  Real p, q, r;\nequation\n  (p, q, r) = g(time);\nend M;\n",
          (12, 3, "'g' has 2 output(s) (a, b), 3 are taken here")),
@@ -90,10 +90,4 @@ def test_array_uses_outside_the_language_are_refused_by_name(tmp_path):
         path = tmp_path / f"F{k}.mdl"
         path.write_text(text)
         found = messages(str(path), "M")
-        if expected is None:         # an array output: refused where the function is used
-            path.write_text(text.replace("Real x;\nequation\n  x = 1;", "Real z[2];\nequation\n  z = f(time);"))
-            found = messages(str(path), "M")
-            assert any("array outputs and local arrays of functions are not supported yet" in m[2]
-                       for m in found), found
-            continue
         assert expected in found, (k, found)
