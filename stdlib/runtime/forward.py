@@ -72,4 +72,9 @@ def _batch(module, t: np.ndarray, u, p, x0, w, options: ForwardOptions) -> Resul
         pk = {name: (float(np.asarray(v)[k]) if np.ndim(v) == 1 else v) for name, v in dict(p or {}).items()}
         x0k = None if x0 is None else np.asarray(x0, dtype=float)[:, k] if np.ndim(x0) == 2 else x0
         runs.append(_simulate(module, t, u, pk, x0k, w, options))
+    ended = [(k, r.stats["terminated"]["time"]) for k, r in enumerate(runs) if "terminated" in r.stats]
+    if ended and len({r.t.size for r in runs}) > 1:
+        k, end = ended[0]
+        raise SimulationError(f"terminate() ended the run of parameter set {k} at t = {end:.9g} s and not every "
+                              "set's run there: a batch's runs share one grid (run the sets one by one)")
     return stack_results(runs)

@@ -91,3 +91,22 @@ def test_terminate_ends_the_run_at_its_time_saying_so(folder):
     assert "TankStop.mdl:6" in res.stats["terminated"]["message"]
     assert res.t[-1] == pytest.approx(1.2, rel=1e-12)        # the grid up to the termination
     assert np.max(np.abs(res["h"] - (1 - 0.5 * res.t))) < 1e-12
+
+
+def test_terminate_at_different_times_in_a_batch_is_a_clear_error(folder):
+    """Two parameter sets whose runs terminate() at 1.2 s and 1.6 s cannot share one grid: an
+    error that says so, not a traceback."""
+    mod = load(write(folder, "TankBatch", """
+        model TankBatch
+          parameter Real h0 = 1;
+          Real h(start = h0, fixed = true);
+        equation
+          der(h) = -0.5;
+          when h < 0.4 then
+            terminate("empty enough");
+          end when;
+        end TankBatch;
+    """))
+    with pytest.warns(RuntimeWarning, match="empty enough"), \
+            pytest.raises(SimulationError, match=r"terminate\(\) ended the run of parameter set 0 at t = 1\.2 s"):
+        mod.simulate(np.linspace(0.0, 3.0, 31), None, p={"h0": np.array([1.0, 1.2])})
