@@ -196,7 +196,8 @@ def _check_determined(model, residuals, equations, unknowns, unknown_names, diff
     dm = dulmage_mendelsohn(algebra.incidence(residuals, unknowns))
     # the structural test that index reduction can fix: merge each state with its derivative
     merged = [var_symbol(n) for n in unknown_names]
-    merged_res = [r.xreplace({der_symbol(n): var_symbol(n) for n in differentiated}) for r in residuals]
+    to_merged = {der_symbol(n): var_symbol(n) for n in differentiated}
+    merged_res = [r.xreplace(to_merged) for r in residuals]
     merged_dm = dulmage_mendelsohn(algebra.incidence(merged_res, merged))
     if len(residuals) != len(unknowns) or not merged_dm.perfect:
         found = _Determinedness(dm=dm, merged_dm=merged_dm, unknowns=unknowns, merged=merged,
