@@ -7,6 +7,15 @@ and the states and inputs at the points without a solution are held at their val
 feasible point before (the first one after, for points at the start): a defined continuation that
 the summary reports as infeasible stretches. Inputs beyond their limits keep their values (they
 are what the vehicle would need).
+
+With zero dynamics η′ = s(η, Y_d), solved causally by BDF2, the continuation is η held: where a
+step has no solution (its Newton iteration does not converge, or ends where ψ⁻¹ or (3.9) has
+none), η_n is η_{n-1}, x is ψ⁻¹(Y_n, η_n) (it still produces the prescribed outputs), u is held
+as above, and the next step restarts with implicit Euler (the history is not smooth across the
+stretch). The point's reason is taken at the step's last Newton iterate (:func:`held_reasons`):
+PSI_UNSOLVABLE or BETA_SINGULAR where x or u is not finite there, else NO_STEP. Integrating η
+with the input clipped to its limit is not taken: it is a forward run, whose states would no
+longer produce the prescribed outputs, and it needs the forward model's states beside η.
 """
 from __future__ import annotations
 
@@ -16,10 +25,11 @@ from typing import NamedTuple
 import numpy as np
 
 #: the reason codes of :attr:`Feasibility.reason` (0: feasible) and what each means
-FEASIBLE, PSI_UNSOLVABLE, BETA_SINGULAR, BEYOND_LIMITS = 0, 1, 2, 3
+FEASIBLE, PSI_UNSOLVABLE, BETA_SINGULAR, BEYOND_LIMITS, NO_STEP = 0, 1, 2, 3, 4
 REASONS = {PSI_UNSOLVABLE: "psi^-1 has no solution (the prescribed outputs cannot be produced)",
            BETA_SINGULAR: "the decoupling matrix beta is singular (the inputs have no effect on the outputs)",
-           BEYOND_LIMITS: "an input leaves its limits"}
+           BEYOND_LIMITS: "an input leaves its limits",
+           NO_STEP: "the step of the zero dynamics has no solution (its Newton iteration does not converge)"}
 #: how far beyond a limit is still rounding, relative to the larger of |limit| and the signal's size
 LIMIT_RTOL = 1e-9
 
@@ -34,7 +44,7 @@ class Feasibility(NamedTuple):
     @property
     def unsolved(self) -> np.ndarray:
         """The points where ψ⁻¹ or (3.9) has no solution (the inputs are held there)."""
-        return (self.reason == PSI_UNSOLVABLE) | (self.reason == BETA_SINGULAR)
+        return (self.reason == PSI_UNSOLVABLE) | (self.reason == BETA_SINGULAR) | (self.reason == NO_STEP)
 
 
 def signal_magnitude(u, axis=-1):
@@ -66,8 +76,10 @@ def _beyond_limits(module, u: np.ndarray) -> np.ndarray:
     return out
 
 
-def assess(module, x: np.ndarray, u: np.ndarray) -> Feasibility:
-    """The feasibility of an inverse run's states ``x`` and inputs ``u`` (rows first, points last)."""
+def assess(module, x: np.ndarray, u: np.ndarray, held: np.ndarray | None = None) -> Feasibility:
+    """The feasibility of an inverse run's states ``x`` and inputs ``u`` (rows first, points last);
+    ``held``: the reason codes of the points where the zero dynamics' step has no solution (η
+    held there, see :func:`held_reasons`), 0 elsewhere."""
     psi = ~np.all(np.isfinite(x), axis=0)
     beta = ~np.all(np.isfinite(u), axis=0) & ~psi
     limits = _beyond_limits(module, u) & ~psi & ~beta
@@ -75,7 +87,21 @@ def assess(module, x: np.ndarray, u: np.ndarray) -> Feasibility:
     reason[psi] = PSI_UNSOLVABLE
     reason[beta] = BETA_SINGULAR
     reason[limits] = BEYOND_LIMITS
+    if held is not None:
+        reason = np.where(held != FEASIBLE, held, reason).astype(np.int8)
     return Feasibility(mask=reason == FEASIBLE, reason=reason)
+
+
+def held_reasons(held: np.ndarray, x_tried: np.ndarray, u_tried: np.ndarray) -> np.ndarray:
+    """The reason codes of the points ``held`` where the step of the zero dynamics has no
+    solution, from the states and inputs at the step's last Newton iterate: ψ⁻¹ has none there,
+    β is singular there, or the iteration does not converge (NO_STEP)."""
+    reason = np.where(held, NO_STEP, FEASIBLE).astype(np.int8)
+    psi = ~np.all(np.isfinite(x_tried), axis=0)
+    beta = ~np.all(np.isfinite(u_tried), axis=0) & ~psi
+    reason[held & psi] = PSI_UNSOLVABLE
+    reason[held & beta] = BETA_SINGULAR
+    return reason
 
 
 def hold(a: np.ndarray, bad: np.ndarray) -> np.ndarray:
@@ -149,6 +175,9 @@ def explain(module, code: int, conditions: list[str]) -> tuple[str, str]:
     inputs, outputs = ", ".join(module.INPUTS), ", ".join(module.OUTPUTS)
     if code == PSI_UNSOLVABLE:
         return f"no states produce the prescribed {outputs}", "psi^-1 has no solution there"
+    if code == NO_STEP:
+        return (f"the zero dynamics ({', '.join(module.ETA)}) cannot follow the prescribed {outputs}",
+                "the Newton iteration of their BDF2 step does not converge there")
     if code != BETA_SINGULAR:
         return f"{inputs} beyond {'its' if len(module.INPUTS) == 1 else 'their'} limits", ""
     effect = f"{inputs} {'has' if len(module.INPUTS) == 1 else 'have'} no effect on {outputs}"

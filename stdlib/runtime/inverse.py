@@ -13,9 +13,10 @@ import time as _time
 
 import numpy as np
 
-from ..common import SimulationError
+from ..common import SimulationError, ZeroDynamicsError
 from . import feasibility, inverse_compiled, inverse_hybrid, inverse_numpy, zerodynamics
-from .inverse_problem import InverseOptions, InverseProblem, check_finite, inverse_result, prepare_inverse
+from .inverse_problem import InverseOptions, InverseProblem, check_finite, first_bad_times, inverse_result
+from .inverse_problem import prepare_inverse
 from .inverse_problem import states_and_inputs
 from .forward_problem import undefined_with
 from .linalg import solve_decoupling
@@ -42,11 +43,16 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, **options) -> Resu
     try:
         problem = prepare_inverse(module, t, Y, p, w, InverseOptions.of(options))
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            held = None
             if module.ETA:
-                eta, x, u = _with_zero_dynamics(problem, eta0, stats)
+                eta, x, u, held = _with_zero_dynamics(problem, eta0, stats)
             else:
                 eta, (x, u) = None, _algebraic(problem, stats)
-            feasible = feasibility.assess(module, x, u)
+            feasible = feasibility.assess(module, x, u, held)
+            if held is not None and held.any() and problem.options.strict:
+                where = first_bad_times(problem.t, np.where(held != 0, np.nan, 0.0))
+                raise ZeroDynamicsError(f"the zero dynamics have no solution at {where}: "
+                                        + feasibility.REASONS[int(held[held != 0].flat[0])])
             if problem.options.strict or np.any(np.all(feasible.unsolved, axis=-1)):
                 check_finite(problem, x, u)    # (a run without a solution anywhere has nothing to hold)
             eta, x, u = _continued(feasible, eta, x, u)
@@ -111,23 +117,38 @@ def _with_zero_dynamics(problem: InverseProblem, eta0, stats: dict) -> tuple:
         compiled = inverse_compiled.zero_dynamics_inverse(problem, e0[:, 0], quasi_static,
                                                           zerodynamics.bdf2_coefficients(problem.t, restarts))
         if compiled is not None:
-            eta, x, u, info = compiled
+            eta, x, u, held, info = compiled
             if problem.n_batch == 1:      # the batch axis back: (rows, 1, n_times)
-                eta, x, u = eta[:, None], x[:, None], u[:, None]
+                eta, x, u, held = eta[:, None], x[:, None], u[:, None], held[None]
             stats.update(info)
-            return eta, x, u
+            return eta, x, u, held
     if quasi_static:
         e0 = inverse_numpy.quasi_static_start(problem, e0)
     if not causal:
         eta_arr, info = inverse_numpy.picard(problem, None if eta0 is None else e0)
     elif method in NUMPY_BDF2_METHODS:
-        eta_arr, info = inverse_numpy.causal_bdf2(problem, e0, restarts)
+        solution = inverse_numpy.causal_bdf2(problem, e0, restarts)
+        stats.update(solution.info)
+        eta = inverse_numpy.shaped(problem, solution.eta)
+        x, u = states_and_inputs(problem, eta)
+        return eta, x, u, _held_reasons(problem, solution)
     else:
         eta_arr, info = inverse_numpy.causal_ivp(problem, e0)
     stats.update(info)
     eta = inverse_numpy.shaped(problem, eta_arr)
     x, u = states_and_inputs(problem, eta)
-    return eta, x, u
+    return eta, x, u, None
+
+
+def _held_reasons(problem: InverseProblem, solution) -> np.ndarray | None:
+    """The reason codes of the points where the BDF2 step had no solution (η held there), from
+    the states and inputs at the step's last Newton iterate; None where no point was held."""
+    held = solution.held if problem.n_batch is not None else solution.held[0]
+    if not held.any():
+        return None
+    tried = inverse_numpy.shaped(problem, solution.attempt)
+    x, u = states_and_inputs(problem._replace(guess={}), tried)
+    return feasibility.held_reasons(held, x, u)
 
 
 def _class_along(problem: InverseProblem, stats: dict) -> str:

@@ -114,12 +114,13 @@ def _zd_kernel():
 
 
 def zero_dynamics_inverse(problem: InverseProblem, eta0: np.ndarray, quasi_static: bool, coefficients):
-    """``(eta, x, u, stats)`` of a model with stable zero dynamics on the grid: the BDF2 of
+    """``(eta, x, u, held, stats)`` of a model with stable zero dynamics on the grid: the BDF2 of
     :func:`.zerodynamics.causal_bdf2` (its ``coefficients``) step by step in the compiled kernel of
     :mod:`.zero_dynamics_kernel`, the model at each point from its ``_zd_point_n``, from η(t0) =
     ``eta0`` (on the slow manifold where ``quasi_static``); None where it is not switched on or
-    does not apply (as :func:`algebraic_inverse`). Errors are raised as the NumPy solver raises
-    them."""
+    does not apply (as :func:`algebraic_inverse`); ``held``: the feasibility codes of the points
+    where a step had no solution and η was held (None: none). Errors are raised as the NumPy
+    solver raises them."""
     entry = _applicable(problem, "NUMBA_ZERO_DYNAMICS")
     if entry is None:
         return None
@@ -135,11 +136,11 @@ def zero_dynamics_inverse(problem: InverseProblem, eta0: np.ndarray, quasi_stati
     tear = np.array(module._ZD_TEAR_START, dtype=float)
     d, nx, q = len(module.ETA), len(module.STATES), len(module.INPUTS)
     ETA, X, U = np.empty((n, d)), np.empty((n, nx)), np.empty((n, q))
-    stats, info = np.zeros(3), np.zeros(2)
+    stats, info, held = np.zeros(3), np.zeros(2), np.zeros(n)
     a0, a1, a2, c = (np.ascontiguousarray(v, dtype=float) for v in coefficients)
     run = k.ZeroDynamicsRun(t=np.ascontiguousarray(t, dtype=float), YT=YT, WT=WT, P=p,
                             eta0=np.ascontiguousarray(eta0, dtype=float), tear=tear, a0=a0, a1=a1, a2=a2, c=c,
-                            ETA=ETA, X=X, U=U, stats=stats, info=info)
+                            ETA=ETA, X=X, U=U, stats=stats, info=info, HELD=held)
     opts = k.ZeroDynamicsOptions(tol=float(options.tol), max_iter=int(options.max_iterations),
                                  slow_manifold=bool(quasi_static))
     ran, status = jit_call(entry, "fn", module._zd_point_n, lambda fn: k.causal_bdf2(fn, run, opts),
@@ -147,10 +148,16 @@ def zero_dynamics_inverse(problem: InverseProblem, eta0: np.ndarray, quasi_stati
     if not ran:
         return None
     _raise_for(module, k, status, info, options.max_iterations)
-    return ETA.T, X.T, U.T, {"iterations": int(stats[k.ST_ITERATIONS]),
-                             "evaluations": int(stats[k.ST_EVALUATIONS]),
-                             "jacobians": int(stats[k.ST_JACOBIANS]),
-                             "method": "BDF2 step by step, one compiled loop (numba)"}
+    if n > 1 and np.all(held[1:] != 0):
+        plural = "s" if options.max_iterations != 1 else ""
+        raise ZeroDynamicsError("the causal solution of the zero dynamics does not converge at any step "
+                                f"({options.max_iterations} Newton iteration{plural} per step)")
+    method = "BDF2 step by step, one compiled loop (numba)"
+    if held.any():
+        method += f", {int(np.count_nonzero(held))} points held where a step has no solution"
+    return ETA.T, X.T, U.T, (held.astype(np.int8) if held.any() else None), {
+        "iterations": int(stats[k.ST_ITERATIONS]), "evaluations": int(stats[k.ST_EVALUATIONS]),
+        "jacobians": int(stats[k.ST_JACOBIANS]), "method": method}
 
 
 def _raise_for(module, k, status: int, info: np.ndarray, max_iter: int) -> None:

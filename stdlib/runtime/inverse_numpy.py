@@ -11,7 +11,7 @@ import numpy as np
 
 from . import zerodynamics as zd
 from .inverse_problem import InverseProblem, states_and_inputs
-from .newton import newton, numeric_jacobian
+from .newton import DIFFERENCE_STEP, newton, numeric_jacobian
 
 #: Newton iterations for the start on the slow manifold, at most, and their tolerance
 QUASI_STATIC_ITERATIONS = 30
@@ -101,21 +101,52 @@ def picard(problem: InverseProblem, eta0: np.ndarray | None) -> tuple[np.ndarray
     return zd.picard(s_fn, problem.t, eta_op, np.asarray(module.ZD_MATRIX, dtype=float), settings)
 
 
-def causal_bdf2(problem: InverseProblem, e0: np.ndarray, restarts: list) -> tuple[np.ndarray, dict]:
-    """η (d, B, N) of stable zero dynamics by BDF2 on the grid, all steps at once (restarting
-    with an implicit Euler step at the indices ``restarts``)."""
+def causal_bdf2(problem: InverseProblem, e0: np.ndarray, restarts: list) -> zd.CausalSolution:
+    """η (d, B, N) of stable zero dynamics by BDF2 on the grid, all steps at once where that
+    converges (restarting with an implicit Euler step at the indices ``restarts``), the points
+    where a step has no solution held (:func:`.zerodynamics.causal_bdf2`)."""
+    own = problem._replace(guess={})          # (the one-point solves keep their own warm starts)
+
+    def s_and_jac(eta_arr, window):
+        sub = _window(problem if window.stop - window.start > 1 else own, window)
+        return _s_and_jacobian(sub, eta_arr)
+
+    return zd.causal_bdf2(s_and_jac, problem.t, e0, tol=problem.options.tol,
+                          max_iter=problem.options.max_iterations, restarts=restarts)
+
+
+def _window(problem: InverseProblem, window: slice) -> InverseProblem:
+    """The problem on the grid points ``window`` (the whole problem where it is the whole grid)."""
+    if window.start == 0 and window.stop >= problem.t.size:
+        return problem
+    return problem._replace(t=problem.t[window], Yt=tuple(arr[..., window] for arr in problem.Yt),
+                            W=tuple(v[..., window] if np.ndim(v) else v for v in problem.W))
+
+
+def _s_and_jacobian(problem: InverseProblem, eta_arr: np.ndarray) -> tuple:
+    """s (d, B, n) and ds/dη (d, d, B, n) at η (d, B, n); non-finite where the model is not
+    defined there. ds/dη by forward differences of s at the points where its expression is not
+    finite but s is (a power such as |ω|^1.8 at ω = 0: the derivative of the expression is 0·∞)."""
     module, t, Yt, W, P, n_batch = problem.module, problem.t, problem.Yt, problem.W, problem.P, problem.n_batch
-
-    def s_and_jac(eta_arr):
-        x, u = states_and_inputs(problem, shaped(problem, eta_arr))
-        s = module._zero_dynamics(t, Yt, x, u, W, P)
-        J = np.asarray(module._zd_jacobian(t, Yt, x, u, W, P), dtype=float)
-        if J.ndim == 2:               # constant in time (e.g. eta' = 1): give it the time axis
-            J = J[:, :, None, None] if n_batch is not None else J[:, :, None]
-        return _unshaped(problem, s), (J if n_batch is not None else J[:, :, None, :])
-
-    return zd.causal_bdf2(s_and_jac, t, e0, tol=problem.options.tol, max_iter=problem.options.max_iterations,
-                          restarts=restarts)
+    x, u = states_and_inputs(problem, shaped(problem, eta_arr))
+    S = _unshaped(problem, module._zero_dynamics(t, Yt, x, u, W, P))
+    J = np.asarray(module._zd_jacobian(t, Yt, x, u, W, P), dtype=float)
+    if J.ndim == 2:               # constant in time (e.g. eta' = 1): give it the time axis
+        J = J[:, :, None, None] if n_batch is not None else J[:, :, None]
+    J = J if n_batch is not None else J[:, :, None, :]
+    d = eta_arr.shape[0]
+    J = np.broadcast_to(J, (d, d) + eta_arr.shape[1:])
+    gap = ~np.all(np.isfinite(J), axis=(0, 1)) & np.all(np.isfinite(np.broadcast_to(S, eta_arr.shape)), axis=0)
+    if gap.any():
+        J = np.array(J)
+        for j in range(d):
+            h = DIFFERENCE_STEP * np.maximum(1.0, np.abs(eta_arr[j]))
+            moved = eta_arr.copy()
+            moved[j] += h
+            xj, uj = states_and_inputs(problem, shaped(problem, moved))
+            Sj = _unshaped(problem, module._zero_dynamics(t, Yt, xj, uj, W, P))
+            J[:, j] = np.where(gap, (Sj - S) / h, J[:, j])
+    return S, J
 
 
 def causal_ivp(problem: InverseProblem, e0: np.ndarray) -> tuple[np.ndarray, dict]:

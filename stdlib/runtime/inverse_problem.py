@@ -98,16 +98,16 @@ def check_finite(problem: InverseProblem, x, u) -> None:
     t, module = problem.t, problem.module
     if not np.all(np.isfinite(x)):
         raise SimulationError("the inverse coordinate change psi^-1 is singular or undefined at "
-                              + _first_bad_times(t, x) + " (the prescribed outputs cannot be produced there)")
+                              + first_bad_times(t, x) + " (the prescribed outputs cannot be produced there)")
     if not np.all(np.isfinite(u)):
         where = getattr(module, "SINGULAR_WHERE", ())
         cause = (f"; beta vanishes where {'; '.join(where)}: the prescribed outputs need the states "
                  "there, where the inputs have no effect (the vehicle cannot follow the cycle)") if where else ""
-        raise SimulationError("the decoupling matrix beta is singular at " + _first_bad_times(t, u)
+        raise SimulationError("the decoupling matrix beta is singular at " + first_bad_times(t, u)
                               + " (the input cannot be computed from eq. (3.9) there)" + cause)
 
 
-def _first_bad_times(t: np.ndarray, arr: np.ndarray) -> str:
+def first_bad_times(t: np.ndarray, arr: np.ndarray) -> str:
     bad = ~np.isfinite(arr)
     while bad.ndim > 1:
         bad = bad.any(axis=0)

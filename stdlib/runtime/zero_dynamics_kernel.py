@@ -35,6 +35,8 @@ SIG_POINT = T.int64(F8, A1, A1, A1, A1, A1, A1, A1, A1)
 
 # status codes (``info`` holds the time, and for E_POINT the point function's own code)
 OK, E_POINT, E_NONFINITE, E_NEWTON, E_SINGULAR = 0, 1, 2, 3, 4
+#: the reasons of the points where a step has no solution (HELD; the codes of the feasibility module)
+H_PSI, H_BETA, H_NO_STEP = 1.0, 2.0, 4.0
 # indices into the statistics array
 ST_ITERATIONS, ST_EVALUATIONS, ST_JACOBIANS = range(3)
 
@@ -55,7 +57,8 @@ class ZeroDynamicsRun(NamedTuple):
     η(t0) ``eta0`` (the guess where the run starts on the slow manifold); the torn variables'
     start values ``tear``; the BDF2 coefficients ``a0``..``c`` of each step; and what the kernel
     fills: η, x and u on the grid (rows of ``ETA``, ``X``, ``U``), the counters ``stats`` (ST_*),
-    ``info`` [time, the point function's code] of an error."""
+    ``info`` [time, the point function's code] of an error, ``HELD`` the reason (H_*) at each point
+    where a step had no solution and η was held (0 elsewhere)."""
 
     t: np.ndarray
     YT: np.ndarray
@@ -72,6 +75,7 @@ class ZeroDynamicsRun(NamedTuple):
     U: np.ndarray
     stats: np.ndarray
     info: np.ndarray
+    HELD: np.ndarray
 
 
 class ZeroDynamicsOptions(NamedTuple):
@@ -242,9 +246,54 @@ def _fail(info, tk, status, code):
     return status
 
 
+@njit(inline="always")
+def _at_solution(point, at, work, stats, info):
+    """x, u and s at a step's solution (``work`` = (e, x, u, s), ``at`` = (t, Y, w, P, tear));
+    ``(status, the point function's code)``: OK, or why they are not defined there."""
+    tk, Yk, wk, P, tear = at
+    e, x, u, s = work
+    st = point(tk, Yk, wk, P, e, tear, x, u, s)
+    stats[ST_EVALUATIONS] += 1
+    if st != 0:
+        return _fail(info, tk, E_POINT, st), st
+    if not _finite(s):
+        return _fail(info, tk, E_NONFINITE, 0), st
+    return OK, st
+
+
+@njit(inline="always")
+def _held_reason(failed, st, x, u):
+    """The feasibility code of a step without a solution (mdlsim's feasibility module): ψ⁻¹ has
+    none at its last iterate (a torn block fails, x not finite), β is singular there (u not
+    finite), or the iteration does not converge."""
+    if failed == E_POINT and st > 0 or not _finite(x):
+        return H_PSI
+    if failed == E_POINT and st < 0 or not _finite(u):
+        return H_BETA
+    return H_NO_STEP
+
+
+@njit(inline="always")
+def _hold(point, run, k, work, reason):
+    """Step k without a solution: η held at its value of k − 1 (x at it, u as at k − 1), the
+    reason into HELD, and the step into k + 1 an implicit Euler step (the history is not smooth)."""
+    t, YT, WT, P, tear, ETA, X, U = run.t, run.YT, run.WT, run.P, run.tear, run.ETA, run.X, run.U
+    e, x, u, s = work
+    e[:] = ETA[k - 1]
+    run.HELD[k] = reason
+    ETA[k] = e
+    if point(t[k], YT[k], WT[k], P, e, tear, x, u, s) == 0 and _finite(x):
+        X[k] = x
+    else:
+        X[k] = X[k - 1]
+    U[k] = U[k - 1]
+    if k + 1 < t.shape[0]:
+        run.a0[k + 1], run.a1[k + 1], run.a2[k + 1], run.c[k + 1] = 1.0, -1.0, 0.0, t[k + 1] - t[k]
+
+
 def kernel_signature():
     """The explicit signature of :func:`causal_bdf2` (the point function as a FunctionType)."""
-    run = T.NamedTuple([A1, A2, A2, A1, A1, A1, A1, A1, A1, A1, A2, A2, A2, A1, A1], ZeroDynamicsRun)
+    run = T.NamedTuple([A1, A2, A2, A1, A1, A1, A1, A1, A1, A1, A2, A2, A2, A1, A1, A1], ZeroDynamicsRun)
     options = T.NamedTuple([F8, T.int64, T.boolean], ZeroDynamicsOptions)
     return T.int64(T.FunctionType(SIG_POINT), run, options)
 
@@ -254,9 +303,10 @@ def causal_bdf2(point, run, options):
     """η, x and u on the grid ``run.t`` (rows of ``run.ETA``, ``run.X``, ``run.U``) from η(t0) =
     ``run.eta0`` (or from the slow manifold, see :class:`ZeroDynamicsOptions`); returns a status
     code (``run.info``: [time, the point function's code]). Each step is a simplified Newton
-    iteration from the extrapolated guess, ∂s/∂η kept from step to step while it contracts well.
+    iteration from the extrapolated guess, ∂s/∂η kept from step to step while it contracts well;
+    a step without a solution holds η (``run.HELD``) and the next one is an implicit Euler step.
     (The loop passes plain arrays to its helpers, not records: that measured faster.)"""
-    t, YT, WT, P, eta0, tear, a0, a1, a2, c, ETA, X, U, stats, info = run
+    t, YT, WT, P, eta0, tear, a0, a1, a2, c, ETA, X, U, stats, info, _ = run
     d = eta0.shape[0]
     e, delta, G, s = eta0.copy(), np.empty(d), np.empty(d), np.empty(d)
     x, u, J, M = np.empty(X.shape[1]), np.empty(U.shape[1]), np.zeros((d, d)), np.empty((d, d))
@@ -269,39 +319,46 @@ def causal_bdf2(point, run, options):
             have_jacobian = False       # s jumps here (a gear change): a new Jacobian
         fresh = False                   # J is ∂s/∂η at this step's first iterate
         previous = 0.0
-        done = k == 0
+        failed = OK if k == 0 else E_NEWTON
         for it in range(options.max_iter if k > 0 else 0):
             st = point(t[k], YT[k], WT[k], P, e, tear, x, u, s)
             stats[ST_EVALUATIONS] += 1
             stats[ST_ITERATIONS] += 1
             if st != 0:
-                return _fail(info, t[k], E_POINT, st)
+                failed = _fail(info, t[k], E_POINT, st)
+                break
             _residual((a0[k], a1[k], a2[k], c[k]), ETA, k, e, s, G)
             if not _finite(G):
-                return _fail(info, t[k], E_NONFINITE, 0)
+                failed = _fail(info, t[k], E_NONFINITE, 0)
+                break
             if not have_jacobian:
                 if not _difference_jacobian(point, (t[k], YT[k], WT[k], P, tear), e, s, scratch, J):
-                    return _fail(info, t[k], E_NONFINITE, 0)
+                    failed = _fail(info, t[k], E_NONFINITE, 0)
+                    break
                 stats[ST_EVALUATIONS] += d
                 stats[ST_JACOBIANS] += 1
                 have_jacobian = fresh = True
             _newton_system(a0[k], c[k], J, M, G)
             if not _solve(M, G, delta):
-                return _fail(info, t[k], E_SINGULAR, 0)
+                failed = _fail(info, t[k], E_SINGULAR, 0)
+                break
             size = _update(e, delta)
             if not math.isfinite(size):
-                return _fail(info, t[k], E_NONFINITE, 0)
+                failed = _fail(info, t[k], E_NONFINITE, 0)
+                break
             if _converged(size, previous, options.tol):
-                done = True
+                failed = OK
                 break
             have_jacobian = _keep_jacobian(have_jacobian, size, previous, fresh)
             previous = size
-        if not done:
-            return _fail(info, t[k], E_NEWTON, 0)
-        st = point(t[k], YT[k], WT[k], P, e, tear, x, u, s)
-        stats[ST_EVALUATIONS] += 1
-        if st != 0:
-            return _fail(info, t[k], E_POINT, st)
+        if failed == OK:
+            failed, st = _at_solution(point, (t[k], YT[k], WT[k], P, tear), (e, x, u, s), stats, info)
+        if failed != OK:
+            if k == 0:
+                return failed
+            _hold(point, run, k, (e, x, u, s), _held_reason(failed, st, x, u))
+            have_jacobian = False
+            continue
         ETA[k] = e
         X[k] = x
         U[k] = u

@@ -66,55 +66,213 @@ def bdf2_coefficients(t: np.ndarray, restarts=()):
     return a0, a1, a2, c
 
 
+#: a BDF2 step after a stretch of held points: this many steps solved one by one, then the rest
+#: of the grid all at once again
+RESUME_AFTER = 3
+#: most restarts of the all-at-once solve after a stretch (beyond: the rest one step at a time)
+MAX_SEGMENTS = 200
+
+
+class CausalSolution(NamedTuple):
+    """What :func:`causal_bdf2` gives: η (d, B, N); ``held`` (B, N) True at the points where the
+    BDF2 step has no solution (η held at its value of the point before); ``attempt`` (d, B, N)
+    the last Newton iterate there (η elsewhere: the values that show why the step fails); stats."""
+
+    eta: np.ndarray
+    held: np.ndarray
+    attempt: np.ndarray
+    info: dict
+
+
+class _Run(NamedTuple):
+    """The state of one :func:`causal_bdf2` run: the model ``s_and_jac(eta, window)``, the grid,
+    the coefficients (changed in place: an implicit Euler step after each held point), η, the
+    held mask and the attempts, the Newton tolerance and iteration limit, the stats."""
+
+    s_and_jac: Callable
+    t: np.ndarray
+    coefficients: tuple
+    eta: np.ndarray
+    held: np.ndarray
+    attempt: np.ndarray
+    tol: float
+    max_iter: int
+    info: dict
+
+
 def causal_bdf2(s_and_jac: Callable, t: np.ndarray, eta0: np.ndarray, tol: float = 1e-10,
-                max_iter: int = 40, restarts=()) -> tuple[np.ndarray, dict]:
-    """η on the grid, η(t0) = eta0. ``s_and_jac(eta) -> (s (d,B,N), ds/dη (d,d,B,N))``.
-
-    ``eta0`` has shape (d, B); returns η of shape (d, B, N) and stats.
-    """
-    from scipy.linalg import solve_banded      # (imported when needed: scipy.linalg is slow to import)
-
+                max_iter: int = 40, restarts=()) -> CausalSolution:
+    """η on the grid, η(t0) = ``eta0`` (d, B), by BDF2 (restarting with an implicit Euler step at
+    the indices ``restarts``). ``s_and_jac(eta (d, B, n), window) -> (s (d, B, n), ds/dη
+    (d, d, B, n))`` on the grid points ``window`` (a slice), non-finite where the model is not
+    defined. All steps are solved at once where that converges; the discrete equations are causal
+    (step n depends on the steps before only), so the prefix before the first point where the
+    iteration breaks down is solved as if alone, and from there the steps are solved one by one:
+    a step without a solution holds η (the defined continuation, see :mod:`.feasibility`) and the
+    next one restarts with implicit Euler; after RESUME_AFTER solved steps the rest goes at once."""
     d, B = eta0.shape
     N = len(t)
-    coefficients = bdf2_coefficients(t, restarts)
-    eta = np.repeat(eta0[:, :, None], N, axis=2).astype(float)
-    history = []
-    for it in range(1, max_iter + 1):
-        S, J = s_and_jac(eta)
-        G = _bdf2_residual(eta, np.broadcast_to(S, (d, B, N)), coefficients, t)
-        J = np.broadcast_to(J, (d, d, B, N))
+    eta = np.repeat(np.asarray(eta0, dtype=float)[:, :, None], N, axis=2)
+    run = _Run(s_and_jac, t, tuple(np.array(c) for c in bdf2_coefficients(t, restarts)), eta,
+               np.zeros((B, N), dtype=bool), eta.copy(), tol, max_iter,
+               {"iterations": 0, "changes": [], "method": "BDF2 on the grid (all steps at once)", "segments": 0})
+    a = 0
+    while a < N - 1:
+        segments = run.info["segments"] = run.info["segments"] + 1
+        f = _all_at_once(run, a) if segments <= MAX_SEGMENTS else a + 1
+        a = N if f >= N else _one_by_one(run, f, RESUME_AFTER if segments < MAX_SEGMENTS else N)
+    if N > 1 and run.held[:, 1:].all():
+        raise ZeroDynamicsError("the causal solution of the zero dynamics does not converge at any step "
+                                f"({max_iter} Newton iteration{'s' if max_iter != 1 else ''} per step)")
+    if run.held.any():
+        run.info["method"] += f", {int(run.held.sum())} points held where a step has no solution"
+    return CausalSolution(run.eta, run.held, run.attempt, run.info)
+
+
+def _all_at_once(run: _Run, a: int) -> int:
+    """Newton on the steps a + 1 .. N − 1 at once (η up to a known); returns the end f of the
+    prefix it solved (N: all): the steps before the first point where the iterate is undefined,
+    the Newton matrix singular or the iteration does not converge."""
+    from scipy.linalg import solve_banded      # (imported when needed: scipy.linalg is slow to import)
+
+    eta, d = run.eta, run.eta.shape[0]
+    end = len(run.t)
+    previous, history, steps = None, [], None
+    for _ in range(run.max_iter):
+        if end <= a + 1:
+            return end
+        window = slice(a, end)
+        S, J = run.s_and_jac(eta[:, :, window], window)
+        G = _window_residual(run, a, end, S)
+        bad = _first_bad(G, J[..., 1:], run.coefficients, a)
+        if bad is not None:
+            end, previous = bad, None
+            continue
         delta = np.empty_like(G)
-        for b in range(B):
-            ab = _banded_newton_matrix(J[:, :, b], coefficients)
-            try:
-                sol = solve_banded((2 * d, d - 1), ab, -G[:, b, :].T.reshape((N - 1) * d))
-            except (np.linalg.LinAlgError, ValueError):
-                raise ZeroDynamicsError("the Newton matrix of the zero dynamics is singular") from None
-            delta[:, b, :] = sol.reshape(N - 1, d).T
-        size = float(np.max(np.abs(delta) / (1.0 + np.abs(eta[:, :, 1:])))) if delta.size else 0.0
-        eta[:, :, 1:] += delta
+        for b in range(G.shape[1]):
+            ab = _banded_newton_matrix(J[:, :, b], tuple(c[a:end] for c in run.coefficients))
+            sol = solve_banded((2 * d, d - 1), ab, -G[:, b, :].T.reshape(-1))
+            delta[:, b, :] = sol.reshape(-1, d).T
+        steps = np.max(np.abs(delta) / (1.0 + np.abs(eta[:, :, a + 1:end])), axis=(0, 1))
+        size = float(np.max(steps)) if delta.size else 0.0
+        eta[:, :, a + 1:end] += delta
+        run.info["iterations"] += 1
+        run.info["changes"].append(size)
         history.append(size)
-        if newton_converged(size, history[-2] if len(history) > 1 else None, tol):
-            return eta, {"iterations": it, "changes": history, "method": "BDF2 on the grid (all steps at once)"}
-        if not np.isfinite(size) or (it > 8 and size > history[-2] > history[-3]):
+        if newton_converged(size, previous, run.tol):
+            return end
+        if len(history) > 8 and history[-1] > history[-2] > history[-3]:
             break
-    raise ZeroDynamicsError("the causal solution of the zero dynamics does not converge "
-                            f"(Newton step sizes: {', '.join(f'{h:.2g}' for h in history[-5:])})")
+        previous = size
+    return a + 1 if steps is None else a + 1 + int(np.argmax(steps >= run.tol))
 
 
-def _bdf2_residual(eta: np.ndarray, S: np.ndarray, coefficients: tuple, t: np.ndarray) -> np.ndarray:
-    """a0 η_n + a1 η_{n-1} + a2 η_{n-2} − c s(η_n) for n ≥ 1, (d, B, N − 1); finite, or an error
-    that names the first time where it is not."""
-    a0, a1, a2, c = coefficients
-    G = a0 * eta - c * S
+def _window_residual(run: _Run, a: int, end: int, S: np.ndarray) -> np.ndarray:
+    """a0 η_n + a1 η_{n-1} + a2 η_{n-2} − c s(η_n) for n = a + 1 .. end − 1 ((d, B, end − a − 1))."""
+    a0, a1, a2, c = (v[a:end] for v in run.coefficients)
+    eta = run.eta[:, :, a:end]
+    G = a0 * eta - c * np.broadcast_to(S, eta.shape)
     G[:, :, 1:] += a1[1:] * eta[:, :, :-1]
     G[:, :, 2:] += a2[2:] * eta[:, :, :-2]
-    G = G[:, :, 1:]
-    if not np.all(np.isfinite(G)):
-        bad = np.argwhere(~np.isfinite(G))[0]
-        raise ZeroDynamicsError(f"the zero dynamics are not finite at t = {t[bad[2] + 1]:.6g} s "
-                                "(the inverse coordinate change or (3.9) breaks down there)")
-    return G
+    if a >= 1:
+        G[:, :, 1] += a2[1] * run.eta[:, :, a - 1]
+    return G[:, :, 1:]
+
+
+def _first_bad(G: np.ndarray, J: np.ndarray, coefficients: tuple, a: int) -> int | None:
+    """The first grid index (> a) where the residual or ∂s/∂η is not finite or the diagonal block
+    a0 I − c ∂s/∂η of the Newton matrix is singular; None where there is none."""
+    a0, c = coefficients[0], coefficients[3]
+    n = G.shape[-1]
+    J = np.broadcast_to(J, J.shape[:2] + G.shape[1:])
+    block = a0[a + 1:a + 1 + n] * np.eye(J.shape[0])[:, :, None, None] - c[a + 1:a + 1 + n] * J[..., :]
+    with np.errstate(all="ignore"):
+        det = np.linalg.det(np.moveaxis(block, (0, 1), (-2, -1))) if np.all(np.isfinite(block)) else None
+    bad = ~np.all(np.isfinite(G), axis=(0, 1)) | ~np.all(np.isfinite(J), axis=(0, 1, 2))
+    if det is not None:
+        bad |= np.any(det == 0, axis=0)
+    idx = np.nonzero(bad)[0]
+    return None if idx.size == 0 else a + 1 + int(idx[0])
+
+
+def _one_by_one(run: _Run, f: int, resume_after: int) -> int:
+    """The steps from f one at a time (Newton on each): a step without a solution holds η;
+    returns the index to go on from all at once, after ``resume_after`` solved steps in a row."""
+    N = len(run.t)
+    solved = 0
+    for k in range(f, N):
+        ok = _step(run, k)
+        held = ~ok
+        if held.any():
+            prior = run.eta[:, :, k - 1]
+            run.eta[:, :, k] = np.where(held, prior, run.eta[:, :, k])
+            run.held[:, k] = held
+            _restart_after(run.coefficients, run.t, k)
+            solved = 0
+        else:
+            solved += 1
+            if solved >= resume_after:
+                return k
+    return N
+
+
+def _restart_after(coefficients: tuple, t: np.ndarray, k: int) -> None:
+    """The step into k + 1 as an implicit Euler step (η_k was held: the history is not smooth)."""
+    if k + 1 < len(t):
+        a0, a1, a2, c = coefficients
+        a0[k + 1], a1[k + 1], a2[k + 1], c[k + 1] = 1.0, -1.0, 0.0, t[k + 1] - t[k]
+
+
+def _step(run: _Run, k: int) -> np.ndarray:
+    """Newton on the BDF2 step into k (from the extrapolation of the two points before), η_k into
+    run.eta where it converges, the last iterate into run.attempt; True per set where it did."""
+    a0, a1, a2, c = (v[k] for v in run.coefficients)
+    eta, t = run.eta, run.t
+    e = eta[:, :, k - 1].copy()
+    if a2 != 0.0 and k >= 2:
+        e += (t[k] - t[k - 1]) / (t[k - 1] - t[k - 2]) * (eta[:, :, k - 1] - eta[:, :, k - 2])
+    rhs = a1 * eta[:, :, k - 1] + (a2 * eta[:, :, k - 2] if k >= 2 else 0.0)
+    d, B = e.shape
+    done = np.zeros(B, dtype=bool)
+    previous = np.zeros(B)
+    for _ in range(run.max_iter):
+        S, J = run.s_and_jac(e[:, :, None], slice(k, k + 1))
+        S = np.broadcast_to(S, (d, B, 1))[:, :, 0]
+        J = np.broadcast_to(J, (d, d, B, 1))[..., 0]
+        G = a0 * e + rhs - c * S
+        M = a0 * np.eye(d)[:, :, None] - c * J
+        with np.errstate(all="ignore"):
+            delta = _solve_blocks(M, -G)
+        run.info["iterations"] += 1
+        live = ~done & np.all(np.isfinite(delta), axis=0)
+        e = np.where(live, e + delta, e)
+        size = np.max(np.abs(delta) / (1.0 + np.abs(e)), axis=0)
+        for b in np.nonzero(live)[0]:
+            if newton_converged(float(size[b]), float(previous[b]) or None, run.tol):
+                done[b] = True
+        previous = np.where(live, size, previous)
+        if done.all() or not (live | done).any():
+            break
+    run.attempt[:, :, k] = e
+    run.eta[:, :, k] = np.where(done, e, run.eta[:, :, k])
+    return done & _defined(run, e, k)
+
+
+def _defined(run: _Run, e: np.ndarray, k: int) -> np.ndarray:
+    """Per set: s is finite at the solution e of step k (the states and inputs exist there)."""
+    S, _ = run.s_and_jac(e[:, :, None], slice(k, k + 1))
+    return np.all(np.isfinite(np.broadcast_to(S, e.shape + (1,))), axis=(0, 2))
+
+
+def _solve_blocks(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """M x = b for each set (M (d, d, B), b (d, B)); NaN where M is singular or not finite."""
+    out = np.full(b.shape, np.nan)
+    for j in range(b.shape[1]):
+        try:
+            out[:, j] = np.linalg.solve(M[:, :, j], b[:, j])
+        except (np.linalg.LinAlgError, ValueError):
+            pass
+    return out
 
 
 def _banded_newton_matrix(J: np.ndarray, coefficients: tuple) -> np.ndarray:

@@ -9,7 +9,6 @@ so the same solution to the tolerance. Both are switched on per module
 """
 from __future__ import annotations
 
-import re
 
 import numpy as np
 import pytest
@@ -141,25 +140,55 @@ def test_compiled_bdf2_of_the_flexible_powertrain_equals_the_numpy_solver(eta0):
         assert _relative_error(got, want) < 1e-9
 
 
-def test_compiled_bdf2_reports_beta_singular_at_the_time_the_numpy_solver_does():
-    """A 9 t flexible powertrain cannot follow NEDC: p_i reaches p_a, where the throttle has no
-    authority; both solvers stop at the same grid time with a ZeroDynamicsError."""
+def test_compiled_bdf2_holds_eta_where_the_numpy_solver_does():
+    """A 9 t flexible powertrain cannot follow NEDC: from t = 11.9 s the prescribed acceleration
+    needs p_i at or above p_a, where the throttle has no authority. Both solvers hold p_i there
+    (its value of the point before), report the same points with beta singular as the cause, and
+    agree elsewhere; with strict=True both stop with the same message naming 11.9 s."""
     mod = _module("FlexPowertrain", False)
     t, Y, w = _nedc(mod)
-    messages = _errors_both_ways(mod, ZeroDynamicsError, t, Y, w=w, p={"m": 9000.0})
-    when = [m.partition(" s (")[0] for m in messages]
-    assert when[0] == when[1] and when[0].endswith("t = 11.9"), messages
-    assert "beta is singular" in messages[1] and "p_i/engine.ambient.p >= 1" in messages[1]
+    messages = _errors_both_ways(mod, ZeroDynamicsError, t, Y, w=w, p={"m": 9000.0}, strict=True)
+    assert messages[0] == messages[1] and "no solution at t = 11.9" in messages[0], messages
+    assert "beta is singular" in messages[0]
+    runs = []
+    try:
+        for on in (False, True):
+            inverse_compiled.use_compiled_inverse(mod, on)
+            runs.append(mod.simulate(t, Y, w=w, p={"m": 9000.0}))
+    finally:
+        inverse_compiled.use_compiled_inverse(mod, False)
+    numpy_run, compiled_run = runs
+    assert "compiled" in compiled_run.stats["method"] and "points held" in numpy_run.stats["method"]
+    held = numpy_run.infeasible_reason == 2
+    np.testing.assert_array_equal(held, compiled_run.infeasible_reason == 2)
+    assert not np.any(np.isin(numpy_run.infeasible_reason, (1, 4)))
+    first = int(np.argmax(held))
+    assert t[first] == pytest.approx(11.9) and held.sum() > 10
+    p_i = numpy_run["p_i"]
+    assert p_i[first] == p_i[first - 1] < 1e5          # held at the last feasible value, below p_a
+    assert numpy_run.stats["infeasible"][0].describe().startswith("A_eff has no effect on v at t = 11.9-")
+    assert _relative_error(compiled_run.eta, numpy_run.eta) < 1e-6
 
 
-def test_compiled_bdf2_that_does_not_converge_is_an_error_naming_the_time():
-    """One Newton iteration per step is not enough from the extrapolated guess: both solvers
-    raise a ZeroDynamicsError (the compiled one at the first step that fails), never a NaN."""
+def test_compiled_bdf2_that_does_not_converge_holds_and_names_the_cause():
+    """One Newton iteration per step is not enough from the extrapolated guess: both solvers go
+    on with p_i held where a step does not converge, say so from t = 9.1 s on (the cause: the
+    BDF2 step's Newton iteration), never a NaN; with strict=True both stop naming that time."""
     mod = _module("FlexPowertrain", False)
     t, Y, w = _nedc(mod)
-    messages = _errors_both_ways(mod, ZeroDynamicsError, t, Y, w=w, max_iterations=1)
-    assert all("does not converge" in m for m in messages), messages
-    assert re.search(r"at t = [0-9.]+ s \(1 Newton iteration per step\)", messages[1]), messages[1]
+    messages = _errors_both_ways(mod, ZeroDynamicsError, t, Y, w=w, max_iterations=1, strict=True)
+    assert all(m.startswith("the zero dynamics have no solution at t = 9.1, 9.2, 9.3 s") for m in messages)
+    assert all("its Newton iteration does not converge" in m for m in messages), messages
+    try:
+        for on in (False, True):
+            inverse_compiled.use_compiled_inverse(mod, on)
+            res = mod.simulate(t, Y, w=w, max_iterations=1)
+            first = res.stats["infeasible"][0]
+            assert (first.t_start, first.reason) == (pytest.approx(9.1), 4)
+            assert "BDF2 step does not converge" in first.describe()
+            assert np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.u))
+    finally:
+        inverse_compiled.use_compiled_inverse(mod, False)
 
 
 def _mdl_inverse(name, on):

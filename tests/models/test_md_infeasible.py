@@ -99,3 +99,31 @@ def test_sweep_over_wheel_radii_ranks_the_infeasible_sets():
     fuel = np.asarray(ranked.columns["fuel_l_per_100km"])
     assert np.all(np.diff(fuel) >= 0)
     assert np.all(np.asarray(res.top(5, feasible_only=True).columns["infeasible_pct"]) == 0)
+
+
+@pytest.mark.slow
+def test_readme_ftp75_with_large_wheels_completes_with_zero_dynamics(tmp_path, capsys):
+    """The flexible powertrain (zero dynamics p_i) on the README's FTP75 run with 0.45 m wheels:
+    the run completes (before: "the Newton matrix of the zero dynamics is singular"), with p_i
+    held at its last feasible value where the BDF2 step has no solution. The held points are
+    those where the rigid BasicPowertrain needs p_i >= p_a (its 26 points, computed algebraically,
+    and their neighbours), and the cause is the one named there."""
+    flex = ROOT / "models" / "FlexPowertrain.mdl"
+    out = tmp_path / "flex.csv"
+    argv = ["simulate", str(flex), "--cycle", "FTP75", "--driver", "smooth:a=2", "--set", "r=0.45",
+            "--csv", str(out)]
+    assert main(argv) == 0
+    stdout, stderr = capsys.readouterr()
+    cause = "the decoupling matrix beta is singular (it vanishes where p_i/engine.ambient.p >= 1)"
+    assert f"A_eff has no effect on v at t = 194.2-195.4 s: {cause}" in stdout
+    assert "A_eff has no effect on v at t = 1563.2-1564.4 s" in stdout
+    assert "completed with infeasible stretches" in stderr
+    cols = _read_csv(out)
+    rigid = run_cycle(load(BASIC, "inverse"), "FTP75", driver="smooth:a=2", p={"r": 0.45}).result
+    rigid_unsolved = (rigid.infeasible_reason == 1) | (rigid.infeasible_reason == 2)
+    held = (cols["feasible"] == 0) & (cols["A_eff"] >= 0)
+    assert np.count_nonzero(rigid_unsolved) == 26 and np.all(held[rigid_unsolved])
+    assert np.count_nonzero(held) <= 26 + 4                  # (one neighbour at either end of each stretch)
+    first = int(np.argmax(held))
+    assert cols["p_i"][first] == cols["p_i"][first - 1] < P_AMBIENT
+    assert np.all(cols["p_i"] < P_AMBIENT) and np.all(np.isfinite(cols["A_eff"]))
