@@ -34,6 +34,11 @@ def test_a_redeclared_element_of_a_class_body():
     assert relative_error(res["C.v"], charging(res.t, 5, 1.0)) < RTOL
 
 
+def test_a_redeclared_class_of_a_class_body():
+    res = simulate(PATH, "BodyClass", t_end=2.0)
+    assert relative_error(res["C.v"], charging(res.t, 2, 1 / 4)) < RTOL
+
+
 SHORT = """model Decay
   parameter Real k = 1;
   Real x(start = 1, fixed = true);
