@@ -835,17 +835,40 @@ def _equations(eqs: tuple[FlatEquation, ...], conv: _Converter, sink: Diagnostic
     """The residuals; ``b = <condition>`` of a Boolean variable b (in ``booleans``, which keeps
     those so defined and loses the others) is ``b = if condition then 1 else 0``."""
     out = []
+    conditions: dict[sp.Symbol, sp.Basic] = {}
     for eq in eqs:
         lhs, rhs = conv.expr(eq.lhs), conv.expr(eq.rhs)
         if _is_logical(rhs) and isinstance(lhs, sp.Symbol) and booleans is not None and lhs.name in booleans:
             booleans.discard(lhs.name)
             conv.defined_booleans.add(lhs.name)
+            conditions[lhs] = (rhs, len(out))
             rhs = as_number(rhs)
         elif _is_logical(lhs) or _is_logical(rhs):
             sink.add("an equation cannot equate logical (Boolean) expressions", eq.span)
             continue
         out.append(SymEquation(residual=sp.sympify(lhs - rhs), span=eq.span, text=eq.text, origin=eq.origin))
-    return tuple(out)
+    return tuple(_with_conditions(out, conditions))
+
+
+def _with_conditions(eqs: list[SymEquation], conditions: dict) -> list[SymEquation]:
+    """Where a Boolean b defined by ``b = <condition>`` (``conditions``: b -> (condition, the index
+    of its equation)) is itself a condition (``if b then``), its condition in place of b (b's
+    value is 1 or 0, not a truth value); b's own equation keeps it. Definitions that use each
+    other (c = b and x > 0) are resolved first."""
+    if not conditions:
+        return eqs
+    truth = {b: c for b, (c, _) in conditions.items()}
+    for _ in range(len(truth)):
+        truth = {b: c.xreplace(truth) for b, c in truth.items()}
+    own = {k: b for b, (_, k) in conditions.items()}
+    out = []
+    for k, eq in enumerate(eqs):
+        sub = {b: c for b, c in truth.items() if b != own.get(k)}
+        residual = eq.residual.xreplace(sub)
+        if k in own:            # b - (if condition then 1 else 0), with the other Booleans resolved
+            residual = own[k] - as_number(truth[own[k]])
+        out.append(SymEquation(residual=residual, span=eq.span, text=eq.text, origin=eq.origin))
+    return out
 
 
 def _starts(model: FlatModel, conv: _Converter, known: set[str], sink: DiagnosticSink) -> dict[str, sp.Expr]:

@@ -1,0 +1,64 @@
+"""Boolean variables defined by an equation (``cold = x < 0.5``) used as the condition of an
+if-expression, alone and through another Boolean (Modelica by Example's ChatteringControl writes
+``heat = T < Tbar; Q = if heat then Qcapacity else 0``): against the closed-form trajectory."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mdlsim.compiler.pipeline import load
+from tests.compiler.helpers import write
+
+
+def _piecewise_linear(t, knots, slopes):
+    """x(t) from x(0) = 0 with slope slopes[k] between knots[k-1] and knots[k]."""
+    x, out = 0.0, np.zeros_like(t)
+    bounds = [0.0, *knots, np.inf]
+    for k, slope in enumerate(slopes):
+        a, b = bounds[k], bounds[k + 1]
+        inside = (t >= a) & (t <= b)
+        out[inside] = x + slope * (t[inside] - a)
+        x += slope * (min(b, t[-1]) - a) if b < np.inf else 0.0
+    return out
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("booleans")
+
+
+def test_boolean_defined_by_a_condition_in_an_if_expression(folder):
+    """b = x < 0.5; der(x) = if b then 1 else 0.1 from 0: x = t until t = 0.5, then a tenth of
+    the slope (it was an internal error: 'Expecting Boolean or bool but got Zero')."""
+    mod = load(write(folder, "BoolIf", """
+        model BoolIf
+          Boolean b;
+          Real x(start = 0, fixed = true);
+        equation
+          b = x < 0.5;
+          der(x) = if b then 1 else 0.1;
+        end BoolIf;
+    """), "forward")
+    t = np.linspace(0.0, 1.0, 21)
+    res = mod.simulate(t, None, rtol=1e-10, atol=1e-12)
+    assert np.max(np.abs(res["x"] - _piecewise_linear(t, [0.5], [1.0, 0.1]))) < 1e-8
+    assert list(res["b"][t < 0.45]) == [1.0] * int(np.sum(t < 0.45))
+    assert list(res["b"][t > 0.55]) == [0.0] * int(np.sum(t > 0.55))
+
+
+def test_booleans_defined_through_each_other(folder):
+    """fast = cold and time < 0.3 (written before cold = x < 0.5): x' = 1, then 0.5 from
+    t = 0.3, then 0.1 from x = 0.5 at t = 0.7."""
+    mod = load(write(folder, "BoolChain", """
+        model BoolChain
+          Boolean fast, cold;
+          Real x(start = 0, fixed = true);
+        equation
+          fast = cold and time < 0.3;
+          cold = x < 0.5;
+          der(x) = if fast then 1 else if cold then 0.5 else 0.1;
+        end BoolChain;
+    """), "forward")
+    t = np.linspace(0.0, 1.0, 21)
+    res = mod.simulate(t, None, rtol=1e-10, atol=1e-12)
+    assert np.max(np.abs(res["x"] - _piecewise_linear(t, [0.3, 0.7], [1.0, 0.5, 0.1]))) < 1e-8
