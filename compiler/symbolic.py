@@ -746,8 +746,10 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
     booleans = {v.name for v in model.variables if v.type == "Boolean" and not v.is_parameter}
     equations = _equations(model.equations, conv, sink, booleans)
     discrete = discrete - conv.defined_booleans           # b = x > 0: an algebraic variable, 1 or 0
-    initial = _equations(model.initial_equations, conv, sink)
+    boolean_starts, initial_equations = _boolean_initial_values(model, conv, sink)
+    initial = _equations(initial_equations, conv, sink)
     starts = _starts(model, conv, known, sink)
+    starts.update(boolean_starts)
     hybrid, held = hybrid_part(model, conv, sink)
     if hybrid is not None:
         equations += held
@@ -869,6 +871,30 @@ def _with_conditions(eqs: list[SymEquation], conditions: dict) -> list[SymEquati
             residual = own[k] - as_number(truth[own[k]])
         out.append(SymEquation(residual=residual, span=eq.span, text=eq.text, origin=eq.origin))
     return out
+
+
+def _boolean_initial_values(model: FlatModel, conv: _Converter, sink: DiagnosticSink):
+    """Initial equations ``b = true`` / ``b = false`` of a Boolean variable b (Modelica by Example's
+    ``initial equation heat = false;``): its value at the start, as its start value would give
+    it. ``(those values, the other initial equations)``; b set to a condition there, or a b that
+    an equation already defines, is refused naming b."""
+    values, rest = {}, []
+    for eq in model.initial_equations:
+        lhs = conv.expr(eq.lhs)
+        var = model.variable(lhs.name) if isinstance(lhs, sp.Symbol) else None
+        if var is None or var.type != "Boolean" or var.is_parameter:
+            rest.append(eq)
+            continue
+        value = conv.expr(eq.rhs)
+        if lhs.name in conv.defined_booleans:
+            sink.add(f"'{lhs.name}' is defined by an equation: an initial equation cannot also give it a "
+                     "value (over-determined)", eq.span)
+        elif isinstance(value, BooleanAtom):
+            values[lhs.name] = sp.Integer(1 if value == sp.true else 0)
+        else:
+            sink.add(f"the initial equation of the Boolean '{lhs.name}' must give it true or false "
+                     "(a condition there is not supported): give it a start value", eq.span)
+    return values, tuple(rest)
 
 
 def _starts(model: FlatModel, conv: _Converter, known: set[str], sink: DiagnosticSink) -> dict[str, sp.Expr]:

@@ -62,3 +62,41 @@ def test_booleans_defined_through_each_other(folder):
     t = np.linspace(0.0, 1.0, 21)
     res = mod.simulate(t, None, rtol=1e-10, atol=1e-12)
     assert np.max(np.abs(res["x"] - _piecewise_linear(t, [0.3, 0.7], [1.0, 0.5, 0.1]))) < 1e-8
+
+
+THERMOSTAT = """
+    model InitThermostat
+      Boolean on(start = true);
+      Real T(start = 20, fixed = true);
+    initial equation
+      {init}
+    equation
+      der(T) = if on then 30 - T else -T;
+      when T < 15 then
+        on = true;
+      elsewhen T > 25 then
+        on = false;
+      end when;
+    end InitThermostat;
+"""
+
+
+def test_initial_equation_of_a_discrete_boolean(folder):
+    """``initial equation on = false;`` (Modelica by Example's HysteresisControl, PulseGenerator)
+    overrides start = true: T = 20 exp(-t) falls to 15 at t1 = ln(4/3), then heats as
+    T = 30 - 15 exp(-(t - t1)) (with on = true from the start it would heat at once)."""
+    mod = load(write(folder, "InitThermostat", THERMOSTAT.format(init="on = false;")), "forward")
+    t = np.linspace(0.0, 1.3, 27)
+    res = mod.simulate(t, None, rtol=1e-10, atol=1e-12)
+    t1 = np.log(4 / 3)
+    exact = np.where(t <= t1, 20 * np.exp(-t), 30 - 15 * np.exp(-(t - t1)))
+    assert np.max(np.abs(res["T"] - exact)) < 1e-6
+
+
+def test_initial_equation_of_a_boolean_to_a_condition_is_refused(folder):
+    """``on = T > 10`` at the start is not supported: a located message naming the variable."""
+    from mdlsim.dsl.diagnostics import MdlError
+    path = write(folder, "InitThermostatCond", THERMOSTAT.format(init="on = T > 10;"))
+    with pytest.raises(MdlError, match=r"InitThermostatCond.mdl:5:\d+: error: the initial equation of the Boolean 'on' "
+                                       r"must give it true or false"):
+        load(path, "forward")
