@@ -588,6 +588,11 @@ class Flattener:
             return -value.operand.value
         return None
 
+    def _structural_integer(self, name: str) -> float | None:
+        """``_structural_value`` of an Integer parameter or constant only."""
+        var = self.var_index.get(name)
+        return self._structural_value(name) if var is not None and var.type == "Integer" else None
+
     def _fix_parameters(self, names) -> None:
         """The parameters that chose a branch of an if-equation become constants: another value
         would need other equations, so they cannot be set when the model runs."""
@@ -854,8 +859,7 @@ class _NameTable:
         if isinstance(expr, ast.BinaryOp):
             return replace(expr, left=q(expr.left, owner), right=q(expr.right, owner))
         if isinstance(expr, ast.IfExpr):
-            return replace(expr, branches=tuple((q(c, owner), q(v, owner)) for c, v in expr.branches),
-                           else_=q(expr.else_, owner))
+            return self.if_expression(expr, owner)
         if isinstance(expr, ast.ArrayLit):
             return replace(expr, elements=tuple(q(e, owner) for e in expr.elements))
         if isinstance(expr, ast.Call):
@@ -875,6 +879,22 @@ class _NameTable:
             self.f.sink.add("'end' stands for a size only inside the subscripts of an array", expr.span)
             return number(0.0, expr.span)
         raise TypeError(f"unexpected expression node {type(expr).__name__}")
+
+    def if_expression(self, expr: ast.IfExpr, owner: ResolvedClass) -> ast.Expr:
+        """An if-expression; where its conditions are decided when the model is compiled (literals,
+        such as a for-index's value, and Integer parameters with literal values: ``if i == n then 0
+        else T[i+1]``), the branch taken only, so that the others are not checked (T[n+1] is no
+        error there); the deciding parameters become constants. (A Boolean parameter keeps an
+        if-expression switchable when the model runs.)"""
+        q = self.qualify
+        conditions = tuple(q(c, owner) for c, _ in expr.branches)
+        decided = if_equations.decided_branch(conditions, self.f._structural_integer)
+        if decided is not None:
+            k, parameters = decided
+            self.f._fix_parameters(parameters)
+            return q(expr.else_ if k is None else expr.branches[k][1], owner)
+        return replace(expr, branches=tuple((c, q(v, owner)) for c, (_, v) in zip(conditions, expr.branches)),
+                       else_=q(expr.else_, owner))
 
     def comprehension(self, expr: ast.Comprehension, owner: ResolvedClass) -> ast.ArrayLit:
         """``{e for i in r}``: the array of ``e`` for each value of ``i`` (the ranges are constant)."""

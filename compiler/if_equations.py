@@ -121,14 +121,25 @@ def chosen_branch(item: ast.IfEquation, qualify: Callable[[ast.Expr], ast.Expr],
     (``if useHeatPort then ...``: Modelica's structural parameters), and the parameters that
     decided it; None when a condition depends on anything else (the if-equation then switches
     at run time)."""
+    taken = decided_branch([qualify(cond) for cond, _ in item.branches], value_of)
+    if taken is None:
+        return None
+    k, used = taken
+    return (item.else_ if k is None else item.branches[k][1]), used
+
+
+def decided_branch(conditions, value_of: Callable[[str], float | bool | None]):
+    """``(k, parameters)``: the first of the (qualified) ``conditions`` that holds (k None: none,
+    the else branch) when they are decided by literals and by the parameters ``value_of`` gives
+    a value, and the parameters that decided it; None when one depends on anything else."""
     used: set[str] = set()
-    for cond, body in item.branches:
-        decided = _decide(qualify(cond), value_of, used)
+    for k, cond in enumerate(conditions):
+        decided = _decide(cond, value_of, used)
         if decided is None:
             return None
         if decided:
-            return body, used
-    return item.else_, used
+            return k, used
+    return None, used
 
 
 def _decide(expr, value_of, used: set[str]):
