@@ -589,8 +589,9 @@ class Flattener:
         return None
 
     def _structural_integer(self, name: str) -> float | None:
-        """``_structural_value`` of an Integer parameter or constant only."""
-        var = self.var_index.get(name)
+        """``_structural_value`` of an Integer parameter or constant only (None before the
+        variables are known, e.g. in a function's defaults)."""
+        var = getattr(self, "var_index", {}).get(name)
         return self._structural_value(name) if var is not None and var.type == "Integer" else None
 
     def _fix_parameters(self, names) -> None:
