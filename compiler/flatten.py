@@ -243,6 +243,8 @@ class Flattener:
         """Instantiate the model class ``rc``; raises with every diagnostic found."""
         self.variables: list[FlatVariable] = []
         self.var_index: dict[str, FlatVariable] = {}
+        #: the names the sizes of arrays refer to (parameters fixed by the compile)
+        self.size_names: set[str] = set()
         self.equations: list[FlatEquation] = []
         self.initial: list[FlatEquation] = []
         self.whens: list[FlatWhen] = []
@@ -505,7 +507,9 @@ class Flattener:
                                      "size from", inst.comp.name_span)
                 dims.append(value.shape[k])
                 continue
-            size = self.arrays.integer(inst.table.qualify(dim, inst.owner) if inst.table else dim)
+            qualified = inst.table.qualify(dim, inst.owner) if inst.table else dim
+            self.size_names.update(_names_in(qualified))
+            size = self.arrays.integer(qualified)
             if size < 0:
                 raise ArrayError(f"the size of '{inst.comp.name}' is negative ({size})", getattr(dim, "span", None))
             dims.append(size)
@@ -589,10 +593,13 @@ class Flattener:
         return None
 
     def _structural_integer(self, name: str) -> float | None:
-        """``_structural_value`` of an Integer parameter or constant only (None before the
-        variables are known, e.g. in a function's defaults)."""
+        """``_structural_value`` of an Integer parameter or constant that sizes an array (its value
+        is fixed by the compile already) only; None before the variables are known (a function's
+        defaults)."""
         var = getattr(self, "var_index", {}).get(name)
-        return self._structural_value(name) if var is not None and var.type == "Integer" else None
+        if var is None or var.type != "Integer" or name not in self.size_names:
+            return None
+        return self._structural_value(name)
 
     def _fix_parameters(self, names) -> None:
         """The parameters that chose a branch of an if-equation become constants: another value
@@ -883,10 +890,10 @@ class _NameTable:
 
     def if_expression(self, expr: ast.IfExpr, owner: ResolvedClass) -> ast.Expr:
         """An if-expression; where its conditions are decided when the model is compiled (literals,
-        such as a for-index's value, and Integer parameters with literal values: ``if i == n then 0
-        else T[i+1]``), the branch taken only, so that the others are not checked (T[n+1] is no
-        error there); the deciding parameters become constants. (A Boolean parameter keeps an
-        if-expression switchable when the model runs.)"""
+        such as a for-index's value, and Integer parameters with literal values that size arrays:
+        ``if i == n then 0 else T[i+1]``), the branch taken only, so that the others are not
+        checked (T[n+1] is no error there); those parameters become constants. (Other parameters
+        keep an if-expression switchable when the model runs.)"""
         q = self.qualify
         conditions = tuple(q(c, owner) for c, _ in expr.branches)
         decided = if_equations.decided_branch(conditions, self.f._structural_integer)
@@ -1205,6 +1212,19 @@ def _flow_sum(var: str, members: list[tuple[str, bool]], span: Span) -> FlatEqua
 def _outer_scope(rc: ResolvedClass):
     """The scope a class is written in (for resolving its own short base)."""
     return Scope(rc.package, rc.file, rc.roots, rc.enclosing)
+
+
+def _names_in(expr: ast.Expr) -> set[str]:
+    """The plain names an expression refers to (n in x[2*n])."""
+    if isinstance(expr, ast.ComponentRef):
+        return {expr.dotted}
+    if isinstance(expr, ast.UnaryOp):
+        return _names_in(expr.operand)
+    if isinstance(expr, ast.BinaryOp):
+        return _names_in(expr.left) | _names_in(expr.right)
+    if isinstance(expr, ast.Call):
+        return set().union(*(_names_in(a) for a in expr.args)) if expr.args else set()
+    return set()
 
 
 def _check_bounds(part: ast.RefPart, indices: list[int], dims: tuple[int, ...] | None) -> None:
