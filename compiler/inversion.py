@@ -41,6 +41,8 @@ ROOT_GRID = 4001
 ROOT_RANGE = 4.0
 #: the trim's residuals, relative to their size at the start values, at most
 TRIM_TOL = 1e-9
+#: the characters of a condition shown in a message, at most
+SHOWN_CONDITION = 240
 
 
 def y_symbol(output: str, k: int) -> sp.Symbol:
@@ -414,7 +416,15 @@ def _undefined_degree(ss: StateSpace, op: OperatingPoint, decoupling, singular_w
                      f"({what} there)",
                  [f"operating point ({op.source}): " + ", ".join(f"{k}={v:g}" for k, v in op.values.items()),
                   f"decoupling matrix: {np.array2string(decoupling, precision=4)}"]
-                 + ([f"it vanishes where {w}" for w in singular_where]))
+                 + ([f"it vanishes where {_shortened(w)}" for w in singular_where]))
+
+
+def _shortened(text: str) -> str:
+    """A condition for a message: as it is, or its first SHOWN_CONDITION characters and its length
+    (nested min/max can make a condition of thousands of characters)."""
+    if len(text) <= SHOWN_CONDITION:
+        return text
+    return f"{text[:SHOWN_CONDITION]}... ({len(text)} characters in all)"
 
 
 # ============================================================================ step 2: η

@@ -52,9 +52,18 @@ TERMINAL = sp.Symbol("_terminal")
 #: after it (the initialization pass and the state space substitute it)
 INITIAL = sp.Symbol("initial()")
 
-#: ``sympy.lambdify`` modules that know the NoEvent marker (it is the identity numerically) and tables
+def _select(condlist, choicelist, default=0):
+    """``numpy.select`` for lambdified Piecewise at one point as well: a condition that is a
+    scalar (a Python or NumPy bool: a literal False left by substituting parameters, or a
+    comparison of floats) counts as a Boolean array (NumPy's own select refuses it)."""
+    import numpy as np
+    return np.select([np.asarray(c, dtype=bool) for c in condlist], choicelist, default)
+
+
+#: ``sympy.lambdify`` modules that know the NoEvent marker (it is the identity numerically), tables,
+#: and Piecewise's ``select`` at scalar points
 LAMBDIFY_MODULES = [{"NoEvent": lambda a: a, "TableSpline": tables.evaluate,
-                     "TableSpline2D": tables.evaluate2d}, "numpy"]
+                     "TableSpline2D": tables.evaluate2d, "select": _select}, "numpy"]
 
 
 def no_event(arg):

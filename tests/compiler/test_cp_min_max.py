@@ -1,9 +1,14 @@
 """min and max of two expressions that share a variable: min(SOC - SOC_min, SOC_max - SOC) made sympy's
 Piecewise recurse without end (an internal error of mdlc, RecursionError); the compiler writes
-such a condition as a difference against 0. The values against the closed form."""
+such a condition as a difference against 0. Nested min/max (a force and a power limit) made the
+trim's residual hand numpy.select a scalar condition (an internal TypeError). The values against
+the closed form."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
+
+from mdlsim.dsl.diagnostics import MdlError
 
 from .helpers import module, write
 
@@ -35,3 +40,40 @@ def test_min_and_max_of_two_differences_sharing_a_variable(tmp_path):
     inv = module(path, "inverse")                       # the inverse compiles too (it crashed)
     y = {"SOC": np.vstack([soc, np.full(t.size, 0.5)])}
     assert np.allclose(inv.simulate(t, y)["u"], 0.5, rtol=0, atol=1e-9)
+
+
+LIMITED = """
+model LimitedDrive "a drive force limited by the motor's force and power (nested min/max)"
+  parameter Real F_max(unit="N") = 4000 "Largest motor force";
+  parameter Real P_max(unit="W") = 50e3 "Largest motor power";
+  parameter Real m(unit="kg") = 1500 "Vehicle mass";
+  parameter Real c(unit="kg/m") = 0.4 "Air drag factor";
+  input Real T(unit="1", start=0.5, min=-1, max=1) "Normalised force request";
+  output Real v(unit="m/s", start=10) "Speed";
+equation
+  m*der(v) = max(-F_max, min(F_max*T, min(F_max, P_max/max(abs(v), 1)))) - c*v*abs(v);
+end LimitedDrive;
+"""
+
+
+def test_nested_min_max_inverse_against_the_closed_form(tmp_path):
+    """Nested min/max: the trim's residual, lambdified at one point, gave numpy.select a scalar
+    condition (mdlc: internal error: TypeError: invalid entry 0 in condlist). Where neither
+    limit is active (m v' + c v^2 < F_max and < P_max / v), T = (m v' + c v |v|) / F_max."""
+    inv = module(write(tmp_path, "LimitedDrive", LIMITED), "inverse")
+    t = np.linspace(0.0, 5.0, 51)
+    v, dv = 10 + np.sin(t), np.cos(t)
+    res = inv.simulate(t, {"v": np.vstack([v, dv])})
+    assert np.max(np.abs(res["T"] - (1500 * dv + 0.4 * v * np.abs(v)) / 4000)) < 1e-12
+
+
+def test_undefined_relative_degree_of_nested_min_max_is_a_short_message(tmp_path):
+    """At T = 0, v = 0 (the start values, no regular trim) the power limit's kink leaves β
+    undefined: a user error naming the output, with the condition where β vanishes cut to a
+    readable length (it is thousands of characters long)."""
+    text = LIMITED.replace("start=0.5", "start=0").replace("start=10", "start=0")
+    with pytest.raises(MdlError) as err:
+        module(write(tmp_path, "LimitedDrive", text), "inverse")
+    message = str(err.value)
+    assert "relative degree of output 'v' is undefined at the operating point" in message
+    assert all(len(line) < 400 for line in message.splitlines()), max(map(len, message.splitlines()))
