@@ -11,6 +11,7 @@ import contextlib
 import os
 import sys
 import threading
+import warnings
 from typing import Callable
 
 #: one compile at a time: threads of a sweep share a module and its compiled functions
@@ -30,12 +31,16 @@ def _say_compiling(what: str) -> None:
 @contextlib.contextmanager
 def announced(what: str, after: float = COMPILE_NOTICE_AFTER):
     """Say on stderr that numba is compiling ``what`` if the block lasts over ``after`` seconds
-    (a first compile does; a load from numba's cache does not), once per block."""
+    (a first compile does; a load from numba's cache does not), once per block; numba's warning
+    that first-class function types are experimental (the kernels take the model's functions as
+    values, on purpose) is not shown to the user."""
     timer = threading.Timer(after, _say_compiling, args=(what,))
     timer.daemon = True
     timer.start()
     try:
-        yield
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="First-class function type feature is experimental")
+            yield
     finally:
         timer.cancel()
 
