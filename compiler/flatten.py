@@ -507,13 +507,31 @@ class Flattener:
                                      "size from", inst.comp.name_span)
                 dims.append(value.shape[k])
                 continue
-            qualified = inst.table.qualify(dim, inst.owner) if inst.table else dim
-            self.size_names.update(_names_in(qualified))
-            size = self.arrays.integer(qualified)
+            size = self._enumeration_size(dim, inst)
+            if size is None:
+                qualified = inst.table.qualify(dim, inst.owner) if inst.table else dim
+                self.size_names.update(_names_in(qualified))
+                size = self.arrays.integer(qualified)
             if size < 0:
                 raise ArrayError(f"the size of '{inst.comp.name}' is negative ({size})", getattr(dim, "span", None))
             dims.append(size)
         return tuple(dims)
+
+    def _enumeration_size(self, dim: ast.Expr, inst: _Instance) -> int | None:
+        """A dimension that names an enumeration type (``Real C[Species]``, Modelica 10.1): its
+        number of literals (its elements are indexed by them, ``C[Species.A]``, or by 1..n);
+        ``Boolean``: 2. None for any other dimension."""
+        if not isinstance(dim, ast.ComponentRef) or len(dim.parts) != 1 or dim.parts[0].subscripts:
+            return None
+        name = dim.parts[0].name
+        if name == "Boolean":
+            return 2
+        if inst.table is not None and name in inst.table.element_names():
+            return None
+        rc = self.loader.try_lookup(name, inst.owner.inner_scope)
+        if rc is None or rc.is_builtin or rc.cls.enumeration is None:
+            return None
+        return len(rc.cls.enumeration)
 
     def _attribute_values(self, key: str, value: ast.Expr, dims: tuple[int, ...]):
         """An attribute of an array variable: one value for all elements, or an array of them."""
