@@ -109,7 +109,12 @@ def _with_zero_dynamics(problem: InverseProblem, eta0, stats: dict) -> tuple:
         e0 = np.asarray(eta0, dtype=float).reshape(d, -1) * np.ones((1, B))
     cls = _class_along(problem, stats) if method is None else module.ZD_CLASS
     quasi_static = eta0 is None and cls == "stable" and not module.ZD_LINEAR
-    causal = method == "causal" or not (module.ZD_LINEAR or cls == "unstable" or method == "picard")
+    # linear zero dynamics by Picard (exact in their modes), but causally where eta' does not
+    # depend on eta (the integral of an output: a motor's angle, thesis example 3.4) or an
+    # eigenvalue is on the imaginary axis: no non-causal solution is bounded there
+    integral = not np.any(np.asarray(module.ZD_MATRIX, dtype=float))
+    noncausal = (module.ZD_LINEAR and not integral and cls != "marginal") or cls == "unstable" or method == "picard"
+    causal = method == "causal" or not noncausal
     if method == "causal":
         method = "bdf2"
     restarts = _restarts(problem)

@@ -95,7 +95,9 @@ def test_a_drive_inverse_answers_for_its_flange_torques():
     mod = import_text(text, "mdlsim_language_results_drive_inv")
     t = np.linspace(0.0, 3.0, 61)
     w, dw = np.sin(t), np.cos(t)
-    res = mod.simulate(t, {"w": np.vstack([w, dw])}, method="causal")      # eta = motor.phi, the integral of w
+    assert not np.any(mod.ZD_MATRIX)                  # eta = motor.phi, the integral of w: eta' = w
+    res = mod.simulate(t, {"w": np.vstack([w, dw])})     # causally, by default (no non-causal solution is bounded)
+    assert "BDF2" in res.stats["method"], res.stats["method"]
     tau = (J_EQ * dw + D * w) / RATIO
     for name, values in drive_reference(t, w, dw, tau).items():
         assert relative_error(res[name], values) < RTOL, name
