@@ -794,7 +794,10 @@ class Flattener:
         """Resolve a called function; returns its qualified name (or None after reporting)."""
         try:
             rc = self.loader.lookup(name, owner.inner_scope, span)
-        except MdlError:
+        except MdlError as err:
+            if any(d.span is not None and d.span.file != span.file for d in err.diagnostics):
+                self.sink.extend(err)       # the function's own file has errors: those, where it is needed
+                return None
             self.sink.add(f"unknown function '{name}'{suggest(name, list(BUILTIN_FUNCTIONS) + list(self._functions))}",
                           span)
             return None
