@@ -1,6 +1,8 @@
 """Where an inverse run cannot produce the prescribed outputs, why, and what it gives there.
 
-At a point of the grid the inverse is infeasible where ψ⁻¹ has no solution (x not finite), where
+At a point of the grid the inverse is infeasible where ψ⁻¹ has no solution (x not finite; a torn
+block of ψ⁻¹ whose Newton solve does not converge at a point gives NaN there, and the summary names
+the block, see :class:`.newton.PointwiseGuess`), where
 the decoupling matrix β is singular so that (3.9) has no solution (u not finite), or where an input
 leaves its [min, max]. The run does not stop there: it carries a per-point mask and the reason,
 and the states and inputs at the points without a solution are held at their values of the last
@@ -169,12 +171,15 @@ def _mentioned(names, conditions) -> list[str]:
     return [n for n in names if any(re.search(rf"(?<![\w.]){re.escape(n)}(?![\w.\[])", c) for c in conditions)]
 
 
-def explain(module, code: int, conditions: list[str]) -> tuple[str, str]:
+def explain(module, code: int, conditions: list[str], blocks: tuple = ()) -> tuple[str, str]:
     """``(effect, cause)`` of the reason ``code`` for this model, in its own names: which inputs
-    have no effect on which outputs, and the model's ``conditions`` that hold there."""
+    have no effect on which outputs, and the model's ``conditions`` that hold there; ``blocks``:
+    the torn blocks whose Newton solve did not converge at some points of the run."""
     inputs, outputs = ", ".join(module.INPUTS), ", ".join(module.OUTPUTS)
     if code == PSI_UNSOLVABLE:
-        return f"no states produce the prescribed {outputs}", "psi^-1 has no solution there"
+        cause = (f"the Newton solve of {' and of '.join(blocks)} does not converge there" if blocks
+                 else "psi^-1 has no solution there")
+        return f"no states produce the prescribed {outputs}", cause
     if code == NO_STEP:
         return (f"the zero dynamics ({', '.join(module.ETA)}) cannot follow the prescribed {outputs}",
                 "the Newton iteration of their BDF2 step does not converge there")
@@ -189,14 +194,15 @@ def explain(module, code: int, conditions: list[str]) -> tuple[str, str]:
                     else "the decoupling matrix beta is singular there")
 
 
-def describe(module, t: np.ndarray, feasible: Feasibility, trajectories) -> list[InfeasibleStretch]:
+def describe(module, t: np.ndarray, feasible: Feasibility, trajectories, blocks: tuple = ()) -> list[InfeasibleStretch]:
     """The stretches of one run where ψ⁻¹ or (3.9) has no solution (the limits are reported by
     the summary, input by input), each with its cause; ``trajectories`` = (t, x, u, w, P) of the
-    run, continued (:func:`hold`)."""
+    run, continued (:func:`hold`); ``blocks``: the torn blocks whose Newton solve failed at
+    some points (:class:`.newton.PointwiseGuess`)."""
     out = []
     for a, b, code in stretches(t, feasible.reason):
         if code == BEYOND_LIMITS:
             continue
         active = _active_conditions(module, slice(a, b + 1), trajectories) if code == BETA_SINGULAR else []
-        out.append(InfeasibleStretch(float(t[a]), float(t[b]), code, *explain(module, code, active)))
+        out.append(InfeasibleStretch(float(t[a]), float(t[b]), code, *explain(module, code, active, blocks)))
     return out

@@ -20,6 +20,7 @@ from .inverse_problem import prepare_inverse
 from .inverse_problem import states_and_inputs
 from .forward_problem import undefined_with
 from .linalg import solve_decoupling
+from .newton import PointwiseGuess
 from .result import Result
 
 #: the solver methods of the zero dynamics that may run compiled (None: the default, BDF2)
@@ -64,7 +65,8 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, **options) -> Resu
     stats["infeasible_points"] = unsolved = int(np.count_nonzero(feasible.unsolved))
     if unsolved and problem.n_batch is None:
         stats["infeasible"] = feasibility.describe(module, problem.t, feasible,
-                                                   (problem.t, x, u, problem.W, problem.P))
+                                                   (problem.t, x, u, problem.W, problem.P),
+                                                   tuple(getattr(problem.guess, "failed", ())))
     return inverse_result(problem, (eta, x, u, y), stats, feasible)
 
 
@@ -152,7 +154,7 @@ def _held_reasons(problem: InverseProblem, solution) -> np.ndarray | None:
     if not held.any():
         return None
     tried = inverse_numpy.shaped(problem, solution.attempt)
-    x, u = states_and_inputs(problem._replace(guess={}), tried)
+    x, u = states_and_inputs(problem._replace(guess=PointwiseGuess()), tried)
     return feasibility.held_reasons(held, x, u)
 
 
@@ -169,8 +171,9 @@ def _class_along(problem: InverseProblem, stats: dict) -> str:
     Yk = tuple(arr[..., k] for arr in problem.Yt)
     Wk = tuple(v[..., k] if np.ndim(v) else v for v in problem.W)
     eta = np.asarray(module.ETA_OPERATING_POINT, dtype=float)[:, None] * np.ones(k.size)
-    x = module._states(t[k], Yk, eta, Wk, problem.P, {})     # (own warm starts: the run's stay as they are)
-    u = module._inputs(t[k], Yk, x, Wk, problem.P, {})
+    own = PointwiseGuess()                # (own warm starts: the run's stay as they are)
+    x = module._states(t[k], Yk, eta, Wk, problem.P, own)
+    u = module._inputs(t[k], Yk, x, Wk, problem.P, own)
     J = np.broadcast_to(np.asarray(module._zd_jacobian(t[k], Yk, x, u, Wk, problem.P), dtype=float),
                         (len(module.ETA), len(module.ETA), k.size))
     if not np.all(np.isfinite(J)):

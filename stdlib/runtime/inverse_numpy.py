@@ -11,7 +11,7 @@ import numpy as np
 
 from . import zerodynamics as zd
 from .inverse_problem import InverseProblem, states_and_inputs
-from .newton import DIFFERENCE_STEP, newton, numeric_jacobian
+from .newton import DIFFERENCE_STEP, PointwiseGuess, newton, numeric_jacobian
 
 #: Newton iterations for the start on the slow manifold, at most, and their tolerance
 QUASI_STATIC_ITERATIONS = 30
@@ -105,7 +105,7 @@ def causal_bdf2(problem: InverseProblem, e0: np.ndarray, restarts: list) -> zd.C
     """η (d, B, N) of stable zero dynamics by BDF2 on the grid, all steps at once where that
     converges (restarting with an implicit Euler step at the indices ``restarts``), the points
     where a step has no solution held (:func:`.zerodynamics.causal_bdf2`)."""
-    own = problem._replace(guess={})          # (the one-point solves keep their own warm starts)
+    own = problem._replace(guess=PointwiseGuess())    # (the one-point solves keep their own warm starts)
 
     def s_and_jac(eta_arr, window):
         sub = _window(problem if window.stop - window.start > 1 else own, window)

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..common import SimulationError
 from .calls import align_batch, batch_size, check_grid, known_values, one_set, outputs_tuple
+from .newton import PointwiseGuess
 from .result import LazyVariables, Result
 
 #: times of the first points where x or u is not finite, named in the error message
@@ -81,7 +82,7 @@ def prepare_inverse(module, t, Y, p, w, options: InverseOptions) -> InverseProbl
     n_batch = batch_size(P0)
     W = tuple(np.broadcast_to(v, t.shape) if np.ndim(v) else v for v in known_values(module, w))
     return InverseProblem(module=module, t=t, Yt=Yt, P0=P0, P=align_batch(P0, 2) if n_batch is not None else P0,
-                          n_batch=n_batch, W=W, options=options, guess={},
+                          n_batch=n_batch, W=W, options=options, guess=PointwiseGuess(),
                           one_set=P0 if n_batch is None else (one_set(P0) if n_batch == 1 else None))
 
 

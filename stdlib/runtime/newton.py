@@ -32,6 +32,16 @@ def numeric_jacobian(f: Callable, x) -> np.ndarray:
     return jac
 
 
+class PointwiseGuess(dict):
+    """The warm starts of an inverse run, whose torn blocks may fail at some points of the grid:
+    :func:`newton` gives NaN there (ψ⁻¹ has no solution at those points, which the run reports as
+    infeasible) instead of an error, and records the points in ``failed`` (label -> mask)."""
+
+    def __init__(self):
+        super().__init__()
+        self.failed: dict = {}
+
+
 def newton(fn: Callable, start, guess: dict | None, t, label: str, tol: float = 1e-10, maxiter: int = 50):
     """Vectorised damped Newton: ``fn(*tears) -> (residuals, jacobian)``; returns the tears.
 
@@ -43,23 +53,39 @@ def newton(fn: Callable, start, guess: dict | None, t, label: str, tol: float = 
     ``SimulationError`` names the block, the time and the residual.
     """
     z, res, jac, shape = _first_iterate(fn, start, guess, label)
+    pointwise = isinstance(guess, PointwiseGuess)
+    sizes = np.full(shape, np.inf)
     for _ in range(maxiter):
         # res, jac: at z (the evaluation at the accepted trial point of the previous iteration)
         res = np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res])
         step = _step(res, jac, shape, label, t)
         z, res, jac, factor = _damped(fn, z, step, res, shape, tol)
-        size = max(float(np.max(np.abs(factor * si) / (1.0 + np.abs(zi)))) if np.size(si) else 0.0
-                   for si, zi in zip(step, z))
+        sizes = np.max([np.broadcast_to(np.abs(factor * si) / (1.0 + np.abs(zi)), shape) for si, zi in zip(step, z)],
+                       axis=0) if z else np.zeros(shape)
+        with np.errstate(invalid="ignore"):
+            counted = np.where(np.isfinite(sizes), sizes, 0.0) if pointwise else sizes
+            size = float(np.max(counted)) if sizes.size else 0.0
         if not np.isfinite(size):
             break
-        if size < tol:
+        if size < tol and (not pointwise or np.all(np.isfinite(sizes))):
             if guess is not None:
                 guess[label] = tuple(z)
             return z
+        if pointwise and size < tol:
+            break
+    if pointwise and np.ndim(sizes) and np.any(sizes < tol):
+        return _without_failed(guess, label, z, ~(sizes < tol))
     res, _ = fn(*z)
     worst = max(float(np.nanmax(np.abs(np.asarray(r, dtype=float)))) if np.size(r) else 0.0 for r in res)
     raise SimulationError(f"the Newton solve of {label} does not converge at t = {_times(t)} "
                           f"(residual {worst:.3g} after {maxiter} iterations)")
+
+
+def _without_failed(guess: PointwiseGuess, label: str, z: list, failed: np.ndarray) -> list:
+    """The solution with NaN at the points where the Newton solve did not converge, which are
+    recorded in ``guess.failed[label]``."""
+    guess.failed[label] = failed | guess.failed.get(label, False)
+    return [np.where(failed, np.nan, zi) for zi in z]
 
 
 def _first_iterate(fn: Callable, start, guess: dict | None, label: str):

@@ -299,3 +299,38 @@ def test_zero_dynamics_failure_through_the_command_line(tmp_path, cli):
     rc, out, err = cli("simulate", path, "--mode", "inverse", "--Y", csv)
     _clean(err)
     assert rc == 1 and "does not converge" in err
+
+
+FOLD = """
+model Fold "a sensor whose reading has a minimum: readings below it have no state"
+  input Real u(start = 0) "Rate";
+  Real x(start = 1, fixed = true) "State";
+  output Real y "Reading";
+equation
+  der(x) = u;
+  y = x^2 + 1 + 0.1*sin(x);
+end Fold;
+"""
+
+
+def test_torn_block_without_solution_at_some_points_is_reported_as_infeasible(tmp_path):
+    """psi^-1 of Fold is a torn block (Newton on x^2 + 1 + 0.1 sin x = y). Where the prescribed
+    y = 1.5 + cos t is below the reading's minimum (scipy's minimize_scalar) there is no x: those
+    points, and only those, are infeasible, with the block named as the cause; elsewhere x solves
+    the equation. Before, one such point stopped the run (the Newton solve does not converge)."""
+    from scipy.optimize import minimize_scalar
+    mod = module(write(tmp_path, "Fold", FOLD), "inverse")
+    assert mod.PSI_INVERSE == "numeric (Newton)"
+    t = np.linspace(0.0, 4.0, 41)
+    y = 1.5 + np.cos(t)
+    res = mod.simulate(t, {"y": np.vstack([y, -np.sin(t)])})
+    lowest = minimize_scalar(lambda x: x ** 2 + 1 + 0.1 * np.sin(x), bracket=(-1.0, 1.0), tol=1e-12).fun
+    np.testing.assert_array_equal(~res.feasible, y < lowest)
+    x = res["x"][res.feasible]
+    np.testing.assert_allclose(x ** 2 + 1 + 0.1 * np.sin(x), y[res.feasible], rtol=0, atol=1e-9)
+    (stretch,) = res.stats["infeasible"]
+    assert (stretch.t_start, stretch.t_end) == (pytest.approx(2.1), pytest.approx(4.0))
+    assert stretch.describe() == ("no states produce the prescribed y at t = 2.1-4.0 s: the Newton solve of "
+                                  "psi0 (unknowns x) does not converge there")
+    with pytest.raises(SimulationError, match=r"psi\^-1 is singular or undefined at t = 2\.1, 2\.2, 2\.3 s"):
+        mod.simulate(t, {"y": np.vstack([y, -np.sin(t)])}, strict=True)
