@@ -77,3 +77,21 @@ def test_undefined_relative_degree_of_nested_min_max_is_a_short_message(tmp_path
     message = str(err.value)
     assert "relative degree of output 'v' is undefined at the operating point" in message
     assert all(len(line) < 400 for line in message.splitlines()), max(map(len, message.splitlines()))
+
+
+def test_power_limit_dividing_by_the_speed_at_standstill(tmp_path):
+    """min(F_max T, P_max T / v) from standstill (v = t^2, so v = v' = 0 at t = 0): the inverse
+    gives the force-limited closed form T = (m v' + c v|v|) / min(F_max, P_max / v), which is
+    m v' / F_max = 0 at t = 0 (the power term is 0/0 there); where T leaves [-1, 1] the points are
+    reported as beyond the limits, not as NaN."""
+    text = LIMITED.replace("max(-F_max, min(F_max*T, min(F_max, P_max/max(abs(v), 1))))", "min(F_max*T, P_max*T/v)")
+    inv = module(write(tmp_path, "PowerDrive", text.replace("LimitedDrive", "PowerDrive")), "inverse")
+    t = np.linspace(0.0, 4.0, 41)
+    v, dv = t ** 2, 2 * t
+    res = inv.simulate(t, {"v": np.vstack([v, dv])})
+    with np.errstate(divide="ignore"):
+        force = np.minimum(4000.0, np.where(v > 0, 50e3 / v, np.inf))
+    want = (1500 * dv + 0.4 * v * np.abs(v)) / force
+    assert np.all(np.isfinite(res["T"]))
+    np.testing.assert_allclose(res["T"], want, rtol=1e-6, atol=1e-9)
+    np.testing.assert_array_equal(~res.feasible, want > 1)
