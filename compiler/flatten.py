@@ -125,7 +125,22 @@ class Flattener:
         self._function_stack: list[str] = []
         #: flat base name of each array variable -> its dimensions
         self.array_dims: dict[str, tuple[int, ...]] = {}
-        self.arrays = BuiltinScalariser(Shapes(self.array_dims.get, self._constant_binding, self._result_dims))
+        #: array components declared in an instance but not instantiated yet (flat name -> instance):
+        #: an extends-modifier of the class may use one (extends Base(A = S), S declared after)
+        self._declared_arrays: dict[str, _Instance] = {}
+        self.arrays = BuiltinScalariser(Shapes(self._array_dims, self._constant_binding, self._result_dims))
+
+    def _array_dims(self, name: str) -> tuple[int, ...] | None:
+        """The dimensions of the array variable ``name``, also of one declared but not yet
+        instantiated (from its declaration; None where they cannot be known yet)."""
+        dims = self.array_dims.get(name)
+        inst = self._declared_arrays.get(name) if dims is None else None
+        if inst is None or any(isinstance(d, ast.ComponentRef) and d.dotted == ":" for d in inst.comp.dims):
+            return dims
+        try:
+            return self._dimensions(inst, None)
+        except ArrayError:
+            return None
 
     def _result_dims(self, call: ast.Call) -> tuple[int, ...] | None:
         """The dimensions of the array output of a user function's call (its sizes, expressions
@@ -303,6 +318,7 @@ class Flattener:
         if contents.kind == "connector" or contents.kind == "record":
             self.connectors[prefix] = (rc.name, [])
         classes = self._seen_classes(contents, ext_mods, outer)
+        self._declare_arrays(contents, prefix, top_level, table)
         for name, el in contents.elements.items():
             modified = merge(outer.children.get(name) if outer else None, ext_mods.children.get(name))
             if modified is not None and el.component.final and (modified.value is not None or modified.children):
@@ -323,6 +339,15 @@ class Flattener:
             self.equations += algorithms.equations_of(section, algorithms.Section(
                 qualify=lambda e, owner=owner: table.qualify(e, owner), expand=self.arrays.expand,
                 unroll=self.arrays.unrolled, sink=self.sink))
+
+    def _declare_arrays(self, contents: Contents, prefix: str, top_level: bool, table) -> None:
+        """The array parameters and constants of an instance, before any element is instantiated:
+        their sizes are known to the modifiers of its extends clauses (``_array_dims``)."""
+        for name, el in contents.elements.items():
+            if el.component.dims and el.component.variability in ("parameter", "constant"):
+                self._declared_arrays[_join(prefix, name)] = _Instance(
+                    comp=el.component, owner=el.owner, name=_join(prefix, name), mod=None, top_level=top_level,
+                    table=table)
 
     def _seen_classes(self, contents: Contents, ext_mods: ModNode, outer: ModNode | None) -> dict:
         """The classes an instance's components see under redeclared names (``redeclare model X
