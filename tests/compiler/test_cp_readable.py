@@ -214,6 +214,7 @@ def test_a_state_derivative_names_the_equation_that_defines_it(target, written):
     assert written in _mdl_line(file, number)[0]
 
 
+@pytest.mark.slow
 def test_generated_text_does_not_depend_on_the_hash_seed(tmp_path):
     """Two interpreters with different string hashing write the same module."""
     script = ("import sys\nfrom mdlsim.compiler.pipeline import generate\n"

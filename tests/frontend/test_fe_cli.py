@@ -27,7 +27,12 @@ def run(*args: str) -> tuple[int, str, str]:
     return code, out.getvalue(), err.getvalue()
 
 
-@pytest.mark.parametrize("path", shipped(), ids=lambda p: str(p.relative_to(REPO)))
+#: checking the electric car runs its whole analysis, 15-20 s: a slow test
+SLOW_TO_CHECK = ("ElectricCar.mdl",)
+
+
+@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p.name in SLOW_TO_CHECK else p
+                                  for p in shipped()], ids=lambda p: str(p.relative_to(REPO)))
 def test_every_shipped_file_checks(path, monkeypatch):
     monkeypatch.delenv("MDLPATH", raising=False)
     code, out, err = run("check", str(path))
@@ -41,6 +46,7 @@ def test_the_test_library_checks(monkeypatch):
     assert run("check", str(path)) == (0, f"{path}: ok (package Drive)\n", "")
 
 
+@pytest.mark.slow
 def test_check_of_all_models_in_a_real_process():
     env = dict(os.environ)
     env.pop("MDLPATH", None)

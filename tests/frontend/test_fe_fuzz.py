@@ -120,6 +120,7 @@ def mutated(draw) -> str:
 token_soup = st.lists(st.sampled_from(VOCABULARY), max_size=60).map(" ".join)
 
 
+@pytest.mark.slow
 # no per-example deadline: on a shared machine its wall clock measures the load, not the text (the time
 # and memory bounds of a check are tests/reliability's, each in a subprocess)
 @settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -149,6 +150,7 @@ def test_bytes_that_are_not_utf8(folder):
         "                  ^"]
 
 
+@pytest.mark.slow
 @settings(max_examples=5, deadline=None, database=None)
 @given(mutated())
 def test_mutated_models_through_the_real_command(folder, text):

@@ -18,6 +18,9 @@ from mdlsim.stdlib import fastsim_vehicle as fv
 from mdlsim.stdlib.simulation import run_cycle
 from .helpers import ROOT, model
 
+#: the electric car compiles in 15-20 s (its limits' min/max): every test of it is a slow test
+pytestmark = pytest.mark.slow
+
 CAR = model("ElectricCar")
 W_NODE = 500.0            # rad/s: a speed node of the loss map
 I_R, R_WHEEL = 8.19, 0.336

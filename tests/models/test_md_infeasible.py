@@ -42,6 +42,7 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
     return {name.split(" [")[0]: np.array([float(r[k]) for r in rows[1:]]) for k, name in enumerate(rows[0])}
 
 
+@pytest.mark.slow
 def test_readme_ftp75_with_large_wheels_completes(tmp_path, capsys):
     out = tmp_path / "out" / "ftp.csv"
     argv = ["simulate", str(BASIC), "--cycle", "FTP75", "--driver", "smooth:a=2", "--set", "r=0.45",

@@ -22,7 +22,12 @@ def _rel(p: Path) -> str:
     return str(p.relative_to(LIBRARY.parents[1]))
 
 
-@pytest.mark.parametrize("path", LIBRARY_FILES + MODEL_FILES, ids=_rel)
+#: checking the electric car runs its whole analysis, 15-20 s: a slow test
+SLOW_TO_CHECK = ("ElectricCar.mdl",)
+
+
+@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p.name in SLOW_TO_CHECK else p
+                                  for p in LIBRARY_FILES + MODEL_FILES], ids=_rel)
 def test_mdlc_check_passes(path):
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):

@@ -6,6 +6,8 @@ import tomllib
 import venv
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 FOLDERS = ("dsl", "compiler", "stdlib", "models")
 
@@ -24,6 +26,7 @@ def test_every_package_folder_is_declared_under_the_namespace():
     assert sorted(packages) == found
 
 
+@pytest.mark.slow
 def test_a_clean_install_adds_only_the_mdlsim_namespace(tmp_path):
     env = tmp_path / "venv"
     venv.create(env, with_pip=True)
