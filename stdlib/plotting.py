@@ -45,6 +45,10 @@ _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 PANEL_HEIGHT, FIGURE_WIDTH = 2.0, 10.0
 #: the powers of ten of the scales (10³ᵏ), and the magnitudes drawn unscaled (they read well)
 ENG_STEP = 3
+#: an array's elements share one panel, coloured along the array; up to this many are each named
+#: in its legend (more: the first and the last)
+MAX_NAMED_ELEMENTS = 8
+_ELEMENT = re.compile(r"^(.+?)\[[^\]]+\]$")
 READABLE = (1e-2, 1e4)
 
 
@@ -171,7 +175,8 @@ def plot_runs(runs, cycle=None, variables=None, window=None, path=None, **style)
     if variables is None:
         variables = _variables(runs, {speed} if with_cycle else set())
     variables = [n for n in variables if _drawable(runs, n, window)]
-    panels = 2 * with_cycle + len(variables)
+    panels_of = array_panels(variables)
+    panels = 2 * with_cycle + len(panels_of)
     if panels == 0:
         raise ValueError("plot_runs: the runs have no variable with finite values to plot")
     fig = Figure(figsize=(FIGURE_WIDTH, PANEL_HEIGHT * panels + 0.8), layout="constrained")
@@ -180,8 +185,8 @@ def plot_runs(runs, cycle=None, variables=None, window=None, path=None, **style)
     if with_cycle:
         _speed_panel(axes.pop(0), runs, cycle, speed, window)
         _deviation_panel(axes.pop(0), runs, cycle, speed, window)
-    for name, ax in zip(variables, axes):
-        _curves(ax, runs, name, units.get(name), window)
+    for (name, elements), ax in zip(panels_of, axes):
+        _curves(ax, runs, name, elements, (units.get(elements[0]) or units.get(name), window))
     _shade_unsolved(fig.axes, runs)
     last = fig.axes[-1]
     last.set_xlabel("time [s]")
@@ -254,22 +259,60 @@ def _deviation_panel(ax, runs: dict, cycle, speed: str, window) -> None:
     _legend(ax)
 
 
-def _curves(ax, runs: dict, name: str, unit: str | None, window) -> None:
-    """The variable ``name`` of each run that has it, in a readable scale of its unit."""
+def array_panels(names) -> list[tuple[str, list[str]]]:
+    """The panels for ``names``: ``(title, variables)``, one per scalar variable and one per array
+    (``T`` for ``T[1]`` .. ``T[n]``, its elements in order); an array of one element keeps its name."""
+    panels: list[tuple[str, list[str]]] = []
+    index: dict[str, int] = {}
+    for n in names:
+        m = _ELEMENT.match(n)
+        if m is None:
+            panels.append((n, [n]))
+        elif m.group(1) in index:
+            panels[index[m.group(1)]][1].append(n)
+        else:
+            index[m.group(1)] = len(panels)
+            panels.append((m.group(1), [n]))
+    return [(els[0], els) if len(els) == 1 else (title, els) for title, els in panels]
+
+
+def _line_label(run: str, element: str, k: int, n: int, n_runs: int) -> str:
+    """An array element's legend entry (matplotlib leaves out labels starting with '_')."""
+    if n == 1:
+        return run
+    if n > MAX_NAMED_ELEMENTS and k not in (0, n - 1):
+        return "_" + element
+    return element if n_runs == 1 else f"{run}: {element}"
+
+
+def _curves(ax, runs: dict, name: str, elements: list[str], unit_window: tuple) -> None:
+    """The variable ``name`` (or the array's ``elements``) of each run that has it, in a readable
+    scale of its unit; an array's elements coloured from its first to its last."""
+    unit, window = unit_window
     series = []
     for label, res in runs.items():
-        v = _values(res, name)
-        if v is not None:
-            t = np.asarray(res.t)
-            m = _mask(t, window)
-            series.append((label, t[m], v[m]))
-    peak = max((float(np.nanmax(np.abs(v))) for _, _, v in series if np.any(np.isfinite(v))), default=0.0)
+        t = np.asarray(res.t)
+        m = _mask(t, window)
+        for k, element in enumerate(elements):
+            v = _values(res, element)
+            if v is not None:
+                series.append((_line_label(label, element, k, len(elements), len(runs)), k, t[m], v[m]))
+    peak = max((float(np.nanmax(np.abs(v))) for *_, v in series if np.any(np.isfinite(v))), default=0.0)
     factor, shown = axis_unit(unit, peak)
-    for label, t, v in series:
-        ax.plot(t, v * factor, lw=1.0, label=label)
+    colours = _element_colours(len(elements))
+    for label, k, t, v in series:
+        ax.plot(t, v * factor, lw=1.0, label=label, **({"color": colours[k]} if colours else {}))
     ax.set_ylabel(f"{name} [{shown}]" if shown else name)
-    if len(runs) > 1:
+    if len(runs) > 1 or len(elements) > 1:
         _legend(ax)
+
+
+def _element_colours(n: int) -> list | None:
+    """Colours along an array of ``n`` elements (viridis), None for a scalar (the default cycle)."""
+    if n == 1:
+        return None
+    from matplotlib import colormaps
+    return [colormaps["viridis"](k / (n - 1)) for k in range(n)]
 
 
 def plot_sweep(result, metric: str = "fuel_l_per_100km", names=None, units=None, path=None,

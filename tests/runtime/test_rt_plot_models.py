@@ -124,3 +124,39 @@ def test_sweep_over_two_parameters_marks_the_feasible_sets(tmp_path):
     assert one.get_axes()[0].get_xlabel() == "m [kg]"
     with pytest.raises(ValueError, match="one or two swept parameters"):
         plot_sweep(res, names=[])
+
+
+ARRAYS = """
+model Decays "x[i]' = -i x[i], x[i](0) = 1: x[i] = exp(-i t); y = x[1] + x[2]"
+  parameter Integer n = {n};
+  Real x[n](each start = 1, each unit = "K");
+  output Real y(unit = "K");
+equation
+  for i in 1:n loop
+    der(x[i]) = -i*x[i];
+  end for;
+  y = x[1] + x[2];
+end Decays;
+"""
+
+
+@pytest.mark.parametrize("n", [3, 20])
+def test_an_array_is_one_panel_coloured_along_it(tmp_path, n):
+    """The states x[1..n] share one panel (labelled with the array's name and unit), each element
+    a line with the closed form's values; up to 8 elements are each named in the legend, more only
+    the first and the last; the scalar output has its own panel."""
+    path = tmp_path / "Decays.mdl"
+    path.write_text(ARRAYS.replace("{n}", str(n)))
+    t = np.linspace(0.0, 1.0, 41)
+    res = load(str(path), "forward").simulate(t, None, rtol=1e-10, atol=1e-12)
+    fig = plot_runs(res)
+    assert _labels(fig) == ["y [K]", "x [K]"]
+    y_ax, x_ax = fig.get_axes()
+    lines = x_ax.get_lines()
+    assert len(lines) == n
+    for i, line in enumerate(lines, start=1):
+        assert np.allclose(line.get_ydata(), np.exp(-i * t), rtol=1e-6, atol=1e-9)
+    assert len({line.get_color() for line in lines}) == n           # coloured along the array
+    named = [f"x[{i}]" for i in range(1, n + 1)] if n <= 8 else ["x[1]", f"x[{n}]"]
+    assert _legend_texts(x_ax) == named
+    assert np.allclose(y_ax.get_lines()[0].get_ydata(), np.exp(-t) + np.exp(-2 * t), rtol=1e-6)
