@@ -8,11 +8,13 @@ Generated modules are deterministic, so a cached module is the one a compile wou
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from mdlsim.dsl.ast import Span
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError
 
 from . import cache
@@ -139,7 +141,33 @@ def _generate(path: str | Path, mode: str, options: Options) -> tuple[str, Compi
         inverse = invert(compiled.statespace, dict(options.at))
         start = for_inverse(compiled.structured, compiled.initialization, inverse)
         text = generate_inverse(inverse, origin, compiled.initialization, start)
+    check_generated(text, Path(path))
     return text, compiled
+
+
+#: the comment that ends an equation's generated code: ``# File.mdl:LINE``
+_PLACE = re.compile(r"# (\S+\.mdl):(\d+)")
+
+
+def check_generated(text: str, model_file: Path) -> None:
+    """The generated module must be Python that compiles: an expression nested deeper than
+    Python's parser takes (about 200 levels of parentheses: 300 nested if-expressions) is
+    refused at the equation it comes from, not left to fail as an internal error at import."""
+    try:
+        compile(text, str(model_file), "exec")
+    except (SyntaxError, RecursionError, MemoryError) as err:
+        lines = text.splitlines()
+        line = min(getattr(err, "lineno", None) or len(lines), len(lines))
+        place = next((m for m in (_PLACE.search(ln) for ln in reversed(lines[:line])) if m), None)
+        span = None
+        if place is not None:
+            shown = model_file.parent / place.group(1)
+            span = Span(str(shown if shown.is_file() else place.group(1)), int(place.group(2)), 1,
+                        int(place.group(2)), 1)
+        why = getattr(err, "msg", None) or type(err).__name__
+        raise MdlError(Diagnostic(
+            f"this equation's expression is nested too deeply for the generated Python code ({why}): "
+            "write it with intermediate variables", span, file=str(model_file))) from None
 
 
 def load(path: str | Path, mode: str = "forward", options: Options = Options(), use_cache: bool = True):

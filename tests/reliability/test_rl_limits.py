@@ -6,6 +6,8 @@ import subprocess
 import sys
 import time
 
+import numpy as np
+
 import pytest
 
 from mdlsim.stdlib.runtime import import_text
@@ -139,3 +141,58 @@ def test_a_parameter_space_of_1e10_sets_is_refused_up_front():
     with pytest.raises(SweepError, match=r"10000000000 values, more than the 10,000,000 parameter sets"):
         ParamSpace.parse(["a=0:1:10000000000"])
     assert time.monotonic() - started < 1
+
+
+def _chain(kind: str, depth: int) -> str:
+    """A model nested ``depth`` levels deep in one way (each of the attacks of issue 17)."""
+    if kind == "minus":           # -(-(...(u)...)): an even depth is u
+        return HEAD.replace("-y + u", "-y + (" + "-(" * depth + "u" + ")" * depth + ")") + "end M;\n"
+    if kind == "parentheses":
+        return HEAD.replace("-y + u", "-y + " + "(" * depth + "u" + ")" * depth) + "end M;\n"
+    if kind == "if":              # if u > k then (...) else k, k = depth - 1 outermost
+        e = "u"
+        for k in range(depth):
+            e = f"(if u > {k} then {e} else {k})"
+        return HEAD.replace("-y + u", "-y + " + e) + "end M;\n"
+    if kind == "extends":
+        base = "model E0\n  Real z(start=0);\nequation\n  der(z) = 1;\nend E0;\n"
+        chain = "".join(f"model E{i}\n  extends E{i - 1};\nend E{i};\n" for i in range(1, depth))
+        return base + chain + f"model M\n  extends E{depth - 1};\nend M;\n"
+    base = "model C0\n  Real z(start=0);\nequation\n  der(z) = 1;\nend C0;\n"
+    chain = "".join(f"model C{i}\n  C{i - 1} c;\nend C{i};\n" for i in range(1, depth))
+    return base + chain + f"model M\n  C{depth - 1} c;\nend M;\n"
+
+
+@pytest.mark.parametrize("kind, depth, slope", [
+    ("minus", 2000, -1.0 + 0.5),          # at y = 1, u = 0.5: -y + u
+    ("parentheses", 3000, -1.0 + 0.5),
+    ("if", 150, -1.0 + 149.0),            # u = 0.5 is not above 149: the else of the outermost
+    ("extends", 200, 1.0),
+    ("components", 200, 1.0),
+])
+def test_deep_nesting_of_each_kind_compiles_to_the_right_model(tmp_path, kind, depth, slope):
+    """Deep unary minus, parentheses, if-expressions, extends chains and component nesting (each
+    gave a RecursionError once) compile in bounded time, and the model computes what is written."""
+    from mdlsim.compiler.pipeline import Options, generate
+
+    path = tmp_path / "M.mdl"
+    path.write_text(_chain(kind, depth))
+    started = time.monotonic()
+    text, _ = generate(path, "forward", Options(model="M"))
+    assert time.monotonic() - started < 60
+    module = import_text(text, f"mdlsim_test_deep_{kind}")
+    u = np.array([0.5]) if module.INPUTS else np.zeros(0)
+    assert module.rhs(0.0, np.ones(len(module.STATES)), u)[0] == pytest.approx(slope, rel=1e-12)
+
+
+def test_if_expressions_nested_deeper_than_python_parses_are_refused_at_their_equation(tmp_path, cli):
+    """300 nested if-expressions: the generated code would nest its parentheses deeper than Python's
+    parser takes (it was an internal error at import); refused at the equation, for compile and
+    simulate alike."""
+    path = tmp_path / "M.mdl"
+    path.write_text(_chain("if", 300))
+    for argv in (("compile", path, "-o", tmp_path / "m.py"), ("simulate", path, "--input", "u=0.5", "--t-end", "1")):
+        rc, _, err = cli(*argv)
+        assert rc == 1 and "M.mdl:5:1: error: this equation's expression is nested too deeply" in err, err
+        assert "internal error" not in err
+    assert not (tmp_path / "m.py").exists()
