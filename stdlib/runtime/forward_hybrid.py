@@ -69,11 +69,15 @@ class Discrete:
         return min([best] + [s for s in self.times if s > t + tol])
 
     def sample_flags(self, t: float) -> list[bool]:
+        """Which samples are due at ``t``: at ``t`` itself, or, for a state event, between its
+        located instant and ``t`` just past the surface (a sample there is this event's: the
+        integration goes on from ``t`` and would step over it)."""
         tol = SAME_INSTANT * max(1.0, abs(t))
+        lo = t if self.instant is None else min(self.instant, t)
         out = []
         for start, interval in self.samples:
-            k = round((t - start) / interval)
-            out.append(k >= 0 and abs(start + k * interval - t) <= tol)
+            k = math.ceil((lo - tol - start) / interval)
+            out.append(k >= 0 and start + k * interval <= t + tol)
         return out
 
     # ------------------------------------------------------------------ the event iteration

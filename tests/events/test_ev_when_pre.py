@@ -69,3 +69,30 @@ def test_a_tooth_counter_with_two_thresholds(folder):
     res = load(path, "forward").simulate(t, None, rtol=1e-10, atol=1e-12)
     assert np.array_equal(res["count"], np.floor(t / 0.1))
     assert res["w_measured"][-1] == pytest.approx(2 * np.pi, rel=1e-7)
+
+
+def test_a_sample_at_the_instant_of_a_state_event_is_not_lost(folder):
+    """x = time at sample(0, 0.1); y = time where time passes pre(next), next += 0.1: both clauses
+    act at the same instants (0.1, 0.2, ...); the sample must not be stepped over when the state
+    event is located first (x froze at 0.5 from t = 0.6: Modelica by Example's IndependentSampling)."""
+    path = write(folder, "TwoWays", """
+        model TwoWays
+          discrete Real x(start = 0);
+          discrete Real y(start = 0);
+          discrete Real next(start = 0);
+        equation
+          when sample(0, 0.1) then
+            x = time;
+          end when;
+          when {initial(), time > pre(next)} then
+            y = time;
+            next = pre(next) + 0.1;
+          end when;
+        end TwoWays;
+    """)
+    t = np.arange(0.0, 0.96, 0.1) + 0.05                           # between the instants
+    t[0] = 0.0
+    res = load(path, "forward").simulate(np.concatenate([[0.0], t[1:]]), None, rtol=1e-10)
+    expected = np.floor(res.t / 0.1 + 1e-9) * 0.1
+    assert np.allclose(res["x"], expected, atol=1e-9), res["x"]
+    assert np.allclose(res["y"], expected, atol=1e-6), res["y"]
