@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.cli_fixtures import cli  # noqa: F401  (the command line, shared)
+
 ROOT = Path(__file__).resolve().parents[2]
 
 MODEL = """
@@ -28,17 +30,6 @@ def _private_cache(tmp_path, monkeypatch):
     monkeypatch.delenv("MDLPATH", raising=False)
 
 
-@pytest.fixture
-def cli(capsys):
-    """cli(*argv) -> (exit status, stdout, stderr) of ``mdlc`` in this process."""
-    from mdlsim.compiler.cli import main
-
-    def run(*argv):
-        rc = main([str(a) for a in argv])
-        out, err = capsys.readouterr()
-        return rc, out, err
-
-    return run
 
 
 def write_model(folder: Path, name: str, text: str) -> Path:

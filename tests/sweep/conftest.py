@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.cli_fixtures import cli  # noqa: F401  (the command line, shared)
+
 ROOT = Path(__file__).resolve().parents[2]
 BASIC = str(ROOT / "models" / "BasicPowertrainFlat.mdl")
 FLEX = str(ROOT / "models" / "FlexPowertrainFlat.mdl")
@@ -48,17 +50,6 @@ def flex():
     return load(FLEX)
 
 
-@pytest.fixture
-def cli(capsys):
-    """cli(*argv) -> (exit status, stdout, stderr) of ``mdlc``."""
-    from mdlsim.compiler.cli import main
-
-    def run(*argv):
-        rc = main([str(a) for a in argv])
-        out, err = capsys.readouterr()
-        return rc, out, err
-
-    return run
 
 
 def summary_metrics(summary) -> dict:
