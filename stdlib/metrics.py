@@ -415,7 +415,17 @@ def on_grid(t, cycle) -> CycleOnGrid:
     t = np.asarray(t, dtype=float)
     tk, vk = as_signal(cycle)
     return CycleOnGrid(cycle=cycle, t=t, vc=np.interp(t, tk, vk), weights=_weights(t), band=tolerance_band(t, cycle),
-                       cycle_distance_m=float(np.sum(0.5 * (vk[1:] + vk[:-1]) * np.diff(tk))))
+                       cycle_distance_m=cycle_distance(tk, vk, (t[0], t[-1])))
+
+
+def cycle_distance(tk: np.ndarray, vk: np.ndarray, span: tuple) -> float:
+    """The distance (m) of the cycle's speed ``vk`` (m/s, linear between its times ``tk``) over
+    ``span`` = (t0, t1): the part of the cycle a run over that span is asked to drive."""
+    t0, t1 = float(span[0]), float(span[1])
+    inside = (tk > t0) & (tk < t1)
+    ts = np.concatenate(([t0], tk[inside], [t1]))
+    vs = np.interp(ts, tk, vk)
+    return float(np.sum(0.5 * (vs[1:] + vs[:-1]) * np.diff(ts)))
 
 
 def _same_grid(grid: CycleOnGrid, t: np.ndarray) -> bool:
