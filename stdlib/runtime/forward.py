@@ -25,7 +25,10 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, **options) -> Result
     (``bind(module)``, see :mod:`mdlsim.stdlib.drivers`); the options are those of
     :class:`ForwardOptions`."""
     try:
-        return _simulate(module, np.ascontiguousarray(check_grid(t)), u, p, x0, w, ForwardOptions.of(options))
+        # an if-expression's untaken branch is evaluated too (np.where) and may divide by zero
+        # there; a non-finite value that reaches the result is reported by the run itself
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            return _simulate(module, np.ascontiguousarray(check_grid(t)), u, p, x0, w, ForwardOptions.of(options))
     except ArithmeticError as err:       # the parameters (1/m with m = 0) before the integration
         raise SimulationError(undefined_with(module, p, err)) from None
 
