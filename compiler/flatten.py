@@ -123,6 +123,7 @@ class Flattener:
         self._contents: dict[str, Contents] = {}
         self._functions: dict[str, FlatFunction] = {}
         self._function_stack: list[str] = []
+        self.constants_in_progress: set[str] = set()     # package constants being evaluated (cycles)
         #: flat base name of each array variable -> its dimensions
         self.array_dims: dict[str, tuple[int, ...]] = {}
         #: array components declared in an instance but not instantiated yet (flat name -> instance):
@@ -823,8 +824,9 @@ class Flattener:
             if any(d.span is not None and d.span.file != span.file for d in err.diagnostics):
                 self.sink.extend(err)       # the function's own file has errors: those, where it is needed
                 return None
-            self.sink.add(f"unknown function '{name}'{suggest(name, list(BUILTIN_FUNCTIONS) + list(self._functions))}",
-                          span)
+            subset = self.loader.outside_subset(name, owner.inner_scope)
+            self.sink.add(subset or f"unknown function '{name}'"
+                          f"{suggest(name, list(BUILTIN_FUNCTIONS) + list(self._functions))}", span)
             return None
         if rc.cls.kind != "function":
             self.sink.add(f"'{name}' is a {rc.cls.kind}, not a function", span)
@@ -1058,6 +1060,10 @@ class _NameTable:
                                            expr.span)
             if value is not None:
                 return value
+            subset = self.f.loader.outside_subset(expr.dotted, owner.inner_scope)
+            if subset is not None:
+                self.f.sink.add(subset, expr.span)
+                return expr
         elif not first.subscripts:
             for rc, name in self._constant_scopes(first.name, owner):
                 value = self._package_constant(rc, name)
@@ -1081,7 +1087,17 @@ class _NameTable:
         comp = rc.cls.component(name) if rc is not None and not rc.is_builtin else None
         if comp is None or comp.variability != "constant" or comp.binding is None:
             return None
-        return _NameTable(self.f, self.f.contents(rc), "").qualify(comp.binding, rc)
+        if rc.cls.kind != "package":
+            return _NameTable(self.f, self.f.contents(rc), "").qualify(comp.binding, rc)
+        key = f"{rc.name}.{name}"
+        if key in self.f.constants_in_progress:
+            self.f.sink.add(f"the constant '{key}' is defined by itself", comp.span)
+            return number(0.0, span)
+        self.f.constants_in_progress.add(key)
+        try:
+            return _PackageNames(self.f, rc).qualify(comp.binding, rc)
+        finally:
+            self.f.constants_in_progress.discard(key)
 
     def _constant_scopes(self, name: str, owner: ResolvedClass):
         """Where a plain name that is no element of ``owner`` may be a constant (Modelica 5.3.1):
@@ -1122,6 +1138,23 @@ class _NameTable:
         inside = len(ref.parts) > 1
         self.f.pending_connectors.append((flat, ref.span, ref.dotted))
         return flat, inside
+
+
+class _PackageNames(_NameTable):
+    """Names in the value of a package's constant: the package's other constants stand for their
+    values (``R = k*N_A`` in Modelica.Constants), not for variables of the model that uses it."""
+
+    def __init__(self, flattener: Flattener, package: ResolvedClass):
+        super().__init__(flattener, None, "")
+        self.package = package
+
+    def ref(self, expr: ast.ComponentRef, owner: ResolvedClass) -> ast.Expr:
+        first = expr.parts[0]
+        if len(expr.parts) == 1 and not first.subscripts:
+            value = self._package_constant(self.package, first.name, expr.span)
+            if value is not None:
+                return value
+        return super().ref(expr, owner)
 
 
 class _FunctionNames(_NameTable):

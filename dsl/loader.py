@@ -24,6 +24,9 @@ from .parser import parse_file
 from .subset import pending_errors, subset_errors
 
 BUILTIN_TYPES = ("Real", "Integer", "Boolean", "String")
+#: the top-level package of the shipped subset of the Modelica Standard Library, and where it is described
+MODELICA = "Modelica"
+SUBSET_DOC = "see docs/language.md, 'The Modelica subset'"
 
 
 @dataclass(frozen=True)
@@ -303,6 +306,8 @@ class Loader:
     def check_import(self, imp: ast.Import, scope: Scope) -> str | None:
         """What is wrong with an import (its target is unknown, or a wildcard's is not a package)."""
         target = self._global(imp.path, scope.roots, scope.file)
+        if target is None and not imp.wildcard and self.constant_of(imp.path, scope) is not None:
+            return None                                 # import Modelica.Constants.pi;
         if target is None:
             self._broken_imports.add(_import_key(scope.file, imp))
             top = Scope("", scope.file, scope.roots)       # import names are fully qualified
@@ -310,6 +315,13 @@ class Loader:
         if imp.wildcard and target.cls.kind != "package":
             return f"'import {imp.path}.*' needs a package, but '{imp.path}' is a {target.cls.kind}"
         return None
+
+    def constant_of(self, qualified: str, scope: Scope) -> ast.Component | None:
+        """The constant a fully qualified name such as ``Modelica.Constants.pi`` names (None: none)."""
+        package, _, name = qualified.rpartition(".")
+        owner = self._global(package, scope.roots, scope.file) if package else None
+        comp = owner.cls.component(name) if owner is not None and not owner.is_builtin else None
+        return comp if comp is not None and comp.variability == "constant" else None
 
     def _via_import(self, imp: ast.Import, first: str, scope: Scope) -> ResolvedClass | None:
         if imp.wildcard:
@@ -329,6 +341,8 @@ class Loader:
                 continue
             folder = _package_folder(cls)
             sub = self._entity(folder, part, cls.name) if folder is not None else None
+            if sub is None:                 # a class the package inherits (package SIunits extends SI)
+                sub = self._inherited_class(cls, part)
             if sub is None:
                 return None
             cls = sub
@@ -425,9 +439,29 @@ class Loader:
                     names.update(c.name for c in hit.cls.classes)
         return names
 
+    def outside_subset(self, name: str, scope: Scope) -> str | None:
+        """For a dotted name into the shipped Modelica subset that names nothing there
+        (``Modelica.Blocks.Tables.CombiTable1Ds``, or ``SI.Foo`` through an import): the message
+        that says so; None for any other name."""
+        parts = name.split(".")
+        for k in range(len(parts) - 1, 0, -1):
+            hit = self.try_lookup(".".join(parts[:k]), scope)
+            if hit is not None:
+                if hit.name != MODELICA and not hit.name.startswith(MODELICA + "."):
+                    return None
+                missing, bad = ".".join([hit.name] + parts[k:]), parts[k]
+                pool = {c.name for c in hit.cls.classes} | {c.name for c in hit.cls.components} | \
+                    self.candidates(scope, hit.name)
+                hint = suggest(bad, pool) if k == len(parts) - 1 else ""      # a misspelt last name
+                return f"'{missing}' is not in mdlsim's Modelica subset ({SUBSET_DOC}){hint}"
+        return None
+
     def _unknown_message(self, name: str, scope: Scope, lead: str | None = None) -> str:
         """'unknown class ...', saying which part of a dotted name is wrong, with a suggestion."""
         parts = name.split(".")
+        subset = self.outside_subset(name, scope)
+        if subset is not None:
+            return f"{lead}: {subset}" if lead else subset
         # find the longest prefix that resolves, to say which part is wrong
         for k in range(len(parts) - 1, 0, -1):
             prefix = ".".join(parts[:k])

@@ -44,6 +44,8 @@ def test_a_clean_install_adds_only_the_mdlsim_namespace(tmp_path):
     assert (installed / "models" / "BasicPowertrain.mdl").is_file()
     assert (installed / "stdlib" / "Powertrain" / "Vehicle").is_dir()
     assert (installed / "stdlib" / "cycles" / "ftp75.csv").is_file()
+    assert (installed / "stdlib" / "Modelica" / "Units" / "SI.mdl").is_file()
+    assert (installed / "stdlib" / "StateSelect.mdl").is_file()
     # the electric car's tables and FASTSim's vehicle file it is read from
     assert (installed / "models" / "ElectricCar_machine.csv").is_file()
     assert (installed / "models" / "fastsim" / "2016_Nissan_Leaf_30_kWh_thrml.yaml").is_file()

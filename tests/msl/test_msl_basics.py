@@ -1,0 +1,131 @@
+"""Modelica.Constants, Modelica.Math and the unit types of Modelica.Units.SI / Modelica.SIunits,
+as MSL users write them (the three import forms): the constants against scipy.constants and the
+math module (independent sources of the same CODATA 2018 values), the functions against math,
+the unit strings, and the located messages for what the subset does not have."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.constants as sc
+
+from mdlsim.compiler import checking
+from mdlsim.compiler.pipeline import Options, generate, import_text
+from mdlsim.dsl.diagnostics import MdlError
+
+HERE = Path(__file__).resolve().parent
+RTOL = 1e-6
+#: the integrator's tolerances for the runs compared with references
+SOLVER_TOL = 1e-11
+
+
+def module_of(text: str, tmp_path: Path, name: str = "M"):
+    path = tmp_path / f"{name}.mdl"
+    path.write_text(text)
+    source, _ = generate(str(path), "forward", Options())
+    return import_text(source, f"mdlsim_msl_{tmp_path.name}_{name}")
+
+
+def run(module, t_end: float = 1.0, n: int = 11):
+    t = np.linspace(0.0, t_end, n)
+    return module.simulate(t, np.zeros((len(module.INPUTS), n)), rtol=SOLVER_TOL, atol=SOLVER_TOL)
+
+
+def errors(text: str, tmp_path: Path) -> list[tuple[int, int, str]]:
+    path = tmp_path / "M.mdl"
+    path.write_text(text)
+    with pytest.raises(MdlError) as info:
+        generate(str(path), "forward", Options())
+    return [(d.span.line, d.span.column, d.message) for d in info.value.diagnostics]
+
+
+#: each constant of Modelica.Constants and its value from an independent source
+CONSTANTS = {
+    "pi": math.pi, "e": math.e, "D2R": math.pi/180, "R2D": 180/math.pi, "gamma": 0.5772156649015329,
+    "eps": 1e-15, "small": 1e-60, "inf": 1e60, "Integer_inf": 2**31 - 1,
+    "c": sc.c, "g_n": sc.g, "G": sc.G, "q": sc.e, "F": sc.physical_constants["Faraday constant"][0],
+    "h": sc.h, "k": sc.k, "R": sc.R, "sigma": sc.sigma, "N_A": sc.N_A, "mu_0": sc.mu_0,
+    "epsilon_0": sc.epsilon_0, "T_zero": -273.15,
+}
+
+
+def test_the_constants_have_their_codata_values(tmp_path):
+    lines = "\n".join(f"  Real c_{n} = Modelica.Constants.{n};" for n in CONSTANTS)
+    mod = module_of(f"model M\n  Real x(start = 1, fixed = true);\n{lines}\nequation\n  der(x) = -x;\nend M;\n",
+                    tmp_path)
+    res = run(mod)
+    for name, reference in CONSTANTS.items():
+        assert abs(res[f"c_{name}"][0] - reference) <= 1e-9*abs(reference), name
+
+
+def test_the_three_import_forms_and_the_math_functions():
+    path = HERE / "models" / "ImportForms.mdl"
+    source, _ = generate(str(path), "forward", Options())
+    mod = import_text(source, "mdlsim_msl_import_forms")
+    res = run(mod, t_end=2.0, n=21)
+    assert np.max(np.abs(res["v"] - 2*np.exp(-res.t/math.pi))) < RTOL*2
+    assert np.max(np.abs(res["T"] - (293.15 + 6.85*np.exp(-res.t)))) < RTOL*300
+    assert res["w"][0] == pytest.approx(2*math.pi, rel=1e-12)
+    assert res["s"][0] == pytest.approx(0.5, rel=1e-12)
+    assert res["c"][0] == pytest.approx(0.5, rel=1e-12)
+    assert res["a2"][0] == pytest.approx(-3*math.pi/4, rel=1e-12)
+    assert res["g"][0] == pytest.approx(9.80665, rel=1e-12)
+    assert mod.UNITS["v"] == "V" and mod.UNITS["T"] == "K" and mod.UNITS["w"] == "rad/s"
+    assert mod.UNITS["tau"] == "N.m"
+
+
+FUNCTIONS = {"sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin, "acos": math.acos,
+             "atan": math.atan, "sinh": math.sinh, "cosh": math.cosh, "tanh": math.tanh, "exp": math.exp,
+             "log": math.log, "log10": math.log10}
+
+
+def test_each_math_function_is_the_function_of_its_name(tmp_path):
+    """Each of Modelica.Math's functions on a time-varying argument in (0.1, 0.6), against math."""
+    lines = "\n".join(f"  Real y_{n} = Modelica.Math.{n}(0.1 + 0.5*time);" for n in FUNCTIONS)
+    mod = module_of(f"model M\n  Real x(start = 1, fixed = true);\n{lines}\n"
+                    "  Real y_atan2 = Modelica.Math.atan2(0.1 + 0.5*time, -0.3);\n"
+                    "equation\n  der(x) = -x;\nend M;\n", tmp_path)
+    res = run(mod)
+    for name, fn in FUNCTIONS.items():
+        reference = np.array([fn(0.1 + 0.5*t) for t in res.t])
+        assert np.max(np.abs(res[f"y_{name}"] - reference)) <= 1e-12*np.max(np.abs(reference)), name
+    reference = np.array([math.atan2(0.1 + 0.5*t, -0.3) for t in res.t])
+    assert np.max(np.abs(res["y_atan2"] - reference)) <= 1e-12*np.max(np.abs(reference))
+
+
+def test_a_function_of_modelica_math_in_a_state_equation(tmp_path):
+    """der(x) = exp(-x), x(0) = 0: x = log(1 + t)."""
+    mod = module_of("model M\n  Real x(start = 0, fixed = true);\nequation\n"
+                    "  der(x) = Modelica.Math.exp(-x);\nend M;\n", tmp_path)
+    res = run(mod, t_end=3.0)
+    assert np.max(np.abs(res["x"] - np.log1p(res.t))) < RTOL*np.log(4)
+
+
+SUBSET = "is not in mdlsim's Modelica subset (see docs/language.md, 'The Modelica subset')"
+
+
+def test_what_the_subset_does_not_have_is_refused_by_name(tmp_path):
+    text = ("model M\n  import SI = Modelica.Units.SI;\n  SI.Volts v;\n"
+            "  Modelica.Blocks.Tables.CombiTable1Ds tab;\n  Real a = Modelica.Constants.pie;\n"
+            "  Real b = Modelica.Math.Vectors.norm({1, 2});\nequation\n  der(v) = -v;\nend M;\n")
+    found = errors(text, tmp_path)
+    assert (3, 3, f"'Modelica.Units.SI.Volts' {SUBSET} (did you mean 'Voltage'?)") in found
+    assert (4, 3, f"'Modelica.Blocks.Tables.CombiTable1Ds' {SUBSET}") in found
+    assert (5, 12, f"'Modelica.Constants.pie' {SUBSET} (did you mean 'pi'?)") in found
+    assert (6, 12, f"'Modelica.Math.Vectors.norm' {SUBSET}") in found
+
+
+def test_an_import_of_a_class_the_subset_does_not_have(tmp_path):
+    path = tmp_path / "M.mdl"
+    path.write_text("model M\n  import Modelica.Fluid;\n  Real x;\nequation\n  x = 1;\nend M;\n")
+    diagnostics, _ = checking.check_files([str(path)])
+    found = [(d.span.line, d.span.column, d.message) for d in diagnostics]
+    assert found == [(2, 3, f"cannot import 'Modelica.Fluid': 'Modelica.Fluid' {SUBSET}")]
+
+
+def test_a_constant_defined_by_itself_is_an_error(tmp_path):
+    (tmp_path / "P.mdl").write_text("package P\n  constant Real a = 2*b;\n  constant Real b = a + 1;\nend P;\n")
+    found = errors("model M\n  Real x = P.a;\nend M;\n", tmp_path)
+    assert any("the constant 'P.a' is defined by itself" in m for _, _, m in found)
