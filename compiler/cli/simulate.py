@@ -276,6 +276,8 @@ def _print_plain(result, as_json: bool, units: dict, out=sys.stdout) -> None:
     keys = ("method", "steps", "rhs_evaluations", "events", "iterations", "wall_time")
     print("  " + ", ".join(f"{k} {st[k]:.4g}" if isinstance(st.get(k), float) else f"{k} {st[k]}"
                            for k in keys if k in st), file=out)
+    if "zero_dynamics" in st:
+        print(f"  zero dynamics: {st['zero_dynamics']}", file=out)
 
 
 def _f(value, digits: int) -> str:

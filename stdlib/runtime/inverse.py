@@ -14,7 +14,7 @@ import time as _time
 import numpy as np
 
 from ..common import SimulationError, ZeroDynamicsError
-from . import feasibility, inverse_compiled, inverse_hybrid, inverse_numpy, zerodynamics
+from . import feasibility, inverse_compiled, inverse_hybrid, inverse_numpy, zd_class, zerodynamics
 from .inverse_problem import InverseOptions, InverseProblem, check_finite, first_bad_times, inverse_result
 from .inverse_problem import prepare_inverse
 from .inverse_problem import states_and_inputs
@@ -27,10 +27,6 @@ from .result import Result
 COMPILED_BDF2_METHODS = (None, "bdf2", "compiled")
 #: the solver methods of the zero dynamics that run BDF2 on the NumPy passes
 NUMPY_BDF2_METHODS = (None, "bdf2", "numpy", "compiled")
-#: the points of the prescribed trajectory where the class of the zero dynamics is checked, and how
-#: far right of the imaginary axis (relative to the eigenvalues' size) an eigenvalue makes it unstable
-ALONG_POINTS = 64
-ALONG_TOL = 1e-9
 
 
 def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, **options) -> Result:
@@ -109,7 +105,13 @@ def _with_zero_dynamics(problem: InverseProblem, eta0, stats: dict) -> tuple:
             eta0 = e0
     else:
         e0 = np.asarray(eta0, dtype=float).reshape(d, -1) * np.ones((1, B))
-    cls = _class_along(problem, stats) if method is None else module.ZD_CLASS
+    lin = zd_class.compiled_point(module)
+    if method in (None, "picard"):        # the run's own operating point (see zd_class)
+        lin = zd_class.for_run(problem)
+        stats["zero_dynamics"], stats["zd_eigenvalues"] = lin.describe(), lin.eigenvalues
+        if lin.along is not None:
+            stats["zd_eigenvalues_along"] = lin.along
+    cls = lin.run_class if method is None else module.ZD_CLASS
     quasi_static = eta0 is None and cls == "stable" and not module.ZD_LINEAR
     # linear zero dynamics by Picard (exact in their modes), but causally where eta' does not
     # depend on eta (the integral of an output: a motor's angle, thesis example 3.4) or an
@@ -132,7 +134,7 @@ def _with_zero_dynamics(problem: InverseProblem, eta0, stats: dict) -> tuple:
     if quasi_static:
         e0 = inverse_numpy.quasi_static_start(problem, e0)
     if not causal:
-        eta_arr, info = inverse_numpy.picard(problem, None if eta0 is None else e0)
+        eta_arr, info = inverse_numpy.picard(problem, None if eta0 is None else e0, lin)
     elif method in NUMPY_BDF2_METHODS:
         solution = inverse_numpy.causal_bdf2(problem, e0, restarts)
         stats.update(solution.info)
@@ -156,36 +158,6 @@ def _held_reasons(problem: InverseProblem, solution) -> np.ndarray | None:
     tried = inverse_numpy.shaped(problem, solution.attempt)
     x, u = states_and_inputs(problem._replace(guess=PointwiseGuess()), tried)
     return feasibility.held_reasons(held, x, u)
-
-
-def _class_along(problem: InverseProblem, stats: dict) -> str:
-    """The zero dynamics' class for this run: ZD_CLASS (at the operating point), or "unstable"
-    where their linearisation along the prescribed trajectory (at ALONG_POINTS points, η at its
-    operating value) has an eigenvalue in the right half-plane: the run then takes the
-    non-causal method. The range of the eigenvalues' real parts seen goes to the stats."""
-    module, t = problem.module, problem.t
-    cls = module.ZD_CLASS
-    if cls != "stable" or module.ZD_LINEAR or problem.n_batch is not None:
-        return cls
-    k = np.unique(np.linspace(0, t.size - 1, ALONG_POINTS).astype(int))
-    Yk = tuple(arr[..., k] for arr in problem.Yt)
-    Wk = tuple(v[..., k] if np.ndim(v) else v for v in problem.W)
-    eta = np.asarray(module.ETA_OPERATING_POINT, dtype=float)[:, None] * np.ones(k.size)
-    own = PointwiseGuess()                # (own warm starts: the run's stay as they are)
-    x = module._states(t[k], Yk, eta, Wk, problem.P, own)
-    u = module._inputs(t[k], Yk, x, Wk, problem.P, own)
-    J = np.broadcast_to(np.asarray(module._zd_jacobian(t[k], Yk, x, u, Wk, problem.P), dtype=float),
-                        (len(module.ETA), len(module.ETA), k.size))
-    if not np.all(np.isfinite(J)):
-        J = J[..., np.all(np.isfinite(J), axis=(0, 1))]
-    if J.shape[-1] == 0:
-        return cls
-    eig = np.linalg.eigvals(np.moveaxis(J, (0, 1), (-2, -1)))
-    stats["zd_eigenvalues_along"] = (float(eig.real.min()), float(eig.real.max()))
-    if eig.real.max() > ALONG_TOL * max(1.0, float(np.abs(eig).max())):
-        stats["zd_class_along"] = "unstable somewhere along the trajectory: non-causal (Picard)"
-        return "unstable"
-    return cls
 
 
 def _restarts(problem: InverseProblem) -> list:

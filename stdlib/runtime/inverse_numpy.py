@@ -85,20 +85,19 @@ def initial_eta(problem: InverseProblem, e0: np.ndarray) -> np.ndarray:
     return eta[..., 0] if batch else eta[:, :, 0]
 
 
-def picard(problem: InverseProblem, eta0: np.ndarray | None) -> tuple[np.ndarray, dict]:
-    """η (d, B, N) by the Picard iteration (3.13)-(3.14) around the operating point (from
-    ``eta0`` (d, B), None: the bounded solution)."""
+def picard(problem: InverseProblem, eta0: np.ndarray | None, lin) -> tuple[np.ndarray, dict]:
+    """η (d, B, N) by the Picard iteration (3.13)-(3.14) around the run's operating point ``lin``
+    (a :class:`.zd_class.RunLinearisation`) from ``eta0`` (d, B), None: the bounded solution."""
     module, options = problem.module, problem.options
 
     def s_fn(eta_arr):
         x, u = states_and_inputs(problem, shaped(problem, eta_arr))
         return _unshaped(problem, module._zero_dynamics(problem.t, problem.Yt, x, u, problem.W, problem.P))
 
-    eta_op = np.asarray(module.ETA_OPERATING_POINT, dtype=float)
     settings = zd.PicardSettings(eta0=eta0, iterations=options.iterations, tol=options.tol,
                                  max_iter=options.max_iterations, linear=bool(module.ZD_LINEAR),
                                  keep_iterates=options.keep_iterates)
-    return zd.picard(s_fn, problem.t, eta_op, np.asarray(module.ZD_MATRIX, dtype=float), settings)
+    return zd.picard(s_fn, problem.t, lin.eta_op, lin.A, settings)
 
 
 def causal_bdf2(problem: InverseProblem, e0: np.ndarray, restarts: list) -> zd.CausalSolution:

@@ -25,6 +25,8 @@ PHI_SERIES_BELOW = 1e-4
 MARGINAL = 1e-12
 #: a Picard change above this is divergence
 PICARD_DIVERGED = 1e6
+#: an operating value of eta of at most this size counts as 0 in the Picard iteration's relative change
+ZERO_OPERATING_VALUE = 1e-12
 
 
 # ============================================================================ causal (stable)
@@ -421,7 +423,8 @@ def picard(s_fn: Callable, t: np.ndarray, eta_op: np.ndarray, A: np.ndarray,
         start = np.asarray(settings.eta0, dtype=float).reshape(d, -1) - eta_op[:, None]
         z_init = (modes.Tinv @ start).astype(complex)
         z_init = np.broadcast_to(z_init, (d, B))
-    scale = np.where(np.abs(eta_op) > 0, np.abs(eta_op), 1.0)[:, None, None]   # absolute where eta_op = 0
+    # the change relative to |eta_op|, absolute where eta_op is 0 or next to it (a trim at y = 1e-43)
+    scale = np.where(np.abs(eta_op) > ZERO_OPERATING_VALUE, np.abs(eta_op), 1.0)[:, None, None]
     changes: list[float] = []
     iterates = [eta.copy()] if settings.keep_iterates else []
     n_iter = settings.iterations if settings.iterations is not None else (1 if settings.linear else settings.max_iter)

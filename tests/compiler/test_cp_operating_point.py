@@ -126,3 +126,64 @@ def test_class_change_along_the_trajectory_takes_the_non_causal_method(tmp_path)
     for run in (res, forced):
         ref = solve_ivp(rhs, (0.0, 6.0), [run.eta[0, 0]], t_eval=t, rtol=1e-10, atol=1e-12).y[0]
         assert np.max(np.abs(run.eta[0] - ref)) < 1e-5 * np.max(np.abs(ref)) + 1e-6
+
+
+TURN_HIGH = TURN.replace("Real x1(start = 0);", "Real x1(start = 3);")
+
+
+def test_operating_point_is_the_trim_of_the_trajectory_start(tmp_path):
+    """Compiled with y's start value 3 (trim eigenvalue y - 2 = +1: unstable), run on a trajectory
+    from Y(t0) = 0.5 that stays below 2: the run linearises at the trim of Y(t0) (eigenvalue -1.5,
+    python-control's transmission zero of the forward model linearised there) and integrates
+    causally; before, the compile's class sent it to the Picard iteration, which diverged. eta
+    against scipy's solve_ivp of x2' = (y - 2) x2 + y from the run's x2(0), which is on the slow
+    manifold: x2(0) = -y/(y - 2) at y = 0.5."""
+    from scipy.integrate import solve_ivp
+
+    path = write(tmp_path, "Turn", TURN_HIGH)
+    inv, fwd = module(path, "inverse"), module(path, "forward")
+    assert inv.ZD_CLASS == "unstable" and np.allclose(inv.ZD_EIGENVALUES, 1.0)
+    t = np.linspace(0.0, 6.0, 6001)
+    y = 0.5 + 0.8 * np.sin(t)
+    res = inv.simulate(t, {"y": np.array([y, 0.8 * np.cos(t)])})
+    assert res.stats["method"].startswith("BDF2")
+    assert "trim at Y(t0): y=0.5" in res.stats["zero_dynamics"]
+    x_trim, u_trim = np.array([0.5, -0.5 / (0.5 - 2)]), np.array([0.0])
+    zeros = control.ss(*_linearisation(fwd, x_trim, u_trim)).zeros()
+    np.testing.assert_allclose(zeros.real, [-1.5], rtol=1e-6)
+    np.testing.assert_allclose(res.stats["zd_eigenvalues"].real, zeros.real, rtol=1e-9)
+    low, high = res.stats["zd_eigenvalues_along"]
+    assert abs(low - (0.5 - 0.8 - 2)) < 0.01 and abs(high - (0.5 + 0.8 - 2)) < 0.01
+    assert abs(res.eta[0, 0] - 0.5 / 1.5) < 1e-9
+
+    def rhs(s, z):
+        yy = 0.5 + 0.8 * np.sin(s)
+        return [(yy - 2) * z[0] + yy]
+
+    ref = solve_ivp(rhs, (0.0, 6.0), [res.eta[0, 0]], t_eval=t, rtol=1e-11, atol=1e-13).y[0]
+    assert np.max(np.abs(res.eta[0] - ref)) < 1e-5
+
+
+def test_unstable_trim_of_the_trajectory_start_takes_picard(tmp_path):
+    """Compiled stable (y starts at 0: eigenvalue -2), run from Y(t0) = 3 where the trim's
+    eigenvalue is +1: Picard from the run's trim, the bounded solution. Reference: scipy's
+    solve_ivp backwards from the run's eta(T) (the error of the end value decays backwards as
+    exp(-(T - t)), so over the first half it is below 1e-6 of it)."""
+    from scipy.integrate import solve_ivp
+
+    inv = module(write(tmp_path, "Turn", TURN), "inverse")
+    assert inv.ZD_CLASS == "stable"
+    t = np.linspace(0.0, 30.0, 6001)
+    y = 3.0 + 0.5 * np.sin(t)
+    res = inv.simulate(t, {"y": np.array([y, 0.5 * np.cos(t)])})
+    assert res.stats["method"].startswith("Picard")
+    np.testing.assert_allclose(res.stats["zd_eigenvalues"].real, [1.0], rtol=1e-9)
+    assert "unstable at the operating point (trim at Y(t0): y=3" in res.stats["zero_dynamics"]
+
+    def rhs(s, z):
+        yy = 3.0 + 0.5 * np.sin(s)
+        return [(yy - 2) * z[0] + yy]
+
+    ref = solve_ivp(rhs, (30.0, 0.0), [res.eta[0, -1]], t_eval=t[::-1], rtol=1e-11, atol=1e-13).y[0][::-1]
+    half = t <= 15.0
+    assert np.max(np.abs(res.eta[0, half] - ref[half])) < 1e-5
