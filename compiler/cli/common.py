@@ -6,6 +6,7 @@ import argparse
 import os
 
 from mdlsim.stdlib.cycles import CYCLE_NAMES, Cycle, CycleError, load_cycle
+from mdlsim.stdlib.runtime.forward_problem import SOLVER_VARIABLE
 
 from ..pipeline import Options
 
@@ -23,8 +24,6 @@ SCIPY_METHODS = ("LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF")
 #: the default --solver: forward runs on the compiled integrator wherever it applies (else LSODA,
 #: saying why), inverse runs on their default (BDF2 for stable zero dynamics)
 AUTO_SOLVER = "auto"
-#: the environment variable that sets another default --solver
-SOLVER_VARIABLE = "MDLSIM_SOLVER"
 #: --solver values of forward runs besides scipy's: auto, the compiled integrator (numba)
 FORWARD_SOLVERS = (AUTO_SOLVER,) + SCIPY_METHODS + ("compiled", "compiled:auto", "compiled:dopri5",
                                                     "compiled:rodas4")
@@ -44,8 +43,8 @@ environment variables:
   XDG_CACHE_HOME   the user's cache folder, where MDLSIM_CACHE is not set
   NUMBA_CACHE_DIR  where numba keeps the compiled integrator and model functions (default: the
                    __pycache__ folders next to them)
-  MDLSIM_SOLVER    the default --solver (default: auto, the compiled integrator wherever it
-                   applies; e.g. LSODA to keep to scipy's)
+  MDLSIM_SOLVER    the default --solver, and of simulate() in Python (default: auto, the
+                   compiled integrator wherever it applies; e.g. LSODA to keep to scipy's)
 """
 
 

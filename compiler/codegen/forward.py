@@ -200,9 +200,11 @@ def _public_api() -> list[str]:
             + _call("outputs", "y = h(x, u, w, t): OUTPUTS then EXTRA_OUTPUTS.", "_outputs")
             + _call("jacobian", "d rhs / d x, shape (n_states, n_states, ...).", "_jacobian")
             + _call("algebraic", "Every algebraic variable (ALGEBRAIC).", "_algebraic")
-            + ['def simulate(t, u, p=None, x0=None, w=None, method="LSODA", rtol=1e-6, atol=None, max_step=None):',
+            + ['def simulate(t, u, p=None, x0=None, w=None, method=None, rtol=1e-6, atol=None, max_step=None):',
                '    """Integrate from ``t[0]`` over the grid ``t``; ``u`` is an array (n_inputs, len(t)),',
-               "    a callable u(t, x, y) or a driver (mdlsim.stdlib.drivers). Returns a",
+               "    a callable u(t, x, y) or a driver (mdlsim.stdlib.drivers); ``method``: None (the",
+               "    default: $MDLSIM_SOLVER, else 'auto', the compiled integrator where it applies, else",
+               "    LSODA), a scipy method or 'compiled[:rodas4|:dopri5]'. Returns a",
                "    ``mdlsim.stdlib.runtime.Result``.\"\"\"",
                "    return _rt.simulate_forward(_MODULE, t, u, p=p, x0=x0, w=w, method=method, rtol=rtol, "
                "atol=atol,",

@@ -9,6 +9,7 @@ makes the :class:`Result` from those.
 """
 from __future__ import annotations
 
+import os
 import time as _time
 from typing import Callable, NamedTuple
 
@@ -23,13 +24,27 @@ ATOL_FRACTION = 1e-2
 ATOL_FLOOR = 1e-12
 #: the method that picks the compiled integrator where it applies, else LSODA
 AUTO = "auto"
+#: the environment variable that sets the default method (of the command line's --solver too)
+SOLVER_VARIABLE = "MDLSIM_SOLVER"
+#: scipy's solve_ivp methods by their lower-case names
+SCIPY_BY_LOWER = {m.lower(): m for m in ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")}
+
+
+def default_method() -> str:
+    """The method of a forward run that names none: ``$MDLSIM_SOLVER`` (a scipy method in any
+    case, ``compiled...`` or ``auto``), else ``auto``."""
+    value = os.environ.get(SOLVER_VARIABLE, "").strip()
+    if not value:
+        return AUTO
+    return SCIPY_BY_LOWER.get(value.lower(), value.lower())
 
 
 class ForwardOptions(NamedTuple):
     """How ``simulate_forward`` integrates. ``method``: a scipy ``solve_ivp`` method (``"LSODA"``,
     ``"BDF"``, ``"Radau"``, ``"RK45"``, ...) or ``"compiled"`` (DOPRI5 switching to RODAS4 where
     stiff), ``"compiled:rodas4"``, ``"compiled:dopri5"``, or ``"auto"``: the compiled integrator
-    wherever it can run the problem, else LSODA (``result.stats["method"]`` says why); ``rtol``,
+    wherever it can run the problem, else LSODA (``result.stats["method"]`` says why); not given
+    or None: ``$MDLSIM_SOLVER``, else ``"auto"`` (:func:`default_method`); ``rtol``,
     ``atol`` (default: rtol·1e-2 of each state's scale, max(|x0|, NOMINAL)); ``max_step``;
     ``max_events`` (more is an error); ``progress(t)``, called as the run goes. The compiled
     integrator's own: ``first_step`` (None: estimated), ``event_tol`` (switching times, relative
@@ -38,7 +53,7 @@ class ForwardOptions(NamedTuple):
     ``check_dense`` (h·ρ above which a RODAS4 step's interpolant is checked, and grid points
     inside the step computed by RODAS4 steps when it fails; ``math.inf``: never)."""
 
-    method: str = "LSODA"
+    method: str = AUTO
     rtol: float = 1e-6
     atol: object = None
     max_step: float | None = None
@@ -57,6 +72,8 @@ class ForwardOptions(NamedTuple):
         if unknown:
             raise TypeError(f"simulate_forward() got an unknown option {unknown[0]!r} "
                             f"(options: {', '.join(cls._fields)})")
+        if options.get("method") is None:
+            options = {**options, "method": default_method()}
         return cls(**options)
 
     @property

@@ -75,7 +75,9 @@ class _Integration:
         self.times: list = []
         self.values: list = []
         self.recent_events: list = []
-        self.stats = {"steps": 0, "rhs_evaluations": 0, "jacobian_evaluations": 0, "events": 0, "segments": 0}
+        method = problem.options.method
+        self.stats = {"method": method if isinstance(method, str) else getattr(method, "__name__", str(method)),
+                      "steps": 0, "rhs_evaluations": 0, "jacobian_evaluations": 0, "events": 0, "segments": 0}
         #: the conditions whose zero-crossing functions depend on time itself (integrated with the states)
         self.timed = [k for k, timed in enumerate(getattr(problem.module, "EVENT_TIME", ())) if timed]
         #: the when-clauses' event iteration and time events (None: a module without when-clauses)

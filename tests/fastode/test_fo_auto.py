@@ -56,3 +56,18 @@ def test_the_default_solver_is_auto_unless_mdlsim_solver_says(monkeypatch, comma
     assert build_parser(command).parse_args([command, "M.mdl", *extra]).solver == "auto"
     monkeypatch.setenv("MDLSIM_SOLVER", "BDF")
     assert build_parser(command).parse_args([command, "M.mdl", *extra]).solver == "BDF"
+
+
+def test_a_python_run_that_names_no_method_takes_mdlsim_solver_else_auto(monkeypatch):
+    """The generated module's simulate() and simulate_forward() default to the command line's
+    default: $MDLSIM_SOLVER (any case), else auto (here without numba: LSODA saying why)."""
+    mod = mdl_model("Decay")
+    monkeypatch.setenv("MDLSIM_SOLVER", "bdf")
+    res = mod.simulate(T, None, rtol=1e-10, atol=1e-12)
+    assert res.stats["method"] == "BDF"
+    assert np.max(np.abs(res["x"] - EXACT)) < 1e-8
+    monkeypatch.delenv("MDLSIM_SOLVER")
+    monkeypatch.setattr(forward_compiled, "numba_available", lambda: False)
+    res = mod.simulate(T, None, rtol=1e-10, atol=1e-12)
+    assert res.stats["method"].startswith("LSODA (auto: the compiled path is not used: numba cannot be imported")
+    assert np.max(np.abs(res["x"] - EXACT)) < 1e-8
