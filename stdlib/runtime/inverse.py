@@ -128,7 +128,8 @@ def _with_zero_dynamics(problem: InverseProblem, eta0, stats: dict) -> tuple:
         if compiled is not None:
             eta, x, u, held, info = compiled
             if problem.n_batch == 1:      # the batch axis back: (rows, 1, n_times)
-                eta, x, u, held = eta[:, None], x[:, None], u[:, None], held[None]
+                eta, x, u = eta[:, None], x[:, None], u[:, None]
+                held = None if held is None else held[None]
             stats.update(info)
             return eta, x, u, held
     if quasi_static:
