@@ -17,7 +17,7 @@ import numpy as np
 from mdlsim.dsl import ast
 from mdlsim.dsl.ast import Span
 from mdlsim.dsl.diagnostics import DiagnosticSink, MdlError, suggest
-from mdlsim.dsl.loader import BUILTIN_TYPES, Loader, ResolvedClass, Scope
+from mdlsim.dsl.loader import BUILTIN_TYPES, MODELICA, SUBSET_DOC, Loader, ResolvedClass, Scope
 from mdlsim.stdlib import MDL_ROOT
 
 from .array_builtins import BuiltinScalariser
@@ -314,8 +314,7 @@ class Flattener:
         if outer is not None:
             for name, node in outer.children.items():
                 if name not in contents.elements:
-                    self.sink.add(f"unknown modifier '{name}': '{rc.name}' has no element '{name}'"
-                                  f"{suggest(name, contents.elements)}", node.span)
+                    self.sink.add(_unknown_modifier(name, rc.name, contents.elements), node.span)
         if contents.kind == "connector" or contents.kind == "record":
             self.connectors[prefix] = (rc.name, [])
         classes = self._seen_classes(contents, ext_mods, outer)
@@ -376,9 +375,14 @@ class Flattener:
             self._scalar(replace(inst, comp=comp, mod=mod), "Integer" if enumeration else type_rc.name)
             if name not in self.var_index and name not in self.array_dims:
                 self.unresolved.add(name)       # rejected with a diagnostic
-            elif any(c.cls.kind == "connector" for c in chain) and not comp.dims:
-                # connector RealInput = input Real: a connector that is one variable
-                self.connectors[name] = (chain[0].name, [("", comp.flow)])
+            elif any(c.cls.kind == "connector" for c in chain):
+                # connector RealInput = input Real: a connector that is one variable (each element
+                # of an array of them, RealInput u[n], one connector: connect(c.y, sum.u[2]))
+                dims = self.array_dims.get(name)
+                elements = [element_name(name, tuple(i + 1 for i in k)) for k in np.ndindex(*dims)] if dims \
+                    else [name]
+                for element in elements:
+                    self.connectors[element] = (chain[0].name, [("", comp.flow)])
             return
         for m, trc in type_mods:      # model Fast = Decay(k = 3): the short class's modifiers
             inst = replace(inst, mod=merge(inst.mod, _mod_tree_from(m, _NameTable(self, None, ""), trc)))
@@ -1273,6 +1277,25 @@ def _declared_modification(el: Element, table: _NameTable) -> ModNode:
         decl.value = table.qualify(comp.binding, el.owner)
         decl.span = comp.binding.span
     return decl
+
+
+#: parameters the MSL 3 had under another name than the MSL 4.0 the Modelica subset follows
+MSL3_NAMES = {"freqHz": "f"}
+#: the MSL's switches of optional connectors, which the subset's classes leave out
+MSL_LEFT_OUT = frozenset({"useHeatPort", "useSupport", "use_reset", "use_set", "homotopyType"})
+
+
+def _unknown_modifier(name: str, cls: str, elements) -> str:
+    """The message for a modifier of an element ``cls`` does not have; for a class of the
+    Modelica subset, an element of the MSL's class that the subset leaves out (a conditional
+    heat port's ``useHeatPort``, an Integrator's ``use_reset``) is named as such."""
+    if cls.startswith(MODELICA + "."):
+        if name in MSL3_NAMES:
+            return (f"'{name}' of '{cls}' is called '{MSL3_NAMES[name]}' in the MSL 4.0, which mdlsim's Modelica "
+                    f"subset follows ({SUBSET_DOC})")
+        hint = "" if name in MSL_LEFT_OUT else suggest(name, elements)
+        return f"'{name}' of '{cls}' is not in mdlsim's Modelica subset ({SUBSET_DOC}){hint}"
+    return f"unknown modifier '{name}': '{cls}' has no element '{name}'{suggest(name, elements)}"
 
 
 def _flow_sum(var: str, members: list[tuple[str, bool]], span: Span) -> FlatEquation:

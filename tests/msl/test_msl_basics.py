@@ -129,3 +129,41 @@ def test_a_constant_defined_by_itself_is_an_error(tmp_path):
     (tmp_path / "P.mdl").write_text("package P\n  constant Real a = 2*b;\n  constant Real b = a + 1;\nend P;\n")
     found = errors("model M\n  Real x = P.a;\nend M;\n", tmp_path)
     assert any("the constant 'P.a' is defined by itself" in m for _, _, m in found)
+
+
+def test_what_the_subset_leaves_out_of_a_class_is_refused_by_name(tmp_path):
+    text = ("model M\n"
+            "  Modelica.Electrical.Analog.Basic.Resistor R(R = 1, useHeatPort = true);\n"
+            "  Modelica.Blocks.Continuous.Integrator I(use_reset = true);\n"
+            "  Modelica.Blocks.Sources.Sine s(freqHz = 2);\n"
+            "  Modelica.Blocks.Sources.Step st(hieght = 2);\n"
+            "  Modelica.Electrical.Analog.Basic.Ground G;\n"
+            "equation\n  connect(R.p, G.p);\n  connect(R.n, G.p);\n  I.u = s.y + st.y;\nend M;\n")
+    found = errors(text, tmp_path)
+    assert (2, 54, "'useHeatPort' of 'Modelica.Electrical.Analog.Basic.Resistor' " + SUBSET) in found
+    assert (3, 43, "'use_reset' of 'Modelica.Blocks.Continuous.Integrator' " + SUBSET) in found
+    assert (4, 34, "'freqHz' of 'Modelica.Blocks.Sources.Sine' is called 'f' in the MSL 4.0, which mdlsim's "
+            "Modelica subset follows (see docs/language.md, 'The Modelica subset')") in found
+    assert (5, 35, "'hieght' of 'Modelica.Blocks.Sources.Step' " + SUBSET + " (did you mean 'height'?)") in found
+    assert len(found) == 4
+
+
+INIT = "Modelica.Blocks.Types.Init"
+
+
+def test_the_init_types_of_the_continuous_blocks(tmp_path):
+    """FirstOrder with each initType on u = 2 (k = 1.5, T = 0.5): y(0) = 3 at steady state, y_start
+    for InitialState/InitialOutput; the Integrator's default (InitialState) starts at y_start."""
+    blocks = "\n".join(f"  Modelica.Blocks.Continuous.FirstOrder f_{kind}(k = 1.5, T = 0.5, y_start = 0.4, "
+                       f"initType = {INIT}.{kind}, u = 2);" for kind in ("SteadyState", "InitialState",
+                                                                         "InitialOutput"))
+    mod = module_of(f"model M\n{blocks}\n  Modelica.Blocks.Continuous.Integrator i(y_start = -1, u = 3);\n"
+                    "  Modelica.Blocks.Continuous.SecondOrder s(w = 2, D = 0.5, k = 2, "
+                    f"initType = {INIT}.SteadyState, u = 1);\nend M;\n", tmp_path)
+    res = run(mod)
+    t = res.t
+    assert np.max(np.abs(res["f_SteadyState.y"] - 3)) < RTOL*3
+    for kind in ("InitialState", "InitialOutput"):
+        assert np.max(np.abs(res[f"f_{kind}.y"] - (3 - 2.6*np.exp(-t/0.5)))) < RTOL*3, kind
+    assert np.max(np.abs(res["i.y"] - (-1 + 3*t))) < RTOL*2
+    assert np.max(np.abs(res["s.y"] - 2)) < RTOL*2 and np.max(np.abs(res["s.yd"])) < RTOL

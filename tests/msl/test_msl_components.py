@@ -1,0 +1,183 @@
+"""Models written as MSL users write them, from the shipped Modelica subset's electrical,
+rotational, translational, thermal and block classes, each against an independent reference: the
+analytic solution, or scipy's solve_ivp (tight tolerances, split at the sources' switching
+instants) on the hand-flattened equations; to 1e-6 relative to each variable's magnitude."""
+from __future__ import annotations
+
+import functools
+import math
+from pathlib import Path
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from mdlsim.compiler.pipeline import Options, generate, import_text
+
+MODELS = Path(__file__).resolve().parent / "models"
+RTOL = 1e-6
+#: the integrator's tolerances for the runs compared with references
+SOLVER_TOL = 1e-11
+
+
+@functools.lru_cache(maxsize=None)
+def _module(name: str):
+    source, _ = generate(str(MODELS / f"{name}.mdl"), "forward", Options())
+    return import_text(source, f"mdlsim_msl_{name}")
+
+
+def simulate(name: str, t_end: float, n: int):
+    mod = _module(name)
+    t = np.linspace(0.0, t_end, n)
+    return mod.simulate(t, np.zeros((len(mod.INPUTS), n)), rtol=SOLVER_TOL, atol=SOLVER_TOL)
+
+
+def relative_error(ours, reference) -> float:
+    ours, reference = np.asarray(ours, dtype=float), np.asarray(reference, dtype=float)
+    return float(np.max(np.abs(ours - reference)) / max(np.max(np.abs(reference)), 1e-12))
+
+
+def piecewise_ivp(rhs, x0, t, cuts):
+    """solve_ivp of ``rhs`` from ``x0`` over the grid ``t``, restarted at each of ``cuts`` (the
+    instants where the right-hand side jumps), with tight tolerances; the states on the grid."""
+    bounds = [t[0]] + [c for c in cuts if t[0] < c < t[-1]] + [t[-1]]
+    out = np.empty((len(x0), len(t)))
+    x = np.asarray(x0, dtype=float)
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        inside = (t >= a) & ((t < b) if b < t[-1] else (t <= b))
+        sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=1e-12, atol=1e-14, dense_output=True)
+        out[:, inside] = sol.sol(t[inside])
+        x = sol.y[:, -1]
+    return out
+
+
+def test_rc_circuit_with_a_sine_voltage():
+    res = simulate("RCSine", 0.5, 51)
+
+    def source(t):
+        return 1 + (0 if t < 0.1 else 10*math.sin(2*math.pi*5*(t - 0.1)))
+
+    v = piecewise_ivp(lambda t, x: [(source(t) - x[0])/(100*1e-3)], [0.0], res.t, [0.1])[0]
+    vs = np.array([source(t) for t in res.t])
+    assert relative_error(res["capacitor.v"], v) < RTOL
+    assert relative_error(res["source.v"], vs) < RTOL
+    assert relative_error(res["ammeter.i"], (vs - v)/100) < RTOL
+    assert relative_error(res["resistor.LossPower"], (vs - v)**2/100) < RTOL
+    assert relative_error(res["resistor.R_actual"], np.full_like(v, 100)) < 1e-12
+
+
+def test_rl_circuit_with_a_step_voltage_closed_form():
+    res = simulate("RLStep", 1.0, 50)             # the grid does not hit the step at 0.2 s
+    t = res.t
+    on = t >= 0.2
+    i = np.where(on, 3*(1 - np.exp(-8*(t - 0.2))), 0.0)
+    assert relative_error(res["L.i"], i) < RTOL
+    assert relative_error(res["vL.v"], np.where(on, 12*np.exp(-8*(t - 0.2)), 0.0)) < RTOL
+    assert relative_error(res["G.i"], np.where(on, 3.0, 0.0)) < RTOL
+    assert relative_error(res["step.i"], -(i + np.where(on, 3.0, 0.0))) < RTOL
+
+
+def test_rotational_inertias_spring_damper_gear_closed_form():
+    """J1 on a spring (c) and a damper (d), a constant torque, and behind the gear (ratio r) J2 on
+    a spring-damper (c2, d2): (J1 + J2/r^2) phi'' + (d + d2/r^2) phi' + (c + c2/r^2) phi = tau."""
+    res = simulate("RotationalOscillator", 5.0, 101)
+    J, d, c, tau = 2 + 0.5/4, 0.4 + 0.2/4, 8 + 3/4, 0.5
+    phi_eq, x0 = tau/c, 1 - tau/c
+    alpha = d/(2*J)
+    wd = math.sqrt(c/J - alpha**2)
+    t = res.t
+    x = np.exp(-alpha*t)*(x0*np.cos(wd*t) + alpha*x0/wd*np.sin(wd*t))
+    w = np.exp(-alpha*t)*(-(alpha**2/wd + wd)*x0*np.sin(wd*t))
+    phi = phi_eq + x
+    assert relative_error(res["J1.phi"], phi) < RTOL
+    assert relative_error(res["J1.w"], w) < RTOL
+    assert relative_error(res["J2.phi"], phi/2) < RTOL
+    assert relative_error(res["J2.w"], w/2) < RTOL
+    assert relative_error(res["torque.w"], w) < RTOL
+    assert relative_error(res["spring.tau"], 8*(phi - 0)) < RTOL
+    assert relative_error(res["damper.lossPower"], 0.4*w**2) < RTOL
+    assert relative_error(res["springDamper.tau"], 3*(0 - phi/2) + 0.2*(0 - w/2)) < RTOL
+    a = (tau - c*phi - d*w)/J
+    assert relative_error(res["gear.flange_b.tau"], -2*res["gear.flange_a.tau"]) < 1e-9
+    assert relative_error(res["J2.a"], a/2) < RTOL
+
+
+def test_mass_spring_damper_with_a_sine_force():
+    res = simulate("MassSpringDamper", 6.0, 121)
+
+    def rhs(t, x):
+        s, v = x
+        return [v, (-8*(s - 0.1 - 0.1) - 0.4*v + 2*math.sin(2*math.pi*0.5*t))/2]
+
+    s, v = piecewise_ivp(rhs, [0.5, 0.0], res.t, [])
+    assert relative_error(res["mass.s"], s) < RTOL
+    assert relative_error(res["mass.v"], v) < RTOL
+    assert relative_error(res["spring.f"], 8*(s - 0.2)) < RTOL
+    assert relative_error(res["damper.lossPower"], 0.4*v**2) < RTOL
+    assert relative_error(res["force.f"], 2*np.sin(np.pi*res.t)) < RTOL
+
+
+def test_two_heat_capacitors_with_conductors_and_heat_flows():
+    res = simulate("TwoMasses", 6.0, 121)
+
+    def ramp(t):
+        return 0.0 if t < 1 else 1.5*(t - 1) if t < 3 else 3.0
+
+    def rhs(t, x):
+        t1, t2 = x
+        return [(5 - 2*(t1 - t2))/10, (2*(t1 - t2) - (t2 - 293.15)/1 + ramp(t))/20]
+
+    t1, t2 = piecewise_ivp(rhs, [350.0, 300.0], res.t, [1.0, 3.0])
+    assert relative_error(res["C1.T"], t1) < RTOL
+    assert relative_error(res["C2.T"], t2) < RTOL
+    assert relative_error(res["G12.Q_flow"], 2*(t1 - t2)) < RTOL
+    assert relative_error(res["R2a.Q_flow"], t2 - 293.15) < RTOL
+    assert relative_error(res["C1.der_T"], (5 - 2*(t1 - t2))/10) < RTOL
+
+
+def _control_loop_reference(t):
+    def setpoint(s):
+        return 1 + (2.0 if s >= 0.5 else 0.0)
+
+    def loop(s, x):                   # the PI's state, the plant's output
+        xi, yp = x
+        e = setpoint(s) - yp
+        return [e/0.5, (3*2*(xi + e) - yp)/0.2]
+
+    def limited(s):
+        return min(max(3*math.sin(2*math.pi*2*s), -1.5), 1.5)
+
+    def filt(s, x):                   # the second-order filter of the limited sine
+        y, yd = x
+        return [yd, 10*(10*(limited(s) - y) - 2*0.3*yd)]
+
+    xi, yp = piecewise_ivp(loop, [0.25, 0.0], t, [0.5])
+    crossings = sorted(k/2 + f for k in range(5) for f in (1/24, 5/24, 7/24, 11/24))
+    y, yd = piecewise_ivp(filt, [0.0, 0.0], t, crossings)
+    return xi, yp, y, yd
+
+
+def test_a_block_diagram_of_sources_math_and_continuous_blocks():
+    res = simulate("ControlLoop", 2.0, 81)
+    t = res.t
+    xi, yp, y, yd = _control_loop_reference(t)
+    r = 1 + 2*(t >= 0.5)
+    assert relative_error(res["controller.x"], xi) < RTOL
+    assert relative_error(res["plant.y"], yp) < RTOL
+    assert relative_error(res["controller.y"], 2*(xi + r - yp)) < RTOL
+    assert relative_error(res["filter.y"], y) < RTOL
+    assert relative_error(res["filter.yd"], yd) < RTOL
+    # the approximate derivative, y(0) = 0 (InitialOutput): x = u(0) = 1, then the step of 2
+    late = t >= 0.5
+    assert relative_error(res["rate.y"], np.where(late, 10*np.exp(-(t - 0.5)/0.1), 0.0)) < RTOL
+    assert relative_error(res["rate.x"], np.where(late, 3 - 2*np.exp(-(t - 0.5)/0.1), 1.0)) < RTOL
+    assert relative_error(res["integral.y"], 1 + 2*0.7*t) < RTOL
+    cosine = 0.5*np.cos(2*np.pi*t + 0.3)
+    exp_sine = 2*np.exp(-0.8*t)*np.sin(2*np.pi*1.5*t)
+    sine = 3*np.sin(4*np.pi*t)
+    add3 = 0.7 - 2*cosine + 0.5*exp_sine
+    assert relative_error(res["add3.y"], add3) < RTOL
+    assert relative_error(res["product.y"], cosine*exp_sine) < RTOL
+    assert relative_error(res["division.y"], exp_sine/r) < RTOL
+    assert relative_error(res["add.y"], 4*add3 - 0.7) < RTOL
+    assert relative_error(res["sum.y"], 0.7 + 2*cosine + 3*sine) < RTOL
+    assert relative_error(res["limiter.y"], np.clip(sine, -1.5, 1.5)) < RTOL
