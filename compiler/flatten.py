@@ -1214,9 +1214,36 @@ class _FunctionNames(_NameTable):
         if isinstance(stmt, ast.WhileStatement):
             return replace(stmt, condition=self.qualify(stmt.condition, owner),
                            body=tuple(self.statement(s, owner) for s in stmt.body))
+        if isinstance(stmt, ast.CallStatement):
+            return replace(stmt, call=self._assertion(stmt, owner))
         branches = tuple((self.qualify(c, owner), tuple(self.statement(s, owner) for s in body))
                          for c, body in stmt.branches)
         return replace(stmt, branches=branches, else_=tuple(self.statement(s, owner) for s in stmt.else_))
+
+
+    def _assertion(self, stmt: ast.CallStatement, owner: ResolvedClass) -> ast.Call:
+        """``assert(condition, message, level)`` in a function: the condition and the message's
+        ``String(...)`` arguments qualified (``String`` and the level stay as written)."""
+        call = stmt.call
+        if call.name != "assert":
+            self.f.sink.add(f"'{call.name}(...)' as a statement is not supported in functions (assert(...) is)",
+                            stmt.span)
+            return call
+        if not 2 <= len(call.args) <= 3 or any(n.name != "level" for n in call.named_args):
+            self.f.sink.add("assert() takes a condition, a message and optionally a level "
+                            "(assert(x > 0, \"x must be positive\", AssertionLevel.warning))", stmt.span)
+            return call
+        return replace(call, args=(self.qualify(call.args[0], owner), self._message(call.args[1], owner))
+                       + tuple(call.args[2:]))
+
+    def _message(self, e: ast.Expr, owner: ResolvedClass) -> ast.Expr:
+        """An assert's message: string literals, ``+`` and ``String(x)`` (x qualified)."""
+        if isinstance(e, ast.BinaryOp) and e.op == "+":
+            return replace(e, left=self._message(e.left, owner), right=self._message(e.right, owner))
+        if isinstance(e, ast.Call) and e.name == "String" and len(e.func.parts) == 1:
+            return replace(e, args=tuple(self.qualify(a, owner) for a in e.args),
+                           named_args=tuple(replace(n, value=self.qualify(n.value, owner)) for n in e.named_args))
+        return e if isinstance(e, ast.String) else self.qualify(e, owner)
 
 
 # ============================================================================ helpers

@@ -23,7 +23,7 @@ from .ir import FlatAction, FlatModel, FlatWhen, Hybrid, SymEquation, WhenAction
 
 #: the level of an assert without one, and the names of the levels
 DEFAULT_LEVEL = "error"
-_LEVELS = {"AssertionLevel.error": "error", "AssertionLevel.warning": "warning"}
+LEVELS = {"AssertionLevel.error": "error", "AssertionLevel.warning": "warning"}
 
 
 def is_logical(e) -> bool:
@@ -103,19 +103,21 @@ class _Clauses:
         if not args:
             return DEFAULT_LEVEL
         name = args[0].dotted if isinstance(args[0], ast.ComponentRef) else ""
-        if name not in _LEVELS:
+        if name not in LEVELS:
             self.sink.add("the level of assert() must be AssertionLevel.error or AssertionLevel.warning", span)
             return DEFAULT_LEVEL
-        return _LEVELS[name]
+        return LEVELS[name]
 
 
-def hybrid_part(model: FlatModel, conv, sink: DiagnosticSink) -> tuple[Hybrid | None, tuple[SymEquation, ...]]:
+def hybrid_part(model: FlatModel, conv, sink: DiagnosticSink,
+                extra: tuple[WhenClause, ...] = ()) -> tuple[Hybrid | None, tuple[SymEquation, ...]]:
     """The model's ``Hybrid`` (None without when-clauses) and the equations ``der(v) = 0`` of its
-    discrete states (one each, placed at the clause that assigns it)."""
-    if not model.whens and not conv.samples:
+    discrete states (one each, placed at the clause that assigns it); ``extra``: clauses made in
+    sympy already (the assert statements of inlined functions)."""
+    if not model.whens and not conv.samples and not extra:
         return None, ()
     conv_clauses = _Clauses(model, conv, sink)
-    clauses = tuple(conv_clauses.clause(w, k) for k, w in enumerate(model.whens))
+    clauses = tuple(conv_clauses.clause(w, k) for k, w in enumerate(model.whens)) + extra
     order = [v.name for v in model.variables if v.name in conv_clauses.assigned]
     equations = tuple(SymEquation(residual=sp.Symbol(f"der({name})", real=True), span=conv_clauses.assigned[name],
                                   text=f"{name} is constant between events (when-clause)", origin="when")

@@ -151,6 +151,7 @@ class WhenAction:
     message: str = ""
     level: str = "error"                    # 'error' | 'warning' (assert)
     span: Span = field(compare=False, default=ast.NOWHERE)
+    where: str = ""                         # the place its messages name (default: the span's File.mdl:LINE)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import operator
+from dataclasses import replace
 from pathlib import Path
 from typing import Mapping
 
@@ -23,6 +24,7 @@ from mdlsim.dsl.ast import Span
 from mdlsim.dsl.diagnostics import DiagnosticSink, suggest
 
 from . import tables
+from . import function_asserts
 from .hybrid import as_number, hybrid_part
 from .ir import FlatEquation, FlatFunction, FlatModel, SymbolicModel, SymEquation
 
@@ -218,6 +220,9 @@ class _Converter:
         #: the Boolean variables an equation b = <condition> defines
         self.defined_booleans: set[str] = set()
         self.table_files: set[str] = set()
+        #: the assert statements of the functions inlined, and where the one being run is
+        self.function_asserts: list[function_asserts.FunctionAssert] = []
+        self._inlining: list[function_asserts.InlineContext] = []
 
     def expr(self, e: ast.Expr, env: Mapping[str, sp.Expr] | None = None) -> sp.Expr:
         if isinstance(e, ast.Number):
@@ -492,6 +497,7 @@ class _Converter:
                 continue
             env[named.name] = self.expr(named.value)
         self._inline_depth += 1
+        self._inlining.append(function_asserts.InlineContext(func.name, call.span))
         try:
             for name, default in func.inputs:
                 if name not in env:
@@ -508,6 +514,7 @@ class _Converter:
             self.statements(func.algorithm, env)
         finally:
             self._inline_depth -= 1
+            self._inlining.pop()
         return env
 
     def statements(self, stmts, env: dict[str, sp.Expr]) -> None:
@@ -524,17 +531,32 @@ class _Converter:
             if isinstance(s, ast.TupleAssignment):
                 self._tuple_assignment(s, env)
                 continue
+            if isinstance(s, ast.CallStatement):
+                found = function_asserts.assertion(self, s, env, self._inlining[-1], self.sink)
+                if found is not None:
+                    self.function_asserts.append(found)
+                continue
             # if-statement: run every branch on a copy, merge assigned values with Piecewise
             branch_envs = []
             conds = []
             for cond, body in s.branches:
                 conds.append(self.expr(cond, env))
-                local = dict(env)
-                self.statements(body, local)
-                branch_envs.append(local)
-            else_env = dict(env)
-            self.statements(s.else_, else_env)
+                guard = sp.And(conds[-1], *[sp.Not(c) for c in conds[:-1]])
+                branch_envs.append(self._branch(body, env, guard))
+            else_env = self._branch(s.else_, env, sp.And(*[sp.Not(c) for c in conds]))
             _merge_branches(env, conds, branch_envs, else_env)
+
+    def _branch(self, body, env: dict, guard: sp.Basic) -> dict:
+        """The values after one branch of an if-statement (run on a copy of ``env``); the assert
+        statements in it hold where ``guard`` is true."""
+        local = dict(env)
+        where = self._inlining[-1]
+        self._inlining[-1] = replace(where, path=where.path + (guard,))
+        try:
+            self.statements(body, local)
+        finally:
+            self._inlining[-1] = where
+        return local
 
 
     def _array_inputs_fit(self, func: FlatFunction, env: dict, call: ast.Call) -> bool:
@@ -759,7 +781,7 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
     initial = _equations(initial_equations, conv, sink)
     starts = _starts(model, conv, known, sink)
     starts.update(boolean_starts)
-    hybrid, held = hybrid_part(model, conv, sink)
+    hybrid, held = hybrid_part(model, conv, sink, function_asserts.clauses(conv.function_asserts))
     if hybrid is not None:
         equations += held
         discrete = discrete - set(hybrid.discrete_states)

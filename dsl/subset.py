@@ -31,6 +31,8 @@ def _check_class(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
         what = "'operator' classes" if cls.kind == "operator" else "expandable connectors"
         out.append(Diagnostic(f"{what} are not part of the .mdl language (docs/language.md)", cls.name_span))
     for item in cls.equations + cls.initial_equations + cls.algorithms:
+        if cls.kind == "function" and isinstance(item, ast.CallStatement) and item.call.name == "assert":
+            continue                 # assert(...) in a function: the compiler's (compiler.function_asserts)
         message = _not_yet(item)
         if message:
             out.append(Diagnostic(message, item.span))

@@ -108,7 +108,7 @@ def _actions(ctx: Context, flavour: Flavour) -> list[str]:
             lines.append(f"    if fire[{k}]:")
             for a in b.actions:
                 value = pr.doprint(sp.sympify(a.value).xreplace(pre)) if a.kind != "terminate" else ""
-                where = py_literal(place(a.span))
+                where = py_literal(a.where or place(a.span))
                 if a.kind in ("assign", "reinit"):
                     lines.append(f"        new[{states.index(a.target)}] = float({value})")
                 elif a.kind == "assert":

@@ -16,7 +16,7 @@ def test_the_called_functions_own_error_is_reported(tmp_path):
           input Real x;
           output Real y;
         algorithm
-          assert(x <= 10, "x must be at most 10");
+          terminate("x must be at most 10");
           y := min(x, 5);
         end Clip;
     """)
@@ -31,7 +31,7 @@ def test_the_called_functions_own_error_is_reported(tmp_path):
         load(path, "forward")
     text = str(err.value)
     assert "unknown function" not in text
-    assert "Clip.mdl:5:3: error: 'assert(...)' as a statement is not supported" in text
+    assert "Clip.mdl:5:3: error: 'terminate(...)' as a statement is not supported" in text
 
 
 def test_a_function_that_does_not_exist_is_still_unknown(tmp_path):
