@@ -62,10 +62,10 @@ t0 = time.perf_counter()
 from mdlsim.compiler.flatten import flatten_file
 from mdlsim.compiler.pipeline import generate
 t_import = time.perf_counter()
-flat = flatten_file(sys.argv[1]); t1 = time.perf_counter()
-text, compiled = generate(sys.argv[1], "forward"); t2 = time.perf_counter()
+flat = flatten_file(sys.argv[1]); t1 = time.perf_counter(); c1 = time.process_time()
+text, compiled = generate(sys.argv[1], "forward"); t2 = time.perf_counter(); c2 = time.process_time()
 print(json.dumps({"equations": len(flat.equations), "states": len(compiled.statespace.states),
-                  "flatten": t1 - t_import, "total": t2 - t1}))
+                  "flatten": t1 - t_import, "total": t2 - t1, "cpu": c2 - c1}))
 """
 
 
@@ -93,11 +93,12 @@ def exponent(rows: list[dict]) -> float | None:
 
 
 def table(rows: list[dict], skipped: list[int]) -> list[str]:
-    lines = ["| cells | scalar equations | states | flatten alone (s) | compile, all passes (s) |",
-             "|---|---|---|---|---|"]
+    lines = ["| cells | scalar equations | states | flatten alone (s) | compile, all passes (s) | compile, CPU (s) |",
+             "|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['cells']} | {r['equations']} | {r['states']} | {r['flatten']:.2f} | {r['total']:.2f} |")
-    lines += [f"| {c} | {c * EQUATIONS_PER_CELL + 2} | | | over the time limit |" for c in skipped]
+        lines.append(f"| {r['cells']} | {r['equations']} | {r['states']} | {r['flatten']:.2f} | {r['total']:.2f} | "
+                     f"{r['cpu']:.2f} |")
+    lines += [f"| {c} | {c * EQUATIONS_PER_CELL + 2} | | | over the time limit | |" for c in skipped]
     return lines
 
 
@@ -124,7 +125,8 @@ def main(argv=None) -> None:
     text = ["# Compile time against model size", "",
             f"`python bench/bench_scale.py --cells {' '.join(map(str, args.cells))}` at {revision}, "
             f"{time.strftime('%Y-%m-%d %H:%M')}, Python {platform.python_version()}, {os.cpu_count()} CPUs "
-            "(a machine shared with other jobs: the times are wall times).", "",
+            f"(a machine shared with other jobs: load average {os.getloadavg()[0]:.1f} at the end; the CPU "
+            "time of the compiling process is what a quiet machine's wall time would be).", "",
             f"A heat rod of n cells, {EQUATIONS_PER_CELL} scalar equations each and 2 more, written with "
             "for-equations; "
             "each size compiled cold in a fresh process (imports not counted) to a forward module.", ""]

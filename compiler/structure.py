@@ -465,7 +465,13 @@ def _merged_starts(model: SymbolicModel, aliases: list[Alias]) -> dict:
 
 def _check_block_regular(model, residuals, unknowns, equations, rng) -> None:
     """A block whose Jacobian is singular at the start values cannot be solved there: say so."""
-    jac = sp.Matrix([[sp.diff(r, u) for u in unknowns] for r in residuals])
+    if len(unknowns) == 1:
+        d = sp.diff(residuals[0], unknowns[0])
+        if d.is_number and d.is_finite and d != 0:
+            return      # one unknown with a constant nonzero coefficient (most blocks): regular
+        jac = sp.Matrix([[d]])
+    else:
+        jac = sp.Matrix([[sp.diff(r, u) for u in unknowns] for r in residuals])
     symbols = set().union(*(e.free_symbols for e in jac)) if jac.shape[0] else set()
     if not symbols and all(e.is_number for e in jac):
         values = {}

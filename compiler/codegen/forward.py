@@ -10,6 +10,9 @@ one point in the subset of Python that numba compiles (``_n``).
 """
 from __future__ import annotations
 
+import functools
+from typing import Callable
+
 import sympy as sp
 
 from ..ir import InitialSystem
@@ -114,13 +117,14 @@ def _compiled_jacobian(ctx: Context, pr: Printer, entries: dict) -> list[str]:
                     body + ["    return out"], parameters_of(ctx.ss, pr, slices=False)) + [""]
 
 
-def _jacobian(ctx: Context) -> list[str]:
-    """The NumPy Jacobian: closed forms (common subexpressions shared), or differences of ``_rhs``."""
+def _jacobian(ctx: Context, entries: Callable[[], dict]) -> list[str]:
+    """The NumPy Jacobian: closed forms (common subexpressions shared; ``entries()``: the nonzero
+    ones, :func:`_jacobian_entries`), or differences of ``_rhs``."""
     ss, pr = ctx.ss, ctx.printer
     if ss.implicit:
         body = ["    return _rt.numeric_jacobian(lambda x: _rhs(t, x, u, w, P, mode, guess), x)"]
     else:
-        jac = _jacobian_entries(ss)
+        jac = entries()
         body = _frozen_conditions(ctx, pr, jac.values(), ctx.block_labels)
         cse, exprs = cse_lines(pr, list(jac.values()), "    ")
         n = len(ss.states)
@@ -166,9 +170,10 @@ def _scalar_functions(ctx: Context) -> list[str]:
                              ctx, spr, [e.crossing for e in ss.events], frozen=False, scalar=True))
 
 
-def _compiled_functions(ctx: Context) -> list[str]:
+def _compiled_functions(ctx: Context, entries: Callable[[], dict]) -> list[str]:
     """The numba-compilable flavour (mdlsim.stdlib.runtime.forward_compiled compiles and integrates
-    it when numba is there); none when a block needs Newton."""
+    it when numba is there); none when a block needs Newton. ``entries()``: the Jacobian's nonzero
+    entries (:func:`_jacobian_entries`)."""
     ss = ctx.ss
     if ss.hybrid is not None:
         return ["NUMBA_READY = False   # when-clauses: the scipy integrator's event iteration only", ""]
@@ -185,7 +190,7 @@ def _compiled_functions(ctx: Context) -> list[str]:
                                 ctx, cpr, [e.crossing for e in ss.events], frozen=False)
             + compiled_function("_modes_n(t, x, u, w, P)", "Event conditions for one point.",
                                 ctx, cpr, [e.condition for e in ss.events], frozen=False, as_bool=True)
-            + _compiled_jacobian(ctx, cpr, _jacobian_entries(ss)), "NUMBA_READY", "the model")
+            + _compiled_jacobian(ctx, cpr, entries()), "NUMBA_READY", "the model")
 
 
 def _call(name: str, doc: str, call: str) -> list[str]:
@@ -219,7 +224,8 @@ def generate_forward(ss: StateSpace, origin: Origin, initial: InitialSystem | No
     ctx = context(ss, names, Printer(names), origin, initial)
     doc = f"Forward simulation of {comment_text(ss.name)}: x' = f(x, u, w, t), y = h(x, u, w, t)."
     out = header("forward", ss, origin) + preamble(ctx, "forward", doc, origin)
-    out += _numpy_functions(ctx) + _scalar_functions(ctx) + _compiled_functions(ctx)
+    entries = functools.cache(lambda: _jacobian_entries(ss))       # the same for both flavours
+    out += _numpy_functions(ctx) + _scalar_functions(ctx) + _compiled_functions(ctx, entries)
     out += model_function("_algebraic(t, x, u, w, P, mode=None, guess=None)",
                           "Every algebraic variable (ALGEBRAIC), for results and plots.",
                           ctx, ctx.printer, algebraic_symbols(ss), frozen=True)
@@ -230,5 +236,5 @@ def generate_forward(ss: StateSpace, origin: Origin, initial: InitialSystem | No
                            "The values of the event conditions at a point (to freeze them until the next event).",
                            [e.condition for e in ss.events], "tuple(bool(c) for c in ({},))")
     out += hybrid_functions(ctx)
-    out += aliases_function(ss, ctx.printer) + _jacobian(ctx) + _public_api() + module_tail()
+    out += aliases_function(ss, ctx.printer) + _jacobian(ctx, entries) + _public_api() + module_tail()
     return wrap_module("\n".join(out))

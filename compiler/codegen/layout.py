@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import io
 import pprint
-import textwrap
+import re
 import tokenize
 from dataclasses import dataclass
 
@@ -200,7 +200,13 @@ def constant(name: str, value, width: int = WIDTH) -> list[str]:
     return f"{name} = {text}".replace("\n", "\n" + " " * (len(name) + 3)).splitlines()
 
 
+#: a string literal (single or double quotes, triple ones too) or a comment of generated code
+_STRING_OR_COMMENT = re.compile(r"'(?:[^'\\]|\\.)*'|\"(?:[^\"\\]|\\.)*\"|#[^\n]*")
+#: a Python name (a number's exponent is no name: it follows a digit)
+_NAME = re.compile(r"(?<!\w)[A-Za-z_]\w*")
+
+
 def identifiers(lines) -> set[str]:
-    """The names that ``lines`` of code (a function body) use, strings and comments left out."""
-    code = textwrap.dedent("\n".join(lines))
-    return {t.string for t in _tokens(code) if t.type == tokenize.NAME}
+    """The names that ``lines`` of code (a function body) use, strings and comments left out
+    (keywords count as names, as the tokenizer has them)."""
+    return set(_NAME.findall(_STRING_OR_COMMENT.sub(" ", "\n".join(lines))))

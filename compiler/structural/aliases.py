@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections import defaultdict
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Container, Mapping, Sequence
 
 import sympy as sp
 
@@ -33,7 +33,7 @@ class AliasElimination:
     residuals: tuple[sp.Expr, ...]
 
 
-def linear_pair(r: sp.Expr, unknowns: set[sp.Symbol], params: set[sp.Symbol]):
+def linear_pair(r: sp.Expr, unknowns: Container[sp.Symbol], params: set[sp.Symbol]):
     """(a, ca, b, cb) if r = ca*a + cb*b with parameter coefficients, or (a, ca, None, c0) if r = ca*a + c0."""
     syms = r.free_symbols
     uk = [s for s in syms if s in unknowns]
@@ -41,13 +41,17 @@ def linear_pair(r: sp.Expr, unknowns: set[sp.Symbol], params: set[sp.Symbol]):
         return None
     if r.atoms(sp.Piecewise):
         return None
-    coeffs = []
-    for s in uk:
-        c = sp.diff(r, s)
-        if c.free_symbols & set(uk):
-            return None
-        coeffs.append(c)
-    rest = sp.expand(r - sum(c * s for c, s in zip(coeffs, uk)))
+    split = _linear_terms(r, uk)
+    if split is not None:
+        coeffs, rest = split
+    else:
+        coeffs = []
+        for s in uk:
+            c = sp.diff(r, s)
+            if c.free_symbols & set(uk):
+                return None
+            coeffs.append(c)
+        rest = sp.expand(r - sum(c * s for c, s in zip(coeffs, uk)))
     if len(uk) == 2:
         if rest != 0:
             return None
@@ -57,11 +61,43 @@ def linear_pair(r: sp.Expr, unknowns: set[sp.Symbol], params: set[sp.Symbol]):
     return uk[0], coeffs[0], None, rest
 
 
+def _linear_terms(r: sp.Expr, uk: list[sp.Symbol]):
+    """(coefficients of ``uk``, the rest expanded) where ``r`` is a sum whose every term is free of
+    ``uk`` or one of them times a factor free of them (``Q1 - G*T1 + T2/C``), read off the terms;
+    None for any other form (``G*(T1 - T2)``: differentiated instead). The coefficients are those
+    sympy's diff gives, without its cost (an elimination reads one per equation)."""
+    coeffs = dict.fromkeys(uk, sp.Integer(0))
+    rest = []
+    for term in sp.Add.make_args(r):
+        inside = [s for s in uk if term.has(s)]
+        if not inside:
+            rest.append(term)
+            continue
+        if len(inside) > 1:
+            return None
+        c, m = term.as_independent(inside[0], as_Add=False)
+        if m != inside[0]:
+            return None
+        coeffs[inside[0]] += c
+    return [coeffs[s] for s in uk], sp.expand(sp.Add(*rest))
+
+
 def _ratio(expr: sp.Expr, sym: sp.Symbol) -> sp.Expr:
     """``expr / sym`` for an alias ``expr = c * sym``: sympy's own cancellation takes ``sym`` out
     of the product; the (slow) simplify only where it did not."""
     ratio = expr / sym
     return sp.simplify(ratio) if ratio.has(sym) else ratio
+
+
+class _Either:
+    """Membership in either of two sets, without building their union (an elimination asks once
+    per equation: a union would make it O(n^2))."""
+
+    def __init__(self, first: set, second: set):
+        self.first, self.second = first, second
+
+    def __contains__(self, item) -> bool:
+        return item in self.first or item in self.second
 
 
 class _Elimination:
@@ -89,7 +125,7 @@ class _Elimination:
     def alias_of(self, r: sp.Expr):
         """``(keep, drop, expr)``: equation ``r`` says ``drop = expr`` (``keep`` its one variable, or
         None for a parameter expression), or None."""
-        pair = linear_pair(r, self.unknowns | self.inputs, self.parameters)
+        pair = linear_pair(r, _Either(self.unknowns, self.inputs), self.parameters)
         if pair is None:
             return None
         a, ca, b, cb = pair

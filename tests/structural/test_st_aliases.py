@@ -71,3 +71,40 @@ def test_a_differentiated_variable_is_never_set_to_a_constant():
     dx = der_symbol("x")
     result = _eliminate([dx - a, x - p], [x, a])
     assert result.aliases == () and result.kept == (0, 1)
+
+
+def _by_differentiation(r, unknowns, params):
+    """linear_pair's answer by sympy's diff and expand alone (the definition it must keep)."""
+    syms = r.free_symbols
+    uk = [s for s in syms if s in unknowns]
+    if not uk or len(uk) > 2 or any(s not in unknowns and s not in params for s in syms) or r.atoms(sp.Piecewise):
+        return None
+    coeffs = [sp.diff(r, s) for s in uk]
+    if any(cf.free_symbols & set(uk) for cf in coeffs):
+        return None
+    rest = sp.expand(r - sum(cf * s for cf, s in zip(coeffs, uk)))
+    if len(uk) == 2:
+        return None if rest != 0 else (uk[0], coeffs[0], uk[1], coeffs[1])
+    return None if rest.free_symbols - params else (uk[0], coeffs[0], None, rest)
+
+
+def test_linear_pair_reads_the_coefficients_diff_gives_on_random_residuals():
+    """The terms read off one by one (the fast way) give what differentiation gives, on sums,
+    products of sums, powers, quotients and functions of unknowns and parameters."""
+    import random
+
+    from mdlsim.compiler.structural.aliases import linear_pair
+    rng = random.Random(7)
+    unknowns, params = {a, b, c}, {k, p}
+    atoms = [a, b, c, k, p, sp.Integer(2), sp.Rational(1, 3)]
+
+    def term(depth):
+        kind = rng.randrange(6 if depth else 1)
+        if kind == 0:
+            return rng.choice(atoms)
+        x, y = term(depth - 1), term(depth - 1)
+        return [None, x * y, x + y, x / (k + 2), sp.exp(p) * x, x ** 2][kind]
+
+    for _ in range(400):
+        r = sum(term(2) for _ in range(rng.randrange(1, 4)))
+        assert linear_pair(r, unknowns, params) == _by_differentiation(r, unknowns, params), r
