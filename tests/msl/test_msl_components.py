@@ -132,6 +132,9 @@ def test_two_heat_capacitors_with_conductors_and_heat_flows():
     assert relative_error(res["G12.Q_flow"], 2*(t1 - t2)) < RTOL
     assert relative_error(res["R2a.Q_flow"], t2 - 293.15) < RTOL
     assert relative_error(res["C1.der_T"], (5 - 2*(t1 - t2))/10) < RTOL
+    assert relative_error(res["T1.T"], t1) < RTOL
+    assert relative_error(res["dT.T_rel"], t1 - t2) < RTOL
+    assert relative_error(res["toAmbient.Q_flow"], t2 - 293.15) < RTOL
 
 
 def _control_loop_reference(t):
@@ -181,3 +184,38 @@ def test_a_block_diagram_of_sources_math_and_continuous_blocks():
     assert relative_error(res["add.y"], 4*add3 - 0.7) < RTOL
     assert relative_error(res["sum.y"], 0.7 + 2*cosine + 3*sine) < RTOL
     assert relative_error(res["limiter.y"], np.clip(sine, -1.5, 1.5)) < RTOL
+
+
+def test_a_dc_motor_with_an_emf_sensors_and_a_load_torque():
+    """L i' = V(t) - R i - k w, J w' = k i - d w + tau(t); the shaft torque k i, the speed w."""
+    res = simulate("DCMotor", 0.6, 61)
+
+    def rhs(t, x):
+        i, w = x
+        v = 12.0 if t >= 0.1 else 0.0
+        return [(v - 0.5*i - 0.05*w)/0.01, (0.05*i - 1e-4*w - 0.01*math.sin(10*t))/1e-3]
+
+    i, w = piecewise_ivp(rhs, [0.0, 0.0], res.t, [0.1])
+    assert relative_error(res["La.i"], i) < RTOL
+    assert relative_error(res["rotor.w"], w) < RTOL
+    assert relative_error(res["speed.w"], w) < RTOL
+    assert relative_error(res["shaftTorque.tau"], 0.05*i) < RTOL
+    assert relative_error(res["emf.v"], 0.05*w) < RTOL
+    assert relative_error(res["emf.tauElectrical"], 0.05*i) < RTOL
+
+
+def test_a_sliding_mass_with_a_constant_force_and_sensors():
+    """m s'' = -(c (s - L/2 - s_rel0) + d s') + f, the sensors at the flanges."""
+    res = simulate("SlidingMass", 3.0, 61)
+
+    def rhs(t, x):
+        s, v = x
+        return [v, (-(20*(s - 0.1 - 0.3) + 1.5*v) - 2)/0.8]
+
+    s, v = piecewise_ivp(rhs, [0.4, 1.0], res.t, [])
+    assert relative_error(res["mass.s"], s) < RTOL
+    assert relative_error(res["mass.v"], v) < RTOL
+    assert relative_error(res["position.s"], s + 0.1) < RTOL
+    assert relative_error(res["speed.v"], v) < RTOL
+    assert relative_error(res["forceSensor.f"], -(20*(s - 0.4) + 1.5*v)) < RTOL
+    assert relative_error(res["push.v"], v) < RTOL
