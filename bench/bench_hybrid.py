@@ -108,7 +108,9 @@ def _shipped_cases(load, repeat: int) -> dict:
         try:
             mod = load(path, "forward")
             u = _varied(np.asarray(mod.INPUT_START, dtype=float), t)
-            out[f"{path.stem}, {span:g} s"] = _best(lambda: mod.simulate(t, u), repeat)
+            # LSODA, as before the Python default became auto: the scipy path is the one with the
+            # event code this bench watches, and its figures stay comparable with earlier runs
+            out[f"{path.stem}, {span:g} s"] = _best(lambda: mod.simulate(t, u, method="LSODA"), repeat)
         except Exception as exc:
             out[f"{path.stem}, {span:g} s"] = {"error": str(exc).splitlines()[0][:80]}
     return out
