@@ -82,12 +82,13 @@ def run(cells: int, folder: Path, timeout: float) -> dict | None:
     return json.loads(out.strip().splitlines()[-1])
 
 
-def exponent(rows: list[dict]) -> float | None:
-    """The slope of log(total time) against log(equations) by least squares over the rows."""
+def exponent(rows: list[dict], key: str = "total") -> float | None:
+    """The slope of log(time) against log(equations) by least squares over the rows (``key``:
+    "total", the wall time, or "cpu")."""
     if len(rows) < 2:
         return None
     xs = [math.log(r["equations"]) for r in rows]
-    ys = [math.log(r["total"]) for r in rows]
+    ys = [math.log(r[key]) for r in rows]
     mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
     return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
 
@@ -131,8 +132,8 @@ def main(argv=None) -> None:
             "for-equations; "
             "each size compiled cold in a fresh process (imports not counted) to a forward module.", ""]
     text += table(rows, skipped)
-    text += ["", f"Fitted exponent (total time against equations, {rows[0]['equations']} to "
-             f"{rows[-1]['equations']} equations): {slope:.2f}" if slope is not None else
+    text += ["", f"Fitted exponent ({rows[0]['equations']} to {rows[-1]['equations']} equations): wall time "
+             f"{slope:.2f}, CPU time {exponent(rows, 'cpu'):.2f}" if slope is not None else
              "Fitted exponent: fewer than two sizes finished."]
     out = ROOT / "bench" / "results" / "scale.md"
     out.write_text("\n".join(text) + "\n", encoding="utf-8")
