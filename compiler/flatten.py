@@ -35,8 +35,23 @@ BUILTIN_FUNCTIONS = {
     "acos": 1, "atan": 1, "atan2": 2, "sinh": 1, "cosh": 1, "tanh": 1, "abs": 1, "sign": 1, "min": 2,
     "max": 2, "noEvent": 1, "smooth": 2, "initial": 0, "integer": 1, "floor": 1, "ceil": 1,
     "pre": 1, "edge": 1, "change": 1, "sample": 2, "terminal": 0, "div": 2, "mod": 2, "rem": 2, "table1D": 3,
-    "table2D": 5,
+    "table2D": 5, "semiLinear": 3,
 }
+#: Modelica's built-in operators that are not supported: each refused at its call by name, with why
+UNSUPPORTED_OPERATORS = {
+    "delay": "a time delay needs the history of its argument",
+    "spatialDistribution": "it needs the history of a transported quantity",
+    "cardinality": "it counts connections, which flattening does not keep (deprecated in Modelica)",
+    "inStream": "stream connectors are not supported", "actualStream": "stream connectors are not supported",
+    "getInstanceName": "instance names are not kept",
+    **{op: "synchronous (clocked) models, Modelica chapter 16, are not supported"
+       for op in ("Clock", "hold", "previous", "subSample", "superSample", "shiftSample", "backSample",
+                  "noClock", "interval", "firstTick")},
+    **{op: "state machines, Modelica chapter 17, are not supported"
+       for op in ("transition", "initialState", "activeState", "ticksInState", "timeInState")},
+}
+#: homotopy(actual, simplified): the simulation uses the actual expression (Modelica 3.7.4)
+HOMOTOPY_ARGUMENTS = ("actual", "simplified")
 BUILTIN_NAMES = ("time",)
 #: the array functions of Modelica 10.3 (their arguments are checked when the arrays are expanded)
 ARRAY_FUNCTIONS = frozenset(("sum", "product", "size", "ndims", "zeros", "ones", "fill", "identity", "linspace",
@@ -829,6 +844,8 @@ class Flattener:
                 self.sink.extend(err)       # the function's own file has errors: those, where it is needed
                 return None
             subset = self.loader.outside_subset(name, owner.inner_scope)
+            if subset is None and name in UNSUPPORTED_OPERATORS:
+                subset = f"the Modelica operator '{name}()' is not supported: {UNSUPPORTED_OPERATORS[name]}"
             self.sink.add(subset or f"unknown function '{name}'"
                           f"{suggest(name, list(BUILTIN_FUNCTIONS) + list(self._functions))}", span)
             return None
@@ -973,6 +990,8 @@ class _NameTable:
             # Integer(E.b): an enumeration value is its literal's number already
             return replace(expr, func=replace(expr.func, parts=(replace(expr.func.parts[0], name="integer"),)),
                            args=args)
+        if name == "homotopy" and len(expr.func.parts) == 1:
+            return self._homotopy(expr, args, named)
         if name in BUILTIN_FUNCTIONS and len(expr.func.parts) == 1:
             arity = BUILTIN_FUNCTIONS[name]
             if named:
@@ -996,6 +1015,20 @@ class _NameTable:
             return replace(expr, args=args, named_args=named)
         func = ast.ComponentRef((ast.RefPart(qualified, (), expr.func.span),), expr.func.span)
         return replace(expr, func=func, args=args, named_args=named)
+
+    def _homotopy(self, expr: ast.Call, args: tuple, named: tuple) -> ast.Expr:
+        """``homotopy(actual, simplified)`` (positional or named): the actual expression, which is
+        what a simulation uses (a tool may start its initialization from the simplified one)."""
+        given = dict(zip(HOMOTOPY_ARGUMENTS, args))
+        for n in named:
+            if n.name not in HOMOTOPY_ARGUMENTS or n.name in given:
+                self.f.sink.add(f"homotopy() takes actual and simplified, not {n.name!r} here", n.span)
+                return expr
+            given[n.name] = n.value
+        if len(args) > 2 or set(given) != set(HOMOTOPY_ARGUMENTS):
+            self.f.sink.add("homotopy(actual, simplified) takes 2 arguments", expr.span)
+            return expr
+        return given["actual"]
 
     def _element_ref(self, expr: ast.ComponentRef, owner: ResolvedClass, record: bool = True):
         """An element's flat name: constant subscripts become part of it (``x[2]``, ``A[1,3]``); a

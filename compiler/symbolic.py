@@ -183,6 +183,8 @@ _BUILTIN_CALLS = {
     "atan2": lambda args: sp.atan2(args[0], args[1]),
     "log10": lambda args: sp.log(args[0], 10),
     "integer": lambda args: sp.floor(args[0]),
+    # semiLinear(x, k_pos, k_neg) = smooth(0, if x >= 0 then k_pos*x else k_neg*x) (Modelica 3.7.2)
+    "semiLinear": lambda args: sp.Piecewise((args[1] * args[0], sp.Ge(args[0], 0)), (args[2] * args[0], True)),
 }
 
 
