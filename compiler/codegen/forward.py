@@ -41,14 +41,16 @@ def model_function(signature: str, doc: str, ctx: Context, pr: Printer, results,
                    scalar: bool = False) -> list[str]:
     """A function of (t, x, u, w, P) computing the blocks ``results`` need and returning them stacked.
 
-    ``scalar``: the plain-Python flavour for one point at a time (x, u, w are sequences of floats).
+    ``scalar``: the plain-Python flavour for one point at a time (x, u, w are sequences of floats);
+    without results it returns an empty array (a model without states has a right-hand side of
+    none), the NumPy flavour None.
     """
     ss = ctx.ss
     idx = needed_blocks(ss.blocks, _targets(results), ctx.conditions)
     emitter = BlockEmitter(pr, ctx.conditions, frozen=frozen, where=ctx.origin.where)
     body = emitter.emit(ss.blocks, idx, "    ", ctx.block_labels)
     if not results:
-        body.append("    return None")
+        body.append("    return np.zeros(0)" if scalar else "    return None")
     elif scalar:
         body.append(f"    return np.array([{', '.join(pr.doprint(e) for e in results)}])")
     else:

@@ -55,6 +55,9 @@ def unavailable_reason(problem: ForwardProblem) -> str | None:
     if getattr(module, "HYBRID", False):
         return (f"{getattr(module, 'MODEL', 'the model')} has when-clauses ({module.WHEN_BRANCHES[0][1]}), whose "
                 "event iteration only the scipy integrator does")
+    if not getattr(module, "STATES", ()):
+        return (f"{getattr(module, 'MODEL', 'the model')} has no states: nothing to integrate (the compiled "
+                "integrator needs at least one)")
     if not numba_available():
         return NO_NUMBA
     if not getattr(module, "NUMBA_READY", False):

@@ -167,3 +167,17 @@ def test_the_init_types_of_the_continuous_blocks(tmp_path):
         assert np.max(np.abs(res[f"f_{kind}.y"] - (3 - 2.6*np.exp(-t/0.5)))) < RTOL*3, kind
     assert np.max(np.abs(res["i.y"] - (-1 + 3*t))) < RTOL*2
     assert np.max(np.abs(res["s.y"] - 2)) < RTOL*2 and np.max(np.abs(res["s.yd"])) < RTOL
+
+
+def test_the_unit_conversions_under_both_names(tmp_path):
+    mod = module_of("model M\n  import Modelica.Units.Conversions.*;\n"
+                    "  Modelica.SIunits.Conversions.NonSIunits.Temperature_degC Tc = 25;\n"
+                    "  Modelica.SIunits.Temperature T = Modelica.SIunits.Conversions.from_degC(Tc);\n"
+                    "  Real back = to_degC(T), w = from_rpm(3000), d = to_deg(Modelica.Constants.pi);\n"
+                    "  Real b = Modelica.Units.Conversions.to_bar(2e5), v = from_kmh(90), h = to_hour(5400);\n"
+                    "  Real x(start = 1, fixed = true);\nequation\n  der(x) = -x;\nend M;\n", tmp_path)
+    res = run(mod)
+    expected = {"T": 298.15, "back": 25, "w": 3000*math.pi/30, "d": 180, "b": 2, "v": 25, "h": 1.5}
+    for name, value in expected.items():
+        assert res[name][0] == pytest.approx(value, rel=1e-12), name
+    assert mod.UNITS["Tc"] == "degC" and mod.UNITS["T"] == "K"
