@@ -14,6 +14,7 @@ import scipy.constants as sc
 from mdlsim.compiler import checking
 from mdlsim.compiler.pipeline import Options, generate, import_text
 from mdlsim.dsl.diagnostics import MdlError
+from mdlsim.stdlib.runtime import SimulationError
 
 HERE = Path(__file__).resolve().parent
 RTOL = 1e-6
@@ -181,3 +182,11 @@ def test_the_unit_conversions_under_both_names(tmp_path):
     for name, value in expected.items():
         assert res[name][0] == pytest.approx(value, rel=1e-12), name
     assert mod.UNITS["Tc"] == "degC" and mod.UNITS["T"] == "K"
+
+
+def test_a_pulse_that_started_before_the_run_is_refused_when_it_runs(tmp_path):
+    mod = module_of("model M\n  Modelica.Blocks.Sources.Pulse p(period = 1, startTime = -0.5);\n"
+                    "  Real x(start = 0, fixed = true);\nequation\n  der(x) = p.y;\nend M;\n", tmp_path)
+    with pytest.raises(SimulationError, match=r"assertion failed at t = 0 s \(Sources.mdl:\d+\): Pulse: mdlsim's "
+                                              r"Pulse needs the run to start at or before startTime"):
+        run(mod)

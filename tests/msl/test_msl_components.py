@@ -219,3 +219,31 @@ def test_a_sliding_mass_with_a_constant_force_and_sensors():
     assert relative_error(res["speed.v"], v) < RTOL
     assert relative_error(res["forceSensor.f"], -(20*(s - 0.4) + 1.5*v)) < RTOL
     assert relative_error(res["push.v"], v) < RTOL
+
+
+def _pulse(s: float) -> float:
+    k = math.floor((s - 0.2)/0.5)
+    return 0.5 + (2.0 if s >= 0.2 and k < 3 and s < 0.2 + 0.5*k + 0.15 else 0.0)
+
+
+def _trapezoid(s: float) -> float:
+    d = s - 0.1 - 0.6*math.floor((s - 0.1)/0.6)
+    if s < 0.1 or d >= 0.45:
+        return 0.0
+    return 3*d/0.1 if d < 0.1 else 3.0 if d < 0.3 else 3*(0.45 - d)/0.15
+
+
+def test_pulse_and_trapezoid_sources_and_their_integrals():
+    """The MSL's Pulse (nperiod = 3, then the offset) and Trapezoid, on a grid that misses their
+    edges (a grid time at an event holds the value before it), and their integrals."""
+    from scipy.integrate import quad
+    res = simulate("PulseTrapezoid", 3.0, 257)
+    t = res.t
+    assert relative_error(res["pulse.y"], [_pulse(s) for s in t]) < RTOL
+    assert relative_error(res["trapezoid.y"], [_trapezoid(s) for s in t]) < RTOL
+    edges_p = [0.2 + 0.5*k + d for k in range(6) for d in (0, 0.15)]
+    edges_t = [0.1 + 0.6*k + d for k in range(5) for d in (0, 0.1, 0.3, 0.45)]
+    ip = [quad(_pulse, 0, s, points=[e for e in edges_p if e < s] or None, limit=200)[0] for s in t]
+    it = [quad(_trapezoid, 0, s, points=[e for e in edges_t if e < s] or None, limit=200)[0] for s in t]
+    assert relative_error(res["pulseIntegral.y"], ip) < RTOL
+    assert relative_error(res["trapezoidIntegral.y"], it) < RTOL
