@@ -1342,7 +1342,7 @@ def _declared_modification(el: Element, table: _NameTable) -> ModNode:
 #: parameters the MSL 3 had under another name than the MSL 4.0 the Modelica subset follows
 MSL3_NAMES = {"freqHz": "f"}
 #: the MSL's switches of optional connectors, which the subset's classes leave out
-MSL_LEFT_OUT = frozenset({"useHeatPort", "useSupport", "use_reset", "use_set", "homotopyType"})
+MSL_LEFT_OUT = frozenset({"useHeatPort", "useSupport", "use_reset", "use_set", "homotopyType", "withFeedForward"})
 
 
 def _unknown_modifier(name: str, cls: str, elements) -> str:

@@ -9,6 +9,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from mdlsim.compiler.pipeline import Options, generate, import_text
@@ -247,3 +248,31 @@ def test_pulse_and_trapezoid_sources_and_their_integrals():
     it = [quad(_trapezoid, 0, s, points=[e for e in edges_t if e < s] or None, limit=200)[0] for s in t]
     assert relative_error(res["pulseIntegral.y"], ip) < RTOL
     assert relative_error(res["trapezoidIntegral.y"], it) < RTOL
+
+
+def _limpid(with_d: bool):
+    """The LimPID (k = 2, Ti = 0.4, Td = 0.05, Nd = 10, Ni = 0.9, wp = 1, wd = 0, |y| <= 1.5) on
+    a first-order plant (T = 0.3): the integrator with its anti-windup term, the derivative's
+    state, the plant."""
+    k, ti, td, ni, y_max = 2, 0.4, 0.05, 0.9, 1.5
+    t_d = td/10
+
+    def rhs(s, x):
+        integral, xd, yp = x
+        ref = 1.0 if s >= 0.1 else 0.0
+        derivative = (td/t_d)*(-yp - xd) if with_d else 0.0
+        v = k*((ref - yp) + derivative + integral)
+        y = min(max(v, -y_max), y_max)
+        return [(ref - yp + (y - v)/(k*ni))/ti, (-yp - xd)/t_d if with_d else 0.0, (y - yp)/0.3]
+    return rhs
+
+
+def test_limited_pid_and_pi_controllers_with_anti_windup():
+    res = simulate("LimitedPID", 3.0, 301)
+    assert np.max(np.abs(res["pid.y"])) == pytest.approx(1.5, rel=1e-9)       # the limit is reached
+    for name, plant, with_d in (("pid", "plant", True), ("pi", "plant2", False)):
+        integral, xd, yp = piecewise_ivp(_limpid(with_d), [0.0, 0.0, 0.0], res.t, [0.1])
+        assert relative_error(res[f"{name}.I.y"], integral) < RTOL, name
+        assert relative_error(res[f"{plant}.y"], yp) < RTOL, name
+        if with_d:
+            assert relative_error(res[f"{name}.D.x"], xd) < RTOL
