@@ -8,6 +8,7 @@ error), ``builder`` (the AST nodes) and ``syntax_errors`` (the messages).
 """
 from __future__ import annotations
 
+import bisect
 from dataclasses import replace
 from pathlib import Path
 
@@ -42,7 +43,7 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
     if diagnostics:
         raise MdlError(diagnostics)
     if len(tokens) > MAX_DEPTH:          # (a tree is never deeper than its text has tokens)
-        _check_depth(tree, file)
+        _check_depth(tree, tokens, file)
     return tree
 
 
@@ -51,12 +52,30 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
 MAX_DEPTH = 20_000
 
 
-def _check_depth(tree, file: str) -> None:
-    """Refuse a tree nested deeper than MAX_DEPTH, at the place it gets too deep (an iterative walk)."""
+#: a subtree is at most this many levels deep per token of its text, plus DEPTH_SLACK (the
+#: syntax trees of every shipped and test model, and of deep sums, negations, parentheses, calls,
+#: modifiers, arrays and if-expressions, keep under 1 level per token)
+LEVELS_PER_TOKEN = 2
+DEPTH_SLACK = 8
+#: a position (line, column) as one sortable number
+_COLUMN_BITS = 24
+
+
+def _check_depth(tree, tokens, file: str) -> None:
+    """Refuse a tree nested deeper than MAX_DEPTH, at the place it gets too deep (an iterative
+    walk). A subtree whose text has too few tokens to reach MAX_DEPTH is not walked, so that a
+    long file of ordinary equations costs a walk of its classes, not of every node."""
+    keys = [line << _COLUMN_BITS | column for line, column in zip(tokens.lines, tokens.columns)]
     stack = [(tree, 1, None)]
     while stack:
         node, depth, span = stack.pop()
-        span = getattr(node, "span", None) or span            # the innermost node with a place
+        own = getattr(node, "span", None)
+        if own and own.line:
+            span = own                                           # the innermost node with a place
+            first = bisect.bisect_left(keys, own.line << _COLUMN_BITS | own.column)
+            last = bisect.bisect_right(keys, own.end_line << _COLUMN_BITS | own.end_column)
+            if depth + LEVELS_PER_TOKEN * (last - first) + DEPTH_SLACK <= MAX_DEPTH:
+                continue
         if depth > MAX_DEPTH:
             raise MdlError(Diagnostic(f"the expression is nested more than {MAX_DEPTH} levels deep (a sum or "
                                       "product of that many terms, or as many parentheses), more than the "
