@@ -596,7 +596,8 @@ class Flattener:
             self._for_equation(item, owner, table, out)
             return
         if isinstance(item, ast.IfEquation):
-            chosen = if_equations.chosen_branch(item, lambda e: table.qualify(e, owner), self._structural_value)
+            chosen = if_equations.chosen_branch(item, lambda e: self._condition(table.qualify(e, owner)),
+                                                self._structural_value)
             if chosen is not None:          # decided by Boolean/Integer parameters: only that branch
                 body, parameters = chosen
                 self._fix_parameters(parameters)
@@ -639,6 +640,15 @@ class Flattener:
             return
         for k in np.ndindex(left.shape):            # an array equation: one equation per element
             out.append(FlatEquation(lhs=left[k], rhs=right[k], span=item.span, origin="equation", text=text))
+
+    def _condition(self, cond: ast.Expr) -> ast.Expr:
+        """An if-equation's (qualified) condition with the array built-ins of known arrays
+        evaluated (``size(a, 1) == 1``: the sizes are fixed when the model is compiled)."""
+        try:
+            value = self.arrays.expand(cond)
+        except ArrayError:
+            return cond
+        return cond if isinstance(value, np.ndarray) else value
 
     def _structural_value(self, name: str) -> float | bool | None:
         """The literal value of a Boolean or Integer (or enumeration) parameter or constant, which

@@ -190,3 +190,12 @@ def test_a_pulse_that_started_before_the_run_is_refused_when_it_runs(tmp_path):
     with pytest.raises(SimulationError, match=r"assertion failed at t = 0 s \(Sources.mdl:\d+\): Pulse: mdlsim's "
                                               r"Pulse needs the run to start at or before startTime"):
         run(mod)
+
+
+def test_an_if_equation_decided_by_the_size_of_an_array(tmp_path):
+    """The branches differ in their number of equations: only the one the size picks is kept."""
+    text = ("model M\n  parameter Real a[:] = {1, 2};\n  Real x[size(a, 1) - 1](each start = 1, each fixed = true);\n"
+            "  Real y;\nequation\n  if size(a, 1) == 1 then\n    y = a[1];\n  else\n"
+            "    der(x[1]) = -a[2]*x[1];\n    y = x[1];\n  end if;\nend M;\n")
+    res = run(module_of(text, tmp_path))
+    assert np.max(np.abs(res["y"] - np.exp(-2*res.t))) < RTOL

@@ -276,3 +276,18 @@ def test_limited_pid_and_pi_controllers_with_anti_windup():
         assert relative_error(res[f"{plant}.y"], yp) < RTOL, name
         if with_d:
             assert relative_error(res[f"{name}.D.x"], xd) < RTOL
+
+
+def test_transfer_functions_against_their_step_responses():
+    """(2s + 1)/(s^2 + 3s + 2) = 1/(s + 1) + 1/(s + 2) from rest: y = 1/2 + e^-t - 3/2 e^-2t;
+    3/(0.5 s + 1) on a step at 0.5 s from steady state; (s^2 + 2s + 5)/(s^2 + 4s + 3) from
+    y(0) = 1 (InitialOutput) = 5/3 - 2 e^-t + 4/3 e^-3t; the gain 4/2."""
+    res = simulate("TransferFunctions", 4.0, 257)
+    t = res.t
+    late = t >= 0.5
+    assert relative_error(res["tf.y"], 0.5 + np.exp(-t) - 1.5*np.exp(-2*t)) < RTOL
+    assert relative_error(res["lag.y"], np.where(late, 3*(1 - np.exp(-(t - 0.5)/0.5)), 0.0)) < RTOL
+    assert relative_error(res["lead.y"], 5/3 - 2*np.exp(-t) + 4/3*np.exp(-3*t)) < RTOL
+    assert relative_error(res["gain.y"], np.where(late, 2.0, 0.0)) < RTOL
+    # x: the states of the controller canonical form, x2' = x1, x1' = u - 3 x1 - 2 x2 (a = {1, 3, 2})
+    assert relative_error(res["tf.x[2]"], 0.5 - np.exp(-t) + 0.5*np.exp(-2*t)) < RTOL
