@@ -1349,8 +1349,6 @@ def _declared_modification(el: Element, table: _NameTable) -> ModNode:
     return decl
 
 
-#: parameters the MSL 3 had under another name than the MSL 4.0 the Modelica subset follows
-MSL3_NAMES = {"freqHz": "f"}
 #: the MSL's switches of optional connectors, which the subset's classes leave out
 MSL_LEFT_OUT = frozenset({"useHeatPort", "useSupport", "use_reset", "use_set", "homotopyType", "withFeedForward"})
 
@@ -1360,9 +1358,6 @@ def _unknown_modifier(name: str, cls: str, elements) -> str:
     Modelica subset, an element of the MSL's class that the subset leaves out (a conditional
     heat port's ``useHeatPort``, an Integrator's ``use_reset``) is named as such."""
     if cls.startswith(MODELICA + "."):
-        if name in MSL3_NAMES:
-            return (f"'{name}' of '{cls}' is called '{MSL3_NAMES[name]}' in the MSL 4.0, which mdlsim's Modelica "
-                    f"subset follows ({SUBSET_DOC})")
         hint = "" if name in MSL_LEFT_OUT else suggest(name, elements)
         return f"'{name}' of '{cls}' is not in mdlsim's Modelica subset ({SUBSET_DOC}){hint}"
     return f"unknown modifier '{name}': '{cls}' has no element '{name}'{suggest(name, elements)}"

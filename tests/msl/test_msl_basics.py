@@ -136,17 +136,15 @@ def test_what_the_subset_leaves_out_of_a_class_is_refused_by_name(tmp_path):
     text = ("model M\n"
             "  Modelica.Electrical.Analog.Basic.Resistor R(R = 1, useHeatPort = true);\n"
             "  Modelica.Blocks.Continuous.Integrator I(use_reset = true);\n"
-            "  Modelica.Blocks.Sources.Sine s(freqHz = 2);\n"
+            "  Modelica.Blocks.Sources.Sine s(f = 2);\n"
             "  Modelica.Blocks.Sources.Step st(hieght = 2);\n"
             "  Modelica.Electrical.Analog.Basic.Ground G;\n"
             "equation\n  connect(R.p, G.p);\n  connect(R.n, G.p);\n  I.u = s.y + st.y;\nend M;\n")
     found = errors(text, tmp_path)
     assert (2, 54, "'useHeatPort' of 'Modelica.Electrical.Analog.Basic.Resistor' " + SUBSET) in found
     assert (3, 43, "'use_reset' of 'Modelica.Blocks.Continuous.Integrator' " + SUBSET) in found
-    assert (4, 34, "'freqHz' of 'Modelica.Blocks.Sources.Sine' is called 'f' in the MSL 4.0, which mdlsim's "
-            "Modelica subset follows (see docs/language.md, 'The Modelica subset')") in found
     assert (5, 35, "'hieght' of 'Modelica.Blocks.Sources.Step' " + SUBSET + " (did you mean 'height'?)") in found
-    assert len(found) == 4
+    assert len(found) == 3
 
 
 INIT = "Modelica.Blocks.Types.Init"
@@ -199,3 +197,17 @@ def test_an_if_equation_decided_by_the_size_of_an_array(tmp_path):
             "    der(x[1]) = -a[2]*x[1];\n    y = x[1];\n  end if;\nend M;\n")
     res = run(module_of(text, tmp_path))
     assert np.max(np.abs(res["y"] - np.exp(-2*res.t))) < RTOL
+
+
+def test_the_msl_3_name_of_the_frequency_works_as_the_msl_4_one(tmp_path):
+    mod = module_of("model M\n  Modelica.Blocks.Sources.Sine s3(freqHz = 2, amplitude = 3);\n"
+                    "  Modelica.Blocks.Sources.Sine s4(f = 2, amplitude = 3);\n"
+                    "  Modelica.Electrical.Analog.Sources.SineVoltage v3(V = 2, freqHz = 5);\n"
+                    "  Modelica.Electrical.Analog.Basic.Resistor R(R = 1);\n"
+                    "  Modelica.Electrical.Analog.Basic.Ground G;\n"
+                    "  Real x(start = 0, fixed = true);\nequation\n  connect(v3.p, R.p);\n  connect(R.n, G.p);\n"
+                    "  connect(v3.n, G.p);\n  der(x) = s3.y;\nend M;\n", tmp_path)
+    res = run(mod, t_end=0.3, n=31)
+    for name in ("s3", "s4"):
+        assert np.max(np.abs(res[f"{name}.y"] - 3*np.sin(4*np.pi*res.t))) < 1e-12, name
+    assert np.max(np.abs(res["v3.v"] - 2*np.sin(10*np.pi*res.t))) < 1e-12
