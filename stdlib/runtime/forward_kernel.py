@@ -23,9 +23,10 @@ output, event conditions frozen during a step and, when a condition changes over
 switching time located on the dense output (Illinois' regula falsi, bracketed) to ``event_tol``,
 the step stopped there, the condition flipped, and the integration restarted just past it.
 
-Speed notes (measured): the hot helpers are inlined (``inline='always'``): a compiled call
-with a dozen array arguments and function values costs about as much as a model evaluation.
-The cold compile of this module takes ~30-50 s on one core; numba's cache makes it ~1 s after.
+The hot helpers are inlined (``inline='always'``): a compiled call with a dozen array arguments
+and function values costs about as much as a model evaluation; the step loop hands few arrays to
+helpers (see "the integrator" below). The first import compiles the module (a minute or so on one
+core); numba's cache next to this file makes later imports a load (bench/results/forward.md).
 
 The model functions take float64 arrays ``(t, x, u, w, P, mode, frozen)`` (see the generated
 module's ``_rhs_n``); every array passed to them is C-contiguous.
@@ -311,10 +312,12 @@ def _F_call(M, t, s, seg, frozen, C, ds):
 
 
 @njit
-def _jacobian(M, t, s, seg, C, scales, J):
-    """J = ∂F/∂s: the model's analytic ∂f/∂x; with a PID driver, the chain rule through the
-    control law (∂f/∂u and ∂y/∂x by forward differences, the law's own derivatives exact);
-    ``scales``: (the inputs' scales, the states' scales) of the differences."""
+def _jacobian(M, t, s, seg, C, scales, out):
+    """RODAS4's matrices at (t, s), ``out = (J, fx, f0, f1)``: J = ∂F/∂s, the model's analytic
+    ∂f/∂x, with a PID driver the chain rule through the control law (∂f/∂u and ∂y/∂x by forward
+    differences, the law's own derivatives exact); fx = ∂F/∂t by a forward difference from f0 =
+    F(t, s) (f1 scratch). ``scales``: (the inputs' scales, the states' scales) of the differences."""
+    J, fx, f0, f1 = out
     w, mode = seg
     n_x = C[9]
     n_s = s.shape[0]
@@ -326,17 +329,20 @@ def _jacobian(M, t, s, seg, C, scales, J):
     for i in range(n_x):
         for j in range(n_x):
             J[i, j] = Jx[i, j]
-    if C[2].shape[0] == 0:
-        return
-    f_u = _input_differences(M, t, seg, C, scales[0])
-    y0, y_x = _output_differences(M, t, seg, C, scales[1])
-    u_s = _control_law(t, C, y0, y_x, J)
-    for i in range(n_x):
-        for c in range(n_s):
-            acc = 0.0
-            for k in range(f_u.shape[1]):
-                acc += f_u[i, k] * u_s[k, c]
-            J[i, c] += acc
+    if C[2].shape[0] != 0:
+        f_u = _input_differences(M, t, seg, C, scales[0])
+        y0, y_x = _output_differences(M, t, seg, C, scales[1])
+        u_s = _control_law(t, C, y0, y_x, J)
+        for i in range(n_x):
+            for c in range(n_s):
+                acc = 0.0
+                for k in range(f_u.shape[1]):
+                    acc += f_u[i, k] * u_s[k, c]
+                J[i, c] += acc
+    dt = 1.4901161193847656e-08 * max(abs(t), 1e-3)
+    _F((M[0], M[1]), t + dt, s, seg, True, C, f1)
+    for i in range(n_s):
+        fx[i] = (f1[i] - f0[i]) / dt
 
 
 @njit(inline='always')
@@ -647,6 +653,390 @@ def _locate(M, seg, C, k, step, buf, tol):
 
 # ================================================================================== the integrator
 
+# The integrator's pieces take the model's functions M (all five, or (rhs, outs)), the context C,
+# the segment's ``(w, mode)`` and tuples of the loop's arrays. The step loop (_segment) keeps its
+# arrays as plain local variables and hands few of them to helpers: every array (and every
+# array of a tuple) that a helper binds costs atomic reference counts that numba's pruning does
+# not remove, on every step; so the steps' array work stays in the loop and the helpers it calls
+# on every step take scalars. The tuples:
+#   V = (s, yn, ds, f0, fx, f1, buf, ytmp, ym): the state and the steps' vectors (f0 = F(t, s);
+#       fx = ∂F/∂t; f1 = F at the step's end where it is known)
+#   Wm = (J, E, piv, K, Q, E2, K2, Q2, aux, v_pow, tmp_pow): ∂F/∂s, the iteration matrix and its
+#       pivots, the stages and the interpolant; those of the extra RODAS4 steps for grid points;
+#       aux[0]: h·ρ of the last DOPRI5 step; the power iteration's vectors
+#   run = (rtol, atol, scales, opts, X, info, recent): tolerances, the differences' scales, the
+#       options row, the states on the grid, the error info, the times of the last events
+#   sw = (cur, n_stiff, n_nonstiff, n_easy, n_att, n_rej): the method of the next step (0 RODAS4,
+#       1 DOPRI5) and the stiffness detection's counters (method 2; DOPRI5 attempts and
+#       rejections counted in windows of 20)
+
+#: the events remembered for the chattering test: 51 within 1e-6 s (relative) is chattering
+N_RECENT = 51
+
+
+@njit
+def _segment(M, w, C, span, arrays, run, carry):
+    """The steps over the segment ``span = (a, b)`` with the held known inputs w: ``(status,
+    carry)`` (see :func:`integrate`)."""
+    a, b = span
+    s, yn, ds, f0, fx, f1, buf, ytmp, ym = arrays[0]
+    J, E, piv, K, Q, E2, K2, Q2, aux, v_pow, tmp_pow = arrays[1]
+    rtol, atol, scales, opts, X, info, recent = run
+    h, steps, ig, ik, n_recent, sw, mode = carry
+    rhs, outs, tg, P, xb, u, stats = M[0], M[1], C[0], C[8], C[10], C[12], C[13]
+    method, h_max, max_steps = int(opts[0]), opts[1], int(opts[3])
+    snap = C[2].shape[0] == 0 and C[6].shape[0] > 0 and opts[6] != 0.0
+    stats[ST_SEGMENTS] += 1
+    mode, h = _segment_start(M, (w, mode), C, span, (s, ds, f0, buf, ytmp), (rtol, atol), (h, sw[0]))
+    need_jac, rejected, h_acc, err_acc = True, False, 0.0, 0.0
+    t = a
+    while t < b and b - t > 1e-13 * max(1.0, abs(b)):      # (within that of b, the state at t is at b)
+        h_prop = min(h, h_max)
+        h, last, cut, ik = _step_size(t, h_prop, b, tg, ik, snap)
+        if steps >= max_steps or h <= 1e-14 * max(1.0, abs(t)):
+            info[0], info[2] = t, (info[2] if steps >= max_steps else h)
+            return (E_MAXSTEPS if steps >= max_steps else E_STEP), carry
+        cur = sw[0]
+        if cur == 0:
+            if need_jac:
+                _jacobian((rhs, outs, M[2]), t, s, (w, mode), C, scales, (J, fx, f0, f1))
+                need_jac = False
+            err = _rodas_attempt((rhs, outs), t, h, (w, mode), C, (s, f0, fx, J, E, piv, K, yn, ds, Q), (rtol, atol))
+        else:
+            err = _dopri_attempt((rhs, outs), t, h, (w, mode), C, (s, f0, K, yn, ds, Q, ytmp, aux), (rtol, atol))
+        if not (err <= 1.0):
+            h, sw, switched = _rejected(err, h, sw, method, aux[0], stats)
+            rejected, need_jac = True, need_jac or switched
+            h_acc = 0.0 if switched else h_acc
+            continue
+        steps += 1
+        stats[ST_STEPS] += 1
+        t_new = b if last else t + h
+        th_ev = 2.0                                # (θ of the first switching time inside the step; none)
+        if mode.shape[0]:
+            _inputs(outs, t_new, yn, w, mode, True, C)
+            now = M[4](t_new, xb, u, w, P)
+            if not np.array_equal(now, mode):
+                th_ev = _first_switch(M, (w, mode), C, (t, h, Q, now), buf, opts[5] * max(1.0, abs(t_new)))
+        t_end = t + th_ev * h if th_ev < 1.0 else t_new
+        have_f1 = cur == 0 and th_ev > 1.0
+        if have_f1:
+            _F((rhs, outs), t_new, yn, (w, mode), True, C, f1)
+        if cur == 0 and ig < tg.shape[0] and tg[ig] < t_end and h * _spectral_radius(J, v_pow, tmp_pow) > opts[7]:
+            ig = _checked_grid((rhs, outs), (w, mode), C, (t, h, t_end, have_f1, ig),
+                               (s, yn, ds, f0, fx, f1, buf, ym, J, E2, piv, K2, Q, Q2), (rtol, atol), X)
+        ig = _grid_from_interpolant(tg, (t, h, t_end, ig), Q, buf, X)
+        h_next = _proposal(err, h, cur, (h_acc, err_acc), rejected)
+        h_acc, err_acc, rejected, need_jac = h, max(1e-2, err), False, True
+        stats[ST_IMPLICIT] += 1 if cur == 0 else 0
+        rho = _spectral_radius(J, v_pow, tmp_pow) if method == 2 and cur == 0 else 0.0
+        sw, h_next, switched, aux[0] = _switch_after_step(sw, h_next, aux[0], (method, rho))
+        stats[ST_SWITCHES] += 1 if switched else 0
+        h_acc = 0.0 if switched and sw[0] == 0 else h_acc          # (RODAS4's step-size controller afresh)
+        if th_ev <= 1.0:
+            status, n_recent = _restart(M, (w, mode), C, t_end, (Q, s, f0), (th_ev, opts, info, recent, n_recent))
+            if status != OK:
+                return status, carry
+            t, h, h_acc = t_end, h_next, 0.0
+            continue
+        t = t_new
+        for i in range(s.shape[0]):
+            s[i] = yn[i]
+        if cur == 1 or have_f1:                    # (f0 at the new point: DOPRI5's last stage, or f1)
+            for i in range(s.shape[0]):
+                f0[i] = K[6, i] if cur == 1 else f1[i]
+        else:
+            _F_call((rhs, outs), t, s, (w, mode), True, C, f0)
+        h = max(h_next, h_prop) if (last or cut) else h_next   # (a step cut short says little about the next)
+    return OK, (h, steps, ig, ik, n_recent, sw, mode)
+
+
+@njit(inline='always')
+def _segment_start(M, seg, C, span, vecs, tol, hc):
+    """``(mode, h)`` at the start of the segment ``span = (a, b)``: the conditions there (from the
+    unfrozen model: ``seg``'s mode is the last segment's), f0 = F(a, s), and, where ``hc = (h,
+    cur)`` has no step size yet, the first one (Hairer & Wanner I, II.4; scipy's
+    select_initial_step) for the order of the method ``cur``. ``vecs = (s, ds, f0, buf, ytmp)``."""
+    a, b = span
+    rtol, atol = tol
+    h, cur = hc
+    s, ds, f0, buf, ytmp = vecs
+    outs, modes = M[1], M[4]
+    P, xb, u = C[8], C[10], C[12]
+    w = seg[0]
+    _inputs_call(outs, a, s, w, seg[1], False, C)
+    mode = modes(a, xb, u, w, P)
+    _F_call((M[0], outs), a, s, (w, mode), True, C, f0)
+    if not (h <= 0.0):
+        return mode, h
+    order = 4.0 if cur == 0 else 5.0
+    d0 = _wnorm(s, s, s, rtol, atol)
+    d1 = _wnorm(f0, s, s, rtol, atol)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, b - a)
+    for i in range(s.shape[0]):
+        ytmp[i] = s[i] + h0 * f0[i]
+    _F_call((M[0], outs), a + h0, ytmp, (w, mode), True, C, ds)
+    for i in range(s.shape[0]):
+        buf[i] = (ds[i] - f0[i]) / h0
+    d2 = _wnorm(buf, s, s, rtol, atol)
+    if max(d1, d2) <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / order)
+    return mode, min(100.0 * h0, h1)
+
+
+@njit(inline='always')
+def _step_size(t, h, b, tg, ik, snap):
+    """``(h, last, cut, ik)``: the step from t of at most h, to b where it (nearly) reaches it
+    (``last``); with tabulated inputs (``snap``) ended on the last grid sample it reaches, or on
+    the next one when that is only a little further (``cut``: the inputs kink at every sample, and
+    no short step should straddle a kink); ``ik``: the first sample past t, carried along."""
+    if t + 1.01 * h >= b:
+        return b - t, True, False, ik
+    if snap:
+        n_g = tg.shape[0]
+        while ik < n_g - 1 and tg[ik] <= t + 1e-13 * max(1.0, abs(t)):
+            ik += 1
+        j = ik
+        while j < n_g - 1 and tg[j + 1] <= t + h:
+            j += 1
+        if tg[j] <= t + 1.1 * h and tg[j] < b:
+            return tg[j] - t, False, True, ik
+    return h, False, False, ik
+
+
+@njit(inline='always')
+def _stiff_step(sw):
+    """``(sw, switched)`` after a DOPRI5 step held down by stability (Hairer's test): the 15th in
+    a row switches to RODAS4."""
+    cur, n_stiff, n_nonstiff, n_easy, n_att, n_rej = sw
+    n_stiff += 1
+    if n_stiff >= 15:
+        return (0, 0, 0, 0, n_att, n_rej), True
+    return (cur, n_stiff, 0, n_easy, n_att, n_rej), False
+
+
+@njit(inline='always')
+def _rejected(err, h, sw, method, h_rho, stats):
+    """``(h, sw, switched)`` after a rejected attempt of size h (error norm err): the smaller step
+    (a non-finite attempt shrinks hard), and for DOPRI5 under method 2 the stiffness detection (a
+    rejection beyond DOPRI5's stability boundary, h_rho > 3.25, or 8 of 20 attempts rejected,
+    counts as a stiff step). Counts the rejection and a switch in ``stats``."""
+    stats[ST_REJECTED] += 1
+    cur, n_stiff, n_nonstiff, n_easy, n_att, n_rej = sw
+    if math.isfinite(err):
+        h *= max(0.2, 0.9 * err ** (-1.0 / (4.0 if cur == 0 else 5.0)))
+    else:
+        h *= 0.25
+    if not (method == 2 and cur == 1):
+        return h, sw, False
+    n_rej += 1
+    n_att += 1
+    if n_att >= 20:
+        if n_rej >= 8:
+            n_stiff = 15                      # many rejections: the explicit steps hover at a stability boundary
+        n_att, n_rej = 0, 0
+    sw = (cur, n_stiff, n_nonstiff, n_easy, n_att, n_rej)
+    if h_rho > 3.25 or n_stiff >= 15:
+        sw, switched = _stiff_step(sw)
+        if switched:
+            stats[ST_SWITCHES] += 1
+        return h, sw, switched
+    return h, sw, False
+
+
+@njit(inline='always')
+def _switch_after_step(sw, h_next, h_rho, how):
+    """``(sw, h_next, switched, h_rho)`` after an accepted step of the method ``how = (method, ρ)``
+    (nothing changes but under method 2): DOPRI5 while h·ρ stays
+    inside its stability region, RODAS4 where the step size is held down by stability (Hairer's
+    test in dopri5.f on h_rho, DOPRI5's estimate of h·ρ, and frequent rejections), back to DOPRI5
+    when RODAS4's steps would be stable for it (h·ρ(J) < 2 for 20 steps; ρ by power iteration,
+    computed by the caller after a RODAS4 step). h_rho is returned as the window's test left it."""
+    method, rho = how
+    if method != 2:
+        return sw, h_next, False, h_rho
+    cur, n_stiff, n_nonstiff, n_easy, n_att, n_rej = sw
+    if cur == 1:
+        n_att += 1
+        if n_att >= 20:
+            if n_rej >= 8:
+                n_stiff = 14                  # and this step counts as the 15th stiff one
+                h_rho = 4.0
+            n_att, n_rej = 0, 0
+        if h_rho > 3.25:
+            sw, switched = _stiff_step((cur, n_stiff, n_nonstiff, n_easy, n_att, n_rej))
+            return sw, h_next, switched, h_rho
+        n_nonstiff += 1
+        if n_nonstiff >= 6:
+            n_stiff = 0
+        return (cur, n_stiff, n_nonstiff, n_easy, n_att, n_rej), h_next, False, h_rho
+    if not (h_next * rho < 2.0):
+        return (cur, n_stiff, n_nonstiff, 0, n_att, n_rej), h_next, False, h_rho
+    n_easy += 1
+    if n_easy < 20:
+        return (cur, n_stiff, n_nonstiff, n_easy, n_att, n_rej), h_next, False, h_rho
+    if rho > 0.0:
+        h_next = min(h_next, 2.5 / rho)
+    return (1, 0, 0, 0, 0, 0), h_next, True, h_rho
+
+
+@njit(inline='always')
+def _proposal(err, h, cur, acc, rejected):
+    """The size of the step after an accepted one of size h and error norm err (Gustafsson's
+    predictive controller for RODAS, as rodas.f, from the last accepted step ``acc = (h_acc,
+    err_acc)``; not above h after a rejection)."""
+    h_acc, err_acc = acc
+    fac = min(6.0, max(0.2, 0.9 * max(err, 1e-10) ** (-1.0 / (4.0 if cur == 0 else 5.0))))
+    if cur == 0 and h_acc > 0.0 and not rejected:
+        facg = (h_acc / h) * (max(err, 1e-10) ** 2 / max(err_acc, 1e-10)) ** 0.25 / 0.9
+        facg = min(6.0, max(0.2, 1.0 / facg))
+        fac = min(fac, facg)
+    h_next = h * fac
+    if rejected:
+        h_next = min(h_next, h)
+    return h_next
+
+
+@njit
+def _first_switch(M, seg, C, step, buf, tol):
+    """θ in (0, 1] of the earliest switching time inside the step ``step = (t, h, Q, now)`` (Q: its
+    interpolant, now: the conditions at its end) of the frozen conditions that no longer hold at
+    its end (located to ``tol``)."""
+    t, h, Q, now = step
+    mode = seg[1]
+    th_ev = 2.0
+    for k in range(mode.shape[0]):
+        if now[k] != mode[k]:
+            th = _locate(M, seg, C, k, (t, h, Q), buf, tol)
+            if th < th_ev:
+                th_ev = th
+    return th_ev
+
+
+@njit
+def _checked_grid(M, seg, C, step, arrays, tol, X):
+    """The grid points inside a RODAS4 step much longer than the stiff time scales (``step = (t, h,
+    t_end, have_f1, ig)``, from ig on): where its interpolant fails the check
+    (:func:`_interpolant_fails`), each point before its end by a RODAS4 step of its own into X;
+    returns the next grid index (the rest comes from the interpolant). ``arrays = (s, yn, ds, f0,
+    fx, f1, buf, ym, J, E2, piv, K2, Q, Q2)``."""
+    t, h, t_end, have_f1, ig = step
+    s, yn, ds, f0, fx, f1, buf, ym, J, E2, piv, K2, Q, Q2 = arrays
+    if _interpolant_fails(M, seg, C, (t, h, have_f1), (s, yn, ds, f0, fx, f1, buf, ym), (J, E2, piv, K2, Q, Q2), tol):
+        ig = _grid_by_steps(M, seg, C, (t, h, t_end, ig), (s, ds, f0, fx, buf), (J, E2, piv, K2, Q, Q2),
+                            (tol[0], tol[1], X))
+    return ig
+
+
+@njit
+def _interpolant_fails(M, seg, C, step, vecs, mats, tol):
+    """Whether RODAS4's continuous extension fails on the step ``step = (t, h, have_f1)``. It is
+    of order 3 for non-stiff components only: on a step much longer than the stiff time scales
+    (h·ρ(J) above the options' threshold) it can be off by far more than the tolerance
+    (Prothero-Robinson with h·λ = −800: 1e-3 at rtol 1e-6). It is checked at the middle of the
+    step, first against the cubic Hermite interpolant (y0, y1, f0, f1: f1 is the next step's f0
+    anyway), and only where the two disagree against the method itself (a step of h/2 from the
+    same point, Jacobian and ∂f/∂t). ``vecs = (s, yn, ds, f0, fx, f1, buf, ym)``, ``mats = (J, E2,
+    piv, K2, Q, Q2)``."""
+    t, h, have_f1 = step
+    rtol, atol = tol
+    s, yn, ds, f0, fx, f1, buf, ym = vecs
+    J, E2, piv, K2, Q, Q2 = mats
+    suspect = True
+    _dense(Q, 0.5, buf)
+    if have_f1:
+        for i in range(s.shape[0]):
+            ym[i] = 0.5 * (s[i] + yn[i]) + 0.125 * h * (f0[i] - f1[i]) - buf[i]
+        suspect = _wnorm(ym, s, yn, rtol, atol) > 0.5
+    if not suspect:
+        return False
+    _rodas_call(M, t, 0.5 * h, seg, C, (s, f0, fx, J, E2, piv, K2, ym, ds, Q2), tol)
+    for i in range(s.shape[0]):
+        buf[i] -= ym[i]
+    if _wnorm(buf, s, ym, rtol, atol) > 0.5:
+        C[13][ST_EXACT_GRID] += 1
+        return True
+    return False
+
+
+@njit
+def _grid_by_steps(M, seg, C, step, vecs, mats, run):
+    """The grid points inside the step ``step = (t, h, t_end, ig)`` (before its end) where RODAS4's
+    interpolant failed its check, each by a RODAS4 step of its own from t, into ``run``'s X; returns
+    the next grid index. ``vecs = (s, ds, f0, fx, buf)``, ``mats = (J, E2, piv, K2, Q, Q2)``."""
+    t, h, t_end, ig = step
+    rtol, atol, X = run
+    s, ds, f0, fx, buf = vecs
+    J, E2, piv, K2, Q, Q2 = mats
+    tg = C[0]
+    while ig < tg.shape[0] and tg[ig] <= t_end:
+        th = (tg[ig] - t) / h
+        if th >= 1.0:
+            break                             # (the step's end: from the interpolant)
+        _rodas_call(M, t, th * h, seg, C, (s, f0, fx, J, E2, piv, K2, buf, ds, Q2), (rtol, atol))
+        for i in range(s.shape[0]):
+            X[i, ig] = buf[i]
+        ig += 1
+    return ig
+
+
+@njit(inline='always')
+def _grid_from_interpolant(tg, step, Q, buf, X):
+    """The states at the grid points from ``ig`` on up to t_end (``step = (t, h, t_end, ig)``) into
+    X, from the step's interpolant Q; returns the next grid index."""
+    t, h, t_end, ig = step
+    while ig < tg.shape[0] and tg[ig] <= t_end:
+        th = (tg[ig] - t) / h
+        if th > 1.0:
+            th = 1.0
+        _dense(Q, th, buf)
+        for i in range(buf.shape[0]):
+            X[i, ig] = buf[i]
+        ig += 1
+    return ig
+
+
+@njit
+def _restart(M, seg, C, t, arrays, events):
+    """Stop a step at the switching time t (θ = ``events[0]`` on its interpolant Q: s there), flip
+    the condition(s) of ``seg``'s mode that changed and restart: f0 = F(t, s) (``arrays = (Q, s,
+    f0)``). ``(status, n_recent)``: OK, or a non-finite state, too many events, chattering
+    (``events = (θ, opts, info, recent, n_recent)``: the options, the error info, the times of the
+    last events and their count)."""
+    th, opts, info, recent, n_recent = events
+    Q, s, f0 = arrays
+    w, mode = seg
+    _dense(Q, th, s)
+    if not _all_finite(s):
+        info[0] = t
+        return E_NONFINITE, n_recent
+    _inputs(M[1], t, s, w, mode, True, C)
+    now = M[4](t, C[10], C[12], w, C[8])
+    stats = C[13]
+    fired = -1
+    for k in range(mode.shape[0]):
+        if now[k] != mode[k]:
+            fired = k
+            mode[k] = now[k]
+    if fired < 0:
+        info[0] = t
+        return E_STEP, n_recent              # cannot happen: the bracket ends where it changed
+    stats[ST_EVENTS] += 1
+    if stats[ST_EVENTS] > int(opts[2]):
+        info[0], info[1] = t, fired
+        return E_EVENTS, n_recent
+    recent[n_recent % N_RECENT] = t
+    n_recent += 1
+    if n_recent >= N_RECENT and t - recent[n_recent % N_RECENT] < 1e-6 * max(1.0, abs(t)):
+        info[0], info[1] = t, fired
+        return E_CHATTER, n_recent
+    _F_call((M[0], M[1]), t, s, seg, True, C, f0)
+    return OK, n_recent
+
+
 def kernel_signature():
     """The explicit signature of :func:`integrate` (its function arguments as FunctionType)."""
     fr, fj = T.FunctionType(SIG_RHS), T.FunctionType(SIG_JAC)
@@ -668,320 +1058,30 @@ def integrate(rhs, outs, jac, cross, modes, problem, out):
     RODAS4's interpolant is checked (inf: never)]."""
     tg, U, cuts, Wseg, P, y0, n_x, pid, ref_t, ref_v, ref_off, u_start, u_scale, x_scale, rtol, atol, opts = problem
     X, stats, info = out
-    method = int(opts[0])
-    h_max = opts[1]
-    max_events = int(opts[2])
-    max_steps = int(opts[3])
-    h_user = opts[4]
-    ev_rtol = opts[5]
-    stiff_grid = opts[7]
     n_s = y0.shape[0]
-    n_u = u_start.shape[0]
-    n_pid = pid.shape[0]
-    n_g = tg.shape[0]
-    s = y0.copy()
-    mode = np.zeros(0, dtype=np.bool_)
-    n_ev = 0
-    yn = np.empty(n_s)
-    ds = np.empty(n_s)
-    f0 = np.empty(n_s)
-    fx = np.empty(n_s)
-    f1 = np.empty(n_s)
-    buf = np.empty(n_s)
-    ytmp = np.empty(n_s)
-    J = np.zeros((n_s, n_s))
-    E = np.zeros((n_s, n_s))
-    piv = np.zeros(n_s, dtype=np.int64)
-    K = np.zeros((7, n_s))
-    Q = np.zeros((5, n_s))
-    K2 = np.zeros((7, n_s))                        # (for the grid points computed by RODAS4 steps)
-    Q2 = np.zeros((5, n_s))
-    E2 = np.zeros((n_s, n_s))
-    ym = np.empty(n_s)
-    hints = np.zeros(1 + n_pid, dtype=np.int64)
-    C = (tg, U, pid, ref_t, ref_v, ref_off, u_start, hints, P, n_x, np.empty(n_x), np.empty(n_s - n_x),
-         np.empty(n_u), stats)
-    xb, u = C[10], C[12]
-    recent = np.full(51, -math.inf)
-    n_recent = 0
-    cur = 0 if method == 0 else 1                  # the method of the next step (auto starts explicit)
-    order = 4.0 if cur == 0 else 5.0
-    aux = np.zeros(1)
-    v_pow = np.full(n_s, 1.0 / math.sqrt(n_s))
-    tmp_pow = np.empty(n_s)
-    n_stiff, n_nonstiff, n_easy = 0, 0, 0
-    n_att, n_rej = 0, 0                            # DOPRI5 attempts and rejections, in windows of 20
+    C = (tg, U, pid, ref_t, ref_v, ref_off, u_start, np.zeros(1 + pid.shape[0], dtype=np.int64), P, n_x,
+         np.empty(n_x), np.empty(n_s - n_x), np.empty(u_start.shape[0]), stats)
+    V = (y0.copy(), np.empty(n_s), np.empty(n_s), np.empty(n_s), np.empty(n_s), np.empty(n_s), np.empty(n_s),
+         np.empty(n_s), np.empty(n_s))
+    Wm = (np.zeros((n_s, n_s)), np.zeros((n_s, n_s)), np.zeros(n_s, dtype=np.int64), np.zeros((7, n_s)),
+          np.zeros((5, n_s)), np.zeros((n_s, n_s)), np.zeros((7, n_s)), np.zeros((5, n_s)), np.zeros(1),
+          np.full(n_s, 1.0 / math.sqrt(n_s)), np.empty(n_s))
     for i in range(n_s):
-        X[i, 0] = s[i]
-    ig = 1
-    ik = 0
-    snap = n_pid == 0 and n_u > 0 and opts[6] != 0.0
-    h = h_user
-    steps = 0
-    for seg in range(cuts.shape[0] - 1):
-        a = cuts[seg]
-        b = cuts[seg + 1]
-        w = Wseg[seg]
-        t = a
-        stats[ST_SEGMENTS] += 1
-        # the conditions at the segment start (inputs from the unfrozen model)
-        _inputs_call(outs, t, s, w, mode, False, C)
-        mode = modes(t, xb, u, w, P)
-        n_ev = mode.shape[0]
-        _F_call((rhs, outs), t, s, (w, mode), True, C, f0)
-        if h <= 0.0:
-            # initial step (Hairer & Wanner I, II.4; scipy's select_initial_step)
-            d0 = _wnorm(s, s, s, rtol, atol)
-            d1 = _wnorm(f0, s, s, rtol, atol)
-            h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
-            h0 = min(h0, b - a)
-            for i in range(n_s):
-                ytmp[i] = s[i] + h0 * f0[i]
-            _F_call((rhs, outs), t + h0, ytmp, (w, mode), True, C, ds)
-            for i in range(n_s):
-                buf[i] = (ds[i] - f0[i]) / h0
-            d2 = _wnorm(buf, s, s, rtol, atol)
-            if max(d1, d2) <= 1e-15:
-                h1 = max(1e-6, h0 * 1e-3)
-            else:
-                h1 = (0.01 / max(d1, d2)) ** (1.0 / order)
-            h = min(100.0 * h0, h1)
-        need_jac = True
-        rejected = False
-        h_acc, err_acc = 0.0, 0.0
-        while t < b:
-            if b - t <= 1e-13 * max(1.0, abs(b)):
-                break                                    # (the state at t is the state at b)
-            if steps >= max_steps:
-                info[0] = t
-                return E_MAXSTEPS
-            h = min(h, h_max)
-            h_prop = h
-            last = False
-            cut = False
-            if t + 1.01 * h >= b:
-                h = b - t
-                last = True
-            elif snap:
-                # tabulated inputs kink at every grid sample: end the step on the last sample it
-                # reaches (or on the next one when that is only a little further), so that no
-                # short step straddles a kink
-                while ik < n_g - 1 and tg[ik] <= t + 1e-13 * max(1.0, abs(t)):
-                    ik += 1
-                j = ik
-                while j < n_g - 1 and tg[j + 1] <= t + h:
-                    j += 1
-                if tg[j] <= t + 1.1 * h and tg[j] < b:
-                    h = tg[j] - t
-                    cut = True
-            if h <= 1e-14 * max(1.0, abs(t)):
-                info[0] = t
-                info[2] = h
-                return E_STEP
-            if cur == 0:
-                if need_jac:
-                    _jacobian((rhs, outs, jac), t, s, (w, mode), C, (u_scale, x_scale), J)
-                    dt = 1.4901161193847656e-08 * max(abs(t), 1e-3)
-                    _F((rhs, outs), t + dt, s, (w, mode), True, C, f1)
-                    for i in range(n_s):
-                        fx[i] = (f1[i] - f0[i]) / dt
-                    need_jac = False
-                err = _rodas_attempt((rhs, outs), t, h, (w, mode), C, (s, f0, fx, J, E, piv, K, yn, ds, Q),
-                                     (rtol, atol))
-            else:
-                err = _dopri_attempt((rhs, outs), t, h, (w, mode), C, (s, f0, K, yn, ds, Q, ytmp, aux), (rtol, atol))
-            if not (err <= 1.0):
-                # reject (a non-finite attempt shrinks hard)
-                stats[ST_REJECTED] += 1
-                if math.isfinite(err):
-                    h *= max(0.2, 0.9 * err ** (-1.0 / order))
-                else:
-                    h *= 0.25
-                rejected = True
-                if method == 2 and cur == 1:
-                    n_rej += 1
-                    n_att += 1
-                    if n_att >= 20:
-                        if n_rej >= 8:
-                            # many rejections: the explicit steps hover at a stability boundary
-                            n_stiff = 15
-                        n_att, n_rej = 0, 0
-                    if aux[0] > 3.25 or n_stiff >= 15:
-                        # a rejection beyond DOPRI5's stability boundary counts as a stiff step
-                        n_nonstiff = 0
-                        n_stiff += 1
-                        if n_stiff >= 15:
-                            cur, order = 0, 4.0
-                            n_stiff, n_easy = 0, 0
-                            h_acc = 0.0
-                            need_jac = True
-                            stats[ST_SWITCHES] += 1
-                continue
-            steps += 1
-            stats[ST_STEPS] += 1
-            t_new = b if last else t + h
-            # ---- events: a frozen condition that no longer holds at the end of the step
-            th_ev = 2.0
-            if n_ev:
-                _inputs(outs, t_new, yn, w, mode, True, C)
-                now = modes(t_new, xb, u, w, P)
-                tol = ev_rtol * max(1.0, abs(t_new))
-                for k in range(n_ev):
-                    if now[k] != mode[k]:
-                        th = _locate((rhs, outs, jac, cross, modes), (w, mode), C, k, (t, h, Q), buf, tol)
-                        if th < th_ev:
-                            th_ev = th
-            t_end = t_new
-            if th_ev < 1.0:
-                t_end = t + th_ev * h
-            # ---- output on the grid (from the step's interpolant)
-            # RODAS4's continuous extension is of order 3 for non-stiff components only: on a
-            # step much longer than the stiff time scales it can be off by far more than the
-            # tolerance (Prothero-Robinson with h·λ = −800: 1e-3 at rtol 1e-6). There, check it
-            # at the middle of the step against the method itself (a step of h/2 from the same
-            # point, Jacobian and ∂f/∂t) and, when it fails, compute each grid point by such a
-            # step instead.
-            # The check is first against the cubic Hermite interpolant (y0, y1, f0, f1: f1 is the
-            # next step's f0 anyway); only where the two disagree is the half step taken.
-            exact_grid = False
-            have_f1 = False
-            if cur == 0 and th_ev > 1.0:
-                _F((rhs, outs), t_new, yn, (w, mode), True, C, f1)
-                have_f1 = True
-            if cur == 0 and ig < n_g and tg[ig] < t_end:
-                if h * _spectral_radius(J, v_pow, tmp_pow) > stiff_grid:
-                    suspect = True
-                    _dense(Q, 0.5, buf)
-                    if have_f1:
-                        for i in range(n_s):
-                            ym[i] = 0.5 * (s[i] + yn[i]) + 0.125 * h * (f0[i] - f1[i]) - buf[i]
-                        suspect = _wnorm(ym, s, yn, rtol, atol) > 0.5
-                    if suspect:
-                        _rodas_call((rhs, outs), t, 0.5 * h, (w, mode), C, (s, f0, fx, J, E2, piv, K2, ym, ds, Q2),
-                                    (rtol, atol))
-                        for i in range(n_s):
-                            buf[i] -= ym[i]
-                        if _wnorm(buf, s, ym, rtol, atol) > 0.5:
-                            exact_grid = True
-                            stats[ST_EXACT_GRID] += 1
-            while ig < n_g and tg[ig] <= t_end:
-                th = (tg[ig] - t) / h
-                if th > 1.0:
-                    th = 1.0
-                if exact_grid and th < 1.0:
-                    _rodas_call((rhs, outs), t, th * h, (w, mode), C, (s, f0, fx, J, E2, piv, K2, buf, ds, Q2),
-                                (rtol, atol))
-                else:
-                    _dense(Q, th, buf)
-                for i in range(n_s):
-                    X[i, ig] = buf[i]
-                ig += 1
-            # ---- step-size proposal (Gustafsson's predictive controller for RODAS, as rodas.f)
-            fac = min(6.0, max(0.2, 0.9 * max(err, 1e-10) ** (-1.0 / order)))
-            if cur == 0 and h_acc > 0.0 and not rejected:
-                facg = (h_acc / h) * (max(err, 1e-10) ** 2 / max(err_acc, 1e-10)) ** 0.25 / 0.9
-                facg = min(6.0, max(0.2, 1.0 / facg))
-                fac = min(fac, facg)
-            h_acc, err_acc = h, max(1e-2, err)
-            h_next = h * fac
-            if rejected:
-                h_next = min(h_next, h)
-            rejected = False
-            took = cur
-            if cur == 0:
-                stats[ST_IMPLICIT] += 1
-            if method == 2 and cur == 1:
-                n_att += 1
-                if n_att >= 20:
-                    if n_rej >= 8:
-                        n_stiff = 14              # and this step counts as the 15th stiff one
-                        aux[0] = 4.0
-                    n_att, n_rej = 0, 0
-            if method == 2:
-                # automatic switching: DOPRI5 while h·ρ stays inside its stability region, RODAS4
-                # where the step size is held down by stability (Hairer's test in dopri5.f, and
-                # frequent rejections), back to DOPRI5 when RODAS4's steps would be stable for it
-                if cur == 1:
-                    if aux[0] > 3.25:
-                        n_nonstiff = 0
-                        n_stiff += 1
-                        if n_stiff >= 15:
-                            cur, order = 0, 4.0
-                            n_stiff, n_easy = 0, 0
-                            h_acc = 0.0
-                            need_jac = True
-                            stats[ST_SWITCHES] += 1
-                    else:
-                        n_nonstiff += 1
-                        if n_nonstiff >= 6:
-                            n_stiff = 0
-                else:
-                    rho = _spectral_radius(J, v_pow, tmp_pow)
-                    if h_next * rho < 2.0:
-                        n_easy += 1
-                        if n_easy >= 20:
-                            cur, order = 1, 5.0
-                            n_easy, n_stiff, n_nonstiff, n_att, n_rej = 0, 0, 0, 0, 0
-                            if rho > 0.0:
-                                h_next = min(h_next, 2.5 / rho)
-                            stats[ST_SWITCHES] += 1
-                    else:
-                        n_easy = 0
-            if th_ev <= 1.0:
-                # stop at the switching time, flip the condition(s), restart just past it
-                _dense(Q, th_ev, s)
-                t = t_end
-                if not _all_finite(s):
-                    info[0] = t
-                    return E_NONFINITE
-                _inputs_call(outs, t, s, w, mode, True, C)
-                now = modes(t, xb, u, w, P)
-                fired = -1
-                for k in range(n_ev):
-                    if now[k] != mode[k]:
-                        fired = k
-                        mode[k] = now[k]
-                if fired < 0:
-                    info[0] = t
-                    return E_STEP                 # cannot happen: the bracket ends where it changed
-                stats[ST_EVENTS] += 1
-                if stats[ST_EVENTS] > max_events:
-                    info[0] = t
-                    info[1] = fired
-                    return E_EVENTS
-                recent[n_recent % 51] = t
-                n_recent += 1
-                if n_recent >= 51:
-                    oldest = recent[n_recent % 51]
-                    if t - oldest < 1e-6 * max(1.0, abs(t)):
-                        info[0] = t
-                        info[1] = fired
-                        return E_CHATTER
-                h = h_next
-                _F_call((rhs, outs), t, s, (w, mode), True, C, f0)
-                h_acc = 0.0
-                need_jac = True
-                continue
-            t = t_new
-            for i in range(n_s):
-                s[i] = yn[i]
-            if took == 1:
-                for i in range(n_s):
-                    f0[i] = K[6, i]
-            elif have_f1:
-                for i in range(n_s):
-                    f0[i] = f1[i]
-            else:
-                _F_call((rhs, outs), t, s, (w, mode), True, C, f0)
-            need_jac = True
-            if last or cut:
-                h = max(h_next, h_prop)           # (a step cut short says little about the next)
-            else:
-                h = h_next
-        t = b
-    while ig < n_g:                                # (grid points within rounding of the end)
+        X[i, 0] = y0[i]
+    run = (rtol, atol, (u_scale, x_scale), opts, X, info, np.full(N_RECENT, -math.inf))
+    # carried from segment to segment: h, steps, the next grid point, the next sample, the events
+    # so far, the method switching's state sw, the conditions (none before the first segment)
+    i0 = np.int64(0)                               # (typed as the carry _segment returns: one compile)
+    carry = (opts[4], i0, i0 + 1, i0, i0, (i0 if int(opts[0]) == 0 else i0 + 1, i0, i0, i0, i0, i0),
+             np.zeros(0, dtype=np.bool_))
+    for k in range(cuts.shape[0] - 1):
+        status, carry = _segment((rhs, outs, jac, cross, modes), Wseg[k], C, (cuts[k], cuts[k + 1]), (V, Wm), run,
+                                 carry)
+        if status != OK:
+            return status
+    s = V[0]
+    for ig in range(carry[2], tg.shape[0]):        # (grid points within rounding of the end)
         for i in range(n_s):
             X[i, ig] = s[i]
-        ig += 1
-    info[2] = h
+    info[2] = carry[0]
     return OK

@@ -44,11 +44,7 @@ TIMEOUT_S = 1800
 PYTHON_SCRIPT = "python - <<'EOF'"
 #: documented commands that fail today (a part of the command → the open issue and what it prints
 #: as it fails); each must fail so, clearly, with no traceback
-KNOWN_FAILURES = {
-    "python -m tests.layout.functions":
-        ("issue 13 (layout): the compiled integrator's loop is over the guide's 100 lines",
-         "stdlib/runtime/forward_kernel.py:"),
-}
+KNOWN_FAILURES: dict[str, tuple[str, str]] = {}
 
 pytestmark = pytest.mark.slow
 

@@ -55,15 +55,6 @@ def test_the_function_census_sees_long_functions_and_many_parameters(tmp_path, m
     assert found["short"].lines == 2 and found["short"].parameters == 1
 
 
-#: Files still over the limits, each an open item of the layout work: the checks below fail when
-#: any other file goes over them, and when a listed file comes under them (then take it off the list).
-NOT_YET_SPLIT = frozenset({"stdlib/runtime/forward_kernel.py"})
-
-
-def _file(f: functions.Function) -> str:
-    return f.where.split(":", 1)[0]
-
-
 def _offenders() -> dict[str, list[str]]:
     found = functions.functions()
     return {
@@ -73,12 +64,8 @@ def _offenders() -> dict[str, list[str]]:
     }
 
 
-def _outside(found: list[str]) -> list[str]:
-    return [w for w in found if w.split(":", 1)[0] not in NOT_YET_SPLIT]
-
-
 def test_no_function_is_over_the_length_limit():
-    assert _outside(_offenders()["over the length limit"]) == []
+    assert _offenders()["over the length limit"] == []
 
 
 def test_only_a_handful_of_functions_are_long():
@@ -87,12 +74,7 @@ def test_only_a_handful_of_functions_are_long():
 
 
 def test_no_function_takes_more_than_seven_parameters():
-    assert _outside(_offenders()["many parameters"]) == []
-
-
-def test_the_files_not_yet_split_are_still_over_the_limits():
-    offending = {w.split(":", 1)[0] for found in _offenders().values() for w in found}
-    assert NOT_YET_SPLIT <= offending, "a file of NOT_YET_SPLIT is under the limits now: take it off the list"
+    assert _offenders()["many parameters"] == []
 
 
 def _ruff_findings() -> list[str]:
@@ -104,4 +86,4 @@ def _ruff_findings() -> list[str]:
 
 
 def test_ruff_is_clean():
-    assert [f for f in _ruff_findings() if f.split(":", 1)[0] not in NOT_YET_SPLIT] == []
+    assert _ruff_findings() == []
