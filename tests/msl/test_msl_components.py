@@ -291,3 +291,17 @@ def test_transfer_functions_against_their_step_responses():
     assert relative_error(res["gain.y"], np.where(late, 2.0, 0.0)) < RTOL
     # x: the states of the controller canonical form, x2' = x1, x1' = u - 3 x1 - 2 x2 (a = {1, 3, 2})
     assert relative_error(res["tf.x[2]"], 0.5 - np.exp(-t) + 0.5*np.exp(-2*t)) < RTOL
+
+
+def test_the_inverse_of_a_model_of_msl_components():
+    """y = FirstOrder(T = 0.2) of the capacitor voltage v of an RC (R C = 0.1) fed by u: for
+    y = 1 - cos(pi t), v = 0.2 y' + y and u = 0.1 v' + v (relative degree 2)."""
+    source, _ = generate(str(MODELS / "InverseRC.mdl"), "inverse", Options())
+    inverse = import_text(source, "mdlsim_msl_inverse_rc")
+    t = np.linspace(0.0, 2.0, 201)
+    w = math.pi
+    res = inverse.simulate(t, {"y": np.vstack([1 - np.cos(w*t), w*np.sin(w*t), w*w*np.cos(w*t)])})
+    v = 0.2*w*np.sin(w*t) + 1 - np.cos(w*t)
+    dv = 0.2*w*w*np.cos(w*t) + w*np.sin(w*t)
+    assert relative_error(res["u"], 0.1*dv + v) < 1e-12
+    assert relative_error(res["C.v"], v) < 1e-12
