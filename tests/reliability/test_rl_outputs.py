@@ -11,6 +11,7 @@ import threading
 import time
 
 import numpy as np
+import pytest
 
 from mdlsim.stdlib.runtime.files import open_atomic, umask
 
@@ -94,7 +95,7 @@ def test_interrupted_write_leaves_the_previous_file(tmp_path):
 BIG_CSV = """
 import sys, numpy as np
 from mdlsim.stdlib.runtime import Result
-n = 2_000_000
+n = 4_000_000
 t = np.arange(n) * 0.1
 r = Result(t=t, x=np.vstack([np.sin(t), np.cos(t)]), u=np.zeros((1, n)), y=np.sin(t)[None],
            states=("a", "b"), inputs=("u",), outputs=("y",))
@@ -103,8 +104,10 @@ r.to_csv(sys.argv[1])
 """
 
 
+@pytest.mark.slow
 def test_sigint_during_a_large_csv_write_keeps_the_previous_file(tmp_path):
-    """SIGINT while a 2M-row CSV is being written: the previous file is whole, no temporary left."""
+    """SIGINT while a 4M-row CSV is being written: the previous file is whole, no temporary left.
+    (slow: the write must take seconds, so that the signal surely comes while it runs)"""
     target = tmp_path / "out.csv"
     target.write_text("t,a\n0,1\n")
     proc = subprocess.Popen([sys.executable, "-c", BIG_CSV, str(target)], cwd=ROOT, stdout=subprocess.PIPE,
@@ -112,9 +115,8 @@ def test_sigint_during_a_large_csv_write_keeps_the_previous_file(tmp_path):
     assert proc.stdout.readline() == "writing\n"
     deadline = time.monotonic() + 60
     while not [f for f in tmp_path.iterdir() if f.name.endswith(".tmp")] and time.monotonic() < deadline:
-        time.sleep(0.01)
-    time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
+        time.sleep(0.001)
+    proc.send_signal(signal.SIGINT)                           # at once: the write takes seconds
     proc.wait(timeout=60)
     assert proc.returncode != 0                               # interrupted before it finished
     assert target.read_text() == "t,a\n0,1\n"
