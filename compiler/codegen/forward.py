@@ -22,7 +22,7 @@ from .emit import BlockEmitter, needed_blocks
 from .hybrid import hybrid_functions
 from .layout import wrap_module
 from .module import (Context, Origin, algebraic_symbols, aliases_function, argument_locals, context, function, header,
-                     module_tail, names_for, parameters_of, preamble)
+                     module_tail, names_for, noevent_time_crossings, parameters_of, preamble)
 from .names import comment_text
 from .printing import CompiledPrinter, Printer, ScalarPrinter, cse_lines, without_tables
 
@@ -169,7 +169,21 @@ def _scalar_functions(ctx: Context) -> list[str]:
             + model_function("_outputs_s(t, x, u, w, P, mode=None, guess=None)", "OUTPUTS for one point.",
                              ctx, spr, outputs, frozen=True, scalar=True)
             + model_function("_crossings_s(t, x, u, w, P, guess=None)", "_crossings for one point.",
-                             ctx, spr, [e.crossing for e in ss.events], frozen=False, scalar=True))
+                             ctx, spr, [e.crossing for e in ss.events], frozen=False, scalar=True)
+            + _tracked_function(ctx, spr))
+
+
+def _tracked_function(ctx: Context, spr) -> list[str]:
+    """``TRACKED`` (how many) and ``_tracked_s``: the zero-crossing functions of the relations
+    under noEvent that depend on time itself, which the scipy runtime integrates along with the
+    states for its step control (none: no function)."""
+    tracked = noevent_time_crossings(ctx.ss)
+    lines = [f"TRACKED = {len(tracked)}", ""]
+    if not tracked:
+        return lines
+    return lines + model_function("_tracked_s(t, x, u, w, P, guess=None)",
+                                  "The zero-crossing functions of the noEvent relations on time (TRACKED).",
+                                  ctx, spr, list(tracked), frozen=False, scalar=True)
 
 
 def _compiled_functions(ctx: Context, entries: Callable[[], dict]) -> list[str]:

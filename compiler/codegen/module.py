@@ -12,7 +12,7 @@ import sympy as sp
 from ..algebra import Assignment, NewtonBlock
 from ..ir import InitialSystem
 from ..statespace import StateSpace
-from ..symbolic import TIME
+from ..symbolic import TIME, NoEvent
 from .emit import BlockEmitter
 from .layout import constant, identifiers
 from .names import COMMENT_CHARS, Names, comment_text, py_literal
@@ -270,6 +270,44 @@ def time_dependent_events(ss: StateSpace) -> tuple[bool, ...]:
     than linearly between events (``sin(2*pi*time) > 0``; not ``time < 1``), also through the
     blocks: the solver's error control does not see that dependence, so the forward runtime
     integrates such a function along with the states to keep its steps short enough."""
+    closed, implicit = _time_closure(ss)
+    return tuple(_depends_on_time(e.crossing, closed, implicit) for e in ss.events)
+
+
+def noevent_time_crossings(ss: StateSpace) -> tuple[sp.Expr, ...]:
+    """The zero-crossing functions of the relations under ``noEvent`` (which switch without an
+    event) that depend on time itself as ``time_dependent_events`` says: the forward runtime
+    integrates them along with the states too, so that no step jumps over a pair of their
+    crossings unseen (``der(x) = noEvent(if sin(2*pi*time) > 0 then 2 else 0)`` lost whole
+    half-periods: the right-hand side is 0 at every stage of a step that spans a pulse)."""
+    found: list = []
+    for b in ss.blocks:
+        exprs = [b.expr] if isinstance(b, Assignment) else list(b.residuals) + [a.expr for a in b.inner]
+        for e in exprs:
+            if e.has(NoEvent):
+                _hidden_relations(e, found, False)
+    if not found:
+        return ()
+    closed, implicit = _time_closure(ss)
+    crossings = [(r.lhs - r.rhs).replace(NoEvent, lambda a: a) for r in found]
+    return tuple(g for g in dict.fromkeys(crossings) if _depends_on_time(g, closed, implicit))
+
+
+def _hidden_relations(expr: sp.Basic, found: list, hidden: bool) -> None:
+    """The relations of the conditions of ``expr``'s if-expressions that switch without events."""
+    hidden = hidden or isinstance(expr, NoEvent)
+    if isinstance(expr, sp.Piecewise):
+        for _, cond in expr.args:
+            relations = cond.atoms(sp.core.relational.Relational) if isinstance(cond, sp.Basic) else ()
+            found.extend(r for r in relations if (hidden or r.has(NoEvent)) and not isinstance(r, (sp.Eq, sp.Ne)))
+    for a in expr.args:
+        if isinstance(a, sp.Basic):
+            _hidden_relations(a, found, hidden)
+
+
+def _time_closure(ss: StateSpace) -> tuple[dict, set]:
+    """The blocks' variables in closed form where they depend on time (``closed``), and those a
+    Newton block computes from what depends on time (``implicit``)."""
     closed: dict = {}
     implicit: set = set()
     for b in ss.blocks:
@@ -279,13 +317,14 @@ def time_dependent_events(ss: StateSpace) -> tuple[bool, ...]:
         elif any(e.free_symbols & (set(closed) | implicit | {TIME}) for e in list(b.residuals)
                  + [a.expr for a in b.inner]):
             implicit |= set(b.unknowns) | {a.var for a in b.inner}
-    out = []
-    for e in ss.events:
-        g = e.crossing.xreplace(closed)
-        rate = sp.diff(g, TIME).replace(lambda a: isinstance(a, sp.core.relational.Relational),
-                                         lambda a: sp.Dummy())       # (the conditions hold between events)
-        out.append(bool(g.free_symbols & implicit) or TIME in rate.free_symbols)
-    return tuple(out)
+    return closed, implicit
+
+
+def _depends_on_time(crossing: sp.Expr, closed: dict, implicit: set) -> bool:
+    g = crossing.xreplace(closed)
+    rate = sp.diff(g, TIME).replace(lambda a: isinstance(a, sp.core.relational.Relational),
+                                     lambda a: sp.Dummy())           # (the conditions hold between events)
+    return bool(g.free_symbols & implicit) or TIME in rate.free_symbols
 
 
 def _attribute_constants(ss: StateSpace) -> list[str]:

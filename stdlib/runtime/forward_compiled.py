@@ -70,6 +70,9 @@ def unavailable_reason(problem: ForwardProblem) -> str | None:
         return f"the driver {type(problem.driver).__name__} is not a PID driver the kernel knows"
     if problem.u_func is not None:
         return "the input is an arbitrary callable u(t, x, y), which compiled code cannot call"
+    if getattr(module, "TRACKED", 0):
+        return ("a noEvent(...) condition depends on time itself, which the compiled integrator's step control "
+                "does not follow (a step could jump over a pair of its switches)")
     timed = [c for c, on in zip(getattr(module, "EVENTS", ()), getattr(module, "EVENT_TIME", ())) if on]
     if timed:
         return (f"the switching condition {timed[0]!r} depends on time itself, which the compiled "

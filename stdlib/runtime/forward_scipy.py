@@ -65,6 +65,7 @@ class _Integration:
     point; ``u_of(s)``: the tabulated inputs at s (None: a driver or callable)."""
 
     __slots__ = ("problem", "inputs_at", "u_of", "state", "times", "values", "recent_events", "stats", "timed",
+                 "tracked",
                  "discrete")
 
     def __init__(self, problem: ForwardProblem, inputs_at: Callable, u_of: Callable | None):
@@ -80,6 +81,8 @@ class _Integration:
                       "steps": 0, "rhs_evaluations": 0, "jacobian_evaluations": 0, "events": 0, "segments": 0}
         #: the conditions whose zero-crossing functions depend on time itself (integrated with the states)
         self.timed = [k for k, timed in enumerate(getattr(problem.module, "EVENT_TIME", ())) if timed]
+        #: the zero-crossing functions of noEvent relations on time itself, followed likewise
+        self.tracked = int(getattr(problem.module, "TRACKED", 0))
         #: the when-clauses' event iteration and time events (None: a module without when-clauses)
         self.discrete = Discrete(problem) if getattr(problem.module, "HYBRID", False) else None
 
@@ -316,24 +319,29 @@ def _with_timed_crossings(run: _Integration, f: Callable, jac: Callable | None, 
     problem, timed, n = run.problem, run.timed, run.state.shape[0]
     crossings_s, P, guess, n_x, inputs_at = problem.module._crossings_s, problem.P, problem.guess, problem.n_x, \
         run.inputs_at
+    tracked_s = problem.module._tracked_s if run.tracked else None
 
     def g(s, y):
         yl = y.tolist()
         x, z = yl[:n_x], y[n_x:]
-        values = crossings_s(s, x, inputs_at(s, x, z, wv, mode), wv, P, guess)
-        return np.array([values[k] for k in timed], dtype=float)
+        uu = inputs_at(s, x, z, wv, mode)
+        values = [crossings_s(s, x, uu, wv, P, guess)[k] for k in timed] if timed else []
+        if tracked_s is not None:           # noEvent relations on time: followed, never events
+            values += list(tracked_s(s, x, uu, wv, P, guess))
+        return np.array(values, dtype=float)
 
     def f_ext(s, y):
         dx = np.asarray(f(s, y[:n]), dtype=float)
         eps = TIMED_DIFFERENCE * max(1.0, abs(s))
         return np.concatenate([dx, (g(s + eps, y[:n] + eps * dx) - g(s, y[:n])) / eps])
 
+    g0 = g(t0, run.state)
+
     def jac_ext(s, y):
-        out = np.zeros((n + len(timed), n + len(timed)))
+        out = np.zeros((n + g0.size, n + g0.size))
         out[:n, :n] = jac(s, y[:n])
         return out
 
-    g0 = g(t0, run.state)
     atol = np.concatenate([np.broadcast_to(np.asarray(problem.atol, dtype=float), (n,)),
                            problem.options.rtol * np.maximum(np.abs(g0), 1.0)])
     return f_ext, (jac_ext if jac is not None else None), np.concatenate([run.state, g0]), atol
@@ -346,7 +354,7 @@ def _solve(run: _Integration, f: Callable, span: tuple, wv: tuple, mode) -> _Cal
     options, problem, n = run.problem.options, run.problem, run.state.shape[0]
     kw = {"max_step": options.max_step} if options.max_step is not None else {}
     jac, y0, atol = _jacobian_function(run, wv, mode), run.state, problem.atol
-    if run.timed:
+    if run.timed or run.tracked:
         f, jac, y0, atol = _with_timed_crossings(run, f, jac, wv, mode, span[0])
     if jac is not None:
         kw["jac"] = jac
