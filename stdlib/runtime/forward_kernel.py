@@ -697,13 +697,12 @@ def _segment(M, w, C, span, arrays, run, carry):
             info[0], info[2] = t, (info[2] if steps >= max_steps else h)
             return (E_MAXSTEPS if steps >= max_steps else E_STEP), carry
         cur = sw[0]
-        if cur == 0:
-            if need_jac:
-                _jacobian((rhs, outs, M[2]), t, s, (w, mode), C, scales, (J, fx, f0, f1))
-                need_jac = False
-            err = _rodas_attempt((rhs, outs), t, h, (w, mode), C, (s, f0, fx, J, E, piv, K, yn, ds, Q), (rtol, atol))
-        else:
-            err = _dopri_attempt((rhs, outs), t, h, (w, mode), C, (s, f0, K, yn, ds, Q, ytmp, aux), (rtol, atol))
+        if cur == 0 and need_jac:
+            _jacobian((rhs, outs, M[2]), t, s, (w, mode), C, scales, (J, fx, f0, f1))
+            need_jac = False
+        err = (_rodas_attempt((rhs, outs), t, h, (w, mode), C, (s, f0, fx, J, E, piv, K, yn, ds, Q), (rtol, atol))
+               if cur == 0 else
+               _dopri_attempt((rhs, outs), t, h, (w, mode), C, (s, f0, K, yn, ds, Q, ytmp, aux), (rtol, atol)))
         if not (err <= 1.0):
             h, sw, switched = _rejected(err, h, sw, method, aux[0], stats)
             rejected, need_jac = True, need_jac or switched
@@ -725,7 +724,10 @@ def _segment(M, w, C, span, arrays, run, carry):
         if cur == 0 and ig < tg.shape[0] and tg[ig] < t_end and h * _spectral_radius(J, v_pow, tmp_pow) > opts[7]:
             ig = _checked_grid((rhs, outs), (w, mode), C, (t, h, t_end, have_f1, ig),
                                (s, yn, ds, f0, fx, f1, buf, ym, J, E2, piv, K2, Q, Q2), (rtol, atol), X)
-        ig = _grid_from_interpolant(tg, (t, h, t_end, ig), Q, buf, X)
+        while ig < tg.shape[0] and tg[ig] <= t_end:  # (the grid points in the step from its interpolant)
+            _dense(Q, min((tg[ig] - t) / h, 1.0), buf)
+            X[:, ig] = buf
+            ig += 1
         h_next = _proposal(err, h, cur, (h_acc, err_acc), rejected)
         h_acc, err_acc, rejected, need_jac = h, max(1e-2, err), False, True
         stats[ST_IMPLICIT] += 1 if cur == 0 else 0
@@ -978,22 +980,6 @@ def _grid_by_steps(M, seg, C, step, vecs, mats, run):
             break                             # (the step's end: from the interpolant)
         _rodas_call(M, t, th * h, seg, C, (s, f0, fx, J, E2, piv, K2, buf, ds, Q2), (rtol, atol))
         for i in range(s.shape[0]):
-            X[i, ig] = buf[i]
-        ig += 1
-    return ig
-
-
-@njit(inline='always')
-def _grid_from_interpolant(tg, step, Q, buf, X):
-    """The states at the grid points from ``ig`` on up to t_end (``step = (t, h, t_end, ig)``) into
-    X, from the step's interpolant Q; returns the next grid index."""
-    t, h, t_end, ig = step
-    while ig < tg.shape[0] and tg[ig] <= t_end:
-        th = (tg[ig] - t) / h
-        if th > 1.0:
-            th = 1.0
-        _dense(Q, th, buf)
-        for i in range(buf.shape[0]):
             X[i, ig] = buf[i]
         ig += 1
     return ig
