@@ -211,3 +211,31 @@ def test_the_msl_3_name_of_the_frequency_works_as_the_msl_4_one(tmp_path):
     for name in ("s3", "s4"):
         assert np.max(np.abs(res[f"{name}.y"] - 3*np.sin(4*np.pi*res.t))) < 1e-12, name
     assert np.max(np.abs(res["v3.v"] - 2*np.sin(10*np.pi*res.t))) < 1e-12
+
+
+MATH_BLOCKS = {"Sin": np.sin, "Cos": np.cos, "Tan": np.tan, "Asin": np.arcsin, "Acos": np.arccos, "Atan": np.arctan,
+               "Sinh": np.sinh, "Cosh": np.cosh, "Tanh": np.tanh, "Exp": np.exp, "Log": np.log, "Log10": np.log10,
+               "Sqrt": np.sqrt}
+
+
+def test_the_math_blocks_on_a_ramp(tmp_path):
+    """Each function block of Modelica.Blocks.Math on u = 0.1 + 0.5 t, against numpy; Abs, Sign,
+    Max and Min on u - 0.3 (through zero at t = 0.4, with and without events)."""
+    blocks = "\n".join(f"  Modelica.Blocks.Math.{b} b{b}(u = 0.1 + 0.5*time);" for b in MATH_BLOCKS)
+    mod = module_of(f"model M\n{blocks}\n  Modelica.Blocks.Math.Abs a(u = time - 0.4);\n"
+                    "  Modelica.Blocks.Math.Abs ae(u = time - 0.4, generateEvent = true);\n"
+                    "  Modelica.Blocks.Math.Sign s(u = time - 0.4);\n"
+                    "  Modelica.Blocks.Math.Max mx(u1 = time - 0.4, u2 = 0.2);\n"
+                    "  Modelica.Blocks.Math.Min mn(u1 = time - 0.4, u2 = 0.2);\n"
+                    "  Real x(start = 0, fixed = true);\nequation\n  der(x) = a.y;\nend M;\n", tmp_path)
+    res = run(mod, n=21)
+    t = res.t
+    for name, fn in MATH_BLOCKS.items():
+        assert np.max(np.abs(res[f"b{name}.y"] - fn(0.1 + 0.5*t))) < 1e-12, name
+    assert np.max(np.abs(res["a.y"] - np.abs(t - 0.4))) < 1e-12
+    assert np.max(np.abs(res["ae.y"] - np.abs(t - 0.4))) < 1e-12
+    assert np.max(np.abs(res["s.y"] - np.sign(t - 0.4))) < 1e-12
+    assert np.max(np.abs(res["mx.y"] - np.maximum(t - 0.4, 0.2))) < 1e-12
+    assert np.max(np.abs(res["mn.y"] - np.minimum(t - 0.4, 0.2))) < 1e-12
+    x = np.where(t < 0.4, 0.4*t - t**2/2, 0.08 + (t - 0.4)**2/2)      # the integral of |t - 0.4|
+    assert np.max(np.abs(res["x"] - x)) < RTOL
