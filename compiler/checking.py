@@ -64,6 +64,7 @@ def check_compiles(flat: FlatModel, sink: DiagnosticSink) -> None:
     """What a compile of a closed model refuses beyond flattening, into ``sink``: its symbolic
     form (types, functions), its balance and structure, its initial system, its state space and,
     with an inverse annotation, the inverse problem."""
+    from .computed_parameters import computed_parameters
     from .initialization import initialize
     from .inversion import invert
     from .statespace import to_statespace
@@ -71,7 +72,7 @@ def check_compiles(flat: FlatModel, sink: DiagnosticSink) -> None:
     from .symbolic import to_symbolic
 
     try:
-        structured = analyse(to_symbolic(flat))
+        structured = analyse(to_symbolic(computed_parameters(flat)))
         initialize(structured)
         space = to_statespace(structured)
         if flat.inverse is not None:

@@ -93,16 +93,12 @@ def _shown_value(expr: sp.Expr) -> str:
 
 
 def _fixed_conditions(st: StructuredModel, aliases) -> list[InitialCondition]:
-    """``v = v.start`` for every variable with ``fixed = true``; parameters computed by the
-    initial equations (``fixed = false``) are refused."""
+    """``v = v.start`` for every variable with ``fixed = true`` (a parameter of ``fixed = false``
+    is a variable by now: mdlsim.compiler.computed_parameters)."""
     out = []
     for name, var in st.variables.items():
         fixed = _fixed(var)
         if var.is_parameter:
-            if fixed is False:
-                raise MdlError(Diagnostic(f"parameter '{name}' has fixed = false (a parameter computed by the "
-                                          "initial equations): this is not supported; give it a value",
-                                          var.attr("fixed").span))
             continue
         if fixed and name not in st.inputs and name not in st.discrete:
             out.append(_start_condition(st, name, FIXED, aliases))

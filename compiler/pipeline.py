@@ -80,6 +80,7 @@ def _analyse_file(path: str | Path, options: Options, loader: "Loader | None") -
     from mdlsim.dsl.loader import Loader
     from mdlsim.stdlib import MDL_ROOT
 
+    from .computed_parameters import computed_parameters
     from .flatten import flatten_file
     from .initialization import initialize
     from .statespace import to_statespace
@@ -90,7 +91,7 @@ def _analyse_file(path: str | Path, options: Options, loader: "Loader | None") -
     if not path.is_file():
         raise MdlError(Diagnostic("no such file" if not path.exists() else "not a file", file=str(path)))
     loader = loader or Loader(options.paths, stdlib_root=MDL_ROOT)
-    flat = flatten_file(str(path), options.model, loader)
+    flat = computed_parameters(flatten_file(str(path), options.model, loader))
     sym = to_symbolic(flat)
     st = analyse(sym)
     initial = initialize(st)
