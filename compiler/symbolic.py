@@ -25,6 +25,7 @@ from mdlsim.dsl.diagnostics import DiagnosticSink, suggest
 
 from . import tables
 from . import function_asserts
+from .minmax import piecewise_max, piecewise_min
 from .hybrid import as_number, hybrid_part
 from .ir import FlatEquation, FlatFunction, FlatModel, SymbolicModel, SymEquation
 
@@ -144,23 +145,6 @@ def distinct_subexpressions(exprs) -> set:
     return seen
 
 
-def _relation(rel, a, b):
-    """``rel(a, b)``; where both sides share a variable, as ``rel(a - b, 0)``: sympy's Piecewise
-    recurses without end on some such conditions written side against side (e.g.
-    min(SOC - SOC_min, SOC_max - SOC), symbols of those names)."""
-    if a.free_symbols & b.free_symbols:
-        return rel(a - b, 0)
-    return rel(a, b)
-
-
-def piecewise_max(a, b):
-    return sp.Piecewise((a, _relation(sp.Gt, a, b)), (b, True))
-
-
-def piecewise_min(a, b):
-    return sp.Piecewise((a, _relation(sp.Lt, a, b)), (b, True))
-
-
 def piecewise_abs(a):
     return sp.Piecewise((a, sp.Ge(a, 0)), (-a, True))
 
@@ -225,6 +209,10 @@ class _Converter:
         #: the assert statements of the functions inlined, and where the one being run is
         self.function_asserts: list[function_asserts.FunctionAssert] = []
         self._inlining: list[function_asserts.InlineContext] = []
+
+    def constant_in_time(self, expr: sp.Expr) -> bool:
+        """Are all of ``expr``'s symbols parameters (or constants)?"""
+        return all((v := self.model.variable(s.name)) is not None and v.is_parameter for s in expr.free_symbols)
 
     def expr(self, e: ast.Expr, env: Mapping[str, sp.Expr] | None = None) -> sp.Expr:
         if isinstance(e, ast.Number):
@@ -344,6 +332,8 @@ class _Converter:
         args = [self.expr(a, env) for a in e.args]
         if name == "der":
             return self.derivative(args[0], e.span)
+        if name in ("min", "max") and len(args) == 2:
+            return (piecewise_min if name == "min" else piecewise_max)(args[0], args[1], self.constant_in_time)
         if name in _BUILTIN_CALLS:
             return _BUILTIN_CALLS[name](args)
         if name in _EVENT_CALLS:

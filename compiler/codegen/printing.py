@@ -56,6 +56,19 @@ class Printer(NumPyPrinter):
     def _print_Float(self, expr):
         return repr(float(expr))
 
+    def _print_Min(self, expr):
+        # (the bounds of a chain of min/max over parameters only, compiler.minmax)
+        return self._nested("np.minimum", expr.args)
+
+    def _print_Max(self, expr):
+        return self._nested("np.maximum", expr.args)
+
+    def _nested(self, fn: str, args) -> str:
+        text = self._print(args[-1])
+        for a in reversed(args[:-1]):
+            text = f"{fn}({self._print(a)}, {text})"
+        return text
+
     def _print_NoEvent(self, expr):
         # parenthesised: the marker is a function call in sympy's tree, so a sum inside it binds
         # tighter than the product around it (k*noEvent(a + b) is k*(a + b))
@@ -234,6 +247,12 @@ class ScalarPrinter(Printer):
                     "tanh": "math.tanh", "floor": "math.floor", "ceil": "math.ceil", "pi": "math.pi",
                     "e": "math.e", "nan": "math.nan", "inf": "math.inf"}.get(name, "np." + name)
         return super()._module_format(fqn, register)
+
+    def _print_Min(self, expr):
+        return f"min({', '.join(self._print(a) for a in expr.args)})"
+
+    def _print_Max(self, expr):
+        return f"max({', '.join(self._print(a) for a in expr.args)})"
 
     def _print_Piecewise(self, expr):
         pieces = list(expr.args)
