@@ -40,8 +40,9 @@ class Job:
     space: ParamSpace
     plan: list
     bar: object = None
-    #: called with (plan item, outcome) as each chunk completes, in plan order (rows written as
-    #: they complete survive a failure or an interrupt of the rest)
+    #: called with (plan item, outcome) as each chunk completes, in plan order (dask: as each task
+    #: completes, its chunks in plan order); rows written as they complete survive a failure or an
+    #: interrupt of the rest
     on_chunk: object = None
 
     def prepare_schedules(self) -> None:
@@ -206,13 +207,21 @@ def _run_tasks(job: Job, distributed, client, source: ModuleSource):
     index = {f.key: j for j, f in enumerate(futures)}
     outcomes = [None] * len(plan)
     done = 0
-    for fut in distributed.as_completed(futures):
-        g = groups[index[fut.key]]
-        for k, out in zip(g, fut.result()):
-            outcomes[k] = out
-            done += len(plan[k][0])
-        if job.bar is not None:
-            job.bar.update(done)
+    try:
+        for fut in distributed.as_completed(futures):
+            g = groups[index[fut.key]]
+            for k, out in zip(g, fut.result()):
+                outcomes[k] = out
+                done += len(plan[k][0])
+                if job.on_chunk is not None:      # (as each task completes: its chunks in plan order)
+                    job.on_chunk(plan[k], out)
+            if job.bar is not None:
+                job.bar.update(done)
+    except BaseException:
+        # an interrupt or a failure: the tasks not done stop (on a scheduler shared with others too);
+        # the rows handed to on_chunk so far are the caller's to keep
+        client.cancel(futures)
+        raise
     return outcomes, n_workers
 
 

@@ -61,7 +61,7 @@ def sweep(module, cycle="NEDC", params=(), driver=None, *, base_params=None, pro
     density, metrics: the metric columns to compute, None for all) and of :class:`Execution`
     (chunk, backend, scheduler, workers, processes, working_set, memory_budget); any other keyword
     goes to the module's simulate (e.g. method). ``on_chunk(item, outcome)``: called as each chunk
-    completes (the local backends), with the plan's ``(rows, schedule key)`` and ``(metrics,
+    completes (dask: as each task completes), with the plan's ``(rows, schedule key)`` and ``(metrics,
     errors, wall time)``.
     """
     check_module(module)

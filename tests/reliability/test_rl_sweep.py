@@ -122,3 +122,56 @@ def test_a_finished_sweep_leaves_no_partial_file(tmp_path, cli):
     assert rc == 0, err
     assert sorted(f.name for f in tmp_path.iterdir() if f.suffix == ".csv") == ["out.csv"]
     assert len((tmp_path / "out.csv").read_text().splitlines()) == 3
+
+
+@pytest.mark.slow
+def test_dask_rows_are_handed_on_as_tasks_complete_and_kept_on_an_interrupt(tmp_path):
+    """The dask backend calls on_chunk as each task completes (before: never, so `mdlc sweep
+    --backend dask --csv` kept nothing of an interrupted sweep); an interrupt in on_chunk stops
+    the sweep and cancels the tasks not done; the rows handed on equal the local backend's."""
+    distributed = pytest.importorskip("dask.distributed")
+    mod = load(write_model(tmp_path, "Car", CAR), "inverse")
+    options = dict(driver="smooth:a=2", dt=1.0, t_end=200, progress=False, chunk=8)
+    local = sweep(mod, "NEDC", ["m=900:1100:64"], **options)
+    seen: list = []
+
+    def keep_all(item, outcome):
+        seen.append((item[0], outcome[0]))
+
+    def interrupt_at_the_second(item, outcome):
+        keep_all(item, outcome)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  host="127.0.0.1") as cluster, distributed.Client(cluster) as client:
+        full = sweep(mod, "NEDC", ["m=900:1100:64"], backend="dask", scheduler=client, on_chunk=keep_all, **options)
+        assert sorted(int(r) for rows, _ in seen for r in rows) == list(range(64))
+        for rows, metrics in seen:
+            for name in ("fuel_l_per_100km", "distance_km", "tracking_rms_kmh"):
+                assert list(metrics[name]) == list(local[name][rows]) == list(full[name][rows])
+        seen.clear()
+        with pytest.raises(KeyboardInterrupt):
+            sweep(mod, "NEDC", ["m=900:1100:64"], backend="dask", scheduler=client,
+                  on_chunk=interrupt_at_the_second, **options)
+        assert len(seen) == 2 and all(list(m["fuel_l_per_100km"]) == list(local["fuel_l_per_100km"][rows])
+                                      for rows, m in seen)
+        assert _wait_for(lambda: not any(client.processing().values()), 30)
+
+
+@pytest.mark.slow
+def test_dask_rows_done_before_an_interrupt_are_kept(tmp_path):
+    pytest.importorskip("dask.distributed")
+    proc = _sweep_process(tmp_path, "--backend", "dask", "--workers", "2")
+    partial = tmp_path / "out.partial.csv"
+    try:
+        assert _wait_for(lambda: partial.exists() and len(partial.read_text().splitlines()) > 3, 240)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    rows = partial.read_text().splitlines()
+    assert f"rows kept in {partial}" in err and rows[0].startswith("m,fuel_l_per_100km,")
+    assert len(rows) > 3 and not (tmp_path / "out.csv").exists()
