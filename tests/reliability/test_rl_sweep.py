@@ -31,9 +31,13 @@ end Car;
 """
 
 
-def test_a_set_whose_run_turns_nan_is_infeasible_with_the_reason(tmp_path):
-    mod = load(write_model(tmp_path, "Car", CAR), "inverse")
-    res = sweep(mod, "NEDC", ["c=-1,1"], driver="smooth:a=2", dt=1.0, t_end=100, progress=False)
+@pytest.mark.parametrize("mode", ["inverse", "forward"])
+def test_a_set_whose_run_turns_nan_is_infeasible_with_the_reason(tmp_path, mode):
+    """Inverse and forward sweeps (issue 17: a forward sweep marked a NaN-fuel set feasible and
+    --feasible-only ranked it best)."""
+    mod = load(write_model(tmp_path, "Car", CAR), mode)
+    options = {"driver": "smooth:a=2"} if mode == "inverse" else {"method": "LSODA"}
+    res = sweep(mod, "NEDC", ["c=-1,1"], dt=1.0, t_end=100, progress=False, **options)
     assert list(res["feasible"]) == [0, 1]
     assert res.errors[0] == "output W_f is nan at t = 0 s" and 1 not in res.errors
     assert [r["c"] for r in res.top(2, feasible_only=True).rows()] == [1.0]
