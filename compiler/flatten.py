@@ -339,12 +339,13 @@ class Flattener:
             if modified is not None and el.component.final and (modified.value is not None or modified.children):
                 self.sink.add(f"'{name}' is declared final in '{el.owner.name}' and cannot be modified", modified.span)
                 modified = None
+            constraint = _constraint_modification(el, table)
             if modified is not None and modified.redeclared is not None:
-                inst = _redeclared(el, modified, _join(prefix, name), top_level, table)
+                inst = _redeclared(el, merge(modified, constraint), _join(prefix, name), top_level, table)
             else:
                 inst = _Instance(comp=el.component, owner=el.owner, name=_join(prefix, name),
-                                 mod=merge(modified, _declared_modification(el, table)), top_level=top_level,
-                                 table=table)
+                                 mod=merge(modified, merge(_declared_modification(el, table), constraint)),
+                                 top_level=top_level, table=table)
             self._component(replace(inst, classes=classes), stack + (rc.name,), contents)
         for item, owner in contents.equations:
             self._equation(item, owner, table, self.equations)
@@ -1334,6 +1335,19 @@ def _mod_tree_from(mod: ast.Modification, table: _NameTable, owner: ResolvedClas
     parts = mod.name.split(".")
     for part in reversed(parts):
         node = ModNode(None, mod.span, {part: node})
+    return node
+
+
+def _constraint_modification(el: Element, table: _NameTable) -> ModNode | None:
+    """The modifiers of a replaceable declaration's ``constrainedby C(k = 5)`` (None without):
+    they apply to the declaration and to any redeclaration of it, below the declaration's own and
+    the redeclaration's modifiers (Modelica 7.3.2)."""
+    prefixes = el.component.prefixes
+    if prefixes is None or not prefixes.constraint_modifications:
+        return None
+    node = ModNode(None, el.component.span)
+    for mod in prefixes.constraint_modifications:
+        node = merge(_mod_tree_from(mod, table, el.owner), node)
     return node
 
 

@@ -115,3 +115,41 @@ def test_redeclaring_a_function_is_refused_not_ignored(tmp_path):
     path.write_text(FUNCTIONS.replace("  Lib.M m;", "  Lib.M m(redeclare function h = Lib.g);"))
     assert (22, 30, "redeclaring the function 'h' is not supported (models, blocks, connectors, records and "
                     "types can be redeclared)") in messages(str(path), "Top")
+
+
+CONSTRAINED = """
+model Constrained
+  model Source "a decay towards k"
+    parameter Real k = 1;
+    parameter Real tau = 1;
+    Real y(start = 0, fixed = true);
+  equation
+    tau*der(y) = k - y;
+  end Source;
+  model FastSource
+    extends Source(tau = 0.25);
+  end FastSource;
+  model Holder
+    replaceable Source a constrainedby Source(k = 5);
+    replaceable Source b(k = 6) constrainedby Source(k = 5);
+  end Holder;
+  Holder plain "constraint k = 5 on a; b's own k = 6 over it";
+  Holder over(a(k = 7)) "an outer modifier over the constraint";
+  Holder swapped(redeclare FastSource a, redeclare FastSource b) "redeclared: the constraint's k = 5 stays";
+  Holder own(redeclare FastSource a(k = 9)) "the redeclaration's own k over the constraint";
+end Constrained;
+"""
+
+
+def test_constrainedby_modifiers_apply_to_the_declaration_and_to_its_redeclarations(tmp_path):
+    """Modelica 7.3.2: the modifiers of a constraining clause apply to the declaration and to
+    every redeclaration of it, below the declaration's own (dropped by a redeclaration) and the
+    redeclaration's; each trajectory against y = k (1 - exp(-t/tau))."""
+    path = tmp_path / "Constrained.mdl"
+    path.write_text(CONSTRAINED, encoding="utf-8")
+    res = simulate(str(path), t_end=2.0)
+    t = res.t
+    expected = {"plain.a.y": (5, 1), "plain.b.y": (6, 1), "over.a.y": (7, 1), "over.b.y": (6, 1),
+                "swapped.a.y": (5, 0.25), "swapped.b.y": (5, 0.25), "own.a.y": (9, 0.25)}
+    for name, (k, tau) in expected.items():
+        assert relative_error(res[name], k * (1 - np.exp(-t / tau))) < RTOL, name
