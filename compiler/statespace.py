@@ -243,16 +243,34 @@ def _solution(st: StructuredModel, io: Interface, watched=()) -> Solution:
     f = h = None
     if not any(isinstance(b, NewtonBlock) for b in st.blocks):
         # closed forms (only when every block is explicit), with the real conditions
+        targets = [der_symbol(n) for n in st.states] + [output_expr(n) for n in io.outputs + io.extra_outputs]
         sub: dict = {}
+        needed = _needed(st.blocks, known_vars, targets)
         for b in st.blocks:
-            if b.var in known_vars:
-                continue
-            sub[b.var] = b.expr.xreplace(sub)
+            if b.var in needed:
+                sub[b.var] = b.expr.xreplace(sub)
         f = tuple(sub.get(der_symbol(n), der_symbol(n)) for n in st.states)
         h = tuple(output_expr(n).xreplace(sub) for n in io.outputs + io.extra_outputs)
     return Solution(blocks=_with_events(st.blocks, events), events=events,
                     output_exprs=tuple(output_expr(n) for n in io.outputs + io.extra_outputs),
                     known_blocks=known_blocks, f=f, h=h)
+
+
+def _needed(blocks, known_vars, targets) -> set:
+    """The variables of the explicit ``blocks`` that the expressions ``targets`` depend on (through
+    other blocks): only their closed forms are built. A variable that nothing of f and h uses (a
+    component's margin, say) is left out: substituting everything into a condition such as
+    abs(I) >= 0 made sympy fold the nested Piecewise of the whole model."""
+    exprs = {b.var: b.expr for b in blocks if b.var not in known_vars}
+    needed: set = set()
+    stack = [s for t in targets for s in sp.sympify(t).free_symbols if s in exprs]
+    while stack:
+        sym = stack.pop()
+        if sym in needed:
+            continue
+        needed.add(sym)
+        stack.extend(s for s in exprs[sym].free_symbols if s in exprs and s not in needed)
+    return needed
 
 
 def _start_values(st: StructuredModel, io: Interface) -> StartValues:
