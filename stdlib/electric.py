@@ -5,7 +5,8 @@ A model takes part by its variables' names (as a fuel flow ``W_f`` makes a run r
 ``SOC`` (the battery's state of charge), ``P_chem`` (W, the power taken from the battery's chemical
 store) and ``P_bat`` (W, at its terminals); with ``P_traction``, ``P_losses`` and
 ``P_auxiliaries`` (W) the summary also shows the energy balance, the battery's energy against
-what it went to, and how closely the two agree (models/ElectricCar.mdl). Limits: a variable whose
+what it went to, and how closely the two agree (models/ElectricCar.mdl); a hybrid's ``P_fuel``
+(W, the engine's fuel power) is the balance's second source (models/HybridCar.mdl). Limits: a variable whose
 name ends in ``margin`` or ``margin_<x>`` (the library's machine and battery: the torque or the
 current left before the limit) is reported where it is negative, and the SOC where it leaves the
 parameters ``SOC_min``/``SOC_max``."""
@@ -13,10 +14,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from .runtime.feasibility import is_margin
+
 #: the variables that make a run an electric one
 ELECTRIC = ("SOC", "P_chem", "P_bat")
 #: where the battery's energy goes
 BALANCE = ("P_traction", "P_losses", "P_auxiliaries")
+#: a hybrid's second source of energy: the engine's fuel power
+FUEL = "P_fuel"
+#: what a balance's residual is relative to
+SOURCES_WORD = {False: "battery's", True: "sources'"}
 J_PER_KWH = 3.6e6
 J_PER_WH = 3.6e3
 
@@ -31,13 +38,21 @@ def energy(result, name: str) -> float:
     return float(np.trapezoid(np.asarray(result[name], dtype=float), np.asarray(result.t, dtype=float)))
 
 
-def balance(result) -> dict:
-    """The battery's chemical energy and what it went to (J), and the residual relative to the
-    battery's energy."""
-    out = {n: energy(result, n) for n in ("P_chem", *BALANCE)}
-    chem = out["P_chem"]
-    out["residual"] = (chem - sum(out[n] for n in BALANCE)) / abs(chem) if chem else float("nan")
+def balance(result, fuel: bool = False) -> dict:
+    """The battery's chemical energy (and with ``fuel`` the engine's fuel energy, ``P_fuel``) and
+    what they went to (J), and the residual relative to the sources' energy (the battery's
+    counted by its size: a hybrid's may be near 0 or negative over a run)."""
+    sources = ("P_chem", FUEL) if fuel else ("P_chem",)
+    out = {n: energy(result, n) for n in (*sources, *BALANCE)}
+    supplied = sum(out[n] for n in sources)
+    scale = sum(abs(out[n]) for n in sources)
+    out["residual"] = (supplied - sum(out[n] for n in BALANCE)) / scale if scale else float("nan")
     return out
+
+
+def is_hybrid(module) -> bool:
+    """An electric model with an engine's fuel power ``P_fuel``."""
+    return is_electric(module) and FUEL in getattr(module, "UNITS", {})
 
 
 def summary_rows(module, result, distance_m: float) -> dict:
@@ -50,27 +65,24 @@ def summary_rows(module, result, distance_m: float) -> dict:
         rows["electricity"] = f"{chem * per:.3f} kWh/100 km from the battery ({terminal * per:.3f} at its terminals)"
     rows["SOC"] = f"{soc[0]:.4f} -> {soc[-1]:.4f} (lowest {soc.min():.4f})"
     if all(n in getattr(module, "UNITS", {}) for n in BALANCE):
-        b = balance(result)
-        rows["energy balance"] = (f"battery {b['P_chem'] / J_PER_WH:.1f} Wh = traction {b['P_traction'] / J_PER_WH:.1f}"
-                                  f" + losses {b['P_losses'] / J_PER_WH:.1f} + auxiliaries "
-                                  f"{b['P_auxiliaries'] / J_PER_WH:.1f} Wh (residual {b['residual']:.1e} of the "
-                                  "battery's)")
+        hybrid = is_hybrid(module)
+        b = balance(result, fuel=hybrid)
+        fuel = f" + fuel {b[FUEL] / J_PER_WH:.1f}" if hybrid else ""
+        rows["energy balance"] = (f"battery {b['P_chem'] / J_PER_WH:.1f}{fuel} Wh = traction "
+                                  f"{b['P_traction'] / J_PER_WH:.1f} + losses {b['P_losses'] / J_PER_WH:.1f} + "
+                                  f"auxiliaries {b['P_auxiliaries'] / J_PER_WH:.1f} Wh (residual {b['residual']:.1e} "
+                                  f"of the {SOURCES_WORD[hybrid]} energy)")
     rows["limits"] = limits(module, result)
     return rows
 
 
-def _is_margin(name: str) -> bool:
-    last = name.rsplit(".", 1)[-1]
-    return last == "margin" or last.startswith("margin_")
-
-
 def limits(module, result) -> str:
     """Where the run goes beyond a limit, in words: each margin below 0 (its lowest value and the
-    time beyond it), the SOC outside [SOC_min, SOC_max]."""
+    time beyond it; an inverse run counts those points infeasible), the SOC outside [SOC_min, SOC_max]."""
     t = np.asarray(result.t, dtype=float)
     dt = np.gradient(t) if t.size > 1 else np.zeros_like(t)
     found = []
-    for name in sorted(n for n in getattr(module, "UNITS", {}) if _is_margin(n)):
+    for name in sorted(n for n in getattr(module, "UNITS", {}) if is_margin(n)):
         m = np.asarray(result[name], dtype=float)
         if np.any(m < 0):
             found.append(f"{name} below 0 for {float(np.sum(dt[m < 0])):.1f} s (lowest {m.min():.4g} "

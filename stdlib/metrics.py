@@ -212,8 +212,13 @@ class Stretch:
     worst: float  # the largest (above max) or smallest (below min) value in the stretch
 
     limit: float | None = None
+    #: what the limit is, in the model's words (a component's margin variable: its description)
+    why: str = ""
 
     def describe(self) -> str:
+        if self.why:
+            return (f"{self.input} below 0 from {self.t_start:.2f} s to {self.t_end:.2f} s "
+                    f"(worst {self.worst:.4g}): {self.why}")
         limit = f" {self.limit:g}" if self.limit is not None else ""
         if self.kind.startswith("held"):
             why = "a brake would be needed" if self.kind == "held at min" else "the vehicle cannot follow"

@@ -18,7 +18,7 @@ cycle's prescribed gear schedule, or a shift strategy's schedule where the cycle
 from __future__ import annotations
 
 import time as _time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from functools import lru_cache
 
 import numpy as np
@@ -26,9 +26,10 @@ import numpy as np
 from . import electric
 from .cycles import Cycle, CycleError, load_cycle
 from .drivers import LowpassDriver, PIDDriver, SmoothDriver, parse_driver
-from .metrics import FUEL_DENSITY, IDLE_FLOW, FuelModel, Summary, summarize
+from .metrics import FUEL_DENSITY, IDLE_FLOW, FuelModel, Stretch, Summary, summarize
 from .oncycle import MAX_POINTS, prepared, time_grid  # noqa: F401  (MAX_POINTS: part of this module's names)
 from .runtime import Result, simulate_forward
+from .runtime.feasibility import margin_names
 from .shifting import DEFAULT_RATIOS, ShiftStrategy
 from .tuning import derived_driver
 
@@ -153,12 +154,13 @@ def reference(module, cycle: Cycle, t: np.ndarray, driver, on=None) -> dict:
 class CycleSettings:
     """How a run covers its cycle: the grid step ``dt`` (s) up to ``t_end`` (None: the cycle's
     end), the gear (``"auto"``: the cycle's schedule where it has one, else the shift strategy's;
-    ``"shift"``: the strategy's), and how fuel is counted: the idle flow (kg/s) and the density (kg/l)."""
+    ``"shift"``: the strategy's), and how fuel is counted: the idle flow (kg/s; None: 0 for a
+    hybrid, whose engine stops, else :data:`.metrics.IDLE_FLOW`) and the density (kg/l)."""
 
     dt: float = 0.1
     t_end: float | None = None
     gear: str = "auto"
-    idle_flow: float = IDLE_FLOW
+    idle_flow: float | None = None
     density: float = FUEL_DENSITY
 
     @classmethod
@@ -204,13 +206,31 @@ def run_cycle(module, cycle, driver=None, p=None, w: dict | None = None, Y: dict
     wall = _time.perf_counter() - started
     result.cycle = on.measures.vc.copy()
     desc = spec if isinstance(spec, str) else repr(spec)
+    margins = margin_names(module) if module.MODE == "inverse" else ()
     summary = summarize(result, on.measures, speed=speed_output(module), fuel_flow=fuel_output(module),
-                        input_limits={**module.INPUT_LIMITS, **getattr(module, "STATE_LIMITS", {})},
-                        fuel=FuelModel(settings.idle_flow, settings.density), driver=desc)
+                        input_limits={**module.INPUT_LIMITS, **getattr(module, "STATE_LIMITS", {}),
+                                      **{n: (0.0, None) for n in margins}},
+                        fuel=FuelModel(idle_flow_of(module, settings), settings.density), driver=desc)
+    summary.stretches = [_explained(module, s) if s.input in margins else s for s in summary.stretches]
     summary.wall_time = wall
     if electric.is_electric(module):
         summary.extra.update(electric.summary_rows(module, result, summary.distance_m))
     return CycleRun(result, summary, cyc, desc, known)
+
+
+def _explained(module, stretch: Stretch) -> Stretch:
+    """A stretch where a component's margin variable is below 0, with the variable's description:
+    what the limit is (the inverse run counts its points infeasible)."""
+    why = getattr(module, "DESCRIPTIONS", {}).get(stretch.input, "") or "a component's limit"
+    return replace(stretch, why=why)
+
+
+def idle_flow_of(module, settings: CycleSettings) -> float:
+    """The idle flow a run counts fuel with: the settings', else 0 for a hybrid (an electric model
+    with a fuel flow: its engine stops), else :data:`.metrics.IDLE_FLOW`."""
+    if settings.idle_flow is not None:
+        return settings.idle_flow
+    return 0.0 if electric.is_electric(module) else IDLE_FLOW
 
 
 def forward_driver(module, cycle: Cycle, spec, p=None, known=None):

@@ -18,6 +18,11 @@ EXIT_INTERRUPTED = 130                   # 128 + SIGINT, as a shell reports it
 EXIT_SIGPIPE = 141                       # 128 + SIGPIPE: the reader of the output went away
 G_PER_S = 1e-3                           # --idle-flow is in g/s, the runs take kg/s
 
+
+def idle_flow_kg(args):
+    """--idle-flow in kg/s (None: the run's default, see CycleSettings)."""
+    return None if args.idle_flow is None else args.idle_flow * G_PER_S
+
 #: scipy's solve_ivp methods (either run takes them: forward runs the model, inverse runs stable
 #: zero dynamics)
 SCIPY_METHODS = ("LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF")
@@ -129,7 +134,8 @@ def add_grid(p: argparse.ArgumentParser) -> None:
 
 
 def add_fuel(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--idle-flow", type=nonnegative, default=0.15, help="idle fuel flow in g/s (default 0.15)")
+    p.add_argument("--idle-flow", type=nonnegative, default=None,
+                   help="idle fuel flow in g/s (default 0.15; a hybrid's: 0, its engine stops)")
     p.add_argument("--fuel-density", type=positive, default=0.745, help="fuel density in kg/l (default 0.745)")
 
 

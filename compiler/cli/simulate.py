@@ -20,7 +20,7 @@ from mdlsim.stdlib.simulation import AUTO_DRIVER, MAX_POINTS, CycleRun, first_no
 
 from ..pipeline import load
 from . import signals
-from .common import (EXIT_INFEASIBLE, EXIT_OK, G_PER_S, UsageError, add_cycle, add_fuel, add_grid, add_interface,
+from .common import (EXIT_INFEASIBLE, EXIT_OK, UsageError, idle_flow_kg, add_cycle, add_fuel, add_grid, add_interface,
                      add_solver, assignments, compile_options, cycle_of, describe, solver_of, solver_options)
 
 DESCRIPTION = """\
@@ -238,7 +238,7 @@ def _cycle_run(module, mode: str, args: argparse.Namespace, params: dict, driver
         if mode == "inverse" and args.method:
             extra["method"] = args.method
         cycle_run = run_cycle(module, cycle, driver, p=params, dt=args.dt, t_end=args.t_end, gear=args.gear,
-                              idle_flow=args.idle_flow * G_PER_S, density=args.fuel_density, **extra)
+                              idle_flow=idle_flow_kg(args), density=args.fuel_density, **extra)
         bar.update(end)
     return cycle_run
 

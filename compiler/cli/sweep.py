@@ -17,7 +17,7 @@ from pathlib import Path
 from mdlsim.stdlib.sweep import METRICS, ParamSpace, SweepError, sweep
 
 from ..pipeline import load
-from .common import (EXIT_OK, G_PER_S, UsageError, add_cycle, add_fuel, add_grid, add_interface, assignments,
+from .common import (EXIT_OK, UsageError, idle_flow_kg, add_cycle, add_fuel, add_grid, add_interface, assignments,
                      add_solver, compile_options, cycle_of, describe, solver_of, solver_options)
 
 DESCRIPTION = ("Simulate a model over a drive cycle for every combination of the --param values (their "
@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = sweep(module, cycle, space, driver=args.driver, dt=args.dt, chunk=args.chunk,
                        backend=args.backend, scheduler=args.scheduler, progress=True, t_end=args.t_end,
-                       gear=args.gear, schedule=args.schedule, idle_flow=args.idle_flow * G_PER_S,
+                       gear=args.gear, schedule=args.schedule, idle_flow=idle_flow_kg(args),
                        density=args.fuel_density, workers=args.workers, processes=args.processes,
                        on_chunk=partial, **solver_options(args, args.mode))
     except SweepError as err:

@@ -27,11 +27,12 @@ from typing import NamedTuple
 import numpy as np
 
 #: the reason codes of :attr:`Feasibility.reason` (0: feasible) and what each means
-FEASIBLE, PSI_UNSOLVABLE, BETA_SINGULAR, BEYOND_LIMITS, NO_STEP = 0, 1, 2, 3, 4
+FEASIBLE, PSI_UNSOLVABLE, BETA_SINGULAR, BEYOND_LIMITS, NO_STEP, BEYOND_COMPONENT = 0, 1, 2, 3, 4, 5
 REASONS = {PSI_UNSOLVABLE: "psi^-1 has no solution (the prescribed outputs cannot be produced)",
            BETA_SINGULAR: "the decoupling matrix beta is singular (the inputs have no effect on the outputs)",
            BEYOND_LIMITS: "an input leaves its limits",
-           NO_STEP: "the step of the zero dynamics has no solution (its Newton iteration does not converge)"}
+           NO_STEP: "the step of the zero dynamics has no solution (its Newton iteration does not converge)",
+           BEYOND_COMPONENT: "a component's limit is exceeded (one of its margin variables is below 0)"}
 #: how far beyond a limit is still rounding, relative to the larger of |limit| and the signal's size
 LIMIT_RTOL = 1e-9
 
@@ -91,6 +92,42 @@ def assess(module, x: np.ndarray, u: np.ndarray, held: np.ndarray | None = None)
     reason[limits] = BEYOND_LIMITS
     if held is not None:
         reason = np.where(held != FEASIBLE, held, reason).astype(np.int8)
+    return Feasibility(mask=reason == FEASIBLE, reason=reason)
+
+
+def is_margin(name: str) -> bool:
+    """A component's limit: a variable named ``margin`` or ``margin_<x>`` (its last part), what is
+    left before the limit, negative beyond it (the library's machines, engines and batteries)."""
+    last = name.rsplit(".", 1)[-1]
+    return last == "margin" or last.startswith("margin_")
+
+
+def margin_names(module) -> tuple[str, ...]:
+    """The model's margin variables (:func:`is_margin`)."""
+    return tuple(n for n in getattr(module, "VARIABLES", ()) if is_margin(n))
+
+
+def beyond_components(module, result) -> np.ndarray | None:
+    """Per point, True where a margin variable of the run ``result`` is below 0 by more than
+    rounding (None: the model has none)."""
+    names = margin_names(module)
+    if not names:
+        return None
+    out = np.zeros(np.shape(result.t) if result.x.ndim < 3 else result.x.shape[1:], dtype=bool)
+    for name in names:
+        m = np.asarray(result[name], dtype=float)
+        with np.errstate(invalid="ignore"):
+            out |= m < -limit_tolerance(m, 0.0)[..., None]
+    return out
+
+
+def with_components(feasible: Feasibility, beyond: np.ndarray | None) -> Feasibility:
+    """``feasible`` with the points ``beyond`` a component's limit infeasible (where they were
+    feasible; the states and inputs there are what the prescribed outputs need, as for an input
+    beyond its limits)."""
+    if beyond is None or not beyond.any():
+        return feasible
+    reason = np.where(beyond & (feasible.reason == FEASIBLE), BEYOND_COMPONENT, feasible.reason).astype(np.int8)
     return Feasibility(mask=reason == FEASIBLE, reason=reason)
 
 

@@ -12,6 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..common import SimulationError
+from . import feasibility
 from .calls import align_batch, batch_size, check_grid, known_values, one_set, outputs_tuple
 from .newton import PointwiseGuess
 from .result import LazyVariables, Result
@@ -133,4 +134,8 @@ def inverse_result(problem: InverseProblem, trajectories: tuple, stats: dict, fe
                     units=dict(getattr(module, "UNITS", {})))
     result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, u, W, P, None, guess))
     result.aliases, result.variables = module._aliases(P), tuple(getattr(module, "VARIABLES", ()))
+    if feasible is not None:
+        # the components' limits are enforced: a point beyond one is infeasible
+        enforced = feasibility.with_components(feasible, feasibility.beyond_components(module, result))
+        result.feasible, result.infeasible_reason = enforced.mask, enforced.reason
     return result

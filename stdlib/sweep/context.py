@@ -18,8 +18,8 @@ from ..cycles import Cycle, as_signal
 from ..metrics import _weights, tolerance_band
 from ..runtime import import_text
 from ..simulation import (AUTO_DRIVER, DEFAULT_FORWARD_DRIVER, DEFAULT_INVERSE_DRIVER, CycleSettings, PIDDriver,
-                          _driver, forward_driver, as_cycle, fuel_output, known_inputs, reference, speed_output,
-                          time_grid)
+                          _driver, forward_driver, as_cycle, fuel_output, idle_flow_of, known_inputs, reference,
+                          speed_output, time_grid)
 from .space import ParamSpace, SweepError
 
 #: the parameters the shift strategy reads (known_inputs' ratios and wheel radius)
@@ -96,7 +96,8 @@ def prepare(module, cycle, driver, space: ParamSpace | None, settings: SweepSett
                    known=known, schedule_keys=keys, schedules={}, base=base, speed=speed_output(module),
                    fuel=fuel_output(module),
                    input_limits={**module.INPUT_LIMITS, **getattr(module, "STATE_LIMITS", {})},
-                   inputs=tuple(module.INPUTS), idle_flow=float(settings.idle_flow), density=float(settings.density),
+                   inputs=tuple(module.INPUTS), idle_flow=float(idle_flow_of(module, settings)),
+                   density=float(settings.density),
                    vc=np.interp(t, tk, vk), weights=_weights(t), band=tolerance_band(t, cyc), options=dict(options))
 
 
