@@ -117,9 +117,15 @@ def machine_losses(veh: dict, w: np.ndarray, tau: np.ndarray) -> np.ndarray:
     (interpolated linearly between the table's nodes, where FASTSim holds the lower node's value),
     P (1/eta - 1); generating, FASTSim takes the table's first value at every power (its history's
     efficiency is that value on every regenerative step), -P (1 - eta_0)."""
-    frac, eff = machine_efficiency(veh)
+    return em_losses(_bev(veh)["em"], w, tau)
+
+
+def em_losses(em: dict, w: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """:func:`machine_losses` of FASTSim's electric machine ``em`` (its part of a vehicle file)."""
+    interp = em["eff_interp_achieved"]["data"]
+    frac, eff = np.asarray(interp["grid"][0], dtype=float), np.asarray(interp["values"], dtype=float)
     p_mech = np.asarray(w, dtype=float) * np.asarray(tau, dtype=float)
-    eta = np.interp(np.abs(p_mech) / float(_bev(veh)["em"]["pwr_out_max_watts"]), frac, eff)
+    eta = np.interp(np.abs(p_mech) / float(em["pwr_out_max_watts"]), frac, eff)
     return np.where(p_mech >= 0, p_mech * (1.0 / eta - 1.0), -p_mech * (1.0 - eff[0]))
 
 
@@ -136,21 +142,30 @@ def write_tables(veh: dict, folder: str | Path) -> list[Path]:
     w, tau = map_nodes(params)
     losses = machine_losses(veh, w[:, None], tau[None, :]) + 0.0      # no negative zeros in the file
     head = f"# {veh.get('name', '')}: from FASTSim's vehicle file by mdlsim.stdlib.fastsim_vehicle"
-    machine = folder / MACHINE_TABLE
-    with open(machine, "w", newline="", encoding="utf-8") as f:
+    machine = write_loss_map(folder / MACHINE_TABLE, head, w, tau, losses)
+    return [machine, write_flat_ocv(folder / OCV_TABLE, head, LEAF_NOMINAL_VOLTAGE)]
+
+
+def write_loss_map(path: Path, head: str, w: np.ndarray, tau: np.ndarray, losses: np.ndarray) -> Path:
+    """A machine's loss map as the CSV file of a ``table2D`` (speeds in rows, torques in columns)."""
+    with open(path, "w", newline="", encoding="utf-8") as f:
         out = csv.writer(f, lineterminator="\n")
         f.write(head + "; machine loss power [W] over speed [rad/s] (rows) and torque [N.m] (columns)\n")
         out.writerow(["w\\tau"] + [f"{x:.10g}" for x in tau])
         for wk, row in zip(w, losses):
             out.writerow([f"{wk:.10g}"] + [f"{x:.10g}" for x in row])
-    ocv = folder / OCV_TABLE
-    with open(ocv, "w", newline="", encoding="utf-8") as f:
+    return path
+
+
+def write_flat_ocv(path: Path, head: str, voltage: float) -> Path:
+    """A flat open-circuit voltage over SOC as the CSV file of a ``table1D``."""
+    with open(path, "w", newline="", encoding="utf-8") as f:
         f.write(head + "; open-circuit voltage [V] over SOC: FASTSim's battery has no voltage, "
                        "flat at the nominal voltage\n")
         f.write("SOC,V_oc\n")
         for s in (0.0, 0.25, 0.5, 0.75, 1.0):
-            f.write(f"{s:g},{LEAF_NOMINAL_VOLTAGE:g}\n")
-    return [machine, ocv]
+            f.write(f"{s:g},{voltage:g}\n")
+    return path
 
 
 def main(argv=None) -> int:

@@ -22,8 +22,8 @@ def _rel(p: Path) -> str:
     return str(p.relative_to(LIBRARY.parents[1]))
 
 
-#: checking the electric car runs its whole analysis, 15-20 s: a slow test
-SLOW_TO_CHECK = ("ElectricCar.mdl",)
+#: checking the electric car runs its whole analysis, 15-20 s, the hybrid car 1-2 minutes: slow tests
+SLOW_TO_CHECK = ("ElectricCar.mdl", "HybridCar.mdl")
 
 
 @pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p.name in SLOW_TO_CHECK else p
@@ -48,6 +48,7 @@ def test_the_library_has_the_expected_classes():
         "Powertrain.Engine.MeanValueEngine", "Powertrain.Engine.MapEngine",
         "Powertrain.Electric.ElectricMachine", "Powertrain.Electric.Battery", "Powertrain.Electric.ReductionGear",
         "Powertrain.Electric.RegenerativeBrake", "Powertrain.Electric.AuxiliaryLoad",
+        "Powertrain.Hybrid.FuelConverter", "Powertrain.Hybrid.EngineCoupling", "Powertrain.Hybrid.EnergyManagement",
         "Powertrain.Diesel.IntakeManifold", "Powertrain.Diesel.ExhaustManifold", "Powertrain.Diesel.Cylinders",
         "Powertrain.Diesel.EGRValve", "Powertrain.Diesel.Turbine", "Powertrain.Diesel.Compressor",
         "Powertrain.Diesel.TurboShaft", "Powertrain.Functions.throttleFlow", "Powertrain.SI",
