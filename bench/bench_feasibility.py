@@ -1,18 +1,20 @@
-"""Which shipped vehicle follows which shipped cycle (issue 19): the inverse run of every vehicle
-model on every shipped cycle, the feasible fraction of the grid (the inverse has a solution and no
-input or state is beyond its min/max), the infeasible stretches (limits) and the infeasible points
-(the run's own mask: no solution there, or an input beyond its limits), or why the run stops.
+"""Which shipped vehicle follows which shipped cycle (issue 19): the inverse run of every shipped
+vehicle model (every model of models/ with a speed output v) on every shipped cycle, the feasible
+fraction of the grid (the inverse has a solution, no input or state is beyond its min/max, and
+no component's margin variable is below 0), the infeasible stretches (limits) and the infeasible
+points (the run's own mask), or why the run stops.
 
-    python bench/bench_feasibility.py [--out bench/results/feasibility.md]
+    python bench/bench_feasibility.py [--json FILE] [--before FILE] [--driver SPEC] [--out bench/results/feasibility.md]
 
-The vehicles: the thesis' basic powertrain (no brake, as the thesis' tables need it), the same
-vehicle with a friction brake and a drive/brake pedal split (BasicPowertrainBraked), and the
-flexible powertrain (no brake). Driver ``smooth:a=2``, 0.1-s grid, each cycle's gear schedule or
-the shift strategy.
+``--json``: the fractions as JSON; ``--before``: such a file of an earlier state of the project
+(its column "before"). Driver ``smooth:a=2`` (``--driver``), 0.1-s grid, each cycle's gear schedule or the shift
+strategy; the electric and hybrid cars from their models' start SOC.
 """
 from __future__ import annotations
 
 import argparse
+import json
+import re
 import sys
 from pathlib import Path
 
@@ -24,13 +26,24 @@ from mdlsim.stdlib.metrics import limit_tolerance
 from mdlsim.stdlib.simulation import run_cycle
 
 ROOT = Path(__file__).resolve().parents[1]
-VEHICLES = ("BasicPowertrain", "BasicPowertrainBraked", "FlexPowertrain")
 DRIVER = "smooth:a=2"
+#: a model that drives a cycle: its speed output
+SPEED_OUTPUT = re.compile(r"^\s*output\s+Real\s+v\b", re.MULTILINE)
+
+
+def vehicles(root: Path = ROOT) -> list[str]:
+    """The shipped vehicle models: those of models/ with an output v and an inverse annotation."""
+    out = []
+    for path in sorted((root / "models").glob("*.mdl")):
+        text = path.read_text(encoding="utf-8")
+        if SPEED_OUTPUT.search(text) and "inverse(" in text:
+            out.append(path.stem)
+    return out
 
 
 def feasible_fraction(module, result) -> float:
     """The fraction of grid samples where the inverse has a solution and every limited input and
-    state is within its limits."""
+    state is within its limits (the run's mask: also the components' margins)."""
     limits = {**module.INPUT_LIMITS, **getattr(module, "STATE_LIMITS", {})}
     ok = np.ones(result.t.size, dtype=bool)
     if getattr(result, "feasible", None) is not None:
@@ -47,37 +60,74 @@ def feasible_fraction(module, result) -> float:
     return float(ok.mean())
 
 
-def one(module, cycle: str) -> tuple[str, str]:
-    """(feasible fraction, stretches and points without a solution) of one run, or ("stops", the
-    reason)."""
+def one(module, cycle: str, driver: str = DRIVER) -> tuple[float | None, str]:
+    """(feasible fraction, stretches and points without a solution) of one run, or (None, why
+    the run stops)."""
     try:
-        run = run_cycle(module, cycle, DRIVER)
+        run = run_cycle(module, cycle, driver)
     except Exception as exc:  # the runtime's own located message is the finding
-        return "stops", str(exc).splitlines()[0]
+        return None, "stops: " + str(exc).splitlines()[0]
     st = run.summary.stretches
     kinds = sorted({f"{s.input} {s.kind}" for s in st})
     listed = f"{len(st)}" + (f" ({', '.join(kinds)})" if kinds else "")
     feasible = getattr(run.result, "feasible", None)
     if feasible is not None and not np.all(feasible):
         listed += f"; {int(np.sum(~np.asarray(feasible, dtype=bool)))} infeasible points"
-    return f"{100 * feasible_fraction(module, run.result):.1f} %", listed
+    return feasible_fraction(module, run.result), listed
+
+
+def measure(names, driver: str = DRIVER) -> dict:
+    out: dict = {}
+    for name in names:
+        try:
+            module = load(ROOT / "models" / f"{name}.mdl", "inverse")
+        except Exception as exc:
+            out[name] = {c: (None, "does not compile: " + str(exc).splitlines()[0]) for c in CYCLE_NAMES}
+            continue
+        out[name] = {}
+        for cycle in CYCLE_NAMES:
+            out[name][cycle] = one(module, cycle, driver)
+            print(name, cycle, out[name][cycle], file=sys.stderr, flush=True)
+    return out
+
+
+def _pct(frac) -> str:
+    return "stops" if frac is None else f"{100 * frac:.1f} %"
+
+
+def markdown(res: dict, before: dict | None) -> str:
+    head = "| vehicle | cycle | " + ("feasible before | " if before is not None else "") + \
+        "feasible | infeasible stretches (or why the run stops) |"
+    lines = [head, "|---|---|" + ("---:|" if before is not None else "") + "---:|---|"]
+    for name, rows in res.items():
+        for cycle, (frac, what) in rows.items():
+            cells = [name, cycle]
+            if before is not None:
+                old = before.get(name, {}).get(cycle)
+                cells.append("(not shipped)" if old is None else _pct(old[0]))
+            cells += [_pct(frac), what]
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--json", type=Path, default=None, help="write the fractions as JSON")
+    ap.add_argument("--before", type=Path, default=None, help="JSON of an earlier state: the 'before' column")
+    ap.add_argument("--vehicles", default="", help="comma-separated model names (default: every shipped vehicle)")
+    ap.add_argument("--driver", default=DRIVER, help=f"the inverse runs' driver (default {DRIVER})")
     args = ap.parse_args(argv)
-    lines = ["| vehicle | cycle | feasible | infeasible stretches (or why the run stops) |", "|---|---|---|---|"]
-    for name in VEHICLES:
-        module = load(ROOT / "models" / f"{name}.mdl", "inverse")
-        for cycle in CYCLE_NAMES:
-            frac, what = one(module, cycle)
-            lines.append(f"| {name} | {cycle} | {frac} | {what} |")
-            print(lines[-1], flush=True)
-    text = "\n".join(lines) + "\n"
+    res = measure([v for v in args.vehicles.split(",") if v] or vehicles(), args.driver)
+    if args.json:
+        args.json.write_text(json.dumps(res, indent=1) + "\n", encoding="utf-8")
+    before = json.loads(args.before.read_text(encoding="utf-8")) if args.before else None
+    text = markdown(res, before)
+    print(text)
     if args.out:
-        args.out.write_text(f"# Feasibility of the shipped vehicles on the shipped cycles\n\n"
-                            f"`python bench/bench_feasibility.py --out {args.out}`\n\n{text}")
+        cmd = " ".join(["python bench/bench_feasibility.py", *(argv if argv is not None else sys.argv[1:])])
+        args.out.write_text(f"# Feasibility of the shipped vehicles on the shipped cycles\n\n`{cmd}`\n\n{text}",
+                            encoding="utf-8")
     return 0
 
 
