@@ -22,7 +22,8 @@ from .emit import BlockEmitter, needed_blocks
 from .hybrid import hybrid_functions
 from .layout import wrap_module
 from .module import (Context, Origin, algebraic_symbols, aliases_function, argument_locals, context, function, header,
-                     module_tail, names_for, noevent_time_crossings, parameters_of, preamble)
+                     module_tail, names_for, noevent_time_crossings, noevent_time_instants, parameters_of,
+                     preamble)
 from .names import comment_text
 from .printing import CompiledPrinter, Printer, ScalarPrinter, cse_lines, without_tables
 
@@ -177,13 +178,18 @@ def _tracked_function(ctx: Context, spr) -> list[str]:
     """``TRACKED`` (how many) and ``_tracked_s``: the zero-crossing functions of the relations
     under noEvent that depend on time itself, which the scipy runtime integrates along with the
     states for its step control (none: no function)."""
-    tracked = noevent_time_crossings(ctx.ss)
-    lines = [f"TRACKED = {len(tracked)}", ""]
-    if not tracked:
-        return lines
-    return lines + model_function("_tracked_s(t, x, u, w, P, guess=None)",
-                                  "The zero-crossing functions of the noEvent relations on time (TRACKED).",
-                                  ctx, spr, list(tracked), frozen=False, scalar=True)
+    tracked, instants = noevent_time_crossings(ctx.ss), noevent_time_instants(ctx.ss)
+    lines = [f"TRACKED = {len(tracked)}", f"NOEVENT_INSTANTS = {len(instants)}", ""]
+    if tracked:
+        lines += model_function("_tracked_s(t, x, u, w, P, guess=None)",
+                                "The zero-crossing functions of the noEvent relations on time (TRACKED).",
+                                ctx, spr, list(tracked), frozen=False, scalar=True)
+    if instants:
+        lines += model_function("_noevent_instants_s(t, x, u, w, P, guess=None)",
+                                "The times at which the noEvent relations on time alone switch "
+                                "(NOEVENT_INSTANTS): a run's segments end there.",
+                                ctx, spr, list(instants), frozen=False, scalar=True)
+    return lines
 
 
 def _compiled_functions(ctx: Context, entries: Callable[[], dict]) -> list[str]:

@@ -12,7 +12,7 @@ import sympy as sp
 from ..algebra import Assignment, NewtonBlock
 from ..ir import InitialSystem
 from ..statespace import StateSpace
-from ..symbolic import TIME, NoEvent
+from ..symbolic import TIME, NoEvent, var_symbol
 from .emit import BlockEmitter
 from .layout import constant, identifiers
 from .names import COMMENT_CHARS, Names, comment_text, py_literal
@@ -274,23 +274,50 @@ def time_dependent_events(ss: StateSpace) -> tuple[bool, ...]:
     return tuple(_depends_on_time(e.crossing, closed, implicit) for e in ss.events)
 
 
-def noevent_time_crossings(ss: StateSpace) -> tuple[sp.Expr, ...]:
+def _noevent_crossings(ss: StateSpace) -> list[sp.Expr]:
     """The zero-crossing functions of the relations under ``noEvent`` (which switch without an
-    event) that depend on time itself as ``time_dependent_events`` says: the forward runtime
-    integrates them along with the states too, so that no step jumps over a pair of their
-    crossings unseen (``der(x) = noEvent(if sin(2*pi*time) > 0 then 2 else 0)`` lost whole
-    half-periods: the right-hand side is 0 at every stage of a step that spans a pulse)."""
+    event), once each."""
     found: list = []
     for b in ss.blocks:
         exprs = [b.expr] if isinstance(b, Assignment) else list(b.residuals) + [a.expr for a in b.inner]
         for e in exprs:
             if e.has(NoEvent):
                 _hidden_relations(e, found, False)
-    if not found:
+    return list(dict.fromkeys((r.lhs - r.rhs).replace(NoEvent, lambda a: a) for r in found))
+
+
+def noevent_time_crossings(ss: StateSpace) -> tuple[sp.Expr, ...]:
+    """The zero-crossing functions of the relations under ``noEvent`` that depend on time itself
+    as ``time_dependent_events`` says: the forward runtime integrates them along with the states
+    too, so that no step jumps over a pair of their crossings unseen (``der(x) = noEvent(if
+    sin(2*pi*time) > 0 then 2 else 0)`` lost whole half-periods: the right-hand side is 0 at every
+    stage of a step that spans a pulse)."""
+    crossings = _noevent_crossings(ss)
+    if not crossings:
         return ()
     closed, implicit = _time_closure(ss)
-    crossings = [(r.lhs - r.rhs).replace(NoEvent, lambda a: a) for r in found]
-    return tuple(g for g in dict.fromkeys(crossings) if _depends_on_time(g, closed, implicit))
+    return tuple(g for g in crossings if _depends_on_time(g, closed, implicit))
+
+
+def noevent_time_instants(ss: StateSpace) -> tuple[sp.Expr, ...]:
+    """The instants -b/a at which a relation under ``noEvent`` on time alone, a*time + b with
+    parameters a and b, switches: the forward runtime ends its integration segments there, so
+    that no step jumps over a pulse ``noEvent(time > 1 and time < 1.1)`` unseen (its switching
+    function is linear: a step's error estimate cannot see it)."""
+    crossings = _noevent_crossings(ss)
+    if not crossings:
+        return ()
+    closed, _ = _time_closure(ss)
+    parameters = {var_symbol(n) for n in ss.parameters} | {var_symbol(n) for n, _ in ss.dependent}
+    out = []
+    for g in crossings:
+        g = g.xreplace(closed)
+        if TIME not in g.free_symbols or not g.free_symbols <= parameters | {TIME}:
+            continue
+        a = sp.diff(g, TIME)
+        if a != 0 and TIME not in a.free_symbols:
+            out.append(-g.subs(TIME, 0) / a)
+    return tuple(dict.fromkeys(out))
 
 
 def _hidden_relations(expr: sp.Basic, found: list, hidden: bool) -> None:

@@ -129,7 +129,8 @@ def prepare_forward(module, t: np.ndarray, u, p, x0, w, options: ForwardOptions)
     x_init = _initial_states(module, t, p, x0, U, signals)
     return ForwardProblem(module=module, t=t, p=p, P=module.parameters(p), x_init=x_init, z_init=z_init,
                           signals=signals, driver=driver, u_func=u_func, U=U,
-                          cuts=_segments(t, signals, driver), atol=_absolute_tolerance(module, x_init, z_init, options),
+                          cuts=_segments(t, signals, driver, _noevent_instants(module, t, module.parameters(p))),
+                          atol=_absolute_tolerance(module, x_init, z_init, options),
                           options=options, guess={})
 
 
@@ -159,10 +160,19 @@ def tabulated_inputs(module, t: np.ndarray, u) -> np.ndarray:
     return ua
 
 
-def _segments(t: np.ndarray, signals: list, driver) -> np.ndarray:
-    """Segment boundaries: the ends of the grid, the changes of held known inputs and the kinks of
-    the driver's reference."""
-    cuts = [t[0], t[-1]]
+def _noevent_instants(module, t: np.ndarray, P) -> list[float]:
+    """The times at which the module's relations under noEvent on time alone switch (its
+    ``_noevent_instants_s``, of the parameters only)."""
+    if not getattr(module, "NOEVENT_INSTANTS", 0):
+        return []
+    zeros = [np.zeros(len(getattr(module, group))) for group in ("STATES", "INPUTS", "KNOWN")]
+    return [float(v) for v in module._noevent_instants_s(float(t[0]), *zeros, P)]
+
+
+def _segments(t: np.ndarray, signals: list, driver, instants: list[float]) -> np.ndarray:
+    """Segment boundaries: the ends of the grid, the changes of held known inputs, the kinks of
+    the driver's reference and the instants where a noEvent relation on time switches."""
+    cuts = [t[0], t[-1], *instants]
     for sig in signals:
         cuts.extend(sig.breakpoints())
     if driver is not None and hasattr(driver, "breakpoints"):

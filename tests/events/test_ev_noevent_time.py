@@ -44,3 +44,25 @@ def test_a_noevent_relation_on_the_states_only_is_not_followed(tmp_path):
         end Clip;
     """), "forward")
     assert mod.TRACKED == 0
+
+
+@pytest.mark.parametrize("method", ["LSODA", "RK45"])
+def test_a_narrow_noevent_pulse_on_time_alone_is_not_stepped_over(tmp_path, method):
+    """``noEvent(time > t1 and time < t1 + width)``: its switching functions are linear in time,
+    so no error estimate sees them; the run's segments end at t1 and t1 + width instead (from the
+    parameters of the run). x(t) = 10 * (time spent inside the pulse): exact 1.0 after it."""
+    mod = load(write(tmp_path, "Pulse", """
+        model Pulse
+          parameter Real t1 = 1;
+          parameter Real width = 0.1;
+          Real x(start = 0, fixed = true);
+        equation
+          der(x) = if noEvent(time > t1 and time < t1 + width) then 10 else 0;
+        end Pulse;
+    """), "forward")
+    assert mod.NOEVENT_INSTANTS == 2
+    t = np.linspace(0.0, 5.0, 51)
+    for t1, width in ((1.0, 0.1), (2.33, 0.05)):
+        res = mod.simulate(t, None, p={"t1": t1, "width": width}, rtol=1e-10, atol=1e-12, method=method)
+        exact = 10*np.clip(t - t1, 0.0, width)
+        assert np.max(np.abs(res["x"] - exact)) < 1e-6, (t1, width)
