@@ -22,7 +22,7 @@ from mdlsim.stdlib import MDL_ROOT
 
 from .array_builtins import BuiltinScalariser
 from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number, substitute
-from . import algorithms, if_equations
+from . import algorithms, conditional, if_equations
 from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable, FlatWhen
 from .when_clauses import WhenFlattener
 
@@ -53,6 +53,8 @@ UNSUPPORTED_OPERATORS = {
 #: homotopy(actual, simplified): the simulation uses the actual expression (Modelica 3.7.4)
 HOMOTOPY_ARGUMENTS = ("actual", "simplified")
 BUILTIN_NAMES = ("time",)
+#: how many bindings of one parameter to another are followed to decide a structural condition
+MAX_BINDING_DEPTH = 50
 #: the array functions of Modelica 10.3 (their arguments are checked when the arrays are expanded)
 ARRAY_FUNCTIONS = frozenset(("sum", "product", "size", "ndims", "zeros", "ones", "fill", "identity", "linspace",
                              "transpose", "cat", "scalar", "vector"))
@@ -285,6 +287,7 @@ class Flattener:
         self.pending_refs: list[tuple[str, Span, str]] = []                     # flat name, span, local name
         self.unresolved: set[str] = set()       # components already reported (unknown type, ...): not again
         self.pending_connectors: list[tuple[str, Span, str]] = []              # flat name, span, as written
+        self.removed: dict[str, str] = {}       # conditional components whose condition is false -> it
         self.array_dims.clear()
         try:
             top = self.contents(rc)
@@ -334,19 +337,21 @@ class Flattener:
             self.connectors[prefix] = (rc.name, [])
         classes = self._seen_classes(contents, ext_mods, outer)
         self._declare_arrays(contents, prefix, top_level, table)
+        conditional = []          # decided after the others: their conditions name parameters
         for name, el in contents.elements.items():
             modified = merge(outer.children.get(name) if outer else None, ext_mods.children.get(name))
-            if modified is not None and el.component.final and (modified.value is not None or modified.children):
-                self.sink.add(f"'{name}' is declared final in '{el.owner.name}' and cannot be modified", modified.span)
-                modified = None
-            constraint = _constraint_modification(el, table)
-            if modified is not None and modified.redeclared is not None:
-                inst = _redeclared(el, merge(modified, constraint), _join(prefix, name), top_level, table)
+            inst = replace(self._element_instance(el, modified, _join(prefix, name), top_level, table), classes=classes)
+            if inst.comp.condition is not None:
+                conditional.append(inst)
             else:
-                inst = _Instance(comp=el.component, owner=el.owner, name=_join(prefix, name),
-                                 mod=merge(modified, merge(_declared_modification(el, table), constraint)),
-                                 top_level=top_level, table=table)
-            self._component(replace(inst, classes=classes), stack + (rc.name,), contents)
+                self._component(inst, stack + (rc.name,), contents)
+        for inst in conditional:
+            if self._present(inst):
+                self._component(inst, stack + (rc.name,), contents)
+        self._instance_equations(contents, table)
+
+    def _instance_equations(self, contents: Contents, table: "_NameTable") -> None:
+        """The equations, initial equations and algorithm sections of an instance."""
         for item, owner in contents.equations:
             self._equation(item, owner, table, self.equations)
         for item, owner in contents.initial_equations:
@@ -355,6 +360,47 @@ class Flattener:
             self.equations += algorithms.equations_of(section, algorithms.Section(
                 qualify=lambda e, owner=owner: table.qualify(e, owner), expand=self.arrays.expand,
                 unroll=self.arrays.unrolled, sink=self.sink))
+
+    def _element_instance(self, el: Element, modified: ModNode | None, name: str, top_level: bool,
+                          table: "_NameTable") -> _Instance:
+        """One element of an instance under its modification (``modified``, outer over extends')."""
+        if modified is not None and el.component.final and (modified.value is not None or modified.children):
+            self.sink.add(f"'{el.component.name}' is declared final in '{el.owner.name}' and cannot be modified",
+                          modified.span)
+            modified = None
+        constraint = _constraint_modification(el, table)
+        if modified is not None and modified.redeclared is not None:
+            return _redeclared(el, merge(modified, constraint), name, top_level, table)
+        return _Instance(comp=el.component, owner=el.owner, name=name,
+                         mod=merge(modified, merge(_declared_modification(el, table), constraint)),
+                         top_level=top_level, table=table)
+
+    def _present(self, inst: _Instance) -> bool:
+        """Whether a conditional component (``HeatPort heatPort if useHeatPort``, Modelica 4.4.5)
+        exists: its condition decided by the parameters it names, which become constants. A
+        removed one is remembered (its connect() equations are dropped, any other use refused)."""
+        cond = inst.comp.condition
+        try:
+            value, used = conditional.decide(inst.table.qualify(cond, inst.owner), self.var_index.get)
+        except conditional.ConditionError as err:
+            self.sink.add(f"the condition of the conditional component '{inst.comp.name}' must be a Boolean "
+                          f"parameter expression: {err}", cond.span)
+            self.unresolved.add(inst.name)
+            return False
+        self._fix_parameters(used)
+        if not value:
+            self.removed[inst.name] = _source_text(cond.span) or inst.comp.name
+        return value
+
+    def _removed(self, flat: str) -> str | None:
+        """The removed conditional component ``flat`` is (inside), None if it is in none."""
+        parts = flat.split(".")
+        for k in range(1, len(parts) + 1):
+            prefix = ".".join(parts[:k])
+            for name in (prefix, prefix.split("[")[0]):
+                if name in self.removed:
+                    return name
+        return None
 
     def _declare_arrays(self, contents: Contents, prefix: str, top_level: bool, table) -> None:
         """The array parameters and constants of an instance, before any element is instantiated:
@@ -651,13 +697,17 @@ class Flattener:
             return cond
         return cond if isinstance(value, np.ndarray) else value
 
-    def _structural_value(self, name: str) -> float | bool | None:
+    def _structural_value(self, name: str, depth: int = 0) -> float | bool | None:
         """The literal value of a Boolean or Integer (or enumeration) parameter or constant, which
-        can decide an if-equation when the model is compiled; None for anything else."""
+        can decide an if-equation when the model is compiled, also through a binding to another
+        one (``useHeatPort = use``); None for anything else."""
         var = self.var_index.get(name)
         if var is None or var.type not in ("Boolean", "Integer") or var.variability not in ("parameter", "constant"):
             return None
         value = var.binding
+        if isinstance(value, ast.ComponentRef) and len(value.parts) == 1 and not value.parts[0].subscripts \
+                and depth < MAX_BINDING_DEPTH:
+            return self._structural_value(value.parts[0].name, depth + 1)
         if isinstance(value, ast.Bool):
             return value.value
         if isinstance(value, ast.Number):
@@ -677,13 +727,16 @@ class Flattener:
 
     def _fix_parameters(self, names) -> None:
         """The parameters that chose a branch of an if-equation become constants: another value
-        would need other equations, so they cannot be set when the model runs."""
-        for name in names:
-            var = self.var_index[name]
-            if var.variability == "parameter":
+        would need other equations, so they cannot be set when the model runs; so do the
+        parameters their values are bound to (``useHeatPort = use``)."""
+        todo = list(names)
+        while todo:
+            var = self.var_index.get(todo.pop())
+            if var is not None and var.variability == "parameter":
                 fixed = replace(var, variability="constant")
-                self.var_index[name] = fixed
+                self.var_index[var.name] = fixed
                 self.variables[self.variables.index(var)] = fixed
+                todo.extend(_names_in(var.binding) if var.binding is not None else ())
 
     def _tuple_equation(self, item: ast.Equation, owner: ResolvedClass, table: "_NameTable", out: list) -> None:
         """``(a, b) = f(x)``: one equation per position given, ``a`` = the first output of ``f(x)``,
@@ -739,6 +792,8 @@ class Flattener:
 
     def _expand_connections(self) -> None:
         """Connection sets: equal potentials, zero sum of flows (inside +, outside -), Modelica 9.2."""
+        # a connect() of a removed conditional component is removed with it (Modelica 4.4.5)
+        self.connects = [c for c in self.connects if not self._removed(c[0]) and not self._removed(c[2])]
         sets, spans, inside_connected = self._connection_sets()
         for members in sorted(sets, key=lambda m: sorted(m)):
             members = sorted(members)
@@ -808,6 +863,12 @@ class Flattener:
         for flat, span, local in self.pending_refs:
             if flat in self.var_index or flat in self.array_dims or self._is_unresolved(flat):
                 continue
+            removed = self._removed(flat)
+            if removed is not None:
+                self.sink.add(f"'{local}' is used here, but the conditional component '{removed}' is removed "
+                              f"(its condition '{self.removed[removed]}' is false): a conditional component may "
+                              "be used in connect() only", span)
+                continue
             head, _, last = flat.rpartition(".")
             pool = [v.name.rpartition(".")[2] for v in self.variables if v.name.rpartition(".")[0] == head]
             if flat in self.instances:
@@ -821,7 +882,7 @@ class Flattener:
     def _check_connectors(self) -> None:
         """Each side of a connect() is a connector (the first part was checked when qualified)."""
         for flat, span, local in self.pending_connectors:
-            if flat in self.connectors or self._is_unresolved(flat):
+            if flat in self.connectors or self._is_unresolved(flat) or self._removed(flat):
                 continue
             head, _, last = flat.rpartition(".")
             if flat in self.instances:

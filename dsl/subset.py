@@ -61,8 +61,8 @@ _PENDING = {
 
 def pending_errors(tree: ast.StoredDefinition) -> list[Diagnostic]:
     """The constructs of ``tree`` that parse but that the compiler does not handle yet, each with
-    its place (``_PENDING``, and replaceable and inner/outer elements, conditional
-    components, external functions and 'class extends')."""
+    its place (``_PENDING``, inner/outer elements,
+    conditional components in functions, external functions and 'class extends')."""
     out: list[Diagnostic] = []
     for cls in tree.classes:
         _pending(cls, out)
@@ -86,9 +86,9 @@ def _pending(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
             words = [w for w in ("inner", "outer") if getattr(element.prefixes, w)]
             if words:
                 refuse(f"'{words[0]}' elements", element.prefixes.span)
-    for comp in cls.components:
+    for comp in cls.components if cls.kind == "function" else ():
         if comp.condition is not None:
-            refuse("conditional components (declared with 'if')", comp.condition.span)
+            refuse("conditional components (declared with 'if') in functions", comp.condition.span)
     seen: set[int] = set()
     for node in _nodes((cls.components, cls.extends, cls.equations, cls.initial_equations, cls.algorithms,
                         cls.short_modifications)):
