@@ -1424,7 +1424,8 @@ def _declared_modification(el: Element, table: _NameTable) -> ModNode:
     return decl
 
 
-#: the MSL's switches of optional connectors, which the subset's classes leave out
+#: the MSL's switches of optional connectors, which the subset's classes leave out (useHeatPort:
+#: of the mechanical dampers; the electrical Resistor and Conductor have their conditional heat port)
 MSL_LEFT_OUT = frozenset({"useHeatPort", "useSupport", "use_reset", "use_set", "homotopyType", "withFeedForward"})
 
 

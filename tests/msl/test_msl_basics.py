@@ -134,14 +134,14 @@ def test_a_constant_defined_by_itself_is_an_error(tmp_path):
 
 def test_what_the_subset_leaves_out_of_a_class_is_refused_by_name(tmp_path):
     text = ("model M\n"
-            "  Modelica.Electrical.Analog.Basic.Resistor R(R = 1, useHeatPort = true);\n"
+            "  Modelica.Mechanics.Rotational.Components.Damper R(d = 1, useHeatPort = true);\n"
             "  Modelica.Blocks.Continuous.Integrator I(use_reset = true);\n"
             "  Modelica.Blocks.Sources.Sine s(f = 2);\n"
             "  Modelica.Blocks.Sources.Step st(hieght = 2);\n"
             "  Modelica.Electrical.Analog.Basic.Ground G;\n"
-            "equation\n  connect(R.p, G.p);\n  connect(R.n, G.p);\n  I.u = s.y + st.y;\nend M;\n")
+            "equation\n  I.u = s.y + st.y;\nend M;\n")
     found = errors(text, tmp_path)
-    assert (2, 54, "'useHeatPort' of 'Modelica.Electrical.Analog.Basic.Resistor' " + SUBSET) in found
+    assert (2, 60, "'useHeatPort' of 'Modelica.Mechanics.Rotational.Components.Damper' " + SUBSET) in found
     assert (3, 43, "'use_reset' of 'Modelica.Blocks.Continuous.Integrator' " + SUBSET) in found
     assert (5, 35, "'hieght' of 'Modelica.Blocks.Sources.Step' " + SUBSET + " (did you mean 'height'?)") in found
     assert len(found) == 3

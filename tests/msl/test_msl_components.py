@@ -305,3 +305,39 @@ def test_the_inverse_of_a_model_of_msl_components():
     dv = 0.2*w*w*np.cos(w*t) + w*np.sin(w*t)
     assert relative_error(res["u"], 0.1*dv + v) < 1e-12
     assert relative_error(res["C.v"], v) < 1e-12
+
+
+#: HeatedResistor.mdl: V, R at T_ref, T_ref, alpha, the fixed T without the heat port, C, the mass's C, T(0), G, T_amb
+HR = dict(V=10, R=2, T_ref=300, alpha=0.01, T=320, C=0.5, C_th=3, T0=310, G=0.4, T_amb=300)
+
+
+def test_a_resistor_with_its_conditional_heat_port_on():
+    """MSL 4.0's Resistor(useHeatPort = true): the loss power heats the mass through heatPort,
+    R_actual follows the mass's temperature; against scipy on the hand-flattened equations."""
+    res = simulate("HeatedResistor", 2.0, 101)
+
+    def rhs(_, y):
+        r = HR["R"] * (1 + HR["alpha"] * (y[1] - HR["T_ref"]))
+        i = (HR["V"] - y[0]) / r
+        return [i / HR["C"], (i * i * r - HR["G"] * (y[1] - HR["T_amb"])) / HR["C_th"]]
+
+    v, temp = piecewise_ivp(rhs, [0.0, HR["T0"]], res.t, [])
+    r = HR["R"] * (1 + HR["alpha"] * (temp - HR["T_ref"]))
+    assert relative_error(res["capacitor.v"], v) < RTOL
+    assert relative_error(res["mass.T"], temp) < RTOL
+    assert relative_error(res["resistor.heatPort.T"], temp) < RTOL
+    assert relative_error(res["resistor.LossPower"], (HR["V"] - v) ** 2 / r) < RTOL
+    assert relative_error(res["resistor.heatPort.Q_flow"], -(HR["V"] - v) ** 2 / r) < RTOL
+
+
+def test_a_resistor_with_its_conditional_heat_port_off():
+    """The same circuit, useHeatPort = false: the heat port and its connect() are removed, the
+    resistor at its fixed T; the mass only cools; closed forms."""
+    res = simulate("UnheatedResistor", 2.0, 101)
+    t = res.t
+    r = HR["R"] * (1 + HR["alpha"] * (HR["T"] - HR["T_ref"]))
+    assert relative_error(res["capacitor.v"], HR["V"] * (1 - np.exp(-t / (r * HR["C"])))) < RTOL
+    assert relative_error(res["mass.T"], HR["T_amb"] + (HR["T0"] - HR["T_amb"]) * np.exp(-HR["G"] * t / HR["C_th"])) \
+        < RTOL
+    assert relative_error(res["resistor.T_heatPort"], np.full_like(t, HR["T"])) < 1e-12
+    assert not any(name.startswith("resistor.heatPort") for name in res.names)
