@@ -22,6 +22,7 @@ import numpy as np
 
 from ..common import SimulationError
 from .forward_hybrid import Discrete
+from .forward_turns import TurnWatch
 from .forward_problem import ForwardProblem, bad_states, forward_result, undefined_at
 from .newton import numeric_jacobian
 from .result import Result
@@ -266,17 +267,26 @@ def _changed_conditions(run: _Integration, wv: tuple, mode) -> Callable:
     return changed
 
 
-def _crossing(run: _Integration, wv: tuple, mode, dense, k: int) -> Callable:
-    """The zero-crossing function of condition k along the dense output ``dense``."""
+def _crossings_function(run: _Integration, wv: tuple, mode) -> Callable:
+    """``crossings_at(s, y)``: the zero-crossing functions of every condition at (s, y), an array."""
     problem = run.problem
     crossings_s, P, guess, n_x = problem.module._crossings_s, problem.P, problem.guess, problem.n_x
     inputs_at = run.inputs_at
 
-    def g(s):
-        y = dense(s)
+    def crossings_at(s, y):
         yl = y.tolist()
         x, z = yl[:n_x], y[n_x:]
-        return float(crossings_s(s, x, inputs_at(s, x, z, wv, mode), wv, P, guess)[k])
+        return np.asarray(crossings_s(s, x, inputs_at(s, x, z, wv, mode), wv, P, guess), dtype=float)
+
+    return crossings_at
+
+
+def _crossing(run: _Integration, wv: tuple, mode, dense, k: int) -> Callable:
+    """The zero-crossing function of condition k along the dense output ``dense``."""
+    crossings_at = _crossings_function(run, wv, mode)
+
+    def g(s):
+        return float(crossings_at(s, dense(s))[k])
 
     return g
 
@@ -360,6 +370,7 @@ def _solve(run: _Integration, f: Callable, span: tuple, wv: tuple, mode) -> _Cal
         kw["jac"] = jac
     method = getattr(scipy.integrate, options.method) if isinstance(options.method, str) else options.method
     changed = _changed_conditions(run, wv, mode) if problem.module.EVENTS else None
+    turns = TurnWatch(_crossings_function(run, wv, mode), changed) if changed else None
     ts, ys, dense_outputs, status, fired = [span[0]], [y0], [], 0, ()
     crawl = _crawl_watch(problem)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
@@ -375,6 +386,8 @@ def _solve(run: _Integration, f: Callable, span: tuple, wv: tuple, mode) -> _Cal
                 return dense(s)[:n]
 
             bracket = _first_change(run, changed, state_at, solver.t_old, solver.t) if changed else None
+            if bracket is None and turns is not None:
+                bracket = turns.check(state_at, solver.t_old, solver.t)    # a pair of crossings inside
             if bracket is not None:
                 t_event = _locate(run, wv, mode, state_at, bracket)
                 ts.append(t_event)

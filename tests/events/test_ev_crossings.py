@@ -181,3 +181,67 @@ def test_a_sliding_point_under_noevent_ends_with_a_message(folder):
     assert time.monotonic() - started < 30
     at = float(str(err.value).split("t = ")[1].split(" s")[0])
     assert 1.0 <= at < 1.1                 # the analytic arrival on the surface is t = 1
+
+
+@pytest.mark.parametrize("method", ("LSODA", "RK45", "Radau", COMPILED))
+def test_a_state_relation_that_is_true_only_inside_one_step(folder, method):
+    """x = 2 t - t² (the solvers integrate it exactly, so their steps grow long) is above 0.99 only
+    for |t - 1| < 0.1, inside one step: both crossings happen between two step ends where the
+    condition is false. z' = 1 there: z(3) = 0.2 (it was 0 with LSODA, RK45, Radau and the compiled
+    integrator: the pair was stepped over)."""
+    path = write(folder, "Arc", """
+        model Arc
+          Real x(start = 0, fixed = true);
+          Real v(start = 2, fixed = true);
+          Real z(start = 0, fixed = true);
+        equation
+          der(x) = v;
+          der(v) = -2;
+          der(z) = if x > 0.99 then 1 else 0;
+        end Arc;
+    """)
+    res = _run(path, np.linspace(0.0, 3.0, 4), method)
+    assert res.stats["events"] == 2
+    assert res["z"][-1] == pytest.approx(0.2, abs=1e-8)
+
+
+@pytest.mark.parametrize("method", ("LSODA", "RK45", COMPILED))
+def test_an_oscillator_that_barely_peaks_above_a_threshold(folder, method):
+    """x = sin t exceeds 0.999 for 2 acos(0.999) = 0.0894 s around each peak (3 peaks in 20 s); z' = 1
+    there: z(20) = 6 acos(0.999). At the default tolerances LSODA stepped over the first peak (z was
+    short by one window, 0.089). Each crossing time is as accurate as x over |x'| = 0.0447 there
+    (2e-5 s for an error of 1e-6 in x): 5e-4 on the six of them."""
+    path = write(folder, "Peak", """
+        model Peak
+          Real x(start = 0, fixed = true);
+          Real v(start = 1, fixed = true);
+          Real z(start = 0, fixed = true);
+        equation
+          der(x) = v;
+          der(v) = -x;
+          der(z) = if x > 0.999 then 1 else 0;
+        end Peak;
+    """)
+    res = _run(path, np.linspace(0.0, 20.0, 21), method)
+    assert res.stats["events"] == 6
+    assert res["z"][-1] == pytest.approx(6 * math.acos(0.999), abs=5e-4)
+    tight = _run(path, np.linspace(0.0, 20.0, 21), method, rtol=1e-10)
+    assert tight["z"][-1] == pytest.approx(6 * math.acos(0.999), abs=1e-7)
+
+
+def test_the_cubic_that_finds_a_turn_inside_a_step():
+    """turns.turn on cubics, which their Hermite interpolant reproduces exactly (values and
+    derivatives at θ = 0 and 1 written from the closed forms)."""
+    from mdlsim.stdlib.runtime import turns
+
+    # g = (θ - 0.3)² - 0.01, positive at both ends: it turns towards zero at θ = 0.3
+    th, lo, hi = turns.turn(0.08, -0.6, 0.48, 1.4)
+    assert (th, lo, hi) == (pytest.approx(0.3, abs=1e-12), 0.0, 1.0)
+    # g = 0.5 - (θ - 0.6)²: positive at both ends with a maximum inside, turned away from zero
+    assert turns.turn(0.14, 1.2, 0.34, -0.8)[0] == -1.0
+    # g = θ³ - 1.5 θ² + 0.6 θ + 0.1: a maximum and a minimum inside; the minimum's bracket is
+    # (the maximum, 1)
+    a = 1.5 - math.sqrt(2.25 - 1.8)
+    th, lo, hi = turns.turn(0.1, 0.6, 0.2, 0.6)
+    assert th == pytest.approx((1.5 + math.sqrt(2.25 - 1.8)) / 3, abs=1e-12)
+    assert lo == pytest.approx(a / 3, abs=1e-12) and hi == 1.0
