@@ -171,7 +171,7 @@ def _scalar_functions(ctx: Context) -> list[str]:
                              ctx, spr, outputs, frozen=True, scalar=True)
             + model_function("_crossings_s(t, x, u, w, P, guess=None)", "_crossings for one point.",
                              ctx, spr, [e.crossing for e in ss.events], frozen=False, scalar=True)
-            + _tracked_function(ctx, spr))
+            + _tracked_function(ctx, spr) + _events_function(ctx, spr))
 
 
 def _tracked_function(ctx: Context, spr) -> list[str]:
@@ -190,6 +190,22 @@ def _tracked_function(ctx: Context, spr) -> list[str]:
                                 "(NOEVENT_INSTANTS): a run's segments end there.",
                                 ctx, spr, list(instants), frozen=False, scalar=True)
     return lines
+
+
+def _events_function(ctx: Context, spr: ScalarPrinter) -> list[str]:
+    """``_events_s``: the event conditions (as ``_modes``) and their zero-crossing functions at one
+    point, from one evaluation of the blocks both need (the scipy integrator's check after each step)."""
+    ss = ctx.ss
+    signature, doc = "_events_s(t, x, u, w, P, guess=None)", "(_modes, _crossings_s) for one point."
+    if not ss.events:
+        return function(signature, doc, [], ["    return None"]) + [""]
+    conditions, crossings = [e.condition for e in ss.events], [e.crossing for e in ss.events]
+    idx = needed_blocks(ss.blocks, _targets(conditions + crossings), ctx.conditions)
+    body = BlockEmitter(spr, ctx.conditions, frozen=False, where=ctx.origin.where).emit(ss.blocks, idx, "    ",
+                                                                                          ctx.block_labels)
+    body.append(f"    return ({''.join(f'bool({spr.doprint(c)}), ' for c in conditions)}), "
+                f"[{', '.join(spr.doprint(g) for g in crossings)}]")
+    return function(signature, doc, argument_locals(ss, spr), body, parameters_of(ss, spr)) + [""]
 
 
 def _compiled_functions(ctx: Context, entries: Callable[[], dict]) -> list[str]:

@@ -252,16 +252,39 @@ def _jacobian_function(run: _Integration, wv: tuple, mode) -> Callable | None:
     return jac
 
 
-def _changed_conditions(run: _Integration, wv: tuple, mode) -> Callable:
-    """``changed(s, y)``: the indices of the conditions whose value at (s, y) differs from the
-    frozen ``mode`` (the inputs from the model as it holds there)."""
+def _events_function(run: _Integration, wv: tuple) -> Callable:
+    """``events_at(s, y)``: (the event conditions, their zero-crossing functions) at (s, y), the
+    inputs from the model as it holds there; the last point's kept (the check of a step's end and
+    the watch for a pair of crossings ask for the same point)."""
     module, P, guess, n_x = run.problem.module, run.problem.P, run.problem.guess, run.problem.n_x
     inputs_at = run.inputs_at
+    events_s = getattr(module, "_events_s", None)
+    last = [None, None, None]
 
-    def changed(s, y):
+    def events_at(s, y):
+        if y is last[1] and s == last[0]:
+            return last[2]
         yl = y.tolist()
         x, z = yl[:n_x], y[n_x:]
-        now = module._modes(s, x, np.asarray(inputs_at(s, x, z, wv, None)), wv, P, guess)
+        u = inputs_at(s, x, z, wv, None)
+        if events_s is not None:
+            out = events_s(s, x, u, wv, P, guess)
+        else:
+            out = (module._modes(s, x, np.asarray(u), wv, P, guess),
+                   module._crossings_s(s, x, u, wv, P, guess).tolist())
+        last[0], last[1], last[2] = s, y, out
+        return out
+
+    return events_at
+
+
+def _changed_conditions(run: _Integration, wv: tuple, mode, events_at: Callable | None = None) -> Callable:
+    """``changed(s, y)``: the indices of the conditions whose value at (s, y) differs from the
+    frozen ``mode`` (the inputs from the model as it holds there)."""
+    events_at = events_at or _events_function(run, wv)
+
+    def changed(s, y):
+        now = events_at(s, y)[0]
         return tuple(k for k, (a, b) in enumerate(zip(now, mode)) if a != b)
 
     return changed
@@ -289,12 +312,6 @@ def _crossing(run: _Integration, wv: tuple, mode, dense, k: int) -> Callable:
         return float(crossings_at(s, dense(s))[k])
 
     return g
-
-
-def _first_change(run: _Integration, changed: Callable, dense, t_old: float, t_new: float):
-    """``(t_old, t_new, fired)`` where a condition has changed over the step, None where none has."""
-    fired = changed(t_new, dense(t_new))
-    return (t_old, t_new, fired) if fired else None
 
 
 def _locate(run: _Integration, wv: tuple, mode, dense, bracket: tuple) -> float:
@@ -369,8 +386,11 @@ def _solve(run: _Integration, f: Callable, span: tuple, wv: tuple, mode) -> _Cal
     if jac is not None:
         kw["jac"] = jac
     method = getattr(scipy.integrate, options.method) if isinstance(options.method, str) else options.method
-    changed = _changed_conditions(run, wv, mode) if problem.module.EVENTS else None
-    turns = TurnWatch(_crossings_function(run, wv, mode), changed) if changed else None
+    changed, turns = None, None
+    if problem.module.EVENTS:
+        events_at = _events_function(run, wv)
+        changed = _changed_conditions(run, wv, mode, events_at)
+        turns = TurnWatch(events_at, changed)
     ts, ys, dense_outputs, status, fired = [span[0]], [y0], [], 0, ()
     crawl = _crawl_watch(problem)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
@@ -385,9 +405,13 @@ def _solve(run: _Integration, f: Callable, span: tuple, wv: tuple, mode) -> _Cal
             def state_at(s, dense=dense):
                 return dense(s)[:n]
 
-            bracket = _first_change(run, changed, state_at, solver.t_old, solver.t) if changed else None
-            if bracket is None and turns is not None:
-                bracket = turns.check(state_at, solver.t_old, solver.t)    # a pair of crossings inside
+            bracket = None
+            if changed is not None:
+                y_new = state_at(solver.t)
+                fired = changed(solver.t, y_new)
+                # a condition changed over the step, or a pair of crossings inside it
+                bracket = (solver.t_old, solver.t, fired) if fired else turns.check(state_at, solver.t_old,
+                                                                                     solver.t, y_new)
             if bracket is not None:
                 t_event = _locate(run, wv, mode, state_at, bracket)
                 ts.append(t_event)
