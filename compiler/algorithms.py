@@ -9,8 +9,8 @@ the other equations and its order is kept.
 
 Refused (with the place): a variable read in the section before the section assigns it (its value
 would be its start value, Modelica 11.1.2), a variable assigned on some paths only, and the
-statements with no equivalent in equations (``while``, ``when``, ``break``, ``return``, calls as
-statements).
+statements with no equivalent in equations (``while``, ``break``, ``return``, calls as statements).
+When-statements at the top of a section are ``when_statements``' (``flatten`` splits them off).
 """
 from __future__ import annotations
 
@@ -31,6 +31,10 @@ REFUSED = {
                         "over a constant range",
     ast.Break: "'break' in algorithm sections of models is not supported",
     ast.Return: "'return' in algorithm sections of models is not supported",
+    ast.WhenStatement: "a when-statement inside an if- or for-statement is not allowed (Modelica 11.2.7): put it "
+                       "at the top level of the algorithm section",
+    ast.CallStatement: "a call as a statement is not supported here (reinit, assert and terminate are "
+                       "statements of a when-statement's branches)",
 }
 
 
@@ -145,7 +149,7 @@ def equations_of(statements: tuple, section: Section) -> list[FlatEquation]:
     out = []
     for name in run.order:
         value = run.env[name]
-        early = sorted(_names(value) & assigned)
+        early = sorted(names_in(value) & assigned)
         if early:
             section.sink.add(f"'{early[0]}' is read in this algorithm section before the section assigns it "
                              "(Modelica gives it its start value there): not supported; assign it first",
@@ -157,14 +161,16 @@ def equations_of(statements: tuple, section: Section) -> list[FlatEquation]:
     return out
 
 
-def _names(node) -> set[str]:
-    """The flat names an expression refers to."""
+def names_in(node, skip_pre: bool = False) -> set[str]:
+    """The flat names an expression refers to (``skip_pre``: not those only under pre())."""
     found: set[str] = set()
     stack = [node]
     while stack:
         n = stack.pop()
         if isinstance(n, (tuple, list)):
             stack.extend(n)
+        elif skip_pre and isinstance(n, ast.Call) and n.func.dotted == "pre":
+            continue
         elif isinstance(n, ast.ComponentRef):
             if len(n.parts) == 1:
                 found.add(n.parts[0].name)

@@ -22,7 +22,7 @@ from mdlsim.stdlib import MDL_ROOT
 
 from .array_builtins import BuiltinScalariser
 from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number, substitute
-from . import algorithms, conditional, if_equations
+from . import algorithms, conditional, if_equations, when_statements
 from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable, FlatWhen
 from .when_clauses import WhenFlattener
 
@@ -357,9 +357,19 @@ class Flattener:
         for item, owner in contents.initial_equations:
             self._equation(item, owner, table, self.initial)
         for section, owner in contents.algorithms:
-            self.equations += algorithms.equations_of(section, algorithms.Section(
-                qualify=lambda e, owner=owner: table.qualify(e, owner), expand=self.arrays.expand,
-                unroll=self.arrays.unrolled, sink=self.sink))
+            self._algorithm(section, owner, table)
+
+    def _algorithm(self, section: tuple, owner: ResolvedClass, table: "_NameTable") -> None:
+        """An algorithm section: its equations (:mod:`.algorithms`) and its when-statements' clauses
+        (:mod:`.when_statements`)."""
+        read = algorithms.Section(qualify=lambda e: table.qualify(e, owner), expand=self.arrays.expand,
+                                  unroll=self.arrays.unrolled, sink=self.sink)
+        others, whens = when_statements.split(section)
+        equations = algorithms.equations_of(others, read)
+        self.equations += equations
+        if whens:
+            outside = {e.lhs.parts[0].name for e in equations}
+            self.whens += when_statements.whens_of(whens, read, len(self.whens), outside)
 
     def _element_instance(self, el: Element, modified: ModNode | None, name: str, top_level: bool,
                           table: "_NameTable") -> _Instance:

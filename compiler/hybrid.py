@@ -49,13 +49,15 @@ class _Clauses:
     def __init__(self, model: FlatModel, conv, sink: DiagnosticSink):
         self.model, self.conv, self.sink = model, conv, sink
         self.assigned: dict[str, ast.Span] = {}        # discrete state -> the clause that assigns it
+        self.section_of: dict[str, int] = {}           # ... its algorithm section (-1: a when-equation)
 
-    def expr(self, e: ast.Expr) -> sp.Basic:
-        self.conv.in_when = True
+    def expr(self, e: ast.Expr, action: bool = False) -> sp.Basic:
+        """``e`` converted in the when-clause; ``action``: a value set at the event (not watched)."""
+        self.conv.in_when, self.conv.in_action = True, action
         try:
             return self.conv.expr(e)
         finally:
-            self.conv.in_when = False
+            self.conv.in_when, self.conv.in_action = False, False
 
     def clause(self, flat: FlatWhen, index: int) -> WhenClause:
         branches = []
@@ -65,14 +67,15 @@ class _Clauses:
             if not is_logical(condition) and not isinstance(condition, sp.Symbol):
                 self.sink.add("the condition of a when-clause must be a Boolean expression", span)
                 condition = sp.false
-            acts = tuple(a for a in (self.action(a, mine) for a in actions) if a is not None)
+            acts = tuple(a for a in (self.action(a, mine, flat.section) for a in actions) if a is not None)
             what = "assert" if flat.checked_at_start else "when"
             branches.append(WhenBranch(condition=condition, actions=acts, span=span, text=f"{place(span)} ({what})"))
         for name in mine:
             self.assigned.setdefault(name, flat.span)
+            self.section_of.setdefault(name, flat.section)
         return WhenClause(branches=tuple(branches), span=flat.span, checked_at_start=flat.checked_at_start)
 
-    def action(self, a: FlatAction, mine: set[str]) -> WhenAction | None:
+    def action(self, a: FlatAction, mine: set[str], section: int = -1) -> WhenAction | None:
         if a.kind in ("assign", "reinit"):
             var = self.model.variable(a.target)
             if var is None or var.is_parameter or (var.causality == "input" and var.top_level):
@@ -81,17 +84,44 @@ class _Clauses:
                               f"{'assign' if a.kind == 'assign' else 'reinit'} it", a.span)
                 return None
             if a.kind == "assign":
-                if a.target in self.assigned:
+                if a.target in self.assigned and not (section >= 0 and self.section_of[a.target] == section):
                     self.sink.add(f"'{a.target}' is assigned in two when-clauses (the other at "
                                   f"{place(self.assigned[a.target])}): a variable has one defining when-clause "
                                   "(use elsewhen)", a.span)
                     return None
                 mine.add(a.target)
-            return WhenAction(kind=a.kind, target=a.target, value=as_number(self.expr(a.value)), span=a.span)
+            value = as_number(self.expr(a.value, action=True))
+            if var.type == "Integer" and not self.integer_valued(value):
+                what = "reinit" if a.kind == "reinit" else "assignment"
+                self.sink.add(f"'{a.target}' is an Integer, and this {what} gives it {sp.sstr(value)}, which is "
+                              "not an Integer expression (a Real value): round it with integer(...) or floor(...)",
+                              a.span)
+                return None
+            return WhenAction(kind=a.kind, target=a.target, value=value, span=a.span)
         if a.kind == "assert":
             return WhenAction(kind="assert", value=self.expr(a.value), message=self.message(a.args[0], a.span),
                               level=self.level(a.args[1:], a.span), span=a.span)
         return WhenAction(kind="terminate", message=self.message(a.args[0], a.span), span=a.span)
+
+    def integer_valued(self, e: sp.Basic) -> bool:
+        """Whether ``e`` is an Integer expression: integers, Integer and Boolean variables and
+        parameters (and their pre()), sums, products and powers of them, floor, ceil, integer,
+        div, mod, rem, and if-expressions of them."""
+        if e.is_Integer or isinstance(e, BooleanAtom):
+            return True
+        if isinstance(e, sp.Symbol):
+            name = e.name[4:-1] if e.name.startswith("pre(") else e.name
+            var = self.model.variable(name)
+            return var is not None and var.type in ("Integer", "Boolean")
+        if isinstance(e, (sp.floor, sp.ceiling, sp.sign)):
+            return True
+        if isinstance(e, sp.Pow):
+            return self.integer_valued(e.base) and e.exp.is_Integer and e.exp >= 0
+        if isinstance(e, sp.Piecewise):
+            return all(self.integer_valued(value) for value, _ in e.args)
+        if isinstance(e, (sp.Add, sp.Mul)):
+            return all(self.integer_valued(arg) for arg in e.args)
+        return False
 
     def message(self, e: ast.Expr, span: ast.Span) -> str:
         if isinstance(e, ast.String):

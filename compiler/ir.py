@@ -102,12 +102,15 @@ class FlatAction:
 @dataclass(frozen=True, kw_only=True)
 class FlatWhen:
     """``when c1 then ... elsewhen c2 then ... end when;`` (or an ``assert`` equation, a clause
-    whose one branch fires where its condition is false, also at the start: ``checked_at_start``)."""
+    whose one branch fires where its condition is false, also at the start: ``checked_at_start``;
+    or a when-statement of an algorithm section, ``section``)."""
 
     branches: tuple[tuple[ast.Expr, tuple[FlatAction, ...]], ...]
     span: Span = field(compare=False, default=ast.NOWHERE)
     branch_spans: tuple[Span, ...] = ()
     checked_at_start: bool = False
+    #: the algorithm section of a when-statement (its clauses may assign the same variable), -1: an equation
+    section: int = -1
 
 
 @dataclass(frozen=True, kw_only=True)

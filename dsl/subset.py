@@ -1,7 +1,7 @@
 """What a parsed file may not hold although it parses: Modelica classes outside the .mdl
 language (operator classes, expandable connectors), inverse annotations not written as
 ``inverse(inputs={...}, outputs={...}, eta={...})`` with lists of names, and the equations and
-statements the compiler does not take yet (when-statements, calls as statements)
+statements the compiler does not take yet (when-statements of functions, calls as statements)
 (docs/language.md); and the constructs that parse but that the compiler does not handle yet
 (``pending_errors``).
 
@@ -33,6 +33,8 @@ def _check_class(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
     for item in cls.equations + cls.initial_equations + cls.algorithms:
         if cls.kind == "function" and isinstance(item, ast.CallStatement) and item.call.name == "assert":
             continue                 # assert(...) in a function: the compiler's (compiler.function_asserts)
+        if isinstance(item, ast.WhenStatement) and cls.kind != "function":
+            continue                 # a model's: compiler.when_statements
         message = _not_yet(item)
         if message:
             out.append(Diagnostic(message, item.span))
@@ -41,7 +43,7 @@ def _check_class(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
 #: the statements that parse but are not compiled yet, and what they are called (when-equations,
 #: reinit, assert and terminate as equations are the compiler's: compiler.when_clauses)
 _NOT_YET = {
-    ast.WhenStatement: "'when' statements (in algorithm sections) are not supported; use a when-equation",
+    ast.WhenStatement: "a when-statement is not allowed in a function (Modelica 12.2)",
 }
 
 

@@ -528,9 +528,9 @@ def test_constructs_outside_the_language_and_a_malformed_inverse_annotation(chec
 
 
 def test_equations_the_compiler_does_not_take_yet(check):
-    """When-equations and assert-equations pass the front end (the compiler takes them: hybrid
-    models); when statements parse (they are Modelica) and are refused where they are written,
-    with what they are (the if-equation is fine)."""
+    """When-equations, assert-equations and a model's when-statements pass the front end (the
+    compiler takes them: hybrid models); a when-statement in a function parses (it is Modelica)
+    and is refused where it is written, with what it is (the if-equation is fine)."""
     assert check("""
         model M
           Real x;
@@ -550,8 +550,16 @@ def test_equations_the_compiler_does_not_take_yet(check):
             reinit(x, 0);
           end when;
         end M;
+        function f
+          input Real u;
+          output Real y;
+        algorithm
+          when u > 1 then
+            y := 1;
+          end when;
+        end f;
         """) == [
-        (15, 3, "'when' statements (in algorithm sections) are not supported; use a when-equation"),
+        (23, 3, "a when-statement is not allowed in a function (Modelica 12.2)"),
     ]
 
 
