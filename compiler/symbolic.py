@@ -110,7 +110,31 @@ def base_of(sym: sp.Symbol) -> str:
 _RELATIONS = {"<": sp.Lt, "<=": sp.Le, ">": sp.Gt, ">=": sp.Ge, "==": sp.Eq, "<>": sp.Ne}
 _FUNCTIONS = {"sqrt": sp.sqrt, "exp": sp.exp, "log": sp.log, "sin": sp.sin, "cos": sp.cos, "tan": sp.tan,
               "asin": sp.asin, "acos": sp.acos, "atan": sp.atan, "sinh": sp.sinh, "cosh": sp.cosh,
-              "tanh": sp.tanh, "floor": sp.floor, "ceil": sp.ceiling}
+              "tanh": sp.tanh}
+class StepFloor(sp.floor):
+    """floor() of a value that changes at events only: piecewise constant, its derivative zero
+    (sympy's has none; the printers print it as floor, by its base class)."""
+
+    def fdiff(self, argindex=1):
+        return sp.Integer(0)
+
+
+class StepCeiling(sp.ceiling):
+    """ceil() of a value that changes at events only (as StepFloor)."""
+
+    def fdiff(self, argindex=1):
+        return sp.Integer(0)
+
+
+class StepSign(sp.sign):
+    """sign() inside div() and rem() (as StepFloor)."""
+
+    def fdiff(self, argindex=1):
+        return sp.Integer(0)
+
+
+#: the integer functions (Modelica 3.7.1) with their numbers of arguments (``integer_call``)
+_INTEGER_CALLS = {"floor": 1, "ceil": 1, "integer": 1, "div": 2, "mod": 2, "rem": 2}
 
 
 def xreplace_shared(expr: sp.Basic, rule: Mapping, memo: dict) -> sp.Basic:
@@ -166,7 +190,6 @@ _BUILTIN_CALLS = {
     "min": lambda args: piecewise_min(args[0], args[1]),
     "atan2": lambda args: sp.atan2(args[0], args[1]),
     "log10": lambda args: sp.log(args[0], 10),
-    "integer": lambda args: sp.floor(args[0]),
     # semiLinear(x, k_pos, k_neg) = smooth(0, if x >= 0 then k_pos*x else k_neg*x) (Modelica 3.7.2)
     "semiLinear": lambda args: sp.Piecewise((args[1] * args[0], sp.Ge(args[0], 0)), (args[2] * args[0], True)),
 }
@@ -209,6 +232,11 @@ class _Converter:
         #: the assert statements of the functions inlined, and where the one being run is
         self.function_asserts: list[function_asserts.FunctionAssert] = []
         self._inlining: list[function_asserts.InlineContext] = []
+        #: the depth of noEvent(...) calls the conversion is inside
+        self.no_event = 0
+        #: converting a value a when-clause sets at its event (evaluated there only, not watched)
+        self.in_action = False
+        self._event_only: set[str] | None = None
 
     def constant_in_time(self, expr: sp.Expr) -> bool:
         """Are all of ``expr``'s symbols parameters (or constants)?"""
@@ -329,7 +357,12 @@ class _Converter:
             return folded
         if name in self.functions:
             return self.inline(self.functions[name], [self.argument(a, env) for a in e.args], e)
-        args = [self.expr(a, env) for a in e.args]
+        if name == "noEvent":
+            self.no_event += 1
+        try:
+            args = [self.expr(a, env) for a in e.args]
+        finally:
+            self.no_event -= name == "noEvent"
         if name == "der":
             return self.derivative(args[0], e.span)
         if name in ("min", "max") and len(args) == 2:
@@ -338,9 +371,8 @@ class _Converter:
             return _BUILTIN_CALLS[name](args)
         if name in _EVENT_CALLS:
             return self.event_call(name, args, e)
-        if name in ("div", "mod", "rem"):
-            self.sink.add(f"'{name}()' is not supported in continuous models", e.span)
-            return sp.Integer(0)
+        if name in _INTEGER_CALLS:
+            return self.integer_call(name, args, e)
         if name in _FUNCTIONS:
             return _FUNCTIONS[name](args[0])
         func = self.functions.get(name)
@@ -348,6 +380,46 @@ class _Converter:
             self.sink.add(f"unknown function '{name}'", e.span)
             return sp.Integer(0)
         return self.inline(func, args, e)
+
+    def integer_call(self, name: str, args: list, e: ast.Call) -> sp.Expr:
+        """``floor``, ``ceil``, ``integer``, ``div``, ``mod``, ``rem`` (Modelica 3.7.1): exact where
+        their arguments change at events only (parameters, Integer, Boolean and discrete variables,
+        variables assigned in when-clauses, pre()), under noEvent() and in a value a when-clause
+        sets at its event; elsewhere, of a continuous variable or time, they would generate events
+        where their value jumps, which is refused."""
+        wanted = _INTEGER_CALLS[name]
+        if len(args) != wanted:
+            self.sink.add(f"'{name}()' takes {wanted} argument{'s' if wanted != 1 else ''}, {len(args)} given", e.span)
+            return sp.Integer(0)
+        continuous = sorted(s.name for a in args for s in a.free_symbols if not self.changes_at_events_only(s))
+        if continuous and not (self.no_event or self.in_action):
+            self.sink.add(f"'{name}()' of '{continuous[0]}', which changes continuously, is not supported: Modelica "
+                          "generates an event wherever its value jumps. Use it on parameters, Integer or discrete "
+                          f"variables (those when-clauses assign), or write noEvent({name}(...)) for its value "
+                          "without events", e.span)
+            return sp.Integer(0)
+        a = args[0]
+        if name in ("floor", "integer"):
+            return StepFloor(a)
+        if name == "ceil":
+            return StepCeiling(a)
+        b = args[1]
+        if name == "mod":
+            return a - StepFloor(a / b) * b
+        truncated = StepSign(a / b) * StepFloor(sp.Abs(a / b))      # toward zero
+        return truncated if name == "div" else a - truncated * b
+
+    def changes_at_events_only(self, s: sp.Symbol) -> bool:
+        """Whether the symbol ``s`` keeps its value between events (a parameter, constant, discrete
+        variable, pre(), a sample or initial() flag)."""
+        if self._event_only is None:
+            assigned = {a.target for w in self.model.whens for _, acts in w.branches for a in acts
+                        if a.kind == "assign"}
+            self._event_only = (set(self.discrete) | assigned | set(self.constants)
+                                | {v.name for v in self.model.variables if v.is_parameter})
+        name = s.name
+        return (name in self._event_only or name.startswith("pre(") or name.startswith("_sample")
+                or s in (INITIAL, TERMINAL))
 
     def event_call(self, name: str, args: list, e: ast.Call) -> sp.Basic:
         """``pre(v)`` (the symbol ``pre(v)``; outside when-clauses v itself, which it equals between

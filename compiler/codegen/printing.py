@@ -137,6 +137,15 @@ class Printer(NumPyPrinter):
     def _print_Not(self, expr):
         return f"np.logical_not({self._print(expr.args[0])})"
 
+    def _print_StepFloor(self, expr):           # (compiler.symbolic's floor with a zero derivative)
+        return self._print(sp.floor(expr.args[0], evaluate=False))
+
+    def _print_StepCeiling(self, expr):
+        return self._print(sp.ceiling(expr.args[0], evaluate=False))
+
+    def _print_StepSign(self, expr):
+        return self._print(sp.sign(expr.args[0], evaluate=False))
+
     def _print_ComplexInfinity(self, expr):
         # a division by zero in a branch (e.g. 1/Psi where the flow function is 0): undefined there
         return "np.nan"
