@@ -41,6 +41,8 @@ from numba import njit
 from numba import types as T
 from numba.core.errors import NumbaExperimentalFeatureWarning
 
+from . import turns
+
 # first-class function values are "experimental" in numba; they are what lets one compiled
 # integrator serve every model
 warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning, module=__name__)
@@ -608,18 +610,18 @@ def _condition_and_crossing(M, seg, C, k, t, s):
 
 @njit
 def _locate(M, seg, C, k, step, buf, tol):
-    """The switching time of condition k inside the step ``step = (t0, h, Q)`` from t0 to t0 + h
-    (Q: its interpolant; the condition holds its frozen value at θ = 0 and not at θ = 1):
+    """The switching time of condition k inside the step ``step = (t0, h, Q, top)`` from t0 to t0 + h
+    (Q: its interpolant; the condition holds its frozen value at θ = 0 and not at θ = top):
     Illinois' regula falsi on the crossing function along the dense output, the bracket kept by
     the condition's own value, bisection when the secant stalls. Returns θ_hi, the smallest θ
     found where the condition has changed (within tol of the root)."""
-    t0, h, Q = step
+    t0, h, Q, top = step
     stats = C[13]
-    lo, hi = 0.0, 1.0
+    lo, hi = 0.0, top
     _dense(Q, lo, buf)
     _, g_lo = _condition_and_crossing(M, seg, C, k, t0, buf)
     _dense(Q, hi, buf)
-    _, g_hi = _condition_and_crossing(M, seg, C, k, t0 + h, buf)
+    _, g_hi = _condition_and_crossing(M, seg, C, k, t0 + hi * h, buf)
     stats[ST_ROOT] += 2
     side = 0
     for it in range(200):
@@ -649,6 +651,192 @@ def _locate(M, seg, C, k, step, buf, tol):
                 g_hi *= 0.5
             side = -1
     return hi
+
+
+# ================================================================================== pairs of crossings
+# A switching function that reaches zero and turns back inside one step leaves its condition
+# unchanged at both ends (module turns). After each step the switching functions at its end go
+# into a short history; where every one is clear of zero by it (forward_turns' rule), that is
+# all; else the cubic Hermite interpolant of each (values and slopes by differences on the
+# step's interpolant) shows where it turns towards zero, and the function on the interpolant
+# there, or its extreme by golden section, decides.
+
+_side = njit(inline='always')(turns.side)
+_hermite = njit(inline='always')(turns.hermite)
+_turn = njit(turns.turn)
+_needs_search = njit(inline='always')(turns.needs_search)
+#: forward_turns.CLEAR, forward_turns.HISTORY
+_CLEAR, _HISTORY = 4.0, 4
+
+
+def pair_state(n_ev: int):
+    """The arrays of the check, for n_ev conditions: the last step end's switching functions and
+    slopes, the history (times, values, clear-until times), which are clear on the step."""
+    return ((np.empty(n_ev), np.empty(n_ev), np.full(1, -math.inf)),
+            (np.full(_HISTORY, -math.inf), np.zeros((_HISTORY, n_ev)), np.full(n_ev, -math.inf)),
+            np.zeros(n_ev, dtype=np.bool_))
+
+
+_pair_state = njit(pair_state)
+
+
+@njit
+def _crossings_at(M, seg, C, t, s):
+    """Every switching function at (t, s) (the conditions frozen at seg's mode)."""
+    w, mode = seg
+    _inputs(M[1], t, s, w, mode, True, C)
+    return M[3](t, C[10], C[12], w, C[8])
+
+
+@njit
+def _turn_ends(M, seg, C, step, buf, memo):
+    """(g0, d0, g1, d1): the switching functions and their θ-derivatives (differences on the
+    interpolant) at both ends of ``step = (t0, h, Q, t1)``; memo = (g, d, [t]) of the last such
+    end, reused where this step starts there."""
+    t0, h, Q, t1 = step
+    g_last, d_last, t_last = memo
+    eps = turns.DIFFERENCE
+    C[13][ST_ROOT] += 2
+    if t_last[0] == t0:
+        g0, d0 = g_last.copy(), d_last.copy()
+    else:
+        _dense(Q, 0.0, buf)
+        g0 = _crossings_at(M, seg, C, t0, buf)
+        _dense(Q, eps, buf)
+        d0 = (_crossings_at(M, seg, C, t0 + eps * h, buf) - g0) / eps
+        C[13][ST_ROOT] += 2
+    _dense(Q, 1.0, buf)
+    g1 = _crossings_at(M, seg, C, t1, buf)
+    _dense(Q, 1.0 - eps, buf)
+    d1 = (g1 - _crossings_at(M, seg, C, t1 - eps * h, buf)) / eps
+    g_last[:] = g1
+    d_last[:] = d1
+    t_last[0] = t1
+    return g0, d0, g1, d1
+
+
+@njit
+def _golden_k(M, seg, C, step, buf, which, bracket):
+    """(θ, σ·g_k(θ)) at the minimum of σ·g_k (``which = (k, σ)``) on the bracket (lo, hi) of the
+    step's interpolant by golden section, stopping early where it reaches zero or below."""
+    t0, h, Q, _ = step
+    k, sg = which
+    lo, hi = bracket
+    c = hi - turns.GOLDEN * (hi - lo)
+    d = lo + turns.GOLDEN * (hi - lo)
+    _dense(Q, c, buf)
+    fc = sg * _crossings_at(M, seg, C, t0 + c * h, buf)[k]
+    _dense(Q, d, buf)
+    fd = sg * _crossings_at(M, seg, C, t0 + d * h, buf)[k]
+    C[13][ST_ROOT] += 2
+    for _ in range(turns.GOLDEN_ITERATIONS):
+        if fc <= 0.0 or fd <= 0.0:
+            break
+        C[13][ST_ROOT] += 1
+        if fc < fd:
+            hi, d, fd = d, c, fc
+            c = hi - turns.GOLDEN * (hi - lo)
+            _dense(Q, c, buf)
+            fc = sg * _crossings_at(M, seg, C, t0 + c * h, buf)[k]
+        else:
+            lo, c, fc = c, d, fd
+            d = lo + turns.GOLDEN * (hi - lo)
+            _dense(Q, d, buf)
+            fd = sg * _crossings_at(M, seg, C, t0 + d * h, buf)[k]
+    return (c, fc) if fc <= fd else (d, fd)
+
+
+@njit
+def _screen(hist, t1, g1, h, clear):
+    """Keep (t1, g1) in ``hist = (times, values, until)`` (the last _HISTORY step ends) and mark in
+    ``clear`` the switching functions clear of zero over the step of length h ending at t1 by
+    their values there (forward_turns' rule); whether all are."""
+    times, values, until = hist
+    n_h = times.shape[0]
+    for j in range(n_h - 1):
+        times[j] = times[j + 1]
+        values[j, :] = values[j + 1, :]
+    times[n_h - 1] = t1
+    values[n_h - 1, :] = g1
+    every = True
+    for k in range(g1.shape[0]):
+        clear[k] = t1 <= until[k]
+        if clear[k]:
+            continue
+        if times[0] > -math.inf and t1 - times[0] >= 2.0 * h:
+            lo, hi, rate = values[0, k], values[0, k], 0.0
+            for j in range(1, n_h):
+                lo = min(lo, values[j, k])
+                hi = max(hi, values[j, k])
+                rate = max(rate, abs(values[j, k] - values[j - 1, k]) / (times[j] - times[j - 1]))
+            near = lo if lo > 0.0 else -hi
+            if near > _CLEAR * (hi - lo) and math.isfinite(near):
+                until[k] = t1 + (near / (_CLEAR * rate) if rate > 0.0 else math.inf)
+                clear[k] = True
+                continue
+        every = False
+    return every
+
+
+@njit
+def _turned(M, seg, C, step, buf, memo, clear):
+    """θ in (0, 1) where a switching function that turns inside ``step = (t0, h, Q, t1)`` reaches
+    zero with its condition changed, the earliest (2.0: none); ``clear[k]``: function k stays
+    clear of zero over the step (not checked)."""
+    t0, h, Q, t1 = step
+    g0, d0, g1, d1 = _turn_ends(M, seg, C, step, buf, memo)
+    best = 2.0
+    for k in range(g0.shape[0]):
+        if clear[k] or not (math.isfinite(g0[k]) and math.isfinite(d0[k]) and math.isfinite(g1[k])
+                            and math.isfinite(d1[k])):
+            continue
+        th, lo, hi = _turn(g0[k], d0[k], g1[k], d1[k])
+        if th < 0.0:
+            continue
+        sg = _side(g0[k], g1[k])
+        _dense(Q, th, buf)
+        value = sg * _crossings_at(M, seg, C, t0 + th * h, buf)[k]
+        C[13][ST_ROOT] += 1
+        if value > 0.0:
+            if not _needs_search(sg, sg * value, _hermite(g0[k], d0[k], g1[k], d1[k], th)):
+                continue
+            th, value = _golden_k(M, seg, C, step, buf, (k, sg), (lo, hi))
+        if not value <= 0.0 or th >= best:
+            continue
+        _dense(Q, th, buf)
+        changed, _ = _condition_and_crossing(M, seg, C, k, t0 + th * h, buf)
+        if changed:
+            best = th
+    return best
+
+
+@njit
+def _pair_switch(M, seg, C, step, buf, state, tol):
+    """(θ, until): θ in (0, 1) of the first switching time of a pair of crossings inside ``step =
+    (t, h, Q, t_new)``, the conditions unchanged at its ends (2.0: none), and the time up to which
+    every switching function is clear of zero (-inf: not known; the steps up to it need no check);
+    ``state``: pair_state's arrays. C's inputs buffer holds the inputs at (t_new, the step's end)."""
+    t, h, Q, t_new = step
+    memo, hist, clear = state
+    w, mode = seg
+    if not h > turns.SHORTEST_STEP * max(1.0, abs(t_new)):
+        return 2.0, -math.inf
+    if hist[0][_HISTORY - 1] != t:                # a restart, or steps skipped: no history
+        hist[0][:] = -math.inf
+        hist[2][:] = -math.inf
+    if _screen(hist, t_new, M[3](t_new, C[10], C[12], w, C[8]), h, clear):
+        return 2.0, hist[2].min()
+    top = _turned(M, seg, C, step, buf, memo, clear)
+    if top >= 1.0:
+        return 2.0, -math.inf
+    _dense(Q, top, buf)
+    _inputs(M[1], t + top * h, buf, w, mode, True, C)
+    now = M[4](t + top * h, C[10], C[12], w, C[8])
+    th_ev = 2.0
+    for k in range(mode.shape[0]):
+        if now[k] != mode[k]:
+            th_ev = min(th_ev, _locate(M, seg, C, k, (t, h, Q, top), buf, tol))
+    return th_ev, -math.inf
 
 
 # ================================================================================== the integrator
@@ -683,11 +871,13 @@ def _segment(M, w, C, span, arrays, run, carry):
     J, E, piv, K, Q, E2, K2, Q2, aux, v_pow, tmp_pow = arrays[1]
     rtol, atol, scales, opts, X, info, recent = run
     h, steps, ig, ik, n_recent, sw, mode = carry
-    rhs, outs, tg, P, xb, u, stats = M[0], M[1], C[0], C[8], C[10], C[12], C[13]
+    rhs, outs, tg, stats = M[0], M[1], C[0], C[13]
     method, h_max, max_steps = int(opts[0]), opts[1], int(opts[3])
     snap = C[2].shape[0] == 0 and C[6].shape[0] > 0 and opts[6] != 0.0
     stats[ST_SEGMENTS] += 1
     mode, h = _segment_start(M, (w, mode), C, span, (s, ds, f0, buf, ytmp), (rtol, atol), (h, sw[0]))
+    pairs = _pair_state(mode.shape[0])
+    pair_until = -math.inf                         # (every switching function is clear of zero until then)
     need_jac, rejected, h_acc, err_acc = True, False, 0.0, 0.0
     t = a
     while t < b and b - t > 1e-13 * max(1.0, abs(b)):      # (within that of b, the state at t is at b)
@@ -713,10 +903,8 @@ def _segment(M, w, C, span, arrays, run, carry):
         t_new = b if last else t + h
         th_ev = 2.0                                # (θ of the first switching time inside the step; none)
         if mode.shape[0]:
-            _inputs(outs, t_new, yn, w, mode, True, C)
-            now = M[4](t_new, xb, u, w, P)
-            if not np.array_equal(now, mode):
-                th_ev = _first_switch(M, (w, mode), C, (t, h, Q, now), buf, opts[5] * max(1.0, abs(t_new)))
+            th_ev, pair_until = _switch_in_step(M, (w, mode), C, (t, h, Q, t_new, yn), buf, (pairs, pair_until),
+                                                opts[5] * max(1.0, abs(t_new)))
         t_end = t + th_ev * h if th_ev < 1.0 else t_new
         have_f1 = cur == 0 and th_ev > 1.0
         if have_f1:
@@ -739,7 +927,7 @@ def _segment(M, w, C, span, arrays, run, carry):
             status, n_recent = _restart(M, (w, mode), C, t_end, (Q, s, f0), (th_ev, opts, info, recent, n_recent))
             if status != OK:
                 return status, carry
-            t, h, h_acc = t_end, h_next, 0.0
+            t, h, h_acc, pair_until = t_end, h_next, 0.0, -math.inf
             continue
         t = t_new
         for i in range(s.shape[0]):
@@ -902,6 +1090,23 @@ def _proposal(err, h, cur, acc, rejected):
     return h_next
 
 
+@njit(inline='always')
+def _switch_in_step(M, seg, C, step, buf, pairs, tol):
+    """(θ, until): θ in (0, 1] of the first switching time inside ``step = (t, h, Q, t_new, yn)``
+    (2.0: none), of a condition that has changed at its end or of a pair of crossings inside it
+    (``pairs = (pair_state's arrays, until)``: no check of pairs up to until), and the new until."""
+    t, h, Q, t_new, yn = step
+    w, mode = seg
+    state, until = pairs
+    _inputs(M[1], t_new, yn, w, mode, True, C)
+    now = M[4](t_new, C[10], C[12], w, C[8])
+    if not np.array_equal(now, mode):
+        return _first_switch(M, seg, C, (t, h, Q, now), buf, tol), until
+    if t_new > until:
+        return _pair_switch(M, seg, C, (t, h, Q, t_new), buf, state, tol)
+    return 2.0, until
+
+
 @njit
 def _first_switch(M, seg, C, step, buf, tol):
     """θ in (0, 1] of the earliest switching time inside the step ``step = (t, h, Q, now)`` (Q: its
@@ -912,7 +1117,7 @@ def _first_switch(M, seg, C, step, buf, tol):
     th_ev = 2.0
     for k in range(mode.shape[0]):
         if now[k] != mode[k]:
-            th = _locate(M, seg, C, k, (t, h, Q), buf, tol)
+            th = _locate(M, seg, C, k, (t, h, Q, 1.0), buf, tol)
             if th < th_ev:
                 th_ev = th
     return th_ev
