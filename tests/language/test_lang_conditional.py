@@ -44,7 +44,7 @@ def test_the_heat_port_off_removes_it_and_its_connect():
     r = R_REF * (1 + ALPHA * (T_FIXED - T_REF))                   # T_heatPort = T, no heat port
     assert relative_error(res["C.v"], V * (1 - np.exp(-t / (r * C_EL)))) < RTOL
     assert relative_error(res["mass.T"], T_AMB + (T0 - T_AMB) * np.exp(-G * t / C_TH)) < RTOL
-    assert not any(name.startswith("R.heatPort") for name in res.names)
+    assert "R.T_heatPort" in res.variables and not any(name.startswith("R.heatPort") for name in res.variables)
     # the condition's parameters are structural: fixed by the compile, not settable at run time
     assert "use" not in forward(PATH, "Unheated").PARAMETERS and "R.T" in forward(PATH, "Unheated").PARAMETERS
 

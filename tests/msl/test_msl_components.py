@@ -340,4 +340,34 @@ def test_a_resistor_with_its_conditional_heat_port_off():
     assert relative_error(res["mass.T"], HR["T_amb"] + (HR["T0"] - HR["T_amb"]) * np.exp(-HR["G"] * t / HR["C_th"])) \
         < RTOL
     assert relative_error(res["resistor.T_heatPort"], np.full_like(t, HR["T"])) < 1e-12
-    assert not any(name.startswith("resistor.heatPort") for name in res.names)
+    assert "resistor.T_heatPort" in res.variables
+    assert not any(name.startswith("resistor.heatPort") for name in res.variables)
+
+
+def test_rotational_support_flanges_on():
+    """MSL's useSupport = true: a ConstantTorque (2 N.m) between a shaft (J = 1) and a free housing
+    (J = 4) turns them opposite ways; an IdealGear (ratio 2) whose support is connected to a Fixed
+    passes the reaction torque -flange_a.tau - flange_b.tau to it. Closed forms (all accelerations
+    constant, from rest)."""
+    res = simulate("SupportedTorque", 1.0, 11)
+    t = res.t
+    a_a = 1 / (1 + 2 / 2**2)                    # drive 1 N.m on A (J = 1) through the gear to B (J = 2)
+    assert relative_error(res["shaft.w"], 2 * t) < RTOL
+    assert relative_error(res["housing.w"], -2 * t / 4) < RTOL
+    assert relative_error(res["torque.w"], 2 * t * (1 + 1 / 4)) < RTOL        # relative to the support
+    assert relative_error(res["A.w"], a_a * t) < RTOL
+    assert relative_error(res["B.w"], a_a * t / 2) < RTOL
+    tau_a = 2 * (a_a / 2) / 2                   # gear.flange_a.tau = J_B a_B / ratio
+    assert relative_error(res["gear.support.tau"], np.full_like(t, -tau_a + 2 * tau_a)) < RTOL
+    assert relative_error(res["fixed.flange.tau"], np.full_like(t, tau_a - 2 * tau_a)) < RTOL
+
+
+def test_rotational_support_flanges_off():
+    """useSupport = false: the supports and their connect() equations are removed, the supports fixed."""
+    res = simulate("UnsupportedTorque", 1.0, 11)
+    t = res.t
+    assert relative_error(res["shaft.w"], 2 * t) < RTOL
+    assert relative_error(res["torque.w"], 2 * t) < RTOL
+    assert np.max(np.abs(res["housing.w"])) == 0 and np.max(np.abs(res["fixed.flange.tau"])) == 0
+    assert relative_error(res["A.w"], t / (1 + 2 / 2**2)) < RTOL
+    assert "gear.phi_support" in res.variables and not any(".support." in name for name in res.variables)
