@@ -1435,8 +1435,8 @@ def _declared_modification(el: Element, table: _NameTable) -> ModNode:
 
 
 #: the MSL's switches of optional connectors, which the subset's classes leave out (useHeatPort:
-#: of the mechanical dampers, useSupport: of EMF and the translational sources; the electrical Resistor
-#: and Conductor have their conditional heat port, the rotational sources and IdealGear their support)
+#: of the mechanical dampers, useSupport: of EMF; the electrical Resistor and Conductor have their
+#: conditional heat port, the rotational and translational sources and IdealGear their support)
 MSL_LEFT_OUT = frozenset({"useHeatPort", "useSupport", "use_reset", "use_set", "homotopyType", "withFeedForward"})
 
 

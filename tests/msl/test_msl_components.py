@@ -371,3 +371,18 @@ def test_rotational_support_flanges_off():
     assert np.max(np.abs(res["housing.w"])) == 0 and np.max(np.abs(res["fixed.flange.tau"])) == 0
     assert relative_error(res["A.w"], t / (1 + 2 / 2**2)) < RTOL
     assert "gear.phi_support" in res.variables and not any(".support." in name for name in res.variables)
+
+
+def test_a_translational_support_flange_on_and_off():
+    """ConstantForce (3 N) with useSupport = true between a mass (1 kg) and a free housing (2 kg):
+    they slide apart, s = 1.5 t^2 and -0.75 t^2, the force's s relative to the support; off: the
+    housing's connect() is removed, it stays at rest. Closed forms."""
+    on, off = simulate("SupportedForce", 1.0, 11), simulate("UnsupportedForce", 1.0, 11)
+    t = on.t
+    assert relative_error(on["mass.s"], 1.5 * t**2) < RTOL
+    assert relative_error(on["housing.s"], -0.75 * t**2) < RTOL
+    assert relative_error(on["force.s"], 2.25 * t**2) < RTOL
+    assert relative_error(on["force.support.f"], np.full_like(t, 3.0)) < RTOL
+    assert relative_error(off["mass.s"], 1.5 * t**2) < RTOL and relative_error(off["force.s"], 1.5 * t**2) < RTOL
+    assert np.max(np.abs(off["housing.s"])) == 0
+    assert "force.s_support" in off.variables and not any(".support." in name for name in off.variables)
