@@ -23,7 +23,7 @@ import weakref
 import numpy as np
 
 from ..common import SimulationError
-from .forward_problem import ForwardProblem, bad_states, forward_result
+from .forward_problem import ForwardProblem, bad_states, crawl_message, forward_result
 from .jit import COMPILE_LOCK, NO_NUMBA, announced, disk_cache, numba_available
 from .result import Result
 
@@ -134,11 +134,12 @@ def simulate(problem: ForwardProblem, functions: tuple, compile_time: float, sta
     arrays = _kernel_arrays(problem)
     X = np.zeros((arrays["state"].size, len(problem.t)))
     st = np.zeros(_KERNEL["module"].N_STATS, dtype=np.int64)
-    info = np.zeros(4)
+    info = np.zeros(6)          # (time, condition, step, crawl advance, crawl window start t and steps)
+    info[4] = problem.t[0]
     t_run = _time.perf_counter()
     status = _integrate(problem, functions, arrays, _options_row(problem, kname), (X, st, info))
     t_run = _time.perf_counter() - t_run
-    _raise_for(problem.module, int(status), info, problem.options.max_events)
+    _raise_for(problem.module, int(status), info, problem.options.max_events, float(problem.t[-1] - problem.t[0]))
     if not np.all(np.isfinite(X)):
         bad = np.nonzero(~np.all(np.isfinite(X), axis=0))[0][0]
         raise SimulationError(f"the state became NaN or infinite at t = {problem.t[bad]:.6g} s "
@@ -238,8 +239,9 @@ def _pid_tables(loops) -> tuple:
             np.array(off, dtype=np.int64))
 
 
-def _raise_for(module, status: int, info, max_events: int) -> None:
-    """The kernel's error ``status`` (``info``: the time, the condition) as a SimulationError."""
+def _raise_for(module, status: int, info, max_events: int, span: float) -> None:
+    """The kernel's error ``status`` (``info``: the time, the condition) as a SimulationError
+    (``span``: the run's)."""
     k = _KERNEL["module"]
     if status == k.OK:
         return
@@ -254,6 +256,8 @@ def _raise_for(module, status: int, info, max_events: int) -> None:
         raise SimulationError(f"the state became NaN or infinite at {when}")
     if status == k.E_MAXSTEPS:
         raise SimulationError(f"the compiled solver took too many steps: stopping at {when}")
+    if status == k.E_CRAWL:
+        raise SimulationError(crawl_message(info[0], info[2], info[3], span))
     raise SimulationError(f"the compiled solver failed at {when}: the step size fell below the "
                               "resolution of t (the model is undefined there, or discontinuous)")
 

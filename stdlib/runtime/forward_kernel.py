@@ -42,6 +42,7 @@ from numba import types as T
 from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from . import turns
+from .forward_problem import CRAWL_FRACTION, CRAWL_STEPS
 
 # first-class function values are "experimental" in numba; they are what lets one compiled
 # integrator serve every model
@@ -63,7 +64,9 @@ SIG_MODES = B1(F8, A1, A1, A1, A1)                    # _modes_n
  ST_IMPLICIT, ST_EXACT_GRID) = range(12)
 N_STATS = 16
 # status codes
-OK, E_STEP, E_CHATTER, E_EVENTS, E_NONFINITE, E_MAXSTEPS, E_SINGULAR = range(7)
+OK, E_STEP, E_CHATTER, E_EVENTS, E_NONFINITE, E_MAXSTEPS, E_SINGULAR, E_CRAWL = range(8)
+#: where ``info`` keeps the time and the step count at the start of the crawl check's window
+INFO_CRAWL_T, INFO_CRAWL_STEPS = 4, 5
 
 # ---------------------------------------------------------------------------------- RODAS4
 _G = 0.25
@@ -862,6 +865,22 @@ def _pair_switch(M, seg, C, step, buf, state, tol):
 N_RECENT = 51
 
 
+@njit(inline="always")
+def _halt(t, h, steps, max_steps, info, tg):
+    """OK, or why the run stops before the step from ``t`` of ``h``: too many steps, a step below
+    the resolution of t, or a crawl (CRAWL_STEPS steps since the window ``info`` keeps that
+    advanced less than CRAWL_FRACTION of the run's span; else the window moves on)."""
+    if steps >= max_steps or h <= 1e-14 * max(1.0, abs(t)):
+        info[0], info[2] = t, (info[2] if steps >= max_steps else h)
+        return E_MAXSTEPS if steps >= max_steps else E_STEP
+    if steps - info[INFO_CRAWL_STEPS] >= CRAWL_STEPS:
+        if t - info[INFO_CRAWL_T] < CRAWL_FRACTION * (tg[tg.shape[0] - 1] - tg[0]):
+            info[0], info[2], info[3] = t, h, t - info[INFO_CRAWL_T]
+            return E_CRAWL
+        info[INFO_CRAWL_T], info[INFO_CRAWL_STEPS] = t, steps
+    return OK
+
+
 @njit
 def _segment(M, w, C, span, arrays, run, carry):
     """The steps over the segment ``span = (a, b)`` with the held known inputs w: ``(status,
@@ -883,9 +902,9 @@ def _segment(M, w, C, span, arrays, run, carry):
     while t < b and b - t > 1e-13 * max(1.0, abs(b)):      # (within that of b, the state at t is at b)
         h_prop = min(h, h_max)
         h, last, cut, ik = _step_size(t, h_prop, b, tg, ik, snap)
-        if steps >= max_steps or h <= 1e-14 * max(1.0, abs(t)):
-            info[0], info[2] = t, (info[2] if steps >= max_steps else h)
-            return (E_MAXSTEPS if steps >= max_steps else E_STEP), carry
+        halt = _halt(t, h, steps, max_steps, info, tg)
+        if halt != OK:
+            return halt, carry
         cur = sw[0]
         if cur == 0 and need_jac:
             _jacobian((rhs, outs, M[2]), t, s, (w, mode), C, scales, (J, fx, f0, f1))

@@ -22,6 +22,10 @@ from .signals import TabulatedSignal, known_signals
 ATOL_FRACTION = 1e-2
 #: the smallest state scale of the default absolute tolerance
 ATOL_FLOOR = 1e-12
+#: CRAWL_STEPS consecutive steps that advance less than CRAWL_FRACTION of the run's span: the solver
+#: crawls (at that rate the run needs more than CRAWL_STEPS / CRAWL_FRACTION = 10**6 steps), an error
+CRAWL_STEPS = 20000
+CRAWL_FRACTION = 0.02
 #: the method that picks the compiled integrator where it applies, else LSODA
 AUTO = "auto"
 #: the environment variable that sets the default method (of the command line's --solver too)
@@ -258,3 +262,14 @@ def undefined_with(module, p, err: BaseException) -> str:
     hint = f" ({', '.join(zeros)} = 0)" if zeros else ""
     return (f"{module.MODEL} cannot be evaluated ({_why(err)}) with the parameters given{hint}: "
             "a parameter has a value the equations are not defined for")
+
+
+def crawl_message(t: float, step: float, advance: float, span: float) -> str:
+    """What a run that crawls at ``t`` (steps of ``step``; CRAWL_STEPS of them advanced
+    ``advance`` of the ``span``) is told, by either integrator."""
+    return (f"the solver crawls at t = {t:.6g} s (steps of {step:.3g} s): {CRAWL_STEPS} steps advanced "
+            f"{advance:.3g} s of the {span:.6g} s run (at this rate it needs more than "
+            f"{CRAWL_STEPS / CRAWL_FRACTION:.0e} steps). The right-hand side jumps there "
+            "without an event, e.g. a condition under noEvent() that switches back and forth (a sliding "
+            "point): without noEvent() the switch is an event (and chattering is reported), or smooth "
+            "the model there")

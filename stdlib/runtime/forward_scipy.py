@@ -22,8 +22,9 @@ import numpy as np
 
 from ..common import SimulationError
 from .forward_hybrid import Discrete
+from .forward_problem import (CRAWL_FRACTION, CRAWL_STEPS, ForwardProblem, bad_states, crawl_message, forward_result,
+                              undefined_at)
 from .forward_turns import TurnWatch
-from .forward_problem import ForwardProblem, bad_states, forward_result, undefined_at
 from .newton import numeric_jacobian
 from .result import Result
 from .signals import TabulatedSignal
@@ -40,10 +41,6 @@ EVENT_TIME_TOL = 1e-13
 #: the step, relative to max(1, |t|), of the difference that gives the time derivative of a
 #: zero-crossing function that depends on time itself
 TIMED_DIFFERENCE = 1.4901161193847656e-08
-#: CRAWL_STEPS consecutive steps that advance less than CRAWL_FRACTION of the run's span: the solver
-#: crawls (at that rate the run needs more than CRAWL_STEPS / CRAWL_FRACTION = 10**6 steps), an error
-CRAWL_STEPS = 20000
-CRAWL_FRACTION = 0.02
 
 
 class _Call(NamedTuple):
@@ -442,15 +439,10 @@ def _crawl_watch(problem: ForwardProblem) -> Callable:
     def crawl(ts: list) -> None:
         if len(ts) <= CRAWL_STEPS or ts[-1] - ts[-1 - CRAWL_STEPS] >= CRAWL_FRACTION * span:
             return
-        raise SimulationError(
-            f"the solver crawls at t = {ts[-1]:.6g} s (steps of {ts[-1] - ts[-2]:.3g} s): {CRAWL_STEPS} steps advanced "
-            f"{ts[-1] - ts[-1 - CRAWL_STEPS]:.3g} s of the {span:.6g} s run (at this rate it needs more than "
-            f"{CRAWL_STEPS / CRAWL_FRACTION:.0e} steps). The right-hand side jumps there "
-            "without an event, e.g. a condition under noEvent() that switches back and forth (a sliding "
-            "point): without noEvent() the switch is an event (and chattering is reported), or smooth "
-            "the model there")
+        raise SimulationError(crawl_message(ts[-1], ts[-1] - ts[-2], ts[-1] - ts[-1 - CRAWL_STEPS], span))
 
     return crawl
+
 
 
 def _record(run: _Integration, sol, seg_t: float) -> None:
