@@ -78,8 +78,9 @@ def _value(expr: ast.Expr, d: _Decision, depth: int) -> tuple[float | bool, bool
 def _parameter(name: str, d: _Decision, depth: int) -> tuple[float | bool, bool]:
     var = d.lookup(name)
     if var is None:
-        raise ConditionError(f"'{name}' is not a parameter known here (a parameter the condition uses must be "
-                             "declared before the component, or in the same class)")
+        raise ConditionError(f"'{name}' is not known when the condition is decided (a Real parameter of an "
+                             "enclosing class must be declared before the component, Boolean and Integer ones "
+                             "anywhere)")
     if var.variability not in ("parameter", "constant"):
         raise ConditionError(f"'{name}' is a {var.variability} variable, not a parameter")
     if var.binding is None:

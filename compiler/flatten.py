@@ -146,6 +146,11 @@ class Flattener:
         #: array components declared in an instance but not instantiated yet (flat name -> instance):
         #: an extends-modifier of the class may use one (extends Base(A = S), S declared after)
         self._declared_arrays: dict[str, _Instance] = {}
+        #: Boolean and Integer parameters declared in an instance but not instantiated yet (flat name ->
+        #: element, its outer modification, the instance's names): a condition may use one
+        self._declared_flags: dict[str, tuple[Element, ModNode | None, "_NameTable"]] = {}
+        #: parameters of those that decided a structural condition: constants when instantiated
+        self._fixed_later: set[str] = set()
         self.arrays = BuiltinScalariser(Shapes(self._array_dims, self._constant_binding, self._result_dims))
 
     def _array_dims(self, name: str) -> tuple[int, ...] | None:
@@ -289,6 +294,8 @@ class Flattener:
         self.pending_connectors: list[tuple[str, Span, str]] = []              # flat name, span, as written
         self.removed: dict[str, str] = {}       # conditional components whose condition is false -> it
         self.array_dims.clear()
+        self._declared_flags.clear()
+        self._fixed_later.clear()
         try:
             top = self.contents(rc)
         except MdlError as err:
@@ -337,9 +344,13 @@ class Flattener:
             self.connectors[prefix] = (rc.name, [])
         classes = self._seen_classes(contents, ext_mods, outer)
         self._declare_arrays(contents, prefix, top_level, table)
+        modifications = {name: merge(outer.children.get(name) if outer else None, ext_mods.children.get(name))
+                         for name in contents.elements}
+        for name, el in contents.elements.items():
+            self._declare_flag(el, modifications[name], _join(prefix, name), table)
         conditional = []          # decided after the others: their conditions name parameters
         for name, el in contents.elements.items():
-            modified = merge(outer.children.get(name) if outer else None, ext_mods.children.get(name))
+            modified = modifications[name]
             inst = replace(self._element_instance(el, modified, _join(prefix, name), top_level, table), classes=classes)
             if inst.comp.condition is not None:
                 conditional.append(inst)
@@ -385,13 +396,31 @@ class Flattener:
                          mod=merge(modified, merge(_declared_modification(el, table), constraint)),
                          top_level=top_level, table=table)
 
+    def _declare_flag(self, el: Element, modified: ModNode | None, name: str, table: "_NameTable") -> None:
+        comp = el.component
+        if comp.type_name in ("Boolean", "Integer") and comp.variability in ("parameter", "constant") \
+                and not comp.dims:
+            self._declared_flags[name] = (el, modified, table)
+
+    def _flag(self, name: str) -> FlatVariable | None:
+        """The flat variable ``name``; for a Boolean or Integer parameter declared but not
+        instantiated yet (``Resistor R(useHeatPort = use)`` above ``parameter Boolean use``), one
+        with its value (qualified only here, where a condition needs it)."""
+        var = self.var_index.get(name)
+        if var is not None or name not in self._declared_flags:
+            return var
+        el, modified, table = self._declared_flags[name]
+        mod = merge(modified, _declared_modification(el, table))
+        return FlatVariable(name=name, type=el.component.type_name, variability=el.component.variability,
+                            causality="local", binding=mod.value if mod is not None else None)
+
     def _present(self, inst: _Instance) -> bool:
         """Whether a conditional component (``HeatPort heatPort if useHeatPort``, Modelica 4.4.5)
         exists: its condition decided by the parameters it names, which become constants. A
         removed one is remembered (its connect() equations are dropped, any other use refused)."""
         cond = inst.comp.condition
         try:
-            value, used = conditional.decide(inst.table.qualify(cond, inst.owner), self.var_index.get)
+            value, used = conditional.decide(inst.table.qualify(cond, inst.owner), self._flag)
         except conditional.ConditionError as err:
             self.sink.add(f"the condition of the conditional component '{inst.comp.name}' must be a Boolean "
                           f"parameter expression: {err}", cond.span)
@@ -644,8 +673,11 @@ class Flattener:
         return expanded
 
     def _add_variable(self, var: FlatVariable) -> None:
-        self.variables.append(var)
-        self.var_index[var.name] = var
+        later = var.name in self._fixed_later and var.variability == "parameter"
+        self.variables.append(replace(var, variability="constant") if later else var)
+        self.var_index[var.name] = self.variables[-1]
+        if later and var.binding is not None:
+            self._fix_parameters(_names_in(var.binding))
 
     # ----------------------------------------------------------------- equations
     def _equation(self, item: ast.EquationItem, owner: ResolvedClass, table: "_NameTable", out: list) -> None:
@@ -711,7 +743,7 @@ class Flattener:
         """The literal value of a Boolean or Integer (or enumeration) parameter or constant, which
         can decide an if-equation when the model is compiled, also through a binding to another
         one (``useHeatPort = use``); None for anything else."""
-        var = self.var_index.get(name)
+        var = self._flag(name)
         if var is None or var.type not in ("Boolean", "Integer") or var.variability not in ("parameter", "constant"):
             return None
         value = var.binding
@@ -741,7 +773,10 @@ class Flattener:
         parameters their values are bound to (``useHeatPort = use``)."""
         todo = list(names)
         while todo:
-            var = self.var_index.get(todo.pop())
+            name = todo.pop()
+            var = self.var_index.get(name)
+            if var is None and name in self._declared_flags:
+                self._fixed_later.add(name)         # made a constant when it is instantiated
             if var is not None and var.variability == "parameter":
                 fixed = replace(var, variability="constant")
                 self.var_index[var.name] = fixed

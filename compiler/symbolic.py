@@ -859,19 +859,31 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
 
 
 def _define_constants(model: FlatModel, conv: _Converter, sink: DiagnosticSink) -> None:
-    """The constants' values into ``conv.constants``, in declaration order (each may use earlier ones)."""
+    """The constants' values into ``conv.constants``, in declaration order; one that uses a constant
+    declared after it (``R.useHeatPort = use``, fixed by a structural condition) once that one is known."""
     constants = conv.constants
-    for v in model.variables:
-        if v.variability == "constant" and v.type != "String":
+    pending = [v for v in model.variables if v.variability == "constant" and v.type != "String"]
+    while pending:
+        names = {v.name for v in pending}
+        waiting = []
+        for v in pending:
             if v.binding is None:
                 sink.add(f"constant '{v.name}' has no value", v.span)
                 continue
             value = conv.expr(v.binding)
-            if value.free_symbols:
+            later = {s.name for s in value.free_symbols} <= names
+            if value.free_symbols and not later:
                 sink.add(f"the value of constant '{v.name}' must not depend on variables or parameters: "
                          + ", ".join(sorted(s.name for s in value.free_symbols)), v.span)
-                continue
-            constants[v.name] = value
+            elif value.free_symbols:
+                waiting.append(v)
+            else:
+                constants[v.name] = value
+        if len(waiting) == len(pending):
+            for v in waiting:
+                sink.add(f"the value of constant '{v.name}' depends on itself", v.span)
+            return
+        pending = waiting
 
 
 def _parameters(model: FlatModel, conv: _Converter, sink: DiagnosticSink):

@@ -49,6 +49,15 @@ def test_the_heat_port_off_removes_it_and_its_connect():
     assert "use" not in forward(PATH, "Unheated").PARAMETERS and "R.T" in forward(PATH, "Unheated").PARAMETERS
 
 
+def test_a_condition_bound_to_a_parameter_declared_after_the_component():
+    """h.R.useHeatPort = h.use = off, 'off' declared below h: decided all the same (and fixed)."""
+    res = simulate(PATH, "LateFlag", t_end=T_END)
+    r = R_REF * (1 + ALPHA * (T_FIXED - T_REF))
+    assert relative_error(res["h.C.v"], V * (1 - np.exp(-res.t / (r * C_EL)))) < RTOL
+    assert "h.R.T_heatPort" in res.variables and not any(n.startswith("h.R.heatPort") for n in res.variables)
+    assert "off" not in forward(PATH, "LateFlag").PARAMETERS
+
+
 HEADER = """connector HeatPort
   Real T;
   flow Real Q_flow;
