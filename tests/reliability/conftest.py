@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -11,6 +12,14 @@ import pytest
 from tests.cli_fixtures import cli  # noqa: F401  (the command line, shared)
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+def default_sigint() -> None:
+    """In a child before it runs: SIGINT as a terminal delivers it. A runner that starts the
+    tests in the background without job control has SIGINT ignored, and a child inheriting that
+    would never see the interrupt these tests send (Python installs its handler only where
+    SIGINT has its default action)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 MODEL = """
 model Decay "x' = -a x + u, with an extra output"

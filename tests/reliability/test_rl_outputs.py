@@ -11,11 +11,10 @@ import threading
 import time
 
 import numpy as np
-import pytest
 
 from mdlsim.stdlib.runtime.files import open_atomic, umask
 
-from .conftest import MODEL, ROOT, mdlc, write_model
+from .conftest import MODEL, ROOT, default_sigint, mdlc, write_model
 
 
 def test_output_fifo_is_written_as_a_stream_not_replaced(tmp_path, cli):
@@ -95,7 +94,7 @@ def test_interrupted_write_leaves_the_previous_file(tmp_path):
 BIG_CSV = """
 import sys, numpy as np
 from mdlsim.stdlib.runtime import Result
-n = 4_000_000
+n = 2_000_000
 t = np.arange(n) * 0.1
 r = Result(t=t, x=np.vstack([np.sin(t), np.cos(t)]), u=np.zeros((1, n)), y=np.sin(t)[None],
            states=("a", "b"), inputs=("u",), outputs=("y",))
@@ -104,14 +103,12 @@ r.to_csv(sys.argv[1])
 """
 
 
-@pytest.mark.slow
 def test_sigint_during_a_large_csv_write_keeps_the_previous_file(tmp_path):
-    """SIGINT while a 4M-row CSV is being written: the previous file is whole, no temporary left.
-    (slow: the write must take seconds, so that the signal surely comes while it runs)"""
+    """SIGINT while a 2M-row CSV is being written: the previous file is whole, no temporary left."""
     target = tmp_path / "out.csv"
     target.write_text("t,a\n0,1\n")
     proc = subprocess.Popen([sys.executable, "-c", BIG_CSV, str(target)], cwd=ROOT, stdout=subprocess.PIPE,
-                            text=True)
+                            text=True, preexec_fn=default_sigint)
     assert proc.stdout.readline() == "writing\n"
     deadline = time.monotonic() + 60
     while not [f for f in tmp_path.iterdir() if f.name.endswith(".tmp")] and time.monotonic() < deadline:

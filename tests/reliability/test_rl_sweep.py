@@ -14,7 +14,7 @@ import pytest
 from mdlsim.compiler.pipeline import load
 from mdlsim.stdlib.sweep import sweep
 
-from .conftest import ROOT, write_model
+from .conftest import ROOT, default_sigint, write_model
 
 CAR = """
 model Car "a vehicle on a cycle; its fuel flow is NaN for c < 0"
@@ -65,7 +65,8 @@ def _sweep_process(tmp_path, *extra) -> subprocess.Popen:
                    cwd=ROOT, check=True, capture_output=True, timeout=300)
     return subprocess.Popen([sys.executable, "-m", "mdlsim.compiler.cli", "sweep", str(path), "--cycle", "NEDC",
                              "--param", "m=900:1100:4000", "--chunk", "1", "--csv", str(tmp_path / "out.csv"),
-                             *extra], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             *extra], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_sigint)
 
 
 def _wait_for(condition, seconds: float = 120) -> bool:
