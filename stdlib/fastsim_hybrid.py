@@ -16,7 +16,6 @@ prints the parameters (and, with ``--tables``, writes the tables into DIR).
 """
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -152,17 +151,8 @@ def write_tables(veh: dict, folder: str | Path) -> list[Path]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mdlsim.stdlib.fastsim_hybrid", description=__doc__.split("\n")[0])
-    ap.add_argument("vehicle", nargs="?", default=str(PRIUS_FILE), help="FASTSim vehicle file (YAML)")
-    ap.add_argument("--tables", metavar="DIR", help="write the model's tables into DIR")
-    args = ap.parse_args(argv)
-    veh = fv.read_vehicle(args.vehicle)
-    for k, v in hev_parameters(veh).items():
-        print(f"{k} = {v:.10g}")
-    if args.tables:
-        for path in write_tables(veh, args.tables):
-            print(f"wrote {path}")
-    return 0
+    reader = fv.Reader("mdlsim.stdlib.fastsim_hybrid", PRIUS_FILE, hev_parameters, write_tables)
+    return fv.reader_main(reader, __doc__.split("\n")[0], argv)
 
 
 if __name__ == "__main__":

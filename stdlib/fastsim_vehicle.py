@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import csv
 from pathlib import Path
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -168,18 +169,35 @@ def write_flat_ocv(path: Path, head: str, voltage: float) -> Path:
     return path
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mdlsim.stdlib.fastsim_vehicle", description=__doc__.split("\n")[0])
-    ap.add_argument("vehicle", nargs="?", default=str(LEAF_FILE), help="FASTSim vehicle file (YAML)")
+class Reader(NamedTuple):
+    """What a command line of a vehicle reader prints: its module (``prog``), its default file,
+    its model's parameters and its tables of a vehicle."""
+
+    module: str
+    default_file: Path
+    parameters: Callable[[dict], dict]
+    tables: Callable[[dict, str], list]
+
+
+def reader_main(reader: Reader, description: str, argv=None) -> int:
+    """``python -m MODULE [FILE] [--tables DIR]``: the model's parameters from a FASTSim vehicle
+    file, and its tables written into DIR."""
+    ap = argparse.ArgumentParser(prog=f"python -m {reader.module}", description=description)
+    ap.add_argument("vehicle", nargs="?", default=str(reader.default_file), help="FASTSim vehicle file (YAML)")
     ap.add_argument("--tables", metavar="DIR", help="write the model's tables into DIR")
     args = ap.parse_args(argv)
     veh = read_vehicle(args.vehicle)
-    for k, v in bev_parameters(veh).items():
+    for k, v in reader.parameters(veh).items():
         print(f"{k} = {v:.10g}")
     if args.tables:
-        for path in write_tables(veh, args.tables):
+        for path in reader.tables(veh, args.tables):
             print(f"wrote {path}")
     return 0
+
+
+def main(argv=None) -> int:
+    reader = Reader("mdlsim.stdlib.fastsim_vehicle", LEAF_FILE, bev_parameters, write_tables)
+    return reader_main(reader, __doc__.split("\n")[0], argv)
 
 
 if __name__ == "__main__":

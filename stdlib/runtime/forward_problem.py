@@ -131,9 +131,10 @@ def prepare_forward(module, t: np.ndarray, u, p, x0, w, options: ForwardOptions)
         else:
             U = tabulated_inputs(module, t, u)
     x_init = _initial_states(module, t, p, x0, U, signals)
-    return ForwardProblem(module=module, t=t, p=p, P=module.parameters(p), x_init=x_init, z_init=z_init,
+    P = module.parameters(p)
+    return ForwardProblem(module=module, t=t, p=p, P=P, x_init=x_init, z_init=z_init,
                           signals=signals, driver=driver, u_func=u_func, U=U,
-                          cuts=_segments(t, signals, driver, _noevent_instants(module, t, module.parameters(p))),
+                          cuts=_segments(t, signals, driver, _noevent_instants(module, t, P)),
                           atol=_absolute_tolerance(module, x_init, z_init, options),
                           options=options, guess={})
 
