@@ -91,6 +91,18 @@ def _errors_both_ways(mod, error, t, Y, **options) -> list[str]:
     return messages
 
 
+def _runs_both_ways(mod, t, Y, **options) -> list:
+    """The results of ``simulate`` on the NumPy passes and on the compiled flavour."""
+    runs = []
+    try:
+        for on in (False, True):
+            inverse_compiled.use_compiled_inverse(mod, on)
+            runs.append(mod.simulate(t, Y, **options))
+    finally:
+        inverse_compiled.use_compiled_inverse(mod, False)
+    return runs
+
+
 def test_beta_singular_is_reported_the_same_from_the_compiled_loop():
     """A 9 t vehicle cannot follow NEDC's accelerations (p_i > p_a would be needed, where the
     throttle has no authority and beta = 0): the same error, with the same times, from both."""
@@ -100,13 +112,7 @@ def test_beta_singular_is_reported_the_same_from_the_compiled_loop():
     assert "beta" in messages[0] and messages[0] == messages[1]
     assert inverse_compiled._INVERSE[mod]["fn"] is not None
     # without strict both run through, with the same points infeasible and the same inputs
-    runs = []
-    try:
-        for on in (False, True):
-            inverse_compiled.use_compiled_inverse(mod, on)
-            runs.append(mod.simulate(t, Y, w=w, p={"m": 9000.0}))
-    finally:
-        inverse_compiled.use_compiled_inverse(mod, False)
+    runs = _runs_both_ways(mod, t, Y, w=w, p={"m": 9000.0})
     assert "compiled" in runs[1].stats["method"] and runs[0].stats["infeasible_points"] > 0
     np.testing.assert_array_equal(runs[0].infeasible_reason, runs[1].infeasible_reason)
     np.testing.assert_allclose(runs[0].u, runs[1].u, rtol=1e-9, atol=1e-15)
@@ -150,13 +156,7 @@ def test_compiled_bdf2_holds_eta_where_the_numpy_solver_does():
     messages = _errors_both_ways(mod, ZeroDynamicsError, t, Y, w=w, p={"m": 9000.0}, strict=True)
     assert messages[0] == messages[1] and "no solution at t = 11.9" in messages[0], messages
     assert "beta is singular" in messages[0]
-    runs = []
-    try:
-        for on in (False, True):
-            inverse_compiled.use_compiled_inverse(mod, on)
-            runs.append(mod.simulate(t, Y, w=w, p={"m": 9000.0}))
-    finally:
-        inverse_compiled.use_compiled_inverse(mod, False)
+    runs = _runs_both_ways(mod, t, Y, w=w, p={"m": 9000.0})
     numpy_run, compiled_run = runs
     assert "compiled" in compiled_run.stats["method"] and "points held" in numpy_run.stats["method"]
     held = numpy_run.infeasible_reason == 2
