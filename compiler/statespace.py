@@ -85,8 +85,6 @@ def _collect_event_relations(expr: sp.Expr, continuous: set[sp.Symbol], found: l
     for a in expr.args:
         if isinstance(a, sp.Basic) and not isinstance(a, sp.core.relational.Relational):
             _collect_event_relations(a, continuous, found, hidden)
-        elif isinstance(a, tuple):
-            pass
 
 
 def _resolve_interface(st: StructuredModel, inputs, outputs, source: str):
