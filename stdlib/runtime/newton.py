@@ -2,12 +2,14 @@
 differences for right-hand sides without an analytic Jacobian."""
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from ..common import SimulationError
 from .linalg import solve_small
+from .newton_fallback import solve_from_start
 
 #: relative step of the forward differences of :func:`numeric_jacobian`
 DIFFERENCE_STEP = 1e-7
@@ -42,6 +44,23 @@ class PointwiseGuess(dict):
         self.failed: dict = {}
 
 
+@dataclass(frozen=True)
+class _Solve:
+    """One call of :func:`newton`: the block's function, the warm starts, the time and the label
+    for messages, the tolerance and the iteration limit."""
+    fn: Callable
+    guess: dict | None
+    t: object
+    label: str
+    tol: float
+    maxiter: int
+
+
+class NewtonFailure(SimulationError):
+    """Newton's iteration stopped (a singular matrix, or no convergence) with its message; never
+    leaves :func:`newton` (the command line reports SimulationError by name)."""
+
+
 def newton(fn: Callable, start, guess: dict | None, t, label: str, tol: float = 1e-10, maxiter: int = 50):
     """Vectorised damped Newton: ``fn(*tears) -> (residuals, jacobian)``; returns the tears.
 
@@ -49,16 +68,38 @@ def newton(fn: Callable, start, guess: dict | None, t, label: str, tol: float = 
     starts of one simulation call (``label`` -> the last solution of that block), or None: the
     last solution is the guess when the next call has the same shape (the previous time point,
     or the previous iterate of a trajectory), and it is stored back into ``guess``. Converged
-    when every step is below ``tol`` relative to the unknown's size; otherwise a
-    ``SimulationError`` names the block, the time and the residual.
+    when every step is below ``tol`` relative to the unknown's size. A solve from the start
+    values (no warm start) that is singular or does not converge is tried again from the start
+    values by :func:`.newton_fallback.solve_from_start` (scipy's MINPACK solvers), with a
+    warning; otherwise, or when that fails too, a ``SimulationError`` names the block, the time
+    and the residual (or the singular matrix).
     """
-    z, res, jac, shape = _first_iterate(fn, start, guess, label)
+    solve = _Solve(fn, guess, t, label, tol, maxiter)
+    z, res, jac, shape, warm = _first_iterate(fn, start, guess, label)
+    try:
+        return _iterate(solve, z, res, jac, shape)
+    except NewtonFailure as failure:
+        cause = str(failure)
+        if warm or isinstance(guess, PointwiseGuess):
+            raise SimulationError(cause) from None
+    found = solve_from_start(fn, start, shape, cause)
+    z, res, jac, shape, _ = _first_iterate(fn, found, None, label)
+    try:
+        return _iterate(solve, z, res, jac, shape)
+    except NewtonFailure as polish:
+        raise SimulationError(f"{cause}; scipy.optimize.root from the start values finds a point that "
+                              f"Newton's method does not confirm ({polish})") from None
+
+
+def _iterate(solve: _Solve, z: list, res, jac, shape: tuple):
+    """Newton's iteration from ``z`` (its residuals and Jacobian ``res``, ``jac``)."""
+    fn, guess, t, label, tol = solve.fn, solve.guess, solve.t, solve.label, solve.tol
     pointwise = isinstance(guess, PointwiseGuess)
     sizes = np.full(shape, np.inf)
-    for _ in range(maxiter):
+    for _ in range(solve.maxiter):
         # res, jac: at z (the evaluation at the accepted trial point of the previous iteration)
         res = np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res])
-        step = _step(res, jac, shape, label, t)
+        step = _step(res, jac, shape, label, t, pointwise)
         z, res, jac, factor = _damped(fn, z, step, res, shape, tol)
         sizes = np.max([np.broadcast_to(np.abs(factor * si) / (1.0 + np.abs(zi)), shape) for si, zi in zip(step, z)],
                        axis=0) if z else np.zeros(shape)
@@ -77,8 +118,8 @@ def newton(fn: Callable, start, guess: dict | None, t, label: str, tol: float = 
         return _without_failed(guess, label, z, ~(sizes < tol))
     res, _ = fn(*z)
     worst = max(float(np.nanmax(np.abs(np.asarray(r, dtype=float)))) if np.size(r) else 0.0 for r in res)
-    raise SimulationError(f"the Newton solve of {label} does not converge at t = {_times(t)} "
-                          f"(residual {worst:.3g} after {maxiter} iterations)")
+    raise NewtonFailure(f"the Newton solve of {label} does not converge at t = {_times(t)} "
+                        f"(residual {worst:.3g} after {solve.maxiter} iterations)")
 
 
 def _without_failed(guess: PointwiseGuess, label: str, z: list, failed: np.ndarray) -> list:
@@ -89,9 +130,9 @@ def _without_failed(guess: PointwiseGuess, label: str, z: list, failed: np.ndarr
 
 
 def _first_iterate(fn: Callable, start, guess: dict | None, label: str):
-    """``(z, residuals, jacobian, shape)`` at the first iterate: the shape of the problem from the
-    residual at the start values; the last solution is the better guess when it has that shape
-    (the previous time point or trajectory iterate)."""
+    """``(z, residuals, jacobian, shape, warm)`` at the first iterate: the shape of the problem
+    from the residual at the start values; the last solution is the better guess when it has that
+    shape (the previous time point or trajectory iterate: ``warm`` is then True)."""
     start = [np.asarray(g, dtype=float) for g in start]
     res, jac = fn(*start)
     shape = np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in res])[0].shape
@@ -99,16 +140,19 @@ def _first_iterate(fn: Callable, start, guess: dict | None, label: str):
     if last is not None and all(np.shape(v) == shape for v in last):
         z = [np.array(v, dtype=float) for v in last]
         res, jac = fn(*z)
-    else:
-        z = [np.broadcast_to(v, shape).astype(float) for v in start]
-    return z, res, jac, shape
+        return z, res, jac, shape, True
+    z = [np.broadcast_to(v, shape).astype(float) for v in start]
+    return z, res, jac, shape, False
 
 
-def _step(res: list, jac, shape: tuple, label: str, t) -> list:
-    """The Newton step −J⁻¹ r at every point (a singular J with finite entries is an error)."""
+def _step(res: list, jac, shape: tuple, label: str, t, pointwise: bool) -> list:
+    """The Newton step −J⁻¹ r at every point (a singular J with finite entries is an error; for one
+    unknown, a zero derivative where the residual is not zero, unless ``pointwise``)."""
     n = len(res)
     if n == 1:
         d = np.asarray(jac[0][0], dtype=float)
+        if not pointwise and np.any((d == 0) & np.isfinite(res[0]) & (res[0] != 0)):
+            raise NewtonFailure(f"the Newton solve of {label} is singular at t = {_times(t)}")
         with np.errstate(all="ignore"):
             return [np.broadcast_to(-res[0] / d, shape)]
     J = np.empty((n, n) + shape)
@@ -118,7 +162,7 @@ def _step(res: list, jac, shape: tuple, label: str, t) -> list:
     R = np.stack(res)
     sol = solve_small(J, -R[:, None])[:, 0]
     if not np.all(np.isfinite(sol)) and np.all(np.isfinite(J)) and np.all(np.isfinite(R)):
-        raise SimulationError(f"the Newton solve of {label} is singular at t = {_times(t)}")
+        raise NewtonFailure(f"the Newton solve of {label} is singular at t = {_times(t)}")
     return [sol[k] for k in range(n)]
 
 
