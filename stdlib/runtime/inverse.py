@@ -86,9 +86,7 @@ def _algebraic(problem: InverseProblem, stats: dict) -> tuple:
         return states_and_inputs(problem, ())
     x, alpha, beta = compiled
     y_r = np.stack([arr[-1] for arr in problem.Yt])
-    u = solve_decoupling(beta, y_r - alpha, problem.t)
-    if problem.n_batch == 1:              # the batch axis back: (rows, 1, n_times)
-        x, u = x[:, None], u[:, None]
+    u = solve_decoupling(beta, (y_r if problem.n_batch is None else y_r[:, None]) - alpha, problem.t)
     stats.update(method="algebraic (no zero dynamics): one compiled loop (numba)", steps=1)
     return x, u
 
@@ -175,12 +173,8 @@ def _outputs(problem: InverseProblem, x, u, stats: dict):
     """The forward model's outputs on the grid: from the compiled loop where the run was
     compiled, else the NumPy pass (and the reason where ``method="compiled"`` did not apply)."""
     y = None
-    if "compiled" in stats.get("method", ""):       # (one parameter set)
-        if problem.n_batch is None:
-            y = inverse_compiled.inverse_outputs(problem, x, u)
-        else:
-            y = inverse_compiled.inverse_outputs(problem, x[:, 0], u[:, 0])
-            y = None if y is None else y[:, None]
+    if "compiled" in stats.get("method", ""):       # (one parameter set, or a batch set by set)
+        y = inverse_compiled.inverse_outputs(problem, x, u)
     elif problem.options.force:
         stats["method"] += f" (not compiled: {inverse_compiled.inverse_unavailable_reason(problem.module)})"
     if y is None:

@@ -49,11 +49,12 @@ def _inverse_entry(module, force: bool):
     return entry
 
 
-def _applicable(problem: InverseProblem, flag: str):
+def _applicable(problem: InverseProblem, flag: str, batch: bool = False):
     """The module's record where its compiled flavour ``flag`` (NUMBA_INVERSE, ...) is to run for
-    this call: one parameter set, Y and the known inputs without a batch axis; else None."""
+    this call: one parameter set (or, with ``batch``, a batch of them, run set by set), Y and the
+    known inputs without a batch axis; else None."""
     module = problem.module
-    if not getattr(module, flag, False) or problem.one_set is None:
+    if not getattr(module, flag, False) or (problem.one_set is None and not batch):
         return None
     entry = _inverse_entry(module, problem.options.force)
     if entry is None:
@@ -61,6 +62,35 @@ def _applicable(problem: InverseProblem, flag: str):
     if any(a.ndim != 2 for a in problem.Yt) or any(np.ndim(v) > 1 for v in problem.W):
         return None
     return entry
+
+
+def parameter_sets(problem: InverseProblem) -> np.ndarray:
+    """The call's parameter sets as rows of scalars (n_sets, len(P)): its one set, or each set of
+    a batch."""
+    if problem.one_set is not None:
+        return np.asarray(problem.one_set, dtype=float)[None]
+    sets = np.empty((problem.n_batch, len(problem.P0)))
+    for k, v in enumerate(problem.P0):
+        sets[:, k] = v
+    return sets
+
+
+def _per_set(entry: dict, key: str, py, sets: np.ndarray, call) -> bool:
+    """``call(fn, j, p)`` for every parameter set ``p = sets[j]`` with the compiled ``py`` (compiled
+    at the first, see :func:`.jit.jit_call`); False where numba cannot compile it."""
+    ran, _ = jit_call(entry, key, py, lambda fn: call(fn, 0, sets[0]))
+    if not ran:
+        return False
+    fn = entry[key]
+    for j in range(1, sets.shape[0]):
+        call(fn, j, sets[j])
+    return True
+
+
+def _batched(arr: np.ndarray, problem: InverseProblem) -> np.ndarray:
+    """Rows per set (n_sets, rows, N) as the caller lays them out: (rows, N) for one set without
+    a batch axis, else (rows, n_sets, N) (a view)."""
+    return arr[0] if problem.n_batch is None else np.moveaxis(arr, 0, 1)
 
 
 def _known_rows(W, n: int) -> np.ndarray:
@@ -87,24 +117,25 @@ def inverse_unavailable_reason(module) -> str:
 
 def algebraic_inverse(problem: InverseProblem):
     """``(x, alpha, beta)`` of an algebraic inverse model on the grid from the compiled loop
-    ``_inverse_n`` (the same expressions as ``_states`` and ``_inputs``, point by point), or None
-    where it is not switched on (:func:`use_compiled_inverse`, or asked for by the call) or does
-    not apply (no numba, a batch of parameter sets, Y with a batch axis)."""
-    entry = _applicable(problem, "NUMBA_INVERSE")
+    ``_inverse_n`` (the same expressions as ``_states`` and ``_inputs``, point by point; a batch
+    of parameter sets set by set, with the batch axis after the rows as the NumPy passes lay it
+    out), or None where it is not switched on (:func:`use_compiled_inverse`, or asked for by the
+    call) or does not apply (no numba, Y with a batch axis)."""
+    entry = _applicable(problem, "NUMBA_INVERSE", batch=True)
     if entry is None:
         return None
     module, t = problem.module, problem.t
     n = t.shape[0]
     Y = np.ascontiguousarray(np.concatenate(problem.Yt, axis=0), dtype=float)
     w = _known_rows(problem.W, n)
-    p = np.asarray(problem.one_set, dtype=float)
+    sets = parameter_sets(problem)
     q = len(module.INPUTS)
-    x = np.empty((len(module.STATES), n))
-    ab = np.empty((q + q * q, n))
-    ran, _ = jit_call(entry, "fn", module._inverse_n, lambda fn: fn(t, Y, w, p, x, ab))
-    if not ran:
+    x = np.empty((sets.shape[0], len(module.STATES), n))
+    ab = np.empty((sets.shape[0], q + q * q, n))
+    if not _per_set(entry, "fn", module._inverse_n, sets, lambda fn, j, p: fn(t, Y, w, p, x[j], ab[j])):
         return None
-    return x, ab[:q], ab[q:].reshape((q, q, n))
+    x, ab = _batched(x, problem), _batched(ab, problem)
+    return x, ab[:q], ab[q:].reshape((q, q) + ab.shape[1:])
 
 
 def _zd_kernel():
@@ -187,7 +218,8 @@ def _raise_for(module, k, status: int, info: np.ndarray, max_iter: int) -> None:
 def inverse_outputs(problem: InverseProblem, x: np.ndarray, u: np.ndarray):
     """The forward model's outputs h(x, u) on the grid from the compiled loop ``_outputs_grid_n``
     where the module's compiled flavour runs and has one (``NUMBA_OUTPUTS``); None otherwise (the
-    caller takes ``_outputs``). ``x``, ``u``: (rows, N), one parameter set."""
+    caller takes ``_outputs``). ``x``, ``u``: (rows, N), or (rows, n_sets, N) for a batch (each
+    set's parameters from the problem)."""
     module, t = problem.module, problem.t
     if not getattr(module, "NUMBA_OUTPUTS", False):
         return None
@@ -195,10 +227,14 @@ def inverse_outputs(problem: InverseProblem, x: np.ndarray, u: np.ndarray):
     if entry is None:
         return None
     n = t.shape[0]
-    X, U = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float)
-    w, p = _known_rows(problem.W, n), np.asarray(problem.one_set, dtype=float)
-    y = np.empty((len(module.OUTPUTS) + len(module.EXTRA_OUTPUTS), n))
-    ran, _ = jit_call(entry, "outputs", module._outputs_grid_n, lambda fn: fn(t, X, U, w, p, y))
-    if not ran:
+    sets = parameter_sets(problem)
+    if x.ndim == 2:
+        x, u = x[:, None], u[:, None]
+    X = np.ascontiguousarray(np.moveaxis(x, 1, 0), dtype=float)
+    U = np.ascontiguousarray(np.moveaxis(u, 1, 0), dtype=float)
+    w = _known_rows(problem.W, n)
+    y = np.empty((sets.shape[0], len(module.OUTPUTS) + len(module.EXTRA_OUTPUTS), n))
+    if not _per_set(entry, "outputs", module._outputs_grid_n, sets,
+                    lambda fn, j, p: fn(t, X[j], U[j], w, p, y[j])):
         return None
-    return y
+    return _batched(y, problem)

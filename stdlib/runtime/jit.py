@@ -79,7 +79,8 @@ def jit_call(entry: dict, key: str, py, call: Callable, signature=None) -> tuple
         from numba import njit
         try:
             with announced(f"a compiled inverse function ({py.__name__})"):
-                fn = njit(*(() if signature is None else (signature,)), cache=disk_cache(py), error_model="numpy")(py)
+                fn = njit(*(() if signature is None else (signature,)), cache=disk_cache(py), error_model="numpy",
+                          nogil=True)(py)
                 out = call(fn)
         except Exception:            # a numba typing error: the NumPy passes stay
             entry[key] = False

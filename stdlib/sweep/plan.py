@@ -22,6 +22,10 @@ MEMORY_BUDGET = 256e6     # hard upper bound of a chunk's peak memory
 PROBE_FALLBACK_ARRAYS = 64
 #: the RAM assumed where the system does not say
 DEFAULT_RAM = 8e9
+#: parameter sets per chunk where an algebraic inverse model runs its compiled loop (set by set in
+#: one call): the chunk's Python overhead and NumPy passes are shared by its sets, and four sets
+#: of NEDC's 0.1-s grid keep the temporaries in the caches (bench/results/sweep.md)
+COMPILED_CHUNK = 4
 
 _PROBES: dict = {}
 
@@ -63,9 +67,12 @@ def _ram_bytes() -> float:
 def auto_chunk(module, ctx: Context, n_rows: int, working_set: float = WORKING_SET,
                memory_budget: float = MEMORY_BUDGET) -> int:
     """Rows per chunk: as many as fit into ``working_set`` bytes, at most ``memory_budget`` (and a
-    quarter of the RAM); forward modules run one scipy solve per set anyway: one set per chunk."""
+    quarter of the RAM); forward modules run one scipy solve per set anyway: one set per chunk;
+    an algebraic inverse model on its compiled loop: :data:`COMPILED_CHUNK` sets."""
     if ctx.mode == "forward":
         return 1
+    if ctx.compiled and getattr(module, "NUMBA_INVERSE", False) and not getattr(module, "ETA", ()):
+        return int(max(1, min(n_rows, COMPILED_CHUNK)))
     per = bytes_per_run(module, ctx)
     cap = min(memory_budget, _ram_bytes() / 4)
     return int(max(1, min(n_rows, working_set // per, cap // per)))

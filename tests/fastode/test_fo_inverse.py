@@ -59,15 +59,26 @@ def test_compiled_loop_equals_the_numpy_passes_on_nedc(name):
         assert np.max(np.abs(got - want) / scale) < 1e-12
 
 
-def test_a_batch_of_parameter_sets_stays_on_the_numpy_path():
+def test_a_batch_of_parameter_sets_runs_the_compiled_loop_set_by_set():
+    """A batch (a sweep's chunk of several sets) on the compiled loop: each set's rows are those of
+    its own single run to the bit, and the NumPy passes' batch to 1e-12."""
     mod = _module("BasicPowertrainFlat", True)
+    masses = np.array([1500.0, 1700.0, 2100.0])
     try:
         t, Y, w = _nedc(mod, dt=1.0)
-        res = mod.simulate(t, Y, w=w, p={"m": np.array([1500.0, 1700.0])})
-        assert "vectorised" in res.stats["method"] and res.u.shape == (1, 2, t.size)
-        single = mod.simulate(t, Y, w=w, p={"m": 1500.0})
-        assert "compiled loop" in single.stats["method"]
-        np.testing.assert_allclose(res.u[:, 0], single.u, rtol=1e-12, atol=1e-18)
+        res = mod.simulate(t, Y, w=w, p={"m": masses})
+        assert "compiled loop" in res.stats["method"] and res.u.shape == (1, 3, t.size)
+        numpy = mod.simulate(t, Y, w=w, p={"m": masses}, method="numpy")
+        assert "vectorised" in numpy.stats["method"]
+        for k, m in enumerate(masses):
+            single = mod.simulate(t, Y, w=w, p={"m": m})
+            assert "compiled loop" in single.stats["method"]
+            for got, want in ((res.x[:, k], single.x), (res.u[:, k], single.u), (res.y[:, k], single.y)):
+                np.testing.assert_array_equal(got, want)
+            np.testing.assert_array_equal(res.feasible[k], single.feasible)
+        for got, want in ((res.x, numpy.x), (res.u, numpy.u), (res.y, numpy.y)):
+            scale = np.max(np.abs(want), axis=-1, keepdims=True)
+            assert np.max(np.abs(got - want) / scale) < 1e-12
     finally:
         inverse_compiled.use_compiled_inverse(mod, False)
 
@@ -236,8 +247,8 @@ def test_unstable_zero_dynamics_stay_on_the_picard_iteration_when_switched_on():
 
 
 def test_large_sweeps_run_every_row_on_the_compiled_loop_small_ones_on_numpy(monkeypatch):
-    """The choice is per sweep: a sweep of COMPILED_SETS sets or more runs its rows (one set per
-    call; batched chunks are NumPy passes) on the compiled loop, a smaller one on the NumPy passes,
+    """The choice is per sweep: a sweep of COMPILED_SETS sets or more runs its rows (a chunk's sets
+    one by one in the compiled loop) on the compiled loop, a smaller one on the NumPy passes,
     whatever ran in the process before; the module's own switch stays as the user set it."""
     from mdlsim.stdlib.sweep import sweep
     mod = _module("BasicPowertrainFlat", False)

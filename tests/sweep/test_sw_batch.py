@@ -179,3 +179,24 @@ def test_only_the_metrics_asked_for():
             assert np.array_equal(part[name], full[name])
     with pytest.raises(SweepError, match="unknown metric 'fuel'.*fuel_l_per_100km"):
         sweep(mod, "NEDC", params, driver="smooth:a=2", metrics=("fuel",), progress=False)
+
+
+def test_compiled_chunks_equal_run_cycle(monkeypatch):
+    """A sweep large enough for the compiled loop (COMPILED_SETS, lowered here) runs its chunks of
+    COMPILED_CHUNK sets set by set in the loop: the rows are those of one set per chunk to the bit
+    (a failing set too) and run_cycle's summaries on the NumPy passes to 1e-12."""
+    pytest.importorskip("numba")
+    from mdlsim.stdlib.sweep import plan as sweep_plan, run as sweep_run
+    monkeypatch.setattr(sweep_run, "COMPILED_SETS", 1)
+    params = ["i[1]=12:14:3", "i[2]=6.0,7.0", "V_d=0,0.0023"]      # V_d = 0: failing sets
+    res = sweep(load(BASIC), "NEDC", params, driver="smooth:a=2", progress=False)
+    assert res.info["chunk"] == sweep_plan.COMPILED_CHUNK < len(res) == 12
+    one = sweep(load(BASIC), "NEDC", params, driver="smooth:a=2", chunk=1, progress=False)
+    for name in COMPARED:
+        assert np.array_equal(res[name], one[name], equal_nan=True), name
+    assert res.errors == one.errors and len(res.errors) == 6
+    for k in np.nonzero(res["V_d"] > 0)[0]:
+        p = {n: float(res[n][k]) for n in res.names}
+        ref = summary_metrics(run_cycle(fresh(BASIC), "NEDC", "smooth:a=2", p=p).summary)
+        for name in COMPARED:
+            assert _close(res[name][k], ref[name]), (name, k, res[name][k], ref[name])
