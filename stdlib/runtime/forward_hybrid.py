@@ -51,6 +51,8 @@ class Discrete:
         self.terminated: tuple[float, str] | None = None
         self.events = 0
         self.fired: list[tuple[float, int]] = []     # (time, branch) of every firing
+        #: clause -> (branch, warning) of an accumulation the run goes on through until another branch ends it
+        self.zeno_open: dict[int, tuple[int, str]] = {}
         #: the time an event instant is reported at (a state event's located time), None: its own
         self.instant: float | None = None
         options = getattr(problem, "options", None)
@@ -113,6 +115,8 @@ class Discrete:
             self._unsettled(self.instant if self.instant is not None else t, fire)
         quiet = [False, False] + [False] * len(self.samples)
         self.before = self._conditions(t, x, inputs(x), w, list(x), quiet)
+        if kind == "end":
+            self._check_zeno_ended(t)
         return x
 
     def _step(self, t: float, x: list, inputs, w, edges: tuple) -> tuple:
@@ -148,15 +152,20 @@ class Discrete:
             raise SimulationError(f"more than {self.max_events} event instants where when-clauses act: stopping "
                                   f"at t = {t:.9g} s (the when-clause at {where})")
         self.fired += [(t, k) for k, on in enumerate(acted) if on]
+        self._close_zeno(acted)
         for k in (k for k, on in enumerate(acted) if on):
             self._zeno(k)
         self._notes(t, notes)
 
     def _zeno(self, branch: int) -> None:
         """An error where ``branch`` fires at times that accumulate (a bouncing ball coming to rest):
-        past that point the model has no solution, and the solver would miss a crossing."""
+        past that point the model has no solution, and the solver would miss a crossing. Unless
+        another condition of the same when-clause has not fired during the accumulation and can
+        end it (``when {h < 0, h < -eps}``): then the run goes on with a warning, the accumulation
+        ends where its intervals fall below the solver's resolution, and that other condition must
+        fire before the run ends (:meth:`_check_zeno_ended`)."""
         times = [t for t, k in self.fired if k == branch][-(ZENO_FIRINGS + 2):]
-        if len(times) < ZENO_FIRINGS + 2:
+        if len(times) < ZENO_FIRINGS + 2 or self.clause_of[branch] in self.zeno_open:
             return
         gaps = [b - a for a, b in zip(times[:-1], times[1:])]
         if min(gaps) <= 0 or gaps[-1] > ZENO_INTERVAL * max(1.0, abs(times[-1])):
@@ -167,10 +176,34 @@ class Discrete:
             return
         limit = times[-1] + gaps[-1] * mean / (1 - mean)
         where = self.module.WHEN_BRANCHES[branch][1]
-        raise SimulationError(f"Zeno behaviour at t = {times[-1]:.9g} s: the when-clause at {where} fires at times "
-                              f"that accumulate at t = {limit:.9g} s (each interval {mean:.3g} times the one "
-                              "before); the model has no solution past that point (e.g. hold the ball once it "
-                              "comes to rest)")
+        text = (f"Zeno behaviour at t = {times[-1]:.9g} s: the when-clause at {where} fires at times that "
+                f"accumulate at t = {limit:.9g} s (each interval {mean:.3g} times the one before)")
+        if not self._other_conditions(branch, times[0]):
+            raise SimulationError(f"{text}; the model has no solution past that point (e.g. hold the ball once "
+                                  "it comes to rest)")
+        text += (f"; the run goes on because another condition of that when-clause can end it: the events end "
+                 f"where their intervals fall below the solver's resolution, and the result from t = {limit:.9g} s "
+                 f"until that condition fires depends on the tolerances")
+        self.zeno_open[self.clause_of[branch]] = (branch, text)
+        self.warnings.append(text)
+        warnings.warn(text, RuntimeWarning, stacklevel=2)
+
+    def _other_conditions(self, branch: int, since: float) -> list[int]:
+        """The other branches of ``branch``'s when-clause that have not fired since ``since``."""
+        clause = self.clause_of[branch]
+        recent = {k for t, k in self.fired if t >= since}
+        return [k for k, c in enumerate(self.clause_of) if c == clause and k != branch and k not in recent]
+
+    def _close_zeno(self, acted: list) -> None:
+        """An accumulation the run went on through ends where another branch of its clause acts."""
+        self.zeno_open = {c: (branch, text) for c, (branch, text) in self.zeno_open.items()
+                          if not any(on and self.clause_of[k] == c and k != branch for k, on in enumerate(acted))}
+
+    def _check_zeno_ended(self, t: float) -> None:
+        """At the end of the run: an accumulation the run went on through must have ended by then."""
+        for _, text in self.zeno_open.values():
+            raise SimulationError(f"{text}; but that condition has not fired by the end of the run at "
+                                  f"t = {t:.9g} s: the model has no solution past the accumulation")
 
     def _unsettled(self, t: float, fire: list) -> None:
         places = sorted({self.module.WHEN_BRANCHES[k][1] for k, on in enumerate(fire) if on})
