@@ -22,7 +22,8 @@ from mdlsim.stdlib import MDL_ROOT
 
 from .array_builtins import BuiltinScalariser
 from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number, substitute
-from . import algorithms, conditional, if_equations, when_statements
+from . import algorithms, clock_partitions, conditional, if_equations, when_statements
+from .clock_inference import CLOCKED_OPERATORS
 from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable, FlatWhen
 from .when_clauses import WhenFlattener
 
@@ -44,9 +45,8 @@ UNSUPPORTED_OPERATORS = {
     "cardinality": "it counts connections, which flattening does not keep (deprecated in Modelica)",
     "inStream": "stream connectors are not supported", "actualStream": "stream connectors are not supported",
     "getInstanceName": "instance names are not kept",
-    **{op: "synchronous (clocked) models, Modelica chapter 16, are not supported"
-       for op in ("Clock", "hold", "previous", "subSample", "superSample", "shiftSample", "backSample",
-                  "noClock", "interval", "firstTick")},
+    "noClock": "a clocked value read without its clock: only periodic clocks and their conversion operators "
+               "(sample, hold, previous, subSample, superSample, shiftSample, backSample) are supported",
     **{op: "state machines, Modelica chapter 17, are not supported"
        for op in ("transition", "initialState", "activeState", "ticksInState", "timeInState")},
 }
@@ -310,8 +310,11 @@ class Flattener:
         self._check_connectors()
         self._check_references()
         self.sink.raise_if_any()
-        return FlatModel(name=rc.name, file=rc.file, variables=tuple(self.variables),
-                         equations=tuple(self.equations), initial_equations=tuple(self.initial),
+        equations, partitions = clock_partitions.partitions(tuple(self.equations), self.var_index, self.sink)
+        clock_partitions.refuse_in_when(tuple(self.whens), tuple(self.initial), self.sink)
+        self.sink.raise_if_any()
+        return FlatModel(name=rc.name, file=rc.file, variables=tuple(self.variables), partitions=partitions,
+                         equations=equations, initial_equations=tuple(self.initial),
                          functions=tuple(self._functions[k] for k in sorted(self._functions)),
                          inverse=top.inverse, description=rc.cls.description, connections=len(self.connects),
                          whens=tuple(self.whens))
@@ -1120,6 +1123,8 @@ class _NameTable:
                 pass
             elif name == "table1D" and len(args) == 2 or name == "table2D" and len(args) == 3:
                 pass
+            elif name == "sample" and len(args) == 1:          # sample(u): clocked, its clock inferred
+                pass
             else:
                 self.f.sink.add(f"'{name}' takes {arity} argument{'s' if arity != 1 else ''}, "
                                 f"{len(args)} given", expr.span)
@@ -1127,6 +1132,8 @@ class _NameTable:
                                                                   ast.Call, ast.Number)):
                 self.f.sink.add("der() needs a variable or an expression of variables", expr.span)
             return replace(expr, args=args, named_args=named)
+        if name in CLOCKED_OPERATORS and len(expr.func.parts) == 1:
+            return replace(expr, args=args, named_args=named)     # clock_partitions checks them
         qualified = self.f.function(name, owner, expr.func.span)
         if qualified is None:
             return replace(expr, args=args, named_args=named)

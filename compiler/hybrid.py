@@ -148,6 +148,11 @@ def hybrid_part(model: FlatModel, conv, sink: DiagnosticSink,
         return None, ()
     conv_clauses = _Clauses(model, conv, sink)
     clauses = tuple(conv_clauses.clause(w, k) for k, w in enumerate(model.whens)) + extra
+    for clause in extra:                    # the clocked partitions' clauses assign their variables
+        for branch in clause.branches:
+            for a in branch.actions:
+                if a.kind == "assign":
+                    conv_clauses.assigned.setdefault(a.target, clause.span)
     order = [v.name for v in model.variables if v.name in conv_clauses.assigned]
     equations = tuple(SymEquation(residual=sp.Symbol(f"der({name})", real=True), span=conv_clauses.assigned[name],
                                   text=f"{name} is constant between events (when-clause)", origin="when")

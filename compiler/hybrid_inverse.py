@@ -37,7 +37,8 @@ def output_symbols(ss: StateSpace) -> dict:
 
 
 def _refuse(branch: WhenBranch, why: str, span=None) -> MdlError:
-    return MdlError(Diagnostic(f"the when-clause at {branch.text.split(' ')[0]} cannot be part of an inverse "
+    what = "the clocked partition" if branch.text.endswith("(clocked)") else "the when-clause"
+    return MdlError(Diagnostic(f"{what} at {branch.text.split(' ')[0]} cannot be part of an inverse "
                                f"run: {why}", span or branch.span))
 
 

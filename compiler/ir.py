@@ -114,6 +114,22 @@ class FlatWhen:
 
 
 @dataclass(frozen=True, kw_only=True)
+class FlatPartition:
+    """A clocked base partition (Modelica 16.7): its equations, solved at every tick of its base
+    clock ``sample(0, interval)`` (``interval`` in seconds), with the clocked operators rewritten
+    (``previous(x)`` is ``pre(x)``, ``sample(u, c)`` is ``u``). ``clocks`` gives each equation and
+    each variable its sub-clock as (factor, shift) in base ticks: it is active at the base ticks
+    k with k >= shift and (k - shift) divisible by factor."""
+
+    interval: ast.Expr
+    equations: tuple[FlatEquation, ...]
+    variables: tuple[str, ...]
+    equation_clocks: tuple[tuple[int, int], ...]
+    variable_clocks: tuple[tuple[int, int], ...]
+    span: Span = field(compare=False, default=ast.NOWHERE)
+
+
+@dataclass(frozen=True, kw_only=True)
 class FlatModel:
     """A model instantiated into scalar variables and equations (no classes, no connections left)."""
 
@@ -127,6 +143,7 @@ class FlatModel:
     description: str = ""
     connections: int = 0                    # number of connection sets expanded
     whens: tuple[FlatWhen, ...] = ()        # when-equations and assert-equations (hybrid models)
+    partitions: tuple[FlatPartition, ...] = ()   # clocked partitions (synchronous models)
 
     def variable(self, name: str) -> FlatVariable | None:
         for v in self.variables:

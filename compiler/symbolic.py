@@ -24,7 +24,7 @@ from mdlsim.dsl.ast import Span
 from mdlsim.dsl.diagnostics import DiagnosticSink, suggest
 
 from . import tables
-from . import function_asserts
+from . import clock_equations, function_asserts
 from .minmax import piecewise_max, piecewise_min
 from .hybrid import as_number, hybrid_part
 from .ir import FlatEquation, FlatFunction, FlatModel, SymbolicModel, SymEquation
@@ -414,7 +414,7 @@ class _Converter:
         variable, pre(), a sample or initial() flag)."""
         if self._event_only is None:
             assigned = {a.target for w in self.model.whens for _, acts in w.branches for a in acts
-                        if a.kind == "assign"}
+                        if a.kind == "assign"} | {n for p in self.model.partitions for n in p.variables}
             self._event_only = (set(self.discrete) | assigned | set(self.constants)
                                 | {v.name for v in self.model.variables if v.is_parameter})
         name = s.name
@@ -845,7 +845,8 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
     initial = _equations(initial_equations, conv, sink)
     starts = _starts(model, conv, known, sink)
     starts.update(boolean_starts)
-    hybrid, held = hybrid_part(model, conv, sink, function_asserts.clauses(conv.function_asserts))
+    clocked = clock_equations.clauses(model, conv, sink)
+    hybrid, held = hybrid_part(model, conv, sink, function_asserts.clauses(conv.function_asserts) + clocked)
     if hybrid is not None:
         equations += held
         discrete = discrete - set(hybrid.discrete_states)

@@ -44,9 +44,7 @@ def test_semilinear_has_each_slope_on_its_side_of_zero(tmp_path):
     ("cardinality(x)", "counts connections"),
     ("inStream(x)", "stream connectors are not supported"),
     ("actualStream(x)", "stream connectors are not supported"),
-    ("Clock(0.1)", "synchronous (clocked) models"),
-    ("hold(x)", "synchronous (clocked) models"),
-    ("previous(x)", "synchronous (clocked) models"),
+    ("noClock(x)", "a clocked value read without its clock"),
     ("activeState(x)", "state machines"),
 ])
 def test_an_unsupported_operator_is_refused_by_name_at_its_call(tmp_path, call, why):

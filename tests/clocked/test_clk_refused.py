@@ -1,0 +1,60 @@
+"""What chapter 16 has beyond periodic clocks is refused by name, at its place: event clocks,
+solverMethod clocks, Clock() without an interval, clock variables, conversions without their
+factor, der() in a clocked partition, partitions without a clock or with two, and misuses of
+sample() and hold()."""
+from __future__ import annotations
+
+import pytest
+
+from tests.language.helpers import messages
+
+PERIODIC = "only periodic clocks Clock(interval) and Clock(intervalCounter, resolution) are supported"
+
+CASES = [
+    ("  Real x, y;\nequation\n  x = time;\n  y = sample(x, Clock(x > 0.5));", (5, 17),
+     "an event clock Clock(condition) is not supported: " + PERIODIC),
+    ('  Real x, y;\nequation\n  x = time;\n  y = sample(x, Clock(Clock(0.1), solverMethod="ExplicitEuler"));', (5, 35),
+     "a solverMethod clock (a continuous-time partition discretized by a solver) is not supported: " + PERIODIC),
+    ("  Real x, y;\nequation\n  x = time;\n  y = sample(x, Clock());", (5, 17),
+     "Clock() without an interval (a clock inferred from its partition) is not supported: " + PERIODIC),
+    ("  Clock c = Clock(0.1);\n  Real x;\nequation\n  x = sample(time, c);", (2, 3),
+     "variables of type Clock are not supported: write the clock where it is used, sample(u, Clock(0.1))"),
+    ("  Real v, a;\nequation\n  der(v) = a;\n  a = sample(time, Clock(0.1));", (4, 3),
+     "der() in a clocked equation (a continuous-time partition discretized by a solverMethod clock) is not "
+     "supported"),
+    ("  Real x, y, z;\nequation\n  x = sample(time, Clock(0.1));\n  y = sample(time, Clock(0.2));\n  z = x + y;",
+     (5, 20), "this clock differs from the clock of the partition it is in (at line 4)"),
+    ("  Real x, y;\nequation\n  x = sample(time, Clock(0.1));\n  y = hold(x) + x;", (5, 7),
+     "hold() in a clocked equation: hold(x) gives a continuous-time signal, use x here"),
+    ("  Real x, y;\nequation\n  x = time;\n  y = hold(x);", (5, 7),
+     "hold() takes a clocked expression: 'x' is not a clocked variable"),
+    ("  Real x, y;\nequation\n  x = sample(time, Clock(0.1));\n  y = subSample(x);", (5, 7),
+     "'subSample()' without its factor (a factor inferred from the other clocks) is not supported"),
+    ("  Real n(start = 0);\nequation\n  n = previous(n) + 1;", (4, 3),
+     "this clocked partition has no clock: sample one of its inputs with a periodic clock"),
+    ("  Real x, y;\nequation\n  x = sample(time, Clock(0.1));\n  y = backSample(x, 1, 2);", (5, 7),
+     "'backSample()' shifts this clock before the first tick of the partition's clock"),
+    ("  Real x, y;\nequation\n  x = sample(time, Clock(0.1));\n  when time > 0.5 then\n    y = previous(x);\n"
+     "  end when;", (6, 9), "'previous()' in a when-clause is not supported"),
+    ("  Real x;\nequation\n  x^2 + x = sample(time, Clock(0.1));", (4, 3),
+     "this clocked equation cannot be solved in closed form for x"),
+    ("  Real x, y;\nequation\n  x = sample(time, Clock(0.1));\n  y = sample(x, Clock(0.1));", (5, 3),
+     "sample() takes a continuous-time expression, and 'x' is clocked"),
+    ("  Real x, y;\nequation\n  x = sample(time, Clock(y));\n  y = time;", (4, 20),
+     "the interval of Clock() must be a parameter expression ('y' is a variable)"),
+    ("  Real x, y;\nequation\n  x = sample(time, Clock(0.1)) + y;", (4, 3),
+     "this clocked partition has 1 equation(s) for 2 clocked variable(s) (x, y)"),
+    ("  Real x;\nequation\n  x = noClock(time);", (4, 7),
+     "the Modelica operator 'noClock()' is not supported"),
+]
+
+
+@pytest.mark.parametrize("body, place, message", CASES, ids=[str(k) for k in range(len(CASES))])
+def test_a_refused_clocked_construct_is_named_at_its_place(tmp_path, body, place, message):
+    path = tmp_path / "M.mdl"
+    path.write_text(f"model M\n{body}\nend M;\n", encoding="utf-8")
+    found = messages(str(path))
+    assert len(found) == 1, found
+    line, column, text = found[0]
+    assert (line, column) == place
+    assert text.startswith(message), text
