@@ -172,9 +172,10 @@ def _propagate(start, subs: dict, links: list) -> None:
             else:
                 continue
             if value[1] < 0:
+                which = "result" if other == result else "argument"
                 raise ClockError(f"'{conv.op}()' shifts this clock before the first tick of the partition's clock "
-                                 f"{'(its result ticks earlier)' if other == result else '(its argument ticks earlier)'}"
-                                 ": ticks before the base clock's first tick are not supported", conv.span)
+                                 f"(its {which} ticks earlier): ticks before the base clock's first tick are not "
+                                 "supported", conv.span)
             if subs[other].relative is None:
                 subs[other].relative = value
                 todo.append(other)
