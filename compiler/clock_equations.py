@@ -20,7 +20,7 @@ from mdlsim.dsl.diagnostics import DiagnosticSink
 
 from .clock_inference import integer_number
 from .clock_partitions import tick_index
-from .hybrid import as_number, place
+from .hybrid import as_number, integer_valued, place
 from .ir import FlatModel, FlatPartition, WhenAction, WhenBranch, WhenClause
 from .structural.blt import block_lower_triangular
 
@@ -104,6 +104,13 @@ class _Partition:
                                  self.part.equations[rows[0]].span)
         return {u: v.xreplace(known) for u, v in solution.items()}
 
+    def check_integer(self, name: str, value: sp.Basic, span: ast.Span) -> None:
+        var = self.conv.model.variable(name)
+        if var is not None and var.type == "Integer" and not integer_valued(self.conv.model, value):
+            raise PartitionError(f"'{name}' is an Integer, and this clocked equation gives it {sp.sstr(value)}, which "
+                                 "is not an Integer expression (a Real value): round it with integer(...) or "
+                                 "floor(...)", span)
+
     def clause(self, sample: sp.Symbol) -> WhenClause:
         residuals = self.residuals()
         known: dict = {}
@@ -114,6 +121,7 @@ class _Partition:
             for j in cols:
                 var = self.unknowns[j]
                 value = solution[var]
+                self.check_integer(var.name, value, self.part.equations[rows[0]].span)
                 active = _active(self.part.interval, clocks[var.name], self.part.span)
                 if active is not None:
                     value = sp.Piecewise((value, self.expr(active)), (sp.Symbol(f"pre({var.name})", real=True), True))

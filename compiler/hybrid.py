@@ -43,6 +43,27 @@ def place(span: ast.Span) -> str:
     return f"{Path(span.file).name}:{span.line}" if span.file else f"line {span.line}"
 
 
+def integer_valued(model: FlatModel, e: sp.Basic) -> bool:
+    """Whether ``e`` is an Integer expression: integers, Integer and Boolean variables and
+    parameters (and their pre()), sums, products and powers of them, floor, ceil, integer,
+    div, mod, rem, and if-expressions of them."""
+    if e.is_Integer or isinstance(e, BooleanAtom):
+        return True
+    if isinstance(e, sp.Symbol):
+        name = e.name[4:-1] if e.name.startswith("pre(") else e.name
+        var = model.variable(name)
+        return var is not None and var.type in ("Integer", "Boolean")
+    if isinstance(e, (sp.floor, sp.ceiling, sp.sign)):
+        return True
+    if isinstance(e, sp.Pow):
+        return integer_valued(model, e.base) and e.exp.is_Integer and e.exp >= 0
+    if isinstance(e, sp.Piecewise):
+        return all(integer_valued(model, value) for value, _ in e.args)
+    if isinstance(e, (sp.Add, sp.Mul)):
+        return all(integer_valued(model, arg) for arg in e.args)
+    return False
+
+
 class _Clauses:
     """The conversion of one model's ``FlatWhen``s with ``conv`` (reporting to ``sink``)."""
 
@@ -104,24 +125,7 @@ class _Clauses:
         return WhenAction(kind="terminate", message=self.message(a.args[0], a.span), span=a.span)
 
     def integer_valued(self, e: sp.Basic) -> bool:
-        """Whether ``e`` is an Integer expression: integers, Integer and Boolean variables and
-        parameters (and their pre()), sums, products and powers of them, floor, ceil, integer,
-        div, mod, rem, and if-expressions of them."""
-        if e.is_Integer or isinstance(e, BooleanAtom):
-            return True
-        if isinstance(e, sp.Symbol):
-            name = e.name[4:-1] if e.name.startswith("pre(") else e.name
-            var = self.model.variable(name)
-            return var is not None and var.type in ("Integer", "Boolean")
-        if isinstance(e, (sp.floor, sp.ceiling, sp.sign)):
-            return True
-        if isinstance(e, sp.Pow):
-            return self.integer_valued(e.base) and e.exp.is_Integer and e.exp >= 0
-        if isinstance(e, sp.Piecewise):
-            return all(self.integer_valued(value) for value, _ in e.args)
-        if isinstance(e, (sp.Add, sp.Mul)):
-            return all(self.integer_valued(arg) for arg in e.args)
-        return False
+        return integer_valued(self.model, e)
 
     def message(self, e: ast.Expr, span: ast.Span) -> str:
         if isinstance(e, ast.String):

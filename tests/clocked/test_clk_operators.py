@@ -124,3 +124,18 @@ equation
         a = (2 * 0.1 * k + a) / 2
         values.append(a)
     assert relative_error(res["a"], np.asarray(values)[np.floor(GRID * 10).astype(int)]) < 1e-12
+
+
+def test_an_integer_counter_and_an_interval_set_when_the_model_runs(tmp_path):
+    body = """  parameter Real T = 0.1;
+  Integer n(start = 0);
+  Real s, total(start = 0);
+equation
+  s = sample(time, Clock(T));
+  n = previous(n) + (if firstTick(s) then 10 else 1);
+  total = previous(total) + interval(s);"""
+    mod = forward(_write(tmp_path, "Counter", body))
+    res = mod.simulate(GRID, np.zeros((0, len(GRID))), p={"T": 0.25}, rtol=SOLVER_TOL, atol=SOLVER_TOL)
+    k = np.floor(GRID / 0.25)                       # ticks at 0, 0.25, 0.5, 0.75 with T = 0.25
+    assert relative_error(res["n"], 10 + k) < 1e-12
+    assert relative_error(res["total"], 0.25 * (k + 1)) < 1e-12

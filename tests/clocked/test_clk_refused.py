@@ -58,3 +58,12 @@ def test_a_refused_clocked_construct_is_named_at_its_place(tmp_path, body, place
     line, column, text = found[0]
     assert (line, column) == place
     assert text.startswith(message), text
+
+
+def test_an_integer_clocked_variable_must_get_an_integer_value(tmp_path):
+    path = tmp_path / "M.mdl"
+    path.write_text("model M\n  Integer n(start = 0);\n  Real s;\nequation\n  s = sample(time, Clock(0.1));\n"
+                    "  n = previous(n) + s;\nend M;\n", encoding="utf-8")
+    (line, column, text), = messages(str(path))
+    assert (line, column) == (6, 3)
+    assert text.startswith("'n' is an Integer, and this clocked equation gives it "), text
