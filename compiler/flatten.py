@@ -994,7 +994,7 @@ class Flattener:
 
     def _flat_function(self, rc: ResolvedClass) -> FlatFunction:
         contents = self.contents(rc)
-        inputs, outputs, locals_, array_inputs, array_variables = [], [], [], [], []
+        inputs, outputs, locals_, array_inputs, array_variables, real_inputs = [], [], [], [], [], []
         for name, el in contents.elements.items():
             comp = el.component
             if comp.type_name not in BUILTIN_TYPES:
@@ -1014,6 +1014,8 @@ class Flattener:
             default = table.qualify(comp.binding, el.owner) if comp.binding is not None else None
             if comp.causality == "input":
                 inputs.append((name, default))
+                if comp.type_name not in ("Integer", "Boolean"):
+                    real_inputs.append(name)
             elif comp.causality == "output":
                 outputs.append(name)
                 if default is not None:
@@ -1027,9 +1029,27 @@ class Flattener:
                           contents.equations[0][0].span)
         table = _FunctionNames(self, contents)
         statements = tuple(table.statement(s, rc) for s in rc.cls.algorithms)
+        derivative, no_derivative = self._derivative_annotation(rc)
         return FlatFunction(name=rc.name, inputs=tuple(inputs), outputs=tuple(outputs), locals=tuple(locals_),
                             algorithm=statements, span=rc.cls.span, array_inputs=tuple(array_inputs),
-                            array_variables=tuple(array_variables))
+                            array_variables=tuple(array_variables), real_inputs=tuple(real_inputs),
+                            derivative=derivative, no_derivative=no_derivative)
+
+    def _derivative_annotation(self, rc: ResolvedClass) -> tuple[str | None, tuple[str, ...]]:
+        """``annotation(derivative(noDerivative = n, zeroDerivative = z) = f_der)`` of a function
+        (the first-order one): f_der resolved and flattened, and the inputs it has no derivatives of."""
+        annotation = rc.cls.annotation
+        for mod in annotation.modifications if annotation is not None else ():
+            if mod.name != "derivative" or not isinstance(mod.value, ast.ComponentRef):
+                continue
+            options = {m.name: m.value for m in mod.nested}
+            order = options.get("order")
+            if isinstance(order, ast.Number) and order.value != 1:
+                continue
+            skipped = tuple(m.value.dotted for m in mod.nested if m.name in ("noDerivative", "zeroDerivative")
+                            and isinstance(m.value, ast.ComponentRef))
+            return self.function(mod.value.dotted, rc, mod.value.span), skipped
+        return None, ()
 
 
 # ============================================================================ name qualification
@@ -1373,6 +1393,8 @@ class _FunctionNames(_NameTable):
                            body=tuple(self.statement(s, owner) for s in stmt.body))
         if isinstance(stmt, ast.CallStatement):
             return replace(stmt, call=self._assertion(stmt, owner))
+        if isinstance(stmt, (ast.Break, ast.Return)):
+            return stmt
         branches = tuple((self.qualify(c, owner), tuple(self.statement(s, owner) for s in body))
                          for c, body in stmt.branches)
         return replace(stmt, branches=branches, else_=tuple(self.statement(s, owner) for s in stmt.else_))

@@ -27,7 +27,7 @@ import sympy as sp
 
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError, suggest
 
-from . import algebra
+from . import algebra, numeric_calls
 from .hybrid_inverse import known_discrete
 from .ir import InverseSystem, NewtonBlock, OperatingPoint, StateSpace
 from .symbolic import LAMBDIFY_MODULES, TIME, NoEvent, var_symbol, xreplace_shared
@@ -212,6 +212,7 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
     beta = [[sp.diff(pr, u) for u in p.us] for pr in deg.phi_r]
     jac_xi = [[sp.diff(e, x) for x in p.xs] for e in deg.xi]
     jac_f = [[sp.diff(fi, x) for x in p.xs] for fi in p.f]
+    _check_derivatives(ss, [e for rows in (beta, jac_xi, jac_f) for row in rows for e in row])
     # ∂φ_r/∂x, also the linearisation's
     phi_x = [_lie_jacobian(p, psi, jac_f) if r == 1 else [sp.diff(pr, x) for x in p.xs]
              for pr, psi, r in zip(deg.phi_r, deg.before_r, deg.relative_degree)]
@@ -301,11 +302,20 @@ def _problem(ss: StateSpace, at) -> _Problem:
 def _lie(p: _Problem, phi: sp.Expr) -> sp.Expr:
     """L_f φ (3.3), refused where φ depends on a continuous known input (its derivative is unknown)."""
     out = sum((sp.diff(phi, xj) * fj for xj, fj in zip(p.xs, p.f)), sp.Integer(0)) + sp.diff(phi, TIME)
+    _check_derivatives(p.ss, [out])
     for wv in p.continuous_w:
         if sp.diff(phi, wv) != 0:
             raise _fail(p.ss, f"the inverse needs the time derivative of the known input '{wv.name}'; "
                               "make it a parameter or a discrete (Integer) input")
     return out
+
+
+def _check_derivatives(ss: StateSpace, exprs) -> None:
+    """A Lie derivative or Jacobian of the inverse (3.3)-(3.5) through a function without a derivative."""
+    names = numeric_calls.missing_derivatives(exprs)
+    if names:
+        raise _fail(ss, "the inverse differentiates the model through a function (the Lie derivatives and "
+                        f"Jacobians of stable inversion): {numeric_calls.derivative_hint(names)}")
 
 
 def _relative_degrees(p: _Problem) -> _Degrees:
@@ -315,6 +325,7 @@ def _relative_degrees(p: _Problem) -> _Degrees:
     for i, hi in enumerate(p.h):
         phi, previous = hi, None
         for k in range(n + 1):
+            _check_derivatives(p.ss, [sp.diff(phi, u) for u in p.us if u in phi.free_symbols])
             depends = [u for u in p.us if u in phi.free_symbols and not _is_zero(sp.diff(phi, u), p.probes)]
             if depends:
                 relative_degree.append(k)

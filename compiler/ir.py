@@ -84,6 +84,12 @@ class FlatFunction:
     array_inputs: tuple[tuple[str, tuple[ast.Expr, ...]], ...] = ()
     #: the array outputs and protected arrays and their sizes (expressions of the inputs)
     array_variables: tuple[tuple[str, tuple[ast.Expr, ...]], ...] = ()
+    #: the inputs of type Real (not Integer or Boolean): those a derivative function has derivatives of
+    real_inputs: tuple[str, ...] = ()
+    #: ``annotation(derivative = f_der)``: f_der's qualified name, and the inputs it has no
+    #: derivatives of (``noDerivative``, ``zeroDerivative``)
+    derivative: str | None = None
+    no_derivative: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -20,7 +20,7 @@ import sympy as sp
 
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError
 
-from . import algebra
+from . import algebra, numeric_calls
 from .ir import Alias, Assignment, Block, NewtonBlock, Reduction, StructuredModel, SymbolicModel, SymEquation
 from .structural.aliases import eliminate_aliases
 from .structural.dummy_derivatives import NoRegularChoice, dummy_derivatives
@@ -411,9 +411,11 @@ def _solve(model: SymbolicModel, residuals, unknowns, equations) -> list[Block]:
         raise _fail(model, "the system is structurally singular after index reduction") from None
     blocks: list[Block] = []
     rng = np.random.default_rng(BLOCK_CHECK_SEED)
+    _check_derivatives(model, residuals, equations)
     for rows, cols in order:
         res = [residuals[i] for i in rows]
         unk = [unknowns[j] for j in cols]
+        _check_loop_functions(model, res, unk, [equations[i] for i in rows])
         _check_block_regular(model, res, unk, [equations[i] for i in rows], rng)
         try:
             blocks.extend(algebra.solve_block(res, unk, rows))
@@ -421,6 +423,29 @@ def _solve(model: SymbolicModel, residuals, unknowns, equations) -> list[Block]:
             raise _fail(model, "an algebraic block is structurally singular",
                         [_describe_eq(equations[i]) for i in rows]) from None
     return blocks
+
+
+def _check_derivatives(model: SymbolicModel, residuals, equations) -> None:
+    """An equation that index reduction differentiated through a function without a derivative."""
+    for k, r in enumerate(residuals):
+        names = numeric_calls.missing_derivatives([r])
+        if names:
+            eq = equations[k] if k < len(equations) else None
+            raise MdlError(Diagnostic("index reduction differentiates an equation that calls a function without a "
+                                      f"derivative: {numeric_calls.derivative_hint(names)}",
+                                      getattr(eq, "span", None), file=model.file))
+
+
+def _check_loop_functions(model: SymbolicModel, residuals, unknowns, equations) -> None:
+    """An algebraic loop (or an equation solved for an argument of a call) through a function
+    without a derivative: Newton's method needs it."""
+    names = numeric_calls.loop_functions(residuals, unknowns)
+    if names:
+        which = ", ".join(u.name for u in unknowns)
+        raise MdlError(Diagnostic(f"the algebraic loop of the unknowns {which} goes through a function: "
+                                  f"solving it needs its derivative, and {numeric_calls.derivative_hint(names)}",
+                                  equations[0].span, file=model.file,
+                                  notes=tuple(_describe_eq(e) for e in equations)))
 
 
 def _propagate_constants(blocks: list[Block]) -> list[Block]:

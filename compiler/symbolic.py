@@ -25,6 +25,7 @@ from mdlsim.dsl.diagnostics import DiagnosticSink, suggest
 
 from . import tables
 from . import clock_equations, function_asserts
+from . import numeric_calls
 from .minmax import piecewise_max, piecewise_min
 from .hybrid import as_number, hybrid_part
 from .ir import FlatEquation, FlatFunction, FlatModel, SymbolicModel, SymEquation
@@ -66,7 +67,14 @@ def _select(condlist, choicelist, default=0):
 #: ``sympy.lambdify`` modules that know the NoEvent marker (it is the identity numerically), tables,
 #: and Piecewise's ``select`` at scalar points
 LAMBDIFY_MODULES = [{"NoEvent": lambda a: a, "TableSpline": tables.evaluate,
-                     "TableSpline2D": tables.evaluate2d, "select": _select}, "numpy"]
+                     "TableSpline2D": tables.evaluate2d, "select": _select,
+                     "_numeric_call": numeric_calls.evaluate}, "numpy"]
+
+
+class NotInlinable(Exception):
+    """The algorithm of the function being inlined is decided by the model's values (a while-loop
+    on them, break, return, whole arrays, slices, subscripts or ranges computed from them): the
+    function is called as a numeric function instead (:mod:`.numeric_calls`)."""
 
 
 def no_event(arg):
@@ -268,11 +276,19 @@ class _Converter:
             pieces.append((self.expr(e.else_, env), sp.true))
             return sp.Piecewise(*pieces)
         if isinstance(e, ast.ArrayLit):
-            self.sink.add("array values can only be given to parameter arrays", e.span)
+            self.not_inlinable("array values can only be given to parameter arrays", e.span)
             return sp.Integer(0)
         if isinstance(e, ast.Call):
             return self.call(e, env)
+        if self._inlining and isinstance(e, (ast.MatrixLit, ast.Range, ast.Comprehension)):
+            raise NotInlinable
         raise TypeError(type(e).__name__)
+
+    def not_inlinable(self, message: str, span: Span) -> None:
+        """Inside a function being inlined: it cannot be (:class:`NotInlinable`); elsewhere an error."""
+        if self._inlining:
+            raise NotInlinable
+        self.sink.add(message, span)
 
     def constant_power(self, a: sp.Expr, b: sp.Expr, span) -> sp.Expr:
         """``a^b`` of two numbers, folded only if the result is a number (a tower such as
@@ -310,8 +326,8 @@ class _Converter:
         part = e.parts[0]
         if len(part.subscripts) != value.ndim:
             what = "whole-array expressions" if not part.subscripts else "slices"
-            self.sink.add(f"{what} of the array '{part.name}' are not supported in functions yet: "
-                          f"use its elements ({part.name}[i]) in a for-loop", e.span)
+            self.not_inlinable(f"{what} of the array '{part.name}' are not supported in functions yet: "
+                               f"use its elements ({part.name}[i]) in a for-loop", e.span)
             return sp.Integer(0)
         index = self._index(part, value.shape, e, env)
         if index is None:
@@ -525,7 +541,24 @@ class _Converter:
         return out
 
     def inline(self, func: FlatFunction, args: list[sp.Expr], call: ast.Call) -> sp.Expr:
-        """The output ``call.output`` of ``func`` at ``args`` (its algorithm run symbolically)."""
+        """The output ``call.output`` of ``func`` at ``args``: its algorithm run symbolically, or,
+        where the model's values decide it (:class:`NotInlinable`), a call of the numeric function
+        compiled from it (:func:`.numeric_calls.make_call`)."""
+        sink, asserts, trial = self.sink, len(self.function_asserts), DiagnosticSink()
+        self.sink = trial
+        try:
+            value = self._inline(func, args, call)
+        except NotInlinable:
+            value = None
+        finally:
+            self.sink = sink
+        if value is None:
+            del self.function_asserts[asserts:]
+            return numeric_calls.make_call(self, func, args, call)
+        sink.items.extend(trial.items)
+        return value
+
+    def _inline(self, func: FlatFunction, args: list[sp.Expr], call: ast.Call) -> sp.Expr:
         env = self.run_function(func, args, call)
         if env is None:
             return sp.Integer(0)
@@ -595,6 +628,8 @@ class _Converter:
             if isinstance(s, ast.TupleAssignment):
                 self._tuple_assignment(s, env)
                 continue
+            if isinstance(s, (ast.Break, ast.Return)):
+                raise NotInlinable
             if isinstance(s, ast.CallStatement):
                 found = function_asserts.assertion(self, s, env, self._inlining[-1], self.sink)
                 if found is not None:
@@ -663,7 +698,9 @@ class _Converter:
             return
         if not part.subscripts:
             value = self.argument(s.value, env)
-            if not isinstance(value, np.ndarray) or value.shape != current.shape:
+            if not isinstance(value, np.ndarray):
+                raise NotInlinable
+            if value.shape != current.shape:
                 self.sink.add(f"'{name}' is an array of size {list(current.shape)}: assign it an array of that "
                               "size ({...}) or its elements", s.span)
                 return
@@ -677,15 +714,18 @@ class _Converter:
 
     def _index(self, part: ast.RefPart, shape, ref, env) -> tuple | None:
         """The 0-based index of ``part``'s subscripts into an array of ``shape`` (None after reporting)."""
-        if len(part.subscripts) != len(shape):
-            self.sink.add(f"'{part.name}' has {len(shape)} dimension(s): index every one "
-                          "(slices are not supported in functions yet)", ref.span)
+        if len(part.subscripts) != len(shape) or any(
+                isinstance(sub, ast.Range) or isinstance(sub, ast.ComponentRef) and sub.dotted == ":"
+                for sub in part.subscripts):
+            self.not_inlinable(f"'{part.name}' has {len(shape)} dimension(s): index every one "
+                               "(slices are not supported in functions yet)", ref.span)
             return None
         index = []
         for sub, size in zip(part.subscripts, shape):
             k = self.expr(sub, env)
             if not (k.is_Integer or k.is_Float and float(k).is_integer()):
-                self.sink.add(f"the index of '{part.name}' must be known when the function is inlined", sub.span)
+                self.not_inlinable(f"the index of '{part.name}' must be known when the function is inlined",
+                                   sub.span)
                 return None
             if not 1 <= int(k) <= size:
                 self.sink.add(f"index {int(k)} of '{part.name}' is out of its bounds 1..{size}", sub.span)
@@ -737,7 +777,7 @@ class _Converter:
         if isinstance(r, ast.Range):
             bounds = [self.expr(e, env) if e is not None else sp.Integer(1) for e in (r.start, r.step, r.stop)]
             if not all(b.is_number for b in bounds):
-                self.sink.add(f"the range of the for-loop over '{index.name}' must be known when the function is "
+                self.not_inlinable(f"the range of the for-loop over '{index.name}' must be known when the function is "
                               "inlined (numbers, constants, parameters)", r.span)
                 return None
             start, step, stop = (sp.nsimplify(b) for b in bounds)
@@ -754,7 +794,7 @@ class _Converter:
             if condition is sp.false:
                 return
             if condition is not sp.true:
-                self.sink.add("the condition of this while-loop depends on the model's variables: the function "
+                self.not_inlinable("the condition of this while-loop depends on the model's variables: the function "
                               "cannot be inlined (only loops whose condition is decided by numbers and counters)",
                               s.span)
                 return

@@ -94,7 +94,7 @@ def _pending(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
     seen: set[int] = set()
     for node in _nodes((cls.components, cls.extends, cls.equations, cls.initial_equations, cls.algorithms,
                         cls.short_modifications)):
-        what = _PENDING.get(type(node))
+        what = _PENDING.get(type(node)) if cls.kind != "function" else None
         if what is not None and id(node) not in seen:
             seen.add(id(node))
             refuse(what, node.span)

@@ -25,7 +25,8 @@ from .module import (Context, Origin, algebraic_symbols, aliases_function, argum
                      module_tail, names_for, noevent_time_crossings, noevent_time_instants, parameters_of,
                      preamble)
 from .names import comment_text
-from .printing import CompiledPrinter, Printer, ScalarPrinter, cse_lines, without_tables
+from .. import numeric_calls
+from .printing import CompiledPrinter, Printer, ScalarPrinter, calls_numeric_function, cse_lines, without_tables
 
 #: how the compiled flavour reads a frozen event condition (the NumPy flavours: ``mode is None``)
 _FROZEN_NUMPY, _FROZEN_COMPILED = " if mode is None else mode[", " if not frozen else mode["
@@ -124,7 +125,8 @@ def _jacobian(ctx: Context, entries: Callable[[], dict]) -> list[str]:
     """The NumPy Jacobian: closed forms (common subexpressions shared; ``entries()``: the nonzero
     ones, :func:`_jacobian_entries`), or differences of ``_rhs``."""
     ss, pr = ctx.ss, ctx.printer
-    if ss.implicit:
+    if ss.implicit or numeric_calls.missing_derivatives(entries().values()):
+        # (a function compiled from its algorithm without a derivative annotation: differences)
         body = ["    return _rt.numeric_jacobian(lambda x: _rhs(t, x, u, w, P, mode, guess), x)"]
     else:
         jac = entries()
@@ -219,6 +221,10 @@ def _compiled_functions(ctx: Context, entries: Callable[[], dict]) -> list[str]:
         return ["NUMBA_READY = False   # a block is solved by Newton: no compiled flavour", ""]
     cpr = CompiledPrinter(ctx.names, zero_division_raises=True)
     outputs = list(ss.output_exprs[:len(ss.outputs)])
+    rhs = compiled_function("_rhs_n(t, x, u, w, P, mode, frozen)", "x' for one point (float64 arrays).",
+                            ctx, cpr, [der_symbol(n) for n in ss.states], frozen=True)
+    if calls_numeric_function(rhs):
+        return without_tables(rhs, "NUMBA_READY", "the model")
     return without_tables(["NUMBA_READY = True"]
             + compiled_function("_rhs_n(t, x, u, w, P, mode, frozen)", "x' for one point (float64 arrays).",
                                 ctx, cpr, [der_symbol(n) for n in ss.states], frozen=True)
@@ -274,5 +280,6 @@ def generate_forward(ss: StateSpace, origin: Origin, initial: InitialSystem | No
                            "The values of the event conditions at a point (to freeze them until the next event).",
                            [e.condition for e in ss.events], "tuple(bool(c) for c in ({},))")
     out += hybrid_functions(ctx)
-    out += aliases_function(ss, ctx.printer) + _jacobian(ctx, entries) + _public_api() + module_tail()
+    out += aliases_function(ss, ctx.printer) + _jacobian(ctx, entries) + _public_api()
+    out += numeric_calls.definitions(names.numeric) + module_tail()
     return wrap_module("\n".join(out))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .. import numeric_calls
 from ..algebra import NewtonBlock
 from ..inversion import InverseSystem
 from ..ir import InitialSystem, InverseInitial
@@ -264,5 +265,6 @@ def generate_inverse(inv: InverseSystem, origin: Origin, initial: InitialSystem 
     out += _zero_dynamics(inv, pr, loc) + _zd_jacobian(inv, pr, loc) + _singular(inv, pr, loc)
     out += aliases_function(inv.statespace, pr) + _forward_model(ctx)
     out += hybrid_functions(ctx, inverse_rows(inv))
-    out += _initial_eta(ctx, start) + _public_api() + module_tail()
+    out += _initial_eta(ctx, start) + _public_api()
+    out += numeric_calls.definitions(names.numeric) + module_tail()
     return wrap_module("\n".join(out))

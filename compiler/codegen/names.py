@@ -48,6 +48,8 @@ class Names:
     def __init__(self) -> None:
         self.ident: dict[str, str] = {}
         self.used: set[str] = set()
+        #: the keys of the functions compiled from their algorithms that the printed code calls
+        self.numeric: set[str] = set()
 
     @staticmethod
     def _base(name: str) -> str:

@@ -9,6 +9,8 @@ import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.precedence import PRECEDENCE
 
+from .. import numeric_calls
+from ..function_source import PREFIX
 from ..symbolic import TIME, distinct_subexpressions, xreplace_shared
 from .names import Names
 
@@ -85,6 +87,22 @@ class Printer(NumPyPrinter):
         numbers = [", ".join(repr(float(v)) for v in seq) for seq in data]
         return (f"_rt.table_spline2d({self._print(x1)}, {self._print(x2)}, {int(nu1)}, {int(nu2)}, "
                 f"({numbers[0]},), ({numbers[1]},), ({numbers[2]},))")
+
+    def numeric_call(self, expr) -> str:
+        """A call of a function compiled from its algorithm over whole arrays (``_rt.functions.elementwise``)."""
+        fn = expr.function
+        self.names.numeric.add(fn.key)
+        output = tuple(int(k) for k in expr.args[1])
+        args = ", ".join(self._print(a) for a in expr.args[2:])
+        return f"_rt.functions.elementwise({fn.python}, {output!r}, {fn.shapes!r}, {args})"
+
+    def _numeric_arguments(self, expr):
+        fn = expr.function
+        self.names.numeric.add(fn.key)
+        return fn, [_nested(v) for v in numeric_calls.grouped(fn, [self._print(a) for a in expr.args[2:]])]
+
+    def _print_MissingDerivative(self, expr):
+        raise AssertionError(f"the derivative of '{expr.function}' is not known and should not be printed")
 
     def _print_SharedPow(self, expr):
         return self._print(sp.Pow(*expr.args, evaluate=False))
@@ -312,6 +330,12 @@ class ScalarPrinter(Printer):
     def _print_Abs(self, expr):
         return f"abs({self._print(expr.args[0])})"
 
+    def numeric_call(self, expr) -> str:
+        """A call of a function compiled from its algorithm at one point: its output as indexed."""
+        fn, args = self._numeric_arguments(expr)
+        output, *element = (int(k) for k in expr.args[1])
+        return f"{fn.python}({', '.join(args)})[{output}]" + "".join(f"[{k}]" for k in element)
+
 
 #: what compiled code cannot call: a table is scipy's BSpline (see mdlsim.compiler.tables)
 TABLE_CALL = "_rt.table_spline"
@@ -319,10 +343,24 @@ TABLE_CALL = "_rt.table_spline"
 
 def without_tables(lines: list[str], flag: str, what: str) -> list[str]:
     """``lines`` (a compiled flavour, ``flag = True`` first), or ``flag = False`` where they
-    call a table: tables run in the NumPy and plain-Python flavours only."""
+    call a table or a function compiled from its algorithm: those run in the NumPy and
+    plain-Python flavours only."""
     if any(TABLE_CALL in line for line in lines):
         return [f"{flag} = False   # a table (table1D) in {what}: NumPy only", ""]
+    if calls_numeric_function(lines):
+        return [f"{flag} = False   # a function compiled from its algorithm in {what}: NumPy only", ""]
     return lines
+
+
+def calls_numeric_function(lines: Sequence[str]) -> bool:
+    return any(PREFIX in line for line in lines)
+
+
+def _nested(value) -> str:
+    """Printed arguments grouped as an array input: nested tuples of the elements' text."""
+    if isinstance(value, list):
+        return "(" + ", ".join(_nested(v) for v in value) + ",)"
+    return value
 
 
 class CompiledPrinter(ScalarPrinter):

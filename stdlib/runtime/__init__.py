@@ -19,6 +19,7 @@ and their options are loaded with their first use (a module's import does not pa
 from importlib import import_module
 
 from ..common import SimulationError, ZeroDynamicsError
+from . import functions
 from .arrays import points_shape, power, rpow, sparse_matrix, sqrt, stack, stack2
 from .calls import as_params, merge_parameters, prepare_call, prepare_inverse_call
 from .linalg import solve_decoupling, solve_small, zero_dynamics_jacobian
@@ -36,7 +37,7 @@ __all__ = [
     # called by generated code
     "merge_parameters", "prepare_call", "prepare_inverse_call", "points_shape", "stack", "stack2", "sparse_matrix",
     "rpow", "power", "sqrt", "newton", "numeric_jacobian", "solve_decoupling", "zero_dynamics_jacobian",
-    "simulate_forward", "simulate_inverse", "table_spline", "table_spline2d",
+    "simulate_forward", "simulate_inverse", "table_spline", "table_spline2d", "functions",
     # for users and the tools
     "SimulationError", "ZeroDynamicsError", "Result", "LazyVariables", "ForwardOptions", "InverseOptions",
     "as_params", "solve_small", "use_compiled_inverse", "numba_available", "import_text",

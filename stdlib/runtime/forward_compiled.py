@@ -62,7 +62,8 @@ def unavailable_reason(problem: ForwardProblem) -> str | None:
         return NO_NUMBA
     if not getattr(module, "NUMBA_READY", False):
         return (f"{getattr(module, 'MODEL', 'the module')} has no compiled flavour (NUMBA_READY is false: "
-                "a block is solved by Newton, a table is called, or the module predates it)")
+                "a block is solved by Newton, a table or a function compiled from its algorithm is called, "
+                "or the module predates it)")
     missing = [n for n in _NUMBA_FUNCTIONS if not callable(getattr(module, n, None))]
     if missing:
         return f"the module lacks {', '.join(missing)}"

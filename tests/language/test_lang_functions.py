@@ -16,7 +16,8 @@ def test_functions_with_for_and_while_loops():
     assert relative_error(res["b"], (res.t + 1)**3) < RTOL
 
 
-def test_a_while_loop_on_a_variable_is_refused_with_its_reason(tmp_path):
+def test_a_while_loop_on_a_variable_runs_as_a_compiled_function(tmp_path):
+    from scipy.integrate import solve_ivp
     path = tmp_path / "W.mdl"
     path.write_text("""function halve
   input Real x;
@@ -34,9 +35,15 @@ equation
   der(a) = -halve(a);
 end W;
 """)
-    assert messages(str(path), "W") == [
-        (6, 3, "the condition of this while-loop depends on the model's variables: the function cannot be "
-               "inlined (only loops whose condition is decided by numbers and counters)")]
+    res = simulate(str(path), "W", t_end=2.0)
+
+    def halve(x):
+        while x > 1:
+            x /= 2
+        return x
+    ref = solve_ivp(lambda t, a: [-halve(a[0])], (0.0, 2.0), [5.0], t_eval=res.t, method="DOP853",
+                    rtol=1e-12, atol=1e-12)
+    assert relative_error(res["a"], ref.y[0]) < RTOL
 
 
 def test_several_outputs_as_rumoca_computes_them(tmp_path):
@@ -71,9 +78,6 @@ FUNCTION_HEAD = "function f\n  input Real c[:];\n  output Real y;\nalgorithm\n"
 
 def test_array_uses_outside_the_language_are_refused_by_name(tmp_path):
     cases = [
-        (FUNCTION_HEAD + "  y := c*c;\nend f;\nmodel M\n  Real x;\nequation\n  x = f({1, 2});\nend M;\n",
-         (5, 8, "whole-array expressions of the array 'c' are not supported in functions yet: use its "
-          "elements (c[i]) in a for-loop")),
         (FUNCTION_HEAD + "  y := c[3];\nend f;\nmodel M\n  Real x;\nequation\n  x = f({1, 2});\nend M;\n",
          (5, 10, "index 3 of 'c' is out of its bounds 1..2")),
         ("function f\n  input Real c[3];\n  output Real y;\nalgorithm\n  y := c[1];\nend f;\n"
