@@ -37,6 +37,7 @@ def check_class(flattener: Flattener, rc: ResolvedClass) -> FlatModel | None:
             flattener.contents(rc)
             return None
         sub = Flattener(flattener.loader)
+        sub.open_outers = True      # a class with outer elements and no inner ones is a component
         flat = sub.flatten(rc)
     except MdlError as err:
         flattener.sink.extend(err)
@@ -51,8 +52,9 @@ def _closed(rc: ResolvedClass, flattener: Flattener) -> bool:
     """Whether ``rc`` is a model meant to be simulated as it is: a model or block, not partial,
     not of the shipped library, with no physical connector of its own (one with a flow variable: a
     component to be connected in another model; Modelica checks such classes for local balance,
-    which is not done here)."""
-    if rc.cls.kind not in ("model", "block", "class") or rc.cls.partial:
+    which is not done here) and no outer element without an inner one (a component of a model
+    that declares the inner one)."""
+    if rc.cls.kind not in ("model", "block", "class") or rc.cls.partial or flattener.missing_inners:
         return False
     if Path(rc.file).resolve().is_relative_to(Path(MDL_ROOT).resolve()):
         return False        # the shipped library's classes are components, analysed where a model uses them

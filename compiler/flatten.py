@@ -24,6 +24,7 @@ from .array_builtins import BuiltinScalariser
 from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number, substitute
 from . import algorithms, clock_partitions, conditional, if_equations, when_statements
 from .clock_inference import CLOCKED_OPERATORS
+from .inner_outer import InnerScopes, check_unmodified, is_outer
 from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable, FlatWhen
 from .when_clauses import WhenFlattener
 
@@ -151,6 +152,12 @@ class Flattener:
         self._declared_flags: dict[str, tuple[Element, ModNode | None, "_NameTable"]] = {}
         #: parameters of those that decided a structural condition: constants when instantiated
         self._fixed_later: set[str] = set()
+        #: the inner elements of the enclosing instances (Modelica 5.4)
+        self.inners = InnerScopes()
+        #: outer elements without an inner one are errors, unless ``open_outers`` (``mdlc check`` of
+        #: a class that is a component of others): then their messages are kept in ``missing_inners``
+        self.open_outers = False
+        self.missing_inners: list[str] = []
         self.arrays = BuiltinScalariser(Shapes(self._array_dims, self._constant_binding, self._result_dims))
 
     def _array_dims(self, name: str) -> tuple[int, ...] | None:
@@ -296,6 +303,8 @@ class Flattener:
         self.array_dims.clear()
         self._declared_flags.clear()
         self._fixed_later.clear()
+        self.inners.clear()
+        self.missing_inners.clear()
         try:
             top = self.contents(rc)
         except MdlError as err:
@@ -321,7 +330,8 @@ class Flattener:
 
     def _instantiate(self, rc: ResolvedClass, prefix: str, outer: ModNode | None, stack: tuple[str, ...],
                      top_level: bool = False, span: Span | None = None) -> None:
-        """The elements and equations of an instance of ``rc`` named ``prefix``, under ``outer``."""
+        """The elements and equations of an instance of ``rc`` named ``prefix``, under ``outer``
+        (the modification); its outer elements stand for the enclosing instances' inner ones."""
         if rc.name in stack:
             self.sink.add(f"'{rc.name}' contains itself (through component '{prefix}')", span)
             return
@@ -335,6 +345,9 @@ class Flattener:
             self.unresolved.add(prefix)
             return
         table = _NameTable(self, contents, prefix)
+        table.outer = self.inners.outers(contents.elements, prefix, self.sink.add, self._missing_inner)
+        self.unresolved.update(_join(prefix, name) for name, el in contents.elements.items()
+                               if is_outer(el.component) and name not in table.outer)
         # modifications written in extends clauses, qualified in this instance
         ext_mods = ModNode()
         for mod, owner in contents.extends_mods:
@@ -346,23 +359,42 @@ class Flattener:
         if contents.kind == "connector" or contents.kind == "record":
             self.connectors[prefix] = (rc.name, [])
         classes = self._seen_classes(contents, ext_mods, outer)
-        self._declare_arrays(contents, prefix, top_level, table)
         modifications = {name: merge(outer.children.get(name) if outer else None, ext_mods.children.get(name))
                          for name in contents.elements}
-        for name, el in contents.elements.items():
-            self._declare_flag(el, modifications[name], _join(prefix, name), table)
+        check_unmodified(table.outer, contents.elements, modifications, self.sink.add)
+        own = {name: el for name, el in contents.elements.items() if not is_outer(el.component)}
+        self._declare_arrays(own, prefix, top_level, table)
+        self.inners.push(own, prefix)
+        try:
+            self._elements(own, modifications, (table, classes, stack + (rc.name,), top_level), contents)
+            self._instance_equations(contents, table)
+        finally:
+            self.inners.pop()
+
+    def _missing_inner(self, message: str, span: Span) -> None:
+        if self.open_outers:
+            self.missing_inners.append(message)
+        else:
+            self.sink.add(message, span)
+
+    def _elements(self, elements: dict, modifications: dict, where: tuple, contents: Contents) -> None:
+        """The elements of an instance (its outer ones aside): ``where`` = (its name table, the
+        classes it sees redeclared, the stack of classes, top level?)."""
+        table, classes, stack, top_level = where
+        for name, el in elements.items():
+            self._declare_flag(el, modifications[name], _join(table.prefix, name), table)
         conditional = []          # decided after the others: their conditions name parameters
-        for name, el in contents.elements.items():
+        for name, el in elements.items():
             modified = modifications[name]
-            inst = replace(self._element_instance(el, modified, _join(prefix, name), top_level, table), classes=classes)
+            inst = replace(self._element_instance(el, modified, _join(table.prefix, name), top_level, table),
+                           classes=classes)
             if inst.comp.condition is not None:
                 conditional.append(inst)
             else:
-                self._component(inst, stack + (rc.name,), contents)
+                self._component(inst, stack, contents)
         for inst in conditional:
             if self._present(inst):
-                self._component(inst, stack + (rc.name,), contents)
-        self._instance_equations(contents, table)
+                self._component(inst, stack, contents)
 
     def _instance_equations(self, contents: Contents, table: "_NameTable") -> None:
         """The equations, initial equations and algorithm sections of an instance."""
@@ -444,10 +476,10 @@ class Flattener:
                     return name
         return None
 
-    def _declare_arrays(self, contents: Contents, prefix: str, top_level: bool, table) -> None:
-        """The array parameters and constants of an instance, before any element is instantiated:
-        their sizes are known to the modifiers of its extends clauses (``_array_dims``)."""
-        for name, el in contents.elements.items():
+    def _declare_arrays(self, elements: dict, prefix: str, top_level: bool, table) -> None:
+        """The array parameters and constants of an instance (``elements``), before any element is
+        instantiated: their sizes are known to the modifiers of its extends clauses (``_array_dims``)."""
+        for name, el in elements.items():
             if el.component.dims and el.component.variability in ("parameter", "constant"):
                 self._declared_arrays[_join(prefix, name)] = _Instance(
                     comp=el.component, owner=el.owner, name=_join(prefix, name), mod=None, top_level=top_level,
@@ -1061,6 +1093,8 @@ class _NameTable:
         self.f = flattener
         self.contents = contents
         self.prefix = prefix
+        #: the instance's outer elements -> the flat names of the inner elements they stand for
+        self.outer: dict[str, str] = {}
 
     def element_names(self) -> Iterable[str]:
         return self.contents.elements if self.contents else ()
@@ -1181,7 +1215,7 @@ class _NameTable:
         flat = self.prefix
         last = len(expr.parts) - 1
         for k, part in enumerate(expr.parts):
-            flat = _join(flat, part.name)
+            flat = self.outer[part.name] if k == 0 and part.name in self.outer else _join(flat, part.name)
             if not part.subscripts:
                 continue
             subs = tuple(self._subscript(sub, flat, d, owner) for d, sub in enumerate(part.subscripts))

@@ -63,7 +63,7 @@ _PENDING = {
 
 def pending_errors(tree: ast.StoredDefinition) -> list[Diagnostic]:
     """The constructs of ``tree`` that parse but that the compiler does not handle yet, each with
-    its place (``_PENDING``, inner/outer elements,
+    its place (``_PENDING``, inner/outer classes,
     conditional components in functions, external functions and 'class extends')."""
     out: list[Diagnostic] = []
     for cls in tree.classes:
@@ -83,11 +83,11 @@ def _pending(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
         refuse("'class extends' definitions", cls.name_span)
     if cls.short_prefix is not None and cls.short_prefix.dims:
         refuse("array types in short class definitions", cls.name_span)
-    for element in cls.components + cls.classes:
+    for element in cls.classes:      # inner and outer components: compiler.inner_outer
         if element.prefixes is not None:
             words = [w for w in ("inner", "outer") if getattr(element.prefixes, w)]
             if words:
-                refuse(f"'{words[0]}' elements", element.prefixes.span)
+                refuse(f"'{words[0]}' classes", element.prefixes.span)
     for comp in cls.components if cls.kind == "function" else ():
         if comp.condition is not None:
             refuse("conditional components (declared with 'if') in functions", comp.condition.span)

@@ -568,11 +568,9 @@ def test_modelica_constructs_that_parse_but_are_refused_where_written(check):
     with what they are (not as a syntax error)."""
     assert check("""
         model A
-          outer Real x;
-        equation
-          x = 1;
+          outer model B = A;
         end A;
-        """) == [(2, 3, "'outer' elements are not supported yet")]
+        """) == [(2, 3, "'outer' classes are not supported yet")]
 
 
 def test_inverse_annotation_names(check):

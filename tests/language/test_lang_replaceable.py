@@ -68,8 +68,9 @@ def test_a_short_class_keeps_its_modifiers_as_rumoca_does(tmp_path):
 @pytest.mark.parametrize("text, expected", [
     ("model D\n  final parameter Real k = 1;\n  Real x;\nequation\n  der(x) = -k*x;\nend D;\n"
      "model M\n  D d(k = 2);\nend M;\n", (8, 7, "'k' is declared final in 'D' and cannot be modified")),
-    ("model D\n  Real x;\nequation\n  der(x) = -x;\nend D;\nmodel M\n  inner D d;\nend M;\n",
-     (7, 3, "'inner' elements are not supported yet")),
+    ("model D\n  Real x;\nequation\n  der(x) = -x;\nend D;\nmodel M\n  inner outer D d;\nend M;\n",
+     (7, 3, "'inner outer' elements are not supported ('d'): declare it 'inner' in the model that shares it "
+            "and 'outer' in the ones that use it")),
 ])
 def test_refused_forms_name_their_place(tmp_path, text, expected):
     path = tmp_path / "F.mdl"
