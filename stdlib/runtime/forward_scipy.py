@@ -21,7 +21,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from ..common import SimulationError
-from .forward_hybrid import Discrete
+from .forward_hybrid import SAME_INSTANT, Discrete
 from .forward_problem import (CRAWL_FRACTION, CRAWL_STEPS, ForwardProblem, bad_states, crawl_message, forward_result,
                               undefined_at)
 from .forward_turns import TurnWatch
@@ -176,7 +176,8 @@ def _segment(run: _Integration, a: float, b: float) -> None:
         mode = _modes(run, seg_t, run.state, wv)
         f = _rhs_function(run, wv, mode)
         sol = _solve(run, f, (seg_t, end), wv, mode)
-        _record(run, sol, seg_t)
+        at_event = end == scheduled and sol.status != 1
+        _record(run, sol, seg_t, SAME_INSTANT * max(1.0, abs(end)) if at_event else 0.0)
         located = sol.t[-1]
         seg_t = _past_event(run, sol, f, wv, mode) if sol.status == 1 else end
         if discrete is not None and (sol.status == 1 or end == scheduled):
@@ -445,10 +446,13 @@ def _crawl_watch(problem: ForwardProblem) -> Callable:
 
 
 
-def _record(run: _Integration, sol, seg_t: float) -> None:
-    """Keep the solution on the grid points the call covered, and its end state (finite)."""
+def _record(run: _Integration, sol, seg_t: float, slack: float = 0.0) -> None:
+    """Keep the solution on the grid points the call covered, and its end state (finite);
+    ``slack``: at a time event, the grid points that are its instant to rounding (a grid's
+    0.7000000000000001 for the 21st tick of 1/30 s, 0.69999999999999996) hold the value before
+    it, as the instant's own grid point does."""
     t, n_x, n = run.problem.t, run.problem.n_x, run.state.shape[0]
-    end = sol.t[-1]
+    end = sol.t[-1] + slack
     inside = (t > run.times[-1][-1]) & (t <= end) if run.times else (t >= seg_t) & (t <= end)
     grid = t[inside]
     if grid.size and sol.sol is not None:

@@ -139,3 +139,17 @@ equation
     k = np.floor(GRID / 0.25)                       # ticks at 0, 0.25, 0.5, 0.75 with T = 0.25
     assert relative_error(res["n"], 10 + k) < 1e-12
     assert relative_error(res["total"], 0.25 * (k + 1)) < 1e-12
+
+
+def test_a_tick_on_a_grid_point_to_rounding_holds_the_value_before_it(tmp_path):
+    # the base clock of 1/30 s ticks at k * fl(1/30): its 21st tick, 0.69999999999999996, is the grid's
+    # 0.7000000000000001 to rounding; that grid point holds the value before the tick, as every tick's does
+    body = """  Real x, w;
+equation
+  x = sample(time, Clock(1, 10));
+  w = superSample(x, 3);"""
+    t = np.linspace(0.0, 1.0, 1001)
+    res = _on(_write(tmp_path, "OnGrid", body), t)
+    before = 0.1 * np.maximum(np.ceil(t * 10 - 1e-9) - 1, 0)      # the last tick strictly before t
+    assert np.max(np.abs(res["x"] - before)) < 1e-15
+    assert np.max(np.abs(res["w"] - before)) < 1e-15

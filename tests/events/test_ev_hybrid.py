@@ -187,7 +187,8 @@ def test_time_event_is_scheduled_exactly_and_reinit_sets_the_state(folder):
     t = np.linspace(0.0, 1.0, 21)
     res = mod.simulate(t, None)
     assert list(_fired(res)) == [0.35]
-    assert np.max(np.abs(res["x"] - np.where(t <= 0.35, t, t - 0.35))) < 1e-12
+    # the grid's 7 * 0.05 is 0.35000000000000003: the event's instant to rounding, the value before it
+    assert np.max(np.abs(res["x"] - np.where(t <= 0.35 + 1e-12, t, t - 0.35))) < 1e-12
 
 
 def test_event_iteration_edge_change_initial_pre(folder):
