@@ -155,6 +155,9 @@ def tabulated_inputs(module, t: np.ndarray, u) -> np.ndarray:
     """The inputs (n_inputs, len(t)) from an array: one row per input (one row may be 1-D), a
     value per input (held), or nothing for a model without inputs."""
     n_u = len(module.INPUTS)
+    if n_u and u is None:
+        raise ValueError(f"no values for the inputs {', '.join(module.INPUTS)}: give u (an array of shape "
+                         f"({n_u}, {len(t)}), one value per input, a function u(t, x, y) or a driver)")
     ua = np.zeros((0, len(t))) if n_u == 0 and (u is None or np.size(u) == 0) else np.asarray(u, dtype=float)
     if ua.ndim == 1 and n_u == 1:
         ua = ua[None, :]
@@ -162,7 +165,17 @@ def tabulated_inputs(module, t: np.ndarray, u) -> np.ndarray:
         ua = np.broadcast_to(np.reshape(ua, (n_u, 1)), (n_u, len(t)))
     if ua.shape != (n_u, len(t)):
         raise ValueError(f"u must have shape ({n_u}, {len(t)}) for the inputs {module.INPUTS}, got {ua.shape}")
+    _check_finite_inputs(module, t, ua)
     return ua
+
+
+def _check_finite_inputs(module, t: np.ndarray, ua: np.ndarray) -> None:
+    """A NaN or infinite input would make the run fail far from its cause (or give NaN results)."""
+    bad = np.argwhere(~np.isfinite(ua))
+    if bad.size:
+        row, col = (int(i) for i in bad[0])
+        raise ValueError(f"the input '{module.INPUTS[row]}' is {ua[row, col]} at t = {float(t[col]):g} s "
+                         f"(sample {col}): inputs must be finite numbers")
 
 
 def _noevent_instants(module, t: np.ndarray, P) -> list[float]:
