@@ -27,8 +27,9 @@ SAME_INSTANT = 1e-12
 #: the most event instants where a when-clause acts (ForwardOptions.max_events where given)
 DEFAULT_MAX_EVENTS = 100_000
 #: Zeno behaviour: a branch whose last ZENO_FIRINGS intervals each shrink by about the same ratio
-#: (within ZENO_RATIO_SPREAD) below ZENO_RATIO, the last shorter than ZENO_INTERVAL (relative to
-#: max(1, |t|)); equal intervals (a fast sample) are no Zeno behaviour
+#: below ZENO_RATIO (none by much less: within ZENO_RATIO_SPREAD above their mean; faster, as where
+#: the solver's tolerance distorts the last tiny bounces, is accumulation too), the last shorter
+#: than ZENO_INTERVAL (relative to max(1, |t|)); equal intervals (a fast sample) are no Zeno behaviour
 ZENO_FIRINGS, ZENO_RATIO, ZENO_RATIO_SPREAD, ZENO_INTERVAL = 10, 0.99, 0.1, 1e-4
 
 
@@ -39,6 +40,8 @@ class Discrete:
     def __init__(self, problem):
         module, P = problem.module, problem.P
         self.module, self.P, self.guess = module, P, problem.guess
+        grid = getattr(problem, "t", None)
+        self.t_end = float(grid[-1]) if grid is not None else math.inf
         self.samples = [(float(s), float(i)) for s, i in module._samples(P)]
         for start, interval in self.samples:
             if not interval > 0:
@@ -167,14 +170,10 @@ class Discrete:
         times = [t for t, k in self.fired if k == branch][-(ZENO_FIRINGS + 2):]
         if len(times) < ZENO_FIRINGS + 2 or self.clause_of[branch] in self.zeno_open:
             return
-        gaps = [b - a for a, b in zip(times[:-1], times[1:])]
-        if min(gaps) <= 0 or gaps[-1] > ZENO_INTERVAL * max(1.0, abs(times[-1])):
+        found = self._accumulation(times)
+        if found is None:
             return
-        ratios = [b / a for a, b in zip(gaps[:-1], gaps[1:])]
-        mean = sum(ratios) / len(ratios)
-        if not mean < ZENO_RATIO or max(abs(r - mean) for r in ratios) > ZENO_RATIO_SPREAD * mean:
-            return
-        limit = times[-1] + gaps[-1] * mean / (1 - mean)
+        mean, limit = found
         where = self.module.WHEN_BRANCHES[branch][1]
         text = (f"Zeno behaviour at t = {times[-1]:.9g} s: the when-clause at {where} fires at times that "
                 f"accumulate at t = {limit:.9g} s (each interval {mean:.3g} times the one before)")
@@ -187,6 +186,26 @@ class Discrete:
         self.zeno_open[self.clause_of[branch]] = (branch, text)
         self.warnings.append(text)
         warnings.warn(text, RuntimeWarning, stacklevel=2)
+
+    def _accumulation(self, times: list) -> tuple[float, float] | None:
+        """``(ratio, limit)`` where the intervals of ``times`` shrink geometrically and accumulate
+        at ``limit``: the last interval shorter than ZENO_INTERVAL (none of the intervals shrinking
+        much less than their mean ratio), or the limit before the run's end (then every ratio
+        within ZENO_RATIO_SPREAD of the mean: a clear pattern, found while the solver still resolves
+        the events; at loose tolerances it loses them before they are that short)."""
+        gaps = [b - a for a, b in zip(times[:-1], times[1:])]
+        if min(gaps) <= 0:
+            return None
+        ratios = [b / a for a, b in zip(gaps[:-1], gaps[1:])]
+        mean = sum(ratios) / len(ratios)
+        if not mean < ZENO_RATIO or max(ratios) - mean > ZENO_RATIO_SPREAD * mean:
+            return None
+        limit = times[-1] + gaps[-1] * mean / (1 - mean)
+        if gaps[-1] <= ZENO_INTERVAL * max(1.0, abs(times[-1])):
+            return mean, limit
+        if limit < self.t_end and mean - min(ratios) <= ZENO_RATIO_SPREAD * mean:
+            return mean, limit
+        return None
 
     def _other_conditions(self, branch: int, since: float) -> list[int]:
         """The other branches of ``branch``'s when-clause that have not fired since ``since``."""

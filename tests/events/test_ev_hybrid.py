@@ -67,19 +67,33 @@ def test_bouncing_ball_bounce_times_are_the_analytic_ones(folder):
     assert np.max(np.abs(res["h"] - h)) < 1e-6
 
 
-def test_bouncing_ball_past_its_zeno_time_stops_with_a_located_message(folder):
+@pytest.mark.parametrize("tolerances", [{}, {"rtol": 1e-3, "atol": 1e-3}])
+def test_bouncing_ball_past_its_zeno_time_stops_with_a_located_message(folder, tolerances):
     """The bounces pile up at t = t1 (1 + 2e/(1 - e)) = 4.06 s: a message with the time and
-    the condition, not a hang and not a ball falling through the floor."""
+    the condition, not a hang and not a ball falling through the floor. A run past that time
+    stops at the 12th bounce, where 11 intervals each 0.8 times the one before make the
+    accumulation clear, also at loose tolerances (rtol = atol = 1e-3: before, the solver lost a
+    bounce at 3.9 s, as its apex fell below atol, and the ball fell through the floor with no
+    message)."""
     mod = load(write(folder, "BouncingBall", BALL))
     t = np.linspace(0.0, 6.0, 61)
     with pytest.raises(SimulationError) as err:
-        mod.simulate(t, None)
+        mod.simulate(t, None, **tolerances)
     text = str(err.value)
     zeno = _bounce_times(1)[0] * (1 + 2 * 0.8 / 0.2)
     stopped = float(text.split("Zeno behaviour at t = ")[1].split(" ")[0])
     limit = float(text.split("accumulate at t = ")[1].split(" ")[0])
-    assert zeno - 1e-2 < stopped < zeno and abs(limit - zeno) < 1e-5 * zeno, text
+    loose = 5e-2 if tolerances else 1e-5       # rtol = 1e-3 locates the bounces to a few 1e-2 s
+    assert abs(stopped - _bounce_times(12)[-1]) < loose and abs(limit - zeno) < loose * zeno, text
     assert "BouncingBall.mdl:10 (when)" in text, text
+
+
+def test_bouncing_ball_before_its_zeno_time_runs(folder):
+    """A run that ends before the accumulation point (19 bounces by t = 4.0 s) is no Zeno case."""
+    mod = load(write(folder, "BouncingBall", BALL))
+    res = mod.simulate(np.linspace(0.0, 4.0, 41), None, rtol=1e-10, atol=1e-12)
+    expected = _bounce_times(19)
+    assert np.max(np.abs(_fired(res) - expected) / expected) < 1e-6
 
 
 def test_hysteresis_thermostat_switches_at_the_analytic_times(folder):
