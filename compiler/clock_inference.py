@@ -1,12 +1,12 @@
 """Clock inference of synchronous models (Modelica chapter 16), for ``flatten``.
 
 An equation is *clocked* where it holds a clocked operator (``sample(u, clock)``,
-``previous``, ``subSample``, ``superSample``, ``shiftSample``, ``backSample``, ``interval``,
-``firstTick``) or a variable another clocked equation defines; every variable of a clocked
-equation (outside ``sample``'s first argument) is clocked. Equations linked through their
-clocked variables form a sub-partition with one clock; ``subSample``, ``superSample``,
-``shiftSample`` and ``backSample`` link sub-partitions into a base partition (16.7) whose clocks
-are exact rational multiples of one periodic clock ``Clock(interval)`` or
+``previous``, ``subSample``, ``superSample``, ``shiftSample``, ``interval``, ``firstTick``) or a
+variable another clocked equation defines; every variable of a clocked equation (outside
+``sample``'s first argument) is clocked. Equations linked through their clocked variables form a
+sub-partition with one clock; ``subSample``, ``superSample`` and ``shiftSample`` link
+sub-partitions into a base partition (16.7) whose clocks are exact rational multiples of one
+periodic clock ``Clock(interval)`` or
 ``Clock(intervalCounter, resolution)``. Each base partition becomes a ``FlatPartition``: its base
 clock ticks at the greatest common divisor of its sub-clocks' intervals and shifts, and each
 equation and variable keeps its sub-clock as (factor, shift) in base ticks. In continuous
@@ -16,7 +16,8 @@ The conversion operators read the last value of their argument (Modelica 16.5.2)
 variable read through them is its held value, and ``previous(x)`` is ``pre(x)`` (x changes at its
 own ticks only). Refused by name, at their place: event clocks ``Clock(condition)``, solver
 clocks ``Clock(c, solverMethod)``, ``Clock()`` without an interval, conversion factors left to
-inference, ``der()`` in a clocked partition, a partition without a clock or with two clocks.
+inference, ``der()`` in a clocked partition, a partition without a clock or with two clocks
+(and, in ``flatten``, ``backSample`` and ``noClock``).
 """
 from __future__ import annotations
 
@@ -30,10 +31,10 @@ from .ir import FlatEquation
 
 #: the clocked operators and their numbers of arguments (least, most)
 CLOCKED_OPERATORS = {"Clock": (0, 2), "previous": (1, 1), "hold": (1, 1), "subSample": (1, 2),
-                     "superSample": (1, 2), "shiftSample": (2, 3), "backSample": (2, 3), "interval": (0, 1),
+                     "superSample": (1, 2), "shiftSample": (2, 3), "interval": (0, 1),
                      "firstTick": (0, 1)}
 #: the operators that change the clock of their argument (its last value on another clock)
-CONVERSIONS = ("subSample", "superSample", "shiftSample", "backSample")
+CONVERSIONS = ("subSample", "superSample", "shiftSample")
 #: what makes an equation clocked
 _MARKERS = frozenset(("previous", "interval", "firstTick") + CONVERSIONS)
 #: the reason every refused clock constructor gives
@@ -197,7 +198,7 @@ class Scanner:
             if resolution <= 0:
                 raise ClockError(f"the resolution of '{name}()' must be a positive Integer", e.span)
             fraction = Fraction(counts[0], resolution)
-            ratio, shift = Fraction(1), fraction if name == "shiftSample" else -fraction
+            ratio, shift = Fraction(1), fraction
         names = self.names(e.args[0])
         if uses_clocked(e.args[0]) is not None:
             nested = uses_clocked(e.args[0])

@@ -47,7 +47,9 @@ UNSUPPORTED_OPERATORS = {
     "inStream": "stream connectors are not supported", "actualStream": "stream connectors are not supported",
     "getInstanceName": "instance names are not kept",
     "noClock": "a clocked value read without its clock: only periodic clocks and their conversion operators "
-               "(sample, hold, previous, subSample, superSample, shiftSample, backSample) are supported",
+               "(sample, hold, previous, subSample, superSample, shiftSample) are supported",
+    "backSample": "its value at a tick is the one its argument has at a later tick (it undoes a shiftSample): only "
+                  "sample, hold, previous, subSample, superSample and shiftSample are supported",
     **{op: "state machines, Modelica chapter 17, are not supported"
        for op in ("transition", "initialState", "activeState", "ticksInState", "timeInState")},
 }

@@ -153,3 +153,64 @@ equation
     before = 0.1 * np.maximum(np.ceil(t * 10 - 1e-9) - 1, 0)      # the last tick strictly before t
     assert np.max(np.abs(res["x"] - before)) < 1e-15
     assert np.max(np.abs(res["w"] - before)) < 1e-15
+
+
+BLOCKS = """package Chain
+  connector RealInput = input Real;
+  connector RealOutput = output Real;
+  block Sampler "samples its input on a periodic clock"
+    parameter Real period = 0.1;
+    RealInput u;
+    RealOutput y;
+  equation
+    y = sample(u, Clock(period));
+  end Sampler;
+  block FirstOrder "a clocked first-order filter"
+    parameter Real a = 0.5;
+    RealInput u;
+    RealOutput y(start = 0);
+  equation
+    y = previous(y) + a*(u - previous(y));
+  end FirstOrder;
+  block Hold
+    RealInput u;
+    RealOutput y;
+  equation
+    y = hold(u);
+  end Hold;
+  model Test
+    Sampler sampler(period = 0.1);
+    FirstOrder filter(a = 0.3, y(start = 1));
+    Hold hold1;
+    Real out;
+  equation
+    sampler.u = sin(2*time) + time;
+    connect(sampler.y, filter.u);
+    connect(filter.y, hold1.u);
+    out = hold1.y;
+  end Test;
+end Chain;
+"""
+
+
+def test_clocked_blocks_connected_in_a_diagram(tmp_path):
+    # the filter as blocks with connectors, the clock's interval and the filter's gain as modifiers
+    path = tmp_path / "Chain.mdl"
+    path.write_text(BLOCKS, encoding="utf-8")
+    res = forward(str(path), "Chain.Test").simulate(GRID, None, rtol=SOLVER_TOL, atol=SOLVER_TOL)
+    reference = _filter_reference(GRID)
+    for name in ("out", "filter.y", "hold1.y"):
+        assert relative_error(res[name], reference) < 1e-12, name
+
+
+def test_sample_with_the_inferred_clock_and_a_shift_by_whole_ticks(tmp_path):
+    body = """  Real x, y, v;
+equation
+  x = sample(time, Clock(0.1));
+  y = sample(2*time) + 0*x;
+  v = shiftSample(x, 2);"""
+    res = _on(_write(tmp_path, "Inferred", body), GRID)
+    tenth = 0.1 * np.floor(GRID * 10)
+    assert relative_error(res["y"], 2 * tenth) < 1e-12          # sample(u) on x's clock
+    # two ticks later: from 0.2 on, at ticks it shares with x, x's value of that tick
+    assert relative_error(res["v"], np.where(GRID < 0.2, 0.0, tenth)) < 1e-12

@@ -33,7 +33,11 @@ CASES = [
     ("  Real n(start = 0);\nequation\n  n = previous(n) + 1;", (4, 3),
      "this clocked partition has no clock: sample one of its inputs with a periodic clock"),
     ("  Real x, y;\nequation\n  x = sample(time, Clock(0.1));\n  y = backSample(x, 1, 2);", (5, 7),
-     "'backSample()' shifts this clock before the first tick of the partition's clock"),
+     "the Modelica operator 'backSample()' is not supported: its value at a tick is the one its argument has at a "
+     "later tick"),
+    ("  Real x, y, z;\nequation\n  y = previous(y) + 1;\n  x = shiftSample(y, 1, 2) + z;\n"
+     "  z = sample(time, Clock(0.1));", (5, 7),
+     "'shiftSample()' shifts this clock before the first tick of the partition's clock (its argument ticks earlier)"),
     ("  Real x, y;\nequation\n  x = sample(time, Clock(0.1));\n  when time > 0.5 then\n    y = previous(x);\n"
      "  end when;", (6, 9), "'previous()' in a when-clause is not supported"),
     ("  Real x;\nequation\n  x^2 + x = sample(time, Clock(0.1));", (4, 3),
