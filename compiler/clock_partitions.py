@@ -36,20 +36,28 @@ class _Union:
         self.parent[self.find(a)] = self.find(b)
 
 
-def _clocked_set(scans: list[Scan]) -> tuple[set[int], set[str]]:
-    """The clocked equations (by index) and variables: the fixpoint of 'an equation with a
-    clocked operator or a clocked variable is clocked; the variables it reads directly are'."""
+def _clocked_set(scans: list[Scan]) -> tuple[set[int], dict[str, int], dict[int, str]]:
+    """The clocked equations (by index), the clocked variables (each with the first clocked
+    equation that reads it directly) and why an equation without a clocked operator is clocked
+    (the clocked variable it reads): the fixpoint of 'an equation with a clocked operator or a
+    clocked variable is clocked; the variables it reads directly are'."""
     clocked = {i for i, s in enumerate(scans) if s.marked}
-    names = set().union(*(scans[i].direct for i in clocked)) if clocked else set()
+    origin: dict[str, int] = {}
+    for i in sorted(clocked):
+        for name in scans[i].direct:
+            origin.setdefault(name, i)
+    pulled: dict[int, str] = {}
     changed = True
     while changed:
         changed = False
         for i, s in enumerate(scans):
-            if i not in clocked and s.direct & names:
+            if i not in clocked and s.direct & origin.keys():
                 clocked.add(i)
-                names |= s.direct
+                pulled[i] = sorted(s.direct & origin.keys())[0]
+                for name in s.direct:
+                    origin.setdefault(name, i)
                 changed = True
-    return clocked, names
+    return clocked, origin, pulled
 
 
 @dataclass
@@ -72,10 +80,12 @@ class Partitioner:
 
     def run(self, equations: tuple[FlatEquation, ...]) -> tuple[tuple[FlatEquation, ...], tuple[FlatPartition, ...]]:
         scans = [self.scanner.scan(eq) for eq in equations]
-        clocked, names = _clocked_set(scans)
+        clocked, origin, pulled = _clocked_set(scans)
+        names = set(origin)
         for i in sorted(clocked):
             for c in scans[i].clocks:
                 constructor(c, self.parameters)         # a refused clock first: it is the cause
+        self.check_inputs(origin, equations)
         for i in sorted(clocked):
             read = sorted(scans[i].sampled & names)
             if read:
@@ -83,9 +93,7 @@ class Partitioner:
                                  "directly on its own clock, or through subSample/superSample/shiftSample",
                                  equations[i].span)
             if scans[i].der is not None:
-                raise ClockError("der() in a clocked equation (a continuous-time partition discretized by a "
-                                 "solverMethod clock) is not supported: read continuous variables in clocked "
-                                 "equations through sample(x, clock)", scans[i].der)
+                raise ClockError(_der_message(pulled.get(i), origin, equations), scans[i].der)
         continuous = []
         for i, eq in enumerate(equations):
             if i not in clocked:
@@ -93,6 +101,15 @@ class Partitioner:
         subs, links = self.sub_partitions(sorted(clocked), scans)
         out = [self.partition(group, subs, links, equations) for group in self.base_partitions(subs, links)]
         return tuple(continuous), tuple(out)
+
+    def check_inputs(self, origin: dict[str, int], equations: tuple[FlatEquation, ...]) -> None:
+        """A top-level input read directly in a clocked equation is refused there (it is continuous)."""
+        for name in sorted(origin):
+            var = self.variables.get(name)
+            if var is not None and var.causality == "input" and var.top_level:
+                raise ClockError(f"the input '{name}' is read in this clocked equation without sample(): an input is "
+                                 f"a continuous-time signal, write sample({name}) (or sample({name}, Clock(...)))",
+                                 equations[origin[name]].span)
 
     def continuous(self, eq: FlatEquation, scan: Scan, names: set[str]) -> FlatEquation:
         """A continuous equation with ``hold(x)`` as x (x clocked)."""
@@ -155,6 +172,17 @@ class Partitioner:
             for c in subs[key].clocks:
                 _check_same(reference, c, subs[key].relative)
         return _lattice(group, subs, reference, equations, span)
+
+
+def _der_message(pulled: str | None, origin: dict[str, int], equations: tuple[FlatEquation, ...]) -> str:
+    why = ""
+    if pulled is not None:
+        line = equations[origin[pulled]].span.line
+        why = (f": this equation is clocked because it reads '{pulled}', a variable of the clocked equation at line "
+               f"{line} (read a continuous-time variable in a clocked equation through sample(), a clocked one in a "
+               "continuous-time equation through hold())")
+    return ("der() in a clocked equation (a continuous-time partition discretized by a solverMethod clock) is not "
+            "supported" + (why or ": read continuous variables in clocked equations through sample(x, clock)"))
 
 
 def _propagate(start, subs: dict, links: list) -> None:

@@ -21,7 +21,16 @@ CASES = [
      "variables of type Clock are not supported: write the clock where it is used, sample(u, Clock(0.1))"),
     ("  Real v, a;\nequation\n  der(v) = a;\n  a = sample(time, Clock(0.1));", (4, 3),
      "der() in a clocked equation (a continuous-time partition discretized by a solverMethod clock) is not "
-     "supported"),
+     "supported: this equation is clocked because it reads 'a', a variable of the clocked equation at line 5 "
+     "(read a continuous-time variable in a clocked equation through sample(), a clocked one in a continuous-time "
+     "equation through hold())"),
+    ("  Real y(start = 1, fixed = true), u;\nequation\n  der(y) = -y + hold(u);\n"
+     "  u = previous(u) + 2*(1 - y) + 0*sample(time, Clock(0.1));", (4, 3),
+     "der() in a clocked equation (a continuous-time partition discretized by a solverMethod clock) is not "
+     "supported: this equation is clocked because it reads 'y', a variable of the clocked equation at line 5"),
+    ("  input Real w;\n  Real x;\nequation\n  x = previous(x) + w + sample(time, Clock(0.1));", (5, 3),
+     "the input 'w' is read in this clocked equation without sample(): an input is a continuous-time signal, "
+     "write sample(w) (or sample(w, Clock(...)))"),
     ("  Real x, y, z;\nequation\n  x = sample(time, Clock(0.1));\n  y = sample(time, Clock(0.2));\n  z = x + y;",
      (5, 20), "this clock differs from the clock of the partition it is in (at line 4)"),
     ("  Real x, y;\nequation\n  x = sample(time, Clock(0.1));\n  y = hold(x) + x;", (5, 7),
