@@ -24,6 +24,7 @@ from .array_builtins import BuiltinScalariser
 from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number, substitute
 from . import algorithms, clock_partitions, conditional, if_equations, when_statements
 from .clock_inference import CLOCKED_OPERATORS
+from .external_clauses import external_clause
 from .inner_outer import InnerScopes, check_unmodified, is_outer
 from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable, FlatWhen
 from .when_clauses import WhenFlattener
@@ -1028,7 +1029,7 @@ class Flattener:
 
     def _flat_function(self, rc: ResolvedClass) -> FlatFunction:
         contents = self.contents(rc)
-        inputs, outputs, locals_, array_inputs, array_variables, real_inputs = [], [], [], [], [], []
+        inputs, outputs, locals_, array_inputs, array_variables, real_inputs, integers = [], [], [], [], [], [], []
         for name, el in contents.elements.items():
             comp = el.component
             if comp.type_name not in BUILTIN_TYPES:
@@ -1042,6 +1043,8 @@ class Flattener:
                     self.sink.add(f"function variables must be Real, Integer or Boolean ('{comp.name}')",
                                   comp.type_span)
             table = _FunctionNames(self, contents)
+            if comp.type_name in ("Integer", "Boolean"):
+                integers.append(name)
             if comp.dims:
                 dims = tuple(table.qualify(d, el.owner) for d in comp.dims)
                 (array_inputs if comp.causality == "input" else array_variables).append((name, dims))
@@ -1064,10 +1067,14 @@ class Flattener:
         table = _FunctionNames(self, contents)
         statements = tuple(table.statement(s, rc) for s in rc.cls.algorithms)
         derivative, no_derivative = self._derivative_annotation(rc)
+        external = None
+        if rc.cls.external is not None:
+            external = external_clause(self, rc, table, ([n for n, _ in inputs], outputs, dict(array_inputs)))
         return FlatFunction(name=rc.name, inputs=tuple(inputs), outputs=tuple(outputs), locals=tuple(locals_),
                             algorithm=statements, span=rc.cls.span, array_inputs=tuple(array_inputs),
                             array_variables=tuple(array_variables), real_inputs=tuple(real_inputs),
-                            derivative=derivative, no_derivative=no_derivative)
+                            derivative=derivative, no_derivative=no_derivative, integer_variables=tuple(integers),
+                            external=external)
 
     def _derivative_annotation(self, rc: ResolvedClass) -> tuple[str | None, tuple[str, ...]]:
         """``annotation(derivative(noDerivative = n, zeroDerivative = z) = f_der)`` of a function

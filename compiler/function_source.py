@@ -60,6 +60,8 @@ class _Translator:
     def __init__(self, func: FlatFunction, functions: dict[str, FlatFunction],
                  constant: Callable[[str], float | None], sink: DiagnosticSink):
         self.func = func
+        #: the shared library of an external function (``function_source``'s ``library``)
+        self.library = ""
         self.functions = functions
         self.constant = constant
         self.sink = sink
@@ -325,6 +327,50 @@ class _Translator:
         return [f"{indent}_rt.functions.check({self.expr(call.args[0])}, {self.expr(call.args[1])}, "
                 f"{warning}, {where!r})"]
 
+    def external_call(self, indent: str) -> list[str]:
+        """The body of an external function: its C function called through ctypes (Modelica 12.9.1:
+        Real as double, Integer and Boolean as int, arrays by address, outputs by address)."""
+        ext = self.func.external
+        integers = set(self.func.integer_variables)
+        inputs = {n for n, _ in self.func.inputs}
+        kinds, values, written = [], [], []
+        for a in ext.args:
+            kind = self._c_kind(a, inputs, integers)
+            if kind is None:
+                continue
+            kinds.append(kind)
+            values.append(self.expr(a.args[0]) if isinstance(a, ast.Call) else identifier(a.dotted))
+            if isinstance(a, ast.Call):
+                values[-1] = f"np.shape({values[-1]})[{int(a.args[1].value) - 1}]"
+            if kind.endswith("&"):
+                written.append(identifier(a.dotted))
+        result = "void" if ext.result is None else "int" if ext.result in integers else "double"
+        targets = ([identifier(ext.result)] if ext.result is not None else []) + written
+        call = (f"_rt.functions.c_call(_rt.functions.c_function({self.library!r}, {ext.name!r}, {result!r}, "
+                f"{tuple(kinds)!r}){''.join(', ' + v for v in values)})")
+        return [f"{indent}{', '.join(targets)}, = {call}" if targets else f"{indent}{call}"]
+
+    def _c_kind(self, a: ast.Expr, inputs: set, integers: set) -> str | None:
+        """The C type of an argument of the external call (None after reporting)."""
+        if isinstance(a, ast.Call) and a.name in ("size", "size_t") and len(a.args) == 2 \
+                and isinstance(a.args[1], ast.Number):
+            return "int" if a.name == "size" else "size_t"
+        name = a.dotted if isinstance(a, ast.ComponentRef) and not a.has_subscripts else None
+        if name is None or name not in self.names:
+            self.error("an argument of an external call must be an input or output of the function or "
+                       "size(a, k) of an array", a.span)
+            return None
+        integer = name in integers
+        if name in self.arrays:
+            if name not in inputs:
+                self.error(f"the array output '{name}' of an external call is not supported yet (only scalar "
+                           "outputs and array inputs)", a.span)
+                return None
+            return "int*" if integer else "double*"
+        if name in inputs:
+            return "int" if integer else "double"
+        return "int&" if integer else "double&"
+
     def returned(self) -> str:
         return "_outputs()"
 
@@ -355,7 +401,7 @@ class _Translator:
                   f"            raise _rt.functions.unassigned({func.name!r}, {n!r})"
                   for n in func.outputs if n not in dims]
         closing = (["    def _outputs():"] + checks + [f"        return ({outputs},)"])
-        body = self.statements(func.algorithm, "    ")
+        body = self.external_call("    ") if func.external is not None else self.statements(func.algorithm, "    ")
         doc = f'    """{_comment(func.name)} ({_place(func.span)}), compiled from its algorithm."""'
         return "\n".join([f"def {python_name(func.name)}({', '.join(params)}):", doc] + head + closing + body
                          + ["    return _outputs()", ""])
@@ -371,8 +417,11 @@ def _comment(text: str) -> str:
 
 
 def function_source(func: FlatFunction, functions: dict[str, FlatFunction],
-                    constant: Callable[[str], float | None], sink: DiagnosticSink) -> FunctionSource:
-    """The Python text of ``func`` (errors of constructs it cannot translate into ``sink``)."""
+                    constant: Callable[[str], float | None], sink: DiagnosticSink,
+                    library: str = "") -> FunctionSource:
+    """The Python text of ``func`` (errors of constructs it cannot translate into ``sink``;
+    ``library``: the shared library of an external function, :mod:`.external_c`)."""
     translator = _Translator(func, functions, constant, sink)
+    translator.library = library
     text = translator.text()
     return FunctionSource(func.name, text, translator.requires)

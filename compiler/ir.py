@@ -71,6 +71,22 @@ class FlatEquation:
 
 
 @dataclass(frozen=True, kw_only=True)
+class FlatExternal:
+    """The ``external "C"`` clause of a function (Modelica 12.9): the C function's name, the output
+    it returns (None: none), its arguments (the function's names, ``size(a, k)``), the ``Include``
+    code and the folders and libraries of its annotation (``modelica://`` URIs resolved)."""
+
+    name: str
+    result: str | None
+    args: tuple[ast.Expr, ...]
+    include: str = ""
+    include_dirs: tuple[str, ...] = ()
+    libraries: tuple[str, ...] = ()
+    library_dirs: tuple[str, ...] = ()
+    span: Span = field(compare=False, default=ast.NOWHERE)
+
+
+@dataclass(frozen=True, kw_only=True)
 class FlatFunction:
     """A user function, its algorithm with calls resolved to qualified function names."""
 
@@ -90,6 +106,9 @@ class FlatFunction:
     #: derivatives of (``noDerivative``, ``zeroDerivative``)
     derivative: str | None = None
     no_derivative: tuple[str, ...] = ()
+    #: the inputs and outputs of type Integer or Boolean (int in C)
+    integer_variables: tuple[str, ...] = ()
+    external: FlatExternal | None = None
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -26,6 +26,7 @@ from sympy.logic.boolalg import BooleanAtom, BooleanFunction
 
 from mdlsim.stdlib import runtime as _rt
 
+from . import external_c
 from .function_source import python_name
 
 
@@ -212,7 +213,12 @@ def _text(conv, func) -> str:
         if name in done:
             continue
         done.add(name)
-        source = function_source(conv.functions[name], conv.functions, constant, conv.sink)
+        func_here = conv.functions[name]
+        library = ""
+        if func_here.external is not None:
+            library = external_c.build(func_here, conv.sink) or ""
+            conv.table_files.update(str(p) for p in external_c.included_files(func_here)[0])
+        source = function_source(func_here, conv.functions, constant, conv.sink, library)
         texts.append(source.text)
         pending += sorted(source.requires - done)
     return "\n\n\n".join(texts)

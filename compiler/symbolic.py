@@ -544,6 +544,8 @@ class _Converter:
         """The output ``call.output`` of ``func`` at ``args``: its algorithm run symbolically, or,
         where the model's values decide it (:class:`NotInlinable`), a call of the numeric function
         compiled from it (:func:`.numeric_calls.make_call`)."""
+        if func.external is not None:
+            return numeric_calls.make_call(self, func, args, call)
         sink, asserts, trial = self.sink, len(self.function_asserts), DiagnosticSink()
         self.sink = trial
         try:

@@ -486,10 +486,16 @@ class ShortPrefix:
 
 @dataclass(slots=True, unsafe_hash=True)
 class External:
-    """An ``external`` clause of a function (kept to say that it is not supported where used)."""
+    """An ``external "C" y = f(a, size(a, 1)) annotation(Include = ...)`` clause of a function:
+    ``function`` is the external name (``""``: the default call, Modelica 12.9.1), ``result`` the
+    output it returns (None: none, or the default), ``args`` the arguments as written."""
 
     language: str = ""
     span: Span = field(compare=False, default=NOWHERE)
+    function: str = ""
+    result: ComponentRef | None = None
+    args: tuple[Expr, ...] = ()
+    annotation: Annotation | None = None
 
 
 CLASS_KINDS = ("model", "block", "connector", "function", "record", "package", "type")

@@ -250,6 +250,15 @@ class Declaration:
 
 
 @dataclass(slots=True)
+class ExternalCall:
+    """``y = f(a, b)`` of an external clause."""
+
+    function: str
+    result: object
+    args: tuple
+
+
+@dataclass(slots=True)
 class CallArgs:
     """The positional and the named arguments of a call (``end``: the index of its ')')."""
 
@@ -480,10 +489,17 @@ class AstBuilder:
     def external_clause(self, children, first, last):
         language = next((unescape(self.texts[c][1:-1]) for c in children
                          if type(c) is int and self.types[c] == "STRING"), "")
-        return ast.External(language, self._tspan(children[0]))
+        call = next((c for c in children if type(c) is ExternalCall), None)
+        annotation = next((c for c in children if type(c) is ast.Annotation), None)
+        if call is None:
+            return ast.External(language, self._tspan(children[0]), annotation=annotation)
+        return ast.External(language, self._tspan(children[0]), call.function, call.result, call.args, annotation)
 
     def external_call(self, children, first, last):
-        return None
+        refs = [c for c in children if type(c) is ast.ComponentRef]
+        args = next((c for c in children if type(c) is CallArgs), CallArgs([], []))
+        result = refs[0] if len(refs) == 2 else None
+        return ExternalCall(refs[-1].dotted, result, tuple(args.args))
 
     def public_section(self, children, first, last):
         return Elements(children[-1])

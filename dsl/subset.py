@@ -77,8 +77,12 @@ def _pending(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
 
     for nested in cls.classes:
         _pending(nested, out)
-    if cls.external is not None:
-        refuse("external functions", cls.external.span)
+    if cls.external is not None and cls.external.language not in ("C", ""):
+        refuse(f"external \"{cls.external.language}\" functions (external \"C\" ones are supported)",
+               cls.external.span)
+    for base in cls.extends:
+        if base.base == "ExternalObject":
+            refuse("external objects (a class extending ExternalObject, Modelica 12.9.7)", base.span)
     if cls.extends_class:
         refuse("'class extends' definitions", cls.name_span)
     if cls.short_prefix is not None and cls.short_prefix.dims:

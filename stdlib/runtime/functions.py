@@ -8,6 +8,7 @@ whatever points the solver asks for.
 """
 from __future__ import annotations
 
+import ctypes
 import warnings
 
 import numpy as np
@@ -130,3 +131,46 @@ def elementwise(fn, output, shapes, *flat):
 def _pick(outputs, output):
     value = outputs[output[0]]
     return float(np.asarray(value)[tuple(output[1:])]) if len(output) > 1 else float(value)
+
+
+#: the C types of the arguments of external functions (Modelica 12.9.1): by value, arrays by address
+_C_TYPES = {"double": ctypes.c_double, "int": ctypes.c_int, "size_t": ctypes.c_size_t,
+            "double*": ctypes.POINTER(ctypes.c_double), "int*": ctypes.POINTER(ctypes.c_int),
+            "double&": ctypes.POINTER(ctypes.c_double), "int&": ctypes.POINTER(ctypes.c_int)}
+_RESULT_TYPES = {"double": ctypes.c_double, "int": ctypes.c_int, "void": None}
+_C_FUNCTIONS: dict = {}
+
+
+def c_function(library: str, name: str, result: str, arguments: tuple):
+    """The C function ``name`` of the shared library ``library`` (loaded once), typed."""
+    key = (library, name)
+    if key not in _C_FUNCTIONS:
+        try:
+            fn = getattr(ctypes.CDLL(library), name)
+        except (OSError, AttributeError) as exc:
+            raise SimulationError(f"the external C function '{name}' cannot be loaded from {library}: {exc} "
+                                  "(compile the model again)") from None
+        fn.restype = _RESULT_TYPES[result]
+        fn.argtypes = [_C_TYPES[a] for a in arguments]
+        _C_FUNCTIONS[key] = (fn, result, tuple(arguments))
+    return _C_FUNCTIONS[key]
+
+
+def c_call(function, *args) -> list:
+    """Call a :func:`c_function` on Modelica values: its result (unless void), then the values of
+    the outputs it writes through pointers (``double&``, ``int&``), in order."""
+    fn, result, kinds = function
+    values, written, keep = [], [], []
+    for kind, a in zip(kinds, args):
+        if kind in ("double*", "int*"):
+            array = np.ascontiguousarray(a, dtype=np.float64 if kind == "double*" else np.intc)
+            keep.append(array)
+            values.append(array.ctypes.data_as(_C_TYPES[kind]))
+        elif kind in ("double&", "int&"):
+            cell = (ctypes.c_double if kind == "double&" else ctypes.c_int)()
+            written.append(cell)
+            values.append(ctypes.pointer(cell))
+        else:
+            values.append(float(a) if kind == "double" else int(a))
+    value = fn(*values)
+    return ([value] if result != "void" else []) + [cell.value for cell in written]

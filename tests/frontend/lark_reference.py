@@ -209,10 +209,18 @@ class ToAst(Transformer):
 
     def external_clause(self, meta, children):
         strings = tokens_of(children, "STRING")
-        return ast.External(string_value(strings[0]) if strings else "", self.tspan(children[0]))
+        language = string_value(strings[0]) if strings else ""
+        annotation = next((c for c in children if isinstance(c, ast.Annotation)), None)
+        call = next((c for c in children if isinstance(c, dict)), None)
+        if call is None:
+            return ast.External(language, self.tspan(children[0]), annotation=annotation)
+        return ast.External(language, self.tspan(children[0]), call["function"], call["result"], call["args"],
+                            annotation)
 
     def external_call(self, meta, children):
-        return None
+        refs = [c for c in children if isinstance(c, ast.ComponentRef)]
+        args = next((c for c in children if isinstance(c, tuple)), ((), (), None))
+        return {"function": refs[-1].dotted, "result": refs[0] if len(refs) == 2 else None, "args": tuple(args[0])}
 
     def public_section(self, meta, children):
         return Section("elements", children[-1])
