@@ -173,8 +173,8 @@ class Scanner:
             out.held.append((self.names(e.args[0]), e.span))
             return
         if name == "Clock":
-            raise ClockError("a Clock is used here outside sample(u, Clock(...)): clock variables and clock "
-                             "expressions are not supported, write the clock in sample()", e.span)
+            raise ClockError("a clock is used here outside sample(u, clock): only sample() takes a clock (clock "
+                             "expressions and operators on clocks are not supported)", e.span)
         out.marked = True
         if name == "sample":
             self.walk(e.args[0], out, "sampled")
@@ -233,8 +233,8 @@ def constructor(e: ast.Expr, parameters: frozenset[str]) -> Constructor:
     """``Clock(interval)`` or ``Clock(intervalCounter, resolution)``; the other clocks refused."""
     span = getattr(e, "span", ast.NOWHERE)
     if not isinstance(e, ast.Call) or e.name != "Clock":
-        raise ClockError("the clock of sample(u, clock) must be written Clock(...) here: clock variables are "
-                         "not supported", span)
+        raise ClockError("the clock of sample(u, clock) must be a periodic clock Clock(...) or a Clock variable "
+                         "bound to one", span)
     if e.named_args:
         named = e.named_args[0]
         what = ("a solverMethod clock (a continuous-time partition discretized by a solver)"

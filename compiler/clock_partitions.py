@@ -315,16 +315,52 @@ def _unheld(e: ast.Call) -> ast.Expr:
 
 
 def partitions(equations: tuple[FlatEquation, ...], variables: Mapping[str, FlatVariable],
-               sink: DiagnosticSink) -> tuple[tuple[FlatEquation, ...], tuple[FlatPartition, ...]]:
-    """(the continuous equations, the clocked partitions); a refused construct is reported to
-    ``sink`` (then the equations come back as they are and no partition)."""
-    if not any(uses_clocked(side) is not None for eq in equations for side in (eq.lhs, eq.rhs)):
-        return equations, ()
+               sink: DiagnosticSink, clocks: Mapping[str, ast.Expr] | None = None
+               ) -> tuple[tuple[FlatEquation, ...], tuple[FlatPartition, ...]]:
+    """(the continuous equations, the clocked partitions); ``clocks``: the Clock variables and
+    their clocks, put in their places. A refused construct is reported to ``sink`` (then the
+    equations come back without the clocked ones, and no partition)."""
     try:
+        if clocks:
+            equations = tuple(_with_clocks(eq, _resolved_clocks(clocks)) for eq in equations)
+        if not any(uses_clocked(side) is not None for eq in equations for side in (eq.lhs, eq.rhs)):
+            return equations, ()
         return Partitioner(variables).run(equations)
     except ClockError as err:
         sink.add(err.message, err.span)
         return tuple(eq for eq in equations if uses_clocked(eq.lhs) is None and uses_clocked(eq.rhs) is None), ()
+
+
+def _resolved_clocks(clocks: Mapping[str, ast.Expr]) -> dict[str, ast.Expr]:
+    """Each Clock variable's periodic clock, through the variables it is bound to (Clock c2 = c)."""
+    out = {}
+    for name, value in clocks.items():
+        seen = {name}
+        while isinstance(value, ast.ComponentRef) and value.dotted in clocks and value.dotted not in seen:
+            seen.add(value.dotted)
+            value = clocks[value.dotted]
+        if not (isinstance(value, ast.Call) and value.name == "Clock"):
+            raise ClockError(f"the Clock variable '{name}' must be bound to a periodic clock Clock(...): clock "
+                             "expressions (subSample(c, 2), ...) and clocks without one are not supported",
+                             getattr(value, "span", ast.NOWHERE))
+        out[name] = value
+    return out
+
+
+def _with_clocks(eq: FlatEquation, clocks: dict[str, ast.Expr]) -> FlatEquation:
+    def put(e: ast.Expr) -> ast.Expr:
+        if isinstance(e, ast.ComponentRef):
+            return replace(clocks[e.dotted], span=e.span) if e.dotted in clocks else e
+        if isinstance(e, ast.UnaryOp):
+            return replace(e, operand=put(e.operand))
+        if isinstance(e, ast.BinaryOp):
+            return replace(e, left=put(e.left), right=put(e.right))
+        if isinstance(e, ast.IfExpr):
+            return replace(e, branches=tuple((put(c), put(v)) for c, v in e.branches), else_=put(e.else_))
+        if isinstance(e, ast.Call):
+            return replace(e, args=tuple(put(a) for a in e.args))
+        return e
+    return replace(eq, lhs=put(eq.lhs), rhs=put(eq.rhs))
 
 
 def refuse_in_when(whens: tuple[FlatWhen, ...], initial: tuple[FlatEquation, ...], sink: DiagnosticSink) -> None:

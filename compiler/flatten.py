@@ -303,6 +303,7 @@ class Flattener:
         self.unresolved: set[str] = set()       # components already reported (unknown type, ...): not again
         self.pending_connectors: list[tuple[str, Span, str]] = []              # flat name, span, as written
         self.removed: dict[str, str] = {}       # conditional components whose condition is false -> it
+        self.clock_values: dict[str, ast.Expr] = {}   # Clock c = Clock(0.1): c -> its clock (qualified)
         self.array_dims.clear()
         self._declared_flags.clear()
         self._fixed_later.clear()
@@ -322,7 +323,8 @@ class Flattener:
         self._check_connectors()
         self._check_references()
         self.sink.raise_if_any()
-        equations, partitions = clock_partitions.partitions(tuple(self.equations), self.var_index, self.sink)
+        equations, partitions = clock_partitions.partitions(tuple(self.equations), self.var_index, self.sink,
+                                                            self.clock_values)
         clock_partitions.refuse_in_when(tuple(self.whens), tuple(self.initial), self.sink)
         self.sink.raise_if_any()
         return FlatModel(name=rc.name, file=rc.file, variables=tuple(self.variables), partitions=partitions,
@@ -502,6 +504,9 @@ class Flattener:
     def _component(self, inst: _Instance, stack: tuple[str, ...], parent: Contents) -> None:
         """A variable of a built-in type (through short type definitions), or a nested instance."""
         comp, name = inst.comp, inst.name
+        if comp.type_name == "Clock":
+            self._clock_variable(inst)
+            return
         type_rc, type_mods, chain = self._resolve_type(inst)
         if type_rc is None:
             return
@@ -539,6 +544,21 @@ class Flattener:
         if parent.kind in ("connector", "record") and name.rpartition(".")[0] in self.connectors:
             self.sink.add("connectors containing other connectors or records are not supported", comp.span)
         self._instantiate(type_rc, name, inst.mod, stack, top_level=False, span=comp.span)
+
+    def _clock_variable(self, inst: _Instance) -> None:
+        """``Clock c = Clock(0.1)``: c stands for its periodic clock wherever it is used
+        (``clock_partitions``); a clock array, input or output, or one without a value, is refused."""
+        comp, value = inst.comp, inst.mod.value if inst.mod is not None else None
+        what = ("an array of clocks" if comp.dims else f"a clock {comp.causality}" if comp.causality
+                else "a parameter clock" if comp.variability else None)
+        if what is None and value is None:
+            what = "a Clock variable without its clock"
+        if what is not None:
+            self.sink.add(f"{what} is not supported: a clock is a variable bound to a periodic clock, "
+                          "Clock c = Clock(0.1), used in sample(u, c)", comp.name_span)
+            self.unresolved.add(inst.name)
+            return
+        self.clock_values[inst.name] = value
 
     def _component_array(self, inst: _Instance, type_rc: ResolvedClass, stack: tuple[str, ...],
                          parent: Contents) -> None:
@@ -944,7 +964,8 @@ class Flattener:
 
     def _check_references(self) -> None:
         for flat, span, local in self.pending_refs:
-            if flat in self.var_index or flat in self.array_dims or self._is_unresolved(flat):
+            if flat in self.var_index or flat in self.array_dims or self._is_unresolved(flat) \
+                    or flat in self.clock_values:
                 continue
             removed = self._removed(flat)
             if removed is not None:

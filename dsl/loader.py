@@ -471,8 +471,8 @@ class Loader:
                 pool = {c.name for c in hit.cls.classes} | self.candidates(scope, hit.name)
                 return f"{lead or f'unknown class {name!r}'}: '{hit.name}' has no class '{bad}'{suggest(bad, pool)}"
         if name == "Clock" and not lead:                   # Modelica's built-in type of clocks (chapter 16)
-            return ("variables of type Clock are not supported: write the clock where it is used, "
-                    "sample(u, Clock(0.1)) (docs/language.md, 'Clocked models')")
+            return ("'Clock' is the type of clock variables of models (Clock c = Clock(0.1)); it is not supported "
+                    "as a class here (docs/language.md, 'Clocked models')")
         hint = suggest(parts[0], self.candidates(scope))
         if not hint and len(parts) == 1:                  # 'equations' for 'equation', ...
             from .syntax_errors import KEYWORDS_OF_ITEMS

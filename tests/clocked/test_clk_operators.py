@@ -160,10 +160,11 @@ BLOCKS = """package Chain
   connector RealOutput = output Real;
   block Sampler "samples its input on a periodic clock"
     parameter Real period = 0.1;
+    Clock clock = Clock(period);
     RealInput u;
     RealOutput y;
   equation
-    y = sample(u, Clock(period));
+    y = sample(u, clock);
   end Sampler;
   block FirstOrder "a clocked first-order filter"
     parameter Real a = 0.5;
@@ -194,7 +195,8 @@ end Chain;
 
 
 def test_clocked_blocks_connected_in_a_diagram(tmp_path):
-    # the filter as blocks with connectors, the clock's interval and the filter's gain as modifiers
+    # the filter as blocks with connectors, the clock a Clock variable of the sampler, its interval
+    # and the filter's gain modifiers
     path = tmp_path / "Chain.mdl"
     path.write_text(BLOCKS, encoding="utf-8")
     res = forward(str(path), "Chain.Test").simulate(GRID, None, rtol=SOLVER_TOL, atol=SOLVER_TOL)
@@ -214,3 +216,16 @@ equation
     assert relative_error(res["y"], 2 * tenth) < 1e-12          # sample(u) on x's clock
     # two ticks later: from 0.2 on, at ticks it shares with x, x's value of that tick
     assert relative_error(res["v"], np.where(GRID < 0.2, 0.0, tenth)) < 1e-12
+
+
+def test_a_clock_variable_stands_for_its_clock(tmp_path):
+    body = """  parameter Real T = 0.2;
+  Clock c = Clock(T);
+  Clock fast = c;
+  Real x(start = 1), y;
+equation
+  x = previous(x) + 0.3*(sample(sin(2*time) + time, fast) - previous(x));
+  y = hold(x);"""
+    mod = forward(_write(tmp_path, "ClockVariable", body))
+    res = mod.simulate(GRID, np.zeros((0, len(GRID))), p={"T": 0.1}, rtol=SOLVER_TOL, atol=SOLVER_TOL)
+    assert relative_error(res["y"], _filter_reference(GRID)) < 1e-12

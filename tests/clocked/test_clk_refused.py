@@ -17,8 +17,15 @@ CASES = [
      "a solverMethod clock (a continuous-time partition discretized by a solver) is not supported: " + PERIODIC),
     ("  Real x, y;\nequation\n  x = time;\n  y = sample(x, Clock());", (5, 17),
      "Clock() without an interval (a clock inferred from its partition) is not supported: " + PERIODIC),
-    ("  Clock c = Clock(0.1);\n  Real x;\nequation\n  x = sample(time, c);", (2, 3),
-     "variables of type Clock are not supported: write the clock where it is used, sample(u, Clock(0.1))"),
+    ("  input Clock c;\n  Real x;\nequation\n  x = sample(time, c);", (2, 15),
+     "a clock input is not supported: a clock is a variable bound to a periodic clock, Clock c = Clock(0.1), used "
+     "in sample(u, c)"),
+    ("  Clock c;\n  Real x;\nequation\n  x = sample(time, c);", (2, 9),
+     "a Clock variable without its clock is not supported"),
+    ("  Clock c = Clock(0.1);\n  Clock d = subSample(c, 2);\n  Real x;\nequation\n  x = sample(time, d);", (3, 13),
+     "the Clock variable 'd' must be bound to a periodic clock Clock(...): clock expressions (subSample(c, 2), ...)"),
+    ("  Clock c = Clock(0.1);\n  Real x;\nequation\n  x = if c then 1 else 0;", (5, 10),
+     "a clock is used here outside sample(u, clock): only sample() takes a clock"),
     ("  Real v, a;\nequation\n  der(v) = a;\n  a = sample(time, Clock(0.1));", (4, 3),
      "der() in a clocked equation (a continuous-time partition discretized by a solverMethod clock) is not "
      "supported: this equation is clocked because it reads 'a', a variable of the clocked equation at line 5 "
