@@ -178,6 +178,17 @@ def evaluate2d(x1, x2, nu1, nu2, data):
     return np.where(outside, 0.0, value)
 
 
+def bicubic_knots(data) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The knots along x1 and x2 and the coefficients (row-major) of a 2-D table's spline, the
+    tensor-product B-spline that scipy's RectBivariateSpline interpolates with (for the compiled
+    flavours' evaluation, ``_rt.spline2d_n``)."""
+    n1, n2 = np.asarray(data[0], dtype=float), np.asarray(data[1], dtype=float)
+    spl = RectBivariateSpline(n1, n2, np.asarray(data[2], dtype=float).reshape(n1.size, n2.size),
+                              kx=TABLE_DEGREE, ky=TABLE_DEGREE, s=0)
+    knots1, knots2 = spl.get_knots()
+    return knots1, knots2, spl.get_coeffs()
+
+
 def read_table2d_csv(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The nodes and values of a 2-D table file (see the module's docstring)."""
     try:

@@ -10,10 +10,11 @@ import sympy as sp
 
 from ..algebra import NewtonBlock
 from ..inversion import InverseSystem
+from ..symbolic import var_symbol
 from .emit import BlockEmitter, needed_blocks
 from .module import Context, Local, Parameters, local, only_used, parameters_of
 from .names import comment_text, py_literal
-from .printing import CompiledPrinter, cse_lines, without_tables
+from .printing import CompiledPrinter, cse_lines, table_arrays, without_tables
 
 #: the damped Newton of ``runtime.newton``: iterations, step halvings while the residual grows,
 #: the residual growth tolerated, the residual and the step small enough to stop
@@ -58,7 +59,8 @@ def algebraic_inverse(inv: InverseSystem, ctx: Context) -> list[str]:
     ss = inv.statespace
     if inv.eta or not inv.psi_closed or not inv.affine:
         return ["NUMBA_INVERSE = False   # zero dynamics, a numeric psi^-1 or a non-affine input: NumPy only", ""]
-    cpr = CompiledPrinter(ctx.names, fast_powers=True)
+    tables: dict = {}
+    cpr = CompiledPrinter(ctx.names, tables=tables, fast_powers=True)
     head = ["NUMBA_INVERSE = True", "",
             "def _inverse_n(_tt, Y, w, P, _x, _ab):",
             '    """psi^-1 and alpha, beta of (3.9) at every grid point, one compiled loop: Y (rows of all',
@@ -71,8 +73,8 @@ def algebraic_inverse(inv: InverseSystem, ctx: Context) -> list[str]:
     cse, exprs = cse_lines(cpr, list(inv.alpha) + [e for r in inv.beta for e in r], ind, prefix="_a")
     body += cse + [f"{ind}_ab[{k}, _k] = {e}" for k, e in enumerate(exprs)]
     point = _point_data(cpr, inv, ctx.origin.where, ind, "w[{}, _k]", "Y[{}, _k]")
-    return without_tables(_loop(head, parameters_of(ss, cpr, slices=False), point, body) + [""],
-                          "NUMBA_INVERSE", "the inverse")
+    return table_arrays(tables) + without_tables(_loop(head, parameters_of(ss, cpr, slices=False), point, body)
+                                                 + [""], "NUMBA_INVERSE", "the inverse")
 
 
 def gauss_lines(m: int, ind: str, singular: str) -> list[str]:
@@ -188,16 +190,35 @@ def _inputs_at_point(cpr: CompiledPrinter, inv: InverseSystem, ind: str) -> list
     return lines + [f"{ind}u[{i}] = _A[{i}, {q}]" for i in range(q)]
 
 
+def input_block(inv: InverseSystem) -> NewtonBlock:
+    """A non-affine input equation (3.1.3), phi_r(x, u) = y^(r), as a torn block in u (Jacobian
+    beta), for the compiled Newton of :func:`compiled_newton`."""
+    us = tuple(var_symbol(n) for n in inv.statespace.inputs)
+    yr = [group[-1] for group in inv.y_symbols]
+    return NewtonBlock(tears=us, inner=(), residuals=tuple(e - y for e, y in zip(inv.phi_r, yr)),
+                       jacobian=tuple(tuple(row) for row in inv.beta))
+
+
+def _inputs_by_newton(cpr: CompiledPrinter, inv: InverseSystem, ind: str, tear_offset: int) -> list[str]:
+    """u from a non-affine input equation at one point: Newton from the previous point's u (kept
+    in ``tear`` after the torn blocks of psi^-1); return -1 where it does not converge."""
+    lines = compiled_newton(cpr, input_block(inv), ind, tear_offset, -1)
+    return lines + [f"{ind}u[{k}] = {cpr.names[n]}" for k, n in enumerate(inv.statespace.inputs)]
+
+
 def zero_dynamics_point(inv: InverseSystem, ctx: Context) -> list[str]:
-    """``_zd_point_n``: x = psi^-1(Y, eta), u from (3.9) and s = f_eta(x, u) at one grid point, for
-    ``mdlsim.stdlib.runtime.inverse_compiled``'s step-by-step BDF2 of stable zero dynamics (eq. 3.10). Models with a
-    non-affine input, or without zero dynamics, have none."""
+    """``_zd_point_n``: x = psi^-1(Y, eta), u from (3.9) (by Newton where the input is not affine)
+    and s = f_eta(x, u) at one grid point, for ``mdlsim.stdlib.runtime.inverse_compiled``'s
+    step-by-step BDF2 of stable zero dynamics (eq. 3.10). Models without zero dynamics have none."""
     ss = inv.statespace
-    if not inv.eta or not inv.affine:
-        return ["NUMBA_ZERO_DYNAMICS = False   # no zero dynamics, or a non-affine input: NumPy only", ""]
-    cpr = CompiledPrinter(ctx.names, fast_powers=True)
+    if not inv.eta:
+        return ["NUMBA_ZERO_DYNAMICS = False   # no zero dynamics: NumPy only", ""]
+    tables: dict = {}
+    cpr = CompiledPrinter(ctx.names, tables=tables, fast_powers=True)
     torn = [b for b in inv.psi_blocks if isinstance(b, NewtonBlock)]
     start = tuple(float(inv.operating_point.values.get(s.name, 0.0)) for b in torn for s in b.tears)
+    if not inv.affine:       # the input's Newton starts from the model's start values of u
+        start += tuple(float(v) for v in ss.u0)
     labels = tuple(f"psi{k} (unknowns {', '.join(s.name for s in b.unknowns)})"
                    for k, b in enumerate(inv.psi_blocks) if isinstance(b, NewtonBlock))
     lines = ["NUMBA_ZERO_DYNAMICS = True",
@@ -212,14 +233,17 @@ def zero_dynamics_point(inv: InverseSystem, ctx: Context) -> list[str]:
     ind = "    "
     body = _psi_at_point(cpr, inv, ind)
     body += [f"{ind}x[{k}] = {cpr.names[n]}" for k, n in enumerate(ss.states)]
-    body += _inputs_at_point(cpr, inv, ind)
-    body += [f"{ind}{cpr.names[n]} = u[{k}]" for k, n in enumerate(ss.inputs)]
+    if inv.affine:
+        body += _inputs_at_point(cpr, inv, ind)
+        body += [f"{ind}{cpr.names[n]} = u[{k}]" for k, n in enumerate(ss.inputs)]
+    else:
+        body += _inputs_by_newton(cpr, inv, ind, sum(len(b.tears) for b in torn))
     cse, exprs = cse_lines(cpr, list(inv.f_eta), ind, prefix="_z")
     body += cse + [f"{ind}s[{k}] = {e}" for k, e in enumerate(exprs)] + [f"{ind}return 0"]
     candidates = (_point_data(cpr, inv, ctx.origin.where, ind, "wk[{}]", "Yk[{}]")
                   + [local(cpr.names[n], f"eta[{k}]") for k, n in enumerate(inv.eta)])
-    return without_tables(lines + only_used(candidates, body, parameters_of(ss, cpr, slices=False)) + body + [""],
-                          "NUMBA_ZERO_DYNAMICS", "the zero dynamics")
+    code = lines + only_used(candidates, body, parameters_of(ss, cpr, slices=False)) + body + [""]
+    return table_arrays(tables) + without_tables(code, "NUMBA_ZERO_DYNAMICS", "the zero dynamics")
 
 
 def outputs_grid(inv: InverseSystem, ctx: Context) -> list[str]:
@@ -233,7 +257,8 @@ def outputs_grid(inv: InverseSystem, ctx: Context) -> list[str]:
     idx = needed_blocks(ss.blocks, targets, conditions)
     if not results or any(isinstance(ss.blocks[k], NewtonBlock) for k in idx):
         return ["NUMBA_OUTPUTS = False   # an output needs a torn block of the forward model: NumPy only", ""]
-    cpr = CompiledPrinter(ctx.names, fast_powers=True)
+    tables: dict = {}
+    cpr = CompiledPrinter(ctx.names, tables=tables, fast_powers=True)
     head = ["NUMBA_OUTPUTS = True", "",
             "def _outputs_grid_n(_tt, X, U, w, P, _y):",
             '    """OUTPUTS then EXTRA_OUTPUTS (the forward model\'s h) at every grid point, one compiled loop:',
@@ -245,5 +270,5 @@ def outputs_grid(inv: InverseSystem, ctx: Context) -> list[str]:
     body = BlockEmitter(cpr, conditions, frozen=False, where=ctx.origin.where).emit(ss.blocks, idx, ind, {})
     cse, exprs = cse_lines(cpr, results, ind, prefix="_o")
     body += cse + [f"{ind}_y[{k}, _k] = {e}" for k, e in enumerate(exprs)]
-    return without_tables(_loop(head, parameters_of(ss, cpr, slices=False), point, body) + [""],
-                          "NUMBA_OUTPUTS", "the outputs")
+    return table_arrays(tables) + without_tables(_loop(head, parameters_of(ss, cpr, slices=False), point, body)
+                                                 + [""], "NUMBA_OUTPUTS", "the outputs")

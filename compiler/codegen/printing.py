@@ -2,6 +2,7 @@
 solvers' one-point calls, the numba-compilable printer, and common subexpressions."""
 from __future__ import annotations
 
+import hashlib
 from functools import lru_cache
 from typing import Sequence
 
@@ -341,6 +342,11 @@ class ScalarPrinter(Printer):
 TABLE_CALL = "_rt.table_spline"
 
 
+def table_arrays(tables: dict) -> list[str]:
+    """The module-level arrays of a compiled flavour's tables (:class:`CompiledPrinter`)."""
+    return [f"{name} = np.array({list(values)!r})" for name, values in sorted(tables.items())]
+
+
 def without_tables(lines: list[str], flag: str, what: str) -> list[str]:
     """``lines`` (a compiled flavour, ``flag = True`` first), or ``flag = False`` where they
     call a table or a function compiled from its algorithm: those run in the NumPy and
@@ -364,7 +370,38 @@ def _nested(value) -> str:
 
 
 class CompiledPrinter(ScalarPrinter):
-    """The scalar flavour in the subset of Python that numba compiles: guards written inline."""
+    """The scalar flavour in the subset of Python that numba compiles: guards written inline.
+
+    With ``tables`` (a dict) a table is printed as a call of the runtime's numba spline
+    (``_rt.spline1d_n``, ``_rt.spline2d_n``) on module-level arrays of its knots and
+    coefficients, which ``tables`` collects (name -> numbers; :func:`table_arrays` writes them);
+    without it, as the NumPy flavour's call, which :func:`without_tables` refuses."""
+
+    def __init__(self, names: Names, tables: dict | None = None, **options):
+        super().__init__(names, **options)
+        self.tables = tables
+
+    def _table_array(self, numbers) -> str:
+        values = tuple(float(v) for v in numbers)
+        name = "_TABLE_" + hashlib.sha1(repr(values).encode()).hexdigest()[:16]
+        self.tables.setdefault(name, values)
+        return name
+
+    def _print_TableSpline(self, expr):
+        if self.tables is None:
+            return super()._print_TableSpline(expr)
+        x, nu, (degree, knots, coefficients) = expr.args
+        return (f"_rt.spline1d_n({self._print(x)}, {int(nu)}, {int(degree)}, {self._table_array(knots)}, "
+                f"{self._table_array(coefficients)})")
+
+    def _print_TableSpline2D(self, expr):
+        if self.tables is None:
+            return super()._print_TableSpline2D(expr)
+        from ..tables import bicubic_knots
+        x1, x2, nu1, nu2, data = expr.args
+        knots1, knots2, coefficients = bicubic_knots(data)
+        return (f"_rt.spline2d_n({self._print(x1)}, {self._print(x2)}, {int(nu1)}, {int(nu2)}, "
+                f"{self._table_array(knots1)}, {self._table_array(knots2)}, {self._table_array(coefficients)})")
 
     def _print_Pow(self, expr, rational=False):
         base, exp = expr.args

@@ -4,8 +4,8 @@ A generated module carries only the model (its equations as functions of (t, x, 
 torn blocks' start values, its names and limits); the loops live here, once:
 
 - the arguments of its functions (:mod:`.calls`), the array helpers of its expressions
-  (:mod:`.arrays`), Newton's method for its torn blocks (:mod:`.newton`) and the small linear
-  systems of (3.9) (:mod:`.linalg`);
+  (:mod:`.arrays`), the tables (:mod:`.tables`; in compiled code :mod:`.tables_compiled`),
+  Newton's method for its torn blocks (:mod:`.newton`) and the small linear systems of (3.9) (:mod:`.linalg`);
 - forward simulation (:mod:`.forward`: the scipy integrator of :mod:`.forward_scipy`, the
   compiled one of :mod:`.forward_compiled` and :mod:`.forward_kernel`);
 - inverse simulation (:mod:`.inverse`: the NumPy passes of :mod:`.inverse_numpy` with the solvers
@@ -31,13 +31,14 @@ from .tables import table_spline, table_spline2d
 #: name -> the module that defines it, imported when the name is first looked up
 _LAZY = {"simulate_forward": ".forward", "ForwardOptions": ".forward_problem", "simulate_inverse": ".inverse",
          "InverseOptions": ".inverse_problem", "use_compiled_inverse": ".inverse_compiled",
-         "numba_available": ".jit"}
+         "numba_available": ".jit", "spline1d_n": ".tables_compiled", "spline2d_n": ".tables_compiled"}
 
 __all__ = [
     # called by generated code
     "merge_parameters", "prepare_call", "prepare_inverse_call", "points_shape", "stack", "stack2", "sparse_matrix",
     "rpow", "power", "sqrt", "newton", "numeric_jacobian", "solve_decoupling", "zero_dynamics_jacobian",
-    "simulate_forward", "simulate_inverse", "table_spline", "table_spline2d", "functions",
+    "simulate_forward", "simulate_inverse", "table_spline", "table_spline2d", "functions", "spline1d_n",
+    "spline2d_n",
     # for users and the tools
     "SimulationError", "ZeroDynamicsError", "Result", "LazyVariables", "ForwardOptions", "InverseOptions",
     "as_params", "solve_small", "use_compiled_inverse", "numba_available", "import_text",

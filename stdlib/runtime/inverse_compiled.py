@@ -2,10 +2,11 @@
 
 Algebraic inverse models (no zero dynamics, ψ⁻¹ in closed form, u affine) have ``_inverse_n``: ψ⁻¹
 and α, β of (3.9) point by point in one loop (:func:`algebraic_inverse`). Models with stable zero
-dynamics and an affine input have ``_zd_point_n``: x, u and s at one grid point (ψ⁻¹'s torn blocks
-by Newton), which the kernel of :mod:`.zero_dynamics_kernel` steps through by BDF2
-(:func:`zero_dynamics_inverse`); unstable zero dynamics stay on the Picard iteration. Both have
-``_outputs_grid_n``, the forward model's outputs on the grid (:func:`inverse_outputs`).
+dynamics have ``_zd_point_n``: x, u and s at one grid point (ψ⁻¹'s torn blocks by Newton, and u
+by Newton from the previous point's where it enters non-affinely), which the kernel of
+:mod:`.zero_dynamics_kernel` steps through by BDF2 (:func:`zero_dynamics_inverse`); unstable zero
+dynamics stay on the Picard iteration. Both have ``_outputs_grid_n``, the forward model's outputs
+on the grid (:func:`inverse_outputs`).
 
 A module runs them where :func:`use_compiled_inverse` switched them on, or a call asks for them
 (``simulate(..., method="compiled")``): one run does not pay numba's import and compile, which
@@ -109,7 +110,7 @@ def inverse_unavailable_reason(module) -> str:
         return ("the zero dynamics are unstable or linear: the Picard iteration (3.13)-(3.14) runs on the "
                 "NumPy passes")
     if not (getattr(module, "NUMBA_INVERSE", False) or getattr(module, "NUMBA_ZERO_DYNAMICS", False)):
-        return ("the model has no compiled inverse flavour (a numeric psi^-1 without zero dynamics, or a "
+        return ("the model has no compiled inverse flavour (no zero dynamics, and a numeric psi^-1 or a "
                 "non-affine input)")
     return ("the compiled flavour does not apply to this call (a batch of parameter sets, or numba could not "
             "compile it)")

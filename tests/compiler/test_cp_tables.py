@@ -99,8 +99,9 @@ def test_inverse_through_a_table_round_trip(tmp_path, data):
     path = write(tmp_path, "TableOut", TABLE_MODEL.replace("TABLE", data))
     inv, fwd = module(path, "inverse"), module(path, "forward")
     assert inv.RELATIVE_DEGREE == (2,)
-    # the compiled (numba) flavours cannot call scipy: the modules say so and run on NumPy
-    assert not fwd.NUMBA_READY and not inv.NUMBA_OUTPUTS
+    # the forward module's compiled (numba) flavour cannot call scipy: it says so and runs on
+    # NumPy; the inverse's compiled outputs evaluate the table with the runtime's numba spline
+    assert not fwd.NUMBA_READY and inv.NUMBA_OUTPUTS
     t = np.linspace(0.0, 6.0, 601)
     y = np.array([0.5 + 0.2 * np.sin(t), 0.2 * np.cos(t), -0.2 * np.sin(t)])
     res = inv.simulate(t, {"y": y})
@@ -252,3 +253,31 @@ def test_a_changed_table_file_recompiles_the_model(tmp_path):
         outs.append(float(r["y"][0]))
     ref = float(make_interp_spline(NODES, VALUES, k=3)(1.0))
     assert outs == pytest.approx([ref, 2 * ref], rel=1e-9)
+
+
+def test_the_compiled_splines_are_scipys():
+    """The numba evaluation of the compiled flavours (knots and coefficients, Piegl & Tiller's
+    basis derivatives) against scipy's BSpline and RectBivariateSpline, with the same rule
+    outside the nodes."""
+    from scipy.interpolate import RectBivariateSpline
+    from mdlsim.compiler.tables import bicubic_knots, table2d
+    from mdlsim.stdlib.runtime.tables_compiled import spline1d_n, spline2d_n
+    spl = make_interp_spline(NODES, VALUES, k=3)
+    rng = np.random.default_rng(3)
+    for x in [*NODES, *rng.uniform(-0.5, 3.5, 200)]:
+        held = min(max(x, NODES[0]), NODES[-1])
+        for nu in range(4):
+            want = float(spl(held, nu)) if (nu == 0 or held == x) else 0.0
+            assert spline1d_n(x, nu, 3, spl.t, spl.c) == pytest.approx(want, rel=1e-13, abs=1e-13)
+    ref = RectBivariateSpline(N1, N2, np.array(Z), kx=3, ky=3, s=0)
+    _, _, _, _, data = table2d(sp.Symbol("a"), sp.Symbol("b"), N1, N2, Z).args
+    k1, k2, c = bicubic_knots(data)
+    for a in N1:
+        for b, z in zip(N2, Z[N1.index(a)]):
+            assert spline2d_n(a, b, 0, 0, k1, k2, c) == pytest.approx(z, abs=1e-12)
+    for x1, x2 in zip(rng.uniform(-0.5, 3.5, 200), rng.uniform(-0.3, 1.9, 200)):
+        h1, h2 = min(max(x1, N1[0]), N1[-1]), min(max(x2, N2[0]), N2[-1])
+        for nu in ((0, 0), (1, 0), (0, 1), (1, 1), (2, 0), (0, 2), (2, 2)):
+            flat = (nu[0] and h1 != x1) or (nu[1] and h2 != x2)
+            want = 0.0 if flat else float(ref.ev(h1, h2, dx=nu[0], dy=nu[1]))
+            assert spline2d_n(x1, x2, *nu, k1, k2, c) == pytest.approx(want, rel=1e-12, abs=1e-12)

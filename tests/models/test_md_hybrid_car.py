@@ -158,3 +158,55 @@ def test_energy_balance_closes_and_the_charge_is_sustained_on_udds():
     assert 0.25 <= soc.min() and abs(soc[-1] - soc[0]) < 0.1
     residual = float(run.summary.extra["energy balance"].split("residual ")[1].split()[0])
     assert abs(residual) < 1e-9
+
+
+#: the pack (models/HybridCar.mdl): nominal voltage, resistance, energy; the coupling's split speed
+#: and generator efficiency
+V_NOM, R_B, E_BAT, W_SPLIT, ETA_GEN = 201.6, 0.06179885170305002, 2.7e6, 100.0, 0.85
+
+
+@functools.lru_cache(maxsize=None)
+def _loss_map() -> RectBivariateSpline:
+    data = np.genfromtxt(MODELS / fh.MACHINE_TABLE, delimiter=",", skip_header=1)
+    return RectBivariateSpline(data[1:, 0], data[0, 1:], data[1:, 1:], kx=3, ky=3, s=0)
+
+
+def _soc_rate(soc: float, tau_req: float, v: float) -> float:
+    """der(SOC) of the car by hand (the components' equations, the energy management's rules,
+    scipy's spline of the loss map) at the request ``tau_req`` and speed ``v``."""
+    w = v / R_WHEEL * I_R
+    tau_avail = P_EM / max(w, P_EM / TAU_MAX)
+    p_e = _ems(tau_req * w, v, soc)
+    tau_c = p_e / max(w, W_SPLIT)
+    tau_m = max(tau_req, -tau_avail) - tau_c
+    spline = _loss_map()
+    lo, hi = spline.get_knots()
+    loss = float(spline.ev(min(max(w, lo[0]), lo[-1]), min(max(tau_m, hi[0]), hi[-1])))
+    p = tau_m * w + loss - ETA_GEN * (p_e - tau_c * w) + P_AUX
+    current = 2 * p / (V_NOM + math.sqrt(V_NOM**2 - 4 * R_B * p))
+    return -current / (E_BAT / V_NOM)
+
+
+def test_the_soc_compiled_step_by_step_and_all_at_once_against_solve_ivp():
+    """The SOC of an inverse run on UDDS, integrated step by step in the compiled loop and all at
+    once by the NumPy passes (the same BDF2 equations), against scipy's solve_ivp of der(SOC) by
+    hand, driven by the run's request and speed (which do not depend on the SOC)."""
+    from scipy.integrate import solve_ivp
+
+    runs = {m: run_cycle(_module("inverse"), "UDDS", "smooth:a=0.5", dt=0.1, eta0=[0.55], method=m).result
+            for m in ("compiled", "numpy")}
+    assert "compiled loop" in runs["compiled"].stats["method"]
+    assert "all steps at once" in runs["numpy"].stats["method"]
+    r = runs["numpy"]
+    t, tau, v = r.t, np.asarray(r["tau_req"]), np.asarray(r["v"])
+    # the request does not depend on the SOC: both solve its equation to the Newton tolerance
+    assert np.max(np.abs(tau - runs["compiled"]["tau_req"])) < 1e-9 * np.max(np.abs(tau))
+    ref = solve_ivp(lambda tt, y: [_soc_rate(y[0], np.interp(tt, t, tau), np.interp(tt, t, v))],
+                    (t[0], t[-1]), [0.55], t_eval=t, rtol=1e-10, atol=1e-12, max_step=0.1)
+    assert ref.success
+    compiled, numpy_soc = np.asarray(runs["compiled"]["SOC"]), np.asarray(r["SOC"])
+    # both solve the same discrete equations to the Newton tolerance (1e-10 a step, over 13,690 steps)
+    assert np.max(np.abs(compiled - numpy_soc)) < 1e-6
+    # and follow the ODE to the BDF2 step's error on the 0.1-s grid
+    assert np.max(np.abs(compiled - ref.y[0])) < 2e-4
+    assert np.max(np.abs(numpy_soc - ref.y[0])) < 2e-4
