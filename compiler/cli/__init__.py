@@ -9,11 +9,14 @@ exits with status 1; no Python traceback reaches the user unless ``--debug`` is 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import errno
 import importlib
 import os
 import sys
+import warnings
 from importlib import metadata
+from pathlib import Path
 
 from mdlsim.dsl.diagnostics import MdlError
 
@@ -41,6 +44,8 @@ exit status: 0 done, 1 an error in the model or the run, 2 a wrong command line,
 """
 #: run-time errors of the runtime (SimulationError, ZeroDynamicsError): the model's or the inputs' fault
 _RUN_ERRORS = ("SimulationError", "ZeroDynamicsError")
+#: where mdlsim's own warnings come from (the package's folder)
+_PACKAGE_ROOT = str(Path(__file__).resolve().parents[2])
 
 
 def _version() -> str:
@@ -81,8 +86,31 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_USAGE
-    with printable_output():
+    with printable_output(), _run_warnings(args.debug):
         return _run(args)
+
+
+@contextlib.contextmanager
+def _run_warnings(debug: bool):
+    """A run's warnings (a Newton solve's fallback, a Zeno accumulation the run goes on through,
+    an assert of level warning) as ``mdlc: warning: ...`` lines on stderr, not Python's
+    ``file:line: RuntimeWarning`` form (kept with --debug)."""
+    if debug:
+        yield
+        return
+    shown = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, RuntimeWarning) and filename.startswith(_PACKAGE_ROOT):
+            print(f"mdlc: warning: {message}", file=sys.stderr)
+        else:
+            shown(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+    try:
+        yield
+    finally:
+        warnings.showwarning = shown
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -83,3 +83,11 @@ def test_no_root_through_the_command_line(tmp_path, cli):
     assert rc == 1 and "Traceback" not in err
     assert "mdlc: error: the Newton solve of init0 (unknowns x, y) is singular at t = 0 s;" in err
     assert "does not find a root either" in err
+
+
+def test_the_fallback_is_a_warning_of_the_command_line(tmp_path, cli):
+    rc, out, err = cli("simulate", write(tmp_path, "QuiescentModified", QUIESCENT), "--t-end", "1")
+    assert rc == 0, err
+    assert ("mdlc: warning: the Newton solve of init0 (unknowns x, y) is singular at t = 0 s; solved instead "
+            "by scipy.optimize.root ('hybr') from the start values: (30, 5)") in err
+    assert "RuntimeWarning" not in err and "x: 30 .. 30" in out

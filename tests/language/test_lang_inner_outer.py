@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mdlsim.compiler.checking import check_files
-from tests.language.helpers import RTOL, messages, model_path, relative_error, simulate
+from tests.language.helpers import RTOL, messages, model_path, relative_error, rumoca_run, simulate
 
 T_END, N = 3.0, 31
 
@@ -43,6 +43,18 @@ def test_an_inner_component_with_a_connector():
     assert relative_error(res["r1.air.T"], t1) < RTOL
     assert relative_error(res["r2.air.T"], t2) < RTOL
     assert relative_error(res["Q_out"], 0.5 * (t1 - 280) + 1.0 * (t2 - 280)) < RTOL
+
+
+@pytest.mark.parametrize("file, model, names", [
+    ("InnerRooms.mdl", "House", ("r1.T", "f.a.T", "f.b.T", "cold.c.T")),
+    ("InnerAmbient.mdl", "Building", ("r1.air.T", "r2.air.T", "Q_out")),
+])
+def test_inner_outer_models_match_rumoca(tmp_path, file, model, names):
+    theirs = rumoca_run(model_path(file), model, t_end=T_END, dt=0.1, tmp_dir=tmp_path)
+    ours = simulate(model_path(file), model, t_end=T_END, n=theirs["time"].size)
+    assert np.allclose(ours.t, theirs["time"], rtol=0, atol=1e-12)
+    for name in names:
+        assert relative_error(ours[name], theirs[name]) < RTOL, name
 
 
 def test_component_classes_with_outer_elements_check(tmp_path):
