@@ -25,7 +25,7 @@ from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number, subs
 from . import algorithms, clock_partitions, conditional, if_equations, when_statements
 from .clock_inference import CLOCKED_OPERATORS
 from .external_clauses import external_clause
-from .inner_outer import InnerScopes, check_unmodified, is_outer
+from .inner_outer import InnerScopes, check_fit, check_unmodified, is_outer
 from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable, FlatWhen
 from .when_clauses import WhenFlattener
 
@@ -350,7 +350,10 @@ class Flattener:
             self.unresolved.add(prefix)
             return
         table = _NameTable(self, contents, prefix)
-        table.outer = self.inners.outers(contents.elements, prefix, self.sink.add, self._missing_inner)
+        found = self.inners.outers(contents.elements, prefix, self.sink.add, self._missing_inner)
+        found = {name: (flat, inner_el) for name, (flat, inner_el) in found.items()
+                 if check_fit(name, contents.elements[name], inner_el, self._type_of, self.sink.add)}
+        table.outer = {name: flat for name, (flat, _) in found.items()}
         self.unresolved.update(_join(prefix, name) for name, el in contents.elements.items()
                                if is_outer(el.component) and name not in table.outer)
         # modifications written in extends clauses, qualified in this instance
@@ -366,7 +369,7 @@ class Flattener:
         classes = self._seen_classes(contents, ext_mods, outer)
         modifications = {name: merge(outer.children.get(name) if outer else None, ext_mods.children.get(name))
                          for name in contents.elements}
-        check_unmodified(table.outer, contents.elements, modifications, self.sink.add)
+        check_unmodified(found, contents.elements, modifications, self.sink.add)
         own = {name: el for name, el in contents.elements.items() if not is_outer(el.component)}
         self._declare_arrays(own, prefix, top_level, table)
         self.inners.push(own, prefix)
@@ -375,6 +378,20 @@ class Flattener:
             self._instance_equations(contents, table)
         finally:
             self.inners.pop()
+
+    def _type_of(self, el: Element) -> tuple:
+        """(the class of ``el``'s type, short classes followed; its element names) for the fit of an
+        inner element to an outer one; (None, ()) where it does not resolve (reported)."""
+        inst = _Instance(comp=el.component, owner=el.owner, name=f"<type of {el.component.name}>", mod=None,
+                         top_level=False)
+        type_rc, _, _ = self._resolve_type(inst)
+        if type_rc is None or type_rc.is_builtin or type_rc.cls.enumeration is not None:
+            return type_rc, ()
+        try:
+            return type_rc, tuple(self.contents(type_rc).elements)
+        except MdlError as err:
+            self.sink.extend(err)
+            return None, ()
 
     def _missing_inner(self, message: str, span: Span) -> None:
         if self.open_outers:

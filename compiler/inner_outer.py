@@ -35,15 +35,16 @@ class InnerScopes:
 
     def push(self, elements: Mapping, prefix: str) -> None:
         """Enter an instance (``prefix``) with ``elements`` (name -> Element): its inner ones."""
-        self.stack.append({name: _join(prefix, name) for name, el in elements.items() if is_inner(el.component)})
+        self.stack.append({name: (_join(prefix, name), el) for name, el in elements.items()
+                           if is_inner(el.component)})
 
     def pop(self) -> None:
         self.stack.pop()
 
-    def outers(self, elements: Mapping, prefix: str, report, missing) -> dict[str, str]:
-        """The outer elements of an instance (``prefix``) entered next, each with the flat name of
-        the inner element it stands for; ``report(message, span)`` for an error, ``missing`` (the
-        same arguments) for an outer element without an inner one."""
+    def outers(self, elements: Mapping, prefix: str, report, missing) -> dict[str, tuple]:
+        """The outer elements of an instance (``prefix``) entered next, each with the flat name and
+        the Element of the inner element it stands for; ``report(message, span)`` for an error,
+        ``missing`` (the same arguments) for an outer element without an inner one."""
         found: dict[str, str] = {}
         for name, el in elements.items():
             comp = el.component
@@ -64,7 +65,7 @@ class InnerScopes:
         return found
 
 
-def check_unmodified(outers: Mapping[str, str], elements: Mapping, modifications: Mapping, report) -> None:
+def check_unmodified(outers: Mapping[str, tuple], elements: Mapping, modifications: Mapping, report) -> None:
     """An outer element takes no value and no modification (Modelica 5.4): they belong to the
     inner element."""
     for name in outers:
@@ -75,4 +76,30 @@ def check_unmodified(outers: Mapping[str, str], elements: Mapping, modifications
             span = comp.binding.span if comp.binding is not None else \
                 (mod.span if mod is not None and (mod.value is not None or mod.children) else comp.name_span)
             report(f"the outer element '{name}' cannot be given a value or a modification (Modelica 5.4): "
-                   f"give it to the inner element '{outers[name]}'", span)
+                   f"give it to the inner element '{outers[name][0]}'", span)
+
+
+def check_fit(name: str, outer_el, inner_el, types, report) -> bool:
+    """The inner element must fit the outer one (Modelica 5.4: its type a subtype of the outer's):
+    a parameter or constant outer element needs one of the inner element too; a built-in type
+    needs a built-in type; a class needs a class with (at least) the outer class's elements.
+    ``types(element) -> (class, element names)``, (None, ()) where the type does not resolve
+    (reported there)."""
+    outer, inner = outer_el.component, inner_el.component
+    fixed = ("parameter", "constant")
+    if outer.variability in fixed and inner.variability not in fixed:
+        report(f"the outer element '{name}' is a {outer.variability}, but the inner element it stands for "
+               f"is not (declared at line {inner.span.line}): declare it 'inner {outer.variability}'", outer.name_span)
+        return False
+    (outer_rc, outer_names), (inner_rc, inner_names) = types(outer_el), types(inner_el)
+    if outer_rc is None or inner_rc is None or outer_rc.name == inner_rc.name:
+        return True
+    if outer_rc.is_builtin != inner_rc.is_builtin:
+        report(f"the outer element '{name}' is of type '{outer.type_name}', but the inner element it stands "
+               f"for is of type '{inner.type_name}'", outer.type_span)
+        return False
+    lacking = [n for n in outer_names if n not in inner_names]
+    if lacking:
+        report(f"the inner element '{name}' of type '{inner.type_name}' does not fit the outer element of type "
+               f"'{outer.type_name}': it has no element {', '.join(repr(n) for n in lacking)}", outer.type_span)
+    return not lacking

@@ -93,3 +93,21 @@ def test_check_reports_a_modified_outer_element(tmp_path):
     path.write_text(ROOM + "model M\n  inner parameter Real T_amb = 5;\n  Room r(T_amb = 3);\nend M;\n")
     diagnostics, _ = check_files([path])
     assert [(d.span.line, d.span.column) for d in diagnostics] == [(9, 10)], diagnostics
+
+
+@pytest.mark.parametrize("model, expected", [
+    ("BadVariability", (15, 24, "the outer element 'T_amb' is a parameter, but the inner element it stands for is "
+                                "not (declared at line 22): declare it 'inner parameter'")),
+    ("BadClass", (16, 9, "the inner element 'ambient' of type 'Sky' does not fit the outer element of type "
+                         "'Ambient': it has no element 'port'")),
+    ("BadBuiltin", (16, 9, "the outer element 'ambient' is of type 'Ambient', but the inner element it stands for "
+                           "is of type 'Real'")),
+])
+def test_an_inner_element_that_does_not_fit_the_outer_one(model, expected):
+    assert messages(model_path("InnerFit.mdl"), model) == [expected]
+
+
+def test_an_inner_element_that_fits():
+    """u.x' = T_amb - ambient.T = 3 - 1 from x(0) = 1."""
+    res = simulate(model_path("InnerFit.mdl"), "Good", t_end=T_END, n=N)
+    assert relative_error(res["u.x"], 1.0 + 2.0 * res.t) < RTOL
