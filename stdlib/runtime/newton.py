@@ -151,10 +151,11 @@ def _step(res: list, jac, shape: tuple, label: str, t, pointwise: bool) -> list:
     n = len(res)
     if n == 1:
         d = np.asarray(jac[0][0], dtype=float)
-        if not pointwise and np.any((d == 0) & np.isfinite(res[0]) & (res[0] != 0)):
-            raise NewtonFailure(f"the Newton solve of {label} is singular at t = {_times(t)}")
         with np.errstate(all="ignore"):
-            return [np.broadcast_to(-res[0] / d, shape)]
+            step = -res[0] / d
+        if not pointwise and not np.all(np.isfinite(step)) and np.any((d == 0) & np.isfinite(res[0]) & (res[0] != 0)):
+            raise NewtonFailure(f"the Newton solve of {label} is singular at t = {_times(t)}")
+        return [np.broadcast_to(step, shape)]
     J = np.empty((n, n) + shape)
     for i in range(n):
         for j in range(n):
