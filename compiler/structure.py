@@ -340,6 +340,7 @@ def _reduce_index(model, residuals, equations, unknown_names, differentiated):
         base_eq = new_eqs[structure.eq_parent[k]]
         new_eqs.append(SymEquation(residual=index.eqs[k], span=base_eq.span,
                                    text=f"d/dt({base_eq.text})" if base_eq.text else "", origin="differentiated"))
+    _check_derivatives(model, index.eqs, new_eqs)
     depth = [structure.depth(k) for k in range(len(index.eqs))]
     highest = [k for k in range(len(index.eqs)) if structure.eq_derivative[k] < 0 and depth[k] > 0]
     try:

@@ -116,3 +116,11 @@ def test_an_inverse_through_a_function_without_derivative_is_refused(tmp_path):
         found = []
     assert found == ["the inverse differentiates the model through a function (the Lie derivatives and Jacobians "
                      f"of stable inversion): {HINT}"]
+
+
+def test_index_reduction_through_a_function_without_derivative_is_refused(tmp_path):
+    path = tmp_path / "Pendulum.mdl"
+    path.write_text(CUBE + "model Pendulum\n  Real x(start = 1), y(start = 0), lambda;\nequation\n"
+                    "  der(x) = lambda*x;\n  der(y) = lambda*y - 1;\n  cube(x) + y = 1;\nend Pendulum;\n")
+    assert messages(str(path), "Pendulum") == [
+        (13, 3, f"index reduction differentiates an equation that calls a function without a derivative: {HINT}")]
