@@ -14,10 +14,12 @@ equations ``hold(x)`` is x (a clocked variable keeps its value between its ticks
 
 The conversion operators read the last value of their argument (Modelica 16.5.2), so a clocked
 variable read through them is its held value, and ``previous(x)`` is ``pre(x)`` (x changes at its
-own ticks only). Refused by name, at their place: event clocks ``Clock(condition)``, solver
-clocks ``Clock(c, solverMethod)``, ``Clock()`` without an interval, conversion factors left to
-inference, ``der()`` in a clocked partition, a partition without a clock or with two clocks
-(and, in ``flatten``, ``backSample`` and ``noClock``).
+own ticks only). A solver clock ``Clock(c, solverMethod="ExplicitEuler")`` (or "ImplicitEuler")
+is the periodic clock c that also names how ``clock_solvers`` discretizes the ``der()`` of its
+partition. Refused by name, at their place: event clocks ``Clock(condition)``, other solver
+methods, ``Clock()`` without an interval, conversion factors left to inference, ``der()`` in a
+clocked partition without a solver method, a partition without a clock or with two clocks (and,
+in ``flatten``, ``backSample`` and ``noClock``).
 """
 from __future__ import annotations
 
@@ -37,6 +39,8 @@ CLOCKED_OPERATORS = {"Clock": (0, 2), "previous": (1, 1), "hold": (1, 1), "subSa
 CONVERSIONS = ("subSample", "superSample", "shiftSample")
 #: what makes an equation clocked
 _MARKERS = frozenset(("previous", "interval", "firstTick") + CONVERSIONS)
+#: the solver methods of solver clocks Clock(c, solverMethod=...) (Modelica 16.8.2) that are supported
+SOLVER_METHODS = ("ExplicitEuler", "ImplicitEuler")
 #: the reason every refused clock constructor gives
 _SUBSET = "only periodic clocks Clock(interval) and Clock(intervalCounter, resolution) are supported"
 
@@ -221,33 +225,39 @@ def _integer(e: ast.Expr, op: str) -> int:
 
 @dataclass(frozen=True)
 class Constructor:
-    """A periodic clock as written: its interval (an expression in seconds) and, for
-    ``Clock(n, r)`` and literal intervals, the exact rational value."""
+    """A periodic clock as written: its interval (an expression in seconds), for ``Clock(n, r)``
+    and literal intervals the exact rational value, and the solver method a solver clock
+    ``Clock(c, solverMethod=...)`` names (None: none)."""
 
     interval: ast.Expr
     exact: Fraction | None
     span: ast.Span
+    method: str | None = None
+    method_span: ast.Span = ast.NOWHERE
 
 
 def constructor(e: ast.Expr, parameters: frozenset[str]) -> Constructor:
-    """``Clock(interval)`` or ``Clock(intervalCounter, resolution)``; the other clocks refused."""
+    """``Clock(interval)``, ``Clock(intervalCounter, resolution)`` or a solver clock on one of
+    them; the other clocks refused."""
     span = getattr(e, "span", ast.NOWHERE)
     if not isinstance(e, ast.Call) or e.name != "Clock":
         raise ClockError("the clock of sample(u, clock) must be a periodic clock Clock(...) or a Clock variable "
                          "bound to one", span)
+    solver = _solver_clock(e)
+    if solver is not None:
+        inner, method, method_span = solver
+        if _solver_clock(inner) is not None:
+            raise ClockError("a solver clock of a solver clock is not supported: write Clock(Clock(T), "
+                             "solverMethod=...) once", inner.span)
+        return replace(constructor(inner, parameters), method=method, method_span=method_span)
     if e.named_args:
         named = e.named_args[0]
-        what = ("a solverMethod clock (a continuous-time partition discretized by a solver)"
-                if named.name == "solverMethod" else f"Clock() with the named argument '{named.name}'")
-        raise ClockError(f"{what} is not supported: {_SUBSET}", named.span)
+        raise ClockError(f"Clock() with the named argument '{named.name}' is not supported: {_SUBSET}", named.span)
     args = e.args
     if not args:
         raise ClockError(f"Clock() without an interval (a clock inferred from its partition) is not supported: "
                          f"{_SUBSET}", span)
     first = args[0]
-    if isinstance(first, ast.Call) and first.name == "Clock" or len(args) == 2 and isinstance(args[1], ast.String):
-        raise ClockError("a solverMethod clock Clock(c, solverMethod) (a continuous-time partition discretized by "
-                         f"a solver) is not supported: {_SUBSET}", span)
     if _logical(first, parameters):
         raise ClockError(f"an event clock Clock(condition) is not supported: {_SUBSET}", span)
     if len(args) == 2:
@@ -266,6 +276,30 @@ def constructor(e: ast.Expr, parameters: frozenset[str]) -> Constructor:
         raise ClockError(f"the interval of Clock() must be positive, not {first.value:g}", span)
     exact = Fraction(first.text) if isinstance(first, ast.Number) else None
     return Constructor(interval=first, exact=exact, span=span)
+
+
+def _solver_clock(e: ast.Call) -> tuple[ast.Expr, str, ast.Span] | None:
+    """(the clock, the method, its place) of ``Clock(c, solverMethod=m)`` or ``Clock(c, m)``;
+    None for another clock. A method but ExplicitEuler and ImplicitEuler is refused by name."""
+    named = [a for a in e.named_args if a.name == "solverMethod"]
+    if named and len(e.args) == 1:
+        value, where = named[0].value, named[0].span
+    elif not e.named_args and len(e.args) == 2 and isinstance(e.args[1], ast.String):
+        value, where = e.args[1], e.args[1].span
+    elif not e.named_args and len(e.args) == 1 and isinstance(e.args[0], ast.Call) and e.args[0].name == "Clock":
+        raise ClockError('Clock(c) of a clock without its solverMethod is not supported: write Clock(c, '
+                         'solverMethod="ExplicitEuler") or c itself', e.span)
+    else:
+        return None
+    inner = e.args[0]
+    if not isinstance(value, ast.String):
+        raise ClockError('the solverMethod of a clock must be a String literal, "ExplicitEuler" or '
+                         '"ImplicitEuler"', where)
+    if value.value not in SOLVER_METHODS:
+        raise ClockError(f"the solverMethod \"{value.value}\" is not supported: only "
+                         + " and ".join(f'"{m}"' for m in SOLVER_METHODS) + " discretize a clocked partition's der()",
+                         where)
+    return inner, value.value, where
 
 
 def _logical(e: ast.Expr, parameters: frozenset[str]) -> bool:

@@ -12,6 +12,7 @@ from typing import Mapping
 from mdlsim.dsl import ast
 from mdlsim.dsl.diagnostics import DiagnosticSink
 
+from . import clock_solvers
 from .clock_inference import (ClockError, Constructor, Scan, Scanner, call_of, children, constructor, fraction_gcd,
                               integer_number,
                               uses_clocked, with_operator_replaced)
@@ -78,7 +79,9 @@ class Partitioner:
         self.parameters = frozenset(n for n, v in variables.items() if v.is_parameter)
         self.scanner = Scanner(frozenset(variables) - self.parameters)
 
-    def run(self, equations: tuple[FlatEquation, ...]) -> tuple[tuple[FlatEquation, ...], tuple[FlatPartition, ...]]:
+    def run(self, equations: tuple[FlatEquation, ...]) -> tuple[tuple[FlatEquation, ...], tuple[FlatPartition, ...],
+                                                                tuple[FlatVariable, ...]]:
+        """(the continuous equations, the partitions, the variables the solver clocks add)."""
         scans = [self.scanner.scan(eq) for eq in equations]
         clocked, origin, pulled = _clocked_set(scans)
         names = set(origin)
@@ -92,15 +95,21 @@ class Partitioner:
                 raise ClockError(f"sample() takes a continuous-time expression, and '{read[0]}' is clocked: read it "
                                  "directly on its own clock, or through subSample/superSample/shiftSample",
                                  equations[i].span)
-            if scans[i].der is not None:
-                raise ClockError(_der_message(pulled.get(i), origin, equations), scans[i].der)
         continuous = []
         for i, eq in enumerate(equations):
             if i not in clocked:
                 continuous.append(self.continuous(eq, scans[i], names))
         subs, links = self.sub_partitions(sorted(clocked), scans)
+        discretizer = clock_solvers.Discretizer(equations, self.variables)
+        for key, method in clock_solvers.methods(subs, links).items():
+            with_der = [i for i in subs[key].equations if scans[i].der is not None]
+            if with_der and method is None:
+                raise ClockError(_der_message(pulled.get(with_der[0]), origin, equations), scans[with_der[0]].der)
+            if with_der:
+                discretizer.sub(subs[key], method)
+        equations = tuple(discretizer.equations)
         out = [self.partition(group, subs, links, equations) for group in self.base_partitions(subs, links)]
-        return tuple(continuous), tuple(out)
+        return tuple(continuous), tuple(out), tuple(discretizer.added)
 
     def check_inputs(self, origin: dict[str, int], equations: tuple[FlatEquation, ...]) -> None:
         """A top-level input read directly in a clocked equation is refused there (it is continuous)."""
@@ -181,8 +190,9 @@ def _der_message(pulled: str | None, origin: dict[str, int], equations: tuple[Fl
         why = (f": this equation is clocked because it reads '{pulled}', a variable of the clocked equation at line "
                f"{line} (read a continuous-time variable in a clocked equation through sample(), a clocked one in a "
                "continuous-time equation through hold())")
-    return ("der() in a clocked equation (a continuous-time partition discretized by a solverMethod clock) is not "
-            "supported" + (why or ": read continuous variables in clocked equations through sample(x, clock)"))
+    return ("der() in a clocked equation whose partition has no solverMethod clock (a continuous-time partition "
+            'discretized by a solver needs one, Clock(Clock(0.1), solverMethod="ExplicitEuler"))'
+            + (why or ": read continuous variables in clocked equations through sample(x, clock)"))
 
 
 def _propagate(start, subs: dict, links: list) -> None:
@@ -316,19 +326,20 @@ def _unheld(e: ast.Call) -> ast.Expr:
 
 def partitions(equations: tuple[FlatEquation, ...], variables: Mapping[str, FlatVariable],
                sink: DiagnosticSink, clocks: Mapping[str, ast.Expr] | None = None
-               ) -> tuple[tuple[FlatEquation, ...], tuple[FlatPartition, ...]]:
-    """(the continuous equations, the clocked partitions); ``clocks``: the Clock variables and
-    their clocks, put in their places. A refused construct is reported to ``sink`` (then the
-    equations come back without the clocked ones, and no partition)."""
+               ) -> tuple[tuple[FlatEquation, ...], tuple[FlatPartition, ...], tuple[FlatVariable, ...]]:
+    """(the continuous equations, the clocked partitions, the variables der(x) that solver clocks
+    add); ``clocks``: the Clock variables and their clocks, put in their places. A refused
+    construct is reported to ``sink`` (then the equations come back without the clocked ones,
+    and no partition)."""
     try:
         if clocks:
             equations = tuple(_with_clocks(eq, _resolved_clocks(clocks)) for eq in equations)
         if not any(uses_clocked(side) is not None for eq in equations for side in (eq.lhs, eq.rhs)):
-            return equations, ()
+            return equations, (), ()
         return Partitioner(variables).run(equations)
     except ClockError as err:
         sink.add(err.message, err.span)
-        return tuple(eq for eq in equations if uses_clocked(eq.lhs) is None and uses_clocked(eq.rhs) is None), ()
+        return tuple(eq for eq in equations if uses_clocked(eq.lhs) is None and uses_clocked(eq.rhs) is None), (), ()
 
 
 def _resolved_clocks(clocks: Mapping[str, ast.Expr]) -> dict[str, ast.Expr]:

@@ -323,8 +323,10 @@ class Flattener:
         self._check_connectors()
         self._check_references()
         self.sink.raise_if_any()
-        equations, partitions = clock_partitions.partitions(tuple(self.equations), self.var_index, self.sink,
-                                                            self.clock_values)
+        equations, partitions, added = clock_partitions.partitions(tuple(self.equations), self.var_index,
+                                                                   self.sink, self.clock_values)
+        for var in added:
+            self._add_variable(var)
         clock_partitions.refuse_in_when(tuple(self.whens), tuple(self.initial), self.sink)
         self.sink.raise_if_any()
         return FlatModel(name=rc.name, file=rc.file, variables=tuple(self.variables), partitions=partitions,

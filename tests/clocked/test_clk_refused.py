@@ -1,7 +1,7 @@
 """What chapter 16 has beyond periodic clocks is refused by name, at its place: event clocks,
-solverMethod clocks, Clock() without an interval, clock variables, conversions without their
-factor, der() in a clocked partition, partitions without a clock or with two, and misuses of
-sample() and hold()."""
+solver methods but ExplicitEuler and ImplicitEuler, Clock() without an interval, clock variables,
+conversions without their factor, der() in a clocked partition without a solver method or of an
+expression, partitions without a clock or with two, and misuses of sample() and hold()."""
 from __future__ import annotations
 
 import pytest
@@ -13,8 +13,23 @@ PERIODIC = "only periodic clocks Clock(interval) and Clock(intervalCounter, reso
 CASES = [
     ("  Real x, y;\nequation\n  x = time;\n  y = sample(x, Clock(x > 0.5));", (5, 17),
      "an event clock Clock(condition) is not supported: " + PERIODIC),
-    ('  Real x, y;\nequation\n  x = time;\n  y = sample(x, Clock(Clock(0.1), solverMethod="ExplicitEuler"));', (5, 35),
-     "a solverMethod clock (a continuous-time partition discretized by a solver) is not supported: " + PERIODIC),
+    ('  Real x, y;\nequation\n  der(x) = -x;\n  y = sample(x, Clock(Clock(0.1), solverMethod="ExplicitRungeKutta4"));',
+     (5, 35), 'the solverMethod "ExplicitRungeKutta4" is not supported: only "ExplicitEuler" and "ImplicitEuler" '
+     "discretize a clocked partition's der()"),
+    ('  Real x, y;\nequation\n  x = time;\n  y = sample(x, Clock(Clock(0.1), solverMethod=x));', (5, 35),
+     'the solverMethod of a clock must be a String literal, "ExplicitEuler" or "ImplicitEuler"'),
+    ("  Real x, y;\nequation\n  x = time;\n  y = sample(x, Clock(Clock(0.1)));", (5, 17),
+     "Clock(c) of a clock without its solverMethod is not supported"),
+    ('  Real x, y;\nequation\n  y = sample(time, Clock(Clock(0.1), "ExplicitEuler"));\n  der(x)^2 + der(x) = y;',
+     (5, 3), "this clocked equation cannot be solved in closed form for"),
+    ('  Real x, y;\nequation\n  y = sample(time, Clock(Clock(0.1), solverMethod="ExplicitEuler"));\n'
+     "  der(x + y) = 1;", (5, 3), "der() in a clocked partition takes a Real variable, der(x)"),
+    ("  Real x(start = 3), y, z;\nequation\n"
+     '  der(x) = -x + sample(1, Clock(Clock(1, 10), solverMethod="ExplicitEuler"));\n'
+     '  der(y) = subSample(x, 2) + sample(1, Clock(Clock(2, 10), solverMethod="ImplicitEuler"));\n'
+     "  der(z) = subSample(x, 4) + 1 + subSample(y, 2);", (5, 60),
+     'this solverMethod "ImplicitEuler" differs from the "ExplicitEuler" of the clocked partition it is linked to '
+     "(at line 4)"),
     ("  Real x, y;\nequation\n  x = time;\n  y = sample(x, Clock());", (5, 17),
      "Clock() without an interval (a clock inferred from its partition) is not supported: " + PERIODIC),
     ("  input Clock c;\n  Real x;\nequation\n  x = sample(time, c);", (2, 15),
@@ -27,14 +42,16 @@ CASES = [
     ("  Clock c = Clock(0.1);\n  Real x;\nequation\n  x = if c then 1 else 0;", (5, 10),
      "a clock is used here outside sample(u, clock): only sample() takes a clock"),
     ("  Real v, a;\nequation\n  der(v) = a;\n  a = sample(time, Clock(0.1));", (4, 3),
-     "der() in a clocked equation (a continuous-time partition discretized by a solverMethod clock) is not "
-     "supported: this equation is clocked because it reads 'a', a variable of the clocked equation at line 5 "
+     "der() in a clocked equation whose partition has no solverMethod clock (a continuous-time partition "
+     'discretized by a solver needs one, Clock(Clock(0.1), solverMethod="ExplicitEuler")): this equation is '
+     "clocked because it reads 'a', a variable of the clocked equation at line 5 "
      "(read a continuous-time variable in a clocked equation through sample(), a clocked one in a continuous-time "
      "equation through hold())"),
     ("  Real y(start = 1, fixed = true), u;\nequation\n  der(y) = -y + hold(u);\n"
      "  u = previous(u) + 2*(1 - y) + 0*sample(time, Clock(0.1));", (4, 3),
-     "der() in a clocked equation (a continuous-time partition discretized by a solverMethod clock) is not "
-     "supported: this equation is clocked because it reads 'y', a variable of the clocked equation at line 5"),
+     "der() in a clocked equation whose partition has no solverMethod clock (a continuous-time partition "
+     'discretized by a solver needs one, Clock(Clock(0.1), solverMethod="ExplicitEuler")): this equation is '
+     "clocked because it reads 'y', a variable of the clocked equation at line 5"),
     ("  input Real w;\n  Real x;\nequation\n  x = previous(x) + w + sample(time, Clock(0.1));", (5, 3),
      "the input 'w' is read in this clocked equation without sample(): an input is a continuous-time signal, "
      "write sample(w) (or sample(w, Clock(...)))"),
