@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import re
 import sys
-from operator import itemgetter
-
 import numpy as np
 
 #: keyword text -> terminal of grammar.lark (``model`` -> ``MODEL``)
@@ -164,16 +162,16 @@ class Tokens:
 def scan(text: str) -> Tokens:
     """The tokens of ``text`` (``Tokens``), ending with a ``$END`` token.
 
-    One regex ``findall`` splits the text into tokens and what goes before each; the types come
-    from the token texts, the offsets from their lengths and the lines and columns from the line
-    breaks' offsets.
+    One regex ``split`` cuts the text into what goes before each token and the token (a flat
+    list of strings: nothing between two matches, then the two groups of a match, no tuple per
+    token); the types come from the token texts, the offsets from their lengths and the lines and
+    columns from the line breaks' offsets.
     """
-    pairs = TOKEN_RE.findall(text)
-    if len(pairs) > 1 and not pairs[-2][1]:       # the end, matched after the last blanks and again
-        del pairs[-1]
-    before = list(map(itemgetter(0), pairs))
-    texts = list(map(itemgetter(1), pairs))
-    del pairs
+    pieces = TOKEN_RE.split(text)
+    before, texts = pieces[1::3], pieces[2::3]
+    del pieces
+    if len(texts) > 1 and not texts[-2]:          # the end, matched after the last blanks and again
+        del before[-1], texts[-1]
     n = len(texts)
     types = list(map(_TokenTypes(_TOKEN_TYPES).__getitem__, texts))
     lengths = np.fromiter(map(len, texts), np.int64, n)
