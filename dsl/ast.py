@@ -4,11 +4,17 @@ Every node is a dataclass carrying the ``Span`` (a named tuple) of source text i
 that every later pass can point a diagnostic at ``file:line:col``. Nodes are values: they compare
 and hash by their fields, spans left out, and no pass changes one once the parser has made it (a
 pass that needs another node makes a new one, e.g. with ``dataclasses.replace``). The classes
-have slots, as a parsed model has many nodes and spans.
+have slots, as a parsed model has many nodes.
+
+A node's span fields (``span``, ``type_span``, ``name_span``) take a ``Span`` or the same place
+packed into one int (``pack_span``), which is what the parser gives them: an int is no object
+for the cyclic garbage collector to go through, a ``Span`` is. Reading the field gives a
+``Span`` either way (made from the int at the first reading, and kept).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import threading
+from dataclasses import dataclass, field, fields
 from typing import NamedTuple, Union
 
 
@@ -28,9 +34,113 @@ class Span(NamedTuple):
 NOWHERE = Span("<builtin>", 0, 0, 0, 0)
 
 
+# --------------------------------------------------------------------------- packed spans
+
+#: bits of a line, and of a column, in a packed position (files of up to 16 million lines and
+#: columns; the parser keeps ``Span`` objects for a longer text)
+POSITION_BITS = 24
+POSITION_LIMIT = 1 << POSITION_BITS
+_COLUMN_MASK = POSITION_LIMIT - 1
+#: bits of a packed position ``line << POSITION_BITS | column``; a packed span is
+#: ``file number << 2 * KEY_BITS | first position << KEY_BITS | last position``
+KEY_BITS = 2 * POSITION_BITS
+KEY_MASK = (1 << KEY_BITS) - 1
+FILE_SHIFT = 2 * KEY_BITS
+#: the files of packed spans, by number (one entry per file name parsed in this process)
+_FILES: list[str] = []
+_FILE_NUMBERS: dict[str, int] = {}
+_FILES_LOCK = threading.Lock()
+_new_span = tuple.__new__
+
+
+def file_number(file: str) -> int:
+    """The number of ``file`` in packed spans (the same for the same name, in this process)."""
+    number = _FILE_NUMBERS.get(file)
+    if number is None:
+        with _FILES_LOCK:
+            number = _FILE_NUMBERS.get(file)
+            if number is None:
+                number = _FILE_NUMBERS[file] = len(_FILES)
+                _FILES.append(file)
+    return number
+
+
+def pack_span(span: Span) -> int:
+    """``span`` as one int (its lines and columns below ``POSITION_LIMIT``)."""
+    return (file_number(span.file) << FILE_SHIFT | (span.line << POSITION_BITS | span.column) << KEY_BITS
+            | span.end_line << POSITION_BITS | span.end_column)
+
+
+def unpack_span(packed: int) -> Span:
+    """The ``Span`` of a packed span."""
+    first, last = packed >> KEY_BITS & KEY_MASK, packed & KEY_MASK
+    return _new_span(Span, (_FILES[packed >> FILE_SHIFT], first >> POSITION_BITS, first & _COLUMN_MASK,
+                            last >> POSITION_BITS, last & _COLUMN_MASK))
+
+
+def span_keys(span: int | Span) -> tuple[int, int]:
+    """The packed first and last positions (``line << POSITION_BITS | column``) of a span, packed or not."""
+    if type(span) is int:
+        return span >> KEY_BITS & KEY_MASK, span & KEY_MASK
+    return span.line << POSITION_BITS | span.column, span.end_line << POSITION_BITS | span.end_column
+
+
+def packed_span(node) -> int | Span:
+    """What the span field of ``node`` holds: a packed span (an int), or a ``Span``."""
+    return type(node).__dict__["_span"].__get__(node)
+
+
+#: the fields of a node that hold a span
+_SPAN_FIELDS = ("span", "type_span", "name_span")
+
+
+def _span_property(slot) -> property:
+    """The span field stored in the slot ``slot``: a ``Span`` or a packed span given, a ``Span``
+    read."""
+    get, put = slot.__get__, slot.__set__
+
+    def read(node) -> Span:
+        value = get(node)
+        if type(value) is int:
+            value = unpack_span(value)
+            put(node, value)
+        return value
+    return property(read, put, doc="the node's place in its source file (a ``Span``)")
+
+
+def _getstate(node) -> tuple:
+    """The fields' values of ``node`` (spans as ``Span``: a file number is only valid in its process)."""
+    return tuple(getattr(node, f.name) for f in fields(node))
+
+
+def _setstate(node, state: tuple) -> None:
+    for f, value in zip(fields(node), state):
+        object.__setattr__(node, f.name, value)
+
+
+def node(cls: type | None = None, /, **properties):
+    """``dataclass(slots=True, unsafe_hash=True)`` for an AST node, the span fields stored in slots
+    of their own (``_span``, ...) behind a property that makes a ``Span`` of a packed one.
+    ``properties`` gives other fields stored so: field name -> a function of the class that
+    makes its property (the slot is ``_name``)."""
+    if cls is None:
+        return lambda cls: node(cls, **properties)
+    cls = dataclass(unsafe_hash=True)(cls)
+    names = [f.name for f in fields(cls)]
+    stored = {name: _span_property for name in names if name in _SPAN_FIELDS} | properties
+    namespace = {k: v for k, v in cls.__dict__.items() if k not in names and k not in ("__dict__", "__weakref__")}
+    namespace["__slots__"] = tuple(f"_{n}" if n in stored else n for n in names)
+    namespace["__getstate__"], namespace["__setstate__"] = _getstate, _setstate
+    new = type(cls)(cls.__name__, cls.__bases__, namespace)
+    new.__qualname__ = cls.__qualname__
+    for name, make in stored.items():
+        setattr(new, name, make(new.__dict__[f"_{name}"]) if make is _span_property else make(new))
+    return new
+
+
 # --------------------------------------------------------------------------- expressions
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Number:
     """A number literal; ``text`` as written, ``is_integer`` when it has no '.' or exponent."""
 
@@ -40,7 +150,7 @@ class Number:
     is_integer: bool = False
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Bool:
     """``true`` or ``false``."""
 
@@ -48,7 +158,7 @@ class Bool:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class String:
     """A string literal, escapes replaced."""
 
@@ -56,7 +166,7 @@ class String:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class RefPart:
     """One dotted part of a component reference, ``name[subscripts]``."""
 
@@ -65,24 +175,60 @@ class RefPart:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
-class ComponentRef:
-    """A (possibly dotted, possibly subscripted) reference such as ``engine.flange_b.tau``."""
+def _parts_property(cls: type) -> property:
+    """``ComponentRef.parts``: the parts stored, or the one part of a plain name stored as the
+    name (a str), made when read (its span is the reference's)."""
+    get, put, span = cls.__dict__["_parts"].__get__, cls.__dict__["_parts"].__set__, cls.__dict__["_span"].__get__
 
-    parts: tuple[RefPart, ...]
+    def read(ref) -> tuple[RefPart, ...]:
+        parts = get(ref)
+        return (RefPart(parts, (), span(ref)),) if type(parts) is str else parts
+    return property(read, put, doc="the dotted parts of the reference")
+
+
+@node(parts=_parts_property)
+class ComponentRef:
+    """A (possibly dotted, possibly subscripted) reference such as ``engine.flange_b.tau``.
+
+    ``parts`` may be given as a plain name (a str): a reference of one part without subscripts,
+    whose span is the reference's, kept as the name (the parser makes them so, which saves a
+    part and a tuple per name in a file); ``parts`` reads as the tuple of parts either way."""
+
+    parts: tuple[RefPart, ...] | str
     span: Span = field(compare=False, default=NOWHERE)
 
     @property
     def dotted(self) -> str:
         """The name without subscripts, e.g. ``'gear.ratio'``."""
-        return ".".join(p.name for p in self.parts)
+        parts = self._parts
+        return parts if type(parts) is str else ".".join(p.name for p in parts)
 
     @property
     def has_subscripts(self) -> bool:
-        return any(p.subscripts for p in self.parts)
+        parts = self._parts
+        return type(parts) is not str and any(p.subscripts for p in parts)
+
+    def __eq__(self, other):
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        mine, theirs = self._parts, other._parts
+        if type(mine) is str and type(theirs) is str:
+            return mine == theirs
+        return self.parts == other.parts
 
 
-@dataclass(slots=True, unsafe_hash=True)
+def _reference_hash(ref: ComponentRef) -> int:
+    """The hash of a ``ComponentRef``: the dataclass's ``hash((ref.parts,))``, of a plain name
+    without making its part (a tuple hashes its items' hashes, a part's is that of
+    ``(name, subscripts)``)."""
+    parts = ref._parts
+    return hash((((parts, ()),),)) if type(parts) is str else hash((parts,))
+
+
+ComponentRef.__hash__ = _reference_hash
+
+
+@node
 class UnaryOp:
     """``-x``, ``+x``, ``not b``."""
 
@@ -91,7 +237,7 @@ class UnaryOp:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class BinaryOp:
     """``left op right``; element-wise operators (``.*``) keep their dot."""
 
@@ -101,7 +247,7 @@ class BinaryOp:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class IfExpr:
     """``if c1 then e1 elseif c2 then e2 else e3``: ``branches`` = ((c1, e1), (c2, e2))."""
 
@@ -110,7 +256,7 @@ class IfExpr:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class NamedArg:
     """``name = value`` in a call."""
 
@@ -119,7 +265,7 @@ class NamedArg:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Call:
     """A function call ``f(a, b, name=c)``: built-ins (``der``, ``sqrt``, ...) or user functions."""
 
@@ -135,7 +281,7 @@ class Call:
         return self.func.dotted
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class ArrayLit:
     """``{e1, e2, ...}``."""
 
@@ -143,7 +289,7 @@ class ArrayLit:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class MatrixLit:
     """``[a, b; c, d]``: rows of elements, concatenated along the columns then the rows."""
 
@@ -151,7 +297,7 @@ class MatrixLit:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Range:
     """``start:stop`` or ``start:step:stop``."""
 
@@ -161,14 +307,14 @@ class Range:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class End:
     """``end`` in a subscript: the size of the dimension it indexes."""
 
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class ForIndex:
     """``i in range`` of a for-equation, for-loop or comprehension (``range`` None: ``for i``)."""
 
@@ -177,7 +323,7 @@ class ForIndex:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Comprehension:
     """``{expr for i in r, j in s}``, and the argument of a reduction ``sum(expr for i in r)``."""
 
@@ -186,7 +332,7 @@ class Comprehension:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Tuple:
     """``(a, b)``: the outputs of a call with several, on the left of an equation or assignment
     (an empty position is None: ``(a, , c)``)."""
@@ -201,7 +347,7 @@ Expr = Union[Number, Bool, String, ComponentRef, UnaryOp, BinaryOp, IfExpr, Call
 
 # --------------------------------------------------------------------------- modifications
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Modification:
     """One element of a modifier list: ``name(nested...) = value``, e.g. ``gear(ratio=3.46)``.
 
@@ -218,7 +364,7 @@ class Modification:
 
 # --------------------------------------------------------------------------- annotations
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Annotation:
     """An ``annotation(...)``, kept as data (a modifier list); only ``inverse`` is interpreted."""
 
@@ -232,7 +378,7 @@ class Annotation:
         return None
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class InverseSpec:
     """The [ext] ``annotation(inverse(inputs={...}, outputs={...}, eta={...}))``.
 
@@ -249,7 +395,7 @@ class InverseSpec:
 
 # --------------------------------------------------------------------------- elements
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class ElementPrefixes:
     """What is written before a declaration or a nested class beyond ``final``: ``redeclare``,
     ``replaceable`` (with its ``constrainedby`` class and modifiers), ``inner``, ``outer``."""
@@ -263,7 +409,7 @@ class ElementPrefixes:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Component:
     """A declaration: ``parameter Real m(unit="kg") = 1700 "Vehicle mass";``."""
 
@@ -287,7 +433,7 @@ class Component:
     condition: Expr | None = None                      # ``if cond`` of a conditional component
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Redeclaration:
     """``redeclare Real x[2]`` or ``redeclare model M = N`` in a modifier list (``element`` the
     new declaration: a ``Component`` or a short ``ClassDef``)."""
@@ -302,7 +448,7 @@ class Redeclaration:
         return self.element.name
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Extends:
     """``extends Base(modifications);``"""
 
@@ -311,7 +457,7 @@ class Extends:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Import:
     """``import A.B.C;`` (name C), ``import A.B.*;`` (wildcard), ``import X = A.B;`` (alias X)."""
 
@@ -329,7 +475,7 @@ class Import:
 
 # --------------------------------------------------------------------------- equations / statements
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Equation:
     """``lhs = rhs;``"""
 
@@ -339,7 +485,7 @@ class Equation:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Connect:
     """``connect(a, b);``"""
 
@@ -348,7 +494,7 @@ class Connect:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Assignment:
     """``target := value;`` in an algorithm section."""
 
@@ -357,7 +503,7 @@ class Assignment:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class IfStatement:
     """``if c then ... elseif c2 then ... else ... end if;`` in an algorithm section."""
 
@@ -366,7 +512,7 @@ class IfStatement:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class WhenStatement:
     """``when c then ... elsewhen c2 then ... end when;`` in an algorithm section."""
 
@@ -374,7 +520,7 @@ class WhenStatement:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class CallStatement:
     """``f(args);`` in an algorithm section (``reinit``, ``assert``, ``terminate``)."""
 
@@ -382,7 +528,7 @@ class CallStatement:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class IfEquation:
     """``if c then ... elseif c2 then ... else ... end if;`` among the equations."""
 
@@ -391,7 +537,7 @@ class IfEquation:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class WhenEquation:
     """``when c then ... elsewhen c2 then ... end when;`` among the equations."""
 
@@ -399,7 +545,7 @@ class WhenEquation:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class CallEquation:
     """``f(args);`` among the equations (``reinit``, ``assert``, ``terminate``)."""
 
@@ -407,7 +553,7 @@ class CallEquation:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class ForEquation:
     """``for i in r loop equations end for;``"""
 
@@ -416,7 +562,7 @@ class ForEquation:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class ForStatement:
     """``for i in r loop statements end for;``"""
 
@@ -425,7 +571,7 @@ class ForStatement:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class WhileStatement:
     """``while condition loop statements end while;``"""
 
@@ -434,7 +580,7 @@ class WhileStatement:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class TupleAssignment:
     """``(a, b) := f(x);`` (an empty position is None)."""
 
@@ -443,14 +589,14 @@ class TupleAssignment:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Break:
     """``break;``"""
 
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class Return:
     """``return;``"""
 
@@ -464,7 +610,7 @@ EquationItem = Union[Equation, Connect, IfEquation, WhenEquation, CallEquation, 
 
 # --------------------------------------------------------------------------- classes
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class EnumLiteral:
     """A literal of an enumeration type, ``a "description"``."""
 
@@ -473,7 +619,7 @@ class EnumLiteral:
     span: Span = field(compare=False, default=NOWHERE)
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class ShortPrefix:
     """What a short class definition says about the components of its type:
     ``connector RealInput = input Real;``, ``type Vector = Real[3];``."""
@@ -484,7 +630,7 @@ class ShortPrefix:
     dims: tuple[Expr, ...] = ()
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class External:
     """An ``external "C" y = f(a, size(a, 1)) annotation(Include = ...)`` clause of a function:
     ``function`` is the external name (``""``: the default call, Modelica 12.9.1), ``result`` the
@@ -501,7 +647,7 @@ class External:
 CLASS_KINDS = ("model", "block", "connector", "function", "record", "package", "type")
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class ClassDef:
     """A class definition of any kind; ``type X = Real(unit="V")`` is a short class (``short_base``)."""
 
@@ -545,7 +691,7 @@ class ClassDef:
         return None
 
 
-@dataclass(slots=True, unsafe_hash=True)
+@node
 class StoredDefinition:
     """One parsed file: an optional ``within`` and its top-level class(es)."""
 

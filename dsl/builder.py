@@ -9,18 +9,17 @@ read as a name, an ``end`` name that does not match) are reported to ``diagnosti
 from __future__ import annotations
 
 import difflib
-import functools
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 from . import ast
-from .ast import Span
+from .ast import KEY_BITS, POSITION_BITS, Span, pack_span, packed_span, unpack_span
 from .diagnostics import Diagnostic
 from .inverse import read_inverse
 from .scanner import Tokens, VirtualTok
 
-#: ``Span`` from the tuple of its fields (as ``Span._make`` without its check of the length)
-_new_span = functools.partial(tuple.__new__, Span)
+#: a span held by the builder's own types: packed (``mdlsim.dsl.ast.pack_span``), as the nodes get it
+PackedSpan = int
 _STRING_ESCAPES = {"n": "\n", "t": "\t", "r": "\r", "\\": "\\", '"': '"', "'": "'",
                    "a": "\a", "b": "\b", "f": "\f", "v": "\v", "?": "?"}
 _SECTION_KEYWORDS = ("equation", "algorithm", "protected", "public", "initial")
@@ -111,7 +110,7 @@ class ClassSpecifier:
     enumeration its literals."""
 
     name: str
-    name_span: Span
+    name_span: PackedSpan
     description: str = ""
     body: Composition = field(default_factory=Composition)
     short_base: str | None = None
@@ -143,7 +142,7 @@ class AlgorithmSection:
 
     initial: bool
     items: list
-    span: Span
+    span: PackedSpan
     virtual: bool
 
 
@@ -152,7 +151,7 @@ class TypeName:
     """The type of a declaration (or the base of an extends clause or short class)."""
 
     name: str
-    span: Span
+    span: PackedSpan
 
 
 @dataclass(frozen=True, slots=True)
@@ -200,7 +199,7 @@ class Prefixes:
     redeclare: bool = False
     inner: bool = False
     outer: bool = False
-    span: Span | None = None
+    span: PackedSpan | None = None
 
 
 @dataclass(slots=True)
@@ -216,7 +215,7 @@ class Condition:
     """``if condition`` of a conditional component."""
 
     expr: ast.Expr
-    span: Span
+    span: PackedSpan
 
 
 @dataclass(slots=True)
@@ -240,8 +239,8 @@ class Declaration:
     """One declared name of a component clause, with what is written after it."""
 
     name: str
-    name_span: Span
-    span: Span
+    name_span: PackedSpan
+    span: PackedSpan
     dims: tuple
     modifications: tuple
     binding: ast.Expr | None
@@ -313,22 +312,26 @@ class AstBuilder:
         self.lines, self.columns = tokens.lines, tokens.columns
         self.end_lines, self.last_columns = tokens.end_lines, tokens.last_columns
         self.diagnostics: list[Diagnostic] = []
+        #: the packed span of an empty place in the file (its file number, no line nor column)
+        self.nowhere = pack_span(Span(file, 0, 0, 0, 0))
 
     # ------------------------------------------------------------------ helpers
-    def _span(self, first: int, last: int) -> Span:
-        """The span from token ``first`` to token ``last`` (an empty span when ``last < first``)."""
+    def _span(self, first: int, last: int) -> PackedSpan:
+        """The packed span from token ``first`` to token ``last`` (an empty one when ``last < first``)."""
         if last < first:
-            return Span(self.file, 0, 0, 0, 0)
-        return _new_span((self.file, self.lines[first], self.columns[first], self.end_lines[last],
-                          self.last_columns[last]))
+            return self.nowhere
+        return (self.nowhere | (self.lines[first] << POSITION_BITS | self.columns[first]) << KEY_BITS
+                | self.end_lines[last] << POSITION_BITS | self.last_columns[last])
 
-    def _tspan(self, tok: int) -> Span:
-        """The span of token ``tok``."""
-        return _new_span((self.file, self.lines[tok], self.columns[tok], self.end_lines[tok], self.last_columns[tok]))
+    def _tspan(self, tok: int) -> PackedSpan:
+        """The packed span of token ``tok``."""
+        return (self.nowhere | (self.lines[tok] << POSITION_BITS | self.columns[tok]) << KEY_BITS
+                | self.end_lines[tok] << POSITION_BITS | self.last_columns[tok])
 
-    def _span_from(self, start: Span, last: int) -> Span:
-        """The span from the start of ``start`` to token ``last``."""
-        return _new_span((self.file, start.line, start.column, self.end_lines[last], self.last_columns[last]))
+    def _span_from(self, start: PackedSpan | Span, last: int) -> PackedSpan:
+        """The packed span from the start of ``start`` to token ``last``."""
+        start = start if type(start) is int else pack_span(start)
+        return start >> KEY_BITS << KEY_BITS | self.end_lines[last] << POSITION_BITS | self.last_columns[last]
 
     def _text(self, tok: int) -> str:
         return str(self.texts[tok])
@@ -336,14 +339,14 @@ class AstBuilder:
     def _virtual(self, tok: int) -> bool:
         return type(self.texts[tok]) is VirtualTok
 
-    def _report(self, message: str, span: Span) -> None:
-        self.diagnostics.append(Diagnostic(message, span))
+    def _report(self, message: str, span: PackedSpan | Span) -> None:
+        self.diagnostics.append(Diagnostic(message, unpack_span(span) if type(span) is int else span))
 
     def _has(self, children: list, terminal: str) -> bool:
         """Whether a token of ``terminal`` is among ``children``."""
         return any(type(c) is int and self.types[c] == terminal for c in children)
 
-    def _section_typo(self, type_name: str, span: Span) -> None:
+    def _section_typo(self, type_name: str, span: PackedSpan) -> None:
         """'equations' (or 'algoritm', 'protect', ...) read as the type of a declaration."""
         keyword = _section_keyword(type_name)
         if keyword is not None:
@@ -716,7 +719,7 @@ class AstBuilder:
         for target in targets:
             if target is not None and type(target) is not ast.ComponentRef:
                 self._report("the outputs of a call are assigned to variables, not to expressions", target.span)
-        call = ast.Call(ref, tuple(args.args), tuple(args.named), self._span_from(ref.span, args.end))
+        call = ast.Call(ref, tuple(args.args), tuple(args.named), self._span_from(packed_span(ref), args.end))
         return ast.TupleAssignment(tuple(t if type(t) is ast.ComponentRef else None for t in targets),
                                    call, self._span(first, last))
 
@@ -847,8 +850,7 @@ class AstBuilder:
 
     def _builtin(self, tok: int, name: str) -> ast.ComponentRef:
         """The reference to the built-in function ``name`` written as the keyword ``tok``."""
-        span = self._tspan(tok)
-        return ast.ComponentRef((ast.RefPart(name, (), span),), span)
+        return ast.ComponentRef(name, self._tspan(tok))
 
     def array(self, children, first, last):
         return ast.ArrayLit(tuple(children[0]), self._span(first, last))
@@ -911,7 +913,7 @@ class AstBuilder:
         parts = []
         for c in children:
             if type(c) is Subscripts:
-                parts[-1] = ast.RefPart(parts[-1].name, tuple(c), parts[-1].span)
+                parts[-1] = ast.RefPart(parts[-1].name, tuple(c), packed_span(parts[-1]))
             else:
                 parts.append(ast.RefPart(self._text(c), (), self._tspan(c)))
         return ast.ComponentRef(tuple(parts), self._span(first, last))
@@ -920,8 +922,11 @@ class AstBuilder:
         """The reference to a plain name (``component_reference`` of a lone name without
         subscripts, which the parser reduces with its token)."""
         tok = children[0]
-        span = _new_span((self.file, self.lines[tok], self.columns[tok], self.end_lines[tok], self.last_columns[tok]))
-        return ast.ComponentRef((ast.RefPart(self.texts[tok], (), span),), span)
+        name = self.texts[tok]
+        if type(name) is not str:                 # (a token the error recovery inserted)
+            name = str(name)
+        return ast.ComponentRef(name, self.nowhere | (self.lines[tok] << POSITION_BITS | self.columns[tok]) << KEY_BITS
+                                | self.end_lines[tok] << POSITION_BITS | self.last_columns[tok])
 
     def array_subscripts(self, children, first, last):
         return Subscripts(children)
@@ -966,7 +971,7 @@ def _type_prefix(types: tuple[str, ...]) -> TypePrefix:
     return TypePrefix("FLOW" in types, "STREAM" in types, variability, causality)
 
 
-def _with_prefixes(element, prefixes: Prefixes, constraint: Constraint | None, replaceable: Span | None = None):
+def _with_prefixes(element, prefixes: Prefixes, constraint: Constraint | None, replaceable: PackedSpan | None = None):
     """A declaration or nested class with the prefixes written before it (``replaceable`` the
     span of that keyword, when it is one)."""
     if prefixes is _NO_PREFIXES and replaceable is None:
@@ -976,7 +981,7 @@ def _with_prefixes(element, prefixes: Prefixes, constraint: Constraint | None, r
         extra = ast.ElementPrefixes(prefixes.redeclare, replaceable is not None, prefixes.inner, prefixes.outer,
                                     constraint.name if constraint else None,
                                     constraint.modifications if constraint else (),
-                                    replaceable or prefixes.span or ast.NOWHERE)
+                                    next((s for s in (replaceable, prefixes.span) if s is not None), ast.NOWHERE))
     return replace(element, final=prefixes.final or element.final, prefixes=extra)
 
 
@@ -999,5 +1004,5 @@ def _sorted_elements(elements: list, annotations: list) -> Composition:
             classes.append(el)
     annotation = None
     if merged:
-        annotation = ast.Annotation(tuple(m for a in merged for m in a.modifications), merged[0].span)
+        annotation = ast.Annotation(tuple(m for a in merged for m in a.modifications), packed_span(merged[0]))
     return Composition(tuple(extends), tuple(imports), tuple(components), tuple(classes), annotation=annotation)

@@ -28,6 +28,9 @@ def parse(text: str, file: str = "<input>", start: str = "start"):
     """Parse the text of one .mdl file; raise ``MdlError`` listing every syntax error found."""
     if text.startswith("\ufeff"):        # a byte order mark, as some editors write
         text = text[1:]
+    if len(text) > MAX_FILE_BYTES:      # (its lines and columns then fit a packed span)
+        raise MdlError(Diagnostic(f"the text has {len(text) / 2**20:.1f} million characters, more than the "
+                                  f"{MAX_FILE_BYTES >> 20} MB a .mdl file may have", file=file))
     SOURCES.add(file, text)
     tokens = scan(text)
     # an unterminated comment leaves its '/*', an unterminated string or quoted name a lone quote,
@@ -57,35 +60,52 @@ MAX_DEPTH = 20_000
 #: modifiers, arrays and if-expressions, keep under 1 level per token)
 LEVELS_PER_TOKEN = 2
 DEPTH_SLACK = 8
-#: a position (line, column) as one sortable number
-_COLUMN_BITS = 24
+_COLUMN_MASK = ast.POSITION_LIMIT - 1
 
 
 def _check_depth(tree, tokens, file: str) -> None:
     """Refuse a tree nested deeper than MAX_DEPTH, at the place it gets too deep (an iterative
     walk). A subtree whose text has too few tokens to reach MAX_DEPTH is not walked, so that a
     long file of ordinary equations costs a walk of its classes, not of every node."""
-    keys = [line << _COLUMN_BITS | column for line, column in zip(tokens.lines, tokens.columns)]
     stack = [(tree, 1, None)]
     while stack:
-        node, depth, span = stack.pop()
-        own = getattr(node, "span", None)
-        if own and own.line:
-            span = own                                           # the innermost node with a place
-            first = bisect.bisect_left(keys, own.line << _COLUMN_BITS | own.column)
-            last = bisect.bisect_right(keys, own.end_line << _COLUMN_BITS | own.end_column)
-            if depth + LEVELS_PER_TOKEN * (last - first) + DEPTH_SLACK <= MAX_DEPTH:
+        node, depth, place = stack.pop()
+        own = getattr(node, "_span", None)             # (a packed span, or a Span)
+        first, last = ast.span_keys(own) if own is not None else (0, 0)
+        if first >> ast.POSITION_BITS:                 # a place in the file (line > 0)
+            place = own                                # the innermost node with a place
+            if LEVELS_PER_TOKEN * _tokens_within(tokens, first, last) <= MAX_DEPTH - depth - DEPTH_SLACK:
                 continue
         if depth > MAX_DEPTH:
+            span = ast.unpack_span(place) if type(place) is int else place
             raise MdlError(Diagnostic(f"the expression is nested more than {MAX_DEPTH} levels deep (a sum or "
                                       "product of that many terms, or as many parentheses), more than the "
                                       "compiler takes: split it into parts", span, file=file))
-        stack.extend((child, depth + 1, span) for child in _children(node))
+        stack.extend((child, depth + 1, place) for child in _children(node))
+
+
+def _tokens_within(tokens, first: int, last: int) -> int:
+    """How many tokens begin from the packed position ``first`` to ``last`` (inclusive): those on
+    the lines between, and on the first and last line those from and up to the columns (the
+    tokens are in order of their lines, and of their columns on a line)."""
+    lines, columns = tokens.lines, tokens.columns
+    first_line, first_column = first >> ast.POSITION_BITS, first & _COLUMN_MASK
+    last_line, last_column = last >> ast.POSITION_BITS, last & _COLUMN_MASK
+    begin = bisect.bisect_left(lines, first_line)
+    begin = bisect.bisect_left(columns, first_column, begin, bisect.bisect_right(lines, first_line, begin))
+    end = bisect.bisect_right(lines, last_line, begin)
+    return bisect.bisect_right(columns, last_column, bisect.bisect_left(lines, last_line, begin, end), end) - begin
 
 
 def _children(node):
-    fields = getattr(type(node), "__dataclass_fields__", None)
-    values = [getattr(node, f) for f in fields] if fields else node if isinstance(node, (list, tuple)) else ()
+    """The nodes, tuples and lists among the fields of a node (the items of a tuple or list); the
+    span fields are read as stored, not made into ``Span`` objects."""
+    if isinstance(node, (list, tuple)):
+        values = node
+    elif hasattr(type(node), "__dataclass_fields__"):
+        values = [getattr(node, slot) for slot in type(node).__slots__]
+    else:
+        return
     for value in values:
         if isinstance(value, (list, tuple)) and not isinstance(value, Span) or hasattr(value, "__dataclass_fields__"):
             yield value
