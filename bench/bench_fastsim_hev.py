@@ -12,7 +12,9 @@ agree to 1e-4 (at most 5 runs). FASTSim's trace-miss check is set to ``AllowChec
 (``Error``) it stops on WLTC at t = 1557 s, where its engine's ramp-rate limit leaves the car
 0.03 mph below the trace. Litres: both fuel energies with our engine's heating value 42.6 MJ/kg
 and 0.745 kg/l. Wall time: FASTSim the best of ``--repeat`` runs of ``SimDrive(veh, cyc).run()``
-(its SOC iterations included); ours one ``run_cycle`` (the last of the balancing runs).
+(its SOC iterations included); ours the best of ``--repeat`` ``run_cycle`` calls from the balanced
+initial SOC, once with the SOC integrated step by step in the compiled loop (numba) and once with
+the NumPy passes' Newton on all steps at once (``--numpy-repeat``, default 1: seconds a run).
 """
 from __future__ import annotations
 
@@ -39,6 +41,10 @@ MODEL = ROOT / "models" / "HybridCar.mdl"
 DRIVER = "smooth:a=0.5"
 Q_HV, DENSITY = 42.6e6, 0.745
 SOC_START, SOC_TOL, SOC_RUNS = 0.55, 1e-4, 5
+#: the zero dynamics' solvers compared: the compiled step-by-step loop, and the NumPy passes'
+#: Newton on all steps at once (the only one before the compiled loop took tables and a
+#: non-affine input)
+METHODS = {"compiled": "SOC step by step, compiled", "numpy": "SOC all steps at once, NumPy"}
 
 
 def _per_100km(j: float, d: float) -> float:
@@ -79,26 +85,36 @@ def _energy(result, name: str) -> float:
     return float(np.trapezoid(np.asarray(result[name], dtype=float), np.asarray(result.t, dtype=float)))
 
 
-def our_run(inv, name: str) -> dict:
-    """Our inverse run of the hybrid over ``name``, charge-balanced (see the module docstring)."""
-    soc0, runs = SOC_START, 0
+def our_run(inv, name: str, method: str, repeat: int, soc_start: float = SOC_START) -> dict:
+    """Our inverse run of the hybrid over ``name`` by ``method`` (the zero dynamics' solver:
+    "compiled", the SOC integrated step by step in one numba loop; "numpy", all steps at once by
+    Newton on the NumPy passes), charge-balanced (see the module docstring); the wall time the
+    best of ``repeat`` runs from the balanced initial SOC (the first compiled run pays numba's
+    compile or cache load, the balancing runs are not timed)."""
+    soc0, runs = soc_start, 0
     while True:
-        t0 = time.perf_counter()
-        run = run_cycle(inv, name, DRIVER, dt=0.1, eta0=[soc0])
-        wall, runs = time.perf_counter() - t0, runs + 1
+        run = run_cycle(inv, name, DRIVER, dt=0.1, eta0=[soc0], method=method)
+        runs += 1
         soc = np.asarray(run.result["SOC"], dtype=float)
         if abs(soc[-1] - soc0) < SOC_TOL or runs == SOC_RUNS:
             break
         soc0 = float(soc[-1])
+    wall = float("inf")
+    for _ in range(max(repeat, 1)):
+        t0 = time.perf_counter()
+        run = run_cycle(inv, name, DRIVER, dt=0.1, eta0=[soc0], method=method)
+        wall = min(wall, time.perf_counter() - t0)
     r = run.result
+    soc = np.asarray(r["SOC"], dtype=float)
     w = np.asarray(r["wheels.w"], dtype=float)
-    return {"tool": "mdlsim inverse", "distance_m": run.summary.distance_m, "fuel_j": _energy(r, "P_fuel"),
+    return {"tool": f"mdlsim inverse ({METHODS[method]})", "distance_m": run.summary.distance_m,
+            "fuel_j": _energy(r, "P_fuel"),
             "engine_j": _energy(r, "engine.P"), "engine_on": float(np.mean(np.asarray(r["engine.P"]) > 1.0)),
             "soc_start": float(soc[0]), "soc_end": float(soc[-1]), "soc_min": float(soc.min()),
             "machine_loss_j": _energy(r, "machine.P_loss"), "battery_loss_j": _energy(r, "battery.P_loss"),
             "reduction_loss_j": _energy(r, "reduction.P_loss"),
             "brake_j": float(np.trapezoid(np.asarray(r["blend.T_brake"], dtype=float) * w, np.asarray(r.t))),
-            "wall_s": wall, "runs": runs, "summary": run.summary}
+            "wall_s": wall, "runs": runs, "summary": run.summary, "method": r.stats.get("method", "")}
 
 
 def _row(cycle: str, r: dict, ref: dict | None) -> str:
@@ -120,18 +136,23 @@ def _breakdown(cycle: str, ours: dict, fs: dict) -> str:
     return f"| {cycle} | " + " | ".join([cells[0], eff, on, *cells[1:]]) + " |"
 
 
-def markdown(rows: list, repeat: int) -> str:
+def markdown(rows: list, repeat: int, numpy_repeat: int) -> str:
     load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     lines = ["# The hybrid car against FASTSim: 2016 Toyota Prius Two", "",
-             f"`python bench/bench_fastsim_hev.py --repeat {repeat}` on {platform.machine()}, {os.cpu_count()} CPUs "
+             f"`python bench/bench_fastsim_hev.py --repeat {repeat} --numpy-repeat {numpy_repeat}` on "
+             f"{platform.machine()}, {os.cpu_count()} CPUs "
              f"(shared), Python {platform.python_version()}; load average (1 min) {load1:.2f}. Our driver "
              f"`{DRIVER}`, 0.1-s grid; FASTSim on 1-s steps. Both charge-balanced (see the script).", "",
              "| cycle | tool | distance [km] | fuel [MJ/100 km] | fuel [l/100 km] | vs FASTSim | SOC start -> end "
              "| lowest SOC | wall [ms] |", "|---|---|---:|---:|---:|---:|---|---:|---:|"]
     for row in rows:
-        lines += [_row(row["cycle"], row["fastsim"], None), _row(row["cycle"], row["ours"], row["fastsim"])]
-    lines += ["", "FASTSim / ours, per 100 km: the engine's output, its mean efficiency, the share of the time "
-              "it runs, and the losses on the way:", "",
+        lines += [_row(row["cycle"], row["fastsim"], None)]
+        lines += [_row(row["cycle"], ours, row["fastsim"]) for ours in row["ours_all"]]
+    lines += ["", "Our two rows per cycle solve the same BDF2 equations of the SOC (the model's zero dynamics) "
+              "to the same Newton tolerance: " + "; ".join(sorted({f"{ours['tool']}: `{ours['method']}`"
+                                                                 for row in rows for ours in row["ours_all"]})) + "."]
+    lines += ["", "FASTSim / ours (SOC step by step, compiled), per 100 km: the engine's output, its mean "
+              "efficiency, the share of the time it runs, and the losses on the way:", "",
               "| cycle | engine out [MJ] | engine efficiency | engine on | machine loss [MJ] | battery loss [MJ] "
               "| reduction loss [MJ] | friction brake [MJ] |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
     lines += [_breakdown(row["cycle"], row["ours"], row["fastsim"]) for row in rows]
@@ -144,15 +165,18 @@ def markdown(rows: list, repeat: int) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--numpy-repeat", type=int, default=1)
     ap.add_argument("--cycles", default=",".join(CYCLES))
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "fastsim_hev.md"))
     args = ap.parse_args(argv)
     inv = load(MODEL, "inverse")
     rows = []
     for name in (c for c in args.cycles.split(",") if c):
-        rows.append({"cycle": name, "fastsim": fastsim_run(name, args.repeat), "ours": our_run(inv, name)})
+        compiled = our_run(inv, name, "compiled", args.repeat)
+        ours = [compiled, our_run(inv, name, "numpy", args.numpy_repeat, compiled["soc_start"])]
+        rows.append({"cycle": name, "fastsim": fastsim_run(name, args.repeat), "ours": ours[0], "ours_all": ours})
         print(f"  {name} done", file=sys.stderr, flush=True)
-    text = markdown(rows, args.repeat)
+    text = markdown(rows, args.repeat, args.numpy_repeat)
     Path(args.out).write_text(text, encoding="utf-8")
     print(text)
     return 0
