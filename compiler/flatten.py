@@ -1099,7 +1099,7 @@ class Flattener:
                     locals_.append((name, default))
             else:
                 locals_.append((name, default))
-        if not outputs:
+        if not outputs and not rc.cls.partial:      # a partial one (Modelica.Icons.Function) is a base
             self.sink.add(f"function '{rc.name}' has no output", rc.cls.name_span)
         if contents.equations:
             self.sink.add(f"function '{rc.name}' must use an algorithm section, not equations",
