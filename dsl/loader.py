@@ -247,11 +247,26 @@ class Loader:
         prefix = "" if sealed else scope.package
         while True:
             hit = self._global(_join(prefix, name), scope.roots, scope.file)
+            if hit is None and prefix:
+                hit = self._imported_by(prefix, first, scope)
+                hit = self._descend(hit, rest) if hit is not None and rest else hit
             if hit is not None:
                 return hit
             if not prefix:
                 break
             prefix = prefix.rpartition(".")[0]
+        return None
+
+    def _imported_by(self, package: str, first: str, scope: Scope) -> ResolvedClass | None:
+        """``first`` through an import of the enclosing package ``package`` (the MSL's
+        ``import Modelica.Units.SI;`` of ``Modelica.Mechanics`` gives its examples ``SI``)."""
+        owner = self._global(package, scope.roots, scope.file)
+        if owner is None or owner.is_builtin:
+            return None
+        for imp in owner.cls.imports:
+            target = self._via_import(imp, first, scope)
+            if target is not None:
+                return target
         return None
 
     def _lexical(self, first: str, scope: Scope) -> ResolvedClass | None:
@@ -366,11 +381,48 @@ class Loader:
                 return self._descend(hit, rest) if rest else hit
             first, _, rest = qualified.partition(".")
         roots = list(local_roots) + [r for r in self.global_roots() if r not in local_roots]
+        if first == MODELICA and self.stdlib_root is not None:
+            return self._in_modelica(rest, [r for r in roots if r != self.stdlib_root])
         for root in roots:
             top = self._entity(root, first, "")
             if top is not None:
                 return self._descend(top, rest) if rest else top
         return None
+
+    def _in_modelica(self, rest: str, user_roots: list[Path]) -> ResolvedClass | None:
+        """``Modelica.<rest>``: the shipped subset, which a user's folder ``Modelica`` (on any root)
+        extends with the classes the subset does not have (``within Modelica.Mechanics.Rotational.
+        Examples;``), but may not redefine: a user's file defining a class of the subset is an error."""
+        cls = self._entity(self.stdlib_root, MODELICA, "")
+        if cls is None:
+            return None
+        folders = [r / MODELICA for r in user_roots]
+        self._refuse_redefinition([r for r in user_roots], MODELICA, cls)
+        folders = [f for f in folders if f.is_dir()]
+        parts = rest.split(".") if rest else []
+        for k, part in enumerate(parts):
+            shipped = self._descend(cls, part)
+            if shipped is None:         # a user's class, in the first user folder that has it
+                user = next((hit for f in folders if (hit := self._entity(f, part, cls.name)) is not None), None)
+                if user is None:
+                    return None
+                return self._descend(user, ".".join(parts[k + 1:])) if k + 1 < len(parts) else user
+            self._refuse_redefinition(folders, part, shipped)
+            folders = [f / part for f in folders if (f / part).is_dir()]
+            cls = shipped
+        return cls
+
+    def _refuse_redefinition(self, folders: list[Path], name: str, shipped: ResolvedClass) -> None:
+        """An error when a user's folder defines ``name``, a class of the shipped subset."""
+        for folder in folders:
+            for file in (folder / f"{name}.mdl", folder / name / "package.mdl"):
+                if file.is_file():
+                    raise MdlError(Diagnostic(
+                        f"this file defines '{shipped.name}', a class of mdlsim's Modelica subset: a folder "
+                        f"'{MODELICA}' of your own may add classes to the shipped {MODELICA} package (an "
+                        "Examples package, say), but not redefine its classes; rename your package, or "
+                        f"remove this file ({SUBSET_DOC})", file=str(file)))
+            self._note_absent(folder / f"{name}.mdl", folder / name / "package.mdl")
 
     def _entity(self, folder: Path, name: str, package: str) -> ResolvedClass | None:
         """The class ``name`` stored in ``folder``: ``name.mdl``, or the package folder ``name/``
@@ -447,14 +499,18 @@ class Loader:
         for k in range(len(parts) - 1, 0, -1):
             hit = self.try_lookup(".".join(parts[:k]), scope)
             if hit is not None:
-                if hit.name != MODELICA and not hit.name.startswith(MODELICA + "."):
-                    return None
+                if not self.is_shipped(hit) or hit.name.partition(".")[0] != MODELICA:
+                    return None             # (a user's class within Modelica: an unknown class of theirs)
                 missing, bad = ".".join([hit.name] + parts[k:]), parts[k]
                 pool = {c.name for c in hit.cls.classes} | {c.name for c in hit.cls.components} | \
                     self.candidates(scope, hit.name)
                 hint = suggest(bad, pool) if k == len(parts) - 1 else ""      # a misspelt last name
                 return f"'{missing}' is not in mdlsim's Modelica subset ({SUBSET_DOC}){hint}"
         return None
+
+    def is_shipped(self, cls: ResolvedClass) -> bool:
+        """Whether ``cls`` is a class of the shipped library."""
+        return self.stdlib_root is not None and Path(cls.file).resolve().is_relative_to(self.stdlib_root.resolve())
 
     def _unknown_message(self, name: str, scope: Scope, lead: str | None = None) -> str:
         """'unknown class ...', saying which part of a dotted name is wrong, with a suggestion."""
