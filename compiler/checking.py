@@ -43,7 +43,7 @@ def check_class(flattener: Flattener, rc: ResolvedClass) -> FlatModel | None:
         flattener.sink.extend(err)
         return None
     check_inverse(flat, flattener.sink)
-    if _closed(rc, sub) and not flattener.sink.items:
+    if _closed(rc, sub) and not has_errors(flattener.sink):
         check_compiles(flat, flattener.sink)
     return flat
 
@@ -74,13 +74,20 @@ def check_compiles(flat: FlatModel, sink: DiagnosticSink) -> None:
     from .symbolic import to_symbolic
 
     try:
-        structured = analyse(to_symbolic(computed_parameters(flat)))
+        symbolic = to_symbolic(computed_parameters(flat))
+        structured = analyse(symbolic)
         initialize(structured)
         space = to_statespace(structured)
         if flat.inverse is not None:
             invert(space)
     except MdlError as err:
         sink.extend(err)
+        return
+    sink.items.extend(symbolic.warnings)    # a parameter whose value is its start value, as a compile warns
+
+
+def has_errors(sink: DiagnosticSink) -> bool:
+    return any(d.severity == "error" for d in sink.items)
 
 
 def check_inverse(flat: FlatModel, sink: DiagnosticSink) -> None:
@@ -162,7 +169,7 @@ def _check_files(files, paths) -> tuple[list[Diagnostic], list[str]]:
             if key not in seen:
                 seen.add(key)
                 diagnostics.append(d)
-        if not flattener.sink.items:
+        if not has_errors(flattener.sink):
             names = ", ".join(f"{c.cls.kind} {c.name}" for c in classes)
             hybrid = f"; hybrid: {whens} when-clause{'s' if whens != 1 else ''} or assert" if whens else ""
             summary.append(f"{file}: ok ({names}{hybrid})")

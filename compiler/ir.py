@@ -266,6 +266,7 @@ class SymbolicModel:
     description: str = ""
     hybrid: Hybrid | None = None
     table_files: tuple[str, ...] = ()              # CSV files of table1D/table2D (compile cache inputs)
+    warnings: tuple[Diagnostic, ...] = ()          # e.g. a parameter whose value is its start value
 
 
 # ============================================================================ structure → StructuredModel

@@ -9,6 +9,7 @@ Generated modules are deterministic, so a cached module is the one a compile wou
 from __future__ import annotations
 
 import re
+import warnings
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -68,6 +69,13 @@ class Compiled:
     sources: tuple[str, ...]                 # files the model was read from
     source_hash: str
     initialization: "InitialSystem | None" = None
+
+    @property
+    def warnings(self) -> tuple[Diagnostic, ...]:
+        """What the compile warns about: a parameter whose value is its start value, a state whose
+        initial value is only its start value."""
+        initial = self.initialization.warnings if self.initialization is not None else ()
+        return tuple(self.symbolic.warnings) + tuple(initial)
 
 
 def analyse_file(path: str | Path, options: Options = Options(), loader: "Loader | None" = None) -> Compiled:
@@ -179,4 +187,6 @@ def load(path: str | Path, mode: str = "forward", options: Options = Options(), 
     if module is not None:
         return module
     text, compiled = generate(path, mode, options)
+    for warning in compiled.symbolic.warnings:      # (a state's start value: mdlc info and check say it)
+        warnings.warn(f"{warning.location}: {warning.message}", UserWarning, stacklevel=2)
     return cache.store(key, text, compiled.sources, compiled.source_hash)

@@ -21,7 +21,7 @@ from sympy.logic.boolalg import BooleanAtom, BooleanFunction
 
 from mdlsim.dsl import ast
 from mdlsim.dsl.ast import Span
-from mdlsim.dsl.diagnostics import DiagnosticSink, suggest
+from mdlsim.dsl.diagnostics import Diagnostic, DiagnosticSink, suggest
 
 from . import tables
 from . import clock_equations, function_asserts
@@ -894,11 +894,13 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
         discrete = discrete - set(hybrid.discrete_states)
         starts.update({n: sp.Integer(0) for n in hybrid.discrete_states if n not in starts})
     sink.raise_if_any()
+    used = _symbols_in((equations, initial, dependent, tuple(starts.values()), hybrid))
+    warnings = start_only_parameters(model, values, used)
     return SymbolicModel(name=model.name, file=model.file, unknowns=unknowns, inputs=inputs, outputs=outputs,
                          discrete=discrete, parameters=tuple(free), parameter_values=values,
                          dependent=tuple(dependent), equations=equations, initial_equations=initial,
                          variables=variables, starts=starts, inverse=model.inverse, description=model.description,
-                         hybrid=hybrid, table_files=tuple(sorted(conv.table_files)))
+                         hybrid=hybrid, table_files=tuple(sorted(conv.table_files)), warnings=warnings)
 
 
 def _define_constants(model: FlatModel, conv: _Converter, sink: DiagnosticSink) -> None:
@@ -952,6 +954,44 @@ def _parameters(model: FlatModel, conv: _Converter, sink: DiagnosticSink):
         else:
             dependent_raw[v.name] = value
     return free, values, dependent_raw
+
+
+def _symbols_in(obj, depth: int = 0) -> set[str]:
+    """The names of the sympy symbols anywhere in ``obj`` (expressions, and the tuples, dicts and
+    dataclasses that hold them: equations, when-clauses)."""
+    if isinstance(obj, sp.Basic):
+        return {str(s) for s in obj.free_symbols}
+    if depth > _SYMBOL_DEPTH or obj is None or isinstance(obj, (str, int, float, bool)):
+        return set()
+    if isinstance(obj, dict):
+        obj = tuple(obj.values())
+    elif hasattr(obj, "__dataclass_fields__"):
+        obj = tuple(getattr(obj, f) for f in obj.__dataclass_fields__)
+    if isinstance(obj, (tuple, list, set, frozenset)):
+        return set().union(*(_symbols_in(item, depth + 1) for item in obj)) if obj else set()
+    return set()
+
+
+#: how deep ``_symbols_in`` looks into nested containers
+_SYMBOL_DEPTH = 8
+
+
+def start_only_parameters(model: FlatModel, values: Mapping[str, float], used: set[str]) -> tuple[Diagnostic, ...]:
+    """A warning for each parameter that the model uses (``used``) and that has a start value and no
+    value (the MSL's ``parameter SI.Time T(start = 1)`` of FirstOrder, left unset): its start value is
+    its value, as in Modelica tools, which warn in the same way."""
+    out = []
+    for v in model.variables:
+        if v.variability != "parameter" or v.type == "String" or v.binding is not None or v.attr("start") is None:
+            continue
+        if v.name not in used and not v.top_level:      # (the MSL 3 name freqHz of a Sine given f)
+            continue
+        owner, _, leaf = v.name.rpartition(".")
+        value = f"{values[v.name]:g}" if v.name in values else "..."
+        hint = f"{owner}({leaf} = {value})" if owner else f"{leaf} = {value}"
+        out.append(Diagnostic(f"parameter '{v.name}' has no value: its start value {value} is used (give it "
+                              f"a value: {hint})", v.span, severity="warning"))
+    return tuple(out)
 
 
 def _order_dependent(dependent_raw: dict, known: set[str], variables, sink: DiagnosticSink) -> list:

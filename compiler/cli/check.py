@@ -31,11 +31,12 @@ def _plural(n: int, word: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     diagnostics, summary = checking.check_files(args.files, args.path)
-    if diagnostics:
+    if diagnostics:                                     # errors, and warnings (as a compile's)
         print(render_all(diagnostics), file=sys.stderr)
-        n = sum(1 for d in diagnostics if d.severity == "error")
+    n = sum(1 for d in diagnostics if d.severity == "error")
+    if n:
         print(f"{_plural(n, 'error')} in {_plural(len(args.files), 'file')}", file=sys.stderr)
-        return EXIT_MODEL_ERROR if n else EXIT_OK
+        return EXIT_MODEL_ERROR
     for line in summary:
         print(line)
     return EXIT_OK

@@ -5,6 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from mdlsim.dsl.diagnostics import render_all
+
 from ..cache import write_atomic
 from ..pipeline import generate
 from .common import EXIT_OK, add_interface, compile_options, describe
@@ -30,6 +32,8 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     text, compiled = generate(args.file, args.mode, compile_options(args))
+    if compiled.warnings:
+        print(render_all(compiled.warnings), file=sys.stderr)
     if args.output:
         out = Path(args.output)
         write_atomic(out, text)

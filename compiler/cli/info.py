@@ -47,8 +47,8 @@ def run(args: argparse.Namespace) -> int:
 
 def print_warnings(compiled: Compiled) -> None:
     """The compiler's warnings (e.g. a state started from its start value), on stderr."""
-    if compiled.initialization is not None and compiled.initialization.warnings:
-        print(render_all(compiled.initialization.warnings), file=sys.stderr)
+    if compiled.warnings:
+        print(render_all(compiled.warnings), file=sys.stderr)
 
 
 # ============================================================================ the object
