@@ -94,6 +94,8 @@ class Loader:
         #: places a class was looked for and not found (``X.mdl``, ``X/``): a file made there
         #: later would be found first, so a compile depends on their absence as on the files read
         self._absent: set[str] = set()
+        #: user roots -> their folders 'Modelica' (``_user_modelica_folders``)
+        self._modelica_folders: dict[tuple[Path, ...], list[Path]] = {}
         self._lock = threading.Lock()
 
     # ----------------------------------------------------------------- files
@@ -396,9 +398,7 @@ class Loader:
         cls = self._entity(self.stdlib_root, MODELICA, "")
         if cls is None:
             return None
-        folders = [r / MODELICA for r in user_roots]
-        self._refuse_redefinition([r for r in user_roots], MODELICA, cls)
-        folders = [f for f in folders if f.is_dir()]
+        folders = self._user_modelica_folders(tuple(user_roots), cls)
         parts = rest.split(".") if rest else []
         for k, part in enumerate(parts):
             shipped = self._descend(cls, part)
@@ -411,6 +411,16 @@ class Loader:
             folders = [f / part for f in folders if (f / part).is_dir()]
             cls = shipped
         return cls
+
+    def _user_modelica_folders(self, user_roots: tuple[Path, ...], shipped: ResolvedClass) -> list[Path]:
+        """The folders ``Modelica`` of ``user_roots`` (looked for once per loader: every name
+        ``Modelica.X`` asks); an error when a root defines the class ``Modelica`` itself."""
+        known = self._modelica_folders.get(user_roots)
+        if known is None:
+            self._refuse_redefinition(list(user_roots), MODELICA, shipped)
+            known = [r / MODELICA for r in user_roots if (r / MODELICA).is_dir()]
+            self._modelica_folders[user_roots] = known
+        return known
 
     def _refuse_redefinition(self, folders: list[Path], name: str, shipped: ResolvedClass) -> None:
         """An error when a user's folder defines ``name``, a class of the shipped subset."""
