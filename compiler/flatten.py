@@ -1129,8 +1129,25 @@ class Flattener:
                 continue
             skipped = tuple(m.value.dotted for m in mod.nested if m.name in ("noDerivative", "zeroDerivative")
                             and isinstance(m.value, ast.ComponentRef))
-            return self.function(mod.value.dotted, rc, mod.value.span), skipped
+            return self._derivative_function(mod.value, rc), skipped
         return None, ()
+
+    def _derivative_function(self, ref: ast.ComponentRef, rc: ResolvedClass) -> str | None:
+        """The derivative function a derivative annotation names, flattened; None where it has
+        errors (they are not the model's: a function that is inlined never uses it, and one that
+        is not is then refused as having no derivative)."""
+        sink, self.sink = self.sink, DiagnosticSink()
+        known = set(self._functions)
+        try:
+            name = self.function(ref.dotted, rc, ref.span)
+            failed = bool(self.sink.items)
+        finally:
+            self.sink = sink
+        if failed:
+            for added in set(self._functions) - known:
+                del self._functions[added]
+            return None
+        return name
 
 
 # ============================================================================ name qualification

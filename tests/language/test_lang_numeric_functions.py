@@ -124,3 +124,46 @@ def test_index_reduction_through_a_function_without_derivative_is_refused(tmp_pa
                     "  der(x) = lambda*x;\n  der(y) = lambda*y - 1;\n  cube(x) + y = 1;\nend Pendulum;\n")
     assert messages(str(path), "Pendulum") == [
         (13, 3, f"index reduction differentiates an equation that calls a function without a derivative: {HINT}")]
+
+
+def test_an_inlined_function_does_not_need_its_derivative_function(tmp_path):
+    # Modelica by Example's PolynomialWithDerivative: its derivative function sizes a protected
+    # array by a protected Integer, which flattening refuses; inlined, the function never uses it
+    path = tmp_path / "D.mdl"
+    path.write_text("""function poly
+  input Real x;
+  input Real c[:];
+  output Real y;
+protected
+  Integer n = size(c, 1);
+algorithm
+  y := c[1];
+  for i in 2:n loop
+    y := y*x + c[i];
+  end for;
+  annotation(derivative = polyDer);
+end poly;
+
+function polyDer
+  input Real x;
+  input Real c[:];
+  input Real x_der;
+  input Real c_der[size(c, 1)];
+  output Real y_der;
+protected
+  Integer n = size(c, 1);
+  Real c_diff[n - 1] = {(n - i)*c[i] for i in 1:n - 1};
+algorithm
+  y_der := poly(x, c_diff)*x_der + poly(x, c_der);
+end polyDer;
+
+model D
+  Real y, dy;
+equation
+  y = poly(time, {1, -2, 2});
+  dy = der(y);
+end D;
+""")
+    res = simulate(str(path), "D", t_end=1.0, n=11)
+    assert relative_error(res["y"], res.t**2 - 2 * res.t + 2) < RTOL
+    assert relative_error(res["dy"], 2 * res.t - 2) < RTOL
