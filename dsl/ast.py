@@ -122,7 +122,9 @@ def node(cls: type | None = None, /, **properties):
     """``dataclass(slots=True, unsafe_hash=True)`` for an AST node, the span fields stored in slots
     of their own (``_span``, ...) behind a property that makes a ``Span`` of a packed one.
     ``properties`` gives other fields stored so: field name -> a function of the class that
-    makes its property (the slot is ``_name``)."""
+    makes its property (the slot is ``_name``). A class may write its ``__init__`` out (same
+    parameters as the fields, tests/frontend checks them) to store into those slots directly:
+    the nodes the parser makes most, which a property setter per span would slow by a third."""
     if cls is None:
         return lambda cls: node(cls, **properties)
     cls = dataclass(unsafe_hash=True)(cls)
@@ -149,6 +151,12 @@ class Number:
     span: Span = field(compare=False, default=NOWHERE)
     is_integer: bool = False
 
+    def __init__(self, value: float, text: str, span: Span | int = NOWHERE, is_integer: bool = False) -> None:
+        self.value = value
+        self.text = text
+        self._span = span
+        self.is_integer = is_integer
+
 
 @node
 class Bool:
@@ -164,6 +172,10 @@ class String:
 
     value: str
     span: Span = field(compare=False, default=NOWHERE)
+
+    def __init__(self, value: str, span: Span | int = NOWHERE) -> None:
+        self.value = value
+        self._span = span
 
 
 @node
@@ -196,6 +208,10 @@ class ComponentRef:
 
     parts: tuple[RefPart, ...] | str
     span: Span = field(compare=False, default=NOWHERE)
+
+    def __init__(self, parts: tuple[RefPart, ...] | str, span: Span | int = NOWHERE) -> None:
+        self._parts = parts
+        self._span = span
 
     @property
     def dotted(self) -> str:
@@ -236,6 +252,11 @@ class UnaryOp:
     operand: "Expr"
     span: Span = field(compare=False, default=NOWHERE)
 
+    def __init__(self, op: str, operand: "Expr", span: Span | int = NOWHERE) -> None:
+        self.op = op
+        self.operand = operand
+        self._span = span
+
 
 @node
 class BinaryOp:
@@ -245,6 +266,12 @@ class BinaryOp:
     left: "Expr"
     right: "Expr"
     span: Span = field(compare=False, default=NOWHERE)
+
+    def __init__(self, op: str, left: "Expr", right: "Expr", span: Span | int = NOWHERE) -> None:
+        self.op = op
+        self.left = left
+        self.right = right
+        self._span = span
 
 
 @node
@@ -275,6 +302,15 @@ class Call:
     span: Span = field(compare=False, default=NOWHERE)
     output: int = 0          # which output of a function with several: k of (a, b) = f(x) (0: the first)
     element: tuple[int, ...] = ()   # of an array output: the element (0-based) this call stands for
+
+    def __init__(self, func: ComponentRef, args: tuple["Expr", ...], named_args: tuple[NamedArg, ...] = (),
+                 span: Span | int = NOWHERE, output: int = 0, element: tuple[int, ...] = ()) -> None:
+        self.func = func
+        self.args = args
+        self.named_args = named_args
+        self._span = span
+        self.output = output
+        self.element = element
 
     @property
     def name(self) -> str:
@@ -360,6 +396,15 @@ class Modification:
     each: bool = False
     final: bool = False
     span: Span = field(compare=False, default=NOWHERE)
+
+    def __init__(self, name: str, nested: tuple["Modification", ...] = (), value: Expr | None = None,
+                 each: bool = False, final: bool = False, span: Span | int = NOWHERE) -> None:
+        self.name = name
+        self.nested = nested
+        self.value = value
+        self.each = each
+        self.final = final
+        self._span = span
 
 
 # --------------------------------------------------------------------------- annotations
@@ -483,6 +528,12 @@ class Equation:
     rhs: Expr
     description: str = ""
     span: Span = field(compare=False, default=NOWHERE)
+
+    def __init__(self, lhs: Expr, rhs: Expr, description: str = "", span: Span | int = NOWHERE) -> None:
+        self.lhs = lhs
+        self.rhs = rhs
+        self.description = description
+        self._span = span
 
 
 @node

@@ -289,9 +289,15 @@ class ElseWhen:
     body: tuple
 
 
+#: the rules whose value is their first child (an item and its ';'): the driver passes it on
+#: without calling the builder
+FIRST_CHILD = frozenset(("element_item", "equation_item", "statement_item"))
 _NO_ARGS = CallArgs([], [])
 _NO_COMMENT = Comment("", None)
 _NO_PREFIXES = Prefixes()
+#: the values of the rules that match no token here (no description, no prefix): the driver
+#: pushes them without calling the builder
+EMPTY_VALUES = {"description": "", "type_prefix": NO_PREFIX, "element_prefixes": _NO_PREFIXES}
 _STATEMENTS = (ast.Assignment, ast.IfStatement, ast.WhenStatement, ast.ForStatement, ast.WhileStatement,
                ast.CallStatement, ast.TupleAssignment, ast.Break, ast.Return)
 _EQUATIONS = (ast.Equation, ast.Connect, ast.IfEquation, ast.WhenEquation, ast.ForEquation, ast.CallEquation)
@@ -532,6 +538,8 @@ class AstBuilder:
         return _with_prefixes(children[-1], children[0], None)
 
     def component_element(self, children, first, last):
+        if children[0] is _NO_PREFIXES:
+            return children[-1]                  # (the tuple of components of the clause)
         return tuple(_with_prefixes(c, children[0], None) for c in children[-1])
 
     def replaceable_class(self, children, first, last):

@@ -13,7 +13,7 @@ import functools
 from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
-from .builder import AstBuilder
+from .builder import EMPTY_VALUES, FIRST_CHILD, AstBuilder
 from .recovery import ParseFailure, Stack, recover
 from .scanner import Tokens
 from .tables import BUILD, BUILD_OR_PASS, PASS, SPLICE, LalrTable, Rule, lalr_table
@@ -29,14 +29,21 @@ class Splice(list):
     """The value of a helper rule (``_x``, ``__x_star_N``): children spliced into the parent's."""
 
 
+#: the kind of a reduction of no token whose value is known beforehand (``Reduce.value``), beside
+#: the kinds of ``tables``
+CONSTANT = 4
+
+
 class Reduce(NamedTuple):
-    """A reduction as the driver runs it: the ``Rule`` with its builder function."""
+    """A reduction as the driver runs it: the ``Rule`` with its builder function (or, of kind
+    CONSTANT, its value)."""
 
     size: int
     rule: str
     build: Callable | None
     keep: tuple[int, ...] | None
     kind: int
+    value: object = None
 
 
 class Chain(NamedTuple):
@@ -66,6 +73,10 @@ class DriverTable:
 
 
 def _reduce(rule: Rule) -> Reduce:
+    if rule.size == 0 and rule.kind == BUILD and rule.callback in EMPTY_VALUES:
+        return Reduce(0, rule.name, None, None, CONSTANT, EMPTY_VALUES[rule.callback])
+    if rule.callback in FIRST_CHILD and rule.kind == BUILD and rule.keep and rule.keep[0] == 0:
+        return Reduce(rule.size, rule.name, None, None, PASS)        # (its value is its first child)
     build = getattr(AstBuilder, rule.callback, None) if rule.kind in (BUILD, BUILD_OR_PASS) else None
     return Reduce(rule.size, rule.name, build, rule.keep, rule.kind)
 
@@ -81,8 +92,10 @@ class _Recoder:
     def __init__(self, table: LalrTable) -> None:
         self.table = table
         self.steps = {rule: _reduce(rule) for acts in table.reductions.values() for rule in acts.values()}
-        #: the distinct chains' step functions, made once
+        #: the distinct chains' step functions, and the distinct chains, follows and pushes: made
+        #: once each and shared (the table is a few hundred objects, not tens of thousands)
         self.functions: dict[tuple, tuple[StepFunction, ...]] = {}
+        self.shared: dict[tuple, object] = {}
 
     def driver_table(self) -> DriverTable:
         table = self.table
@@ -113,8 +126,13 @@ class _Recoder:
             key = tuple(chain)
             if key not in self.functions:
                 self.functions[key] = _step_functions(key)
-            follow[t] = Chain(state, self.functions[key])
-        return Push(top, follow or None)
+            follow[t] = self._share(Chain(state, self.functions[key]))
+        follow = self._share(follow, tuple(sorted(follow.items()))) if follow else None
+        return self._share(Push(top, follow), (top, id(follow)))
+
+    def _share(self, value, key=None):
+        """The value made first that is equal to ``value`` (by ``key``, else by itself)."""
+        return self.shared.setdefault(("key", key) if key is not None else value, value)
 
 
 def _step_functions(chain: tuple[Reduce, ...]) -> tuple[StepFunction, ...]:
@@ -217,7 +235,7 @@ def lr_parse(tokens: Tokens, start: str, builder: AstBuilder, failures: list[Par
             i += 1
             ttype = types[i]
         else:                           # a reduction
-            size, rule, build, keep, kind = action
+            size, rule, build, keep, kind, value = action
             if size:
                 bottom = top - size + 1
                 children = values[bottom:top + 1] if keep is None else kept(values, bottom, keep)
@@ -230,7 +248,7 @@ def lr_parse(tokens: Tokens, start: str, builder: AstBuilder, failures: list[Par
                 value = build(builder, children, first, i - 1)
             elif kind == SPLICE:
                 value = children if type(children) is splice else splice(children)
-            else:
+            elif kind != CONSTANT:
                 value = children[0]
             state, follow = gotos[states[top]][rule]
         if follow is not None:

@@ -74,7 +74,11 @@ def _check_depth(tree, tokens, file: str) -> None:
         first, last = ast.span_keys(own) if own is not None else (0, 0)
         if first >> ast.POSITION_BITS:                 # a place in the file (line > 0)
             place = own                                # the innermost node with a place
-            if LEVELS_PER_TOKEN * _tokens_within(tokens, first, last) <= MAX_DEPTH - depth - DEPTH_SLACK:
+            room = (MAX_DEPTH - depth - DEPTH_SLACK) // LEVELS_PER_TOKEN
+            if bisect.bisect_right(tokens.lines, last >> ast.POSITION_BITS) - \
+                    bisect.bisect_left(tokens.lines, first >> ast.POSITION_BITS) <= room:
+                continue                               # (the tokens of its lines are few enough)
+            if _tokens_within(tokens, first, last) <= room:
                 continue
         if depth > MAX_DEPTH:
             span = ast.unpack_span(place) if type(place) is int else place

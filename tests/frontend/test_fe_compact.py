@@ -1,17 +1,20 @@
 """The parser's compact AST: spans packed into ints and plain names kept as names read as the
 same ``Span`` and ``RefPart`` values as the full forms, compare and hash alike, and survive
-``replace``, copies and pickles; a parse makes no ``Span``, and a plain name no ``RefPart``."""
+``replace``, copies and pickles; a parse makes no ``Span``, and a plain name no ``RefPart``; the
+``__init__`` of every node takes its fields; the driver's table shares its pieces."""
 from __future__ import annotations
 
 import copy
 import dataclasses
 import gc
+import inspect
 import pickle
 
 import pytest
 
 from mdlsim.dsl import ast
 from mdlsim.dsl.diagnostics import MdlError
+from mdlsim.dsl.lr import Push, driver_table
 from mdlsim.dsl.parser import MAX_FILE_BYTES, parse, parse_expression
 
 from .helpers import dedent
@@ -96,3 +99,31 @@ def test_a_text_longer_than_a_file_may_be_is_refused_before_it_is_read():
     with pytest.raises(MdlError) as err:
         parse("x" * (MAX_FILE_BYTES + 1), "Big.mdl")
     assert "the text has 8.0 million characters, more than the 8 MB a .mdl file may have" in str(err.value)
+
+
+def _node_classes() -> list[type]:
+    return [c for c in vars(ast).values() if isinstance(c, type) and dataclasses.is_dataclass(c)]
+
+
+@pytest.mark.parametrize("cls", _node_classes(), ids=lambda c: c.__name__)
+def test_every_node_takes_and_keeps_its_fields(cls):
+    """A node's ``__init__`` (the dataclass's, or one written out to put a span straight into its
+    slot) takes the fields in their order with their defaults, and keeps each value given."""
+    fields = [f for f in dataclasses.fields(cls) if f.init]
+    params = list(inspect.signature(cls).parameters.values())
+    assert [(p.name, p.default) for p in params] == \
+        [(f.name, inspect.Parameter.empty if f.default is dataclasses.MISSING else f.default) for f in fields]
+    values = {f.name: ast.Span(f.name, 1, 2, 3, 4) if f.name.endswith("span") else object() for f in fields}
+    node = cls(**values)
+    assert all(getattr(node, name) is value for name, value in values.items())
+
+
+def test_the_driver_table_shares_its_equal_chains_follows_and_pushes():
+    table = driver_table()
+    pushes = [a for acts in table.actions for a in acts.values() if type(a) is Push]
+    pushes += [p for gotos in table.gotos for p in gotos.values()]
+    follows = [p.follow for p in pushes if p.follow is not None]
+    chains = [c for follow in follows for c in follow.values()]
+    assert len({id(c) for c in chains}) == len(set(chains)) < len(chains) / 10
+    assert len({id(f) for f in follows}) == len({tuple(sorted(f.items())) for f in follows})
+    assert len({id(p) for p in pushes}) == len({(p.state, id(p.follow)) for p in pushes})
