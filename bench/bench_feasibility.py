@@ -5,10 +5,13 @@ no component's margin variable is below 0), the infeasible stretches (limits) an
 points (the run's own mask), or why the run stops.
 
     python bench/bench_feasibility.py [--json FILE] [--before FILE] [--driver SPEC] [--out bench/results/feasibility.md]
+        [--vehicles A,B --merge]
 
 ``--json``: the fractions as JSON; ``--before``: such a file of an earlier state of the project
-(its column "before"). Driver ``smooth:a=2`` (``--driver``), 0.1-s grid, each cycle's gear schedule or the shift
-strategy; the electric and hybrid cars from their models' start SOC.
+(its column "before"); ``--vehicles`` with ``--merge``: only those vehicles measured again, the
+others' rows kept from the ``--json`` file. Driver ``smooth:a=2`` (``--driver``), 0.1-s grid, each
+cycle's gear schedule or the shift strategy; the electric and hybrid cars from their models' start
+SOC.
 """
 from __future__ import annotations
 
@@ -29,6 +32,24 @@ ROOT = Path(__file__).resolve().parents[1]
 DRIVER = "smooth:a=2"
 #: a model that drives a cycle: its speed output
 SPEED_OUTPUT = re.compile(r"^\s*output\s+Real\s+v\b", re.MULTILINE)
+
+
+#: what the kinds of infeasibility in the table are, in words
+NOTES = """What the entries are:
+
+- *infeasible points* where the decoupling matrix beta vanishes at p_i = p_a: the prescribed speed
+  needs an intake pressure at ambient, i.e. the naturally aspirated engine's full-load torque; the
+  throttle (or pedal) has no effect there. A real limit of the engine (WLTC's extra-high phase, US06's
+  launches and hard accelerations), not of the method.
+- *A_eff below min* (the thesis' models, which have no brake): the cycle slows down faster than the
+  engine's drag and the road load allow, so the inverse asks for a negative throttle area.
+- *p_i below min* (the thesis' models): with the throttle shut the cylinders draw the charge of the
+  affine fit (6.8), positive down to p_i = y_i/s_i = -9.47 kPa, so the manifold empties below vacuum.
+  BasicPowertrainBraked keeps an idle-air area (A_idle = 4e-5 m2) when the throttle is shut and brakes
+  with the friction brake instead: no such stretch (see docs/brakes.md, also for its fuel).
+- FlexPowertrain and FlexPowertrainFlat have no braked version yet: their stretches are those of the
+  thesis' basic models.
+"""
 
 
 def vehicles(root: Path = ROOT) -> list[str]:
@@ -73,7 +94,18 @@ def one(module, cycle: str, driver: str = DRIVER) -> tuple[float | None, str]:
     feasible = getattr(run.result, "feasible", None)
     if feasible is not None and not np.all(feasible):
         listed += f"; {int(np.sum(~np.asarray(feasible, dtype=bool)))} infeasible points"
+        listed += _why(run.result.stats.get("infeasible") or [])
     return feasible_fraction(module, run.result), listed
+
+
+def _why(stretches) -> str:
+    """Where the inverse has no solution, in the runtime's words: the stretches' count, the first
+    one's start, and each distinct effect and cause."""
+    if not stretches:
+        return ""
+    causes = sorted({f"{s.effect}: {s.cause}" for s in stretches})
+    return (f" in {len(stretches)} stretch{'es' if len(stretches) != 1 else ''} from t = {stretches[0].t_start:.1f} s"
+            f" ({'; '.join(causes)})")
 
 
 def measure(names, driver: str = DRIVER) -> dict:
@@ -117,8 +149,13 @@ def main(argv=None) -> int:
     ap.add_argument("--before", type=Path, default=None, help="JSON of an earlier state: the 'before' column")
     ap.add_argument("--vehicles", default="", help="comma-separated model names (default: every shipped vehicle)")
     ap.add_argument("--driver", default=DRIVER, help=f"the inverse runs' driver (default {DRIVER})")
+    ap.add_argument("--merge", action="store_true",
+                    help="measure --vehicles only and keep the other vehicles' rows of the --json file")
     args = ap.parse_args(argv)
     res = measure([v for v in args.vehicles.split(",") if v] or vehicles(), args.driver)
+    if args.merge and args.json and args.json.exists():
+        res = {**json.loads(args.json.read_text(encoding="utf-8")), **res}
+        res = dict(sorted(res.items()))
     if args.json:
         args.json.write_text(json.dumps(res, indent=1) + "\n", encoding="utf-8")
     before = json.loads(args.before.read_text(encoding="utf-8")) if args.before else None
@@ -126,8 +163,8 @@ def main(argv=None) -> int:
     print(text)
     if args.out:
         cmd = " ".join(["python bench/bench_feasibility.py", *(argv if argv is not None else sys.argv[1:])])
-        args.out.write_text(f"# Feasibility of the shipped vehicles on the shipped cycles\n\n`{cmd}`\n\n{text}",
-                            encoding="utf-8")
+        args.out.write_text(f"# Feasibility of the shipped vehicles on the shipped cycles\n\n`{cmd}`\n\n{text}\n"
+                            + NOTES, encoding="utf-8")
     return 0
 
 
