@@ -16,10 +16,6 @@ import numpy as np
 from ..common import SimulationError
 
 
-class FunctionAssertion(SimulationError):
-    """An ``assert(...)`` of a function failed; the message names the function and its place."""
-
-
 def loop_range(start, stop, step=1):
     """The values of the Modelica range ``start:step:stop`` (both ends included): Python ints
     where all three are integers, else floats."""
@@ -97,7 +93,7 @@ def check(condition, message: str, warning: bool, where: str) -> None:
     if warning:
         warnings.warn(f"assertion ({where}): {message}", stacklevel=2)
         return
-    raise FunctionAssertion(f"assertion failed ({where}): {message}")
+    raise SimulationError(f"assertion failed ({where}): {message}")
 
 
 def unassigned(function: str, output: str) -> SimulationError:

@@ -167,3 +167,35 @@ end D;
     res = simulate(str(path), "D", t_end=1.0, n=11)
     assert relative_error(res["y"], res.t**2 - 2 * res.t + 2) < RTOL
     assert relative_error(res["dy"], 2 * res.t - 2) < RTOL
+
+
+def test_an_assert_of_a_compiled_function_stops_the_run_naming_its_place(tmp_path):
+    import pytest
+
+    from mdlsim.stdlib.runtime import SimulationError
+    path = tmp_path / "A.mdl"
+    path.write_text("""function capped
+  input Real u;
+  input Real nodes[:];
+  output Real y;
+protected
+  Integer i = 1;
+algorithm
+  assert(u <= nodes[size(nodes, 1)], "u beyond the last node " + String(nodes[size(nodes, 1)]));
+  while u > nodes[i] loop
+    i := i + 1;
+  end while;
+  y := i;
+end capped;
+
+model A
+  Real h(start = 3, fixed = true);
+  Real k;
+equation
+  der(h) = 1;
+  k = capped(h, {1, 2, 4});
+end A;
+""")
+    with pytest.raises(SimulationError, match=r"assertion failed \(A.mdl:8, in function 'capped'\): u beyond the "
+                                              r"last node 4"):
+        simulate(str(path), "A", t_end=2.0, n=5)["k"]        # (the algebraic variables: when read)
