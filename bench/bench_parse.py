@@ -11,6 +11,7 @@ It prints a table and writes bench/results/parse.md.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import platform
 import random
@@ -117,6 +118,22 @@ def generate(n_lines: int, seed: int = 1) -> str:
     return "\n".join(lines) + "\n"
 
 
+def tracked_objects(text: str) -> int:
+    """How many objects the cyclic garbage collector tracks in the AST of ``text`` (the tracked
+    objects a parse leaves, counted after a collection on each side)."""
+    gc.collect()
+    before = len(gc.get_objects())
+    tree = parse(text, "bench.mdl")
+    gc.collect()
+    after = len(gc.get_objects())
+    del tree
+    return after - before
+
+
+#: the parse-speed bar of issue 13: CPU time within this factor of the --against revision's
+BAR = 1.3
+
+
 def _time(fn, repeat: int, clock=time.perf_counter) -> list[float]:
     """Times of ``repeat`` calls of ``fn``; each result is kept until its time is read (a parsed
     model is kept by its user: freeing it is not part of parsing)."""
@@ -209,6 +226,7 @@ def main(argv=None) -> int:
     tok_times = _time(lambda: scan(text), args.repeat)
     parse_times = _time(lambda: parse(text, "bench.mdl"), args.repeat)
     cpu_times = _time(lambda: parse(text, "bench.mdl"), args.repeat, time.process_time)
+    tracked = tracked_objects(text)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -237,6 +255,8 @@ def main(argv=None) -> int:
         (f"parse, CPU time, best / median of {args.repeat}",
          f"{min(cpu_times):.3f} s / {statistics.median(cpu_times):.3f} s"),
         ("parse throughput", f"{n_lines / min(parse_times):,.0f} lines/s"),
+        ("objects the garbage collector tracks in the AST",
+         f"{tracked:,} ({1000 * tracked / n_lines:,.0f} per 1,000 lines)"),
         ("fresh process: parse", f"{f_prs:.3f} s"),
         ("fresh process: import mdlsim.dsl.parser", f"{f_imp:.3f} s"),
         ("fresh process: LALR table from cache / built by lark", f"{f_tab:.3f} s / {f_build:.3f} s"),
@@ -244,13 +264,14 @@ def main(argv=None) -> int:
         ("load average (1 min) while measuring", f"{load:.2f} on {os.cpu_count()} CPUs"),
     ]
     if args.against:
+        cpu_ratio = min(rev['this cpu']) / min(rev['rev cpu'])
         rows += [
             (f"parse by revision {args.against} / by this one, best of {2 * args.repeat}",
              f"{min(rev['rev']):.3f} s / {min(rev['this']):.3f} s (ratio {min(rev['this']) / min(rev['rev']):.2f}; "
              "each in its own interpreter, taking turns)"),
             (f"the same, CPU time, best of {2 * args.repeat}",
-             f"{min(rev['rev cpu']):.3f} s / {min(rev['this cpu']):.3f} s "
-             f"(ratio {min(rev['this cpu']) / min(rev['rev cpu']):.2f})"),
+             f"{min(rev['rev cpu']):.3f} s / {min(rev['this cpu']):.3f} s (ratio {cpu_ratio:.2f})"),
+            (f"bar: CPU time within {BAR}x of {args.against}'s", "met" if cpu_ratio <= BAR else "NOT met"),
         ]
     rows += [
         ("target", f"under 1 s, best of {args.repeat}: wall time "
