@@ -94,6 +94,8 @@ class Loader:
         #: places a class was looked for and not found (``X.mdl``, ``X/``): a file made there
         #: later would be found first, so a compile depends on their absence as on the files read
         self._absent: set[str] = set()
+        #: (package, roots, file) -> the imports of that enclosing package (``_imported_by``)
+        self._package_imports: dict[tuple[str, tuple[Path, ...], str], tuple[ast.Import, ...]] = {}
         #: user roots -> their folders 'Modelica' (``_user_modelica_folders``)
         self._modelica_folders: dict[tuple[Path, ...], list[Path]] = {}
         self._lock = threading.Lock()
@@ -262,10 +264,13 @@ class Loader:
     def _imported_by(self, package: str, first: str, scope: Scope) -> ResolvedClass | None:
         """``first`` through an import of the enclosing package ``package`` (the MSL's
         ``import Modelica.Units.SI;`` of ``Modelica.Mechanics`` gives its examples ``SI``)."""
-        owner = self._global(package, scope.roots, scope.file)
-        if owner is None or owner.is_builtin:
-            return None
-        for imp in owner.cls.imports:
+        key = (package, scope.roots, scope.file)
+        imports = self._package_imports.get(key)
+        if imports is None:
+            owner = self._global(package, scope.roots, scope.file)
+            imports = owner.cls.imports if owner is not None and not owner.is_builtin else ()
+            self._package_imports[key] = imports
+        for imp in imports:
             target = self._via_import(imp, first, scope)
             if target is not None:
                 return target
