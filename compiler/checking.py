@@ -76,7 +76,7 @@ def check_compiles(flat: FlatModel, sink: DiagnosticSink) -> None:
     try:
         symbolic = to_symbolic(computed_parameters(flat))
         structured = analyse(symbolic)
-        initialize(structured)
+        initial = initialize(structured)
         space = to_statespace(structured)
         if flat.inverse is not None:
             invert(space)
@@ -84,6 +84,7 @@ def check_compiles(flat: FlatModel, sink: DiagnosticSink) -> None:
         sink.extend(err)
         return
     sink.items.extend(symbolic.warnings)    # a parameter whose value is its start value, as a compile warns
+    sink.items.extend(initial.warnings)     # a state that starts from its start value, as a compile warns
 
 
 def has_errors(sink: DiagnosticSink) -> bool:

@@ -37,6 +37,8 @@ def run(args: argparse.Namespace) -> int:
     if n:
         print(f"{_plural(n, 'error')} in {_plural(len(args.files), 'file')}", file=sys.stderr)
         return EXIT_MODEL_ERROR
+    if diagnostics:
+        print(f"{_plural(len(diagnostics), 'warning')} in {_plural(len(args.files), 'file')}", file=sys.stderr)
     for line in summary:
         print(line)
     return EXIT_OK

@@ -36,7 +36,8 @@ SLOW_TO_CHECK = ("ElectricCar.mdl", "HybridCar.mdl")
 def test_every_shipped_file_checks(path, monkeypatch):
     monkeypatch.delenv("MDLPATH", raising=False)
     code, out, err = run("check", str(path))
-    assert (code, err) == (0, "")
+    assert code == 0 and ": error:" not in err        # warnings: states that start from their start value
+    assert all(": warning: the initial value of" in line for line in err.splitlines() if ": warning:" in line)
     assert out.startswith(f"{path}: ok (")
 
 

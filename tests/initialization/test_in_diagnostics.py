@@ -159,3 +159,26 @@ def test_a_model_without_initial_equations_warns_once_per_state(tmp_path):
     warnings = compiled.initialization.warnings
     assert sorted(w.message.split("'")[1] for w in warnings) == ["v", "x"]
     assert all(w.severity == "warning" for w in warnings)
+
+
+def test_check_and_compile_warn_where_a_start_value_is_used(tmp_path, cli):
+    """The warning is not only in ``mdlc info``: ``check`` and ``compile`` print it too (a model
+    whose state silently starts from its start value was found among published models), and a
+    warning alone does not fail the check."""
+    path = write(tmp_path, "Half", """
+        model Half
+          Real x(start = 2);
+          Real v(start = 0, fixed = true);
+        equation
+          der(x) = v;
+          der(v) = -x;
+        end Half;
+    """)
+    rc, out, err = cli("check", path)
+    _clean(err)
+    assert rc == 0 and "ok (model Half)" in out
+    assert f"{path}:2:" in err and "warning: the initial value of 'x' is its start value 2" in err
+    assert "'v'" not in err and "1 warning in 1 file" in err
+    rc, out, err = cli("compile", path, "-o", str(tmp_path / "half.py"))
+    _clean(err)
+    assert rc == 0 and "warning: the initial value of 'x' is its start value 2" in err

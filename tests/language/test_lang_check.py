@@ -82,4 +82,5 @@ def test_check_reports_what_compile_refuses(tmp_path, text, message):
 
 def test_components_to_be_connected_are_not_checked_as_whole_models(tmp_path):
     diagnostics, summary = checking.check_files([str(MODELS / "SeveralClasses.mdl")])
-    assert diagnostics == [] and summary and "ok" in summary[0]       # Resistor alone is no closed model
+    errors = [d for d in diagnostics if d.severity == "error"]     # C.v starts from 0: a warning
+    assert errors == [] and summary and "ok" in summary[0]            # Resistor alone is no closed model

@@ -25,7 +25,7 @@ MODEL = """
 model Decay "x' = -a x + u, with an extra output"
   parameter Real a = 0.5;
   input Real u(start=0);
-  output Real x(start=2);
+  output Real x(start=2, fixed=true);
 equation
   der(x) = -a*x + u;
 end Decay;
