@@ -30,14 +30,19 @@ SOLVER_TOL = 1e-11
 REFERENCE_TOL = 1e-12
 T_END = 1.0                     # the examples' experiment(StopTime = 1)
 N_POINTS = 201
+INITIAL_CONDITIONS_END = 5.0    # its experiment(StopTime = 5)
 
 
 @functools.lru_cache(maxsize=None)
-def _run(path: Path):
+def _run_for(path: Path, t_end: float):
     source, _ = generate(str(path), "forward", Options())
     mod = import_text(source, f"mdlsim_msl_example_{path.stem}")
-    t = np.linspace(0.0, T_END, N_POINTS)
+    t = np.linspace(0.0, t_end, N_POINTS)
     return mod.simulate(t, np.zeros((len(mod.INPUTS), N_POINTS)), rtol=SOLVER_TOL, atol=SOLVER_TOL)
+
+
+def _run(path: Path):
+    return _run_for(path, T_END)
 
 
 def relative_error(ours, reference) -> float:
@@ -111,6 +116,26 @@ def test_translational_damper_as_published():
     for k in (2, 3):
         assert relative_error(res[f"mass{k}.s"], s) < RTOL
         assert relative_error(res[f"mass{k}.v"], v) < RTOL
+
+
+def test_translational_initial_conditions_as_published():
+    """Two chains. m3 (length 3, at 4.5) and m4 (length 5, at 12.5) start where the spring s2 (c 1e3,
+    length 2, housing at 1) and the spring-damper sd2 (length 4) are relaxed: they stay there. m1
+    (length 1) and m2 (length 2) are placed by the springs' fixed relative positions: s1 (c 1e3,
+    length 1, housing at -1) at 0.5 gives s1 = 0, sd1 (c 111, d 1, length 1) at 1 gives s2 = 2.5;
+    then a1 = -1e3 (s1 - 0.5) + f, a2 = -f, f = 111 (s2 - s1 - 2.5) + (v2 - v1)."""
+    res = _run_for(TRANSLATIONAL / "InitialConditions.mdl", INITIAL_CONDITIONS_END)
+
+    def rhs(_t, x):
+        s1, v1, s2, v2 = x
+        f = 111*(s2 - s1 - 2.5) + (v2 - v1)
+        return [v1, -1e3*(s1 - 0.5) + f, v2, -f]
+    t = np.linspace(0.0, INITIAL_CONDITIONS_END, N_POINTS)
+    ref = solve_ivp(rhs, (0.0, t[-1]), [0.0, 0.0, 2.5, 0.0], t_eval=t, method="DOP853", rtol=REFERENCE_TOL,
+                    atol=REFERENCE_TOL).y
+    for k, name in enumerate(("m1.s", "m1.v", "m2.s", "m2.v")):
+        assert relative_error(res[name], ref[k]) < RTOL, name
+    assert np.allclose(res["m3.s"], 4.5, rtol=1e-12) and np.allclose(res["m4.s"], 12.5, rtol=1e-12)
 
 
 def _write(root: Path, relative: str, text: str) -> Path:
