@@ -61,6 +61,13 @@ class OnGrid:
     measures: CycleOnGrid
     _references: dict = field(default_factory=dict)
     _schedules: dict = field(default_factory=dict)
+    _gears: list = field(default_factory=list)
+
+    def prescribed_gears(self) -> np.ndarray:
+        """The cycle's prescribed gears on the grid (``Cycle.gear_at``, read-only, kept)."""
+        if not self._gears:
+            self._gears.append(_frozen(np.asarray(self.cycle.gear_at(self.t), dtype=float)))
+        return self._gears[0]
 
     def reference(self, driver, order: int) -> np.ndarray:
         """``driver.reference(cycle, t, order)``, kept for the smoothing drivers (read-only)."""

@@ -69,13 +69,15 @@ def as_cycle(cycle) -> Cycle:
     return cycle if isinstance(cycle, Cycle) else load_cycle(cycle)
 
 
-def known_inputs(module, cycle: Cycle, t: np.ndarray, p=None, gear: str = "auto", schedule=None) -> dict:
-    """Known inputs from the cycle: the gear schedule (prescribed, or from a shift strategy's
-    ``schedule(strategy)``: its gears on ``t``, by default computed here)."""
+def known_inputs(module, cycle: Cycle, t: np.ndarray, p=None, gear: str = "auto", schedule=None,
+                 prescribed=None) -> dict:
+    """Known inputs from the cycle: the gear schedule (prescribed: ``prescribed()``, the cycle's
+    gears on ``t``, by default computed here; or from a shift strategy's ``schedule(strategy)``:
+    its gears on ``t``, by default computed here)."""
     w: dict = {}
     if "gear" in module.KNOWN:
         if gear == "auto" and cycle.gear is not None:
-            values = cycle.gear_at(t)
+            values = prescribed() if prescribed is not None else cycle.gear_at(t)
         else:
             params = dict(module.PARAMETERS)
             params.update(p or {})
@@ -185,7 +187,7 @@ def run_cycle(module, cycle, driver=None, p=None, w: dict | None = None, Y: dict
     on = prepared(cyc, settings.dt, settings.t_end)
     t = on.t.copy()                # (the run's own grid: a result's arrays are the caller's to change)
     known = {} if w and set(module.KNOWN) <= set(w) else \
-        known_inputs(module, cyc, t, p, settings.gear, schedule=on.schedule)
+        known_inputs(module, cyc, t, p, settings.gear, schedule=on.schedule, prescribed=on.prescribed_gears)
     if w:
         known.update(w)
     started = _time.perf_counter()

@@ -22,6 +22,7 @@ longer produce the prescribed outputs, and it needs the forward model's states b
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -103,8 +104,14 @@ def is_margin(name: str) -> bool:
 
 
 def margin_names(module) -> tuple[str, ...]:
-    """The model's margin variables (:func:`is_margin`)."""
-    return tuple(n for n in getattr(module, "VARIABLES", ()) if is_margin(n))
+    """The model's margin variables (:func:`is_margin`; found once per VARIABLES tuple: every
+    inverse run asks twice)."""
+    return _margins_of(tuple(getattr(module, "VARIABLES", ())))
+
+
+@lru_cache(maxsize=256)
+def _margins_of(variables: tuple) -> tuple[str, ...]:
+    return tuple(n for n in variables if is_margin(n))
 
 
 def beyond_components(module, result) -> np.ndarray | None:

@@ -121,3 +121,21 @@ def test_what_is_kept_is_read_only_and_a_result_is_the_callers(geared):
     again = run_cycle(geared, "UDDS", "smooth:a=2", dt=1.0)
     assert again.result.t[0] == 0.0 and again.summary.to_dict()["distance_m"] == run.summary.distance_m
     assert np.array_equal(again.result.cycle, load_cycle("UDDS").speed(again.result.t))
+
+
+def test_a_cycles_prescribed_gears_are_kept_read_only(geared):
+    """NEDC prescribes its gears: run_cycle takes them from the cycle on the grid (computed once,
+    read-only), the same as Cycle.gear_at and the run step by step, bit for bit."""
+    cyc = load_cycle("NEDC")
+    result, known, summary = _step_by_step(geared, cyc, SmoothDriver(2.0), 0.5)
+    for _ in range(2):                            # computed, then kept
+        run = run_cycle(geared, "NEDC", "smooth:a=2", dt=0.5)
+        assert np.array_equal(run.known["gear"], cyc.gear_at(result.t)) and known["gear"].max() == 5
+        assert np.array_equal(run.result.u, result.u)
+        got, want = run.summary.to_dict(), summary.to_dict()
+        got.pop("wall_time"), want.pop("wall_time")
+        assert got == want
+    kept = prepared(cyc, 0.5).prescribed_gears()
+    assert kept is prepared(cyc, 0.5).prescribed_gears()
+    with pytest.raises(ValueError):
+        kept[0] = 2.0
