@@ -749,7 +749,7 @@ def _golden_k(M, seg, C, step, buf, which, bracket):
     return (c, fc) if fc <= fd else (d, fd)
 
 
-@njit
+@njit(inline='always')
 def _screen(hist, t1, g1, h, clear):
     """Keep (t1, g1) in ``hist = (times, values, until)`` (the last _HISTORY step ends) and mark in
     ``clear`` the switching functions clear of zero over the step of length h ending at t1 by
@@ -781,12 +781,157 @@ def _screen(hist, t1, g1, h, clear):
     return every
 
 
+@njit(inline='always')
+def _kept_ends(times, t0, t1) -> int:
+    """How many of the kept step ends (the last ones, up to _HISTORY) the polynomial of a step
+    (t0, t1) goes through: all that are known where the last two are t0 and t1, else 0."""
+    n_h = times.shape[0]
+    if times[n_h - 1] != t1 or times[n_h - 2] != t0:
+        return 0
+    m = 0
+    for j in range(n_h):
+        if times[j] > -math.inf:
+            m += 1
+    return m
+
+
+@njit(inline='always')
+def _history_turn(hist, m, step, k, sg):
+    """``(θ, lo, hi, p(θ), error)``: the turn of σ·p towards zero inside the step ``(t0, h)``, p
+    the polynomial through switching function k's values at the last ``m`` (3 or 4) kept step ends
+    (the last two at θ = 0 and 1; Newton's divided differences), error its difference there from
+    the one through all but the oldest of them; θ = -1.0 where it has none (the arithmetic of
+    forward_turns._interpolated_turn, on scalars)."""
+    times, values, _ = hist
+    t0, h = step
+    j = times.shape[0] - m
+    x0, y0 = (times[j] - t0) / h, values[j, k]
+    x1, y1 = (times[j + 1] - t0) / h, values[j + 1, k]
+    x2, y2 = (times[j + 2] - t0) / h, values[j + 2, k]
+    f01, f12 = (y1 - y0) / (x1 - x0), (y2 - y1) / (x2 - x1)
+    f012 = (f12 - f01) / (x2 - x0)
+    if m < 4:
+        # the quadratic y0 + (θ - x0) (f01 + (θ - x1) f012): its vertex, a minimum of σ·p
+        if f012 == 0.0:
+            return -1.0, 0.0, 1.0, 0.0, 0.0
+        th = 0.5 * (x0 + x1) - f01 / (2.0 * f012)
+        if not (0.0 < th < 1.0 and sg * f012 > 0.0):
+            return -1.0, 0.0, 1.0, 0.0, 0.0
+        value = y0 + (th - x0) * (f01 + (th - x1) * f012)
+        return th, 0.0, 1.0, value, abs(value - (y1 + (th - x1) * f12))
+    x3, y3 = (times[j + 3] - t0) / h, values[j + 3, k]
+    f23 = (y3 - y2) / (x3 - x2)
+    f123 = (f23 - f12) / (x3 - x1)
+    f0123 = (f123 - f012) / (x3 - x0)
+    d0 = _newton_slope((x0, x1, x2), (f01, f012, f0123), 0.0)
+    d1 = _newton_slope((x0, x1, x2), (f01, f012, f0123), 1.0)
+    th, lo, hi = _turn(y2, d0, y3, d1)     # the cubic is its own Hermite interpolant
+    if th < 0.0:
+        return -1.0, 0.0, 1.0, 0.0, 0.0
+    value = y0 + (th - x0) * (f01 + (th - x1) * (f012 + (th - x2) * f0123))
+    lower = y1 + (th - x1) * (f12 + (th - x2) * f123)
+    return th, lo, hi, value, abs(value - lower)
+
+
+@njit(inline='always')
+def _newton_slope(xs, fs, th):
+    """p'(θ) of the cubic y0 + (θ - x0) (f1 + (θ - x1) (f2 + (θ - x2) f3)) (Horner)."""
+    x0, x1, x2 = xs
+    f1, f2, f3 = fs
+    q, dq = f3, 0.0
+    dq = dq * (th - x2) + q
+    q = q * (th - x2) + f2
+    dq = dq * (th - x1) + q
+    q = q * (th - x1) + f1
+    return dq * (th - x0) + q
+
+
 @njit
-def _turned(M, seg, C, step, buf, memo, clear):
+def _reaches(M, seg, C, step, buf, target, best):
+    """The earlier of ``best`` and θ where switching function k on side σ, turning towards zero at
+    θ in the bracket (lo, hi) with the value ``predicted`` there (``target = (k, σ, θ, lo, hi,
+    predicted)``) inside ``step = (t0, h, Q, t1)``, reaches zero on the step's interpolant with its
+    condition changed: the function there, or its extreme by golden section where the
+    prediction's error leaves it open."""
+    t0, h, Q, _ = step
+    k, sg, th, lo, hi, predicted = target
+    _dense(Q, th, buf)
+    value = sg * _crossings_at(M, seg, C, t0 + th * h, buf)[k]
+    C[13][ST_ROOT] += 1
+    if value > 0.0:
+        if not _needs_search(sg, sg * value, predicted):
+            return best
+        th, value = _golden_k(M, seg, C, step, buf, (k, sg), (lo, hi))
+    if not value <= 0.0 or th >= best:
+        return best
+    _dense(Q, th, buf)
+    changed, _ = _condition_and_crossing(M, seg, C, k, t0 + th * h, buf)
+    return th if changed else best
+
+
+@njit(inline='always')
+def _open_turn(hist, m, step, k, clear):
+    """``(σ, θ, lo, hi, predicted)`` of switching function k from the polynomial through the last
+    ``m`` kept step ends of ``step = (t0, h)``; σ = 0.0 where that rules a crossing inside the step
+    out (clear of zero, not finite, no turn towards zero, or the turn on the safe side by more than
+    SAFETY times its error: the scipy side's rule)."""
+    times, values, _ = hist
+    n_h = times.shape[0]
+    if clear[k]:
+        return 0.0, -1.0, 0.0, 1.0, 0.0
+    for j in range(n_h - m, n_h):
+        if not math.isfinite(values[j, k]):
+            return 0.0, -1.0, 0.0, 1.0, 0.0
+    sg = _side(values[n_h - 2, k], values[n_h - 1, k])
+    if sg == 0.0:
+        return 0.0, -1.0, 0.0, 1.0, 0.0
+    th, lo, hi, predicted, error = _history_turn(hist, m, step, k, sg)
+    if th < 0.0 or sg * predicted > turns.SAFETY * error:
+        return 0.0, -1.0, 0.0, 1.0, 0.0
+    return sg, th, lo, hi, predicted
+
+
+@njit(inline='always')
+def _all_ruled_out(hist, step, clear) -> bool:
+    """Whether three or more step ends are kept for ``step = (t0, h, t1)`` and the polynomial
+    through them rules a crossing out for every switching function (no model evaluation)."""
+    t0, h, t1 = step
+    m = _kept_ends(hist[0], t0, t1)
+    if m < 3:
+        return False
+    for k in range(clear.shape[0]):
+        if _open_turn(hist, m, (t0, h), k, clear)[0] != 0.0:
+            return False
+    return True
+
+
+@njit
+def _turned_kept(M, seg, C, step, buf, hist, clear):
+    """_turned from the polynomial through the kept step ends (three or more, the last two at
+    the step's ends): no model evaluation where it rules a crossing out (no turn towards zero, or
+    the turn on the safe side by more than SAFETY times its error; the scipy side's rule)."""
+    t0, h, Q, t1 = step
+    m = _kept_ends(hist[0], t0, t1)
+    best = 2.0
+    for k in range(clear.shape[0]):
+        sg, th, lo, hi, predicted = _open_turn(hist, m, (t0, h), k, clear)
+        if sg != 0.0:
+            best = _reaches(M, seg, C, step, buf, (k, sg, th, lo, hi, predicted), best)
+    return best
+
+
+@njit
+def _turned(M, seg, C, step, buf, state):
     """θ in (0, 1) where a switching function that turns inside ``step = (t0, h, Q, t1)`` reaches
     zero with its condition changed, the earliest (2.0: none); ``clear[k]``: function k stays
-    clear of zero over the step (not checked)."""
+    clear of zero over the step (not checked). Where three step ends or more are kept, the
+    polynomial through them predicts the turn (:func:`_turned_kept`); else the cubic Hermite
+    interpolant with slopes by differences on the step's interpolant. ``state``: pair_state's
+    arrays."""
     t0, h, Q, t1 = step
+    memo, hist, clear = state
+    if _kept_ends(hist[0], t0, t1) >= 3:
+        return _turned_kept(M, seg, C, step, buf, hist, clear)
     g0, d0, g1, d1 = _turn_ends(M, seg, C, step, buf, memo)
     best = 2.0
     for k in range(g0.shape[0]):
@@ -797,28 +942,19 @@ def _turned(M, seg, C, step, buf, memo, clear):
         if th < 0.0:
             continue
         sg = _side(g0[k], g1[k])
-        _dense(Q, th, buf)
-        value = sg * _crossings_at(M, seg, C, t0 + th * h, buf)[k]
-        C[13][ST_ROOT] += 1
-        if value > 0.0:
-            if not _needs_search(sg, sg * value, _hermite(g0[k], d0[k], g1[k], d1[k], th)):
-                continue
-            th, value = _golden_k(M, seg, C, step, buf, (k, sg), (lo, hi))
-        if not value <= 0.0 or th >= best:
-            continue
-        _dense(Q, th, buf)
-        changed, _ = _condition_and_crossing(M, seg, C, k, t0 + th * h, buf)
-        if changed:
-            best = th
+        predicted = _hermite(g0[k], d0[k], g1[k], d1[k], th)
+        best = _reaches(M, seg, C, step, buf, (k, sg, th, lo, hi, predicted), best)
     return best
 
 
-@njit
+@njit(inline='always')
 def _pair_switch(M, seg, C, step, buf, state, tol):
     """(θ, until): θ in (0, 1) of the first switching time of a pair of crossings inside ``step =
     (t, h, Q, t_new)``, the conditions unchanged at its ends (2.0: none), and the time up to which
     every switching function is clear of zero (-inf: not known; the steps up to it need no check);
-    ``state``: pair_state's arrays. C's inputs buffer holds the inputs at (t_new, the step's end)."""
+    ``state``: pair_state's arrays. C's inputs buffer holds the inputs at (t_new, the step's end).
+    Inlined in the step loop: the screening by the kept step ends binds no arrays on every step;
+    only a step they leave open goes on to :func:`_pair_located`."""
     t, h, Q, t_new = step
     memo, hist, clear = state
     w, mode = seg
@@ -829,9 +965,22 @@ def _pair_switch(M, seg, C, step, buf, state, tol):
         hist[2][:] = -math.inf
     if _screen(hist, t_new, M[3](t_new, C[10], C[12], w, C[8]), h, clear):
         return 2.0, hist[2].min()
-    top = _turned(M, seg, C, step, buf, memo, clear)
-    if top >= 1.0:
+    if _all_ruled_out(hist, (t, h, t_new), clear):
         return 2.0, -math.inf
+    return _pair_located(M, seg, C, step, buf, state, tol), -math.inf
+
+
+@njit
+def _pair_located(M, seg, C, step, buf, state, tol):
+    """θ of the first switching time of a pair of crossings inside ``step = (t, h, Q, t_new)``
+    that the screening left open (2.0: none): the turns checked on the step's interpolant, the
+    first crossing located as for a changed condition."""
+    t, h, Q, t_new = step
+    memo, hist, clear = state
+    w, mode = seg
+    top = _turned(M, seg, C, step, buf, state)
+    if top >= 1.0:
+        return 2.0
     _dense(Q, top, buf)
     _inputs(M[1], t + top * h, buf, w, mode, True, C)
     now = M[4](t + top * h, C[10], C[12], w, C[8])
@@ -839,7 +988,7 @@ def _pair_switch(M, seg, C, step, buf, state, tol):
     for k in range(mode.shape[0]):
         if now[k] != mode[k]:
             th_ev = min(th_ev, _locate(M, seg, C, k, (t, h, Q, top), buf, tol))
-    return th_ev, -math.inf
+    return th_ev
 
 
 # ================================================================================== the integrator

@@ -245,3 +245,33 @@ def test_the_cubic_that_finds_a_turn_inside_a_step():
     th, lo, hi = turns.turn(0.1, 0.6, 0.2, 0.6)
     assert th == pytest.approx((1.5 + math.sqrt(2.25 - 1.8)) / 3, abs=1e-12)
     assert lo == pytest.approx(a / 3, abs=1e-12) and hi == 1.0
+
+
+@pytest.mark.slow        # (importing the kernel compiles it in a fresh clone)
+def test_the_compiled_integrators_prediction_from_the_kept_step_ends_is_the_scipy_sides():
+    """The compiled integrator's turn predicted from the last three or four step ends (no model
+    evaluation) is forward_turns' on the same values: θ, bracket, the value there and its error,
+    on random step ends (the plain-Python body of the compiled function)."""
+    from mdlsim.stdlib.runtime import forward_kernel, forward_turns, turns
+
+    rng = np.random.default_rng(15)
+    seen = {3: 0, 4: 0}
+    for _ in range(4000):
+        m = int(rng.integers(3, 5))
+        t = np.cumsum(rng.uniform(0.1, 1.0, forward_turns.HISTORY))
+        g = rng.normal(size=forward_turns.HISTORY) + rng.uniform(-2.0, 2.0)
+        t0, t1 = t[-2], t[-1]
+        h = t1 - t0
+        times = t.copy()
+        times[:forward_turns.HISTORY - m] = -np.inf
+        hist = (times, g[:, None].copy(), np.full(1, -np.inf))
+        sg = turns.side(g[-2], g[-1])
+        points = [((ti - t0) / h, gi) for ti, gi in zip(t[-m:], g[-m:])]
+        want = forward_turns._interpolated_turn(points, sg)
+        got = forward_kernel._history_turn.py_func(hist, m, (t0, h), 0, sg)
+        if want is None:
+            assert got[0] == -1.0
+            continue
+        seen[m] += 1
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * (1 + np.max(np.abs(g))))
+    assert min(seen.values()) > 100
