@@ -1,10 +1,11 @@
 """Benchmark: the thesis' 5^5 = 3125-run gear-ratio sweep (section 5.3.2) of the basic powertrain on
 NEDC (0.1 s grid, inverse, smooth:a=2; five values per ratio, default ±10 %).
 
-Measures the local backend (auto chunk, threads), the same sweep on a dask LocalCluster of two
-worker processes (with and without the cluster's start-up), n separate runs for a subset
-(extrapolated to 3125), the chunk size against the throughput, and a profile of where a run's time
-goes. Prints a table and writes ``bench/results/sweep.md``. Not a timed test.
+Measures the local backend (auto chunk: the compiled loop, COMPILED_CHUNK sets per call; one set
+per call as before; one thread, two threads, two forked processes), the same sweep on a dask
+LocalCluster of two worker processes (with and without the cluster's start-up), n separate runs for
+a subset (extrapolated to 3125), the chunk size against the throughput, and a profile of where a
+run's time goes. Prints a table and writes ``bench/results/sweep.md``. Not a timed test.
 
     python bench/bench_sweep.py [--model models/BasicPowertrainFlat.mdl] [--quick] [--no-dask]
 """
@@ -30,13 +31,16 @@ from mdlsim.compiler.pipeline import load  # noqa: E402
 from mdlsim.stdlib.simulation import run_cycle  # noqa: E402
 from mdlsim.stdlib.sweep import ParamSpace, sweep  # noqa: E402
 
-TARGET_S = 10.0
+#: issue 20: the 3125-set sweep in under 3 s wall on the two cores
+TARGET_S = 3.0
 DRIVER = "smooth:a=2"
 
 
 def _cpu() -> float:
+    """CPU seconds of this process and of its children that ended (forked sweep workers)."""
     r = resource.getrusage(resource.RUSAGE_SELF)
-    return r.ru_utime + r.ru_stime
+    c = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime + c.ru_utime + c.ru_stime
 
 
 def _timed(fn):
@@ -84,15 +88,27 @@ def main(argv=None) -> int:
     res, wall, cpu = min(reps, key=lambda r: r[1])
     add(f"local, auto chunk ({res.info['chunk']}), {res.info['workers']} thread, best of {args.repeat}", n, wall, cpu)
     if args.repeat > 1:
-        notes.append("local backend, all repetitions: " + ", ".join(f"{w:.2f} s wall / {c:.2f} s cpu"
-                                                                    for _, w, c in reps))
-    local_wall, local_cpu, local_info = wall, cpu, res.info
+        notes.append("local backend, auto chunk, one thread, all repetitions: "
+                     + ", ".join(f"{w:.2f} s wall / {c:.2f} s cpu" for _, w, c in reps))
+    local_cpu, local_info = cpu, res.info
     best = res.top(1)
-    # ---- local backend, two threads
-    res1, wall1, cpu1 = _timed(lambda: sweep(module, "NEDC", space, driver=DRIVER, workers=2, progress=False))
-    add(f"local, auto chunk ({res1.info['chunk']}), 2 threads", n, wall1, cpu1)
-    same = all(np.array_equal(res[c], res1[c]) for c in res.columns if c != "wall_time_s")
-    notes.append(f"two threads and one thread give bit-identical rows: {same}")
+    # ---- one set per call (the compiled loop as before the chunks of several sets)
+    res0, wall0, cpu0 = _timed(lambda: sweep(module, "NEDC", space, driver=DRIVER, chunk=1, progress=False))
+    add("local, chunk 1 (one set per call), 1 thread", n, wall0, cpu0)
+    same0 = all(np.array_equal(res[c], res0[c]) for c in res.columns if c != "wall_time_s")
+    notes.append(f"auto chunk ({res.info['chunk']}) and chunk 1 give bit-identical rows: {same0}")
+    # ---- the two cores: two threads (the compiled loop is nogil), two forked processes (start-up included)
+    two = []
+    for what, kw in (("2 threads", {"workers": 2}), ("2 forked processes, start-up included",
+                                                     {"workers": 2, "processes": True})):
+        reps2 = [_timed(lambda: sweep(module, "NEDC", space, driver=DRIVER, progress=False, **kw))
+                 for _ in range(args.repeat)]
+        res1, wall1, cpu1 = min(reps2, key=lambda r: r[1])
+        add(f"local, auto chunk ({res1.info['chunk']}), {what}, best of {args.repeat}", n, wall1, cpu1)
+        same = all(np.array_equal(res[c], res1[c]) for c in res.columns if c != "wall_time_s")
+        notes.append(f"{what}: rows bit-identical to one thread's: {same}; all repetitions: "
+                     + ", ".join(f"{w:.2f} s wall / {c:.2f} s cpu" for _, w, c in reps2))
+        two.append((what, wall1, cpu1))
 
     # ---- the chunk size against the throughput (a subset of 625 sets, one thread)
     sub = ParamSpace.parse([(ax.name, ax.values) for ax in space.axes[:4]], {"i[5]": space.axes[4].values[2]})
@@ -104,7 +120,6 @@ def main(argv=None) -> int:
               flush=True)
 
     # ---- dask: LocalCluster of 2 worker processes, with and without its start-up
-    dask_cpu = None
     if not args.no_dask:
         try:
             from dask import distributed
@@ -129,7 +144,6 @@ def main(argv=None) -> int:
             ident = all(np.array_equal(rd[c], res[c]) and np.array_equal(rd2[c], res[c])
                         for c in res.columns if c != "wall_time_s")
             notes.append(f"cluster start-up {start:.2f} s; dask rows bit-identical to the local backend's: {ident}")
-            dask_cpu = wcpu
 
     # ---- n separate runs (run_cycle each: smoothing, schedule, simulate, summary), extrapolated
     cols = space.columns(np.linspace(0, n - 1, args.subset).astype(int))
@@ -147,30 +161,31 @@ def main(argv=None) -> int:
     wp = (time.perf_counter() - t0) / 3
     add("separate mdlc simulate processes, 3 measured, extrapolated", n, wp * n, None, " (extrapolated)")
 
-    # ---- profile of a sweep of 243 sets (one thread): where does a run's time go?
-    small = gear_space(module, args.spread, 3)
+    # ---- profile of a sweep of 1024 sets (one thread, the compiled loop): where does a run's time go?
+    small = gear_space(module, args.spread, 4)
     prof = cProfile.Profile()
     prof.enable()
     sweep(module, "NEDC", small, driver=DRIVER, workers=1, progress=False)
     prof.disable()
     st = pstats.Stats(prof)
     cum: dict[str, float] = {}
+    parts = {"simulate_inverse": "simulate (the compiled loops, decoupling solve, feasibility, result)",
+             "batch_metrics": "sweep metrics (batch_metrics)", "nonfinite_rows": "non-finite rows check",
+             "solve_decoupling": "decoupling solve (3.9) with the sign changes of beta",
+             "assess": "feasibility.assess"}
     for (file, _, fn), (_, _, tt, ct, _) in st.stats.items():
-        if fn in ("_states", "_inputs", "_algebraic", "_outputs", "_zero_dynamics") and "stdlib" not in file:
+        if fn in ("_inverse_n", "_outputs_grid_n", "_states", "_inputs", "_outputs") and "stdlib" not in file:
             cum[f"generated {fn}"] = cum.get(f"generated {fn}", 0.0) + ct
-        elif fn == "stack" and file.endswith(os.path.join("stdlib", "runtime.py")):
-            cum["runtime.stack (np.stack of the rows)"] = ct
-        elif fn == "simulate_inverse":
-            cum["simulate (the generated functions, stacking, checks)"] = ct
-        elif fn == "_batch_metrics":
-            cum["sweep metrics (_batch_metrics)"] = ct
-        elif fn == "sweep" and file.endswith(os.path.join("stdlib", "sweep.py")):
+        elif fn in parts and "stdlib" in file:
+            cum[parts[fn]] = cum.get(parts[fn], 0.0) + ct
+        elif fn == "sweep" and file.endswith(os.path.join("sweep", "run.py")):
             cum["the whole sweep"] = ct
     prof_total = cum.get("the whole sweep", 1.0)
     profile = sorted(cum.items(), key=lambda kv: -kv[1])
 
     # ---- report
-    met = local_wall < TARGET_S
+    two_best = min(two, key=lambda r: r[1])
+    met = two_best[1] < TARGET_S
     lines = [f"# Sweep benchmark: {n} gear-ratio sets of {module.MODEL} on NEDC",
              "",
              f"`python bench/bench_sweep.py` on {platform.node()} ({os.cpu_count()} CPUs, {platform.machine()}, "
@@ -188,39 +203,34 @@ def main(argv=None) -> int:
              "|---|---:|---:|---:|---:|"]
     lines += [f"| {a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in rows]
     lines += ["",
-              f"Target: the {n}-run sweep under {TARGET_S:g} s wall, local backend: "
-              f"**{'met' if met else 'missed'}** ({local_wall:.2f} s wall, best of {args.repeat}; "
-              f"{1e3 * local_cpu / n:.2f} ms of CPU per run).",
+              f"Target (issue 20): the {n}-run sweep under {TARGET_S:g} s wall on the two cores: "
+              f"**{'met' if met else 'missed'}** (best: {two_best[0]}, {two_best[1]:.2f} s wall, "
+              f"{two_best[2]:.2f} s CPU; one thread {1e3 * local_cpu / n:.2f} ms of CPU per set; load average "
+              f"{load_before[0]:.2f} before the run).",
               ""]
     lines += [f"- {s}" for s in notes]
     lines += ["", "## Chunk size (625 sets, one thread)", "",
               "| chunk | ms per run, wall | ms per run, cpu |", "|---:|---:|---:|"]
     lines += [f"| {c} | {1e3 * w / k:.3f} | {1e3 * cp / k:.3f} |" for c, k, w, cp in scan]
-    lines += ["", "Each chunk is one `simulate` call with parameter arrays of shape (chunk,). On NEDC's 11 801 "
-              "points a single set already fills the vectors; larger chunks only grow the temporaries "
-              "(about 2.6 MB per set) beyond the caches and make the allocator fault pages in (system time). "
-              "The automatic chunk is sized from a tracemalloc probe to a 4 MB working set.", "",
+    lines += ["", "Each chunk is one `simulate` call with parameter arrays of shape (chunk,). On the compiled loop "
+              "the chunk's sets run one by one through `_inverse_n` and `_outputs_grid_n`, and the decoupling "
+              "solve, the feasibility and the metrics run once per chunk on arrays (chunk, N); larger chunks "
+              "grow those temporaries beyond the caches. On the NumPy passes (sweeps under COMPILED_SETS sets) "
+              "the chunk comes from a tracemalloc probe sized to a 4 MB working set.", "",
               f"## Profile ({len(small)} sets, one thread, cProfile cumulative time)", "",
               "| function | s | share of the sweep |", "|---|---:|---:|"]
     lines += [f"| {k} | {v:.3f} | {100 * v / prof_total:.0f} % |" for k, v in profile]
     share = {k: 100 * v / prof_total for k, v in profile}
     gen = sum(v for k, v in share.items() if k.startswith("generated"))
     lines += ["",
-              "## What limits it, what would reach the target with margin", "",
-              f"The CPU time per set ({1e3 * local_cpu / n:.2f} ms) is what the figure rests on; the wall time "
-              "depends on who else uses the two shared cores (the repetitions above). "
-              f"{gen:.0f} % of a sweep is the generated NumPy code of the inverse model (psi^-1, eq. (3.9), "
-              f"the outputs), {share.get('runtime.stack (np.stack of the rows)', 0):.0f} % stacking its rows, "
-              f"{share.get('sweep metrics (_batch_metrics)', 0):.0f} % the metrics. Each NumPy pass allocates a "
-              "temporary of the whole grid; batching parameter sets does not amortise anything once a set "
-              "fills the vectors (the chunk scan). What would reach the target with margin: (1) a fused "
-              "kernel per grid point for the inverse functions (the compiler already emits a numba flavour "
-              "of the forward functions; the same for _states/_inputs/_outputs would remove the temporaries; "
-              "not measured here); (2) processes on free cores: "
-              + (f"the dask workers used {dask_cpu / local_cpu:.1f}x the local CPU time for the sweep, so two "
-                 f"free cores would take about {dask_cpu / 2:.1f} s for it " if dask_cpu else "")
-              + "(two threads do not help: the interpreter holds the GIL between the short passes); (3) writing "
-              "the stacked rows into preallocated arrays in the runtime.", ""]
+              "## What limits it", "",
+              f"The CPU time per set ({1e3 * local_cpu / n:.2f} ms on one thread) is what the figure rests on; "
+              "the wall time depends on who else uses the two shared cores (the repetitions above). "
+              f"{gen:.0f} % of the sweep is the generated compiled loops (psi^-1, eq. (3.9), the outputs), the "
+              "rest NumPy passes over the chunk's arrays (the sign changes of beta, feasibility, the metrics) "
+              "and the interpreter between them. Two threads share the interpreter: only the compiled loops "
+              "(nogil) and NumPy's longer passes run in parallel; two forked processes run everything in "
+              "parallel and pay their start-up (a fork) once per sweep.", ""]
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
