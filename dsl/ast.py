@@ -189,12 +189,15 @@ class RefPart:
 
 def _parts_property(cls: type) -> property:
     """``ComponentRef.parts``: the parts stored, or the one part of a plain name stored as the
-    name (a str), made when read (its span is the reference's)."""
+    name (a str), made at the first reading (its span is the reference's), and kept."""
     get, put, span = cls.__dict__["_parts"].__get__, cls.__dict__["_parts"].__set__, cls.__dict__["_span"].__get__
 
     def read(ref) -> tuple[RefPart, ...]:
         parts = get(ref)
-        return (RefPart(parts, (), span(ref)),) if type(parts) is str else parts
+        if type(parts) is str:
+            parts = (RefPart(parts, (), span(ref)),)
+            put(ref, parts)
+        return parts
     return property(read, put, doc="the dotted parts of the reference")
 
 
@@ -204,7 +207,8 @@ class ComponentRef:
 
     ``parts`` may be given as a plain name (a str): a reference of one part without subscripts,
     whose span is the reference's, kept as the name (the parser makes them so, which saves a
-    part and a tuple per name in a file); ``parts`` reads as the tuple of parts either way."""
+    part and a tuple per name in a file); ``parts`` reads as the tuple of parts either way (made
+    at the first reading, and kept: a pass reads a reference's parts again and again)."""
 
     parts: tuple[RefPart, ...] | str
     span: Span = field(compare=False, default=NOWHERE)

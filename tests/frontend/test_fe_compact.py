@@ -64,14 +64,20 @@ def test_replace_keeps_a_packed_span():
 
 def test_a_plain_name_is_the_reference_of_one_part():
     span = ast.Span("R.mdl", 2, 3, 2, 5)
-    plain = ast.ComponentRef("abc", ast.pack_span(span))
     full = ast.ComponentRef((ast.RefPart("abc", (), span),), span)
-    assert plain.parts == full.parts and plain.parts[0].span == span
-    assert plain == full and full == plain and hash(plain) == hash(full) and {full: 1}[plain] == 1
-    assert (plain.dotted, plain.has_subscripts) == ("abc", False)
-    assert plain != ast.ComponentRef("abd") and plain != ast.ComponentRef((ast.RefPart("abc", (ast.End(),)),))
-    assert repr(plain) == repr(full)
-    assert dataclasses.replace(plain, span=ast.NOWHERE).parts == (ast.RefPart("abc"),)
+
+    def plain() -> ast.ComponentRef:                   # (its parts not read yet)
+        return ast.ComponentRef("abc", ast.pack_span(span))
+    assert plain() == full and full == plain() and hash(plain()) == hash(full) and {full: 1}[plain()] == 1
+    assert plain() == plain() and hash(plain()) == hash(plain())
+    assert plain() != ast.ComponentRef("abd") and plain() != ast.ComponentRef((ast.RefPart("abc", (ast.End(),)),))
+    assert (plain().dotted, plain().has_subscripts) == ("abc", False)
+    ref = plain()
+    assert ref.parts == full.parts and ref.parts[0].span == span
+    assert ref.parts is ref.parts                      # made at the first reading, then kept
+    assert ref == full and hash(ref) == hash(full) and ref == plain() and hash(ref) == hash(plain())
+    assert repr(plain()) == repr(full)
+    assert dataclasses.replace(plain(), span=ast.NOWHERE).parts == (ast.RefPart("abc"),)
 
 
 def test_parse_makes_no_span_and_no_part_for_a_plain_name():
