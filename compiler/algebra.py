@@ -9,7 +9,7 @@ the generated code.
 """
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 import sympy as sp
@@ -120,9 +120,15 @@ def solve_explicit(residual: sp.Expr, var: sp.Symbol) -> sp.Expr | None:
 
 # ============================================================================ structure of a system
 
-def incidence(residuals: Sequence[sp.Expr], unknowns: Sequence[sp.Symbol]) -> csr_matrix:
-    """The incidence graph: entry (i, j) when residual ``i`` contains unknown ``j``."""
+def incidence(residuals: Sequence[sp.Expr], unknowns: Sequence[sp.Symbol],
+              merged: Mapping[sp.Symbol, sp.Symbol] | None = None) -> csr_matrix:
+    """The incidence graph: entry (i, j) when residual ``i`` contains unknown ``j`` (or a symbol
+    that ``merged`` maps to unknown ``j``: a state's derivative counted as the state, structurally,
+    where substituting it would cancel ``der(x) - x`` to 0)."""
     index = {u: j for j, u in enumerate(unknowns)}
+    for s, u in (merged or {}).items():
+        if u in index:
+            index[s] = index[u]
     rows, cols = [], []
     for i, r in enumerate(residuals):
         for s in r.free_symbols:

@@ -197,8 +197,7 @@ def _check_determined(model, residuals, equations, unknowns, unknown_names, diff
     # the structural test that index reduction can fix: merge each state with its derivative
     merged = [var_symbol(n) for n in unknown_names]
     to_merged = {der_symbol(n): var_symbol(n) for n in differentiated}
-    merged_res = [r.xreplace(to_merged) for r in residuals]
-    merged_dm = dulmage_mendelsohn(algebra.incidence(merged_res, merged))
+    merged_dm = dulmage_mendelsohn(algebra.incidence(residuals, merged, to_merged))
     if len(residuals) != len(unknowns) or not merged_dm.perfect:
         found = _Determinedness(dm=dm, merged_dm=merged_dm, unknowns=unknowns, merged=merged,
                                 n_equations=len(residuals))
