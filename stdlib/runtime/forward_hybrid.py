@@ -31,6 +31,11 @@ DEFAULT_MAX_EVENTS = 100_000
 #: the solver's tolerance distorts the last tiny bounces, is accumulation too), the last shorter
 #: than ZENO_INTERVAL (relative to max(1, |t|)); equal intervals (a fast sample) are no Zeno behaviour
 ZENO_FIRINGS, ZENO_RATIO, ZENO_RATIO_SPREAD, ZENO_INTERVAL = 10, 0.99, 0.1, 1e-4
+#: ... and, for an accumulation point found before the intervals are that short, a ratio below
+#: ZENO_EARLY_RATIO and no trend in the ratios (the means of the window's two halves within
+#: ZENO_TREND of 1 - ratio): the teeth of a shaft that speeds up pass at intervals whose ratio
+#: rises toward 1 as 1 - c/k (c = 1 for exponential growth), a geometric look that is no Zeno
+ZENO_EARLY_RATIO, ZENO_TREND = 0.95, 0.1
 
 
 class Discrete:
@@ -203,7 +208,8 @@ class Discrete:
         limit = times[-1] + gaps[-1] * mean / (1 - mean)
         if gaps[-1] <= ZENO_INTERVAL * max(1.0, abs(times[-1])):
             return mean, limit
-        if limit < self.t_end and mean - min(ratios) <= ZENO_RATIO_SPREAD * mean:
+        if (limit < self.t_end and mean <= ZENO_EARLY_RATIO and mean - min(ratios) <= ZENO_RATIO_SPREAD * mean
+                and _no_trend(ratios, mean)):
             return mean, limit
         return None
 
@@ -239,3 +245,11 @@ class Discrete:
                 warnings.warn(text, RuntimeWarning, stacklevel=2)
             elif self.terminated is None:
                 self.terminated = (t, f"terminate() at t = {t:.9g} s ({where}): {message}")
+
+
+def _no_trend(ratios: list[float], mean: float) -> bool:
+    """Whether the interval ratios hold steady (ZENO_TREND): the mean of the later half of the
+    window differs from the earlier half's by less than ZENO_TREND * (1 - mean)."""
+    half = len(ratios) // 2
+    early, late = ratios[:half], ratios[half:]
+    return abs(sum(late) / len(late) - sum(early) / len(early)) <= ZENO_TREND * (1.0 - mean)

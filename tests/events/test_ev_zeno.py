@@ -86,3 +86,35 @@ def test_a_run_that_ends_inside_the_accumulation_is_refused(ball):
     limit = float(text.split("accumulate at t = ")[1].split(" ")[0])
     assert abs(limit - T_INF) < 1e-6 * T_INF, text
     assert "but that condition has not fired by the end of the run at t = 4.0687" in text, text
+
+
+SPIN = """
+    model Spin "a shaft that speeds up exponentially, its teeth (0.06 rad apart) counted"
+      parameter Real d = 0.06;
+      Real phi(start = 0, fixed = true);
+      Real w(start = 1, fixed = true);
+      discrete Real next(start = 0.06);
+      Integer count(start = 0);
+    equation
+      der(phi) = w;
+      der(w) = w;
+      when phi >= pre(next) then
+        next = pre(next) + d;
+        count = pre(count) + 1;
+      end when;
+    end Spin;
+"""
+
+
+@pytest.mark.parametrize("method", ["LSODA", "compiled"])
+def test_teeth_of_a_shaft_speeding_up_are_no_zeno_behaviour(tmp_path, method):
+    """The intervals between teeth shrink with a ratio rising toward 1 (1 - 1/(k + 1/d)): a
+    geometric look over a few teeth that the Zeno check took for an accumulation at 1.33 s and
+    refused. phi = e^t - 1, so tooth k passes at t_k = ln(1 + 0.06 k): 318 teeth by t = 3 s."""
+    mod = load(write(tmp_path, "Spin", SPIN), "forward")
+    t = np.linspace(0.0, 3.0, 301)
+    res = mod.simulate(t, None, method=method, rtol=1e-10, atol=1e-10)
+    fired = np.array([tk for tk, _ in res.stats["when_fired"]], dtype=float)
+    expected = np.log1p(0.06 * np.arange(1, 319))
+    assert res["count"][-1] == 318 and fired.shape == expected.shape
+    assert np.max(np.abs(fired - expected)) < 1e-7
