@@ -54,7 +54,7 @@ def test_check_of_all_models_in_a_real_process():
     models = sorted(str(p.relative_to(REPO)) for p in REPO.glob("models/*.mdl"))
     proc = subprocess.run(["mdlc", "check", *models], capture_output=True, text=True, cwd=REPO, env=env,
                           timeout=120)
-    assert (proc.returncode, proc.stderr) == (0, "")
+    assert proc.returncode == 0 and ": error:" not in proc.stderr      # warnings: start values used
     assert proc.stdout.splitlines() == [line for line in proc.stdout.splitlines() if ": ok (" in line]
     assert len(proc.stdout.splitlines()) == len(models)
 

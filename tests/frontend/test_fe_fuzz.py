@@ -75,8 +75,9 @@ def assert_clean(code: int, stderr: str) -> None:
     assert "Traceback" not in stderr and "internal error" not in stderr, stderr
     if code == 1:
         assert ": error: " in stderr
-    else:
-        assert stderr == ""
+    else:                                        # a clean check: at most warnings (as a compile's)
+        assert ": error: " not in stderr and all(
+            ": warning: " in line for line in stderr.splitlines() if ": " in line and line.startswith("/")), stderr
     for line in stderr.splitlines():             # messages in words, never the parser's token names
         if ": error: " in line:
             message = re.sub(r"'[^']*'|\"[^\"]*\"", "", line.split(": error: ", 1)[1])   # less quoted text
