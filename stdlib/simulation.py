@@ -30,6 +30,7 @@ from .metrics import FUEL_DENSITY, IDLE_FLOW, FuelModel, Stretch, Summary, summa
 from .oncycle import MAX_POINTS, prepared, time_grid  # noqa: F401  (MAX_POINTS: part of this module's names)
 from .runtime import Result, simulate_forward
 from .runtime.feasibility import margin_names
+from .runtime.jit import compile_seconds
 from .shifting import DEFAULT_RATIOS, ShiftStrategy
 from .tuning import derived_driver
 
@@ -190,7 +191,7 @@ def run_cycle(module, cycle, driver=None, p=None, w: dict | None = None, Y: dict
         known_inputs(module, cyc, t, p, settings.gear, schedule=on.schedule, prescribed=on.prescribed_gears)
     if w:
         known.update(w)
-    started = _time.perf_counter()
+    started, compiled_before = _time.perf_counter(), compile_seconds()
     if module.MODE == "inverse":
         spec = driver or DEFAULT_INVERSE_DRIVER
         Yd = Y if Y is not None else reference(module, cyc, t, _driver(spec, "inverse"), on)
@@ -205,7 +206,9 @@ def run_cycle(module, cycle, driver=None, p=None, w: dict | None = None, Y: dict
         if name in module.STATES:
             x0[module.STATES.index(name)] = float(cyc.speed(t[0]))
         result = simulate_forward(module, t, drv, p=p, x0=options.pop("x0", x0), w=known, **options)
-    wall = _time.perf_counter() - started
+    # (numba's import and compiles are not the run's: the first run of a process would report
+    # them as its wall time, and a speed-up against them)
+    wall = _time.perf_counter() - started - (compile_seconds() - compiled_before)
     result.cycle = on.measures.vc.copy()
     desc = spec if isinstance(spec, str) else repr(spec)
     margins = margin_names(module) if module.MODE == "inverse" else ()

@@ -11,6 +11,7 @@ import contextlib
 import os
 import sys
 import threading
+import time
 import warnings
 from typing import Callable
 
@@ -20,6 +21,32 @@ NO_NUMBA = "numba cannot be imported (pip install numba)"
 #: seconds after which a compile still running is announced: a first compile takes a minute or so,
 #: a load from numba's cache a few seconds at most, even on a busy machine
 COMPILE_NOTICE_AFTER = 10.0
+#: seconds this process has spent importing numba and compiling (or loading from numba's cache)
+_SPENT = {"seconds": 0.0}
+_SPENT_LOCK = threading.Lock()
+_DEPTH = threading.local()
+
+
+@contextlib.contextmanager
+def _counted():
+    """Add the block's wall time to :func:`compile_seconds` (the outermost block only)."""
+    depth = getattr(_DEPTH, "n", 0)
+    _DEPTH.n = depth + 1
+    started = time.perf_counter()
+    try:
+        yield
+    finally:
+        _DEPTH.n = depth
+        if depth == 0:
+            with _SPENT_LOCK:
+                _SPENT["seconds"] += time.perf_counter() - started
+
+
+def compile_seconds() -> float:
+    """The seconds this process has spent so far importing numba and compiling functions or
+    loading them from numba's cache: what a run's own wall time leaves out (the difference over
+    the run)."""
+    return _SPENT["seconds"]
 
 
 def _say_compiling(what: str) -> None:
@@ -38,7 +65,7 @@ def announced(what: str, after: float = COMPILE_NOTICE_AFTER):
     timer.daemon = True
     timer.start()
     try:
-        with warnings.catch_warnings():
+        with _counted(), warnings.catch_warnings():
             warnings.filterwarnings("ignore", message="First-class function type feature is experimental")
             yield
     finally:
@@ -48,7 +75,8 @@ def announced(what: str, after: float = COMPILE_NOTICE_AFTER):
 def numba_available() -> bool:
     """Whether numba can be imported."""
     try:
-        import numba  # noqa: F401
+        with _counted():
+            import numba  # noqa: F401
     except ImportError:
         return False
     return True
