@@ -9,7 +9,9 @@ condition per state:
 1. the conditions: start values with ``fixed = true`` (of any variable, a state or not), then
    the initial equations, with the model's aliases substituted;
 2. where they do not fix every state, the start value of a state whose ``fixed`` is not given is
-   used (with a warning): a start value with ``fixed = false`` stays a guess;
+   used (with a warning): a start value with ``fixed = false`` stays a guess; start values the
+   model gives come before the default 0, and the states an initial equation names last, so that
+   ``der(y) = 0`` fixes y rather than a neighbour whose start value would be dropped;
 3. which conditions fix which states is a bipartite matching (conditions × states, each
    condition depending on the states its variables are computed from), made one condition at a
    time in that order (Kuhn's augmenting paths): a start value that would over-determine the
@@ -115,6 +117,20 @@ def _equation_conditions(st: StructuredModel, aliases, unknowns: set) -> list[In
                                       eq.span))
         out.append(InitialCondition(residual=residual, kind=EQUATION, span=eq.span, text=eq.text))
     return out
+
+
+def _optional_starts(st: StructuredModel, names: list[str], required, aliases) -> list[InitialCondition]:
+    """The start values that may fix the states the required conditions leave free, in the order
+    they are matched: a start value the model gives before the default 0, and among each, the
+    states an initial equation names (``der(x) = 0`` is about x) last. The matching keeps the
+    first that fit: an initial equation then fixes the state it names, not a neighbour of it
+    whose given start value would be dropped for its default."""
+    named = set().union(*(c.residual.free_symbols for c in required if c.kind == EQUATION)) if required else set()
+
+    def rank(name: str) -> tuple[bool, bool]:
+        return name not in st.starts, bool({var_symbol(name), der_symbol(name)} & named)
+
+    return [_start_condition(st, n, START, aliases) for n in sorted(names, key=rank)]
 
 
 # ============================================================================ the model's blocks
@@ -228,8 +244,8 @@ def initialize(st: StructuredModel) -> InitialSystem:
     unknowns = state_set | {der_symbol(n) for n in st.states} | _block_unknowns(st)
     required = _fixed_conditions(st, aliases) + _equation_conditions(st, aliases, unknowns)
     fixed_given = {c.variable for c in required if c.kind == FIXED}
-    optional = [_start_condition(st, n, START, aliases) for n in st.states
-                if n not in fixed_given and _fixed(st.variables[n]) is None]
+    optional = _optional_starts(st, [n for n in st.states if n not in fixed_given and _fixed(st.variables[n]) is None],
+                                required, aliases)
     symbols = set().union(*(c.residual.free_symbols for c in required + optional)) if required + optional else set()
     closure = _closure(st, symbols, state_set)
     index = {s: j for j, s in enumerate(states)}
