@@ -38,11 +38,10 @@ BUILTIN_FUNCTIONS = {
     "acos": 1, "atan": 1, "atan2": 2, "sinh": 1, "cosh": 1, "tanh": 1, "abs": 1, "sign": 1, "min": 2,
     "max": 2, "noEvent": 1, "smooth": 2, "initial": 0, "integer": 1, "floor": 1, "ceil": 1,
     "pre": 1, "edge": 1, "change": 1, "sample": 2, "terminal": 0, "div": 2, "mod": 2, "rem": 2, "table1D": 3,
-    "table2D": 5, "semiLinear": 3,
+    "table2D": 5, "semiLinear": 3, "delay": 2,
 }
 #: Modelica's built-in operators that are not supported: each refused at its call by name, with why
 UNSUPPORTED_OPERATORS = {
-    "delay": "a time delay needs the history of its argument",
     "spatialDistribution": "it needs the history of a transported quantity",
     "cardinality": "it counts connections, which flattening does not keep (deprecated in Modelica)",
     "inStream": "stream connectors are not supported", "actualStream": "stream connectors are not supported",
@@ -1244,6 +1243,8 @@ class _NameTable:
             elif name == "table1D" and len(args) == 2 or name == "table2D" and len(args) == 3:
                 pass
             elif name == "sample" and len(args) == 1:          # sample(u): clocked, its clock inferred
+                pass
+            elif name == "delay" and len(args) == 3:           # delay(expr, delayTime, delayMax)
                 pass
             else:
                 self.f.sink.add(f"'{name}' takes {arity} argument{'s' if arity != 1 else ''}, "

@@ -30,6 +30,7 @@ those that still find a state fix η(t0); the others are overridden by the outpu
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,6 +41,7 @@ from mdlsim.dsl import ast
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError
 
 from . import algebra
+from .delays import undelayed_blocks
 from .ir import (Assignment, Block, InitialCondition, InitialSystem, InitialValue, InverseInitial, InverseSystem,
                  NewtonBlock, StructuredModel)
 from .structural.blt import block_lower_triangular
@@ -238,6 +240,7 @@ class _Matching:
 
 def initialize(st: StructuredModel) -> InitialSystem:
     """The initial system of ``st`` solved for its states (see the module docstring)."""
+    st = dataclasses.replace(st, blocks=undelayed_blocks(st.blocks))
     states = [var_symbol(n) for n in st.states]
     state_set = set(states)
     aliases = _alias_substitution(st)

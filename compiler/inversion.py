@@ -28,6 +28,7 @@ import sympy as sp
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError, suggest
 
 from . import algebra, numeric_calls
+from .delays import state_space_delays
 from .hybrid_inverse import known_discrete
 from .ir import InverseSystem, NewtonBlock, OperatingPoint, StateSpace
 from .symbolic import LAMBDIFY_MODULES, TIME, NoEvent, var_symbol, xreplace_shared
@@ -203,6 +204,9 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
     """The inverse system of ``ss`` (see the module docstring)."""
     ss = known_discrete(ss)
     _check_posed(ss)
+    delays = state_space_delays(ss)
+    if delays:
+        raise _fail(ss, f"delay() is not supported in an inverse compile yet ({delays[0].node.place})")
     p = _problem(ss, at)
     n, q = len(p.xs), len(p.h)
     # ------------------------------------------------------------ 1. relative degree

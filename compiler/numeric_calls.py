@@ -271,6 +271,9 @@ def loop_functions(residuals, unknowns) -> list[str]:
 
 
 def derivative_hint(names) -> str:
+    if "delay()" in names:
+        return ("the operator 'delay()' is not differentiated (its derivative is the delayed derivative of its "
+                "argument, whose history is not kept)")
     quoted = ", ".join(f"'{n}'" for n in names)
     return (f"the function {quoted} is compiled from its algorithm (it cannot be inlined) and has no derivative: "
             f"give it annotation(derivative = ...) (Modelica 12.7.1)")

@@ -26,6 +26,7 @@ from mdlsim.dsl.diagnostics import Diagnostic, DiagnosticSink, suggest
 from . import tables
 from . import clock_equations, function_asserts
 from . import numeric_calls
+from .delays import delay_of
 from .minmax import piecewise_max, piecewise_min
 from .hybrid import as_number, hybrid_part
 from .ir import FlatEquation, FlatFunction, FlatModel, SymbolicModel, SymEquation
@@ -237,6 +238,8 @@ class _Converter:
         #: the Boolean variables an equation b = <condition> defines
         self.defined_booleans: set[str] = set()
         self.table_files: set[str] = set()
+        #: how many delay() calls were converted (the index of the next one)
+        self.delays = 0
         #: the assert statements of the functions inlined, and where the one being run is
         self.function_asserts: list[function_asserts.FunctionAssert] = []
         self._inlining: list[function_asserts.InlineContext] = []
@@ -381,6 +384,8 @@ class _Converter:
             self.no_event -= name == "noEvent"
         if name == "der":
             return self.derivative(args[0], e.span)
+        if name == "delay":
+            return self.delay(args, e)
         if name in ("min", "max") and len(args) == 2:
             return (piecewise_min if name == "min" else piecewise_max)(args[0], args[1], self.constant_in_time)
         if name in _BUILTIN_CALLS:
@@ -396,6 +401,32 @@ class _Converter:
             self.sink.add(f"unknown function '{name}'", e.span)
             return sp.Integer(0)
         return self.inline(func, args, e)
+
+    def delay(self, args: list, e: ast.Call) -> sp.Expr:
+        """``delay(expr, delayTime[, delayMax])`` (Modelica 3.7.4.1): delayTime a parameter
+        expression, or any expression with delayMax one; both at least 0 where they are numbers."""
+        if self.in_when:
+            self.sink.add("delay() in a when-clause is not supported: its value at the event is not kept", e.span)
+            return sp.Integer(0)
+        bounds = args[2:] if len(args) == 3 else args[1:2]
+        varying = sorted(s.name for b in bounds for s in b.free_symbols if not self.constant_in_time(s))
+        if varying:
+            which = "delayMax" if len(args) == 3 else "delayTime"
+            self.sink.add(f"the {which} of delay() must be a parameter expression ('{varying[0]}' is a variable)"
+                          + ("" if len(args) == 3 else ": give delayMax, delay(expr, delayTime, delayMax), for a "
+                             "delay time that varies"), e.span)
+            return sp.Integer(0)
+        negative = [b for b in args[1:] if b.is_number and float(b) < 0]
+        if negative:
+            self.sink.add(f"the delay time of delay() must be at least 0, not {float(negative[0]):g}", e.span)
+            return sp.Integer(0)
+        if len(args) == 3 and args[1].is_number and args[2].is_number and float(args[1]) > float(args[2]):
+            self.sink.add(f"the delayTime of delay() ({float(args[1]):g}) exceeds its delayMax "
+                          f"({float(args[2]):g})", e.span)
+            return sp.Integer(0)
+        self.delays += 1
+        place = f"{Path(e.span.file).name}:{e.span.line}" if e.span is not None and e.span.file else "?"
+        return delay_of(self.delays - 1, TIME, tuple(args), place)
 
     def integer_call(self, name: str, args: list, e: ast.Call) -> sp.Expr:
         """``floor``, ``ceil``, ``integer``, ``div``, ``mod``, ``rem`` (Modelica 3.7.1): exact where

@@ -15,6 +15,7 @@ from typing import Callable
 
 import sympy as sp
 
+from ..delays import Delay, state_space_delays
 from ..ir import InitialSystem
 from ..statespace import StateSpace
 from ..symbolic import der_symbol, var_symbol
@@ -217,6 +218,8 @@ def _compiled_functions(ctx: Context, entries: Callable[[], dict]) -> list[str]:
     ss = ctx.ss
     if ss.hybrid is not None:
         return ["NUMBA_READY = False   # when-clauses: the scipy integrator's event iteration only", ""]
+    if ctx.names.delays:
+        return ["NUMBA_READY = False   # delay(): the history of its argument is kept by the scipy integrator", ""]
     if ss.implicit:
         return ["NUMBA_READY = False   # a block is solved by Newton: no compiled flavour", ""]
     cpr = CompiledPrinter(ctx.names, zero_division_raises=True)
@@ -235,6 +238,27 @@ def _compiled_functions(ctx: Context, entries: Callable[[], dict]) -> list[str]:
             + compiled_function("_modes_n(t, x, u, w, P)", "Event conditions for one point.",
                                 ctx, cpr, [e.condition for e in ss.events], frozen=False, as_bool=True)
             + _compiled_jacobian(ctx, cpr, entries()), "NUMBA_READY", "the model")
+
+
+def _delay_functions(ctx: Context, delays: tuple[Delay, ...]) -> list[str]:
+    """``DELAYS`` (each call described) and, with delays, what the runtime's history of them calls:
+    ``_delay_bounds(P)`` ((T, T_max) of each, T NaN where it varies), ``_delay_args_s`` (their
+    arguments at one point) and ``_delay_times_s`` (their delay times at one point)."""
+    described = tuple(f"delay({d.node.argument}, {d.node.delay_time}) at {d.node.place}" for d in delays)
+    lines = [f"DELAYS = {described!r}", ""]
+    if not delays:
+        return lines
+    spr = ScalarPrinter(ctx.names)
+    bounds = [f"({spr.doprint(d.node.delay_time) if d.constant else 'math.nan'}, {spr.doprint(d.node.delay_max)})"
+              for d in delays]
+    lines += function("_delay_bounds(P)", "(delayTime, delayMax) of each delay (delayTime NaN where it varies).",
+                      [], [f"    return ({', '.join(bounds)},)"], parameters_of(ctx.ss, spr)) + [""]
+    return (lines + model_function("_delay_args_s(t, x, u, w, P, mode=None, guess=None)",
+                                   "The arguments of the delays at one point (their history).", ctx, spr,
+                                   [d.node.argument for d in delays], frozen=False, scalar=True)
+            + model_function("_delay_times_s(t, x, u, w, P, mode=None, guess=None)",
+                             "The delay times at one point.", ctx, spr, [d.node.delay_time for d in delays],
+                             frozen=False, scalar=True))
 
 
 def _call(name: str, doc: str, call: str) -> list[str]:
@@ -265,9 +289,11 @@ def generate_forward(ss: StateSpace, origin: Origin, initial: InitialSystem | No
     """The text of the forward module for ``ss`` (``initial``: its initial system; None: the states
     start at their start values)."""
     names = names_for(ss)
+    delays = state_space_delays(ss)
+    names.delays.update({d.node.index: k for k, d in enumerate(delays)})
     ctx = context(ss, names, Printer(names), origin, initial)
     doc = f"Forward simulation of {comment_text(ss.name)}: x' = f(x, u, w, t), y = h(x, u, w, t)."
-    out = header("forward", ss, origin) + preamble(ctx, "forward", doc, origin)
+    out = header("forward", ss, origin) + preamble(ctx, "forward", doc, origin) + _delay_functions(ctx, delays)
     entries = functools.cache(lambda: _jacobian_entries(ss))       # the same for both flavours
     out += _numpy_functions(ctx) + _scalar_functions(ctx) + _compiled_functions(ctx, entries)
     out += model_function("_algebraic(t, x, u, w, P, mode=None, guess=None)",

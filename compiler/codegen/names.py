@@ -50,6 +50,8 @@ class Names:
         self.used: set[str] = set()
         #: the keys of the functions compiled from their algorithms that the printed code calls
         self.numeric: set[str] = set()
+        #: the position (in the module's DELAYS) of each delay() by its index in the model
+        self.delays: dict[int, int] = {}
 
     @staticmethod
     def _base(name: str) -> str:

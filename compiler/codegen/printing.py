@@ -89,6 +89,11 @@ class Printer(NumPyPrinter):
         return (f"_rt.table_spline2d({self._print(x1)}, {self._print(x2)}, {int(nu1)}, {int(nu2)}, "
                 f"({numbers[0]},), ({numbers[1]},), ({numbers[2]},))")
 
+    def delay_call(self, expr):
+        # the history's value of the argument at t - T (its argument is computed by _delay_args_s)
+        position = self.names.delays.get(expr.index, expr.index)
+        return f"_rt.delayed(guess, {position}, t, {self._print(expr.delay_time)})"
+
     def numeric_call(self, expr) -> str:
         """A call of a function compiled from its algorithm over whole arrays (``_rt.functions.elementwise``)."""
         fn = expr.function

@@ -21,6 +21,7 @@ from importlib import import_module
 from ..common import SimulationError, ZeroDynamicsError
 from . import functions
 from .arrays import points_shape, power, rpow, sparse_matrix, sqrt, stack, stack2
+from .delays import delayed
 from .calls import as_params, merge_parameters, prepare_call, prepare_inverse_call
 from .linalg import solve_decoupling, solve_small, zero_dynamics_jacobian
 from .loading import import_text
@@ -38,7 +39,7 @@ __all__ = [
     "merge_parameters", "prepare_call", "prepare_inverse_call", "points_shape", "stack", "stack2", "sparse_matrix",
     "rpow", "power", "sqrt", "newton", "numeric_jacobian", "solve_decoupling", "zero_dynamics_jacobian",
     "simulate_forward", "simulate_inverse", "table_spline", "table_spline2d", "functions", "spline1d_n",
-    "spline2d_n",
+    "spline2d_n", "delayed",
     # for users and the tools
     "SimulationError", "ZeroDynamicsError", "Result", "LazyVariables", "ForwardOptions", "InverseOptions",
     "as_params", "solve_small", "use_compiled_inverse", "numba_available", "import_text",

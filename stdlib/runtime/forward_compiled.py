@@ -55,6 +55,9 @@ def unavailable_reason(problem: ForwardProblem) -> str | None:
     if getattr(module, "HYBRID", False):
         return (f"{getattr(module, 'MODEL', 'the model')} has when-clauses ({module.WHEN_BRANCHES[0][1]}), whose "
                 "event iteration only the scipy integrator does")
+    if getattr(module, "DELAYS", ()):
+        return (f"{getattr(module, 'MODEL', 'the model')} has delay() ({module.DELAYS[0]}), whose history "
+                "only the scipy integrator keeps")
     if not getattr(module, "STATES", ()):
         return (f"{getattr(module, 'MODEL', 'the model')} has no states: nothing to integrate (the compiled "
                 "integrator needs at least one)")

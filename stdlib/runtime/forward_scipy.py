@@ -21,6 +21,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from ..common import SimulationError
+from . import delays
 from .forward_hybrid import SAME_INSTANT, Discrete
 from .forward_problem import (CRAWL_FRACTION, CRAWL_STEPS, ForwardProblem, bad_states, crawl_message, forward_result,
                               undefined_at)
@@ -64,7 +65,7 @@ class _Integration:
 
     __slots__ = ("problem", "inputs_at", "u_of", "state", "times", "values", "recent_events", "stats", "timed",
                  "tracked",
-                 "discrete")
+                 "discrete", "delays")
 
     def __init__(self, problem: ForwardProblem, inputs_at: Callable, u_of: Callable | None):
         self.problem = problem
@@ -83,6 +84,37 @@ class _Integration:
         self.tracked = int(getattr(problem.module, "TRACKED", 0))
         #: the when-clauses' event iteration and time events (None: a module without when-clauses)
         self.discrete = Discrete(problem) if getattr(problem.module, "HYBRID", False) else None
+        #: the history of the delay() calls (None: a module without)
+        self.delays = _delay_history(self) if getattr(problem.module, "DELAYS", ()) else None
+
+
+def _delay_history(run: _Integration) -> delays.DelayHistory:
+    """The run's history of its delays, in its ``guess`` (where generated code looks it up)."""
+    problem = run.problem
+    module, P, guess, n_x = problem.module, problem.P, problem.guess, problem.n_x
+
+    def at(fn):
+        def values(s, y):
+            yl = list(y)
+            x, z = yl[:n_x], np.asarray(yl[n_x:])
+            wv = tuple(sig(s) for sig in problem.signals)
+            return fn(s, x, run.inputs_at(s, x, z, wv, None), wv, P, None, guess)
+        return values
+
+    history = delays.DelayHistory(module, P, problem.t, (at(module._delay_args_s), at(module._delay_times_s)),
+                                  run.state)
+    guess[delays.KEY] = history
+    return history
+
+
+def _with_breaking_points(problem: ForwardProblem, history: delays.DelayHistory) -> ForwardProblem:
+    """The segments ended at the breaking points of the constant delays (t0 + k T, where a derivative
+    of the solution jumps), the steps bounded by the least constant delay."""
+    cuts = np.unique(np.concatenate([problem.cuts, history.breaking_points(float(problem.t[-1]))]))
+    options, bound = problem.options, history.max_step()
+    if bound is not None and (options.max_step is None or options.max_step > bound):
+        options = options._replace(max_step=bound)
+    return problem._replace(cuts=cuts, options=options)
 
 
 def simulate(problem: ForwardProblem, started: float) -> Result:
@@ -90,6 +122,8 @@ def simulate(problem: ForwardProblem, started: float) -> Result:
     ``stats["wall_time"]`` from ``started``."""
     inputs_at, u_of = _input_functions(problem)
     run = _Integration(problem, inputs_at, u_of)
+    if run.delays is not None:
+        run.problem = problem = _with_breaking_points(problem, run.delays)
     cuts = problem.cuts
     if run.discrete is not None:
         _discrete_event(run, float(cuts[0]), _held(problem, cuts[0], cuts[1]), "start")
@@ -103,6 +137,10 @@ def simulate(problem: ForwardProblem, started: float) -> Result:
     if run.discrete is not None:
         problem = _discrete_stats(run)
     traj = _on_grid(problem.t, run.times, run.values)
+    if run.delays is not None:
+        run.stats["delays"] = {"calls": list(problem.module.DELAYS), "breaking_points": int(problem.cuts.size - 2),
+                               "steps_kept_at_most": run.delays.kept_max,
+                               "extrapolated_lookups": run.delays.extrapolated}
     return forward_result(problem, traj[:problem.n_x], traj[problem.n_x:], run.stats, started)
 
 
@@ -412,10 +450,14 @@ def _solve(run: _Integration, f: Callable, span: tuple, wv: tuple, mode) -> _Cal
                                                                                      solver.t, y_new)
             if bracket is not None:
                 t_event = _locate(run, wv, mode, state_at, bracket)
+                if run.delays is not None:
+                    run.delays.accept(solver.t_old, t_event, dense, n)
                 ts.append(t_event)
                 ys.append(dense(t_event))
                 status, fired = 1, bracket[2]
                 break
+            if run.delays is not None:
+                run.delays.accept(solver.t_old, solver.t, dense, n)
             ts.append(solver.t)
             ys.append(solver.y.copy())
             crawl(ts)

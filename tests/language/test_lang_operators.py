@@ -39,7 +39,6 @@ def test_semilinear_has_each_slope_on_its_side_of_zero(tmp_path):
 
 
 @pytest.mark.parametrize("call, why", [
-    ("delay(x, 0.5)", "a time delay needs the history of its argument"),
     ("spatialDistribution(x)", "history of a transported quantity"),
     ("cardinality(x)", "counts connections"),
     ("inStream(x)", "stream connectors are not supported"),
