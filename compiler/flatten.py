@@ -822,10 +822,23 @@ class Flattener:
         var = self._flag(name)
         if var is None or var.type not in ("Boolean", "Integer") or var.variability not in ("parameter", "constant"):
             return None
-        value = var.binding
-        if isinstance(value, ast.ComponentRef) and len(value.parts) == 1 and not value.parts[0].subscripts \
-                and depth < MAX_BINDING_DEPTH:
+        return self._structural_literal(var.binding, depth)
+
+    def _structural_literal(self, value: ast.Expr | None, depth: int) -> float | bool | None:
+        """The literal value of a structural parameter's binding: a literal, another structural
+        parameter, or an if-expression whose conditions they decide (the MSL's PID gives its
+        Integrator ``initType = if initType == Init.SteadyState then Init.SteadyState else ...``)."""
+        if depth >= MAX_BINDING_DEPTH:
+            return None
+        if isinstance(value, ast.ComponentRef) and len(value.parts) == 1 and not value.parts[0].subscripts:
             return self._structural_value(value.parts[0].name, depth + 1)
+        if isinstance(value, ast.IfExpr):
+            taken = if_equations.decided_branch([c for c, _ in value.branches],
+                                                lambda name: self._structural_value(name, depth + 1))
+            if taken is None:
+                return None
+            k = taken[0]
+            return self._structural_literal(value.else_ if k is None else value.branches[k][1], depth + 1)
         if isinstance(value, ast.Bool):
             return value.value
         if isinstance(value, ast.Number):
@@ -1643,6 +1656,8 @@ def _names_in(expr: ast.Expr) -> set[str]:
         return _names_in(expr.left) | _names_in(expr.right)
     if isinstance(expr, ast.Call):
         return set().union(*(_names_in(a) for a in expr.args)) if expr.args else set()
+    if isinstance(expr, ast.IfExpr):
+        return _names_in(expr.else_).union(*(_names_in(c) | _names_in(e) for c, e in expr.branches))
     return set()
 
 
