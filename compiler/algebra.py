@@ -17,7 +17,7 @@ from scipy.sparse import csr_matrix
 
 from .ir import Assignment, Block, NewtonBlock
 from .structural.blt import block_lower_triangular
-from .structural.tearing import tear
+from .structural.tearing import tear, tear_ranked
 from .symbolic import NoEvent
 
 #: operations ``_invert_once`` undoes at most
@@ -149,13 +149,17 @@ def blt(residuals: Sequence[sp.Expr], unknowns: Sequence[sp.Symbol]) -> list[tup
 # ============================================================================ solving blocks
 
 def solve_block(residuals: list[sp.Expr], unknowns: list[sp.Symbol], sources: list[int],
-                keep_roots: bool = False) -> list[Block]:
+                keep_roots: bool = False, constants: frozenset[str] | None = None) -> list[Block]:
     """Explicit assignments for one BLT block, or a Newton block where it must stay implicit.
 
     ``keep_roots``: inside a loop, solve an equation for a variable only where its coefficient
     is free of the loop's other unknowns (``x*(a - b*y) = 0`` is not solved for y: dividing by x
     drops the root x = 0), so that a system with several solutions is solved by Newton from the
-    start values and gives the solution they lead to, as Modelica's initialization does."""
+    start values and gives the solution they lead to, as Modelica's initialization does.
+
+    ``constants``: the names of the parameters; with them, a loop is torn so as to divide by
+    varying quantities as little as it can (``tearing.tear_ranked``): ``i = P/v`` from ``P = v*i``
+    fails where v passes through 0."""
     if len(unknowns) == 1:
         expr = solve_explicit(residuals[0], unknowns[0])
         if expr is not None:
@@ -167,7 +171,12 @@ def solve_block(residuals: list[sp.Expr], unknowns: list[sp.Symbol], sources: li
             return None
         return solve_explicit(residuals[i], var)
 
-    torn_loop = tear([r.free_symbols & unknown_set for r in residuals], unknowns, solve, key=lambda s: s.name)
+    incidence = [r.free_symbols & unknown_set for r in residuals]
+    if constants is None:
+        torn_loop = tear(incidence, unknowns, solve, key=lambda s: s.name)
+    else:
+        torn_loop = tear_ranked(incidence, unknowns, solve, lambda s: s.name,
+                                lambda i, var: _coefficient_rank(residuals[i], var, constants))
     tears, rest = list(torn_loop.tears), list(torn_loop.residuals)
     if len(rest) != len(tears):
         raise ValueError("tearing failed: the block is structurally singular")
@@ -184,6 +193,11 @@ def solve_block(residuals: list[sp.Expr], unknowns: list[sp.Symbol], sources: li
     return [NewtonBlock(tears=tuple(tears), inner=inner, residuals=tuple(closed),
                         jacobian=tuple(tuple(jac[i, j] for j in range(len(tears))) for i in range(len(tears))),
                         sources=tuple(sources[i] for i in rest))]
+
+
+def _coefficient_rank(residual: sp.Expr, var: sp.Symbol, constants: frozenset[str]) -> int:
+    """0 when ``var``'s coefficient in ``residual`` is made of numbers and ``constants`` only, else 1."""
+    return int(any(s.name not in constants for s in sp.diff(residual, var).free_symbols))
 
 
 def _linear_tears(tears, closed, jac: sp.Matrix, sources) -> list[Block] | None:

@@ -411,6 +411,7 @@ def _solve(model: SymbolicModel, residuals, unknowns, equations) -> list[Block]:
         raise _fail(model, "the system is structurally singular after index reduction") from None
     blocks: list[Block] = []
     rng = np.random.default_rng(BLOCK_CHECK_SEED)
+    constants = frozenset(model.parameters) | frozenset(name for name, _ in model.dependent)
     _check_derivatives(model, residuals, equations)
     for rows, cols in order:
         res = [residuals[i] for i in rows]
@@ -418,7 +419,7 @@ def _solve(model: SymbolicModel, residuals, unknowns, equations) -> list[Block]:
         _check_loop_functions(model, res, unk, [equations[i] for i in rows])
         _check_block_regular(model, res, unk, [equations[i] for i in rows], rng)
         try:
-            blocks.extend(algebra.solve_block(res, unk, rows))
+            blocks.extend(algebra.solve_block(res, unk, rows, constants=constants))
         except ValueError:
             raise _fail(model, "an algebraic block is structurally singular",
                         [_describe_eq(equations[i]) for i in rows]) from None

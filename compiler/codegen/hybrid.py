@@ -79,7 +79,8 @@ def _function(ctx: Context, signature: str, doc: str, exprs, tail, flavour: Flav
     pre = _pre_map(ctx, exprs, flavour.carrier)
     used = set().union(*(sp.sympify(e).free_symbols for e in exprs)) if exprs else set()
     idx = needed_blocks(ctx.ss.blocks, used, ctx.conditions)
-    body = BlockEmitter(pr, ctx.conditions, frozen=False, where=ctx.origin.where).emit(ctx.ss.blocks, idx, "    ", {})
+    body = BlockEmitter(pr, ctx.conditions, frozen=False, where=ctx.origin.where).emit(ctx.ss.blocks, idx, "    ",
+                                                                                  ctx.block_labels)
     head = [f"    {sym.name} = pre[{sym.name[4:]}]" for sym in sorted(set(pre.values()), key=lambda s: s.name)]
     head += [f"    {sym.name} = {source}" for sym, source in _flags(ctx).items() if sym in used]
     return function(signature, doc, flavour.locals(ctx, pr), head + body + tail(pr, pre),

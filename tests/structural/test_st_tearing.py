@@ -1,7 +1,7 @@
 """Tearing of algebraic loops given by their incidence, with hand-derived answers."""
 from __future__ import annotations
 
-from mdlsim.compiler.structural.tearing import tear
+from mdlsim.compiler.structural.tearing import tear, tear_ranked
 
 
 def _always(i, var):
@@ -58,3 +58,28 @@ def test_ties_are_broken_by_the_given_order():
     loop = [{"a", "c"}, {"b", "a"}, {"c", "b"}]
     t = tear(loop, ["a", "b", "c"], _always, key=lambda v: {"a": 2, "b": 0, "c": 1}[v])
     assert t.tears == ("b",)
+
+
+def test_ranked_tearing_avoids_dividing_by_a_varying_quantity():
+    # a resistor heated by its own loss power: R = R0 (1 + a (T - T0)) (0), v = R i (1), P = v i (2),
+    # G (T - T0) = P (3), v known. Cellier tears P (first of the equally busy) and solves (2) for
+    # i = P/v (then R = v/i), which fails where v = 0; ranked (1: the coefficient varies), tearing i gives
+    # P = v i, T from P, R from T, all with constant coefficients, and the residual (1)
+    loop = [{"R", "T"}, {"R", "i"}, {"P", "i"}, {"T", "P"}]
+    varying = {(1, "R"), (1, "i"), (2, "i")}            # R's coefficient in (1) is i, i's is R, in (2) v
+
+    def rank(i, var):
+        return int((i, var) in varying)
+
+    plain = tear(loop, ["P", "R", "T", "i"], _always, key=str)
+    assert plain.tears == ("P",) and sum(rank(i, v) for v, _, i in plain.assignments) == 2   # i = P/v, R = v/i
+    ranked = tear_ranked(loop, ["P", "R", "T", "i"], _always, str, rank)
+    assert ranked.tears == ("i",)
+    assert [(v, i) for v, _, i in ranked.assignments] == [("P", 2), ("T", 3), ("R", 0)]
+    assert ranked.residuals == (1,)
+
+
+def test_ranked_tearing_keeps_cellier_s_when_nothing_is_better():
+    loop = [{"a", "c"}, {"b", "a"}, {"c", "b"}]
+    t = tear_ranked(loop, ["a", "b", "c"], _always, str, lambda i, v: 1)
+    assert t.tears == ("a",) and [(v, i) for v, _, i in t.assignments] == [("c", 0), ("b", 1)]
