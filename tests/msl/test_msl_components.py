@@ -46,7 +46,8 @@ def piecewise_ivp(rhs, x0, t, cuts):
     for a, b in zip(bounds[:-1], bounds[1:]):
         inside = (t >= a) & ((t < b) if b < t[-1] else (t <= b))
         sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=1e-12, atol=1e-14, dense_output=True)
-        out[:, inside] = sol.sol(t[inside])
+        if inside.any():                  # an interval between close cuts may hold no grid time
+            out[:, inside] = sol.sol(t[inside])
         x = sol.y[:, -1]
     return out
 
