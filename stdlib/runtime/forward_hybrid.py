@@ -54,6 +54,7 @@ class Discrete:
         self.times = sorted(float(v) for v in module._time_events(P))
         self.at_start = module.WHEN_AT_START
         self.clause_of = [c for c, _ in module.WHEN_BRANCHES]
+        self._held = frozenset(module.DISCRETE_STATES)
         self.before: list | None = None
         self.warnings: list[str] = []
         self.terminated: tuple[float, str] | None = None
@@ -140,7 +141,8 @@ class Discrete:
             fire = self._firing(conditions, previous)
             if not any(fire):
                 break
-            new, notes = self.module._when_actions_s(t, x, u, w, self.P, pre, fire, self.guess)
+            seen = self._as_acted_on(x, pre)
+            new, notes = self.module._when_actions_s(t, seen, inputs(seen), w, self.P, pre, fire, self.guess)
             acted = [a or f for a, f in zip(acted, fire)]
             if new == x:
                 break
@@ -150,6 +152,13 @@ class Discrete:
         if any(acted):
             self._acted(self.instant if self.instant is not None else t, acted, notes)
         return x, conditions, acted
+
+    def _as_acted_on(self, x: list, pre: list) -> list:
+        """The values a step's actions read: the discrete states as the step has set them so far
+        (the step's equations hold together), the continuous ones as before the step: reinit(v,
+        -e*v) takes v before the event once (Modelica 8.3.6), not again on its own result."""
+        held = self._held
+        return [x[i] if i in held else pre[i] for i in range(len(x))]
 
     def _acted(self, t: float, acted: list, notes) -> None:
         """Count an instant where branches acted (at ``t``), check for too many and for Zeno
