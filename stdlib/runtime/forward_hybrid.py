@@ -48,6 +48,8 @@ class Discrete:
         grid = getattr(problem, "t", None)
         self.t_end = float(grid[-1]) if grid is not None else math.inf
         self.samples = [(float(s), float(i)) for s, i in module._samples(P)]
+        #: per sample, the last k whose instant start + k interval an event iteration has served
+        self.served = [-1] * len(self.samples)
         for start, interval in self.samples:
             if not interval > 0:
                 raise SimulationError(f"sample({start:g}, {interval:g}): the interval must be positive")
@@ -86,9 +88,12 @@ class Discrete:
         tol = SAME_INSTANT * max(1.0, abs(t))
         lo = t if self.instant is None else min(self.instant, t)
         out = []
-        for start, interval in self.samples:
+        for j, (start, interval) in enumerate(self.samples):
             k = math.ceil((lo - tol - start) / interval)
-            out.append(k >= 0 and start + k * interval <= t + tol)
+            due = k >= 0 and start + k * interval <= t + tol and k > self.served[j]
+            if due:              # (an instant a few ulp later, another event's, is not this sample's again)
+                self.served[j] = k
+            out.append(due)
         return out
 
     # ------------------------------------------------------------------ the event iteration
