@@ -63,6 +63,11 @@ ARRAY_FUNCTIONS = frozenset(("sum", "product", "size", "ndims", "zeros", "ones",
                              "transpose", "cat", "scalar", "vector"))
 
 
+def is_external_object(rc: ResolvedClass) -> bool:
+    """Whether ``rc`` is an external-object class (extends ExternalObject, Modelica 12.9.7)."""
+    return not rc.is_builtin and any(b.base == "ExternalObject" for b in rc.cls.extends)
+
+
 # ============================================================================ modifications
 
 @dataclass
@@ -529,6 +534,9 @@ class Flattener:
         if type_rc is None:
             return
         enumeration = not type_rc.is_builtin and type_rc.cls.enumeration is not None
+        if is_external_object(type_rc):
+            self._external_object(inst, type_rc)
+            return
         if type_rc.is_builtin or enumeration:       # a variable of an enumeration type: its literal's number
             mod = inst.mod
             for m, trc in type_mods:
@@ -562,6 +570,19 @@ class Flattener:
         if parent.kind in ("connector", "record") and name.rpartition(".")[0] in self.connectors:
             self.sink.add("connectors containing other connectors or records are not supported", comp.span)
         self._instantiate(type_rc, name, inst.mod, stack, top_level=False, span=comp.span)
+
+    def _external_object(self, inst: _Instance, type_rc: ResolvedClass) -> None:
+        """``parameter VectorTable t = VectorTable(...)``: a parameter whose value is what the
+        constructor returns (a handle of the object, which the external functions take)."""
+        comp = inst.comp
+        value = inst.mod.value if inst.mod is not None else None
+        if comp.variability not in ("parameter", "constant") or comp.dims or value is None:
+            self.sink.add(f"the external object '{comp.name}' ({type_rc.name}) must be a parameter bound to its "
+                          f"constructor, parameter {comp.type_name} {comp.name} = {comp.type_name}(...) "
+                          "(Modelica 12.9.7)", comp.name_span)
+            self.unresolved.add(inst.name)
+            return
+        self._scalar(inst, "Real")
 
     def _clock_variable(self, inst: _Instance) -> None:
         """``Clock c = Clock(0.1)``: c stands for its periodic clock wherever it is used
@@ -1056,6 +1077,10 @@ class Flattener:
             self.sink.add(subset or f"unknown function '{name}'"
                           f"{suggest(name, list(BUILTIN_FUNCTIONS) + list(self._functions))}", span)
             return None
+        if rc.cls.kind != "function" and is_external_object(rc):
+            rc = self._object_function(rc, "constructor", span)     # VectorTable(...): its constructor
+            if rc is None:
+                return None
         if rc.cls.kind != "function":
             self.sink.add(f"'{name}' is a {rc.cls.kind}, not a function", span)
             return None
@@ -1079,15 +1104,29 @@ class Flattener:
             self._function_stack.pop()
         return rc.name
 
+    def _object_function(self, rc: ResolvedClass, which: str, span: Span) -> ResolvedClass | None:
+        """The ``constructor`` or ``destructor`` of the external-object class ``rc``."""
+        try:
+            found = self.loader.lookup(which, rc.inner_scope, span) if rc.cls.nested(which) is not None else None
+        except MdlError:
+            found = None
+        if found is None or found.cls.kind != "function":
+            self.sink.add(f"the external object '{rc.name}' has no function '{which}' (Modelica 12.9.7)", span)
+            return None
+        return found
+
     def _flat_function(self, rc: ResolvedClass) -> FlatFunction:
         contents = self.contents(rc)
         inputs, outputs, locals_, array_inputs, array_variables, real_inputs, integers = [], [], [], [], [], [], []
+        objects: dict[str, ResolvedClass] = {}
         for name, el in contents.elements.items():
             comp = el.component
             if comp.type_name not in BUILTIN_TYPES:
                 try:
                     t = self.loader.lookup(comp.type_name, el.owner.inner_scope, comp.type_span)
-                    ok = t.is_builtin or t.cls.short_base is not None
+                    ok = t.is_builtin or t.cls.short_base is not None or is_external_object(t)
+                    if is_external_object(t):
+                        objects[name] = t
                 except MdlError as err:
                     self.sink.extend(err)
                     ok = True
@@ -1103,7 +1142,7 @@ class Flattener:
             default = table.qualify(comp.binding, el.owner) if comp.binding is not None else None
             if comp.causality == "input":
                 inputs.append((name, default))
-                if comp.type_name not in ("Integer", "Boolean"):
+                if comp.type_name not in ("Integer", "Boolean") and name not in objects:
                     real_inputs.append(name)
             elif comp.causality == "output":
                 outputs.append(name)
@@ -1111,7 +1150,8 @@ class Flattener:
                     locals_.append((name, default))
             else:
                 locals_.append((name, default))
-        if not outputs and not rc.cls.partial:      # a partial one (Modelica.Icons.Function) is a base
+        if not outputs and not rc.cls.partial and rc.cls.external is None:
+            # (a partial one, Modelica.Icons.Function, is a base; an external one may return nothing)
             self.sink.add(f"function '{rc.name}' has no output", rc.cls.name_span)
         if contents.equations:
             self.sink.add(f"function '{rc.name}' must use an algorithm section, not equations",
@@ -1126,7 +1166,21 @@ class Flattener:
                             algorithm=statements, span=rc.cls.span, array_inputs=tuple(array_inputs),
                             array_variables=tuple(array_variables), real_inputs=tuple(real_inputs),
                             derivative=derivative, no_derivative=no_derivative, integer_variables=tuple(integers),
-                            external=external)
+                            external=external, objects=tuple(objects),
+                            destructor=self._destructor(rc, [objects[n] for n in outputs if n in objects]))
+
+    def _destructor(self, rc: ResolvedClass, made: list[ResolvedClass]) -> str | None:
+        """The destructor of the object a constructor ``rc`` makes (flattened), else None."""
+        if not made:
+            return None
+        if rc.cls.external is None or len(made) > 1:
+            self.sink.add(f"'{rc.name}' returns an external object: only an external \"C\" constructor does "
+                          "(Modelica 12.9.7)", rc.cls.name_span)
+            return None
+        found = self._object_function(made[0], "destructor", rc.cls.name_span)
+        if found is None:
+            return None
+        return self.function(found.name, made[0], rc.cls.name_span)
 
     def _derivative_annotation(self, rc: ResolvedClass) -> tuple[str | None, tuple[str, ...]]:
         """``annotation(derivative(noDerivative = n, zeroDerivative = z) = f_der)`` of a function

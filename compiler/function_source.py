@@ -344,11 +344,19 @@ class _Translator:
                 values[-1] = f"np.shape({values[-1]})[{int(a.args[1].value) - 1}]"
             if kind.endswith("&"):
                 written.append(identifier(a.dotted))
-        result = "void" if ext.result is None else "int" if ext.result in integers else "double"
+        objects = set(self.func.objects)
+        result = "void" if ext.result is None else "void*" if ext.result in objects else \
+            "int" if ext.result in integers else "double"
         targets = ([identifier(ext.result)] if ext.result is not None else []) + written
         call = (f"_rt.functions.c_call(_rt.functions.c_function({self.library!r}, {ext.name!r}, {result!r}, "
                 f"{tuple(kinds)!r}){''.join(', ' + v for v in values)})")
-        return [f"{indent}{', '.join(targets)}, = {call}" if targets else f"{indent}{call}"]
+        lines = [f"{indent}{', '.join(targets)}, = {call}" if targets else f"{indent}{call}"]
+        if result == "void*":
+            # a constructor: the object under a handle, destroyed at the end of the run
+            library, name = self.destructor
+            lines.append(f"{indent}{identifier(ext.result)} = _rt.functions.new_object({identifier(ext.result)}, "
+                         f"_rt.functions.c_function({library!r}, {name!r}, 'void', ('void*',)), {self.func.name!r})")
+        return lines
 
     def _c_kind(self, a: ast.Expr, inputs: set, integers: set) -> str | None:
         """The C type of an argument of the external call (None after reporting)."""
@@ -361,6 +369,12 @@ class _Translator:
                        "size(a, k) of an array", a.span)
             return None
         integer = name in integers
+        if name in self.func.objects:
+            if name not in inputs and name != self.func.external.result:
+                self.error(f"the external object '{name}' can only be an input or the result of an external call",
+                           a.span)
+                return None
+            return "void*"
         if name in self.arrays:
             if name not in inputs:
                 self.error(f"the array output '{name}' of an external call is not supported yet (only scalar "
@@ -420,8 +434,9 @@ def function_source(func: FlatFunction, functions: dict[str, FlatFunction],
                     constant: Callable[[str], float | None], sink: DiagnosticSink,
                     library: str = "") -> FunctionSource:
     """The Python text of ``func`` (errors of constructs it cannot translate into ``sink``;
-    ``library``: the shared library of an external function, :mod:`.external_c`)."""
+    ``library``: the shared library of an external function, :mod:`.external_c`; of an external
+    object's constructor, (library, (its destructor's library, its C function)))."""
     translator = _Translator(func, functions, constant, sink)
-    translator.library = library
+    translator.library, translator.destructor = library if isinstance(library, tuple) else (library, ("", ""))
     text = translator.text()
     return FunctionSource(func.name, text, translator.requires)

@@ -109,6 +109,10 @@ class FlatFunction:
     #: the inputs and outputs of type Integer or Boolean (int in C)
     integer_variables: tuple[str, ...] = ()
     external: FlatExternal | None = None
+    #: the inputs and outputs of an external-object type (a pointer in C, Modelica 12.9.7)
+    objects: tuple[str, ...] = ()
+    #: of an external object's constructor: its class's destructor (qualified)
+    destructor: str | None = None
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -41,6 +41,7 @@ class NumericFunction:
     differentiable: tuple[bool, ...]        # which inputs have derivative inputs in f_der
     derivative: str | None                  # the key of f_der at the matching signature
     place: str                              # file:line of the function
+    objects: bool = False                   # takes or makes an external object: never folded
 
     @property
     def python(self) -> str:
@@ -55,9 +56,11 @@ _CONDITIONS = (Relational, BooleanFunction)
 _COMPILED: dict[str, object] = {}
 
 
-def register(name: str, text: str, shapes, differentiable, derivative: str | None, place: str) -> NumericFunction:
+def register(name: str, text: str, shapes, differentiable, derivative: str | None, place: str,
+             objects: bool = False) -> NumericFunction:
     digest = hashlib.sha1(f"{text}|{shapes}|{differentiable}|{derivative}".encode()).hexdigest()[:12]
-    fn = NumericFunction(f"{name}@{digest}", name, text, tuple(shapes), tuple(differentiable), derivative, place)
+    fn = NumericFunction(f"{name}@{digest}", name, text, tuple(shapes), tuple(differentiable), derivative, place,
+                         objects)
     _REGISTRY[fn.key] = fn
     return fn
 
@@ -108,13 +111,26 @@ class NumericCall(sp.Function):
 
     @classmethod
     def eval(cls, key, output, *flat):
-        if flat and all(a.is_Number for a in flat):
+        if flat and all(a.is_Number for a in flat) and not lookup(str(key)).objects:
             try:
                 value = float(evaluate(str(key), tuple(int(k) for k in output), *(float(a) for a in flat)))
             except (ArithmeticError, ValueError, TypeError, RuntimeError):
                 return None
             return sp.Float(value) if math.isfinite(value) else None
         return None
+
+    def _eval_evalf(self, prec):
+        # a call on an external object is never folded into the model (the object is made at run
+        # time); the compiler's own numeric checks evaluate it (objects made in the compiler live
+        # until its process ends)
+        flat = self.args[2:]
+        if not flat or not all(a.is_Number for a in flat):
+            return None
+        try:
+            value = float(evaluate(str(self.args[0]), tuple(int(k) for k in self.args[1]), *(float(a) for a in flat)))
+        except (ArithmeticError, ValueError, TypeError, RuntimeError):
+            return None
+        return sp.Float(value, prec) if math.isfinite(value) else None
 
     @property
     def function(self) -> NumericFunction:
@@ -151,6 +167,12 @@ class NumericCall(sp.Function):
             return printer.numeric_call(self)
         args = ", ".join(printer.doprint(a) for a in self.args[2:])
         return f"_numeric_call({str(self.args[0])!r}, {tuple(int(k) for k in self.args[1])!r}, {args})"
+
+
+def makes_objects(expr) -> bool:
+    """Whether ``expr`` calls a function that takes or makes an external object (a parameter bound
+    to it is computed at run time, never a number of the compile)."""
+    return isinstance(expr, sp.Basic) and any(c.function.objects for c in expr.atoms(NumericCall))
 
 
 def missing_derivatives(exprs) -> list[str]:
@@ -216,12 +238,20 @@ def _text(conv, func) -> str:
         func_here = conv.functions[name]
         library = ""
         if func_here.external is not None:
-            library = external_c.build(func_here, conv.sink) or ""
-            conv.table_files.update(str(p) for p in external_c.included_files(func_here)[0])
+            library = _library(conv, func_here)
+            if func_here.destructor is not None and func_here.destructor in conv.functions:
+                destructor = conv.functions[func_here.destructor]
+                library = (library, (_library(conv, destructor), destructor.external.name))
         source = function_source(func_here, conv.functions, constant, conv.sink, library)
         texts.append(source.text)
         pending += sorted(source.requires - done)
     return "\n\n\n".join(texts)
+
+
+def _library(conv, func) -> str:
+    """The shared library of the external function ``func`` (built; its C files are sources)."""
+    conv.table_files.update(str(p) for p in external_c.included_files(func)[0])
+    return external_c.build(func, conv.sink) or ""
 
 
 def _register(conv, func, shapes: list) -> str:
@@ -238,7 +268,8 @@ def _register(conv, func, shapes: list) -> str:
         else:
             derivative = _register(conv, der, der_shapes)
     place = f"{str(func.span.file).rsplit('/', 1)[-1]}:{func.span.line}"
-    return register(func.name, _text(conv, func), shapes, differentiable, derivative, place).key
+    return register(func.name, _text(conv, func), shapes, differentiable, derivative, place,
+                    bool(func.objects)).key
 
 
 def make_call(conv, func, args: list, call) -> sp.Expr:

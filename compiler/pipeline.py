@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 from mdlsim.dsl.ast import Span
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError
+from mdlsim.stdlib.runtime import external_objects
 
 from . import cache
 from .cache import import_text, write_atomic
@@ -128,8 +129,10 @@ def equation_places(equations, model_file: Path) -> tuple[str, ...]:
 
 
 def generate(path: str | Path, mode: str, options: Options = Options()) -> tuple[str, Compiled]:
-    """The text of the generated module and the compilation it came from."""
-    return run_deep(_generate, path, mode, options)
+    """The text of the generated module and the compilation it came from (the external objects the
+    compiler's own checks made destroyed after it)."""
+    with external_objects.scope():
+        return run_deep(_generate, path, mode, options)
 
 
 def _generate(path: str | Path, mode: str, options: Options) -> tuple[str, Compiled]:

@@ -345,6 +345,10 @@ class _Converter:
         """An argument of a user function: a scalar, or an array ({...} or an array input passed on)."""
         if isinstance(a, ast.ArrayLit):
             return np.array([self.argument(x, env) for x in a.elements], dtype=object)
+        if isinstance(a, ast.MatrixLit) and all(not isinstance(x, (ast.ArrayLit, ast.MatrixLit))
+                                                for row in a.rows for x in row):
+            # [a, b; c, d] of scalars: a matrix, row by row (10.4.2)
+            return np.array([[self.expr(x, env) for x in row] for row in a.rows], dtype=object)
         if isinstance(a, ast.ComponentRef) and len(a.parts) == 1 and not a.parts[0].subscripts \
                 and env is not None and isinstance(env.get(a.parts[0].name), np.ndarray):
             return env[a.parts[0].name]
@@ -883,7 +887,7 @@ def _is_logical(e) -> bool:
 def _evaluate_constant(expr: sp.Expr) -> float | None:
     if isinstance(expr, BooleanAtom):           # a Boolean parameter's value: true is 1, false 0
         return 1.0 if expr == sp.true else 0.0
-    if expr.free_symbols:
+    if expr.free_symbols or numeric_calls.makes_objects(expr):
         return None
     try:
         value = complex(expr.evalf())

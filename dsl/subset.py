@@ -80,9 +80,6 @@ def _pending(cls: ast.ClassDef, out: list[Diagnostic]) -> None:
     if cls.external is not None and cls.external.language not in ("C", ""):
         refuse(f"external \"{cls.external.language}\" functions (external \"C\" ones are supported)",
                cls.external.span)
-    for base in cls.extends:
-        if base.base == "ExternalObject":
-            refuse("external objects (a class extending ExternalObject, Modelica 12.9.7)", base.span)
     if cls.extends_class:
         refuse("'class extends' definitions", cls.name_span)
     if cls.short_prefix is not None and cls.short_prefix.dims:

@@ -13,7 +13,7 @@ import time as _time
 import numpy as np
 
 from ..common import SimulationError
-from . import forward_compiled, forward_scipy
+from . import external_objects, forward_compiled, forward_scipy
 from .calls import batch_size, check_grid
 from .forward_problem import AUTO, ForwardOptions, ForwardProblem, prepare_forward, undefined_with
 from .result import Result, stack_results
@@ -27,8 +27,9 @@ def simulate_forward(module, t, u, p=None, x0=None, w=None, **options) -> Result
     try:
         # an if-expression's untaken branch is evaluated too (np.where) and may divide by zero
         # there; a non-finite value that reaches the result is reported by the run itself
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            return _simulate(module, np.ascontiguousarray(check_grid(t)), u, p, x0, w, ForwardOptions.of(options))
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"), external_objects.scope() as made:
+            result = _simulate(module, np.ascontiguousarray(check_grid(t)), u, p, x0, w, ForwardOptions.of(options))
+            return external_objects.released(result, made)
     except ArithmeticError as err:       # the parameters (1/m with m = 0) before the integration
         raise SimulationError(undefined_with(module, p, err)) from None
 

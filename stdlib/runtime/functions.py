@@ -14,6 +14,8 @@ import warnings
 import numpy as np
 
 from ..common import SimulationError
+from . import external_objects
+from .external_objects import new_object  # noqa: F401 (generated constructors call it)
 
 
 def loop_range(start, stop, step=1):
@@ -132,8 +134,9 @@ def _pick(outputs, output):
 #: the C types of the arguments of external functions (Modelica 12.9.1): by value, arrays by address
 _C_TYPES = {"double": ctypes.c_double, "int": ctypes.c_int, "size_t": ctypes.c_size_t,
             "double*": ctypes.POINTER(ctypes.c_double), "int*": ctypes.POINTER(ctypes.c_int),
-            "double&": ctypes.POINTER(ctypes.c_double), "int&": ctypes.POINTER(ctypes.c_int)}
-_RESULT_TYPES = {"double": ctypes.c_double, "int": ctypes.c_int, "void": None}
+            "double&": ctypes.POINTER(ctypes.c_double), "int&": ctypes.POINTER(ctypes.c_int),
+            "void*": ctypes.c_void_p}
+_RESULT_TYPES = {"double": ctypes.c_double, "int": ctypes.c_int, "void": None, "void*": ctypes.c_void_p}
 _C_FUNCTIONS: dict = {}
 
 
@@ -162,6 +165,8 @@ def c_call(function, *args) -> list:
             array = np.ascontiguousarray(a, dtype=np.float64 if kind == "double*" else np.intc)
             keep.append(array)
             values.append(array.ctypes.data_as(_C_TYPES[kind]))
+        elif kind == "void*":
+            values.append(external_objects.pointer(a))
         elif kind in ("double&", "int&"):
             cell = (ctypes.c_double if kind == "double&" else ctypes.c_int)()
             written.append(cell)

@@ -14,7 +14,7 @@ import time as _time
 import numpy as np
 
 from ..common import SimulationError, ZeroDynamicsError
-from . import feasibility, inverse_compiled, inverse_hybrid, inverse_numpy, zd_class, zerodynamics
+from . import external_objects, feasibility, inverse_compiled, inverse_hybrid, inverse_numpy, zd_class, zerodynamics
 from .inverse_problem import InverseOptions, InverseProblem, check_finite, first_bad_times, inverse_result
 from .inverse_problem import prepare_inverse
 from .inverse_problem import states_and_inputs
@@ -33,6 +33,11 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, **options) -> Resu
     """Inverse dynamic simulation of a generated inverse module over the grid ``t`` for the
     prescribed outputs ``Y`` (dict name -> (r + 1, len(t))), from η(t0) = ``eta0``; the options
     are those of :class:`InverseOptions`."""
+    with external_objects.scope() as made:
+        return external_objects.released(_simulate(module, t, Y, p, eta0, w, options), made)
+
+
+def _simulate(module, t, Y, p, eta0, w, options: dict) -> Result:
     started = _time.perf_counter()
     stats: dict = {"wall_time": 0.0}
     if getattr(module, "HYBRID", False):       # when-clauses on known signals: their variables first

@@ -1,6 +1,7 @@
 """External "C" functions (Modelica 12.9): their C file (models/c/polynomial.c) compiled with the
 system C compiler and called through ctypes, against the same formulas in NumPy and scipy; a
-missing file, a compile error, a missing compiler and external objects refused by name."""
+missing file, a compile error, a missing compiler refused by name (external objects:
+test_lang_external_objects.py)."""
 from __future__ import annotations
 
 import numpy as np
@@ -64,10 +65,3 @@ def test_the_c_function_runs_and_a_missing_compiler_is_named(tmp_path, monkeypat
     monkeypatch.setenv("MDLSIM_CACHE", str(tmp_path / "cache"))
     assert messages(str(path), "M") == [
         (4, 1, "the external function 'twice' needs a C compiler: 'no-such-cc' is not found (set CC)")]
-
-
-def test_external_objects_are_refused_by_name(tmp_path):
-    path = tmp_path / "T.mdl"
-    path.write_text("type Table\n  extends ExternalObject;\nend Table;\n\nmodel M\n  Real x = time;\nend M;\n")
-    assert (2, 3, "external objects (a class extending ExternalObject, Modelica 12.9.7) are not supported yet") \
-        in messages(str(path), "M")
