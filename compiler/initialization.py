@@ -135,6 +135,40 @@ def _optional_starts(st: StructuredModel, names: list[str], required, aliases) -
     return [_start_condition(st, n, START, aliases) for n in sorted(names, key=rank)]
 
 
+def _assigned_at_initial(st: StructuredModel) -> dict[str, object]:
+    """The variables a when-branch assigns at the start (its condition holds with initial()
+    true, as ``when {initial(), sample(...)}``), each with its branch."""
+    out: dict[str, object] = {}
+    for clause in (st.hybrid.clauses if st.hybrid is not None else ()):
+        for branch in clause.branches:
+            if sp.sympify(branch.condition).xreplace({INITIAL: sp.true}) == sp.true:
+                for a in branch.actions:
+                    if a.kind == "assign":
+                        out.setdefault(a.target, branch)
+                break                        # (the first branch that fires takes the clause)
+    return out
+
+
+def _refuse_initial_firing(st: StructuredModel, required: list[InitialCondition]) -> None:
+    """An initial equation on a variable that a when-clause assigns at initial(): in Modelica
+    its pre(v) is then an unknown of the initial system, told apart from v after that first
+    firing (``d = 1`` with ``d = pre(d) + 0.1`` gives pre(d) = 0.9); the initial system here
+    has one value per variable, so such a model is refused rather than started wrong."""
+    at_initial = _assigned_at_initial(st)
+    if not at_initial:
+        return
+    for c in required:
+        named = sorted(n for n in at_initial if var_symbol(n) in c.residual.free_symbols) if c.kind == EQUATION else []
+        if named:
+            branch = at_initial[named[0]]
+            where = branch.text.split(" ", 1)[0] if branch.text else "a when-clause"
+            raise MdlError(Diagnostic(
+                f"the initial equation '{c.text}' is on '{named[0]}', which the when-clause at {where} assigns "
+                f"at initial(): an initial equation on such a variable (its value before and after that first "
+                f"firing, pre({named[0]}) and {named[0]}) is not supported; give '{named[0]}' a start value "
+                f"instead (with fixed = true it is pre({named[0]}) at the start)", c.span, file=st.file))
+
+
 # ============================================================================ the model's blocks
 
 @dataclass
@@ -246,6 +280,7 @@ def initialize(st: StructuredModel) -> InitialSystem:
     aliases = _alias_substitution(st)
     unknowns = state_set | {der_symbol(n) for n in st.states} | _block_unknowns(st)
     required = _fixed_conditions(st, aliases) + _equation_conditions(st, aliases, unknowns)
+    _refuse_initial_firing(st, required)
     fixed_given = {c.variable for c in required if c.kind == FIXED}
     optional = _optional_starts(st, [n for n in st.states if n not in fixed_given and _fixed(st.variables[n]) is None],
                                 required, aliases)
