@@ -15,7 +15,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from .result import LazyVariables, Result
+from .result import LazyVariables, Result, warn_not_finite
 from .signals import TabulatedSignal, known_signals
 
 #: the default absolute tolerance is rtol times this fraction of max(|x0|, NOMINAL)
@@ -223,7 +223,9 @@ def forward_result(problem: ForwardProblem, x: np.ndarray, z: np.ndarray, stats:
                     outputs=module.OUTPUTS + module.EXTRA_OUTPUTS,
                     w={n: W[k] for k, n in enumerate(module.KNOWN)}, stats=stats, mode="forward",
                     model=module.MODEL, units=dict(getattr(module, "UNITS", {})))
-    result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, U, W, P, None, guess))
+    if Y is not None:
+        warn_not_finite(dict(zip(result.outputs, Y)), t, "output")
+    result.algebraic = LazyVariables(module.ALGEBRAIC, lambda: module._algebraic(t, x, U, W, P, None, guess), t)
     result.aliases, result.variables = module._aliases(P), tuple(getattr(module, "VARIABLES", ()))
     return result
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import csv
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping
@@ -164,20 +165,38 @@ def _write_rows(fh, header: list, data: np.ndarray) -> None:
         writer.writerow([repr(float(v)) for v in row])
 
 
+def warn_not_finite(values: dict, t: np.ndarray, what: str) -> None:
+    """A RuntimeWarning naming the first of ``values`` (name -> trajectory on ``t``) that is NaN
+    or infinite somewhere, with the first such time: a forward run's states are finite (checked
+    as it runs), but a variable computed from them may leave its equation's domain."""
+    for name, v in values.items():
+        bad = ~np.isfinite(np.asarray(v, dtype=float))
+        if bad.any():
+            first = np.nonzero(bad.reshape(-1, bad.shape[-1]).any(axis=0))[0]
+            warnings.warn(f"the {what} '{name}' is NaN or infinite at t = {float(t[first[0]]):.6g} s "
+                          f"({first.size} of {bad.shape[-1]} points): its equation is undefined there (a "
+                          "square root or logarithm of a negative number, a division by zero, ...)",
+                          RuntimeWarning, stacklevel=4)
+            return
+
+
 class LazyVariables(Mapping):
     """Name → trajectory of the algebraic variables, computed on first access (most runs never
     look at them: a sweep wants the fuel, not the crankshaft torque)."""
 
-    def __init__(self, names, compute: Callable):
+    def __init__(self, names, compute: Callable, t: np.ndarray | None = None):
         self._names = tuple(names)
         self._compute = compute
         self._values = None
+        self._t = t                  # (given: a value that is not finite is warned of, with its time)
 
     def _load(self):
         if self._values is None:
             with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
                 arr = self._compute()
             self._values = {} if arr is None else {n: np.asarray(arr[k]) for k, n in enumerate(self._names)}
+            if self._t is not None:
+                warn_not_finite(self._values, self._t, "algebraic variable")
         return self._values
 
     def __getitem__(self, name):
