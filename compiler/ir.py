@@ -304,6 +304,48 @@ class NewtonBlock:
 Block = Assignment | NewtonBlock
 
 
+# ============================================================================ vectorise → Plan
+
+@dataclass(frozen=True, kw_only=True)
+class Slice:
+    """Where the elements of one operand of a ``Run`` are: rows ``start``, ``start + step``, ...
+    of ``source`` (``"x"``: the states, ``"u"``: the inputs, else the ``key`` of an earlier run)."""
+
+    source: str
+    start: int
+    step: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class Run:
+    """Assignments of the same expression over a range of array elements, computed as one array
+    operation: element ``j`` is ``template`` with each placeholder of ``operands`` standing for
+    element ``j`` of its ``Slice``; ``targets[j]`` is what ``blocks[j]`` assigns."""
+
+    key: str                                      # its name as model text: "der(T[2])..der(T[5])"
+    blocks: tuple[int, ...]                       # the assignments it replaces, in element order
+    targets: tuple[sp.Symbol, ...]
+    template: sp.Expr
+    operands: tuple[tuple[sp.Symbol, Slice], ...]  # placeholder -> where its elements are
+    sources: tuple[int, ...] = ()                 # the equations they come from, once each
+
+    @property
+    def length(self) -> int:
+        return len(self.blocks)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Plan:
+    """What a generated function computes, in order: the index of a block (emitted as it is) or a
+    ``Run`` (emitted as one array operation)."""
+
+    items: tuple[int | Run, ...]
+
+    @property
+    def runs(self) -> tuple[Run, ...]:
+        return tuple(i for i in self.items if isinstance(i, Run))
+
+
 @dataclass(frozen=True, kw_only=True)
 class Alias:
     """``name = coefficient * target`` (``target`` None: ``name = coefficient``)."""

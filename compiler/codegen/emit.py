@@ -7,6 +7,7 @@ from typing import Callable, Iterable, Mapping, Sequence
 import sympy as sp
 
 from ..algebra import Assignment, Block, NewtonBlock
+from ..ir import Plan, Run
 from .names import comment_text, py_literal
 from .printing import Printer
 
@@ -72,6 +73,18 @@ class BlockEmitter:
                 lines.append(self.assignment(b, indent))
             else:
                 lines.extend(self._newton(b, indent, block_names[k]))
+        return lines
+
+    def emit_plan(self, blocks: Sequence[Block], plan: Plan, indent: str, block_names: Mapping[int, str],
+                  runs) -> list[str]:
+        """The statements of ``plan``: its blocks as :meth:`emit` writes them, its runs as
+        ``runs`` (a ``codegen.runs.Runs``) does, each with the place of its equations."""
+        lines: list[str] = []
+        for item in plan.items:
+            if isinstance(item, Run):
+                lines += runs.lines(item, self.p, indent, self._comment(item.sources))
+            else:
+                lines += self.emit(blocks, [item], indent, block_names)
         return lines
 
     def _newton(self, b: NewtonBlock, indent: str, label: str) -> list[str]:

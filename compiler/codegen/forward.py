@@ -16,9 +16,10 @@ from typing import Callable
 import sympy as sp
 
 from ..delays import Delay, state_space_delays
-from ..ir import InitialSystem
+from ..ir import InitialSystem, Plan
 from ..statespace import StateSpace
 from ..symbolic import der_symbol, var_symbol
+from ..vectorise import vectorise
 from .emit import BlockEmitter, needed_blocks
 from .hybrid import hybrid_functions
 from .layout import wrap_module
@@ -26,6 +27,7 @@ from .module import (Context, Origin, algebraic_symbols, aliases_function, argum
                      module_tail, names_for, noevent_time_crossings, noevent_time_instants, parameters_of,
                      preamble)
 from .names import comment_text
+from .runs import LOOPS, SLICES, Runs, overlay
 from .. import numeric_calls
 from .printing import CompiledPrinter, Printer, ScalarPrinter, calls_numeric_function, cse_lines, without_tables
 
@@ -40,37 +42,90 @@ def _targets(results) -> set:
     return out
 
 
+def _plan(ctx: Context, idx: list[int]) -> Plan | None:
+    """The runs of array elements among the blocks ``idx`` (None: none, or not vectorised)."""
+    if not ctx.vectorised:
+        return None
+    plan = vectorise(ctx.ss.blocks, idx, {"x": ctx.ss.states, "u": ctx.ss.inputs}, ctx.conditions)
+    return plan if plan.runs else None
+
+
+def _body(ctx: Context, pr: Printer, results, frozen: bool, style: str | None) -> tuple[list[str], Runs | None]:
+    """The statements computing what ``results`` need (``style``: how runs are written, None:
+    every block on its own), and the runs they hold (None: none)."""
+    ss = ctx.ss
+    idx = needed_blocks(ss.blocks, _targets(results), ctx.conditions)
+    emitter = BlockEmitter(pr, ctx.conditions, frozen=frozen, where=ctx.origin.where)
+    labels = ctx.block_labels if style != LOOPS else {}
+    plan = _plan(ctx, idx) if style is not None else None
+    if plan is None:
+        return emitter.emit(ss.blocks, idx, "    ", labels), None
+    runs = Runs(plan, ctx.names, style)
+    with overlay(pr, runs.elements):
+        body = emitter.emit_plan(ss.blocks, plan, "    ", labels, runs)
+    if style == SLICES:
+        body.insert(0, "    x, u = _rt.full_rows(t, x, u, w, P)   # (slices of x broadcast as its rows do)")
+    return body, runs
+
+
+def _stacked(pr: Printer, results, runs: Runs | None) -> str:
+    """The NumPy flavour's ``_rt.stack`` of ``results``, a run's elements as slices of its array."""
+    if runs is None:
+        return f"_rt.stack([{', '.join(pr.doprint(e) for e in results)}])"
+    parts = []
+    with overlay(pr, runs.elements):
+        for part in runs.parts(results):
+            parts.append(f"[{', '.join(pr.doprint(e) for e in part[1])}]" if part[0] == "entries"
+                         else runs.rows_text(*part[1:]))
+    return f"_rt.stack_rows({', '.join(parts)})"
+
+
 def model_function(signature: str, doc: str, ctx: Context, pr: Printer, results, frozen: bool,
                    scalar: bool = False) -> list[str]:
     """A function of (t, x, u, w, P) computing the blocks ``results`` need and returning them stacked.
 
     ``scalar``: the plain-Python flavour for one point at a time (x, u, w are sequences of floats);
     without results it returns an empty array (a model without states has a right-hand side of
-    none), the NumPy flavour None.
+    none), the NumPy flavour None. The NumPy flavour computes runs of array elements as slices.
     """
     ss = ctx.ss
-    idx = needed_blocks(ss.blocks, _targets(results), ctx.conditions)
-    emitter = BlockEmitter(pr, ctx.conditions, frozen=frozen, where=ctx.origin.where)
-    body = emitter.emit(ss.blocks, idx, "    ", ctx.block_labels)
+    body, runs = _body(ctx, pr, results, frozen, None if scalar or not results else SLICES)
     if not results:
         body.append("    return np.zeros(0)" if scalar else "    return None")
     elif scalar:
         body.append(f"    return np.array([{', '.join(pr.doprint(e) for e in results)}])")
     else:
-        body.append(f"    return _rt.stack([{', '.join(pr.doprint(e) for e in results)}])")
+        body.append(f"    return {_stacked(pr, results, runs)}")
     return function(signature, doc, argument_locals(ss, pr), body, parameters_of(ss, pr)) + [""]
+
+
+def _compiled_results(pr: Printer, results, runs: Runs | None) -> list[str]:
+    """``out[k] = ...`` for each result, a run's elements as one slice assignment."""
+    if runs is None:
+        return [f"    out[{k}] = {pr.doprint(e)}" for k, e in enumerate(results)]
+    lines, k = [], 0
+    with overlay(pr, runs.elements):
+        for part in runs.parts(results):
+            if part[0] == "entries":
+                lines += [f"    out[{k + m}] = {pr.doprint(e)}" for m, e in enumerate(part[1])]
+                k += len(part[1])
+            else:
+                n = part[3] - part[2]
+                lines.append(f"    out[{k}:{k + n}] = {runs.rows_text(*part[1:])}")
+                k += n
+    return lines
 
 
 def compiled_function(signature: str, doc: str, ctx: Context, pr: Printer, results, frozen: bool,
                       as_bool: bool = False) -> list[str]:
-    """A numba-compilable function of (t, x, u, w, P[, mode, frozen]) returning a float64 array."""
+    """A numba-compilable function of (t, x, u, w, P[, mode, frozen]) returning a float64 array;
+    runs of array elements as loops."""
     ss = ctx.ss
-    idx = needed_blocks(ss.blocks, _targets(results), ctx.conditions)
-    emitter = BlockEmitter(pr, ctx.conditions, frozen=frozen, where=ctx.origin.where)
-    body = [ln.replace(_FROZEN_NUMPY, _FROZEN_COMPILED) for ln in emitter.emit(ss.blocks, idx, "    ", {})]
+    body, runs = _body(ctx, pr, results, frozen, None if as_bool else LOOPS)
+    body = [ln.replace(_FROZEN_NUMPY, _FROZEN_COMPILED) for ln in body]
     body.append(f"    out = np.empty({len(results)}, dtype=np.bool_)" if as_bool
                 else f"    out = np.empty({len(results)})")
-    body += [f"    out[{k}] = {pr.doprint(e)}" for k, e in enumerate(results)]
+    body += _compiled_results(pr, results, runs)
     return function(signature, doc, argument_locals(ss, pr), body + ["    return out"],
                     parameters_of(ss, pr, slices=False)) + [""]
 
@@ -285,13 +340,15 @@ def _public_api() -> list[str]:
                ""])
 
 
-def generate_forward(ss: StateSpace, origin: Origin, initial: InitialSystem | None = None) -> str:
+def generate_forward(ss: StateSpace, origin: Origin, initial: InitialSystem | None = None,
+                     vectorised: bool = True) -> str:
     """The text of the forward module for ``ss`` (``initial``: its initial system; None: the states
-    start at their start values)."""
+    start at their start values; ``vectorised``: runs of array elements as array operations, else
+    one statement per element)."""
     names = names_for(ss)
     delays = state_space_delays(ss)
     names.delays.update({d.node.index: k for k, d in enumerate(delays)})
-    ctx = context(ss, names, Printer(names), origin, initial)
+    ctx = context(ss, names, Printer(names), origin, initial, vectorised)
     doc = f"Forward simulation of {comment_text(ss.name)}: x' = f(x, u, w, t), y = h(x, u, w, t)."
     out = header("forward", ss, origin) + preamble(ctx, "forward", doc, origin) + _delay_functions(ctx, delays)
     entries = functools.cache(lambda: _jacobian_entries(ss))       # the same for both flavours

@@ -30,13 +30,14 @@ class Context:
     block_labels: Mapping[int, str]            # index of each torn block -> its name
     origin: "Origin"
     initial: InitialSystem | None = None       # the initial system (None: the start values)
+    vectorised: bool = True                    # runs of array elements as array operations
 
 
 def context(ss: StateSpace, names: Names, printer: Printer, origin: "Origin",
-            initial: InitialSystem | None = None) -> Context:
+            initial: InitialSystem | None = None, vectorised: bool = True) -> Context:
     return Context(ss=ss, names=names, printer=printer, conditions={e.symbol: e.condition for e in ss.events},
                    block_labels={k: f"block{k}" for k, b in enumerate(ss.blocks) if isinstance(b, NewtonBlock)},
-                   origin=origin, initial=initial)
+                   origin=origin, initial=initial, vectorised=vectorised)
 
 
 def is_alias(expr, known: set[str]) -> bool:

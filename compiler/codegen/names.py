@@ -48,6 +48,7 @@ class Names:
     def __init__(self) -> None:
         self.ident: dict[str, str] = {}
         self.used: set[str] = set()
+        self.own: dict[str, str] = {}            # the generated code's own identifiers, by key
         #: the keys of the functions compiled from their algorithms that the printed code calls
         self.numeric: set[str] = set()
         #: the position (in the module's DELAYS) of each delay() by its index in the model
@@ -76,6 +77,19 @@ class Names:
             k += 1
         self.ident[name] = ident
         self.used.add(ident)
+        return ident
+
+    def fresh(self, key: str, base: str) -> str:
+        """An identifier of the generated code itself (``key``: a run's array), unique among all
+        and the same for one key in every function."""
+        if key in self.own:
+            return self.own[key]
+        ident, k = base, 2
+        while ident in self.used:
+            ident = f"{base}_{k}"
+            k += 1
+        self.used.add(ident)
+        self.own[key] = ident
         return ident
 
     def alias(self, name: str, root: str) -> str:

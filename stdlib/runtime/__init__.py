@@ -20,7 +20,7 @@ from importlib import import_module
 
 from ..common import SimulationError, ZeroDynamicsError
 from . import functions
-from .arrays import points_shape, power, rpow, sparse_matrix, sqrt, stack, stack2
+from .arrays import full_rows, points_shape, power, rpow, sparse_matrix, sqrt, stack, stack2, stack_rows
 from .delays import delayed
 from .calls import as_params, merge_parameters, prepare_call, prepare_inverse_call
 from .linalg import solve_decoupling, solve_small, zero_dynamics_jacobian
@@ -36,7 +36,8 @@ _LAZY = {"simulate_forward": ".forward", "ForwardOptions": ".forward_problem", "
 
 __all__ = [
     # called by generated code
-    "merge_parameters", "prepare_call", "prepare_inverse_call", "points_shape", "stack", "stack2", "sparse_matrix",
+    "merge_parameters", "prepare_call", "prepare_inverse_call", "points_shape", "stack", "stack2", "stack_rows",
+    "full_rows", "sparse_matrix",
     "rpow", "power", "sqrt", "newton", "numeric_jacobian", "solve_decoupling", "zero_dynamics_jacobian",
     "simulate_forward", "simulate_inverse", "table_spline", "table_spline2d", "functions", "spline1d_n",
     "spline2d_n", "delayed",

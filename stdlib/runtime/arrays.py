@@ -34,6 +34,39 @@ def stack(items, shape: tuple | None = None) -> np.ndarray:
     return out
 
 
+def stack_rows(*parts) -> np.ndarray:
+    """One array (n, ...) from ``parts`` in order, each a list of entries (a row each) or an
+    array of rows (k, ...) (a run of array elements computed as one slice), all broadcast
+    together, as :func:`stack` does for entries alone."""
+    pieces = [[np.asarray(a, dtype=float) for a in p] if isinstance(p, list) else np.asarray(p, dtype=float)
+              for p in parts]
+    shapes = [a.shape for p in pieces if isinstance(p, list) for a in p]
+    shapes += [p.shape[1:] for p in pieces if not isinstance(p, list)]
+    n = sum(len(p) for p in pieces)
+    out = np.empty((n,) + np.broadcast_shapes(*shapes))
+    k = 0
+    for p in pieces:
+        if isinstance(p, list):
+            for a in p:
+                out[k] = a
+                k += 1
+        else:
+            out[k:k + len(p)] = p
+            k += len(p)
+    return out
+
+
+def full_rows(t, x, u, w, P) -> tuple[np.ndarray, np.ndarray]:
+    """``x`` and ``u`` broadcast to the shape of the points all the arguments give (``t``, the
+    rows of ``x`` and ``u``, the entries of ``w`` and ``P``): a slice of rows (a run of array
+    elements) then broadcasts with a parameter of a batch as each row on its own does."""
+    x = np.asarray(x, dtype=float)
+    u = np.asarray(u, dtype=float)
+    shape = np.broadcast_shapes(np.shape(t), x.shape[1:], u.shape[1:], *(np.shape(v) for v in w),
+                                *(np.shape(v) for v in P))
+    return np.broadcast_to(x, x.shape[:1] + shape), np.broadcast_to(u, u.shape[:1] + shape)
+
+
 def stack2(rows, shape: tuple | None = None) -> np.ndarray:
     """A matrix (n, m, ...) from rows of entries that broadcast together (and with ``shape``, as
     :func:`stack`)."""
