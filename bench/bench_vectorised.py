@@ -8,13 +8,14 @@ NumPy slice operation (NumPy flavour) or one loop (numba flavour) ("vectorised")
 Models: a heat rod of n cells (``rod``: a temperature and a heat flow per cell) and a chain of n
 masses and springs (``chain``: position, velocity and spring force per mass, one end driven by
 sin(time)), both written with for-equations and their end elements apart, as Modelica users write
-them. Each size runs in a fresh process; the analysis (flatten to state space) is done once and is
-the same for both; then for each flavour: code generation, the generated module's size, one
-evaluation of the right-hand side at a point (``rhs``, the NumPy flavour, best of 20, and the
-numba flavour ``_rhs_n`` compiled, best of 200), numba's compile of the module's functions, and
-a forward run over 1 s (``simulate``, compiled DOPRI5: the rod and the chain are not stiff with
-these parameters) after that compile. The largest difference of the two flavours' right-hand
-sides and of the two runs' final states is printed too. Writes bench/results/vectorised.md.
+them. Each size and flavour runs in a fresh process: the analysis (flatten to state space, the
+same for both), code generation and numba's compile of the module's functions are measured in
+CPU time of that process (the machine is shared); one evaluation of the right-hand side at a
+point is the best of 20 calls of ``rhs`` (the NumPy flavour) and of 200 calls of the compiled
+``_rhs_n``; the forward run over 1 s (``simulate``, compiled DOPRI5: the rod and the chain are
+not stiff with these parameters) is the best of 3 wall times after the compile. The largest
+difference of the two flavours' right-hand sides and final states is noted too. Writes
+bench/results/vectorised.md.
 """
 from __future__ import annotations
 
@@ -27,6 +28,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -80,76 +83,90 @@ import numpy as np
 from mdlsim.compiler.pipeline import analyse_file
 from mdlsim.compiler.codegen import Origin, generate_forward
 from mdlsim.stdlib.runtime import import_text
-from mdlsim.stdlib.runtime.forward_compiled import compile_module
-t0 = time.perf_counter()
+from mdlsim.stdlib.runtime.forward_compiled import compile_module, kernel
+kernel()                                                  # (the integrator's kernel, cached on disk)
+vectorised = sys.argv[2] == "vectorised"
+c0 = time.process_time()
 c = analyse_file(sys.argv[1])
-analysis = time.perf_counter() - t0
+c1 = time.process_time()
 origin = Origin(source_hash=c.source_hash, version="bench", regenerate="bench")
+text = generate_forward(c.statespace, origin, c.initialization, vectorised=vectorised)
+c2 = time.process_time()
+m = import_text(text, "bench_" + sys.argv[2])
 n = len(c.statespace.states)
 x = np.random.default_rng(0).normal(size=n) + 300.0
+u = np.zeros(len(m.INPUTS))
+numpy_rhs = min(timeit.repeat(lambda: m.rhs(0.5, x, u), number=1, repeat=20))
+c3 = time.process_time()
+(rhs_n, *_), _ = compile_module(m)
+c4 = time.process_time()
+P = np.array(m.parameters(), dtype=float)
+args = (0.5, x, u, np.zeros(0), P, np.zeros(len(m.EVENTS), dtype=np.bool_), False)
+numba_rhs = min(timeit.repeat(lambda: rhs_n(*args), number=1, repeat=200))
 t = np.linspace(0.0, 1.0, 11)
-out, rhs, finals = {"analysis": analysis, "states": n}, [], []
-for vectorised in (False, True):
-    t0 = time.perf_counter()
-    text = generate_forward(c.statespace, origin, c.initialization, vectorised=vectorised)
-    codegen = time.perf_counter() - t0
-    m = import_text(text, "bench_" + ("vectorised" if vectorised else "scalar"))
-    u = np.zeros(len(m.INPUTS))
-    rhs.append(m.rhs(0.5, x, u))
-    numpy_rhs = min(timeit.repeat(lambda: m.rhs(0.5, x, u), number=1, repeat=20))
-    (rhs_n, *_), numba_compile = compile_module(m)
-    P = np.array(m.parameters(), dtype=float)
-    args = (0.5, x, u, np.zeros(0), P, np.zeros(len(m.EVENTS), dtype=np.bool_), False)
-    numba_rhs = min(timeit.repeat(lambda: rhs_n(*args), number=1, repeat=200))
+runs = []
+for _ in range(3):
     t0 = time.perf_counter()
     res = m.simulate(t, np.zeros((len(m.INPUTS), len(t))), method="compiled:dopri5")
-    run = time.perf_counter() - t0
-    finals.append(res.x[:, -1])
-    out["vectorised" if vectorised else "scalar"] = {
-        "codegen": codegen, "lines": len(text.splitlines()), "numpy_rhs": numpy_rhs, "numba_compile": numba_compile,
-        "numba_rhs": numba_rhs, "run": run, "steps": res.stats.get("steps", 0)}
-out["rhs_difference"] = float(np.max(np.abs(rhs[0] - rhs[1]) / np.maximum(1.0, np.abs(rhs[0]))))
-out["final_difference"] = float(np.max(np.abs(finals[0] - finals[1]) / np.maximum(1.0, np.abs(finals[0]))))
-print(json.dumps(out))
+    runs.append(time.perf_counter() - t0)
+np.save(sys.argv[3], np.stack([m.rhs(0.5, x, u), res.x[:, -1]]))
+print(json.dumps({"states": n, "analysis": c1 - c0, "codegen": c2 - c1, "lines": len(text.splitlines()),
+                  "numpy_rhs": numpy_rhs, "numba_compile": c4 - c3, "numba_rhs": numba_rhs, "run": min(runs),
+                  "steps": res.stats.get("steps", 0)}))
 """
 
 
-def run(model: str, cells: int, folder: Path, timeout: float) -> dict | None:
-    """Both flavours of ``model`` at ``cells`` in a fresh process (None: over ``timeout``)."""
-    path = folder / f"{model}{cells}.mdl"
-    path.write_text(MODELS[model].format(n=cells), encoding="utf-8")
+def _child(path: Path, flavour: str, folder: Path, timeout: float) -> dict | None:
     env = dict(os.environ, MDLSIM_CACHE=str(folder / "cache"))
+    arrays = folder / f"{path.stem}_{flavour}.npy"
     try:
-        done = subprocess.run([sys.executable, "-c", CHILD, str(path)], capture_output=True, text=True,
-                              timeout=timeout, env=env)
+        done = subprocess.run([sys.executable, "-c", CHILD, str(path), flavour, str(arrays)], capture_output=True,
+                              text=True, timeout=timeout, env=env)
     except subprocess.TimeoutExpired:
         return None
     if done.returncode != 0:
-        raise RuntimeError(f"{model} at {cells}: {done.stderr[-2000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+        raise RuntimeError(f"{path.name}, {flavour}: {done.stderr[-2000:]}")
+    return dict(json.loads(done.stdout.strip().splitlines()[-1]), arrays=np.load(arrays))
+
+
+def run(model: str, cells: int, folder: Path, timeout: float) -> dict:
+    """Each flavour of ``model`` at ``cells`` in a fresh process (None for one over ``timeout``)."""
+    path = folder / f"{model}{cells}.mdl"
+    path.write_text(MODELS[model].format(n=cells), encoding="utf-8")
+    out = {f: _child(path, f, folder, timeout) for f in ("scalar", "vectorised")}
+    if out["scalar"] is not None and out["vectorised"] is not None:
+        a, b = out["scalar"]["arrays"], out["vectorised"]["arrays"]
+        diff = np.max(np.abs(a - b) / np.maximum(1.0, np.abs(a)), axis=1)
+        out["rhs_difference"], out["final_difference"] = float(diff[0]), float(diff[1])
+    return out
 
 
 def _ratio(a: float, b: float) -> str:
     return f"{a / b:.1f}x" if b > 0 else "-"
 
 
-def rows_of(model: str, cells: int, r: dict) -> list[str]:
-    s, v = r["scalar"], r["vectorised"]
+def rows_of(model: str, cells: int, r: dict, timeout: float) -> list[str]:
     out = []
-    for name, f in (("scalar", s), ("vectorised", v)):
-        out.append(f"| {model} | {cells} | {r['states']} | {name} | {r['analysis'] + f['codegen']:.2f} "
-                   f"({f['codegen']:.2f}) | {f['lines']} | {f['numpy_rhs'] * 1e6:.0f} | {f['numba_compile']:.1f} | "
-                   f"{f['numba_rhs'] * 1e6:.2f} | {f['run']:.3f} |")
-    out.append(f"| {model} | {cells} | | ratio scalar/vectorised | "
-               f"{_ratio(r['analysis'] + s['codegen'], r['analysis'] + v['codegen'])} "
-               f"({_ratio(s['codegen'], v['codegen'])}) | {_ratio(s['lines'], v['lines'])} | "
-               f"{_ratio(s['numpy_rhs'], v['numpy_rhs'])} | {_ratio(s['numba_compile'], v['numba_compile'])} | "
-               f"{_ratio(s['numba_rhs'], v['numba_rhs'])} | {_ratio(s['run'], v['run'])} |")
+    for name in ("scalar", "vectorised"):
+        f = r[name]
+        if f is None:
+            out.append(f"| {model} | {cells} | | {name} | over the time limit ({timeout:.0f} s) | | | | | |")
+            continue
+        out.append(f"| {model} | {cells} | {f['states']} | {name} | {f['analysis'] + f['codegen']:.1f} "
+                   f"({f['codegen']:.1f}) | {f['lines']} | {f['numpy_rhs'] * 1e6:.0f} | {f['numba_compile']:.1f} | "
+                   f"{f['numba_rhs'] * 1e6:.2f} | {f['run']:.4f} |")
+    s, v = r["scalar"], r["vectorised"]
+    if s is not None and v is not None:
+        out.append(f"| {model} | {cells} | | ratio scalar/vectorised | "
+                   f"{_ratio(s['analysis'] + s['codegen'], v['analysis'] + v['codegen'])} "
+                   f"({_ratio(s['codegen'], v['codegen'])}) | {_ratio(s['lines'], v['lines'])} | "
+                   f"{_ratio(s['numpy_rhs'], v['numpy_rhs'])} | {_ratio(s['numba_compile'], v['numba_compile'])} | "
+                   f"{_ratio(s['numba_rhs'], v['numba_rhs'])} | {_ratio(s['run'], v['run'])} |")
     return out
 
 
-HEADER = ["| model | n | states | code | compile, s (code generation alone) | generated lines | "
-          "rhs NumPy, µs | numba compile of the functions, s | rhs numba, µs | forward run 1 s, s |",
+HEADER = ["| model | n | states | code | compile, CPU s (code generation alone) | generated lines | "
+          "rhs NumPy, µs | numba compile of the functions, CPU s | rhs numba, µs | forward run 1 s, s |",
           "|---|---|---|---|---|---|---|---|---|---|"]
 
 
@@ -164,13 +181,12 @@ def main(argv=None) -> None:
         for model in args.models:
             for cells in args.cells:
                 r = run(model, cells, Path(tmp), args.timeout)
-                if r is None:
-                    lines.append(f"| {model} | {cells} | | | over the time limit ({args.timeout:.0f} s) | | | | | |")
-                    continue
-                lines += rows_of(model, cells, r)
-                notes.append(f"- {model}, n = {cells}: largest relative difference of the right-hand sides "
-                             f"{r['rhs_difference']:.1e}, of the final states {r['final_difference']:.1e}; "
-                             f"DOPRI5 steps {r['scalar']['steps']} and {r['vectorised']['steps']}")
+                lines += rows_of(model, cells, r, args.timeout)
+                if "rhs_difference" in r:
+                    notes.append(f"- {model}, n = {cells}: largest relative difference of the two right-hand sides "
+                                 f"{r['rhs_difference']:.1e}, of the two runs' final states "
+                                 f"{r['final_difference']:.1e}; DOPRI5 steps {r['scalar']['steps']} and "
+                                 f"{r['vectorised']['steps']}")
                 print("\n".join(lines[-3:]), flush=True)
     revision = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                               text=True).stdout.strip()
@@ -181,8 +197,8 @@ def main(argv=None) -> None:
             f"{os.getloadavg()[0]:.1f} at the end).", "",
             "Scalar: every array element its own statement (the code before); vectorised: runs of elements as one "
             "NumPy slice operation (NumPy flavour) or one loop (numba flavour). Compile: the analysis (the same "
-            "for both) plus code generation. Times are wall times; the rhs times the best of repeated calls at "
-            "one point.", ""]
+            "for both) plus code generation, CPU time; numba's compile of the module's functions, CPU time; the "
+            "rhs: best of repeated calls at one point; the forward run: best of 3 wall times.", ""]
     text += lines + [""] + notes
     out = ROOT / "bench" / "results" / "vectorised.md"
     out.write_text("\n".join(text) + "\n", encoding="utf-8")

@@ -22,10 +22,10 @@ from ..symbolic import der_symbol, var_symbol
 from ..vectorise import vectorise
 from .emit import BlockEmitter, needed_blocks
 from .hybrid import hybrid_functions
-from .layout import wrap_module
+from .layout import identifiers, wrap_module
 from .module import (Context, Origin, algebraic_symbols, aliases_function, argument_locals, context, function, header,
-                     module_tail, names_for, noevent_time_crossings, noevent_time_instants, parameters_of,
-                     preamble)
+                     module_tail, names_for, noevent_time_crossings, noevent_time_instants, parameter_idents,
+                     parameters_of, preamble)
 from .names import comment_text
 from .runs import LOOPS, SLICES, Runs, overlay
 from .. import numeric_calls
@@ -63,9 +63,23 @@ def _body(ctx: Context, pr: Printer, results, frozen: bool, style: str | None) -
     runs = Runs(plan, ctx.names, style)
     with overlay(pr, runs.elements):
         body = emitter.emit_plan(ss.blocks, plan, "    ", labels, runs)
-    if style == SLICES:
-        body.insert(0, "    x, u = _rt.full_rows(t, x, u, w, P)   # (slices of x broadcast as its rows do)")
+    if style == SLICES and _full_rows(ctx, pr, body):
+        body.insert(0, _full_rows(ctx, pr, body))
     return body, runs
+
+
+def _full_rows(ctx: Context, pr: Printer, body: list[str]) -> str:
+    """The line that broadcasts ``x`` and ``u`` (those ``body`` uses) to the points' shape of
+    everything else it uses, so that their slices broadcast as their rows one at a time do."""
+    used = identifiers(body)
+    rows = [a for a in ("x", "u") if a in used]
+    if not rows:
+        return ""
+    known = [pr.names[n] for n in ctx.ss.known]
+    entries = [e for e in ["t"] + parameter_idents(ctx.ss, pr) + known if e in used]
+    tail = "," if len(entries) == 1 else ""
+    return (f"    {', '.join(rows)}, = _rt.full_rows(({', '.join(rows)},), ({', '.join(entries)}{tail}))"
+            "   # (their slices broadcast as their rows do)")
 
 
 def _stacked(pr: Printer, results, runs: Runs | None) -> str:

@@ -56,15 +56,20 @@ def stack_rows(*parts) -> np.ndarray:
     return out
 
 
-def full_rows(t, x, u, w, P) -> tuple[np.ndarray, np.ndarray]:
-    """``x`` and ``u`` broadcast to the shape of the points all the arguments give (``t``, the
-    rows of ``x`` and ``u``, the entries of ``w`` and ``P``): a slice of rows (a run of array
-    elements) then broadcasts with a parameter of a batch as each row on its own does."""
-    x = np.asarray(x, dtype=float)
-    u = np.asarray(u, dtype=float)
-    shape = np.broadcast_shapes(np.shape(t), x.shape[1:], u.shape[1:], *(np.shape(v) for v in w),
-                                *(np.shape(v) for v in P))
-    return np.broadcast_to(x, x.shape[:1] + shape), np.broadcast_to(u, u.shape[:1] + shape)
+def full_rows(rows: tuple, entries: tuple) -> tuple:
+    """Each array of ``rows`` ((n, ...): the states, the inputs) broadcast to the shape of the
+    points all of them and ``entries`` (time, parameters, known inputs) give: a slice of rows (a
+    run of array elements) then broadcasts with a batch of parameters as each row on its own
+    does."""
+    rows = tuple(np.asarray(a, dtype=float) for a in rows)
+    shape = np.broadcast_shapes(*(a.shape[1:] for a in rows), *(np.shape(v) for v in entries))
+    return tuple(_rows_to(a, shape) for a in rows)
+
+
+def _rows_to(a: np.ndarray, shape: tuple) -> np.ndarray:
+    """The rows of ``a`` (n, ...) broadcast to (n,) + ``shape`` (axes of single length added after the rows)."""
+    a = a.reshape(a.shape[:1] + (1,) * (len(shape) - (a.ndim - 1)) + a.shape[1:])
+    return np.broadcast_to(a, a.shape[:1] + shape)
 
 
 def stack2(rows, shape: tuple | None = None) -> np.ndarray:
