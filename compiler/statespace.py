@@ -187,11 +187,35 @@ def _event_conditions(st: StructuredModel, io: Interface, watched=()) -> tuple[E
     relations: list = []
     for b in st.blocks:
         exprs = [b.expr] if isinstance(b, Assignment) else list(b.residuals) + [a.expr for a in b.inner]
+        found: list = []
         for e in exprs:
-            _collect_event_relations(e, continuous, relations)
+            _collect_event_relations(e, continuous, found)
+        if isinstance(b, NewtonBlock):
+            _refuse_mixed_block(st, b, found)
+        relations += [r for r in found if r not in relations]
     relations += [r for r in watched if r not in relations]
     return tuple(EventCondition(symbol=sp.Symbol(f"_c{k}"), condition=rel, crossing=rel.lhs - rel.rhs)
                  for k, rel in enumerate(relations))
+
+
+def _refuse_mixed_block(st: StructuredModel, b: NewtonBlock, relations: list) -> None:
+    """A relation on an unknown of the algebraic loop it is in (``x + (if y > 0 then 2*y else
+    y) = z`` with y and z solved together): Modelica calls it a mixed system, whose solution
+    searches the branch that agrees with its own result; not supported, refused by name (the
+    generated code would read y before solving for it)."""
+    unknowns = set(b.unknowns)
+    for rel in relations:
+        inside = sorted(s.name for s in rel.free_symbols & unknowns)
+        if inside:
+            written = [st.equations[k] for k in list(b.sources) + [a.source for a in b.inner]
+                       if k is not None and 0 <= k < len(st.equations)]
+            holding = [e for e in written if rel in e.residual.atoms(sp.core.relational.Relational)]
+            eq = (holding or written or [None])[0]
+            raise MdlError(Diagnostic(
+                f"the condition '{rel}' depends on {', '.join(repr(n) for n in inside)}, which the algebraic loop it "
+                f"is in solves for (unknowns {', '.join(s.name for s in b.unknowns)}): such a mixed system of "
+                "equations is not supported; write the condition on a variable computed outside the loop, or "
+                "break the loop", eq.span if eq is not None else None, file=st.file))
 
 
 def _with_events(blocks, events: tuple[EventCondition, ...]) -> tuple[Block, ...]:
