@@ -30,6 +30,7 @@ from .metrics import FUEL_DENSITY, IDLE_FLOW, FuelModel, Stretch, Summary, summa
 from .oncycle import MAX_POINTS, prepared, time_grid  # noqa: F401  (MAX_POINTS: part of this module's names)
 from .runtime import Result, simulate_forward
 from .runtime.feasibility import margin_names
+from .runtime.inverse_compiled import single_run_options
 from .runtime.jit import compile_seconds
 from .shifting import DEFAULT_RATIOS, ShiftStrategy
 from .tuning import derived_driver
@@ -195,7 +196,7 @@ def run_cycle(module, cycle, driver=None, p=None, w: dict | None = None, Y: dict
     if module.MODE == "inverse":
         spec = driver or DEFAULT_INVERSE_DRIVER
         Yd = Y if Y is not None else reference(module, cyc, t, _driver(spec, "inverse"), on)
-        result = module.simulate(t, Yd, p=p, w=known, **options)
+        result = module.simulate(t, Yd, p=p, w=known, **single_run_options(module, options))
     else:
         spec = driver or DEFAULT_FORWARD_DRIVER
         drv = forward_driver(module, cyc, spec, p, (t, known))

@@ -27,7 +27,8 @@ def idle_flow_kg(args):
 #: zero dynamics)
 SCIPY_METHODS = ("LSODA", "RK45", "RK23", "DOP853", "Radau", "BDF")
 #: the default --solver: forward runs on the compiled integrator wherever it applies (else LSODA,
-#: saying why), inverse runs on their default (BDF2 for stable zero dynamics)
+#: saying why), inverse runs on their default (the compiled loop of an algebraic model, BDF2 for stable
+#: zero dynamics)
 AUTO_SOLVER = "auto"
 #: --solver values of forward runs besides scipy's: auto, the compiled integrator (numba)
 FORWARD_SOLVERS = (AUTO_SOLVER,) + SCIPY_METHODS + ("compiled", "compiled:auto", "compiled:dopri5",

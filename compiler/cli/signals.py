@@ -10,6 +10,7 @@ import io
 import numpy as np
 
 from mdlsim.stdlib.drivers import parse_driver
+from mdlsim.stdlib.runtime.inverse_compiled import single_run_options
 from mdlsim.stdlib.tabular import TableError, number, read_text
 
 from .common import UsageError, assignments, solver_options
@@ -131,4 +132,4 @@ def _inverse(module, args: argparse.Namespace, params: dict):
             rows = list(parse_driver(spec).reference((t, rows[0]), t, r))
         Y[name] = np.vstack(rows)
     w = {n: data[names.index(n)] for n in module.KNOWN if n in names}
-    return module.simulate(t, Y, p=params, w=w, **solver_options(args, "inverse"))
+    return module.simulate(t, Y, p=params, w=w, **single_run_options(module, solver_options(args, "inverse")))

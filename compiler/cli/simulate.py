@@ -55,8 +55,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter value")
     add_solver(p, "forward runs: 'auto' (default: the compiled integrator, numba, wherever it applies, "
                   "else LSODA, saying why), scipy's LSODA, RK45, BDF, Radau, ..., or 'compiled' "
-                  "(compiled:dopri5, compiled:rodas4); inverse runs: 'auto' = 'bdf2' for stable zero "
-                  "dynamics, a scipy method, or 'compiled' (numba: the algebraic loop or BDF2 step by step)")
+                  "(compiled:dopri5, compiled:rodas4); inverse runs: 'auto' (default: the compiled loop, numba, "
+                  "of an algebraic model, 'bdf2' for stable zero dynamics), a scipy method, 'compiled' (numba: "
+                  "the algebraic loop or BDF2 step by step) or 'numpy' (the NumPy passes)")
     add_grid(p)
     add_fuel(p)
     p.add_argument("--csv", metavar="OUT.csv",

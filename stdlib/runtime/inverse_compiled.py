@@ -9,9 +9,11 @@ dynamics stay on the Picard iteration. Both have ``_outputs_grid_n``, the forwar
 on the grid (:func:`inverse_outputs`).
 
 A module runs them where :func:`use_compiled_inverse` switched them on, or a call asks for them
-(``simulate(..., method="compiled")``): one run does not pay numba's import and compile, which
-only many runs repay. Each function returns None where its flavour does not apply (no numba, a
-batch of parameter sets, numba cannot compile it), and the caller takes the NumPy passes.
+(``simulate(..., method="compiled")``). A drive-cycle run (``run_cycle``, ``mdlc simulate``) of an
+algebraic model asks for its loop (:func:`single_run_options`): numba compiles it once and keeps
+it on disk, a fresh process loads it. Each function returns None where its flavour does not apply
+(no numba, a batch of parameter sets, numba cannot compile it), and the caller takes the NumPy
+passes.
 """
 from __future__ import annotations
 
@@ -32,6 +34,17 @@ def use_compiled_inverse(module, on: bool = True) -> None:
     import and compile, which only many runs repay (sweeps of many sets run it per call)."""
     if getattr(module, "NUMBA_INVERSE", False) or getattr(module, "NUMBA_ZERO_DYNAMICS", False):
         _record(module)["on"] = bool(on)
+
+
+def single_run_options(module, options: dict) -> dict:
+    """The simulate options of a single run (``run_cycle``, ``mdlc simulate``): an algebraic
+    inverse model (``NUMBA_INVERSE``) runs its compiled loop where the call names no method, the
+    NumPy passes where numba is missing or cannot compile it (its stats' method says why); a model
+    with zero dynamics keeps its default solver (the NumPy passes, the class checked along the
+    run), as does a call that names a method (``method="numpy"``: the NumPy passes)."""
+    if options.get("method") is None and getattr(module, "NUMBA_INVERSE", False):
+        return {**options, "method": "compiled"}
+    return options
 
 
 def _record(module) -> dict:
