@@ -27,6 +27,9 @@ from .result import Result
 COMPILED_BDF2_METHODS = (None, "bdf2", "compiled")
 #: the solver methods of the zero dynamics that run BDF2 on the NumPy passes
 NUMPY_BDF2_METHODS = (None, "bdf2", "numpy", "compiled")
+#: why a run asked to be compiled took the NumPy passes after the compiled loop
+NOT_FINITE = ("the compiled loop gives values that are not finite; the NumPy passes locate what is undefined "
+              "there")
 
 
 def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, **options) -> Result:
@@ -82,10 +85,16 @@ def _continued(feasible: feasibility.Feasibility, eta, x, u) -> tuple:
 
 
 def _algebraic(problem: InverseProblem, stats: dict) -> tuple:
-    """x and u without zero dynamics: the compiled loop, or one vectorised pass."""
+    """x and u without zero dynamics: the compiled loop, or one vectorised pass. Where the loop
+    gives a value that is not finite (x, alpha or beta), the NumPy passes run instead: they locate
+    what is undefined (a parameter the model divides by, as an error naming it) or give the
+    points without a solution, as a run without numba would."""
     compiled = None
     if problem.options.method != "numpy":
         compiled = inverse_compiled.algebraic_inverse(problem)
+        if compiled is not None and not all(np.isfinite(a.sum()) for a in compiled):
+            compiled = None          # (a sum overflowing to inf as well: then the NumPy passes run, the same rows)
+            stats["not_compiled"] = NOT_FINITE
     if compiled is None:
         stats.update(method="algebraic (no zero dynamics): one vectorised pass", steps=1)
         return states_and_inputs(problem, ())
@@ -178,10 +187,11 @@ def _outputs(problem: InverseProblem, x, u, stats: dict):
     """The forward model's outputs on the grid: from the compiled loop where the run was
     compiled, else the NumPy pass (and the reason where ``method="compiled"`` did not apply)."""
     y = None
+    reason = stats.pop("not_compiled", None)
     if "compiled" in stats.get("method", ""):       # (one parameter set, or a batch set by set)
         y = inverse_compiled.inverse_outputs(problem, x, u)
     elif problem.options.force:
-        stats["method"] += f" (not compiled: {inverse_compiled.inverse_unavailable_reason(problem.module)})"
+        stats["method"] += f" (not compiled: {reason or inverse_compiled.inverse_unavailable_reason(problem.module)})"
     if y is None:
         y = problem.module._outputs(problem.t, x, u, problem.W, problem.P, None, problem.guess)
     return y

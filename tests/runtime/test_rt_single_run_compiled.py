@@ -95,3 +95,13 @@ def test_the_command_line_inverse_run_on_given_outputs_takes_the_compiled_loop(t
     data = np.loadtxt(out, delimiter=",", skiprows=1)
     force = M * dv + C_R * M * G + 0.5 * RHO * C_D * A * v ** 2
     assert _relative(data[:, header.index("F [N]")], force) < 1e-9
+
+
+def test_a_parameter_the_model_divides_by_is_an_error_on_the_compiled_loop_too():
+    """m = 0: the NumPy passes raise where they divide by it (1/m); the compiled loop gives inf
+    there (numba's arithmetic), and the run takes the NumPy passes, which name the parameter: no
+    silent u = 0."""
+    from mdlsim.stdlib.runtime import SimulationError
+    pytest.importorskip("numba")
+    with pytest.raises(SimulationError, match=r"a division by zero\) with the parameters given \(m = 0\)"):
+        run_cycle(_inverse(), "NEDC", DRIVER, dt=1.0, p={"m": 0.0})
