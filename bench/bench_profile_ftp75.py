@@ -3,6 +3,7 @@ inverse on FTP75's 0.1-s grid (smooth:a=2, the gears of bench_fastsim.py), on th
 on the compiled loop, after a warm-up; the top entries by own time and by cumulative time.
 
     python bench/bench_profile_ftp75.py [--calls 20] [--label after] [--out bench/results/profile_ftp75_after.md]
+    python bench/bench_profile_ftp75.py --cycle HWFET --dt 1 --label after    # profile_hwfet_1s_after.md
 
 Not a timed test: cProfile (on the process's CPU time, so that waits for the shared cores do not
 count) slows the interpreter's calls, so its shares are what to read (the CPU time per call
@@ -34,12 +35,12 @@ DT = 0.1
 TOP = 20
 
 
-def _profile(inv, calls: int, method: str) -> tuple[str, str, float]:
+def _profile(inv, calls: int, method: str, cycle: str = CYCLE, dt: float = DT) -> tuple[str, str, float]:
     """(own-time table, cumulative table, CPU ms per call without the profiler)."""
-    gears, _ = gear_schedule(CYCLE, DT)
+    gears, _ = gear_schedule(cycle, dt)
 
     def one():
-        return run_cycle(inv, our_cycle(CYCLE), DRIVER, dt=DT, method=method, **gears)
+        return run_cycle(inv, our_cycle(cycle), DRIVER, dt=dt, method=method, **gears)
     one()
     best = float("inf")
     for _ in range(calls):
@@ -79,17 +80,22 @@ def main(argv=None) -> int:
     ap.add_argument("--calls", type=int, default=20)
     ap.add_argument("--label", default="after")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--cycle", default=CYCLE)
+    ap.add_argument("--dt", type=float, default=DT)
     args = ap.parse_args(argv)
-    out = Path(args.out or ROOT / "bench" / "results" / f"profile_ftp75_{args.label}.md")
+    default = (CYCLE, DT) == (args.cycle, args.dt)
+    stem = "ftp75" if default else f"{args.cycle.lower()}_{args.dt:g}s"
+    out = Path(args.out or ROOT / "bench" / "results" / f"profile_{stem}_{args.label}.md")
     inv = load(MODEL, "inverse")
     buf = io.StringIO()
-    buf.write(f"# One FTP75 call, profiled ({args.label})\n\n`python bench/bench_profile_ftp75.py --calls {args.calls} "
-              f"--label {args.label}` on {platform.machine()}, {os.cpu_count()} cores (shared: load average "
-              f"{os.getloadavg()[0]:.1f} at the start), Python {platform.python_version()}.\n\n"
-              f"`run_cycle(BasicPowertrain inverse, FTP75, '{DRIVER}', dt={DT}, method=...)`, {args.calls} calls "
-              "after a warm-up, per call.\n")
+    where = "" if default else f" --cycle {args.cycle} --dt {args.dt:g}"
+    buf.write(f"# One {args.cycle} call, profiled ({args.label})\n\n`python bench/bench_profile_ftp75.py --calls "
+              f"{args.calls} --label {args.label}{where}` on {platform.machine()}, {os.cpu_count()} cores (shared: "
+              f"load average {os.getloadavg()[0]:.1f} at the start), Python {platform.python_version()}.\n\n"
+              f"`run_cycle(BasicPowertrain inverse, {args.cycle}, '{DRIVER}', dt={args.dt:g}, method=...)`, "
+              f"{args.calls} calls after a warm-up, per call.\n")
     for method in ("numpy", "compiled"):
-        own, cum, cpu = _profile(inv, args.calls, method)
+        own, cum, cpu = _profile(inv, args.calls, method, args.cycle, args.dt)
         buf.write(f"\n## method={method}: {cpu:.2f} ms CPU per call without the profiler (best of {args.calls})\n\n"
                   f"By own time:\n\n{own}\n\nBy cumulative time:\n\n{cum}\n")
     out.write_text(buf.getvalue())

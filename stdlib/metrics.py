@@ -18,6 +18,7 @@ Time-weighted measures (RMS, share of time) weight sample k by its share of the 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from operator import attrgetter
 from typing import NamedTuple
 
 import numpy as np
@@ -56,7 +57,7 @@ def trapezoid_rows(f: np.ndarray, weights: np.ndarray) -> np.ndarray:
     batch metrics, row by row the same whatever the number of rows, so that a sweep row equals the
     run's summary to the bit (not a matrix product: BLAS sums in another order, and its threads
     cost more than such a product)."""
-    return np.sum(f * weights, axis=-1)
+    return (f * weights).sum(axis=-1)
 
 
 def distance(t, v) -> float:
@@ -259,29 +260,39 @@ def saturated_stretches(t, u, name: str, deviation, limits=(None, None), band: f
 
 def infeasible_stretches(t, u, name: str, lo=None, hi=None) -> list[Stretch]:
     """Stretches of consecutive samples where ``u`` is above ``hi`` or below ``lo`` (None: no limit),
-    by more than rounding (``limit_tolerance``)."""
+    by more than rounding (``limit_tolerance``), in the order of their start."""
     t = np.asarray(t, dtype=float)
     u = np.asarray(u, dtype=float)
-    found: list[tuple[float, Stretch]] = []
     mag = signal_magnitude(u)
-    above = None if hi is None else u > hi + limit_tolerance(u, hi, magnitude=mag)
-    below = None if lo is None else u < lo - limit_tolerance(u, lo, magnitude=mag)
-    for limit, kind, mask in ((hi, "above max", above), (lo, "below min", below)):
-        if mask is None or not mask.any():
+    found: list[Stretch] = []
+    kinds = 0
+    for limit, kind in ((hi, "above max"), (lo, "below min")):
+        if limit is None:
             continue
-        edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-        starts = np.nonzero(edges == 1)[0]
-        stops = np.nonzero(edges == -1)[0]  # exclusive
+        if kind == "above max":
+            mask = u > hi + limit_tolerance(u, hi, magnitude=mag)
+        else:
+            mask = u < lo - limit_tolerance(u, lo, magnitude=mag)
+        if not mask.any():
+            continue
+        kinds += 1
+        edges = np.diff(np.concatenate(([0], mask.view(np.int8), [0])))
+        starts = (edges == 1).nonzero()[0]
+        stops = (edges == -1).nonzero()[0]  # exclusive
         # reduceat runs from one start to the next: mask the samples between stretches out
         if kind == "above max":
             seg_worst = np.maximum.reduceat(np.where(mask, u, -np.inf), starts)
         else:
             seg_worst = np.minimum.reduceat(np.where(mask, u, np.inf), starts)
         lim = float(limit)
-        found.extend((a, Stretch(a, b, name, kind, wv, lim))
-                     for a, b, wv in zip(t[starts].tolist(), t[stops - 1].tolist(), seg_worst.tolist()))
-    found.sort(key=lambda p: p[0])
-    return [s for _, s in found]
+        found.extend([Stretch(a, b, name, kind, wv, lim)
+                      for a, b, wv in zip(t[starts].tolist(), t[stops - 1].tolist(), seg_worst.tolist())])
+    if kinds > 1:                      # (one kind's stretches are in order already; the sort is stable)
+        found.sort(key=_start)
+    return found
+
+
+_start = attrgetter("t_start")
 
 
 @dataclass
@@ -461,7 +472,8 @@ def summarize(result, cycle, speed: str = "v", fuel_flow: str | None = None,
     s.distance_m = float(trapezoid_rows(v[None], grid.weights)[0])
     if fuel_flow is not None:
         s.fuel_l_per_100km = _fuel_l_per_100km(result[fuel_flow], grid.weights, s.distance_m, fuel)
-    s.stretches = sorted(_stretches(result, t, v - grid.vc, input_limits or {}), key=lambda st: st.t_start)
+    deviation = v - grid.vc if getattr(result, "mode", "") == "forward" else None   # (forward runs' stretches)
+    s.stretches = sorted(_stretches(result, t, deviation, input_limits or {}), key=_start)
     s.wall_time = stats.get("wall_time")
     s.steps = stats.get("steps")
     unsolved = unsolved_points(result)
@@ -480,12 +492,13 @@ def _tracked(s: Summary, result, speed: str, grid: CycleOnGrid) -> np.ndarray:
     except KeyError:
         return grid.vc.copy()
     w = grid.weights
+    total = w.sum()
     dev = v - grid.vc
-    k = int(np.argmax(np.abs(dev)))
-    s.tracking_rms = float(np.sqrt(np.sum(w * dev**2) / np.sum(w)))
+    k = int(np.abs(dev).argmax())
+    s.tracking_rms = float(np.sqrt((w * dev**2).sum() / total))
     s.tracking_max, s.tracking_t_max = float(abs(dev[k])), float(grid.t[k])
     low, high = grid.band
-    s.outside_band = float(np.sum(w * ((v < low) | (v > high))) / np.sum(w))
+    s.outside_band = float((w * ((v < low) | (v > high))).sum() / total)
     return v
 
 
@@ -506,9 +519,10 @@ def unsolved_points(result) -> np.ndarray | None:
     return (reason == PSI_UNSOLVABLE) | (reason == BETA_SINGULAR)
 
 
-def _stretches(result, t: np.ndarray, deviation: np.ndarray, input_limits: dict) -> list[Stretch]:
+def _stretches(result, t: np.ndarray, deviation: np.ndarray | None, input_limits: dict) -> list[Stretch]:
     """The infeasible stretches of every limited input or state; in forward runs also where the
-    driver holds an input at a limit while the speed leaves the band."""
+    driver holds an input at a limit while the speed leaves the band (``deviation``: v - v_cycle,
+    which only forward runs need)."""
     out: list[Stretch] = []
     for name, (lo, hi) in input_limits.items():
         try:

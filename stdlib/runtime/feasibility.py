@@ -53,7 +53,9 @@ class Feasibility(NamedTuple):
 
 def signal_magnitude(u, axis=-1):
     """A signal's magnitude: the largest |u| (NaN ignored) along ``axis``."""
-    return np.nanmax(np.abs(np.asarray(u, dtype=float)), axis=axis, initial=0.0)
+    a = np.abs(np.asarray(u, dtype=float))
+    mag = a.max(axis=axis, initial=0.0)          # (NaN where u has one: then the NaN-ignoring pass)
+    return np.nanmax(a, axis=axis, initial=0.0) if np.isnan(mag).any() else mag
 
 
 def limit_tolerance(u, limit, axis=-1, magnitude=None):

@@ -244,8 +244,8 @@ def inverse_outputs(problem: InverseProblem, x: np.ndarray, u: np.ndarray):
     sets = parameter_sets(problem)
     if x.ndim == 2:
         x, u = x[:, None], u[:, None]
-    X = np.ascontiguousarray(np.moveaxis(x, 1, 0), dtype=float)
-    U = np.ascontiguousarray(np.moveaxis(u, 1, 0), dtype=float)
+    X = np.ascontiguousarray(x.swapaxes(0, 1), dtype=float)       # (n_sets, rows, N)
+    U = np.ascontiguousarray(u.swapaxes(0, 1), dtype=float)
     w = _known_rows(problem.W, n)
     y = np.empty((sets.shape[0], len(module.OUTPUTS) + len(module.EXTRA_OUTPUTS), n))
     if not _per_set(entry, "outputs", module._outputs_grid_n, sets,

@@ -127,7 +127,7 @@ def inverse_result(problem: InverseProblem, trajectories: tuple, stats: dict, fe
     result = Result(t=t, x=np.asarray(x), u=np.asarray(u), y=np.asarray(y), states=module.STATES,
                     inputs=module.INPUTS, outputs=module.OUTPUTS + module.EXTRA_OUTPUTS,
                     eta=None if eta is None else np.asarray(eta), eta_names=module.ETA,
-                    w={n: np.broadcast_to(W[k], t.shape) for k, n in enumerate(module.KNOWN)},
+                    w={n: _on_grid(W[k], t.shape) for k, n in enumerate(module.KNOWN)},
                     stats=stats, mode="inverse", model=module.MODEL,
                     feasible=None if feasible is None else feasible.mask,
                     infeasible_reason=None if feasible is None else feasible.reason,
@@ -139,3 +139,11 @@ def inverse_result(problem: InverseProblem, trajectories: tuple, stats: dict, fe
         enforced = feasibility.with_components(feasible, feasibility.beyond_components(module, result))
         result.feasible, result.infeasible_reason = enforced.mask, enforced.reason
     return result
+
+
+def _on_grid(v, shape: tuple) -> np.ndarray:
+    """A known input on the grid as a read-only array: ``v`` itself where it is one already (the
+    problem's broadcast views), else a broadcast view of it."""
+    if isinstance(v, np.ndarray) and v.shape == shape and not v.flags.writeable:
+        return v
+    return np.broadcast_to(v, shape)

@@ -62,14 +62,15 @@ class Result:
             return self.t
         if name in self.w:
             return np.broadcast_to(np.asarray(self.w[name], dtype=float), self.t.shape)
-        if name not in self.names and name in self.algebraic:
+        names = self.names                  # (built once per lookup: summaries look up several)
+        if name not in names and name in self.algebraic:
             return self.algebraic[name]
-        if name not in self.names and name in self.aliases:
+        if name not in names and name in self.aliases:
             return self._alias(name)
         try:
-            fld, row = self.names[name]
+            fld, row = names[name]
         except KeyError:
-            known = ", ".join(sorted(set(self.names) | set(self.algebraic) | set(self.w) | set(self.aliases)))
+            known = ", ".join(sorted(set(names) | set(self.algebraic) | set(self.w) | set(self.aliases)))
             raise KeyError(f"no variable {name!r} in this result (it has: {known})") from None
         return getattr(self, fld)[row]
 

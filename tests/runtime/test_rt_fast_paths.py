@@ -187,3 +187,86 @@ def test_user_file_is_read_again_when_it_changes(tmp_path):
     second = load_cycle(path)
     assert second is not first and second.v[1] == pytest.approx(20.0) and second.t[-1] == 30.0
     assert load_cycle(path, speed_unit="mph") is not second        # other options: read with them
+
+
+# -- the summary's per-call overhead (issue 20: the fixed cost of a whole call) -------------------
+def _old_signal_magnitude(u, axis=-1):
+    return np.nanmax(np.abs(np.asarray(u, dtype=float)), axis=axis, initial=0.0)
+
+
+def _old_infeasible_stretches(t, u, name, lo=None, hi=None):
+    from mdlsim.stdlib.metrics import Stretch
+    from mdlsim.stdlib.runtime.feasibility import limit_tolerance
+    t = np.asarray(t, dtype=float)
+    u = np.asarray(u, dtype=float)
+    found = []
+    mag = _old_signal_magnitude(u)
+    above = None if hi is None else u > hi + limit_tolerance(u, hi, magnitude=mag)
+    below = None if lo is None else u < lo - limit_tolerance(u, lo, magnitude=mag)
+    for limit, kind, mask in ((hi, "above max", above), (lo, "below min", below)):
+        if mask is None or not mask.any():
+            continue
+        edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+        starts = np.nonzero(edges == 1)[0]
+        stops = np.nonzero(edges == -1)[0]
+        if kind == "above max":
+            seg_worst = np.maximum.reduceat(np.where(mask, u, -np.inf), starts)
+        else:
+            seg_worst = np.minimum.reduceat(np.where(mask, u, np.inf), starts)
+        lim = float(limit)
+        found.extend((a, Stretch(a, b, name, kind, wv, lim))
+                     for a, b, wv in zip(t[starts].tolist(), t[stops - 1].tolist(), seg_worst.tolist()))
+    found.sort(key=lambda p: p[0])
+    return [s for _, s in found]
+
+
+def _random_signal(rng, n):
+    """A signal crossing the limits [-1, 1] in stretches of every length, with NaN now and then,
+    values just beyond a limit by less than rounding, and stretches at both ends."""
+    u = np.repeat(rng.uniform(-1.6, 1.6, n // 5 + 1), rng.integers(1, 9, n // 5 + 1))[:n]
+    u = u + rng.normal(0.0, 0.05, u.size)
+    u[rng.random(u.size) < 0.02] = 1.0 + 1e-13
+    if rng.random() < 0.5:
+        u[rng.random(u.size) < 0.01] = np.nan
+    return u
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_infeasible_stretches_equal_the_old_implementation(seed):
+    from mdlsim.stdlib.metrics import infeasible_stretches
+    from mdlsim.stdlib.runtime.feasibility import signal_magnitude
+    rng = np.random.default_rng(500 + seed)
+    u = _random_signal(rng, int(rng.integers(50, 3000)))
+    t = np.cumsum(rng.uniform(0.05, 1.0, u.size))
+    mag, ref = signal_magnitude(u), _old_signal_magnitude(u)
+    assert mag == ref or (np.isnan(mag) and np.isnan(ref))
+    rows = np.stack([u, -u, np.where(np.isnan(u), 0.0, u)])
+    assert np.array_equal(signal_magnitude(rows), _old_signal_magnitude(rows))
+    for lo, hi in ((-1.0, 1.0), (None, 1.0), (-1.0, None), (None, None), (-5.0, 5.0)):
+        new, old = infeasible_stretches(t, u, "u", lo, hi), _old_infeasible_stretches(t, u, "u", lo, hi)
+        assert new == old
+    assert any(s.kind == "below min" for s in new + _old_infeasible_stretches(t, u, "u", -1.0, 1.0))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_tracking_metrics_equal_the_old_sums(seed):
+    """The tracking error and the share outside the band from the summary against the formulas
+    they replaced (np.sum of each product), to the bit."""
+    from mdlsim.stdlib.metrics import Summary, _tracked, on_grid, trapezoid_rows
+    from mdlsim.stdlib.runtime import Result
+    rng = np.random.default_rng(900 + seed)
+    c = _random_cycle(rng, n=200)
+    t = np.arange(0.0, c.t[-1], [0.1, 1.0, 0.5][seed % 3])
+    grid = on_grid(t, c)
+    v = grid.vc + rng.normal(0.0, 0.6, t.size)
+    res = Result(t=t, x=v[None], u=np.zeros((1, t.size)), y=v[None], states=("v",), inputs=("F",), outputs=("v",))
+    s = Summary()
+    _tracked(s, res, "v", grid)
+    w, dev = grid.weights, v - grid.vc
+    k = int(np.argmax(np.abs(dev)))
+    assert s.tracking_rms == float(np.sqrt(np.sum(w * dev**2) / np.sum(w)))
+    assert (s.tracking_max, s.tracking_t_max) == (float(abs(dev[k])), float(t[k]))
+    low, high = grid.band
+    assert s.outside_band == float(np.sum(w * ((v < low) | (v > high))) / np.sum(w))
+    rows = np.stack([v, dev, v**2])
+    assert np.array_equal(trapezoid_rows(rows, w), np.sum(rows * w, axis=-1))
