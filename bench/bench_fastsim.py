@@ -21,8 +21,9 @@ Timings are best and median of ``--repeat`` runs after one warm-up run each, wal
 best CPU time of the process (``time.process_time``), which a loaded machine disturbs less. FASTSim: a fresh
 ``SimDrive(veh, cyc)`` per run (``run()`` mutates it) and ``run()``; the construction is timed
 apart (it copies the vehicle). Ours: the whole ``run_cycle(...)`` call (known inputs from the gear
-schedule, smoothing, ``simulate``, summary metrics), on the NumPy passes (the default of a single
-run) and on the compiled loop (``method="compiled"``, numba; compiled before the timing).
+schedule, smoothing, ``simulate``, summary metrics), on the compiled loop (``method="compiled"``,
+numba, compiled before the timing: the default of a single run) and on the NumPy passes
+(``method="numpy"``).
 """
 from __future__ import annotations
 
@@ -217,6 +218,13 @@ def targets_met(res: dict, variant: str) -> bool:
     return all(q["ratio"] >= TARGETS[q["dt"]] for q in res["ratios"] if q["variant"] == variant)
 
 
+def missed(res: dict, variant: str) -> list[str]:
+    """Where our runs on ``variant`` are not TARGETS faster than FASTSim (best wall), as
+    ``HWFET 1 s: 15.2×``."""
+    return [f"{q['cycle']} {q['dt']:g} s: {_times_x(q['ratio'])}" for q in res["ratios"]
+            if q["variant"] == variant and not q["ratio"] >= TARGETS[q["dt"]]]
+
+
 def _fmt(x, spec):
     return "" if isinstance(x, str) or x != x else format(x, spec)
 
@@ -302,7 +310,8 @@ def main(argv=None) -> int:
     res = measure(args.repeat, args.forward_repeat, tuple(args.cycles.split(",")), tuple(args.flex_cycles.split(",")))
     load_after = os.getloadavg()
     text = markdown(res)
-    verdict = "; ".join(f"{v}: " + ("**met**" if targets_met(res, v) else "**missed**") for v in ("numpy", "compiled"))
+    verdict = "; ".join(f"{v}: " + ("**met**" if targets_met(res, v) else f"**missed** ({', '.join(missed(res, v))})")
+                        for v in ("compiled", "numpy"))
     machine = (f"{platform.machine()}, {os.cpu_count()} CPUs (shared), Python {platform.python_version()}, "
                f"NumPy {np.__version__}; load average (1 min) {load_before[0]:.2f} before, {load_after[0]:.2f} after")
     command = f"python bench/bench_fastsim.py --repeat {args.repeat} --forward-repeat {args.forward_repeat}"

@@ -170,9 +170,13 @@ class CycleSettings:
     @classmethod
     def split(cls, options: dict) -> tuple:
         """``(settings, the other options)`` from keyword arguments: this class's fields, the rest."""
-        names = {f.name for f in fields(cls)}
+        names = _SETTING_NAMES.get(cls) or _SETTING_NAMES.setdefault(cls, frozenset(f.name for f in fields(cls)))
         rest = dict(options)
         return cls(**{k: rest.pop(k) for k in list(rest) if k in names}), rest
+
+
+#: each settings class's field names (split() is called by every run)
+_SETTING_NAMES: dict = {}
 
 
 def run_cycle(module, cycle, driver=None, p=None, w: dict | None = None, Y: dict | None = None,
