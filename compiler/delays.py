@@ -95,6 +95,11 @@ def delay_of(k: int, time: sp.Symbol, args: tuple, place: str) -> DelayOf:
     return DelayOf(sp.Integer(k), time, delay_time, delay_max, expr, Str(place))
 
 
+def describe(node: DelayOf) -> str:
+    """``delay(expr, T)`` as a name (numbers as short as they read)."""
+    return f"delay({sp.sstr(node.argument, full_prec=False)}, {sp.sstr(node.delay_time, full_prec=False)})"
+
+
 @dataclass(frozen=True)
 class Delay:
     """One delay of a state space as a generated module carries it: ``constant`` when T is a

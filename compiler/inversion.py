@@ -28,7 +28,7 @@ import sympy as sp
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError, suggest
 
 from . import algebra, numeric_calls
-from .delays import state_space_delays
+from .inverse_delays import known_delays
 from .hybrid_inverse import known_discrete
 from .ir import InverseSystem, NewtonBlock, OperatingPoint, StateSpace
 from .symbolic import LAMBDIFY_MODULES, TIME, NoEvent, var_symbol, xreplace_shared
@@ -204,9 +204,7 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
     """The inverse system of ``ss`` (see the module docstring)."""
     ss = known_discrete(ss)
     _check_posed(ss)
-    delays = state_space_delays(ss)
-    if delays:
-        raise _fail(ss, f"delay() is not supported in an inverse compile yet ({delays[0].node.place})")
+    ss, delays = known_delays(ss)
     p = _problem(ss, at)
     n, q = len(p.xs), len(p.h)
     # ------------------------------------------------------------ 1. relative degree
@@ -266,7 +264,7 @@ def invert(ss: StateSpace, at: Mapping[str, float] | None = None) -> InverseSyst
         f_eta_x=tuple(tuple(r) for r in lin.f_eta_x), f_eta_u=tuple(tuple(r) for r in lin.f_eta_u),
         operating_point=p.op, decoupling=decoupling, zd_matrix=zd, zd_eigenvalues=eig, zd_class=zd_class,
         zd_linear=zd_linear, singular_where=tuple(singular_where),
-        singular_conditions=tuple(_zero_branches(beta, p.us)), notes=tuple(notes))
+        singular_conditions=tuple(_zero_branches(beta, p.us)), notes=tuple(notes), known_delays=delays)
 
 
 def _check_posed(ss: StateSpace) -> None:
@@ -308,6 +306,9 @@ def _lie(p: _Problem, phi: sp.Expr) -> sp.Expr:
     out = sum((sp.diff(phi, xj) * fj for xj, fj in zip(p.xs, p.f)), sp.Integer(0)) + sp.diff(phi, TIME)
     _check_derivatives(p.ss, [out])
     for wv in p.continuous_w:
+        if sp.diff(phi, wv) != 0 and wv.name.startswith("delay("):
+            raise _fail(p.ss, f"the inverse needs the time derivative of {wv.name} (the Lie derivatives of stable "
+                              "inversion), which is not kept: the operator 'delay()' is not differentiated")
         if sp.diff(phi, wv) != 0:
             raise _fail(p.ss, f"the inverse needs the time derivative of the known input '{wv.name}'; "
                               "make it a parameter or a discrete (Integer) input")

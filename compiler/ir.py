@@ -609,3 +609,5 @@ class InverseSystem:
     singular_where: tuple[str, ...] = ()         # where β vanishes (relative degree undefined)
     singular_conditions: tuple[sp.Basic, ...] = ()   # the if-expression conditions where an entry of β is 0
     notes: tuple[str, ...] = ()
+    #: the delays of known signals, known inputs of the inverse (compiler.inverse_delays.KnownDelay)
+    known_delays: tuple = ()

@@ -15,7 +15,7 @@ from typing import Callable
 
 import sympy as sp
 
-from ..delays import Delay, state_space_delays
+from ..delays import Delay, describe, state_space_delays
 from ..ir import InitialSystem, Plan
 from ..statespace import StateSpace
 from ..symbolic import der_symbol, var_symbol
@@ -313,7 +313,7 @@ def _delay_functions(ctx: Context, delays: tuple[Delay, ...]) -> list[str]:
     """``DELAYS`` (each call described) and, with delays, what the runtime's history of them calls:
     ``_delay_bounds(P)`` ((T, T_max) of each, T NaN where it varies), ``_delay_args_s`` (their
     arguments at one point) and ``_delay_times_s`` (their delay times at one point)."""
-    described = tuple(f"delay({d.node.argument}, {d.node.delay_time}) at {d.node.place}" for d in delays)
+    described = tuple(f"{describe(d.node)} at {d.node.place}" for d in delays)
     lines = [f"DELAYS = {described!r}", ""]
     if not delays:
         return lines

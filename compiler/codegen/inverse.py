@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from mdlsim.dsl.diagnostics import Diagnostic, MdlError
+
 from .. import numeric_calls
 from ..algebra import NewtonBlock
 from ..inversion import InverseSystem
@@ -245,6 +247,36 @@ def _initial_eta(ctx: Context, start: InverseInitial | None) -> list[str]:
                              ctx, ctx.printer, list(start.residuals), frozen=False))
 
 
+def _known_delays(inv: InverseSystem, ctx: Context) -> list[str]:
+    """``DELAYED_KNOWN`` (the known inputs that are delays of known signals) and, with some,
+    ``DELAY_OUTPUT_ROWS`` (the rows of each output ``V`` holds), ``_delay_times(P)`` and
+    ``_delay_args_known(t, V, P)`` (their arguments from the outputs' rows ``V`` at the times
+    ``t``), which the runtime evaluates along the prescribed trajectory before the run."""
+    delays = inv.known_delays
+    lines = constant("DELAYED_KNOWN", tuple(d.name for d in delays)) + [""]
+    if not delays:
+        return lines
+    pr, rows = ctx.printer, tuple(r + 1 for r in inv.relative_degree)
+    locs, offset = [], 0
+    for i, n in enumerate(rows):
+        locs += [local(f"_y{i}_{j}", f"V[{offset + j}]") for j in range(n)]
+        offset += n
+    for d in delays:
+        high = [s.name for s in d.argument.free_symbols if s.name.startswith("_y")
+                and int(s.name.rsplit("_", 1)[1]) >= rows[int(s.name[2:].split("_")[0])]]
+        if high:
+            raise MdlError(Diagnostic(f"{d.name} at {d.place} cannot be part of an inverse run: its argument needs "
+                                      "a derivative of a prescribed output beyond its relative degree",
+                                      file=inv.statespace.file))
+    params = parameters_of(inv.statespace, pr)
+    return (lines + constant("DELAY_OUTPUT_ROWS", rows)
+            + function("_delay_times(P)", "The delay time of each of DELAYED_KNOWN.", [],
+                       [f"    return ({', '.join(pr.doprint(d.delay_time) for d in delays)},)"], params)
+            + function("_delay_args_known(t, V, P)", "The arguments of DELAYED_KNOWN at the times t (V: the "
+                       "outputs' rows there).", locs,
+                       [f"    return [{', '.join(pr.doprint(d.argument) for d in delays)}]"], params) + [""])
+
+
 def generate_inverse(inv: InverseSystem, origin: Origin, initial: InitialSystem | None = None,
                      start: InverseInitial | None = None) -> str:
     """The text of the inverse module for ``inv`` (``initial``: the model's initial system;
@@ -258,6 +290,7 @@ def generate_inverse(inv: InverseSystem, origin: Origin, initial: InitialSystem 
     pr = ctx.printer
     doc = f"Inverse simulation of {comment_text(ss.name)} by stable inversion (Froberg 2005, chapter 3)."
     out = header("inverse", ss, origin) + preamble(ctx, "inverse", doc, origin) + _constants(inv) + _guesses(inv)
+    out += _known_delays(inv, ctx)
     loc = _locals(inv, ctx)
     out += _states(inv, pr, loc) + _inputs(inv, pr, loc)
     out += inverse_compiled.algebraic_inverse(inv, ctx) + inverse_compiled.zero_dynamics_point(inv, ctx)

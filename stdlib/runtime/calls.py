@@ -155,6 +155,8 @@ def outputs_tuple(module, Y) -> tuple:
 
 def prepare_inverse_call(module, Y, eta, w, p, t):
     """``(Y, eta, w, P, t)`` for an inverse module's model functions from a public call's arguments."""
+    from .inverse_delays import with_delays     # (only where a module has delays of known signals)
+    w = with_delays(module, t, Y, p, w)
     Yt = outputs_tuple(module, Y)
     trailing = Yt[0].ndim - 1
     P = align_batch(module.parameters(p), trailing)

@@ -14,7 +14,8 @@ import time as _time
 import numpy as np
 
 from ..common import SimulationError, ZeroDynamicsError
-from . import external_objects, feasibility, inverse_compiled, inverse_hybrid, inverse_numpy, zd_class, zerodynamics
+from . import (external_objects, feasibility, inverse_compiled, inverse_delays, inverse_hybrid, inverse_numpy, zd_class,
+               zerodynamics)
 from .inverse_problem import InverseOptions, InverseProblem, check_finite, first_bad_times, inverse_result
 from .inverse_problem import prepare_inverse
 from .inverse_problem import states_and_inputs
@@ -43,6 +44,7 @@ def simulate_inverse(module, t, Y, p=None, eta0=None, w=None, **options) -> Resu
 def _simulate(module, t, Y, p, eta0, w, options: dict) -> Result:
     started = _time.perf_counter()
     stats: dict = {"wall_time": 0.0}
+    w = inverse_delays.with_delays(module, t, Y, p, w)     # delays of known signals: their values first
     if getattr(module, "HYBRID", False):       # when-clauses on known signals: their variables first
         w = inverse_hybrid.with_discrete(module, t, Y, p, w)
     try:

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from mdlsim.compiler.pipeline import Options, generate, import_text
+from mdlsim.dsl.diagnostics import MdlError
 from mdlsim.stdlib.runtime import SimulationError
 
 from .helpers import RTOL, forward, messages, model_path, relative_error, simulate
@@ -138,3 +140,78 @@ def test_a_delay_time_past_delay_max_stops_the_run(tmp_path):
     with pytest.raises(SimulationError, match=r"the delay time of delay\(sin\(time\), time \+ 0.5\) at Past.mdl:4 is "
                                               r"1.0\d* s at t = 0.5\d* s, outside 0 .. delayMax = 1 s"):
         simulate(str(path), "Past", t_end=1.0)
+
+
+def _inverse(model: str):
+    text, _ = generate(PATH, "inverse", Options(model=model))
+    return import_text(text, "mdlsim_language_delay_" + model.replace(".", "_"))
+
+
+def test_an_inverse_run_with_the_delay_of_a_known_signal():
+    mod = _inverse("Delays.InverseDelayedInput")
+    t = np.linspace(0.0, 4.0, 301)          # steps of 1/75 s: t - 0.37 falls between grid points
+    Y = {"y": np.vstack([np.sin(2 * t), 2 * np.cos(2 * t)])}
+    res = mod.simulate(t, Y)
+    d = np.where(t > 0.37, np.sin(t - 0.37), 0.0)
+    assert relative_error(res["d"], d) < RTOL
+    assert relative_error(res["u"], 2 * np.cos(2 * t) + np.sin(2 * t) - d) < RTOL
+    assert mod.KNOWN == ("delay(sin(time), T)",)
+    # the public functions compute it as well, on the grid they are given
+    assert relative_error(mod.inputs(Y, t=t)[0], res["u"]) < 1e-12
+
+
+def test_an_inverse_run_with_the_delay_of_the_prescribed_output():
+    mod = _inverse("Delays.InverseDelayedOutput")
+    t = np.linspace(0.0, 4.0, 301)
+    res = mod.simulate(t, {"y": np.vstack([np.sin(2 * t), 2 * np.cos(2 * t)])}, p={"k": 0.5})
+    lagged = np.where(t > 0.37, np.sin(2 * (t - 0.37)), 0.0)     # y(t - T), y(0) = 0 before
+    assert relative_error(res["u"], 2 * np.cos(2 * t) + np.sin(2 * t) + 0.5 * lagged) < RTOL
+
+
+STATE = """model InverseDelayedState "A delay of a state the outputs do not give"
+  input Real u;
+  output Real y(start = 0, fixed = true);
+  Real z(start = 0, fixed = true);
+equation
+  der(z) = -z + y;
+  der(y) = -y + u + delay(z, 0.5);
+  annotation(inverse(inputs = {u}, outputs = {y}));
+end InverseDelayedState;
+"""
+MEASUREMENT = """model InverseDelayedMeasurement "An output through a delay: its Lie derivative needs the delay's"
+  input Real u;
+  Real x(start = 0, fixed = true);
+  output Real y;
+equation
+  der(x) = -x + u;
+  y = x + delay(sin(time), 1);
+  annotation(inverse(inputs = {u}, outputs = {y}));
+end InverseDelayedMeasurement;
+"""
+
+
+@pytest.mark.parametrize("text, message", [
+    (STATE, "delay(z, 0.5) at M.mdl:7 cannot be part of an inverse run: its argument depends on 'z', which the "
+            "inverse run does not know before it runs (only the delay of a known signal is: time, the prescribed "
+            "outputs and their derivatives, parameters)"),
+    (MEASUREMENT, "the inverse needs the time derivative of delay(sin(time), 1) (the Lie derivatives of stable "
+                  "inversion), which is not kept: the operator 'delay()' is not differentiated"),
+])
+def test_other_delays_are_refused_in_an_inverse_compile(tmp_path, text, message):
+    path = tmp_path / "M.mdl"
+    path.write_text(text)
+    with pytest.raises(MdlError) as err:
+        generate(str(path), "inverse")
+    assert [d.message for d in err.value.diagnostics] == [message]
+
+
+def test_a_varying_delay_time_is_refused_in_an_inverse_compile(tmp_path):
+    path = tmp_path / "Vary.mdl"
+    path.write_text("model Vary\n  input Real u;\n  output Real y(start = 0, fixed = true);\nequation\n"
+                    "  der(y) = -y + u + delay(sin(time), 0.2 + 0.1*sin(time), 0.3);\n"
+                    "  annotation(inverse(inputs = {u}, outputs = {y}));\nend Vary;\n")
+    with pytest.raises(MdlError) as err:
+        generate(str(path), "inverse", Options(model="Vary"))
+    assert [d.message for d in err.value.diagnostics] == [
+        "delay(sin(time), 0.1*sin(time) + 0.2) at Vary.mdl:5 cannot be part of an inverse run: a delay time that "
+        "varies is not supported in an inverse run (a parameter expression is)"]
