@@ -8,6 +8,7 @@ from pathlib import Path
 from mdlsim.dsl.diagnostics import Diagnostic, DiagnosticSink, MdlError, suggest
 from mdlsim.dsl.loader import Loader, ResolvedClass
 from mdlsim.stdlib import MDL_ROOT
+from mdlsim.stdlib.runtime import external_objects
 
 from .flatten import Flattener
 from .ir import FlatModel
@@ -133,8 +134,10 @@ def _check_inverse_name(flat: FlatModel, field: str, name: str, span, wanted: tu
 
 def check_files(files, paths=()) -> tuple[list[Diagnostic], list[str]]:
     """All diagnostics for ``files``, and a one-line summary per file when there are none (with
-    the stack a deep expression needs: ``deep``)."""
-    return run_deep(_check_files, files, paths)
+    the stack a deep expression needs: ``deep``; the external objects its analysis made destroyed
+    after it)."""
+    with external_objects.scope():
+        return run_deep(_check_files, files, paths)
 
 
 def _check_files(files, paths) -> tuple[list[Diagnostic], list[str]]:

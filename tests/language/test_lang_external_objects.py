@@ -44,34 +44,36 @@ def test_the_table_interpolates_in_c_against_numpy():
 
 def test_the_objects_are_made_from_the_parameters_and_destroyed_at_the_end():
     t = np.linspace(0.0, 6.0, 61)
+    _run(t[:3])
+    made, alive = _library()
+    # (objects made outside a run, by another test's module functions, live on: counted before)
+    before, alive_before, live_before = made(), alive(), external_objects.live()
     res = _run(t, p={"scale": 3.0})
     assert relative_error(res["y"], np.interp(t, NODES, [3 * v for v in VALUES])) < RTOL
-    made, alive = _library()
     assert res.stats["external_objects"] >= 2           # the two tables (each parameters() call makes them)
-    assert alive() == 0 and external_objects.live() == 0
-    before = made()
-    _run(t)
-    assert made() > before and alive() == 0
+    assert made() >= before + 2
+    assert alive() == alive_before and external_objects.live() == live_before
 
 
 def test_the_objects_are_destroyed_when_the_run_fails():
     t = np.linspace(0.0, 6.0, 61)
     _run(t[:3])
     made, alive = _library()
-    before = made()
+    before, alive_before, live_before = made(), alive(), external_objects.live()
     with pytest.raises(ValueError, match="must be finite"):       # scipy refuses the start state
         _run(t, x0=[np.nan])
-    assert made() > before and alive() == 0 and external_objects.live() == 0
+    assert made() > before and alive() == alive_before and external_objects.live() == live_before
 
 
 def test_an_inverse_run_with_an_external_object():
     text, _ = generate(PATH, "inverse", Options(model="ExternalObjects.InverseInterpolated"))
     mod = import_text(text, "mdlsim_language_external_objects_inverse")
     t = np.linspace(0.0, 6.0, 61)
+    live_before = external_objects.live()
     res = mod.simulate(t, {"z": np.vstack([np.sin(t), np.cos(t)])})
     # u = z' + z - table(t)
     assert relative_error(res["u"], np.cos(t) + np.sin(t) - np.interp(t, NODES, VALUES)) < RTOL
-    assert res.stats["external_objects"] >= 1 and external_objects.live() == 0
+    assert res.stats["external_objects"] >= 1 and external_objects.live() == live_before
 
 
 CORPUS_LIKE = {
