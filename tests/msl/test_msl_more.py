@@ -1,7 +1,7 @@
 """Classes the MSL's own examples use that the subset lacked: the electrical VariableResistor,
 PowerSensor, PulseVoltage and TrapezoidVoltage; the rotational and translational Speed and Position
-sources (filtered and exact), the translational Rod and AccSensor; the thermal BodyRadiation and
-ThermalCollector. Each in a small model written as MSL users write them, against the closed form or
+sources (filtered and exact) and MultiSensors, the translational Rod and AccSensor; the thermal
+BodyRadiation and ThermalCollector. Each in a small model written as MSL users write them, against the closed form or
 scipy's solve_ivp on the hand-flattened equations, to 1e-6 relative."""
 from __future__ import annotations
 
@@ -109,3 +109,21 @@ def test_body_radiation_and_a_thermal_collector():
     assert relative_error(res["collector.port_b.T"], tc) < RTOL
     assert relative_error(res["collector.port_a[2].Q_flow"], 3*(tb - tc)) < RTOL
     assert relative_error(res["toAmbient.Q_flow"], 4*(tc - 290)) < RTOL
+
+
+def test_rotational_and_translational_multi_sensors():
+    """3 sin(pi t) on an inertia (J = 1.5, w(0) = 0.2): w = 0.2 + 3/(1.5 pi) (1 - cos pi t); the
+    power tau w. 2 sin(2 pi t) on a mass (0.5 kg) against a damper (0.8): solve_ivp."""
+    res = simulate("MultiSensors", 2.0, 101)
+    t = res.t
+    w = 0.2 + 3/(1.5*np.pi)*(1 - np.cos(np.pi*t))
+    tau = 3*np.sin(np.pi*t)
+    assert relative_error(res["shaftSensor.w"], w) < RTOL
+    assert relative_error(res["shaftSensor.tau"], tau) < RTOL
+    assert relative_error(res["shaftSensor.power"], tau*w) < RTOL
+    s, v = piecewise_ivp(lambda x, y: [y[1], (2*math.sin(2*math.pi*x) + 0.8*(0 - y[1]))/0.5], [0.0, 0.0], t, [])
+    force = 2*np.sin(2*np.pi*t)
+    assert relative_error(res["rodSensor.v"], v) < RTOL
+    assert relative_error(res["mass.s"], s) < RTOL
+    assert relative_error(res["rodSensor.f"], force) < RTOL
+    assert relative_error(res["rodSensor.power"], force*v) < RTOL
