@@ -213,16 +213,23 @@ def faster_everywhere(res: dict) -> bool:
     return all(r["ratio"] > 1 for r in res["ratios"])
 
 
-def targets_met(res: dict, variant: str) -> bool:
-    """Whether our runs on ``variant`` are TARGETS faster than FASTSim (best wall times) everywhere."""
-    return all(q["ratio"] >= TARGETS[q["dt"]] for q in res["ratios"] if q["variant"] == variant)
+def targets_met(res: dict, variant: str, key: str = "ratio") -> bool:
+    """Whether our runs on ``variant`` are TARGETS faster than FASTSim everywhere (``key``: by the
+    best wall times, ``ratio_cpu`` by the best CPU times)."""
+    return not missed(res, variant, key)
 
 
-def missed(res: dict, variant: str) -> list[str]:
-    """Where our runs on ``variant`` are not TARGETS faster than FASTSim (best wall), as
-    ``HWFET 1 s: 15.2×``."""
-    return [f"{q['cycle']} {q['dt']:g} s: {_times_x(q['ratio'])}" for q in res["ratios"]
-            if q["variant"] == variant and not q["ratio"] >= TARGETS[q["dt"]]]
+def missed(res: dict, variant: str, key: str = "ratio") -> list[str]:
+    """Where our runs on ``variant`` are not TARGETS faster than FASTSim (``key`` as in
+    :func:`targets_met`), as ``HWFET 1 s: 15.2×``."""
+    return [f"{q['cycle']} {q['dt']:g} s: {_times_x(q[key])}" for q in res["ratios"]
+            if q["variant"] == variant and not q[key] >= TARGETS[q["dt"]]]
+
+
+def verdict(res: dict, key: str) -> str:
+    """``compiled: **met**; numpy: **missed** (...)`` by ``key`` (see :func:`targets_met`)."""
+    return "; ".join(f"{v}: " + ("**met**" if targets_met(res, v, key) else
+                                 f"**missed** ({', '.join(missed(res, v, key))})") for v in ("compiled", "numpy"))
 
 
 def _fmt(x, spec):
@@ -310,14 +317,15 @@ def main(argv=None) -> int:
     res = measure(args.repeat, args.forward_repeat, tuple(args.cycles.split(",")), tuple(args.flex_cycles.split(",")))
     load_after = os.getloadavg()
     text = markdown(res)
-    verdict = "; ".join(f"{v}: " + ("**met**" if targets_met(res, v) else f"**missed** ({', '.join(missed(res, v))})")
-                        for v in ("compiled", "numpy"))
     machine = (f"{platform.machine()}, {os.cpu_count()} CPUs (shared), Python {platform.python_version()}, "
                f"NumPy {np.__version__}; load average (1 min) {load_before[0]:.2f} before, {load_after[0]:.2f} after")
     command = f"python bench/bench_fastsim.py --repeat {args.repeat} --forward-repeat {args.forward_repeat}"
     text = text.replace("\n\n", f"\n\n`{command}` on {machine}.\n\n", 1)
-    text += (f"\nTarget (issue 20, best wall times): at least {TARGETS[0.1]:g}× FASTSim on the 0.1-s grid and "
-             f"{TARGETS[1.0]:g}× on the 1-s grid on every cycle: {verdict}.\n")
+    text += (f"\nTarget (issue 20): at least {TARGETS[0.1]:g}× FASTSim on the 0.1-s grid and "
+             f"{TARGETS[1.0]:g}× on the 1-s grid on every cycle. By the best wall times: {verdict(res, 'ratio')}. "
+             f"By the best CPU times: {verdict(res, 'ratio_cpu')}. (On a loaded machine the wall times favour "
+             "us: FASTSim's runs of 5-20 ms are preempted, ours of under 3 ms mostly are not; the CPU times "
+             "are the fairer figure there.)\n")
     print(text)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
