@@ -918,6 +918,7 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
     booleans = {v.name for v in model.variables if v.type == "Boolean" and not v.is_parameter}
     equations = _equations(model.equations, conv, sink, booleans)
     discrete = discrete - conv.defined_booleans           # b = x > 0: an algebraic variable, 1 or 0
+    discrete = discrete - _piecewise_constant(equations, discrete, set(free) | {n for n, _ in dependent})
     boolean_starts, initial_equations = _boolean_initial_values(model, conv, sink)
     initial = _equations(initial_equations, conv, sink)
     starts = _starts(model, conv, known, sink)
@@ -1064,7 +1065,7 @@ def _equations(eqs: tuple[FlatEquation, ...], conv: _Converter, sink: Diagnostic
     out = []
     conditions: dict[sp.Symbol, sp.Basic] = {}
     for eq in eqs:
-        lhs, rhs = conv.expr(eq.lhs), conv.expr(eq.rhs)
+        lhs, rhs = conv.expr(eq.lhs), _logical_if(conv.expr(eq.rhs))
         if _is_logical(rhs) and isinstance(lhs, sp.Symbol) and booleans is not None and lhs.name in booleans:
             booleans.discard(lhs.name)
             conv.defined_booleans.add(lhs.name)
@@ -1075,6 +1076,35 @@ def _equations(eqs: tuple[FlatEquation, ...], conv: _Converter, sink: Diagnostic
             continue
         out.append(SymEquation(residual=sp.sympify(lhs - rhs), span=eq.span, text=eq.text, origin=eq.origin))
     return tuple(_with_conditions(out, conditions))
+
+
+def _piecewise_constant(equations, discrete: frozenset, parameters: set) -> set[str]:
+    """The discrete variables an equation defines by an if-expression of constant values
+    (``d = if x > 0.5 then 1 else 2``): algebraic variables that change only at the events of
+    their relations, as an Integer or a discrete Real may."""
+    out = set()
+    for eq in equations:
+        r = eq.residual
+        if not isinstance(r, sp.Add):
+            continue
+        for d in (s for s in r.args if isinstance(s, sp.Symbol) and s.name in discrete):
+            pw = d - r
+            if isinstance(pw, sp.Piecewise) and all({x.name for x in v.free_symbols} <= parameters
+                                                     for v, _ in pw.args):
+                out.add(d.name)
+    return out
+
+
+def _logical_if(e: sp.Basic) -> sp.Basic:
+    """An if-expression whose values are all truth values (``if fed and u <= 0.5 then false else
+    true``, as an algorithm's Boolean assignments become) as the condition it is; anything else
+    as it is."""
+    if not isinstance(e, sp.Piecewise) or not all(_is_logical(v) for v, _ in e.args):
+        return e
+    value = e.args[-1][0] if e.args[-1][1] == sp.true else sp.false
+    for v, c in reversed(e.args[:-1] if e.args[-1][1] == sp.true else e.args):
+        value = sp.ITE(c, v, value)
+    return value
 
 
 def _with_conditions(eqs: list[SymEquation], conditions: dict) -> list[SymEquation]:
