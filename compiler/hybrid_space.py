@@ -14,8 +14,8 @@ import sympy as sp
 
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError
 
-from .ir import Hybrid, StructuredModel, WhenAction, WhenBranch
-from .symbolic import INITIAL, TIME, pre_symbol, var_symbol
+from .ir import Assignment, Hybrid, StructuredModel, WhenAction, WhenBranch
+from .symbolic import INITIAL, TIME, is_der, pre_symbol, var_symbol
 
 #: ``initial()`` in the generated when-functions
 INITIAL_FLAG = sp.Symbol("_initial")
@@ -56,6 +56,20 @@ def _check_pre(st: StructuredModel, expr: sp.Basic, span) -> None:
                                       "when-clause; pre() of other variables is not supported yet", span))
 
 
+def _check_der(st: StructuredModel, expr: sp.Basic, span) -> None:
+    """der(v) in a when-clause is read from the continuous equations' solution: some block must
+    compute it (v a state, or a variable whose derivative index reduction formed)."""
+    computed = set()
+    for b in st.blocks:
+        computed |= {b.var} if isinstance(b, Assignment) else set(b.unknowns)
+    for s in sorted(expr.free_symbols, key=lambda s: s.name):
+        if is_der(s) and s not in computed:
+            name = s.name[4:-1]
+            raise MdlError(Diagnostic(f"der({name}) in a when-clause: '{name}' is not a state, and der() of a "
+                                      "variable the equations compute is not supported in when-clauses yet (write "
+                                      "its derivative out as an equation of its own)", span))
+
+
 def _closed_in_time(condition: sp.Basic, st: StructuredModel) -> sp.Basic:
     """``time > T`` as ``time >= T`` (and ``<`` as ``<=``) where T is a parameter expression: the
     same condition but at the instant itself, where the time event is scheduled (a strict relation
@@ -73,9 +87,11 @@ def _closed_in_time(condition: sp.Basic, st: StructuredModel) -> sp.Basic:
 def _branch(st: StructuredModel, b: WhenBranch, sub: dict) -> WhenBranch:
     b = dataclasses.replace(b, condition=_closed_in_time(sp.sympify(b.condition), st))
     _check_pre(st, sp.sympify(b.condition).xreplace(sub), b.span)
+    _check_der(st, sp.sympify(b.condition).xreplace(sub), b.span)
     actions = []
     for a in b.actions:
         _check_pre(st, sp.sympify(a.value).xreplace(sub), a.span)
+        _check_der(st, sp.sympify(a.value).xreplace(sub), a.span)
         value = sp.sympify(a.value).xreplace(sub)
         if a.kind in ("assign", "reinit"):
             target, value = _target(st, a, value)

@@ -9,6 +9,7 @@ false, checked at the start too. What a when-clause may not hold is refused here
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Callable
 
 import numpy as np
@@ -43,7 +44,7 @@ class WhenFlattener:
         branches, spans = [], []
         for condition, body in item.branches:
             conds = self.conditions(condition, item.span)
-            actions = [self.action(eq) for eq in body]
+            actions = [self.action(e) for eq in body for e in _tuple_split(eq)]
             if conds is None or any(a is None for a in actions):
                 return None
             branches += [(c, tuple(actions)) for c in conds]
@@ -131,3 +132,12 @@ def _flat_name(ref: ast.ComponentRef) -> str | None:
     if any(part.subscripts for part in ref.parts):
         return None
     return ref.parts[0].name if len(ref.parts) == 1 else ref.dotted
+
+
+def _tuple_split(eq) -> list:
+    """``(a, b) = f(x)`` as ``a = f(x)`` (its first output) and ``b = `` its second (an empty
+    position, ``(a, , c)``, skipped), as among the equations; any other equation as it is."""
+    if not (isinstance(eq, ast.Equation) and isinstance(eq.lhs, ast.Tuple) and isinstance(eq.rhs, ast.Call)):
+        return [eq]
+    return [ast.Equation(lhs=target, rhs=replace(eq.rhs, output=k), span=eq.span)
+            for k, target in enumerate(eq.lhs.elements) if target is not None]
