@@ -95,6 +95,16 @@ def delay_of(k: int, time: sp.Symbol, args: tuple, place: str) -> DelayOf:
     return DelayOf(sp.Integer(k), time, delay_time, delay_max, expr, Str(place))
 
 
+def symbols_in(expr: sp.Basic) -> set:
+    """The free symbols of ``expr`` with those of its delays' arguments (which a substitution of
+    the model's variables must reach as well)."""
+    out = set(expr.free_symbols)
+    if expr.has(DelayOf):
+        for node in expr.atoms(DelayOf):
+            out |= node.argument.free_symbols
+    return out
+
+
 def describe(node: DelayOf) -> str:
     """``delay(expr, T)`` as a name (numbers as short as they read)."""
     return f"delay({sp.sstr(node.argument, full_prec=False)}, {sp.sstr(node.delay_time, full_prec=False)})"

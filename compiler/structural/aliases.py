@@ -15,6 +15,7 @@ from typing import Callable, Container, Mapping, Sequence
 
 import sympy as sp
 
+from ..delays import symbols_in
 from ..ir import Alias
 from ..symbolic import der_symbol, is_der, var_symbol
 
@@ -107,7 +108,7 @@ class _Elimination:
                  parameters: set[sp.Symbol], priority: Priority):
         self.residuals = list(residuals)
         self.live = [True] * len(self.residuals)
-        self.differentiated = {s.name[4:-1] for r in self.residuals for s in r.free_symbols if is_der(s)}
+        self.differentiated = {s.name[4:-1] for r in self.residuals for s in symbols_in(r) if is_der(s)}
         self.unknowns = set(unknowns)
         self.inputs = set(inputs)
         self.parameters = set(parameters)
@@ -118,7 +119,7 @@ class _Elimination:
         # where its variable occurs only, so that an elimination costs O(n), not O(n^2)
         self.occurs_in: dict[sp.Symbol, set[int]] = defaultdict(set)
         for j, r in enumerate(self.residuals):
-            for sym in r.free_symbols:
+            for sym in symbols_in(r):
                 self.occurs_in[sym].add(j)
         self.used_by: dict[sp.Symbol, set[sp.Symbol]] = defaultdict(set)
 
@@ -162,15 +163,15 @@ class _Elimination:
         for j in sorted(set().union(*(self.occurs_in.get(v, ()) for v in sub))):
             if self.live[j] and j != k:
                 self.residuals[j] = self.residuals[j].xreplace(sub)
-                for sym in self.residuals[j].free_symbols:
+                for sym in symbols_in(self.residuals[j]):
                     self.occurs_in[sym].add(j)
         for s in list(set().union(*(self.used_by.get(v, ()) for v in sub))):
             self.substitution[s] = self.substitution[s].xreplace(sub)
-            for sym in self.substitution[s].free_symbols:
+            for sym in symbols_in(self.substitution[s]):
                 self.used_by[sym].add(s)
         self.substitution.update(sub)
         for s, e in sub.items():
-            for sym in e.free_symbols:
+            for sym in symbols_in(e):
                 self.used_by[sym].add(s)
         self.live[k] = False
         self.unknowns.discard(drop)

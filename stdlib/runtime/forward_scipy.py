@@ -32,6 +32,8 @@ from .signals import TabulatedSignal
 
 #: scipy solvers that use the model's analytic Jacobian
 IMPLICIT_METHODS = ("LSODA", "BDF", "Radau")
+#: breaking points of delays closer than this (relative to max(1, |t|)) are one segment end
+BREAK_MERGE = 1e-12
 #: a step past a switching surface, relative to max(1, |t|)
 EVENT_STEP = 1e-9
 #: more events than CHATTER_EVENTS within CHATTER_SPAN (relative to max(1, |t|)) is chattering
@@ -111,6 +113,10 @@ def _with_breaking_points(problem: ForwardProblem, history: delays.DelayHistory)
     """The segments ended at the breaking points of the constant delays (t0 + k T, where a derivative
     of the solution jumps), the steps bounded by the least constant delay."""
     cuts = np.unique(np.concatenate([problem.cuts, history.breaking_points(float(problem.t[-1]))]))
+    # breaking points of two delays that coincide to rounding (0.3*4, 0.4*3) are one
+    close = np.diff(cuts) <= BREAK_MERGE * np.maximum(1.0, np.abs(cuts[1:]))
+    cuts = np.concatenate([cuts[:1], cuts[1:][~close]])
+    cuts[-1] = problem.cuts[-1]
     options, bound = problem.options, history.max_step()
     if bound is not None and (options.max_step is None or options.max_step > bound):
         options = options._replace(max_step=bound)

@@ -52,19 +52,18 @@ def test_a_delayed_input_is_its_start_value_then_the_shifted_signal():
     assert relative_error(other["y"], np.where(t > 1.25, np.sin(t - 1.25), 0.0)) < RTOL
 
 
-def _mackey_glass_steps(t_end: float, beta=2.0, gamma=1.0, n=9.65, tau=2.0, x0=0.5):
-    """The Mackey-Glass equation by the method of steps: on each [k tau, (k + 1) tau] an ODE
-    whose lagged term is the previous interval's dense solution (x0 before t = tau)."""
+def _method_of_steps(rhs, tau: float, x0: float, t_end: float):
+    """x' = rhs(t, x, x(t - tau)), x = x0 up to t = 0, by the method of steps: on each
+    [k tau, (k + 1) tau] an ODE whose lagged term is the previous interval's dense solution
+    (x0 before t = tau), solve_ivp with tight tolerances; returns x(t)."""
     pieces, start, x = [], 0.0, x0
     while start < t_end:
         previous = pieces[-1] if pieces else None
 
-        def rhs(s, y, previous=previous):
-            lagged = x0 if previous is None else previous.sol(s - tau)[0]
-            return [beta * lagged / (1 + lagged ** n) - gamma * y[0]]
+        def f(s, y, previous=previous):
+            return [rhs(s, y[0], x0 if previous is None else previous.sol(s - tau)[0])]
 
-        sol = solve_ivp(rhs, (start, start + tau), [x], method="DOP853", rtol=1e-12, atol=1e-12,
-                        dense_output=True)
+        sol = solve_ivp(f, (start, start + tau), [x], method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
         pieces.append(sol)
         start, x = start + tau, sol.y[0, -1]
 
@@ -75,12 +74,29 @@ def _mackey_glass_steps(t_end: float, beta=2.0, gamma=1.0, n=9.65, tau=2.0, x0=0
     return value
 
 
+def _mackey_glass_steps(t_end: float, beta=2.0, gamma=1.0, n=9.65, tau=2.0, x0=0.5):
+    """The Mackey-Glass equation x' = beta x(t - tau) / (1 + x(t - tau)^n) - gamma x."""
+    return _method_of_steps(lambda s, x, lagged: beta * lagged / (1 + lagged ** n) - gamma * x, tau, x0, t_end)
+
+
 def test_mackey_glass_against_scipy_by_the_method_of_steps():
     res = simulate(PATH, "Delays.MackeyGlass", t_end=20.0, n=401)
     ref = _mackey_glass_steps(20.0)
     assert relative_error(res["x"], [ref(s) for s in res.t]) < RTOL
     lagged = [ref(s - 2.0) if s > 2.0 else 0.5 for s in res.t]
     assert relative_error(res["lagged"], lagged) < RTOL
+
+
+def test_the_delay_blocks_of_the_modelica_library_in_a_block_diagram():
+    res = simulate(model_path("DelayBlocks.mdl"), "DelayBlocks", t_end=4.0, n=401)
+    t = res.t
+    delayed_sine = np.where(t > 0.3, 2 * np.sin(np.pi * (t - 0.3)), 0.0)
+    assert relative_error(res["fixedDelay.y"], delayed_sine) < RTOL
+    assert relative_error(res["variableDelay.y"], np.clip((t - 0.4) / 2, 0.0, 1.0)) < RTOL
+    # the integrator fed back through its own delay: x' = 2 (sine(t - 0.3) - x(t - 0.5)), x = 0 before
+    loop = _method_of_steps(lambda s, x, lagged: 2 * ((2 * np.sin(np.pi * (s - 0.3)) if s > 0.3 else 0.0) - lagged),
+                            0.5, 0.0, 4.0)
+    assert relative_error(res["integrator.y"], [loop(s) for s in t]) < RTOL
 
 
 def test_a_delay_time_that_varies_up_to_delay_max():
