@@ -623,13 +623,13 @@ class _Converter:
             return None
         for (name, default), value in zip(func.inputs, args):
             env[name] = value
-        if not self._array_inputs_fit(func, env, call):
-            return None
         for named in call.named_args:
             if named.name not in names:
                 self.sink.add(f"'{func.name}' has no input '{named.name}'{suggest(named.name, names)}", named.span)
                 continue
-            env[named.name] = self.expr(named.value)
+            env[named.name] = self.argument(named.value, None)      # (an array too: A = {1, 2, 3})
+        if not self._array_inputs_fit(func, env, call):
+            return None
         self._inline_depth += 1
         self._inlining.append(function_asserts.InlineContext(func.name, call.span))
         try:
