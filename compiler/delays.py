@@ -60,6 +60,9 @@ class DelayOf(sp.Function):
     def _eval_is_real(self):
         return True
 
+    def _sympystr(self, printer):
+        return f"delay({printer._print(self.argument)}, {printer._print(self.delay_time)})"
+
     def _numpycode(self, printer):
         # generated code looks the history up; sympy's lambdify (the compiler's own numeric checks
         # at the operating point, a steady state) takes the argument's value

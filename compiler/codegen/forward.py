@@ -15,7 +15,7 @@ from typing import Callable
 
 import sympy as sp
 
-from ..delays import Delay, describe, state_space_delays
+from ..delays import Delay, DelayOf, describe, state_space_delays
 from ..ir import InitialSystem, Plan
 from ..statespace import StateSpace
 from ..symbolic import der_symbol, var_symbol
@@ -311,20 +311,26 @@ def _compiled_functions(ctx: Context, entries: Callable[[], dict]) -> list[str]:
 
 def _delay_functions(ctx: Context, delays: tuple[Delay, ...]) -> list[str]:
     """``DELAYS`` (each call described) and, with delays, what the runtime's history of them calls:
-    ``_delay_bounds(P)`` ((T, T_max) of each, T NaN where it varies), ``_delay_args_s`` (their
-    arguments at one point) and ``_delay_times_s`` (their delay times at one point)."""
+    ``_delay_bounds(P)`` ((T, T_max) of each, T NaN where it varies), ``DELAY_NESTED`` (the delays
+    in each one's argument), ``_DELAY_ARGS`` (the function of each one's argument at one point)
+    and ``_delay_times_s`` (their delay times at one point)."""
     described = tuple(f"{describe(d.node)} at {d.node.place}" for d in delays)
     lines = [f"DELAYS = {described!r}", ""]
     if not delays:
         return lines
+    # the delays inside each one's argument (the history must reach back through both)
+    nested = tuple(tuple(sorted(ctx.names.delays[n.index] for n in d.node.argument.atoms(DelayOf))) for d in delays)
+    lines = [f"DELAYS = {described!r}", f"DELAY_NESTED = {nested!r}", ""]
     spr = ScalarPrinter(ctx.names)
     bounds = [f"({spr.doprint(d.node.delay_time) if d.constant else 'math.nan'}, {spr.doprint(d.node.delay_max)})"
               for d in delays]
     lines += function("_delay_bounds(P)", "(delayTime, delayMax) of each delay (delayTime NaN where it varies).",
                       [], [f"    return ({', '.join(bounds)},)"], parameters_of(ctx.ss, spr)) + [""]
-    return (lines + model_function("_delay_args_s(t, x, u, w, P, mode=None, guess=None)",
-                                   "The arguments of the delays at one point (their history).", ctx, spr,
-                                   [d.node.argument for d in delays], frozen=False, scalar=True)
+    for k, d in enumerate(delays):      # one function each: a delay of a delay computes its inner one only
+        lines += model_function(f"_delay_arg{k}_s(t, x, u, w, P, mode=None, guess=None)",
+                                f"The argument of {described[k]} at one point (its history).", ctx, spr,
+                                [d.node.argument], frozen=False, scalar=True)
+    return (lines + [f"_DELAY_ARGS = ({''.join(f'_delay_arg{k}_s, ' for k in range(len(delays)))})", ""]
             + model_function("_delay_times_s(t, x, u, w, P, mode=None, guess=None)",
                              "The delay times at one point.", ctx, spr, [d.node.delay_time for d in delays],
                              frozen=False, scalar=True))

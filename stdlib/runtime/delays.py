@@ -2,8 +2,9 @@
 
 ``delay(expr, T)`` is expr(t - T) for t > t0 + T and expr(t0) before. The run keeps the solver's
 dense output of every accepted step (the states there, to the solver's own order), over the last
-``max(delayMax)`` seconds only, and evaluates the delay's argument (the module's
-``_delay_args_s``) at the state the dense output gives at t - T, with the inputs there. The values
+seconds a delay reaches back only (its delayMax, plus those of the delays in its argument), and
+evaluates the delay's argument (the module's
+``_DELAY_ARGS``) at the state the dense output gives at t - T, with the inputs there. The values
 at the grid points are kept as the run passes them (the run's results, its algebraic variables and
 outputs, read those). The scipy integrator keeps the history (:mod:`.forward_scipy`); it ends its
 segments at the breaking points t0 + k T of the constant delays, where a derivative of the
@@ -34,16 +35,16 @@ COMPACT_AFTER = 1024
 
 
 class DelayHistory:
-    """The history of one run: ``args_at(s, x)`` is the delays' arguments at time s with state x
+    """The history of one run: ``arg_at(k, s, x)`` is delay k's argument at time s with state x
     (the run's inputs at s), ``times_at(s, x)`` their delay times there."""
 
     def __init__(self, module, P, grid: np.ndarray, functions: tuple[Callable, Callable], x0):
         self.module = module
-        self.args_at, self.times_at = functions
+        self.arg_at, self.times_at = functions
         self.bounds = tuple((float(a), float(b)) for a, b in module._delay_bounds(P))
         for k, (delay, largest) in enumerate(self.bounds):
             _check_bound(module, k, delay, largest)
-        self.span = max(b for _, b in self.bounds)
+        self.span = max(_horizons(self.bounds, getattr(module, "DELAY_NESTED", ())))
         self.varying = any(math.isnan(d) for d, _ in self.bounds)
         self.t0 = float(grid[0])
         self.grid = grid
@@ -52,14 +53,21 @@ class DelayHistory:
         self.pieces: list = []
         self.first = 0                                   # pieces before it are dropped
         self.kept_max = 0
-        self.start_args = np.asarray(self.args_at(self.t0, x0), dtype=float)
+        self.start_args = np.full(len(self.bounds), np.nan)
+        self.x0 = x0
         self.on_grid = np.full((len(self.bounds), grid.size), np.nan)
-        self.on_grid[:, 0] = self.start_args
         self.filled = 1
         #: look-ups past the history's end (a varying delay shorter than a step): extrapolated
         self.extrapolated = 0
 
     # ------------------------------------------------------------------ the run's side
+    def start(self) -> None:
+        """The arguments at t0 (each delay's value up to t0 + T): as many passes as there are
+        delays, so that a delay of a delay takes its inner one's value at t0 (NaN before)."""
+        for _ in self.bounds:
+            self.start_args = np.array([self.arg_at(k, self.t0, self.x0) for k in range(len(self.bounds))])
+        self.on_grid[:, 0] = self.start_args
+
     def breaking_points(self, end: float) -> list[float]:
         """t0 + k T of each constant delay T > 0, up to ``end`` (MAX_BREAKS at most each)."""
         out = []
@@ -105,6 +113,10 @@ class DelayHistory:
         extrapolated, past the history's end); None before the first step."""
         if len(self.ends) == self.first:
             return None
+        if s < self.starts[self.first] and self.first > 0:
+            raise SimulationError(f"the history of the delays no longer reaches t = {s:.6g} s (kept from "
+                                  f"t = {self.starts[self.first]:.6g} s): a delay reaches back farther than its "
+                                  "delayMax")
         k = max(bisect.bisect_left(self.ends, s, lo=self.first), self.first)
         dense, n = self.pieces[min(k, len(self.ends) - 1)]
         return dense(s)[:n]
@@ -121,7 +133,7 @@ class DelayHistory:
             return float(self.start_args[k])
         if s > self.ends[-1]:
             self.extrapolated += 1
-        return float(self.args_at(s, x)[k])
+        return self.arg_at(k, s, x)
 
     def check_times(self, t: float, times) -> None:
         """The delay times at an accepted point must lie in 0 .. delayMax (Modelica 3.7.4.1)."""
@@ -141,6 +153,20 @@ class DelayHistory:
             return self.on_grid[k, :n]          # a run that ended early (terminate())
         raise SimulationError(f"{self.module.DELAYS[k]}: its values are kept on the run's grid only, not at other "
                               "times")
+
+
+def _horizons(bounds, nested) -> list[float]:
+    """How far back each delay reaches: its delayMax, plus the farthest of the delays inside its
+    argument (a delay of a delay looks up its inner one at t - T)."""
+    out: dict[int, float] = {}
+
+    def reach(k: int, depth: int = 0) -> float:
+        if k not in out:
+            inner = nested[k] if k < len(nested) and depth <= len(bounds) else ()
+            out[k] = bounds[k][1] + max((reach(j, depth + 1) for j in inner), default=0.0)
+        return out[k]
+
+    return [reach(k) for k in range(len(bounds))]
 
 
 def _check_bound(module, k: int, delay: float, largest: float) -> None:

@@ -95,17 +95,23 @@ def _delay_history(run: _Integration) -> delays.DelayHistory:
     problem = run.problem
     module, P, guess, n_x = problem.module, problem.P, problem.guess, problem.n_x
 
-    def at(fn):
-        def values(s, y):
-            yl = list(y)
-            x, z = yl[:n_x], np.asarray(yl[n_x:])
-            wv = tuple(sig(s) for sig in problem.signals)
-            return fn(s, x, run.inputs_at(s, x, z, wv, None), wv, P, None, guess)
-        return values
+    def point(s, y):
+        yl = list(y)
+        x, z = yl[:n_x], np.asarray(yl[n_x:])
+        wv = tuple(sig(s) for sig in problem.signals)
+        return x, run.inputs_at(s, x, z, wv, None), wv
 
-    history = delays.DelayHistory(module, P, problem.t, (at(module._delay_args_s), at(module._delay_times_s)),
-                                  run.state)
+    def argument(k, s, y):
+        x, u, wv = point(s, y)
+        return float(module._DELAY_ARGS[k](s, x, u, wv, P, None, guess)[0])
+
+    def times(s, y):
+        x, u, wv = point(s, y)
+        return module._delay_times_s(s, x, u, wv, P, None, guess)
+
+    history = delays.DelayHistory(module, P, problem.t, (argument, times), run.state)
     guess[delays.KEY] = history
+    history.start()
     return history
 
 

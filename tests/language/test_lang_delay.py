@@ -35,6 +35,12 @@ def test_linear_delay_equation_against_the_method_of_steps():
     assert res.stats["delays"]["breaking_points"] == 3          # t = 1, 2, 3: segment ends
 
 
+def test_a_delay_of_a_delay_reaches_back_through_both():
+    res = simulate(PATH, "Delays.Nested", t_end=4.0, n=401)
+    assert relative_error(res["x"], linear_dde(res.t)) < RTOL
+    assert res.stats["delays"]["calls"][1] == "delay(delay(x, 0.5), 0.5) at Delays.mdl:13"
+
+
 def test_the_compiled_integrator_falls_back_saying_why():
     t = np.linspace(0.0, 2.0, 21)
     res = forward(PATH, "Delays.Linear").simulate(t, np.zeros((0, t.size)), method="auto", rtol=1e-10, atol=1e-12)
@@ -116,7 +122,7 @@ def test_the_history_is_bounded_by_the_delay():
 
 
 def test_a_delay_time_of_zero_is_refused_at_the_run():
-    with pytest.raises(SimulationError, match=r"delay time of delay\(sin\(time\), T\) at Delays.mdl:15 is 0"):
+    with pytest.raises(SimulationError, match=r"delay time of delay\(sin\(time\), T\) at Delays.mdl:21 is 0"):
         simulate(PATH, "Delays.DelayedSine", p={"T": 0.0})
 
 
