@@ -286,7 +286,9 @@ def generate_inverse(inv: InverseSystem, origin: Origin, initial: InitialSystem 
     for group in inv.y_symbols:
         for s in group:
             names.add(s.name)
-    ctx = context(ss, names, Printer(names, fast_powers=True), origin, initial)
+    # (every function of the inverse module returns the grid's shape, _on_points: one statement
+    # per array element, not the forward module's runs)
+    ctx = context(ss, names, Printer(names, fast_powers=True), origin, initial, vectorised=False)
     pr = ctx.printer
     doc = f"Inverse simulation of {comment_text(ss.name)} by stable inversion (Froberg 2005, chapter 3)."
     out = header("inverse", ss, origin) + preamble(ctx, "inverse", doc, origin) + _constants(inv) + _guesses(inv)

@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 
 from mdlsim.compiler.codegen import Origin, generate_forward
 from mdlsim.compiler.ir import Assignment, Run
-from mdlsim.compiler.pipeline import analyse_file, equation_places, import_text
+from mdlsim.compiler.pipeline import analyse_file, equation_places, generate, import_text
 from mdlsim.compiler.vectorise import MIN_RUN, element, vectorise
 
 from .helpers import MODELS, write
@@ -324,3 +324,36 @@ def test_a_shipped_model_without_arrays_is_generated_as_before():
 @pytest.mark.parametrize("name", sorted(p.name for p in MODELS.glob("*.mdl")))
 def test_every_shipped_model_is_generated_as_before(name):
     _unchanged(MODELS / name)
+
+
+def test_the_inverse_module_of_an_array_model_keeps_a_statement_per_element(tmp_path):
+    """(its functions return the grid's shape, which the forward module's runs do not promise)"""
+    path = write(tmp_path, "Lags", """
+        model Lags "four first-order lags in a row"
+          parameter Integer n = 4;
+          input Real u(start = 0);
+          output Real y;
+          Real x[n](each start = 0);
+          Real q[n] "heat of each lag";
+        equation
+          for i in 1:n loop
+            q[i] = 2*x[i]^2;
+          end for;
+          der(x[1]) = u - x[1];
+          for i in 2:n loop
+            der(x[i]) = x[i - 1] - x[i];
+          end for;
+          y = x[n];
+          annotation(inverse(inputs = {u}, outputs = {y}));
+        end Lags;
+        """)
+    forward, _ = generate(path, "forward")
+    inverse, _ = generate(path, "inverse")
+    assert "der_x_2_to_4 = " in forward and "stack_rows" not in inverse
+    mod = import_text(inverse, f"mdlsim_test_vec_inverse_{next(_names)}")
+    t = np.linspace(0.0, 3.0, 31)
+    res = mod.simulate(t, {"y": np.vstack([np.sin(t), np.cos(t), -np.sin(t), -np.cos(t), np.sin(t)])})
+    # u = (1 + d/dt)^4 y = -4 sin(t) for y = sin(t)
+    np.testing.assert_allclose(res.u[0], -4.0 * np.sin(t), atol=1e-9)
+    np.testing.assert_allclose(res["x[2]"], 2 * np.cos(t), atol=1e-9)
+    np.testing.assert_allclose(res["q[3]"], 2 * (np.sin(t) + np.cos(t)) ** 2, atol=1e-9)
