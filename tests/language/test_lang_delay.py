@@ -237,3 +237,15 @@ def test_a_varying_delay_time_is_refused_in_an_inverse_compile(tmp_path):
     assert [d.message for d in err.value.diagnostics] == [
         "delay(sin(time), 0.1*sin(time) + 0.2) at Vary.mdl:5 cannot be part of an inverse run: a delay time that "
         "varies is not supported in an inverse run (a parameter expression is)"]
+
+
+def test_an_event_on_a_delayed_signal(tmp_path):
+    path = tmp_path / "Ev.mdl"
+    path.write_text("model Ev\n  Real y;\n  Real z(start = 0, fixed = true);\nequation\n"
+                    "  y = if delay(sin(time), 0.5) > 0.5 then 1 else 0;\n  der(z) = y;\nend Ev;\n")
+    res = simulate(str(path), "Ev", t_end=10.0, n=1001)
+    # sin(s - 0.5) > 0.5 on (0.5 + pi/6, 0.5 + 5 pi/6) and 2 pi later: z is the time spent there
+    a, b = 0.5 + np.pi / 6, 0.5 + 5 * np.pi / 6
+    expected = np.clip(res.t - a, 0, b - a) + np.clip(res.t - a - 2 * np.pi, 0, b - a)
+    assert relative_error(res["z"], expected) < RTOL
+    assert res.stats["events"] == 4
