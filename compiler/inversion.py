@@ -74,9 +74,102 @@ def _evaluate(expr, values, memo: dict | None = None) -> float:
             if v.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
                 return float("nan")
             c = complex(v)
-        except (TypeError, ValueError):
+        except TypeError:
+            # sympy builds every branch's relation with the numbers substituted, also the branches
+            # not taken, and refuses a comparison of a complex or NaN value there (e.g. the
+            # negative branch of abs(w)^1.8 folded into an if-condition): evaluate numerically
+            return _evaluate_numerically(expr, values)
+        except ValueError:
             return float("nan")
     return c.real if abs(c.imag) <= 1e-12 * max(1.0, abs(c.real)) else float("nan")
+
+
+def _evaluate_numerically(expr, values) -> float:
+    """``expr`` at ``values`` in complex arithmetic, each if-expression's branch chosen by its
+    condition (the branches not taken are never evaluated; a condition on a complex or NaN value
+    is false); NaN where the value is not a finite real number."""
+    try:
+        with np.errstate(all="ignore"):
+            c = _complex_value(expr, values, {})
+    except (TypeError, ValueError, ZeroDivisionError, OverflowError, KeyError):
+        return float("nan")
+    if not np.isfinite(c):
+        return float("nan")
+    return c.real if abs(c.imag) <= 1e-12 * max(1.0, abs(c.real)) else float("nan")
+
+
+_RELATIONS = {sp.StrictLessThan: lambda a, b: a < b, sp.LessThan: lambda a, b: a <= b,
+              sp.StrictGreaterThan: lambda a, b: a > b, sp.GreaterThan: lambda a, b: a >= b,
+              sp.Eq: lambda a, b: a == b, sp.Ne: lambda a, b: a != b}
+
+
+def _complex_value(e, values, memo: dict):
+    """The value of the expression or condition ``e`` (see ``_evaluate_numerically``)."""
+    if e in memo:
+        return memo[e]
+    if e.is_Symbol:
+        out = complex(values[e])
+    elif e.is_Number or e in (sp.pi, sp.E):
+        out = complex(e)
+    elif e in (sp.true, sp.false):
+        out = bool(e)
+    elif isinstance(e, sp.Piecewise):
+        out = next((_complex_value(v, values, memo) for v, c in e.args if _complex_value(c, values, memo)),
+                   complex("nan"))
+    elif type(e) in _RELATIONS:
+        a, b = (_complex_value(x, values, memo) for x in e.args)
+        real = abs(a.imag) <= 1e-12 * max(1.0, abs(a.real)) and abs(b.imag) <= 1e-12 * max(1.0, abs(b.real))
+        out = bool(real and _RELATIONS[type(e)](a.real, b.real))
+    elif isinstance(e, sp.ITE):
+        c, a, b = e.args
+        out = _complex_value(a if _complex_value(c, values, memo) else b, values, memo)
+    elif isinstance(e, (sp.And, sp.Or, sp.Not)):
+        parts = [_complex_value(x, values, memo) for x in e.args]
+        out = all(parts) if isinstance(e, sp.And) else any(parts) if isinstance(e, sp.Or) else not parts[0]
+    else:
+        out = _complex_node(e, [_complex_value(x, values, memo) for x in e.args])
+    memo[e] = out
+    return out
+
+
+def _complex_node(e, args: list):
+    """One arithmetic node of ``_complex_value`` on its arguments' values."""
+    if e.is_Add:
+        return complex(sum(args))
+    if e.is_Mul:
+        return complex(np.prod(args))
+    if e.is_Pow:
+        return complex(args[0] ** args[1])
+    if isinstance(e, NoEvent):
+        return args[0]
+    return complex(e.func(*[sp.Float(a.real) if a.imag == 0 else sp.sympify(a) for a in args]).evalf())
+
+
+def _lambdified(unknowns: list, exprs, fixed: Mapping):
+    """The NumPy function of ``unknowns`` giving ``exprs`` (a list, or one expression) with the
+    symbols of ``fixed`` substituted, or passed as numbers where sympy refuses the substitution
+    (``_numeric_function``)."""
+    one = isinstance(exprs, sp.Basic)
+    try:
+        subs = exprs.xreplace(fixed) if one else [e.xreplace(fixed) for e in exprs]
+    except TypeError:
+        return _numeric_function(unknowns, exprs, fixed)
+    return sp.lambdify(unknowns[0] if one and len(unknowns) == 1 else unknowns, subs, modules=LAMBDIFY_MODULES)
+
+
+def _numeric_function(unknowns: list, exprs, fixed: Mapping):
+    """The NumPy function of ``unknowns`` giving ``exprs`` (a list, or one expression) with the
+    symbols of ``fixed`` at their values: the values are passed as numbers, not substituted
+    symbolically (sympy refuses to build an if-condition of a complex or NaN value, also in a
+    branch not taken)."""
+    one = isinstance(exprs, sp.Basic)
+    exprs = exprs if one else list(exprs)
+    atoms = exprs.free_symbols if one else set().union(*(e.free_symbols for e in exprs))
+    names = sorted(atoms - set(unknowns), key=str)
+    bound = [fixed[n] for n in names if n in fixed]
+    names = [n for n in names if n in fixed]
+    f = sp.lambdify(list(unknowns) + names, exprs, modules=LAMBDIFY_MODULES)
+    return lambda *z: f(*z, *bound)
 
 
 def _matrix(rows, values, memo: dict | None = None) -> np.ndarray:
@@ -387,15 +480,14 @@ def _trim(p: _Problem) -> dict | None:
     targets = [_evaluate(h, p.op_values) for h in p.h]
     if not all(np.isfinite(targets)):
         return None
-    equations = [fi.xreplace(fixed) for fi in p.f] + [h.xreplace(fixed) - y for h, y in zip(p.h, targets)]
-    funcs = sp.lambdify(unknowns, equations, modules=LAMBDIFY_MODULES)
+    funcs = _lambdified(unknowns, list(p.f) + [h - y for h, y in zip(p.h, targets)], fixed)
     z0 = np.array([p.op_values.get(s, 0.0) for s in unknowns], dtype=float)
 
     def residual(z):
         return np.asarray(funcs(*z), dtype=float)
 
     with np.errstate(all="ignore"):
-        scale = 1.0 + np.abs(residual(z0)) if np.all(np.isfinite(residual(z0))) else np.ones(len(equations))
+        scale = 1.0 + np.abs(residual(z0)) if np.all(np.isfinite(residual(z0))) else np.ones(len(p.f) + len(p.h))
         for method in ("hybr", "lm"):
             try:
                 sol = root(residual, z0, method=method)
@@ -605,7 +697,7 @@ def _equilibrium(ss: StateSpace, f, xs, values) -> dict | None:
     from scipy.optimize import root
 
     fixed = {k: v for k, v in values.items() if k not in xs}
-    funcs = sp.lambdify(xs, [fi.xreplace(fixed) for fi in f], modules=LAMBDIFY_MODULES)
+    funcs = _lambdified(xs, f, fixed)
     x0 = np.array([values[x] for x in xs], dtype=float)
     scale = np.maximum(np.abs(x0), 1.0)
 
@@ -697,7 +789,7 @@ def _where_singular(ss: StateSpace, beta, xs) -> list[str]:
                     found.append(str(cond))
                 continue
             fixed = {k: v for k, v in pv.items() if k != x}
-            g = sp.lambdify(x, value.xreplace(fixed), modules=LAMBDIFY_MODULES)
+            g = _lambdified([x], value, fixed)
             for root in _roots(g, abs(op.values.get(x.name, 1.0)) or 1.0):
                 if root <= 0:
                     continue
