@@ -125,7 +125,11 @@ def _iterate(solve: _Solve, z: list, res, jac, shape: tuple):
 def _without_failed(guess: PointwiseGuess, label: str, z: list, failed: np.ndarray) -> list:
     """The solution with NaN at the points where the Newton solve did not converge, which are
     recorded in ``guess.failed[label]``."""
-    guess.failed[label] = failed | guess.failed.get(label, False)
+    earlier = guess.failed.get(label)
+    # the masks of one block are merged where they are over the same points; a call over another
+    # window of the grid (the zero dynamics' segments) replaces it (only the labels are reported)
+    same = earlier is not None and np.shape(earlier) == np.shape(failed)
+    guess.failed[label] = failed | earlier if same else failed
     return [np.where(failed, np.nan, zi) for zi in z]
 
 
