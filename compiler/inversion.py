@@ -74,13 +74,12 @@ def _evaluate(expr, values, memo: dict | None = None) -> float:
             if v.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
                 return float("nan")
             c = complex(v)
-        except TypeError:
+        except (TypeError, ValueError):
             # sympy builds every branch's relation with the numbers substituted, also the branches
             # not taken, and refuses a comparison of a complex or NaN value there (e.g. the
-            # negative branch of abs(w)^1.8 folded into an if-condition): evaluate numerically
+            # negative branch of abs(w)^1.8 folded into an if-condition; min/max of a NaN: "The
+            # argument 'nan' is not comparable"): evaluate numerically
             return _evaluate_numerically(expr, values)
-        except ValueError:
-            return float("nan")
     return c.real if abs(c.imag) <= 1e-12 * max(1.0, abs(c.real)) else float("nan")
 
 
@@ -142,6 +141,10 @@ def _complex_node(e, args: list):
         return complex(args[0] ** args[1])
     if isinstance(e, NoEvent):
         return args[0]
+    if isinstance(e, (sp.Min, sp.Max)):
+        if any(a.imag != 0 or np.isnan(a.real) for a in args):
+            return complex("nan")
+        return complex((min if isinstance(e, sp.Min) else max)(a.real for a in args))
     return complex(e.func(*[sp.Float(a.real) if a.imag == 0 else sp.sympify(a) for a in args]).evalf())
 
 
@@ -152,7 +155,7 @@ def _lambdified(unknowns: list, exprs, fixed: Mapping):
     one = isinstance(exprs, sp.Basic)
     try:
         subs = exprs.xreplace(fixed) if one else [e.xreplace(fixed) for e in exprs]
-    except TypeError:
+    except (TypeError, ValueError):
         return _numeric_function(unknowns, exprs, fixed)
     return sp.lambdify(unknowns[0] if one and len(unknowns) == 1 else unknowns, subs, modules=LAMBDIFY_MODULES)
 
