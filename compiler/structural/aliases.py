@@ -15,7 +15,7 @@ from typing import Callable, Container, Mapping, Sequence
 
 import sympy as sp
 
-from ..delays import symbols_in
+from ..delays import DelayOf, symbols_in
 from ..ir import Alias
 from ..symbolic import der_symbol, is_der, var_symbol
 
@@ -101,6 +101,10 @@ class _Either:
         return item in self.first or item in self.second
 
 
+def _free_symbols(expr: sp.Basic) -> set:
+    return expr.free_symbols
+
+
 class _Elimination:
     """The state of one elimination: equations still in play, the unknowns left, what was done."""
 
@@ -108,7 +112,9 @@ class _Elimination:
                  parameters: set[sp.Symbol], priority: Priority):
         self.residuals = list(residuals)
         self.live = [True] * len(self.residuals)
-        self.differentiated = {s.name[4:-1] for r in self.residuals for s in symbols_in(r) if is_der(s)}
+        #: the symbols a substitution must reach (those of delays' arguments too, where there are any)
+        self.symbols = symbols_in if any(r.has(DelayOf) for r in self.residuals) else _free_symbols
+        self.differentiated = {s.name[4:-1] for r in self.residuals for s in self.symbols(r) if is_der(s)}
         self.unknowns = set(unknowns)
         self.inputs = set(inputs)
         self.parameters = set(parameters)
@@ -119,7 +125,7 @@ class _Elimination:
         # where its variable occurs only, so that an elimination costs O(n), not O(n^2)
         self.occurs_in: dict[sp.Symbol, set[int]] = defaultdict(set)
         for j, r in enumerate(self.residuals):
-            for sym in symbols_in(r):
+            for sym in self.symbols(r):
                 self.occurs_in[sym].add(j)
         self.used_by: dict[sp.Symbol, set[sp.Symbol]] = defaultdict(set)
 
@@ -163,15 +169,15 @@ class _Elimination:
         for j in sorted(set().union(*(self.occurs_in.get(v, ()) for v in sub))):
             if self.live[j] and j != k:
                 self.residuals[j] = self.residuals[j].xreplace(sub)
-                for sym in symbols_in(self.residuals[j]):
+                for sym in self.symbols(self.residuals[j]):
                     self.occurs_in[sym].add(j)
         for s in list(set().union(*(self.used_by.get(v, ()) for v in sub))):
             self.substitution[s] = self.substitution[s].xreplace(sub)
-            for sym in symbols_in(self.substitution[s]):
+            for sym in self.symbols(self.substitution[s]):
                 self.used_by[sym].add(s)
         self.substitution.update(sub)
         for s, e in sub.items():
-            for sym in symbols_in(e):
+            for sym in self.symbols(e):
                 self.used_by[sym].add(s)
         self.live[k] = False
         self.unknowns.discard(drop)
