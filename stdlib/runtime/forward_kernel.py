@@ -670,6 +670,9 @@ _turn = njit(turns.turn)
 _needs_search = njit(inline='always')(turns.needs_search)
 #: forward_turns.CLEAR, forward_turns.HISTORY
 _CLEAR, _HISTORY = 4.0, 4
+#: the steps (of the current size) before the end of a clear time whose ends are kept, so that the
+#: steps after it have their polynomial through the kept ends
+_KEEP = 4.0
 
 
 def pair_state(n_ev: int):
@@ -750,17 +753,26 @@ def _golden_k(M, seg, C, step, buf, which, bracket):
 
 
 @njit(inline='always')
+def _keep(times, values, t1, g1):
+    """Keep (t1, g1) as the last of the kept step ends (``times``, ``values``), the oldest dropped."""
+    n_h = times.shape[0]
+    for j in range(n_h - 1):
+        times[j] = times[j + 1]
+        for k in range(g1.shape[0]):
+            values[j, k] = values[j + 1, k]
+    times[n_h - 1] = t1
+    for k in range(g1.shape[0]):
+        values[n_h - 1, k] = g1[k]
+
+
+@njit(inline='always')
 def _screen(hist, t1, g1, h, clear):
     """Keep (t1, g1) in ``hist = (times, values, until)`` (the last _HISTORY step ends) and mark in
     ``clear`` the switching functions clear of zero over the step of length h ending at t1 by
     their values there (forward_turns' rule); whether all are."""
     times, values, until = hist
     n_h = times.shape[0]
-    for j in range(n_h - 1):
-        times[j] = times[j + 1]
-        values[j, :] = values[j + 1, :]
-    times[n_h - 1] = t1
-    values[n_h - 1, :] = g1
+    _keep(times, values, t1, g1)
     every = True
     for k in range(g1.shape[0]):
         clear[k] = t1 <= until[k]
@@ -964,10 +976,31 @@ def _pair_switch(M, seg, C, step, buf, state, tol):
         hist[0][:] = -math.inf
         hist[2][:] = -math.inf
     if _screen(hist, t_new, M[3](t_new, C[10], C[12], w, C[8]), h, clear):
-        return 2.0, hist[2].min()
+        until = hist[2]
+        first = math.inf
+        for k in range(until.shape[0]):
+            first = min(first, until[k])
+        return 2.0, first
     if _all_ruled_out(hist, (t, h, t_new), clear):
         return 2.0, -math.inf
     return _pair_located(M, seg, C, step, buf, state, tol), -math.inf
+
+
+@njit(inline='always')
+def _pair_keep(M, seg, C, step, hist):
+    """Keep the switching functions at the end of ``step = (t, h, t_new)``, one that every switching
+    function is clear of zero over, in the history ``hist`` (pair_state's second part) where the
+    clear time ends within a few steps: the steps after it have their polynomial through the kept
+    ends (no history there costs the slopes by differences, 2-4 evaluations, on two steps). C's
+    inputs buffer holds the inputs at (t_new, the step's end)."""
+    t, h, t_new = step
+    w = seg[0]
+    if not h > turns.SHORTEST_STEP * max(1.0, abs(t_new)):
+        return
+    times = hist[0]
+    if times[_HISTORY - 1] != t:                  # (a gap: the ends before it do not count)
+        times[:] = -math.inf
+    _keep(times, hist[1], t_new, M[3](t_new, C[10], C[12], w, C[8]))
 
 
 @njit
@@ -1272,6 +1305,8 @@ def _switch_in_step(M, seg, C, step, buf, pairs, tol):
         return _first_switch(M, seg, C, (t, h, Q, now), buf, tol), until
     if t_new > until:
         return _pair_switch(M, seg, C, (t, h, Q, t_new), buf, state, tol)
+    if t_new + _KEEP * h > until:
+        _pair_keep(M, seg, C, (t, h, t_new), state[1])
     return 2.0, until
 
 

@@ -17,6 +17,9 @@ from tests.compiler.helpers import write
 COMPILED = pytest.param("compiled", marks=pytest.mark.slow)
 METHODS = ("LSODA", "RK45", COMPILED)
 METHODS_FALLING_BACK = ("LSODA", "RK45", "compiled")
+#: the compiled integrator's evaluations of the switching functions for the slopes at the first
+#: two steps of a run (no kept step ends yet: 2 at the first step's start, 2 at each end)
+EVALUATIONS_AT_THE_START = 6
 
 
 def _run(path, t, method, compiled_falls_back=False, **kw):
@@ -227,6 +230,32 @@ def test_an_oscillator_that_barely_peaks_above_a_threshold(folder, method):
     assert res["z"][-1] == pytest.approx(6 * math.acos(0.999), abs=5e-4)
     tight = _run(path, np.linspace(0.0, 20.0, 21), method, rtol=1e-10)
     assert tight["z"][-1] == pytest.approx(6 * math.acos(0.999), abs=1e-7)
+
+
+@pytest.mark.slow        # (the compiled integrator: its first compile in a fresh clone)
+def test_a_switching_function_near_but_clear_of_zero_costs_no_evaluations_on_the_compiled_path(folder):
+    """x = cos t, n' = 1 while x > -1.1: the switching function x + 1.1 swings between 0.1 and 2.1,
+    clear of zero over stretches of a few steps at a time and near it in between (as the Diesel
+    engines' pressure ratios). The compiled integrator keeps the step ends of a clear stretch's last
+    steps, so the steps after it predict their turn from them: the switching function is evaluated
+    beyond the steps' ends only at the run's first steps (90 evaluations before over the 239 steps, for the
+    slopes at a history's start after each clear stretch). n(20) = 20, x(20) = cos 20."""
+    path = write(folder, "NearThreshold", """
+        model NearThreshold
+          Real x(start = 1, fixed = true);
+          Real v(start = 0, fixed = true);
+          Real n(start = 0, fixed = true);
+        equation
+          der(x) = v;
+          der(v) = -x;
+          der(n) = if x > -1.1 then 1 else 0;
+        end NearThreshold;
+    """)
+    res = _run(path, np.linspace(0.0, 20.0, 201), "compiled", rtol=1e-8)
+    assert res.stats["events"] == 0
+    assert res["n"][-1] == pytest.approx(20.0, rel=1e-12)
+    assert res["x"][-1] == pytest.approx(math.cos(20.0), abs=1e-6)
+    assert res.stats["event_evaluations"] <= EVALUATIONS_AT_THE_START
 
 
 def test_the_cubic_that_finds_a_turn_inside_a_step():
