@@ -98,7 +98,7 @@ def main(argv=None) -> int:
     same0 = all(np.array_equal(res[c], res0[c]) for c in res.columns if c != "wall_time_s")
     notes.append(f"auto chunk ({res.info['chunk']}) and chunk 1 give bit-identical rows: {same0}")
     # ---- the two cores: two threads (the compiled loop is nogil), two forked processes (start-up included)
-    two = []
+    two = [(f"1 thread, auto chunk ({res.info['chunk']})", wall, cpu)]     # (the target: the best of all)
     for what, kw in (("2 threads", {"workers": 2}), ("2 forked processes, start-up included",
                                                      {"workers": 2, "processes": True})):
         reps2 = [_timed(lambda: sweep(module, "NEDC", space, driver=DRIVER, progress=False, **kw))
