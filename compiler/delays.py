@@ -15,13 +15,12 @@ operating point of the inverse: a steady state), a delay is its argument, as at 
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import sympy as sp
 from sympy.core.symbol import Str
 
-from .ir import Assignment
+from .ir import Assignment, map_expressions
 from .numeric_calls import MissingDerivative
 
 #: the name under which index reduction and inversion report a delay's missing derivative
@@ -155,16 +154,7 @@ def undelayed_blocks(blocks: tuple) -> tuple:
     """The blocks as they hold at time.start (for the initial system): each delay its argument."""
     if not any(e.has(DelayOf) for b in blocks for e in _expressions(b)):
         return blocks
-    out = []
-    for b in blocks:
-        if isinstance(b, Assignment):
-            out.append(dataclasses.replace(b, expr=undelayed(b.expr)))
-        else:
-            out.append(dataclasses.replace(
-                b, inner=tuple(dataclasses.replace(a, expr=undelayed(a.expr)) for a in b.inner),
-                residuals=tuple(undelayed(r) for r in b.residuals),
-                jacobian=tuple(tuple(undelayed(e) for e in row) for row in b.jacobian)))
-    return tuple(out)
+    return tuple(map_expressions(b, undelayed) for b in blocks)
 
 
 def _expressions(block) -> list:

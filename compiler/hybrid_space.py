@@ -56,12 +56,17 @@ def _check_pre(st: StructuredModel, expr: sp.Basic, span) -> None:
                                       "when-clause; pre() of other variables is not supported yet", span))
 
 
-def _check_der(st: StructuredModel, expr: sp.Basic, span) -> None:
-    """der(v) in a when-clause is read from the continuous equations' solution: some block must
-    compute it (v a state, or a variable whose derivative index reduction formed)."""
-    computed = set()
+def _computed(st: StructuredModel) -> frozenset[sp.Symbol]:
+    """The variables the model's blocks compute (the derivatives of the states among them)."""
+    out: set = set()
     for b in st.blocks:
-        computed |= {b.var} if isinstance(b, Assignment) else set(b.unknowns)
+        out |= {b.var} if isinstance(b, Assignment) else set(b.unknowns)
+    return frozenset(out)
+
+
+def _check_der(expr: sp.Basic, span, computed: frozenset) -> None:
+    """der(v) in a when-clause is read from the continuous equations' solution: some block must
+    compute it (``computed``: v a state, or a variable whose derivative index reduction formed)."""
     for s in sorted(expr.free_symbols, key=lambda s: s.name):
         if is_der(s) and s not in computed:
             name = s.name[4:-1]
@@ -84,21 +89,21 @@ def _closed_in_time(condition: sp.Basic, st: StructuredModel) -> sp.Basic:
         e.lhs, e.rhs))
 
 
-def _branch(st: StructuredModel, b: WhenBranch, sub: dict) -> WhenBranch:
-    b = dataclasses.replace(b, condition=_closed_in_time(sp.sympify(b.condition), st))
-    _check_pre(st, sp.sympify(b.condition).xreplace(sub), b.span)
-    _check_der(st, sp.sympify(b.condition).xreplace(sub), b.span)
+def _branch(st: StructuredModel, b: WhenBranch, sub: dict, computed: frozenset) -> WhenBranch:
+    condition = _closed_in_time(sp.sympify(b.condition), st).xreplace(sub)
+    _check_pre(st, condition, b.span)
+    _check_der(condition, b.span, computed)
     actions = []
     for a in b.actions:
-        _check_pre(st, sp.sympify(a.value).xreplace(sub), a.span)
-        _check_der(st, sp.sympify(a.value).xreplace(sub), a.span)
         value = sp.sympify(a.value).xreplace(sub)
+        _check_pre(st, value, a.span)
+        _check_der(value, a.span, computed)
         if a.kind in ("assign", "reinit"):
             target, value = _target(st, a, value)
             actions.append(dataclasses.replace(a, target=target, value=value))
         else:
             actions.append(dataclasses.replace(a, value=value))
-    return dataclasses.replace(b, condition=sp.sympify(b.condition).xreplace(sub), actions=tuple(actions))
+    return dataclasses.replace(b, condition=condition, actions=tuple(actions))
 
 
 def _relations(cond: sp.Basic) -> list:
@@ -146,7 +151,8 @@ def hybrid_space(st: StructuredModel) -> tuple[Hybrid | None, list]:
         return None, []
     sub = _alias_map(st)
     sub[INITIAL] = INITIAL_FLAG
-    clauses = tuple(dataclasses.replace(c, branches=tuple(_branch(st, b, sub) for b in c.branches))
+    computed = _computed(st)
+    clauses = tuple(dataclasses.replace(c, branches=tuple(_branch(st, b, sub, computed) for b in c.branches))
                     for c in st.hybrid.clauses)
     held = []
     for c in clauses:

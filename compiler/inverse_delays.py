@@ -19,7 +19,7 @@ from mdlsim.dsl.diagnostics import Diagnostic, MdlError
 
 from .delays import Delay, DelayOf, describe, state_space_delays
 from .hybrid_inverse import output_symbols
-from .ir import Assignment, StateSpace
+from .ir import Assignment, StateSpace, map_expressions
 from .symbolic import TIME, var_symbol
 
 #: how many rounds of substituting the algebraic variables' solutions an argument may take
@@ -89,15 +89,7 @@ def _replaced(ss: StateSpace, replacement: dict, names: tuple[str, ...]) -> Stat
     def rep(e):
         return e.xreplace(replacement) if isinstance(e, sp.Basic) else e
 
-    blocks = []
-    for b in ss.blocks:
-        if isinstance(b, Assignment):
-            blocks.append(dataclasses.replace(b, expr=rep(b.expr)))
-        else:
-            blocks.append(dataclasses.replace(
-                b, inner=tuple(dataclasses.replace(a, expr=rep(a.expr)) for a in b.inner),
-                residuals=tuple(rep(r) for r in b.residuals),
-                jacobian=tuple(tuple(rep(e) for e in row) for row in b.jacobian)))
+    blocks = [map_expressions(b, rep) for b in ss.blocks]
     events = tuple(dataclasses.replace(e, condition=rep(e.condition), crossing=rep(e.crossing)) for e in ss.events)
     solution = dataclasses.replace(
         ss.solution, blocks=tuple(blocks), events=events, output_exprs=tuple(rep(e) for e in ss.output_exprs),

@@ -14,7 +14,7 @@ Every type is a frozen dataclass built by keyword. Names are flat model names (`
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Mapping
 
 import numpy as np
@@ -302,6 +302,16 @@ class NewtonBlock:
 
 #: one step of a BLT-sorted solution: an explicit assignment or an implicit (Newton) block
 Block = Assignment | NewtonBlock
+
+
+def map_expressions(block: Block, fn) -> Block:
+    """``block`` with ``fn`` applied to each of its expressions: an assignment's, or a Newton
+    block's inner assignments, residuals and Jacobian entries (its unknowns stay)."""
+    if isinstance(block, Assignment):
+        return replace(block, expr=fn(block.expr))
+    return replace(block, inner=tuple(replace(a, expr=fn(a.expr)) for a in block.inner),
+                   residuals=tuple(fn(r) for r in block.residuals),
+                   jacobian=tuple(tuple(fn(e) for e in row) for row in block.jacobian))
 
 
 # ============================================================================ vectorise → Plan

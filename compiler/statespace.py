@@ -21,7 +21,7 @@ from mdlsim.dsl import ast
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError, suggest
 
 from .ir import (Assignment, Attributes, Block, EventCondition, Interface, NewtonBlock, Parameters, Solution,
-                 StartValues, StateSpace, StructuredModel)
+                 StartValues, StateSpace, StructuredModel, map_expressions)
 from .hybrid_space import hybrid_space
 from .symbolic import INITIAL, TIME, NoEvent, der_symbol, var_symbol
 
@@ -156,17 +156,7 @@ def _after_initialization(st: StructuredModel) -> StructuredModel:
                any(e.has(INITIAL) for e in list(b.residuals) + [a.expr for a in b.inner]) for b in st.blocks):
         return st
     off = {INITIAL: sp.false}
-    blocks = []
-    for b in st.blocks:
-        if isinstance(b, Assignment):
-            blocks.append(Assignment(var=b.var, expr=b.expr.xreplace(off), source=b.source))
-        else:
-            blocks.append(NewtonBlock(
-                tears=b.tears, inner=tuple(Assignment(var=a.var, expr=a.expr.xreplace(off), source=a.source)
-                                           for a in b.inner),
-                residuals=tuple(r.xreplace(off) for r in b.residuals),
-                jacobian=tuple(tuple(e.xreplace(off) for e in row) for row in b.jacobian), sources=b.sources))
-    return dataclasses.replace(st, blocks=tuple(blocks))
+    return dataclasses.replace(st, blocks=tuple(map_expressions(b, lambda e: e.xreplace(off)) for b in st.blocks))
 
 
 def _interface(st: StructuredModel, inputs, outputs, source: str) -> Interface:
@@ -225,16 +215,7 @@ def _with_events(blocks, events: tuple[EventCondition, ...]) -> tuple[Block, ...
     def rep(e):
         return e.xreplace(replace_map) if replace_map else e
 
-    out: list[Block] = []
-    for b in blocks:
-        if isinstance(b, Assignment):
-            out.append(Assignment(var=b.var, expr=rep(b.expr), source=b.source))
-        else:
-            out.append(NewtonBlock(
-                tears=b.tears, inner=tuple(Assignment(var=a.var, expr=rep(a.expr), source=a.source) for a in b.inner),
-                residuals=tuple(rep(r) for r in b.residuals),
-                jacobian=tuple(tuple(rep(e) for e in row) for row in b.jacobian), sources=b.sources))
-    return tuple(out)
+    return tuple(map_expressions(b, rep) for b in blocks)
 
 
 def _known_blocks(st: StructuredModel, io: Interface) -> tuple[Assignment, ...]:
