@@ -6,6 +6,7 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
+import pytest
 from numpy.polynomial import Polynomial
 from scipy.interpolate import CubicSpline
 
@@ -95,3 +96,15 @@ def relative_error(actual, expected, scale=None) -> float:
     actual, expected = np.asarray(actual, dtype=float), np.asarray(expected, dtype=float)
     scale = np.max(np.abs(expected)) if scale is None else scale
     return float(np.max(np.abs(actual - expected)) / scale)
+
+
+def scaled_error(actual, expected) -> float:
+    """The largest difference relative to the reference's magnitude, at least 1 (a signal near 0
+    is compared absolutely): the measure of the generated property tests."""
+    return relative_error(actual, expected, max(1.0, float(np.max(np.abs(np.asarray(expected, dtype=float))))))
+
+
+def seeds(quick: range, slow: range) -> list:
+    """The seeds of a generated property test: the quick ones, then the others marked slow."""
+    return [*quick, *(pytest.param(seed, marks=pytest.mark.slow) for seed in slow)]
+

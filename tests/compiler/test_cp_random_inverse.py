@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from .helpers import module, write
+from .helpers import module, scaled_error, seeds, write
 
 T_END = 4.0
 N_POINTS = 3201
@@ -113,8 +113,7 @@ def model_text(name: str, ch: Chain, rng) -> str:
 def _errors(inv, ch: Chain, n: int, **options) -> dict:
     t = np.linspace(0.0, T_END, n)
     res = inv.simulate(t, {"y": ch.output(t)[: ch.degree + 1]}, eta0=[ch.eta0], **options)
-    return {name: float(np.max(np.abs(res[name] - ref))) / max(1.0, float(np.max(np.abs(ref))))
-            for name, ref in ch.inverse(t).items()}
+    return {name: scaled_error(res[name], ref) for name, ref in ch.inverse(t).items()}
 
 
 def _check(seed: int, tmp_path) -> None:
@@ -131,12 +130,6 @@ def _check(seed: int, tmp_path) -> None:
     assert 3.0 < coarse / fine < 5.0, f"eta: {coarse:.2e} -> {fine:.2e}\n{text}"
 
 
-@pytest.mark.parametrize("seed", QUICK_SEEDS)
+@pytest.mark.parametrize("seed", seeds(QUICK_SEEDS, SLOW_SEEDS))
 def test_random_inverse_against_the_inverse_by_hand(seed, tmp_path):
-    _check(seed, tmp_path)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("seed", SLOW_SEEDS)
-def test_more_random_inverses_against_the_inverse_by_hand(seed, tmp_path):
     _check(seed, tmp_path)

@@ -13,7 +13,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
-from .helpers import module, write
+from .helpers import module, scaled_error, seeds, write
 
 #: bounded nonlinearities: (Modelica text of f(v), NumPy f)
 FUNCTIONS = (
@@ -165,24 +165,16 @@ def _check(seed: int, tmp_path) -> None:
     res = fwd.simulate(t, None, method="LSODA", rtol=1e-10, atol=1e-12)
     ref = solve_ivp(model.rhs, (0.0, T_END), x0, t_eval=t, rtol=1e-11, atol=1e-13, method="DOP853")
     for i in range(model.n):
-        scale = max(1.0, float(np.max(np.abs(ref.y[i]))))
-        err = float(np.max(np.abs(res[f"x{i + 1}"] - ref.y[i]))) / scale
+        err = scaled_error(res[f"x{i + 1}"], ref.y[i])
         assert err < TOLERANCE, f"x{i + 1}: {err:.2e}\n{path.read_text()}"
     env = model.algebraics(ref.y, t)
     for k in range(len(model.c)):
         z = f"z{k + 1}"
-        scale = max(1.0, float(np.max(np.abs(env[z]))))
-        assert float(np.max(np.abs(res[z] - env[z]))) / scale < TOLERANCE, f"{z}\n{path.read_text()}"
+        assert scaled_error(res[z], env[z]) < TOLERANCE, f"{z}\n{path.read_text()}"
 
 
-@pytest.mark.parametrize("seed", QUICK_SEEDS)
+@pytest.mark.parametrize("seed", seeds(QUICK_SEEDS, SLOW_SEEDS))
 def test_random_model_against_solve_ivp(seed, tmp_path):
-    _check(seed, tmp_path)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("seed", SLOW_SEEDS)
-def test_more_random_models_against_solve_ivp(seed, tmp_path):
     _check(seed, tmp_path)
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from tests.compiler.helpers import module, write
+from tests.compiler.helpers import module, scaled_error, seeds, write
 
 T_END = 6.0
 QUICK_SEEDS = range(3)
@@ -117,17 +117,11 @@ def _check(seed: int, tmp_path) -> None:
     assert fired.size == len(switches), f"{fired} vs {switches}\n{text}"
     np.testing.assert_allclose(fired, switches, rtol=1e-6, err_msg=text)
     for name, ref in (("x", x), ("z", z)):
-        err = float(np.max(np.abs(res[name] - ref))) / max(1.0, float(np.max(np.abs(ref))))
+        err = scaled_error(res[name], ref)
         assert err < TOLERANCE, f"{name}: {err:.2e}\n{text}"
     np.testing.assert_array_equal(res["n"][1:], np.floor(t[1:] / m.ts) + 1, err_msg=text)
 
 
-@pytest.mark.parametrize("seed", QUICK_SEEDS)
+@pytest.mark.parametrize("seed", seeds(QUICK_SEEDS, SLOW_SEEDS))
 def test_random_thermostat_against_piecewise_solve_ivp(seed, tmp_path):
-    _check(seed, tmp_path)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("seed", SLOW_SEEDS)
-def test_more_random_thermostats_against_piecewise_solve_ivp(seed, tmp_path):
     _check(seed, tmp_path)

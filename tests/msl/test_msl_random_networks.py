@@ -15,6 +15,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import null_space, orth
 
 from mdlsim.compiler.pipeline import load
+from tests.compiler.helpers import scaled_error, seeds
 
 T_END = 2.0
 TOLERANCE = 1e-6
@@ -179,17 +180,10 @@ def _check(seed: int, tmp_path) -> None:
         for var, expected in ((f"{e.name}.v", v), (f"{e.name}.i", i)):
             if expected is None:
                 continue
-            scale = max(1.0, float(np.max(np.abs(expected))))
-            err = float(np.max(np.abs(res[var] - expected))) / scale
+            err = scaled_error(res[var], expected)
             assert err < TOLERANCE, f"{var}: {err:.2e}\n{text}"
 
 
-@pytest.mark.parametrize("seed", QUICK_SEEDS)
+@pytest.mark.parametrize("seed", seeds(QUICK_SEEDS, SLOW_SEEDS))
 def test_random_circuit_against_nodal_analysis(seed, tmp_path):
-    _check(seed, tmp_path)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("seed", SLOW_SEEDS)
-def test_more_random_circuits_against_nodal_analysis(seed, tmp_path):
     _check(seed, tmp_path)
