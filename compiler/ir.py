@@ -271,6 +271,8 @@ class SymbolicModel:
     hybrid: Hybrid | None = None
     table_files: tuple[str, ...] = ()              # CSV files of table1D/table2D (compile cache inputs)
     warnings: tuple[Diagnostic, ...] = ()          # e.g. a parameter whose value is its start value
+    #: pre(v) outside when-clauses (read as v), with where each was written
+    pre_reads: tuple[tuple[str, Span], ...] = field(compare=False, default=())
 
 
 # ============================================================================ structure → StructuredModel

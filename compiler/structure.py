@@ -417,6 +417,7 @@ def _solve(model: SymbolicModel, residuals, unknowns, equations) -> list[Block]:
         res = [residuals[i] for i in rows]
         unk = [unknowns[j] for j in cols]
         _check_loop_functions(model, res, unk, [equations[i] for i in rows])
+        _check_pre_loops(model, unk, [equations[i] for i in rows])
         _check_block_regular(model, res, unk, [equations[i] for i in rows], rng)
         try:
             blocks.extend(algebra.solve_block(res, unk, rows, constants=constants))
@@ -447,6 +448,24 @@ def _check_loop_functions(model: SymbolicModel, residuals, unknowns, equations) 
                                   f"solving it needs its derivative, and {numeric_calls.derivative_hint(names)}",
                                   equations[0].span, file=model.file,
                                   notes=tuple(_describe_eq(e) for e in equations)))
+
+
+def _check_pre_loops(model: SymbolicModel, unknowns, equations) -> None:
+    """pre(v) written in an equation of the block that computes v (a latch or a hysteresis,
+    ``y = not pre(y) and u > 0.8 or pre(y) and u >= 0.2``): pre(v) is read as v, which it equals
+    once the event iteration has settled, and that turns the memory into a loop of v on itself,
+    solved for whichever fixed point Newton's method finds."""
+    names = {u.name for u in unknowns}
+    lines = {(e.span.file, e.span.line) for e in equations if e.span.line}
+    for name, span in model.pre_reads:
+        if name in names and (span.file, span.line) in lines:
+            which = ", ".join(sorted(names))
+            raise MdlError(Diagnostic(
+                f"pre({name}) in an equation of the algebraic loop that computes '{name}' (unknowns {which}): a "
+                f"variable defined from its own pre() needs the event iteration to solve it from pre({name}), which "
+                f"is not supported yet; set '{name}' in a when-clause instead (when c then {name} = pre({name}) + 1; "
+                "end when;)", span,
+                file=model.file))
 
 
 def _propagate_constants(blocks: list[Block]) -> list[Block]:

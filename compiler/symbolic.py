@@ -17,6 +17,8 @@ from typing import Mapping
 
 import numpy as np
 import sympy as sp
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 from sympy.logic.boolalg import BooleanAtom, BooleanFunction
 
 from mdlsim.dsl import ast
@@ -248,6 +250,9 @@ class _Converter:
         #: converting a value a when-clause sets at its event (evaluated there only, not watched)
         self.in_action = False
         self._event_only: set[str] | None = None
+        #: pre(v) met outside when-clauses (read as v, which it equals once the event iteration has
+        #: settled), with where it was written
+        self.pre_reads: list[tuple[str, ast.Span]] = []
 
     def constant_in_time(self, expr: sp.Expr) -> bool:
         """Are all of ``expr``'s symbols parameters (or constants)?"""
@@ -495,6 +500,8 @@ class _Converter:
             return sp.false
         pre = pre_symbol(a.name) if self.in_when else a
         if name == "pre":
+            if not self.in_when:
+                self.pre_reads.append((a.name, e.span))
             return pre
         return sp.And(a, sp.Not(pre)) if name == "edge" else sp.Ne(a, pre)
 
@@ -936,7 +943,8 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
                          discrete=discrete, parameters=tuple(free), parameter_values=values,
                          dependent=tuple(dependent), equations=equations, initial_equations=initial,
                          variables=variables, starts=starts, inverse=model.inverse, description=model.description,
-                         hybrid=hybrid, table_files=tuple(sorted(conv.table_files)), warnings=warnings)
+                         hybrid=hybrid, table_files=tuple(sorted(conv.table_files)), warnings=warnings,
+                         pre_reads=tuple(conv.pre_reads))
 
 
 def _define_constants(model: FlatModel, conv: _Converter, sink: DiagnosticSink) -> None:
@@ -1075,7 +1083,43 @@ def _equations(eqs: tuple[FlatEquation, ...], conv: _Converter, sink: Diagnostic
             sink.add("an equation cannot equate logical (Boolean) expressions", eq.span)
             continue
         out.append(SymEquation(residual=sp.sympify(lhs - rhs), span=eq.span, text=eq.text, origin=eq.origin))
+    _check_boolean_loops(conditions, out, {name for name, _ in conv.pre_reads}, sink)
     return tuple(_with_conditions(out, conditions))
+
+
+def _check_boolean_loops(conditions: dict, eqs: list[SymEquation], pre_read: set[str],
+                         sink: DiagnosticSink) -> None:
+    """Booleans defined through each other in a loop (``y = not pre(y) and u > 0.8 or pre(y) and u >=
+    0.2``, a latch or flip-flop): pre(v) outside when-clauses is read as v, so such a loop has as
+    many solutions as the memory it stands for (and without pre() it has no unique one at all)."""
+    names = list(conditions)
+    index = {b: i for i, b in enumerate(names)}
+    rows, cols = [], []
+    for b, (cond, _) in conditions.items():
+        for s in cond.free_symbols & set(index):
+            rows.append(index[b])
+            cols.append(index[s])
+    n = len(names)
+    _, labels = connected_components(csr_matrix(([1] * len(rows), (rows, cols)), shape=(n, n)),
+                                     directed=True, connection="strong")
+    for label in sorted(set(labels)):
+        loop = [names[i] for i in range(n) if labels[i] == label]
+        if len(loop) == 1 and loop[0] not in conditions[loop[0]][0].free_symbols:
+            continue
+        which = ", ".join(sorted(b.name for b in loop))
+        first = min(loop, key=lambda b: conditions[b][1])
+        with_pre = sorted(b.name for b in loop if b.name in pre_read)
+        if with_pre:
+            v = with_pre[0]
+            why = (f"a variable defined from its own pre() (a latch or a hysteresis) needs the event iteration to "
+                   f"solve it from pre({v}), which is not supported yet; assign '{v}' in a when-clause instead "
+                   f"(when u > uHigh then {v} = true; elsewhen u < uLow then {v} = false; end when;)")
+        else:
+            why = "such a loop has no unique solution: break it with pre() in a when-clause"
+        what = (f"the Boolean '{which}' is defined through itself" if len(loop) == 1 else
+                f"the Booleans {which} are defined through each other in a loop")
+        sink.add(f"{what} (pre(v) outside a when-clause is v once the event iteration settles): {why}",
+                 eqs[conditions[first][1]].span)
 
 
 def _piecewise_constant(equations, discrete: frozenset, parameters: set) -> set[str]:
