@@ -155,15 +155,31 @@ def held_reasons(held: np.ndarray, x_tried: np.ndarray, u_tried: np.ndarray) -> 
 def hold(a: np.ndarray, bad: np.ndarray) -> np.ndarray:
     """``a`` (rows, points...) with the points ``bad`` (points...) replaced by the last good point
     before them along the time axis (the first good one after, for bad points at the start); a
-    row of the batch without a good point stays as it is."""
+    run without a good point gets its first point's values throughout."""
     if a is None or not bad.any():
         return a
+    if bad.ndim == 1:
+        return _hold_points(a, bad)
     n = bad.shape[-1]
     index = np.where(bad, -1, np.arange(n))
     index = np.maximum.accumulate(index, axis=-1)
     first_good = np.argmax(~bad, axis=-1)
     index = np.where(index < 0, first_good[..., None], index)
     return np.take_along_axis(a, np.broadcast_to(index, a.shape), axis=-1)
+
+
+def _hold_points(a: np.ndarray, bad: np.ndarray) -> np.ndarray:
+    """:func:`hold` of one run (``bad`` (N,)): only the bad points are written, each from the
+    good point before it (searched among the good points' indices), or the first good one (a
+    run has few bad points: this costs a fraction of the whole-grid index of a batch)."""
+    good = np.flatnonzero(~bad)
+    if good.size == 0:
+        return np.repeat(a[..., :1], bad.size, axis=-1)
+    at = np.flatnonzero(bad)
+    before = np.searchsorted(good, at) - 1            # the last good point before each bad one (-1: none)
+    out = a.copy()
+    out[..., at] = a[..., good[np.maximum(before, 0)]]
+    return out
 
 
 def stretches(t: np.ndarray, reason: np.ndarray) -> list[tuple[int, int, int]]:
@@ -246,9 +262,8 @@ def describe(module, t: np.ndarray, feasible: Feasibility, trajectories, blocks:
     run, continued (:func:`hold`); ``blocks``: the torn blocks whose Newton solve failed at
     some points (:class:`.newton.PointwiseGuess`)."""
     out = []
-    for a, b, code in stretches(t, feasible.reason):
-        if code == BEYOND_LIMITS:
-            continue
+    # (the limits' points as feasible here: a run has many stretches beyond a limit, few without a solution)
+    for a, b, code in stretches(t, np.where(feasible.reason == BEYOND_LIMITS, FEASIBLE, feasible.reason)):
         active = _active_conditions(module, slice(a, b + 1), trajectories) if code == BETA_SINGULAR else []
         out.append(InfeasibleStretch(float(t[a]), float(t[b]), code, *explain(module, code, active, blocks)))
     return out

@@ -60,16 +60,19 @@ def _simulate(module, t, Y, p, eta0, w, options: dict) -> Result:
                 where = first_bad_times(problem.t, np.where(held != 0, np.nan, 0.0))
                 raise ZeroDynamicsError(f"the zero dynamics have no solution at {where}: "
                                         + feasibility.REASONS[int(held[held != 0].flat[0])])
-            if problem.options.strict or np.any(np.all(feasible.unsolved, axis=-1)):
+            unsolved = feasible.unsolved
+            n_unsolved = int(np.count_nonzero(unsolved))
+            if problem.options.strict or (n_unsolved and np.any(np.all(unsolved, axis=-1))):
                 check_finite(problem, x, u)    # (a run without a solution anywhere has nothing to hold)
-            eta, x, u = _continued(feasible, eta, x, u)
+            if n_unsolved:
+                eta, x, u = _continued(feasible, eta, x, u)
             y = _outputs(problem, x, u, stats)
     except ArithmeticError as err:       # plain floats: 1/r with r = 0 raises, as arrays would not
         raise SimulationError(undefined_with(module, p, err)) from None
     stats["wall_time"] = _time.perf_counter() - started
     stats.setdefault("steps", len(problem.t))
-    stats["infeasible_points"] = unsolved = int(np.count_nonzero(feasible.unsolved))
-    if unsolved and problem.n_batch is None:
+    stats["infeasible_points"] = n_unsolved
+    if n_unsolved and problem.n_batch is None:
         stats["infeasible"] = feasibility.describe(module, problem.t, feasible,
                                                    (problem.t, x, u, problem.W, problem.P),
                                                    tuple(getattr(problem.guess, "failed", ())))
@@ -78,12 +81,11 @@ def _simulate(module, t, Y, p, eta0, w, options: dict) -> Result:
 
 def _continued(feasible: feasibility.Feasibility, eta, x, u) -> tuple:
     """The run through the points where ψ⁻¹ has no solution (η, x and u held there) or (3.9) has
-    none (u held; x is what produces the outputs there): the run goes on."""
+    none (u held; x is what produces the outputs there): the run goes on (called where there are
+    such points)."""
     no_states = feasible.reason == feasibility.PSI_UNSOLVABLE
-    no_inputs = feasible.unsolved
-    if not no_inputs.any():
-        return eta, x, u
-    return feasibility.hold(eta, no_states), feasibility.hold(x, no_states), feasibility.hold(u, no_inputs)
+    return (feasibility.hold(eta, no_states), feasibility.hold(x, no_states),
+            feasibility.hold(u, feasible.unsolved))
 
 
 def _algebraic(problem: InverseProblem, stats: dict) -> tuple:

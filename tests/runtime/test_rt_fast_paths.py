@@ -270,3 +270,56 @@ def test_tracking_metrics_equal_the_old_sums(seed):
     assert s.outside_band == float(np.sum(w * ((v < low) | (v > high))) / np.sum(w))
     rows = np.stack([v, dev, v**2])
     assert np.array_equal(trapezoid_rows(rows, w), np.sum(rows * w, axis=-1))
+
+
+# -- the inverse run's continuation through the points without a solution ------------------------
+def _old_hold(a, bad):
+    if a is None or not bad.any():
+        return a
+    n = bad.shape[-1]
+    index = np.where(bad, -1, np.arange(n))
+    index = np.maximum.accumulate(index, axis=-1)
+    first_good = np.argmax(~bad, axis=-1)
+    index = np.where(index < 0, first_good[..., None], index)
+    return np.take_along_axis(a, np.broadcast_to(index, a.shape), axis=-1)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_hold_of_one_run_equals_the_old_index(seed):
+    """The held states and inputs of one run (bad points written from the good point before them)
+    against the whole-grid index they replaced, to the bit: stretches of every length, at both
+    ends, none, and all points bad; rows of NaN kept where they are good."""
+    from mdlsim.stdlib.runtime.feasibility import hold
+    rng = np.random.default_rng(1300 + seed)
+    n = int(rng.integers(2, 400))
+    a = rng.normal(size=(3, n))
+    a[1, rng.random(n) < 0.1] = np.nan
+    for share in (0.0, 0.02, 0.3, 0.9, 1.0):
+        bad = rng.random(n) < share
+        if seed % 2:
+            bad[: int(rng.integers(1, n))] = share > 0     # a stretch from the start
+        new, old = hold(a, bad), _old_hold(a, bad)
+        assert new.shape == old.shape and np.array_equal(new, old, equal_nan=True)
+        assert not bad.any() or new is not a                # the caller's array is not written
+    batch = rng.normal(size=(2, 4, n))
+    bad = rng.random((4, n)) < 0.2
+    bad[2] = True
+    assert np.array_equal(hold(batch, bad), _old_hold(batch, bad))
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_stretches_without_a_solution_leave_out_the_limits_as_before(seed):
+    """The stretches feasibility.describe lists (those without a solution: the limits' points are
+    left out before the stretches are found) equal the stretches of the whole reason array with
+    the limits' stretches dropped after, as it did: a stretch without a solution next to one beyond
+    a limit keeps its ends."""
+    from mdlsim.stdlib.runtime.feasibility import BEYOND_LIMITS, FEASIBLE, stretches
+    rng = np.random.default_rng(1700 + seed)
+    n = int(rng.integers(8, 600))
+    reason = np.repeat(rng.choice([0, 0, 1, 2, 3, 3, 4], n), rng.integers(1, 6, n))[:n].astype(np.int8)
+    k = int(rng.integers(0, n - 6))
+    reason[k:k + 6] = (0, 2, 3, 3, 2, 3)            # beside a limit's stretch, on both sides
+    t = np.cumsum(rng.uniform(0.1, 1.0, n))
+    old = [s for s in stretches(t, reason) if s[2] != BEYOND_LIMITS]
+    assert stretches(t, np.where(reason == BEYOND_LIMITS, FEASIBLE, reason)) == old
+    assert (k + 1, k + 1, 2) in old and (k + 4, k + 4, 2) in old
