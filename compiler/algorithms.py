@@ -9,8 +9,9 @@ the other equations and its order is kept.
 
 Refused (with the place): a variable read in the section before the section assigns it (its value
 would be its start value, Modelica 11.1.2), a variable assigned on some paths only, and the
-statements with no equivalent in equations (``while``, ``break``, ``return``, calls as statements).
-When-statements at the top of a section are ``when_statements``' (``flatten`` splits them off).
+statements with no equivalent in equations (calls as statements). A section with ``while``,
+``break`` or ``return`` is ``algorithm_functions``' (a function); when-statements at the top of a
+section are ``when_statements``' (``flatten`` splits them off).
 """
 from __future__ import annotations
 
@@ -27,10 +28,6 @@ from .ir import FlatEquation
 
 #: the statements of an algorithm section that have no equivalent in equations, and what they are
 REFUSED = {
-    ast.WhileStatement: "'while' loops in algorithm sections of models are not supported: use a for-loop "
-                        "over a constant range",
-    ast.Break: "'break' in algorithm sections of models is not supported",
-    ast.Return: "'return' in algorithm sections of models is not supported",
     ast.WhenStatement: "a when-statement inside an if- or for-statement is not allowed (Modelica 11.2.7): put it "
                        "at the top level of the algorithm section",
     ast.CallStatement: "a call as a statement is not supported here (reinit, assert and terminate are "
@@ -46,6 +43,8 @@ class Section:
     expand: Callable[[ast.Expr], object]           # the scalariser: an expression or an array of them
     unroll: Callable[[tuple, tuple], list]         # a for-loop's body once per value of its indices
     sink: DiagnosticSink
+    #: the flat variable of a name (None: not a variable, ``time``)
+    variable: Callable[[str], object] = lambda name: None
 
 
 class _Run:

@@ -22,7 +22,7 @@ from mdlsim.stdlib import MDL_ROOT
 
 from .array_builtins import BuiltinScalariser
 from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number, substitute
-from . import algorithms, clock_partitions, conditional, if_equations, when_statements
+from . import algorithm_functions, algorithms, clock_partitions, conditional, if_equations, when_statements
 from .clock_inference import CLOCKED_OPERATORS
 from .external_clauses import external_clause
 from .inner_outer import InnerScopes, check_fit, check_unmodified, is_outer
@@ -437,9 +437,14 @@ class Flattener:
         """An algorithm section: its equations (:mod:`.algorithms`) and its when-statements' clauses
         (:mod:`.when_statements`)."""
         read = algorithms.Section(qualify=lambda e: table.qualify(e, owner), expand=self.arrays.expand,
-                                  unroll=self.arrays.unrolled, sink=self.sink)
+                                  unroll=self.arrays.unrolled, sink=self.sink, variable=self.var_index.get)
         others, whens = when_statements.split(section)
-        equations = algorithms.equations_of(others, read)
+        if algorithm_functions.needs_function(others):
+            name = f"{owner.name}.algorithm#{sum(1 for f in self._functions if '.algorithm#' in f) + 1}"
+            func, equations = algorithm_functions.lifted(others, read, name)
+            self._functions[name] = func
+        else:
+            equations = algorithms.equations_of(others, read)
         self.equations += equations
         if whens:
             outside = {e.lhs.parts[0].name for e in equations}

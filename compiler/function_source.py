@@ -32,6 +32,8 @@ _MATH = {"sqrt": "np.sqrt", "exp": "np.exp", "log": "np.log", "log10": "np.log10
          "identity": "np.eye"}
 _RELATIONS = {"<": "<", "<=": "<=", ">": ">", ">=": ">=", "==": "==", "<>": "!="}
 _ARITHMETIC = {"+": "+", "-": "-", "/": "/", ".+": "+", ".-": "-", ".*": "*", "./": "/", ".^": "**"}
+#: the most iterations of a while-loop in a compiled function before it is an error (an endless loop)
+MAX_LOOP_ITERATIONS = 1_000_000
 #: the prefix of a compiled function's Python name (``_mf_Package_f``)
 PREFIX = "_mf_"
 
@@ -70,6 +72,7 @@ class _Translator:
         self.names = {n for n, _ in func.inputs} | set(func.outputs) | {n for n, _ in func.locals} | set(self.arrays)
         self.loops: list[str] = []
         self.in_loop = 0
+        self.loop_count = 0
 
     def error(self, message: str, span) -> str:
         self.sink.add(message, span)
@@ -272,11 +275,7 @@ class _Translator:
         if isinstance(s, ast.ForStatement):
             return self.for_loop(s, indent)
         if isinstance(s, ast.WhileStatement):
-            self.in_loop += 1
-            try:
-                return [f"{indent}while {self.expr(s.condition)}:"] + self.statements(s.body, inner)
-            finally:
-                self.in_loop -= 1
+            return self.while_loop(s, indent)
         if isinstance(s, ast.Break):
             if not self.in_loop:
                 self.error("'break' outside a for- or while-loop", s.span)
@@ -300,6 +299,28 @@ class _Translator:
         finally:
             self.in_loop -= 1
             del self.loops[len(self.loops) - len(s.indices):]
+
+    def while_loop(self, s: ast.WhileStatement, indent: str) -> list[str]:
+        """``while c loop ... end while``, with a bound on its iterations (an endless loop is a
+        run-time error naming the loop, not a run that never ends)."""
+        inner = indent + "    "
+        self.loop_count += 1
+        count = f"_loop{self.loop_count}"
+        where = f"{_place(s.span)}, in {self._owner()}"
+        self.in_loop += 1
+        try:
+            body = self.statements(s.body, inner)
+        finally:
+            self.in_loop -= 1
+        return [f"{indent}{count} = 0", f"{indent}while {self.expr(s.condition)}:",
+                f"{inner}{count} += 1", f"{inner}if {count} > {MAX_LOOP_ITERATIONS}:",
+                f"{inner}    raise _rt.functions.endless_loop({where!r}, {MAX_LOOP_ITERATIONS})"] + body
+
+    def _owner(self) -> str:
+        name = self.func.name
+        if ".algorithm#" in name:
+            return f"the algorithm section of '{name.rsplit('.algorithm#', 1)[0]}'"
+        return f"function '{name}'"
 
     def target(self, t: ast.ComponentRef) -> str:
         return self.reference(t)

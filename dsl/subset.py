@@ -55,10 +55,9 @@ def _not_yet(item) -> str | None:
     return None
 
 
-#: constructs the parser reads that the compiler does not handle yet, by node type
-_PENDING = {
-    ast.Break: "'break' statements", ast.Return: "'return' statements",
-}
+#: constructs the parser reads that the compiler does not handle yet, by node type (none at present:
+#: break and return, in functions and in models' algorithm sections, are the compiler's)
+_PENDING: dict[type, str] = {}
 
 
 def pending_errors(tree: ast.StoredDefinition) -> list[Diagnostic]:

@@ -98,6 +98,12 @@ def check(condition, message: str, warning: bool, where: str) -> None:
     raise SimulationError(f"assertion failed ({where}): {message}")
 
 
+def endless_loop(where: str, bound: int) -> SimulationError:
+    """The error of a while-loop that has run ``bound`` times (``where``: its place and owner)."""
+    return SimulationError(f"the while-loop at {where} has run {bound} times without ending: an endless loop "
+                           "(its condition stays true)")
+
+
 def unassigned(function: str, output: str) -> SimulationError:
     return SimulationError(f"function '{function}' returns without assigning its output '{output}'")
 

@@ -70,9 +70,6 @@ end swap;
     ("  z := 1;\n  if x > 0.5 then\n    y := 1;\n  end if;",
      (6, 3, "'y' is assigned on some paths of this if-statement only (and not before it): assign it on every "
             "path")),
-    ("  z := 1;\n  y := 0;\n  while y < 1 loop\n    y := y + 1;\n  end while;",
-     (7, 3, "'while' loops in algorithm sections of models are not supported: use a for-loop over a "
-            "constant range")),
 ])
 def test_algorithms_outside_the_language_are_refused_with_their_place(tmp_path, statements, expected):
     path = tmp_path / "A.mdl"
