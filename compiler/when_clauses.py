@@ -3,9 +3,10 @@
 
 ``when c1 then A elsewhen c2 then B end when;`` becomes one clause of two branches, each with its
 condition and its equations qualified and scalarised: ``v = expr`` (an assignment of ``v`` at the
-event), ``reinit(x, expr)``, ``assert(...)`` and ``terminate(msg)``. An ``assert(cond, msg,
-level)`` among the model's equations is a clause whose one branch fires where ``cond`` becomes
-false, checked at the start too. What a when-clause may not hold is refused here, by name.
+event; an array equation one per element), ``reinit(x, expr)``, ``assert(...)`` and
+``terminate(msg)``. An ``assert(cond, msg, level)`` among the model's equations is a clause whose
+one branch fires where ``cond`` becomes false, checked at the start too. What a when-clause may
+not hold is refused here, by name.
 """
 from __future__ import annotations
 
@@ -44,10 +45,11 @@ class WhenFlattener:
         branches, spans = [], []
         for condition, body in item.branches:
             conds = self.conditions(condition, item.span)
-            actions = [self.action(e) for eq in body for e in _tuple_split(eq)]
-            if conds is None or any(a is None for a in actions):
+            groups = [self.action(e) for eq in body for e in _tuple_split(eq)]
+            if conds is None or any(a is None for a in groups):
                 return None
-            branches += [(c, tuple(actions)) for c in conds]
+            actions = tuple(a for group in groups for a in (group if isinstance(group, list) else [group]))
+            branches += [(c, actions) for c in conds]
             spans += [getattr(condition, "span", item.span)] * len(conds)
         return FlatWhen(branches=tuple(branches), span=item.span, branch_spans=tuple(spans))
 
@@ -60,21 +62,10 @@ class WhenFlattener:
             return None
         return list(value)
 
-    def action(self, eq) -> FlatAction | None:
+    def action(self, eq) -> FlatAction | list[FlatAction] | None:
+        """The action of one equation of a branch (a list: an array equation, one per element)."""
         if isinstance(eq, ast.Equation):
-            target = self.expand(self.qualify(eq.lhs))
-            if not isinstance(target, ast.ComponentRef):
-                self.sink.add("an equation in a when-clause must be 'v = expression' with a variable on the "
-                              "left (the variable it assigns at the event)", eq.span)
-                return None
-            value = self.scalar(eq.rhs, eq.span, "equations")
-            name = _flat_name(target)
-            if value is None or name is None:
-                if name is None:
-                    self.sink.add("equations of arrays in when-equations are not supported yet: write one per "
-                                  "element (v[1] = ...)", eq.span)
-                return None
-            return FlatAction(kind="assign", target=name, value=value, span=eq.span)
+            return self.elements("assign", eq.lhs, eq.rhs, eq.span)
         if isinstance(eq, ast.CallEquation):
             return self.call(eq.call, eq.span)
         what = {ast.WhenEquation: "a when-equation inside a when-equation", ast.IfEquation: "if-equations",
@@ -96,18 +87,31 @@ class WhenFlattener:
                           f"{len(args)} given", span)
             return None
         if name == "reinit":
-            target = self.expand(self.qualify(args[0]))
-            flat = _flat_name(target) if isinstance(target, ast.ComponentRef) else None
-            value = self.scalar(args[1], span, "reinit()")
-            if flat is None:
-                self.sink.add("the first argument of reinit() must be a state variable (reinit(x, expr))", span)
-                return None
-            return None if value is None else FlatAction(kind="reinit", target=flat, value=value, span=span)
+            return self.elements("reinit", args[0], args[1], span)
         if name == "assert":
             cond = self.scalar(args[0], span, "assert()")
             rest = (self.qualify(args[1]),) + tuple(args[2:])     # the level as written (AssertionLevel.*)
             return None if cond is None else FlatAction(kind="assert", value=cond, args=rest, span=span)
         return FlatAction(kind="terminate", args=(self.qualify(args[0]),), span=span)
+
+    def elements(self, kind: str, lhs: ast.Expr, rhs: ast.Expr, span: ast.Span):
+        """``v = expr`` (kind 'assign') or ``reinit(v, expr)``: one action, or one per element of an
+        array ``v`` (``x = A*pre(x) + B*u``), scalarised as outside when-clauses."""
+        target, value = self.expand(self.qualify(lhs)), self.expand(self.qualify(rhs))
+        targets = list(target.flat) if isinstance(target, np.ndarray) else [target]
+        names = [_flat_name(t) if isinstance(t, ast.ComponentRef) else None for t in targets]
+        if any(n is None for n in names):
+            self.sink.add("an equation in a when-clause must be 'v = expression' with a variable on the "
+                          "left (the variable it assigns at the event)" if kind == "assign" else
+                          "the first argument of reinit() must be a state variable (reinit(x, expr))", span)
+            return None
+        if np.shape(target) != np.shape(value):
+            self.sink.add(f"the two sides of this {'equation' if kind == 'assign' else 'reinit()'} have the sizes "
+                          f"{list(np.shape(target))} and {list(np.shape(value))}", span)
+            return None
+        values = list(value.flat) if isinstance(value, np.ndarray) else [value]
+        actions = [FlatAction(kind=kind, target=n, value=v, span=span) for n, v in zip(names, values)]
+        return actions if isinstance(target, np.ndarray) else actions[0]
 
     def assertion(self, eq: ast.CallEquation) -> FlatWhen | None:
         """An ``assert(...)`` among the model's equations: checked at the start and wherever its

@@ -55,7 +55,7 @@ class _BranchRun(_Run):
                                   self.s.sink)
             action = inner.call(stmt.call, stmt.span)
             if action is not None:
-                self.calls.append(action)
+                self.calls += action if isinstance(action, list) else [action]
             return
         if isinstance(stmt, ast.WhenStatement):
             self.s.sink.add("a when-statement inside a when-statement is not allowed (Modelica 11.2.7)", stmt.span)
