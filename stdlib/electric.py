@@ -29,8 +29,9 @@ J_PER_WH = 3.6e3
 
 
 def is_electric(module) -> bool:
-    names = set(getattr(module, "UNITS", {}))
-    return all(n in names for n in ELECTRIC)
+    """Whether the model has a battery's variables (:data:`ELECTRIC`, each with a unit)."""
+    units = getattr(module, "UNITS", {})
+    return all(n in units for n in ELECTRIC)
 
 
 def energy(result, name: str) -> float:

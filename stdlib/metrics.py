@@ -273,12 +273,13 @@ def infeasible_stretches(t, u, name: str, lo=None, hi=None) -> list[Stretch]:
             mask = u > hi + limit_tolerance(u, hi, magnitude=mag)
         else:
             mask = u < lo - limit_tolerance(u, lo, magnitude=mag)
-        if not mask.any():
+        # where the mask changes, with False before and after the run: a stretch's start, then its end
+        padded = np.concatenate(([False], mask, [False]))
+        edges = np.flatnonzero(padded[1:] != padded[:-1])
+        if edges.size == 0:
             continue
         kinds += 1
-        edges = np.diff(np.concatenate(([0], mask.view(np.int8), [0])))
-        starts = (edges == 1).nonzero()[0]
-        stops = (edges == -1).nonzero()[0]  # exclusive
+        starts, stops = edges[0::2], edges[1::2]  # (stops exclusive)
         # reduceat runs from one start to the next: mask the samples between stretches out
         if kind == "above max":
             seg_worst = np.maximum.reduceat(np.where(mask, u, -np.inf), starts)

@@ -62,17 +62,16 @@ class Result:
             return self.t
         if name in self.w:
             return np.broadcast_to(np.asarray(self.w[name], dtype=float), self.t.shape)
-        names = self.names                  # (built once per lookup: summaries look up several)
-        if name not in names and name in self.algebraic:
+        # the groups of ``names`` (a state named as an output is the state), without building it
+        for fld, group in (("eta", self.eta_names), ("x", self.states), ("u", self.inputs), ("y", self.outputs)):
+            if name in group:
+                return getattr(self, fld)[group.index(name)]
+        if name in self.algebraic:
             return self.algebraic[name]
-        if name not in names and name in self.aliases:
+        if name in self.aliases:
             return self._alias(name)
-        try:
-            fld, row = names[name]
-        except KeyError:
-            known = ", ".join(sorted(set(names) | set(self.algebraic) | set(self.w) | set(self.aliases)))
-            raise KeyError(f"no variable {name!r} in this result (it has: {known})") from None
-        return getattr(self, fld)[row]
+        known = ", ".join(sorted(set(self.names) | set(self.algebraic) | set(self.w) | set(self.aliases)))
+        raise KeyError(f"no variable {name!r} in this result (it has: {known})")
 
     def _alias(self, name: str) -> np.ndarray:
         """``coefficient * variable`` of an eliminated alias (a coefficient per run in a batch)."""

@@ -323,3 +323,25 @@ def test_stretches_without_a_solution_leave_out_the_limits_as_before(seed):
     old = [s for s in stretches(t, reason) if s[2] != BEYOND_LIMITS]
     assert stretches(t, np.where(reason == BEYOND_LIMITS, FEASIBLE, reason)) == old
     assert (k + 1, k + 1, 2) in old and (k + 4, k + 4, 2) in old
+
+
+def test_result_lookup_equals_the_names_table():
+    """result[name] finds a variable in its group without building the names table: every name
+    gives the row the table names (a state that is also an output is the state; η after the
+    states), then the known inputs, the algebraic variables and the aliases; an unknown name is
+    a KeyError listing the names."""
+    from mdlsim.stdlib.runtime import Result
+    rng = np.random.default_rng(2100)
+    t = np.linspace(0.0, 1.0, 7)
+    res = Result(t=t, x=rng.normal(size=(2, 7)), u=rng.normal(size=(1, 7)), y=rng.normal(size=(3, 7)),
+                 states=("v", "p"), inputs=("A",), outputs=("v", "W", "q"), eta=rng.normal(size=(2, 7)),
+                 eta_names=("q", "z"), w={"gear": np.full(7, 2.0)}, algebraic={"F": t * 3.0},
+                 aliases={"v2": ("v", 2.0), "c": (None, 5.0)})
+    for name, (fld, row) in res.names.items():
+        assert res[name] is not None and np.array_equal(res[name], getattr(res, fld)[row])
+    assert np.array_equal(res["v"], res.x[0]) and np.array_equal(res["q"], res.eta[0])
+    assert np.array_equal(res["gear"], np.full(7, 2.0)) and np.array_equal(res["F"], t * 3.0)
+    assert np.array_equal(res["v2"], 2.0 * res.x[0]) and np.array_equal(res["c"], np.full(7, 5.0))
+    listed = r"no variable 'nope' in this result \(it has: A, F, W, c, gear, p, q, v, v2, z\)"
+    with pytest.raises(KeyError, match=listed):
+        res["nope"]
