@@ -25,6 +25,7 @@ from .arrays import MAX_ELEMENTS, ArrayError, Shapes, element_name, number, subs
 from . import algorithm_functions, algorithms, clock_partitions, conditional, if_equations, when_statements
 from .clock_inference import CLOCKED_OPERATORS
 from .external_clauses import external_clause
+from .integer_events import held_integers
 from .inner_outer import InnerScopes, check_fit, check_unmodified, is_outer
 from .ir import FlatEquation, FlatFunction, FlatModel, FlatVariable, FlatWhen
 from .when_clauses import WhenFlattener
@@ -333,11 +334,12 @@ class Flattener:
             self._add_variable(var)
         clock_partitions.refuse_in_when(tuple(self.whens), tuple(self.initial), self.sink)
         self.sink.raise_if_any()
-        return FlatModel(name=rc.name, file=rc.file, variables=tuple(self.variables), partitions=partitions,
-                         equations=equations, initial_equations=tuple(self.initial),
-                         functions=tuple(self._functions[k] for k in sorted(self._functions)),
-                         inverse=top.inverse, description=rc.cls.description, connections=len(self.connects),
-                         whens=tuple(self.whens))
+        model = FlatModel(name=rc.name, file=rc.file, variables=tuple(self.variables), partitions=partitions,
+                          equations=equations, initial_equations=tuple(self.initial),
+                          functions=tuple(self._functions[k] for k in sorted(self._functions)),
+                          inverse=top.inverse, description=rc.cls.description, connections=len(self.connects),
+                          whens=tuple(self.whens))
+        return held_integers(model, _source_text)
 
     def _instantiate(self, rc: ResolvedClass, prefix: str, outer: ModNode | None, stack: tuple[str, ...],
                      top_level: bool = False, span: Span | None = None) -> None:

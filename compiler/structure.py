@@ -138,8 +138,10 @@ def analyse(model: SymbolicModel) -> StructuredModel:
 
 def _check_interface(model: SymbolicModel, residuals, aliases: list[Alias], unknown_names: list[str]) -> None:
     """No discrete unknowns; every input drives an equation and every output is computed by one."""
+    held = set(model.hybrid.discrete_states) if model.hybrid is not None else set()
+    equal_to_held = {a.target for a in aliases if a.name in held and a.target}    # Integer i = integer(x)
     for name in unknown_names:
-        if name in model.discrete:
+        if name in model.discrete and name not in equal_to_held:
             var = model.variables[name]
             raise MdlError(Diagnostic(f"discrete variable '{name}' ({var.type}) must be a parameter, a top-level "
                                       "input, or equal to one: discrete equations are not supported", var.span))

@@ -1,7 +1,7 @@
 """floor, ceil, integer, div, mod and rem (Modelica 3.7.1) on arguments that change at events
 only (Integer and discrete variables, pre(), parameters): exact, in when-conditions and in
-equations; of a continuous variable they are refused (Modelica would generate an event wherever
-the value jumps), under noEvent() they are plain functions. Against Python's own integer
+equations; of a continuous variable they jump at events and are held between them (refused inside
+an inlined function), under noEvent() they are plain functions. Against Python's own integer
 arithmetic on the closed-form counter."""
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from mdlsim.compiler.pipeline import load
+from mdlsim.compiler.pipeline import Options, load
 from mdlsim.dsl.diagnostics import MdlError
 from tests.compiler.helpers import write
 
@@ -59,9 +59,13 @@ def test_integer_functions_of_a_counter(folder):
     assert res["x"][-1] == pytest.approx(1.0, abs=1e-9)
 
 
-@pytest.mark.parametrize("equation", ["y = floor(x);", "y = mod(x, 2);",
-                                      "y = if rem(x, 1) > 0.5 + div(n, 2) then 1 else 0;"])
-def test_integer_functions_of_a_continuous_variable_are_refused(folder, equation):
+@pytest.mark.parametrize("equation, expected", [
+    ("y = floor(x);", lambda t: np.floor(t)),
+    ("y = mod(x, 2);", lambda t: np.mod(t, 2)),
+    ("y = if rem(x, 1) > 0.5 + div(n, 2) then 1 else 0;", lambda t: (np.fmod(t, 1) > 0.5).astype(float)),
+])
+def test_integer_functions_of_a_continuous_variable_are_held_between_events(folder, equation, expected):
+    """Of x = t they jump at their events (compiler.integer_events) and are exact off them."""
     path = write(folder, "Continuous", f"""
         model Continuous
           Real x(start = 0, fixed = true);
@@ -75,10 +79,32 @@ def test_integer_functions_of_a_continuous_variable_are_refused(folder, equation
           end when;
         end Continuous;
     """)
+    t = np.linspace(0.0, 3.0, 301)
+    res = load(path, "forward").simulate(t, None, rtol=1e-10, atol=1e-10)
+    off = np.abs(2 * t - np.round(2 * t)) > 1e-6
+    assert np.max(np.abs(np.asarray(res["y"])[off] - expected(t[off]))) < 1e-9
+
+
+def test_in_an_inlined_function_they_are_refused(folder):
+    """A function inlined into the model's equations generates no events of its own."""
+    path = write(folder, "Inlined", """
+        function f
+          input Real u;
+          output Real v;
+        algorithm
+          v := floor(u);
+        end f;
+        model Inlined
+          Real x(start = 0, fixed = true);
+          Real y;
+        equation
+          der(x) = 1;
+          y = f(x);
+        end Inlined;
+    """)
     with pytest.raises(MdlError) as err:
-        load(path, "forward")
-    text = str(err.value)
-    assert "Continuous.mdl:7:" in text and "of 'x', which changes continuously, is not supported" in text, text
+        load(path, "forward", Options(model="Inlined"))
+    assert "of 'x', which changes continuously, is not supported" in str(err.value), str(err.value)
 
 
 def test_under_noevent_they_are_plain_functions(folder):
