@@ -45,6 +45,8 @@ class Section:
     sink: DiagnosticSink
     #: the flat variable of a name (None: not a variable, ``time``)
     variable: Callable[[str], object] = lambda name: None
+    #: the flattened function of a qualified name (None: not a user function)
+    function: Callable[[str], object] = lambda name: None
 
 
 class _Run:
@@ -74,7 +76,13 @@ class _Run:
 
     def statement(self, stmt) -> None:
         if isinstance(stmt, ast.Assignment):
-            self._assignment(stmt.target, self.value(stmt.value), stmt.span)
+            value = self.value(stmt.value)
+            fields = record_output(value, self.s.function)
+            for k, name in enumerate(fields or ()):      # r := f(x), f's output a record: r.x, r.y
+                target = replace(stmt.target, parts=stmt.target.parts + (ast.RefPart(name, (), stmt.target.span),))
+                self._assignment(target, replace(value, output=k), stmt.span)
+            if fields is None:
+                self._assignment(stmt.target, value, stmt.span)
         elif isinstance(stmt, ast.TupleAssignment):
             for k, target in enumerate(stmt.targets):
                 if target is not None:
@@ -158,6 +166,18 @@ def equations_of(statements: tuple, section: Section) -> list[FlatEquation]:
         out.append(FlatEquation(lhs=ref, rhs=value, span=run.spans[name], origin="algorithm",
                                 text=f"{name} := ..."))
     return out
+
+
+def record_output(value, function: Callable[[str], object]) -> tuple[str, ...] | None:
+    """The fields of the record a call of a user function returns (its one output a record), else None."""
+    if not isinstance(value, ast.Call):
+        return None
+    func = function(value.name)
+    records = dict(getattr(func, "records", ()))
+    if func is None or len(func.outputs) == 0 or "." not in func.outputs[0]:
+        return None
+    record = func.outputs[0].split(".", 1)[0]
+    return records.get(record)
 
 
 def names_in(node, skip_pre: bool = False) -> set[str]:

@@ -439,7 +439,8 @@ class Flattener:
         """An algorithm section: its equations (:mod:`.algorithms`) and its when-statements' clauses
         (:mod:`.when_statements`)."""
         read = algorithms.Section(qualify=lambda e: table.qualify(e, owner), expand=self.arrays.expand,
-                                  unroll=self.arrays.unrolled, sink=self.sink, variable=self.var_index.get)
+                                  unroll=self.arrays.unrolled, sink=self.sink, variable=self.var_index.get,
+                                  function=self._functions.get)
         others, whens = when_statements.split(section)
         if algorithm_functions.needs_function(others):
             name = f"{owner.name}.algorithm#{sum(1 for f in self._functions if '.algorithm#' in f) + 1}"
@@ -816,8 +817,10 @@ class Flattener:
             if a is not None and b is not None:
                 self.connects.append((a[0], a[1], b[0], b[1], item.span))
             return
-        lhs = table.qualify(item.lhs, owner)
         rhs = table.qualify(item.rhs, owner)
+        if self._record_equation(item, rhs, (owner, table), out):
+            return
+        lhs = table.qualify(item.lhs, owner)
         try:
             left, right = self.arrays.expand(lhs), self.arrays.expand(rhs)
         except ArrayError as err:
@@ -833,6 +836,16 @@ class Flattener:
             return
         for k in np.ndindex(left.shape):            # an array equation: one equation per element
             out.append(FlatEquation(lhs=left[k], rhs=right[k], span=item.span, origin="equation", text=text))
+
+    def _record_equation(self, item: ast.Equation, rhs: ast.Expr, where: tuple, out: list) -> bool:
+        """``r = f(x)``, f's output a record: ``r.x = ``, ``r.y = `` its fields (whether it was one)."""
+        owner, table = where
+        fields = algorithms.record_output(rhs, self._functions.get) if isinstance(item.lhs, ast.ComponentRef) else None
+        for k, name in enumerate(fields or ()):
+            target = replace(item.lhs, parts=item.lhs.parts + (ast.RefPart(name, (), item.lhs.span),))
+            out.append(FlatEquation(lhs=table.qualify(target, owner), rhs=replace(rhs, output=k), span=item.span,
+                                    origin="equation", text=_source_text(item.span)))
+        return bool(fields)
 
     def _condition(self, cond: ast.Expr) -> ast.Expr:
         """An if-equation's (qualified) condition with the array built-ins of known arrays
@@ -1122,11 +1135,55 @@ class Flattener:
             return None
         return found
 
+    def _record_fields(self, el: Element) -> list[tuple[str, Element]] | None:
+        """The scalar fields of a function variable of a record type (Modelica 12.2: a record is
+        passed and returned by its fields), as function variables ``r.x`` with its causality;
+        None: not a record."""
+        comp = el.component
+        try:
+            t = self.loader.lookup(comp.type_name, el.owner.inner_scope, comp.type_span)
+        except MdlError:
+            return None
+        if t.is_builtin or t.cls.kind != "record":
+            return None
+        if comp.dims:
+            self.sink.add(f"an array of records as a function variable is not supported ('{comp.name}')", comp.span)
+            return []
+        out = []
+        for name, field_el in self.contents(t).elements.items():
+            fc = field_el.component
+            if fc.type_name not in BUILTIN_TYPES or fc.dims:
+                self.sink.add(f"the field '{name}' of the record '{t.name}' is not a scalar Real, Integer or Boolean: "
+                              f"a record of such fields only is supported as a function variable ('{comp.name}')",
+                              comp.type_span)
+                return []
+            out.append((f"{comp.name}.{name}", Element(component=replace(
+                fc, name=f"{comp.name}.{name}", causality=comp.causality, protected=comp.protected,
+                binding=None), owner=field_el.owner)))
+        return out
+
+    def _function_elements(self, contents: Contents, rc: ResolvedClass) -> tuple[dict, dict]:
+        """A function's variables with its records' fields in their place; the records' fields."""
+        declared_outputs = [n for n, el in contents.elements.items() if el.component.causality == "output"]
+        elements, records = {}, {}
+        for name, el in contents.elements.items():
+            fields = self._record_fields(el) if el.component.type_name not in BUILTIN_TYPES else None
+            if fields is None:
+                elements[name] = el
+            else:
+                records[name] = tuple(f.rsplit(".", 1)[1] for f, _ in fields)
+                elements.update(fields)
+        if any(n in records for n in declared_outputs) and len(declared_outputs) > 1:
+            self.sink.add(f"a record output of a function with several outputs is not supported ('{rc.name}'): "
+                          "a record output must be the function's only output", rc.cls.name_span)
+        return elements, records
+
     def _flat_function(self, rc: ResolvedClass) -> FlatFunction:
         contents = self.contents(rc)
         inputs, outputs, locals_, array_inputs, array_variables, real_inputs, integers = [], [], [], [], [], [], []
         objects: dict[str, ResolvedClass] = {}
-        for name, el in contents.elements.items():
+        elements, records = self._function_elements(contents, rc)
+        for name, el in elements.items():
             comp = el.component
             if comp.type_name not in BUILTIN_TYPES:
                 try:
@@ -1138,9 +1195,9 @@ class Flattener:
                     self.sink.extend(err)
                     ok = True
                 if not ok:
-                    self.sink.add(f"function variables must be Real, Integer or Boolean ('{comp.name}')",
-                                  comp.type_span)
-            table = _FunctionNames(self, contents)
+                    self.sink.add(f"function variables must be Real, Integer, Boolean or records of them "
+                                  f"('{comp.name}')", comp.type_span)
+            table = _FunctionNames(self, contents, records)
             if comp.type_name in ("Integer", "Boolean"):
                 integers.append(name)
             if comp.dims:
@@ -1163,7 +1220,7 @@ class Flattener:
         if contents.equations:
             self.sink.add(f"function '{rc.name}' must use an algorithm section, not equations",
                           contents.equations[0][0].span)
-        table = _FunctionNames(self, contents)
+        table = _FunctionNames(self, contents, records)
         statements = tuple(table.statement(s, rc) for s in rc.cls.algorithms)
         derivative, no_derivative = self._derivative_annotation(rc)
         external = None
@@ -1173,7 +1230,7 @@ class Flattener:
                             algorithm=statements, span=rc.cls.span, array_inputs=tuple(array_inputs),
                             array_variables=tuple(array_variables), real_inputs=tuple(real_inputs),
                             derivative=derivative, no_derivative=no_derivative, integer_variables=tuple(integers),
-                            external=external, objects=tuple(objects),
+                            external=external, objects=tuple(objects), records=tuple(records.items()),
                             destructor=self._destructor(rc, [objects[n] for n in outputs if n in objects]))
 
     def _destructor(self, rc: ResolvedClass, made: list[ResolvedClass]) -> str | None:
@@ -1333,7 +1390,34 @@ class _NameTable:
         if qualified is None:
             return replace(expr, args=args, named_args=named)
         func = ast.ComponentRef((ast.RefPart(qualified, (), expr.func.span),), expr.func.span)
+        args = self._record_arguments(self.f._functions.get(qualified), args, expr)
         return replace(expr, func=func, args=args, named_args=named)
+
+    def _record_arguments(self, func: FlatFunction | None, args: tuple, call: ast.Call) -> tuple:
+        """The arguments of a call with a record input in place of that input's fields (``f(r)``:
+        ``r.x, r.y``; the argument a record instance)."""
+        if func is None or not func.records:
+            return args
+        records = dict(func.records)
+        declared: list = []
+        for name, _ in func.inputs:
+            head = name.split(".", 1)[0]
+            entry = head if "." in name and head in records else name
+            if not declared or declared[-1] != entry or entry not in records:
+                declared.append(entry)
+        out: list = []
+        for k, arg in enumerate(args):
+            if k < len(declared) and declared[k] in records:
+                if not isinstance(arg, ast.ComponentRef) or len(arg.parts) != 1 or arg.parts[0].subscripts:
+                    self.f.sink.add(f"the record input '{declared[k]}' of '{func.name}' must be given a record "
+                                    "variable of the model (a record constructor or expression is not supported)",
+                                    getattr(arg, "span", call.span))
+                    continue
+                self.f.pending_refs = [r for r in self.f.pending_refs if r[:2] != (arg.parts[0].name, arg.span)]
+                out += [ast.ComponentRef(f"{arg.parts[0].name}.{f}", arg.span) for f in records[declared[k]]]
+            else:
+                out.append(arg)
+        return tuple(out)
 
     def _homotopy(self, expr: ast.Call, args: tuple, named: tuple) -> ast.Expr:
         """``homotopy(actual, simplified)`` (positional or named): the actual expression, which is
@@ -1516,12 +1600,28 @@ class _PackageNames(_NameTable):
 class _FunctionNames(_NameTable):
     """Names inside a function body are the function's own variables (not qualified)."""
 
-    def __init__(self, flattener: Flattener, contents: Contents):
+    def __init__(self, flattener: Flattener, contents: Contents, records: Mapping[str, tuple] | None = None):
         super().__init__(flattener, contents, "")
         self.loop_names: list[str] = []         # the indices of the for-loops being read
+        #: the function's variables of a record type and their fields (``r.x`` is a variable)
+        self.records = dict(records or {})
+
+    def _field(self, expr: ast.ComponentRef) -> ast.ComponentRef | None:
+        """``r.x`` of a record variable ``r`` as the one variable ``r.x`` (None: not a record's)."""
+        first = expr.parts[0].name
+        if first not in self.records:
+            return None
+        if len(expr.parts) != 2 or expr.has_subscripts or expr.parts[1].name not in self.records[first]:
+            self.f.sink.add(f"'{expr.dotted}': a record variable of a function is used by its fields "
+                            f"({', '.join(first + '.' + f for f in self.records[first])}), not as a whole",
+                            expr.span)
+        return ast.ComponentRef(expr.dotted, expr.span)
 
     def ref(self, expr: ast.ComponentRef, owner: ResolvedClass) -> ast.Expr:
         name = expr.dotted
+        field = self._field(expr)
+        if field is not None:
+            return field
         if name in self.element_names() and not expr.has_subscripts or name in self.loop_names or name == ":":
             return expr
         if len(expr.parts) == 1 and expr.parts[0].name in self.element_names():     # c[i] of an array input
@@ -1539,6 +1639,11 @@ class _FunctionNames(_NameTable):
 
     def _check_target(self, target: ast.ComponentRef) -> None:
         """An assigned name must be a variable of the function, not an input."""
+        first = target.parts[0].name
+        if first in self.records:
+            if self._field(target) is not None and self.contents.elements[first].component.causality == "input":
+                self.f.sink.add(f"cannot assign to the input '{target.dotted}'", target.span)
+            return
         if target.dotted not in self.element_names():
             self.f.sink.add(f"undefined variable '{target.dotted}'{suggest(target.dotted, self.element_names())}",
                             target.span)
@@ -1548,7 +1653,9 @@ class _FunctionNames(_NameTable):
     def statement(self, stmt: ast.Statement, owner: ResolvedClass) -> ast.Statement:
         if isinstance(stmt, ast.Assignment):
             self._check_target(stmt.target)
-            return replace(stmt, value=self.qualify(stmt.value, owner))
+            target = stmt.target if stmt.target.parts[0].name not in self.records else \
+                ast.ComponentRef(stmt.target.dotted, stmt.target.span)
+            return replace(stmt, target=target, value=self.qualify(stmt.value, owner))
         if isinstance(stmt, ast.TupleAssignment):
             for target in stmt.targets:
                 if target is not None:

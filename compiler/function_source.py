@@ -44,6 +44,7 @@ def python_name(function: str) -> str:
 
 
 def identifier(name: str) -> str:
+    name = name.replace(".", "__")          # r.x, a field of a record variable
     return name + "_" if keyword.iskeyword(name) or name in _RESERVED or name.startswith("_") else name
 
 

@@ -113,6 +113,9 @@ class FlatFunction:
     objects: tuple[str, ...] = ()
     #: of an external object's constructor: its class's destructor (qualified)
     destructor: str | None = None
+    #: the inputs, outputs and locals of a record type and their fields: a record ``r`` is the
+    #: variables ``r.x``, ``r.y`` among the function's (in the order of its fields)
+    records: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
 
 @dataclass(frozen=True, kw_only=True)
