@@ -416,8 +416,8 @@ class FuelModel(NamedTuple):
 class CycleOnGrid(NamedTuple):
     """What a summary measures a run against, from the cycle and the grid alone (computed once
     per cycle and grid by run_cycle): the ``cycle``, the grid ``t``, the unsmoothed cycle on it
-    ``vc``, the time weights of the samples, the tolerance band's (low, high) edges and the
-    cycle's distance (m)."""
+    ``vc``, the time weights of the samples and their sum, the tolerance band's (low, high)
+    edges and the cycle's distance (m)."""
 
     cycle: object
     t: np.ndarray
@@ -425,14 +425,16 @@ class CycleOnGrid(NamedTuple):
     weights: np.ndarray
     band: tuple
     cycle_distance_m: float
+    total_weight: float
 
 
 def on_grid(t, cycle) -> CycleOnGrid:
     """The :class:`CycleOnGrid` of ``cycle`` on the times ``t``."""
     t = np.asarray(t, dtype=float)
     tk, vk = as_signal(cycle)
-    return CycleOnGrid(cycle=cycle, t=t, vc=np.interp(t, tk, vk), weights=_weights(t), band=tolerance_band(t, cycle),
-                       cycle_distance_m=cycle_distance(tk, vk, (t[0], t[-1])))
+    weights = _weights(t)
+    return CycleOnGrid(cycle=cycle, t=t, vc=np.interp(t, tk, vk), weights=weights, band=tolerance_band(t, cycle),
+                       cycle_distance_m=cycle_distance(tk, vk, (t[0], t[-1])), total_weight=float(weights.sum()))
 
 
 def cycle_distance(tk: np.ndarray, vk: np.ndarray, span: tuple) -> float:
@@ -481,7 +483,7 @@ def summarize(result, cycle, speed: str = "v", fuel_flow: str | None = None,
     if unsolved is not None and unsolved.any():
         s.infeasible = list(stats.get("infeasible", ()))
         s.infeasible_points = int(np.count_nonzero(unsolved))
-        s.infeasible_fraction = float(np.sum(grid.weights * unsolved) / np.sum(grid.weights))
+        s.infeasible_fraction = float(np.sum(grid.weights * unsolved) / grid.total_weight)
     return s
 
 
@@ -492,8 +494,7 @@ def _tracked(s: Summary, result, speed: str, grid: CycleOnGrid) -> np.ndarray:
         v = np.asarray(result[speed], dtype=float)
     except KeyError:
         return grid.vc.copy()
-    w = grid.weights
-    total = w.sum()
+    w, total = grid.weights, grid.total_weight
     dev = v - grid.vc
     k = int(np.abs(dev).argmax())
     s.tracking_rms = float(np.sqrt((w * dev**2).sum() / total))

@@ -88,11 +88,13 @@ def assess(module, x: np.ndarray, u: np.ndarray, held: np.ndarray | None = None)
     held there, see :func:`held_reasons`), 0 elsewhere."""
     psi = ~np.all(np.isfinite(x), axis=0)
     beta = ~np.all(np.isfinite(u), axis=0) & ~psi
-    limits = _beyond_limits(module, u) & ~psi & ~beta
-    reason = np.zeros(psi.shape, dtype=np.int8)
-    reason[psi] = PSI_UNSOLVABLE
-    reason[beta] = BETA_SINGULAR
-    reason[limits] = BEYOND_LIMITS
+    limits = _beyond_limits(module, u)
+    if psi.any() or beta.any():
+        reason = np.where(limits, BEYOND_LIMITS, FEASIBLE).astype(np.int8)
+        reason[beta] = BETA_SINGULAR
+        reason[psi] = PSI_UNSOLVABLE
+    else:                         # (solved everywhere, the common case: the limits alone)
+        reason = limits.astype(np.int8) * np.int8(BEYOND_LIMITS)
     if held is not None:
         reason = np.where(held != FEASIBLE, held, reason).astype(np.int8)
     return Feasibility(mask=reason == FEASIBLE, reason=reason)

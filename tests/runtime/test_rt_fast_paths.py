@@ -345,3 +345,41 @@ def test_result_lookup_equals_the_names_table():
     listed = r"no variable 'nope' in this result \(it has: A, F, W, c, gear, p, q, v, v2, z\)"
     with pytest.raises(KeyError, match=listed):
         res["nope"]
+
+
+def _old_assess(module, x, u, held=None):
+    from mdlsim.stdlib.runtime.feasibility import (BETA_SINGULAR, BEYOND_LIMITS, FEASIBLE, PSI_UNSOLVABLE,
+                                                   _beyond_limits)
+    psi = ~np.all(np.isfinite(x), axis=0)
+    beta = ~np.all(np.isfinite(u), axis=0) & ~psi
+    limits = _beyond_limits(module, u) & ~psi & ~beta
+    reason = np.zeros(psi.shape, dtype=np.int8)
+    reason[psi] = PSI_UNSOLVABLE
+    reason[beta] = BETA_SINGULAR
+    reason[limits] = BEYOND_LIMITS
+    if held is not None:
+        reason = np.where(held != FEASIBLE, held, reason).astype(np.int8)
+    return reason
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_feasibility_equals_the_old_assessment(seed):
+    """The reason codes of an inverse run's points (ψ⁻¹ without a solution, β singular, an input
+    beyond its limits, a held step) against the assessment they replaced: runs solved everywhere
+    (the limits alone) and runs with NaN states or inputs, one run and a batch."""
+    from types import SimpleNamespace
+
+    from mdlsim.stdlib.runtime.feasibility import FEASIBLE, NO_STEP, assess
+    limits = {"a": (-1.0, 1.0), "b": (None, 0.5), "c": (0.0, None)}
+    module = SimpleNamespace(INPUTS=("a", "b", "c"), INPUT_LIMITS=limits)
+    rng = np.random.default_rng(2500 + seed)
+    shape = (int(rng.integers(2, 300)),) if seed % 2 else (3, int(rng.integers(2, 300)))
+    for nan_share in (0.0, 0.0, 0.05):
+        x, u = rng.normal(0.0, 1.0, (2,) + shape), rng.normal(0.0, 1.0, (3,) + shape)
+        x[rng.random(x.shape) < nan_share] = np.nan
+        u[rng.random(u.shape) < nan_share] = np.nan
+        held = np.where(rng.random(shape) < 0.05, NO_STEP, FEASIBLE).astype(np.int8) if seed % 3 == 0 else None
+        new, old = assess(module, x, u, held), _old_assess(module, x, u, held)
+        assert new.reason.dtype == np.int8 and np.array_equal(new.reason, old)
+        assert np.array_equal(new.mask, old == FEASIBLE)
+        assert (old == 3).any() and ((old == 1).any() or nan_share == 0.0)
