@@ -92,7 +92,7 @@ def known_inputs(module, cycle: Cycle, t: np.ndarray, p=None, gear: str = "auto"
         values = np.asarray(values, dtype=float)
         if gear == "auto" and cycle.gear is not None:
             _check_prescribed_gears(module, cycle, lo, hi)
-        elif hi is not None:
+        elif hi is not None and values.max(initial=hi) > hi:
             values = np.minimum(values, hi)        # the strategy's six speeds on a five-speed box: 6th -> 5th
         w["gear"] = values
     return w
@@ -217,7 +217,8 @@ def run_cycle(module, cycle, driver=None, p=None, w: dict | None = None, Y: dict
     result.cycle = on.measures.vc.copy()
     desc = spec if isinstance(spec, str) else repr(spec)
     margins = margin_names(module) if module.MODE == "inverse" else ()
-    summary = summarize(result, on.measures, speed=speed_output(module), fuel_flow=fuel_output(module),
+    # (the measures on the run's own grid, a copy of theirs: the summary need not compare the two)
+    summary = summarize(result, on.measures._replace(t=t), speed=speed_output(module), fuel_flow=fuel_output(module),
                         input_limits={**module.INPUT_LIMITS, **getattr(module, "STATE_LIMITS", {}),
                                       **{n: (0.0, None) for n in margins}},
                         fuel=FuelModel(idle_flow_of(module, settings), settings.density), driver=desc)
