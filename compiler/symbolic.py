@@ -145,6 +145,9 @@ class StepSign(sp.sign):
 
 
 #: the integer functions (Modelica 3.7.1) with their numbers of arguments (``integer_call``)
+#: how many bindings of a parameter to another are followed to size a function's array
+PARAMETER_CHAIN = 8
+
 _INTEGER_CALLS = {"floor": 1, "ceil": 1, "integer": 1, "div": 2, "mod": 2, "rem": 2}
 
 
@@ -648,7 +651,10 @@ class _Converter:
                     else:
                         env[name] = self.expr(default, env)
             for name, dims in func.array_variables:       # array outputs and locals, unassigned
-                env[name] = np.full(tuple(int(self.expr(d, env)) for d in dims), None, dtype=object)
+                shape = tuple(self._dimension(d, env, name) for d in dims)
+                if None in shape:
+                    return None
+                env[name] = np.full(shape, None, dtype=object)
             for name, init in func.locals:
                 if init is not None:
                     env[name] = self.argument(init, env)
@@ -815,6 +821,26 @@ class _Converter:
             env.pop(index.name, None)
         else:
             env[index.name] = saved
+
+    def _dimension(self, d: ast.Expr, env: dict, name: str) -> int | None:
+        """The size ``d`` of a function's array ``name``, a number when the function is inlined: an
+        input it depends on may be a parameter (``f(n)`` for ``output Real p[n]``), whose value sizes
+        the model's arrays as well (through the bindings of parameters bound to parameters)."""
+        value = self.expr(d, env)
+        for _ in range(PARAMETER_CHAIN):
+            if value.is_number:
+                return int(value)
+            bound = {}
+            for s in value.free_symbols:
+                var = self.model.variable(s.name)
+                if var is not None and var.is_parameter and var.binding is not None:
+                    bound[s] = self.expr(var.binding)
+            if not bound:
+                break
+            value = value.xreplace(bound)
+        self.not_inlinable(f"the size of the array '{name}' must be known when the function is inlined (numbers, "
+                           "constants, parameters)", d.span)
+        return None
 
     def _range_values(self, index: ast.ForIndex, env=None) -> list | None:
         r = index.range
@@ -1083,8 +1109,39 @@ def _equations(eqs: tuple[FlatEquation, ...], conv: _Converter, sink: Diagnostic
             sink.add("an equation cannot equate logical (Boolean) expressions", eq.span)
             continue
         out.append(SymEquation(residual=sp.sympify(lhs - rhs), span=eq.span, text=eq.text, origin=eq.origin))
+    if booleans is not None:
+        _boolean_aliases(out, conditions, booleans, conv)
     _check_boolean_loops(conditions, out, {name for name, _ in conv.pre_reads}, sink)
     return tuple(_with_conditions(out, conditions))
+
+
+def _symbol_pair(residual: sp.Expr) -> tuple[sp.Symbol, sp.Symbol] | None:
+    """(b, a) where the residual is ``b - a`` of two variables, else None."""
+    if not isinstance(residual, sp.Add) or len(residual.args) != 2:
+        return None
+    neg = [a for a in residual.args if a.could_extract_minus_sign()]
+    pos = [a for a in residual.args if not a.could_extract_minus_sign()]
+    if len(neg) != 1 or len(pos) != 1 or not isinstance(pos[0], sp.Symbol) or not isinstance(-neg[0], sp.Symbol):
+        return None
+    return pos[0], -neg[0]
+
+
+def _boolean_aliases(eqs: list[SymEquation], conditions: dict, booleans: set[str], conv: _Converter) -> None:
+    """``b = a`` of two Booleans where a is defined by a condition (``a = time > 0.5``, or a connect()
+    of Boolean ports): b is defined by a's condition too (into ``conditions``), as if written out."""
+    pending = {k: pair for k, eq in enumerate(eqs) if (pair := _symbol_pair(eq.residual)) is not None}
+    changed = True
+    while changed:
+        changed = False
+        for k, (b, a) in list(pending.items()):
+            for lhs, rhs in ((b, a), (a, b)):
+                if rhs in conditions and lhs not in conditions and lhs.name in booleans:
+                    booleans.discard(lhs.name)
+                    conv.defined_booleans.add(lhs.name)
+                    conditions[lhs] = (rhs, k)
+                    del pending[k]
+                    changed = True
+                    break
 
 
 def _check_boolean_loops(conditions: dict, eqs: list[SymEquation], pre_read: set[str],
@@ -1164,10 +1221,10 @@ def _with_conditions(eqs: list[SymEquation], conditions: dict) -> list[SymEquati
     own = {k: b for b, (_, k) in conditions.items()}
     out = []
     for k, eq in enumerate(eqs):
-        sub = {b: c for b, c in truth.items() if b != own.get(k)}
-        residual = eq.residual.xreplace(sub)
         if k in own:            # b - (if condition then 1 else 0), with the other Booleans resolved
             residual = own[k] - as_number(truth[own[k]])
+        else:
+            residual = eq.residual.xreplace(truth)
         out.append(SymEquation(residual=residual, span=eq.span, text=eq.text, origin=eq.origin))
     return out
 

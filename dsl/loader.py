@@ -183,7 +183,7 @@ class Loader:
         if not tops:
             raise MdlError(Diagnostic("the file defines no class", file=str(path)))
         if name is None:
-            return next(iter(tops.values()))
+            return _default_class(path, tops)
         first = next(iter(tops.values()))
         if first.package and name.startswith(first.package + "."):
             name = name[len(first.package) + 1:]
@@ -564,6 +564,36 @@ def _package_folder(cls: ResolvedClass) -> Path | None:
     if path.is_dir():
         return path
     return None
+
+
+#: the kinds of class a run can simulate
+RUNNABLE_KINDS = ("model", "block", "class")
+
+
+def _names_used(cls: ast.ClassDef) -> set[str]:
+    """The last part of every class name ``cls`` and the classes nested in it use as a component's
+    type or a base class."""
+    used = {c.type_name.rpartition(".")[2] for c in cls.components}
+    used |= {e.base.rpartition(".")[2] for e in cls.extends}
+    for inner in cls.classes:
+        used |= _names_used(inner)
+    return used
+
+
+def _default_class(path, tops: dict[str, ResolvedClass]) -> ResolvedClass:
+    """The class a file's run simulates when none is named: where the first top-level class is not
+    a model (a connector, a component the others use: the classic circuit file starts with ``connector
+    Pin``), the one model or block of the file that no other of its classes uses; else the first."""
+    classes = list(tops.values())
+    used = set().union(*(_names_used(rc.cls) for rc in classes))
+    roots = [rc for rc in classes if rc.cls.kind in RUNNABLE_KINDS and rc.cls.name not in used]
+    if classes[0] in roots or not roots:
+        return classes[0]
+    if len(roots) == 1:
+        return roots[0]
+    names = ", ".join(rc.cls.name for rc in roots)
+    raise MdlError(Diagnostic(f"this file defines several models that no other of its classes uses ({names}): "
+                              "name the one to run with --model", file=str(path)))
 
 
 def _nested_names(cls: ast.ClassDef, name: str) -> list[str]:

@@ -3,6 +3,8 @@ and models, a package file naming itself by its full name, inherited nested clas
 encapsulated classes and ``--model A.B``; each model simulated against its analytic solution."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from .helpers import RTOL, messages, model_path, relative_error, simulate
@@ -12,6 +14,22 @@ def test_several_classes_in_one_file():
     res = simulate(model_path("SeveralClasses.mdl"), "RCCircuit", t_end=0.5)
     assert relative_error(res["C.v"], 10*(1 - np.exp(-res.t/0.1))) < RTOL
     assert relative_error(res["R.v"], 10*np.exp(-res.t/0.1)) < RTOL
+
+
+def test_the_model_of_a_file_that_starts_with_its_connector_is_its_top_model():
+    """Without --model, the classic circuit file (connector Pin first) runs RCCircuit, the one model
+    no other class of the file uses."""
+    res = simulate(model_path("SeveralClasses.mdl"), None, t_end=0.5)
+    assert relative_error(res["C.v"], 10*(1 - np.exp(-res.t/0.1))) < RTOL
+
+
+def test_a_file_of_several_unused_models_after_its_connector_asks_for_one(tmp_path):
+    text = Path(model_path("SeveralClasses.mdl")).read_text() + "\nmodel Other\n  Real x(start = 1, fixed = true);\n" \
+        "equation\n  der(x) = -x;\nend Other;\n"
+    (tmp_path / "Two.mdl").write_text(text)
+    assert messages(str(tmp_path / "Two.mdl")) == [(0, 0, (
+        "this file defines several models that no other of its classes uses (RCCircuit, Other): name the one to "
+        "run with --model"))]
 
 
 def test_a_class_nested_in_packages_is_the_model():
