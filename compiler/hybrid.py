@@ -122,7 +122,8 @@ class _Clauses:
         if a.kind == "assert":
             return WhenAction(kind="assert", value=self.expr(a.value), message=self.message(a.args[0], a.span),
                               level=self.level(a.args[1:], a.span), span=a.span)
-        return WhenAction(kind="terminate", message=self.message(a.args[0], a.span), span=a.span)
+        when = sp.true if a.value is None else self.expr(a.value)       # (under an if-equation's branch)
+        return WhenAction(kind="terminate", value=when, message=self.message(a.args[0], a.span), span=a.span)
 
     def integer_valued(self, e: sp.Basic) -> bool:
         return integer_valued(self.model, e)

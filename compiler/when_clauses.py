@@ -68,11 +68,58 @@ class WhenFlattener:
             return self.elements("assign", eq.lhs, eq.rhs, eq.span)
         if isinstance(eq, ast.CallEquation):
             return self.call(eq.call, eq.span)
-        what = {ast.WhenEquation: "a when-equation inside a when-equation", ast.IfEquation: "if-equations",
+        if isinstance(eq, ast.IfEquation):
+            return self.if_actions(eq)
+        what = {ast.WhenEquation: "a when-equation inside a when-equation",
                 ast.ForEquation: "for-equations", ast.Connect: "connect()"}.get(type(eq), type(eq).__name__)
         self.sink.add(f"{what} in a when-clause {'is' if what.startswith('a ') else 'are'} not supported: "
                       "write its equations one by one", eq.span)
         return None
+
+    def body(self, equations) -> list[FlatAction] | None:
+        """The actions of a list of a branch's equations (None after reporting)."""
+        groups = [self.action(e) for eq in equations for e in _tuple_split(eq)]
+        if any(g is None for g in groups):
+            return None
+        return [a for g in groups for a in (g if isinstance(g, list) else [g])]
+
+    def if_actions(self, item: ast.IfEquation) -> list[FlatAction] | None:
+        """An if-equation in a when-clause's branch (Modelica 8.3.4): each branch's equations are
+        the clause's under the branch's condition. Its branches (else included) assign the same
+        variables, each to an if-expression of its values; reinit() of a state keeps it where its
+        branch is not taken, assert() and terminate() act where theirs is."""
+        conds = [self.scalar(c, item.span, "conditions") for c, _ in item.branches]
+        bodies = [self.body(b) for _, b in item.branches] + [self.body(item.else_)]
+        if any(c is None for c in conds) or any(b is None for b in bodies):
+            return None
+        assigned = _targets(bodies, "assign")
+        for name in assigned:
+            missing = [k for k, b in enumerate(bodies) if name not in {a.target for a in b if a.kind == "assign"}]
+            if missing:
+                which = "the else branch" if missing[0] == len(conds) else f"branch {missing[0] + 1}"
+                which += ", which is empty" if not bodies[missing[0]] else ""
+                self.sink.add(f"'{name}' is assigned in some branches of this if-equation in a when-clause only "
+                              f"(not in {which}): each branch assigns the same variables (Modelica 8.3.4)", item.span)
+                return None
+        paths = _paths(conds, item.span)
+        out = []
+        for kind in ("assign", "reinit"):
+            for name in _targets(bodies, kind):
+                values = [_last(b, kind, name) for b in bodies]
+                values = [v if v is not None else ast.ComponentRef(name, item.span) for v in values]
+                value = ast.IfExpr(tuple(zip(conds, values[:-1])), values[-1], item.span)
+                out.append(FlatAction(kind=kind, target=name, value=value, span=item.span))
+        for path, body in zip(paths, bodies):
+            for a in body:
+                if a.kind == "assert":
+                    out.append(replace(a, value=ast.BinaryOp(op="or", left=ast.UnaryOp(op="not", operand=path,
+                                                                                      span=a.span),
+                                                             right=a.value, span=a.span)))
+                elif a.kind == "terminate":
+                    value = path if a.value is None else ast.BinaryOp(op="and", left=path, right=a.value,
+                                                                      span=a.span)
+                    out.append(replace(a, value=value))
+        return out
 
     def call(self, call: ast.Call, span: ast.Span) -> FlatAction | None:
         name = call.name
@@ -129,6 +176,31 @@ class WhenFlattener:
         negated = ast.UnaryOp(op="not", operand=action.value, span=eq.span)
         return FlatWhen(branches=((negated, (action,)),), span=eq.span, branch_spans=(eq.span,),
                         checked_at_start=True)
+
+
+def _targets(bodies, kind: str) -> list[str]:
+    out: list[str] = []
+    for body in bodies:
+        out += [a.target for a in body if a.kind == kind and a.target not in out]
+    return out
+
+
+def _last(body, kind: str, name: str):
+    values = [a.value for a in body if a.kind == kind and a.target == name]
+    return values[-1] if values else None
+
+
+def _paths(conds: list, span) -> list:
+    """The condition under which each branch of an if is taken (the else branch's last)."""
+    out, before = [], None
+    for c in conds + [None]:
+        here = c if before is None else (ast.BinaryOp(op="and", left=ast.UnaryOp(op="not", operand=before, span=span),
+                                                      right=c, span=span) if c is not None
+                                         else ast.UnaryOp(op="not", operand=before, span=span))
+        out.append(here)
+        if c is not None:
+            before = c if before is None else ast.BinaryOp(op="or", left=before, right=c, span=span)
+    return out
 
 
 def _flat_name(ref: ast.ComponentRef) -> str | None:

@@ -101,22 +101,25 @@ def _conditions(ctx: Context, flavour: Flavour) -> list[str]:
 def _actions(ctx: Context, flavour: Flavour) -> list[str]:
     hybrid, states = ctx.ss.hybrid, flavour.carrier
     branches = [b for c in hybrid.clauses for b in c.branches]
-    exprs = [a.value for b in branches for a in b.actions if a.kind != "terminate"]
+    exprs = [a.value for b in branches for a in b.actions]
 
     def tail(pr, pre):
         lines = ["    new = list(x)", "    notes = []"]
         for k, b in enumerate(branches):
             lines.append(f"    if fire[{k}]:")
             for a in b.actions:
-                value = pr.doprint(sp.sympify(a.value).xreplace(pre)) if a.kind != "terminate" else ""
+                value = pr.doprint(sp.sympify(a.value).xreplace(pre))
                 where = py_literal(a.where or place(a.span))
                 if a.kind in ("assign", "reinit"):
                     lines.append(f"        new[{states.index(a.target)}] = float({value})")
                 elif a.kind == "assert":
                     lines.append(f"        if not ({value}):")
                     lines.append(f"            notes.append(({a.level!r}, {py_literal(a.message)}, {where}))")
-                else:
+                elif a.value is sp.true:
                     lines.append(f"        notes.append(('terminate', {py_literal(a.message)}, {where}))")
+                else:                       # a terminate() under an if-equation's branch
+                    lines.append(f"        if {value}:")
+                    lines.append(f"            notes.append(('terminate', {py_literal(a.message)}, {where}))")
             if not b.actions:
                 lines.append("        pass")
         return lines + ["    return new, notes"]
