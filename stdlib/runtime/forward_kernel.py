@@ -674,16 +674,31 @@ _CLEAR, _HISTORY = 4.0, 4
 #: steps after it have their polynomial through the kept ends
 _KEEP = 4.0
 
+# The check's state is one array (pair_state), n switching functions wide plus a column of times
+# (column n), so that the step loop binds one array (numba counts the references of every array
+# a function or a tuple binds, on every step; seven arrays cost about a tenth of the Diesel's run):
+#   rows 0 .. _HISTORY - 1: the kept step ends, the oldest first (time -inf: none kept there);
+#   _UNTIL: the time up to which each switching function is clear of zero (-inf: not known);
+#   _SLOPES_AT, _SLOPES: the functions and their slopes at the last step end where the Hermite
+#   slopes were taken, its time in column n of _SLOPES_AT.
+_UNTIL, _SLOPES_AT, _SLOPES = _HISTORY, _HISTORY + 1, _HISTORY + 2
+
 
 def pair_state(n_ev: int):
-    """The arrays of the check, for n_ev conditions: the last step end's switching functions and
-    slopes, the history (times, values, clear-until times), which are clear on the step."""
-    return ((np.empty(n_ev), np.empty(n_ev), np.full(1, -math.inf)),
-            (np.full(_HISTORY, -math.inf), np.zeros((_HISTORY, n_ev)), np.full(n_ev, -math.inf)),
-            np.zeros(n_ev, dtype=np.bool_))
+    """The array of the check for n_ev conditions (the layout above): nothing kept yet."""
+    state = np.zeros((_SLOPES + 1, n_ev + 1))
+    state[:, n_ev] = -math.inf
+    state[_UNTIL, :n_ev] = -math.inf
+    return state
 
 
 _pair_state = njit(pair_state)
+
+
+@njit(inline='always')
+def _time_column(state) -> int:
+    """The column of the times in pair_state's array (the number of switching functions)."""
+    return state.shape[1] - 1
 
 
 @njit
@@ -695,16 +710,17 @@ def _crossings_at(M, seg, C, t, s):
 
 
 @njit
-def _turn_ends(M, seg, C, step, buf, memo):
+def _turn_ends(M, seg, C, step, buf, state):
     """(g0, d0, g1, d1): the switching functions and their θ-derivatives (differences on the
-    interpolant) at both ends of ``step = (t0, h, Q, t1)``; memo = (g, d, [t]) of the last such
-    end, reused where this step starts there."""
+    interpolant) at both ends of ``step = (t0, h, Q, t1)``; those of the last such end (rows
+    _SLOPES_AT and _SLOPES of ``state``) reused where this step starts there, this step's end kept
+    there."""
     t0, h, Q, t1 = step
-    g_last, d_last, t_last = memo
+    n = _time_column(state)
     eps = turns.DIFFERENCE
     C[13][ST_ROOT] += 2
-    if t_last[0] == t0:
-        g0, d0 = g_last.copy(), d_last.copy()
+    if state[_SLOPES_AT, n] == t0:
+        g0, d0 = state[_SLOPES_AT, :n].copy(), state[_SLOPES, :n].copy()
     else:
         _dense(Q, 0.0, buf)
         g0 = _crossings_at(M, seg, C, t0, buf)
@@ -715,9 +731,10 @@ def _turn_ends(M, seg, C, step, buf, memo):
     g1 = _crossings_at(M, seg, C, t1, buf)
     _dense(Q, 1.0 - eps, buf)
     d1 = (g1 - _crossings_at(M, seg, C, t1 - eps * h, buf)) / eps
-    g_last[:] = g1
-    d_last[:] = d1
-    t_last[0] = t1
+    for k in range(n):
+        state[_SLOPES_AT, k] = g1[k]
+        state[_SLOPES, k] = d1[k]
+    state[_SLOPES_AT, n] = t1
     return g0, d0, g1, d1
 
 
@@ -753,73 +770,83 @@ def _golden_k(M, seg, C, step, buf, which, bracket):
 
 
 @njit(inline='always')
-def _keep(times, values, t1, g1):
-    """Keep (t1, g1) as the last of the kept step ends (``times``, ``values``), the oldest dropped."""
-    n_h = times.shape[0]
-    for j in range(n_h - 1):
-        times[j] = times[j + 1]
-        for k in range(g1.shape[0]):
-            values[j, k] = values[j + 1, k]
-    times[n_h - 1] = t1
-    for k in range(g1.shape[0]):
-        values[n_h - 1, k] = g1[k]
+def _keep(state, t1, g1):
+    """Keep (t1, g1) as the last of the kept step ends in ``state``, the oldest dropped."""
+    n = _time_column(state)
+    for j in range(_HISTORY - 1):
+        for k in range(n + 1):
+            state[j, k] = state[j + 1, k]
+    for k in range(n):
+        state[_HISTORY - 1, k] = g1[k]
+    state[_HISTORY - 1, n] = t1
 
 
 @njit(inline='always')
-def _screen(hist, t1, g1, h, clear):
-    """Keep (t1, g1) in ``hist = (times, values, until)`` (the last _HISTORY step ends) and mark in
-    ``clear`` the switching functions clear of zero over the step of length h ending at t1 by
-    their values there (forward_turns' rule); whether all are."""
-    times, values, until = hist
-    n_h = times.shape[0]
-    _keep(times, values, t1, g1)
+def _forget_ends(state):
+    """No step end kept (a restart, or steps skipped: the ends before the gap do not count)."""
+    n = _time_column(state)
+    for j in range(_HISTORY):
+        state[j, n] = -math.inf
+
+
+@njit(inline='always')
+def _is_clear(state, k, t1) -> bool:
+    """Whether switching function k is clear of zero over the step ending at t1 (by the kept ends)."""
+    return t1 <= state[_UNTIL, k]
+
+
+@njit(inline='always')
+def _screen(state, t1, g1, h):
+    """Keep (t1, g1) in ``state`` (the last _HISTORY step ends) and extend the time each switching
+    function is clear of zero (row _UNTIL) where their values there show it clear over the step
+    of length h ending at t1 (forward_turns' rule); whether all are."""
+    n = _time_column(state)
+    _keep(state, t1, g1)
     every = True
-    for k in range(g1.shape[0]):
-        clear[k] = t1 <= until[k]
-        if clear[k]:
+    for k in range(n):
+        if _is_clear(state, k, t1):
             continue
-        if times[0] > -math.inf and t1 - times[0] >= 2.0 * h:
-            lo, hi, rate = values[0, k], values[0, k], 0.0
-            for j in range(1, n_h):
-                lo = min(lo, values[j, k])
-                hi = max(hi, values[j, k])
-                rate = max(rate, abs(values[j, k] - values[j - 1, k]) / (times[j] - times[j - 1]))
+        if state[0, n] > -math.inf and t1 - state[0, n] >= 2.0 * h:
+            lo, hi, rate = state[0, k], state[0, k], 0.0
+            for j in range(1, _HISTORY):
+                lo = min(lo, state[j, k])
+                hi = max(hi, state[j, k])
+                rate = max(rate, abs(state[j, k] - state[j - 1, k]) / (state[j, n] - state[j - 1, n]))
             near = lo if lo > 0.0 else -hi
             if near > _CLEAR * (hi - lo) and math.isfinite(near):
-                until[k] = t1 + (near / (_CLEAR * rate) if rate > 0.0 else math.inf)
-                clear[k] = True
+                state[_UNTIL, k] = t1 + (near / (_CLEAR * rate) if rate > 0.0 else math.inf)
                 continue
         every = False
     return every
 
 
 @njit(inline='always')
-def _kept_ends(times, t0, t1) -> int:
+def _kept_ends(state, t0, t1) -> int:
     """How many of the kept step ends (the last ones, up to _HISTORY) the polynomial of a step
     (t0, t1) goes through: all that are known where the last two are t0 and t1, else 0."""
-    n_h = times.shape[0]
-    if times[n_h - 1] != t1 or times[n_h - 2] != t0:
+    n = _time_column(state)
+    if state[_HISTORY - 1, n] != t1 or state[_HISTORY - 2, n] != t0:
         return 0
     m = 0
-    for j in range(n_h):
-        if times[j] > -math.inf:
+    for j in range(_HISTORY):
+        if state[j, n] > -math.inf:
             m += 1
     return m
 
 
 @njit(inline='always')
-def _history_turn(hist, m, step, k, sg):
+def _history_turn(state, m, step, k, sg):
     """``(θ, lo, hi, p(θ), error)``: the turn of σ·p towards zero inside the step ``(t0, h)``, p
     the polynomial through switching function k's values at the last ``m`` (3 or 4) kept step ends
     (the last two at θ = 0 and 1; Newton's divided differences), error its difference there from
     the one through all but the oldest of them; θ = -1.0 where it has none (the arithmetic of
     forward_turns._interpolated_turn, on scalars)."""
-    times, values, _ = hist
+    n = _time_column(state)
     t0, h = step
-    j = times.shape[0] - m
-    x0, y0 = (times[j] - t0) / h, values[j, k]
-    x1, y1 = (times[j + 1] - t0) / h, values[j + 1, k]
-    x2, y2 = (times[j + 2] - t0) / h, values[j + 2, k]
+    j = _HISTORY - m
+    x0, y0 = (state[j, n] - t0) / h, state[j, k]
+    x1, y1 = (state[j + 1, n] - t0) / h, state[j + 1, k]
+    x2, y2 = (state[j + 2, n] - t0) / h, state[j + 2, k]
     f01, f12 = (y1 - y0) / (x1 - x0), (y2 - y1) / (x2 - x1)
     f012 = (f12 - f01) / (x2 - x0)
     if m < 4:
@@ -831,7 +858,7 @@ def _history_turn(hist, m, step, k, sg):
             return -1.0, 0.0, 1.0, 0.0, 0.0
         value = y0 + (th - x0) * (f01 + (th - x1) * f012)
         return th, 0.0, 1.0, value, abs(value - (y1 + (th - x1) * f12))
-    x3, y3 = (times[j + 3] - t0) / h, values[j + 3, k]
+    x3, y3 = (state[j + 3, n] - t0) / h, state[j + 3, k]
     f23 = (y3 - y2) / (x3 - x2)
     f123 = (f23 - f12) / (x3 - x1)
     f0123 = (f123 - f012) / (x3 - x0)
@@ -882,51 +909,50 @@ def _reaches(M, seg, C, step, buf, target, best):
 
 
 @njit(inline='always')
-def _open_turn(hist, m, step, k, clear):
+def _open_turn(state, m, step, k):
     """``(σ, θ, lo, hi, predicted)`` of switching function k from the polynomial through the last
-    ``m`` kept step ends of ``step = (t0, h)``; σ = 0.0 where that rules a crossing inside the step
-    out (clear of zero, not finite, no turn towards zero, or the turn on the safe side by more than
-    SAFETY times its error: the scipy side's rule)."""
-    times, values, _ = hist
-    n_h = times.shape[0]
-    if clear[k]:
+    ``m`` kept step ends of ``step = (t0, h, t1)``; σ = 0.0 where that rules a crossing inside the
+    step out (clear of zero, not finite, no turn towards zero, or the turn on the safe side by more
+    than SAFETY times its error: the scipy side's rule)."""
+    t0, h, t1 = step
+    if _is_clear(state, k, t1):
         return 0.0, -1.0, 0.0, 1.0, 0.0
-    for j in range(n_h - m, n_h):
-        if not math.isfinite(values[j, k]):
+    for j in range(_HISTORY - m, _HISTORY):
+        if not math.isfinite(state[j, k]):
             return 0.0, -1.0, 0.0, 1.0, 0.0
-    sg = _side(values[n_h - 2, k], values[n_h - 1, k])
+    sg = _side(state[_HISTORY - 2, k], state[_HISTORY - 1, k])
     if sg == 0.0:
         return 0.0, -1.0, 0.0, 1.0, 0.0
-    th, lo, hi, predicted, error = _history_turn(hist, m, step, k, sg)
+    th, lo, hi, predicted, error = _history_turn(state, m, (t0, h), k, sg)
     if th < 0.0 or sg * predicted > turns.SAFETY * error:
         return 0.0, -1.0, 0.0, 1.0, 0.0
     return sg, th, lo, hi, predicted
 
 
 @njit(inline='always')
-def _all_ruled_out(hist, step, clear) -> bool:
+def _all_ruled_out(state, step) -> bool:
     """Whether three or more step ends are kept for ``step = (t0, h, t1)`` and the polynomial
     through them rules a crossing out for every switching function (no model evaluation)."""
     t0, h, t1 = step
-    m = _kept_ends(hist[0], t0, t1)
+    m = _kept_ends(state, t0, t1)
     if m < 3:
         return False
-    for k in range(clear.shape[0]):
-        if _open_turn(hist, m, (t0, h), k, clear)[0] != 0.0:
+    for k in range(_time_column(state)):
+        if _open_turn(state, m, step, k)[0] != 0.0:
             return False
     return True
 
 
 @njit
-def _turned_kept(M, seg, C, step, buf, hist, clear):
+def _turned_kept(M, seg, C, step, buf, state):
     """_turned from the polynomial through the kept step ends (three or more, the last two at
     the step's ends): no model evaluation where it rules a crossing out (no turn towards zero, or
     the turn on the safe side by more than SAFETY times its error; the scipy side's rule)."""
     t0, h, Q, t1 = step
-    m = _kept_ends(hist[0], t0, t1)
+    m = _kept_ends(state, t0, t1)
     best = 2.0
-    for k in range(clear.shape[0]):
-        sg, th, lo, hi, predicted = _open_turn(hist, m, (t0, h), k, clear)
+    for k in range(_time_column(state)):
+        sg, th, lo, hi, predicted = _open_turn(state, m, (t0, h, t1), k)
         if sg != 0.0:
             best = _reaches(M, seg, C, step, buf, (k, sg, th, lo, hi, predicted), best)
     return best
@@ -935,20 +961,19 @@ def _turned_kept(M, seg, C, step, buf, hist, clear):
 @njit
 def _turned(M, seg, C, step, buf, state):
     """θ in (0, 1) where a switching function that turns inside ``step = (t0, h, Q, t1)`` reaches
-    zero with its condition changed, the earliest (2.0: none); ``clear[k]``: function k stays
-    clear of zero over the step (not checked). Where three step ends or more are kept, the
+    zero with its condition changed, the earliest (2.0: none); a function clear of zero over the
+    step (:func:`_is_clear`) is not checked. Where three step ends or more are kept, the
     polynomial through them predicts the turn (:func:`_turned_kept`); else the cubic Hermite
     interpolant with slopes by differences on the step's interpolant. ``state``: pair_state's
-    arrays."""
+    array."""
     t0, h, Q, t1 = step
-    memo, hist, clear = state
-    if _kept_ends(hist[0], t0, t1) >= 3:
-        return _turned_kept(M, seg, C, step, buf, hist, clear)
-    g0, d0, g1, d1 = _turn_ends(M, seg, C, step, buf, memo)
+    if _kept_ends(state, t0, t1) >= 3:
+        return _turned_kept(M, seg, C, step, buf, state)
+    g0, d0, g1, d1 = _turn_ends(M, seg, C, step, buf, state)
     best = 2.0
     for k in range(g0.shape[0]):
-        if clear[k] or not (math.isfinite(g0[k]) and math.isfinite(d0[k]) and math.isfinite(g1[k])
-                            and math.isfinite(d1[k])):
+        if _is_clear(state, k, t1) or not (math.isfinite(g0[k]) and math.isfinite(d0[k])
+                                           and math.isfinite(g1[k]) and math.isfinite(d1[k])):
             continue
         th, lo, hi = _turn(g0[k], d0[k], g1[k], d1[k])
         if th < 0.0:
@@ -960,47 +985,41 @@ def _turned(M, seg, C, step, buf, state):
 
 
 @njit(inline='always')
-def _pair_switch(M, seg, C, step, buf, state, tol):
-    """(θ, until): θ in (0, 1) of the first switching time of a pair of crossings inside ``step =
-    (t, h, Q, t_new)``, the conditions unchanged at its ends (2.0: none), and the time up to which
-    every switching function is clear of zero (-inf: not known; the steps up to it need no check);
-    ``state``: pair_state's arrays. C's inputs buffer holds the inputs at (t_new, the step's end).
-    Inlined in the step loop: the screening by the kept step ends binds no arrays on every step;
-    only a step they leave open goes on to :func:`_pair_located`."""
-    t, h, Q, t_new = step
-    memo, hist, clear = state
-    w, mode = seg
-    if not h > turns.SHORTEST_STEP * max(1.0, abs(t_new)):
-        return 2.0, -math.inf
-    if hist[0][_HISTORY - 1] != t:                # a restart, or steps skipped: no history
-        hist[0][:] = -math.inf
-        hist[2][:] = -math.inf
-    if _screen(hist, t_new, M[3](t_new, C[10], C[12], w, C[8]), h, clear):
-        until = hist[2]
-        first = math.inf
-        for k in range(until.shape[0]):
-            first = min(first, until[k])
-        return 2.0, first
-    if _all_ruled_out(hist, (t, h, t_new), clear):
-        return 2.0, -math.inf
-    return _pair_located(M, seg, C, step, buf, state, tol), -math.inf
+def _pair_due(t_new, h, until) -> bool:
+    """Whether the step of h ending at t_new, its conditions unchanged at the end, goes to
+    :func:`_pair_step`: it ends past the time every switching function was clear of zero until, or
+    within _KEEP steps of it, and it is not too short to check."""
+    return t_new + _KEEP * h > until and h > turns.SHORTEST_STEP * max(1.0, abs(t_new))
 
 
 @njit(inline='always')
-def _pair_keep(M, seg, C, step, hist):
-    """Keep the switching functions at the end of ``step = (t, h, t_new)``, one that every switching
-    function is clear of zero over, in the history ``hist`` (pair_state's second part) where the
-    clear time ends within a few steps: the steps after it have their polynomial through the kept
-    ends (no history there costs the slopes by differences, 2-4 evaluations, on two steps). C's
-    inputs buffer holds the inputs at (t_new, the step's end)."""
+def _pair_step(state, step, g1, until):
+    """``(open, until)`` after the step ``(t, h, t_new)`` whose end leaves every condition unchanged
+    (g1: the switching functions there), where every switching function was clear of zero until
+    ``until`` (-inf: not known), and t_new is past it or within _KEEP steps of it. Within: g1 kept
+    in pair_state's array ``state`` (the steps after the clear time have their polynomial through
+    the kept ends; no history there costs the slopes by differences, 2-4 evaluations, on two
+    steps). Past: g1 kept and screened, ``open`` whether a pair of crossings inside the step is
+    still possible (:func:`_pair_located` decides), the new until (the earliest time a function
+    could reach zero; -inf where that is not known).
+    Inlined in the step loop, and it binds only the two arrays it works on (no tuples of them)."""
     t, h, t_new = step
-    w = seg[0]
-    if not h > turns.SHORTEST_STEP * max(1.0, abs(t_new)):
-        return
-    times = hist[0]
-    if times[_HISTORY - 1] != t:                  # (a gap: the ends before it do not count)
-        times[:] = -math.inf
-    _keep(times, hist[1], t_new, M[3](t_new, C[10], C[12], w, C[8]))
+    n = _time_column(state)
+    gap = state[_HISTORY - 1, n] != t             # (a restart, or steps skipped: no history)
+    if gap:
+        _forget_ends(state)
+    if t_new <= until:
+        _keep(state, t_new, g1)
+        return False, until
+    if gap:
+        for k in range(n):
+            state[_UNTIL, k] = -math.inf
+    if _screen(state, t_new, g1, h):
+        first = math.inf
+        for k in range(n):
+            first = min(first, state[_UNTIL, k])
+        return False, first
+    return not _all_ruled_out(state, (t, h, t_new)), -math.inf
 
 
 @njit
@@ -1009,7 +1028,6 @@ def _pair_located(M, seg, C, step, buf, state, tol):
     that the screening left open (2.0: none): the turns checked on the step's interpolant, the
     first crossing located as for a changed condition."""
     t, h, Q, t_new = step
-    memo, hist, clear = state
     w, mode = seg
     top = _turned(M, seg, C, step, buf, state)
     if top >= 1.0:
@@ -1048,15 +1066,15 @@ N_RECENT = 51
 
 
 @njit(inline="always")
-def _halt(t, h, steps, max_steps, info, tg):
+def _halt(t, h, steps, max_steps, info, run_span):
     """OK, or why the run stops before the step from ``t`` of ``h``: too many steps, a step below
     the resolution of t, or a crawl (CRAWL_STEPS steps since the window ``info`` keeps that
-    advanced less than CRAWL_FRACTION of the run's span; else the window moves on)."""
+    advanced less than CRAWL_FRACTION of the run's span ``run_span``; else the window moves on)."""
     if steps >= max_steps or h <= 1e-14 * max(1.0, abs(t)):
         info[0], info[2] = t, (info[2] if steps >= max_steps else h)
         return E_MAXSTEPS if steps >= max_steps else E_STEP
     if steps - info[INFO_CRAWL_STEPS] >= CRAWL_STEPS:
-        if t - info[INFO_CRAWL_T] < CRAWL_FRACTION * (tg[tg.shape[0] - 1] - tg[0]):
+        if t - info[INFO_CRAWL_T] < CRAWL_FRACTION * run_span:
             info[0], info[2], info[3] = t, h, t - info[INFO_CRAWL_T]
             return E_CRAWL
         info[INFO_CRAWL_T], info[INFO_CRAWL_STEPS] = t, steps
@@ -1072,8 +1090,9 @@ def _segment(M, w, C, span, arrays, run, carry):
     J, E, piv, K, Q, E2, K2, Q2, aux, v_pow, tmp_pow = arrays[1]
     rtol, atol, scales, opts, X, info, recent = run
     h, steps, ig, ik, n_recent, sw, mode = carry
-    rhs, outs, tg, stats = M[0], M[1], C[0], C[13]
+    rhs, outs, tg, P, xb, u, stats = M[0], M[1], C[0], C[8], C[10], C[12], C[13]
     method, h_max, max_steps = int(opts[0]), opts[1], int(opts[3])
+    run_span = tg[tg.shape[0] - 1] - tg[0]
     snap = C[2].shape[0] == 0 and C[6].shape[0] > 0 and opts[6] != 0.0
     stats[ST_SEGMENTS] += 1
     mode, h = _segment_start(M, (w, mode), C, span, (s, ds, f0, buf, ytmp), (rtol, atol), (h, sw[0]))
@@ -1084,7 +1103,7 @@ def _segment(M, w, C, span, arrays, run, carry):
     while t < b and b - t > 1e-13 * max(1.0, abs(b)):      # (within that of b, the state at t is at b)
         h_prop = min(h, h_max)
         h, last, cut, ik = _step_size(t, h_prop, b, tg, ik, snap)
-        halt = _halt(t, h, steps, max_steps, info, tg)
+        halt = _halt(t, h, steps, max_steps, info, run_span)
         if halt != OK:
             return halt, carry
         cur = sw[0]
@@ -1103,9 +1122,15 @@ def _segment(M, w, C, span, arrays, run, carry):
         stats[ST_STEPS] += 1
         t_new = b if last else t + h
         th_ev = 2.0                                # (θ of the first switching time inside the step; none)
-        if mode.shape[0]:
-            th_ev, pair_until = _switch_in_step(M, (w, mode), C, (t, h, Q, t_new, yn), buf, (pairs, pair_until),
-                                                opts[5] * max(1.0, abs(t_new)))
+        if mode.shape[0]:                          # (a changed condition, or a pair of crossings inside)
+            ev_tol = opts[5] * max(1.0, abs(t_new))
+            _inputs(outs, t_new, yn, w, mode, True, C)
+            now = M[4](t_new, xb, u, w, P)
+            if not _same_modes(now, mode):
+                th_ev = _first_switch(M, (w, mode), C, (t, h, Q, now), buf, ev_tol)
+            elif _pair_due(t_new, h, pair_until):
+                opened, pair_until = _pair_step(pairs, (t, h, t_new), M[3](t_new, xb, u, w, P), pair_until)
+                th_ev = _pair_located(M, (w, mode), C, (t, h, Q, t_new), buf, pairs, ev_tol) if opened else th_ev
         t_end = t + th_ev * h if th_ev < 1.0 else t_new
         have_f1 = cur == 0 and th_ev > 1.0
         if have_f1:
@@ -1131,12 +1156,11 @@ def _segment(M, w, C, span, arrays, run, carry):
             t, h, h_acc, pair_until = t_end, h_next, 0.0, -math.inf
             continue
         t = t_new
+        known_f0 = cur == 1 or have_f1             # (f0 at the new point: DOPRI5's last stage, or f1)
         for i in range(s.shape[0]):
             s[i] = yn[i]
-        if cur == 1 or have_f1:                    # (f0 at the new point: DOPRI5's last stage, or f1)
-            for i in range(s.shape[0]):
-                f0[i] = K[6, i] if cur == 1 else f1[i]
-        else:
+            f0[i] = (K[6, i] if cur == 1 else f1[i]) if known_f0 else f0[i]
+        if not known_f0:
             _F_call((rhs, outs), t, s, (w, mode), True, C, f0)
         h = max(h_next, h_prop) if (last or cut) else h_next   # (a step cut short says little about the next)
     return OK, (h, steps, ig, ik, n_recent, sw, mode)
@@ -1292,22 +1316,12 @@ def _proposal(err, h, cur, acc, rejected):
 
 
 @njit(inline='always')
-def _switch_in_step(M, seg, C, step, buf, pairs, tol):
-    """(θ, until): θ in (0, 1] of the first switching time inside ``step = (t, h, Q, t_new, yn)``
-    (2.0: none), of a condition that has changed at its end or of a pair of crossings inside it
-    (``pairs = (pair_state's arrays, until)``: no check of pairs up to until), and the new until."""
-    t, h, Q, t_new, yn = step
-    w, mode = seg
-    state, until = pairs
-    _inputs(M[1], t_new, yn, w, mode, True, C)
-    now = M[4](t_new, C[10], C[12], w, C[8])
-    if not np.array_equal(now, mode):
-        return _first_switch(M, seg, C, (t, h, Q, now), buf, tol), until
-    if t_new > until:
-        return _pair_switch(M, seg, C, (t, h, Q, t_new), buf, state, tol)
-    if t_new + _KEEP * h > until:
-        _pair_keep(M, seg, C, (t, h, t_new), state[1])
-    return 2.0, until
+def _same_modes(now, mode) -> bool:
+    """now == mode, element by element (np.array_equal makes a temporary array on every step)."""
+    for k in range(mode.shape[0]):
+        if now[k] != mode[k]:
+            return False
+    return True
 
 
 @njit

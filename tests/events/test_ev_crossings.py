@@ -291,13 +291,13 @@ def test_the_compiled_integrators_prediction_from_the_kept_step_ends_is_the_scip
         g = rng.normal(size=forward_turns.HISTORY) + rng.uniform(-2.0, 2.0)
         t0, t1 = t[-2], t[-1]
         h = t1 - t0
-        times = t.copy()
-        times[:forward_turns.HISTORY - m] = -np.inf
-        hist = (times, g[:, None].copy(), np.full(1, -np.inf))
+        state = forward_kernel.pair_state(1)          # (one switching function, then the times)
+        state[:forward_turns.HISTORY, 0] = g
+        state[forward_turns.HISTORY - m:forward_turns.HISTORY, 1] = t[-m:]
         sg = turns.side(g[-2], g[-1])
         points = [((ti - t0) / h, gi) for ti, gi in zip(t[-m:], g[-m:])]
         want = forward_turns._interpolated_turn(points, sg)
-        got = forward_kernel._history_turn.py_func(hist, m, (t0, h), 0, sg)
+        got = forward_kernel._history_turn.py_func(state, m, (t0, h), 0, sg)
         if want is None:
             assert got[0] == -1.0
             continue
