@@ -156,7 +156,11 @@ def hybrid_part(model: FlatModel, conv, sink: DiagnosticSink,
     for clause in extra:                    # the clocked partitions' clauses assign their variables
         for branch in clause.branches:
             for a in branch.actions:
-                if a.kind == "assign":
+                if a.kind == "assign" and clause.level and a.target in conv_clauses.assigned:
+                    sink.add(f"'{a.target}' is defined by this equation and assigned in the when-clause at "
+                             f"{place(conv_clauses.assigned[a.target])}: a variable has one defining equation",
+                             a.span)
+                elif a.kind == "assign":
                     conv_clauses.assigned.setdefault(a.target, clause.span)
     order = [v.name for v in model.variables if v.name in conv_clauses.assigned]
     equations = tuple(SymEquation(residual=sp.Symbol(f"der({name})", real=True), span=conv_clauses.assigned[name],

@@ -89,13 +89,15 @@ def _closed_in_time(condition: sp.Basic, st: StructuredModel) -> sp.Basic:
         e.lhs, e.rhs))
 
 
-def _branch(st: StructuredModel, b: WhenBranch, sub: dict, computed: frozenset) -> WhenBranch:
+def _branch(st: StructuredModel, b: WhenBranch, sub: dict, computed: frozenset, level: bool = False) -> WhenBranch:
+    """``b`` in the state space's variables; ``level``: an equation v = f(pre(v)), whose value is
+    closed in time as its condition f != pre(v) is (so that the two agree at a time event)."""
     condition = _closed_in_time(sp.sympify(b.condition), st).xreplace(sub)
     _check_pre(st, condition, b.span)
     _check_der(condition, b.span, computed)
     actions = []
     for a in b.actions:
-        value = sp.sympify(a.value).xreplace(sub)
+        value = (_closed_in_time(sp.sympify(a.value), st) if level else sp.sympify(a.value)).xreplace(sub)
         _check_pre(st, value, a.span)
         _check_der(value, a.span, computed)
         if a.kind in ("assign", "reinit"):
@@ -107,6 +109,10 @@ def _branch(st: StructuredModel, b: WhenBranch, sub: dict, computed: frozenset) 
 
 
 def _relations(cond: sp.Basic) -> list:
+    """The relations of ``cond``, and those inside its (in)equalities: ``f != pre(y)`` of an
+    equation y = f(pre(y), ...) switches where a relation of f does."""
+    if isinstance(cond, (sp.Eq, sp.Ne)):
+        return [cond] + [r for a in cond.args for r in _relations(a)]
     if isinstance(cond, sp.core.relational.Relational):
         return [cond]
     out = []
@@ -152,7 +158,8 @@ def hybrid_space(st: StructuredModel) -> tuple[Hybrid | None, list]:
     sub = _alias_map(st)
     sub[INITIAL] = INITIAL_FLAG
     computed = _computed(st)
-    clauses = tuple(dataclasses.replace(c, branches=tuple(_branch(st, b, sub, computed) for b in c.branches))
+    clauses = tuple(dataclasses.replace(c, branches=tuple(_branch(st, b, sub, computed, c.level)
+                                                          for b in c.branches))
                     for c in st.hybrid.clauses)
     held = []
     for c in clauses:

@@ -223,6 +223,9 @@ class WhenClause:
     branches: tuple[WhenBranch, ...]
     span: Span = field(compare=False, default=ast.NOWHERE)
     checked_at_start: bool = False
+    #: an equation ``v = f(pre(v), ...)`` (mdlsim.compiler.discrete_equations): its one branch acts
+    #: at every step of an event iteration where its condition holds, not only where it rises
+    level: bool = False
 
 
 @dataclass(frozen=True, kw_only=True)

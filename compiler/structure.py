@@ -422,11 +422,33 @@ def _solve(model: SymbolicModel, residuals, unknowns, equations) -> list[Block]:
         _check_pre_loops(model, unk, [equations[i] for i in rows])
         _check_block_regular(model, res, unk, [equations[i] for i in rows], rng)
         try:
-            blocks.extend(algebra.solve_block(res, unk, rows, constants=constants))
+            solved = algebra.solve_block(res, unk, rows, constants=constants)
         except ValueError:
             raise _fail(model, "an algebraic block is structurally singular",
                         [_describe_eq(equations[i]) for i in rows]) from None
+        _check_discrete_newton(model, solved, [equations[i] for i in rows])
+        blocks.extend(solved)
     return blocks
+
+
+def _check_discrete_newton(model: SymbolicModel, solved: list[Block], equations) -> None:
+    """A Boolean, Integer or discrete variable that only Newton's method would solve for: an
+    equation that reads the variable it defines (a latch written without pre(), ``b = b or u >
+    0.5``) has no value Newton's method could find but a fixed point it happens to reach."""
+    for b in solved:
+        if not isinstance(b, NewtonBlock):
+            continue
+        for s in b.unknowns:
+            var = model.variables.get(s.name)
+            if var is not None and (var.type in ("Integer", "Boolean") or var.variability == "discrete"):
+                which = ", ".join(u.name for u in b.unknowns)
+                raise MdlError(Diagnostic(
+                    f"the {var.type} '{s.name}' is in an algebraic loop (unknowns {which}): an equation of a "
+                    f"discrete variable that reads the variable itself, not its pre(), is not supported (Newton's "
+                    f"method would find whichever fixed point it reaches); write pre({s.name}) for its value "
+                    f"before the event (a latch: b = pre(b) or u > 0.5), or assign it in a when-clause",
+                    equations[0].span, file=model.file,
+                    notes=tuple(_describe_eq(e) for e in equations)))
 
 
 def _check_derivatives(model: SymbolicModel, residuals, equations) -> None:

@@ -26,7 +26,7 @@ from mdlsim.dsl.ast import Span
 from mdlsim.dsl.diagnostics import Diagnostic, DiagnosticSink, suggest
 
 from . import tables
-from . import clock_equations, function_asserts
+from . import clock_equations, discrete_equations, function_asserts
 from . import numeric_calls
 from .delays import delay_of
 from .minmax import piecewise_max, piecewise_min
@@ -240,6 +240,8 @@ class _Converter:
         self.samples: list[tuple[sp.Expr, sp.Expr]] = []
         #: converting a when-clause's condition or equations (where pre, edge, change, sample are events')
         self.in_when = False
+        #: converting an equation v = f(pre(v), ...) (discrete_equations): pre(v) is the symbol pre(v)
+        self.keep_pre = False
         #: the Boolean variables an equation b = <condition> defines
         self.defined_booleans: set[str] = set()
         self.table_files: set[str] = set()
@@ -256,6 +258,14 @@ class _Converter:
         #: pre(v) met outside when-clauses (read as v, which it equals once the event iteration has
         #: settled), with where it was written
         self.pre_reads: list[tuple[str, ast.Span]] = []
+
+    def with_pre(self, e: ast.Expr) -> sp.Basic:
+        """``e`` with its pre() calls kept as the symbols pre(v) (an equation v = f(pre(v)))."""
+        self.keep_pre = True
+        try:
+            return _logical_if(self.expr(e))
+        finally:
+            self.keep_pre = False
 
     def constant_in_time(self, expr: sp.Expr) -> bool:
         """Are all of ``expr``'s symbols parameters (or constants)?"""
@@ -501,9 +511,9 @@ class _Converter:
         if not isinstance(a, sp.Symbol) or is_der(a):
             self.sink.add(f"the argument of '{name}()' must be a variable", e.span)
             return sp.false
-        pre = pre_symbol(a.name) if self.in_when else a
+        pre = pre_symbol(a.name) if self.in_when or self.keep_pre else a
         if name == "pre":
-            if not self.in_when:
+            if not (self.in_when or self.keep_pre):
                 self.pre_reads.append((a.name, e.span))
             return pre
         return sp.And(a, sp.Not(pre)) if name == "edge" else sp.Ne(a, pre)
@@ -949,7 +959,8 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
     unknowns = tuple(v.name for v in model.variables
                      if not v.is_parameter and v.name not in inputs and v.type != "String")
     booleans = {v.name for v in model.variables if v.type == "Boolean" and not v.is_parameter}
-    equations = _equations(model.equations, conv, sink, booleans)
+    level, model_equations = discrete_equations.split(model, conv.with_pre, sink)
+    equations = _equations(model_equations, conv, sink, booleans)
     discrete = discrete - conv.defined_booleans           # b = x > 0: an algebraic variable, 1 or 0
     discrete = discrete - _piecewise_constant(equations, discrete, set(free) | {n for n, _ in dependent})
     boolean_starts, initial_equations = _boolean_initial_values(model, conv, sink)
@@ -957,7 +968,8 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
     starts = _starts(model, conv, known, sink)
     starts.update(boolean_starts)
     clocked = clock_equations.clauses(model, conv, sink)
-    hybrid, held = hybrid_part(model, conv, sink, function_asserts.clauses(conv.function_asserts) + clocked)
+    hybrid, held = hybrid_part(model, conv, sink,
+                               level + function_asserts.clauses(conv.function_asserts) + clocked)
     if hybrid is not None:
         equations += held
         discrete = discrete - set(hybrid.discrete_states)
@@ -1168,11 +1180,14 @@ def _check_boolean_loops(conditions: dict, eqs: list[SymEquation], pre_read: set
         with_pre = sorted(b.name for b in loop if b.name in pre_read)
         if with_pre:
             v = with_pre[0]
-            why = (f"a variable defined from its own pre() (a latch or a hysteresis) needs the event iteration to "
-                   f"solve it from pre({v}), which is not supported yet; assign '{v}' in a when-clause instead "
-                   f"(when u > uHigh then {v} = true; elsewhen u < uLow then {v} = false; end when;)")
+            why = (f"a loop of several variables through pre() needs the event iteration to solve them together "
+                   f"from pre({v}), which is not supported yet (one variable defined from its own pre() is: y = not "
+                   f"pre(y) and u > uHigh or pre(y) and u >= uLow); assign '{v}' in a when-clause instead (when u > "
+                   f"uHigh then {v} = true; elsewhen u < uLow then {v} = false; end when;)")
         else:
-            why = "such a loop has no unique solution: break it with pre() in a when-clause"
+            v = min(b.name for b in loop)
+            why = (f"such a loop has no unique solution: write pre({v}) for its value before the event (a latch: "
+                   f"{v} = pre({v}) or c), or assign it in a when-clause")
         what = (f"the Boolean '{which}' is defined through itself" if len(loop) == 1 else
                 f"the Booleans {which} are defined through each other in a loop")
         sink.add(f"{what} (pre(v) outside a when-clause is v once the event iteration settles): {why}",
@@ -1230,10 +1245,10 @@ def _with_conditions(eqs: list[SymEquation], conditions: dict) -> list[SymEquati
 
 
 def _boolean_initial_values(model: FlatModel, conv: _Converter, sink: DiagnosticSink):
-    """Initial equations ``b = true`` / ``b = false`` of a Boolean variable b (Modelica by Example's
-    ``initial equation heat = false;``): its value at the start, as its start value would give
-    it. ``(those values, the other initial equations)``; b set to a condition there, or a b that
-    an equation already defines, is refused naming b."""
+    """Initial equations ``b = true`` / ``b = false`` (or a Boolean parameter) of a Boolean variable
+    b (Modelica by Example's ``initial equation heat = false;``): its value at the start, as its
+    start value would give it. ``(those values, the other initial equations)``; b set to a
+    condition there, or a b that an equation already defines, is refused naming b."""
     values, rest = {}, []
     for eq in model.initial_equations:
         lhs = conv.expr(eq.lhs)
@@ -1247,6 +1262,8 @@ def _boolean_initial_values(model: FlatModel, conv: _Converter, sink: Diagnostic
                      "value (over-determined)", eq.span)
         elif isinstance(value, BooleanAtom):
             values[lhs.name] = sp.Integer(1 if value == sp.true else 0)
+        elif conv.constant_in_time(value):           # a Boolean parameter (pre(y) = pre_y_start)
+            values[lhs.name] = as_number(value)
         else:
             sink.add(f"the initial equation of the Boolean '{lhs.name}' must give it true or false "
                      "(a condition there is not supported): give it a start value", eq.span)

@@ -2,7 +2,8 @@
 forward runtime's event iteration calls (mdlsim.stdlib.runtime.forward_hybrid).
 
 - ``HYBRID``, ``WHEN_BRANCHES`` ((clause, 'File.mdl:LINE (when)') per branch),
-  ``WHEN_AT_START`` (per branch: an assert, checked at the start as well), ``DISCRETE_STATES``;
+  ``WHEN_AT_START`` (per branch: an assert, checked at the start as well), ``WHEN_LEVEL`` (per
+  branch: an equation v = f(pre(v)), acting wherever its condition holds), ``DISCRETE_STATES``;
 - ``_samples(P)``: the ``sample(start, interval)`` calls, ``_time_events(P)``: the times where a
   condition on time alone switches;
 - ``_when_conditions_s(t, x, u, w, P, pre, flags)``: each branch's condition (``flags``:
@@ -142,12 +143,13 @@ def hybrid_functions(ctx: Context, rows: tuple[int, ...] | None = None) -> list[
     flavour = Flavour(ctx.ss.known if rows is not None else ctx.ss.states, rows)
     branches = [(k, b.text) for k, c in enumerate(hybrid.clauses) for b in c.branches]
     at_start = tuple(c.checked_at_start for c in hybrid.clauses for _ in c.branches)
+    level = tuple(c.level for c in hybrid.clauses for _ in c.branches)
     held = tuple(flavour.carrier.index(n) for n in hybrid.discrete_states)
     pr = ScalarPrinter(ctx.names)
     samples = [f"({pr.doprint(a)}, {pr.doprint(b)})" for a, b in hybrid.samples]
     times = [pr.doprint(e) for e in hybrid.time_events]
     return (["HYBRID = True"] + constant("WHEN_BRANCHES", tuple(branches)) + constant("WHEN_AT_START", at_start)
-            + constant("DISCRETE_STATES", held)
+            + constant("WHEN_LEVEL", level) + constant("DISCRETE_STATES", held)
             + (constant("WHEN_OUTPUT_ROWS", rows) if rows is not None else []) + [""]
             + _parameter_function(ctx, "_samples(P)", "sample(start, interval) of the when-clauses.", samples)
             + _parameter_function(ctx, "_time_events(P)", "Times where a condition on time alone switches.", times)

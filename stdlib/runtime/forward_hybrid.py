@@ -55,6 +55,8 @@ class Discrete:
                 raise SimulationError(f"sample({start:g}, {interval:g}): the interval must be positive")
         self.times = sorted(float(v) for v in module._time_events(P))
         self.at_start = module.WHEN_AT_START
+        #: per branch: an equation v = f(pre(v)), which acts wherever its condition holds
+        self.level = getattr(module, "WHEN_LEVEL", (False,) * len(self.at_start))
         self.clause_of = [c for c, _ in module.WHEN_BRANCHES]
         self._held = frozenset(module.DISCRETE_STATES)
         self.before: list | None = None
@@ -101,11 +103,12 @@ class Discrete:
         return self.module._when_conditions_s(t, x, u, w, self.P, pre, flags, self.guess)
 
     def _firing(self, conditions: list[bool], previous: list[bool]) -> list[bool]:
-        """The first branch of each clause whose condition has become true."""
+        """The first branch of each clause whose condition has become true (or holds, for an
+        equation v = f(pre(v)): its value differs from pre(v))."""
         fire, taken = [], set()
         for k, (now, was) in enumerate(zip(conditions, previous)):
             clause = self.clause_of[k]
-            on = now and not was and clause not in taken
+            on = now and (self.level[k] or not was) and clause not in taken
             if on:
                 taken.add(clause)
             fire.append(on)

@@ -1,8 +1,10 @@
-"""pre(v) in the equation that defines v outside when-clauses (the latch or hysteresis form of
-Modelica's Blocks.Logical.Hysteresis) is refused by name: it was read as v, turning the memory
-into a Boolean loop that Newton's method solved for an arbitrary fixed point (the result showed
-y = 0 throughout while x followed the hysteresis, exit 0). The same hysteresis as a when-clause,
-and a pre() of a variable computed elsewhere, run: against their closed forms."""
+"""Loops through pre() outside when-clauses that the event iteration does not solve are refused
+by name (a flip-flop's pair of Booleans, a Real defined from its own pre(), a Boolean defined
+through itself without pre()): pre(v) there was read as v, turning the memory into a loop that
+Newton's method solved for an arbitrary fixed point (the hysteresis y = not pre(y) and ... showed
+y = 0 throughout while x followed the hysteresis, exit 0; that one-variable form now runs, see
+test_ev_pre_equations and the check below). The same hysteresis as a when-clause, and a pre() of
+a variable computed elsewhere, run: against their closed forms."""
 from __future__ import annotations
 
 import numpy as np
@@ -82,12 +84,10 @@ end RealFromItsPre;
 
 
 @pytest.mark.parametrize("name, text, message", [
-    ("Hysteresis", HYSTERESIS, r"Hysteresis\.mdl:7:3: error: the Boolean 'y' is defined through itself .*"
-                               r"needs the event iteration to solve it from pre\(y\).*assign 'y' in a when-clause"),
     ("FlipFlop", FLIP_FLOP, r"FlipFlop\.mdl:6:3: error: the Booleans Q, nQ are defined through each other in a "
-                            r"loop .*from pre\(Q\)"),
+                            r"loop .*a loop of several variables through pre\(\).*from pre\(Q\)"),
     ("BooleanLatch", BOOLEAN_LATCH, r"BooleanLatch\.mdl:4:3: error: the Boolean 'b' is defined through itself .*"
-                                    r"no unique solution"),
+                                    r"no unique solution: write pre\(b\) for its value before the event"),
     ("RealFromItsPre", REAL_FROM_ITS_PRE, r"RealFromItsPre\.mdl:6:11: error: pre\(y\) in an equation of the "
                                           r"algebraic loop that computes 'y' \(unknowns y\)"),
 ])
@@ -96,8 +96,11 @@ def test_a_variable_defined_from_its_own_pre_is_refused(tmp_path, name, text, me
         load(write(tmp_path, name, text))
 
 
-def test_the_hysteresis_as_a_when_clause_switches_at_its_thresholds(tmp_path):
-    mod = load(write(tmp_path, "WhenHysteresis", WHEN_HYSTERESIS))
+@pytest.mark.parametrize("name, text", [("WhenHysteresis", WHEN_HYSTERESIS), ("Hysteresis", HYSTERESIS)])
+def test_the_hysteresis_switches_at_its_thresholds(tmp_path, name, text):
+    """As a when-clause, and in the form of Blocks.Logical.Hysteresis (solved from pre(y) by the
+    event iteration): the same closed form."""
+    mod = load(write(tmp_path, name, text))
     t = np.linspace(0.0, 3.0, 31)
     res = mod.simulate(t, None, rtol=1e-10, atol=1e-12)
     # x rises to 0.8 (t = 0.8), falls to 0.2 (t = 1.4), rises to 0.8 (t = 2.0), falls ...
