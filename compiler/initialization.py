@@ -98,13 +98,18 @@ def _shown_value(expr: sp.Expr) -> str:
 
 def _fixed_conditions(st: StructuredModel, aliases) -> list[InitialCondition]:
     """``v = v.start`` for every variable with ``fixed = true`` (a parameter of ``fixed = false``
-    is a variable by now: mdlsim.compiler.computed_parameters)."""
+    is a variable by now: mdlsim.compiler.computed_parameters); for a discrete variable an
+    equation computes (not a state), fixed = true means pre(v) = v.start (Modelica 8.6), which
+    only the initial equations read (mdlsim.compiler.initial_pre)."""
     out = []
+    states = {var_symbol(n) for n in st.states}
     for name, var in st.variables.items():
         fixed = _fixed(var)
         if var.is_parameter:
             continue
-        if fixed and name not in st.inputs and name not in st.discrete:
+        computed = ((var.type in ("Integer", "Boolean") or var.variability == "discrete")
+                    and not var_symbol(name).xreplace(aliases).free_symbols & states)
+        if fixed and name not in st.inputs and name not in st.discrete and not computed:
             out.append(_start_condition(st, name, FIXED, aliases))
     return out
 

@@ -26,7 +26,7 @@ from mdlsim.dsl.ast import Span
 from mdlsim.dsl.diagnostics import Diagnostic, DiagnosticSink, suggest
 
 from . import tables
-from . import clock_equations, discrete_equations, function_asserts
+from . import clock_equations, discrete_equations, function_asserts, initial_pre
 from . import numeric_calls
 from .delays import delay_of
 from .minmax import piecewise_max, piecewise_min
@@ -240,7 +240,8 @@ class _Converter:
         self.samples: list[tuple[sp.Expr, sp.Expr]] = []
         #: converting a when-clause's condition or equations (where pre, edge, change, sample are events')
         self.in_when = False
-        #: converting an equation v = f(pre(v), ...) (discrete_equations): pre(v) is the symbol pre(v)
+        #: converting an equation v = f(pre(v), ...) (discrete_equations) or an initial equation
+        #: (initial_pre): pre(v) is the symbol pre(v)
         self.keep_pre = False
         #: the Boolean variables an equation b = <condition> defines
         self.defined_booleans: set[str] = set()
@@ -964,7 +965,9 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
     discrete = discrete - conv.defined_booleans           # b = x > 0: an algebraic variable, 1 or 0
     discrete = discrete - _piecewise_constant(equations, discrete, set(free) | {n for n, _ in dependent})
     boolean_starts, initial_equations = _boolean_initial_values(model, conv, sink)
+    conv.keep_pre = True                                  # pre(d) there: resolved by initial_pre
     initial = _equations(initial_equations, conv, sink)
+    conv.keep_pre = False
     starts = _starts(model, conv, known, sink)
     starts.update(boolean_starts)
     clocked = clock_equations.clauses(model, conv, sink)
@@ -974,6 +977,8 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
         equations += held
         discrete = discrete - set(hybrid.discrete_states)
         starts.update({n: sp.Integer(0) for n in hybrid.discrete_states if n not in starts})
+    computed = set(conv.discrete) - set(discrete) - set(hybrid.discrete_states if hybrid is not None else ())
+    initial = initial_pre.resolve(initial, model, computed, starts, sink)
     sink.raise_if_any()
     used = _symbols_in((equations, initial, dependent, tuple(starts.values()), hybrid))
     warnings = start_only_parameters(model, values, used)
@@ -1117,6 +1122,8 @@ def _equations(eqs: tuple[FlatEquation, ...], conv: _Converter, sink: Diagnostic
             conv.defined_booleans.add(lhs.name)
             conditions[lhs] = (rhs, len(out))
             rhs = as_number(rhs)
+        elif isinstance(lhs, sp.Symbol) and lhs.name.startswith("pre(") and _is_logical(rhs):
+            rhs = as_number(rhs)                          # an initial equation pre(b) = false
         elif _is_logical(lhs) or _is_logical(rhs):
             sink.add("an equation cannot equate logical (Boolean) expressions", eq.span)
             continue
@@ -1253,8 +1260,9 @@ def _boolean_initial_values(model: FlatModel, conv: _Converter, sink: Diagnostic
     for eq in model.initial_equations:
         lhs = conv.expr(eq.lhs)
         var = model.variable(lhs.name) if isinstance(lhs, sp.Symbol) else None
-        if var is None or var.type != "Boolean" or var.is_parameter:
-            rest.append(eq)
+        of_pre = isinstance(eq.lhs, ast.Call) and eq.lhs.func.dotted == "pre"
+        if var is None or var.type != "Boolean" or var.is_parameter or (of_pre and var.name in conv.defined_booleans):
+            rest.append(eq)                              # (pre(b) of a b an equation defines: initial_pre)
             continue
         value = conv.expr(eq.rhs)
         if lhs.name in conv.defined_booleans:
