@@ -277,9 +277,12 @@ def _needed(blocks, known_vars, targets) -> set:
 
 
 def _start_values(st: StructuredModel, io: Interface) -> StartValues:
+    held = {var_symbol(n): sp.sympify(st.starts.get(n, 0)) for n in st.states}
+
     def start(name):
+        # a start value may name a parameter the initial equations compute (a state here): its start
         expr = st.starts.get(name)
-        return expr if expr is not None else sp.Integer(0)
+        return sp.sympify(expr).xreplace(held).xreplace(held) if expr is not None else sp.Integer(0)
 
     # Newton solves start from the start values of their unknowns (as in Modelica), else 0
     pvals = {var_symbol(n): float(v) for n, v in st.parameter_values.items()}

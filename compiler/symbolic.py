@@ -28,6 +28,7 @@ from mdlsim.dsl.diagnostics import Diagnostic, DiagnosticSink, suggest
 from . import tables
 from . import clock_equations, discrete_equations, function_asserts, initial_pre
 from . import numeric_calls
+from .computed_parameters import ORIGIN as COMPUTED
 from .delays import delay_of
 from .minmax import piecewise_max, piecewise_min
 from .hybrid import as_number, hybrid_part
@@ -964,11 +965,12 @@ def to_symbolic(model: FlatModel) -> SymbolicModel:
     equations = _equations(model_equations, conv, sink, booleans)
     discrete = discrete - conv.defined_booleans           # b = x > 0: an algebraic variable, 1 or 0
     discrete = discrete - _piecewise_constant(equations, discrete, set(free) | {n for n, _ in dependent})
-    boolean_starts, initial_equations = _boolean_initial_values(model, conv, sink)
+    boolean_starts, initial_equations, boolean_conditions = _boolean_initial_values(model, conv, sink)
     conv.keep_pre = True                                  # pre(d) there: resolved by initial_pre
-    initial = _equations(initial_equations, conv, sink)
+    initial = _equations(initial_equations, conv, sink) + boolean_conditions
     conv.keep_pre = False
-    starts = _starts(model, conv, known, sink)
+    computed_parameters = {eq.lhs.args[0].dotted for eq in model.equations if eq.origin == COMPUTED}
+    starts = _starts(model, conv, known | computed_parameters, sink)
     starts.update(boolean_starts)
     clocked = clock_equations.clauses(model, conv, sink)
     hybrid, held = hybrid_part(model, conv, sink,
@@ -1254,9 +1256,10 @@ def _with_conditions(eqs: list[SymEquation], conditions: dict) -> list[SymEquati
 def _boolean_initial_values(model: FlatModel, conv: _Converter, sink: DiagnosticSink):
     """Initial equations ``b = true`` / ``b = false`` (or a Boolean parameter) of a Boolean variable
     b (Modelica by Example's ``initial equation heat = false;``): its value at the start, as its
-    start value would give it. ``(those values, the other initial equations)``; b set to a
-    condition there, or a b that an equation already defines, is refused naming b."""
-    values, rest = {}, []
+    start value would give it; ``b = if T < Tset then true else false`` (a condition on the
+    variables) is an initial equation ``b = 1 or 0`` of the initial system. ``(those values, the
+    other initial equations, those conditions)``; b that an equation already defines is refused."""
+    values, rest, conditions = {}, [], []
     for eq in model.initial_equations:
         lhs = conv.expr(eq.lhs)
         var = model.variable(lhs.name) if isinstance(lhs, sp.Symbol) else None
@@ -1264,7 +1267,7 @@ def _boolean_initial_values(model: FlatModel, conv: _Converter, sink: Diagnostic
         if var is None or var.type != "Boolean" or var.is_parameter or (of_pre and var.name in conv.defined_booleans):
             rest.append(eq)                              # (pre(b) of a b an equation defines: initial_pre)
             continue
-        value = conv.expr(eq.rhs)
+        value = _logical_if(conv.expr(eq.rhs))
         if lhs.name in conv.defined_booleans:
             sink.add(f"'{lhs.name}' is defined by an equation: an initial equation cannot also give it a "
                      "value (over-determined)", eq.span)
@@ -1272,14 +1275,15 @@ def _boolean_initial_values(model: FlatModel, conv: _Converter, sink: Diagnostic
             values[lhs.name] = sp.Integer(1 if value == sp.true else 0)
         elif conv.constant_in_time(value):           # a Boolean parameter (pre(y) = pre_y_start)
             values[lhs.name] = as_number(value)
-        else:
-            sink.add(f"the initial equation of the Boolean '{lhs.name}' must give it true or false "
-                     "(a condition there is not supported): give it a start value", eq.span)
-    return values, tuple(rest)
+        else:                                        # a condition: solved in the initial system
+            conditions.append(SymEquation(residual=lhs - as_number(value), span=eq.span, text=eq.text))
+    return values, tuple(rest), tuple(conditions)
 
 
 def _starts(model: FlatModel, conv: _Converter, known: set[str], sink: DiagnosticSink) -> dict[str, sp.Expr]:
-    """Start values of the variables, which must be computable from parameters."""
+    """Start values of the variables, which must be computable from parameters (``known``; those
+    the initial equations compute among them: ``Real z(start = q)``, q a parameter of fixed =
+    false, starts z at q where z's start value is a condition of the initial system)."""
     starts: dict[str, sp.Expr] = {}
     for v in model.variables:
         if v.is_parameter:

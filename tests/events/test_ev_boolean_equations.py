@@ -93,10 +93,21 @@ def test_initial_equation_of_a_discrete_boolean(folder):
     assert np.max(np.abs(res["T"] - exact)) < 1e-6
 
 
-def test_initial_equation_of_a_boolean_to_a_condition_is_refused(folder):
-    """``on = T > 10`` at the start is not supported: a located message naming the variable."""
-    from mdlsim.dsl.diagnostics import MdlError
-    path = write(folder, "InitThermostatCond", THERMOSTAT.format(init="on = T > 10;"))
-    with pytest.raises(MdlError, match=r"InitThermostatCond.mdl:5:\d+: error: the initial equation of the Boolean 'on' "
-                                       r"must give it true or false"):
-        load(path, "forward")
+@pytest.mark.parametrize("init, heating", [("on = if T < 22 then true else false;", True),
+                                           ("on = T > 22;", False)])
+def test_initial_equation_of_a_boolean_to_a_condition(folder, init, heating):
+    """A condition on the states at the start (the initial system solves T = 20 first): on = T <
+    22 is true, T = 30 - 10 exp(-t) heats to 25 at t1 = ln 2, then T = 25 exp(-(t - t1));
+    on = T > 22 is false, as in test_initial_equation_of_a_discrete_boolean."""
+    name = f"InitThermostatCond{int(heating)}"
+    mod = load(write(folder, name, THERMOSTAT.format(init=init).replace("InitThermostat", name)), "forward")
+    t = np.linspace(0.0, 1.15, 24)                  # (heating, T falls back to 15 at 1.204)
+    res = mod.simulate(t, None, rtol=1e-10, atol=1e-12)
+    if heating:
+        t1 = np.log(2)
+        exact = np.where(t <= t1, 30 - 10 * np.exp(-t), 25 * np.exp(-(t - t1)))
+    else:
+        t1 = np.log(4 / 3)
+        exact = np.where(t <= t1, 20 * np.exp(-t), 30 - 15 * np.exp(-(t - t1)))
+    assert res["on"][0] == float(heating)
+    assert np.max(np.abs(res["T"] - exact)) < 1e-6

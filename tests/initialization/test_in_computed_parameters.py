@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from mdlsim.compiler.pipeline import generate
+from mdlsim.compiler.pipeline import generate, load
 from mdlsim.dsl.diagnostics import MdlError
 from tests.compiler.helpers import module, write
 
@@ -103,3 +103,26 @@ def test_a_computed_parameter_without_an_initial_equation_is_under_determined(tm
     assert "the initial system is under-determined: 1 condition for 2 states" in diag.message
     assert (diag.span.line, diag.span.column) == (2, 18)
     assert any("not determined by any condition: k" in note for note in diag.notes)
+
+
+def test_a_computed_parameter_as_a_start_value(tmp_path):
+    """z(start = q, fixed = true) starts at q, which the initial equation q^2 = 4 gives (Newton
+    from q's start 1: q = 2); y(start = 3 q), nothing else fixing it, at 6 (with a warning):
+    z = 2 exp(-t), y = 6 exp(-2t). (OpenModelica's StartFromEquation model takes the same form.)"""
+    path = write(tmp_path, "QStart", """
+        model QStart
+          parameter Real q(fixed = false, start = 1);
+          Real z(start = q, fixed = true);
+          Real y(start = 3*q);
+        initial equation
+          q^2 = 4;
+        equation
+          der(z) = -z;
+          der(y) = -2*y;
+        end QStart;
+    """)
+    t = np.linspace(0.0, 1.0, 5)
+    res = load(path, "forward").simulate(t, None, rtol=1e-10, atol=1e-12)
+    assert np.max(np.abs(res["q"] - 2.0)) < 1e-12
+    assert np.max(np.abs(res["z"] - 2 * np.exp(-t))) < 1e-8
+    assert np.max(np.abs(res["y"] - 6 * np.exp(-2 * t))) < 1e-8
