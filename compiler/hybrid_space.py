@@ -9,12 +9,14 @@ conditions of the solver (located by root finding), relations on time and parame
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 
 import sympy as sp
 
 from mdlsim.dsl.diagnostics import Diagnostic, MdlError
 
 from .ir import Assignment, Hybrid, StructuredModel, WhenAction, WhenBranch
+from .left_limits import LeftLimits
 from .symbolic import INITIAL, TIME, is_der, pre_symbol, var_symbol
 
 #: ``initial()`` in the generated when-functions
@@ -48,7 +50,8 @@ def _target(st: StructuredModel, action: WhenAction, value: sp.Expr) -> tuple[st
 
 
 def _check_pre(st: StructuredModel, expr: sp.Basic, span) -> None:
-    """pre(v) is read from the states before the event: v must be one (or an alias of one)."""
+    """pre(v) is read from the states before the event: v must be one (or an alias of one), or
+    computed from them (left_limits has replaced those)."""
     for s in expr.free_symbols:
         if s.name.startswith("pre(") and s.name[4:-1] not in st.states:
             name = s.name[4:-1]
@@ -89,15 +92,27 @@ def _closed_in_time(condition: sp.Basic, st: StructuredModel) -> sp.Basic:
         e.lhs, e.rhs))
 
 
-def _branch(st: StructuredModel, b: WhenBranch, sub: dict, computed: frozenset, level: bool = False) -> WhenBranch:
+@dataclass(frozen=True)
+class _Space:
+    """What a branch is rewritten with: the aliases' substitution, the variables the blocks
+    compute, and the left limits of pre() of those."""
+
+    sub: dict
+    computed: frozenset
+    left: LeftLimits
+
+
+def _branch(st: StructuredModel, b: WhenBranch, space: _Space, level: bool = False) -> WhenBranch:
     """``b`` in the state space's variables; ``level``: an equation v = f(pre(v)), whose value is
     closed in time as its condition f != pre(v) is (so that the two agree at a time event)."""
-    condition = _closed_in_time(sp.sympify(b.condition), st).xreplace(sub)
+    sub, computed = space.sub, space.computed
+    condition = space.left.substitute(_closed_in_time(sp.sympify(b.condition), st).xreplace(sub), b.span)
     _check_pre(st, condition, b.span)
     _check_der(condition, b.span, computed)
     actions = []
     for a in b.actions:
         value = (_closed_in_time(sp.sympify(a.value), st) if level else sp.sympify(a.value)).xreplace(sub)
+        value = space.left.substitute(value, a.span)
         _check_pre(st, value, a.span)
         _check_der(value, a.span, computed)
         if a.kind in ("assign", "reinit"):
@@ -157,9 +172,8 @@ def hybrid_space(st: StructuredModel) -> tuple[Hybrid | None, list]:
         return None, []
     sub = _alias_map(st)
     sub[INITIAL] = INITIAL_FLAG
-    computed = _computed(st)
-    clauses = tuple(dataclasses.replace(c, branches=tuple(_branch(st, b, sub, computed, c.level)
-                                                          for b in c.branches))
+    space = _Space(sub, _computed(st), LeftLimits(st))
+    clauses = tuple(dataclasses.replace(c, branches=tuple(_branch(st, b, space, c.level) for b in c.branches))
                     for c in st.hybrid.clauses)
     held = []
     for c in clauses:
