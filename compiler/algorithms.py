@@ -59,7 +59,8 @@ class _Run:
         self.spans: dict[str, ast.Span] = {}
 
     def value(self, expr: ast.Expr):
-        return substitute(self.s.expand(self.s.qualify(expr)), self.env)
+        """``expr`` with the values assigned so far (but pre(v) is v's value before the event)."""
+        return substitute(self.s.expand(self.s.qualify(expr)), self.env, opaque=("pre",))
 
     def assign(self, name: str, value: ast.Expr, span: ast.Span) -> None:
         if name not in self.env and name not in self.order:

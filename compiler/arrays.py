@@ -332,25 +332,29 @@ def _product(a: np.ndarray, b: np.ndarray, span: Span):
     return out
 
 
-def substitute(node, values: dict[str, ast.Expr]):
+def substitute(node, values: dict[str, ast.Expr], opaque: tuple[str, ...] = ()):
     """``node`` (an AST node, or a tuple of them) with every plain reference to a name of ``values``
-    replaced by its value (the index of a for-equation or comprehension by a number)."""
+    replaced by its value (the index of a for-equation or comprehension by a number); calls of the
+    functions ``opaque`` names are kept as they are (an algorithm's ``pre(y)`` is y's value before the
+    event, not the value an earlier statement assigned)."""
     if isinstance(node, tuple):
-        return tuple(substitute(n, values) for n in node)
+        return tuple(substitute(n, values, opaque) for n in node)
     if isinstance(node, ast.ComponentRef):
         first = node.parts[0]
         if len(node.parts) == 1 and first.name in values and not first.subscripts:
             return values[first.name]
-        parts = tuple(replace(p, subscripts=substitute(p.subscripts, values)) for p in node.parts)
+        parts = tuple(replace(p, subscripts=substitute(p.subscripts, values, opaque)) for p in node.parts)
         return replace(node, parts=parts)
+    if opaque and isinstance(node, ast.Call) and node.name in opaque:
+        return node
     if isinstance(node, (ast.ForEquation, ast.Comprehension)):
         inner = {k: v for k, v in values.items() if k not in {i.name for i in node.indices}}
-        indices = tuple(replace(i, range=substitute(i.range, values)) for i in node.indices)
+        indices = tuple(replace(i, range=substitute(i.range, values, opaque)) for i in node.indices)
         body_field = "equations" if isinstance(node, ast.ForEquation) else "expr"
-        return replace(node, indices=indices, **{body_field: substitute(getattr(node, body_field), inner)})
+        return replace(node, indices=indices, **{body_field: substitute(getattr(node, body_field), inner, opaque)})
     if not hasattr(node, "__dataclass_fields__") or isinstance(node, (ast.Span, ast.Number, ast.String, ast.Bool)):
         return node
-    changes = {f: substitute(getattr(node, f), values) for f in node.__dataclass_fields__ if f != "span"}
+    changes = {f: substitute(getattr(node, f), values, opaque) for f in node.__dataclass_fields__ if f != "span"}
     return replace(node, **changes)
 
 
