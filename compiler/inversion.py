@@ -774,37 +774,41 @@ def _zero_branches(beta, us) -> list[sp.Basic]:
 
 def _where_singular(ss: StateSpace, beta, xs) -> list[str]:
     """Where β's state-dependent factors vanish (e.g. 'p_i = p_a'): zero branches of if-expressions,
-    and roots of each factor along its state, found numerically around the operating point."""
+    and roots of each factor along its state, found numerically around the operating point. A
+    factor of several states (β a sum: a throttle's path and a brake's, each with its own states)
+    is searched along each of them, the others at the operating point, for where it vanishes on a
+    whole interval (a limit that is hit: no flow beyond p_i = p_a) or its real domain ends."""
     found: list[str] = []
     if len(beta) != 1 or len(beta[0]) != 1:
         return found
-    pv = point_values(ss, operating_point(ss).values)
     op = operating_point(ss)
+    pv = point_values(ss, op.values)
     for factor in sp.Mul.make_args(sp.factor_terms(beta[0][0])):
-        states = factor.free_symbols & set(xs)
-        if len(states) != 1:
-            continue
-        (x,) = states
-        pieces = factor.args if isinstance(factor, sp.Piecewise) else [(factor, sp.true)]
-        for value, cond in pieces:
-            if value == 0:
-                if cond is not sp.true:
-                    found.append(str(cond))
-                continue
-            fixed = {k: v for k, v in pv.items() if k != x}
-            g = _lambdified([x], value, fixed)
-            for root in _roots(g, abs(op.values.get(x.name, 1.0)) or 1.0):
-                if root <= 0:
+        states = sorted(factor.free_symbols & set(xs), key=lambda s: s.name)
+        several = len(states) > 1
+        pieces = factor.args if isinstance(factor, sp.Piecewise) and not several else [(factor, sp.true)]
+        for x in states:
+            for value, cond in pieces:
+                if value == 0:
+                    if cond is not sp.true:
+                        _add(found, str(cond))
                     continue
-                label = _root_label(x, root, ss.parameter_values)
-                if label not in found:
-                    found.append(label)
+                g = _lambdified([x], value, {k: v for k, v in pv.items() if k != x})
+                for root in _roots(g, abs(op.values.get(x.name, 1.0)) or 1.0, intervals_only=several):
+                    if root > 0:
+                        _add(found, _root_label(x, root, ss.parameter_values))
     return found
 
 
-def _roots(g, x0: float) -> list[float]:
+def _add(found: list[str], label: str) -> None:
+    if label not in found:
+        found.append(label)
+
+
+def _roots(g, x0: float, intervals_only: bool = False) -> list[float]:
     """Roots of ``g`` on [0, ROOT_RANGE x0]: sign changes on a grid refined by brentq, and the end of
-    its real domain where it goes to zero there (the square-root factors of flow functions)."""
+    its real domain where it goes to zero there (the square-root factors of flow functions);
+    ``intervals_only``: the starts of the intervals where it is 0 and the end of its domain only."""
     from scipy.optimize import brentq
 
     grid = np.linspace(0.0, ROOT_RANGE * x0, ROOT_GRID)
@@ -816,10 +820,10 @@ def _roots(g, x0: float) -> list[float]:
         a, b = vals[k], vals[k + 1]
         if not (np.isfinite(a) and np.isfinite(b)):
             continue
-        if a == 0.0:
+        if a == 0.0 and (b == 0.0 or not intervals_only):
             if k == 0 or vals[k - 1] != 0.0:     # a stretch of zeros (beta = 0 on an interval) once
                 roots.append(grid[k])
-        elif a * b < 0:
+        elif a * b < 0 and not intervals_only:
             try:
                 roots.append(brentq(lambda z: float(np.real(g(complex(z)))), grid[k], grid[k + 1]))
             except (ValueError, RuntimeError):

@@ -36,8 +36,9 @@ def numeric_jacobian(f: Callable, x) -> np.ndarray:
 
 class PointwiseGuess(dict):
     """The warm starts of an inverse run, whose torn blocks may fail at some points of the grid:
-    :func:`newton` gives NaN there (ψ⁻¹ has no solution at those points, which the run reports as
-    infeasible) instead of an error, and records the points in ``failed`` (label -> mask)."""
+    :func:`newton` gives NaN there (ψ⁻¹ or (3.9) has no solution at those points, which the run
+    reports as infeasible) instead of an error, also at a call's one time point (a step of the zero
+    dynamics), and records the points in ``failed`` (label -> mask)."""
 
     def __init__(self):
         super().__init__()
@@ -114,7 +115,10 @@ def _iterate(solve: _Solve, z: list, res, jac, shape: tuple):
             return z
         if pointwise and size < tol:
             break
-    if pointwise and np.ndim(sizes) and np.any(sizes < tol):
+    if pointwise and (np.any(sizes < tol) or np.size(t) == 1):
+        # NaN where it did not converge; at one time point (a step of the zero dynamics) also where
+        # it converges for no parameter set: the step is held there. A call over several points
+        # that converges at none is an error (a run where the block converges nowhere)
         return _without_failed(guess, label, z, ~(sizes < tol))
     res, _ = fn(*z)
     worst = max(float(np.nanmax(np.abs(np.asarray(r, dtype=float)))) if np.size(r) else 0.0 for r in res)

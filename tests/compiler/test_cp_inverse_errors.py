@@ -334,3 +334,75 @@ def test_torn_block_without_solution_at_some_points_is_reported_as_infeasible(tm
                                   "psi0 (unknowns x) does not converge there")
     with pytest.raises(SimulationError, match=r"psi\^-1 is singular or undefined at t = 2\.1, 2\.2, 2\.3 s"):
         mod.simulate(t, {"y": np.vstack([y, -np.sin(t)])}, strict=True)
+
+
+SPLIT = """
+model SplitAtFullLoad "a requested force split into a drive through a supply flow and a brake with a lag"
+  parameter Real p_a = 1 "Supply pressure: no flow beyond it";
+  parameter Real T_b = 0.1 "Brake lag";
+  parameter Real dF = 0.05 "Half-width of the drive/brake blend";
+  parameter Real c = 0.1 "Linear drag";
+  input Real F(start = 0.5) "Requested force";
+  output Real v(start = 0) "Speed";
+  Real p(start = 0.5) "Pressure driving the vehicle";
+  Real tau(start = 0) "Brake force";
+  Real F_min "Least drive (the drag grows with the speed)";
+  Real F_eng "Drive's share";
+  Real F_brake "Brake's share";
+equation
+  F_min = -0.2 - 0.1*v;
+  F_eng = F_min + dF*Powertrain.Functions.smoothPositive((F - F_min)/dF);
+  F_brake = F_eng - F;
+  der(v) = p - tau - c*v;
+  der(p) = (F_eng - F_min)*(if p >= p_a then 0 else sqrt(1 - p/p_a)) - p;
+  T_b*der(tau) = F_brake - tau;
+  annotation(inverse(inputs={F}, outputs={v}, eta={tau}));
+end SplitAtFullLoad;
+"""
+
+
+def _split_rhs(F):
+    """SplitAtFullLoad's right-hand side by hand, the force F(t) given."""
+    def positive(x):
+        return 0.0 if x <= -1 else (x if x >= 1 else (x + 1) ** 3 * (3 - x) / 16)
+
+    def rhs(t, s):
+        v, p, tau = s
+        f_min = -0.2 - 0.1 * v
+        f_eng = f_min + 0.05 * positive((F(t) - f_min) / 0.05)
+        flow = 0.0 if p >= 1 else np.sqrt(1 - p)
+        return [p - tau - 0.1 * v, (f_eng - f_min) * flow - p, (f_eng - F(t) - tau) / 0.1]
+    return rhs
+
+
+def test_a_limit_hit_inside_a_drive_brake_split_is_infeasible_not_an_error(tmp_path):
+    """beta is the sum of the drive's path (its flow stops at p = p_a) and the brake's (zero while
+    the brake is released), a factor of two states (p, and v through the drag): where the prescribed
+    speed needs p >= p_a (p = v' + c v + tau, by hand) and the brake is released, the input has no
+    effect. Those points, and only those, are infeasible, with beta's zero named (the compiler
+    searches a factor of several states along each); the run goes on and brakes afterwards, and a
+    forward run of the hand-written equations (solve_ivp) with the force found follows the speed.
+    Before, the one-point Newton solve of the zero dynamics' step stopped the run there."""
+    from scipy.integrate import solve_ivp
+    from scipy.interpolate import CubicSpline
+
+    from .helpers import smooth_step
+    mod = module(write(tmp_path, "SplitAtFullLoad", SPLIT), "inverse")
+    assert mod.SINGULAR_WHERE == ("p = p_a (1)",)
+    t = np.linspace(0.0, 10.0, 1001)
+    Y = smooth_step(t, 0.0, 4.0, 0.0, 8.0, 2) + smooth_step(t, 6.0, 8.0, 0.0, -8.0, 2)
+    res = mod.simulate(t, {"v": Y})
+    full_load = Y[1] + 0.1 * Y[0] + res["tau"] >= 1.0
+    assert 200 < full_load.sum() < 400
+    np.testing.assert_array_equal(~res.feasible, full_load)
+    (stretch,) = res.stats["infeasible"]
+    assert stretch.describe() == ("F has no effect on v at t = 0.8-3.6 s: the decoupling matrix beta is "
+                                  "singular (it vanishes where p = p_a (1))")
+    assert np.max(res["tau"]) > 5.0                       # it brakes from t = 6 s
+    after = t >= 4.0
+    F = CubicSpline(t[after], res["F"][after])
+    k = int(np.argmax(after))
+    sol = solve_ivp(_split_rhs(F), (4.0, 10.0), [res["v"][k], res["p"][k], res["tau"][k]], t_eval=t[after],
+                    method="LSODA", rtol=1e-10, atol=1e-10)
+    # (the inverse's brake force is BDF2's on the 0.01-s grid, against the brake lag of 0.1 s)
+    np.testing.assert_allclose(sol.y[0], Y[0][after], rtol=0, atol=1e-3)
