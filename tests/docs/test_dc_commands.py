@@ -36,7 +36,7 @@ TEST_COMMAND = re.compile(r"python -m pytest\b")
 #: scripts that take tens of minutes (the thesis' experiments, the benchmarks) or need the bench
 #: extra (FASTSim, not in the test extra): they must exist
 LONG_SCRIPTS = ("docs/experiments/run_all.py", "bench/run_all.py", "bench/bench_sweep.py", "bench/bench_feasibility.py",
-                "bench/bench_fastsim_ev.py", "bench/bench_fastsim_hev.py")
+                "bench/bench_fastsim_ev.py", "bench/bench_fastsim_hev.py", "bench/bench_fastsim_conv.py")
 #: words that mark a command as a pattern, not a command (mdlc info FILE --json)
 PLACEHOLDER = re.compile(r"\b(FILE|COMMAND|NAME)\b|\.\.\.")
 TIMEOUT_S = 1800
