@@ -7,7 +7,9 @@ value a when-clause sets, which is taken at its event) becomes a discrete variab
 when-clause of its own sets: at ``initial()`` and wherever the argument leaves the interval on
 which ``n`` is the value (``floor(a)``: ``a >= pre(n) + 1`` or ``a < pre(n)``; ``ceil``:
 ``a > pre(n)`` or ``a <= pre(n) - 1``; the truncation of ``div``, ``rem``: its own intervals),
-located by the solver as any event of a when-condition. ``mod(a, b)`` is ``a - floor(a/b)*b``,
+located by the solver as any event of a when-condition; where ``a`` is linear in time with
+parameter coefficients, ``s*time + o``, also at the time events ``sample(-o/s, 1/abs(s))`` of its
+crossings, scheduled exactly. ``mod(a, b)`` is ``a - floor(a/b)*b``,
 ``rem(a, b)`` is ``a - div(a, b)*b`` with the floor and div held. The held variable is named after
 its function and a number (``integer#1``), its description the call as written.
 """
@@ -33,6 +35,34 @@ def _op(op: str, a, b, span=ast.NOWHERE) -> ast.BinaryOp:
     return ast.BinaryOp(op=op, left=a, right=b, span=span)
 
 
+def _linear_in_time(e, parameters: set[str]):
+    """``e`` as slope * time + offset (expressions of parameters and numbers), or None."""
+    if isinstance(e, ast.ComponentRef):
+        if e.dotted == "time":
+            return _ONE, _ZERO
+        return (_ZERO, e) if e.dotted in parameters and not e.has_subscripts else None
+    if isinstance(e, ast.Number):
+        return _ZERO, e
+    if isinstance(e, ast.UnaryOp) and e.op in ("-", "+"):
+        inner = _linear_in_time(e.operand, parameters)
+        if inner is None or e.op == "+":
+            return inner
+        return tuple(ast.UnaryOp(op="-", operand=v, span=e.span) for v in inner)
+    if not isinstance(e, ast.BinaryOp) or e.op not in ("+", "-", "*", "/"):
+        return None
+    left, right = _linear_in_time(e.left, parameters), _linear_in_time(e.right, parameters)
+    if left is None or right is None:
+        return None
+    if e.op in ("+", "-"):
+        return _op(e.op, left[0], right[0], e.span), _op(e.op, left[1], right[1], e.span)
+    if e.op == "*" and (left[0] is _ZERO or right[0] is _ZERO):
+        factor, linear = (left[1], right) if left[0] is _ZERO else (right[1], left)
+        return _op("*", factor, linear[0], e.span), _op("*", factor, linear[1], e.span)
+    if e.op == "/" and right[0] is _ZERO:
+        return _op("/", left[0], right[1], e.span), _op("/", left[1], right[1], e.span)
+    return None
+
+
 @dataclass
 class _Held:
     """The held variables made so far: (kind, argument) -> the variable's reference."""
@@ -43,6 +73,7 @@ class _Held:
     refs: dict = field(default_factory=dict)
     variables: list = field(default_factory=list)
     whens: list = field(default_factory=list)
+    parameters: set[str] = field(default_factory=set)
 
     def held(self, kind: str, arg: ast.Expr, call: ast.Call) -> ast.ComponentRef:
         key = (kind, arg)
@@ -54,7 +85,7 @@ class _Held:
                 name=name, type="Integer" if kind in ("integer", "div") else "Real", variability="discrete",
                 causality="local", description=f"{self.text(call.span)} (held between its events)",
                 span=call.span))
-            self.whens.append(_clause(kind, arg, ref, call.span))
+            self.whens.append(_clause(kind, arg, ref, call.span, _linear_in_time(arg, self.parameters)))
         return self.refs[key]
 
     def reads_continuous(self, e) -> bool:
@@ -111,10 +142,30 @@ class _Held:
         return truncated if name == "div" else _op("-", args[0], _op("*", truncated, args[1], span), span)
 
 
-def _clause(kind: str, a: ast.Expr, n: ast.ComponentRef, span) -> FlatWhen:
+def _tick(kind: str, linear: tuple, span) -> tuple:
+    """The branch of a time event for an argument linear in time, ``s*time + o`` (s, o parameter
+    expressions): it crosses an integer at ``sample(-o/s, 1/abs(s))`` (from there on; earlier
+    crossings are the state events'), where its value after the instant is the function of the
+    midpoint beyond the integer it reaches (the same whatever branch acted first at that instant)."""
+    slope, offset = linear
+    at = _call("floor", _op("+", _op("+", _op("*", slope, ast.ComponentRef("time", span), span), offset, span),
+                            ast.Number(value=0.5, text="0.5"), span), span=span)
+    half = ast.IfExpr(((_op(">", slope, _ZERO, span), ast.Number(value=0.5, text="0.5")),),
+                      ast.Number(value=-0.5, text="-0.5"), span)
+    beyond = _op("+", at, half, span)
+    value = {"floor": "floor", "integer": "floor", "ceil": "ceil"}.get(kind)
+    after = _call(value, beyond, span=span) if value is not None else ast.IfExpr(
+        ((_op(">=", beyond, _ZERO), _call("floor", beyond, span=span)),), _call("ceil", beyond, span=span), span)
+    start = ast.UnaryOp(op="-", operand=_op("/", offset, slope, span), span=span)
+    interval = _op("/", _ONE, _call("abs", slope, span=span), span)
+    return _call("sample", start, interval, span=span), after
+
+
+def _clause(kind: str, a: ast.Expr, n: ast.ComponentRef, span, linear: tuple | None = None) -> FlatWhen:
     """The when-clause that sets the held value ``n`` of ``kind`` of ``a``: at the start, and where
     ``a`` leaves the interval on which ``n`` is the value (each branch's value at least one step
-    on, whatever the rounding at the located event)."""
+    on, whatever the rounding at the located event); where ``a`` is linear in time (``linear``,
+    its slope and offset), first at the time events of its crossings."""
     pre = _call("pre", n, span=span)
     value = {"floor": "floor", "integer": "floor", "ceil": "ceil"}.get(kind)
     if value is not None:
@@ -133,8 +184,9 @@ def _clause(kind: str, a: ast.Expr, n: ast.ComponentRef, span) -> FlatWhen:
     def act(v):
         return (FlatAction(kind="assign", target=n.dotted, value=v, span=span),)
 
-    branches = ((_call("initial", span=span), act(now)), (up, act(at_least)), (down, act(at_most)))
-    return FlatWhen(branches=branches, span=span, branch_spans=(span,) * 3)
+    ticks = () if linear is None else ((lambda c, v: ((c, act(v)),))(*_tick(kind, linear, span)))
+    branches = ((_call("initial", span=span), act(now)),) + ticks + ((up, act(at_least)), (down, act(at_most)))
+    return FlatWhen(branches=branches, span=span, branch_spans=(span,) * len(branches))
 
 
 def held_integers(model: FlatModel, text) -> FlatModel:
@@ -144,7 +196,7 @@ def held_integers(model: FlatModel, text) -> FlatModel:
     clocked = {n for p in model.partitions for n in p.variables}
     continuous = {v.name for v in model.variables if v.variability == "continuous" and v.type == "Real"
                   and v.name not in assigned and v.name not in clocked}
-    held = _Held(model, text, continuous)
+    held = _Held(model, text, continuous, parameters={v.name for v in model.variables if v.is_parameter})
     equations = tuple(held.rewrite(e) for e in model.equations)
     whens = tuple(replace(w, branches=tuple((held.rewrite(c), acts) for c, acts in w.branches))
                   for w in model.whens)

@@ -19,6 +19,9 @@ def test_a_counter_on_integer_of_time_matches_openmodelica():
         assert count[np.argmin(np.abs(t - when))] == value
     off = np.abs(t / 0.1 - np.round(t / 0.1)) > 1e-6
     assert np.array_equal(count[off], np.floor(t[off] / 0.1))
+    # time events, scheduled at k * 0.1 exactly (a root search would locate them to its tolerance)
+    fired = sorted({when for when, _ in res.stats["when_fired"] if 0 < when < 0.95})
+    assert fired == [k * 0.1 for k in range(1, 10)]
 
 
 def test_each_function_of_a_signal_of_time_off_its_events():
@@ -44,3 +47,22 @@ def test_floor_of_a_state_in_its_own_derivative():
     k = np.searchsorted(crossings, t, side="right") - 1
     x = k + (k + 1) * (t - crossings[k])
     assert relative_error(res["x"], x) < RTOL
+
+
+def test_arguments_linear_in_time_jump_at_their_crossings():
+    """floor(time/T), a decreasing floor(2 - time/0.3), integer((time - 0.5)/0.2), ceil and div:
+    equal to NumPy's off the crossings, and every event at a crossing (to 1e-12): the time events
+    of the linear arguments, and the state events of the crossings before their first tick."""
+    res = simulate(PATH, "IntegerEvents.TimeEvents", t_end=1.5, n=301)
+    t = res.t
+    crossings = np.unique(np.round(np.concatenate([
+        0.2 * np.arange(8), 0.3 * np.arange(6), 0.5 + 0.2 * np.arange(-2, 6), 1 + 0.25 * np.arange(-4, 3)]), 12))
+    crossings = crossings[(crossings >= 0) & (crossings <= 1.5)]
+    off = np.min(np.abs(t[:, None] - crossings[None, :]), axis=1) > 1e-9
+    expected = {"up": np.floor(t / 0.2), "down": np.floor(2 - t / 0.3), "late": np.floor((t - 0.5) / 0.2),
+                "c": np.ceil(t / 0.2), "d": np.trunc((t - 1) / 0.25)}
+    for name, ref in expected.items():
+        assert np.array_equal(np.asarray(res[name])[off], ref[off]), name
+    fired = np.array(sorted({when for when, _ in res.stats["when_fired"]}))
+    assert np.max(np.min(np.abs(fired[:, None] - crossings[None, :]), axis=1)) < 1e-12
+    assert len(fired) == len(crossings)
