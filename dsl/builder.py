@@ -61,6 +61,11 @@ def _section_keyword(name: str) -> str | None:
     return match[0] if match and name != match[0] else None
 
 
+def _class_names(cls: ast.ClassDef) -> set[str]:
+    """The names of ``cls`` and of the classes nested in it."""
+    return {cls.name}.union(*(_class_names(c) for c in cls.classes))
+
+
 # ----------------------------------------------------------------------------- parts of nodes
 
 @dataclass(slots=True)
@@ -318,6 +323,9 @@ class AstBuilder:
         self.lines, self.columns = tokens.lines, tokens.columns
         self.end_lines, self.last_columns = tokens.end_lines, tokens.last_columns
         self.diagnostics: list[Diagnostic] = []
+        #: type names that look like a misspelt section keyword ('equations'), reported at the end of the
+        #: file unless it defines a class of that name (a class Equations used as a type)
+        self._typos: list[tuple[str, str, PackedSpan]] = []
         #: the packed span of an empty place in the file (its file number, no line nor column)
         self.nowhere = pack_span(Span(file, 0, 0, 0, 0))
 
@@ -356,7 +364,7 @@ class AstBuilder:
         """'equations' (or 'algoritm', 'protect', ...) read as the type of a declaration."""
         keyword = _section_keyword(type_name)
         if keyword is not None:
-            self._report(f"unknown keyword '{type_name}' (did you mean '{keyword}'?)", span)
+            self._typos.append((type_name, keyword, span))
 
     def _misplaced_inverse(self, annotation: ast.Annotation | None, where: str) -> None:
         """The inverse annotation belongs to the class; written after an item it would be lost."""
@@ -374,6 +382,10 @@ class AstBuilder:
                 within = c.name
             elif type(c) is ast.ClassDef:
                 classes.append(c)
+        defined = set().union(*(_class_names(c) for c in classes)) if classes else set()
+        for type_name, keyword, span in self._typos:
+            if type_name not in defined:
+                self._report(f"unknown keyword '{type_name}' (did you mean '{keyword}'?)", span)
         return ast.StoredDefinition(self.file, within, tuple(classes))
 
     def within_clause(self, children, first, last):

@@ -88,3 +88,13 @@ def test_a_short_connector_class_gives_its_causality():
     t = np.linspace(0, 1, 11)
     res = mod.simulate(t, np.sin(t)[None, :])
     assert relative_error(res["y"], 3*np.sin(t)) < RTOL
+
+
+def test_a_class_named_like_a_section_keyword_is_a_type(tmp_path):
+    """DrModelica's classes IfEquation, Equations, Algorithms are types of components there, not
+    misspelt section keywords (the misspelling is still reported where no such class exists)."""
+    path = tmp_path / "Sections.mdl"
+    path.write_text("model Equations\n  Real x(start = 2, fixed = true);\nequation\n  der(x) = -x;\nend Equations;\n"
+                    "model Top\n  Equations a;\nend Top;\n")
+    res = simulate(str(path), "Top", t_end=1.0)
+    assert relative_error(res["a.x"], 2*np.exp(-res.t)) < RTOL
