@@ -39,14 +39,17 @@ NOTES = """What the entries are:
 
 - *infeasible points* where the decoupling matrix beta vanishes at p_i = p_a: the prescribed speed
   needs an intake pressure at ambient, i.e. the naturally aspirated engine's full-load torque; the
-  throttle (or pedal) has no effect there. A real limit of the engine (WLTC's extra-high phase, US06's
-  launches and hard accelerations), not of the method.
+  throttle (or the requested traction force, the brake released) has no effect there. A real limit
+  of the engine (WLTC's extra-high phase, US06's launches and hard accelerations), not of the method.
 - *A_eff below min* (the thesis' models, which have no brake): the cycle slows down faster than the
   engine's drag and the road load allow, so the inverse asks for a negative throttle area.
 - *p_i below min* (the thesis' models): with the throttle shut the cylinders draw the charge of the
   affine fit (6.8), positive down to p_i = y_i/s_i = -9.47 kPa, so the manifold empties below vacuum.
-  BasicPowertrainBraked keeps an idle-air area (A_idle = 4e-5 m2) when the throttle is shut and brakes
-  with the friction brake instead: no such stretch (see docs/brakes.md, also for its fuel).
+  BasicPowertrainBraked solves for one requested traction force, split into the engine's share
+  (never below its torque at a manifold pressure of 2 kPa) and the friction brake's: no such stretch
+  (see docs/brakes.md, also for its fuel).
+- ConventionalCar: FASTSim's 2012 Ford Fusion (docs/conventional_car.md), its engine a power source
+  of 130.5 kW: no limit reached on any cycle.
 - FlexPowertrain and FlexPowertrainFlat have no braked version yet: their stretches are those of the
   thesis' basic models.
 """

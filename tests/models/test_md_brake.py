@@ -1,7 +1,8 @@
 """The friction brake and the drive/brake split (issue 19): the components against their closed-form
-response, and the braked basic powertrain's inverse run on NEDC against the thesis' basic
-powertrain (which has no brake): no input or state beyond its limits, the same fuel flow wherever
-the brake is released, and the idle operating point at rest by hand."""
+response, and the braked basic powertrain's inverse run on NEDC (one requested traction force split
+into throttle and brake, a deceleration fuel cut-off) against the thesis' basic powertrain (which
+has no brake): no input or state beyond its limits, the same fuel flow wherever the brake is
+released, and the fuel flow of the cut-off by hand."""
 from __future__ import annotations
 
 import functools
@@ -14,7 +15,6 @@ from mdlsim.stdlib.simulation import run_cycle
 from .helpers import forward, mdl_file, model
 
 BRAKE_RELEASED = 1e-6       # N.m: the brake torque below which the brake counts as released
-A_IDLE = 4e-5               # m2: the idle-air area of models/BasicPowertrainBraked.mdl
 
 
 def test_brake_and_split_on_an_inertia():
@@ -42,6 +42,7 @@ def _nedc(name: str):
     return run_cycle(load(model(name), "inverse"), "NEDC", "smooth:a=2")
 
 
+@pytest.mark.slow          # the braked model's inverse compiles in about 40 s
 def test_the_braked_basic_powertrain_follows_nedc():
     thesis, braked = _nedc("BasicPowertrain"), _nedc("BasicPowertrainBraked")
     # without a brake the throttle area has to go negative to slow down (18 stretches), and the
@@ -51,54 +52,43 @@ def test_the_braked_basic_powertrain_follows_nedc():
     assert len(throttle) == 18 and all(s.kind == "below min" for s in throttle)
     thesis_p_i = [s for s in thesis.summary.stretches if s.input == "p_i"]
     assert len(thesis_p_i) == 18 and all(s.kind == "below min" for s in thesis_p_i)
-    # with the brake and the idle-air area of the shut throttle: no stretch at all, p_i > 0
-    assert not braked.summary.stretches
+    # one requested traction force split into engine and brake: no stretch, no infeasible point,
+    # the manifold above vacuum and the throttle open
+    assert not braked.summary.stretches and braked.result.stats["infeasible_points"] == 0
     r0, r1 = thesis.result, braked.result
     assert np.array_equal(r0.t, r1.t)
     assert np.min(r1["p_i"]) > 0.0 and np.min(r0["p_i"]) < -9e3
-    assert np.min(r1["pedal"]) > -1 and np.max(r1["pedal"]) < 1
-    assert np.min(r1["pedal"]) < -0.05          # it does brake
+    assert np.min(r1["A_eff"]) > 0.0
+    assert np.max(r1["T_brake_w"]) > 100.0          # it does brake
     released = np.abs(r1["T_brake_w"]) < BRAKE_RELEASED
     assert released.mean() > 0.25
     # where the brake is released both models are the same vehicle: the same throttle area and fuel
     # flow as the thesis' model, sample by sample
     scale = np.max(np.abs(r0["W_f"]))
     assert np.max(np.abs(r1["W_f"][released] - r0["W_f"][released])) < 1e-8 * scale
-    assert np.max(np.abs(r1["A_eff"][released] - r0["A_eff"][released])) < 1e-12
-    # where the brake acts the throttle is at its idle area (the split never opens it further)
-    braking = r1["T_brake_w"] > 1.0
-    assert np.allclose(r1["A_eff"][braking & (r1["pedal"] < 0)], A_IDLE, rtol=1e-12, atol=0.0)
+    assert np.max(np.abs(r1["A_eff"][released] - r0["A_eff"][released])) < 1e-9 * np.max(r1["A_eff"])
+    assert np.all(r1["fuel_on"][released] == 1.0)
 
 
-def test_the_braked_model_idles_at_the_hand_computed_operating_point():
-    """At rest (t = 5 s on NEDC) the brake holds the car, the throttle is at its idle area and
-    the engine at idle speed: the manifold pressure is where the throttle's choked flow
-    A_idle p_a/sqrt(R T_a) Psi* equals the cylinders' flow omega/(4 pi) (s_i p_i - y_i) V_d/(R T_i),
-    and the fuel flow that air over AF_s (the parameters of models/BasicPowertrainBraked.mdl)."""
-    from scipy.optimize import brentq
+@pytest.mark.slow
+def test_the_braked_model_cuts_the_fuel_while_it_brakes():
+    """The fuel flow is the cylinders' air over AF_s times the share of cycles fired, by hand
+    (omega/(4 pi) (s_i p_i - y_i) V_d/(R T_i)/AF_s, the parameters of the model); the share is
+    below 1 where the brake acts above 1000 rpm and 1 at idle."""
     r = _nedc("BasicPowertrainBraked").result
-    a_idle, p_a, R, T, gamma, w = A_IDLE, 1e5, 286.0, 293.0, 1.4, 83.78
-    s_i, y_i, V_d, af = 0.95, -0.09e5, 2.3e-3, 14.8
-
-    def psi(pr):
-        crit = (2 / (gamma + 1)) ** (gamma / (gamma - 1))
-        pr = max(pr, crit)
-        return np.sqrt(2 * gamma / (gamma - 1) * (pr ** (2 / gamma) - pr ** ((gamma + 1) / gamma)))
-
-    def balance(p):
-        return a_idle * p_a / np.sqrt(R * T) * psi(p / p_a) - w / (4 * np.pi) * (s_i * p - y_i) * V_d / (R * T)
-    p_idle = brentq(balance, 1.0, 0.99 * p_a, xtol=1e-9)
-    k = np.searchsorted(r.t, 5.0)
-    assert float(r["v"][k]) == pytest.approx(0.0, abs=1e-9) and float(r["T_brake_w"][k]) > 1.0
-    assert float(r["omega_e"][k]) == pytest.approx(w, rel=1e-9)
-    assert float(r["p_i"][k]) == pytest.approx(p_idle, rel=1e-6)
-    w_f = w / (4 * np.pi) * (s_i * p_idle - y_i) * V_d / (R * T) / af
-    assert float(r["W_f"][k]) == pytest.approx(w_f, rel=1e-6)
+    s_i, y_i, V_d, R, T, af, w_idle = 0.95, -0.09e5, 2.3e-3, 286.0, 293.0, 14.8, 83.78
+    air = r["omega_e"] / (4 * np.pi) * (s_i * r["p_i"] - y_i) * V_d / (R * T)
+    assert np.max(np.abs(r["W_f"] - r["fuel_on"] * air / af)) < 1e-12 * np.max(air / af)
+    cut = (r["T_brake_w"] > 100.0) & (r["omega_e"] > 104.72)
+    assert cut.mean() > 0.05 and np.all(r["fuel_on"][cut] < 1.0)
+    assert np.all(r["fuel_on"][np.abs(r["omega_e"] - w_idle) < 1e-9] == 1.0)
 
 
-def test_the_braked_model_names_where_its_relative_degree_is_undefined_once():
-    # beta vanishes on the whole interval p_i >= p_a (the throttle's flow is 0 there): the
-    # interval is reported by its start, not by every grid point of it
+@pytest.mark.slow
+def test_the_braked_model_names_where_its_relative_degree_is_undefined():
+    # beta is the sum of the throttle's path (no flow once p_i reaches p_a) and the brake's (zero
+    # while the brake is released): a factor of several states, searched along each; it vanishes
+    # on the interval p_i >= p_a, reported once by its start (the WLTC and US06 full-load points)
     from mdlsim.compiler.inversion import invert
     from .helpers import compiled
     inv = invert(compiled(model("BasicPowertrainBraked")).statespace, {})
