@@ -46,7 +46,7 @@ from .ir import (Assignment, Block, InitialCondition, InitialSystem, InitialValu
                  NewtonBlock, StructuredModel)
 from .structural.blt import block_lower_triangular
 from .structural.matching import dulmage_mendelsohn
-from .symbolic import INITIAL, der_symbol, var_symbol
+from .symbolic import INITIAL, der_symbol, pre_symbol, var_symbol
 
 #: the kinds of condition, in the order they are matched
 FIXED, EQUATION, START = "fixed start value", "initial equation", "start value"
@@ -152,6 +152,26 @@ def _assigned_at_initial(st: StructuredModel) -> dict[str, object]:
                         out.setdefault(a.target, branch)
                 break                        # (the first branch that fires takes the clause)
     return out
+
+
+def _overwritten_at_initial(st: StructuredModel) -> set[str]:
+    """The variables a when-branch assigns at initial() whose pre() nothing reads: their value
+    before that first firing is never used, so a start value with ``fixed = false`` (Modelica's
+    "a guess") does not leave them undetermined (OpenModelica's TestTwoOut: ``Real out(fixed =
+    false)`` set by ``when {sample(0, 0.1), initial()}``)."""
+    at_initial = _assigned_at_initial(st)
+    if not at_initial:
+        return set()
+    read: set = set()
+    for clause in st.hybrid.clauses:
+        for branch in clause.branches:
+            read |= sp.sympify(branch.condition).free_symbols
+            for a in branch.actions:
+                read |= sp.sympify(a.value).free_symbols
+    for b in st.blocks:
+        for e in (b.expr,) if isinstance(b, Assignment) else b.residuals:
+            read |= e.free_symbols
+    return {n for n in at_initial if pre_symbol(n) not in read}
 
 
 def _refuse_initial_firing(st: StructuredModel, required: list[InitialCondition]) -> None:
@@ -287,8 +307,9 @@ def initialize(st: StructuredModel) -> InitialSystem:
     required = _fixed_conditions(st, aliases) + _equation_conditions(st, aliases, unknowns)
     _refuse_initial_firing(st, required)
     fixed_given = {c.variable for c in required if c.kind == FIXED}
-    optional = _optional_starts(st, [n for n in st.states if n not in fixed_given and _fixed(st.variables[n]) is None],
-                                required, aliases)
+    overwritten = _overwritten_at_initial(st)
+    optional = _optional_starts(st, [n for n in st.states if n not in fixed_given
+                                     and (_fixed(st.variables[n]) is None or n in overwritten)], required, aliases)
     symbols = set().union(*(c.residual.free_symbols for c in required + optional)) if required + optional else set()
     closure = _closure(st, symbols, state_set)
     index = {s: j for j, s in enumerate(states)}
