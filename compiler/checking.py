@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from mdlsim.dsl.diagnostics import Diagnostic, DiagnosticSink, MdlError, suggest
-from mdlsim.dsl.loader import Loader, ResolvedClass
+from mdlsim.dsl.loader import Loader, ResolvedClass, names_used
 from mdlsim.stdlib import MDL_ROOT
 from mdlsim.stdlib.runtime import external_objects
 
@@ -24,9 +24,12 @@ def _walk(rc: ResolvedClass):
         yield from _walk(child)
 
 
-def check_class(flattener: Flattener, rc: ResolvedClass) -> FlatModel | None:
+def check_class(flattener: Flattener, rc: ResolvedClass, component: bool = False) -> FlatModel | None:
     """Resolve everything in one class; problems go to ``flattener.sink``; the flat model of a
-    model class that flattens."""
+    model class that flattens. A ``component`` (a class another class of the file uses as a
+    component's type or a base) that does not flatten on its own is left to the classes that use
+    it, where it is flattened with their modifications: alone, ``parameter Real c[:]`` has no size
+    and a parameter no value."""
     kind = rc.cls.kind
     if kind == "package":
         return None
@@ -41,7 +44,8 @@ def check_class(flattener: Flattener, rc: ResolvedClass) -> FlatModel | None:
         sub.open_outers = True      # a class with outer elements and no inner ones is a component
         flat = sub.flatten(rc)
     except MdlError as err:
-        flattener.sink.extend(err)
+        if not (component and kind in ("model", "block", "class", "connector", "record")):
+            flattener.sink.extend(err)
         return None
     check_inverse(flat, flattener.sink)
     if _closed(rc, sub) and not has_errors(flattener.sink):
@@ -159,13 +163,14 @@ def _check_files(files, paths) -> tuple[list[Diagnostic], list[str]]:
             continue
         flattener = Flattener(loader)
         whens = 0
+        used = set().union(*(names_used(top.cls) for top in classes))
         for top in classes:
             for rc in _walk(top):
                 for imp in rc.cls.imports:
                     problem = loader.check_import(imp, rc.inner_scope)
                     if problem:
                         flattener.sink.add(problem, imp.span)
-                flat = check_class(flattener, rc)
+                flat = check_class(flattener, rc, component=rc.cls.name in used)
                 whens += len(flat.whens) if flat is not None and rc is top else 0
         seen = set()
         for d in sorted(flattener.sink.items, key=_position):

@@ -570,13 +570,13 @@ def _package_folder(cls: ResolvedClass) -> Path | None:
 RUNNABLE_KINDS = ("model", "block", "class")
 
 
-def _names_used(cls: ast.ClassDef) -> set[str]:
+def names_used(cls: ast.ClassDef) -> set[str]:
     """The last part of every class name ``cls`` and the classes nested in it use as a component's
     type or a base class."""
     used = {c.type_name.rpartition(".")[2] for c in cls.components}
     used |= {e.base.rpartition(".")[2] for e in cls.extends}
     for inner in cls.classes:
-        used |= _names_used(inner)
+        used |= names_used(inner)
     return used
 
 
@@ -585,7 +585,7 @@ def _default_class(path, tops: dict[str, ResolvedClass]) -> ResolvedClass:
     a model (a connector, a component the others use: the classic circuit file starts with ``connector
     Pin``), the one model or block of the file that no other of its classes uses; else the first."""
     classes = list(tops.values())
-    used = set().union(*(_names_used(rc.cls) for rc in classes))
+    used = set().union(*(names_used(rc.cls) for rc in classes))
     roots = [rc for rc in classes if rc.cls.kind in RUNNABLE_KINDS and rc.cls.name not in used]
     if classes[0] in roots or not roots:
         return classes[0]

@@ -84,3 +84,35 @@ def test_components_to_be_connected_are_not_checked_as_whole_models(tmp_path):
     diagnostics, summary = checking.check_files([str(MODELS / "SeveralClasses.mdl")])
     errors = [d for d in diagnostics if d.severity == "error"]     # C.v starts from 0: a warning
     assert errors == [] and summary and "ok" in summary[0]            # Resistor alone is no closed model
+
+
+SIZED_BY_ITS_USER = """
+block PolynomialEvaluator
+  parameter Real c[:];
+  input Real x;
+  output Real y;
+equation
+  y = sum(c[i]*x^(i - 1) for i in 1:size(c, 1));
+end PolynomialEvaluator;
+model Evaluate
+  PolynomialEvaluator p(c = {1, 2, 3}, x = time);
+end Evaluate;
+"""
+
+
+def test_a_component_sized_by_the_model_that_uses_it_checks(tmp_path):
+    """DrModelica's PolynomialEvaluator: alone, c[:] has no size; the model that uses it gives it
+    one, and compiles, so the file checks."""
+    path = tmp_path / "Poly.mdl"
+    path.write_text(SIZED_BY_ITS_USER)
+    diagnostics, summary = checking.check_files([str(path)])
+    assert [d.message for d in diagnostics if d.severity == "error"] == []
+    assert summary and "ok" in summary[0]
+    generate(str(path), "forward", Options(model="Evaluate"))
+
+
+def test_an_error_in_a_used_component_is_reported_through_its_user(tmp_path):
+    path = tmp_path / "Poly.mdl"
+    path.write_text(SIZED_BY_ITS_USER.replace("c[i]*x^(i - 1)", "c[i]*z^(i - 1)"))
+    diagnostics, _ = checking.check_files([str(path)])
+    assert any("undefined variable 'z'" in d.message for d in diagnostics), [d.message for d in diagnostics]
