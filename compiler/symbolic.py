@@ -295,9 +295,7 @@ class _Converter:
                 return self.constant_power(a, b, e.span)
             return _BINARY[op](a, b)
         if isinstance(e, ast.IfExpr):
-            pieces = [(self.expr(v, env), self.expr(cond, env)) for cond, v in e.branches]
-            pieces.append((self.expr(e.else_, env), sp.true))
-            return sp.Piecewise(*pieces)
+            return self.if_expression(e, env)
         if isinstance(e, ast.ArrayLit):
             self.not_inlinable("array values can only be given to parameter arrays", e.span)
             return sp.Integer(0)
@@ -306,6 +304,21 @@ class _Converter:
         if self._inlining and isinstance(e, (ast.MatrixLit, ast.Range, ast.Comprehension)):
             raise NotInlinable
         raise TypeError(type(e).__name__)
+
+    def if_expression(self, e: ast.IfExpr, env) -> sp.Expr:
+        """``if c then a elseif ... else b`` as a Piecewise; a branch whose condition is decided
+        (false, or true: the branches after it) is not converted, so that a recursive function
+        inlined with constant arguments (``if x > 0 then x*fac(x - 1) else 1``) ends."""
+        pieces = []
+        for cond, v in e.branches:
+            c = self.expr(cond, env)
+            if c == sp.false:
+                continue
+            pieces.append((self.expr(v, env), c))
+            if c == sp.true:
+                return sp.Piecewise(*pieces)
+        pieces.append((self.expr(e.else_, env), sp.true))
+        return sp.Piecewise(*pieces)
 
     def not_inlinable(self, message: str, span: Span) -> None:
         """Inside a function being inlined: it cannot be (:class:`NotInlinable`); elsewhere an error."""
