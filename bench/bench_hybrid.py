@@ -1,7 +1,7 @@
 """Hybrid models (when-clauses) on the scipy path, and the shipped models' forward runs of this
 checkout against another checkout's, in one run.
 
-    python bench/bench_hybrid.py [--against-python OTHER_VENV/bin/python] [--repeat 5] [--rounds 2]
+    python bench/bench_hybrid.py [--against-python OTHER_VENV/bin/python] [--repeat 5] [--rounds 2] [--ball-only]
 
 Cases, each the best wall time of ``--repeat`` ``simulate`` calls (after a first call that
 compiles the module), with LSODA at rtol 1e-6 (the default):
@@ -12,7 +12,7 @@ compiles the module), with LSODA at rtol 1e-6 (the default):
 * every shipped model of ``models/`` forward from its initial state with its inputs varied
   around their start values (``_varied``), over ``SPAN`` s on a 0.1-s grid (the powertrains) or
   ``DIESEL_SPAN`` s (the Diesel engines): the event machinery must not slow a model without
-  when-clauses.
+  when-clauses (left out with ``--ball-only``).
 
 ``--against-python``: an interpreter whose ``mdlsim`` is the other checkout; both run this
 script as a child (``--child``, each with a module cache of its own) in turns, ``--rounds``
@@ -116,10 +116,11 @@ def _shipped_cases(load, repeat: int) -> dict:
     return out
 
 
-def child(repeat: int) -> dict:
+def child(repeat: int, ball_only: bool) -> dict:
     from mdlsim.compiler.pipeline import load
     with tempfile.TemporaryDirectory() as folder:
-        return {**_ball_cases(load, Path(folder), repeat), **_shipped_cases(load, repeat)}
+        ball = _ball_cases(load, Path(folder), repeat)
+    return ball if ball_only else {**ball, **_shipped_cases(load, repeat)}
 
 
 def _merge(runs: list[dict]) -> dict:
@@ -134,11 +135,12 @@ def _merge(runs: list[dict]) -> dict:
     return best
 
 
-def _run_child(python: str, repeat: int, cache: Path) -> dict:
+def _run_child(python: str, args, cache: Path) -> dict:
     """One child run; ``cache``: its own module cache (the two checkouts' modules differ)."""
     env = {**os.environ, "MDLSIM_CACHE": str(cache)}
-    out = subprocess.run([python, __file__, "--child", "--repeat", str(repeat)], capture_output=True, text=True,
-                         check=True, cwd=tempfile.gettempdir(), env=env)
+    only = ["--ball-only"] if args.ball_only else []
+    out = subprocess.run([python, __file__, "--child", "--repeat", str(args.repeat), *only], capture_output=True,
+                         text=True, check=True, cwd=tempfile.gettempdir(), env=env)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -173,20 +175,22 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--child", action="store_true")
+    ap.add_argument("--ball-only", action="store_true", help="the bouncing ball's cases only")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "hybrid.md"))
     ap.add_argument("--note", default="", help="a line under the header: which checkouts were compared")
     args = ap.parse_args(argv)
     if args.child:
-        print(json.dumps(child(args.repeat)))
+        print(json.dumps(child(args.repeat, args.ball_only)))
         return 0
     ours, theirs = [], []
     with tempfile.TemporaryDirectory() as caches:
         for _ in range(args.rounds):
-            ours.append(_run_child(sys.executable, args.repeat, Path(caches) / "this"))
+            ours.append(_run_child(sys.executable, args, Path(caches) / "this"))
             if args.against_python:
-                theirs.append(_run_child(args.against_python, args.repeat, Path(caches) / "other"))
+                theirs.append(_run_child(args.against_python, args, Path(caches) / "other"))
     command = "python bench/bench_hybrid.py" + (f" --against-python {args.against_python}" if args.against_python
-                                                  else "") + f" --repeat {args.repeat} --rounds {args.rounds}"
+                                                  else "") + f" --repeat {args.repeat} --rounds {args.rounds}" \
+        + (" --ball-only" if args.ball_only else "")
     text = table(_merge(ours), _merge(theirs) if theirs else None, command)
     if args.note:
         head, _, rest = text.partition("\n\n")
