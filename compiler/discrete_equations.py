@@ -27,30 +27,33 @@ from .ir import FlatEquation, FlatModel, WhenAction, WhenBranch, WhenClause
 DISCRETE_TYPES = ("Integer", "Boolean")
 
 
-def reads_pre_of(e: object, name: str) -> bool:
-    """Whether the expression ``e`` (ast) calls ``pre(name)`` anywhere."""
+def pre_arguments(e: object, out: set[str]) -> set[str]:
+    """The names v of the calls ``pre(v)`` anywhere in ``e`` (ast, or the dataclasses and tuples
+    that hold it), added to ``out``."""
     if isinstance(e, ast.Call):
-        if e.func.dotted == "pre" and e.args and isinstance(e.args[0], ast.ComponentRef) \
-                and e.args[0].dotted == name:
-            return True
-        return any(reads_pre_of(a, name) for a in e.args) or any(reads_pre_of(a.value, name)
-                                                                  for a in e.named_args)
-    if dataclasses.is_dataclass(e) and not isinstance(e, type):
-        return any(reads_pre_of(getattr(e, f.name), name) for f in dataclasses.fields(e) if f.name != "span")
-    if isinstance(e, tuple):
-        return any(reads_pre_of(a, name) for a in e)
-    return False
+        if e.func.dotted == "pre" and e.args and isinstance(e.args[0], ast.ComponentRef):
+            out.add(e.args[0].dotted)
+        for a in e.args:
+            pre_arguments(a, out)
+        for a in e.named_args:
+            pre_arguments(a.value, out)
+    elif dataclasses.is_dataclass(e) and not isinstance(e, type):
+        for f in dataclasses.fields(e):
+            if f.name != "span":
+                pre_arguments(getattr(e, f.name), out)
+    elif isinstance(e, tuple):
+        for a in e:
+            pre_arguments(a, out)
+    return out
 
 
-def _defined(model: FlatModel, eq: FlatEquation) -> str | None:
+def _defined(eq: FlatEquation, discrete: dict, in_whens: set[str]) -> str | None:
     """The discrete variable ``eq`` defines whose pre() the model reads, in this equation or in a
-    when-clause (None: another equation)."""
-    if not isinstance(eq.lhs, ast.ComponentRef):
+    when-clause (``in_whens``; None: another equation); ``discrete``: the discrete variables."""
+    if not isinstance(eq.lhs, ast.ComponentRef) or eq.lhs.dotted not in discrete:
         return None
-    var = model.variable(eq.lhs.dotted)
-    if var is None or var.is_parameter or not (var.type in DISCRETE_TYPES or var.variability == "discrete"):
-        return None
-    return var.name if reads_pre_of(eq.rhs, var.name) or reads_pre_of(model.whens, var.name) else None
+    name = eq.lhs.dotted
+    return name if name in in_whens or name in pre_arguments(eq.rhs, set()) else None
 
 
 def split(model: FlatModel, convert: Callable[[ast.Expr], sp.Basic],
@@ -58,13 +61,16 @@ def split(model: FlatModel, convert: Callable[[ast.Expr], sp.Basic],
     """The level clauses of the model's equations ``v = f(pre(v), ...)`` (``convert``: an
     expression in sympy with its pre() calls kept), and the other equations."""
     clauses, rest = [], []
+    discrete = {v.name: v for v in model.variables if not v.is_parameter
+                and (v.type in DISCRETE_TYPES or v.variability == "discrete")}
+    in_whens = pre_arguments(model.whens, set()) if discrete else set()
     for eq in model.equations:
-        name = _defined(model, eq)
+        name = _defined(eq, discrete, in_whens) if discrete else None
         if name is None:
             rest.append(eq)
             continue
         value = as_number(convert(eq.rhs))
-        var = model.variable(name)
+        var = discrete[name]
         if var.type == "Integer" and not integer_valued(model, value):
             sink.add(f"'{name}' is an Integer, and this equation gives it {sp.sstr(value)}, which is not an "
                      "Integer expression (a Real value): round it with integer(...) or floor(...)", eq.span)
