@@ -167,3 +167,38 @@ def test_an_equation_and_a_when_clause_for_one_variable_are_refused(folder):
     with pytest.raises(MdlError, match=r"Twice\.mdl:6:\d+: error: 'y' is defined by this equation and assigned in "
                                        r"the when-clause at Twice\.mdl:7"):
         load(path, "forward")
+
+
+CART = """
+model CartEq "two gears chosen by the speed, the gear an equation from its own pre()"
+  parameter Real m = 1000, c = 50;
+  input Real F "driving force";
+  output Real v(start = 0, fixed = true) "speed";
+  Integer gear(start = 1);
+  Real r "gear ratio";
+equation
+  m*der(v) = F*r - c*v;
+  r = if gear == 1 then 2 else 1;
+  gear = if pre(gear) == 1 and v > 10 then 2 else if pre(gear) == 2 and v < 5 then 1 else pre(gear);
+end CartEq;
+"""
+
+
+def test_a_gear_from_its_pre_inverse_and_forward(folder):
+    """Inverse, v = 12 sin(pi t / 10) prescribed: the gear is a known input evaluated along it (the
+    hysteresis by hand at the grid points) and F = (m v' + c v) / r; forward with F = 2000 the
+    gear shifts where v = 80 (1 - exp(-t/20)) reaches 10, t = -20 ln(7/8)."""
+    path = write(folder, "CartEq", CART)
+    t = np.linspace(0.0, 10.0, 101)
+    v, dv = 12 * np.sin(np.pi * t / 10), 1.2 * np.pi * np.cos(np.pi * t / 10)
+    res = load(path, "inverse").simulate(t, {"v": np.vstack([v, dv])})
+    expected = []
+    for speed in v:
+        last = expected[-1] if expected else 1
+        expected.append(2 if speed > 10 else 1 if speed < 5 else last)
+    assert list(res.w["gear"]) == expected and 2 in expected
+    ratio = np.where(np.array(expected) == 1, 2.0, 1.0)
+    assert np.max(np.abs(res.u[0] - (1000 * dv + 50 * v) / ratio)) < 1e-9 * 4000
+    t = np.linspace(0.0, 20.0, 201)
+    fired = load(path).simulate(t, np.full((1, t.size), 2000.0), rtol=1e-10, atol=1e-10).stats["when_fired"]
+    assert [k for _, k in fired] == [0] and fired[0][0] == pytest.approx(-20 * np.log(7 / 8), rel=1e-8)
