@@ -129,7 +129,7 @@ class Loader:
             hit = self._files.get(key)
             if hit is not None and hit[0] == stamp:
                 return hit[1]
-        tree = parse_file(path)
+        tree = _short_builtin_types(parse_file(path))
         errors = subset_errors(tree) + pending_errors(tree)
         if errors:
             raise MdlError(errors)
@@ -564,6 +564,25 @@ def _package_folder(cls: ResolvedClass) -> Path | None:
     if path.is_dir():
         return path
     return None
+
+
+#: the built-in types a type may extend (Modelica 4.8)
+BUILTIN_TYPES = ("Real", "Integer", "Boolean", "String")
+
+
+def _short_builtin_types(tree: ast.StoredDefinition) -> ast.StoredDefinition:
+    """``tree`` with each type whose only content is an extends of a built-in type (``type Len
+    extends Real(unit = "m"); end Len;``) written as the short class it is (``type Len = Real(unit
+    = "m")``), which is how the passes read a type."""
+    def short(cls: ast.ClassDef) -> ast.ClassDef:
+        classes = tuple(short(c) for c in cls.classes)
+        if (cls.kind == "type" and len(cls.extends) == 1 and cls.extends[0].base in BUILTIN_TYPES
+                and not (cls.components or cls.classes or cls.equations or cls.initial_equations or cls.algorithms)):
+            ext = cls.extends[0]
+            return replace(cls, extends=(), short_base=ext.base, short_modifications=ext.modifications)
+        return replace(cls, classes=classes) if classes != cls.classes else cls
+
+    return replace(tree, classes=tuple(short(c) for c in tree.classes))
 
 
 #: the kinds of class a run can simulate

@@ -88,3 +88,13 @@ def test_if_equations_on_boolean_and_integer_parameters_are_decided_when_compile
     # the parameters that chose the equations are fixed: another value would need other equations
     assert not {"lag.dynamic", "ideal.dynamic", "damped.dampers", "free.dampers"} & set(mod.PARAMETERS)
     assert "lag.T" in mod.PARAMETERS
+
+
+def test_a_type_that_extends_a_builtin_type_is_its_short_form(tmp_path):
+    """``type Len extends Real(start = 2); end Len;`` (the MSL's icon-style long form, OpenModelica
+    testsuite ExtendsBasic) is ``type Len = Real(start = 2)``: x(0) = 2 from the type's start."""
+    path = tmp_path / "LongType.mdl"
+    path.write_text("model LongType\n  type Len \"a length\"\n    extends Real(start = 2, unit = \"m\");\n"
+                    "  end Len;\n  Len x(fixed = true);\nequation\n  der(x) = -x;\nend LongType;\n")
+    res = simulate(str(path), "LongType", t_end=1.0)
+    assert relative_error(res["x"], 2*np.exp(-res.t)) < RTOL
