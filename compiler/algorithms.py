@@ -32,6 +32,11 @@ REFUSED = {
                        "at the top level of the algorithm section",
     ast.CallStatement: "a call as a statement is not supported here (reinit, assert and terminate are "
                        "statements of a when-statement's branches)",
+    # (a section with these is algorithm_functions'; they arrive here in a when-statement's branch)
+    ast.WhileStatement: "a while-loop in a when-statement is not supported: compute the value in a function "
+                        "(or in a while-loop outside the when-statements) and assign it in the branch",
+    ast.Break: "'break' in a when-statement (outside a loop) is not allowed",
+    ast.Return: "'return' in a when-statement is not supported: use if-statements in its branch",
 }
 
 

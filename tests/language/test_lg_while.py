@@ -69,3 +69,17 @@ def test_while_sections_outside_the_language_are_refused_with_their_place(tmp_pa
     path.write_text("model A\n  Real x(start = 1, fixed = true);\n  Real y, z;\nalgorithm\n"
                     f"{statements}\nequation\n  der(x) = -x;\nend A;\n")
     assert expected in messages(str(path)), messages(str(path))
+
+
+@pytest.mark.parametrize("statement, expected", [
+    ("      while noEvent(n < 3) loop\n        n := 1;\n      end while;",
+     "a while-loop in a when-statement is not supported: compute the value in a function (or in a while-loop "
+     "outside the when-statements) and assign it in the branch"),
+    ("      n := 1;\n      return;", "'return' in a when-statement is not supported: use if-statements in its branch"),
+])
+def test_loops_in_when_statements_are_refused_with_their_place(tmp_path, statement, expected):
+    path = tmp_path / "W.mdl"
+    path.write_text("model W\n  discrete Integer n(start = 0, fixed = true);\nalgorithm\n  when time > 0.5 then\n"
+                    f"{statement}\n  end when;\nend W;\n")
+    line = 5 if "while" in statement else 6
+    assert (line, 7, expected) in messages(str(path)), messages(str(path))
