@@ -12,6 +12,7 @@ import pprint
 import re
 import tokenize
 from dataclasses import dataclass
+from typing import NamedTuple
 
 WIDTH = 100                               # columns of generated code
 INDENT = "    "
@@ -38,6 +39,26 @@ def _tokens(code: str) -> list[tokenize.TokenInfo]:
     return [t for t in tokenize.generate_tokens(io.StringIO(code).readline) if t.type not in _SKIPPED]
 
 
+class _Text(NamedTuple):
+    """A piece of one row of code: its text, the row's tokens of it and ``base``, the column of the
+    row where the text begins (a row is tokenized once, its pieces share its tokens)."""
+
+    text: str
+    tokens: list[tokenize.TokenInfo]
+    base: int
+
+    @staticmethod
+    def of(text: str) -> "_Text":
+        return _Text(text, _tokens(text), 0)
+
+    def parenthesised(self) -> "_Text":
+        """``(text)``: a bracket before its first column and after its last."""
+        start, end = self.base - 1, self.base + len(self.text)
+        opener = tokenize.TokenInfo(tokenize.OP, "(", (0, start), (0, start + 1), "")
+        closer = tokenize.TokenInfo(tokenize.OP, ")", (0, end), (0, end + 1), "")
+        return _Text(f"({self.text})", [opener, *self.tokens, closer], start)
+
+
 def _priority(tok: tokenize.TokenInfo, previous: tokenize.TokenInfo | None) -> int | None:
     if previous is None:
         return None
@@ -51,13 +72,13 @@ def _priority(tok: tokenize.TokenInfo, previous: tokenize.TokenInfo | None) -> i
     return _PRIORITY[tok.string] if binary and tok.string in _PRIORITY else _OTHER
 
 
-def _pieces(code: str) -> list[_Piece]:
-    """``code`` (one line) as tokens with the space before each, their depth and break priority."""
+def _pieces(code: _Text) -> list[_Piece]:
+    """``code`` (one line) as its tokens with the space before each, their depth and break priority."""
     pieces: list[_Piece] = []
-    depth, end, previous = 0, 0, None
-    for tok in _tokens(code):
+    depth, end, previous = 0, code.base, None
+    for tok in code.tokens:
         priority = _priority(tok, previous) if depth > 0 else None
-        pieces.append(_Piece(code[end:tok.start[1]] + tok.string, depth, priority))
+        pieces.append(_Piece(code.text[end - code.base:tok.start[1] - code.base] + tok.string, depth, priority))
         depth += (tok.string in _OPENERS) - (tok.string in _CLOSERS)
         end, previous = tok.end[1], tok
     return pieces
@@ -83,7 +104,7 @@ def _next_break(pieces: list[_Piece], first: int, start: int, width: int) -> int
     return None
 
 
-def _split(indent: str, head: str, code: str, width: int) -> list[str]:
+def _split(indent: str, head: str, code: _Text, width: int) -> list[str]:
     """``indent + head + code`` broken inside ``code``'s brackets."""
     pieces = _pieces(code)
     lines, first, start, prefix = [], 0, len(indent) + len(head), indent + head
@@ -95,49 +116,53 @@ def _split(indent: str, head: str, code: str, width: int) -> list[str]:
     return lines
 
 
-def _head(code: str) -> tuple[str, str]:
+def _head(code: _Text) -> tuple[str, _Text]:
     """``target = `` or ``return `` and the rest of a statement (``""`` and the statement otherwise)."""
     depth = 0
-    for tok in _tokens(code):
+    for k, tok in enumerate(code.tokens):
         depth += (tok.string in _OPENERS) - (tok.string in _CLOSERS)
         if tok.string == "=" and depth == 0:
-            cut = tok.end[1] + (code[tok.end[1]:tok.end[1] + 1] == " ")
-            return code[:cut], code[cut:]
-    if code.startswith("return "):
-        return "return ", code[len("return "):]
+            end = tok.end[1] - code.base
+            cut = end + (code.text[end:end + 1] == " ")
+            return code.text[:cut], _Text(code.text[cut:], code.tokens[k + 1:], code.base + cut)
+    if code.text.startswith("return "):
+        return "return ", _Text(code.text[len("return "):], code.tokens[1:], code.base + len("return "))
     return "", code
 
 
-def _code_and_comment(stripped: str) -> tuple[str, str]:
-    for tok in _tokens(stripped):
+def _code_and_comment(stripped: _Text) -> tuple[_Text, str]:
+    for k, tok in enumerate(stripped.tokens):
         if tok.type == tokenize.COMMENT:
-            return stripped[:tok.start[1]].rstrip(), tok.string
+            code = stripped.text[:tok.start[1] - stripped.base].rstrip()
+            return _Text(code, stripped.tokens[:k], stripped.base), tok.string
     return stripped, ""
 
 
-def wrap(line: str, width: int = WIDTH) -> list[str]:
+def wrap(line: str, width: int = WIDTH, tokens: list[tokenize.TokenInfo] | None = None) -> list[str]:
     """One statement of generated code (on one line) as lines of at most ``width`` columns, where
-    its tokens allow; a comment at its end goes on a line of its own before it."""
+    its tokens allow; a comment at its end goes on a line of its own before it. ``tokens``: the
+    line's, when they are known (``wrap_module``)."""
     stripped = line.lstrip(" ")
     if len(line) <= width or stripped.startswith(("#", "import ", "from ")):
         return [line]
     indent = line[:len(line) - len(stripped)]
-    code, comment = _code_and_comment(stripped)
+    tokens = _tokens(line) if tokens is None else tokens
+    code, comment = _code_and_comment(_Text(stripped, tokens, len(indent)))
     comment_line = [indent + comment] if comment else []
-    if len(indent) + len(code) <= width:
-        return comment_line + [indent + code]
+    if len(indent) + len(code.text) <= width:
+        return comment_line + [indent + code.text]
     head, value = _head(code)
-    if head and _operator_at_top(value):
-        value = f"({value})"               # a sum or product: break it at its own operators
+    if head and _operator_at_top(value.tokens):
+        value = value.parenthesised()      # a sum or product: break it at its own operators
     if "," in head and len(indent) + len(head) > _LOOK_BACK * width:
-        head, value = "", f"({head[:-3]}) = {value}"    # many targets: a parenthesised list of them
+        head, value = "", _Text.of(f"({head[:-3]}) = {value.text}")    # many targets: a parenthesised list of them
     return comment_line + _split(indent, head, value, width)
 
 
-def _operator_at_top(code: str) -> bool:
-    """Whether ``code`` has an operator or a comma outside every bracket."""
+def _operator_at_top(tokens: list[tokenize.TokenInfo]) -> bool:
+    """Whether the code of ``tokens`` has an operator or a comma outside every bracket."""
     depth, previous = 0, None
-    for tok in _tokens(code):
+    for tok in tokens:
         if depth == 0 and previous is not None and tok.string in _PRIORITY:
             return True
         depth += (tok.string in _OPENERS) - (tok.string in _CLOSERS)
@@ -145,28 +170,31 @@ def _operator_at_top(code: str) -> bool:
     return False
 
 
-def _one_line_statements(text: str) -> set[int]:
-    """The rows (from 1) of ``text`` that hold one whole statement each."""
-    rows, start = set(), None
+def _one_line_statements(text: str) -> dict[int, list[tokenize.TokenInfo]]:
+    """The rows (from 1) of ``text`` that hold one whole statement each, with its tokens (a
+    comment at its end too)."""
+    rows: dict[int, list[tokenize.TokenInfo]] = {}
+    start, row = None, []
     for tok in tokenize.generate_tokens(io.StringIO(text).readline):
-        if tok.type in (tokenize.NL, tokenize.COMMENT, tokenize.INDENT, tokenize.DEDENT, tokenize.ENDMARKER):
-            continue
-        if tok.type == tokenize.NEWLINE:
+        if tok.type in _SKIPPED and tok.type != tokenize.NEWLINE:
+            row = row if start is not None else []        # (a row holding only a comment)
+        elif tok.type == tokenize.NEWLINE:
             if start == tok.start[0]:
-                rows.add(start)
-            start = None
-        elif start is None:
-            start = tok.start[0]
+                rows[start] = row
+            start, row = None, []
+        else:
+            row.append(tok)
+            start = tok.start[0] if start is None and tok.type != tokenize.COMMENT else start
     return rows
 
 
 def wrap_module(text: str, width: int = WIDTH) -> str:
     """Every statement of a module's ``text`` that is on one line wrapped (statements on several
-    lines, such as docstrings, stay as they are)."""
+    lines, such as docstrings, stay as they are); the module is tokenized once."""
     single = _one_line_statements(text)
     out = []
     for row, line in enumerate(text.split("\n"), start=1):
-        out += wrap(line, width) if row in single and len(line) > width else [line]
+        out += wrap(line, width, single[row]) if row in single and len(line) > width else [line]
     return "\n".join(out)
 
 
@@ -187,14 +215,14 @@ def constant(name: str, value, width: int = WIDTH) -> list[str]:
     if isinstance(value, dict):
         entries = [f"{k!r}: {v!r}" for k, v in value.items()]
         if all(len(INDENT) + len(e) < width for e in entries):
-            return _split("", f"{name} = ", "{" + ", ".join(entries) + "}", width)
+            return _split("", f"{name} = ", _Text.of("{" + ", ".join(entries) + "}"), width)
         body = [line for k, v in value.items() for line in _entry_lines(f"{k!r}: ", v, ",", width)]
         return [f"{name} = {{"] + body + ["}"]
     if isinstance(value, (tuple, list)):
         opener, closer = ("(", ")") if isinstance(value, tuple) else ("[", "]")
         if all(len(INDENT) + len(repr(v)) < width for v in value):
             items = ", ".join(map(repr, value)) + ("," if len(value) == 1 else "")
-            return _split("", f"{name} = ", opener + items + closer, width)
+            return _split("", f"{name} = ", _Text.of(opener + items + closer), width)
         return [f"{name} = {opener}"] + [ln for v in value for ln in _entry_lines("", v, ",", width)] + [closer]
     text = pprint.pformat(value, width=width - len(name) - 3)
     return f"{name} = {text}".replace("\n", "\n" + " " * (len(name) + 3)).splitlines()
