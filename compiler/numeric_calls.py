@@ -22,6 +22,7 @@ import numpy as np
 import sympy as sp
 from sympy.core.relational import Relational
 from sympy.core.symbol import Str
+from sympy.core.traversal import iterargs
 from sympy.logic.boolalg import BooleanAtom, BooleanFunction
 
 from mdlsim.stdlib import runtime as _rt
@@ -176,11 +177,13 @@ def makes_objects(expr) -> bool:
 
 
 def missing_derivatives(exprs) -> list[str]:
-    """The functions whose missing derivative ``exprs`` hold, by name."""
+    """The functions whose missing derivative ``exprs`` hold, by name (one walk over each
+    expression's nodes: sympy's ``has`` caches its answers, and so first hashes every new
+    expression, a Jacobian's entries and Lie derivatives here, at several times the walk's cost)."""
     names: set[str] = set()
     for e in exprs:
-        if isinstance(e, sp.Basic) and e.has(MissingDerivative):
-            names |= {m.function for m in e.atoms(MissingDerivative)}
+        if isinstance(e, sp.Basic):
+            names |= {node.function for node in iterargs(e) if isinstance(node, MissingDerivative)}
     return sorted(names)
 
 
