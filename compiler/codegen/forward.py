@@ -29,7 +29,7 @@ from .module import (Context, Origin, algebraic_symbols, aliases_function, argum
 from .names import comment_text
 from .runs import LOOPS, SLICES, Runs, overlay
 from .. import numeric_calls
-from .printing import CompiledPrinter, Printer, ScalarPrinter, calls_numeric_function, cse_lines, without_tables
+from .printing import CompiledPrinter, Printer, ScalarPrinter, cse_lines, without_tables
 
 #: how the compiled flavour reads a frozen event condition (the NumPy flavours: ``mode is None``)
 _FROZEN_NUMPY, _FROZEN_COMPILED = " if mode is None else mode[", " if not frozen else mode["
@@ -295,11 +295,10 @@ def _compiled_functions(ctx: Context, entries: Callable[[], dict]) -> list[str]:
     outputs = list(ss.output_exprs[:len(ss.outputs)])
     rhs = compiled_function("_rhs_n(t, x, u, w, P, mode, frozen)", "x' for one point (float64 arrays).",
                             ctx, cpr, [der_symbol(n) for n in ss.states], frozen=True)
-    if calls_numeric_function(rhs):
-        return without_tables(rhs, "NUMBA_READY", "the model")
-    return without_tables(["NUMBA_READY = True"]
-            + compiled_function("_rhs_n(t, x, u, w, P, mode, frozen)", "x' for one point (float64 arrays).",
-                                ctx, cpr, [der_symbol(n) for n in ss.states], frozen=True)
+    refused = without_tables(rhs, "NUMBA_READY", "the model")
+    if refused is not rhs:      # a table or a function compiled from its algorithm in x': the
+        return refused          # flavour's other functions are not made (they would be dropped)
+    return without_tables(["NUMBA_READY = True"] + rhs
             + compiled_function("_outputs_n(t, x, u, w, P, mode, frozen)", "OUTPUTS for one point.",
                                 ctx, cpr, outputs, frozen=True)
             + compiled_function("_crossings_n(t, x, u, w, P)", "Zero-crossing functions for one point.",
