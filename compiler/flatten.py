@@ -1226,6 +1226,7 @@ class Flattener:
         external = None
         if rc.cls.external is not None:
             external = external_clause(self, rc, table, ([n for n, _ in inputs], outputs, dict(array_inputs)))
+        locals_ = _dependency_order(locals_, rc, self.sink)
         return FlatFunction(name=rc.name, inputs=tuple(inputs), outputs=tuple(outputs), locals=tuple(locals_),
                             algorithm=statements, span=rc.cls.span, array_inputs=tuple(array_inputs),
                             array_variables=tuple(array_variables), real_inputs=tuple(real_inputs),
@@ -1595,6 +1596,28 @@ class _PackageNames(_NameTable):
             if value is not None:
                 return value
         return super().ref(expr, owner)
+
+
+def _dependency_order(locals_: list, rc: ResolvedClass, sink: DiagnosticSink) -> list:
+    """A function's locals with bindings in the order those bindings can be computed (Modelica
+    12.4.4: ``Real arr[c] = cat(1, arr0, arr2)`` declared before arr0 and arr2 is computed after
+    them), declaration order otherwise; bindings that depend on each other are an error."""
+    names = {n for n, _ in locals_}
+    needs = {n: (algorithms.names_in(d) & names) - {n} if d is not None else set() for n, d in locals_}
+    done: list = []
+    placed: set = set()
+    pending = list(locals_)
+    while pending:
+        ready = next((item for item in pending if needs[item[0]] <= placed), None)
+        if ready is None:
+            cycle = ", ".join(n for n, _ in pending)
+            sink.add(f"the bindings of the variables {cycle} of the function '{rc.name}' depend on each other",
+                     rc.cls.name_span)
+            return done + pending
+        pending.remove(ready)
+        done.append(ready)
+        placed.add(ready[0])
+    return done
 
 
 class _FunctionNames(_NameTable):

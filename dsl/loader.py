@@ -566,10 +566,6 @@ def _package_folder(cls: ResolvedClass) -> Path | None:
     return None
 
 
-#: the built-in types a type may extend (Modelica 4.8)
-BUILTIN_TYPES = ("Real", "Integer", "Boolean", "String")
-
-
 def _short_builtin_types(tree: ast.StoredDefinition) -> ast.StoredDefinition:
     """``tree`` with each type whose only content is an extends of a built-in type (``type Len
     extends Real(unit = "m"); end Len;``) written as the short class it is (``type Len = Real(unit
