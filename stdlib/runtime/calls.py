@@ -12,6 +12,8 @@ from typing import Mapping
 
 import numpy as np
 
+from ..common import SimulationError
+
 
 def check_grid(t) -> np.ndarray:
     """``t`` as a float array; it must increase strictly and have two times at least."""
@@ -78,6 +80,32 @@ def merge_parameters(defaults: Mapping[str, float], p: Mapping | None,
         else:
             merged[name] = float(arr)
     return merged
+
+
+def check_parameters(module, P: tuple) -> None:
+    """A run's parameter tuple ``P`` holds numbers: a computed parameter that is NaN or infinite (a
+    binding ``log(-q)``, a function whose result is NaN) stops the run naming it, as does a NaN
+    given (an infinite value given, a limit ``T_max = inf``, is the user's to choose)."""
+    try:
+        if np.all(np.isfinite(np.array(P, dtype=float))):
+            return
+    except (TypeError, ValueError):        # a batch of arrays, or an external object among them
+        pass
+    names = tuple(module.PARAMETERS) + tuple(getattr(module, "DEPENDENT_PARAMETERS", ()))
+    if len(names) != len(P):
+        return
+    bindings = getattr(module, "PARAMETER_BINDINGS", {})
+    for name, value in zip(names, P):
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            continue
+        bad = np.isnan(arr) if name in module.PARAMETERS else ~np.isfinite(arr)
+        if np.any(bad):
+            how = f" = {bindings[name]}" if name in bindings else ""
+            shown = arr.flat[int(np.argmax(bad.ravel()))]
+            raise SimulationError(f"the parameter '{name}'{how} is {shown}: the model's parameters must be "
+                                  "numbers (check the values it is computed from)")
 
 
 def batch_size(P) -> int | None:

@@ -15,6 +15,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from .calls import check_parameters
 from .result import LazyVariables, Result, warn_not_finite
 from .signals import TabulatedSignal, known_signals
 
@@ -130,8 +131,9 @@ def prepare_forward(module, t: np.ndarray, u, p, x0, w, options: ForwardOptions)
             u_func = u
         else:
             U = tabulated_inputs(module, t, u)
-    x_init = _initial_states(module, t, p, x0, U, signals)
     P = module.parameters(p)
+    check_parameters(module, P)
+    x_init = _initial_states(module, t, p, x0, U, signals)
     return ForwardProblem(module=module, t=t, p=p, P=P, x_init=x_init, z_init=z_init,
                           signals=signals, driver=driver, u_func=u_func, U=U,
                           cuts=_segments(t, signals, driver, _noevent_instants(module, t, P)),

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..common import SimulationError
 from . import feasibility
-from .calls import align_batch, batch_size, check_grid, known_values, one_set, outputs_tuple
+from .calls import align_batch, batch_size, check_grid, check_parameters, known_values, one_set, outputs_tuple
 from .newton import PointwiseGuess
 from .result import LazyVariables, Result
 
@@ -80,6 +80,7 @@ def prepare_inverse(module, t, Y, p, w, options: InverseOptions) -> InverseProbl
         if arr.shape[-1] != len(t):
             raise ValueError(f"Y[{name!r}] has {arr.shape[-1]} samples for {len(t)} time points")
     P0 = module.parameters(p)
+    check_parameters(module, P0)
     n_batch = batch_size(P0)
     W = tuple(np.broadcast_to(v, t.shape) if np.ndim(v) else v for v in known_values(module, w))
     return InverseProblem(module=module, t=t, Yt=Yt, P0=P0, P=align_batch(P0, 2) if n_batch is not None else P0,
