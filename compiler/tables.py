@@ -34,6 +34,18 @@ class TableError(ValueError):
     """Bad table data; the message says what is wrong (the caller adds the place)."""
 
 
+class TableData(sp.Tuple):
+    """A table's numbers inside an expression: a Tuple whose hash is computed once. sympy's Tuple
+    hashes its elements at every call, and an expression holding a table is hashed many times
+    (sympy's caches, substitutions, common subexpressions): ElectricCar's inverse hashed 1,500,000
+    Floats of its tables."""
+
+    def __hash__(self) -> int:
+        if self._mhash is None:
+            self._mhash = hash(self.args)       # the value of sp.Tuple's hash
+        return self._mhash
+
+
 class TableSpline(sp.Function):
     """``TableSpline(x, nu, data)``: the ``nu``-th derivative of a table's spline at ``x``;
     ``data`` is ``Tuple(degree, knots, coefficients)``."""
@@ -60,7 +72,7 @@ class TableSpline(sp.Function):
         return True
 
 
-def spline_data(xs, ys) -> sp.Tuple:
+def spline_data(xs, ys) -> TableData:
     """The spline through the nodes ``(xs, ys)`` as the ``data`` argument of :class:`TableSpline`."""
     xs, ys = np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
     if xs.ndim != 1 or xs.shape != ys.shape:
@@ -74,8 +86,8 @@ def spline_data(xs, ys) -> sp.Tuple:
         k = int(np.argmax(np.diff(xs) <= 0)) + 1
         raise TableError(f"the nodes must increase strictly (node {k + 1}: {xs[k]:g} after {xs[k - 1]:g})")
     spl = make_interp_spline(xs, ys, k=TABLE_DEGREE)
-    return sp.Tuple(sp.Integer(TABLE_DEGREE), sp.Tuple(*(sp.Float(float(v)) for v in spl.t)),
-                    sp.Tuple(*(sp.Float(float(v)) for v in spl.c)))
+    return TableData(sp.Integer(TABLE_DEGREE), TableData(*(sp.Float(float(v)) for v in spl.t)),
+                     TableData(*(sp.Float(float(v)) for v in spl.c)))
 
 
 def table(x: sp.Expr, xs, ys) -> sp.Expr:
@@ -162,7 +174,7 @@ def table2d(x1: sp.Expr, x2: sp.Expr, nodes1, nodes2, values) -> sp.Expr:
                          f"first argument), got shape {z.shape}")
     if not np.all(np.isfinite(z)):
         raise TableError("the values must be finite numbers")
-    data = sp.Tuple(*(sp.Tuple(*(sp.Float(float(v)) for v in a)) for a in (n1, n2, z.ravel())))
+    data = TableData(*(TableData(*(sp.Float(float(v)) for v in a)) for a in (n1, n2, z.ravel())))
     return TableSpline2D(x1, x2, sp.Integer(0), sp.Integer(0), data)
 
 
