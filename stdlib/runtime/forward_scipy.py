@@ -462,10 +462,13 @@ def _solve(run: _Integration, f: Callable, span: tuple, wv: tuple, mode) -> _Cal
                                                                                      solver.t, y_new)
             if bracket is not None:
                 t_event = _locate(run, wv, mode, state_at, bracket)
-                if run.delays is not None:
-                    run.delays.accept(solver.t_old, t_event, dense, n)
-                ts.append(t_event)
-                ys.append(dense(t_event))
+                if t_event > ts[-1]:
+                    if run.delays is not None:
+                        run.delays.accept(solver.t_old, t_event, dense, n)
+                    ts.append(t_event)
+                    ys.append(dense(t_event))
+                else:               # the switch at the step's start: the step is not taken
+                    dense_outputs.pop()
                 status, fired = 1, bracket[2]
                 break
             if run.delays is not None:

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from mdlsim.compiler.pipeline import load
+from mdlsim.stdlib.metrics import time_outside_band
 from mdlsim.stdlib.simulation import run_cycle
 from .helpers import forward, mdl_file, model
 
@@ -93,3 +94,25 @@ def test_the_braked_model_names_where_its_relative_degree_is_undefined():
     from .helpers import compiled
     inv = invert(compiled(model("BasicPowertrainBraked")).statespace, {})
     assert tuple(inv.singular_where) == ("p_i = p_a (100000)",)
+
+
+@pytest.mark.slow          # the braked model's forward functions compile with numba, a minute or more
+def test_the_braked_model_forward_follows_nedc_and_brakes():
+    # the README's main job, forward side: the PI driver works the requested traction force, the
+    # split sends its negative part to the friction brake; the regulation's band (±2 km/h, ±1 s)
+    # and the cycle's own distance are the references
+    run = run_cycle(load(model("BasicPowertrainBraked"), "forward"), "NEDC", "auto")
+    r = run.result
+    assert not run.summary.stretches
+    assert time_outside_band(r.t, r["v"], run.cycle) < 0.005
+    v_cycle = np.interp(r.t, run.cycle.t, run.cycle.v)
+    assert abs(_distance(r.t, r["v"]) / _distance(r.t, v_cycle) - 1.0) < 1e-3
+    force, brake = r["F_req"], r["T_brake_w"]
+    assert np.min(force) < -2000.0 and np.max(brake) > 500.0      # the 120 km/h stop at the end
+    assert np.all(brake[force < -1000.0] > 100.0)                 # a strong request brakes
+    assert np.max(brake[force > 0.0]) < 0.05 * np.max(brake)      # a pull releases it (after the lag)
+
+
+def _distance(t, v) -> float:
+    """The trapezoidal integral of the speed (numpy 1.24 has no np.trapezoid)."""
+    return float(np.sum(np.diff(t) * (v[1:] + v[:-1]) / 2.0))
