@@ -285,6 +285,14 @@ def _f(value, digits: int) -> str:
     return "-" if value is None else f"{value:.{digits}f}"
 
 
+def _faster(inverse_s: float, forward_s: float) -> tuple[str, str]:
+    """The comparison's "faster run" cells: the faster run's column says by how much (the inverse
+    is not always the faster: a stiff zero dynamics takes more steps than the forward's)."""
+    if forward_s >= inverse_s:
+        return f"{forward_s / inverse_s:.1f}x", ""
+    return "", f"{inverse_s / forward_s:.1f}x"
+
+
 def _print_comparison(inv: CycleRun, fwd: CycleRun, as_json: bool, out=sys.stdout) -> None:
     if as_json:
         return
@@ -306,7 +314,7 @@ def _print_comparison(inv: CycleRun, fwd: CycleRun, as_json: bool, out=sys.stdou
             ("wall time [s]", _f(a.wall_time, 4), _f(b.wall_time, 4)),
             ("steps", str(a.steps), str(b.steps))]
     if a.wall_time and b.wall_time:
-        rows.append(("speed-up", f"{b.wall_time / a.wall_time:.0f}x", ""))
+        rows.append(("faster run", *_faster(a.wall_time, b.wall_time)))
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
     for r in rows:

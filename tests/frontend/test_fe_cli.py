@@ -106,3 +106,11 @@ def test_debug_shows_the_traceback(tmp_path):
         assert proc.returncode == (1 if shows else 3)
         assert ("Traceback (most recent call last)" in proc.stderr) == shows
         assert "RuntimeError: boom" in proc.stderr
+
+
+def test_the_comparison_names_the_faster_run():
+    # the braked model's NEDC: a stiff zero dynamics makes the inverse the slower run (9.2678 s
+    # against 0.5732 s: 16.17x); the thesis model's inverse is the faster (0.0829 s against 0.2472 s)
+    from mdlsim.compiler.cli.simulate import _faster
+    assert _faster(9.2678, 0.5732) == ("", "16.2x")
+    assert _faster(0.0829, 0.2472) == ("3.0x", "")
