@@ -36,7 +36,7 @@ EXAMPLES = """\
 examples:
   mdlc check models/*.mdl
   mdlc info models/FlexPowertrain.mdl
-  mdlc simulate models/BasicPowertrain.mdl --cycle NEDC --mode both --plot out/basic_nedc.png
+  mdlc simulate models/BasicPowertrainBraked.mdl --cycle NEDC --mode both --plot out/braked_nedc.png
   mdlc sweep models/BasicPowertrain.mdl --cycle NEDC --param 'i[2]=6.0:7.5:5' --top 5
   mdlc COMMAND --help                             # a command's options, defaults and examples
 

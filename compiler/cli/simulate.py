@@ -30,7 +30,7 @@ to follow the cycle) or both side by side; or over given inputs (--input, forwar
 (--Y, inverse). Prints a summary table (distance, fuel, tracking error, infeasible stretches);
 writes CSV and a plot on request. A model without inputs runs forward with --t-end alone."""
 EXAMPLES = """\
-  mdlc simulate models/BasicPowertrain.mdl --cycle NEDC --mode both --plot out/basic_nedc.png
+  mdlc simulate models/BasicPowertrainBraked.mdl --cycle NEDC --mode both --plot out/braked_nedc.png
   mdlc simulate models/BasicPowertrain.mdl --cycle FTP75 --driver smooth:a=2 --set r=0.45 --csv out/ftp.csv
   mdlc simulate models/BasicPowertrain.mdl --cycle NEDC --mode forward --solver compiled --csv - | head
   mdlc simulate model.mdl --t-end 5            # a model without inputs, forward for 5 s"""
