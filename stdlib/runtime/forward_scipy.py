@@ -512,10 +512,12 @@ def _record(run: _Integration, sol, seg_t: float, slack: float = 0.0) -> None:
     end = sol.t[-1] + slack
     inside = (t > run.times[-1][-1]) & (t <= end) if run.times else (t >= seg_t) & (t <= end)
     grid = t[inside]
-    if grid.size and sol.sol is not None:
+    if grid.size:
+        # a call that took no step (an event at its start) holds its one state on its instant
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             run.times.append(grid)
-            run.values.append(sol.sol(grid)[:n])
+            run.values.append(sol.sol(grid)[:n] if sol.sol is not None else
+                              np.repeat(sol.y[:n, -1:], grid.size, axis=1))
     run.state = sol.y[:n, -1].copy()
     if not np.all(np.isfinite(run.state)):
         # where it happened: the first solver step with a non-finite state
