@@ -185,7 +185,7 @@ def _check_pattern(folder, n, terms, irregular, stride) -> None:
 
 
 @settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture],
-          phases=[Phase.explicit, Phase.generate])   # (no shrinking: a compile a try)
+          phases=[Phase.explicit, Phase.generate], derandomize=True)   # (no shrinking: a compile a try)
 @given(**_PATTERNS)
 def test_random_patterns_vectorised_rhs_equals_the_scalar_one(tmp_path, n, terms, irregular, stride):
     _check_pattern(tmp_path, n, terms, irregular, stride)
@@ -193,7 +193,7 @@ def test_random_patterns_vectorised_rhs_equals_the_scalar_one(tmp_path, n, terms
 
 @pytest.mark.slow
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture],
-          phases=[Phase.explicit, Phase.generate])   # (no shrinking: a compile a try)
+          phases=[Phase.explicit, Phase.generate], derandomize=True)   # (no shrinking: a compile a try)
 @given(**_PATTERNS)
 def test_many_random_patterns_vectorised_rhs_equals_the_scalar_one(tmp_path, n, terms, irregular, stride):
     _check_pattern(tmp_path, n, terms, irregular, stride)
