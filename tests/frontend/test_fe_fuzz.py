@@ -21,7 +21,10 @@ from mdlsim.dsl.parser import tokenize
 
 from .helpers import REPO, shipped
 
-SEEDS = [p.read_text(encoding="utf-8") for p in shipped()] + \
+#: shipped models whose check (the compile's analysis) takes longer than a fuzz example may: the
+#: braked basic powertrain's state space, about 24 s (sympy's simplify_logic on its split's conditions)
+SLOW_TO_CHECK = ("BasicPowertrainBraked.mdl",)
+SEEDS = [p.read_text(encoding="utf-8") for p in shipped() if p.name not in SLOW_TO_CHECK] + \
     [(Path(__file__).parent / "data" / "Drive.mdl").read_text(encoding="utf-8")]
 VOCABULARY = ["model", "end", "equation", "algorithm", "parameter", "Real", "input", "output", "connect",
               "extends", "import", "der", "if", "then", "else", "elseif", "(", ")", "{", "}", "[", "]", ";",
