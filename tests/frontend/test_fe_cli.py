@@ -27,8 +27,9 @@ def run(*args: str) -> tuple[int, str, str]:
     return code, out.getvalue(), err.getvalue()
 
 
-#: checking the electric car runs its whole analysis, 15-20 s, the hybrid car 1-2 minutes: slow tests
-SLOW_TO_CHECK = ("ElectricCar.mdl", "HybridCar.mdl")
+#: checking the electric car runs its whole analysis, 15-20 s, the hybrid car 1-2 minutes, the braked
+#: basic powertrain about 27 s (its state space): slow tests
+SLOW_TO_CHECK = ("ElectricCar.mdl", "HybridCar.mdl", "BasicPowertrainBraked.mdl")
 
 
 @pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p.name in SLOW_TO_CHECK else p
