@@ -8,6 +8,7 @@ array (n_batch,); it broadcasts against arrays (n_batch, n_times).
 """
 from __future__ import annotations
 
+import math
 from typing import Mapping
 
 import numpy as np
@@ -87,7 +88,9 @@ def check_parameters(module, P: tuple) -> None:
     binding ``log(-q)``, a function whose result is NaN) stops the run naming it, as does a NaN
     given (an infinite value given, a limit ``T_max = inf``, is the user's to choose)."""
     try:
-        if np.all(np.isfinite(np.array(P, dtype=float))):
+        # one sum decides the common case (a NaN or an infinity makes it non-finite) at the cost of
+        # a few additions: the check runs once per call of run_cycle, a sweep's inner loop
+        if math.isfinite(sum(P)):
             return
     except (TypeError, ValueError):        # a batch of arrays, or an external object among them
         pass
